@@ -1,0 +1,43 @@
+cmake_minimum_required(VERSION 3.25)
+project(ratem VERSION 0.1.0 DESCRIPTION "Robust Asynchronous Temporal Event Mapping" LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE RelWithDebInfo)
+endif()
+
+option(RATEM_WERROR "Treat compiler warnings as errors" ON)
+option(RATEM_BUILD_TESTS "Build the tests" ON)
+option(RATEM_BUILD_BENCH "Build the benchmarks" ON)
+
+# Every dependency comes from Debian (see scripts/deps.sh).
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(Boost 1.74 REQUIRED)
+find_package(Protobuf REQUIRED)
+find_package(spdlog REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(Threads REQUIRED)
+
+# Warning flags for the project's own targets only.
+add_library(ratem_warnings INTERFACE)
+target_compile_options(ratem_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow)
+if(RATEM_WERROR)
+  target_compile_options(ratem_warnings INTERFACE -Werror)
+endif()
+
+add_subdirectory(libratem)
+add_subdirectory(daemons)
+add_subdirectory(config)
+
+if(RATEM_BUILD_TESTS)
+  find_package(GTest REQUIRED)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(RATEM_BUILD_BENCH)
+  find_package(benchmark REQUIRED)
+  add_subdirectory(bench)
+endif()

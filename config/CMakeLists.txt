@@ -1,0 +1,2 @@
+# Example configurations shipped with ratem.
+install(FILES sim-paper.toml DESTINATION share/ratem/config)

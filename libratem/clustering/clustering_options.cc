@@ -1,0 +1,51 @@
+#include "clustering/clustering_options.h"
+
+#include <cmath>
+
+#include "common/options_error.h"
+
+namespace ratem::clustering {
+
+void Validate(const ClusteringOptions& options) {
+  Require(std::isfinite(options.alpha0) && options.alpha0 > 0.0 && options.alpha0 <= 1.0,
+          "clustering.alpha0", "must be in (0, 1]", options.alpha0);
+  Require(std::isfinite(options.lambda) && options.lambda > 0.0, "clustering.lambda",
+          "must be a finite number > 0", options.lambda);
+  Require(std::isfinite(options.precision) && options.precision > 0.0, "clustering.precision",
+          "must be a finite distance > 0", options.precision);
+  Require(std::isfinite(options.epsilon) && options.epsilon >= 1.0, "clustering.epsilon",
+          "must be a finite number >= 1", options.epsilon);
+  Require(options.neighbours >= 1, "clustering.neighbours", "must be at least 1",
+          options.neighbours);
+  Require(std::isfinite(options.h_alpha) && options.h_alpha > 0.0, "clustering.h_alpha",
+          "must be a finite number of samples > 0", options.h_alpha);
+  Require(std::isfinite(options.h_edge) && options.h_edge > 0.0, "clustering.h_edge",
+          "must be a finite number of departures > 0", options.h_edge);
+  Require(std::isfinite(options.t_edge) && options.t_edge > 0.0 && options.t_edge < 1.0,
+          "clustering.t_edge", "must be in (0, 1)", options.t_edge);
+  Require(options.search == Search::kPartial || options.search == Search::kExact,
+          "clustering.search", "must be \"partial\" or \"exact\"",
+          static_cast<int>(options.search));
+}
+
+const char* SearchName(Search search) {
+  switch (search) {
+    case Search::kPartial:
+      return "partial";
+    case Search::kExact:
+      return "exact";
+  }
+  return "unknown";
+}
+
+std::optional<Search> ParseSearch(std::string_view name) {
+  if (name == "partial") {
+    return Search::kPartial;
+  }
+  if (name == "exact") {
+    return Search::kExact;
+  }
+  return std::nullopt;
+}
+
+}  // namespace ratem::clustering

@@ -1,0 +1,38 @@
+#pragma once
+
+#include <optional>
+#include <string_view>
+
+namespace ratem::clustering {
+
+// How the cells are searched for the one closest to a sample (DESIGN.md E7).
+enum class Search {
+  kPartial,  // the realtime partial ordering of the paper, (4)-(7)
+  kExact,    // every distance and a full sort: the reference
+};
+
+// Parameters of the sensor clustering (paper 2-1). Field names are the config
+// keys of section [clustering]; distances are in the units of the samples.
+struct ClusteringOptions {
+  double alpha0 = 0.1;     // adaptation rate alpha_0 of a new cell, (2) (8); in (0, 1]
+  double lambda = 1.0;     // rank decay lambda of (9)-(11); > 0
+  double precision = 1.0;  // p: a sample farther than p from every cell makes a new one (7)
+  double epsilon = 1.5;    // the scan stops after `neighbours` cells within p * epsilon (6); >= 1
+  int neighbours = 3;      // m of (6); >= 1
+  double h_alpha = 100.0;  // samples in which the winner's alpha halves (11); > 0
+  double h_edge = 20.0;    // h_E of (12): an edge not taken halves in h_E * n_E departures; > 0
+  double t_edge = 0.05;    // t_E: edges whose weight drops below it are removed; in (0, 1)
+  Search search = Search::kPartial;
+};
+
+// Returns normally if every parameter is in its range; otherwise throws
+// ratem::OptionsError naming the parameter, e.g. "clustering.precision".
+void Validate(const ClusteringOptions& options);
+
+// The config spelling of `search`: "partial" or "exact".
+const char* SearchName(Search search);
+
+// The search mode spelled `name` ("partial" or "exact"); nullopt for any other string.
+std::optional<Search> ParseSearch(std::string_view name);
+
+}  // namespace ratem::clustering

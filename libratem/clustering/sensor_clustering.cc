@@ -1,0 +1,459 @@
+#include "clustering/sensor_clustering.h"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+#include <string>
+#include <utility>
+
+namespace ratem::clustering {
+namespace {
+
+std::invalid_argument StateError(const std::string& problem) {
+  return std::invalid_argument("ClusteringState: " + problem);
+}
+
+std::string Id(CellId id) {
+  return std::to_string(id);
+}
+
+}  // namespace
+
+SensorClustering::SensorClustering(const ClusteringOptions& options) : options_(options) {
+  Validate(options_);
+  precision2_ = options_.precision * options_.precision;
+  const double radius = options_.precision * options_.epsilon;
+  scan_radius2_ = radius * radius;
+}
+
+SensorClustering::SensorClustering(const ClusteringOptions& options, const ClusteringState& state)
+    : SensorClustering(options) {
+  const std::size_t n = state.cells.size();
+  if (n > 0 && state.cells.front().representative.size() == 0) {
+    throw StateError("cell " + Id(state.cells.front().id) + " has dimension 0");
+  }
+  const std::size_t dimension = n > 0 ? state.cells.front().representative.size() : 0;
+  cells_.reserve(n);
+  order_.reserve(n);
+  for (const CellState& cell : state.cells) {
+    if (static_cast<std::size_t>(cell.representative.size()) != dimension) {
+      throw StateError("cell " + Id(cell.id) + " has dimension " +
+                       std::to_string(cell.representative.size()) + ", cell " +
+                       Id(state.cells.front().id) + " has " + std::to_string(dimension));
+    }
+    if (!cell.representative.allFinite()) {
+      throw StateError("cell " + Id(cell.id) + " has a non-finite representative");
+    }
+    if (!(cell.alpha >= 0.0 && cell.alpha <= 1.0)) {
+      throw StateError("cell " + Id(cell.id) + " has alpha " + std::to_string(cell.alpha) +
+                       " outside [0, 1]");
+    }
+    if (cell.id >= state.next_id) {
+      throw StateError("cell id " + Id(cell.id) + " is not below next_id " + Id(state.next_id));
+    }
+    const auto slot = static_cast<std::uint32_t>(cells_.size());
+    if (!slot_of_.emplace(cell.id, slot).second) {
+      throw StateError("cell id " + Id(cell.id) + " appears twice");
+    }
+    cells_.push_back(Cell{cell.id, cell.representative, cell.alpha, 0, {}});
+    order_.push_back(slot);
+  }
+  for (const EdgeState& edge : state.edges) {
+    const std::string name = "edge " + Id(edge.from) + " -> " + Id(edge.to);
+    const auto from = slot_of_.find(edge.from);
+    const auto to = slot_of_.find(edge.to);
+    if (from == slot_of_.end() || to == slot_of_.end()) {
+      throw StateError(name + " names a cell that does not exist");
+    }
+    if (edge.from == edge.to) {
+      throw StateError(name + " is a self edge");
+    }
+    if (!(edge.weight > 0.0 && edge.weight <= 1.0)) {
+      throw StateError(name + " has weight " + std::to_string(edge.weight) + " outside (0, 1]");
+    }
+    std::vector<OutEdge>& out = cells_[from->second].out;
+    if (std::any_of(out.begin(), out.end(), [&](const OutEdge& e) { return e.to == edge.to; })) {
+      throw StateError(name + " appears twice");
+    }
+    out.push_back(OutEdge{edge.to, edge.weight});
+    ++cells_[to->second].in_degree;
+  }
+  if (n == 0 && state.winner) {
+    throw StateError("winner " + Id(*state.winner) + " is set but there are no cells");
+  }
+  if (n > 0) {
+    if (!state.winner) {
+      throw StateError("there are cells but no winner");
+    }
+    const auto winner = slot_of_.find(*state.winner);
+    if (winner == slot_of_.end()) {
+      throw StateError("winner " + Id(*state.winner) + " is not a cell");
+    }
+    winner_slot_ = winner->second;
+  }
+  dimension_ = dimension;
+  next_id_ = state.next_id;
+  edge_count_ = state.edges.size();
+  zero_in_degree_ = static_cast<std::size_t>(
+      std::count_if(cells_.begin(), cells_.end(), [](const Cell& c) { return c.in_degree == 0; }));
+  if (winner_slot_) {
+    MarkCellsReaching(*winner_slot_);
+    all_reach_winner_ = std::all_of(marks_.begin(), marks_.end(), [](std::uint8_t m) { return m; });
+  }
+}
+
+Observation SensorClustering::Observe(const Eigen::VectorXd& sample) {
+  CheckSample(sample);
+  Observation observation;
+  observation.scanned = Rank(sample);
+  std::optional<std::uint32_t> inserted;
+  if (ranked_.empty() || ranked_.front().distance2 > precision2_) {
+    inserted = Insert(sample);
+    Boost(ranked_.size());
+  } else {
+    Adapt(sample, ranked_.size());
+  }
+  const std::uint32_t winner = order_.front();
+  bool removed = false;
+  if (winner_slot_ != winner) {
+    observation.event = cells_[winner].id;
+    if (winner_slot_) {
+      removed = Depart(*winner_slot_, winner);
+    }
+    winner_slot_ = winner;
+  }
+  if (removed) {
+    observation.deleted = DeleteStranded(winner, inserted);
+  }
+  observation.winner = cells_[*winner_slot_].id;
+  observation.inserted = inserted.has_value();
+  return observation;
+}
+
+std::optional<CellId> SensorClustering::NearestExact(const Eigen::VectorXd& sample) const {
+  CheckSample(sample);
+  std::optional<std::uint32_t> best;
+  double best_distance2 = 0.0;
+  for (const std::uint32_t slot : order_) {
+    const double distance2 = (cells_[slot].representative - sample).squaredNorm();
+    if (!best || distance2 < best_distance2) {
+      best = slot;
+      best_distance2 = distance2;
+    }
+  }
+  if (!best) {
+    return std::nullopt;
+  }
+  return cells_[*best].id;
+}
+
+ClusteringState SensorClustering::ExportState() const {
+  ClusteringState state;
+  state.cells.reserve(cells_.size());
+  state.edges.reserve(edge_count_);
+  for (const std::uint32_t slot : order_) {
+    const Cell& cell = cells_[slot];
+    state.cells.push_back(CellState{cell.id, cell.representative, cell.alpha});
+    for (const OutEdge& edge : cell.out) {
+      state.edges.push_back(EdgeState{cell.id, edge.to, edge.weight});
+    }
+  }
+  state.winner = winner();
+  state.next_id = next_id_;
+  return state;
+}
+
+std::optional<CellId> SensorClustering::winner() const {
+  if (!winner_slot_) {
+    return std::nullopt;
+  }
+  return cells_[*winner_slot_].id;
+}
+
+const Eigen::VectorXd& SensorClustering::representative(CellId id) const {
+  return CellOf(id).representative;
+}
+
+double SensorClustering::alpha(CellId id) const {
+  return CellOf(id).alpha;
+}
+
+std::optional<double> SensorClustering::edge_weight(CellId from, CellId to) const {
+  const auto slot = slot_of_.find(from);
+  if (slot == slot_of_.end()) {
+    return std::nullopt;
+  }
+  for (const OutEdge& edge : cells_[slot->second].out) {
+    if (edge.to == to) {
+      return edge.weight;
+    }
+  }
+  return std::nullopt;
+}
+
+void SensorClustering::CheckSample(const Eigen::VectorXd& sample) const {
+  if (sample.size() == 0) {
+    throw std::invalid_argument("SensorClustering: the sample is empty");
+  }
+  if (dimension_ != 0 && static_cast<std::size_t>(sample.size()) != dimension_) {
+    throw std::invalid_argument("SensorClustering: the sample has dimension " +
+                                std::to_string(sample.size()) + ", the network has " +
+                                std::to_string(dimension_));
+  }
+  if (!sample.allFinite()) {
+    throw std::invalid_argument("SensorClustering: the sample has a non-finite value");
+  }
+}
+
+const SensorClustering::Cell& SensorClustering::CellOf(CellId id) const {
+  const auto slot = slot_of_.find(id);
+  if (slot == slot_of_.end()) {
+    throw std::out_of_range("SensorClustering: no cell with id " + Id(id));
+  }
+  return cells_[slot->second];
+}
+
+std::size_t SensorClustering::Rank(const Eigen::VectorXd& sample) {
+  ranked_.clear();
+  const bool partial = options_.search == Search::kPartial;
+  const auto wanted = static_cast<std::size_t>(options_.neighbours);
+  const auto n = static_cast<std::uint32_t>(order_.size());
+  std::size_t found = 0;
+  bool within_precision = false;
+  for (std::uint32_t position = 0; position < n; ++position) {
+    const std::uint32_t slot = order_[position];
+    const double distance2 = (cells_[slot].representative - sample).squaredNorm();
+    ranked_.push_back(Ranked{distance2, slot, position});
+    if (partial && distance2 <= scan_radius2_) {
+      ++found;
+      within_precision = within_precision || distance2 <= precision2_;
+      if (found >= wanted && within_precision) {
+        break;
+      }
+    }
+  }
+  std::sort(ranked_.begin(), ranked_.end(), [](const Ranked& a, const Ranked& b) {
+    return a.distance2 < b.distance2 || (a.distance2 == b.distance2 && a.position < b.position);
+  });
+  for (std::size_t rank = 0; rank < ranked_.size(); ++rank) {
+    order_[rank] = ranked_[rank].slot;
+  }
+  return ranked_.size();
+}
+
+std::uint32_t SensorClustering::Insert(const Eigen::VectorXd& sample) {
+  const auto slot = static_cast<std::uint32_t>(cells_.size());
+  cells_.push_back(Cell{next_id_, sample, options_.alpha0, 0, {}});
+  slot_of_.emplace(next_id_, slot);
+  ++next_id_;
+  ++zero_in_degree_;
+  order_.insert(order_.begin(), slot);
+  dimension_ = static_cast<std::size_t>(sample.size());
+  return slot;
+}
+
+void SensorClustering::Boost(std::size_t ranked) {
+  GrowTables(ranked + 1);
+  for (std::size_t k = 0; k < ranked && k + 1 < boost_.size(); ++k) {
+    Cell& cell = cells_[ranked_[k].slot];
+    cell.alpha += (options_.alpha0 - cell.alpha) * boost_[k + 1];
+  }
+}
+
+void SensorClustering::Adapt(const Eigen::VectorXd& sample, std::size_t ranked) {
+  GrowTables(ranked);
+  const std::size_t n = std::min(ranked, rank_weight_.size());
+  for (std::size_t rank = 0; rank < n; ++rank) {
+    Cell& cell = cells_[ranked_[rank].slot];
+    const double rate = rank_weight_[rank] * cell.alpha;
+    if (rate != 0.0) {
+      cell.representative += rate * (sample - cell.representative);
+    }
+    cell.alpha *= alpha_keep_[rank];
+  }
+}
+
+void SensorClustering::GrowTables(std::size_t ranks) {
+  const double halving = 1.0 - std::exp2(-1.0 / options_.h_alpha);
+  while (rank_weight_.size() < ranks && (rank_weight_.empty() || rank_weight_.back() > 0.0)) {
+    const double weight = std::exp(-static_cast<double>(rank_weight_.size()) / options_.lambda);
+    rank_weight_.push_back(weight);
+    alpha_keep_.push_back(1.0 - weight * halving);
+  }
+  while (boost_.size() < ranks && (boost_.empty() || boost_.back() > 0.0)) {
+    boost_.push_back(std::exp(-static_cast<double>(boost_.size()) / (4.0 * options_.lambda)));
+  }
+}
+
+void SensorClustering::AddInDegree(Cell& cell) {
+  if (cell.in_degree == 0) {
+    --zero_in_degree_;
+  }
+  ++cell.in_degree;
+}
+
+void SensorClustering::RemoveInDegree(Cell& cell) {
+  --cell.in_degree;
+  if (cell.in_degree == 0) {
+    ++zero_in_degree_;
+  }
+}
+
+bool SensorClustering::Depart(std::uint32_t from, std::uint32_t to) {
+  const CellId target = cells_[to].id;
+  std::vector<OutEdge>& out = cells_[from].out;
+  const auto taken =
+      std::find_if(out.begin(), out.end(), [&](const OutEdge& e) { return e.to == target; });
+  if (taken == out.end()) {
+    out.push_back(OutEdge{target, 1.0});
+    AddInDegree(cells_[to]);
+    ++edge_count_;
+  } else {
+    taken->weight = 1.0;
+  }
+  const double factor = std::exp2(-1.0 / (options_.h_edge * static_cast<double>(out.size())));
+  std::size_t kept = 0;
+  for (std::size_t i = 0; i < out.size(); ++i) {
+    OutEdge edge = out[i];
+    if (edge.to != target) {
+      edge.weight *= factor;
+      if (edge.weight < options_.t_edge) {
+        RemoveInDegree(cells_[slot_of_.at(edge.to)]);
+        --edge_count_;
+        continue;
+      }
+    }
+    out[kept++] = edge;
+  }
+  const bool removed = kept < out.size();
+  out.resize(kept);
+  return removed;
+}
+
+void SensorClustering::MarkCellsReaching(std::uint32_t target) {
+  const std::size_t n = cells_.size();
+  in_offsets_.assign(n + 1, 0);
+  for (std::size_t slot = 0; slot < n; ++slot) {
+    in_offsets_[slot + 1] = in_offsets_[slot] + cells_[slot].in_degree;
+  }
+  in_sources_.resize(in_offsets_[n]);
+  scratch_.assign(in_offsets_.begin(), in_offsets_.end() - 1);
+  for (std::size_t slot = 0; slot < n; ++slot) {
+    for (const OutEdge& edge : cells_[slot].out) {
+      in_sources_[scratch_[slot_of_.at(edge.to)]++] = static_cast<std::uint32_t>(slot);
+    }
+  }
+  marks_.assign(n, 0);
+  marks_[target] = 1;
+  scratch_.assign(1, target);
+  while (!scratch_.empty()) {
+    const std::uint32_t cell = scratch_.back();
+    scratch_.pop_back();
+    for (std::uint32_t i = in_offsets_[cell]; i < in_offsets_[cell + 1]; ++i) {
+      const std::uint32_t source = in_sources_[i];
+      if (!marks_[source]) {
+        marks_[source] = 1;
+        scratch_.push_back(source);
+      }
+    }
+  }
+}
+
+std::size_t SensorClustering::DeleteStranded(std::uint32_t winner,
+                                             std::optional<std::uint32_t> inserted) {
+  const std::size_t n = cells_.size();
+  const auto kept = [&](std::size_t slot) { return slot == winner || inserted == slot; };
+  std::size_t marked = 0;
+  if (!all_reach_winner_) {
+    MarkCellsReaching(winner);
+    for (std::size_t slot = 0; slot < n; ++slot) {
+      const bool stranded = !kept(slot) && (cells_[slot].in_degree == 0 || !marks_[slot]);
+      marks_[slot] = stranded ? 1 : 0;
+      marked += stranded ? 1 : 0;
+    }
+    all_reach_winner_ = true;
+  } else {
+    std::size_t kept_without_input = cells_[winner].in_degree == 0 ? 1 : 0;
+    if (inserted && *inserted != winner && cells_[*inserted].in_degree == 0) {
+      ++kept_without_input;
+    }
+    if (zero_in_degree_ <= kept_without_input) {
+      return 0;
+    }
+    marks_.assign(n, 0);
+    for (std::size_t slot = 0; slot < n; ++slot) {
+      if (!kept(slot) && cells_[slot].in_degree == 0) {
+        marks_[slot] = 1;
+        ++marked;
+      }
+    }
+  }
+  if (marked > 0) {
+    RemoveMarked(marked);
+  }
+  return marked;
+}
+
+void SensorClustering::RemoveMarked(std::size_t marked) {
+  const std::size_t n = cells_.size();
+  bool has_input = false;
+  for (std::size_t slot = 0; slot < n; ++slot) {
+    if (!marks_[slot]) {
+      continue;
+    }
+    const Cell& cell = cells_[slot];
+    if (cell.in_degree == 0) {
+      --zero_in_degree_;
+    } else {
+      has_input = true;
+    }
+    for (const OutEdge& edge : cell.out) {
+      const std::uint32_t target = slot_of_.at(edge.to);
+      if (!marks_[target]) {
+        RemoveInDegree(cells_[target]);
+      }
+    }
+    edge_count_ -= cell.out.size();
+  }
+  for (std::size_t slot = 0; slot < n; ++slot) {
+    if (marks_[slot]) {
+      slot_of_.erase(cells_[slot].id);
+    }
+  }
+  if (has_input) {
+    for (std::size_t slot = 0; slot < n; ++slot) {
+      if (!marks_[slot]) {
+        edge_count_ -= std::erase_if(cells_[slot].out,
+                                     [&](const OutEdge& e) { return !slot_of_.contains(e.to); });
+      }
+    }
+  }
+  std::erase_if(order_, [&](std::uint32_t slot) { return marks_[slot] != 0; });
+
+  const std::size_t size = n - marked;
+  scratch_.resize(n);
+  std::size_t hole = 0;
+  for (std::size_t slot = size; slot < n; ++slot) {
+    if (marks_[slot]) {
+      continue;
+    }
+    while (!marks_[hole]) {
+      ++hole;
+    }
+    cells_[hole] = std::move(cells_[slot]);
+    slot_of_[cells_[hole].id] = static_cast<std::uint32_t>(hole);
+    scratch_[slot] = static_cast<std::uint32_t>(hole);
+    ++hole;
+  }
+  cells_.erase(cells_.begin() + static_cast<std::ptrdiff_t>(size), cells_.end());
+  for (std::uint32_t& slot : order_) {
+    if (slot >= size) {
+      slot = scratch_[slot];
+    }
+  }
+  if (winner_slot_ && *winner_slot_ >= size) {
+    winner_slot_ = scratch_[*winner_slot_];
+  }
+}
+
+}  // namespace ratem::clustering

@@ -1,0 +1,157 @@
+#pragma once
+
+#include <Eigen/Core>
+#include <cstddef>
+#include <cstdint>
+#include <optional>
+#include <unordered_map>
+#include <vector>
+
+#include "clustering/clustering_options.h"
+
+namespace ratem::clustering {
+
+// Identifies a cell for the lifetime of a network; ids are never reused.
+using CellId = std::uint64_t;
+
+// What one sample did to the network.
+struct Observation {
+  CellId winner = 0;            // the closest cell c_1 after this sample
+  std::optional<CellId> event;  // the new c_1 when the closest cell changed (E8)
+  bool inserted = false;        // a new cell was made for this sample
+  std::size_t scanned = 0;      // distances computed for this sample
+  std::size_t deleted = 0;      // cells deleted at this sample
+};
+
+// One cell of an exported network.
+struct CellState {
+  CellId id = 0;
+  Eigen::VectorXd representative;
+  double alpha = 0.0;
+};
+
+// One directed edge of an exported network.
+struct EdgeState {
+  CellId from = 0;
+  CellId to = 0;
+  double weight = 0.0;
+};
+
+// Everything a SensorClustering needs to continue exactly where it was.
+struct ClusteringState {
+  std::vector<CellState> cells;  // in the current partial order, closest to the last sample first
+  std::vector<EdgeState> edges;
+  std::optional<CellId> winner;  // set exactly when there are cells
+  CellId next_id = 0;            // the id the next new cell gets
+};
+
+// Online clustering of one sensor stream into cells (paper 2-1, DESIGN.md E2-E8).
+class SensorClustering {
+ public:
+  // An empty network. Throws ratem::OptionsError if `options` is invalid.
+  explicit SensorClustering(const ClusteringOptions& options);
+
+  // The network described by `state`, as exported by ExportState. Throws
+  // ratem::OptionsError for invalid options and std::invalid_argument if the
+  // state is inconsistent: cells of different or zero dimension, non-finite
+  // values, alpha outside [0, 1], duplicate ids or ids >= next_id, edges naming
+  // unknown cells, self or duplicate edges, weights outside (0, 1], or a winner
+  // that is missing or not a cell.
+  SensorClustering(const ClusteringOptions& options, const ClusteringState& state);
+
+  // Clusters one sample: finds the closest cell, inserts or adapts cells,
+  // updates edges on a change of the closest cell and deletes cells that lost
+  // their way to it. Throws std::invalid_argument, leaving the network
+  // unchanged, if the sample is empty, has a non-finite value, or its dimension
+  // differs from that of the network.
+  Observation Observe(const Eigen::VectorXd& sample);
+
+  // The cell closest to `sample` over all cells (ties: earliest in the current
+  // order), without changing anything; nullopt when there are no cells. Throws
+  // std::invalid_argument on the same samples as Observe.
+  std::optional<CellId> NearestExact(const Eigen::VectorXd& sample) const;
+
+  // A copy of the whole network, from which the two-argument constructor
+  // continues with exactly the same observations.
+  ClusteringState ExportState() const;
+
+  const ClusteringOptions& options() const { return options_; }
+  std::size_t cell_count() const { return cells_.size(); }
+  std::size_t edge_count() const { return edge_count_; }
+
+  // The dimension of the samples; 0 until the network has a cell.
+  std::size_t dimension() const { return dimension_; }
+
+  // The closest cell to the last sample; nullopt when there are no cells.
+  std::optional<CellId> winner() const;
+
+  // Whether a cell with this id exists now.
+  bool HasCell(CellId id) const { return slot_of_.contains(id); }
+
+  // The representative R of a cell. Throws std::out_of_range for an unknown id.
+  const Eigen::VectorXd& representative(CellId id) const;
+
+  // The adaptation rate alpha of a cell. Throws std::out_of_range for an unknown id.
+  double alpha(CellId id) const;
+
+  // The weight of the edge from -> to; nullopt if there is no such edge or cell.
+  std::optional<double> edge_weight(CellId from, CellId to) const;
+
+ private:
+  struct OutEdge {
+    CellId to;
+    double weight;
+  };
+
+  struct Cell {
+    CellId id = 0;
+    Eigen::VectorXd representative;
+    double alpha = 0.0;
+    std::uint32_t in_degree = 0;
+    std::vector<OutEdge> out;
+  };
+
+  struct Ranked {
+    double distance2;
+    std::uint32_t slot;
+    std::uint32_t position;
+  };
+
+  void CheckSample(const Eigen::VectorXd& sample) const;
+  const Cell& CellOf(CellId id) const;
+  std::size_t Rank(const Eigen::VectorXd& sample);
+  std::uint32_t Insert(const Eigen::VectorXd& sample);
+  void Boost(std::size_t ranked);
+  void Adapt(const Eigen::VectorXd& sample, std::size_t ranked);
+  void GrowTables(std::size_t ranks);
+  void AddInDegree(Cell& cell);
+  void RemoveInDegree(Cell& cell);
+  bool Depart(std::uint32_t from, std::uint32_t to);
+  void MarkCellsReaching(std::uint32_t target);
+  std::size_t DeleteStranded(std::uint32_t winner, std::optional<std::uint32_t> inserted);
+  void RemoveMarked(std::size_t marked);
+
+  ClusteringOptions options_;
+  double precision2_ = 0.0;
+  double scan_radius2_ = 0.0;
+  std::size_t dimension_ = 0;
+  std::vector<Cell> cells_;
+  std::vector<std::uint32_t> order_;
+  std::unordered_map<CellId, std::uint32_t> slot_of_;
+  std::optional<std::uint32_t> winner_slot_;
+  CellId next_id_ = 0;
+  std::size_t edge_count_ = 0;
+  std::size_t zero_in_degree_ = 0;
+  bool all_reach_winner_ = true;
+
+  std::vector<double> rank_weight_;
+  std::vector<double> alpha_keep_;
+  std::vector<double> boost_;
+  std::vector<Ranked> ranked_;
+  std::vector<std::uint8_t> marks_;
+  std::vector<std::uint32_t> scratch_;
+  std::vector<std::uint32_t> in_offsets_;
+  std::vector<std::uint32_t> in_sources_;
+};
+
+}  // namespace ratem::clustering

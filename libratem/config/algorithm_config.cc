@@ -1,0 +1,48 @@
+#include "config/algorithm_config.h"
+
+#include <string>
+
+namespace ratem::config {
+
+void BindClusteringOptions(Schema& s, clustering::ClusteringOptions* o) {
+  s.Bind("clustering.alpha0", &o->alpha0, "adaptation parameter of a new cell, alpha_0 (2)(8)");
+  s.Bind("clustering.lambda", &o->lambda, "rank decay lambda of (9)-(11)");
+  s.Bind("clustering.precision", &o->precision,
+         "precision p: a sample farther than this from every cell inserts one (sample units)");
+  s.Bind("clustering.epsilon", &o->epsilon, "the scan stops at m cells within p * epsilon (6)");
+  s.Bind("clustering.neighbours", &o->neighbours, "m of (6): cells within p * epsilon to find");
+  s.Bind("clustering.h_alpha", &o->h_alpha, "samples for the winner's alpha to halve (11)");
+  s.Bind("clustering.h_edge", &o->h_edge,
+         "departures (times n_E) for an edge weight to halve (12)");
+  s.Bind("clustering.t_edge", &o->t_edge, "edges below this weight are removed (12)");
+  s.BindCustom(
+      "clustering.search",
+      [o](const Value& v) {
+        const auto search =
+            v.kind == Value::Kind::kString ? clustering::ParseSearch(v.string) : std::nullopt;
+        if (!search)
+          throw std::invalid_argument("must be \"partial\" or \"exact\"");
+        o->search = *search;
+      },
+      "\"partial\" (realtime ordering, E7) or \"exact\" (reference)", "string",
+      std::string("\"") + clustering::SearchName(o->search) + "\"");
+}
+
+void BindMappingOptions(Schema& s, mapping::MappingOptions* m, mapping::FusionOptions* f) {
+  s.Bind("mapping.c_a", &m->c_a, "amplification factor c_a of (16), > 1");
+  s.Bind("mapping.epsilon", &m->epsilon, "self-activation epsilon of (16)");
+  s.Bind("mapping.alpha_high", &m->alpha_high, "activity that counts as recognition");
+  s.Bind("mapping.alpha_low", &m->alpha_low, "activity below which a receptor is inactive");
+  s.Bind("mapping.lambda0", &m->lambda0, "learning rate of a new edge");
+  s.Bind("mapping.c_lambda", &m->c_lambda, "learning-rate decay per adaptation (23)");
+  s.Bind("mapping.lambda_min", &m->lambda_min, "floor of an edge's learning rate (E12)");
+  s.Bind("mapping.c_d", &m->c_d, "decay of sibling output edges (24)");
+  s.Bind("mapping.t_pmax_s", &m->t_pmax_s, "floor of an edge's tolerance sigma, seconds (21)");
+  s.Bind("mapping.sigma0_factor", &m->sigma0_factor,
+         "a new edge's sigma is max(t_pmax_s, sigma0_factor * delay)");
+  s.Bind("mapping.c_t", &m->c_t, "speed of the time-warp adaptation");
+  s.Bind("fusion.c_l", &f->c_l, "limit of the cross-edge support gamma (19)");
+  s.Bind("fusion.c_m", &f->c_m, "modalities at which the cross-edge support saturates (19)");
+}
+
+}  // namespace ratem::config

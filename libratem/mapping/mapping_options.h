@@ -1,0 +1,46 @@
+#pragma once
+
+#include "common/time.h"
+
+namespace ratem::mapping {
+
+// Parameters of the temporal map (paper 2-2 and 4). Field names are the
+// config keys of section [mapping]; defaults are the values with which the
+// paper's section 5 figures were reproduced (DESIGN.md, section 3).
+struct MappingOptions {
+  double c_a = 3.0;            // amplification factor c_a of (16); > 1
+  double epsilon = 0.01;       // self-activation epsilon of (16); > 0, close to zero
+  double alpha_high = 0.8;     // activity that counts as recognition
+  double alpha_low = 0.05;     // activity below which a receptor counts as inactive
+  double lambda0 = 0.5;        // learning rate of a new edge
+  double c_lambda = 0.95;      // learning-rate decay (23)
+  double lambda_min = 0.02;    // floor of an edge's learning rate (E12)
+  double c_d = 0.1;            // decay of sibling output edges (24)
+  Duration t_pmax_s = 0.1;     // floor of an edge's tolerance sigma (21), seconds (E13)
+  double sigma0_factor = 0.5;  // a new edge's sigma is max(t_pmax_s, sigma0_factor * delay)
+  double c_t = 0.5;            // speed of the time-warp adaptation
+  // E15 names the target of the winner's best output edge. With this set, the
+  // prediction names, among the receptors of that edge's event, the one that
+  // would be the most active at the expected time: the one that will win.
+  bool predict_strongest_wave = true;
+};
+
+// Parameters of sensor fusion by cross edges (paper 3). Config section [fusion].
+struct FusionOptions {
+  double c_l = 0.3;  // limit of the cross-edge support gamma (19)
+  double c_m = 1.0;  // number of modalities at which gamma saturates (19)
+};
+
+// The saturating function phi of (16): 1 - exp(-x).
+double Phi(double x);
+
+// The inverse of Phi on [0, 1).
+double PhiInverse(double y);
+
+// Checks every parameter and the combinations the paper requires: c_a > 1,
+// alpha_low > phi(c_a * epsilon), alpha_low < alpha_high < 1, and
+// c_l < PhiInverse(alpha_high) / c_a - epsilon (E14: cross-edge support alone
+// never recognises an event). Throws OptionsError naming the parameter.
+void Validate(const MappingOptions& mapping, const FusionOptions& fusion);
+
+}  // namespace ratem::mapping

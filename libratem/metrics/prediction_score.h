@@ -1,0 +1,44 @@
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <deque>
+
+namespace ratem::metrics {
+
+// Counts predictions and hits of one modality: totals over the scored events
+// (after a warm-up) and the windowed H(t) of E15 over the last `window` events.
+class PredictionScore {
+ public:
+  // `window` >= 1 local events; the first `warmup` events are not scored.
+  // Throws std::invalid_argument for a zero window.
+  PredictionScore(std::size_t window, std::size_t warmup);
+
+  // Records one local event: whether a prediction stood, whether it was a hit,
+  // whether the winner was recognised.
+  void Record(bool predicted, bool hit, bool recognised);
+
+  // H over the last `window` events: hits / predictions, 0 with no predictions.
+  double windowed_h() const;
+  std::uint64_t events() const { return events_; }
+  std::uint64_t scored_events() const { return scored_events_; }
+  std::uint64_t predictions() const { return predictions_; }
+  std::uint64_t hits() const { return hits_; }
+  std::uint64_t recognised() const { return recognised_; }
+  // hits / predictions over the scored events, 0 with no predictions.
+  double hit_rate() const;
+
+ private:
+  std::size_t window_;
+  std::size_t warmup_;
+  std::deque<std::uint8_t> recent_;  // bit 0: predicted, bit 1: hit
+  std::size_t window_predictions_ = 0;
+  std::size_t window_hits_ = 0;
+  std::uint64_t events_ = 0;
+  std::uint64_t scored_events_ = 0;
+  std::uint64_t predictions_ = 0;
+  std::uint64_t hits_ = 0;
+  std::uint64_t recognised_ = 0;
+};
+
+}  // namespace ratem::metrics

@@ -1,0 +1,104 @@
+#pragma once
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <string_view>
+
+#include "clustering/sensor_clustering.h"
+#include "common/time.h"
+#include "mapping/temporal_map.h"
+#include "metrics/prediction_score.h"
+
+namespace ratem::node {
+
+// Everything one modality needs: its name and the options of its components.
+struct NodeOptions {
+  std::string name;                          // node.name: [A-Za-z0-9_.-], 1..32 characters
+  clustering::ClusteringOptions clustering;  // [clustering]
+  mapping::MappingOptions mapping;           // [mapping]
+  mapping::FusionOptions fusion;             // [fusion]
+  std::size_t h_window = 100;                // node.h_window: local events in the window of H
+  std::size_t warmup = 0;                    // node.warmup: first local events not scored
+};
+
+// Validates the name and window, then every component's options; throws
+// OptionsError naming the parameter.
+void Validate(const NodeOptions& options);
+
+// True when `name` is a valid modality name.
+bool IsValidModalityName(std::string_view name);
+
+// An activation to broadcast to the other modalities.
+struct Activation {
+  mapping::ReceptorId receptor = 0;
+  double activity = 0.0;
+  Time time = 0.0;
+};
+
+// What a local event produced.
+struct StepOutput {
+  mapping::EventResult result;
+  Activation activation;
+  std::optional<mapping::Prediction> prediction;  // the new standing prediction
+};
+
+// The figures a status reply or a report shows.
+struct NodeStatus {
+  std::uint64_t samples = 0;
+  std::uint64_t events = 0;
+  std::uint64_t remote_activations = 0;
+  std::size_t cells = 0;
+  std::size_t cell_edges = 0;
+  std::size_t receptors = 0;
+  std::size_t internal_edges = 0;
+  std::size_t cross_edges = 0;
+  double h = 0.0;  // windowed H
+  std::uint64_t predictions = 0;
+  std::uint64_t hits = 0;
+  std::uint64_t recognised = 0;
+  std::uint64_t scored_events = 0;
+  bool recognised_now = false;
+};
+
+// One modality: sensor clustering (2-1) feeding the temporal map (2-2, 3, 4),
+// with its prediction score. Pure: time is a parameter.
+class ModalityNode {
+ public:
+  // Validates the options; throws OptionsError.
+  explicit ModalityNode(const NodeOptions& options);
+
+  // A raw sample at time t. When the closest cell changes, its id is the
+  // event passed to the map and the step is returned. Throws
+  // std::invalid_argument for a sample of the wrong dimension or with a
+  // non-finite value, or a time before the last event; nothing changes then.
+  std::optional<StepOutput> OnSample(const Eigen::VectorXd& sample, Time t);
+
+  // A discrete event at time t, straight into the map. Throws
+  // std::invalid_argument for a negative event or a time before the last event.
+  StepOutput OnEvent(mapping::EventId event, Time t);
+
+  // An activation of receptor `receptor` of modality `modality`, dated `t`.
+  // Throws std::invalid_argument for this node's own name or bad values.
+  void OnRemoteActivation(std::string_view modality, mapping::ReceptorId receptor, double activity,
+                          Time t);
+
+  NodeStatus status() const;
+  const NodeOptions& options() const { return options_; }
+  const std::string& name() const { return options_.name; }
+  const mapping::TemporalMap& map() const { return map_; }
+  const clustering::SensorClustering& clustering() const { return clustering_; }
+  const metrics::PredictionScore& score() const { return score_; }
+
+ private:
+  NodeOptions options_;
+  clustering::SensorClustering clustering_;
+  mapping::TemporalMap map_;
+  metrics::PredictionScore score_;
+  std::uint64_t samples_ = 0;
+  std::uint64_t remote_activations_ = 0;
+  bool recognised_now_ = false;
+};
+
+}  // namespace ratem::node

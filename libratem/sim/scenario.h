@@ -1,0 +1,51 @@
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "common/time.h"
+#include "mapping/temporal_map.h"
+
+namespace ratem::sim {
+
+// One discrete event of one modality at a time.
+struct TimedEvent {
+  Time t = 0.0;
+  std::uint32_t modality = 0;  // index into EventStream::modalities
+  mapping::EventId event = 0;
+};
+
+// Events of any number of modalities, in time order (ties keep input order).
+struct EventStream {
+  std::vector<std::string> modalities;
+  std::vector<TimedEvent> events;
+};
+
+// Event ids at and above this are the superimposed unknown events.
+inline constexpr mapping::EventId kFirstUnknownEvent = 1'000'000;
+
+// The paper's simulated experiments (5-1), with the perturbations of its
+// robustness claims (7). Field names are the ratem-sim flags.
+struct ScenarioOptions {
+  std::string scenario = "predictable";  // random | predictable | bifurcation
+  std::uint64_t seed = 1;
+  std::size_t events = 3000;  // per modality, before perturbation
+  Duration interval = 1.0;    // seconds between events
+  double jitter = 0.05;       // each interval varies uniformly by +- jitter * interval
+  double lag = 0.3;           // bifurcation: B sees A's events lag intervals later
+  // Perturbations, applied from event `perturb_from` (index per modality) on:
+  std::size_t perturb_from = 0;
+  double tempo = 1.0;          // intervals are multiplied by this factor...
+  std::size_t tempo_ramp = 0;  // ...reached linearly over this many events (0: at once)
+  double superimposed = 0.0;   // fraction of extra unknown events between the events
+  double missing = 0.0;        // fraction of events left out
+};
+
+// Checks the options; throws OptionsError naming the flag.
+void Validate(const ScenarioOptions& options);
+
+// Generates the stream, deterministically for a seed.
+EventStream MakeScenario(const ScenarioOptions& options);
+
+}  // namespace ratem::sim

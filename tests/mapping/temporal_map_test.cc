@@ -1,0 +1,324 @@
+#include "mapping/temporal_map.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <stdexcept>
+#include <vector>
+
+namespace ratem::mapping {
+namespace {
+
+// Plays `cycle` `passes` times, one event every `interval` seconds from `t`.
+// Returns the time after the last event.
+Time Play(TemporalMap& map, const std::vector<EventId>& cycle, int passes, Duration interval,
+          Time t = 0.0) {
+  for (int p = 0; p < passes; ++p) {
+    for (const EventId e : cycle) {
+      map.OnEvent(e, t);
+      t += interval;
+    }
+  }
+  return t;
+}
+
+const std::vector<EventId> kCycle = {0, 1, 2, 3, 4, 5, 6, 7, 8, 9};
+
+TEST(WindowTest, IsFlatToppedAndBounded) {
+  EXPECT_DOUBLE_EQ(Window(1.0, 1.0, 0.1), 1.0);
+  EXPECT_GT(Window(1.05, 1.0, 0.1), 0.9);  // flat top: 0.5 sigma off costs little
+  EXPECT_NEAR(Window(1.1, 1.0, 0.1), std::exp(-1.0), 1e-12);
+  EXPECT_LT(Window(1.2, 1.0, 0.1), 1e-6);
+  EXPECT_NEAR(Window(0.9, 1.0, 0.1), Window(1.1, 1.0, 0.1), 1e-12);
+}
+
+TEST(TemporalMapTest, FirstEventCreatesAReceptorWithoutEdges) {
+  TemporalMap map({}, {});
+  const EventResult r = map.OnEvent(7, 0.0);
+  EXPECT_TRUE(r.created);
+  EXPECT_FALSE(r.recognised);
+  EXPECT_FALSE(r.predicted);
+  EXPECT_EQ(map.receptor_count(), 1u);
+  EXPECT_EQ(map.internal_edge_count(), 0u);
+  EXPECT_EQ(map.receptor(r.winner).event, 7);
+  // Self-activation only: phi(c_a * epsilon).
+  EXPECT_NEAR(r.activity, Phi(3.0 * 0.01), 1e-12);
+}
+
+TEST(TemporalMapTest, NewReceptorEdgesCarryTheObservedDelay) {
+  MappingOptions o;
+  TemporalMap map(o, {});
+  const EventResult a = map.OnEvent(0, 10.0);
+  const EventResult b = map.OnEvent(1, 11.3);
+  ASSERT_TRUE(b.created);
+  const InternalEdge* e = map.FindEdge(a.winner, b.winner);
+  ASSERT_NE(e, nullptr);
+  EXPECT_NEAR(e->line.delay, 1.3, 1e-12);
+  EXPECT_NEAR(e->line.sigma, std::max(o.t_pmax_s, o.sigma0_factor * 1.3), 1e-12);
+  EXPECT_DOUBLE_EQ(e->line.weight, 1.0);
+  EXPECT_DOUBLE_EQ(e->line.rate, o.lambda0);
+}
+
+TEST(TemporalMapTest, APredictableCycleClosesWithElevenReceptors) {
+  TemporalMap map({}, {});
+  Play(map, kCycle, 5, 1.0);
+  // Ten for the first pass and one more for event 0, whose first receptor had
+  // no input; acquisition (E11 b) then links it into the chain.
+  EXPECT_EQ(map.receptor_count(), 11u);
+  EXPECT_EQ(map.internal_edge_count(), 11u);
+}
+
+TEST(TemporalMapTest, AKnownCycleIsRecognisedAndPredicted) {
+  TemporalMap map({}, {});
+  Time t = Play(map, kCycle, 3, 1.0);
+  for (const EventId e : kCycle) {
+    ASSERT_TRUE(map.prediction().has_value());
+    EXPECT_EQ(map.prediction()->event, e);
+    EXPECT_NEAR(map.prediction()->expected, t, 1e-9);
+    const EventResult r = map.OnEvent(e, t);
+    EXPECT_TRUE(r.recognised) << "event " << e;
+    EXPECT_TRUE(r.hit) << "event " << e;
+    EXPECT_GE(r.activity, 0.8);
+    t += 1.0;
+  }
+}
+
+TEST(TemporalMapTest, WrongTimingIsNotRecognised) {
+  TemporalMap map({}, {});
+  Time t = Play(map, kCycle, 3, 1.0);
+  map.OnEvent(0, t);
+  const EventResult late = map.OnEvent(1, t + 1.5);  // far outside sigma
+  EXPECT_FALSE(late.recognised);
+  EXPECT_TRUE(late.created);
+  EXPECT_FALSE(late.hit);
+}
+
+TEST(TemporalMapTest, RecognisedTransitionRaisesWeightAndNarrowsSigma) {
+  MappingOptions o;
+  TemporalMap map(o, {});
+  Time t = Play(map, kCycle, 2, 1.0);
+  map.OnEvent(0, t);
+  const ReceptorId source = *map.winner();
+  const ReceptorId target = map.prediction()->receptor;
+  const DelayLine before = map.FindEdge(source, target)->line;
+  const double elapsed = 1.04;
+  map.OnEvent(1, t + elapsed);
+  const DelayLine after = map.FindEdge(source, target)->line;
+  // (24) first, on every output edge of the source, then (20)-(23).
+  const double decayed = before.weight - before.rate * o.c_d * before.weight;
+  const double error = elapsed - before.delay;
+  EXPECT_NEAR(after.weight, decayed + before.rate * (1.0 - decayed), 1e-12);
+  EXPECT_GT(after.weight, decayed);
+  EXPECT_NEAR(after.delay, before.delay + before.rate * error, 1e-12);
+  EXPECT_NEAR(after.sigma,
+              before.sigma + before.rate * (std::abs(error) + o.t_pmax_s - before.sigma), 1e-12);
+  EXPECT_LT(after.sigma, before.sigma);
+  EXPECT_NEAR(after.rate, o.c_lambda * before.rate, 1e-12);
+}
+
+TEST(TemporalMapTest, SigmaConvergesTowardsErrorPlusPrecisionFloor) {
+  MappingOptions o;
+  TemporalMap map(o, {});
+  Play(map, kCycle, 200, 1.0);
+  const InternalEdge* e = map.FindEdge(*map.winner(), map.prediction()->receptor);
+  ASSERT_NE(e, nullptr);
+  // No jitter: the error is zero, so sigma settles at t_pmax.
+  EXPECT_NEAR(e->line.sigma, o.t_pmax_s, 0.01);
+  EXPECT_NEAR(e->line.delay, 1.0, 1e-6);
+  // The learning rate never falls below its floor (E12).
+  EXPECT_DOUBLE_EQ(e->line.rate, o.lambda_min);
+}
+
+TEST(TemporalMapTest, SiblingOutputEdgesDecay) {
+  MappingOptions o;
+  TemporalMap map(o, {});
+  // Learn 0 -> 1 and 0 -> 3 (a bifurcation in the cycle 0, 1|3, 2).
+  Time t = 0.0;
+  for (int pass = 0; pass < 10; ++pass) {
+    map.OnEvent(0, t);
+    map.OnEvent(pass % 2 == 0 ? 1 : 3, t + 1.0);
+    map.OnEvent(2, t + 2.0);
+    t += 3.0;
+  }
+  const EventResult zero = map.OnEvent(0, t);
+  ASSERT_TRUE(zero.recognised);
+  const ReceptorId source = zero.winner;
+  std::vector<const InternalEdge*> outputs;
+  for (const std::uint32_t i : map.receptor(source).out)
+    outputs.push_back(&map.edge(i));
+  ASSERT_GE(outputs.size(), 2u);
+  std::vector<DelayLine> before;
+  for (const InternalEdge* e : outputs)
+    before.push_back(e->line);
+  const EventResult one = map.OnEvent(1, t + 1.0);
+  ASSERT_TRUE(one.recognised);
+  for (std::size_t k = 0; k < outputs.size(); ++k) {
+    const InternalEdge& e = map.edge(map.receptor(source).out[k]);
+    if (e.target == one.winner)
+      continue;
+    EXPECT_NEAR(e.line.weight, before[k].weight - before[k].rate * o.c_d * before[k].weight, 1e-12)
+        << "sibling edge to receptor " << e.target;
+    EXPECT_LT(e.line.weight, before[k].weight);
+  }
+}
+
+TEST(TemporalMapTest, TimeWarpFollowsATempoChange) {
+  MappingOptions o;
+  TemporalMap map(o, {});
+  Time t = Play(map, kCycle, 20, 1.0);
+  const std::size_t receptors = map.receptor_count();
+  // Speed up gradually to 0.8 s per event, then hold it.
+  Duration interval = 1.0;
+  for (int k = 0; k < 300; ++k) {
+    interval = std::max(0.8, interval - 0.01);
+    const EventResult r = map.OnEvent(kCycle[static_cast<std::size_t>(k) % 10], t);
+    EXPECT_TRUE(r.recognised) << "event " << k;
+    t += interval;
+  }
+  // The warp factor carries the change: tau * 0.8 = delay (about 1).
+  const Receptor& w = map.receptor(*map.winner());
+  EXPECT_NEAR(w.warp, 1.0 / 0.8, 0.05);
+  EXPECT_EQ(map.receptor_count(), receptors);
+}
+
+TEST(TemporalMapTest, GammaAloneNeverReachesAlphaHigh) {
+  MappingOptions m;
+  FusionOptions f;
+  f.c_l = 0.999 * (PhiInverse(m.alpha_high) / m.c_a - m.epsilon);  // the largest valid c_l
+  // A receptor with no internal input and many fully active cross edges.
+  MapState state;
+  state.receptors.resize(1);
+  state.receptors[0].event = 3;
+  MapState::ModalityState& remote = state.modalities.emplace_back();
+  remote.name = "other";
+  for (ReceptorId r = 0; r < 20; ++r) {
+    remote.receptors.push_back({r, 1.0, 10.0});
+    state.cross_edges.push_back({0, r, 0, DelayLine{0.5, 0.1, 0.5, 1.0}});
+  }
+  TemporalMap map(m, f, state);
+  EXPECT_NEAR(map.Gamma(0, 10.5), f.c_l * std::tanh(20.0 / f.c_m), 1e-12);
+  const EventResult r = map.OnEvent(3, 10.5);
+  EXPECT_LT(map.Evaluate(0, 10.5), m.alpha_high);
+  EXPECT_FALSE(r.recognised);
+  EXPECT_TRUE(r.created);
+}
+
+TEST(TemporalMapTest, CrossEdgesFormFromTheMostActiveRemoteReceptor) {
+  TemporalMap map({}, {});
+  // A remote modality "A" leads by 0.3 s; learn until the local stream is recognised.
+  Time t = 0.0;
+  for (int k = 0; k < 40; ++k) {
+    const EventId e = kCycle[static_cast<std::size_t>(k) % 10];
+    map.OnRemoteActivation("A", static_cast<ReceptorId>(100 + e), 0.95, t);
+    map.OnEvent(e, t + 0.3);
+    t += 1.0;
+  }
+  ASSERT_GT(map.cross_edge_count(), 0u);
+  EXPECT_EQ(map.modality_names(), std::vector<std::string>{"A"});
+  for (std::uint32_t i = 0; i < map.cross_edge_count(); ++i) {
+    const CrossEdge& e = map.cross_edge(i);
+    // The source is the remote receptor of the same position, 0.3 s earlier.
+    EXPECT_EQ(static_cast<EventId>(e.source) - 100, map.receptor(e.target).event);
+    EXPECT_NEAR(e.line.delay, 0.3, 1e-6);
+  }
+  // A cross edge is created once per pair, however often the pair recurs.
+  EXPECT_LE(map.cross_edge_count(), map.receptor_count());
+}
+
+TEST(TemporalMapTest, InactiveRemoteReceptorsCreateNoCrossEdges) {
+  TemporalMap map({}, {});
+  Time t = 0.0;
+  for (int k = 0; k < 40; ++k) {
+    map.OnRemoteActivation("A", 5, 0.5, t);  // below alpha_high
+    map.OnEvent(kCycle[static_cast<std::size_t>(k) % 10], t + 0.3);
+    t += 1.0;
+  }
+  EXPECT_EQ(map.cross_edge_count(), 0u);
+}
+
+TEST(TemporalMapTest, CrossSupportDecidesTheBranchOfABifurcation) {
+  // Locally 4 -> 5 and 4 -> 10 are equally likely; the remote modality
+  // announces the branch 0.3 s before it happens locally.
+  TemporalMap map({}, {});
+  Time t = 0.0;
+  std::uint64_t state = 12345;
+  int hits = 0;
+  int predictions = 0;
+  for (int k = 0; k < 2000; ++k) {
+    EventId e = k % 10;
+    if (e == 5) {
+      state = state * 6364136223846793005ULL + 1442695040888963407ULL;
+      if ((state >> 33) & 1)
+        e = 10;
+    }
+    map.OnRemoteActivation("A", static_cast<ReceptorId>(100 + e), 0.95, t);
+    const EventResult r = map.OnEvent(e, t + 0.3);
+    if (k >= 500 && (k % 10) == 5) {
+      predictions += r.predicted ? 1 : 0;
+      hits += r.hit ? 1 : 0;
+    }
+    t += 1.0;
+  }
+  EXPECT_EQ(predictions, 150);
+  EXPECT_GE(hits, 147);  // the branch is known from the remote modality
+}
+
+TEST(TemporalMapTest, RejectsTimeGoingBackwardsAndChangesNothing) {
+  TemporalMap map({}, {});
+  map.OnEvent(0, 5.0);
+  const std::size_t receptors = map.receptor_count();
+  EXPECT_THROW(map.OnEvent(1, 4.0), std::invalid_argument);
+  EXPECT_THROW(map.OnEvent(1, NAN), std::invalid_argument);
+  EXPECT_EQ(map.receptor_count(), receptors);
+  EXPECT_THROW(map.OnRemoteActivation("", 1, 0.5, 1.0), std::invalid_argument);
+  EXPECT_THROW(map.OnRemoteActivation("A", 1, 1.5, 1.0), std::invalid_argument);
+  EXPECT_THROW(map.OnRemoteActivation("A", 1, 0.5, INFINITY), std::invalid_argument);
+  EXPECT_TRUE(map.modality_names().empty());
+}
+
+TEST(TemporalMapTest, ExportedStateContinuesIdentically) {
+  TemporalMap a({}, {});
+  Time t = 0.0;
+  for (int k = 0; k < 300; ++k) {
+    const EventId e = (k * 7 + k / 13) % 10;
+    a.OnRemoteActivation("X", static_cast<ReceptorId>(k % 4), 0.9, t);
+    a.OnEvent(e, t + 0.2);
+    t += 1.0;
+  }
+  TemporalMap b(a.mapping_options(), a.fusion_options(), a.ExportState());
+  EXPECT_EQ(b.receptor_count(), a.receptor_count());
+  EXPECT_EQ(b.internal_edge_count(), a.internal_edge_count());
+  EXPECT_EQ(b.cross_edge_count(), a.cross_edge_count());
+  ASSERT_EQ(a.prediction().has_value(), b.prediction().has_value());
+  for (int k = 0; k < 100; ++k) {
+    a.OnRemoteActivation("X", static_cast<ReceptorId>(k % 4), 0.9, t);
+    b.OnRemoteActivation("X", static_cast<ReceptorId>(k % 4), 0.9, t);
+    const EventResult ra = a.OnEvent((k * 3) % 10, t + 0.2);
+    const EventResult rb = b.OnEvent((k * 3) % 10, t + 0.2);
+    EXPECT_EQ(ra.winner, rb.winner);
+    EXPECT_EQ(ra.created, rb.created);
+    EXPECT_EQ(ra.hit, rb.hit);
+    EXPECT_DOUBLE_EQ(ra.activity, rb.activity);
+    t += 1.0;
+  }
+  EXPECT_EQ(b.receptor_count(), a.receptor_count());
+  EXPECT_EQ(b.cross_edge_count(), a.cross_edge_count());
+}
+
+TEST(TemporalMapTest, InconsistentStateIsRejected) {
+  MapState state;
+  state.receptors.resize(2);
+  state.edges.push_back({0, 5, DelayLine{1.0, 0.1, 0.5, 1.0}});
+  EXPECT_THROW(TemporalMap({}, {}, state), std::invalid_argument);
+  state.edges[0].target = 1;
+  state.edges[0].line.weight = 2.0;
+  EXPECT_THROW(TemporalMap({}, {}, state), std::invalid_argument);
+  state.edges[0].line.weight = 1.0;
+  state.winner = 9;
+  EXPECT_THROW(TemporalMap({}, {}, state), std::invalid_argument);
+  state.winner = 1;
+  EXPECT_NO_THROW(TemporalMap({}, {}, state));
+}
+
+}  // namespace
+}  // namespace ratem::mapping

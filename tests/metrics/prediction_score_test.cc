@@ -1,0 +1,51 @@
+#include "metrics/prediction_score.h"
+
+#include <gtest/gtest.h>
+
+#include <stdexcept>
+
+namespace ratem::metrics {
+namespace {
+
+TEST(PredictionScoreTest, WarmupEventsAreNotScored) {
+  PredictionScore s(100, 3);
+  for (int i = 0; i < 3; ++i)
+    s.Record(true, true, true);
+  EXPECT_EQ(s.events(), 3u);
+  EXPECT_EQ(s.scored_events(), 0u);
+  EXPECT_EQ(s.predictions(), 0u);
+  s.Record(true, false, true);
+  s.Record(false, false, false);
+  EXPECT_EQ(s.scored_events(), 2u);
+  EXPECT_EQ(s.predictions(), 1u);
+  EXPECT_EQ(s.hits(), 0u);
+  EXPECT_EQ(s.recognised(), 1u);
+  EXPECT_DOUBLE_EQ(s.hit_rate(), 0.0);
+}
+
+TEST(PredictionScoreTest, WindowedHCountsOnlyTheLastEvents) {
+  PredictionScore s(4, 0);
+  EXPECT_DOUBLE_EQ(s.windowed_h(), 0.0);
+  s.Record(true, false, false);
+  s.Record(true, false, false);
+  s.Record(true, true, true);
+  s.Record(false, false, false);  // no prediction: not in the ratio
+  EXPECT_DOUBLE_EQ(s.windowed_h(), 1.0 / 3.0);
+  s.Record(true, true, true);  // pushes out the first miss
+  s.Record(true, true, true);  // and the second
+  EXPECT_DOUBLE_EQ(s.windowed_h(), 1.0);
+  EXPECT_DOUBLE_EQ(s.hit_rate(), 3.0 / 5.0);
+}
+
+TEST(PredictionScoreTest, AHitWithoutPredictionIsNoHit) {
+  PredictionScore s(10, 0);
+  s.Record(false, true, true);
+  EXPECT_EQ(s.hits(), 0u);
+}
+
+TEST(PredictionScoreTest, ZeroWindowIsRejected) {
+  EXPECT_THROW(PredictionScore(0, 0), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace ratem::metrics
