@@ -59,11 +59,14 @@ class SensorClustering {
   // that is missing or not a cell.
   SensorClustering(const ClusteringOptions& options, const ClusteringState& state);
 
-  // Clusters one sample: finds the closest cell, inserts or adapts cells,
-  // updates edges on a change of the closest cell and deletes cells that lost
-  // their way to it. Throws std::invalid_argument, leaving the network
-  // unchanged, if the sample is empty, has a non-finite value, or its dimension
-  // differs from that of the network.
+  // Clusters one sample: ranks the cells, inserts a cell or adapts the ranked
+  // ones, updates the edges when the closest cell changed and, after an edge
+  // was removed, deletes the cells that lost every incoming edge or their path
+  // to the closest cell. kPartial scans in the previous order until it has
+  // found `neighbours` cells within precision * epsilon, one of them within
+  // precision, and ranks only the scanned cells; kExact ranks all. Throws
+  // std::invalid_argument, leaving the network unchanged, if the sample is
+  // empty, has a non-finite value, or its dimension differs from the network's.
   Observation Observe(const Eigen::VectorXd& sample);
 
   // The cell closest to `sample` over all cells (ties: earliest in the current
@@ -135,18 +138,20 @@ class SensorClustering {
   double precision2_ = 0.0;
   double scan_radius2_ = 0.0;
   std::size_t dimension_ = 0;
-  std::vector<Cell> cells_;
-  std::vector<std::uint32_t> order_;
-  std::unordered_map<CellId, std::uint32_t> slot_of_;
+  std::vector<Cell> cells_;                            // by slot; compacted on deletion
+  std::vector<std::uint32_t> order_;                   // slots in the partial order
+  std::unordered_map<CellId, std::uint32_t> slot_of_;  // id -> slot
   std::optional<std::uint32_t> winner_slot_;
   CellId next_id_ = 0;
   std::size_t edge_count_ = 0;
-  std::size_t zero_in_degree_ = 0;
+  std::size_t zero_in_degree_ = 0;  // cells without an incoming edge
+  // Whether every cell has a path to the winner. Observe keeps this true once
+  // it holds, so the reverse search is needed only for an imported state.
   bool all_reach_winner_ = true;
 
-  std::vector<double> rank_weight_;
-  std::vector<double> alpha_keep_;
-  std::vector<double> boost_;
+  std::vector<double> rank_weight_;  // exp(-i / lambda) until it underflows
+  std::vector<double> alpha_keep_;   // 1 - exp(-i / lambda) (1 - 2^(-1 / h_alpha))
+  std::vector<double> boost_;        // exp(-i / (4 lambda)) until it underflows
   std::vector<Ranked> ranked_;
   std::vector<std::uint8_t> marks_;
   std::vector<std::uint32_t> scratch_;

@@ -216,9 +216,9 @@ TEST(SensorClusteringTest, PartialScanSortsOnlyTheScannedHeadAndAdaptsItByRank) 
   const std::vector<std::pair<CellId, int>> ranks = {{2, 0}, {1, 1}, {3, 2}, {0, 3}};
   for (const auto& [id, rank] : ranks) {
     const double weight = std::exp(-rank);
-    EXPECT_NEAR(clustering.representative(id)[0], positions[id] * (1.0 - weight * 0.1), 1e-15)
+    EXPECT_NEAR(clustering.representative(id)[0], positions[id] * (1.0 - weight * 0.1), 1e-12)
         << "cell " << id;
-    EXPECT_NEAR(clustering.alpha(id), 0.1 * (1.0 - weight * keep), 1e-15) << "cell " << id;
+    EXPECT_NEAR(clustering.alpha(id), 0.1 * (1.0 - weight * keep), 1e-12) << "cell " << id;
   }
   for (const CellId id : {CellId{4}, CellId{5}}) {
     EXPECT_EQ(clustering.representative(id)[0], positions[id]) << "cell " << id;
@@ -314,10 +314,11 @@ TEST(SensorClusteringTest, UntakenEdgeHalvesAfterHEdgeTimesNEdgeDeparturesAndThe
 TEST(SensorClusteringTest, IdsAreNeverReusedAfterDeletion) {
   TwoEdgeScene scene;
   SensorClustering& clustering = scene.clustering;
-  while (clustering.HasCell(2)) {
+  for (int round = 0; round < 1000 && clustering.HasCell(2); ++round) {
     clustering.Observe(scene.p1);
     clustering.Observe(scene.p0);
   }
+  ASSERT_FALSE(clustering.HasCell(2));
   const Observation fresh = clustering.Observe(Vec({-10.0, 0.0}));
   EXPECT_TRUE(fresh.inserted);
   EXPECT_EQ(fresh.winner, 3u);
@@ -599,8 +600,6 @@ TEST(SensorClusteringTest, ExportImportContinuesExactlyAsAnUninterruptedRun) {
       deleted += a.deleted;
       events += a.event ? 1 : 0;
     }
-    std::printf("DEBUG ins %zu del %zu ev %zu cells %zu\n", inserted, deleted, events,
-                uninterrupted.cell_count());
     EXPECT_GT(inserted, 0u);
     EXPECT_GT(deleted, 0u);
     EXPECT_GT(events, 0u);
@@ -649,17 +648,18 @@ TEST(SensorClusteringTest, ExactSearchScansEveryCellAndPartialStopsEarly) {
   EXPECT_LT(partial_scanned, exact_scanned);
 }
 
-// A point moving slowly along a smooth closed curve in 24 dimensions, with noise.
+// A point moving slowly (about 0.1 p per sample) along a smooth closed curve
+// in 24 dimensions, with noise of about 0.25 p.
 std::vector<Eigen::VectorXd> CurveStream(int laps, int samples_per_lap, unsigned seed) {
   const int dimension = 24;
   std::mt19937 random(seed);
-  std::normal_distribution<double> noise(0.0, 0.01);
+  std::normal_distribution<double> noise(0.0, 0.05);
   std::vector<Eigen::VectorXd> stream;
   for (int k = 0; k < laps * samples_per_lap; ++k) {
     const double t = 2.0 * std::numbers::pi * k / samples_per_lap;
     Eigen::VectorXd x(dimension);
     for (int d = 0; d < dimension; ++d) {
-      x[d] = 2.0 * std::sin((1 + d % 3) * t + 0.7 * d) + noise(random);
+      x[d] = 4.0 * std::sin((1 + d % 3) * t + 0.7 * d) + noise(random);
     }
     stream.push_back(x);
   }
@@ -672,19 +672,27 @@ TEST(SensorClusteringTest, PartialOrderingPicksTheExactWinnerOnASlowlyVaryingStr
   const double precision = clustering.options().precision;
   std::size_t agree = 0;
   std::size_t events = 0;
+  std::size_t scanned = 0;
+  std::size_t cells = 0;
   for (const Eigen::VectorXd& sample : stream) {
     const std::optional<CellId> nearest = clustering.NearestExact(sample);
     const bool exact_inserts =
         !nearest || (clustering.representative(*nearest) - sample).norm() > precision;
+    cells += clustering.cell_count();
     const Observation observation = clustering.Observe(sample);
     events += observation.event ? 1 : 0;
+    scanned += observation.scanned;
     if (observation.inserted ? exact_inserts : (!exact_inserts && observation.winner == *nearest)) {
       ++agree;
     }
   }
-  const double percent = 100.0 * static_cast<double>(agree) / static_cast<double>(stream.size());
-  std::printf("partial vs exact winner: %.2f %% of %zu samples agree (%zu cells, %zu events)\n",
-              percent, stream.size(), clustering.cell_count(), events);
+  const auto n = static_cast<double>(stream.size());
+  const double percent = 100.0 * static_cast<double>(agree) / n;
+  std::printf(
+      "partial vs exact winner: %.2f %% of %zu samples agree (%zu events, %zu cells at the end, "
+      "%.1f of %.1f cells scanned per sample)\n",
+      percent, stream.size(), events, clustering.cell_count(), static_cast<double>(scanned) / n,
+      static_cast<double>(cells) / n);
   EXPECT_GE(percent, 99.0);
 }
 

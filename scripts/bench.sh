@@ -1,0 +1,68 @@
+#!/usr/bin/env bash
+# Builds and runs the benchmarks (bench/), prints each figure as a ratio
+# against its baseline measured in the same run, and writes docs/benchmarks.md.
+# Ratios: partial ordering / exact search per (cells, dimensions), and mapping
+# cost per event at 100 000 / 1 000 receptors. Absolute times are shown for
+# reference only: this machine is shared and noisy.
+# Usage: scripts/bench.sh [--benchmark_min_time=SECONDS]
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+./scripts/build.sh --target ratem_bench
+min_time=0.2
+for a in "$@"; do
+  case "$a" in --benchmark_min_time=*) min_time=${a#*=} ;; esac
+done
+csv=$(mktemp)
+trap 'rm -f "$csv"' EXIT
+build/bench/ratem_bench --benchmark_min_time="$min_time" --benchmark_format=csv 2>/dev/null >"$csv"
+
+report=$(awk -F, '
+  /^"BM_/ {
+    name = $1; gsub(/"/, "", name); ns = $4 + 0  # cpu_time in ns
+    if (name ~ /^BM_Observe\//) {
+      split(name, p, "/"); key = p[3] "/" p[4]
+      t[p[2] "/" key] = ns; keys[key] = 1
+    } else if (name ~ /^BM_MapEvent\//) {
+      split(name, p, "/"); m[p[2] "/" p[3]] = ns; kinds[p[2]] = 1
+    }
+  }
+  END {
+    print "### Clustering cost per sample: partial ordering (E7) against exact search"
+    print ""
+    print "| cells, dimensions | partial ns/sample | exact ns/sample | partial / exact |"
+    print "|---|---|---|---|"
+    nc = split("100 1000 10000", cells, " "); nd = split("24 180 361", dims, " ")
+    for (i = 1; i <= nc; i++) for (j = 1; j <= nd; j++) {
+      k = "cells:" cells[i] "/dim:" dims[j]; pa = t["partial/" k]; ex = t["exact/" k]
+      if (pa > 0 && ex > 0) printf "| %s, %s | %.0f | %.0f | %.3f |\n", cells[i], dims[j], pa, ex, pa / ex
+    }
+    print ""
+    print "### Mapping cost per event"
+    print ""
+    print "| stream | 1 000 receptors ns/event | 100 000 receptors ns/event | 100k / 1k |"
+    print "|---|---|---|---|"
+    nk = split("cycle random", ks, " ")
+    for (i = 1; i <= nk; i++) {
+      k = ks[i]
+      a = m[k "/receptors:1000"]; b = m[k "/receptors:100000"]
+      if (a > 0 && b > 0) printf "| %s | %.0f | %.0f | %.3f |\n", k, a, b, b / a
+    }
+  }' "$csv")
+echo "$report"
+
+{
+  echo "# Benchmarks"
+  echo
+  echo "Written by \`./scripts/bench.sh\` on $(date -u +%Y-%m-%d) ($(nproc) cores, shared machine)."
+  echo "The ratios compare figures measured in the same run; absolute times are"
+  echo "for orientation only. No test asserts a time."
+  echo
+  echo "$report"
+  echo
+  echo "How the figures are made: \`bench/clustering_bench.cc\` prebuilds a network"
+  echo "with the given number of cells and feeds a slowly varying stream near them;"
+  echo "\`bench/mapping_bench.cc\` replays a learned cycle of N events (cycle) or continues"
+  echo "a random stream on a map grown to N receptors (random)."
+} > docs/benchmarks.md
+echo "wrote docs/benchmarks.md"
