@@ -20,6 +20,9 @@ find_package(Protobuf REQUIRED)
 find_package(spdlog REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(Threads REQUIRED)
+# Boost 1.74's coroutine support does not compile as C++20 with GCC 12
+# (awaitable.hpp lacks <utility>); ratem does not use it.
+add_compile_definitions(BOOST_ASIO_DISABLE_CO_AWAIT)
 
 # Warning flags for the project's own targets only.
 add_library(ratem_warnings INTERFACE)
@@ -28,6 +31,7 @@ if(RATEM_WERROR)
   target_compile_options(ratem_warnings INTERFACE -Werror)
 endif()
 
+add_subdirectory(proto)
 add_subdirectory(libratem)
 add_subdirectory(daemons)
 add_subdirectory(config)

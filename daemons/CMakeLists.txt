@@ -1,3 +1,33 @@
 add_executable(ratem-sim ratem-sim/main.cc)
 target_link_libraries(ratem-sim PRIVATE ratem_sim ratem_config CLI11::CLI11 ratem_warnings)
 install(TARGETS ratem-sim RUNTIME DESTINATION bin)
+
+add_library(ratemd_core STATIC
+  ratemd/daemon.cc
+  ratemd/daemon.h
+  ratemd/daemon_options.cc
+  ratemd/daemon_options.h
+  ratemd/peers.cc
+  ratemd/peers.h
+  ratemd/realtime.cc
+  ratemd/realtime.h)
+target_include_directories(ratemd_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/ratemd)
+target_link_libraries(ratemd_core PUBLIC ratem_node ratem_net ratem_persist ratem_config
+                      Boost::headers spdlog::spdlog Threads::Threads PRIVATE ratem_warnings)
+
+add_executable(ratemd ratemd/main.cc)
+target_link_libraries(ratemd PRIVATE ratemd_core CLI11::CLI11 ratem_warnings)
+install(TARGETS ratemd RUNTIME DESTINATION bin)
+
+add_executable(ratemctl ratemctl/main.cc)
+target_link_libraries(ratemctl PRIVATE ratem_net CLI11::CLI11 Boost::headers ratem_warnings)
+install(TARGETS ratemctl RUNTIME DESTINATION bin)
+
+add_executable(ratem-feed ratem-feed/main.cc)
+target_link_libraries(ratem-feed PRIVATE ratem_net ratem_sim CLI11::CLI11 Boost::headers
+                      ratem_warnings)
+install(TARGETS ratem-feed RUNTIME DESTINATION bin)
+
+# systemd units: one ratemd@<modality> instance per sensor, grouped by ratem.target.
+install(FILES ../systemd/ratemd@.service ../systemd/ratem.target
+        DESTINATION lib/systemd/system)

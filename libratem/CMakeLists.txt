@@ -48,3 +48,13 @@ add_library(ratem_sim STATIC
   sim/simulator.cc
   sim/simulator.h)
 target_link_libraries(ratem_sim PUBLIC ratem_node PRIVATE ratem_warnings)
+
+add_library(ratem_net STATIC
+  net/codec.cc
+  net/codec.h)
+target_link_libraries(ratem_net PUBLIC ratem_proto ratem_common PRIVATE ratem_warnings)
+
+add_library(ratem_persist STATIC
+  persist/snapshot.cc
+  persist/snapshot.h)
+target_link_libraries(ratem_persist PUBLIC ratem_proto ratem_node PRIVATE ratem_warnings)

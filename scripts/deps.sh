@@ -7,6 +7,7 @@ packages=(
   cmake make g++ pkg-config
   libeigen3-dev libboost-dev libprotobuf-dev protobuf-compiler libspdlog-dev libcli11-dev
   libgtest-dev libgmock-dev libbenchmark-dev
+  systemd iproute2 nftables
 )
 
 missing=()

@@ -40,6 +40,14 @@ ModalityNode::ModalityNode(const NodeOptions& options)
       map_(options_.mapping, options_.fusion),
       score_(options_.h_window, options_.warmup) {}
 
+ModalityNode::ModalityNode(const NodeOptions& options,
+                           const clustering::ClusteringState& clustering,
+                           const mapping::MapState& map)
+    : options_(Validated(options)),
+      clustering_(options_.clustering, clustering),
+      map_(options_.mapping, options_.fusion, map),
+      score_(options_.h_window, options_.warmup) {}
+
 std::optional<StepOutput> ModalityNode::OnSample(const Eigen::VectorXd& sample, Time t) {
   if (!std::isfinite(t))
     throw std::invalid_argument("sample time is not finite");

@@ -69,6 +69,11 @@ class ModalityNode {
   // Validates the options; throws OptionsError.
   explicit ModalityNode(const NodeOptions& options);
 
+  // Continues from a saved state. Throws OptionsError for invalid options and
+  // std::invalid_argument for an inconsistent state.
+  ModalityNode(const NodeOptions& options, const clustering::ClusteringState& clustering,
+               const mapping::MapState& map);
+
   // A raw sample at time t. When the closest cell changes, its id is the
   // event passed to the map and the step is returned. Throws
   // std::invalid_argument for a sample of the wrong dimension or with a

@@ -1,9 +1,8 @@
-// Every configuration file shipped in config/ loads and validates.
+// The keys of [clustering], [mapping] and [fusion] reach their fields. (Every
+// shipped config is loaded by tests/daemons/peers_test.cc, which knows the
+// daemon's sections too.)
 
 #include <gtest/gtest.h>
-
-#include <cstdlib>
-#include <filesystem>
 
 #include "clustering/clustering_options.h"
 #include "config/algorithm_config.h"
@@ -12,28 +11,6 @@
 
 namespace ratem::config {
 namespace {
-
-namespace fs = std::filesystem;
-
-TEST(ShippedConfigsTest, EveryShippedConfigLoadsAndValidates) {
-  int files = 0;
-  for (const auto& entry : fs::directory_iterator(fs::path(RATEM_SOURCE_DIR) / "config")) {
-    if (entry.path().extension() != ".toml")
-      continue;
-    SCOPED_TRACE(entry.path().string());
-    clustering::ClusteringOptions c;
-    mapping::MappingOptions m;
-    mapping::FusionOptions f;
-    Schema schema;
-    BindClusteringOptions(schema, &c);
-    BindMappingOptions(schema, &m, &f);
-    EXPECT_NO_THROW(schema.Apply(LoadTomlFile(entry.path().string())));
-    EXPECT_NO_THROW(clustering::Validate(c));
-    EXPECT_NO_THROW(mapping::Validate(m, f));
-    ++files;
-  }
-  EXPECT_GE(files, 1);
-}
 
 TEST(AlgorithmConfigTest, KeysReachTheirFields) {
   clustering::ClusteringOptions c;

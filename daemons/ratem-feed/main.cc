@@ -1,0 +1,345 @@
+// ratem-feed: replays an events file as EventSample datagrams to the sensor
+// ports of ratemd daemons, in real time (optionally sped up).
+
+#include <CLI/CLI.hpp>
+#include <algorithm>
+#include <atomic>
+#include <boost/asio.hpp>
+#include <chrono>
+#include <cmath>
+#include <csignal>
+#include <cstdint>
+#include <cstdio>
+#include <iostream>
+#include <map>
+#include <memory>
+#include <optional>
+#include <random>
+#include <sstream>
+#include <stdexcept>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "net/codec.h"
+#include "node/modality_node.h"
+#include "ratem.pb.h"
+#include "sim/events_csv.h"
+
+namespace {
+
+namespace asio = boost::asio;
+using udp = asio::ip::udp;
+using Clock = std::chrono::steady_clock;
+
+// A bad --to, an unrouted modality or another problem found before sending:
+// ratem-feed exits with code 1.
+class SetupError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+// Where the events of one modality go.
+struct Route {
+  std::string modality;
+  std::string address;  // HOST:PORT as given
+  udp::endpoint endpoint;
+  std::size_t destination = 0;  // index into Feeder::destinations_
+  std::uint64_t sent = 0;
+};
+
+// One distinct endpoint with its own sequence numbers.
+struct Destination {
+  udp::endpoint endpoint;
+  std::uint64_t sequence = 0;
+};
+
+std::atomic<bool> g_interrupted{false};
+
+extern "C" void OnSignal(int) {
+  g_interrupted.store(true);
+}
+
+// Random 64-bit instance id of this run.
+std::uint64_t Random64() {
+  std::random_device rd;
+  std::seed_seq seq{rd(), rd(), rd(), rd()};
+  std::mt19937_64 engine(seq);
+  return engine();
+}
+
+// Parses "MODALITY=HOST:PORT" and resolves HOST. Throws SetupError naming the
+// argument.
+Route ParseRoute(asio::io_context& io, const std::string& text) {
+  const std::size_t eq = text.find('=');
+  if (eq == std::string::npos) {
+    throw SetupError("bad --to '" + text + "': expected MODALITY=HOST:PORT");
+  }
+  Route r;
+  r.modality = text.substr(0, eq);
+  r.address = text.substr(eq + 1);
+  if (!ratem::node::IsValidModalityName(r.modality)) {
+    throw SetupError("bad --to '" + text + "': modality '" + r.modality +
+                     "' is not a valid name (1..32 of [A-Za-z0-9_.-])");
+  }
+  const auto hp = ratem::net::ParseHostPort(r.address);
+  if (!hp) {
+    throw SetupError("bad --to '" + text + "': '" + r.address +
+                     "' is not HOST:PORT with port 1..65535");
+  }
+  boost::system::error_code ec;
+  const asio::ip::address a = asio::ip::make_address(hp->host, ec);
+  if (!ec) {
+    r.endpoint = udp::endpoint(a, hp->port);
+    return r;
+  }
+  udp::resolver resolver(io);
+  const auto results = resolver.resolve(hp->host, std::to_string(hp->port), ec);
+  if (ec || results.empty()) {
+    throw SetupError("bad --to '" + text + "': cannot resolve '" + hp->host +
+                     "': " + (ec ? ec.message() : "no address"));
+  }
+  r.endpoint = results.begin()->endpoint();
+  for (const auto& e : results) {
+    if (e.endpoint().address().is_v4()) {
+      r.endpoint = e.endpoint();
+      break;
+    }
+  }
+  return r;
+}
+
+// `seconds` with one decimal.
+std::string Seconds(double seconds) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.1f s", seconds);
+  return buf;
+}
+
+// Sends the events of a stream to the routes of their modalities on schedule.
+class Feeder {
+ public:
+  // Routes every modality of `stream` that has a --to; throws SetupError for
+  // a duplicate --to, or for a modality of the stream without one unless
+  // `skip_unrouted`.
+  Feeder(asio::io_context& io, ratem::sim::EventStream stream, std::vector<Route> routes,
+         bool skip_unrouted)
+      : io_(io), stream_(std::move(stream)), routes_(std::move(routes)) {
+    for (std::size_t i = 0; i < routes_.size(); ++i) {
+      for (std::size_t j = 0; j < i; ++j) {
+        if (routes_[j].modality == routes_[i].modality) {
+          throw SetupError("modality '" + routes_[i].modality + "' has more than one --to");
+        }
+      }
+      std::size_t d = 0;
+      while (d < destinations_.size() && destinations_[d].endpoint != routes_[i].endpoint)
+        ++d;
+      if (d == destinations_.size())
+        destinations_.push_back({routes_[i].endpoint, 0});
+      routes_[i].destination = d;
+    }
+    route_of_.assign(stream_.modalities.size(), std::nullopt);
+    for (std::size_t m = 0; m < stream_.modalities.size(); ++m) {
+      for (std::size_t i = 0; i < routes_.size(); ++i) {
+        if (routes_[i].modality == stream_.modalities[m])
+          route_of_[m] = i;
+      }
+      if (!route_of_[m] && !skip_unrouted) {
+        throw SetupError("modality '" + stream_.modalities[m] +
+                         "' of the events file has no --to (add --to " + stream_.modalities[m] +
+                         "=HOST:PORT, or --skip-unrouted)");
+      }
+    }
+    for (const Route& r : routes_) {
+      if (std::find(stream_.modalities.begin(), stream_.modalities.end(), r.modality) ==
+          stream_.modalities.end()) {
+        std::cerr << "ratem-feed: warning: modality '" << r.modality
+                  << "' of --to does not occur in the events file\n";
+      }
+    }
+    if (!stream_.events.empty()) {
+      const double first = stream_.events.front().t;
+      const double span = stream_.events.back().t - first;
+      const std::size_t n = stream_.events.size();
+      // The next pass starts one mean interval after the last event.
+      period_ = n > 1 && span > 0 ? span + span / static_cast<double>(n - 1) : span + 1.0;
+    }
+  }
+
+  // Plays the stream `passes` times (0: until interrupted), its times divided
+  // by `speed`; with `with_time`, each sample carries the file's time (plus
+  // the pass offset) as t_s. Returns false if interrupted.
+  bool Run(double speed, bool with_time, int passes) {
+    if (stream_.events.empty())
+      return true;
+    if (std::none_of(route_of_.begin(), route_of_.end(), [](const auto& r) { return r; })) {
+      passes = 1;  // nothing to send: one pass counts the skipped rows
+    }
+    const double first = stream_.events.front().t;
+    start_ = Clock::now();
+    Clock::time_point next_progress = start_ + kProgressEvery;
+    for (int pass = 0; passes == 0 || pass < passes; ++pass) {
+      const double offset = period_ * static_cast<double>(pass);
+      for (const ratem::sim::TimedEvent& ev : stream_.events) {
+        const std::optional<std::size_t> route = route_of_[ev.modality];
+        if (!route) {
+          ++skipped_;
+          continue;
+        }
+        const double due_s = (ev.t - first + offset) / speed;
+        const Clock::time_point due = start_ + std::chrono::duration_cast<Clock::duration>(
+                                                   std::chrono::duration<double>(due_s));
+        for (;;) {
+          if (g_interrupted.load())
+            return false;
+          const Clock::time_point now = Clock::now();
+          if (now >= next_progress) {
+            Progress(now);
+            next_progress += kProgressEvery;
+          }
+          if (now >= due)
+            break;
+          std::this_thread::sleep_until(std::min({due, next_progress, now + kSleepSlice}));
+        }
+        Send(routes_[*route], ev, with_time ? std::optional<double>(ev.t + offset) : std::nullopt);
+      }
+    }
+    return true;
+  }
+
+  // One line: sent per modality, skipped, send errors, and the elapsed time.
+  std::string Summary(const char* verb) const {
+    std::ostringstream o;
+    o << "ratem-feed: " << verb << " ";
+    for (std::size_t i = 0; i < routes_.size(); ++i) {
+      o << (i > 0 ? ", " : "") << routes_[i].modality << " " << routes_[i].sent;
+    }
+    o << " events";
+    if (skipped_ > 0)
+      o << ", skipped " << skipped_ << " unrouted";
+    if (send_errors_ > 0)
+      o << ", " << send_errors_ << " send errors";
+    o << " in " << Seconds(std::chrono::duration<double>(Clock::now() - start_).count());
+    return o.str();
+  }
+
+ private:
+  static constexpr std::chrono::seconds kProgressEvery{10};
+  static constexpr std::chrono::milliseconds kSleepSlice{200};
+
+  void Progress(Clock::time_point now) const {
+    std::uint64_t sent = 0;
+    for (const Route& r : routes_)
+      sent += r.sent;
+    std::cerr << "ratem-feed: " << Seconds(std::chrono::duration<double>(now - start_).count())
+              << ", sent " << sent << " events\n";
+  }
+
+  void Send(Route& route, const ratem::sim::TimedEvent& ev, std::optional<double> t_s) {
+    Destination& d = destinations_[route.destination];
+    ratem::wire::Envelope e = ratem::net::MakeEnvelope("ratem-feed", instance_, ++d.sequence);
+    ratem::wire::EventSample* s = e.mutable_event_sample();
+    s->set_event(ev.event);
+    if (t_s)
+      s->set_t_s(*t_s);
+    const std::vector<std::uint8_t> bytes = ratem::net::Encode(e);
+    boost::system::error_code ec;
+    udp::socket& socket = SocketFor(d.endpoint);
+    socket.send_to(asio::buffer(bytes), d.endpoint, 0, ec);
+    if (ec) {
+      if (send_errors_++ == 0) {
+        std::cerr << "ratem-feed: warning: sending to " << route.address << ": " << ec.message()
+                  << "\n";
+      }
+      return;
+    }
+    ++route.sent;
+  }
+
+  udp::socket& SocketFor(const udp::endpoint& to) {
+    std::unique_ptr<udp::socket>& s = to.address().is_v4() ? v4_ : v6_;
+    if (!s) {
+      s = std::make_unique<udp::socket>(io_);
+      s->open(to.address().is_v4() ? udp::v4() : udp::v6());
+    }
+    return *s;
+  }
+
+  asio::io_context& io_;
+  ratem::sim::EventStream stream_;
+  std::vector<Route> routes_;
+  std::vector<Destination> destinations_;
+  std::vector<std::optional<std::size_t>> route_of_;  // per modality of the stream
+  std::unique_ptr<udp::socket> v4_;
+  std::unique_ptr<udp::socket> v6_;
+  const std::uint64_t instance_ = Random64();
+  double period_ = 0.0;  // seconds of file time between the starts of two passes
+  Clock::time_point start_ = Clock::now();
+  std::uint64_t skipped_ = 0;
+  std::uint64_t send_errors_ = 0;
+};
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{
+      "ratem-feed: replays an events file (t,modality,event) as EventSample datagrams to the\n"
+      "sensor ports of ratemd daemons, at the file's times divided by --speed."};
+  std::string events_file;
+  std::vector<std::string> to;
+  double speed = 1.0;
+  bool with_time = false;
+  bool skip_unrouted = false;
+  int passes = 1;
+  app.add_option("--events", events_file, "events file, header t,modality,event")->required();
+  app.add_option("--to", to, "MODALITY=HOST:PORT of a daemon's sensor port (may repeat)")
+      ->required();
+  app.add_option("--speed", speed, "replay speed: file times are divided by this")
+      ->capture_default_str()
+      ->check(CLI::Validator(
+          [](std::string& text) -> std::string {
+            double v = 0;
+            return CLI::detail::lexical_cast(text, v) && v > 0 && std::isfinite(v)
+                       ? std::string()
+                       : "must be a number > 0, not '" + text + "'";
+          },
+          "POSITIVE"));
+  app.add_flag("--with-time", with_time, "set each sample's t_s to the file's time");
+  app.add_option("--loop", passes, "play the file this many times; 0: until interrupted")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
+  app.add_flag("--skip-unrouted", skip_unrouted,
+               "skip (and count) rows of modalities without a --to instead of failing");
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    app.exit(e);
+    return 2;
+  }
+
+  std::optional<Feeder> feeder;
+  asio::io_context io;
+  try {
+    std::vector<Route> routes;
+    for (const std::string& t : to)
+      routes.push_back(ParseRoute(io, t));
+    feeder.emplace(io, ratem::sim::ReadEventsCsvFile(events_file), std::move(routes),
+                   skip_unrouted);
+  } catch (const std::exception& e) {
+    std::cerr << "ratem-feed: " << e.what() << "\n";
+    return 1;
+  }
+
+  std::signal(SIGINT, OnSignal);
+  std::signal(SIGTERM, OnSignal);
+  try {
+    const bool finished = feeder->Run(speed, with_time, passes);
+    std::cerr << feeder->Summary(finished ? "sent" : "interrupted after") << "\n";
+    return finished ? 0 : 130;
+  } catch (const std::exception& e) {
+    std::cerr << "ratem-feed: " << e.what() << "\n";
+    return 1;
+  }
+}

@@ -1,0 +1,468 @@
+// ratemctl: queries the status port of ratemd daemons (status, watch).
+
+#include <poll.h>
+#include <unistd.h>
+
+#include <CLI/CLI.hpp>
+#include <algorithm>
+#include <array>
+#include <boost/asio.hpp>
+#include <cerrno>
+#include <charconv>
+#include <chrono>
+#include <cinttypes>
+#include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <iostream>
+#include <memory>
+#include <optional>
+#include <random>
+#include <sstream>
+#include <string>
+#include <system_error>
+#include <thread>
+#include <vector>
+
+#include "net/codec.h"
+#include "ratem.pb.h"
+
+namespace {
+
+namespace asio = boost::asio;
+using udp = asio::ip::udp;
+using Clock = std::chrono::steady_clock;
+
+// A command-line problem: ratemctl exits with code 2.
+class UsageError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+// One daemon's status port and the socket that queries it.
+struct Target {
+  std::string text;  // HOST:PORT as given
+  udp::endpoint endpoint;
+  std::unique_ptr<udp::socket> socket;
+  std::uint64_t sequence = 0;
+};
+
+// Random 64-bit values for the nonce and the instance id.
+std::uint64_t Random64() {
+  static std::mt19937_64 engine = [] {
+    std::random_device rd;
+    std::seed_seq seq{rd(), rd(), rd(), rd()};
+    return std::mt19937_64(seq);
+  }();
+  return engine();
+}
+
+const std::uint64_t kInstance = Random64();
+
+// Parses and resolves `text` ("host:port"), and opens a socket bound to the
+// loopback (when the target is a loopback address) or any address of the
+// target's family, port 0. Throws UsageError for a malformed or unresolvable
+// target.
+Target OpenTarget(asio::io_context& io, const std::string& text) {
+  const auto hp = ratem::net::ParseHostPort(text);
+  if (!hp)
+    throw UsageError("bad --target '" + text + "': expected HOST:PORT");
+  Target t;
+  t.text = text;
+  boost::system::error_code ec;
+  const asio::ip::address address = asio::ip::make_address(hp->host, ec);
+  if (!ec) {
+    t.endpoint = udp::endpoint(address, hp->port);
+  } else {
+    udp::resolver resolver(io);
+    const auto results = resolver.resolve(hp->host, std::to_string(hp->port), ec);
+    if (ec || results.empty()) {
+      throw UsageError("cannot resolve '" + hp->host + "' of --target '" + text +
+                       "': " + (ec ? ec.message() : "no address"));
+    }
+    t.endpoint = results.begin()->endpoint();
+    for (const auto& r : results) {
+      if (r.endpoint().address().is_v4()) {
+        t.endpoint = r.endpoint();
+        break;
+      }
+    }
+  }
+  const asio::ip::address a = t.endpoint.address();
+  asio::ip::address local;
+  if (a.is_v4()) {
+    local = a.is_loopback() ? asio::ip::address(asio::ip::address_v4::loopback())
+                            : asio::ip::address(asio::ip::address_v4::any());
+  } else {
+    local = a.is_loopback() ? asio::ip::address(asio::ip::address_v6::loopback())
+                            : asio::ip::address(asio::ip::address_v6::any());
+  }
+  t.socket = std::make_unique<udp::socket>(io);
+  t.socket->open(a.is_v4() ? udp::v4() : udp::v6());
+  t.socket->bind(udp::endpoint(local, 0));
+  t.socket->non_blocking(true);
+  return t;
+}
+
+// Sends a StatusRequest with `nonce` to `t`; a send failure is ignored (the
+// query then times out).
+void SendRequest(Target& t, std::uint64_t nonce) {
+  ratem::wire::Envelope e = ratem::net::MakeEnvelope("ratemctl", kInstance, ++t.sequence);
+  e.mutable_status_request()->set_nonce(nonce);
+  const std::vector<std::uint8_t> bytes = ratem::net::Encode(e);
+  boost::system::error_code ec;
+  t.socket->send_to(asio::buffer(bytes), t.endpoint, 0, ec);
+}
+
+// Reads every pending datagram of `t`; stores the first valid StatusReply
+// carrying `nonce` in `reply` and drops everything else.
+void Drain(Target& t, std::uint64_t nonce, std::optional<ratem::wire::StatusReply>& reply) {
+  std::array<std::uint8_t, ratem::net::kMaxDatagram + 1> buffer{};
+  for (;;) {
+    udp::endpoint from;
+    boost::system::error_code ec;
+    const std::size_t n = t.socket->receive_from(asio::buffer(buffer), from, 0, ec);
+    if (ec)
+      return;  // would_block, or an ICMP error reported on the socket
+    if (reply)
+      continue;
+    ratem::net::Decoded d = ratem::net::Decode(buffer.data(), n);
+    if (!d.ok() || !d.envelope.has_status_reply())
+      continue;
+    if (d.envelope.status_reply().nonce() != nonce)
+      continue;
+    reply = std::move(*d.envelope.mutable_status_reply());
+  }
+}
+
+// Queries every target at once: sends a request, waits up to `timeout` for
+// the replies, then sends once more to those that did not answer and waits
+// up to `timeout` again. Returns one reply per target, nullopt where none
+// came.
+std::vector<std::optional<ratem::wire::StatusReply>> Query(std::vector<Target>& targets,
+                                                           std::chrono::milliseconds timeout) {
+  std::vector<std::optional<ratem::wire::StatusReply>> replies(targets.size());
+  std::vector<std::uint64_t> nonces(targets.size());
+  for (std::size_t i = 0; i < targets.size(); ++i) {
+    nonces[i] = Random64();
+    Drain(targets[i], 0, replies[i]);  // discard stale datagrams of earlier queries
+    replies[i].reset();
+  }
+  for (int attempt = 0; attempt < 2; ++attempt) {
+    std::vector<std::size_t> waiting;
+    for (std::size_t i = 0; i < targets.size(); ++i) {
+      if (!replies[i])
+        waiting.push_back(i);
+    }
+    if (waiting.empty())
+      break;
+    for (std::size_t i : waiting)
+      SendRequest(targets[i], nonces[i]);
+    const Clock::time_point deadline = Clock::now() + timeout;
+    while (!waiting.empty()) {
+      const auto left =
+          std::chrono::duration_cast<std::chrono::milliseconds>(deadline - Clock::now());
+      if (left.count() <= 0)
+        break;
+      std::vector<pollfd> fds;
+      for (std::size_t i : waiting)
+        fds.push_back({targets[i].socket->native_handle(), POLLIN, 0});
+      const int r = ::poll(fds.data(), fds.size(), static_cast<int>(left.count()) + 1);
+      if (r < 0 && errno != EINTR)
+        break;
+      std::vector<std::size_t> still;
+      for (std::size_t k = 0; k < waiting.size(); ++k) {
+        const std::size_t i = waiting[k];
+        if (r > 0 && fds[k].revents != 0)
+          Drain(targets[i], nonces[i], replies[i]);
+        if (!replies[i])
+          still.push_back(i);
+      }
+      waiting = std::move(still);
+    }
+  }
+  return replies;
+}
+
+// `s` as a JSON string, quotes included.
+std::string JsonString(const std::string& s) {
+  std::string out = "\"";
+  for (const char ch : s) {
+    const auto c = static_cast<unsigned char>(ch);
+    switch (c) {
+      case '"':
+        out += "\\\"";
+        break;
+      case '\\':
+        out += "\\\\";
+        break;
+      case '\b':
+        out += "\\b";
+        break;
+      case '\f':
+        out += "\\f";
+        break;
+      case '\n':
+        out += "\\n";
+        break;
+      case '\r':
+        out += "\\r";
+        break;
+      case '\t':
+        out += "\\t";
+        break;
+      default:
+        if (c < 0x20 || c == 0x7F) {
+          char buf[8];
+          std::snprintf(buf, sizeof buf, "\\u%04x", c);
+          out += buf;
+        } else {
+          out += ch;
+        }
+    }
+  }
+  return out + "\"";
+}
+
+// `v` as a JSON number: the shortest text that reads back as `v`; null if not
+// finite (the codec never lets one through).
+std::string JsonNumber(double v) {
+  if (!std::isfinite(v))
+    return "null";
+  char buf[32];
+  const auto r = std::to_chars(buf, buf + sizeof buf, v);
+  return std::string(buf, r.ptr);
+}
+
+// The instance id as 16 lower-case hex digits.
+std::string Hex(std::uint64_t v) {
+  char buf[17];
+  std::snprintf(buf, sizeof buf, "%016" PRIx64, v);
+  return buf;
+}
+
+// `v` with `digits` digits after the point.
+std::string Fixed(double v, int digits) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.*f", digits, v);
+  return buf;
+}
+
+// The reply as one JSON object on one line, keys as documented in the README.
+std::string ToJson(const ratem::wire::StatusReply& r) {
+  std::ostringstream o;
+  o << "{\"name\":" << JsonString(r.name()) << ",\"instance\":" << JsonString(Hex(r.instance()))
+    << ",\"uptime_s\":" << JsonNumber(r.uptime_s()) << ",\"samples_in\":" << r.samples_in()
+    << ",\"events_in\":" << r.events_in() << ",\"cells\":" << r.cells()
+    << ",\"receptors\":" << r.receptors() << ",\"internal_edges\":" << r.internal_edges()
+    << ",\"cross_edges\":" << r.cross_edges() << ",\"h\":" << JsonNumber(r.h())
+    << ",\"hits\":" << r.hits() << ",\"predictions\":" << r.predictions()
+    << ",\"recognised\":" << (r.recognised() ? "true" : "false") << ",\"peers\":[";
+  for (int i = 0; i < r.peers_size(); ++i) {
+    const ratem::wire::PeerStatus& p = r.peers(i);
+    if (i > 0)
+      o << ",";
+    o << "{\"name\":" << JsonString(p.name()) << ",\"address\":" << JsonString(p.address())
+      << ",\"alive\":" << (p.alive() ? "true" : "false")
+      << ",\"last_heard_s\":" << JsonNumber(p.last_heard_s())
+      << ",\"activations_received\":" << p.activations_received()
+      << ",\"datagrams_lost\":" << p.datagrams_lost() << "}";
+  }
+  o << "],\"datagrams_rx\":" << r.datagrams_rx() << ",\"datagrams_tx\":" << r.datagrams_tx()
+    << ",\"datagrams_malformed\":" << r.datagrams_malformed()
+    << ",\"latency_p50_us\":" << JsonNumber(r.latency_p50_us())
+    << ",\"latency_p99_us\":" << JsonNumber(r.latency_p99_us())
+    << ",\"latency_max_us\":" << JsonNumber(r.latency_max_us())
+    << ",\"deadline_misses\":" << r.deadline_misses()
+    << ",\"inputs_rejected\":" << r.inputs_rejected() << ",\"peers_omitted\":" << r.peers_omitted()
+    << "}";
+  return o.str();
+}
+
+// `s` left-aligned in `width` columns (counting bytes; the fields are ASCII).
+std::string Pad(const std::string& s, std::size_t width) {
+  return s.size() >= width ? s + " " : s + std::string(width - s.size(), ' ');
+}
+
+// The reply as a human-readable block of lines.
+std::string ToText(const ratem::wire::StatusReply& r) {
+  std::ostringstream o;
+  o << r.name() << "  instance " << Hex(r.instance()) << "  up " << Fixed(r.uptime_s(), 1)
+    << " s\n";
+  o << "  inputs      samples " << r.samples_in() << "  events " << r.events_in() << "\n";
+  o << "  map         cells " << r.cells() << "  receptors " << r.receptors() << "  internal edges "
+    << r.internal_edges() << "  cross edges " << r.cross_edges() << "\n";
+  o << "  prediction  H " << Fixed(r.h(), 3) << "  hits/predictions " << r.hits() << "/"
+    << r.predictions() << "  recognised now " << (r.recognised() ? "yes" : "no") << "\n";
+  o << "  peers       " << r.peers_size() << " known";
+  if (r.peers_omitted() > 0)
+    o << " (" << r.peers_omitted() << " more omitted)";
+  o << "\n";
+  if (r.peers_size() > 0) {
+    std::size_t name_w = 6;
+    std::size_t addr_w = 9;
+    for (const auto& p : r.peers()) {
+      name_w = std::max(name_w, p.name().size() + 2);
+      addr_w = std::max(addr_w, p.address().size() + 2);
+    }
+    o << "    " << Pad("name", name_w) << Pad("address", addr_w) << Pad("alive", 7)
+      << Pad("last heard s", 14) << Pad("activations", 13) << "lost\n";
+    for (const auto& p : r.peers()) {
+      o << "    " << Pad(p.name(), name_w) << Pad(p.address(), addr_w)
+        << Pad(p.alive() ? "yes" : "no", 7) << Pad(Fixed(p.last_heard_s(), 1), 14)
+        << Pad(std::to_string(p.activations_received()), 13) << p.datagrams_lost() << "\n";
+    }
+  }
+  o << "  datagrams   rx " << r.datagrams_rx() << "  tx " << r.datagrams_tx() << "  malformed "
+    << r.datagrams_malformed() << "\n";
+  o << "  latency     p50 " << Fixed(r.latency_p50_us(), 1) << " µs  p99 "
+    << Fixed(r.latency_p99_us(), 1) << " µs  max " << Fixed(r.latency_max_us(), 1) << " µs\n";
+  o << "  deadline misses " << r.deadline_misses() << "  inputs rejected " << r.inputs_rejected()
+    << "\n";
+  return o.str();
+}
+
+// One row per target in fixed-width columns; a target that did not answer
+// shows "no answer".
+std::string ToTable(const std::vector<Target>& targets,
+                    const std::vector<std::optional<ratem::wire::StatusReply>>& replies) {
+  std::size_t name_w = 6;
+  for (const auto& r : replies) {
+    if (r)
+      name_w = std::max(name_w, r->name().size() + 2);
+  }
+  std::ostringstream o;
+  o << Pad("name", name_w) << Pad("H", 7) << Pad("hits/pred", 14) << Pad("receptors", 11)
+    << Pad("cross", 8) << Pad("peers", 8) << Pad("recog", 7) << Pad("p99 µs", 11) << "target\n";
+  for (std::size_t i = 0; i < targets.size(); ++i) {
+    const auto& r = replies[i];
+    if (!r) {
+      o << Pad("-", name_w) << Pad("no answer", 7 + 14 + 11 + 8 + 8 + 7 + 10) << targets[i].text
+        << "\n";
+      continue;
+    }
+    int alive = 0;
+    for (const auto& p : r->peers())
+      alive += p.alive() ? 1 : 0;
+    const std::uint64_t known = static_cast<std::uint64_t>(r->peers_size()) + r->peers_omitted();
+    o << Pad(r->name(), name_w) << Pad(Fixed(r->h(), 3), 7)
+      << Pad(std::to_string(r->hits()) + "/" + std::to_string(r->predictions()), 14)
+      << Pad(std::to_string(r->receptors()), 11) << Pad(std::to_string(r->cross_edges()), 8)
+      << Pad(std::to_string(alive) + "/" + std::to_string(known), 8)
+      << Pad(r->recognised() ? "yes" : "no", 7) << Pad(Fixed(r->latency_p99_us(), 1), 10)
+      << targets[i].text << "\n";
+  }
+  return o.str();
+}
+
+// `ratemctl status`: returns the exit code.
+int RunStatus(const std::string& target_text, bool json, int timeout_ms) {
+  asio::io_context io;
+  std::vector<Target> targets;
+  targets.push_back(OpenTarget(io, target_text));
+  const auto replies = Query(targets, std::chrono::milliseconds(timeout_ms));
+  if (!replies[0]) {
+    std::cerr << "ratemctl: no answer from " << target_text << " within " << timeout_ms << " ms\n";
+    return 1;
+  }
+  std::cout << (json ? ToJson(*replies[0]) + "\n" : ToText(*replies[0])) << std::flush;
+  return 0;
+}
+
+// `ratemctl watch`: refreshes `count` times (0: until killed), `interval_ms`
+// apart; returns 1 if some target did not answer the last refresh, else 0.
+int RunWatch(const std::vector<std::string>& target_texts, int interval_ms, int count,
+             int timeout_ms) {
+  asio::io_context io;
+  std::vector<Target> targets;
+  for (const std::string& t : target_texts)
+    targets.push_back(OpenTarget(io, t));
+  const bool tty = ::isatty(STDOUT_FILENO) == 1;
+  const auto interval = std::chrono::milliseconds(interval_ms);
+  Clock::time_point next = Clock::now();
+  bool all_answered = true;
+  for (int n = 0; count == 0 || n < count; ++n) {
+    if (n > 0) {
+      next += interval;
+      const Clock::time_point now = Clock::now();
+      if (next < now)
+        next = now;  // a slow refresh does not cause a burst
+      std::this_thread::sleep_until(next);
+    }
+    const auto replies = Query(targets, std::chrono::milliseconds(timeout_ms));
+    all_answered = std::all_of(replies.begin(), replies.end(), [](const auto& r) { return r; });
+    std::string view;
+    if (targets.size() == 1) {
+      view = replies[0] ? ToText(*replies[0])
+                        : "no answer from " + targets[0].text + " within " +
+                              std::to_string(timeout_ms) + " ms\n";
+    } else {
+      view = ToTable(targets, replies);
+    }
+    if (tty) {
+      std::cout << "\033[H\033[2J" << view << std::flush;
+    } else {
+      std::cout << (n > 0 ? "\n" : "") << view << std::flush;
+    }
+  }
+  return all_answered ? 0 : 1;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"ratemctl: status of ratemd daemons, read from their status UDP port."};
+  app.require_subcommand(1);
+
+  std::string status_target;
+  bool json = false;
+  int timeout_ms = 1000;
+  CLI::App* status = app.add_subcommand("status", "print the status of one daemon");
+  status->add_option("--target", status_target, "HOST:PORT of the daemon's status port")
+      ->required();
+  status->add_flag("--json", json, "one JSON object on one line");
+  status->add_option("--timeout-ms", timeout_ms, "milliseconds to wait per try (two tries)")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 600000));
+
+  std::vector<std::string> watch_targets;
+  int interval_ms = 1000;
+  int count = 0;
+  int watch_timeout_ms = 1000;
+  CLI::App* watch =
+      app.add_subcommand("watch", "refresh the status of one or more daemons periodically");
+  watch->add_option("--target", watch_targets, "HOST:PORT of a status port (may repeat)")
+      ->required();
+  watch->add_option("--interval-ms", interval_ms, "milliseconds between refreshes")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 3600000));
+  watch->add_option("--count", count, "refreshes before exiting; 0: until interrupted")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
+  watch->add_option("--timeout-ms", watch_timeout_ms, "milliseconds to wait per try (two tries)")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 600000));
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForAllHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    app.exit(e);
+    return 2;
+  }
+
+  try {
+    if (status->parsed())
+      return RunStatus(status_target, json, timeout_ms);
+    return RunWatch(watch_targets, interval_ms, count, watch_timeout_ms);
+  } catch (const UsageError& e) {
+    std::cerr << "ratemctl: " << e.what() << "\n";
+    return 2;
+  } catch (const std::exception& e) {
+    std::cerr << "ratemctl: " << e.what() << "\n";
+    return 1;
+  }
+}

@@ -1,0 +1,94 @@
+#pragma once
+
+#include <array>
+#include <boost/asio.hpp>
+#include <chrono>
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "daemon_options.h"
+#include "node/modality_node.h"
+#include "peers.h"
+#include "ratem.pb.h"
+
+namespace ratem::daemon {
+
+// Datagram counters of the daemon, over all its sockets.
+struct Counters {
+  std::uint64_t rx = 0;
+  std::uint64_t tx = 0;
+  std::uint64_t malformed = 0;
+  std::uint64_t rejected = 0;  // well-formed inputs the node refused
+  std::uint64_t deadline_misses = 0;
+};
+
+// One ratemd: a single Boost.Asio loop drives the sensor port, the node of
+// libratem, the peers, the timers and the status port. Signals only ask the
+// loop to stop; the stop sends Bye, saves the snapshot and says STOPPING.
+class Daemon {
+ public:
+  // Binds every socket and restores the snapshot; throws std::runtime_error
+  // naming the address when a socket cannot be bound.
+  Daemon(boost::asio::io_context& io, const DaemonOptions& options);
+
+  // Greets the peers, starts the timers and notifies READY. Then the caller
+  // runs the io_context until Stop() has finished.
+  void Start();
+
+  // Clean stop: Bye to every peer, snapshot, STOPPING; closes the sockets.
+  void Stop();
+
+ private:
+  using udp = boost::asio::ip::udp;
+  using Clock = std::chrono::steady_clock;
+
+  struct Socket {
+    udp::socket socket;
+    udp::endpoint from;
+    std::array<std::uint8_t, 65536> buffer{};
+    explicit Socket(boost::asio::io_context& io) : socket(io) {}
+  };
+  enum class Port { kPeer, kMulticast, kInput, kStatus };
+
+  Time Now() const;
+  void Receive(Socket& s, Port port);
+  void OnDatagram(Port port, std::size_t size, const udp::endpoint& from, Time arrival);
+  void OnPeerDatagram(const wire::Envelope& e, const udp::endpoint& from, Time arrival);
+  void OnInput(const wire::Envelope& e, Time arrival);
+  void OnStatusRequest(const wire::Envelope& e, const udp::endpoint& from);
+  void Broadcast(const node::Activation& activation, Time now);
+  void SendHello(const udp::endpoint& to, bool reply);
+  void SendTo(Socket& s, const udp::endpoint& to, const std::vector<std::uint8_t>& bytes);
+  wire::Envelope Envelope(const udp::endpoint& to);
+  void OnHeartbeatTimer();
+  void OnSnapshotTimer();
+  void OnWatchdogTimer();
+  void SaveSnapshot();
+  void RestoreSnapshot();
+
+  boost::asio::io_context& io_;
+  DaemonOptions options_;
+  std::unique_ptr<node::ModalityNode> node_;
+  std::uint64_t instance_ = 0;
+  std::string listen_text_;  // where peers reach us, as sent in Hello
+  Socket peer_;
+  Socket multicast_;
+  Socket input_;
+  Socket status_;
+  std::optional<udp::endpoint> group_;
+  boost::asio::steady_timer heartbeat_timer_;
+  boost::asio::steady_timer snapshot_timer_;
+  boost::asio::steady_timer watchdog_timer_;
+  std::chrono::microseconds watchdog_interval_{0};
+  PeerTable peers_;
+  std::map<udp::endpoint, std::uint64_t> sequences_;
+  LatencyStats latency_;
+  Counters counters_;
+  Clock::time_point started_;
+  bool stopped_ = false;
+};
+
+}  // namespace ratem::daemon

@@ -1,0 +1,64 @@
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "config/schema.h"
+#include "node/modality_node.h"
+
+namespace ratem::daemon {
+
+// [net]: peer datagrams and membership.
+struct NetOptions {
+  std::string listen = "0.0.0.0:7500";  // host:port for peer datagrams
+  std::vector<std::string> peers;       // host:port of peers to greet on start
+  std::string multicast;                // group:port for discovery; empty: none
+  std::string interface = "127.0.0.1";  // address of the interface for multicast
+  int heartbeat_ms = 500;
+  int peer_timeout_ms = 2000;
+};
+
+// [status]: the monitoring port.
+struct StatusOptions {
+  std::string listen = "127.0.0.1:7501";
+};
+
+// [input]: the sensor port.
+struct InputOptions {
+  std::string listen = "127.0.0.1:7502";
+  bool use_sample_time = false;  // date inputs by their own t_s instead of on arrival
+  int deadline_us = 5000;        // an input whose processing took longer is a deadline miss
+};
+
+// [snapshot]: persistence of the learned map.
+struct SnapshotOptions {
+  std::string path;        // empty: no persistence
+  double interval_s = 60;  // 0: only on clean stop
+};
+
+// [realtime]: optional scheduling settings, applied in one place (realtime.h).
+struct RealtimeOptions {
+  int priority = 0;  // SCHED_FIFO priority 1..99; 0: leave the scheduler alone
+  int cpu = -1;      // pin to this CPU; -1: no affinity
+  bool mlockall = false;
+};
+
+// Everything ratemd is configured with.
+struct DaemonOptions {
+  node::NodeOptions node;
+  NetOptions net;
+  StatusOptions status;
+  InputOptions input;
+  SnapshotOptions snapshot;
+  RealtimeOptions realtime;
+};
+
+// Binds every key of every section to `options`.
+void BindDaemonOptions(config::Schema& schema, DaemonOptions* options);
+
+// Checks every value (addresses, ranges) and the node's options; throws
+// OptionsError naming the key.
+void Validate(const DaemonOptions& options);
+
+}  // namespace ratem::daemon

@@ -1,0 +1,87 @@
+// ratemd: one realtime daemon per sensor modality (see README).
+
+#include <spdlog/spdlog.h>
+
+#include <CLI/CLI.hpp>
+#include <boost/asio.hpp>
+#include <iostream>
+#include <string>
+#include <vector>
+
+#include "config/schema.h"
+#include "config/toml.h"
+#include "daemon.h"
+#include "daemon_options.h"
+#include "realtime.h"
+
+int main(int argc, char** argv) {
+  ratem::daemon::DaemonOptions options;
+  ratem::config::Schema schema;
+  ratem::daemon::BindDaemonOptions(schema, &options);
+  std::string config_file;
+  std::string log_level = "info";
+  bool print_keys = false;
+
+  CLI::App app{
+      "ratemd: clustering and temporal event mapping for one sensor modality.\n"
+      "Every config key is also a flag --section.key=value that overrides the file."};
+  app.add_option("--config", config_file, "TOML configuration file");
+  app.add_option("--log-level", log_level, "trace, debug, info, warn, error")
+      ->capture_default_str();
+  app.add_flag("--print-keys", print_keys, "print every config key with its default and exit");
+
+  try {
+    std::vector<std::string> args(argv + 1, argv + argc);
+    for (std::size_t i = 0; i < args.size(); ++i) {
+      if (args[i] == "--config" && i + 1 < args.size())
+        config_file = args[i + 1];
+      if (args[i].rfind("--config=", 0) == 0)
+        config_file = args[i].substr(9);
+    }
+    if (!config_file.empty())
+      schema.Apply(ratem::config::LoadTomlFile(config_file));
+    std::vector<std::string> rest = schema.ApplyOverrides(args);
+    rest.insert(rest.begin(), argv[0]);
+    std::vector<char*> cargs;
+    for (std::string& a : rest)
+      cargs.push_back(a.data());
+    app.parse(static_cast<int>(cargs.size()), cargs.data());
+    if (print_keys) {
+      for (const auto& k : schema.Keys()) {
+        std::cout << k.key << " = " << k.default_text << "  # " << k.type << ": " << k.help << "\n";
+      }
+      return 0;
+    }
+    try {
+      ratem::daemon::Validate(options);
+    } catch (const std::exception& e) {
+      throw std::runtime_error((config_file.empty() ? "" : config_file + ": ") + e.what());
+    }
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e);
+  } catch (const std::exception& e) {
+    std::cerr << "ratemd: " << e.what() << "\n";
+    return 2;
+  }
+
+  spdlog::set_level(spdlog::level::from_str(log_level));
+  spdlog::set_pattern("%Y-%m-%dT%H:%M:%S.%e %^%l%$ %v");
+  try {
+    boost::asio::io_context io(1);
+    ratem::daemon::ApplyRealtime(options.realtime);
+    ratem::daemon::Daemon daemon(io, options);
+    boost::asio::signal_set signals(io, SIGINT, SIGTERM);
+    signals.async_wait([&](const boost::system::error_code& ec, int signal) {
+      if (ec)
+        return;
+      spdlog::info("{}: signal {}: stopping", options.node.name, signal);
+      daemon.Stop();
+    });
+    daemon.Start();
+    io.run();
+  } catch (const std::exception& e) {
+    spdlog::critical("ratemd: {}", e.what());
+    return 1;
+  }
+  return 0;
+}

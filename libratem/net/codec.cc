@@ -1,0 +1,295 @@
+#include "net/codec.h"
+
+#include <charconv>
+#include <cmath>
+#include <stdexcept>
+
+namespace ratem::net {
+namespace {
+
+constexpr double kMaxActivationAge = 3600.0;
+
+bool IsModalityName(std::string_view name) {
+  if (name.empty() || name.size() > 32)
+    return false;
+  for (const char c : name) {
+    const bool ok = (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') ||
+                    c == '_' || c == '-' || c == '.';
+    if (!ok)
+      return false;
+  }
+  return true;
+}
+
+bool IsPrintable(std::string_view text) {
+  for (const char c : text) {
+    if (c < 0x20 || c > 0x7E)
+      return false;
+  }
+  return true;
+}
+
+// Validation failures carry the reason; an empty string means valid.
+using Problem = std::string;
+
+Problem CheckFinite(double value, const char* field) {
+  if (!std::isfinite(value))
+    return std::string(field) + " is not finite";
+  return {};
+}
+
+Problem CheckField(const std::string& value, const char* field) {
+  if (value.size() > kMaxFieldString) {
+    return std::string(field) + " longer than " + std::to_string(kMaxFieldString) + " bytes";
+  }
+  if (!IsPrintable(value))
+    return std::string(field) + " holds a byte outside printable ASCII";
+  return {};
+}
+
+Problem CheckListen(const std::string& listen, const char* field) {
+  if (listen.empty())
+    return {};
+  if (listen.size() > kMaxFieldString || !ParseHostPort(listen))
+    return std::string(field) + " is not a valid host:port";
+  return {};
+}
+
+Problem CheckHello(const wire::Hello& hello) {
+  if (Problem p = CheckListen(hello.listen(), "hello.listen"); !p.empty())
+    return p;
+  if (static_cast<std::size_t>(hello.known_size()) > kMaxKnownPeers) {
+    return "hello lists " + std::to_string(hello.known_size()) + " known peers, more than " +
+           std::to_string(kMaxKnownPeers);
+  }
+  for (const wire::PeerAddress& peer : hello.known()) {
+    if (Problem p = CheckField(peer.name(), "hello.known.name"); !p.empty())
+      return p;
+    if (Problem p = CheckField(peer.address(), "hello.known.address"); !p.empty())
+      return p;
+  }
+  return {};
+}
+
+Problem CheckActivation(const wire::Activation& a) {
+  if (Problem p = CheckFinite(a.activity(), "activation.activity"); !p.empty())
+    return p;
+  if (Problem p = CheckFinite(a.age_s(), "activation.age_s"); !p.empty())
+    return p;
+  if (a.activity() < 0.0 || a.activity() > 1.0)
+    return "activation.activity outside [0, 1]";
+  if (a.age_s() < 0.0 || a.age_s() > kMaxActivationAge)
+    return "activation.age_s outside [0, 3600]";
+  return {};
+}
+
+Problem CheckStatusReply(const wire::StatusReply& s) {
+  if (Problem p = CheckField(s.name(), "status_reply.name"); !p.empty())
+    return p;
+  const std::pair<double, const char*> doubles[] = {
+      {s.uptime_s(), "status_reply.uptime_s"},
+      {s.h(), "status_reply.h"},
+      {s.latency_p50_us(), "status_reply.latency_p50_us"},
+      {s.latency_p99_us(), "status_reply.latency_p99_us"},
+      {s.latency_max_us(), "status_reply.latency_max_us"},
+  };
+  for (const auto& [value, field] : doubles) {
+    if (Problem p = CheckFinite(value, field); !p.empty())
+      return p;
+  }
+  for (const wire::PeerStatus& peer : s.peers()) {
+    if (Problem p = CheckField(peer.name(), "status_reply.peers.name"); !p.empty())
+      return p;
+    if (Problem p = CheckField(peer.address(), "status_reply.peers.address"); !p.empty())
+      return p;
+    if (Problem p = CheckFinite(peer.last_heard_s(), "status_reply.peers.last_heard_s"); !p.empty())
+      return p;
+  }
+  return {};
+}
+
+Problem CheckSensorSample(const wire::SensorSample& s) {
+  if (s.values_size() == 0)
+    return "sensor_sample has no values";
+  if (static_cast<std::size_t>(s.values_size()) > kMaxSampleValues) {
+    return "sensor_sample has " + std::to_string(s.values_size()) + " values, more than " +
+           std::to_string(kMaxSampleValues);
+  }
+  for (const double v : s.values()) {
+    if (Problem p = CheckFinite(v, "sensor_sample.values"); !p.empty())
+      return p;
+  }
+  if (s.has_t_s())
+    return CheckFinite(s.t_s(), "sensor_sample.t_s");
+  return {};
+}
+
+Problem CheckEventSample(const wire::EventSample& s) {
+  if (s.event() < 0)
+    return "event_sample.event is negative";
+  if (s.has_t_s())
+    return CheckFinite(s.t_s(), "event_sample.t_s");
+  return {};
+}
+
+// Everything Decode checks after the magic and the version.
+Problem CheckContent(const wire::Envelope& e) {
+  if (!IsModalityName(e.sender()))
+    return "sender is not a valid modality name";
+  switch (e.payload_case()) {
+    case wire::Envelope::kHello:
+      return CheckHello(e.hello());
+    case wire::Envelope::kHeartbeat:
+      return CheckListen(e.heartbeat().listen(), "heartbeat.listen");
+    case wire::Envelope::kBye:
+    case wire::Envelope::kStatusRequest:
+      return {};
+    case wire::Envelope::kActivation:
+      return CheckActivation(e.activation());
+    case wire::Envelope::kStatusReply:
+      return CheckStatusReply(e.status_reply());
+    case wire::Envelope::kSensorSample:
+      return CheckSensorSample(e.sensor_sample());
+    case wire::Envelope::kEventSample:
+      return CheckEventSample(e.event_sample());
+    case wire::Envelope::PAYLOAD_NOT_SET:
+      break;
+  }
+  return "no payload";
+}
+
+std::size_t EncodedSize(const wire::Envelope& envelope) {
+  return envelope.ByteSizeLong();
+}
+
+}  // namespace
+
+const char* DecodeErrorName(DecodeError error) {
+  switch (error) {
+    case DecodeError::kNone:
+      return "none";
+    case DecodeError::kOversized:
+      return "oversized";
+    case DecodeError::kMalformed:
+      return "malformed";
+    case DecodeError::kWrongMagic:
+      return "wrong_magic";
+    case DecodeError::kUnknownVersion:
+      return "unknown_version";
+    case DecodeError::kInvalid:
+      return "invalid";
+  }
+  return "unknown";
+}
+
+Decoded Decode(const std::uint8_t* data, std::size_t size) {
+  Decoded out;
+  const auto fail = [&out](DecodeError error, std::string detail) {
+    out.envelope.Clear();
+    out.error = error;
+    out.detail = std::move(detail);
+    return std::move(out);
+  };
+  if (size > kMaxDatagram) {
+    return fail(DecodeError::kOversized, "datagram of " + std::to_string(size) +
+                                             " bytes, more than " + std::to_string(kMaxDatagram));
+  }
+  if (size > 0 && data == nullptr)
+    return fail(DecodeError::kMalformed, "no data");
+  try {
+    if (!out.envelope.ParseFromArray(data, static_cast<int>(size)))
+      return fail(DecodeError::kMalformed, "not a protobuf Envelope");
+  } catch (const std::exception& e) {
+    return fail(DecodeError::kMalformed, std::string("not a protobuf Envelope: ") + e.what());
+  }
+  if (out.envelope.magic() != kMagic)
+    return fail(DecodeError::kWrongMagic, "wrong magic number");
+  if (out.envelope.version() != kVersion) {
+    return fail(DecodeError::kUnknownVersion,
+                "protocol version " + std::to_string(out.envelope.version()));
+  }
+  if (Problem p = CheckContent(out.envelope); !p.empty())
+    return fail(DecodeError::kInvalid, std::move(p));
+  return out;
+}
+
+std::vector<std::uint8_t> Encode(wire::Envelope envelope) {
+  envelope.set_magic(kMagic);
+  envelope.set_version(kVersion);
+  if (Problem p = CheckContent(envelope); !p.empty())
+    throw std::invalid_argument("cannot encode envelope: " + p);
+  const std::size_t size = EncodedSize(envelope);
+  if (size > kMaxDatagram) {
+    throw std::length_error("envelope of " + std::to_string(size) + " bytes, more than " +
+                            std::to_string(kMaxDatagram));
+  }
+  std::vector<std::uint8_t> bytes(size);
+  if (!envelope.SerializeToArray(bytes.data(), static_cast<int>(size)))
+    throw std::invalid_argument("cannot encode envelope: serialisation failed");
+  return bytes;
+}
+
+std::vector<std::uint8_t> EncodeStatusReply(wire::Envelope envelope) {
+  if (!envelope.has_status_reply())
+    throw std::invalid_argument("EncodeStatusReply: the payload is not a StatusReply");
+  envelope.set_magic(kMagic);
+  envelope.set_version(kVersion);
+  wire::StatusReply& reply = *envelope.mutable_status_reply();
+  while (reply.peers_size() > 0 && EncodedSize(envelope) > kMaxDatagram) {
+    reply.mutable_peers()->RemoveLast();
+    reply.set_peers_omitted(reply.peers_omitted() + 1);
+  }
+  return Encode(std::move(envelope));
+}
+
+std::vector<std::uint8_t> EncodeHello(wire::Envelope envelope) {
+  if (!envelope.has_hello())
+    throw std::invalid_argument("EncodeHello: the payload is not a Hello");
+  envelope.set_magic(kMagic);
+  envelope.set_version(kVersion);
+  wire::Hello& hello = *envelope.mutable_hello();
+  while (static_cast<std::size_t>(hello.known_size()) > kMaxKnownPeers)
+    hello.mutable_known()->RemoveLast();
+  while (hello.known_size() > 0 && EncodedSize(envelope) > kMaxDatagram)
+    hello.mutable_known()->RemoveLast();
+  return Encode(std::move(envelope));
+}
+
+wire::Envelope MakeEnvelope(std::string_view sender, std::uint64_t instance,
+                            std::uint64_t sequence) {
+  wire::Envelope envelope;
+  envelope.set_sender(std::string(sender));
+  envelope.set_instance(instance);
+  envelope.set_sequence(sequence);
+  return envelope;
+}
+
+std::optional<HostPort> ParseHostPort(std::string_view text) {
+  const std::size_t colon = text.rfind(':');
+  if (colon == std::string_view::npos)
+    return std::nullopt;
+  std::string_view host = text.substr(0, colon);
+  const std::string_view digits = text.substr(colon + 1);
+  if (digits.empty() || digits.size() > 5)
+    return std::nullopt;
+  unsigned port = 0;
+  const auto [end, ec] = std::from_chars(digits.data(), digits.data() + digits.size(), port);
+  if (ec != std::errc() || end != digits.data() + digits.size() || port < 1 || port > 65535)
+    return std::nullopt;
+  if (host.size() >= 2 && host.front() == '[' && host.back() == ']') {
+    host = host.substr(1, host.size() - 2);
+    if (host.find_first_of("[]") != std::string_view::npos)
+      return std::nullopt;
+  } else if (host.find_first_of(":[]") != std::string_view::npos) {
+    return std::nullopt;
+  }
+  if (host.empty())
+    return std::nullopt;
+  for (const char c : host) {
+    if (c <= 0x20 || c > 0x7E)
+      return std::nullopt;
+  }
+  return HostPort{std::string(host), static_cast<std::uint16_t>(port)};
+}
+
+}  // namespace ratem::net

@@ -1,0 +1,507 @@
+#include "persist/snapshot.h"
+
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <array>
+#include <cerrno>
+#include <charconv>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <ctime>
+#include <filesystem>
+#include <limits>
+#include <string_view>
+#include <unordered_set>
+#include <vector>
+
+#include "snapshot.pb.h"
+
+namespace ratem::persist {
+namespace {
+
+constexpr std::string_view kMagic = "RATEMSNP";
+constexpr std::size_t kHeaderSize = 8 + 4 + 8;
+constexpr std::size_t kTrailerSize = 4;
+
+// Canonical "key=value\n" lines of the parameters, for the fingerprint.
+class CanonicalText {
+ public:
+  void Add(std::string_view key, double value) {
+    std::array<char, 64> buffer{};
+    const auto result = std::to_chars(buffer.data(), buffer.data() + buffer.size(), value);
+    Line(key,
+         std::string_view(buffer.data(), static_cast<std::size_t>(result.ptr - buffer.data())));
+  }
+  void Add(std::string_view key, int value) { Line(key, std::to_string(value)); }
+  void Add(std::string_view key, bool value) { Line(key, value ? "true" : "false"); }
+  void Add(std::string_view key, clustering::Search value) {
+    Line(key, clustering::SearchName(value));
+  }
+  const std::string& text() const { return text_; }
+
+ private:
+  void Line(std::string_view key, std::string_view value) {
+    text_.append(key);
+    text_.push_back('=');
+    text_.append(value);
+    text_.push_back('\n');
+  }
+  std::string text_;
+};
+
+std::uint64_t Fnv1a64(std::string_view text) {
+  std::uint64_t hash = 0xcbf29ce484222325ull;
+  for (const char c : text) {
+    hash ^= static_cast<unsigned char>(c);
+    hash *= 0x100000001b3ull;
+  }
+  return hash;
+}
+
+constexpr std::array<std::uint32_t, 256> MakeCrcTable() {
+  std::array<std::uint32_t, 256> table{};
+  for (std::uint32_t i = 0; i < 256; ++i) {
+    std::uint32_t c = i;
+    for (int k = 0; k < 8; ++k)
+      c = (c & 1u) != 0 ? 0xEDB88320u ^ (c >> 1) : c >> 1;
+    table[i] = c;
+  }
+  return table;
+}
+
+std::uint32_t Crc32(const std::uint8_t* data, std::size_t size) {
+  static constexpr std::array<std::uint32_t, 256> kTable = MakeCrcTable();
+  std::uint32_t crc = 0xFFFFFFFFu;
+  for (std::size_t i = 0; i < size; ++i)
+    crc = kTable[(crc ^ data[i]) & 0xFFu] ^ (crc >> 8);
+  return crc ^ 0xFFFFFFFFu;
+}
+
+template <typename T>
+void PutLittle(std::uint8_t* out, T value) {
+  for (std::size_t i = 0; i < sizeof(T); ++i)
+    out[i] = static_cast<std::uint8_t>(value >> (8 * i));
+}
+
+template <typename T>
+T GetLittle(const std::uint8_t* in) {
+  T value = 0;
+  for (std::size_t i = 0; i < sizeof(T); ++i)
+    value |= static_cast<T>(static_cast<T>(in[i]) << (8 * i));
+  return value;
+}
+
+std::string ErrnoText(int error) {
+  return std::strerror(error);
+}
+
+void SetLine(DelayLine* to, const mapping::DelayLine& from) {
+  to->set_delay(from.delay);
+  to->set_sigma(from.sigma);
+  to->set_rate(from.rate);
+  to->set_weight(from.weight);
+}
+
+mapping::DelayLine GetLine(const DelayLine& from) {
+  return mapping::DelayLine{from.delay(), from.sigma(), from.rate(), from.weight()};
+}
+
+Snapshot ToProto(const SnapshotData& data, std::uint64_t fingerprint) {
+  Snapshot s;
+  s.set_format_version(kSnapshotFormat);
+  s.set_parameters_fingerprint(fingerprint);
+  s.set_modality(data.modality);
+  s.set_saved_at_s(data.saved_at_s);
+  Clustering* c = s.mutable_clustering();
+  for (const clustering::CellState& cell : data.clustering.cells) {
+    Cell* out = c->add_cells();
+    out->set_id(cell.id);
+    out->mutable_representative()->Add(cell.representative.data(),
+                                       cell.representative.data() + cell.representative.size());
+    out->set_alpha(cell.alpha);
+  }
+  for (const clustering::EdgeState& edge : data.clustering.edges) {
+    CellEdge* out = c->add_edges();
+    out->set_from(edge.from);
+    out->set_to(edge.to);
+    out->set_weight(edge.weight);
+  }
+  if (data.clustering.winner)
+    c->set_winner(*data.clustering.winner);
+  c->set_next_id(data.clustering.next_id);
+
+  const mapping::MapState& state = data.map;
+  TemporalMap* m = s.mutable_map();
+  for (const mapping::Receptor& r : state.receptors) {
+    Receptor* out = m->add_receptors();
+    out->set_event(r.event);
+    out->set_activity(r.activity);
+    if (r.last)
+      out->set_last(*r.last);
+    out->set_warp(r.warp);
+  }
+  for (const mapping::InternalEdge& e : state.edges) {
+    InternalEdge* out = m->add_edges();
+    out->set_source(e.source);
+    out->set_target(e.target);
+    SetLine(out->mutable_line(), e.line);
+  }
+  for (const mapping::CrossEdge& e : state.cross_edges) {
+    CrossEdge* out = m->add_cross_edges();
+    out->set_modality(e.modality);
+    out->set_source(e.source);
+    out->set_target(e.target);
+    SetLine(out->mutable_line(), e.line);
+  }
+  for (const mapping::MapState::ModalityState& modality : state.modalities) {
+    Modality* out = m->add_modalities();
+    out->set_name(modality.name);
+    for (const auto& r : modality.receptors) {
+      RemoteReceptor* rr = out->add_receptors();
+      rr->set_id(r.id);
+      rr->set_activity(r.activity);
+      rr->set_last(r.last);
+    }
+  }
+  if (state.winner)
+    m->set_winner(*state.winner);
+  if (state.last_created)
+    m->set_last_created(*state.last_created);
+  for (const mapping::ReceptorId r : state.previous_high)
+    m->add_previous_high(r);
+  if (state.last_event_time)
+    m->set_last_event_time(*state.last_event_time);
+  return s;
+}
+
+SnapshotData FromProto(const Snapshot& s) {
+  SnapshotData data;
+  data.modality = s.modality();
+  data.saved_at_s = s.saved_at_s();
+  const Clustering& c = s.clustering();
+  for (const Cell& cell : c.cells()) {
+    clustering::CellState& out = data.clustering.cells.emplace_back();
+    out.id = cell.id();
+    out.representative =
+        Eigen::Map<const Eigen::VectorXd>(cell.representative().data(), cell.representative_size());
+    out.alpha = cell.alpha();
+  }
+  for (const CellEdge& edge : c.edges())
+    data.clustering.edges.push_back({edge.from(), edge.to(), edge.weight()});
+  if (c.has_winner())
+    data.clustering.winner = c.winner();
+  data.clustering.next_id = c.next_id();
+
+  const TemporalMap& m = s.map();
+  mapping::MapState& state = data.map;
+  for (const Receptor& r : m.receptors()) {
+    mapping::Receptor& out = state.receptors.emplace_back();
+    out.event = r.event();
+    out.activity = r.activity();
+    if (r.has_last())
+      out.last = r.last();
+    out.warp = r.warp();
+  }
+  for (const InternalEdge& e : m.edges())
+    state.edges.push_back({e.source(), e.target(), GetLine(e.line())});
+  for (const CrossEdge& e : m.cross_edges())
+    state.cross_edges.push_back({e.modality(), e.source(), e.target(), GetLine(e.line())});
+  for (const Modality& modality : m.modalities()) {
+    mapping::MapState::ModalityState& out = state.modalities.emplace_back();
+    out.name = modality.name();
+    for (const RemoteReceptor& r : modality.receptors())
+      out.receptors.push_back({r.id(), r.activity(), r.last()});
+  }
+  if (m.has_winner())
+    state.winner = m.winner();
+  if (m.has_last_created())
+    state.last_created = m.last_created();
+  state.previous_high.assign(m.previous_high().begin(), m.previous_high().end());
+  if (m.has_last_event_time())
+    state.last_event_time = m.last_event_time();
+  return data;
+}
+
+// What the TemporalMap constructor does not check: times, remote receptors.
+std::string CheckMapTimes(const mapping::MapState& state) {
+  for (const mapping::Receptor& r : state.receptors) {
+    if (r.last && !std::isfinite(*r.last))
+      return "a receptor's last activation time is not finite";
+  }
+  if (state.last_event_time && !std::isfinite(*state.last_event_time))
+    return "the last event time is not finite";
+  for (const auto& modality : state.modalities) {
+    std::unordered_set<mapping::ReceptorId> seen;
+    for (const auto& r : modality.receptors) {
+      if (!(r.activity >= 0.0 && r.activity <= 1.0) || !std::isfinite(r.last))
+        return "remote receptor of modality '" + modality.name + "' out of range";
+      if (!seen.insert(r.id).second)
+        return "remote receptor listed twice in modality '" + modality.name + "'";
+    }
+  }
+  return {};
+}
+
+// Closes a file descriptor on scope exit.
+class Fd {
+ public:
+  explicit Fd(int fd) : fd_(fd) {}
+  Fd(const Fd&) = delete;
+  Fd& operator=(const Fd&) = delete;
+  ~Fd() {
+    if (fd_ >= 0)
+      ::close(fd_);
+  }
+  int get() const { return fd_; }
+  // Closes now; returns 0 or the errno of close.
+  int Close() {
+    const int fd = fd_;
+    fd_ = -1;
+    return ::close(fd) == 0 ? 0 : errno;
+  }
+
+ private:
+  int fd_;
+};
+
+// Writes all of `bytes`; returns 0 or the errno.
+int WriteAll(int fd, const std::vector<std::uint8_t>& bytes) {
+  std::size_t done = 0;
+  while (done < bytes.size()) {
+    const ssize_t n = ::write(fd, bytes.data() + done, bytes.size() - done);
+    if (n < 0) {
+      if (errno == EINTR)
+        continue;
+      return errno;
+    }
+    done += static_cast<std::size_t>(n);
+  }
+  return 0;
+}
+
+std::string DirectoryOf(const std::string& path) {
+  const std::filesystem::path parent = std::filesystem::path(path).parent_path();
+  return parent.empty() ? std::string(".") : parent.string();
+}
+
+std::string UtcStamp() {
+  const std::time_t now = std::time(nullptr);
+  std::tm tm{};
+  ::gmtime_r(&now, &tm);
+  std::array<char, 32> buffer{};
+  const std::size_t n = std::strftime(buffer.data(), buffer.size(), "%Y%m%dT%H%M%S", &tm);
+  return std::string(buffer.data(), n);
+}
+
+}  // namespace
+
+const char* SnapshotErrorKindName(SnapshotError::Kind kind) {
+  switch (kind) {
+    case SnapshotError::Kind::kNotFound:
+      return "not_found";
+    case SnapshotError::Kind::kUnreadable:
+      return "unreadable";
+    case SnapshotError::Kind::kCorrupt:
+      return "corrupt";
+    case SnapshotError::Kind::kVersion:
+      return "version";
+    case SnapshotError::Kind::kFingerprint:
+      return "fingerprint";
+    case SnapshotError::Kind::kWrite:
+      return "write";
+  }
+  return "unknown";
+}
+
+std::uint64_t ParametersFingerprint(const node::NodeOptions& options) {
+  CanonicalText text;
+  // Structured bindings name every member: a new option fails to compile here
+  // until it is added to the fingerprint.
+  {
+    const auto& [alpha0, lambda, precision, epsilon, neighbours, h_alpha, h_edge, t_edge, search] =
+        options.clustering;
+    text.Add("clustering.alpha0", alpha0);
+    text.Add("clustering.lambda", lambda);
+    text.Add("clustering.precision", precision);
+    text.Add("clustering.epsilon", epsilon);
+    text.Add("clustering.neighbours", neighbours);
+    text.Add("clustering.h_alpha", h_alpha);
+    text.Add("clustering.h_edge", h_edge);
+    text.Add("clustering.t_edge", t_edge);
+    text.Add("clustering.search", search);
+  }
+  {
+    const auto& [c_a, epsilon, alpha_high, alpha_low, lambda0, c_lambda, lambda_min, c_d, t_pmax_s,
+                 sigma0_factor, c_t, predict_strongest_wave] = options.mapping;
+    text.Add("mapping.c_a", c_a);
+    text.Add("mapping.epsilon", epsilon);
+    text.Add("mapping.alpha_high", alpha_high);
+    text.Add("mapping.alpha_low", alpha_low);
+    text.Add("mapping.lambda0", lambda0);
+    text.Add("mapping.c_lambda", c_lambda);
+    text.Add("mapping.lambda_min", lambda_min);
+    text.Add("mapping.c_d", c_d);
+    text.Add("mapping.t_pmax_s", t_pmax_s);
+    text.Add("mapping.sigma0_factor", sigma0_factor);
+    text.Add("mapping.c_t", c_t);
+    text.Add("mapping.predict_strongest_wave", predict_strongest_wave);
+  }
+  {
+    const auto& [c_l, c_m] = options.fusion;
+    text.Add("fusion.c_l", c_l);
+    text.Add("fusion.c_m", c_m);
+  }
+  return Fnv1a64(text.text());
+}
+
+void SaveSnapshot(const std::string& path, const SnapshotData& data, std::uint64_t fingerprint) {
+  const auto fail = [&path](const std::string& what, int error) {
+    throw SnapshotError(SnapshotError::Kind::kWrite,
+                        "cannot save snapshot " + path + ": " + what +
+                            (error != 0 ? ": " + ErrnoText(error) : std::string()));
+  };
+  std::string payload;
+  if (!ToProto(data, fingerprint).SerializeToString(&payload))
+    fail("cannot encode the state", 0);
+  std::vector<std::uint8_t> bytes(kHeaderSize + payload.size() + kTrailerSize);
+  std::memcpy(bytes.data(), kMagic.data(), kMagic.size());
+  PutLittle<std::uint32_t>(bytes.data() + 8, kSnapshotFormat);
+  PutLittle<std::uint64_t>(bytes.data() + 12, payload.size());
+  std::memcpy(bytes.data() + kHeaderSize, payload.data(), payload.size());
+  PutLittle<std::uint32_t>(bytes.data() + kHeaderSize + payload.size(),
+                           Crc32(bytes.data() + kHeaderSize, payload.size()));
+
+  const std::string temporary = path + ".tmp-" + std::to_string(::getpid());
+  ::unlink(temporary.c_str());  // a leftover of an earlier process with this pid
+  Fd fd(::open(temporary.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC, 0644));
+  if (fd.get() < 0)
+    fail("cannot create " + temporary, errno);
+  const auto fail_removing = [&](const std::string& what, int error) {
+    ::unlink(temporary.c_str());
+    fail(what, error);
+  };
+  if (const int error = WriteAll(fd.get(), bytes); error != 0)
+    fail_removing("cannot write " + temporary, error);
+  if (::fsync(fd.get()) != 0)
+    fail_removing("cannot fsync " + temporary, errno);
+  if (const int error = fd.Close(); error != 0)
+    fail_removing("cannot close " + temporary, error);
+  if (::rename(temporary.c_str(), path.c_str()) != 0)
+    fail_removing("cannot rename " + temporary, errno);
+
+  const std::string directory = DirectoryOf(path);
+  Fd dir(::open(directory.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC));
+  if (dir.get() < 0)
+    fail("cannot open directory " + directory, errno);
+  // EINVAL: the file system does not sync directories.
+  if (::fsync(dir.get()) != 0 && errno != EINVAL)
+    fail("cannot fsync directory " + directory, errno);
+}
+
+SnapshotData LoadSnapshot(const std::string& path, const node::NodeOptions& options) {
+  node::Validate(options);
+  using Kind = SnapshotError::Kind;
+  const auto fail = [&path](Kind kind, const std::string& reason) {
+    throw SnapshotError(kind, "snapshot " + path + ": " + reason);
+  };
+  Fd fd(::open(path.c_str(), O_RDONLY | O_CLOEXEC));
+  if (fd.get() < 0) {
+    const int error = errno;
+    fail(error == ENOENT ? Kind::kNotFound : Kind::kUnreadable, ErrnoText(error));
+  }
+  struct stat st {};
+  if (::fstat(fd.get(), &st) != 0)
+    fail(Kind::kUnreadable, ErrnoText(errno));
+  if (!S_ISREG(st.st_mode))
+    fail(Kind::kUnreadable, "not a regular file");
+  const auto file_size = static_cast<std::uint64_t>(st.st_size);
+  if (file_size < kHeaderSize + kTrailerSize)
+    fail(Kind::kCorrupt, "truncated (" + std::to_string(file_size) + " bytes)");
+  if (file_size - kHeaderSize - kTrailerSize >
+      static_cast<std::uint64_t>(std::numeric_limits<int>::max())) {
+    fail(Kind::kCorrupt, "too large (" + std::to_string(file_size) + " bytes)");
+  }
+  std::vector<std::uint8_t> bytes(static_cast<std::size_t>(file_size));
+  std::size_t done = 0;
+  while (done < bytes.size()) {
+    const ssize_t n = ::read(fd.get(), bytes.data() + done, bytes.size() - done);
+    if (n < 0 && errno == EINTR)
+      continue;
+    if (n < 0)
+      fail(Kind::kUnreadable, ErrnoText(errno));
+    if (n == 0)
+      fail(Kind::kCorrupt, "truncated while reading");
+    done += static_cast<std::size_t>(n);
+  }
+
+  if (std::string_view(reinterpret_cast<const char*>(bytes.data()), kMagic.size()) != kMagic)
+    fail(Kind::kCorrupt, "not a ratem snapshot (wrong magic)");
+  const auto format = GetLittle<std::uint32_t>(bytes.data() + 8);
+  if (format != kSnapshotFormat) {
+    fail(Kind::kVersion, "file format " + std::to_string(format) + ", this build reads " +
+                             std::to_string(kSnapshotFormat));
+  }
+  const auto length = GetLittle<std::uint64_t>(bytes.data() + 12);
+  if (length != file_size - kHeaderSize - kTrailerSize) {
+    fail(Kind::kCorrupt, "payload length " + std::to_string(length) +
+                             " does not match the file size " + std::to_string(file_size) +
+                             " (truncated?)");
+  }
+  const std::uint8_t* payload = bytes.data() + kHeaderSize;
+  const auto stored_crc = GetLittle<std::uint32_t>(payload + length);
+  if (Crc32(payload, length) != stored_crc)
+    fail(Kind::kCorrupt, "checksum mismatch");
+  Snapshot snapshot;
+  if (!snapshot.ParseFromArray(payload, static_cast<int>(length)))
+    fail(Kind::kCorrupt, "payload is not a Snapshot protobuf");
+  if (snapshot.format_version() != kSnapshotFormat) {
+    fail(Kind::kCorrupt, "payload format " + std::to_string(snapshot.format_version()) +
+                             " differs from the header's");
+  }
+  if (snapshot.parameters_fingerprint() != ParametersFingerprint(options)) {
+    fail(Kind::kFingerprint, "learned with other algorithm parameters");
+  }
+  if (snapshot.modality() != options.name) {
+    fail(Kind::kFingerprint,
+         "snapshot of modality '" + snapshot.modality() + "', expected '" + options.name + "'");
+  }
+  SnapshotData data = FromProto(snapshot);
+  if (const std::string problem = CheckMapTimes(data.map); !problem.empty())
+    fail(Kind::kCorrupt, "inconsistent state: " + problem);
+  try {
+    const node::ModalityNode restored(options, data.clustering, data.map);
+  } catch (const std::exception& e) {
+    fail(Kind::kCorrupt, std::string("inconsistent state: ") + e.what());
+  }
+  return data;
+}
+
+std::string SetAside(const std::string& path) {
+  const std::string base = path + ".bad-" + UtcStamp();
+  for (int n = 0; n < 1000; ++n) {
+    const std::string candidate = n == 0 ? base : base + "-" + std::to_string(n);
+    if (::renameat2(AT_FDCWD, path.c_str(), AT_FDCWD, candidate.c_str(), RENAME_NOREPLACE) == 0)
+      return candidate;
+    int error = errno;
+    if (error == EINVAL || error == ENOSYS) {
+      // The file system cannot rename without replacing: check, then rename.
+      struct stat st {};
+      if (::lstat(candidate.c_str(), &st) == 0)
+        continue;
+      if (::rename(path.c_str(), candidate.c_str()) == 0)
+        return candidate;
+      error = errno;
+    }
+    if (error == EEXIST)
+      continue;
+    throw SnapshotError(SnapshotError::Kind::kWrite,
+                        "cannot set snapshot " + path + " aside: " + ErrnoText(error));
+  }
+  throw SnapshotError(SnapshotError::Kind::kWrite,
+                      "cannot set snapshot " + path + " aside: every name " + base + "-N is taken");
+}
+
+}  // namespace ratem::persist

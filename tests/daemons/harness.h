@@ -1,0 +1,393 @@
+#pragma once
+
+// Test harness for the daemons: real processes, real UDP sockets on loopback.
+
+#include <arpa/inet.h>
+#include <fcntl.h>
+#include <gtest/gtest.h>
+#include <netinet/in.h>
+#include <poll.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/socket.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdint>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <memory>
+#include <sstream>
+#include <stdexcept>
+#include <string>
+#include <thread>
+#include <variant>
+#include <vector>
+
+extern char** environ;
+
+namespace ratem::testing {
+
+namespace fs = std::filesystem;
+
+inline fs::path Binary(const std::string& name) {
+  return fs::path(RATEM_BINARY_DIR) / "daemons" / name;
+}
+
+// A free UDP port on 127.0.0.1 (bound once and released).
+inline int FreeUdpPort() {
+  const int fd = ::socket(AF_INET, SOCK_DGRAM, 0);
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  a.sin_port = 0;
+  ::bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a);
+  socklen_t len = sizeof a;
+  ::getsockname(fd, reinterpret_cast<sockaddr*>(&a), &len);
+  ::close(fd);
+  return ntohs(a.sin_port);
+}
+
+// A temporary directory removed at the end of the test.
+class TempDir {
+ public:
+  TempDir() {
+    char pattern[] = "/tmp/ratem-test-XXXXXX";
+    if (mkdtemp(pattern) == nullptr)
+      throw std::runtime_error("mkdtemp failed");
+    path_ = pattern;
+  }
+  ~TempDir() {
+    std::error_code ec;
+    fs::remove_all(path_, ec);
+  }
+  const fs::path& path() const { return path_; }
+
+ private:
+  fs::path path_;
+};
+
+// A child process; killed (SIGKILL) if still running when destroyed.
+class Process {
+ public:
+  Process(const std::vector<std::string>& argv, const fs::path& log) : log_(log) {
+    posix_spawn_file_actions_t actions;
+    posix_spawn_file_actions_init(&actions);
+    posix_spawn_file_actions_addopen(&actions, 1, log.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
+    posix_spawn_file_actions_adddup2(&actions, 1, 2);
+    posix_spawn_file_actions_addclose(&actions, 0);
+    std::vector<char*> args;
+    for (const std::string& a : argv)
+      args.push_back(const_cast<char*>(a.c_str()));
+    args.push_back(nullptr);
+    if (posix_spawnp(&pid_, args[0], &actions, nullptr, args.data(), environ) != 0) {
+      throw std::runtime_error("cannot start " + argv[0]);
+    }
+    posix_spawn_file_actions_destroy(&actions);
+  }
+  ~Process() {
+    if (pid_ > 0 && !exited_) {
+      ::kill(pid_, SIGKILL);
+      ::waitpid(pid_, nullptr, 0);
+    }
+  }
+  Process(const Process&) = delete;
+  Process& operator=(const Process&) = delete;
+
+  pid_t pid() const { return pid_; }
+  void Signal(int signal) { ::kill(pid_, signal); }
+
+  // Waits up to `timeout` for the exit; returns the exit code, or -1 on time-out,
+  // or 128 + signal.
+  int Wait(std::chrono::milliseconds timeout) {
+    if (exited_)
+      return code_;
+    const auto until = std::chrono::steady_clock::now() + timeout;
+    while (std::chrono::steady_clock::now() < until) {
+      int status = 0;
+      if (::waitpid(pid_, &status, WNOHANG) == pid_) {
+        exited_ = true;
+        code_ = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+        return code_;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+    return -1;
+  }
+  bool Running() { return Wait(std::chrono::milliseconds(0)) == -1; }
+  std::string Log() const {
+    std::ifstream in(log_);
+    std::stringstream s;
+    s << in.rdbuf();
+    return s.str();
+  }
+
+ private:
+  pid_t pid_ = -1;
+  bool exited_ = false;
+  int code_ = -1;
+  fs::path log_;
+};
+
+// Runs a command to completion; returns exit code and standard output.
+struct CommandResult {
+  int code = -1;
+  std::string out;
+};
+inline CommandResult RunCommand(const std::vector<std::string>& argv, const fs::path& dir) {
+  static int counter = 0;
+  const fs::path out = dir / ("cmd-" + std::to_string(counter++) + ".out");
+  std::string line;
+  for (const std::string& a : argv)
+    line += "'" + a + "' ";
+  line += ">'" + out.string() + "' 2>&1";
+  const int status = std::system(line.c_str());
+  CommandResult r;
+  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  std::ifstream in(out);
+  std::stringstream s;
+  s << in.rdbuf();
+  r.out = s.str();
+  return r;
+}
+
+// A small JSON value and parser, enough for ratemctl's output.
+struct Json {
+  std::variant<std::nullptr_t, bool, double, std::string, std::vector<Json>,
+               std::map<std::string, Json>>
+      v;
+  const Json& operator[](const std::string& key) const {
+    static const Json kNull;
+    const auto* m = std::get_if<std::map<std::string, Json>>(&v);
+    if (m == nullptr)
+      return kNull;
+    const auto it = m->find(key);
+    return it == m->end() ? kNull : it->second;
+  }
+  double num() const { return std::holds_alternative<double>(v) ? std::get<double>(v) : -1; }
+  bool boolean() const { return std::holds_alternative<bool>(v) && std::get<bool>(v); }
+  std::string str() const {
+    return std::holds_alternative<std::string>(v) ? std::get<std::string>(v) : "";
+  }
+  const std::vector<Json>& array() const {
+    static const std::vector<Json> kEmpty;
+    const auto* a = std::get_if<std::vector<Json>>(&v);
+    return a == nullptr ? kEmpty : *a;
+  }
+  bool is_null() const { return std::holds_alternative<std::nullptr_t>(v); }
+};
+
+class JsonParser {
+ public:
+  explicit JsonParser(const std::string& s) : s_(s) {}
+  Json Parse() {
+    Json j = Value();
+    Space();
+    if (i_ != s_.size())
+      throw std::runtime_error("trailing text in JSON");
+    return j;
+  }
+
+ private:
+  void Space() {
+    while (i_ < s_.size() && std::isspace(static_cast<unsigned char>(s_[i_])))
+      ++i_;
+  }
+  char Peek() {
+    Space();
+    if (i_ >= s_.size())
+      throw std::runtime_error("JSON ends early");
+    return s_[i_];
+  }
+  void Expect(char c) {
+    if (Peek() != c)
+      throw std::runtime_error(std::string("JSON: expected ") + c);
+    ++i_;
+  }
+  std::string String() {
+    Expect('"');
+    std::string out;
+    while (i_ < s_.size() && s_[i_] != '"') {
+      if (s_[i_] == '\\' && i_ + 1 < s_.size()) {
+        ++i_;
+        const char c = s_[i_];
+        if (c == 'n') {
+          out += '\n';
+        } else if (c == 't') {
+          out += '\t';
+        } else if (c == 'u' && i_ + 4 < s_.size()) {
+          out += static_cast<char>(std::stoi(s_.substr(i_ + 1, 4), nullptr, 16));
+          i_ += 4;
+        } else {
+          out += c;
+        }
+      } else {
+        out += s_[i_];
+      }
+      ++i_;
+    }
+    Expect('"');
+    return out;
+  }
+  Json Value() {
+    const char c = Peek();
+    Json j;
+    if (c == '{') {
+      ++i_;
+      std::map<std::string, Json> m;
+      if (Peek() == '}') {
+        ++i_;
+      } else {
+        while (true) {
+          std::string k = String();
+          Expect(':');
+          m[k] = Value();
+          if (Peek() == ',') {
+            ++i_;
+            continue;
+          }
+          Expect('}');
+          break;
+        }
+      }
+      j.v = std::move(m);
+    } else if (c == '[') {
+      ++i_;
+      std::vector<Json> a;
+      if (Peek() == ']') {
+        ++i_;
+      } else {
+        while (true) {
+          a.push_back(Value());
+          if (Peek() == ',') {
+            ++i_;
+            continue;
+          }
+          Expect(']');
+          break;
+        }
+      }
+      j.v = std::move(a);
+    } else if (c == '"') {
+      j.v = String();
+    } else if (s_.compare(i_, 4, "true") == 0) {
+      i_ += 4;
+      j.v = true;
+    } else if (s_.compare(i_, 5, "false") == 0) {
+      i_ += 5;
+      j.v = false;
+    } else if (s_.compare(i_, 4, "null") == 0) {
+      i_ += 4;
+    } else {
+      std::size_t used = 0;
+      j.v = std::stod(s_.substr(i_), &used);
+      i_ += used;
+    }
+    return j;
+  }
+  const std::string& s_;
+  std::size_t i_ = 0;
+};
+
+// One ratemd under test, with its ports.
+struct DaemonPorts {
+  int peer = 0;
+  int status = 0;
+  int input = 0;
+  std::string host = "127.0.0.1";   // of the peer and sensor ports
+  std::vector<std::string> prefix;  // e.g. {"ip", "netns", "exec", "ns1"}
+  std::string peer_address() const { return host + ":" + std::to_string(peer); }
+  std::string status_address() const { return "127.0.0.1:" + std::to_string(status); }
+  std::string input_address() const { return host + ":" + std::to_string(input); }
+};
+
+inline DaemonPorts FreePorts() {
+  DaemonPorts p;
+  p.peer = FreeUdpPort();
+  p.status = FreeUdpPort();
+  p.input = FreeUdpPort();
+  return p;
+}
+
+// Starts ratemd `name` on `ports`, greeting `peers`, with `extra` flags.
+inline std::unique_ptr<Process> StartDaemon(const std::string& name, const DaemonPorts& ports,
+                                            const std::vector<std::string>& peers,
+                                            const fs::path& dir,
+                                            const std::vector<std::string>& extra = {}) {
+  std::vector<std::string> argv = ports.prefix;
+  argv.insert(argv.end(),
+              {Binary("ratemd").string(), "--node.name=" + name,
+               "--net.listen=" + ports.peer_address(), "--status.listen=" + ports.status_address(),
+               "--input.listen=" + ports.input_address(), "--log-level=debug"});
+  for (const std::string& p : peers)
+    argv.push_back("--net.peers=" + p);
+  argv.insert(argv.end(), extra.begin(), extra.end());
+  return std::make_unique<Process>(argv, dir / (name + ".log"));
+}
+
+// ratemctl status --json; a null Json when the daemon does not answer.
+inline Json Status(const DaemonPorts& ports, const fs::path& dir, int timeout_ms = 500) {
+  std::vector<std::string> argv = ports.prefix;
+  argv.insert(argv.end(),
+              {Binary("ratemctl").string(), "status", "--target", ports.status_address(), "--json",
+               "--timeout-ms", std::to_string(timeout_ms)});
+  const CommandResult r = RunCommand(argv, dir);
+  if (r.code != 0)
+    return {};
+  try {
+    return JsonParser(r.out).Parse();
+  } catch (const std::exception&) {
+    ADD_FAILURE() << "ratemctl printed no JSON: " << r.out;
+    return {};
+  }
+}
+
+// Waits until `ready(status)` or the time-out; returns the last status.
+template <typename Ready>
+Json WaitFor(const DaemonPorts& ports, const fs::path& dir, std::chrono::milliseconds timeout,
+             Ready ready) {
+  const auto until = std::chrono::steady_clock::now() + timeout;
+  Json s;
+  do {
+    s = Status(ports, dir, 300);
+    if (!s.is_null() && ready(s))
+      return s;
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  } while (std::chrono::steady_clock::now() < until);
+  return s;
+}
+
+// The peer entry named `name` in a status, or null.
+inline const Json* PeerIn(const Json& status, const std::string& name) {
+  for (const Json& p : status["peers"].array()) {
+    if (p["name"].str() == name)
+      return &p;
+  }
+  return nullptr;
+}
+
+inline bool PeerAlive(const Json& status, const std::string& name) {
+  const Json* p = PeerIn(status, name);
+  return p != nullptr && (*p)["alive"].boolean();
+}
+
+// Sends raw bytes to 127.0.0.1:port from a fresh socket and reports whether
+// anything came back within `wait`.
+inline bool SendRawGetsReply(int port, const std::vector<std::uint8_t>& bytes,
+                             std::chrono::milliseconds wait) {
+  const int fd = ::socket(AF_INET, SOCK_DGRAM, 0);
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  a.sin_port = htons(static_cast<std::uint16_t>(port));
+  ::sendto(fd, bytes.data(), bytes.size(), 0, reinterpret_cast<sockaddr*>(&a), sizeof a);
+  pollfd p{fd, POLLIN, 0};
+  const int ready = ::poll(&p, 1, static_cast<int>(wait.count()));
+  ::close(fd);
+  return ready > 0;
+}
+
+}  // namespace ratem::testing

@@ -1,0 +1,354 @@
+// ratemd as users run it: real processes, real UDP sockets on loopback, fed
+// by ratem-feed and read through ratemctl status --json.
+
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <cstdio>
+#include <fstream>
+#include <random>
+#include <thread>
+
+#include "harness.h"
+#include "net/codec.h"
+#include "sim/events_csv.h"
+#include "sim/scenario.h"
+
+namespace ratem::testing {
+namespace {
+
+using std::chrono::milliseconds;
+using Clock = std::chrono::steady_clock;
+
+constexpr int kHeartbeatMs = 100;
+constexpr int kTimeoutMs = 400;
+
+std::vector<std::string> Timing(double interval_s) {
+  // The precision floor of the edges scales with the interval of the stream (E13).
+  return {"--net.heartbeat_ms=" + std::to_string(kHeartbeatMs),
+          "--net.peer_timeout_ms=" + std::to_string(kTimeoutMs),
+          "--mapping.t_pmax_s=" + std::to_string(0.1 * interval_s)};
+}
+
+fs::path WriteScenario(const fs::path& dir, const std::string& scenario, std::size_t events,
+                       std::uint64_t seed = 1) {
+  sim::ScenarioOptions o;
+  o.scenario = scenario;
+  o.events = events;
+  o.seed = seed;
+  const fs::path path = dir / (scenario + ".csv");
+  std::ofstream out(path);
+  sim::WriteEventsCsv(sim::MakeScenario(o), out);
+  return path;
+}
+
+CommandResult Feed(const fs::path& file, const std::vector<std::string>& routes, double speed,
+                   const fs::path& dir) {
+  std::vector<std::string> argv = {Binary("ratem-feed").string(), "--events", file.string(),
+                                   "--speed", std::to_string(speed)};
+  for (const std::string& r : routes) {
+    argv.push_back("--to");
+    argv.push_back(r);
+  }
+  return RunCommand(argv, dir);
+}
+
+double HitRate(const Json& s) {
+  return s["predictions"].num() > 0 ? s["hits"].num() / s["predictions"].num() : 0.0;
+}
+
+double Ms(Clock::duration d) {
+  return std::chrono::duration<double, std::milli>(d).count();
+}
+
+TEST(RatemdTest, BifurcationOverUdp) {
+  TempDir dir;
+  const double interval = 0.05;
+  const DaemonPorts a = FreePorts(), b = FreePorts();
+  std::vector<std::string> extra = Timing(interval);
+  extra.push_back("--node.warmup=300");
+  auto pa = StartDaemon("A", a, {b.peer_address()}, dir.path(), extra);
+  auto pb = StartDaemon("B", b, {a.peer_address()}, dir.path(), extra);
+  ASSERT_TRUE(PeerAlive(
+      WaitFor(a, dir.path(), milliseconds(3000), [](const Json& s) { return PeerAlive(s, "B"); }),
+      "B"))
+      << pa->Log();
+  const fs::path events = WriteScenario(dir.path(), "bifurcation", 1000);
+  const CommandResult fed = Feed(events, {"A=" + a.input_address(), "B=" + b.input_address()},
+                                 1.0 / interval, dir.path());
+  ASSERT_EQ(fed.code, 0) << fed.out;
+  std::this_thread::sleep_for(milliseconds(200));
+  const Json sa = Status(a, dir.path()), sb = Status(b, dir.path());
+  ASSERT_FALSE(sa.is_null());
+  ASSERT_FALSE(sb.is_null());
+  std::printf(
+      "bifurcation over UDP, interval %.0f ms, 1000 events, warm-up 300:\n"
+      "  A: hits/predictions %.4f (%g/%g)  H %.3f  receptors %g  cross %g   paper: 95 %%\n"
+      "  B: hits/predictions %.4f (%g/%g)  H %.3f  receptors %g  cross %g   paper: 100 %%\n"
+      "  loop latency p50/p99/max: A %.0f/%.0f/%.0f us, B %.0f/%.0f/%.0f us\n",
+      interval * 1000, HitRate(sa), sa["hits"].num(), sa["predictions"].num(), sa["h"].num(),
+      sa["receptors"].num(), sa["cross_edges"].num(), HitRate(sb), sb["hits"].num(),
+      sb["predictions"].num(), sb["h"].num(), sb["receptors"].num(), sb["cross_edges"].num(),
+      sa["latency_p50_us"].num(), sa["latency_p99_us"].num(), sa["latency_max_us"].num(),
+      sb["latency_p50_us"].num(), sb["latency_p99_us"].num(), sb["latency_max_us"].num());
+  EXPECT_EQ(sa["events_in"].num(), 1000);
+  EXPECT_EQ(sb["events_in"].num(), 1000);
+  EXPECT_GE(HitRate(sa), 0.92);
+  EXPECT_LE(HitRate(sa), 0.97);
+  EXPECT_GE(HitRate(sb), 0.97);
+  EXPECT_GT(PeerIn(sb, "A") ? (*PeerIn(sb, "A"))["activations_received"].num() : 0, 900);
+}
+
+TEST(RatemdTest, HotAddDropOutAndRejoin) {
+  TempDir dir;
+  const double interval = 0.02;
+  const DaemonPorts a = FreePorts(), b = FreePorts(), c = FreePorts();
+  const std::vector<std::string> extra = Timing(interval);
+  auto pa = StartDaemon("A", a, {b.peer_address()}, dir.path(), extra);
+  auto pb = StartDaemon("B", b, {a.peer_address()}, dir.path(), extra);
+  const Json a0 =
+      WaitFor(a, dir.path(), milliseconds(3000), [](const Json& s) { return PeerAlive(s, "B"); });
+  ASSERT_TRUE(PeerAlive(a0, "B")) << pa->Log();
+  const Json b0 = Status(b, dir.path());
+  const fs::path cycle = WriteScenario(dir.path(), "predictable", 200);
+  ASSERT_EQ(Feed(cycle, {"A=" + a.input_address()}, 1.0 / interval, dir.path()).code, 0);
+
+  // Hot-add: C names only A, and learns of B from A's answer.
+  auto pc = StartDaemon("C", c, {a.peer_address()}, dir.path(), extra);
+  const Json c0 = WaitFor(c, dir.path(), milliseconds(3000), [](const Json&) { return true; });
+  ASSERT_FALSE(c0.is_null()) << pc->Log();
+  const auto ready = Clock::now();
+  const Json a1 =
+      WaitFor(a, dir.path(), milliseconds(2000), [](const Json& s) { return PeerAlive(s, "C"); });
+  const Json b1 =
+      WaitFor(b, dir.path(), milliseconds(2000), [](const Json& s) { return PeerAlive(s, "C"); });
+  const Json c1 = WaitFor(c, dir.path(), milliseconds(2000),
+                          [](const Json& s) { return PeerAlive(s, "A") && PeerAlive(s, "B"); });
+  const double join_ms = Ms(Clock::now() - ready);
+  std::printf(
+      "hot-add: C listed alive by A and B, and C sees both, %.0f ms after C answered "
+      "(heartbeat %d ms)\n",
+      join_ms, kHeartbeatMs);
+  EXPECT_TRUE(PeerAlive(a1, "C"));
+  EXPECT_TRUE(PeerAlive(b1, "C"));
+  EXPECT_TRUE(PeerAlive(c1, "A"));
+  EXPECT_TRUE(PeerAlive(c1, "B"));
+  EXPECT_LE(join_ms, 2 * kHeartbeatMs + 100);  // status polling adds a little
+  // No other daemon restarted.
+  EXPECT_EQ(a1["instance"].str(), a0["instance"].str());
+  EXPECT_EQ(b1["instance"].str(), b0["instance"].str());
+
+  // Cross edges from C appear in A once both see the same stream.
+  std::string both;
+  {
+    sim::ScenarioOptions o;
+    o.scenario = "predictable";
+    o.events = 300;
+    sim::EventStream s = sim::MakeScenario(o);
+    sim::EventStream two;
+    two.modalities = {"A", "C"};
+    for (const sim::TimedEvent& e : s.events) {
+      two.events.push_back({e.t, 0, e.event});
+      two.events.push_back({e.t + 0.3, 1, e.event});
+    }
+    const fs::path path = dir.path() / "both.csv";
+    std::ofstream out(path);
+    sim::WriteEventsCsv(two, out);
+    both = path.string();
+  }
+  const double cross_before = Status(a, dir.path())["cross_edges"].num();
+  ASSERT_EQ(
+      Feed(both, {"A=" + a.input_address(), "C=" + c.input_address()}, 1.0 / interval, dir.path())
+          .code,
+      0);
+  const Json a2 = Status(a, dir.path());
+  const Json* c_at_a = PeerIn(a2, "C");
+  ASSERT_NE(c_at_a, nullptr);
+  std::printf("hot-add: A received %g activations from C; cross edges in A %g -> %g\n",
+              (*c_at_a)["activations_received"].num(), cross_before, a2["cross_edges"].num());
+  EXPECT_GE((*c_at_a)["activations_received"].num(), 290);
+  EXPECT_GT(a2["cross_edges"].num(), cross_before);
+
+  // Drop-out: kill -9 C; A and B notice within the timeout and go on.
+  const double p99_before = a2["latency_p99_us"].num();
+  pc->Signal(SIGKILL);
+  pc->Wait(milliseconds(1000));
+  const auto killed = Clock::now();
+  const Json a3 =
+      WaitFor(a, dir.path(), milliseconds(3000), [](const Json& s) { return !PeerAlive(s, "C"); });
+  const Json b3 =
+      WaitFor(b, dir.path(), milliseconds(3000), [](const Json& s) { return !PeerAlive(s, "C"); });
+  const double leave_ms = Ms(Clock::now() - killed);
+  EXPECT_FALSE(PeerAlive(a3, "C"));
+  EXPECT_FALSE(PeerAlive(b3, "C"));
+  EXPECT_LE(leave_ms, kTimeoutMs + kHeartbeatMs + 200);
+  const double events_before = a3["events_in"].num();
+  ASSERT_EQ(Feed(cycle, {"A=" + a.input_address()}, 1.0 / interval, dir.path()).code, 0);
+  const Json a4 = Status(a, dir.path());
+  std::printf(
+      "drop-out: C (kill -9) marked not alive by A and B after %.0f ms (timeout %d ms); "
+      "A's loop latency p99 %.0f us before, %.0f us after\n",
+      leave_ms, kTimeoutMs, p99_before, a4["latency_p99_us"].num());
+  EXPECT_EQ(a4["events_in"].num(), events_before + 200);
+  EXPECT_LE(a4["latency_p99_us"].num(), std::max(3 * p99_before, p99_before + 300));
+  EXPECT_TRUE(PeerAlive(a4, "B"));
+
+  // Restarted, C rejoins with a new instance.
+  pc = StartDaemon("C", c, {a.peer_address()}, dir.path(), extra);
+  const Json a5 =
+      WaitFor(a, dir.path(), milliseconds(3000), [](const Json& s) { return PeerAlive(s, "C"); });
+  const Json b5 =
+      WaitFor(b, dir.path(), milliseconds(3000), [](const Json& s) { return PeerAlive(s, "C"); });
+  EXPECT_TRUE(PeerAlive(a5, "C"));
+  EXPECT_TRUE(PeerAlive(b5, "C"));
+  EXPECT_TRUE(pa->Running());
+  EXPECT_TRUE(pb->Running());
+}
+
+TEST(RatemdTest, CleanStopSaysByeAtOnce) {
+  TempDir dir;
+  const DaemonPorts a = FreePorts(), b = FreePorts();
+  std::vector<std::string> extra = Timing(1.0);
+  extra[1] = "--net.peer_timeout_ms=5000";  // Bye must beat this by far
+  auto pa = StartDaemon("A", a, {b.peer_address()}, dir.path(), extra);
+  auto pb = StartDaemon("B", b, {a.peer_address()}, dir.path(), extra);
+  ASSERT_TRUE(PeerAlive(
+      WaitFor(a, dir.path(), milliseconds(3000), [](const Json& s) { return PeerAlive(s, "B"); }),
+      "B"));
+  pb->Signal(SIGTERM);
+  EXPECT_EQ(pb->Wait(milliseconds(3000)), 0) << pb->Log();
+  const auto stopped = Clock::now();
+  const Json s =
+      WaitFor(a, dir.path(), milliseconds(2000), [](const Json& j) { return !PeerAlive(j, "B"); });
+  const double ms = Ms(Clock::now() - stopped);
+  std::printf("clean stop: B marked gone by A %.0f ms after it exited (timeout 5000 ms)\n", ms);
+  EXPECT_FALSE(PeerAlive(s, "B"));
+  EXPECT_LT(ms, 1000);
+}
+
+TEST(RatemdTest, GarbageIsDroppedCountedAndNeverAnswered) {
+  TempDir dir;
+  const DaemonPorts a = FreePorts();
+  auto pa = StartDaemon("A", a, {}, dir.path(), Timing(1.0));
+  const Json s0 = WaitFor(a, dir.path(), milliseconds(3000), [](const Json&) { return true; });
+  ASSERT_FALSE(s0.is_null()) << pa->Log();
+
+  wire::Envelope request = net::MakeEnvelope("probe", 1, 1);
+  request.mutable_status_request()->set_nonce(7);
+  const std::vector<std::uint8_t> valid = net::Encode(request);
+  std::vector<std::vector<std::uint8_t>> garbage;
+  std::mt19937 rng(5);
+  for (int i = 0; i < 30; ++i) {
+    std::vector<std::uint8_t> g(1 + rng() % 300);
+    for (auto& byte : g)
+      byte = static_cast<std::uint8_t>(rng());
+    garbage.push_back(g);
+  }
+  for (std::size_t n = 1; n < valid.size(); n += 2) {
+    garbage.emplace_back(valid.begin(), valid.begin() + static_cast<std::ptrdiff_t>(n));
+  }
+  garbage.emplace_back(2000, 0x08);  // oversized
+  std::vector<std::uint8_t> wrong_magic = valid;
+  wrong_magic[1] ^= 0xff;  // inside the fixed32 magic
+  garbage.push_back(wrong_magic);
+
+  std::size_t replies = 0;
+  for (const int port : {a.peer, a.input, a.status}) {
+    for (const auto& g : garbage)
+      replies += SendRawGetsReply(port, g, milliseconds(5)) ? 1 : 0;
+  }
+  std::this_thread::sleep_for(milliseconds(300));
+  EXPECT_EQ(replies, 0u);
+  EXPECT_TRUE(pa->Running()) << pa->Log();
+  const Json s1 = Status(a, dir.path());
+  ASSERT_FALSE(s1.is_null()) << "the status port no longer answers";
+  const double dropped = s1["datagrams_malformed"].num() - s0["datagrams_malformed"].num();
+  std::printf("garbage: %zu datagrams at each of 3 ports, %g counted malformed, 0 answered\n",
+              garbage.size(), dropped);
+  // A few truncations may still parse as a valid, harmless datagram; every
+  // one that did not is counted.
+  EXPECT_GE(dropped, 3.0 * static_cast<double>(garbage.size()) * 0.8);
+  // The valid request itself is answered.
+  EXPECT_TRUE(SendRawGetsReply(a.status, valid, milliseconds(500)));
+}
+
+TEST(RatemdTest, RestartKeepsTheMap) {
+  TempDir dir;
+  const double interval = 0.01;
+  const DaemonPorts a = FreePorts();
+  std::vector<std::string> extra = Timing(interval);
+  extra.push_back("--snapshot.path=" + (dir.path() / "A.snp").string());
+  auto pa = StartDaemon("A", a, {}, dir.path(), extra);
+  ASSERT_FALSE(
+      WaitFor(a, dir.path(), milliseconds(3000), [](const Json&) { return true; }).is_null());
+  ASSERT_EQ(Feed(WriteScenario(dir.path(), "random", 300), {"A=" + a.input_address()},
+                 1.0 / interval, dir.path())
+                .code,
+            0);
+  const Json before = Status(a, dir.path());
+  ASSERT_GT(before["receptors"].num(), 50);
+  pa->Signal(SIGTERM);
+  ASSERT_EQ(pa->Wait(milliseconds(3000)), 0) << pa->Log();
+  ASSERT_TRUE(fs::exists(dir.path() / "A.snp"));
+  pa = StartDaemon("A", a, {}, dir.path(), extra);
+  const Json after = WaitFor(a, dir.path(), milliseconds(3000), [](const Json&) { return true; });
+  ASSERT_FALSE(after.is_null()) << pa->Log();
+  std::printf("restart: receptors %g before the clean stop, %g after the restart\n",
+              before["receptors"].num(), after["receptors"].num());
+  EXPECT_EQ(after["receptors"].num(), before["receptors"].num());
+  EXPECT_EQ(after["internal_edges"].num(), before["internal_edges"].num());
+  EXPECT_NE(after["instance"].str(), before["instance"].str());
+
+  // A corrupt snapshot stops nothing: it is kept aside and the daemon starts empty.
+  pa->Signal(SIGTERM);
+  ASSERT_EQ(pa->Wait(milliseconds(3000)), 0);
+  {
+    std::fstream f(dir.path() / "A.snp", std::ios::in | std::ios::out | std::ios::binary);
+    f.seekp(40);
+    f.put('\x5a');
+  }
+  pa = StartDaemon("A", a, {}, dir.path(), extra);
+  const Json empty = WaitFor(a, dir.path(), milliseconds(3000), [](const Json&) { return true; });
+  ASSERT_FALSE(empty.is_null()) << pa->Log();
+  EXPECT_EQ(empty["receptors"].num(), 0);
+  int aside = 0;
+  for (const auto& e : fs::directory_iterator(dir.path())) {
+    aside += e.path().filename().string().rfind("A.snp.bad-", 0) == 0 ? 1 : 0;
+  }
+  EXPECT_EQ(aside, 1);
+  EXPECT_NE(pa->Log().find("snapshot unusable"), std::string::npos) << pa->Log();
+}
+
+TEST(RatemdTest, BadConfigurationStopsStartUpNamingTheKey) {
+  TempDir dir;
+  const fs::path typo = dir.path() / "typo.toml";
+  std::ofstream(typo) << "[node]\nname = \"a\"\n[net]\nlisen = \"127.0.0.1:1\"\n";
+  CommandResult r = RunCommand({Binary("ratemd").string(), "--config", typo.string()}, dir.path());
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.out.find("typo.toml:4"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("net.lisen"), std::string::npos) << r.out;
+  r = RunCommand({Binary("ratemd").string(), "--node.name=a", "--net.heartbeat_ms=fast"},
+                 dir.path());
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.out.find("net.heartbeat_ms"), std::string::npos) << r.out;
+  r = RunCommand({Binary("ratemd").string(), "--node.name=a", "--net.listen=nowhere"}, dir.path());
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.out.find("net.listen"), std::string::npos) << r.out;
+  r = RunCommand({Binary("ratemd").string(), "--config", (dir.path() / "none.toml").string()},
+                 dir.path());
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.out.find("none.toml"), std::string::npos) << r.out;
+}
+
+TEST(RatemctlTest, SilentDaemonIsAClearError) {
+  TempDir dir;
+  const CommandResult r =
+      RunCommand({Binary("ratemctl").string(), "status", "--target",
+                  "127.0.0.1:" + std::to_string(FreeUdpPort()), "--timeout-ms", "200"},
+                 dir.path());
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.out.find("no answer"), std::string::npos) << r.out;
+}
+
+}  // namespace
+}  // namespace ratem::testing
