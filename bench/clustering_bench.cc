@@ -136,6 +136,16 @@ void BM_Observe(benchmark::State& state, Search search) {
   state.counters["deleted"] = Counter(deleted, Counter::kAvgIterations);
   state.counters["events"] = Counter(events, Counter::kAvgIterations);
   state.counters["cells"] = static_cast<double>(clustering.cell_count());
+  // Untimed: on the next 200 samples, how often the winner is the exact nearest cell.
+  double agree = 0.0;
+  for (int i = 0; i < 200; ++i) {
+    const std::optional<CellId> exact = clustering.NearestExact(workload.path[k]);
+    agree += clustering.Observe(workload.path[k]).winner == exact ? 1.0 : 0.0;
+    if (++k == workload.path.size()) {
+      k = 0;
+    }
+  }
+  state.counters["agree"] = agree / 200.0;
 }
 
 void Sizes(benchmark::internal::Benchmark* benchmark) {

@@ -53,6 +53,7 @@ void BM_MapEventRandom(benchmark::State& state) {
   const double t0 = t;
   TemporalMap map = grown;
   std::size_t since_copy = 0;
+  std::size_t recognised = 0;
   for (auto _ : state) {
     if (since_copy == 1024) {
       state.PauseTiming();
@@ -61,11 +62,13 @@ void BM_MapEventRandom(benchmark::State& state) {
       since_copy = 0;
       state.ResumeTiming();
     }
-    benchmark::DoNotOptimize(map.OnEvent(static_cast<EventId>(rng() % ids), t));
+    recognised += map.OnEvent(static_cast<EventId>(rng() % ids), t).recognised ? 1 : 0;
     t += 1.0;
     ++since_copy;
   }
   state.counters["receptors"] = static_cast<double>(map.receptor_count());
+  state.counters["recognised"] =
+      static_cast<double>(recognised) / static_cast<double>(state.iterations());
 }
 
 BENCHMARK(BM_MapEventCycle)

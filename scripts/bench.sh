@@ -14,15 +14,27 @@ for a in "$@"; do
   case "$a" in --benchmark_min_time=*) min_time=${a#*=} ;; esac
 done
 csv=$(mktemp)
-trap 'rm -f "$csv"' EXIT
-build/bench/ratem_bench --benchmark_min_time="$min_time" --benchmark_format=csv 2>/dev/null >"$csv"
+err=$(mktemp)
+trap 'rm -f "$csv" "$err"' EXIT
+# One run per family: the CSV reporter needs the same counters in every row.
+for family in BM_Observe BM_MapEvent; do
+  if ! build/bench/ratem_bench --benchmark_filter="^$family/" --benchmark_min_time="$min_time" \
+      --benchmark_format=csv 2>"$err" >>"$csv"; then
+    cat "$err" >&2
+    echo "bench: ratem_bench failed" >&2
+    exit 1
+  fi
+done
 
 report=$(awk -F, '
+  $1 == "name" { for (i = 1; i <= NF; i++) { h = $i; gsub(/"/, "", h); col[h] = i }; next }
   /^"BM_/ {
-    name = $1; gsub(/"/, "", name); ns = $4 + 0  # cpu_time in ns
+    name = $1; gsub(/"/, "", name)
+    unit = $5; ns = $4 * (unit == "us" ? 1e3 : unit == "ms" ? 1e6 : unit == "s" ? 1e9 : 1)
     if (name ~ /^BM_Observe\//) {
       split(name, p, "/"); key = p[3] "/" p[4]
       t[p[2] "/" key] = ns; keys[key] = 1
+      if (p[2] == "partial") agree[key] = $(col["agree"])
     } else if (name ~ /^BM_MapEvent\//) {
       split(name, p, "/"); m[p[2] "/" p[3]] = ns; kinds[p[2]] = 1
     }
@@ -30,12 +42,12 @@ report=$(awk -F, '
   END {
     print "### Clustering cost per sample: partial ordering (E7) against exact search"
     print ""
-    print "| cells, dimensions | partial ns/sample | exact ns/sample | partial / exact |"
-    print "|---|---|---|---|"
+    print "| cells, dimensions | partial ns/sample | exact ns/sample | partial / exact | partial picks the exact winner |"
+    print "|---|---|---|---|---|"
     nc = split("100 1000 10000", cells, " "); nd = split("24 180 361", dims, " ")
     for (i = 1; i <= nc; i++) for (j = 1; j <= nd; j++) {
       k = "cells:" cells[i] "/dim:" dims[j]; pa = t["partial/" k]; ex = t["exact/" k]
-      if (pa > 0 && ex > 0) printf "| %s, %s | %.0f | %.0f | %.3f |\n", cells[i], dims[j], pa, ex, pa / ex
+      if (pa > 0 && ex > 0) printf "| %s, %s | %.0f | %.0f | %.3f | %.0f %% |\n", cells[i], dims[j], pa, ex, pa / ex, 100 * agree[k]
     }
     print ""
     print "### Mapping cost per event"
@@ -63,6 +75,10 @@ echo "$report"
   echo "How the figures are made: \`bench/clustering_bench.cc\` prebuilds a network"
   echo "with the given number of cells and feeds a slowly varying stream near them;"
   echo "\`bench/mapping_bench.cc\` replays a learned cycle of N events (cycle) or continues"
-  echo "a random stream on a map grown to N receptors (random)."
+  echo "a random stream on a map grown to N receptors (random). The last column of the"
+  echo "clustering table is measured untimed after each partial run, on 200 further samples:"
+  echo "how often the realtime ordering's winner is the exact nearest cell. The benchmark's"
+  echo "network is dense (cells 0.8 p apart), where E7's early stop misses closer cells"
+  echo "further down the order; tests/clustering checks >= 99 % on a sparser grown network."
 } > docs/benchmarks.md
 echo "wrote docs/benchmarks.md"

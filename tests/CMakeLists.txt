@@ -33,3 +33,5 @@ target_include_directories(netns_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/daemon
 add_dependencies(netns_test ratemd ratemctl ratem-feed)
 add_test(NAME systemd_units_verify COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/daemons/systemd_units_test.sh ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR})
 set_tests_properties(systemd_units_verify PROPERTIES SKIP_RETURN_CODE 77)
+add_test(NAME install_layout COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/daemons/install_test.sh
+                                     ${PROJECT_BINARY_DIR})

@@ -475,8 +475,10 @@ void Daemon::RestoreSnapshot() {
         r.last.reset();
         r.activity = 0.0;
       }
-      for (auto& m : data.map.modalities)
+      for (auto& m : data.map.modalities) {
         m.receptors.clear();
+        m.most_active.reset();
+      }
       data.map.winner.reset();
       data.map.last_created.reset();
       data.map.previous_high.clear();

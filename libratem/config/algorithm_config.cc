@@ -41,6 +41,8 @@ void BindMappingOptions(Schema& s, mapping::MappingOptions* m, mapping::FusionOp
   s.Bind("mapping.sigma0_factor", &m->sigma0_factor,
          "a new edge's sigma is max(t_pmax_s, sigma0_factor * delay)");
   s.Bind("mapping.c_t", &m->c_t, "speed of the time-warp adaptation");
+  s.Bind("mapping.predict_strongest_wave", &m->predict_strongest_wave,
+         "predict the receptor of the predicted event with the strongest wave (docs/design.md 3a)");
   s.Bind("fusion.c_l", &f->c_l, "limit of the cross-edge support gamma (19)");
   s.Bind("fusion.c_m", &f->c_m, "modalities at which the cross-edge support saturates (19)");
 }

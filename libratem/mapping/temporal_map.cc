@@ -65,6 +65,16 @@ TemporalMap::TemporalMap(const MappingOptions& mapping, const FusionOptions& fus
     for (const auto& r : m.receptors) {
       modality.receptors[r.id] = RemoteReceptor{r.activity, r.last, {}};
     }
+    if (m.most_active) {
+      if (!(m.most_active->activity >= 0.0 && m.most_active->activity <= 1.0)) {
+        fail("most active remote receptor: activity outside [0, 1]");
+      }
+      if (modality.receptors.find(m.most_active->id) == modality.receptors.end()) {
+        fail("most active remote receptor is not among the modality's receptors");
+      }
+      modality.most_active =
+          MostActive{m.most_active->id, m.most_active->activity, m.most_active->last};
+    }
   }
   for (const CrossEdge& e : state.cross_edges) {
     if (e.target >= n)
@@ -113,6 +123,10 @@ MapState TemporalMap::ExportState() const {
     }
     std::sort(ms.receptors.begin(), ms.receptors.end(),
               [](const auto& a, const auto& b) { return a.id < b.id; });
+    if (m.most_active) {
+      ms.most_active = MapState::RemoteReceptorState{m.most_active->receptor,
+                                                     m.most_active->activity, m.most_active->time};
+    }
   }
   state.winner = winner_;
   state.last_created = last_created_;

@@ -88,6 +88,7 @@ struct MapState {
   struct ModalityState {
     std::string name;
     std::vector<RemoteReceptorState> receptors;
+    std::optional<RemoteReceptorState> most_active;  // R_lma since the last cross-edge creation
   };
   std::vector<Receptor> receptors;  // index = ReceptorId
   std::vector<InternalEdge> edges;

@@ -115,7 +115,7 @@ Problem CheckSensorSample(const wire::SensorSample& s) {
     return "sensor_sample has " + std::to_string(s.values_size()) + " values, more than " +
            std::to_string(kMaxSampleValues);
   }
-  for (const double v : s.values()) {
+  for (const float v : s.values()) {
     if (Problem p = CheckFinite(v, "sensor_sample.values"); !p.empty())
       return p;
   }

@@ -21,9 +21,9 @@ inline constexpr std::uint32_t kVersion = 1;
 // The most values a SensorSample may carry. With the largest envelope header
 // (magic 5, version 2, a 32-byte sender 34, instance 9, a 10-byte sequence 11:
 // 61 bytes), the payload tag and length (4) and, inside the sample, the packed
-// field's tag and length (3) and t_s (9), n values take 77 + 8 n bytes:
-// n = 165 is the largest with 77 + 8 n <= 1400.
-inline constexpr std::size_t kMaxSampleValues = 165;
+// field's tag and length (3) and t_s (9), n float values take 77 + 4 n bytes:
+// n = 330 is the largest with 77 + 4 n <= 1400.
+inline constexpr std::size_t kMaxSampleValues = 330;
 // The longest string in a PeerAddress, a PeerStatus, StatusReply.name or a
 // Hello/Heartbeat listen address.
 inline constexpr std::size_t kMaxFieldString = 64;

@@ -165,6 +165,12 @@ Snapshot ToProto(const SnapshotData& data, std::uint64_t fingerprint) {
       rr->set_activity(r.activity);
       rr->set_last(r.last);
     }
+    if (modality.most_active) {
+      RemoteReceptor* rr = out->mutable_most_active();
+      rr->set_id(modality.most_active->id);
+      rr->set_activity(modality.most_active->activity);
+      rr->set_last(modality.most_active->last);
+    }
   }
   if (state.winner)
     m->set_winner(*state.winner);
@@ -214,6 +220,10 @@ SnapshotData FromProto(const Snapshot& s) {
     out.name = modality.name();
     for (const RemoteReceptor& r : modality.receptors())
       out.receptors.push_back({r.id(), r.activity(), r.last()});
+    if (modality.has_most_active()) {
+      const RemoteReceptor& r = modality.most_active();
+      out.most_active = mapping::MapState::RemoteReceptorState{r.id(), r.activity(), r.last()};
+    }
   }
   if (m.has_winner())
     state.winner = m.winner();

@@ -285,6 +285,8 @@ TEST(TemporalMapTest, ExportedStateContinuesIdentically) {
     a.OnEvent(e, t + 0.2);
     t += 1.0;
   }
+  // A pending most active remote receptor (R_lma) must survive the export.
+  a.OnRemoteActivation("X", 3, 0.95, t - 0.5);
   TemporalMap b(a.mapping_options(), a.fusion_options(), a.ExportState());
   EXPECT_EQ(b.receptor_count(), a.receptor_count());
   EXPECT_EQ(b.internal_edge_count(), a.internal_edge_count());
