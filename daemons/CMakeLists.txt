@@ -1,5 +1,5 @@
 add_executable(ratem-sim ratem-sim/main.cc)
-target_link_libraries(ratem-sim PRIVATE ratem_sim ratem_config CLI11::CLI11 ratem_warnings)
+target_link_libraries(ratem-sim PRIVATE ratem_sim ratem_io ratem_config CLI11::CLI11 ratem_warnings)
 install(TARGETS ratem-sim RUNTIME DESTINATION bin)
 
 add_library(ratemd_core STATIC
@@ -24,10 +24,15 @@ target_link_libraries(ratemctl PRIVATE ratem_net CLI11::CLI11 Boost::headers rat
 install(TARGETS ratemctl RUNTIME DESTINATION bin)
 
 add_executable(ratem-feed ratem-feed/main.cc)
-target_link_libraries(ratem-feed PRIVATE ratem_net ratem_sim CLI11::CLI11 Boost::headers
+target_link_libraries(ratem-feed PRIVATE ratem_net ratem_sim ratem_io CLI11::CLI11 Boost::headers
                       ratem_warnings)
 install(TARGETS ratem-feed RUNTIME DESTINATION bin)
 
 # systemd units: one ratemd@<modality> instance per sensor, grouped by ratem.target.
 install(FILES ../systemd/ratemd@.service ../systemd/ratem.target
         DESTINATION lib/systemd/system)
+
+add_executable(ratem-world ratem-world/main.cc)
+target_link_libraries(ratem-world PRIVATE ratem_world ratem_net CLI11::CLI11 Boost::headers
+                      ratem_warnings)
+install(TARGETS ratem-world RUNTIME DESTINATION bin)

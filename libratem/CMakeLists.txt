@@ -21,6 +21,8 @@ add_library(ratem_mapping STATIC
 target_link_libraries(ratem_mapping PUBLIC ratem_common PRIVATE ratem_warnings)
 
 add_library(ratem_metrics STATIC
+  metrics/evaluation.cc
+  metrics/evaluation.h
   metrics/prediction_score.cc
   metrics/prediction_score.h)
 target_link_libraries(ratem_metrics PUBLIC ratem_common PRIVATE ratem_warnings)
@@ -43,6 +45,9 @@ target_link_libraries(ratem_config PUBLIC ratem_clustering ratem_mapping PRIVATE
 add_library(ratem_sim STATIC
   sim/events_csv.cc
   sim/events_csv.h
+  sim/sample_run.cc
+  sim/sample_run.h
+  sim/samples.h
   sim/scenario.cc
   sim/scenario.h
   sim/simulator.cc
@@ -58,3 +63,16 @@ add_library(ratem_persist STATIC
   persist/snapshot.cc
   persist/snapshot.h)
 target_link_libraries(ratem_persist PUBLIC ratem_proto ratem_node PRIVATE ratem_warnings)
+
+add_library(ratem_world STATIC
+  world/world.cc
+  world/world.h)
+target_link_libraries(ratem_world PUBLIC ratem_common Eigen3::Eigen PRIVATE ratem_warnings)
+
+find_package(ZLIB REQUIRED)
+add_library(ratem_io STATIC
+  io/carmen.cc
+  io/carmen.h
+  io/samples_csv.cc
+  io/samples_csv.h)
+target_link_libraries(ratem_io PUBLIC ratem_sim ZLIB::ZLIB PRIVATE ratem_warnings)

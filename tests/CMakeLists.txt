@@ -14,7 +14,8 @@ endfunction()
 ratem_test(clustering_test SOURCES clustering/sensor_clustering_test.cc LIBS ratem_clustering)
 ratem_test(mapping_test SOURCES mapping/temporal_map_test.cc mapping/mapping_options_test.cc
            LIBS ratem_mapping)
-ratem_test(metrics_test SOURCES metrics/prediction_score_test.cc LIBS ratem_metrics)
+ratem_test(metrics_test SOURCES metrics/prediction_score_test.cc metrics/evaluation_test.cc
+           LIBS ratem_metrics)
 ratem_test(node_test SOURCES node/modality_node_test.cc LIBS ratem_node)
 ratem_test(config_test SOURCES config/toml_test.cc config/schema_test.cc config/shipped_configs_test.cc
            LIBS ratem_config)
@@ -35,3 +36,5 @@ add_test(NAME systemd_units_verify COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/daemons/s
 set_tests_properties(systemd_units_verify PROPERTIES SKIP_RETURN_CODE 77)
 add_test(NAME install_layout COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/daemons/install_test.sh
                                      ${PROJECT_BINARY_DIR})
+ratem_test(world_test SOURCES world/world_test.cc LIBS ratem_world)
+ratem_test(io_test SOURCES io/carmen_test.cc io/samples_csv_test.cc LIBS ratem_io)

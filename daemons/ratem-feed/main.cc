@@ -21,6 +21,8 @@
 #include <thread>
 #include <vector>
 
+#include "io/carmen.h"
+#include "io/samples_csv.h"
 #include "net/codec.h"
 #include "node/modality_node.h"
 #include "ratem.pb.h"
@@ -116,14 +118,51 @@ std::string Seconds(double seconds) {
   return buf;
 }
 
-// Sends the events of a stream to the routes of their modalities on schedule.
+// One input to send: an event, or a raw sample when `values` is not empty.
+struct Item {
+  double t = 0.0;
+  std::uint32_t modality = 0;
+  std::int64_t event = 0;
+  std::vector<float> values;
+};
+
+// Inputs of any number of modalities, in time order.
+struct Items {
+  std::vector<std::string> modalities;
+  std::vector<Item> events;
+};
+
+Items FromEvents(const ratem::sim::EventStream& s) {
+  Items items{s.modalities, {}};
+  for (const ratem::sim::TimedEvent& e : s.events)
+    items.events.push_back({e.t, e.modality, e.event, {}});
+  return items;
+}
+
+Items FromSamples(const ratem::sim::SampleStream& s) {
+  Items items{s.modalities, {}};
+  for (const ratem::sim::TimedSample& x : s.samples) {
+    if (static_cast<std::size_t>(x.values.size()) > ratem::net::kMaxSampleValues) {
+      throw SetupError("a sample of " + std::to_string(x.values.size()) +
+                       " values does not fit one datagram (at most " +
+                       std::to_string(ratem::net::kMaxSampleValues) + ")");
+    }
+    Item item{x.t, x.modality, 0, {}};
+    for (Eigen::Index i = 0; i < x.values.size(); ++i) {
+      item.values.push_back(static_cast<float>(x.values[i]));
+    }
+    items.events.push_back(std::move(item));
+  }
+  return items;
+}
+
+// Sends the inputs of a stream to the routes of their modalities on schedule.
 class Feeder {
  public:
   // Routes every modality of `stream` that has a --to; throws SetupError for
   // a duplicate --to, or for a modality of the stream without one unless
   // `skip_unrouted`.
-  Feeder(asio::io_context& io, ratem::sim::EventStream stream, std::vector<Route> routes,
-         bool skip_unrouted)
+  Feeder(asio::io_context& io, Items stream, std::vector<Route> routes, bool skip_unrouted)
       : io_(io), stream_(std::move(stream)), routes_(std::move(routes)) {
     for (std::size_t i = 0; i < routes_.size(); ++i) {
       for (std::size_t j = 0; j < i; ++j) {
@@ -180,7 +219,7 @@ class Feeder {
     Clock::time_point next_progress = start_ + kProgressEvery;
     for (int pass = 0; passes == 0 || pass < passes; ++pass) {
       const double offset = period_ * static_cast<double>(pass);
-      for (const ratem::sim::TimedEvent& ev : stream_.events) {
+      for (const Item& ev : stream_.events) {
         const std::optional<std::size_t> route = route_of_[ev.modality];
         if (!route) {
           ++skipped_;
@@ -235,13 +274,21 @@ class Feeder {
               << ", sent " << sent << " events\n";
   }
 
-  void Send(Route& route, const ratem::sim::TimedEvent& ev, std::optional<double> t_s) {
+  void Send(Route& route, const Item& ev, std::optional<double> t_s) {
     Destination& d = destinations_[route.destination];
     ratem::wire::Envelope e = ratem::net::MakeEnvelope("ratem-feed", instance_, ++d.sequence);
-    ratem::wire::EventSample* s = e.mutable_event_sample();
-    s->set_event(ev.event);
-    if (t_s)
-      s->set_t_s(*t_s);
+    if (ev.values.empty()) {
+      ratem::wire::EventSample* s = e.mutable_event_sample();
+      s->set_event(ev.event);
+      if (t_s)
+        s->set_t_s(*t_s);
+    } else {
+      ratem::wire::SensorSample* s = e.mutable_sensor_sample();
+      for (const float v : ev.values)
+        s->add_values(v);
+      if (t_s)
+        s->set_t_s(*t_s);
+    }
     const std::vector<std::uint8_t> bytes = ratem::net::Encode(e);
     boost::system::error_code ec;
     udp::socket& socket = SocketFor(d.endpoint);
@@ -266,7 +313,7 @@ class Feeder {
   }
 
   asio::io_context& io_;
-  ratem::sim::EventStream stream_;
+  Items stream_;
   std::vector<Route> routes_;
   std::vector<Destination> destinations_;
   std::vector<std::optional<std::size_t>> route_of_;  // per modality of the stream
@@ -283,17 +330,30 @@ class Feeder {
 
 int main(int argc, char** argv) {
   CLI::App app{
-      "ratem-feed: replays an events file (t,modality,event) as EventSample datagrams to the\n"
-      "sensor ports of ratemd daemons, at the file's times divided by --speed."};
+      "ratem-feed: replays an events file (t,modality,event) as EventSample datagrams, or raw\n"
+      "samples (a samples CSV, a CARMEN log, the UCI sonar file) as SensorSample datagrams, to\n"
+      "the sensor ports of ratemd daemons, at the file's times divided by --speed."};
   std::string events_file;
+  std::string samples_file;
+  std::string carmen_file;
+  std::string uci_file;
+  double uci_rate = 9.0;
+  std::string laser_to;
+  std::string odom_to;
   std::vector<std::string> to;
   double speed = 1.0;
   bool with_time = false;
   bool skip_unrouted = false;
   int passes = 1;
-  app.add_option("--events", events_file, "events file, header t,modality,event")->required();
-  app.add_option("--to", to, "MODALITY=HOST:PORT of a daemon's sensor port (may repeat)")
-      ->required();
+  app.add_option("--events", events_file, "events file, header t,modality,event");
+  app.add_option("--samples", samples_file, "samples file, header t,modality,v0,v1,...");
+  app.add_option("--carmen", carmen_file, "CARMEN log (.gz or plain): laser and odometry");
+  app.add_option("--laser-to", laser_to, "with --carmen: HOST:PORT of the laser daemon");
+  app.add_option("--odom-to", odom_to, "with --carmen: HOST:PORT of the odometry daemon");
+  app.add_option("--uci-sonar", uci_file, "the UCI wall-following sonar CSV (modality 'sonar')");
+  app.add_option("--uci-rate", uci_rate, "with --uci-sonar: samples per second")
+      ->capture_default_str();
+  app.add_option("--to", to, "MODALITY=HOST:PORT of a daemon's sensor port (may repeat)");
   app.add_option("--speed", speed, "replay speed: file times are divided by this")
       ->capture_default_str()
       ->check(CLI::Validator(
@@ -322,11 +382,39 @@ int main(int argc, char** argv) {
   std::optional<Feeder> feeder;
   asio::io_context io;
   try {
+    const int inputs =
+        !events_file.empty() + !samples_file.empty() + !carmen_file.empty() + !uci_file.empty();
+    if (inputs != 1) {
+      throw SetupError("give exactly one of --events, --samples, --carmen, --uci-sonar");
+    }
+    if (!laser_to.empty())
+      to.push_back("laser=" + laser_to);
+    if (!odom_to.empty())
+      to.push_back("odom=" + odom_to);
+    if (to.empty())
+      throw SetupError("no --to (or --laser-to): nowhere to send");
     std::vector<Route> routes;
     for (const std::string& t : to)
       routes.push_back(ParseRoute(io, t));
-    feeder.emplace(io, ratem::sim::ReadEventsCsvFile(events_file), std::move(routes),
-                   skip_unrouted);
+    Items items;
+    if (!events_file.empty()) {
+      items = FromEvents(ratem::sim::ReadEventsCsvFile(events_file));
+    } else if (!samples_file.empty()) {
+      items = FromSamples(ratem::io::ReadSamplesCsv(samples_file));
+    } else if (!carmen_file.empty()) {
+      ratem::io::CarmenOptions c;
+      if (odom_to.empty())
+        c.odom_modality.clear();
+      const ratem::sim::SampleStream log = ratem::io::ReadCarmen(carmen_file, c);
+      if (log.skipped > 0) {
+        std::cerr << "ratem-feed: " << carmen_file << ": skipped " << log.skipped
+                  << " malformed lines\n";
+      }
+      items = FromSamples(log);
+    } else {
+      items = FromSamples(ratem::io::ReadUciSonar(uci_file, "sonar", uci_rate));
+    }
+    feeder.emplace(io, std::move(items), std::move(routes), skip_unrouted);
   } catch (const std::exception& e) {
     std::cerr << "ratem-feed: " << e.what() << "\n";
     return 1;

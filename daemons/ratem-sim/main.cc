@@ -8,6 +8,7 @@
 #include <iostream>
 #include <map>
 #include <optional>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -15,7 +16,10 @@
 #include "config/algorithm_config.h"
 #include "config/schema.h"
 #include "config/toml.h"
+#include "io/carmen.h"
+#include "io/samples_csv.h"
 #include "sim/events_csv.h"
+#include "sim/sample_run.h"
 #include "sim/scenario.h"
 #include "sim/simulator.h"
 
@@ -92,12 +96,147 @@ void PrintTable(const std::vector<ModalityReport>& reports, const std::string& s
   }
 }
 
+// Attaches the poses of a ratem-world poses file (t,modality,x,y,theta[,in_external_range],
+// one row per sample, in the same order) to `samples`. Throws naming file:line.
+void AttachPoses(const std::string& path, ratem::sim::SampleStream& samples) {
+  std::ifstream in(path);
+  if (!in)
+    throw std::runtime_error(path + ": cannot open");
+  std::string line;
+  std::getline(in, line);
+  std::size_t i = 0, number = 1;
+  while (std::getline(in, line)) {
+    ++number;
+    if (line.empty())
+      continue;
+    if (i >= samples.samples.size()) {
+      throw std::runtime_error(path + ":" + std::to_string(number) + ": more poses than samples");
+    }
+    std::vector<std::string> f;
+    std::stringstream ss(line);
+    std::string field;
+    while (std::getline(ss, field, ','))
+      f.push_back(field);
+    ratem::sim::TimedSample& s = samples.samples[i++];
+    try {
+      if (f.size() < 5 || f[1] != samples.modalities[s.modality])
+        throw std::invalid_argument("");
+      s.pose = ratem::sim::Pose2{std::stod(f[2]), std::stod(f[3]), std::stod(f[4])};
+      s.in_external_range = f.size() > 5 && f[5] == "1";
+    } catch (const std::exception&) {
+      throw std::runtime_error(path + ":" + std::to_string(number) +
+                               ": expected t,modality,x,y,theta[,in_external_range] of sample " +
+                               std::to_string(i));
+    }
+  }
+  if (i != samples.samples.size()) {
+    throw std::runtime_error(path + ": " + std::to_string(i) + " poses for " +
+                             std::to_string(samples.samples.size()) + " samples");
+  }
+}
+
+// The share of hits among `predictions`, or "-" with none.
+std::string Rate(std::uint64_t hits, std::uint64_t predictions) {
+  if (predictions == 0)
+    return "-";
+  char b[32];
+  std::snprintf(b, sizeof b, "%.4f", static_cast<double>(hits) / static_cast<double>(predictions));
+  return b;
+}
+
+void PrintSampleJson(const std::vector<ratem::sim::SampleModalityReport>& reports,
+                     const std::string& source, std::size_t skipped, std::ostream& out) {
+  out << "{\"source\":\"" << JsonEscape(source) << "\",\"skipped_lines\":" << skipped
+      << ",\"modalities\":[";
+  char b[96];
+  for (std::size_t i = 0; i < reports.size(); ++i) {
+    const ratem::sim::SampleModalityReport& r = reports[i];
+    const ratem::node::NodeStatus& s = r.ratem.status;
+    out << (i ? "," : "") << "{\"name\":\"" << r.ratem.name << "\",\"samples\":" << r.samples
+        << ",\"cells\":" << s.cells << ",\"events\":" << s.events
+        << ",\"scored_events\":" << s.scored_events << ",\"predictions\":" << s.predictions
+        << ",\"hits\":" << s.hits;
+    std::snprintf(b, sizeof b, ",\"hit_rate\":%.6f,\"H\":%.6f", r.ratem.hit_rate, s.h);
+    out << b << ",\"recognised\":" << s.recognised << ",\"receptors\":" << s.receptors
+        << ",\"internal_edges\":" << s.internal_edges << ",\"cross_edges\":" << s.cross_edges;
+    std::snprintf(b, sizeof b, ",\"event_accuracy\":%.6f,\"markov_accuracy\":%.6f",
+                  r.event_accuracy(), r.markov_accuracy());
+    out << b;
+    if (r.exact) {
+      std::snprintf(b, sizeof b, ",\"exact_hit_rate\":%.6f,\"exact_cells\":%zu", r.exact->hit_rate,
+                    r.exact->status.cells);
+      out << b;
+    }
+    if (r.in_range_predictions > 0) {
+      std::snprintf(b, sizeof b, ",\"in_range_predictions\":%llu,\"in_range_hits\":%llu",
+                    static_cast<unsigned long long>(r.in_range_predictions),
+                    static_cast<unsigned long long>(r.in_range_hits));
+      out << b;
+      std::snprintf(b, sizeof b, ",\"out_range_predictions\":%llu,\"out_range_hits\":%llu",
+                    static_cast<unsigned long long>(r.out_range_predictions),
+                    static_cast<unsigned long long>(r.out_range_hits));
+      out << b;
+    }
+    if (r.localisation_distances > 0) {
+      std::snprintf(b, sizeof b, ",\"localisation_median_m\":%.4f,\"localisation_within_1m\":%.4f",
+                    r.localisation_median_m, r.localisation_within_1m);
+      out << b;
+    }
+    out << "}";
+  }
+  out << "]}\n";
+}
+
+void PrintSampleTable(const std::vector<ratem::sim::SampleModalityReport>& reports,
+                      const std::string& source, std::size_t skipped, std::ostream& out) {
+  out << "ratem-sim: " << source << " (" << skipped << " input lines skipped)\n";
+  char line[320];
+  std::snprintf(line, sizeof line, "%-9s %7s %6s %6s %9s %9s %9s %9s %9s %9s %10s\n", "modality",
+                "samples", "cells", "events", "receptors", "hits/pred", "event-acc", "markov",
+                "exact-NN", "loc-med-m", "loc<=1m");
+  out << line;
+  for (const ratem::sim::SampleModalityReport& r : reports) {
+    const ratem::node::NodeStatus& s = r.ratem.status;
+    std::snprintf(
+        line, sizeof line, "%-9s %7zu %6zu %6llu %9zu %9.4f %9.4f %9.4f %9s %9s %10s\n",
+        r.ratem.name.c_str(), r.samples, s.cells, static_cast<unsigned long long>(s.events),
+        s.receptors, r.ratem.hit_rate, r.event_accuracy(), r.markov_accuracy(),
+        r.exact ? std::to_string(r.exact->hit_rate).substr(0, 6).c_str() : "-",
+        r.localisation_distances ? std::to_string(r.localisation_median_m).substr(0, 6).c_str()
+                                 : "-",
+        r.localisation_distances ? std::to_string(r.localisation_within_1m).substr(0, 6).c_str()
+                                 : "-");
+    out << line;
+  }
+  bool split = false;
+  for (const ratem::sim::SampleModalityReport& r : reports)
+    split |= r.in_range_predictions > 0;
+  if (split) {
+    out << "hits/predictions while the robot is in the external sensor's range / out of it:\n";
+    for (const ratem::sim::SampleModalityReport& r : reports) {
+      out << "  " << r.ratem.name << ": " << Rate(r.in_range_hits, r.in_range_predictions) << " / "
+          << Rate(r.out_range_hits, r.out_range_predictions) << "\n";
+    }
+  }
+  out << "paper (physical experiment, figure 3): 50-60 % correct predictions among hundreds "
+         "of receptors\n";
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   ratem::sim::ScenarioOptions scenario;
   ratem::sim::SimOptions sim;
   std::string events_file;
+  std::string samples_file;
+  std::string carmen_file;
+  std::string uci_file;
+  double uci_rate_hz = 9.0;
+  bool carmen_odom = false;
+  bool baselines = false;
+  std::vector<std::string> precisions;
+  std::string poses_file;
+  std::vector<std::string> drop;
   std::string config_file;
   std::string trace_file;
   bool json = false;
@@ -132,6 +271,19 @@ int main(int argc, char** argv) {
   app.add_option("--missing", scenario.missing, "fraction of events left out")
       ->capture_default_str();
   app.add_option("--events-file", events_file, "CSV t,modality,event instead of a scenario");
+  app.add_option("--samples", samples_file, "CSV t,modality,v0,v1,... of raw samples");
+  app.add_option("--carmen", carmen_file, "a CARMEN log (FLASER, ROBOTLASER1, ODOM; .gz or plain)");
+  app.add_flag("--carmen-odom", carmen_odom, "with --carmen: odometry is a second modality 'odom'");
+  app.add_option("--uci-sonar", uci_file, "the UCI wall-following sonar CSV (24 ranges, no times)");
+  app.add_option("--uci-rate", uci_rate_hz, "with --uci-sonar: samples per second")
+      ->capture_default_str();
+  app.add_option("--precision", precisions,
+                 "MODALITY=P: clustering precision of one modality (may repeat)");
+  app.add_option("--poses", poses_file,
+                 "with --samples: ratem-world's poses CSV, one row per sample (for evaluation)");
+  app.add_option("--drop", drop, "with raw samples: leave out this modality (may repeat)");
+  app.add_flag("--baselines", baselines,
+               "raw samples: also run exact-nearest-neighbour clustering as a baseline");
   app.add_option("--config", config_file, "TOML file of [clustering], [mapping], [fusion]");
   app.add_option("--warmup", sim.node.warmup, "first N events of each modality not scored")
       ->capture_default_str();
@@ -176,6 +328,99 @@ int main(int argc, char** argv) {
   }
 
   try {
+    for (const std::string& p : precisions) {
+      const std::size_t eq = p.find('=');
+      if (eq == std::string::npos)
+        throw std::runtime_error("--precision " + p + ": expected MODALITY=P");
+      ratem::clustering::ClusteringOptions c = sim.node.clustering;
+      try {
+        c.precision = std::stod(p.substr(eq + 1));
+      } catch (const std::exception&) {
+        throw std::runtime_error("--precision " + p + ": P is not a number");
+      }
+      sim.clustering_of[p.substr(0, eq)] = c;
+    }
+    const int sources =
+        !events_file.empty() + !samples_file.empty() + !carmen_file.empty() + !uci_file.empty();
+    if (sources > 1) {
+      throw std::runtime_error("give only one of --events-file, --samples, --carmen, --uci-sonar");
+    }
+    if (!samples_file.empty() || !carmen_file.empty() || !uci_file.empty()) {
+      ratem::sim::SampleStream samples;
+      std::string source;
+      if (!samples_file.empty()) {
+        samples = ratem::io::ReadSamplesCsv(samples_file);
+        source = samples_file;
+      } else if (!carmen_file.empty()) {
+        ratem::io::CarmenOptions c;
+        if (!carmen_odom)
+          c.odom_modality.clear();
+        samples = ratem::io::ReadCarmen(carmen_file, c);
+        source = carmen_file;
+      } else {
+        samples = ratem::io::ReadUciSonar(uci_file, "sonar", uci_rate_hz);
+        source = uci_file;
+      }
+      if (!poses_file.empty())
+        AttachPoses(poses_file, samples);
+      if (!drop.empty()) {
+        ratem::sim::SampleStream kept;
+        std::vector<std::int64_t> index(samples.modalities.size(), -1);
+        for (std::size_t m = 0; m < samples.modalities.size(); ++m) {
+          if (std::find(drop.begin(), drop.end(), samples.modalities[m]) != drop.end())
+            continue;
+          index[m] = static_cast<std::int64_t>(kept.modalities.size());
+          kept.modalities.push_back(samples.modalities[m]);
+        }
+        for (ratem::sim::TimedSample& x : samples.samples) {
+          if (index[x.modality] < 0)
+            continue;
+          x.modality = static_cast<std::uint32_t>(index[x.modality]);
+          kept.samples.push_back(std::move(x));
+        }
+        kept.skipped = samples.skipped;
+        samples = std::move(kept);
+      }
+      std::ofstream trace_out;
+      std::function<void(const ratem::sim::SampleTraceRow&)> trace;
+      if (!trace_file.empty()) {
+        trace_out.open(trace_file);
+        if (!trace_out)
+          throw std::runtime_error(trace_file + ": cannot open for writing");
+        trace_out << "t,modality,event,winner,activity,created,recognised,predicted,hit,"
+                     "predicted_event,sample,x,y,in_external_range\n";
+        trace_out.precision(10);
+        trace = [&](const ratem::sim::SampleTraceRow& row) {
+          const ratem::sim::TraceRow& r = row.event;
+          trace_out << r.t << ',' << samples.modalities[r.modality] << ',' << r.event << ','
+                    << r.winner << ',' << r.activity << ',' << r.created << ',' << r.recognised
+                    << ',' << r.predicted << ',' << r.hit << ',' << r.predicted_event << ','
+                    << row.sample << ',';
+          if (row.pose)
+            trace_out << row.pose->x << ',' << row.pose->y;
+          else
+            trace_out << ',';
+          trace_out << ',' << row.in_external_range << '\n';
+        };
+      }
+      std::vector<ratem::sim::SampleModalityReport> reports;
+      try {
+        reports = ratem::sim::RunSampleEvaluation(sim, samples, baselines, trace);
+      } catch (const ratem::OptionsError& e) {
+        throw std::runtime_error((config_file.empty() ? "" : config_file + ": ") + e.what());
+      }
+      if (trace_out.is_open()) {
+        trace_out.flush();
+        if (!trace_out)
+          throw std::runtime_error(trace_file + ": write failed");
+      }
+      if (json) {
+        PrintSampleJson(reports, source, samples.skipped, std::cout);
+      } else {
+        PrintSampleTable(reports, source, samples.skipped, std::cout);
+      }
+      return 0;
+    }
     ratem::sim::EventStream stream;
     std::string source;
     if (!events_file.empty()) {

@@ -356,6 +356,8 @@ EventResult TemporalMap::OnEvent(EventId event, Time t) {
   result.event = event;
   const std::optional<Prediction> standing = prediction_;
   result.predicted = standing.has_value();
+  if (standing)
+    result.predicted_event = standing->event;
 
   // (a) Evaluate the receptors of the event.
   std::vector<std::pair<ReceptorId, Evaluation>> evaluated;

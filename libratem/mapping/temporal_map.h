@@ -69,11 +69,12 @@ struct Prediction {
 struct EventResult {
   EventId event = 0;
   ReceptorId winner = 0;
-  double activity = 0.0;    // the winner's activity
-  bool created = false;     // the winner is a receptor created for this event
-  bool recognised = false;  // an existing receptor reached alpha_high
-  bool predicted = false;   // a prediction stood when the event came
-  bool hit = false;         // it named the winner, and the winner was not created
+  double activity = 0.0;         // the winner's activity
+  bool created = false;          // the winner is a receptor created for this event
+  bool recognised = false;       // an existing receptor reached alpha_high
+  bool predicted = false;        // a prediction stood when the event came
+  EventId predicted_event = -1;  // the event the standing prediction named
+  bool hit = false;              // it named the winner, and the winner was not created
   std::size_t edges_created = 0;
   std::size_t cross_edges_created = 0;
 };

@@ -20,46 +20,98 @@ struct Later {
   }
 };
 
+// The nodes of a run and the in-memory bus between them.
+class Bus {
+ public:
+  Bus(const SimOptions& options, const std::vector<std::string>& modalities)
+      : latency_(options.latency), modalities_(modalities) {
+    for (const std::string& name : modalities) {
+      node::NodeOptions o = options.node;
+      o.name = name;
+      if (const auto it = options.clustering_of.find(name); it != options.clustering_of.end()) {
+        o.clustering = it->second;
+      }
+      nodes_.push_back(std::make_unique<node::ModalityNode>(o));
+    }
+  }
+
+  // Delivers every activation due by `t` to the other modalities.
+  void DeliverUntil(Time t) {
+    while (!queue_.empty() && queue_.top().at <= t) {
+      const Delivery d = queue_.top();
+      queue_.pop();
+      for (std::uint32_t m = 0; m < nodes_.size(); ++m) {
+        if (m == d.from)
+          continue;
+        nodes_[m]->OnRemoteActivation(modalities_[d.from], d.activation.receptor,
+                                      d.activation.activity, d.activation.time);
+      }
+    }
+  }
+
+  // Puts a local activation of modality `from` on the bus.
+  void Send(std::uint32_t from, const node::Activation& a) {
+    if (nodes_.size() > 1)
+      queue_.push({a.time + latency_, sequence_++, from, a});
+  }
+
+  node::ModalityNode& node(std::uint32_t m) { return *nodes_[m]; }
+
+  std::vector<ModalityReport> Reports() const {
+    std::vector<ModalityReport> reports;
+    for (const auto& n : nodes_)
+      reports.push_back({n->name(), n->status(), n->score().hit_rate()});
+    return reports;
+  }
+
+ private:
+  Duration latency_;
+  const std::vector<std::string>& modalities_;
+  std::vector<std::unique_ptr<node::ModalityNode>> nodes_;
+  std::priority_queue<Delivery, std::vector<Delivery>, Later> queue_;
+  std::uint64_t sequence_ = 0;
+};
+
+TraceRow Row(Time t, std::uint32_t modality, const mapping::EventResult& r) {
+  return {t,         modality,     r.event,     r.winner, r.activity,
+          r.created, r.recognised, r.predicted, r.hit,    r.predicted_event};
+}
+
 }  // namespace
 
 std::vector<ModalityReport> RunSimulation(const SimOptions& options, const EventStream& stream,
                                           const std::function<void(const TraceRow&)>& trace) {
-  std::vector<std::unique_ptr<node::ModalityNode>> nodes;
-  for (const std::string& name : stream.modalities) {
-    node::NodeOptions o = options.node;
-    o.name = name;
-    nodes.push_back(std::make_unique<node::ModalityNode>(o));
-  }
-  std::priority_queue<Delivery, std::vector<Delivery>, Later> bus;
-  std::uint64_t sequence = 0;
-  const auto deliver_until = [&](Time t) {
-    while (!bus.empty() && bus.top().at <= t) {
-      const Delivery d = bus.top();
-      bus.pop();
-      for (std::uint32_t m = 0; m < nodes.size(); ++m) {
-        if (m == d.from)
-          continue;
-        nodes[m]->OnRemoteActivation(stream.modalities[d.from], d.activation.receptor,
-                                     d.activation.activity, d.activation.time);
-      }
-    }
-  };
+  Bus bus(options, stream.modalities);
   for (const TimedEvent& e : stream.events) {
-    deliver_until(e.t);
-    const node::StepOutput out = nodes[e.modality]->OnEvent(e.event, e.t);
-    if (nodes.size() > 1)
-      bus.push({e.t + options.latency, sequence++, e.modality, out.activation});
-    if (trace) {
-      const mapping::EventResult& r = out.result;
-      trace({e.t, e.modality, e.event, r.winner, r.activity, r.created, r.recognised, r.predicted,
-             r.hit});
+    bus.DeliverUntil(e.t);
+    const node::StepOutput out = bus.node(e.modality).OnEvent(e.event, e.t);
+    bus.Send(e.modality, out.activation);
+    if (trace)
+      trace(Row(e.t, e.modality, out.result));
+  }
+  return bus.Reports();
+}
+
+std::vector<ModalityReport> RunSampleSimulation(
+    const SimOptions& options, const SampleStream& stream,
+    const std::function<void(const SampleTraceRow&)>& trace) {
+  Bus bus(options, stream.modalities);
+  for (std::size_t i = 0; i < stream.samples.size(); ++i) {
+    const TimedSample& s = stream.samples[i];
+    bus.DeliverUntil(s.t);
+    std::optional<node::StepOutput> out;
+    try {
+      out = bus.node(s.modality).OnSample(s.values, s.t);
+    } catch (const std::invalid_argument&) {
+      continue;
     }
+    if (!out)
+      continue;
+    bus.Send(s.modality, out->activation);
+    if (trace)
+      trace({Row(s.t, s.modality, out->result), i, s.pose, s.in_external_range});
   }
-  std::vector<ModalityReport> reports;
-  for (const auto& n : nodes) {
-    reports.push_back({n->name(), n->status(), n->score().hit_rate()});
-  }
-  return reports;
+  return bus.Reports();
 }
 
 }  // namespace ratem::sim

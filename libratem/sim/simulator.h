@@ -1,10 +1,12 @@
 #pragma once
 
 #include <functional>
+#include <map>
 #include <string>
 #include <vector>
 
 #include "node/modality_node.h"
+#include "sim/samples.h"
 #include "sim/scenario.h"
 
 namespace ratem::sim {
@@ -14,6 +16,9 @@ namespace ratem::sim {
 struct SimOptions {
   node::NodeOptions node;  // name is ignored; one node per modality of the stream
   Duration latency = 0.0;  // the bus delivers an activation this long after it happened
+  // Clustering options of particular modalities (raw samples of different
+  // sensors need different precisions); the others use node.clustering.
+  std::map<std::string, clustering::ClusteringOptions> clustering_of;
 };
 
 // One row of the trace: a local event of one modality.
@@ -27,6 +32,7 @@ struct TraceRow {
   bool recognised = false;
   bool predicted = false;
   bool hit = false;
+  mapping::EventId predicted_event = -1;  // the event the standing prediction named
 };
 
 // The end-of-run figures of one modality.
@@ -42,5 +48,22 @@ struct ModalityReport {
 // if set, is called for every local event in time order.
 std::vector<ModalityReport> RunSimulation(const SimOptions& options, const EventStream& stream,
                                           const std::function<void(const TraceRow&)>& trace = {});
+
+// One row of the trace of a sample run: a local event, with the pose of the
+// sample that caused it (when known) and the index of that sample.
+struct SampleTraceRow {
+  TraceRow event;
+  std::size_t sample = 0;
+  std::optional<Pose2> pose;
+  bool in_external_range = false;
+};
+
+// The same for raw samples: each node clusters its modality's samples (2-1),
+// and every cluster transition is an event of its map. A sample the node
+// refuses (wrong dimension, non-finite value) is skipped; NodeStatus::samples
+// counts only accepted ones.
+std::vector<ModalityReport> RunSampleSimulation(
+    const SimOptions& options, const SampleStream& stream,
+    const std::function<void(const SampleTraceRow&)>& trace = {});
 
 }  // namespace ratem::sim

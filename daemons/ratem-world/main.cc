@@ -1,0 +1,490 @@
+// ratem-world: runs the simulated environment (libratem/world) and sends each
+// sensor sample as a SensorSample datagram to the daemon of its modality, in
+// real time (optionally sped up), and/or writes the samples and the robot's
+// true poses as CSV files, as fast as possible.
+//
+// samples.csv: header t,modality,v0,...,vN-1 with N the largest dimension of
+// the modalities produced; each row holds exactly its own modality's values,
+// so rows of smaller modalities (the sonar's 16) have fewer columns.
+// poses.csv (and --poses FILE): t,modality,x,y,theta,in_external_range, one
+// row per sample, for evaluation only.
+
+#include <CLI/CLI.hpp>
+#include <algorithm>
+#include <array>
+#include <atomic>
+#include <boost/asio.hpp>
+#include <charconv>
+#include <chrono>
+#include <cmath>
+#include <csignal>
+#include <cstdint>
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+#include <numbers>
+#include <optional>
+#include <random>
+#include <sstream>
+#include <stdexcept>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "net/codec.h"
+#include "ratem.pb.h"
+#include "world/world.h"
+
+namespace {
+
+namespace asio = boost::asio;
+namespace world = ratem::world;
+using udp = asio::ip::udp;
+using Clock = std::chrono::steady_clock;
+
+constexpr std::chrono::seconds kProgressEvery{10};
+constexpr std::chrono::milliseconds kSleepSlice{200};
+constexpr const char* kPosesHeader = "t,modality,x,y,theta,in_external_range";
+
+// A bad command-line argument: ratem-world exits with code 2.
+class UsageError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+std::atomic<bool> g_interrupted{false};
+
+extern "C" void OnSignal(int) {
+  g_interrupted.store(true);
+}
+
+// Random 64-bit instance id of this run.
+std::uint64_t Random64() {
+  std::random_device rd;
+  std::seed_seq seq{rd(), rd(), rd(), rd()};
+  std::mt19937_64 engine(seq);
+  return engine();
+}
+
+// The modality named `name`, or nullopt.
+std::optional<std::uint32_t> ModalityOf(const std::string& name) {
+  for (std::uint32_t m = 0; m < world::kModalityCount; ++m) {
+    if (name == world::ModalityName(m))
+      return m;
+  }
+  return std::nullopt;
+}
+
+// Where the samples of one modality go.
+struct Route {
+  std::string address;  // HOST:PORT as given
+  udp::endpoint endpoint;
+  std::size_t destination = 0;  // index into Sender::destinations_
+};
+
+// Parses "MODALITY=HOST:PORT" and resolves HOST. Throws UsageError naming the
+// argument.
+std::pair<std::uint32_t, Route> ParseRoute(asio::io_context& io, const std::string& text) {
+  const std::size_t eq = text.find('=');
+  if (eq == std::string::npos)
+    throw UsageError("bad --to '" + text + "': expected MODALITY=HOST:PORT");
+  const std::string name = text.substr(0, eq);
+  const std::optional<std::uint32_t> m = ModalityOf(name);
+  if (!m) {
+    throw UsageError("bad --to '" + text + "': modality '" + name +
+                     "' is not one of laser, sonar, external");
+  }
+  Route r;
+  r.address = text.substr(eq + 1);
+  const auto hp = ratem::net::ParseHostPort(r.address);
+  if (!hp) {
+    throw UsageError("bad --to '" + text + "': '" + r.address +
+                     "' is not HOST:PORT with port 1..65535");
+  }
+  boost::system::error_code ec;
+  const asio::ip::address a = asio::ip::make_address(hp->host, ec);
+  if (!ec) {
+    r.endpoint = udp::endpoint(a, hp->port);
+    return {*m, r};
+  }
+  udp::resolver resolver(io);
+  const auto results = resolver.resolve(hp->host, std::to_string(hp->port), ec);
+  if (ec || results.empty()) {
+    throw UsageError("bad --to '" + text + "': cannot resolve '" + hp->host +
+                     "': " + (ec ? ec.message() : "no address"));
+  }
+  r.endpoint = results.begin()->endpoint();
+  for (const auto& e : results) {
+    if (e.endpoint().address().is_v4()) {
+      r.endpoint = e.endpoint();
+      break;
+    }
+  }
+  return {*m, r};
+}
+
+// Sends samples over one UDP socket, with sequence numbers per destination.
+class Sender {
+ public:
+  // Takes the routes per modality (empty: not sent); throws UsageError for a
+  // modality routed twice.
+  Sender(asio::io_context& io, const std::vector<std::pair<std::uint32_t, Route>>& routes)
+      : socket_(io) {
+    bool any_v6 = false;
+    for (const auto& [m, route] : routes) {
+      if (routes_[m])
+        throw UsageError(std::string("modality '") + world::ModalityName(m) +
+                         "' has more than one --to");
+      routes_[m] = route;
+      any_v6 = any_v6 || route.endpoint.address().is_v6();
+    }
+    if (routes.empty())
+      return;
+    // One socket: IPv4, or dual-stack IPv6 with IPv4 destinations mapped.
+    socket_.open(any_v6 ? udp::v6() : udp::v4());
+    if (any_v6)
+      socket_.set_option(asio::ip::v6_only(false));
+    for (auto& r : routes_) {
+      if (!r)
+        continue;
+      if (any_v6 && r->endpoint.address().is_v4()) {
+        r->endpoint = udp::endpoint(
+            asio::ip::make_address_v6(asio::ip::v4_mapped, r->endpoint.address().to_v4()),
+            r->endpoint.port());
+      }
+      std::size_t d = 0;
+      while (d < destinations_.size() && destinations_[d].endpoint != r->endpoint)
+        ++d;
+      if (d == destinations_.size())
+        destinations_.push_back({r->endpoint, 0});
+      r->destination = d;
+    }
+  }
+
+  // True if some modality has a --to.
+  bool any() const { return !destinations_.empty(); }
+  // True if samples of modality m are sent.
+  bool routed(std::uint32_t m) const { return routes_[m].has_value(); }
+
+  // Sends the sample to its modality's route (if any), with t_s if `with_time`.
+  // Returns true if it was sent.
+  bool Send(const world::Sample& s, bool with_time) {
+    if (!routes_[s.modality])
+      return false;
+    Route& route = *routes_[s.modality];
+    Destination& d = destinations_[route.destination];
+    ratem::wire::Envelope e = ratem::net::MakeEnvelope("ratem-world", instance_, ++d.sequence);
+    ratem::wire::SensorSample* out = e.mutable_sensor_sample();
+    for (float v : s.values)
+      out->add_values(v);
+    if (with_time)
+      out->set_t_s(s.t);
+    const std::vector<std::uint8_t> bytes = ratem::net::Encode(e);
+    boost::system::error_code ec;
+    socket_.send_to(asio::buffer(bytes), d.endpoint, 0, ec);
+    if (ec) {
+      if (send_errors_++ == 0) {
+        std::cerr << "ratem-world: warning: sending to " << route.address << ": " << ec.message()
+                  << "\n";
+      }
+      return false;
+    }
+    return true;
+  }
+
+  std::uint64_t send_errors() const { return send_errors_; }
+
+ private:
+  // One distinct endpoint with its own sequence numbers.
+  struct Destination {
+    udp::endpoint endpoint;
+    std::uint64_t sequence = 0;
+  };
+
+  udp::socket socket_;
+  std::array<std::optional<Route>, world::kModalityCount> routes_;
+  std::vector<Destination> destinations_;
+  const std::uint64_t instance_ = Random64();
+  std::uint64_t send_errors_ = 0;
+};
+
+// Appends `v` with `precision` decimals.
+void Append(std::string& out, double v, int precision) {
+  char buf[64];
+  const auto r = std::to_chars(buf, buf + sizeof buf, v, std::chars_format::fixed, precision);
+  out.append(buf, r.ptr);
+}
+
+// A CSV file written through a buffer; throws std::runtime_error naming the
+// file on failure.
+class CsvFile {
+ public:
+  explicit CsvFile(const std::string& path) : path_(path), file_(std::fopen(path.c_str(), "w")) {
+    if (!file_)
+      throw std::runtime_error("cannot write '" + path + "'");
+  }
+  ~CsvFile() {
+    if (file_)
+      std::fclose(file_);
+  }
+  CsvFile(const CsvFile&) = delete;
+  CsvFile& operator=(const CsvFile&) = delete;
+
+  // Writes `text` and a newline.
+  void Line(const std::string& text) {
+    if (std::fwrite(text.data(), 1, text.size(), file_) != text.size() ||
+        std::fputc('\n', file_) == EOF)
+      throw std::runtime_error("writing '" + path_ + "' failed");
+  }
+  // Flushes and closes; throws on failure.
+  void Close() {
+    const bool ok = std::fflush(file_) == 0;
+    std::fclose(file_);
+    file_ = nullptr;
+    if (!ok)
+      throw std::runtime_error("writing '" + path_ + "' failed");
+  }
+
+ private:
+  std::string path_;
+  std::FILE* file_;
+};
+
+// The line of the robot's pose.
+std::string PoseText(const world::Pose& p) {
+  char buf[96];
+  std::snprintf(buf, sizeof buf, "(%.2f, %.2f, %.0f deg)", p.x, p.y,
+                p.theta * 180.0 / std::numbers::pi);
+  return buf;
+}
+
+// Counts per modality, and what the summary reports.
+struct Counts {
+  std::array<std::uint64_t, world::kModalityCount> produced{};
+  std::array<std::uint64_t, world::kModalityCount> sent{};
+  std::uint64_t in_range = 0;
+  std::uint64_t samples = 0;
+};
+
+// "laser 617 sent, sonar 987 not sent, ..." for the enabled modalities.
+std::string CountsText(const Counts& c, const Sender& sender, bool external) {
+  std::ostringstream o;
+  for (std::uint32_t m = 0; m < world::kModalityCount; ++m) {
+    if (m == world::kExternal && !external)
+      continue;
+    o << (m > 0 ? ", " : "") << world::ModalityName(m) << " " << c.produced[m];
+    if (sender.routed(m))
+      o << " (" << c.sent[m] << " sent)";
+    else
+      o << " (not sent)";
+  }
+  return o.str();
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{
+      "ratem-world: a simulated 2-D environment (four rooms and a corridor) with a robot\n"
+      "strolling under a wall-following exploration behaviour, sampled by an on-board laser,\n"
+      "a sonar ring and an external laser fixed on a wall. Sends each sample to the sensor\n"
+      "port of its modality's daemon at virtual time / --speed, and/or writes CSV files."};
+  world::WorldOptions options;
+  double speed = 1.0;
+  std::vector<std::string> to;
+  std::string csv_dir;
+  std::string poses_file;
+  bool no_external = false;
+  bool with_time = false;
+  app.add_option("--seed", options.seed, "random seed; the run is deterministic for a seed")
+      ->capture_default_str();
+  app.add_option("--duration", options.duration_s, "virtual seconds to simulate")
+      ->capture_default_str();
+  app.add_option("--speed", speed, "real-time factor: virtual time runs this many times faster")
+      ->capture_default_str()
+      ->check(CLI::Validator(
+          [](std::string& text) -> std::string {
+            double v = 0;
+            return CLI::detail::lexical_cast(text, v) && v > 0 && std::isfinite(v)
+                       ? std::string()
+                       : "must be a number > 0, not '" + text + "'";
+          },
+          "POSITIVE"));
+  app.add_option("--to", to,
+                 "MODALITY=HOST:PORT: send that modality's samples (laser, sonar, external) to "
+                 "this sensor port (may repeat)");
+  app.add_option("--csv", csv_dir, "write DIR/samples.csv and DIR/poses.csv, as fast as possible");
+  app.add_option("--poses", poses_file, "write the poses CSV (t,modality,x,y,theta,...) to FILE");
+  app.add_flag("--no-external", no_external, "do not produce the external sensor");
+  app.add_flag("--with-time", with_time, "set each datagram's t_s to the sample's virtual time");
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    app.exit(e);
+    return 2;
+  }
+  options.external = !no_external;
+
+  asio::io_context io;
+  std::optional<world::World> sim;
+  std::optional<Sender> sender;
+  try {
+    try {
+      sim.emplace(options);
+    } catch (const std::invalid_argument& e) {
+      // Only --duration can be out of range: name the flag, not the field.
+      const std::string what = e.what();
+      if (what.rfind("duration_s", 0) == 0)
+        throw UsageError("--duration" + what.substr(10));
+      throw UsageError(what);
+    }
+    std::vector<std::pair<std::uint32_t, Route>> routes;
+    for (const std::string& t : to) {
+      routes.push_back(ParseRoute(io, t));
+      if (routes.back().first == world::kExternal && no_external)
+        throw UsageError("--to " + t + " contradicts --no-external");
+    }
+    sender.emplace(io, routes);
+  } catch (const UsageError& e) {
+    std::cerr << "ratem-world: " << e.what() << "\n";
+    return 2;
+  }
+
+  std::optional<CsvFile> samples_csv, poses_csv, poses_only;
+  std::string line;
+  try {
+    if (!csv_dir.empty()) {
+      std::error_code ec;
+      std::filesystem::create_directories(csv_dir, ec);
+      if (ec)
+        throw std::runtime_error("cannot create directory '" + csv_dir + "': " + ec.message());
+      samples_csv.emplace((std::filesystem::path(csv_dir) / "samples.csv").string());
+      poses_csv.emplace((std::filesystem::path(csv_dir) / "poses.csv").string());
+      std::size_t n = 0;
+      for (std::uint32_t m = 0; m < world::kModalityCount; ++m) {
+        if (m != world::kExternal || options.external)
+          n = std::max(n, sim->Dimension(m));
+      }
+      line = "t,modality";
+      for (std::size_t i = 0; i < n; ++i)
+        line += ",v" + std::to_string(i);
+      samples_csv->Line(line);
+      line.clear();
+      poses_csv->Line(kPosesHeader);
+    }
+    if (!poses_file.empty()) {
+      poses_only.emplace(poses_file);
+      poses_only->Line(kPosesHeader);
+    }
+  } catch (const std::exception& e) {
+    std::cerr << "ratem-world: " << e.what() << "\n";
+    return 1;
+  }
+
+  std::signal(SIGINT, OnSignal);
+  std::signal(SIGTERM, OnSignal);
+  const bool paced = sender->any();
+  const Clock::time_point start = Clock::now();
+  Clock::time_point next_progress = start + kProgressEvery;
+  Counts counts;
+  double reached = 0;
+  bool interrupted = false;
+  const auto progress = [&](Clock::time_point now) {
+    char at[32];
+    std::snprintf(at, sizeof at, "%.1f", reached);
+    std::cerr << "ratem-world: t = " << at << " s virtual, "
+              << CountsText(counts, *sender, options.external) << ", robot "
+              << PoseText(sim->robot_pose()) << "\n";
+    next_progress = now + kProgressEvery;
+  };
+  try {
+    while (const std::optional<world::Sample> s = sim->Next()) {
+      if (paced) {
+        const Clock::time_point due = start + std::chrono::duration_cast<Clock::duration>(
+                                                  std::chrono::duration<double>(s->t / speed));
+        for (;;) {
+          if (g_interrupted.load())
+            break;
+          const Clock::time_point now = Clock::now();
+          if (now >= next_progress)
+            progress(now);
+          if (now >= due)
+            break;
+          std::this_thread::sleep_until(std::min({due, next_progress, now + kSleepSlice}));
+        }
+      }
+      if (g_interrupted.load()) {
+        interrupted = true;
+        break;
+      }
+      reached = s->t;
+      ++counts.samples;
+      ++counts.produced[s->modality];
+      counts.in_range += s->robot_in_external_range ? 1 : 0;
+      if (sender->Send(*s, with_time))
+        ++counts.sent[s->modality];
+      const char* name = world::ModalityName(s->modality);
+      if (samples_csv) {
+        Append(line, s->t, 4);
+        line.push_back(',');
+        line += name;
+        for (float v : s->values) {
+          line.push_back(',');
+          Append(line, v, 3);
+        }
+        samples_csv->Line(line);
+        line.clear();
+      }
+      if (poses_csv || poses_only) {
+        Append(line, s->t, 4);
+        line.push_back(',');
+        line += name;
+        line.push_back(',');
+        Append(line, s->pose.x, 4);
+        line.push_back(',');
+        Append(line, s->pose.y, 4);
+        line.push_back(',');
+        Append(line, s->pose.theta, 4);
+        line += s->robot_in_external_range ? ",1" : ",0";
+        if (poses_csv)
+          poses_csv->Line(line);
+        if (poses_only)
+          poses_only->Line(line);
+        line.clear();
+      }
+      if (!paced) {
+        const Clock::time_point now = Clock::now();
+        if (now >= next_progress)
+          progress(now);
+      }
+    }
+    if (samples_csv)
+      samples_csv->Close();
+    if (poses_csv)
+      poses_csv->Close();
+    if (poses_only)
+      poses_only->Close();
+  } catch (const std::exception& e) {
+    std::cerr << "ratem-world: " << e.what() << "\n";
+    return 1;
+  }
+
+  const double elapsed = std::chrono::duration<double>(Clock::now() - start).count();
+  const double share = counts.samples > 0 ? 100.0 * static_cast<double>(counts.in_range) /
+                                                static_cast<double>(counts.samples)
+                                          : 0.0;
+  char numbers[160];
+  std::snprintf(numbers, sizeof numbers, "%.1f s virtual in %.2f s", reached, elapsed);
+  std::ostringstream o;
+  o << "ratem-world: " << (interrupted ? "interrupted at " : "done: ") << numbers << "; "
+    << CountsText(counts, *sender, options.external);
+  if (sender->send_errors() > 0)
+    o << "; " << sender->send_errors() << " send errors";
+  std::snprintf(numbers, sizeof numbers, "%.1f", share);
+  o << "; robot in the external sensor's range for " << numbers << " % of samples; robot at "
+    << PoseText(sim->robot_pose());
+  std::cerr << o.str() << "\n";
+  return interrupted ? 130 : 0;
+}

@@ -1,0 +1,55 @@
+#pragma once
+
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "sim/samples.h"
+
+namespace ratem::io {
+
+// A missing, unreadable or malformed log; the message names the file and, for
+// a bad line, the line ("f.log:12: FLASER: ...").
+class LogError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+// Returns the lines of `path` without their trailing "\n" or "\r\n", gunzipping
+// the file when it starts with the gzip magic and reading it as it is
+// otherwise. Throws LogError naming the file when it is missing, unreadable or
+// a corrupt or truncated gzip stream.
+std::vector<std::string> ReadLines(const std::string& path);
+
+// How ReadCarmen maps a CARMEN log onto modalities.
+struct CarmenOptions {
+  std::string laser_modality = "laser";  // FLASER and ROBOTLASER1 scans
+  std::string odom_modality = "odom";    // ODOM lines; empty: odometry is not a modality
+  bool strict = false;  // true: a malformed line is a LogError; false: skipped and counted
+  bool keep_pose_echoes = false;  // true: keep the ODOM line repeating a scan's pose (see below)
+};
+
+// Reads a CARMEN log (plain or gzip). Modalities: {laser_modality} or
+// {laser_modality, odom_modality}. Messages read:
+//   FLASER n r1..rn x y theta odom_x odom_y odom_theta ts host logger_ts
+//   ROBOTLASER1 laser_type start_angle fov angular_res max_range accuracy
+//     remission_mode n r1..rn m rem1..remm laser_x laser_y laser_theta
+//     robot_x robot_y robot_theta tv rv forward_safety side_safety turn_axis
+//     ts host logger_ts
+//   ODOM x y theta tv rv accel ts host logger_ts
+// A scan gives a laser sample: values the n ranges (n >= 1), pose the laser's
+// (corrected) pose x y theta. An ODOM line gives an odometry sample: values
+// (x, y, cos theta, sin theta), pose (x, y, theta). t is the `ts` field. Blank
+// lines, comments (#) and other messages (PARAM, SYNC, NEFF, TRUEPOS, RLASER,
+// ...) are ignored. So is, unless keep_pose_echoes, an ODOM line that directly
+// follows a scan, repeats its pose exactly and has a time before the scan's:
+// the Radish corrected logs write one after every scan, with time 0.
+// A line with a wrong number of fields, a non-numeric or non-finite number, a
+// bad count or a negative range is malformed: it is skipped and counted in
+// `skipped`, or, when strict, a LogError "file:line: TYPE: problem". Samples
+// are sorted by time; equal times keep the order of the file. Throws
+// std::invalid_argument for an invalid or repeated modality name, LogError as
+// ReadLines does.
+sim::SampleStream ReadCarmen(const std::string& path, const CarmenOptions& options = {});
+
+}  // namespace ratem::io

@@ -1,0 +1,253 @@
+#include "io/samples_csv.h"
+
+#include <algorithm>
+#include <charconv>
+#include <cmath>
+#include <limits>
+#include <map>
+#include <optional>
+#include <stdexcept>
+#include <string_view>
+#include <vector>
+
+#include "node/modality_node.h"
+
+namespace ratem::io {
+namespace {
+
+constexpr std::size_t kUciSensors = 24;
+
+std::string_view Trim(std::string_view s) {
+  while (!s.empty() && (s.front() == ' ' || s.front() == '\t'))
+    s.remove_prefix(1);
+  while (!s.empty() && (s.back() == ' ' || s.back() == '\t'))
+    s.remove_suffix(1);
+  return s;
+}
+
+// The comma-separated fields of `line`, each trimmed.
+std::vector<std::string_view> SplitCommas(std::string_view line) {
+  std::vector<std::string_view> fields;
+  std::size_t start = 0;
+  while (true) {
+    const std::size_t comma = line.find(',', start);
+    fields.push_back(Trim(line.substr(start, comma == line.npos ? line.npos : comma - start)));
+    if (comma == line.npos)
+      break;
+    start = comma + 1;
+  }
+  return fields;
+}
+
+// `text` as a finite number, or nothing.
+std::optional<double> ParseFinite(std::string_view text) {
+  if (text.size() > 1 && text.front() == '+' && text[1] != '-')
+    text.remove_prefix(1);
+  double value = 0.0;
+  const auto [end, error] = std::from_chars(text.data(), text.data() + text.size(), value);
+  if (text.empty() || error != std::errc() || end != text.data() + text.size() ||
+      !std::isfinite(value)) {
+    return std::nullopt;
+  }
+  return value;
+}
+
+// Throws LogError "path:line: problem" for line numbers from 1.
+class LineErrors {
+ public:
+  explicit LineErrors(const std::string& path) : path_(path) {}
+
+  [[noreturn]] void Fail(std::size_t line, const std::string& problem) const {
+    throw LogError(path_ + ":" + std::to_string(line) + ": " + problem);
+  }
+
+ private:
+  const std::string& path_;
+};
+
+void AppendNumber(std::string& out, double value) {
+  char buffer[32];
+  const auto result = std::to_chars(buffer, buffer + sizeof(buffer), value);
+  out.append(buffer, result.ptr);
+}
+
+}  // namespace
+
+sim::SampleStream ReadSamplesCsv(const std::string& path) {
+  const std::vector<std::string> lines = ReadLines(path);
+  const LineErrors errors(path);
+  const std::string expected_header = "the header t,modality,v0,v1,...";
+  if (lines.empty())
+    errors.Fail(1, "empty file; expected " + expected_header);
+  const std::vector<std::string_view> header = SplitCommas(lines[0]);
+  if (header.size() < 2 || header[0] != "t" || header[1] != "modality")
+    errors.Fail(1, "expected " + expected_header);
+  for (std::size_t k = 2; k < header.size(); ++k) {
+    const std::string name = "v" + std::to_string(k - 2);
+    if (header[k] != name) {
+      errors.Fail(1, "column " + std::to_string(k + 1) + " is '" + std::string(header[k]) +
+                         "', expected '" + name + "' in " + expected_header);
+    }
+  }
+  const std::size_t columns = header.size() - 2;
+
+  sim::SampleStream stream;
+  std::map<std::string, std::uint32_t, std::less<>> index;
+  std::vector<std::pair<std::size_t, std::size_t>> dimension;  // values and first line
+  double previous = -std::numeric_limits<double>::infinity();
+  for (std::size_t i = 1; i < lines.size(); ++i) {
+    const std::size_t line = i + 1;
+    if (Trim(lines[i]).empty())
+      continue;
+    std::vector<std::string_view> fields = SplitCommas(lines[i]);
+    while (fields.size() > 2 && fields.back().empty())
+      fields.pop_back();
+    if (fields.size() < 3)
+      errors.Fail(line, "expected t,modality and at least one value");
+    const std::size_t n = fields.size() - 2;
+    if (n > columns) {
+      errors.Fail(line, "found " + std::to_string(n) + " values, more than the header's " +
+                            std::to_string(columns) + " value columns");
+    }
+    const std::optional<double> t = ParseFinite(fields[0]);
+    if (!t)
+      errors.Fail(line, "time '" + std::string(fields[0]) + "' is not a finite number of seconds");
+    if (*t < previous) {
+      errors.Fail(line, "time " + std::string(fields[0]) +
+                            " precedes the previous row's: rows must be in time order");
+    }
+    previous = *t;
+    const std::string_view name = fields[1];
+    if (!node::IsValidModalityName(name)) {
+      errors.Fail(
+          line, "modality '" + std::string(name) + "' is not 1 to 32 characters of [A-Za-z0-9_.-]");
+    }
+    auto found = index.find(name);
+    if (found == index.end()) {
+      found = index.emplace(std::string(name), static_cast<std::uint32_t>(index.size())).first;
+      stream.modalities.emplace_back(name);
+      dimension.emplace_back(n, line);
+    }
+    const auto [dim, first_line] = dimension[found->second];
+    if (n != dim) {
+      errors.Fail(line, "modality '" + std::string(name) + "' has " + std::to_string(n) +
+                            " values here but " + std::to_string(dim) + " on line " +
+                            std::to_string(first_line));
+    }
+    sim::TimedSample sample;
+    sample.t = *t;
+    sample.modality = found->second;
+    sample.values.resize(static_cast<Eigen::Index>(n));
+    for (std::size_t k = 0; k < n; ++k) {
+      const std::optional<double> v = ParseFinite(fields[k + 2]);
+      if (!v) {
+        errors.Fail(line, "value v" + std::to_string(k) + " '" + std::string(fields[k + 2]) +
+                              "' is not a finite number");
+      }
+      sample.values[static_cast<Eigen::Index>(k)] = *v;
+    }
+    stream.samples.push_back(std::move(sample));
+  }
+  return stream;
+}
+
+void WriteSamplesCsv(const sim::SampleStream& stream, std::ostream& out) {
+  const auto fail = [](std::size_t k, const std::string& problem) {
+    throw std::invalid_argument("WriteSamplesCsv: sample " + std::to_string(k) + ": " + problem);
+  };
+  for (const std::string& name : stream.modalities) {
+    if (!node::IsValidModalityName(name))
+      throw std::invalid_argument("WriteSamplesCsv: invalid modality name '" + name + "'");
+  }
+  std::vector<Eigen::Index> dimension(stream.modalities.size(), 0);
+  Eigen::Index columns = 0;
+  double previous = -std::numeric_limits<double>::infinity();
+  for (std::size_t k = 0; k < stream.samples.size(); ++k) {
+    const sim::TimedSample& s = stream.samples[k];
+    if (s.modality >= stream.modalities.size())
+      fail(k, "modality index " + std::to_string(s.modality) + " out of range");
+    if (s.values.size() == 0)
+      fail(k, "no values");
+    if (!std::isfinite(s.t) || !s.values.allFinite())
+      fail(k, "non-finite time or value");
+    if (s.t < previous)
+      fail(k, "out of time order");
+    previous = s.t;
+    Eigen::Index& dim = dimension[s.modality];
+    if (dim != 0 && dim != s.values.size())
+      fail(k, "dimension differs from the modality's earlier samples");
+    dim = s.values.size();
+    columns = std::max(columns, dim);
+  }
+
+  std::string text = "t,modality";
+  for (Eigen::Index c = 0; c < columns; ++c)
+    text += ",v" + std::to_string(c);
+  text += '\n';
+  for (const sim::TimedSample& s : stream.samples) {
+    AppendNumber(text, s.t);
+    text += ',';
+    text += stream.modalities[s.modality];
+    for (const double v : s.values) {
+      text += ',';
+      AppendNumber(text, v);
+    }
+    text += '\n';
+  }
+  out << text;
+}
+
+sim::SampleStream ReadUciSonar(const std::string& path, const std::string& modality,
+                               double rate_hz) {
+  if (!node::IsValidModalityName(modality)) {
+    throw std::invalid_argument("ReadUciSonar: modality '" + modality +
+                                "' is not 1 to 32 characters of [A-Za-z0-9_.-]");
+  }
+  if (!std::isfinite(rate_hz) || rate_hz <= 0.0) {
+    throw std::invalid_argument("ReadUciSonar: rate_hz must be finite and positive (got " +
+                                std::to_string(rate_hz) + ")");
+  }
+  const std::vector<std::string> lines = ReadLines(path);
+  const LineErrors errors(path);
+  const std::string expected_header = "the header S1,...,S24,OUTPUT";
+  if (lines.empty())
+    errors.Fail(1, "empty file; expected " + expected_header);
+  {
+    const std::vector<std::string_view> header = SplitCommas(lines[0]);
+    bool ok = header.size() == kUciSensors + 1 && header.back() == "OUTPUT";
+    for (std::size_t k = 0; ok && k < kUciSensors; ++k)
+      ok = header[k] == "S" + std::to_string(k + 1);
+    if (!ok)
+      errors.Fail(1, "expected " + expected_header);
+  }
+
+  sim::SampleStream stream;
+  stream.modalities.push_back(modality);
+  for (std::size_t i = 1; i < lines.size(); ++i) {
+    const std::size_t line = i + 1;
+    if (Trim(lines[i]).empty())
+      continue;
+    const std::vector<std::string_view> fields = SplitCommas(lines[i]);
+    if (fields.size() != kUciSensors + 1) {
+      errors.Fail(line, "expected 24 ranges and the label, found " + std::to_string(fields.size()) +
+                            " fields");
+    }
+    if (fields.back().empty())
+      errors.Fail(line, "empty OUTPUT label");
+    sim::TimedSample sample;
+    sample.t = static_cast<double>(stream.samples.size()) / rate_hz;
+    sample.values.resize(kUciSensors);
+    for (std::size_t k = 0; k < kUciSensors; ++k) {
+      const std::optional<double> r = ParseFinite(fields[k]);
+      if (!r || *r < 0.0) {
+        errors.Fail(line, "S" + std::to_string(k + 1) + " '" + std::string(fields[k]) +
+                              "' is not a finite non-negative range");
+      }
+      sample.values[static_cast<Eigen::Index>(k)] = *r;
+    }
+    stream.samples.push_back(std::move(sample));
+  }
+  return stream;
+}
+
+}  // namespace ratem::io

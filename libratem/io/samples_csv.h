@@ -1,0 +1,41 @@
+#pragma once
+
+#include <ostream>
+#include <string>
+
+#include "io/carmen.h"
+#include "sim/samples.h"
+
+namespace ratem::io {
+
+// Reads a samples file (plain or gzip): header `t,modality,v0,...,v{k-1}`,
+// then one row per sample: t (finite seconds, rows in time order), a modality
+// name (1 to 32 characters of [A-Za-z0-9_.-]) and 1 to k finite values; every
+// row of one modality has the same number of values. Empty trailing fields
+// (padding to k) and blank lines are ignored; fields may be padded with
+// spaces. Modalities are listed in order of first appearance; samples have no
+// pose. Throws LogError "file:line: problem" for any violation, LogError as
+// ReadLines does.
+sim::SampleStream ReadSamplesCsv(const std::string& path);
+
+// Writes `stream` in the format ReadSamplesCsv reads, k the largest dimension,
+// numbers in their shortest exact form. Poses, the skipped count and
+// modalities without samples are not written. Throws std::invalid_argument,
+// before writing anything, for a stream that could not be read back: a
+// modality index out of range, an invalid name, a sample without values, a
+// non-finite number, times out of order, or dimensions differing within a
+// modality.
+void WriteSamplesCsv(const sim::SampleStream& stream, std::ostream& out);
+
+// Reads the UCI wall-following sonar file (plain or gzip): header
+// `S1,...,S24,OUTPUT`, then rows of 24 finite non-negative ranges and a
+// non-empty navigation label (ignored). No timestamps: the k-th sample
+// (from 0) is at t = k / rate_hz. One modality, `modality`; values the 24
+// ranges; no pose. Blank lines are ignored. Throws LogError "file:line:
+// problem" for a bad header or row, LogError as ReadLines does, and
+// std::invalid_argument for an invalid modality name or a rate that is not
+// finite and positive.
+sim::SampleStream ReadUciSonar(const std::string& path, const std::string& modality,
+                               double rate_hz);
+
+}  // namespace ratem::io

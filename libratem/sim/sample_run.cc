@@ -1,0 +1,78 @@
+#include "sim/sample_run.h"
+
+#include "metrics/evaluation.h"
+
+namespace ratem::sim {
+
+double SampleModalityReport::event_accuracy() const {
+  return event_predictions == 0
+             ? 0.0
+             : static_cast<double>(event_hits) / static_cast<double>(event_predictions);
+}
+
+double SampleModalityReport::markov_accuracy() const {
+  return markov_predictions == 0
+             ? 0.0
+             : static_cast<double>(markov_hits) / static_cast<double>(markov_predictions);
+}
+
+std::vector<SampleModalityReport> RunSampleEvaluation(
+    const SimOptions& options, const SampleStream& stream, bool exact_baseline,
+    const std::function<void(const SampleTraceRow&)>& trace) {
+  const std::size_t n = stream.modalities.size();
+  std::vector<SampleModalityReport> reports(n);
+  std::vector<metrics::MarkovBaseline> markov(n);
+  std::vector<metrics::LocalisationScore> localisation(n);
+  std::vector<std::size_t> events(n, 0);
+  for (const TimedSample& s : stream.samples)
+    ++reports[s.modality].samples;
+
+  const std::vector<ModalityReport> run =
+      RunSampleSimulation(options, stream, [&](const SampleTraceRow& row) {
+        const TraceRow& r = row.event;
+        SampleModalityReport& report = reports[r.modality];
+        const bool scored = ++events[r.modality] > options.node.warmup;
+        const std::uint64_t markov_hits = markov[r.modality].hits();
+        const std::uint64_t markov_predictions = markov[r.modality].predictions();
+        markov[r.modality].Observe(r.event);
+        if (scored) {
+          report.markov_predictions += markov[r.modality].predictions() - markov_predictions;
+          report.markov_hits += markov[r.modality].hits() - markov_hits;
+          if (r.predicted) {
+            ++report.event_predictions;
+            report.event_hits += r.predicted_event == r.event ? 1 : 0;
+            if (row.in_external_range) {
+              ++report.in_range_predictions;
+              report.in_range_hits += r.hit ? 1 : 0;
+            } else {
+              ++report.out_range_predictions;
+              report.out_range_hits += r.hit ? 1 : 0;
+            }
+          }
+        }
+        if (row.pose) {
+          localisation[r.modality].Record(r.winner, r.recognised && scored, row.pose->x,
+                                          row.pose->y);
+        }
+        if (trace)
+          trace(row);
+      });
+  for (std::size_t m = 0; m < n; ++m) {
+    reports[m].ratem = run[m];
+    reports[m].localisation_distances = localisation[m].distances();
+    reports[m].localisation_median_m = localisation[m].median();
+    reports[m].localisation_within_1m = localisation[m].share_within(1.0);
+  }
+  if (exact_baseline) {
+    SimOptions exact = options;
+    exact.node.clustering.search = clustering::Search::kExact;
+    for (auto& [name, c] : exact.clustering_of)
+      c.search = clustering::Search::kExact;
+    const std::vector<ModalityReport> e = RunSampleSimulation(exact, stream);
+    for (std::size_t m = 0; m < n; ++m)
+      reports[m].exact = e[m];
+  }
+  return reports;
+}
+
+}  // namespace ratem::sim

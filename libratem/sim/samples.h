@@ -1,0 +1,37 @@
+#pragma once
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "common/time.h"
+
+namespace ratem::sim {
+
+// A robot pose, for evaluation only (ground truth or corrected log pose).
+struct Pose2 {
+  double x = 0.0;
+  double y = 0.0;
+  double theta = 0.0;
+};
+
+// One raw sensor sample of one modality at a time.
+struct TimedSample {
+  Time t = 0.0;
+  std::uint32_t modality = 0;  // index into SampleStream::modalities
+  Eigen::VectorXd values;
+  std::optional<Pose2> pose;  // where the robot truly was, when known
+  bool in_external_range =
+      false;  // ground truth of ratem-world: the external sensor sees the robot
+};
+
+// Raw samples of any number of modalities, in time order (ties keep input order).
+struct SampleStream {
+  std::vector<std::string> modalities;
+  std::vector<TimedSample> samples;
+  std::size_t skipped = 0;  // input lines skipped (and counted) by a reader
+};
+
+}  // namespace ratem::sim

@@ -1,0 +1,610 @@
+#include "world/world.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numbers>
+
+#include "common/options_error.h"
+
+namespace ratem::world {
+namespace {
+
+constexpr double kPi = std::numbers::pi;
+constexpr double kDeg = kPi / 180.0;
+constexpr double kStep = 0.02;       // seconds per integration step
+constexpr int kStepsPerControl = 5;  // the controller runs at 10 Hz
+constexpr double kControlPeriod = kStep * kStepsPerControl;
+constexpr double kControlRange = 8.0;    // the behaviour's own ranges, metres
+constexpr int kControlRays = 48;         // 7.5 degrees apart, all around
+constexpr double kMargin = 0.03;         // extra clearance a step must keep, metres
+constexpr double kWallThickness = 0.12;  // interior walls, metres
+constexpr double kLost = 2.5;            // no wall on the side beyond this, metres
+constexpr double kMaxOmega = 1.5;        // rad/s
+constexpr double kDecisionProbability = 0.3;
+constexpr std::size_t kHistory = 100;    // control steps of history: 10 s
+constexpr std::size_t kMaxValues = 330;  // a sample must fit one datagram (net::kMaxSampleValues)
+
+// The angle in (-pi, pi].
+double Wrap(double a) {
+  a = std::remainder(a, 2.0 * kPi);
+  return a <= -kPi ? a + 2.0 * kPi : a;
+}
+
+// A uniform double in [0, 1), independent of the standard library.
+double Uniform(std::mt19937_64& rng) {
+  return static_cast<double>(rng() >> 11) * 0x1.0p-53;
+}
+
+// A standard normal deviate (Box-Muller), independent of the standard library.
+double Normal(std::mt19937_64& rng) {
+  const double u1 = 1.0 - Uniform(rng);
+  const double u2 = Uniform(rng);
+  return std::sqrt(-2.0 * std::log(u1)) * std::cos(2.0 * kPi * u2);
+}
+
+// One step of an Ornstein-Uhlenbeck process of stationary deviation sigma
+// and correlation time tau.
+double Ou(double x, double sigma, double tau, double dt, std::mt19937_64& rng) {
+  return x - x * dt / tau + sigma * std::sqrt(2.0 * dt / tau) * Normal(rng);
+}
+
+// A generator for one purpose of one seed (splitmix64 of both).
+std::mt19937_64 Stream(std::uint64_t seed, std::uint64_t purpose) {
+  std::uint64_t z = seed + 0x9E3779B97F4A7C15ULL * (purpose + 1);
+  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
+  z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
+  return std::mt19937_64(z ^ (z >> 31));
+}
+
+// Appends the four edges of the box [x0, x1] x [y0, y1].
+void AddBox(std::vector<std::array<double, 4>>& walls, double x0, double y0, double x1, double y1) {
+  walls.push_back({x0, y0, x1, y0});
+  walls.push_back({x1, y0, x1, y1});
+  walls.push_back({x1, y1, x0, y1});
+  walls.push_back({x0, y1, x0, y0});
+}
+
+// Appends a wall along the axis-parallel line (x0, y0)-(x1, y1), as a box
+// kWallThickness thick centred on it.
+void AddWall(std::vector<std::array<double, 4>>& walls, double x0, double y0, double x1,
+             double y1) {
+  const double h = kWallThickness / 2.0;
+  if (y0 == y1)
+    AddBox(walls, std::min(x0, x1), y0 - h, std::max(x0, x1), y0 + h);
+  else
+    AddBox(walls, x0 - h, std::min(y0, y1), x0 + h, std::max(y0, y1));
+}
+
+// Distance along the ray (x, y) + t (c, s), t >= 0, to the segment; +inf if it misses.
+double RaySegment(double x, double y, double c, double s, const std::array<double, 4>& w) {
+  const double ex = w[2] - w[0], ey = w[3] - w[1];
+  const double den = c * ey - s * ex;
+  if (std::abs(den) < 1e-12)
+    return std::numeric_limits<double>::infinity();
+  const double qx = w[0] - x, qy = w[1] - y;
+  const double t = (qx * ey - qy * ex) / den;
+  const double u = (qx * s - qy * c) / den;
+  if (t < 0.0 || u < 0.0 || u > 1.0)
+    return std::numeric_limits<double>::infinity();
+  return t;
+}
+
+// Distance from (x, y) to the segment.
+double PointSegment(double x, double y, const std::array<double, 4>& w) {
+  const double ex = w[2] - w[0], ey = w[3] - w[1];
+  const double len2 = ex * ex + ey * ey;
+  double u = len2 > 0.0 ? ((x - w[0]) * ex + (y - w[1]) * ey) / len2 : 0.0;
+  u = std::clamp(u, 0.0, 1.0);
+  return std::hypot(x - (w[0] + u * ex), y - (w[1] + u * ey));
+}
+
+// The angle of beam i of n spread evenly over 180 degrees centred on heading.
+double FanAngle(double heading, int i, int n) {
+  if (n == 1)
+    return heading;
+  return heading - kPi / 2.0 + kPi * static_cast<double>(i) / static_cast<double>(n - 1);
+}
+
+}  // namespace
+
+const char* ModalityName(std::uint32_t m) {
+  switch (m) {
+    case kLaser:
+      return "laser";
+    case kSonar:
+      return "sonar";
+    case kExternal:
+      return "external";
+    default:
+      return "unknown";
+  }
+}
+
+void Validate(const WorldOptions& o) {
+  Require(std::isfinite(o.duration_s) && o.duration_s >= 0.0, "duration_s",
+          "must be a finite number of seconds >= 0", o.duration_s);
+  const auto rate = [](double hz, const char* name) {
+    Require(std::isfinite(hz) && hz > 0.0 && hz <= 1000.0, name, "must be in (0, 1000] Hz", hz);
+  };
+  rate(o.laser_hz, "laser_hz");
+  rate(o.sonar_hz, "sonar_hz");
+  rate(o.external_hz, "external_hz");
+  const auto count = [](int n, const char* name) {
+    Require(n >= 1 && static_cast<std::size_t>(n) <= kMaxValues, name,
+            "must be in [1, 330] (a sample must fit one datagram)", n);
+  };
+  count(o.laser_beams, "laser_beams");
+  count(o.sonar_count, "sonar_count");
+  count(o.external_beams, "external_beams");
+  const auto range = [](double r, const char* name) {
+    Require(std::isfinite(r) && r > 0.0 && r <= 100.0, name, "must be in (0, 100] m", r);
+  };
+  range(o.laser_range_m, "laser_range_m");
+  range(o.sonar_range_m, "sonar_range_m");
+  range(o.external_range_m, "external_range_m");
+  const auto noise = [](double n, const char* name) {
+    Require(std::isfinite(n) && n >= 0.0 && n <= 1.0, name, "must be in [0, 1] m", n);
+  };
+  noise(o.laser_noise_m, "laser_noise_m");
+  noise(o.sonar_noise_m, "sonar_noise_m");
+  Require(std::isfinite(o.speed_mps) && o.speed_mps > 0.0 && o.speed_mps <= 2.0, "speed_mps",
+          "must be in (0, 2] m/s", o.speed_mps);
+}
+
+World::World(const WorldOptions& options) : options_(options) {
+  Validate(options_);
+
+  // Outer boundary, 20 m x 12 m.
+  walls_ = {{0, 0, 20, 0}, {20, 0, 20, 12}, {20, 12, 0, 12}, {0, 12, 0, 0}};
+  // Interior walls, kWallThickness thick, centred on these lines.
+  // North corridor wall (y = 7), doorways into A (x 2..3.8) and B (x 15.5..17.3).
+  AddWall(walls_, 0, 7, 2, 7);
+  AddWall(walls_, 3.8, 7, 15.5, 7);
+  AddWall(walls_, 17.3, 7, 20, 7);
+  // Wall between A and B (x = 10), doorway at y 9..10.8.
+  AddWall(walls_, 10, 7, 10, 9);
+  AddWall(walls_, 10, 10.8, 10, 12);
+  // South corridor wall (y = 5), doorways into C (x 3.2..5) and D (x 14.5..16.3).
+  AddWall(walls_, 0, 5, 3.2, 5);
+  AddWall(walls_, 5, 5, 14.5, 5);
+  AddWall(walls_, 16.3, 5, 20, 5);
+  // Wall between C and D (x = 12), doorway at y 1.6..3.4.
+  AddWall(walls_, 12, 0, 12, 1.6);
+  AddWall(walls_, 12, 3.4, 12, 5);
+  // Static obstacles: a box in A, a crate in C, a box in D, a column in B and
+  // a cabinet against B's north wall.
+  AddBox(walls_, 5.5, 9.1, 6.5, 10.1);
+  AddBox(walls_, 7.0, 1.8, 8.2, 2.8);
+  AddBox(walls_, 17.0, 2.0, 18.0, 3.0);
+  AddBox(walls_, 13.5, 9.3, 14.1, 9.9);
+  walls_.push_back({17, 12, 17, 11.4});
+  walls_.push_back({17, 11.4, 19, 11.4});
+  walls_.push_back({19, 11.4, 19, 12});
+
+  rooms_ = {{"A", 0, 7, 10, 12},
+            {"B", 10, 7, 20, 12},
+            {"corridor", 0, 5, 20, 7},
+            {"C", 0, 0, 12, 5},
+            {"D", 12, 0, 20, 5}};
+
+  // The external laser: on the corridor's north wall by the doorway into A,
+  // 5 cm off it, looking south over the corridor's west section and through
+  // the doorway into C.
+  external_pose_ = {4.5, 7.0 - kWallThickness / 2.0 - 0.05, -kPi / 2.0};
+  external_background_.resize(static_cast<std::size_t>(options_.external_beams));
+  for (int i = 0; i < options_.external_beams; ++i) {
+    external_background_[static_cast<std::size_t>(i)] = static_cast<float>(Cast(
+        external_pose_.x, external_pose_.y,
+        FanAngle(external_pose_.theta, i, options_.external_beams), options_.external_range_m));
+  }
+
+  const std::array<double, kModalityCount> hz = {options_.laser_hz, options_.sonar_hz,
+                                                 options_.external_hz};
+  for (std::uint32_t m = 0; m < kModalityCount; ++m) {
+    Sensor& s = sensors_[m];
+    s.period = 1.0 / hz[m];
+    s.enabled = m != kExternal || options_.external;
+    s.timing = Stream(options_.seed, 10 + m);
+    s.noise = Stream(options_.seed, 20 + m);
+    s.next_t = s.period * Uniform(s.timing);
+  }
+
+  motion_ = Stream(options_.seed, 1);
+  cur_ = {1.2 + 0.3 * Uniform(motion_), 5.7 + 0.6 * Uniform(motion_),
+          (Uniform(motion_) - 0.5) * 0.5};
+  prev_ = cur_;
+  pose_ = cur_;
+  side_ = Uniform(motion_) < 0.5 ? 1 : -1;
+  speed_factor_ = 0.12 * Normal(motion_);
+  target_drift_ = 0.1 * Normal(motion_);
+  parallel_heading_ = cur_.theta;
+  lap_threshold_ = 2.0 * kPi * (1.0 + Uniform(motion_));
+}
+
+int World::RoomAt(double x, double y) const {
+  for (std::size_t i = 0; i < rooms_.size(); ++i) {
+    const Room& r = rooms_[i];
+    if (x >= r.x0 && x <= r.x1 && y >= r.y0 && y <= r.y1)
+      return static_cast<int>(i);
+  }
+  return -1;
+}
+
+std::size_t World::Dimension(std::uint32_t m) const {
+  switch (m) {
+    case kLaser:
+      return static_cast<std::size_t>(options_.laser_beams);
+    case kSonar:
+      return static_cast<std::size_t>(options_.sonar_count);
+    case kExternal:
+      return static_cast<std::size_t>(options_.external_beams);
+    default:
+      return 0;
+  }
+}
+
+// The distance from (x, y) along `angle` to the nearest wall, at most max_range.
+double World::Cast(double x, double y, double angle, double max_range) const {
+  const double c = std::cos(angle), s = std::sin(angle);
+  double best = max_range;
+  for (const auto& w : walls_)
+    best = std::min(best, RaySegment(x, y, c, s, w));
+  return best;
+}
+
+// The distance from (x, y) to the nearest wall or to the external laser's housing.
+double World::Clearance(double x, double y) const {
+  double best = std::hypot(x - external_pose_.x, y - external_pose_.y);
+  for (const auto& w : walls_)
+    best = std::min(best, PointSegment(x, y, w));
+  return best;
+}
+
+// The robot's pose at t, interpolated between the grid poses around it.
+Pose World::InterpolatedPose(double t) const {
+  const double t1 = static_cast<double>(step_) * kStep;
+  const double f = std::clamp((t - (t1 - kStep)) / kStep, 0.0, 1.0);
+  return {prev_.x + f * (cur_.x - prev_.x), prev_.y + f * (cur_.y - prev_.y),
+          Wrap(prev_.theta + f * Wrap(cur_.theta - prev_.theta))};
+}
+
+// Advances the robot by one integration step; the controller runs every
+// kStepsPerControl steps. A step that would come within kRobotRadius +
+// kMargin of a wall only turns.
+void World::Step() {
+  if (step_ % kStepsPerControl == 0)
+    Control();
+  prev_ = cur_;
+  const double mid = cur_.theta + 0.5 * omega_ * kStep;
+  const double nx = cur_.x + v_ * std::cos(mid) * kStep;
+  const double ny = cur_.y + v_ * std::sin(mid) * kStep;
+  if (v_ > 0.0 && Clearance(nx, ny) >= kRobotRadius + kMargin) {
+    cur_.x = nx;
+    cur_.y = ny;
+    mode_distance_ += v_ * kStep;
+    decision_distance_ += v_ * kStep;
+  } else if (v_ > 0.0) {
+    blocked_ = true;
+  }
+  cur_.theta = Wrap(cur_.theta + omega_ * kStep);
+  ++step_;
+}
+
+// The exploration behaviour: follows the wall on side_ at a drifting distance
+// of about 0.8 m, rounds wall ends into openings, and at random (probability
+// kDecisionProbability) passes an opening on the followed side or turns into
+// one on the other side; leaves an island after one to two laps around it;
+// escapes when it has hardly moved for 10 s.
+void World::Control() {
+  const Pose p = cur_;
+  const double s = static_cast<double>(side_);
+  mode_time_ += kControlPeriod;
+  bias_ = Ou(bias_, 0.06, 4.0, kControlPeriod, motion_);
+  speed_factor_ = Ou(speed_factor_, 0.12, 8.0, kControlPeriod, motion_);
+  target_drift_ = Ou(target_drift_, 0.1, 12.0, kControlPeriod, motion_);
+  const double target = std::clamp(0.8 + target_drift_, 0.6, 1.0);
+  const double v_nominal = options_.speed_mps * std::clamp(1.0 + speed_factor_, 0.6, 1.3);
+
+  // Ranges all around; q is the angle on the followed side (left-handed when side_ = -1).
+  std::array<double, kControlRays> r{};
+  std::array<double, kControlRays> q{};
+  for (int i = 0; i < kControlRays; ++i) {
+    const double a = Wrap(2.0 * kPi * i / kControlRays);
+    r[static_cast<std::size_t>(i)] = Cast(p.x, p.y, p.theta + a, kControlRange);
+    double qi = Wrap(s * a);
+    if (qi <= -kPi + 1e-9)
+      qi = kPi;
+    q[static_cast<std::size_t>(i)] = qi;
+  }
+  double d_front = std::numeric_limits<double>::infinity();
+  double d_opposite = std::numeric_limits<double>::infinity();
+  double d_side = std::numeric_limits<double>::infinity();
+  std::size_t near = 0;
+  double d_near = std::numeric_limits<double>::infinity();
+  for (std::size_t i = 0; i < r.size(); ++i) {
+    if (std::abs(q[i]) <= 30.0 * kDeg + 1e-9)
+      d_front = std::min(d_front, r[i]);
+    if (std::abs(q[i] + 90.0 * kDeg) <= 7.5 * kDeg + 1e-9)
+      d_opposite = std::min(d_opposite, r[i]);
+    if (std::abs(q[i] - 90.0 * kDeg) <= 7.5 * kDeg + 1e-9)
+      d_side = std::min(d_side, r[i]);
+    if (q[i] >= -30.0 * kDeg - 1e-9 && r[i] < d_near) {
+      d_near = r[i];
+      near = i;
+    }
+  }
+  // Refine the nearest point's angle by a parabola through its neighbours.
+  double q_near = q[near];
+  {
+    const double rm = r[(near + kControlRays - 1) % kControlRays];
+    const double rp = r[(near + 1) % kControlRays];
+    const double den = rm - 2.0 * r[near] + rp;
+    if (den > 1e-9) {
+      const double offset = std::clamp(0.5 * (rm - rp) / den, -0.5, 0.5);
+      q_near += s * offset * 2.0 * kPi / kControlRays;
+    }
+  }
+
+  // Stuck: hardly moved over the last 10 s.
+  history_.push_back({p.x, p.y});
+  if (history_.size() > kHistory)
+    history_.erase(history_.begin());
+  if (mode_ != Mode::kEscape && history_.size() == kHistory) {
+    bool still = true;
+    for (const auto& h : history_)
+      still = still && std::hypot(h[0] - p.x, h[1] - p.y) < 0.35;
+    if (still) {
+      std::size_t widest = 0;
+      for (std::size_t i = 0; i < r.size(); ++i) {
+        if (r[i] > r[widest])
+          widest = i;
+      }
+      mode_ = Mode::kEscape;
+      hold_heading_ = Wrap(p.theta + 2.0 * kPi * static_cast<double>(widest) / kControlRays +
+                           (Uniform(motion_) - 0.5) * 60.0 * kDeg);
+      if (Uniform(motion_) < 0.5)
+        side_ = -side_;
+      mode_distance_ = 0;
+      mode_time_ = 0;
+      turned_ = 0;
+      history_.clear();
+      v_ = 0;
+      omega_ = 0;
+      return;
+    }
+  }
+
+  double v = v_nominal;
+  double omega = 0;
+  if (mode_ == Mode::kEscape) {
+    const double err = Wrap(hold_heading_ - p.theta);
+    if (std::abs(err) > 0.15 && mode_time_ < 6.0) {
+      v_ = 0;
+      omega_ = std::copysign(1.0, err);
+      return;
+    }
+    mode_ = Mode::kStraight;
+    mode_distance_ = 0;
+    mode_time_ = 0;
+  }
+  if (mode_ == Mode::kStraight) {
+    bool reacquired = false;
+    for (std::size_t i = 0; i < r.size(); ++i) {
+      reacquired = reacquired || (q[i] >= 45.0 * kDeg && q[i] <= 110.0 * kDeg && r[i] < 1.5);
+    }
+    if (d_front < 1.0 || mode_distance_ > 5.0 || (mode_distance_ > 1.2 && reacquired)) {
+      mode_ = Mode::kFollow;
+      mode_distance_ = 0;
+      mode_time_ = 0;
+      side_near_distance_ = 0;
+      opposite_near_distance_ = 0;
+    } else {
+      omega = 1.5 * Wrap(hold_heading_ - p.theta);
+    }
+  }
+  if (mode_ == Mode::kFollow) {
+    // Random decisions at openings: the followed side's wall ends.
+    if (d_side < 1.6) {
+      side_near_distance_ += v_ * kControlPeriod;
+    } else {
+      if (d_side > 2.6 && side_near_distance_ > 1.0 && decision_distance_ >= 2.0) {
+        decision_distance_ = 0;
+        if (Uniform(motion_) < kDecisionProbability) {
+          mode_ = Mode::kStraight;
+          hold_heading_ = parallel_heading_;
+          mode_distance_ = 0;
+          mode_time_ = 0;
+          turned_ = 0;
+          omega = 1.5 * Wrap(hold_heading_ - p.theta);
+        }
+      }
+      side_near_distance_ = 0;
+    }
+    if (mode_ == Mode::kFollow) {
+      if (d_opposite < 2.2) {
+        opposite_near_distance_ += v_ * kControlPeriod;
+      } else {
+        if (d_opposite > 3.0 && opposite_near_distance_ > 1.0 && decision_distance_ >= 2.0) {
+          decision_distance_ = 0;
+          if (Uniform(motion_) < kDecisionProbability) {
+            side_ = -side_;
+            turned_ = 0;
+          }
+        }
+        opposite_near_distance_ = 0;
+      }
+    }
+  }
+  if (mode_ == Mode::kFollow) {
+    const double sd = static_cast<double>(side_);
+    if (sd != s) {
+      // Side switched: recompute the nearest point on the new side.
+      d_near = std::numeric_limits<double>::infinity();
+      for (std::size_t i = 0; i < r.size(); ++i) {
+        double qi = -q[i];
+        if (qi <= -kPi + 1e-9)
+          qi = kPi;
+        if (qi >= -30.0 * kDeg - 1e-9 && r[i] < d_near) {
+          d_near = r[i];
+          q_near = qi;
+        }
+      }
+    }
+    if (d_near > kLost) {
+      omega = sd * v / 3.0;
+    } else {
+      const double phi = q_near - kPi / 2.0;
+      const double err = std::clamp(d_near - target, -0.6, 0.6);
+      omega = sd * (1.6 * phi + 1.2 * err);
+      if (std::abs(phi) < 10.0 * kDeg && d_near < 1.2)
+        parallel_heading_ = p.theta;
+      // Island lap: net turning towards the followed side.
+      turned_ = std::max(0.0, turned_ + sd * Wrap(p.theta - last_theta_));
+      if (turned_ > lap_threshold_) {
+        mode_ = Mode::kStraight;
+        hold_heading_ = Wrap(p.theta - sd * (30.0 + 60.0 * Uniform(motion_)) * kDeg);
+        mode_distance_ = 0;
+        mode_time_ = 0;
+        turned_ = 0;
+        lap_threshold_ = 2.0 * kPi * (1.0 + Uniform(motion_));
+        omega = 1.5 * Wrap(hold_heading_ - p.theta);
+      }
+    }
+  }
+  last_theta_ = p.theta;
+
+  // Speed: slow down before obstacles ahead, and in tight turns.
+  omega = std::clamp(omega + bias_ + 0.05 * Normal(motion_), -kMaxOmega, kMaxOmega);
+  v *= std::clamp((d_front - 0.4) / 0.8, 0.15, 1.0);
+  v *= std::max(0.3, 1.0 - 0.4 * std::abs(omega));
+  // Blocked ahead: turn in place towards the roomier side until clear.
+  if (avoid_ == 0 && (d_front < 0.45 || blocked_)) {
+    double left = 0, right = 0;
+    for (std::size_t i = 0; i < r.size(); ++i) {
+      const double a = s * q[i];
+      if (a > 1e-9 && a <= kPi / 2.0 + 1e-9)
+        left += std::min(r[i], 3.0);
+      if (a < -1e-9 && a >= -kPi / 2.0 - 1e-9)
+        right += std::min(r[i], 3.0);
+    }
+    avoid_ = left >= right ? 1 : -1;
+  }
+  if (avoid_ != 0 && d_front > 0.7 && !blocked_)
+    avoid_ = 0;
+  if (avoid_ != 0) {
+    v = 0;
+    omega = avoid_;
+  }
+  blocked_ = false;
+  v_ = v;
+  omega_ = omega;
+}
+
+// Adds Gaussian noise to a range that hit something, clipped to [0, max_range];
+// a range that hit nothing stays max_range.
+double World::Noisy(double range, double max_range, double sigma, std::mt19937_64& rng) const {
+  if (range >= max_range)
+    return max_range;
+  return std::clamp(range + sigma * Normal(rng), 0.0, max_range);
+}
+
+std::vector<float> World::LaserScan(const Pose& p) {
+  const int n = options_.laser_beams;
+  std::vector<float> values(static_cast<std::size_t>(n));
+  Sensor& sensor = sensors_[kLaser];
+  for (int i = 0; i < n; ++i) {
+    const double d = Cast(p.x, p.y, FanAngle(p.theta, i, n), options_.laser_range_m);
+    values[static_cast<std::size_t>(i)] =
+        static_cast<float>(Noisy(d, options_.laser_range_m, options_.laser_noise_m, sensor.noise));
+  }
+  return values;
+}
+
+std::vector<float> World::SonarRing(const Pose& p) {
+  const int n = options_.sonar_count;
+  std::vector<float> values(static_cast<std::size_t>(n));
+  Sensor& sensor = sensors_[kSonar];
+  constexpr std::array<double, 5> kCone = {-7.5 * kDeg, -3.75 * kDeg, 0.0, 3.75 * kDeg, 7.5 * kDeg};
+  for (int i = 0; i < n; ++i) {
+    const double a = p.theta + 2.0 * kPi * i / n;
+    const double ox = p.x + kRobotRadius * std::cos(a), oy = p.y + kRobotRadius * std::sin(a);
+    double d = options_.sonar_range_m;
+    for (double c : kCone)
+      d = std::min(d, Cast(ox, oy, a + c, options_.sonar_range_m));
+    values[static_cast<std::size_t>(i)] =
+        static_cast<float>(Noisy(d, options_.sonar_range_m, options_.sonar_noise_m, sensor.noise));
+  }
+  return values;
+}
+
+// The external laser's ranges with the robot at p: a beam passing within
+// 0.8 kRobotRadius of the robot's centre, with that centre within range,
+// returns from the robot's surface if that is nearer than the background;
+// grazing beams pass. Sets *sees_robot if any beam returns from the robot.
+std::vector<float> World::ExternalScan(const Pose& p, bool add_noise, bool* sees_robot) {
+  const int n = options_.external_beams;
+  const double range = options_.external_range_m;
+  std::vector<float> values(static_cast<std::size_t>(n));
+  Sensor& sensor = sensors_[kExternal];
+  const double wx = p.x - external_pose_.x, wy = p.y - external_pose_.y;
+  bool sees = false;
+  for (int i = 0; i < n; ++i) {
+    const double a = FanAngle(external_pose_.theta, i, n);
+    const double c = std::cos(a), s = std::sin(a);
+    double d = external_background_[static_cast<std::size_t>(i)];
+    const double along = wx * c + wy * s;
+    const double off = std::abs(wx * s - wy * c);
+    if (along > 0.0 && along <= range && off <= 0.8 * kRobotRadius) {
+      const double hit = along - std::sqrt(kRobotRadius * kRobotRadius - off * off);
+      if (hit < d) {
+        d = std::max(0.0, hit);
+        sees = true;
+      }
+    }
+    values[static_cast<std::size_t>(i)] =
+        static_cast<float>(add_noise ? Noisy(d, range, kExternalNoise, sensor.noise) : d);
+  }
+  if (sees_robot)
+    *sees_robot = sees;
+  return values;
+}
+
+std::optional<Sample> World::Next() {
+  if (finished_)
+    return std::nullopt;
+  std::uint32_t m = kModalityCount;
+  for (std::uint32_t i = 0; i < kModalityCount; ++i) {
+    if (sensors_[i].enabled && (m == kModalityCount || sensors_[i].next_t < sensors_[m].next_t))
+      m = i;
+  }
+  if (m == kModalityCount || sensors_[m].next_t > options_.duration_s) {
+    finished_ = true;
+    return std::nullopt;
+  }
+  Sensor& sensor = sensors_[m];
+  Sample sample;
+  sample.t = sensor.next_t;
+  sample.modality = m;
+  while (static_cast<double>(step_) * kStep < sample.t)
+    Step();
+  pose_ = InterpolatedPose(sample.t);
+  sample.pose = pose_;
+  switch (m) {
+    case kLaser:
+      sample.values = LaserScan(pose_);
+      ExternalScan(pose_, false, &sample.robot_in_external_range);
+      break;
+    case kSonar:
+      sample.values = SonarRing(pose_);
+      ExternalScan(pose_, false, &sample.robot_in_external_range);
+      break;
+    default:
+      sample.values = ExternalScan(pose_, true, &sample.robot_in_external_range);
+      break;
+  }
+  sensor.next_t += sensor.period * (1.0 + 0.1 * (2.0 * Uniform(sensor.timing) - 1.0));
+  return sample;
+}
+
+}  // namespace ratem::world
