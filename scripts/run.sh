@@ -1,18 +1,114 @@
 #!/usr/bin/env bash
-# The main job: builds ratem, then runs the paper's three simulated
-# experiments (section 5-1) in virtual time and prints the paper's figure
-# next to ours. Extra arguments go to every ratem-sim call (e.g. --seed 4).
+# The main job: builds ratem, starts three ratemd daemons on loopback (laser,
+# sonar and an external laser, from config/), feeds them with ratem-world's
+# simulated robot, shows their live status while it runs, then stops them
+# and writes a summary and plots to out/run-<time>/.
+# Usage: scripts/run.sh [--duration VIRTUAL_SECONDS] [--speed X] [--seed N]
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-./scripts/build.sh --target ratem-sim
-sim=build/daemons/ratem-sim
+duration=720  # virtual seconds of the world: about ten passes through it
+speed=6       # virtual time runs this many times faster than real time
+seed=1
+while [ $# -gt 0 ]; do
+  case "$1" in
+    --duration) duration=$2; shift 2 ;;
+    --speed) speed=$2; shift 2 ;;
+    --seed) seed=$2; shift 2 ;;
+    *) echo "run.sh: unknown argument $1 (use --duration, --speed, --seed)" >&2; exit 2 ;;
+  esac
+done
 
-echo "== random sequence of 10 events (warm-up 1000 events)"
-"$sim" --scenario random --warmup 1000 "$@"
+./scripts/build.sh --target ratemd ratemctl ratem-world ratem-sim
+bin=build/daemons
+run=out/run-$(date -u +%Y%m%dT%H%M%S)
+mkdir -p "$run"
+modalities=(laser sonar external)
+declare -A status_port=([laser]=7511 [sonar]=7521 [external]=7531)
+declare -A input_port=([laser]=7512 [sonar]=7522 [external]=7532)
+# The edges' timing floor (E13) scales with the speed-up of the world.
+t_pmax=$(awk -v s="$speed" 'BEGIN { printf "%.5f", 0.1 / s }')
+
+pids=()
+cleanup() {
+  for p in "${pids[@]}"; do kill "$p" 2>/dev/null || true; done
+  wait 2>/dev/null || true
+}
+trap cleanup EXIT
+
+for m in "${modalities[@]}"; do
+  "$bin/ratemd" --config "config/$m.toml" --snapshot.path="$run/$m.snp" \
+    --mapping.t_pmax_s="$t_pmax" --node.warmup=100 >"$run/$m.log" 2>&1 &
+  pids+=($!)
+done
+targets=()
+for m in "${modalities[@]}"; do targets+=(--target "127.0.0.1:${status_port[$m]}"); done
+for _ in $(seq 50); do
+  "$bin/ratemctl" watch --count 1 "${targets[@]}" >/dev/null 2>&1 && break
+  sleep 0.1
+done
+
+echo "== ratem: three daemons on loopback, fed by ratem-world (seed $seed, ${duration} s of"
+echo "   virtual time at ${speed}x: about $(( duration / speed )) s); output in $run"
+"$bin/ratem-world" --seed "$seed" --duration "$duration" --speed "$speed" \
+  --to laser=127.0.0.1:${input_port[laser]} --to sonar=127.0.0.1:${input_port[sonar]} \
+  --to external=127.0.0.1:${input_port[external]} >"$run/world.log" 2>&1 &
+world=$!
+pids+=($world)
+
+field() {  # field NAME JSON: a number or boolean of ratemctl's JSON
+  sed -n "s/.*\"$1\":\([^,}]*\).*/\1/p" <<<"$2"
+}
+echo "t_s,modality,h,hits,predictions,receptors,cross_edges,recognised,peers_alive" >"$run/status.csv"
+start=$(date +%s.%N)
+while kill -0 "$world" 2>/dev/null; do
+  sleep 3
+  now=$(awk -v s="$start" -v n="$(date +%s.%N)" 'BEGIN { printf "%.1f", n - s }')
+  for m in "${modalities[@]}"; do
+    j=$("$bin/ratemctl" status --json --target "127.0.0.1:${status_port[$m]}" 2>/dev/null) || continue
+    alive=$(grep -o '"alive":true' <<<"$j" | wc -l)
+    echo "$now,$m,$(field h "$j"),$(field hits "$j"),$(field predictions "$j"),$(field receptors "$j"),$(field cross_edges "$j"),$(field recognised "$j"),$alive" >>"$run/status.csv"
+  done
+  echo "-- ${now} s  ($(tail -1 "$run/world.log" 2>/dev/null | cut -c1-100))"
+  "$bin/ratemctl" watch --count 1 "${targets[@]}" || true
+done
+wait "$world" || { echo "ratem-world failed:"; cat "$run/world.log"; exit 1; }
+
 echo
-echo "== perfectly predictable cycle of 10 events (warm-up 30 events)"
-"$sim" --scenario predictable --warmup 30 "$@"
-echo
-echo "== bifurcation: A leads, B sees the same events 0.3 intervals later (warm-up 500 events)"
-"$sim" --scenario bifurcation --warmup 500 "$@"
+echo "== summary (paper, figure 3: 50-60 % correct predictions among hundreds of receptors)"
+printf '%-9s %7s %7s %9s %6s %9s %7s %6s %8s\n' modality events cells receptors cross hits/pred H peers p99_us
+for m in "${modalities[@]}"; do
+  j=$("$bin/ratemctl" status --json --target "127.0.0.1:${status_port[$m]}")
+  echo "$j" >"$run/$m.status.json"
+  awk -v m="$m" -v e="$(field events_in "$j")" -v c="$(field cells "$j")" -v r="$(field receptors "$j")" \
+      -v x="$(field cross_edges "$j")" -v h="$(field hits "$j")" -v p="$(field predictions "$j")" \
+      -v H="$(field h "$j")" -v a="$(grep -o '"alive":true' <<<"$j" | wc -l)" \
+      -v l="$(field latency_p99_us "$j")" \
+      'BEGIN { printf "%-9s %7d %7d %9d %6d %9.3f %7.3f %6d %8.0f\n", m, e, c, r, x, (p > 0 ? h / p : 0), H, a, l }'
+done
+
+for p in "${pids[@]}"; do kill -TERM "$p" 2>/dev/null || true; done
+wait 2>/dev/null || true
+pids=()
+
+if command -v gnuplot >/dev/null; then
+  for m in "${modalities[@]}"; do
+    awk -F, -v m="$m" '$2 == m { print $1, $3, $6 }' "$run/status.csv" >"$run/status-$m.dat"
+  done
+  gnuplot <<GP
+set terminal pngcairo size 1100,700 font 'Sans,10'
+set output '$run/status.png'
+set multiplot layout 2,1 title 'ratem: three daemons fed by ratem-world (wall-clock time, ${speed}x)'
+set ylabel 'H(t), last 100 events'
+set yrange [0:1]
+set key top left
+plot for [m in "${modalities[*]}"] '$run/status-'.m.'.dat' using 1:2 with lines lw 2 title m
+set ylabel 'receptors'
+set yrange [*:*]
+set xlabel 'seconds since the world started'
+plot for [m in "${modalities[*]}"] '$run/status-'.m.'.dat' using 1:3 with lines lw 2 title m
+unset multiplot
+GP
+  echo "plot: $run/status.png"
+fi
+echo "logs, snapshots and status: $run"
