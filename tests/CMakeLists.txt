@@ -38,3 +38,4 @@ add_test(NAME install_layout COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/daemons/install
                                      ${PROJECT_BINARY_DIR})
 ratem_test(world_test SOURCES world/world_test.cc LIBS ratem_world)
 ratem_test(io_test SOURCES io/carmen_test.cc io/samples_csv_test.cc LIBS ratem_io)
+ratem_test(real_logs_test SOURCES sim/real_logs_test.cc LIBS ratem_io)

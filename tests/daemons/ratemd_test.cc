@@ -340,6 +340,79 @@ TEST(RatemdTest, BadConfigurationStopsStartUpNamingTheKey) {
   EXPECT_NE(r.out.find("none.toml"), std::string::npos) << r.out;
 }
 
+TEST(RatemdTest, RawSamplesEndToEnd) {
+  TempDir dir;
+  const double speed = 20.0;
+  const DaemonPorts laser = FreePorts(), sonar = FreePorts();
+  std::vector<std::string> extra = Timing(1.0 / speed);
+  auto lp = StartDaemon("laser", laser, {sonar.peer_address()}, dir.path(), [&] {
+    auto e = extra;
+    e.push_back("--clustering.precision=10");
+    return e;
+  }());
+  auto sp = StartDaemon("sonar", sonar, {laser.peer_address()}, dir.path(), [&] {
+    auto e = extra;
+    e.push_back("--clustering.precision=1");
+    return e;
+  }());
+  ASSERT_TRUE(PeerAlive(WaitFor(laser, dir.path(), milliseconds(3000),
+                                [](const Json& s) { return PeerAlive(s, "sonar"); }),
+                        "sonar"))
+      << lp->Log();
+  // ratem-world's robot, 240 virtual seconds at 20x, straight to the daemons.
+  const CommandResult world = RunCommand(
+      {Binary("ratem-world").string(), "--duration", "240", "--speed", std::to_string(speed),
+       "--no-external", "--to", "laser=" + laser.input_address(), "--to",
+       "sonar=" + sonar.input_address(), "--csv", (dir.path() / "world").string()},
+      dir.path());
+  ASSERT_EQ(world.code, 0) << world.out;
+  std::this_thread::sleep_for(milliseconds(200));
+  const Json l = Status(laser, dir.path()), s = Status(sonar, dir.path());
+  std::size_t laser_rows = 0, sonar_rows = 0;
+  {
+    std::ifstream in(dir.path() / "world" / "samples.csv");
+    std::string line;
+    std::getline(in, line);
+    while (std::getline(in, line)) {
+      laser_rows += line.find(",laser,") != std::string::npos ? 1 : 0;
+      sonar_rows += line.find(",sonar,") != std::string::npos ? 1 : 0;
+    }
+  }
+  std::printf(
+      "raw samples through daemons: laser %g samples -> %g cells, %g events, %g receptors, "
+      "hits/pred %.3f; sonar %g samples -> %g cells, %g events, %g receptors, hits/pred "
+      "%.3f; cross edges %g / %g\n",
+      l["samples_in"].num(), l["cells"].num(), l["events_in"].num(), l["receptors"].num(),
+      HitRate(l), s["samples_in"].num(), s["cells"].num(), s["events_in"].num(),
+      s["receptors"].num(), HitRate(s), l["cross_edges"].num(), s["cross_edges"].num());
+  EXPECT_EQ(l["samples_in"].num(), static_cast<double>(laser_rows));
+  EXPECT_EQ(s["samples_in"].num(), static_cast<double>(sonar_rows));
+  EXPECT_GT(l["cells"].num(), 10);
+  EXPECT_GT(l["events_in"].num(), 50);
+  EXPECT_LT(l["events_in"].num(), l["samples_in"].num());  // events only on cluster transitions
+  EXPECT_GT(s["receptors"].num(), 10);
+  EXPECT_GT((*PeerIn(l, "sonar"))["activations_received"].num(), 50);
+  EXPECT_EQ(l["inputs_rejected"].num(), 0);
+
+  // The same samples replayed by ratem-feed reach a fresh daemon just as well.
+  const DaemonPorts again = FreePorts();
+  auto ap = StartDaemon("laser", again, {}, dir.path(), [&] {
+    auto e = extra;
+    e.push_back("--clustering.precision=10");
+    return e;
+  }());
+  ASSERT_FALSE(
+      WaitFor(again, dir.path(), milliseconds(3000), [](const Json&) { return true; }).is_null());
+  const CommandResult fed = RunCommand(
+      {Binary("ratem-feed").string(), "--samples", (dir.path() / "world" / "samples.csv").string(),
+       "--to", "laser=" + again.input_address(), "--skip-unrouted", "--speed",
+       std::to_string(4 * speed)},
+      dir.path());
+  ASSERT_EQ(fed.code, 0) << fed.out;
+  std::this_thread::sleep_for(milliseconds(200));
+  EXPECT_EQ(Status(again, dir.path())["samples_in"].num(), static_cast<double>(laser_rows));
+}
+
 TEST(RatemctlTest, SilentDaemonIsAClearError) {
   TempDir dir;
   const CommandResult r =
