@@ -2,6 +2,7 @@
 // by ratem-feed and read through ratemctl status --json.
 
 #include <gtest/gtest.h>
+#include <sys/un.h>
 
 #include <chrono>
 #include <cstdio>
@@ -411,6 +412,65 @@ TEST(RatemdTest, RawSamplesEndToEnd) {
   ASSERT_EQ(fed.code, 0) << fed.out;
   std::this_thread::sleep_for(milliseconds(200));
   EXPECT_EQ(Status(again, dir.path())["samples_in"].num(), static_cast<double>(laser_rows));
+}
+
+TEST(RatemdTest, TellsSystemdReadyWatchdogAndStopping) {
+  TempDir dir;
+  const fs::path path = dir.path() / "notify.sock";
+  const int fd = ::socket(AF_UNIX, SOCK_DGRAM, 0);
+  ASSERT_GE(fd, 0);
+  sockaddr_un addr{};
+  addr.sun_family = AF_UNIX;
+  std::snprintf(addr.sun_path, sizeof addr.sun_path, "%s", path.c_str());
+  ASSERT_EQ(::bind(fd, reinterpret_cast<sockaddr*>(&addr), sizeof addr), 0);
+  ::setenv("NOTIFY_SOCKET", path.c_str(), 1);
+  ::setenv("WATCHDOG_USEC", "200000", 1);
+  auto p = StartDaemon("A", FreePorts(), {}, dir.path(), Timing(1.0));
+  ::unsetenv("NOTIFY_SOCKET");
+  ::unsetenv("WATCHDOG_USEC");
+  std::string received;
+  const auto read_for = [&](milliseconds ms) {
+    const auto until = Clock::now() + ms;
+    while (Clock::now() < until) {
+      pollfd pf{fd, POLLIN, 0};
+      if (::poll(&pf, 1, 50) > 0) {
+        char buf[256];
+        const ssize_t n = ::recv(fd, buf, sizeof buf, 0);
+        if (n > 0)
+          received += std::string(buf, static_cast<std::size_t>(n)) + "\n";
+      }
+    }
+  };
+  read_for(milliseconds(1000));
+  EXPECT_NE(received.find("READY=1"), std::string::npos) << received << p->Log();
+  EXPECT_NE(received.find("WATCHDOG=1"), std::string::npos) << received;
+  p->Signal(SIGTERM);
+  read_for(milliseconds(500));
+  EXPECT_EQ(p->Wait(milliseconds(2000)), 0);
+  EXPECT_NE(received.find("STOPPING=1"), std::string::npos) << received;
+  ::close(fd);
+}
+
+TEST(RatemdTest, RealtimeSettingsAreAppliedOrTheRefusalLogged) {
+  TempDir dir;
+  std::vector<std::string> extra = Timing(1.0);
+  extra.push_back("--realtime.priority=10");
+  extra.push_back("--realtime.cpu=0");
+  const DaemonPorts ports = FreePorts();
+  auto p = StartDaemon("A", ports, {}, dir.path(), extra);
+  ASSERT_FALSE(
+      WaitFor(ports, dir.path(), milliseconds(3000), [](const Json&) { return true; }).is_null())
+      << p->Log();
+  const std::string log = p->Log();
+  // Either it runs SCHED_FIFO (root) or it says why not; either way it runs.
+  const bool applied = log.find("realtime: SCHED_FIFO priority 10") != std::string::npos;
+  const bool refused = log.find("SCHED_FIFO priority 10 refused") != std::string::npos;
+  EXPECT_TRUE(applied || refused) << log;
+  if (applied) {
+    const CommandResult chrt = RunCommand({"chrt", "-p", std::to_string(p->pid())}, dir.path());
+    EXPECT_NE(chrt.out.find("SCHED_FIFO"), std::string::npos) << chrt.out;
+  }
+  std::printf("realtime: SCHED_FIFO %s\n", applied ? "applied" : "refused (logged)");
 }
 
 TEST(RatemctlTest, SilentDaemonIsAClearError) {
