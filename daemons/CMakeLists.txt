@@ -19,12 +19,17 @@ add_executable(ratemd ratemd/main.cc)
 target_link_libraries(ratemd PRIVATE ratemd_core CLI11::CLI11 ratem_warnings)
 install(TARGETS ratemd RUNTIME DESTINATION bin)
 
+# Shared by the tools that send to daemons.
+add_library(ratem_tools STATIC common/udp_route.cc common/udp_route.h)
+target_include_directories(ratem_tools PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/common)
+target_link_libraries(ratem_tools PUBLIC ratem_net ratem_node Boost::headers PRIVATE ratem_warnings)
+
 add_executable(ratemctl ratemctl/main.cc)
 target_link_libraries(ratemctl PRIVATE ratem_net CLI11::CLI11 Boost::headers ratem_warnings)
 install(TARGETS ratemctl RUNTIME DESTINATION bin)
 
 add_executable(ratem-feed ratem-feed/main.cc)
-target_link_libraries(ratem-feed PRIVATE ratem_net ratem_sim ratem_io CLI11::CLI11 Boost::headers
+target_link_libraries(ratem-feed PRIVATE ratem_tools ratem_net ratem_sim ratem_io CLI11::CLI11 Boost::headers
                       ratem_warnings)
 install(TARGETS ratem-feed RUNTIME DESTINATION bin)
 
@@ -33,6 +38,6 @@ install(FILES ../systemd/ratemd@.service ../systemd/ratem.target
         DESTINATION lib/systemd/system)
 
 add_executable(ratem-world ratem-world/main.cc)
-target_link_libraries(ratem-world PRIVATE ratem_world ratem_net CLI11::CLI11 Boost::headers
+target_link_libraries(ratem-world PRIVATE ratem_tools ratem_world ratem_net CLI11::CLI11 Boost::headers
                       ratem_warnings)
 install(TARGETS ratem-world RUNTIME DESTINATION bin)

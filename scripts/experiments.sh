@@ -112,11 +112,17 @@ for p in 15 25; do
 done
 "$sim" --uci-sonar tests/data/uci-wall-following-sonar24.csv.gz --precision sonar=7 --trace "$work/uci.csv" >/dev/null
 ./scripts/plot-trace.sh "$work/uci.csv" "$plots/uci-sonar.png" "UCI wall-following sonar, precision 7" >/dev/null
+for log in intel aces; do
+  "$sim" --carmen tests/data/radish-$log-corrected.log.gz --precision laser=25 --trace "$work/$log.csv" >/dev/null
+  ./scripts/plot-trace.sh "$work/$log.csv" "$plots/radish-$log.png" "Radish $log laser, precision 25" 50 >/dev/null
+done
 echo
 echo "The logs' first 200 events are not scored. Random pick among the receptors would give"
 echo "1/receptors. Localisation is scored where the log has poses (the lasers' corrected poses)."
 echo
 echo "![UCI sonar](plots/uci-sonar.png)"
+echo "![Radish intel](plots/radish-intel.png)"
+echo "![Radish ACES](plots/radish-aces.png)"
 } >"$out"
 cat "$out" docs/results-notes.md >docs/results.md
 cat docs/results.md

@@ -27,6 +27,7 @@
 #include "node/modality_node.h"
 #include "ratem.pb.h"
 #include "sim/events_csv.h"
+#include "udp_route.h"
 
 namespace {
 
@@ -62,53 +63,18 @@ extern "C" void OnSignal(int) {
   g_interrupted.store(true);
 }
 
-// Random 64-bit instance id of this run.
-std::uint64_t Random64() {
-  std::random_device rd;
-  std::seed_seq seq{rd(), rd(), rd(), rd()};
-  std::mt19937_64 engine(seq);
-  return engine();
-}
-
-// Parses "MODALITY=HOST:PORT" and resolves HOST. Throws SetupError naming the
-// argument.
+// Parses "MODALITY=HOST:PORT" (ratem::tools::ParseUdpRoute); throws SetupError.
 Route ParseRoute(asio::io_context& io, const std::string& text) {
-  const std::size_t eq = text.find('=');
-  if (eq == std::string::npos) {
-    throw SetupError("bad --to '" + text + "': expected MODALITY=HOST:PORT");
-  }
-  Route r;
-  r.modality = text.substr(0, eq);
-  r.address = text.substr(eq + 1);
-  if (!ratem::node::IsValidModalityName(r.modality)) {
-    throw SetupError("bad --to '" + text + "': modality '" + r.modality +
-                     "' is not a valid name (1..32 of [A-Za-z0-9_.-])");
-  }
-  const auto hp = ratem::net::ParseHostPort(r.address);
-  if (!hp) {
-    throw SetupError("bad --to '" + text + "': '" + r.address +
-                     "' is not HOST:PORT with port 1..65535");
-  }
-  boost::system::error_code ec;
-  const asio::ip::address a = asio::ip::make_address(hp->host, ec);
-  if (!ec) {
-    r.endpoint = udp::endpoint(a, hp->port);
+  try {
+    const ratem::tools::UdpRoute u = ratem::tools::ParseUdpRoute(io, text);
+    Route r;
+    r.modality = u.modality;
+    r.address = u.address;
+    r.endpoint = u.endpoint;
     return r;
+  } catch (const std::invalid_argument& e) {
+    throw SetupError(e.what());
   }
-  udp::resolver resolver(io);
-  const auto results = resolver.resolve(hp->host, std::to_string(hp->port), ec);
-  if (ec || results.empty()) {
-    throw SetupError("bad --to '" + text + "': cannot resolve '" + hp->host +
-                     "': " + (ec ? ec.message() : "no address"));
-  }
-  r.endpoint = results.begin()->endpoint();
-  for (const auto& e : results) {
-    if (e.endpoint().address().is_v4()) {
-      r.endpoint = e.endpoint();
-      break;
-    }
-  }
-  return r;
 }
 
 // `seconds` with one decimal.
@@ -319,7 +285,7 @@ class Feeder {
   std::vector<std::optional<std::size_t>> route_of_;  // per modality of the stream
   std::unique_ptr<udp::socket> v4_;
   std::unique_ptr<udp::socket> v6_;
-  const std::uint64_t instance_ = Random64();
+  const std::uint64_t instance_ = ratem::tools::RandomInstance();
   double period_ = 0.0;  // seconds of file time between the starts of two passes
   Clock::time_point start_ = Clock::now();
   std::uint64_t skipped_ = 0;

@@ -32,6 +32,7 @@
 #include <vector>
 
 #include "net/codec.h"
+#include "udp_route.h"
 #include "ratem.pb.h"
 #include "world/world.h"
 
@@ -58,14 +59,6 @@ extern "C" void OnSignal(int) {
   g_interrupted.store(true);
 }
 
-// Random 64-bit instance id of this run.
-std::uint64_t Random64() {
-  std::random_device rd;
-  std::seed_seq seq{rd(), rd(), rd(), rd()};
-  std::mt19937_64 engine(seq);
-  return engine();
-}
-
 // The modality named `name`, or nullopt.
 std::optional<std::uint32_t> ModalityOf(const std::string& name) {
   for (std::uint32_t m = 0; m < world::kModalityCount; ++m) {
@@ -82,44 +75,23 @@ struct Route {
   std::size_t destination = 0;  // index into Sender::destinations_
 };
 
-// Parses "MODALITY=HOST:PORT" and resolves HOST. Throws UsageError naming the
-// argument.
+// Parses "MODALITY=HOST:PORT" (ratem::tools::ParseUdpRoute) for one of the
+// world's modalities. Throws UsageError naming the argument.
 std::pair<std::uint32_t, Route> ParseRoute(asio::io_context& io, const std::string& text) {
-  const std::size_t eq = text.find('=');
-  if (eq == std::string::npos)
-    throw UsageError("bad --to '" + text + "': expected MODALITY=HOST:PORT");
-  const std::string name = text.substr(0, eq);
-  const std::optional<std::uint32_t> m = ModalityOf(name);
+  ratem::tools::UdpRoute u;
+  try {
+    u = ratem::tools::ParseUdpRoute(io, text);
+  } catch (const std::invalid_argument& e) {
+    throw UsageError(e.what());
+  }
+  const std::optional<std::uint32_t> m = ModalityOf(u.modality);
   if (!m) {
-    throw UsageError("bad --to '" + text + "': modality '" + name +
+    throw UsageError("bad --to '" + text + "': modality '" + u.modality +
                      "' is not one of laser, sonar, external");
   }
   Route r;
-  r.address = text.substr(eq + 1);
-  const auto hp = ratem::net::ParseHostPort(r.address);
-  if (!hp) {
-    throw UsageError("bad --to '" + text + "': '" + r.address +
-                     "' is not HOST:PORT with port 1..65535");
-  }
-  boost::system::error_code ec;
-  const asio::ip::address a = asio::ip::make_address(hp->host, ec);
-  if (!ec) {
-    r.endpoint = udp::endpoint(a, hp->port);
-    return {*m, r};
-  }
-  udp::resolver resolver(io);
-  const auto results = resolver.resolve(hp->host, std::to_string(hp->port), ec);
-  if (ec || results.empty()) {
-    throw UsageError("bad --to '" + text + "': cannot resolve '" + hp->host +
-                     "': " + (ec ? ec.message() : "no address"));
-  }
-  r.endpoint = results.begin()->endpoint();
-  for (const auto& e : results) {
-    if (e.endpoint().address().is_v4()) {
-      r.endpoint = e.endpoint();
-      break;
-    }
-  }
+  r.address = u.address;
+  r.endpoint = u.endpoint;
   return {*m, r};
 }
 
@@ -204,7 +176,7 @@ class Sender {
   udp::socket socket_;
   std::array<std::optional<Route>, world::kModalityCount> routes_;
   std::vector<Destination> destinations_;
-  const std::uint64_t instance_ = Random64();
+  const std::uint64_t instance_ = ratem::tools::RandomInstance();
   std::uint64_t send_errors_ = 0;
 };
 

@@ -31,20 +31,10 @@ int main(int argc, char** argv) {
   app.add_flag("--print-keys", print_keys, "print every config key with its default and exit");
 
   try {
-    std::vector<std::string> args(argv + 1, argv + argc);
-    for (std::size_t i = 0; i < args.size(); ++i) {
-      if (args[i] == "--config" && i + 1 < args.size())
-        config_file = args[i + 1];
-      if (args[i].rfind("--config=", 0) == 0)
-        config_file = args[i].substr(9);
-    }
-    if (!config_file.empty())
-      schema.Apply(ratem::config::LoadTomlFile(config_file));
-    std::vector<std::string> rest = schema.ApplyOverrides(args);
-    rest.insert(rest.begin(), argv[0]);
+    std::vector<std::string> rest =
+        ratem::config::ApplyConfigAndOverrides(schema, argc, argv, &config_file);
     std::vector<char*> cargs;
-    for (std::string& a : rest)
-      cargs.push_back(a.data());
+    for (std::string& a : rest) cargs.push_back(a.data());
     app.parse(static_cast<int>(cargs.size()), cargs.data());
     if (print_keys) {
       for (const auto& k : schema.Keys()) {

@@ -101,4 +101,12 @@ class Schema {
   std::set<std::string, std::less<>> overridden_lists_;
 };
 
+// For a program's main: applies the TOML file named by `--config F` or
+// `--config=F` in argv (recording its name in `*config_file`), then every
+// `--section.key=value` override, so that the command line wins. Returns the
+// other arguments, the program name first, for the program's own parser.
+// Throws ConfigError as Apply and ApplyOverrides do.
+std::vector<std::string> ApplyConfigAndOverrides(Schema& schema, int argc, char** argv,
+                                                 std::string* config_file);
+
 }  // namespace ratem::config
