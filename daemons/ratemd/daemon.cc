@@ -171,9 +171,9 @@ void Daemon::Stop() {
   for (const Peer& p : peers_.peers()) {
     if (!p.alive)
       continue;
-    wire::Envelope e = Envelope(Endpoint(p.address, "peer"));
+    wire::Envelope e = Envelope(PeerEndpoint(p.address));
     e.mutable_bye();
-    SendTo(peer_, Endpoint(p.address, "peer"), net::Encode(e));
+    SendTo(peer_, PeerEndpoint(p.address), net::Encode(e));
   }
   if (group_) {
     wire::Envelope e = net::MakeEnvelope(options_.node.name, instance_, 0);
@@ -325,7 +325,7 @@ void Daemon::Broadcast(const node::Activation& activation, Time activated) {
   for (const Peer& p : peers_.peers()) {
     if (!p.alive)
       continue;
-    const udp::endpoint to = Endpoint(p.address, "peer");
+    const udp::endpoint to = PeerEndpoint(p.address);
     wire::Envelope e = Envelope(to);
     wire::Activation* a = e.mutable_activation();
     a->set_receptor(activation.receptor);
@@ -333,6 +333,13 @@ void Daemon::Broadcast(const node::Activation& activation, Time activated) {
     a->set_age_s(std::clamp(Now() - activated, 0.0, 3600.0));
     SendTo(peer_, to, net::Encode(e));
   }
+}
+
+const Daemon::udp::endpoint& Daemon::PeerEndpoint(const std::string& address) {
+  auto it = endpoints_.find(address);
+  if (it == endpoints_.end())
+    it = endpoints_.emplace(address, Endpoint(address, "peer")).first;
+  return it->second;
 }
 
 wire::Envelope Daemon::Envelope(const udp::endpoint& to) {
@@ -372,14 +379,14 @@ void Daemon::OnHeartbeatTimer() {
                  options_.net.peer_timeout_ms);
   }
   for (const Peer& p : peers_.peers()) {
-    const udp::endpoint to = Endpoint(p.address, "peer");
+    const udp::endpoint to = PeerEndpoint(p.address);
     wire::Envelope e = Envelope(to);
     e.mutable_heartbeat()->set_listen(listen_text_);
     SendTo(peer_, to, net::Encode(e));
   }
   // Addresses not heard from yet are greeted until they answer.
   for (const std::string& c : peers_.candidates())
-    SendHello(Endpoint(c, "peer"), false);
+    SendHello(PeerEndpoint(c), false);
   if (group_)
     SendHello(*group_, false);
   heartbeat_timer_.expires_after(std::chrono::milliseconds(options_.net.heartbeat_ms));

@@ -63,6 +63,8 @@ class Daemon {
   void SendHello(const udp::endpoint& to, bool reply);
   void SendTo(Socket& s, const udp::endpoint& to, const std::vector<std::uint8_t>& bytes);
   wire::Envelope Envelope(const udp::endpoint& to);
+  // The endpoint of a numeric "host:port" held in the peer table, parsed once.
+  const udp::endpoint& PeerEndpoint(const std::string& address);
   void OnHeartbeatTimer();
   void OnSnapshotTimer();
   void OnWatchdogTimer();
@@ -85,6 +87,7 @@ class Daemon {
   std::chrono::microseconds watchdog_interval_{0};
   PeerTable peers_;
   std::map<udp::endpoint, std::uint64_t> sequences_;
+  std::map<std::string, udp::endpoint> endpoints_;
   LatencyStats latency_;
   Counters counters_;
   Clock::time_point started_;
