@@ -20,9 +20,10 @@ target_link_libraries(ratemd PRIVATE ratemd_core CLI11::CLI11 ratem_warnings)
 install(TARGETS ratemd RUNTIME DESTINATION bin)
 
 # Shared by the tools that send to daemons.
-add_library(ratem_tools STATIC common/udp_route.cc common/udp_route.h)
+add_library(ratem_tools STATIC common/cli_checks.h common/udp_route.cc common/udp_route.h)
 target_include_directories(ratem_tools PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/common)
-target_link_libraries(ratem_tools PUBLIC ratem_net ratem_node Boost::headers PRIVATE ratem_warnings)
+target_link_libraries(ratem_tools PUBLIC ratem_net ratem_node Boost::headers CLI11::CLI11
+                      PRIVATE ratem_warnings)
 
 add_executable(ratemctl ratemctl/main.cc)
 target_link_libraries(ratemctl PRIVATE ratem_net CLI11::CLI11 Boost::headers ratem_warnings)

@@ -4,7 +4,7 @@
 add_library(ratem_common INTERFACE)
 target_include_directories(ratem_common INTERFACE ${PROJECT_SOURCE_DIR}/libratem)
 target_sources(ratem_common INTERFACE FILE_SET HEADERS BASE_DIRS ${PROJECT_SOURCE_DIR}/libratem
-               FILES common/options_error.h common/time.h)
+               FILES common/names.h common/options_error.h common/time.h)
 
 add_library(ratem_clustering STATIC
   clustering/clustering_options.cc

@@ -16,7 +16,8 @@ UdpRoute ParseUdpRoute(asio::io_context& io, const std::string& text) {
     throw std::invalid_argument("bad --to '" + text + "': " + why);
   };
   const std::size_t eq = text.find('=');
-  if (eq == std::string::npos) fail("expected MODALITY=HOST:PORT");
+  if (eq == std::string::npos)
+    fail("expected MODALITY=HOST:PORT");
   UdpRoute r;
   r.modality = text.substr(0, eq);
   r.address = text.substr(eq + 1);
@@ -24,7 +25,8 @@ UdpRoute ParseUdpRoute(asio::io_context& io, const std::string& text) {
     fail("modality '" + r.modality + "' is not a valid name (1..32 of [A-Za-z0-9_.-])");
   }
   const auto hp = net::ParseHostPort(r.address);
-  if (!hp) fail("'" + r.address + "' is not HOST:PORT with port 1..65535");
+  if (!hp)
+    fail("'" + r.address + "' is not HOST:PORT with port 1..65535");
   boost::system::error_code ec;
   const asio::ip::address a = asio::ip::make_address(hp->host, ec);
   if (!ec) {

@@ -21,6 +21,7 @@
 #include <thread>
 #include <vector>
 
+#include "cli_checks.h"
 #include "io/carmen.h"
 #include "io/samples_csv.h"
 #include "net/codec.h"
@@ -322,14 +323,7 @@ int main(int argc, char** argv) {
   app.add_option("--to", to, "MODALITY=HOST:PORT of a daemon's sensor port (may repeat)");
   app.add_option("--speed", speed, "replay speed: file times are divided by this")
       ->capture_default_str()
-      ->check(CLI::Validator(
-          [](std::string& text) -> std::string {
-            double v = 0;
-            return CLI::detail::lexical_cast(text, v) && v > 0 && std::isfinite(v)
-                       ? std::string()
-                       : "must be a number > 0, not '" + text + "'";
-          },
-          "POSITIVE"));
+      ->check(ratem::tools::PositiveNumber());
   app.add_flag("--with-time", with_time, "set each sample's t_s to the file's time");
   app.add_option("--loop", passes, "play the file this many times; 0: until interrupted")
       ->capture_default_str()

@@ -31,9 +31,10 @@
 #include <thread>
 #include <vector>
 
+#include "cli_checks.h"
 #include "net/codec.h"
-#include "udp_route.h"
 #include "ratem.pb.h"
+#include "udp_route.h"
 #include "world/world.h"
 
 namespace {
@@ -274,14 +275,7 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("--speed", speed, "real-time factor: virtual time runs this many times faster")
       ->capture_default_str()
-      ->check(CLI::Validator(
-          [](std::string& text) -> std::string {
-            double v = 0;
-            return CLI::detail::lexical_cast(text, v) && v > 0 && std::isfinite(v)
-                       ? std::string()
-                       : "must be a number > 0, not '" + text + "'";
-          },
-          "POSITIVE"));
+      ->check(ratem::tools::PositiveNumber());
   app.add_option("--to", to,
                  "MODALITY=HOST:PORT: send that modality's samples (laser, sonar, external) to "
                  "this sensor port (may repeat)");

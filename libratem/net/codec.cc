@@ -4,22 +4,12 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "common/names.h"
+
 namespace ratem::net {
 namespace {
 
 constexpr double kMaxActivationAge = 3600.0;
-
-bool IsModalityName(std::string_view name) {
-  if (name.empty() || name.size() > 32)
-    return false;
-  for (const char c : name) {
-    const bool ok = (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') ||
-                    c == '_' || c == '-' || c == '.';
-    if (!ok)
-      return false;
-  }
-  return true;
-}
 
 bool IsPrintable(std::string_view text) {
   for (const char c : text) {
@@ -134,7 +124,7 @@ Problem CheckEventSample(const wire::EventSample& s) {
 
 // Everything Decode checks after the magic and the version.
 Problem CheckContent(const wire::Envelope& e) {
-  if (!IsModalityName(e.sender()))
+  if (!IsValidModalityName(e.sender()))
     return "sender is not a valid modality name";
   switch (e.payload_case()) {
     case wire::Envelope::kHello:

@@ -7,18 +7,6 @@
 
 namespace ratem::node {
 
-bool IsValidModalityName(std::string_view name) {
-  if (name.empty() || name.size() > 32)
-    return false;
-  for (const char c : name) {
-    const bool ok = (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') ||
-                    c == '_' || c == '-' || c == '.';
-    if (!ok)
-      return false;
-  }
-  return true;
-}
-
 void Validate(const NodeOptions& options) {
   Require(IsValidModalityName(options.name), "node.name",
           "must be 1 to 32 characters of [A-Za-z0-9_.-]", "'" + options.name + "'");

@@ -7,6 +7,7 @@
 #include <string_view>
 
 #include "clustering/sensor_clustering.h"
+#include "common/names.h"
 #include "common/time.h"
 #include "mapping/temporal_map.h"
 #include "metrics/prediction_score.h"
@@ -27,8 +28,7 @@ struct NodeOptions {
 // OptionsError naming the parameter.
 void Validate(const NodeOptions& options);
 
-// True when `name` is a valid modality name.
-bool IsValidModalityName(std::string_view name);
+using ratem::IsValidModalityName;
 
 // An activation to broadcast to the other modalities.
 struct Activation {
