@@ -67,7 +67,9 @@ echo
 echo "ratem-world, seeds 1-3, 1800 s of virtual time each (about 25 passes of the robot through"
 echo "four rooms and a corridor): on-board laser (90 beams, 5 Hz, clustering precision 10),"
 echo "sonar ring (16, 8 Hz, precision 1), external laser on a corridor wall (90 beams, 5 Hz,"
-echo "precision 1) that sees the robot only within 4 m. Warm-up 300 events per modality."
+echo "precision 1) that sees the robot only within 4 m. Clustering hysteresis 0.8 (the winner"
+echo "changes only to a cell closer than 0.8 times the winner's distance; not in the paper, see"
+echo "docs/design.md 3a). Warm-up 300 events per modality."
 echo "\"in range\" / \"out\" split the internal sensors' hits/pred by whether the robot was in"
 echo "the external sensor's range; the same runs were made without the external modality."
 echo
@@ -78,7 +80,8 @@ for seed in 1 2 3; do
   for ext in with without; do
     drop=(); [ $ext = without ] && drop=(--drop external)
     "$sim" --samples "$work/world$seed/samples.csv" --poses "$work/world$seed/poses.csv" \
-      --precision laser=10 --precision sonar=1 --precision external=1 --warmup 300 --json \
+      --precision laser=10 --precision sonar=1 --precision external=1 --clustering.hysteresis=0.8 \
+      --warmup 300 --json \
       "${drop[@]}" ${seed:+} $( [ $seed = 1 ] && [ $ext = with ] && echo --trace "$work/world.csv" ) |
       rows | while read -r line; do
         echo "| $seed | $(get name "$line") | $ext | $(get cells "$line") | $(get receptors "$line") | $(get hit_rate "$line" | cut -c1-5) | $(ratio "$(get in_range_hits "$line")" "$(get in_range_predictions "$line")") | $(ratio "$(get out_range_hits "$line")" "$(get out_range_predictions "$line")") | $(get event_accuracy "$line" | cut -c1-5) | $(get markov_accuracy "$line" | cut -c1-5) | $(get localisation_median_m "$line") | $(get localisation_within_1m "$line" | cut -c1-5) |"

@@ -113,7 +113,12 @@ Observation SensorClustering::Observe(const Eigen::VectorXd& sample) {
   } else {
     Adapt(sample, ranked_.size());
   }
-  const std::uint32_t winner = order_.front();
+  std::uint32_t winner = order_.front();
+  if (!inserted && winner_slot_ && winner != *winner_slot_ && options_.hysteresis < 1.0) {
+    const double closest2 = (cells_[winner].representative - sample).squaredNorm();
+    const double previous2 = (cells_[*winner_slot_].representative - sample).squaredNorm();
+    if (closest2 > options_.hysteresis * options_.hysteresis * previous2) winner = *winner_slot_;
+  }
   bool removed = false;
   if (winner_slot_ != winner) {
     observation.event = cells_[winner].id;

@@ -15,6 +15,8 @@ void BindClusteringOptions(Schema& s, clustering::ClusteringOptions* o) {
   s.Bind("clustering.h_edge", &o->h_edge,
          "departures (times n_E) for an edge weight to halve (12)");
   s.Bind("clustering.t_edge", &o->t_edge, "edges below this weight are removed (12)");
+  s.Bind("clustering.hysteresis", &o->hysteresis,
+         "switch the winner only to a cell closer than this times the winner's distance; 1: off");
   s.BindCustom(
       "clustering.search",
       [o](const Value& v) {

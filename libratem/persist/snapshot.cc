@@ -331,8 +331,8 @@ std::uint64_t ParametersFingerprint(const node::NodeOptions& options) {
   // Structured bindings name every member: a new option fails to compile here
   // until it is added to the fingerprint.
   {
-    const auto& [alpha0, lambda, precision, epsilon, neighbours, h_alpha, h_edge, t_edge, search] =
-        options.clustering;
+    const auto& [alpha0, lambda, precision, epsilon, neighbours, h_alpha, h_edge, t_edge, search,
+                 hysteresis] = options.clustering;
     text.Add("clustering.alpha0", alpha0);
     text.Add("clustering.lambda", lambda);
     text.Add("clustering.precision", precision);
@@ -342,6 +342,7 @@ std::uint64_t ParametersFingerprint(const node::NodeOptions& options) {
     text.Add("clustering.h_edge", h_edge);
     text.Add("clustering.t_edge", t_edge);
     text.Add("clustering.search", search);
+    text.Add("clustering.hysteresis", hysteresis);
   }
   {
     const auto& [c_a, epsilon, alpha_high, alpha_low, lambda0, c_lambda, lambda_min, c_d, t_pmax_s,

@@ -698,3 +698,44 @@ TEST(SensorClusteringTest, PartialOrderingPicksTheExactWinnerOnASlowlyVaryingStr
 
 }  // namespace
 }  // namespace ratem::clustering
+
+namespace ratem::clustering {
+namespace {
+
+TEST(SensorClusteringHysteresisTest, WinnerChangesOnlyToAClearlyCloserCell) {
+  // Two cells 2 apart on a line; samples walk from the first to the second.
+  for (const double hysteresis : {1.0, 0.7}) {
+    ClusteringOptions o;
+    o.precision = 1.5;
+    o.lambda = 0.05;
+    o.alpha0 = 0.01;  // cells barely move
+    o.hysteresis = hysteresis;
+    SensorClustering c(o);
+    const auto at = [](double x) { return Eigen::VectorXd::Constant(1, x); };
+    const CellId a = c.Observe(at(0.0)).winner;
+    const CellId b = c.Observe(at(2.0)).winner;
+    c.Observe(at(0.0));
+    ASSERT_EQ(c.winner(), a);
+    // 1.1 is closer to b (0.9) than to a (1.1), but not by the factor 0.7.
+    const Observation near_middle = c.Observe(at(1.1));
+    // 1.4: 0.6 from b against 1.4 from a: clearly closer.
+    const Observation past = c.Observe(at(1.4));
+    if (hysteresis == 1.0) {
+      EXPECT_EQ(near_middle.winner, b);
+      EXPECT_TRUE(near_middle.event.has_value());
+    } else {
+      EXPECT_EQ(near_middle.winner, a);
+      EXPECT_FALSE(near_middle.event.has_value());
+      EXPECT_EQ(past.winner, b);
+      EXPECT_EQ(past.event, b);
+    }
+  }
+  ClusteringOptions bad;
+  bad.hysteresis = 0.0;
+  EXPECT_THROW(Validate(bad), ratem::OptionsError);
+  bad.hysteresis = 1.2;
+  EXPECT_THROW(Validate(bad), ratem::OptionsError);
+}
+
+}  // namespace
+}  // namespace ratem::clustering
