@@ -4,7 +4,7 @@
 set -euo pipefail
 
 packages=(
-  cmake make g++ pkg-config gnuplot-nox
+  cmake make g++ pkg-config gnuplot-nox clang-format
   libeigen3-dev libboost-dev libprotobuf-dev protobuf-compiler libspdlog-dev libcli11-dev
   libgtest-dev libgmock-dev libbenchmark-dev zlib1g-dev
   systemd iproute2 nftables

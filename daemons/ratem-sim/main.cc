@@ -305,7 +305,8 @@ int main(int argc, char** argv) {
     std::vector<std::string> rest =
         ratem::config::ApplyConfigAndOverrides(schema, argc, argv, &config_file);
     std::vector<char*> cargs;
-    for (std::string& a : rest) cargs.push_back(a.data());
+    for (std::string& a : rest)
+      cargs.push_back(a.data());
     app.parse(static_cast<int>(cargs.size()), cargs.data());
   } catch (const CLI::ParseError& e) {
     return app.exit(e);

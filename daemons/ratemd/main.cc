@@ -34,7 +34,8 @@ int main(int argc, char** argv) {
     std::vector<std::string> rest =
         ratem::config::ApplyConfigAndOverrides(schema, argc, argv, &config_file);
     std::vector<char*> cargs;
-    for (std::string& a : rest) cargs.push_back(a.data());
+    for (std::string& a : rest)
+      cargs.push_back(a.data());
     app.parse(static_cast<int>(cargs.size()), cargs.data());
     if (print_keys) {
       for (const auto& k : schema.Keys()) {

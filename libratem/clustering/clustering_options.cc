@@ -23,8 +23,9 @@ void Validate(const ClusteringOptions& options) {
           "must be a finite number of departures > 0", options.h_edge);
   Require(std::isfinite(options.t_edge) && options.t_edge > 0.0 && options.t_edge < 1.0,
           "clustering.t_edge", "must be in (0, 1)", options.t_edge);
-  Require(std::isfinite(options.hysteresis) && options.hysteresis > 0.0 && options.hysteresis <= 1.0,
-          "clustering.hysteresis", "must be in (0, 1]", options.hysteresis);
+  Require(
+      std::isfinite(options.hysteresis) && options.hysteresis > 0.0 && options.hysteresis <= 1.0,
+      "clustering.hysteresis", "must be in (0, 1]", options.hysteresis);
   Require(options.search == Search::kPartial || options.search == Search::kExact,
           "clustering.search", "must be \"partial\" or \"exact\"",
           static_cast<int>(options.search));

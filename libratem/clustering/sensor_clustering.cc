@@ -117,7 +117,8 @@ Observation SensorClustering::Observe(const Eigen::VectorXd& sample) {
   if (!inserted && winner_slot_ && winner != *winner_slot_ && options_.hysteresis < 1.0) {
     const double closest2 = (cells_[winner].representative - sample).squaredNorm();
     const double previous2 = (cells_[*winner_slot_].representative - sample).squaredNorm();
-    if (closest2 > options_.hysteresis * options_.hysteresis * previous2) winner = *winner_slot_;
+    if (closest2 > options_.hysteresis * options_.hysteresis * previous2)
+      winner = *winner_slot_;
   }
   bool removed = false;
   if (winner_slot_ != winner) {

@@ -336,10 +336,13 @@ std::vector<std::string> ApplyConfigAndOverrides(Schema& schema, int argc, char*
                                                  std::string* config_file) {
   const std::vector<std::string> args(argv + 1, argv + argc);
   for (std::size_t i = 0; i < args.size(); ++i) {
-    if (args[i] == "--config" && i + 1 < args.size()) *config_file = args[i + 1];
-    if (args[i].rfind("--config=", 0) == 0) *config_file = args[i].substr(9);
+    if (args[i] == "--config" && i + 1 < args.size())
+      *config_file = args[i + 1];
+    if (args[i].rfind("--config=", 0) == 0)
+      *config_file = args[i].substr(9);
   }
-  if (!config_file->empty()) schema.Apply(LoadTomlFile(*config_file));
+  if (!config_file->empty())
+    schema.Apply(LoadTomlFile(*config_file));
   std::vector<std::string> rest = schema.ApplyOverrides(args);
   rest.insert(rest.begin(), argv[0]);
   return rest;
