@@ -282,7 +282,10 @@ void Daemon::OnPeerDatagram(const wire::Envelope& e, const udp::endpoint& from, 
   if (e.has_activation()) {
     const wire::Activation& a = e.activation();
     try {
-      node_->OnRemoteActivation(e.sender(), a.receptor(), a.activity(), arrival - a.age_s());
+      // E16: arrival minus age on our clock; with sample time, the sender's
+      // sample clock, which the inputs of both daemons share.
+      const Time t = options_.input.use_sample_time && a.has_t_s() ? a.t_s() : arrival - a.age_s();
+      node_->OnRemoteActivation(e.sender(), a.receptor(), a.activity(), t);
       peers_.CountActivation(e.sender());
     } catch (const std::invalid_argument& ex) {
       ++counters_.rejected;
@@ -331,6 +334,8 @@ void Daemon::Broadcast(const node::Activation& activation, Time activated) {
     a->set_receptor(activation.receptor);
     a->set_activity(activation.activity);
     a->set_age_s(std::clamp(Now() - activated, 0.0, 3600.0));
+    if (options_.input.use_sample_time)
+      a->set_t_s(activation.time);
     SendTo(peer_, to, net::Encode(e));
   }
 }

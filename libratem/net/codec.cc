@@ -70,6 +70,10 @@ Problem CheckActivation(const wire::Activation& a) {
     return "activation.activity outside [0, 1]";
   if (a.age_s() < 0.0 || a.age_s() > kMaxActivationAge)
     return "activation.age_s outside [0, 3600]";
+  if (a.has_t_s()) {
+    if (Problem p = CheckFinite(a.t_s(), "activation.t_s"); !p.empty())
+      return p;
+  }
   return {};
 }
 

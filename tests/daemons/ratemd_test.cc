@@ -100,6 +100,39 @@ TEST(RatemdTest, BifurcationOverUdp) {
   EXPECT_GT(PeerIn(sb, "A") ? (*PeerIn(sb, "A"))["activations_received"].num() : 0, 900);
 }
 
+TEST(RatemdTest, BifurcationOnTheSensorsOwnClock) {
+  // With input.use_sample_time the daemons date inputs, and each other's
+  // activations, by the sensors' timestamps: the file's 1 s intervals, sent
+  // 100 times faster, keep their timing whatever the machine's jitter.
+  TempDir dir;
+  const DaemonPorts a = FreePorts(), b = FreePorts();
+  std::vector<std::string> extra = Timing(1.0);
+  extra.push_back("--input.use_sample_time=true");
+  extra.push_back("--node.warmup=300");
+  auto pa = StartDaemon("A", a, {b.peer_address()}, dir.path(), extra);
+  auto pb = StartDaemon("B", b, {a.peer_address()}, dir.path(), extra);
+  ASSERT_TRUE(PeerAlive(
+      WaitFor(b, dir.path(), milliseconds(3000), [](const Json& s) { return PeerAlive(s, "A"); }),
+      "A"))
+      << pb->Log();
+  const fs::path events = WriteScenario(dir.path(), "bifurcation", 1000, 2);
+  const CommandResult fed = RunCommand(
+      {Binary("ratem-feed").string(), "--events", events.string(), "--speed", "100", "--with-time",
+       "--to", "A=" + a.input_address(), "--to", "B=" + b.input_address()},
+      dir.path());
+  ASSERT_EQ(fed.code, 0) << fed.out;
+  std::this_thread::sleep_for(milliseconds(200));
+  const Json sa = Status(a, dir.path()), sb = Status(b, dir.path());
+  std::printf(
+      "bifurcation on the sensors' clock (1 s intervals sent every 10 ms): A %.4f, B %.4f"
+      "   paper: 95 %% / 100 %%\n",
+      HitRate(sa), HitRate(sb));
+  EXPECT_EQ(sb["events_in"].num(), 1000);
+  EXPECT_GE(HitRate(sa), 0.92);
+  EXPECT_LE(HitRate(sa), 0.97);
+  EXPECT_GE(HitRate(sb), 0.97);
+}
+
 TEST(RatemdTest, HotAddDropOutAndRejoin) {
   TempDir dir;
   const double interval = 0.02;

@@ -309,6 +309,11 @@ TEST(CodecTest, ActivationRanges) {
   EXPECT_EQ(with(1.001, 0.0), DecodeError::kInvalid);
   EXPECT_EQ(with(0.5, -0.001), DecodeError::kInvalid);
   EXPECT_EQ(with(0.5, 3600.001), DecodeError::kInvalid);
+  Envelope timed = WithActivation();
+  timed.mutable_activation()->set_t_s(1234.5);
+  EXPECT_EQ(ErrorOf(timed), DecodeError::kNone);
+  timed.mutable_activation()->set_t_s(std::numeric_limits<double>::infinity());
+  EXPECT_EQ(ErrorOf(timed), DecodeError::kInvalid);
 }
 
 TEST(CodecTest, SensorSampleSize) {
