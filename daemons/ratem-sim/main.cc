@@ -144,6 +144,35 @@ std::string Rate(std::uint64_t hits, std::uint64_t predictions) {
   return b;
 }
 
+// Opens a trace file and writes its CSV header; throws naming the file.
+std::ofstream OpenTrace(const std::string& path, const char* header) {
+  std::ofstream out(path);
+  if (!out)
+    throw std::runtime_error(path + ": cannot open for writing");
+  out << header << '\n';
+  out.precision(10);
+  return out;
+}
+
+// Flushes a trace file, if one is open; throws if writing it failed.
+void CloseTrace(std::ofstream& out, const std::string& path) {
+  if (!out.is_open())
+    return;
+  out.flush();
+  if (!out)
+    throw std::runtime_error(path + ": write failed");
+}
+
+// Runs `run`, naming the config file in an invalid option's message.
+template <typename Run>
+auto NamingConfig(const std::string& config_file, Run run) {
+  try {
+    return run();
+  } catch (const ratem::OptionsError& e) {
+    throw std::runtime_error((config_file.empty() ? "" : config_file + ": ") + e.what());
+  }
+}
+
 void PrintSampleJson(const std::vector<ratem::sim::SampleModalityReport>& reports,
                      const std::string& source, std::size_t skipped, std::ostream& out) {
   out << "{\"source\":\"" << JsonEscape(source) << "\",\"skipped_lines\":" << skipped
@@ -372,12 +401,9 @@ int main(int argc, char** argv) {
       std::ofstream trace_out;
       std::function<void(const ratem::sim::SampleTraceRow&)> trace;
       if (!trace_file.empty()) {
-        trace_out.open(trace_file);
-        if (!trace_out)
-          throw std::runtime_error(trace_file + ": cannot open for writing");
-        trace_out << "t,modality,event,winner,activity,created,recognised,predicted,hit,"
-                     "predicted_event,sample,x,y,in_external_range\n";
-        trace_out.precision(10);
+        trace_out = OpenTrace(trace_file,
+                              "t,modality,event,winner,activity,created,recognised,predicted,hit,"
+                              "predicted_event,sample,x,y,in_external_range");
         trace = [&](const ratem::sim::SampleTraceRow& row) {
           const ratem::sim::TraceRow& r = row.event;
           trace_out << r.t << ',' << samples.modalities[r.modality] << ',' << r.event << ','
@@ -391,17 +417,10 @@ int main(int argc, char** argv) {
           trace_out << ',' << row.in_external_range << '\n';
         };
       }
-      std::vector<ratem::sim::SampleModalityReport> reports;
-      try {
-        reports = ratem::sim::RunSampleEvaluation(sim, samples, baselines, trace);
-      } catch (const ratem::OptionsError& e) {
-        throw std::runtime_error((config_file.empty() ? "" : config_file + ": ") + e.what());
-      }
-      if (trace_out.is_open()) {
-        trace_out.flush();
-        if (!trace_out)
-          throw std::runtime_error(trace_file + ": write failed");
-      }
+      const auto reports = NamingConfig(config_file, [&] {
+        return ratem::sim::RunSampleEvaluation(sim, samples, baselines, trace);
+      });
+      CloseTrace(trace_out, trace_file);
       if (json) {
         PrintSampleJson(reports, source, samples.skipped, std::cout);
       } else {
@@ -422,28 +441,17 @@ int main(int argc, char** argv) {
     std::ofstream trace_out;
     std::function<void(const ratem::sim::TraceRow&)> trace;
     if (!trace_file.empty()) {
-      trace_out.open(trace_file);
-      if (!trace_out)
-        throw std::runtime_error(trace_file + ": cannot open for writing");
-      trace_out << "t,modality,event,winner,activity,created,recognised,predicted,hit\n";
-      trace_out.precision(10);
+      trace_out = OpenTrace(trace_file,
+                            "t,modality,event,winner,activity,created,recognised,predicted,hit");
       trace = [&](const ratem::sim::TraceRow& r) {
         trace_out << r.t << ',' << stream.modalities[r.modality] << ',' << r.event << ','
                   << r.winner << ',' << r.activity << ',' << r.created << ',' << r.recognised << ','
                   << r.predicted << ',' << r.hit << '\n';
       };
     }
-    std::vector<ModalityReport> reports;
-    try {
-      reports = ratem::sim::RunSimulation(sim, stream, trace);
-    } catch (const ratem::OptionsError& e) {
-      throw std::runtime_error((config_file.empty() ? "" : config_file + ": ") + e.what());
-    }
-    if (trace_out.is_open()) {
-      trace_out.flush();
-      if (!trace_out)
-        throw std::runtime_error(trace_file + ": write failed");
-    }
+    const auto reports =
+        NamingConfig(config_file, [&] { return ratem::sim::RunSimulation(sim, stream, trace); });
+    CloseTrace(trace_out, trace_file);
     if (json) {
       PrintJson(reports, source, std::cout);
     } else {
