@@ -1,5 +1,6 @@
 add_executable(ratem-sim ratem-sim/main.cc)
-target_link_libraries(ratem-sim PRIVATE ratem_sim ratem_io ratem_config CLI11::CLI11 ratem_warnings)
+target_link_libraries(ratem-sim PRIVATE ratem_tools ratem_sim ratem_io ratem_config CLI11::CLI11
+                      ratem_warnings)
 install(TARGETS ratem-sim RUNTIME DESTINATION bin)
 
 add_library(ratemd_core STATIC
@@ -20,13 +21,14 @@ target_link_libraries(ratemd PRIVATE ratemd_core CLI11::CLI11 ratem_warnings)
 install(TARGETS ratemd RUNTIME DESTINATION bin)
 
 # Shared by the tools that send to daemons.
-add_library(ratem_tools STATIC common/cli_checks.h common/udp_route.cc common/udp_route.h)
+add_library(ratem_tools STATIC common/cli_checks.h common/json.h common/udp_route.cc
+                        common/udp_route.h)
 target_include_directories(ratem_tools PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/common)
 target_link_libraries(ratem_tools PUBLIC ratem_net ratem_node Boost::headers CLI11::CLI11
                       PRIVATE ratem_warnings)
 
 add_executable(ratemctl ratemctl/main.cc)
-target_link_libraries(ratemctl PRIVATE ratem_net CLI11::CLI11 Boost::headers ratem_warnings)
+target_link_libraries(ratemctl PRIVATE ratem_tools ratem_net CLI11::CLI11 Boost::headers ratem_warnings)
 install(TARGETS ratemctl RUNTIME DESTINATION bin)
 
 add_executable(ratem-feed ratem-feed/main.cc)

@@ -5,6 +5,7 @@ function(ratem_test name)
   cmake_parse_arguments(T "" "" "SOURCES;LIBS" ${ARGN})
   add_executable(${name} ${T_SOURCES})
   target_link_libraries(${name} PRIVATE ${T_LIBS} GTest::gtest GTest::gtest_main ratem_warnings)
+  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/common)
   # Tests find the programs and shipped files through these paths.
   target_compile_definitions(${name} PRIVATE RATEM_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                                              RATEM_BINARY_DIR="${PROJECT_BINARY_DIR}")

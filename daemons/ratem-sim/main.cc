@@ -18,6 +18,7 @@
 #include "config/toml.h"
 #include "io/carmen.h"
 #include "io/samples_csv.h"
+#include "json.h"
 #include "sim/events_csv.h"
 #include "sim/sample_run.h"
 #include "sim/scenario.h"
@@ -38,26 +39,9 @@ std::string PaperFigure(const std::string& scenario, const std::string& modality
   return "";
 }
 
-std::string JsonEscape(const std::string& s) {
-  std::string out;
-  for (const char c : s) {
-    if (c == '"' || c == '\\') {
-      out += '\\';
-      out += c;
-    } else if (static_cast<unsigned char>(c) < 0x20) {
-      char buffer[8];
-      std::snprintf(buffer, sizeof buffer, "\\u%04x", c);
-      out += buffer;
-    } else {
-      out += c;
-    }
-  }
-  return out;
-}
-
 void PrintJson(const std::vector<ModalityReport>& reports, const std::string& source,
                std::ostream& out) {
-  out << "{\"source\":\"" << JsonEscape(source) << "\",\"modalities\":[";
+  out << "{\"source\":" << ratem::tools::JsonString(source) << ",\"modalities\":[";
   char buffer[64];
   for (std::size_t i = 0; i < reports.size(); ++i) {
     const ModalityReport& r = reports[i];
@@ -175,7 +159,7 @@ auto NamingConfig(const std::string& config_file, Run run) {
 
 void PrintSampleJson(const std::vector<ratem::sim::SampleModalityReport>& reports,
                      const std::string& source, std::size_t skipped, std::ostream& out) {
-  out << "{\"source\":\"" << JsonEscape(source) << "\",\"skipped_lines\":" << skipped
+  out << "{\"source\":" << ratem::tools::JsonString(source) << ",\"skipped_lines\":" << skipped
       << ",\"modalities\":[";
   char b[96];
   for (std::size_t i = 0; i < reports.size(); ++i) {

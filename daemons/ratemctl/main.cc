@@ -24,6 +24,7 @@
 #include <thread>
 #include <vector>
 
+#include "json.h"
 #include "net/codec.h"
 #include "ratem.pb.h"
 
@@ -184,45 +185,7 @@ std::vector<std::optional<ratem::wire::StatusReply>> Query(std::vector<Target>& 
   return replies;
 }
 
-// `s` as a JSON string, quotes included.
-std::string JsonString(const std::string& s) {
-  std::string out = "\"";
-  for (const char ch : s) {
-    const auto c = static_cast<unsigned char>(ch);
-    switch (c) {
-      case '"':
-        out += "\\\"";
-        break;
-      case '\\':
-        out += "\\\\";
-        break;
-      case '\b':
-        out += "\\b";
-        break;
-      case '\f':
-        out += "\\f";
-        break;
-      case '\n':
-        out += "\\n";
-        break;
-      case '\r':
-        out += "\\r";
-        break;
-      case '\t':
-        out += "\\t";
-        break;
-      default:
-        if (c < 0x20 || c == 0x7F) {
-          char buf[8];
-          std::snprintf(buf, sizeof buf, "\\u%04x", c);
-          out += buf;
-        } else {
-          out += ch;
-        }
-    }
-  }
-  return out + "\"";
-}
+using ratem::tools::JsonString;
 
 // `v` as a JSON number: the shortest text that reads back as `v`; null if not
 // finite (the codec never lets one through).

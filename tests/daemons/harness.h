@@ -27,6 +27,8 @@
 #include <variant>
 #include <vector>
 
+#include "temp_dir.h"
+
 extern char** environ;
 
 namespace ratem::testing {
@@ -50,25 +52,6 @@ inline int FreeUdpPort() {
   ::close(fd);
   return ntohs(a.sin_port);
 }
-
-// A temporary directory removed at the end of the test.
-class TempDir {
- public:
-  TempDir() {
-    char pattern[] = "/tmp/ratem-test-XXXXXX";
-    if (mkdtemp(pattern) == nullptr)
-      throw std::runtime_error("mkdtemp failed");
-    path_ = pattern;
-  }
-  ~TempDir() {
-    std::error_code ec;
-    fs::remove_all(path_, ec);
-  }
-  const fs::path& path() const { return path_; }
-
- private:
-  fs::path path_;
-};
 
 // A child process; killed (SIGKILL) if still running when destroyed.
 class Process {

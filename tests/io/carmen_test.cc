@@ -9,6 +9,8 @@
 #include <iterator>
 #include <stdexcept>
 
+#include "temp_dir.h"
+
 namespace ratem::io {
 namespace {
 
@@ -18,35 +20,7 @@ std::string DataFile(const std::string& name) {
   return std::string(RATEM_SOURCE_DIR) + "/tests/data/" + name;
 }
 
-// A fresh directory under the system's temporary directory, removed at the end.
-class TempDir {
- public:
-  TempDir() {
-    std::string pattern = (fs::temp_directory_path() / "ratem-io-XXXXXX").string();
-    if (::mkdtemp(pattern.data()) == nullptr)
-      throw std::runtime_error("mkdtemp failed");
-    path_ = pattern;
-  }
-  ~TempDir() {
-    std::error_code ignored;
-    fs::remove_all(path_, ignored);
-  }
-  TempDir(const TempDir&) = delete;
-  TempDir& operator=(const TempDir&) = delete;
-
-  // Writes `bytes` to the file `name` in the directory; returns its path.
-  std::string Write(const std::string& name, const std::string& bytes) const {
-    const std::string path = (path_ / name).string();
-    std::ofstream out(path, std::ios::binary);
-    out << bytes;
-    if (!out)
-      throw std::runtime_error("cannot write " + path);
-    return path;
-  }
-
- private:
-  fs::path path_;
-};
+using ratem::testing::TempDir;
 
 std::string ReadBytes(const std::string& path) {
   std::ifstream in(path, std::ios::binary);

@@ -13,6 +13,8 @@
 #include <stdexcept>
 #include <tuple>
 
+#include "temp_dir.h"
+
 namespace ratem::io {
 namespace {
 
@@ -22,47 +24,19 @@ std::string DataFile(const std::string& name) {
   return std::string(RATEM_SOURCE_DIR) + "/tests/data/" + name;
 }
 
-// A fresh directory under the system's temporary directory, removed at the end.
-class TempDir {
- public:
-  TempDir() {
-    std::string pattern = (fs::temp_directory_path() / "ratem-io-XXXXXX").string();
-    if (::mkdtemp(pattern.data()) == nullptr)
-      throw std::runtime_error("mkdtemp failed");
-    path_ = pattern;
-  }
-  ~TempDir() {
-    std::error_code ignored;
-    fs::remove_all(path_, ignored);
-  }
-  TempDir(const TempDir&) = delete;
-  TempDir& operator=(const TempDir&) = delete;
+using ratem::testing::TempDir;
 
-  // Writes `bytes` to the file `name` in the directory; returns its path.
-  std::string Write(const std::string& name, const std::string& bytes) const {
-    const std::string path = (path_ / name).string();
-    std::ofstream out(path, std::ios::binary);
-    out << bytes;
-    if (!out)
-      throw std::runtime_error("cannot write " + path);
-    return path;
-  }
-
-  // Writes `bytes` gzip-compressed to the file `name`; returns its path.
-  std::string WriteGzip(const std::string& name, const std::string& bytes) const {
-    const std::string path = (path_ / name).string();
-    gzFile file = gzopen(path.c_str(), "wb");
-    if (file == nullptr)
-      throw std::runtime_error("cannot open " + path);
-    const int written = gzwrite(file, bytes.data(), static_cast<unsigned>(bytes.size()));
-    if (gzclose(file) != Z_OK || written != static_cast<int>(bytes.size()))
-      throw std::runtime_error("cannot write " + path);
-    return path;
-  }
-
- private:
-  fs::path path_;
-};
+// Writes `bytes` gzipped to the file `name` in `dir`; returns its path.
+std::string WriteGzip(const TempDir& dir, const std::string& name, const std::string& bytes) {
+  const std::string path = (dir.path() / name).string();
+  gzFile file = gzopen(path.c_str(), "wb");
+  if (file == nullptr)
+    throw std::runtime_error("cannot open " + path);
+  const int written = gzwrite(file, bytes.data(), static_cast<unsigned>(bytes.size()));
+  if (gzclose(file) != Z_OK || written != static_cast<int>(bytes.size()))
+    throw std::runtime_error("cannot write " + path);
+  return path;
+}
 
 sim::TimedSample Sample(double t, std::uint32_t modality, std::vector<double> values) {
   sim::TimedSample s;
@@ -165,7 +139,7 @@ TEST(SamplesCsvTest, WritesAnEmptyStreamItCanReadBack) {
 TEST(SamplesCsvTest, ReadsGzipAndCrlf) {
   const TempDir dir;
   const std::string path =
-      dir.WriteGzip("s.csv.gz", "t, modality ,v0,v1\r\n0.5,a,1,2\r\n0.5, b ,3\r\n");
+      WriteGzip(dir, "s.csv.gz", "t, modality ,v0,v1\r\n0.5,a,1,2\r\n0.5, b ,3\r\n");
   const sim::SampleStream s = ReadSamplesCsv(path);
   ASSERT_EQ(s.modalities, (std::vector<std::string>{"a", "b"}));
   ASSERT_EQ(s.samples.size(), 2u);
