@@ -295,6 +295,38 @@ inline DaemonPorts FreePorts() {
   return p;
 }
 
+// Timing-critical tests run the daemons and their feeders as a robot would:
+// under SCHED_FIFO, so that other load on a shared machine (a parallel build,
+// the other tests) cannot delay an event past the mapping's precision floor.
+// Only where this machine allows it (root, or an RLIMIT_RTPRIO); elsewhere
+// they run without, and say so once.
+inline bool RealtimeAllowed() {
+  static const bool allowed = [] {
+    const bool ok = std::system("chrt -f 1 true >/dev/null 2>&1") == 0;
+    if (!ok)
+      std::fprintf(stderr,
+                   "note: SCHED_FIFO is not allowed here; timing-critical tests run without it "
+                   "and may miss their figures on a loaded machine\n");
+    return ok;
+  }();
+  return allowed;
+}
+// ratemd flags for its realtime loop (realtime.cc applies them).
+inline std::vector<std::string> RealtimeFlags() {
+  if (!RealtimeAllowed())
+    return {};
+  return {"--realtime.priority=20"};
+}
+// A prefix that runs a feeder (ratem-feed, ratem-world) under SCHED_FIFO,
+// below the daemons.
+inline std::vector<std::string> RealtimeFeeder(const std::vector<std::string>& argv) {
+  std::vector<std::string> prefixed;
+  if (RealtimeAllowed())
+    prefixed = {"chrt", "-f", "10"};
+  prefixed.insert(prefixed.end(), argv.begin(), argv.end());
+  return prefixed;
+}
+
 // Starts ratemd `name` on `ports`, greeting `peers`, with `extra` flags.
 inline std::unique_ptr<Process> StartDaemon(const std::string& name, const DaemonPorts& ports,
                                             const std::vector<std::string>& peers,

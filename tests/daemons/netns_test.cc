@@ -105,11 +105,15 @@ TEST(NetnsTest, BifurcationAcrossHostsFoundByMulticast) {
     ports[h].status = 7501;
     ports[h].host = hosts.address(h + 1);
     ports[h].prefix = {"ip", "netns", "exec", hosts.ns(std::to_string(h + 1))};
-    daemons.push_back(
-        StartDaemon(names[h], ports[h], {}, dir.path(),
-                    {"--net.multicast=" + group, "--net.interface=" + hosts.address(h + 1),
-                     "--net.heartbeat_ms=100", "--net.peer_timeout_ms=400",
-                     "--mapping.t_pmax_s=" + std::to_string(0.1 * interval), "--node.warmup=300"}));
+    std::vector<std::string> flags = {"--net.multicast=" + group,
+                                      "--net.interface=" + hosts.address(h + 1),
+                                      "--net.heartbeat_ms=100",
+                                      "--net.peer_timeout_ms=400",
+                                      "--mapping.t_pmax_s=" + std::to_string(0.1 * interval),
+                                      "--node.warmup=300"};
+    for (const std::string& f : RealtimeFlags())
+      flags.push_back(f);
+    daemons.push_back(StartDaemon(names[h], ports[h], {}, dir.path(), flags));
   }
   for (int h = 0; h < 2; ++h) {
     const Json s = WaitFor(ports[h], dir.path(), milliseconds(5000),
@@ -130,20 +134,23 @@ TEST(NetnsTest, BifurcationAcrossHostsFoundByMulticast) {
     std::ofstream out(events);
     sim::WriteEventsCsv(sim::MakeScenario(o), out);
   }
-  const CommandResult fed =
-      RunCommand({"ip", "netns", "exec", hosts.ns("br"), Binary("ratem-feed").string(), "--events",
-                  events.string(), "--speed", std::to_string(1.0 / interval), "--to",
-                  "A=" + ports[0].input_address(), "--to", "B=" + ports[1].input_address()},
-                 dir.path());
+  std::vector<std::string> feed = {"ip", "netns", "exec", hosts.ns("br")};
+  for (const std::string& a :
+       RealtimeFeeder({Binary("ratem-feed").string(), "--events", events.string(), "--speed",
+                       std::to_string(1.0 / interval), "--to", "A=" + ports[0].input_address(),
+                       "--to", "B=" + ports[1].input_address()}))
+    feed.push_back(a);
+  const CommandResult fed = RunCommand(feed, dir.path());
   ASSERT_EQ(fed.code, 0) << fed.out;
   std::this_thread::sleep_for(milliseconds(200));
   const Json a = Status(ports[0], dir.path()), b = Status(ports[1], dir.path());
   const auto rate = [](const Json& s) { return s["hits"].num() / s["predictions"].num(); };
   std::printf(
       "netns bifurcation (multicast discovery, interval %.0f ms, 1000 events, warm-up "
-      "300):\n  A: hits/predictions %.4f   paper: 95 %%\n  B: hits/predictions %.4f   "
+      "300, SCHED_FIFO %s):\n  A: hits/predictions %.4f   paper: 95 %%\n  B: hits/predictions %.4f "
+      "  "
       "paper: 100 %%\n",
-      interval * 1000, rate(a), rate(b));
+      interval * 1000, RealtimeAllowed() ? "on" : "off", rate(a), rate(b));
   EXPECT_EQ(a["events_in"].num(), 1000);
   EXPECT_EQ(b["events_in"].num(), 1000);
   EXPECT_GE(rate(a), 0.92);

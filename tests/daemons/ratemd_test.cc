@@ -31,6 +31,14 @@ std::vector<std::string> Timing(double interval_s) {
           "--mapping.t_pmax_s=" + std::to_string(0.1 * interval_s), "--input.deadline_us=20000"};
 }
 
+// Timing() for the tests whose figures hang on milliseconds: realtime too.
+std::vector<std::string> RealtimeTiming(double interval_s) {
+  std::vector<std::string> flags = Timing(interval_s);
+  for (const std::string& f : RealtimeFlags())
+    flags.push_back(f);
+  return flags;
+}
+
 fs::path WriteScenario(const fs::path& dir, const std::string& scenario, std::size_t events,
                        std::uint64_t seed = 1) {
   sim::ScenarioOptions o;
@@ -45,8 +53,8 @@ fs::path WriteScenario(const fs::path& dir, const std::string& scenario, std::si
 
 CommandResult Feed(const fs::path& file, const std::vector<std::string>& routes, double speed,
                    const fs::path& dir) {
-  std::vector<std::string> argv = {Binary("ratem-feed").string(), "--events", file.string(),
-                                   "--speed", std::to_string(speed)};
+  std::vector<std::string> argv = RealtimeFeeder(
+      {Binary("ratem-feed").string(), "--events", file.string(), "--speed", std::to_string(speed)});
   for (const std::string& r : routes) {
     argv.push_back("--to");
     argv.push_back(r);
@@ -66,7 +74,7 @@ TEST(RatemdTest, BifurcationOverUdp) {
   TempDir dir;
   const double interval = 0.05;
   const DaemonPorts a = FreePorts(), b = FreePorts();
-  std::vector<std::string> extra = Timing(interval);
+  std::vector<std::string> extra = RealtimeTiming(interval);
   extra.push_back("--node.warmup=300");
   auto pa = StartDaemon("A", a, {b.peer_address()}, dir.path(), extra);
   auto pb = StartDaemon("B", b, {a.peer_address()}, dir.path(), extra);
@@ -83,15 +91,16 @@ TEST(RatemdTest, BifurcationOverUdp) {
   ASSERT_FALSE(sa.is_null());
   ASSERT_FALSE(sb.is_null());
   std::printf(
-      "bifurcation over UDP, interval %.0f ms, 1000 events, warm-up 300:\n"
+      "bifurcation over UDP, interval %.0f ms, 1000 events, warm-up 300, SCHED_FIFO %s:\n"
       "  A: hits/predictions %.4f (%g/%g)  H %.3f  receptors %g  cross %g   paper: 95 %%\n"
       "  B: hits/predictions %.4f (%g/%g)  H %.3f  receptors %g  cross %g   paper: 100 %%\n"
       "  loop latency p50/p99/max: A %.0f/%.0f/%.0f us, B %.0f/%.0f/%.0f us\n",
-      interval * 1000, HitRate(sa), sa["hits"].num(), sa["predictions"].num(), sa["h"].num(),
-      sa["receptors"].num(), sa["cross_edges"].num(), HitRate(sb), sb["hits"].num(),
-      sb["predictions"].num(), sb["h"].num(), sb["receptors"].num(), sb["cross_edges"].num(),
-      sa["latency_p50_us"].num(), sa["latency_p99_us"].num(), sa["latency_max_us"].num(),
-      sb["latency_p50_us"].num(), sb["latency_p99_us"].num(), sb["latency_max_us"].num());
+      interval * 1000, RealtimeAllowed() ? "on" : "off", HitRate(sa), sa["hits"].num(),
+      sa["predictions"].num(), sa["h"].num(), sa["receptors"].num(), sa["cross_edges"].num(),
+      HitRate(sb), sb["hits"].num(), sb["predictions"].num(), sb["h"].num(), sb["receptors"].num(),
+      sb["cross_edges"].num(), sa["latency_p50_us"].num(), sa["latency_p99_us"].num(),
+      sa["latency_max_us"].num(), sb["latency_p50_us"].num(), sb["latency_p99_us"].num(),
+      sb["latency_max_us"].num());
   EXPECT_EQ(sa["events_in"].num(), 1000);
   EXPECT_EQ(sb["events_in"].num(), 1000);
   EXPECT_GE(HitRate(sa), 0.92);
@@ -106,7 +115,7 @@ TEST(RatemdTest, BifurcationOnTheSensorsOwnClock) {
   // 100 times faster, keep their timing whatever the machine's jitter.
   TempDir dir;
   const DaemonPorts a = FreePorts(), b = FreePorts();
-  std::vector<std::string> extra = Timing(1.0);
+  std::vector<std::string> extra = RealtimeTiming(1.0);
   extra.push_back("--input.use_sample_time=true");
   extra.push_back("--node.warmup=300");
   auto pa = StartDaemon("A", a, {b.peer_address()}, dir.path(), extra);
@@ -116,10 +125,11 @@ TEST(RatemdTest, BifurcationOnTheSensorsOwnClock) {
       "A"))
       << pb->Log();
   const fs::path events = WriteScenario(dir.path(), "bifurcation", 1000, 2);
-  const CommandResult fed = RunCommand(
-      {Binary("ratem-feed").string(), "--events", events.string(), "--speed", "100", "--with-time",
-       "--to", "A=" + a.input_address(), "--to", "B=" + b.input_address()},
-      dir.path());
+  const CommandResult fed =
+      RunCommand(RealtimeFeeder({Binary("ratem-feed").string(), "--events", events.string(),
+                                 "--speed", "100", "--with-time", "--to", "A=" + a.input_address(),
+                                 "--to", "B=" + b.input_address()}),
+                 dir.path());
   ASSERT_EQ(fed.code, 0) << fed.out;
   std::this_thread::sleep_for(milliseconds(200));
   const Json sa = Status(a, dir.path()), sb = Status(b, dir.path());
@@ -137,7 +147,7 @@ TEST(RatemdTest, HotAddDropOutAndRejoin) {
   TempDir dir;
   const double interval = 0.02;
   const DaemonPorts a = FreePorts(), b = FreePorts(), c = FreePorts();
-  const std::vector<std::string> extra = Timing(interval);
+  const std::vector<std::string> extra = RealtimeTiming(interval);
   auto pa = StartDaemon("A", a, {b.peer_address()}, dir.path(), extra);
   auto pb = StartDaemon("B", b, {a.peer_address()}, dir.path(), extra);
   const Json a0 =
@@ -245,7 +255,7 @@ TEST(RatemdTest, HotAddDropOutAndRejoin) {
 TEST(RatemdTest, CleanStopSaysByeAtOnce) {
   TempDir dir;
   const DaemonPorts a = FreePorts(), b = FreePorts();
-  std::vector<std::string> extra = Timing(1.0);
+  std::vector<std::string> extra = RealtimeTiming(1.0);
   extra[1] = "--net.peer_timeout_ms=5000";  // Bye must beat this by far
   auto pa = StartDaemon("A", a, {b.peer_address()}, dir.path(), extra);
   auto pb = StartDaemon("B", b, {a.peer_address()}, dir.path(), extra);
@@ -313,7 +323,7 @@ TEST(RatemdTest, RestartKeepsTheMap) {
   TempDir dir;
   const double interval = 0.01;
   const DaemonPorts a = FreePorts();
-  std::vector<std::string> extra = Timing(interval);
+  std::vector<std::string> extra = RealtimeTiming(interval);
   extra.push_back("--snapshot.path=" + (dir.path() / "A.snp").string());
   auto pa = StartDaemon("A", a, {}, dir.path(), extra);
   ASSERT_FALSE(
@@ -381,7 +391,7 @@ TEST(RatemdTest, RawSamplesEndToEnd) {
   TempDir dir;
   const double speed = 20.0;
   const DaemonPorts laser = FreePorts(), sonar = FreePorts();
-  std::vector<std::string> extra = Timing(1.0 / speed);
+  std::vector<std::string> extra = RealtimeTiming(1.0 / speed);
   auto lp = StartDaemon("laser", laser, {sonar.peer_address()}, dir.path(), [&] {
     auto e = extra;
     e.push_back("--clustering.precision=10");
@@ -398,9 +408,10 @@ TEST(RatemdTest, RawSamplesEndToEnd) {
       << lp->Log();
   // ratem-world's robot, 240 virtual seconds at 20x, straight to the daemons.
   const CommandResult world = RunCommand(
-      {Binary("ratem-world").string(), "--duration", "240", "--speed", std::to_string(speed),
-       "--no-external", "--to", "laser=" + laser.input_address(), "--to",
-       "sonar=" + sonar.input_address(), "--csv", (dir.path() / "world").string()},
+      RealtimeFeeder({Binary("ratem-world").string(), "--duration", "240", "--speed",
+                      std::to_string(speed), "--no-external", "--to",
+                      "laser=" + laser.input_address(), "--to", "sonar=" + sonar.input_address(),
+                      "--csv", (dir.path() / "world").string()}),
       dir.path());
   ASSERT_EQ(world.code, 0) << world.out;
   std::this_thread::sleep_for(milliseconds(200));
@@ -440,11 +451,12 @@ TEST(RatemdTest, RawSamplesEndToEnd) {
   }());
   ASSERT_FALSE(
       WaitFor(again, dir.path(), milliseconds(3000), [](const Json&) { return true; }).is_null());
-  const CommandResult fed = RunCommand(
-      {Binary("ratem-feed").string(), "--samples", (dir.path() / "world" / "samples.csv").string(),
-       "--to", "laser=" + again.input_address(), "--skip-unrouted", "--speed",
-       std::to_string(4 * speed)},
-      dir.path());
+  const CommandResult fed =
+      RunCommand(RealtimeFeeder({Binary("ratem-feed").string(), "--samples",
+                                 (dir.path() / "world" / "samples.csv").string(), "--to",
+                                 "laser=" + again.input_address(), "--skip-unrouted", "--speed",
+                                 std::to_string(4 * speed)}),
+                 dir.path());
   ASSERT_EQ(fed.code, 0) << fed.out;
   std::this_thread::sleep_for(milliseconds(200));
   EXPECT_EQ(Status(again, dir.path())["samples_in"].num(), static_cast<double>(laser_rows));
