@@ -272,7 +272,7 @@ int main(int argc, char** argv) {
   app.add_option("--lag", scenario.lag, "bifurcation: B sees the events F intervals later")
       ->capture_default_str();
   app.add_option("--perturb-from", scenario.perturb_from,
-                 "event index from which --tempo, --superimposed, --missing apply")
+                 "event index from which --tempo, --superimposed, --missing apply (--stall: at)")
       ->capture_default_str();
   app.add_option("--tempo", scenario.tempo, "factor on the intervals (0.8: 20 % faster)")
       ->capture_default_str();
@@ -282,6 +282,9 @@ int main(int argc, char** argv) {
                  "fraction of extra unknown events between the events")
       ->capture_default_str();
   app.add_option("--missing", scenario.missing, "fraction of events left out")
+      ->capture_default_str();
+  app.add_option("--stall", scenario.stall,
+                 "event --perturb-from alone comes F intervals late, in every modality")
       ->capture_default_str();
   app.add_option("--events-file", events_file, "CSV t,modality,event instead of a scenario");
   app.add_option("--samples", samples_file, "CSV t,modality,v0,v1,... of raw samples");

@@ -45,6 +45,10 @@ void BindMappingOptions(Schema& s, mapping::MappingOptions* m, mapping::FusionOp
   s.Bind("mapping.c_t", &m->c_t, "speed of the time-warp adaptation");
   s.Bind("mapping.predict_strongest_wave", &m->predict_strongest_wave,
          "predict the receptor of the predicted event with the strongest wave (docs/design.md 3a)");
+  s.Bind("mapping.repair_chains", &m->repair_chains,
+         "decay and predict from every receptor at alpha_high, and link the previous winner to a "
+         "winner it had no edge to, so that one late event does not cost predictions for good "
+         "(docs/design.md 3a)");
   s.Bind("fusion.c_l", &f->c_l, "limit of the cross-edge support gamma (19)");
   s.Bind("fusion.c_m", &f->c_m, "modalities at which the cross-edge support saturates (19)");
 }

@@ -23,6 +23,14 @@ struct MappingOptions {
   // prediction names, among the receptors of that edge's event, the one that
   // would be the most active at the expected time: the one that will win.
   bool predict_strongest_wave = true;
+  // After a disruption (one late event) a duplicate chain can take over part
+  // of a sequence and keep predicting what never comes. With this set
+  // (docs/design.md 3a): E12 decays the output edges of every receptor that
+  // was at alpha_high at the previous event, not only the best edge's source;
+  // E15 predicts from all of them, not the winner alone; and a winner
+  // recognised without an edge from the previous winner gets one (E11 (b)
+  // does this for a new receptor only).
+  bool repair_chains = true;
 };
 
 // Parameters of sensor fusion by cross edges (paper 3). Config section [fusion].

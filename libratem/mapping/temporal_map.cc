@@ -258,6 +258,14 @@ void TemporalMap::Adapt(ReceptorId winner, Time t, const Evaluation& evaluation)
     Receptor& source = receptors_[e.source];
     const Duration elapsed = t - *source.last;
     const Duration old_delay = e.line.delay;
+    if (mapping_.repair_chains) {
+      // Every receptor of the previous wave front predicted; each one's
+      // output edges decay once, the source's among them.
+      for (const ReceptorId front : previous_high_) {
+        if (front != e.source)
+          DecayOutputs(receptors_[front].out, false);
+      }
+    }
     DecayOutputs(source.out, false);
     AdaptLine(e.line, source.warp * elapsed);
     if (elapsed > 0.0) {
@@ -314,20 +322,30 @@ void TemporalMap::Predict() {
   prediction_.reset();
   if (!winner_)
     return;
-  const Receptor& w = receptors_[*winner_];
-  if (!w.last)
-    return;
-  for (const std::uint32_t index : w.out) {
-    const InternalEdge& e = edges_[index];
-    Prediction p;
-    p.receptor = e.target;
-    p.event = receptors_[e.target].event;
-    p.expected = *w.last + e.line.delay / w.warp;
-    p.score = mapping_.c_a *
-              (mapping_.epsilon + e.line.weight * w.activity + Gamma(e.target, p.expected));
-    if (!prediction_ || p.score > prediction_->score ||
-        (p.score == prediction_->score && p.receptor < prediction_->receptor)) {
-      prediction_ = p;
+  // The winner's output edges (E15), or those of the whole wave front.
+  std::vector<ReceptorId> sources = {*winner_};
+  if (mapping_.repair_chains) {
+    for (const ReceptorId r : previous_high_) {
+      if (r != *winner_)
+        sources.push_back(r);
+    }
+  }
+  for (const ReceptorId source : sources) {
+    const Receptor& s = receptors_[source];
+    if (!s.last)
+      continue;
+    for (const std::uint32_t index : s.out) {
+      const InternalEdge& e = edges_[index];
+      Prediction p;
+      p.receptor = e.target;
+      p.event = receptors_[e.target].event;
+      p.expected = *s.last + e.line.delay / s.warp;
+      p.score = mapping_.c_a *
+                (mapping_.epsilon + e.line.weight * s.activity + Gamma(e.target, p.expected));
+      if (!prediction_ || p.score > prediction_->score ||
+          (p.score == prediction_->score && p.receptor < prediction_->receptor)) {
+        prediction_ = p;
+      }
     }
   }
   if (!prediction_ || !mapping_.predict_strongest_wave)
@@ -390,6 +408,12 @@ EventResult TemporalMap::OnEvent(EventId event, Time t) {
     result.winner = best->first;
     result.recognised = true;
     Adapt(best->first, t, best->second);
+    // Link the previous winner into the chain that recognised this event.
+    if (mapping_.repair_chains && winner_ && *winner_ != result.winner &&
+        receptors_[*winner_].last && FindEdge(*winner_, result.winner) == nullptr) {
+      AddEdge(*winner_, result.winner, t);
+      ++result.edges_created;
+    }
   } else {
     const ReceptorId created = CreateReceptor(event);
     std::vector<ReceptorId> sources = previous_high_;

@@ -346,7 +346,7 @@ std::uint64_t ParametersFingerprint(const node::NodeOptions& options) {
   }
   {
     const auto& [c_a, epsilon, alpha_high, alpha_low, lambda0, c_lambda, lambda_min, c_d, t_pmax_s,
-                 sigma0_factor, c_t, predict_strongest_wave] = options.mapping;
+                 sigma0_factor, c_t, predict_strongest_wave, repair_chains] = options.mapping;
     text.Add("mapping.c_a", c_a);
     text.Add("mapping.epsilon", epsilon);
     text.Add("mapping.alpha_high", alpha_high);
@@ -359,6 +359,7 @@ std::uint64_t ParametersFingerprint(const node::NodeOptions& options) {
     text.Add("mapping.sigma0_factor", sigma0_factor);
     text.Add("mapping.c_t", c_t);
     text.Add("mapping.predict_strongest_wave", predict_strongest_wave);
+    text.Add("mapping.repair_chains", repair_chains);
   }
   {
     const auto& [c_l, c_m] = options.fusion;

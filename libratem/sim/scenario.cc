@@ -65,6 +65,9 @@ void Validate(const ScenarioOptions& o) {
   Require(o.superimposed >= 0.0 && o.superimposed < 1.0, "--superimposed", "must lie in [0, 1)",
           o.superimposed);
   Require(o.missing >= 0.0 && o.missing < 1.0, "--missing", "must lie in [0, 1)", o.missing);
+  // Below 1 - jitter the stalled event never passes the next one.
+  Require(std::isfinite(o.stall) && o.stall >= 0.0 && o.stall < 1.0 - o.jitter, "--stall",
+          "must lie in [0, 1 - jitter) intervals", o.stall);
 }
 
 EventStream MakeScenario(const ScenarioOptions& o) {
@@ -91,7 +94,8 @@ EventStream MakeScenario(const ScenarioOptions& o) {
       t += step;
     if (perturbed && Uniform(rng) < o.missing)
       continue;
-    a.push_back({t, 0, symbols[k]});
+    const Duration stall = k == o.perturb_from ? o.stall * o.interval * TempoAt(o, k) : 0.0;
+    a.push_back({t + stall, 0, symbols[k]});
   }
   stream.events = a;
   if (two) {

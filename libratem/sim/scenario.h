@@ -40,6 +40,9 @@ struct ScenarioOptions {
   std::size_t tempo_ramp = 0;  // ...reached linearly over this many events (0: at once)
   double superimposed = 0.0;   // fraction of extra unknown events between the events
   double missing = 0.0;        // fraction of events left out
+  // Event `perturb_from` alone, in every modality, comes this many intervals
+  // late (a host or feeder that stalls once); the events after it are on time.
+  double stall = 0.0;
 };
 
 // Checks the options; throws OptionsError naming the flag.

@@ -181,6 +181,96 @@ TEST(TemporalMapTest, TimeWarpFollowsATempoChange) {
   EXPECT_EQ(map.receptor_count(), receptors);
 }
 
+// A cycle learned over 50 passes, then one pass in which event 3 comes 0.3 s
+// late: the duplicate receptor it creates for event 3 takes over event 3
+// while the original receptor of event 4 keeps winning event 4.
+struct StalledCycle {
+  explicit StalledCycle(bool repair) : map(Options(repair), {}) {
+    t = Play(map, kCycle, 50, 1.0);
+    for (const EventId e : kCycle) {
+      const EventResult r = map.OnEvent(e, t + (e == 3 ? 0.3 : 0.0));
+      if (e == 3)
+        duplicate3 = r.winner;
+      t += 1.0;
+    }
+  }
+  static MappingOptions Options(bool repair) {
+    MappingOptions o;
+    o.repair_chains = repair;
+    return o;
+  }
+  TemporalMap map;
+  Time t = 0.0;
+  ReceptorId duplicate3 = 0;
+};
+
+TEST(TemporalMapTest, AStalledEventHealsOnlyWithRepairedChains) {
+  int hits[2] = {0, 0};
+  for (const bool repair : {false, true}) {
+    StalledCycle c(repair);
+    const Time t = Play(c.map, kCycle, 10, 1.0, c.t);  // a few passes to heal
+    for (int pass = 0; pass < 30; ++pass) {
+      for (std::size_t k = 0; k < kCycle.size(); ++k)
+        hits[repair] += c.map.OnEvent(kCycle[k], t + 10.0 * pass + static_cast<double>(k)).hit;
+    }
+  }
+  // The paper's reading: the duplicate of 3 keeps predicting its own
+  // successor, which never comes again; one miss in every pass, for good.
+  EXPECT_EQ(hits[false], 270);
+  EXPECT_EQ(hits[true], 300);
+}
+
+TEST(TemporalMapTest, RepairLinksThePreviousWinnerIntoTheChainThatRecognised) {
+  for (const bool repair : {false, true}) {
+    StalledCycle c(repair);
+    // The next pass, on time.
+    c.map.OnEvent(0, c.t);
+    c.map.OnEvent(1, c.t + 1.0);
+    c.map.OnEvent(2, c.t + 2.0);
+    const EventResult three = c.map.OnEvent(3, c.t + 3.0);
+    const EventResult four = c.map.OnEvent(4, c.t + 4.0);
+    ASSERT_EQ(three.winner, c.duplicate3);
+    ASSERT_TRUE(four.recognised);
+    ASSERT_FALSE(four.created);
+    const InternalEdge* link = c.map.FindEdge(c.duplicate3, four.winner);
+    if (!repair) {
+      EXPECT_EQ(link, nullptr);
+      EXPECT_EQ(four.edges_created, 0u);
+      continue;
+    }
+    ASSERT_NE(link, nullptr) << "no edge from the previous winner to the winner";
+    EXPECT_EQ(four.edges_created, 1u);
+    // The observed delay, on the source's time warp, as every new edge (E11).
+    EXPECT_NEAR(link->line.delay, c.map.receptor(c.duplicate3).warp * 1.0, 1e-9);
+    EXPECT_DOUBLE_EQ(link->line.rate, MappingOptions{}.lambda0);
+  }
+}
+
+TEST(TemporalMapTest, RepairDecaysTheOutputsOfTheWholeWaveFront) {
+  const MappingOptions o;
+  for (const bool repair : {false, true}) {
+    StalledCycle c(repair);
+    c.map.OnEvent(0, c.t);
+    c.map.OnEvent(1, c.t + 1.0);
+    c.map.OnEvent(2, c.t + 2.0);
+    c.map.OnEvent(3, c.t + 3.0);
+    // The wave front of event 3: the duplicate (winner) and the original.
+    const Receptor& duplicate = c.map.receptor(c.duplicate3);
+    ASSERT_GE(duplicate.activity, o.alpha_high);
+    ASSERT_EQ(duplicate.out.size(), 1u);
+    const DelayLine before = c.map.edge(duplicate.out[0]).line;
+    const EventResult four = c.map.OnEvent(4, c.t + 4.0);
+    ASSERT_TRUE(four.recognised);
+    ASSERT_NE(c.map.edge(duplicate.out[0]).target, four.winner);
+    const DelayLine after = c.map.edge(duplicate.out[0]).line;
+    if (repair) {
+      EXPECT_NEAR(after.weight, before.weight - before.rate * o.c_d * before.weight, 1e-12);
+    } else {
+      EXPECT_DOUBLE_EQ(after.weight, before.weight);  // not the best edge's source: untouched
+    }
+  }
+}
+
 TEST(TemporalMapTest, GammaAloneNeverReachesAlphaHigh) {
   MappingOptions m;
   FusionOptions f;

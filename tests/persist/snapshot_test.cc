@@ -323,6 +323,8 @@ TEST(SnapshotTest, FingerprintCoversEveryAlgorithmParameter) {
       {"mapping.c_t", [](auto& o) { o.mapping.c_t = 0.25; }},
       {"mapping.predict_strongest_wave",
        [](auto& o) { o.mapping.predict_strongest_wave = !o.mapping.predict_strongest_wave; }},
+      {"mapping.repair_chains",
+       [](auto& o) { o.mapping.repair_chains = !o.mapping.repair_chains; }},
       {"fusion.c_l", [](auto& o) { o.fusion.c_l = 0.2; }},
       {"fusion.c_m", [](auto& o) { o.fusion.c_m = 2.0; }},
   };

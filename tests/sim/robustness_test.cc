@@ -1,11 +1,13 @@
 // The paper's robustness claims (section 7) on a learned cycle: tempo
-// changes, superimposed unknown events and missing events.
+// changes, superimposed unknown events and missing events; and one stalled
+// event, the disturbance a loaded host produces.
 
 #include <gtest/gtest.h>
 
 #include <cstdio>
 #include <vector>
 
+#include "common/options_error.h"
 #include "sim/scenario.h"
 #include "sim/simulator.h"
 
@@ -128,6 +130,78 @@ TEST(RobustnessTest, RecognitionResumesWithinTwoEventsOfEachGap) {
         gaps - interrupted, run.reports[0].hit_rate);
     EXPECT_GT(gaps, 150u);
     EXPECT_EQ(late, 0u);
+    // 0.72-0.75 measured with mapping.repair_chains, 0.48-0.69 without.
+    EXPECT_GE(run.reports[0].hit_rate, 0.65);
+  }
+}
+
+// Hits over predictions of one modality from time `from` on.
+double HitRateFrom(const std::vector<TraceRow>& trace, std::uint32_t modality, Time from) {
+  std::size_t hits = 0;
+  std::size_t predictions = 0;
+  for (const TraceRow& r : trace) {
+    if (r.modality != modality || r.t < from || !r.predicted)
+      continue;
+    ++predictions;
+    hits += r.hit ? 1 : 0;
+  }
+  return predictions > 0 ? static_cast<double>(hits) / static_cast<double>(predictions) : 0.0;
+}
+
+TEST(RobustnessTest, OneStalledEventCostsAFewPredictionsNotTheRest) {
+  // A learned bifurcation; at event 503 both modalities' event comes 0.3
+  // intervals late, once. In the paper's reading of E12/E15 the duplicate
+  // receptors this creates take over part of the cycle and keep predicting
+  // what never comes, for good: this is what a stalled feeder did to ratemd
+  // in CI. With mapping.repair_chains the map heals within a few cycles.
+  constexpr std::size_t kStallAt = 503;
+  constexpr std::size_t kHealed = 600;  // score from this event on
+  for (const std::uint64_t seed : {1, 2, 3}) {
+    ScenarioOptions s;
+    s.scenario = "bifurcation";
+    s.seed = seed;
+    s.events = 1000;
+    s.perturb_from = kStallAt;
+    s.stall = 0.3;
+    const EventStream stream = MakeScenario(s);
+    Time from = 0.0;
+    for (std::size_t i = 0, a = 0; i < stream.events.size(); ++i) {
+      if (stream.events[i].modality == 0 && a++ == kHealed) {
+        from = stream.events[i].t;
+        break;
+      }
+    }
+    double rate[2][2] = {};  // [repair][modality]
+    std::size_t receptors[2][2] = {};
+    for (const bool repair : {false, true}) {
+      SimOptions o;
+      o.node.mapping.repair_chains = repair;
+      std::vector<TraceRow> trace;
+      const auto reports = RunSimulation(o, stream, [&](const TraceRow& r) { trace.push_back(r); });
+      for (std::uint32_t m = 0; m < 2; ++m) {
+        rate[repair][m] = HitRateFrom(trace, m, from);
+        receptors[repair][m] = reports[m].status.receptors;
+      }
+    }
+    std::printf(
+        "stall 0.3 intervals at event %zu, seed %llu, hits/pred from event %zu on: A %.4f, B "
+        "%.4f (receptors %zu/%zu); the paper's reading: A %.4f, B %.4f (receptors %zu/%zu)   "
+        "paper: 95 %% / 100 %%\n",
+        kStallAt, static_cast<unsigned long long>(seed), kHealed, rate[1][0], rate[1][1],
+        receptors[1][0], receptors[1][1], rate[0][0], rate[0][1], receptors[0][0], receptors[0][1]);
+    EXPECT_GE(rate[1][0], 0.92);
+    EXPECT_GE(rate[1][1], 0.99);
+  }
+}
+
+TEST(RobustnessTest, AStallMustNotPassTheNextEvent) {
+  ScenarioOptions s;
+  s.stall = 0.96;  // 1 - jitter = 0.95
+  try {
+    MakeScenario(s);
+    ADD_FAILURE() << "a stall past the next event was accepted";
+  } catch (const OptionsError& e) {
+    EXPECT_EQ(e.parameter(), "--stall");
   }
 }
 
