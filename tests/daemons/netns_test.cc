@@ -105,12 +105,13 @@ TEST(NetnsTest, BifurcationAcrossHostsFoundByMulticast) {
     ports[h].status = 7501;
     ports[h].host = hosts.address(h + 1);
     ports[h].prefix = {"ip", "netns", "exec", hosts.ns(std::to_string(h + 1))};
-    std::vector<std::string> flags = {"--net.multicast=" + group,
-                                      "--net.interface=" + hosts.address(h + 1),
-                                      "--net.heartbeat_ms=100",
-                                      "--net.peer_timeout_ms=400",
-                                      "--mapping.t_pmax_s=" + std::to_string(0.1 * interval),
-                                      "--node.warmup=300"};
+    std::vector<std::string> flags = {
+        "--net.multicast=" + group,
+        "--net.interface=" + hosts.address(h + 1),
+        "--net.heartbeat_ms=100",
+        "--net.peer_timeout_ms=400",
+        "--mapping.t_pmax_s=" + std::to_string(kPrecisionFloor * interval),
+        "--node.warmup=300"};
     for (const std::string& f : RealtimeFlags())
       flags.push_back(f);
     daemons.push_back(StartDaemon(names[h], ports[h], {}, dir.path(), flags));

@@ -25,10 +25,10 @@ constexpr int kHeartbeatMs = 100;
 constexpr int kTimeoutMs = 400;
 
 std::vector<std::string> Timing(double interval_s) {
-  // The precision floor of the edges scales with the interval of the stream (E13).
   return {"--net.heartbeat_ms=" + std::to_string(kHeartbeatMs),
           "--net.peer_timeout_ms=" + std::to_string(kTimeoutMs),
-          "--mapping.t_pmax_s=" + std::to_string(0.1 * interval_s), "--input.deadline_us=20000"};
+          "--mapping.t_pmax_s=" + std::to_string(kPrecisionFloor * interval_s),
+          "--input.deadline_us=20000"};
 }
 
 // Timing() for the tests whose figures hang on milliseconds: realtime too.
