@@ -5,6 +5,8 @@
 // random: a map grown by a random stream over N/10 event ids until it holds N
 //         receptors; random events continue on a copy that is renewed every
 //         1024 events, so that the size stays near N.
+// The second argument is mapping.repair_chains (1, the default) or the
+// paper's plain reading (0), the baseline of that rule's cost.
 
 #include <benchmark/benchmark.h>
 
@@ -16,11 +18,18 @@
 namespace {
 
 using ratem::mapping::EventId;
+using ratem::mapping::MappingOptions;
 using ratem::mapping::TemporalMap;
+
+MappingOptions Options(const benchmark::State& state) {
+  MappingOptions o;
+  o.repair_chains = state.range(1) != 0;
+  return o;
+}
 
 void BM_MapEventCycle(benchmark::State& state) {
   const auto n = static_cast<EventId>(state.range(0));
-  TemporalMap map({}, {});
+  TemporalMap map(Options(state), {});
   double t = 0.0;
   for (int pass = 0; pass < 3; ++pass) {
     for (EventId e = 0; e < n; ++e) {
@@ -44,7 +53,7 @@ void BM_MapEventRandom(benchmark::State& state) {
   const auto n = static_cast<std::size_t>(state.range(0));
   const auto ids = static_cast<std::uint64_t>(std::max<std::size_t>(10, n / 10));
   std::mt19937_64 rng(1);
-  TemporalMap grown({}, {});
+  TemporalMap grown(Options(state), {});
   double t = 0.0;
   while (grown.receptor_count() < n) {
     grown.OnEvent(static_cast<EventId>(rng() % ids), t);
@@ -73,13 +82,11 @@ void BM_MapEventRandom(benchmark::State& state) {
 
 BENCHMARK(BM_MapEventCycle)
     ->Name("BM_MapEvent/cycle")
-    ->ArgName("receptors")
-    ->Arg(1000)
-    ->Arg(100000);
+    ->ArgNames({"receptors", "repair"})
+    ->ArgsProduct({{1000, 100000}, {1, 0}});
 BENCHMARK(BM_MapEventRandom)
     ->Name("BM_MapEvent/random")
-    ->ArgName("receptors")
-    ->Arg(1000)
-    ->Arg(100000);
+    ->ArgNames({"receptors", "repair"})
+    ->ArgsProduct({{1000, 100000}, {1, 0}});
 
 }  // namespace

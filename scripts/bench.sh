@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # Builds and runs the benchmarks (bench/), prints each figure as a ratio
 # against its baseline measured in the same run, and writes docs/benchmarks.md.
-# Ratios: partial ordering / exact search per (cells, dimensions), and mapping
-# cost per event at 100 000 / 1 000 receptors. Absolute times are shown for
+# Ratios: partial ordering / exact search per (cells, dimensions), mapping
+# cost per event at 100 000 / 1 000 receptors, and mapping.repair_chains on /
+# off (the paper's plain reading). Absolute times are shown for
 # reference only: this machine is shared and noisy.
 # Usage: scripts/bench.sh [--benchmark_min_time=SECONDS]
 set -euo pipefail
@@ -36,7 +37,7 @@ report=$(awk -F, '
       t[p[2] "/" key] = ns; keys[key] = 1
       if (p[2] == "partial") agree[key] = $(col["agree"])
     } else if (name ~ /^BM_MapEvent\//) {
-      split(name, p, "/"); m[p[2] "/" p[3]] = ns; kinds[p[2]] = 1
+      split(name, p, "/"); m[p[2] "/" p[3] "/" p[4]] = ns; kinds[p[2]] = 1
     }
   }
   END {
@@ -52,13 +53,15 @@ report=$(awk -F, '
     print ""
     print "### Mapping cost per event"
     print ""
-    print "| stream | 1 000 receptors ns/event | 100 000 receptors ns/event | 100k / 1k |"
-    print "|---|---|---|---|"
+    print "| stream | 1 000 receptors ns/event | 100 000 receptors ns/event | 100k / 1k | repair_chains on / off, 1k | on / off, 100k |"
+    print "|---|---|---|---|---|---|"
     nk = split("cycle random", ks, " ")
     for (i = 1; i <= nk; i++) {
       k = ks[i]
-      a = m[k "/receptors:1000"]; b = m[k "/receptors:100000"]
-      if (a > 0 && b > 0) printf "| %s | %.0f | %.0f | %.3f |\n", k, a, b, b / a
+      a = m[k "/receptors:1000/repair:1"]; b = m[k "/receptors:100000/repair:1"]
+      a0 = m[k "/receptors:1000/repair:0"]; b0 = m[k "/receptors:100000/repair:0"]
+      if (a > 0 && b > 0 && a0 > 0 && b0 > 0)
+        printf "| %s | %.0f | %.0f | %.3f | %.3f | %.3f |\n", k, a, b, b / a, a / a0, b / b0
     }
   }' "$csv")
 echo "$report"
@@ -75,7 +78,8 @@ echo "$report"
   echo "How the figures are made: \`bench/clustering_bench.cc\` prebuilds a network"
   echo "with the given number of cells and feeds a slowly varying stream near them;"
   echo "\`bench/mapping_bench.cc\` replays a learned cycle of N events (cycle) or continues"
-  echo "a random stream on a map grown to N receptors (random). The last column of the"
+  echo "a random stream on a map grown to N receptors (random), with mapping.repair_chains"
+  echo "on (the default) and off (the paper's plain reading; the last two columns). The last column of the"
   echo "clustering table is measured untimed after each partial run, on 200 further samples:"
   echo "how often the realtime ordering's winner is the exact nearest cell. The benchmark's"
   echo "network is dense (cells 0.8 p apart), where E7's early stop misses closer cells"
