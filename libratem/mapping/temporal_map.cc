@@ -323,17 +323,10 @@ void TemporalMap::Predict() {
   if (!winner_)
     return;
   // The winner's output edges (E15), or those of the whole wave front.
-  std::vector<ReceptorId> sources = {*winner_};
-  if (mapping_.repair_chains) {
-    for (const ReceptorId r : previous_high_) {
-      if (r != *winner_)
-        sources.push_back(r);
-    }
-  }
-  for (const ReceptorId source : sources) {
+  const auto consider = [&](ReceptorId source) {
     const Receptor& s = receptors_[source];
     if (!s.last)
-      continue;
+      return;
     for (const std::uint32_t index : s.out) {
       const InternalEdge& e = edges_[index];
       Prediction p;
@@ -346,6 +339,13 @@ void TemporalMap::Predict() {
           (p.score == prediction_->score && p.receptor < prediction_->receptor)) {
         prediction_ = p;
       }
+    }
+  };
+  consider(*winner_);
+  if (mapping_.repair_chains) {
+    for (const ReceptorId r : previous_high_) {
+      if (r != *winner_)
+        consider(r);
     }
   }
   if (!prediction_ || !mapping_.predict_strongest_wave)
