@@ -1,15 +1,21 @@
 include(GoogleTest)
 
 # One test program per component, mirroring libratem/.
+# LOCK names a ctest RESOURCE_LOCK: tests that hold the same one never run at
+# the same time.
 function(ratem_test name)
-  cmake_parse_arguments(T "" "" "SOURCES;LIBS" ${ARGN})
+  cmake_parse_arguments(T "" "LOCK" "SOURCES;LIBS" ${ARGN})
   add_executable(${name} ${T_SOURCES})
   target_link_libraries(${name} PRIVATE ${T_LIBS} GTest::gtest GTest::gtest_main ratem_warnings)
   target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/common)
   # Tests find the programs and shipped files through these paths.
   target_compile_definitions(${name} PRIVATE RATEM_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                                              RATEM_BINARY_DIR="${PROJECT_BINARY_DIR}")
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60)
+  if(T_LOCK)
+    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES RESOURCE_LOCK ${T_LOCK})
+  else()
+    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60)
+  endif()
 endfunction()
 
 ratem_test(clustering_test SOURCES clustering/sensor_clustering_test.cc LIBS ratem_clustering)
@@ -27,10 +33,14 @@ add_dependencies(ratem_sim_cli_test ratem-sim)
 ratem_test(net_test SOURCES net/codec_test.cc LIBS ratem_net)
 ratem_test(persist_test SOURCES persist/snapshot_test.cc LIBS ratem_persist)
 ratem_test(daemon_unit_test SOURCES daemons/peers_test.cc LIBS ratemd_core)
-ratem_test(ratemd_test SOURCES daemons/ratemd_test.cc LIBS ratem_net ratem_sim)
+# The daemon tests run their daemons and feeders under SCHED_FIFO and measure
+# figures that hang on milliseconds: two of them at once on this project's two
+# cores would delay each other's realtime threads, so they take turns.
+ratem_test(ratemd_test SOURCES daemons/ratemd_test.cc LIBS ratem_net ratem_sim
+           LOCK realtime_daemons)
 target_include_directories(ratemd_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/daemons)
 add_dependencies(ratemd_test ratemd ratemctl ratem-feed)
-ratem_test(netns_test SOURCES daemons/netns_test.cc LIBS ratem_sim)
+ratem_test(netns_test SOURCES daemons/netns_test.cc LIBS ratem_sim LOCK realtime_daemons)
 target_include_directories(netns_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/daemons)
 add_dependencies(netns_test ratemd ratemctl ratem-feed)
 add_test(NAME systemd_units_verify COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/daemons/systemd_units_test.sh ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR})
