@@ -299,10 +299,15 @@ inline DaemonPorts FreePorts() {
 // It must exceed the timing jitter of the stream (E13). Over UDP that jitter
 // includes the scheduling noise of the host: on this project's 2-core VM a
 // SCHED_FIFO thread oversleeps a 5 ms sleep by up to 7 ms (p99.9 2.8 ms),
-// 0.14 of a 50 ms interval. In virtual time 0.2 gives the paper's figures as
-// 0.1 does (bifurcation A 0.946-0.950, B 1.000, seeds 1-3), and keeps B at
-// 0.998-1.000 when 3 % of the events come 5-15 % of an interval late.
+// 0.14 of a 50 ms interval, and during a CI run the daemons' own loops stalled
+// for up to 28 ms. In virtual time 0.2 gives the paper's figures as 0.1 does
+// (bifurcation A 0.946-0.950, B 1.000, seeds 1-3), and keeps B at 0.998-1.000
+// when 3 % of the events come 5-15 % of an interval late.
 constexpr double kPrecisionFloor = 0.2;
+// The event interval of the paper's bifurcation over UDP. At 50 ms (a 10 ms
+// floor) this VM's stalls cost the leading modality up to 0.03 (A 0.922 in
+// one CI run); at 100 ms the floor is 20 ms.
+constexpr double kBifurcationInterval = 0.1;
 
 // Timing-critical tests run the daemons and their feeders as a robot would:
 // under SCHED_FIFO, so that other load on a shared machine (a parallel build,

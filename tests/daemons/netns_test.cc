@@ -94,7 +94,7 @@ TEST(NetnsTest, BifurcationAcrossHostsFoundByMulticast) {
   if (!hosts.Create(2, &why))
     GTEST_SKIP() << "network namespaces unavailable here: " << why;
 
-  const double interval = 0.05;
+  const double interval = kBifurcationInterval;
   const std::string group = "239.255.77.1:7600";
   std::vector<DaemonPorts> ports(2);
   std::vector<std::unique_ptr<Process>> daemons;

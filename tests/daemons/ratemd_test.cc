@@ -72,7 +72,7 @@ double Ms(Clock::duration d) {
 
 TEST(RatemdTest, BifurcationOverUdp) {
   TempDir dir;
-  const double interval = 0.05;
+  const double interval = kBifurcationInterval;
   const DaemonPorts a = FreePorts(), b = FreePorts();
   std::vector<std::string> extra = RealtimeTiming(interval);
   extra.push_back("--node.warmup=300");
