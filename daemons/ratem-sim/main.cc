@@ -128,8 +128,20 @@ std::string Rate(std::uint64_t hits, std::uint64_t predictions) {
   return b;
 }
 
+// The columns of a trace row (scripts/plot-trace.sh reads them by name).
+constexpr const char* kTraceHeader =
+    "t,modality,event,winner,activity,created,recognised,consolidated,predicted,hit,predicted_"
+    "event";
+
+void WriteTraceRow(std::ostream& out, const ratem::sim::TraceRow& r,
+                   const std::vector<std::string>& modalities) {
+  out << r.t << ',' << modalities[r.modality] << ',' << r.event << ',' << r.winner << ','
+      << r.activity << ',' << r.created << ',' << r.recognised << ',' << r.consolidated << ','
+      << r.predicted << ',' << r.hit << ',' << r.predicted_event;
+}
+
 // Opens a trace file and writes its CSV header; throws naming the file.
-std::ofstream OpenTrace(const std::string& path, const char* header) {
+std::ofstream OpenTrace(const std::string& path, const std::string& header) {
   std::ofstream out(path);
   if (!out)
     throw std::runtime_error(path + ": cannot open for writing");
@@ -388,15 +400,11 @@ int main(int argc, char** argv) {
       std::ofstream trace_out;
       std::function<void(const ratem::sim::SampleTraceRow&)> trace;
       if (!trace_file.empty()) {
-        trace_out = OpenTrace(trace_file,
-                              "t,modality,event,winner,activity,created,recognised,predicted,hit,"
-                              "predicted_event,sample,x,y,in_external_range");
+        trace_out =
+            OpenTrace(trace_file, std::string(kTraceHeader) + ",sample,x,y,in_external_range");
         trace = [&](const ratem::sim::SampleTraceRow& row) {
-          const ratem::sim::TraceRow& r = row.event;
-          trace_out << r.t << ',' << samples.modalities[r.modality] << ',' << r.event << ','
-                    << r.winner << ',' << r.activity << ',' << r.created << ',' << r.recognised
-                    << ',' << r.predicted << ',' << r.hit << ',' << r.predicted_event << ','
-                    << row.sample << ',';
+          WriteTraceRow(trace_out, row.event, samples.modalities);
+          trace_out << ',' << row.sample << ',';
           if (row.pose)
             trace_out << row.pose->x << ',' << row.pose->y;
           else
@@ -428,12 +436,10 @@ int main(int argc, char** argv) {
     std::ofstream trace_out;
     std::function<void(const ratem::sim::TraceRow&)> trace;
     if (!trace_file.empty()) {
-      trace_out = OpenTrace(trace_file,
-                            "t,modality,event,winner,activity,created,recognised,predicted,hit");
+      trace_out = OpenTrace(trace_file, kTraceHeader);
       trace = [&](const ratem::sim::TraceRow& r) {
-        trace_out << r.t << ',' << stream.modalities[r.modality] << ',' << r.event << ','
-                  << r.winner << ',' << r.activity << ',' << r.created << ',' << r.recognised << ','
-                  << r.predicted << ',' << r.hit << '\n';
+        WriteTraceRow(trace_out, r, stream.modalities);
+        trace_out << '\n';
       };
     }
     const auto reports =

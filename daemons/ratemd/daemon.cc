@@ -51,6 +51,19 @@ udp::endpoint Endpoint(const std::string& host_port, const std::string& key) {
   return {address, hp->port};
 }
 
+// 64 random bits, never 0 (0 names no map).
+std::uint64_t RandomId() {
+  std::random_device random;
+  std::uint64_t id = 0;
+  while (id == 0)
+    id = random() | (static_cast<std::uint64_t>(random()) << 32);
+  return id;
+}
+
+std::uint64_t NewMapId() {
+  return RandomId();
+}
+
 std::string Text(const udp::endpoint& e) {
   return e.address().to_string() + ":" + std::to_string(e.port());
 }
@@ -81,7 +94,7 @@ Daemon::Daemon(asio::io_context& io, const DaemonOptions& options)
       peers_(options.net.peer_timeout_ms / 1000.0),
       started_(Clock::now()) {
   Validate(options_);
-  instance_ = std::random_device{}() | (static_cast<std::uint64_t>(std::random_device{}()) << 32);
+  instance_ = RandomId();
   RestoreSnapshot();
 
   const udp::endpoint listen = Endpoint(options_.net.listen, "net.listen");
@@ -253,6 +266,7 @@ void Daemon::OnPeerDatagram(const wire::Envelope& e, const udp::endpoint& from, 
   }
   if (e.has_bye()) {
     peers_.Bye(e.sender());
+    node_->OnPeerLeft(e.sender());
     spdlog::info("{}: peer {} said bye", options_.node.name, e.sender());
     return;
   }
@@ -285,7 +299,7 @@ void Daemon::OnPeerDatagram(const wire::Envelope& e, const udp::endpoint& from, 
       // E16: arrival minus age on our clock; with sample time, the sender's
       // sample clock, which the inputs of both daemons share.
       const Time t = options_.input.use_sample_time && a.has_t_s() ? a.t_s() : arrival - a.age_s();
-      node_->OnRemoteActivation(e.sender(), a.receptor(), a.activity(), t);
+      node_->OnRemoteActivation(e.sender(), a.map_id(), a.receptor(), a.activity(), t);
       peers_.CountActivation(e.sender());
     } catch (const std::invalid_argument& ex) {
       ++counters_.rejected;
@@ -334,6 +348,7 @@ void Daemon::Broadcast(const node::Activation& activation, Time activated) {
     a->set_receptor(activation.receptor);
     a->set_activity(activation.activity);
     a->set_age_s(std::clamp(Now() - activated, 0.0, 3600.0));
+    a->set_map_id(activation.map_id);
     if (options_.input.use_sample_time)
       a->set_t_s(activation.time);
     SendTo(peer_, to, net::Encode(e));
@@ -380,6 +395,7 @@ void Daemon::SendTo(Socket& s, const udp::endpoint& to, const std::vector<std::u
 void Daemon::OnHeartbeatTimer() {
   const Time now = Now();
   for (const std::string& gone : peers_.Expire(now)) {
+    node_->OnPeerLeft(gone);
     spdlog::info("{}: peer {} not heard for {} ms: not alive", options_.node.name, gone,
                  options_.net.peer_timeout_ms);
   }
@@ -439,6 +455,16 @@ void Daemon::OnStatusRequest(const wire::Envelope& request, const udp::endpoint&
   r->set_hits(s.hits);
   r->set_predictions(s.predictions);
   r->set_recognised(s.recognised_now);
+  r->set_scored_events(s.scored_events);
+  r->set_event_hits(s.event_hits);
+  r->set_receptors_removed(s.map.receptors_removed);
+  r->set_edges_removed(s.map.edges_removed);
+  r->set_evictions(s.map.evictions);
+  r->set_merges(s.map.merges);
+  r->set_cells_removed(s.cells_removed);
+  r->set_cell_edges(s.cell_edges);
+  r->set_remote_modalities(s.remote_modalities);
+  r->set_map_id(node_->map_id());
   for (const Peer& p : peers_.peers()) {
     wire::PeerStatus* ps = r->add_peers();
     ps->set_name(p.name);
@@ -466,6 +492,7 @@ void Daemon::SaveSnapshot() {
   data.modality = options_.node.name;
   data.clustering = node_->clustering().ExportState();
   data.map = node_->map().ExportState();
+  data.map_id = node_->map_id();
   data.saved_at_s = Now();
   try {
     persist::SaveSnapshot(options_.snapshot.path, data,
@@ -483,7 +510,7 @@ void Daemon::RestoreSnapshot() {
       persist::SnapshotData data = persist::LoadSnapshot(options_.snapshot.path, options_.node);
       // Activity waves and times do not survive a restart: the clock may
       // have started again (reboot). The learned structure does.
-      for (mapping::Receptor& r : data.map.receptors) {
+      for (mapping::MapState::ReceptorState& r : data.map.receptors) {
         r.last.reset();
         r.activity = 0.0;
       }
@@ -495,7 +522,10 @@ void Daemon::RestoreSnapshot() {
       data.map.last_created.reset();
       data.map.previous_high.clear();
       data.map.last_event_time.reset();
-      node_ = std::make_unique<node::ModalityNode>(options_.node, data.clustering, data.map);
+      // A format-1 snapshot named no map: it starts one now.
+      const std::uint64_t map_id = data.map_id != 0 ? data.map_id : NewMapId();
+      node_ =
+          std::make_unique<node::ModalityNode>(options_.node, data.clustering, data.map, map_id);
       spdlog::info("{}: restored {} cells and {} receptors from {}", options_.node.name,
                    data.clustering.cells.size(), data.map.receptors.size(), options_.snapshot.path);
       return;
@@ -515,7 +545,7 @@ void Daemon::RestoreSnapshot() {
       }
     }
   }
-  node_ = std::make_unique<node::ModalityNode>(options_.node);
+  node_ = std::make_unique<node::ModalityNode>(options_.node, NewMapId());
 }
 
 }  // namespace ratem::daemon

@@ -93,6 +93,7 @@ SensorClustering::SensorClustering(const ClusteringOptions& options, const Clust
   }
   dimension_ = dimension;
   next_id_ = state.next_id;
+  removed_ = state.removed;
   edge_count_ = state.edges.size();
   zero_in_degree_ = static_cast<std::size_t>(
       std::count_if(cells_.begin(), cells_.end(), [](const Cell& c) { return c.in_degree == 0; }));
@@ -129,7 +130,7 @@ Observation SensorClustering::Observe(const Eigen::VectorXd& sample) {
     winner_slot_ = winner;
   }
   if (removed) {
-    observation.deleted = DeleteStranded(winner, inserted);
+    observation.deleted = DeleteStranded(winner, inserted, &observation.deleted_ids);
   }
   observation.winner = cells_[*winner_slot_].id;
   observation.inserted = inserted.has_value();
@@ -166,6 +167,7 @@ ClusteringState SensorClustering::ExportState() const {
   }
   state.winner = winner();
   state.next_id = next_id_;
+  state.removed = removed_;
   return state;
 }
 
@@ -366,7 +368,8 @@ void SensorClustering::MarkCellsReaching(std::uint32_t target) {
 }
 
 std::size_t SensorClustering::DeleteStranded(std::uint32_t winner,
-                                             std::optional<std::uint32_t> inserted) {
+                                             std::optional<std::uint32_t> inserted,
+                                             std::vector<CellId>* ids) {
   const std::size_t n = cells_.size();
   const auto kept = [&](std::size_t slot) { return slot == winner || inserted == slot; };
   std::size_t marked = 0;
@@ -395,12 +398,12 @@ std::size_t SensorClustering::DeleteStranded(std::uint32_t winner,
     }
   }
   if (marked > 0) {
-    RemoveMarked(marked);
+    RemoveMarked(marked, ids);
   }
   return marked;
 }
 
-void SensorClustering::RemoveMarked(std::size_t marked) {
+void SensorClustering::RemoveMarked(std::size_t marked, std::vector<CellId>* ids) {
   const std::size_t n = cells_.size();
   bool has_input = false;
   for (std::size_t slot = 0; slot < n; ++slot) {
@@ -424,6 +427,8 @@ void SensorClustering::RemoveMarked(std::size_t marked) {
   for (std::size_t slot = 0; slot < n; ++slot) {
     if (marks_[slot]) {
       slot_of_.erase(cells_[slot].id);
+      ids->push_back(cells_[slot].id);
+      ++removed_;
     }
   }
   if (has_input) {

@@ -16,11 +16,12 @@ using CellId = std::uint64_t;
 
 // What one sample did to the network.
 struct Observation {
-  CellId winner = 0;            // the closest cell c_1 after this sample
-  std::optional<CellId> event;  // the new c_1 when the closest cell changed (E8)
-  bool inserted = false;        // a new cell was made for this sample
-  std::size_t scanned = 0;      // distances computed for this sample
-  std::size_t deleted = 0;      // cells deleted at this sample
+  CellId winner = 0;                // the closest cell c_1 after this sample
+  std::optional<CellId> event;      // the new c_1 when the closest cell changed (E8)
+  bool inserted = false;            // a new cell was made for this sample
+  std::size_t scanned = 0;          // distances computed for this sample
+  std::size_t deleted = 0;          // cells deleted at this sample
+  std::vector<CellId> deleted_ids;  // their ids
 };
 
 // One cell of an exported network.
@@ -43,6 +44,7 @@ struct ClusteringState {
   std::vector<EdgeState> edges;
   std::optional<CellId> winner;  // set exactly when there are cells
   CellId next_id = 0;            // the id the next new cell gets
+  std::uint64_t removed = 0;     // cells deleted so far
 };
 
 // Online clustering of one sensor stream into cells (paper 2-1, DESIGN.md E2-E8).
@@ -81,6 +83,8 @@ class SensorClustering {
   const ClusteringOptions& options() const { return options_; }
   std::size_t cell_count() const { return cells_.size(); }
   std::size_t edge_count() const { return edge_count_; }
+  // Cells deleted so far.
+  std::uint64_t removed_count() const { return removed_; }
 
   // The dimension of the samples; 0 until the network has a cell.
   std::size_t dimension() const { return dimension_; }
@@ -131,8 +135,9 @@ class SensorClustering {
   void RemoveInDegree(Cell& cell);
   bool Depart(std::uint32_t from, std::uint32_t to);
   void MarkCellsReaching(std::uint32_t target);
-  std::size_t DeleteStranded(std::uint32_t winner, std::optional<std::uint32_t> inserted);
-  void RemoveMarked(std::size_t marked);
+  std::size_t DeleteStranded(std::uint32_t winner, std::optional<std::uint32_t> inserted,
+                             std::vector<CellId>* ids);
+  void RemoveMarked(std::size_t marked, std::vector<CellId>* ids);
 
   ClusteringOptions options_;
   double precision2_ = 0.0;
@@ -144,6 +149,7 @@ class SensorClustering {
   std::optional<std::uint32_t> winner_slot_;
   CellId next_id_ = 0;
   std::size_t edge_count_ = 0;
+  std::uint64_t removed_ = 0;
   std::size_t zero_in_degree_ = 0;  // cells without an incoming edge
   // Whether every cell has a path to the winner. Observe keeps this true once
   // it holds, so the reverse search is needed only for an imported state.

@@ -38,9 +38,18 @@ void Validate(const MappingOptions& m, const FusionOptions& f) {
   Require(std::isfinite(m.sigma0_factor) && m.sigma0_factor >= 0.0, "mapping.sigma0_factor",
           "must be >= 0", m.sigma0_factor);
   Require(m.c_t >= 0.0 && m.c_t <= 1.0, "mapping.c_t", "must lie in [0, 1]", m.c_t);
+  Require(m.tau_min > 0.0 && m.tau_min <= 1.0, "mapping.tau_min", "must lie in (0, 1]", m.tau_min);
+  Require(m.tau_max >= 1.0 && m.tau_max <= 100.0, "mapping.tau_max", "must lie in [1, 100]",
+          m.tau_max);
+  Require(m.edge_min_weight >= 0.0 && m.edge_min_weight < 1.0, "mapping.edge_min_weight",
+          "must lie in [0, 1)", m.edge_min_weight);
+  Require(m.max_receptors >= 16, "mapping.max_receptors", "must be >= 16", m.max_receptors);
+  Require(m.max_edges >= 16, "mapping.max_edges", "must be >= 16", m.max_edges);
 
   Require(std::isfinite(f.c_m) && f.c_m > 0.0, "fusion.c_m", "must be > 0", f.c_m);
   Require(std::isfinite(f.c_l) && f.c_l >= 0.0, "fusion.c_l", "must be >= 0", f.c_l);
+  Require(f.max_modalities >= 1 && f.max_modalities <= 1024, "fusion.max_modalities",
+          "must lie in [1, 1024]", f.max_modalities);
   const double limit = PhiInverse(m.alpha_high) / m.c_a - m.epsilon;
   Require(f.c_l < limit, "fusion.c_l",
           "must stay below phi^-1(alpha_high) / c_a - epsilon = " + std::to_string(limit) +

@@ -19,6 +19,12 @@ struct MappingOptions {
   Duration t_pmax_s = 0.1;     // floor of an edge's tolerance sigma (21), seconds (E13)
   double sigma0_factor = 0.5;  // a new edge's sigma is max(t_pmax_s, sigma0_factor * delay)
   double c_t = 0.5;            // speed of the time-warp adaptation
+  // Bounds of the time-warp factor tau (17), learned delay over observed
+  // delay: the map follows a stream up to 1 / tau_min times slower and
+  // tau_max times faster than it learned it. tau_min in (0, 1], tau_max in
+  // [1, 100].
+  double tau_min = 0.5;
+  double tau_max = 2.0;
   // E15 names the target of the winner's best output edge. With this set, the
   // prediction names, among the receptors of that edge's event, the one that
   // would be the most active at the expected time: the one that will win.
@@ -31,12 +37,31 @@ struct MappingOptions {
   // recognised without an edge from the previous winner gets one (E11 (b)
   // does this for a new receptor only).
   bool repair_chains = true;
+  // Bounded memory (docs/design.md 3a). An internal or cross edge whose
+  // weight falls below edge_min_weight is removed, the analogue of the
+  // clustering's t_E; in [0, 1).
+  double edge_min_weight = 0.05;
+  // Hard budgets: when a new receptor would exceed max_receptors, the least
+  // recently active receptor outside the wave front is evicted; when a new
+  // edge would exceed max_edges (internal and cross edges together), the
+  // least recently created or adapted edge is. Both >= 16.
+  int max_receptors = 20000;
+  int max_edges = 200000;
+  // Consolidation (docs/design.md 3a): two receptors of one event that reach
+  // alpha_high at the same event through the same source receptor are merged,
+  // and an event that a receptor would be created for is taken by an existing
+  // receptor of the event whose input edges from the same sources cover the
+  // observed delays.
+  bool consolidate = true;
 };
 
 // Parameters of sensor fusion by cross edges (paper 3). Config section [fusion].
 struct FusionOptions {
   double c_l = 0.3;  // limit of the cross-edge support gamma (19)
   double c_m = 1.0;  // number of modalities at which gamma saturates (19)
+  // Remote modalities the map keeps; a new one beyond this evicts the one
+  // heard least recently, with its cross edges. In [1, 1024].
+  int max_modalities = 16;
 };
 
 // The saturating function phi of (16): 1 - exp(-x).

@@ -13,6 +13,27 @@ double Window(Duration t, Duration delay, Duration sigma) {
   return std::exp(-(x2 * x2));
 }
 
+namespace {
+
+[[noreturn]] void Inconsistent(const std::string& what) {
+  throw std::invalid_argument("inconsistent map state: " + what);
+}
+
+void EraseValue(std::vector<EdgeIndex>& v, EdgeIndex value) {
+  const auto it = std::find(v.begin(), v.end(), value);
+  if (it != v.end()) {
+    *it = v.back();
+    v.pop_back();
+  }
+}
+
+bool ValidLine(const DelayLine& l) {
+  return std::isfinite(l.delay) && l.delay >= 0.0 && std::isfinite(l.sigma) && l.sigma > 0.0 &&
+         l.rate >= 0.0 && l.rate <= 1.0 && l.weight >= 0.0 && l.weight <= 1.0;
+}
+
+}  // namespace
+
 TemporalMap::TemporalMap(const MappingOptions& mapping, const FusionOptions& fusion)
     : mapping_(mapping), fusion_(fusion) {
   Validate(mapping_, fusion_);
@@ -21,203 +42,471 @@ TemporalMap::TemporalMap(const MappingOptions& mapping, const FusionOptions& fus
 TemporalMap::TemporalMap(const MappingOptions& mapping, const FusionOptions& fusion,
                          const MapState& state)
     : TemporalMap(mapping, fusion) {
-  const auto fail = [](const std::string& what) {
-    throw std::invalid_argument("inconsistent map state: " + what);
-  };
-  const std::size_t n = state.receptors.size();
-  receptors_.resize(n);
-  for (std::size_t i = 0; i < n; ++i) {
-    const Receptor& r = state.receptors[i];
+  // Receptors, in the order of their last activation.
+  std::vector<std::size_t> order(state.receptors.size());
+  for (std::size_t i = 0; i < order.size(); ++i)
+    order[i] = i;
+  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
+    return state.receptors[a].used < state.receptors[b].used;
+  });
+  ReceptorId largest = 0;
+  std::uint64_t clock = state.clock;
+  receptors_.reserve(order.size());
+  for (const std::size_t i : order) {
+    const MapState::ReceptorState& r = state.receptors[i];
     if (!(r.activity >= 0.0 && r.activity <= 1.0))
-      fail("receptor activity outside [0, 1]");
+      Inconsistent("receptor activity outside [0, 1]");
     if (!(std::isfinite(r.warp) && r.warp > 0.0))
-      fail("receptor warp not positive");
-    receptors_[i].event = r.event;
-    receptors_[i].activity = r.activity;
-    receptors_[i].last = r.last;
-    receptors_[i].warp = r.warp;
-    by_event_[r.event].push_back(static_cast<ReceptorId>(i));
+      Inconsistent("receptor warp not positive");
+    if (r.last && !std::isfinite(*r.last))
+      Inconsistent("receptor activation time not finite");
+    if (state.next_id != 0 && r.id >= state.next_id)
+      Inconsistent("receptor id " + std::to_string(r.id) + " not below next_id");
+    if (slot_of_.contains(r.id))
+      Inconsistent("receptor id " + std::to_string(r.id) + " listed twice");
+    const auto slot = static_cast<std::uint32_t>(receptors_.size());
+    ReceptorSlot& s = receptors_.emplace_back();
+    s.alive = true;
+    s.r.id = r.id;
+    s.r.event = r.event;
+    s.r.activity = r.activity;
+    s.r.last = r.last;
+    // A map saved under other bounds continues inside these.
+    s.r.warp = std::clamp(r.warp, mapping_.tau_min, mapping_.tau_max);
+    s.r.used = r.used;
+    slot_of_.emplace(r.id, slot);
+    by_event_[r.event].push_back(slot);
+    Append(receptors_, receptor_lru_, slot);
+    largest = std::max(largest, r.id);
+    clock = std::max(clock, r.used);
   }
-  const auto check_line = [&](const DelayLine& l) {
-    if (!(std::isfinite(l.delay) && l.delay >= 0.0 && std::isfinite(l.sigma) && l.sigma > 0.0 &&
-          l.rate >= 0.0 && l.rate <= 1.0 && l.weight >= 0.0 && l.weight <= 1.0)) {
-      fail("edge parameters out of range");
+  next_id_ = state.next_id != 0 ? state.next_id : (receptors_.empty() ? 0 : largest + 1);
+
+  std::vector<std::size_t> edge_order(state.edges.size());
+  for (std::size_t i = 0; i < edge_order.size(); ++i)
+    edge_order[i] = i;
+  std::stable_sort(edge_order.begin(), edge_order.end(), [&](std::size_t a, std::size_t b) {
+    return state.edges[a].used < state.edges[b].used;
+  });
+  for (const std::size_t i : edge_order) {
+    const InternalEdge& e = state.edges[i];
+    const auto source = slot_of_.find(e.source);
+    const auto target = slot_of_.find(e.target);
+    if (source == slot_of_.end() || target == slot_of_.end())
+      Inconsistent("internal edge names a missing receptor");
+    if (!ValidLine(e.line))
+      Inconsistent("edge parameters out of range");
+    for (const EdgeIndex out : receptors_[source->second].r.out) {
+      if (edges_[out].target == target->second)
+        Inconsistent("internal edge listed twice");
     }
-  };
-  for (const InternalEdge& e : state.edges) {
-    if (e.source >= n || e.target >= n)
-      fail("internal edge names a missing receptor");
-    check_line(e.line);
-    const auto index = static_cast<std::uint32_t>(edges_.size());
-    edges_.push_back(e);
-    receptors_[e.source].out.push_back(index);
-    receptors_[e.target].in.push_back(index);
+    const std::uint32_t index = NewEdgeSlot();
+    EdgeSlot& slot = edges_[index];
+    slot.e = e;
+    slot.source = source->second;
+    slot.target = target->second;
+    receptors_[slot.source].r.out.push_back(index);
+    receptors_[slot.target].r.in.push_back(index);
+    Append(edges_, edge_lru_, index);
+    clock = std::max(clock, e.used);
   }
+
   for (const MapState::ModalityState& m : state.modalities) {
     if (m.name.empty())
-      fail("modality without a name");
-    for (const Modality& existing : modalities_) {
-      if (existing.name == m.name)
-        fail("modality '" + m.name + "' listed twice");
-    }
+      Inconsistent("modality without a name");
+    if (FindModality(m.name))
+      Inconsistent("modality '" + m.name + "' listed twice");
     Modality& modality = modalities_.emplace_back();
+    modality.alive = true;
     modality.name = m.name;
+    modality.map_id = m.map_id;
+    modality.present = m.present;
+    modality.heard = m.heard;
+    clock = std::max(clock, m.heard);
     for (const auto& r : m.receptors) {
-      modality.receptors[r.id] = RemoteReceptor{r.activity, r.last, {}};
+      if (!(r.activity >= 0.0 && r.activity <= 1.0) || !std::isfinite(r.last))
+        Inconsistent("remote receptor of modality '" + m.name + "' out of range");
+      if (!modality.receptors.emplace(r.id, RemoteReceptor{r.activity, r.last, {}}).second)
+        Inconsistent("remote receptor listed twice in modality '" + m.name + "'");
     }
     if (m.most_active) {
-      if (!(m.most_active->activity >= 0.0 && m.most_active->activity <= 1.0)) {
-        fail("most active remote receptor: activity outside [0, 1]");
-      }
-      if (modality.receptors.find(m.most_active->id) == modality.receptors.end()) {
-        fail("most active remote receptor is not among the modality's receptors");
+      if (!(m.most_active->activity >= 0.0 && m.most_active->activity <= 1.0) ||
+          !std::isfinite(m.most_active->last)) {
+        Inconsistent("most active remote receptor out of range");
       }
       modality.most_active =
           MostActive{m.most_active->id, m.most_active->activity, m.most_active->last};
     }
   }
-  for (const CrossEdge& e : state.cross_edges) {
-    if (e.target >= n)
-      fail("cross edge names a missing receptor");
+  if (modalities_.size() > static_cast<std::size_t>(fusion_.max_modalities))
+    Inconsistent("more remote modalities than fusion.max_modalities");
+  std::vector<std::size_t> cross_order(state.cross_edges.size());
+  for (std::size_t i = 0; i < cross_order.size(); ++i)
+    cross_order[i] = i;
+  std::stable_sort(cross_order.begin(), cross_order.end(), [&](std::size_t a, std::size_t b) {
+    return state.cross_edges[a].used < state.cross_edges[b].used;
+  });
+  for (const std::size_t i : cross_order) {
+    const CrossEdge& e = state.cross_edges[i];
+    const auto target = slot_of_.find(e.target);
+    if (target == slot_of_.end())
+      Inconsistent("cross edge names a missing receptor");
     if (e.modality >= modalities_.size())
-      fail("cross edge names a missing modality");
-    check_line(e.line);
-    const auto index = static_cast<std::uint32_t>(cross_edges_.size());
-    cross_edges_.push_back(e);
-    receptors_[e.target].cross_in.push_back(index);
-    modalities_[e.modality].receptors[e.source].out.push_back(index);
+      Inconsistent("cross edge names a missing modality");
+    if (!ValidLine(e.line))
+      Inconsistent("edge parameters out of range");
+    RemoteReceptor& source = modalities_[e.modality].receptors[e.source];
+    for (const EdgeIndex out : source.out) {
+      if (cross_[out].target == target->second)
+        Inconsistent("cross edge listed twice");
+    }
+    const std::uint32_t index = NewCrossSlot();
+    CrossSlot& slot = cross_[index];
+    slot.e = e;
+    slot.target = target->second;
+    receptors_[slot.target].r.cross_in.push_back(index);
+    source.out.push_back(index);
+    Append(cross_, cross_lru_, index);
+    clock = std::max(clock, e.used);
   }
-  if (state.winner && *state.winner >= n)
-    fail("winner names a missing receptor");
-  winner_ = state.winner;
-  if (state.last_created && *state.last_created >= n)
-    fail("last created names a missing receptor");
-  last_created_ = state.last_created;
-  for (const ReceptorId r : state.previous_high) {
-    if (r >= n)
-      fail("previous high receptors name a missing receptor");
-  }
-  previous_high_ = state.previous_high;
+  // Remote entries exist for the sources of cross edges only.
+  for (Modality& m : modalities_)
+    std::erase_if(m.receptors, [](const auto& entry) { return entry.second.out.empty(); });
+
+  const auto slot_for = [&](ReceptorId id, const char* what) {
+    const auto it = slot_of_.find(id);
+    if (it == slot_of_.end())
+      Inconsistent(std::string(what) + " names a missing receptor");
+    return it->second;
+  };
+  if (state.winner)
+    winner_ = slot_for(*state.winner, "winner");
+  if (state.last_created)
+    last_created_ = slot_for(*state.last_created, "last created");
+  for (const ReceptorId r : state.previous_high)
+    previous_high_.push_back(slot_for(r, "previous high receptors"));
+  if (state.last_event_time && !std::isfinite(*state.last_event_time))
+    Inconsistent("last event time not finite");
   last_event_time_ = state.last_event_time;
+  clock_ = clock;
+  counters_ = state.counters;
+  // Receptors without input that wait for the front to move on.
+  for (std::uint32_t slot = 0; slot < receptors_.size(); ++slot) {
+    if (receptors_[slot].r.in.empty() && InFront(slot)) {
+      receptors_[slot].orphan = true;
+      orphans_.push_back(slot);
+    }
+  }
   Predict();
 }
 
 MapState TemporalMap::ExportState() const {
   MapState state;
-  state.receptors.reserve(receptors_.size());
-  for (const Receptor& r : receptors_) {
-    Receptor copy;
-    copy.event = r.event;
-    copy.activity = r.activity;
-    copy.last = r.last;
-    copy.warp = r.warp;
-    state.receptors.push_back(std::move(copy));
+  state.receptors.reserve(slot_of_.size());
+  for (std::uint32_t i = receptor_lru_.head; i != kNone; i = receptors_[i].lru.next) {
+    const Receptor& r = receptors_[i].r;
+    state.receptors.push_back({r.id, r.event, r.activity, r.last, r.warp, r.used});
   }
-  state.edges = edges_;
-  state.cross_edges = cross_edges_;
-  for (const Modality& m : modalities_) {
+  state.edges.reserve(edge_count_);
+  for (std::uint32_t i = edge_lru_.head; i != kNone; i = edges_[i].lru.next)
+    state.edges.push_back(edges_[i].e);
+  std::vector<ModalityIndex> index_of(modalities_.size(), 0);
+  for (std::uint32_t m = 0; m < modalities_.size(); ++m) {
+    const Modality& modality = modalities_[m];
+    if (!modality.alive)
+      continue;
+    index_of[m] = static_cast<ModalityIndex>(state.modalities.size());
     MapState::ModalityState& ms = state.modalities.emplace_back();
-    ms.name = m.name;
-    for (const auto& [id, r] : m.receptors) {
-      ms.receptors.push_back({id, r.activity, r.last});
+    ms.name = modality.name;
+    ms.map_id = modality.map_id;
+    ms.present = modality.present;
+    ms.heard = modality.heard;
+    for (const auto& [id, r] : modality.receptors) {
+      if (r.last)
+        ms.receptors.push_back({id, r.activity, *r.last});
     }
     std::sort(ms.receptors.begin(), ms.receptors.end(),
               [](const auto& a, const auto& b) { return a.id < b.id; });
-    if (m.most_active) {
-      ms.most_active = MapState::RemoteReceptorState{m.most_active->receptor,
-                                                     m.most_active->activity, m.most_active->time};
+    if (modality.most_active) {
+      ms.most_active =
+          MapState::RemoteReceptorState{modality.most_active->receptor,
+                                        modality.most_active->activity, modality.most_active->time};
     }
   }
-  state.winner = winner_;
-  state.last_created = last_created_;
-  state.previous_high = previous_high_;
+  state.cross_edges.reserve(cross_count_);
+  for (std::uint32_t i = cross_lru_.head; i != kNone; i = cross_[i].lru.next) {
+    CrossEdge e = cross_[i].e;
+    e.modality = index_of[e.modality];
+    state.cross_edges.push_back(e);
+  }
+  const auto id = [&](std::uint32_t slot) { return receptors_[slot].r.id; };
+  if (winner_)
+    state.winner = id(*winner_);
+  if (last_created_)
+    state.last_created = id(*last_created_);
+  for (const std::uint32_t slot : previous_high_)
+    state.previous_high.push_back(id(slot));
   state.last_event_time = last_event_time_;
+  state.next_id = next_id_;
+  state.clock = clock_;
+  state.counters = counters_;
   return state;
 }
 
-double TemporalMap::EdgeActivity(const InternalEdge& e, Time t) const {
-  const Receptor& source = receptors_[e.source];
+// ---------------------------------------------------------------------------
+// Slots and lists.
+
+std::uint32_t TemporalMap::SlotOf(ReceptorId id) const {
+  const auto it = slot_of_.find(id);
+  if (it == slot_of_.end())
+    throw std::out_of_range("no receptor with id " + std::to_string(id));
+  return it->second;
+}
+
+template <typename Slots>
+void TemporalMap::Unlink(Slots& slots, LruList& list, std::uint32_t i) {
+  Links& l = slots[i].lru;
+  if (l.prev != kNone)
+    slots[l.prev].lru.next = l.next;
+  else
+    list.head = l.next;
+  if (l.next != kNone)
+    slots[l.next].lru.prev = l.prev;
+  else
+    list.tail = l.prev;
+  l = Links{};
+}
+
+template <typename Slots>
+void TemporalMap::Append(Slots& slots, LruList& list, std::uint32_t i) {
+  Links& l = slots[i].lru;
+  l.prev = list.tail;
+  l.next = kNone;
+  if (list.tail != kNone)
+    slots[list.tail].lru.next = i;
+  else
+    list.head = i;
+  list.tail = i;
+}
+
+void TemporalMap::TouchReceptor(std::uint32_t slot) {
+  receptors_[slot].r.used = ++clock_;
+  if (receptor_lru_.tail == slot)
+    return;
+  Unlink(receptors_, receptor_lru_, slot);
+  Append(receptors_, receptor_lru_, slot);
+}
+
+void TemporalMap::TouchEdge(std::uint32_t edge) {
+  edges_[edge].e.used = ++clock_;
+  if (edge_lru_.tail == edge)
+    return;
+  Unlink(edges_, edge_lru_, edge);
+  Append(edges_, edge_lru_, edge);
+}
+
+void TemporalMap::TouchCross(std::uint32_t cross) {
+  cross_[cross].e.used = ++clock_;
+  if (cross_lru_.tail == cross)
+    return;
+  Unlink(cross_, cross_lru_, cross);
+  Append(cross_, cross_lru_, cross);
+}
+
+std::uint32_t TemporalMap::NewReceptor(EventId event) {
+  std::uint32_t slot;
+  if (!free_receptors_.empty()) {
+    slot = free_receptors_.back();
+    free_receptors_.pop_back();
+  } else {
+    slot = static_cast<std::uint32_t>(receptors_.size());
+    receptors_.emplace_back();
+  }
+  ReceptorSlot& s = receptors_[slot];
+  s.alive = true;
+  s.orphan = false;
+  s.r.id = next_id_++;
+  s.r.event = event;
+  s.r.activity = 0.0;
+  s.r.last.reset();
+  s.r.warp = 1.0;
+  s.r.in.clear();
+  s.r.out.clear();
+  s.r.cross_in.clear();
+  slot_of_.emplace(s.r.id, slot);
+  by_event_[event].push_back(slot);
+  Append(receptors_, receptor_lru_, slot);
+  s.r.used = ++clock_;
+  return slot;
+}
+
+std::uint32_t TemporalMap::NewEdgeSlot() {
+  std::uint32_t index;
+  if (!free_edges_.empty()) {
+    index = free_edges_.back();
+    free_edges_.pop_back();
+  } else {
+    index = static_cast<std::uint32_t>(edges_.size());
+    edges_.emplace_back();
+  }
+  edges_[index].alive = true;
+  ++edge_count_;
+  return index;
+}
+
+std::uint32_t TemporalMap::NewCrossSlot() {
+  std::uint32_t index;
+  if (!free_cross_.empty()) {
+    index = free_cross_.back();
+    free_cross_.pop_back();
+  } else {
+    index = static_cast<std::uint32_t>(cross_.size());
+    cross_.emplace_back();
+  }
+  cross_[index].alive = true;
+  ++cross_count_;
+  return index;
+}
+
+// ---------------------------------------------------------------------------
+// Inspection.
+
+std::optional<ReceptorId> TemporalMap::winner() const {
+  if (!winner_)
+    return std::nullopt;
+  return receptors_[*winner_].r.id;
+}
+
+std::size_t TemporalMap::modality_count() const {
+  return static_cast<std::size_t>(
+      std::count_if(modalities_.begin(), modalities_.end(), [](const auto& m) { return m.alive; }));
+}
+
+const Receptor& TemporalMap::receptor(ReceptorId id) const {
+  return receptors_[SlotOf(id)].r;
+}
+
+const InternalEdge& TemporalMap::edge(EdgeIndex index) const {
+  if (index >= edges_.size() || !edges_[index].alive)
+    throw std::out_of_range("no internal edge at index " + std::to_string(index));
+  return edges_[index].e;
+}
+
+const CrossEdge& TemporalMap::cross_edge(EdgeIndex index) const {
+  if (index >= cross_.size() || !cross_[index].alive)
+    throw std::out_of_range("no cross edge at index " + std::to_string(index));
+  return cross_[index].e;
+}
+
+const InternalEdge* TemporalMap::FindEdge(ReceptorId source, ReceptorId target) const {
+  const auto s = slot_of_.find(source);
+  const auto t = slot_of_.find(target);
+  if (s == slot_of_.end() || t == slot_of_.end())
+    return nullptr;
+  for (const EdgeIndex index : receptors_[s->second].r.out) {
+    if (edges_[index].target == t->second)
+      return &edges_[index].e;
+  }
+  return nullptr;
+}
+
+std::vector<ReceptorId> TemporalMap::ReceptorsOf(EventId event) const {
+  std::vector<ReceptorId> ids;
+  const auto it = by_event_.find(event);
+  if (it != by_event_.end()) {
+    for (const std::uint32_t slot : it->second)
+      ids.push_back(receptors_[slot].r.id);
+  }
+  std::sort(ids.begin(), ids.end());
+  return ids;
+}
+
+std::vector<ReceptorId> TemporalMap::ReceptorIds() const {
+  std::vector<ReceptorId> ids;
+  ids.reserve(slot_of_.size());
+  for (const auto& [id, slot] : slot_of_)
+    ids.push_back(id);
+  return ids;
+}
+
+std::vector<CrossEdge> TemporalMap::CrossEdges() const {
+  std::vector<CrossEdge> all;
+  for (const CrossSlot& c : cross_) {
+    if (c.alive)
+      all.push_back(c.e);
+  }
+  return all;
+}
+
+std::vector<std::string> TemporalMap::modality_names() const {
+  std::vector<std::string> names;
+  for (const Modality& m : modalities_) {
+    if (m.alive)
+      names.push_back(m.name);
+  }
+  return names;
+}
+
+double TemporalMap::Gamma(ReceptorId target, Time t) const {
+  return GammaSlot(SlotOf(target), t);
+}
+
+double TemporalMap::Evaluate(ReceptorId id, Time t) const {
+  return EvaluateSlot(SlotOf(id), t).activity;
+}
+
+// ---------------------------------------------------------------------------
+// Evaluation.
+
+double TemporalMap::EdgeActivity(const EdgeSlot& e, Time t) const {
+  const Receptor& source = receptors_[e.source].r;
   if (!source.last)
     return 0.0;
   const Duration elapsed = t - *source.last;
   if (elapsed < 0.0)
     return 0.0;
-  return e.line.weight * Window(source.warp * elapsed, e.line.delay, e.line.sigma) *
+  return e.e.line.weight * Window(source.warp * elapsed, e.e.line.delay, e.e.line.sigma) *
          source.activity;
 }
 
-double TemporalMap::CrossActivity(const CrossEdge& e, Time t) const {
-  const auto& receptors = modalities_[e.modality].receptors;
-  const auto it = receptors.find(e.source);
-  if (it == receptors.end())
+double TemporalMap::CrossActivity(const CrossSlot& e, Time t) const {
+  const auto& receptors = modalities_[e.e.modality].receptors;
+  const auto it = receptors.find(e.e.source);
+  if (it == receptors.end() || !it->second.last)
     return 0.0;
-  const Duration elapsed = t - it->second.last;
+  const Duration elapsed = t - *it->second.last;
   if (elapsed < 0.0)
     return 0.0;
-  return e.line.weight * Window(elapsed, e.line.delay, e.line.sigma) * it->second.activity;
+  return e.e.line.weight * Window(elapsed, e.e.line.delay, e.e.line.sigma) * it->second.activity;
 }
 
-double TemporalMap::Gamma(ReceptorId target, Time t) const {
-  const Receptor& r = receptors_.at(target);
+double TemporalMap::GammaSlot(std::uint32_t slot, Time t) const {
+  const Receptor& r = receptors_[slot].r;
   if (r.cross_in.empty())
     return 0.0;
   double sum = 0.0;
-  for (const std::uint32_t index : r.cross_in)
-    sum += CrossActivity(cross_edges_[index], t);
+  for (const EdgeIndex index : r.cross_in)
+    sum += CrossActivity(cross_[index], t);
   return fusion_.c_l * std::tanh(sum / fusion_.c_m);
 }
 
-TemporalMap::Evaluation TemporalMap::EvaluateDetailed(ReceptorId id, Time t) const {
-  const Receptor& r = receptors_[id];
+TemporalMap::Evaluation TemporalMap::EvaluateSlot(std::uint32_t slot, Time t) const {
+  const Receptor& r = receptors_[slot].r;
   Evaluation result;
   double best = 0.0;
-  for (const std::uint32_t index : r.in) {
+  for (const EdgeIndex index : r.in) {
     const double a = EdgeActivity(edges_[index], t);
     if (a > best) {
       best = a;
       result.best_edge = index;
     }
   }
-  result.activity = Phi(mapping_.c_a * (mapping_.epsilon + best + Gamma(id, t)));
+  result.activity = Phi(mapping_.c_a * (mapping_.epsilon + best + GammaSlot(slot, t)));
   return result;
 }
 
-double TemporalMap::Evaluate(ReceptorId id, Time t) const {
-  if (id >= receptors_.size())
-    throw std::out_of_range("no such receptor");
-  return EvaluateDetailed(id, t).activity;
-}
-
-const InternalEdge* TemporalMap::FindEdge(ReceptorId source, ReceptorId target) const {
-  if (source >= receptors_.size())
-    return nullptr;
-  for (const std::uint32_t index : receptors_[source].out) {
-    if (edges_[index].target == target)
-      return &edges_[index];
-  }
-  return nullptr;
-}
-
-const std::vector<ReceptorId>& TemporalMap::ReceptorsOf(EventId event) const {
-  static const std::vector<ReceptorId> kNone;
-  const auto it = by_event_.find(event);
-  return it == by_event_.end() ? kNone : it->second;
-}
-
-std::vector<std::string> TemporalMap::modality_names() const {
-  std::vector<std::string> names;
-  names.reserve(modalities_.size());
-  for (const Modality& m : modalities_)
-    names.push_back(m.name);
-  return names;
-}
-
-ReceptorId TemporalMap::CreateReceptor(EventId event) {
-  const auto id = static_cast<ReceptorId>(receptors_.size());
-  receptors_.emplace_back().event = event;
-  by_event_[event].push_back(id);
-  return id;
-}
+// ---------------------------------------------------------------------------
+// Learning.
 
 DelayLine TemporalMap::NewLine(Duration delay) const {
   DelayLine line;
@@ -228,14 +517,6 @@ DelayLine TemporalMap::NewLine(Duration delay) const {
   return line;
 }
 
-void TemporalMap::AddEdge(ReceptorId source, ReceptorId target, Time t) {
-  const Receptor& s = receptors_[source];
-  const auto index = static_cast<std::uint32_t>(edges_.size());
-  edges_.push_back({source, target, NewLine(s.warp * (t - *s.last))});
-  receptors_[source].out.push_back(index);
-  receptors_[target].in.push_back(index);
-}
-
 void TemporalMap::AdaptLine(DelayLine& line, Duration warped_elapsed) const {
   const double error = warped_elapsed - line.delay;
   line.delay += line.rate * error;                                               // (20)
@@ -244,78 +525,322 @@ void TemporalMap::AdaptLine(DelayLine& line, Duration warped_elapsed) const {
   line.rate = std::max(mapping_.lambda_min, mapping_.c_lambda * line.rate);      // (23)
 }
 
-void TemporalMap::DecayOutputs(const std::vector<std::uint32_t>& outputs, bool cross) {
-  for (const std::uint32_t index : outputs) {
-    DelayLine& line = cross ? cross_edges_[index].line : edges_[index].line;
+void TemporalMap::CombineLine(DelayLine& kept, const DelayLine& other, double lambda_min) {
+  // Each line's evidence is its weight over its learning rate: a line adapted
+  // often has a small rate. The merged line is their evidence-weighted mean,
+  // with the evidence of both.
+  const double a = kept.weight / std::max(kept.rate, 1e-9);
+  const double b = other.weight / std::max(other.rate, 1e-9);
+  const double sum = a + b;
+  if (sum > 0.0) {
+    kept.delay = (a * kept.delay + b * other.delay) / sum;
+    kept.sigma = (a * kept.sigma + b * other.sigma) / sum;
+  }
+  kept.weight = std::max(kept.weight, other.weight);
+  const double inverse =
+      (kept.rate > 0.0 ? 1.0 / kept.rate : 0.0) + (other.rate > 0.0 ? 1.0 / other.rate : 0.0);
+  kept.rate = inverse > 0.0 ? std::max(lambda_min, 1.0 / inverse) : kept.rate;
+}
+
+std::uint32_t TemporalMap::AddEdge(std::uint32_t source, std::uint32_t target, Time t) {
+  const Receptor& s = receptors_[source].r;
+  const std::uint32_t index = NewEdgeSlot();
+  EdgeSlot& e = edges_[index];
+  e.source = source;
+  e.target = target;
+  e.e.source = s.id;
+  e.e.target = receptors_[target].r.id;
+  e.e.line = NewLine(s.warp * std::max(0.0, t - *s.last));
+  receptors_[source].r.out.push_back(index);
+  receptors_[target].r.in.push_back(index);
+  Append(edges_, edge_lru_, index);
+  e.e.used = ++clock_;
+  if (receptors_[target].orphan) {
+    receptors_[target].orphan = false;
+    std::erase(orphans_, target);
+  }
+  return index;
+}
+
+void TemporalMap::DecayInternal(std::uint32_t source) {
+  for (const EdgeIndex index : receptors_[source].r.out) {
+    DelayLine& line = edges_[index].e.line;
     line.weight -= line.rate * mapping_.c_d * line.weight;  // (24)
+    if (line.weight < mapping_.edge_min_weight)
+      weak_edges_.push_back(index);
   }
 }
 
-void TemporalMap::Adapt(ReceptorId winner, Time t, const Evaluation& evaluation) {
+void TemporalMap::UpdateWarp(std::uint32_t winner, const EdgeSlot& best, Duration elapsed,
+                             Duration delay) {
+  if (!(elapsed > 0.0))
+    return;
+  const double source_warp = receptors_[best.source].r.warp;
+  // The warp that maximises d(tau * elapsed): the learned delay over the
+  // observed one, within the bounds.
+  const double measured = std::clamp(delay / elapsed, mapping_.tau_min, mapping_.tau_max);
+  const double warp = source_warp + mapping_.c_t * (measured - source_warp);
+  receptors_[winner].r.warp = std::clamp(warp, mapping_.tau_min, mapping_.tau_max);
+}
+
+void TemporalMap::Adapt(std::uint32_t winner, Time t, const Evaluation& evaluation) {
   // The best internal input edge (E12), with the decay of its siblings first.
-  if (evaluation.best_edge) {
-    InternalEdge& e = edges_[*evaluation.best_edge];
-    Receptor& source = receptors_[e.source];
-    const Duration elapsed = t - *source.last;
-    const Duration old_delay = e.line.delay;
+  if (evaluation.best_edge != kNone) {
+    const std::uint32_t source = edges_[evaluation.best_edge].source;
+    const Receptor& s = receptors_[source].r;
+    const Duration elapsed = t - *s.last;
+    const Duration old_delay = edges_[evaluation.best_edge].e.line.delay;
     if (mapping_.repair_chains) {
       // Every receptor of the previous wave front predicted; each one's
       // output edges decay once, the source's among them.
-      for (const ReceptorId front : previous_high_) {
-        if (front != e.source)
-          DecayOutputs(receptors_[front].out, false);
+      for (const std::uint32_t front : previous_high_) {
+        if (front != source)
+          DecayInternal(front);
       }
     }
-    DecayOutputs(source.out, false);
-    AdaptLine(e.line, source.warp * elapsed);
-    if (elapsed > 0.0) {
-      const double best_warp = old_delay / elapsed;  // maximises d(tau * elapsed)
-      receptors_[winner].warp = source.warp + mapping_.c_t * (best_warp - source.warp);
-    }
+    DecayInternal(source);
+    AdaptLine(edges_[evaluation.best_edge].e.line, s.warp * elapsed);
+    TouchEdge(evaluation.best_edge);
+    UpdateWarp(winner, edges_[evaluation.best_edge], elapsed, old_delay);
   }
-  // The best cross edge per remote modality.
-  const Receptor& r = receptors_[winner];
-  std::vector<double> best_activity(modalities_.size(), 0.0);
-  std::vector<std::optional<std::uint32_t>> best(modalities_.size());
-  for (const std::uint32_t index : r.cross_in) {
-    const CrossEdge& e = cross_edges_[index];
-    const double a = CrossActivity(e, t);
-    if (a > best_activity[e.modality]) {
-      best_activity[e.modality] = a;
-      best[e.modality] = index;
-    }
-  }
-  for (const auto& index : best) {
-    if (!index)
+  // The best cross edge per present remote modality; the cross inputs of a
+  // present modality that gave nothing decay (24), so that cross edges from
+  // a remote receptor that is gone fade by the same rule.
+  Receptor& r = receptors_[winner].r;
+  std::vector<std::pair<std::uint32_t, double>> best(modalities_.size(), {kNone, 0.0});
+  for (const EdgeIndex index : r.cross_in) {
+    const CrossSlot& c = cross_[index];
+    if (!modalities_[c.e.modality].present)
       continue;
-    CrossEdge& e = cross_edges_[*index];
-    RemoteReceptor& source = modalities_[e.modality].receptors.at(e.source);
-    DecayOutputs(source.out, true);
-    AdaptLine(e.line, t - source.last);
+    const double a = CrossActivity(c, t);
+    auto& b = best[c.e.modality];
+    if (a >= mapping_.alpha_low && a > b.second)
+      b = {index, a};
+  }
+  for (const EdgeIndex index : r.cross_in) {
+    CrossSlot& c = cross_[index];
+    if (!modalities_[c.e.modality].present || best[c.e.modality].first == index)
+      continue;
+    if (CrossActivity(c, t) < mapping_.alpha_low) {
+      DelayLine& line = c.e.line;
+      line.weight -= line.rate * mapping_.c_d * line.weight;
+      if (line.weight < mapping_.edge_min_weight)
+        weak_cross_.push_back(index);
+    }
+  }
+  for (const auto& [index, activity] : best) {
+    if (index == kNone)
+      continue;
+    CrossSlot& c = cross_[index];
+    RemoteReceptor& source = modalities_[c.e.modality].receptors.at(c.e.source);
+    for (const EdgeIndex sibling : source.out) {
+      DelayLine& line = cross_[sibling].e.line;
+      line.weight -= line.rate * mapping_.c_d * line.weight;  // (24)
+      if (line.weight < mapping_.edge_min_weight)
+        weak_cross_.push_back(sibling);
+    }
+    AdaptLine(c.e.line, t - *source.last);
+    TouchCross(index);
   }
 }
 
-std::size_t TemporalMap::CreateCrossEdges(ReceptorId winner, Time t) {
+std::size_t TemporalMap::CreateCrossEdges(std::uint32_t winner, Time t) {
   std::size_t created = 0;
-  for (ModalityIndex m = 0; m < modalities_.size(); ++m) {
+  for (std::uint32_t m = 0; m < modalities_.size(); ++m) {
     Modality& modality = modalities_[m];
+    if (!modality.alive)
+      continue;
     const std::optional<MostActive> lma = modality.most_active;
     modality.most_active.reset();
     if (!lma || lma->activity <= mapping_.alpha_high)
       continue;
-    RemoteReceptor& source = modality.receptors.at(lma->receptor);
-    const bool exists = std::any_of(source.out.begin(), source.out.end(), [&](std::uint32_t i) {
-      return cross_edges_[i].target == winner;
-    });
+    RemoteReceptor& source = modality.receptors[lma->receptor];
+    if (!source.last || *source.last < lma->time) {
+      source.activity = lma->activity;
+      source.last = lma->time;
+    }
+    const bool exists = std::any_of(source.out.begin(), source.out.end(),
+                                    [&](EdgeIndex i) { return cross_[i].target == winner; });
     if (exists)
       continue;
-    const auto index = static_cast<std::uint32_t>(cross_edges_.size());
-    cross_edges_.push_back({m, lma->receptor, winner, NewLine(std::max(0.0, t - lma->time))});
+    const std::uint32_t index = NewCrossSlot();
+    CrossSlot& c = cross_[index];
+    c.target = winner;
+    c.e.modality = m;
+    c.e.source = lma->receptor;
+    c.e.target = receptors_[winner].r.id;
+    c.e.line = NewLine(std::max(0.0, t - lma->time));
     source.out.push_back(index);
-    receptors_[winner].cross_in.push_back(index);
+    receptors_[winner].r.cross_in.push_back(index);
+    Append(cross_, cross_lru_, index);
+    c.e.used = ++clock_;
     ++created;
   }
   return created;
+}
+
+std::optional<std::uint32_t> TemporalMap::Consolidation(const std::vector<Evaluated>& evaluated,
+                                                        const std::vector<std::uint32_t>& sources,
+                                                        Time t) const {
+  if (sources.empty())
+    return std::nullopt;
+  std::optional<std::uint32_t> best;
+  double best_activity = -1.0;
+  for (const Evaluated& candidate : evaluated) {
+    // Every source must have an edge to the candidate whose window covers
+    // the delay observed now: the receptor that would be created would fire
+    // in the same context.
+    const bool same_context = std::all_of(sources.begin(), sources.end(), [&](std::uint32_t s) {
+      const Receptor& source = receptors_[s].r;
+      const Duration observed = source.warp * (t - *source.last);
+      return std::any_of(source.out.begin(), source.out.end(), [&](EdgeIndex i) {
+        const EdgeSlot& e = edges_[i];
+        return e.target == candidate.slot && std::abs(observed - e.e.line.delay) <= e.e.line.sigma;
+      });
+    });
+    if (!same_context)
+      continue;
+    const double a = candidate.ev.activity;
+    if (!best || a > best_activity ||
+        (a == best_activity && receptors_[candidate.slot].r.id < receptors_[*best].r.id)) {
+      best = candidate.slot;
+      best_activity = a;
+    }
+  }
+  return best;
+}
+
+std::size_t TemporalMap::MergeDuplicates(std::vector<Evaluated>& evaluated, Time t) {
+  // Receptors of this event at alpha_high through the same source receptor
+  // fire in the same context: they are one receptor.
+  std::size_t merged = 0;
+  for (std::size_t i = 0; i < evaluated.size(); ++i) {
+    const Evaluated& a = evaluated[i];
+    if (a.ev.activity < mapping_.alpha_high || a.ev.best_edge == kNone)
+      continue;
+    const std::uint32_t source = edges_[a.ev.best_edge].source;
+    for (std::size_t j = i + 1; j < evaluated.size(); ++j) {
+      Evaluated& b = evaluated[j];
+      if (b.ev.activity < mapping_.alpha_high || b.ev.best_edge == kNone ||
+          edges_[b.ev.best_edge].source != source) {
+        continue;
+      }
+      // Receptors linked to each other are consecutive positions of a
+      // repeated event, not duplicates: merging them would fold the run of
+      // repeats into a loop that no longer counts them.
+      if (FindEdgeSlot(a.slot, b.slot) != kNone || FindEdgeSlot(b.slot, a.slot) != kNone)
+        continue;
+      // The older receptor stays: its id is the one peers know best.
+      std::uint32_t kept = evaluated[i].slot;
+      std::uint32_t gone = b.slot;
+      if (receptors_[gone].r.id < receptors_[kept].r.id)
+        std::swap(kept, gone);
+      Merge(kept, gone);
+      ++merged;
+      evaluated[i].slot = kept;
+      evaluated.erase(evaluated.begin() + static_cast<std::ptrdiff_t>(j));
+      evaluated[i].ev = EvaluateSlot(kept, t);
+      --j;
+    }
+  }
+  if (merged > 0) {
+    // Merging combined edges; every evaluation must name live ones.
+    for (Evaluated& e : evaluated)
+      e.ev = EvaluateSlot(e.slot, t);
+  }
+  return merged;
+}
+
+std::uint32_t TemporalMap::FindEdgeSlot(std::uint32_t source, std::uint32_t target) const {
+  for (const EdgeIndex i : receptors_[source].r.out) {
+    if (edges_[i].target == target)
+      return i;
+  }
+  return kNone;
+}
+
+void TemporalMap::Merge(std::uint32_t kept, std::uint32_t gone) {
+  const auto find_out = [&](std::uint32_t source, std::uint32_t target) {
+    return FindEdgeSlot(source, target);
+  };
+  const ReceptorId kept_id = receptors_[kept].r.id;
+  // Input edges of the duplicate, a self-loop among them.
+  const std::vector<EdgeIndex> in = receptors_[gone].r.in;
+  for (const EdgeIndex e : in) {
+    const std::uint32_t source = edges_[e].source == gone ? kept : edges_[e].source;
+    const std::uint32_t existing = find_out(source, kept);
+    if (existing != kNone) {
+      CombineLine(edges_[existing].e.line, edges_[e].e.line, mapping_.lambda_min);
+      TouchEdge(existing);
+      RemoveEdge(e);
+      continue;
+    }
+    EraseValue(receptors_[gone].r.in, e);
+    edges_[e].target = kept;
+    edges_[e].e.target = kept_id;
+    receptors_[kept].r.in.push_back(e);
+    if (edges_[e].source == gone) {
+      EraseValue(receptors_[gone].r.out, e);
+      edges_[e].source = kept;
+      edges_[e].e.source = kept_id;
+      receptors_[kept].r.out.push_back(e);
+    }
+  }
+  const std::vector<EdgeIndex> out = receptors_[gone].r.out;
+  for (const EdgeIndex e : out) {
+    const std::uint32_t target = edges_[e].target;
+    const std::uint32_t existing = find_out(kept, target);
+    if (existing != kNone) {
+      CombineLine(edges_[existing].e.line, edges_[e].e.line, mapping_.lambda_min);
+      TouchEdge(existing);
+      RemoveEdge(e);
+      continue;
+    }
+    EraseValue(receptors_[gone].r.out, e);
+    edges_[e].source = kept;
+    edges_[e].e.source = kept_id;
+    receptors_[kept].r.out.push_back(e);
+  }
+  const std::vector<EdgeIndex> cross_in = receptors_[gone].r.cross_in;
+  for (const EdgeIndex c : cross_in) {
+    const CrossSlot& from = cross_[c];
+    std::uint32_t existing = kNone;
+    for (const EdgeIndex k : receptors_[kept].r.cross_in) {
+      if (cross_[k].e.modality == from.e.modality && cross_[k].e.source == from.e.source)
+        existing = k;
+    }
+    if (existing != kNone) {
+      CombineLine(cross_[existing].e.line, from.e.line, mapping_.lambda_min);
+      TouchCross(existing);
+      RemoveCross(c);
+      continue;
+    }
+    EraseValue(receptors_[gone].r.cross_in, c);
+    cross_[c].target = kept;
+    cross_[c].e.target = kept_id;
+    receptors_[kept].r.cross_in.push_back(c);
+  }
+  // The wave front names the receptor that stays.
+  const auto replace = [&](std::optional<std::uint32_t>& slot) {
+    if (slot == gone)
+      slot = kept;
+  };
+  replace(winner_);
+  replace(last_created_);
+  for (std::uint32_t& s : previous_high_) {
+    if (s == gone)
+      s = kept;
+  }
+  std::sort(previous_high_.begin(), previous_high_.end());
+  previous_high_.erase(std::unique(previous_high_.begin(), previous_high_.end()),
+                       previous_high_.end());
+  if (receptors_[kept].orphan && !receptors_[kept].r.in.empty()) {
+    receptors_[kept].orphan = false;
+    std::erase(orphans_, kept);
+  }
+  ++counters_.merges;
+  merged_into_.emplace_back(receptors_[gone].r.id, kept_id);
+  RemoveReceptor(gone);
 }
 
 void TemporalMap::Predict() {
@@ -323,18 +848,19 @@ void TemporalMap::Predict() {
   if (!winner_)
     return;
   // The winner's output edges (E15), or those of the whole wave front.
-  const auto consider = [&](ReceptorId source) {
-    const Receptor& s = receptors_[source];
+  const auto consider = [&](std::uint32_t source) {
+    const Receptor& s = receptors_[source].r;
     if (!s.last)
       return;
-    for (const std::uint32_t index : s.out) {
-      const InternalEdge& e = edges_[index];
+    for (const EdgeIndex index : s.out) {
+      const EdgeSlot& e = edges_[index];
+      const Receptor& target = receptors_[e.target].r;
       Prediction p;
-      p.receptor = e.target;
-      p.event = receptors_[e.target].event;
-      p.expected = *s.last + e.line.delay / s.warp;
+      p.receptor = target.id;
+      p.event = target.event;
+      p.expected = *s.last + e.e.line.delay / s.warp;
       p.score = mapping_.c_a *
-                (mapping_.epsilon + e.line.weight * s.activity + Gamma(e.target, p.expected));
+                (mapping_.epsilon + e.e.line.weight * s.activity + GammaSlot(e.target, p.expected));
       if (!prediction_ || p.score > prediction_->score ||
           (p.score == prediction_->score && p.receptor < prediction_->receptor)) {
         prediction_ = p;
@@ -343,7 +869,7 @@ void TemporalMap::Predict() {
   };
   consider(*winner_);
   if (mapping_.repair_chains) {
-    for (const ReceptorId r : previous_high_) {
+    for (const std::uint32_t r : previous_high_) {
       if (r != *winner_)
         consider(r);
     }
@@ -352,17 +878,155 @@ void TemporalMap::Predict() {
     return;
   // Of the receptors of the predicted event, the one whose wave will be the
   // strongest at the expected time will win; name it.
-  double best = Evaluate(prediction_->receptor, prediction_->expected);
-  for (const ReceptorId r : ReceptorsOf(prediction_->event)) {
-    if (r == prediction_->receptor)
+  const std::uint32_t named = slot_of_.at(prediction_->receptor);
+  double best = EvaluateSlot(named, prediction_->expected).activity;
+  for (const std::uint32_t r : by_event_.at(prediction_->event)) {
+    if (r == named)
       continue;
-    const double a = EvaluateDetailed(r, prediction_->expected).activity;
-    if (a > best) {
+    const double a = EvaluateSlot(r, prediction_->expected).activity;
+    if (a > best || (a == best && receptors_[r].r.id < prediction_->receptor)) {
       best = a;
-      prediction_->receptor = r;
+      prediction_->receptor = receptors_[r].r.id;
     }
   }
 }
+
+// ---------------------------------------------------------------------------
+// Removal.
+
+bool TemporalMap::InFront(std::uint32_t slot) const {
+  return winner_ == slot || last_created_ == slot ||
+         std::find(previous_high_.begin(), previous_high_.end(), slot) != previous_high_.end();
+}
+
+void TemporalMap::RemoveEdge(std::uint32_t edge) {
+  EdgeSlot& e = edges_[edge];
+  if (!e.alive)
+    return;
+  EraseValue(receptors_[e.source].r.out, edge);
+  ReceptorSlot& target = receptors_[e.target];
+  EraseValue(target.r.in, edge);
+  Unlink(edges_, edge_lru_, edge);
+  e.alive = false;
+  free_edges_.push_back(edge);
+  --edge_count_;
+  ++counters_.edges_removed;
+  if (target.alive && target.r.in.empty() && !target.orphan) {
+    target.orphan = true;
+    orphans_.push_back(e.target);
+  }
+}
+
+void TemporalMap::RemoveCross(std::uint32_t cross) {
+  CrossSlot& c = cross_[cross];
+  if (!c.alive)
+    return;
+  EraseValue(receptors_[c.target].r.cross_in, cross);
+  auto& remote = modalities_[c.e.modality].receptors;
+  const auto it = remote.find(c.e.source);
+  if (it != remote.end()) {
+    EraseValue(it->second.out, cross);
+    if (it->second.out.empty())
+      remote.erase(it);
+  }
+  Unlink(cross_, cross_lru_, cross);
+  c.alive = false;
+  free_cross_.push_back(cross);
+  --cross_count_;
+  ++counters_.edges_removed;
+}
+
+void TemporalMap::RemoveReceptor(std::uint32_t slot) {
+  ReceptorSlot& s = receptors_[slot];
+  if (!s.alive)
+    return;
+  while (!s.r.in.empty())
+    RemoveEdge(s.r.in.back());
+  while (!s.r.out.empty())
+    RemoveEdge(s.r.out.back());
+  while (!s.r.cross_in.empty())
+    RemoveCross(s.r.cross_in.back());
+  auto& same_event = by_event_[s.r.event];
+  std::erase(same_event, slot);
+  if (same_event.empty())
+    by_event_.erase(s.r.event);
+  slot_of_.erase(s.r.id);
+  Unlink(receptors_, receptor_lru_, slot);
+  ForgetFront(slot);
+  s.alive = false;
+  if (s.orphan) {
+    s.orphan = false;
+    std::erase(orphans_, slot);
+  }
+  free_receptors_.push_back(slot);
+  ++counters_.receptors_removed;
+}
+
+void TemporalMap::ForgetFront(std::uint32_t slot) {
+  if (winner_ == slot)
+    winner_.reset();
+  if (last_created_ == slot)
+    last_created_.reset();
+  std::erase(previous_high_, slot);
+}
+
+void TemporalMap::Maintain() {
+  for (const std::uint32_t e : weak_edges_) {
+    if (edges_[e].alive && edges_[e].e.line.weight < mapping_.edge_min_weight)
+      RemoveEdge(e);
+  }
+  weak_edges_.clear();
+  for (const std::uint32_t c : weak_cross_) {
+    if (cross_[c].alive && cross_[c].e.line.weight < mapping_.edge_min_weight)
+      RemoveCross(c);
+  }
+  weak_cross_.clear();
+  // Budgets: the least recently used go first; the wave front stays.
+  const auto max_receptors = static_cast<std::size_t>(mapping_.max_receptors);
+  std::uint32_t candidate = receptor_lru_.head;
+  while (slot_of_.size() > max_receptors && candidate != kNone) {
+    const std::uint32_t next = receptors_[candidate].lru.next;
+    if (!InFront(candidate)) {
+      RemoveReceptor(candidate);
+      ++counters_.evictions;
+    }
+    candidate = next;
+  }
+  const auto max_edges = static_cast<std::size_t>(mapping_.max_edges);
+  while (edge_count_ + cross_count_ > max_edges) {
+    const std::uint32_t e = edge_lru_.head;
+    const std::uint32_t c = cross_lru_.head;
+    if (c == kNone || (e != kNone && edges_[e].e.used <= cross_[c].e.used))
+      RemoveEdge(e);
+    else
+      RemoveCross(c);
+    ++counters_.evictions;
+  }
+  // Receptors left without internal input can never be reached by a wave:
+  // they go once they are out of the wave front; removing one may leave its
+  // successors without input in turn.
+  std::vector<std::uint32_t> waiting;
+  while (!orphans_.empty()) {
+    const std::uint32_t slot = orphans_.back();
+    orphans_.pop_back();
+    ReceptorSlot& s = receptors_[slot];
+    s.orphan = false;
+    if (!s.alive || !s.r.in.empty())
+      continue;
+    if (InFront(slot)) {
+      waiting.push_back(slot);
+      continue;
+    }
+    RemoveReceptor(slot);
+  }
+  for (const std::uint32_t slot : waiting) {
+    receptors_[slot].orphan = true;
+    orphans_.push_back(slot);
+  }
+}
+
+// ---------------------------------------------------------------------------
+// Events.
 
 EventResult TemporalMap::OnEvent(EventId event, Time t) {
   if (!std::isfinite(t))
@@ -376,82 +1040,185 @@ EventResult TemporalMap::OnEvent(EventId event, Time t) {
   result.predicted = standing.has_value();
   if (standing)
     result.predicted_event = standing->event;
+  std::optional<ReceptorId> standing_receptor;
+  if (standing)
+    standing_receptor = standing->receptor;
 
-  // (a) Evaluate the receptors of the event.
-  std::vector<std::pair<ReceptorId, Evaluation>> evaluated;
-  for (const ReceptorId id : ReceptorsOf(event))
-    evaluated.emplace_back(id, EvaluateDetailed(id, t));
-  for (auto& [id, ev] : evaluated) {
-    receptors_[id].activity = ev.activity;
-    receptors_[id].last = t;
+  // (a) Evaluate the receptors of the event against the state before it;
+  // the activities are stored at the end, so that a repeated event sees the
+  // wave that led to it, not its own evaluation.
+  evaluated_.clear();
+  if (const auto it = by_event_.find(event); it != by_event_.end()) {
+    for (const std::uint32_t slot : it->second)
+      evaluated_.push_back({slot, EvaluateSlot(slot, t)});
   }
-  // (b) Link the receptor created at the previous event to every active one.
-  if (last_created_) {
-    for (auto& [id, ev] : evaluated) {
-      if (id == *last_created_ || ev.activity <= mapping_.alpha_low)
-        continue;
-      if (FindEdge(*last_created_, id) != nullptr)
-        continue;
-      AddEdge(*last_created_, id, t);
-      ++result.edges_created;
-      ev = EvaluateDetailed(id, t);
-      receptors_[id].activity = ev.activity;
+  for (const Evaluated& e : evaluated_)
+    TouchReceptor(e.slot);
+  if (mapping_.consolidate) {
+    merged_into_.clear();
+    result.receptors_merged = MergeDuplicates(evaluated_, t);
+    // A prediction that named a merged duplicate named the receptor that stays.
+    for (const auto& [gone, kept] : merged_into_) {
+      if (standing_receptor == gone)
+        standing_receptor = kept;
     }
   }
-  last_created_.reset();
 
-  // (c) Recognition, or (d) a new receptor.
-  const auto best = std::max_element(
-      evaluated.begin(), evaluated.end(),
-      [](const auto& a, const auto& b) { return a.second.activity < b.second.activity; });
-  if (best != evaluated.end() && best->second.activity >= mapping_.alpha_high) {
-    result.winner = best->first;
+  // (b) Link the receptor created at the previous event to every active one.
+  if (last_created_) {
+    const std::uint32_t fresh = *last_created_;
+    for (Evaluated& e : evaluated_) {
+      if (e.slot == fresh || e.ev.activity <= mapping_.alpha_low || !receptors_[fresh].r.last) {
+        continue;
+      }
+      if (FindEdgeSlot(fresh, e.slot) != kNone)
+        continue;
+      AddEdge(fresh, e.slot, t);
+      ++result.edges_created;
+      e.ev = EvaluateSlot(e.slot, t);
+    }
+  }
+
+  // (c) Recognition, or (d) a new receptor, or an existing one in the same
+  // context (consolidation).
+  const auto best =
+      std::max_element(evaluated_.begin(), evaluated_.end(),
+                       [](const auto& a, const auto& b) { return a.ev.activity < b.ev.activity; });
+  std::uint32_t winner = kNone;
+  if (best != evaluated_.end() && best->ev.activity >= mapping_.alpha_high) {
+    winner = best->slot;
     result.recognised = true;
-    Adapt(best->first, t, best->second);
+    Adapt(winner, t, best->ev);
     // Link the previous winner into the chain that recognised this event.
-    if (mapping_.repair_chains && winner_ && *winner_ != result.winner &&
-        receptors_[*winner_].last && FindEdge(*winner_, result.winner) == nullptr) {
-      AddEdge(*winner_, result.winner, t);
+    if (mapping_.repair_chains && winner_ && *winner_ != winner && receptors_[*winner_].r.last &&
+        FindEdgeSlot(*winner_, winner) == kNone) {
+      AddEdge(*winner_, winner, t);
       ++result.edges_created;
     }
   } else {
-    const ReceptorId created = CreateReceptor(event);
-    std::vector<ReceptorId> sources = previous_high_;
+    std::vector<std::uint32_t> sources = previous_high_;
     if (sources.empty() && winner_)
       sources.push_back(*winner_);
-    for (const ReceptorId s : sources) {
-      if (s == created || !receptors_[s].last)
-        continue;
-      AddEdge(s, created, t);
-      ++result.edges_created;
+    std::erase_if(sources, [&](std::uint32_t s) { return !receptors_[s].r.last; });
+    const std::optional<std::uint32_t> same =
+        mapping_.consolidate ? Consolidation(evaluated_, sources, t) : std::nullopt;
+    if (same) {
+      winner = *same;
+      result.consolidated = true;
+      ++counters_.consolidations;
+      for (const std::uint32_t s : sources) {
+        const Receptor& source = receptors_[s].r;
+        for (const EdgeIndex index : source.out) {
+          if (edges_[index].target != winner)
+            continue;
+          DecayInternal(s);
+          AdaptLine(edges_[index].e.line, source.warp * (t - *source.last));
+          TouchEdge(index);
+          break;
+        }
+      }
+      for (Evaluated& e : evaluated_) {
+        if (e.slot == winner)
+          e.ev = EvaluateSlot(winner, t);
+      }
+    } else {
+      winner = NewReceptor(event);
+      for (const std::uint32_t s : sources) {
+        AddEdge(s, winner, t);
+        ++result.edges_created;
+      }
+      evaluated_.push_back({winner, EvaluateSlot(winner, t)});
+      result.created = true;
     }
-    const Evaluation ev = EvaluateDetailed(created, t);
-    receptors_[created].activity = ev.activity;
-    receptors_[created].last = t;
-    evaluated.emplace_back(created, ev);
-    result.winner = created;
-    result.created = true;
-    last_created_ = created;
   }
-  result.activity = receptors_[result.winner].activity;
+  last_created_.reset();
+  // A receptor acquired for this event, new or consolidated, is linked to
+  // the active receptors of the next one (E11 b).
+  if (result.created || result.consolidated)
+    last_created_ = winner;
 
+  // The activities of the evaluated receptors, all at once.
+  for (const Evaluated& e : evaluated_) {
+    receptors_[e.slot].r.activity = e.ev.activity;
+    receptors_[e.slot].r.last = t;
+  }
+  result.winner = receptors_[winner].r.id;
+  result.activity = receptors_[winner].r.activity;
   previous_high_.clear();
-  for (const auto& [id, ev] : evaluated) {
-    if (receptors_[id].activity >= mapping_.alpha_high)
-      previous_high_.push_back(id);
+  for (const Evaluated& e : evaluated_) {
+    if (receptors_[e.slot].r.activity >= mapping_.alpha_high)
+      previous_high_.push_back(e.slot);
   }
-  if (result.activity >= mapping_.alpha_high) {
-    result.cross_edges_created = CreateCrossEdges(result.winner, t);
-  }
-  winner_ = result.winner;
+  if (result.activity >= mapping_.alpha_high)
+    result.cross_edges_created = CreateCrossEdges(winner, t);
+  winner_ = winner;
   last_event_time_ = t;
-  result.hit = standing && !result.created && standing->receptor == result.winner;
+  result.hit = standing_receptor && !result.created && *standing_receptor == result.winner;
+  Maintain();
   Predict();
   return result;
 }
 
-void TemporalMap::OnRemoteActivation(std::string_view modality, ReceptorId receptor,
-                                     double activity, Time t) {
+// ---------------------------------------------------------------------------
+// Remote modalities.
+
+std::optional<std::uint32_t> TemporalMap::FindModality(std::string_view name) const {
+  for (std::uint32_t i = 0; i < modalities_.size(); ++i) {
+    if (modalities_[i].alive && modalities_[i].name == name)
+      return i;
+  }
+  return std::nullopt;
+}
+
+void TemporalMap::RemoveModality(std::uint32_t m) {
+  for (std::uint32_t c = 0; c < cross_.size(); ++c) {
+    if (cross_[c].alive && cross_[c].e.modality == m)
+      RemoveCross(c);
+  }
+  modalities_[m] = Modality{};
+  ++counters_.modalities_removed;
+}
+
+std::uint32_t TemporalMap::ModalityFor(std::string_view name, std::uint64_t map_id) {
+  if (const auto found = FindModality(name)) {
+    // 0: not known yet (a state from before map ids): the first one heard is it.
+    if (modalities_[*found].map_id == 0)
+      modalities_[*found].map_id = map_id;
+    if (modalities_[*found].map_id == map_id)
+      return *found;
+    // A new map under the same name: the old receptor ids mean nothing now.
+    RemoveModality(*found);
+  } else if (modality_count() >= static_cast<std::size_t>(fusion_.max_modalities)) {
+    std::uint32_t oldest = kNone;
+    for (std::uint32_t i = 0; i < modalities_.size(); ++i) {
+      if (modalities_[i].alive &&
+          (oldest == kNone || modalities_[i].heard < modalities_[oldest].heard)) {
+        oldest = i;
+      }
+    }
+    RemoveModality(oldest);
+    ++counters_.evictions;
+  }
+  std::uint32_t slot = kNone;
+  for (std::uint32_t i = 0; i < modalities_.size(); ++i) {
+    if (!modalities_[i].alive) {
+      slot = i;
+      break;
+    }
+  }
+  if (slot == kNone) {
+    slot = static_cast<std::uint32_t>(modalities_.size());
+    modalities_.emplace_back();
+  }
+  Modality& m = modalities_[slot];
+  m.alive = true;
+  m.name = std::string(name);
+  m.map_id = map_id;
+  return slot;
+}
+
+void TemporalMap::OnRemoteActivation(std::string_view modality, std::uint64_t map_id,
+                                     ReceptorId receptor, double activity, Time t) {
   if (modality.empty())
     throw std::invalid_argument("remote activation without a modality name");
   if (!(activity >= 0.0 && activity <= 1.0)) {
@@ -459,23 +1226,42 @@ void TemporalMap::OnRemoteActivation(std::string_view modality, ReceptorId recep
   }
   if (!std::isfinite(t))
     throw std::invalid_argument("remote activation time is not finite");
-  Modality& m = modalities_[ModalityFor(modality)];
-  RemoteReceptor& r = m.receptors[receptor];
-  r.activity = activity;
-  r.last = t;
+  Modality& m = modalities_[ModalityFor(modality, map_id)];
+  m.present = true;
+  m.heard = ++clock_;
+  if (const auto it = m.receptors.find(receptor); it != m.receptors.end()) {
+    it->second.activity = activity;
+    it->second.last = t;
+  }
   if (!m.most_active || activity >= m.most_active->activity) {
     m.most_active = MostActive{receptor, activity, t};
   }
   Predict();
 }
 
-ModalityIndex TemporalMap::ModalityFor(std::string_view name) {
-  for (ModalityIndex i = 0; i < modalities_.size(); ++i) {
-    if (modalities_[i].name == name)
-      return i;
+void TemporalMap::OnModalityLeft(std::string_view modality) {
+  const auto found = FindModality(modality);
+  if (!found)
+    return;
+  Modality& m = modalities_[*found];
+  m.present = false;
+  m.most_active.reset();
+  for (auto& [id, r] : m.receptors) {
+    r.activity = 0.0;
+    r.last.reset();
   }
-  modalities_.emplace_back().name = std::string(name);
-  return static_cast<ModalityIndex>(modalities_.size() - 1);
+  Predict();
+}
+
+void TemporalMap::RemoveEvent(EventId event) {
+  const auto it = by_event_.find(event);
+  if (it == by_event_.end())
+    return;
+  const std::vector<std::uint32_t> slots = it->second;
+  for (const std::uint32_t slot : slots)
+    RemoveReceptor(slot);
+  Maintain();
+  Predict();
 }
 
 }  // namespace ratem::mapping

@@ -12,10 +12,14 @@
 
 namespace ratem::mapping {
 
+// Identifies a receptor for the lifetime of a map; ids are never reused.
 using ReceptorId = std::uint64_t;
 using EventId = std::int64_t;
-// Index of a remote modality inside one map, in order of first contact.
+// Index of a remote modality inside an exported map state.
 using ModalityIndex = std::uint32_t;
+// Index of an internal or cross edge inside a live map; stable while the edge
+// lives, reused after it was removed.
+using EdgeIndex = std::uint32_t;
 
 // The flat-topped temporal window d_E of (15), read as E1:
 // exp(-((t - delay) / sigma)^4).
@@ -30,11 +34,13 @@ struct DelayLine {
   double weight = 0.0;
 };
 
-// A directed edge between two receptors of this modality.
+// A directed edge between two receptors of this modality. `used` is the
+// map's use clock when it was last created, adapted or merged (LRU order).
 struct InternalEdge {
   ReceptorId source = 0;
   ReceptorId target = 0;
   DelayLine line;
+  std::uint64_t used = 0;
 };
 
 // A directed edge from a receptor of a remote modality to a local receptor.
@@ -43,18 +49,21 @@ struct CrossEdge {
   ReceptorId source = 0;
   ReceptorId target = 0;
   DelayLine line;
+  std::uint64_t used = 0;
 };
 
 // A receptor: sensitive to one event, it stores the activity and time of
 // its last evaluation (E10).
 struct Receptor {
+  ReceptorId id = 0;
   EventId event = 0;
   double activity = 0.0;
-  std::optional<Time> last;       // t_R; empty until first evaluated
-  double warp = 1.0;              // tau passed to every output edge
-  std::vector<std::uint32_t> in;  // indices into internal edges
-  std::vector<std::uint32_t> out;
-  std::vector<std::uint32_t> cross_in;  // indices into cross edges
+  std::optional<Time> last;   // t_R; empty until first evaluated
+  double warp = 1.0;          // tau passed to every output edge
+  std::uint64_t used = 0;     // the map's use clock at its last activation (LRU order)
+  std::vector<EdgeIndex> in;  // internal edges
+  std::vector<EdgeIndex> out;
+  std::vector<EdgeIndex> cross_in;  // cross edges
 };
 
 // The predicted next local receptor (E15).
@@ -72,15 +81,35 @@ struct EventResult {
   double activity = 0.0;         // the winner's activity
   bool created = false;          // the winner is a receptor created for this event
   bool recognised = false;       // an existing receptor reached alpha_high
+  bool consolidated = false;     // an existing receptor took the event below alpha_high
   bool predicted = false;        // a prediction stood when the event came
   EventId predicted_event = -1;  // the event the standing prediction named
   bool hit = false;              // it named the winner, and the winner was not created
   std::size_t edges_created = 0;
   std::size_t cross_edges_created = 0;
+  std::size_t receptors_merged = 0;  // duplicates merged into another receptor at this event
+};
+
+// Cumulative counts of what the map removed, for the status.
+struct MapCounters {
+  std::uint64_t receptors_removed = 0;   // for any reason, merges and evictions included
+  std::uint64_t edges_removed = 0;       // internal and cross, for any reason
+  std::uint64_t evictions = 0;           // receptors and edges removed by a budget
+  std::uint64_t merges = 0;              // receptors merged into another
+  std::uint64_t consolidations = 0;      // events taken by an existing receptor below alpha_high
+  std::uint64_t modalities_removed = 0;  // remote modalities replaced or evicted
 };
 
 // The complete learned state, for persistence.
 struct MapState {
+  struct ReceptorState {
+    ReceptorId id = 0;
+    EventId event = 0;
+    double activity = 0.0;
+    std::optional<Time> last;
+    double warp = 1.0;
+    std::uint64_t used = 0;
+  };
   struct RemoteReceptorState {
     ReceptorId id = 0;
     double activity = 0.0;
@@ -88,66 +117,101 @@ struct MapState {
   };
   struct ModalityState {
     std::string name;
-    std::vector<RemoteReceptorState> receptors;
+    std::uint64_t map_id = 0;                        // the remote map the receptor ids belong to
+    bool present = true;                             // heard since it last left
+    std::uint64_t heard = 0;                         // the map's use clock when last heard
+    std::vector<RemoteReceptorState> receptors;      // sources of cross edges
     std::optional<RemoteReceptorState> most_active;  // R_lma since the last cross-edge creation
   };
-  std::vector<Receptor> receptors;  // index = ReceptorId
+  std::vector<ReceptorState> receptors;
   std::vector<InternalEdge> edges;
-  std::vector<CrossEdge> cross_edges;
+  std::vector<CrossEdge> cross_edges;  // modality: index into `modalities`
   std::vector<ModalityState> modalities;
   std::optional<ReceptorId> winner;
   std::optional<ReceptorId> last_created;
   std::vector<ReceptorId> previous_high;
   std::optional<Time> last_event_time;
+  // Every id below next_id was given out; none is given out again. 0 in a
+  // state that predates it: then one above the largest id.
+  ReceptorId next_id = 0;
+  std::uint64_t clock = 0;  // the use clock; 0: the largest `used` seen
+  MapCounters counters;
 };
 
 // The temporal map of one modality (paper 2-2, 3, 4): receptors and delay-line
 // edges that learn the timing of events, recognise known sequences by waves
 // of activity, fuse remote modalities through cross edges, and predict the
-// next local receptor. Pure: time is a parameter; no clocks, sockets or threads.
+// next local receptor. Bounded: weak edges, receptors left without input,
+// duplicates and, at a budget, the least recently used go (docs/design.md
+// 3a). Pure: time is a parameter; no clocks, sockets or threads.
 class TemporalMap {
  public:
   // Validates the options; throws OptionsError naming the parameter.
   TemporalMap(const MappingOptions& mapping, const FusionOptions& fusion);
 
   // Restores a state produced by ExportState. Throws std::invalid_argument if
-  // the state is inconsistent (an edge naming a missing receptor, ...).
+  // the state is inconsistent (an edge naming a missing receptor, a duplicate
+  // id, an id at or above next_id, a warp outside [tau_min, tau_max], ...).
   TemporalMap(const MappingOptions& mapping, const FusionOptions& fusion, const MapState& state);
 
   // Processes the local event `event` at time `t`: evaluation, acquisition
-  // (E11), adaptation (E12), cross-edge creation (E14) and a new prediction
-  // (E15). `t` must not precede the previous local event; otherwise, or for a
+  // (E11), consolidation, adaptation (E12), cross-edge creation (E14),
+  // removals and a new prediction (E15). Every receptor of the event is
+  // evaluated against the state before the event, so an event may repeat.
+  // `t` must not precede the previous local event; otherwise, or for a
   // non-finite `t`, throws std::invalid_argument and changes nothing.
   EventResult OnEvent(EventId event, Time t);
 
-  // Records that receptor `receptor` of the remote modality `modality` reached
-  // `activity` at time `t` (already dated as E16), then predicts again.
+  // Records that receptor `receptor` of the remote modality `modality`,
+  // whose map is `map_id`, reached `activity` at time `t` (already dated as
+  // E16), then predicts again. A map_id other than the one known for the
+  // modality means the peer started a new map: the old one's cross edges go
+  // (a modality restored without a map id, 0, takes the first one heard).
   // Throws std::invalid_argument for an empty name, an activity outside
   // [0, 1] or a non-finite time, and changes nothing then.
-  void OnRemoteActivation(std::string_view modality, ReceptorId receptor, double activity, Time t);
+  void OnRemoteActivation(std::string_view modality, std::uint64_t map_id, ReceptorId receptor,
+                          double activity, Time t);
+
+  // The remote modality left (Bye or timeout): its waves are dropped; its
+  // cross edges stay, without input, until it is heard again.
+  void OnModalityLeft(std::string_view modality);
+
+  // The event will never come again (its cell was deleted): its receptors
+  // go, and with them the receptors left without input.
+  void RemoveEvent(EventId event);
 
   // The standing prediction of the next local receptor, if any.
   const std::optional<Prediction>& prediction() const { return prediction_; }
 
   // The receptor that won the last local event.
-  std::optional<ReceptorId> winner() const { return winner_; }
+  std::optional<ReceptorId> winner() const;
 
   // The time of the last local event.
   std::optional<Time> last_event_time() const { return last_event_time_; }
 
-  std::size_t receptor_count() const { return receptors_.size(); }
-  std::size_t internal_edge_count() const { return edges_.size(); }
-  std::size_t cross_edge_count() const { return cross_edges_.size(); }
+  std::size_t receptor_count() const { return slot_of_.size(); }
+  std::size_t internal_edge_count() const { return edge_count_; }
+  std::size_t cross_edge_count() const { return cross_count_; }
+  std::size_t modality_count() const;
+  const MapCounters& counters() const { return counters_; }
+  // The id the next new receptor gets.
+  ReceptorId next_id() const { return next_id_; }
 
-  // Inspection, mainly for tests. Ids and indices must be valid.
-  const Receptor& receptor(ReceptorId id) const { return receptors_.at(id); }
-  const InternalEdge& edge(std::uint32_t index) const { return edges_.at(index); }
-  const CrossEdge& cross_edge(std::uint32_t index) const { return cross_edges_.at(index); }
+  // Inspection, mainly for tests.
+  bool HasReceptor(ReceptorId id) const { return slot_of_.contains(id); }
+  // Throws std::out_of_range for an unknown id or a free edge index.
+  const Receptor& receptor(ReceptorId id) const;
+  const InternalEdge& edge(EdgeIndex index) const;
+  const CrossEdge& cross_edge(EdgeIndex index) const;
   // The internal edge from `source` to `target`, if present.
   const InternalEdge* FindEdge(ReceptorId source, ReceptorId target) const;
-  // The receptors sensitive to `event` (empty when none).
-  const std::vector<ReceptorId>& ReceptorsOf(EventId event) const;
-  // Names of the remote modalities heard so far.
+  // The ids of the receptors sensitive to `event` (empty when none).
+  std::vector<ReceptorId> ReceptorsOf(EventId event) const;
+  // The ids of every receptor, in no particular order.
+  std::vector<ReceptorId> ReceptorIds() const;
+  // Every live cross edge.
+  std::vector<CrossEdge> CrossEdges() const;
+  // Names of the remote modalities known now.
   std::vector<std::string> modality_names() const;
   // The cross-edge support gamma (19) that `target` gets at time `t`.
   double Gamma(ReceptorId target, Time t) const;
@@ -160,10 +224,34 @@ class TemporalMap {
   MapState ExportState() const;
 
  private:
+  static constexpr std::uint32_t kNone = 0xFFFFFFFFu;
+
+  // An intrusive doubly linked list over slots, least recently used first.
+  struct Links {
+    std::uint32_t prev = kNone;
+    std::uint32_t next = kNone;
+  };
+  struct LruList {
+    std::uint32_t head = kNone;  // least recently used
+    std::uint32_t tail = kNone;  // most recently used
+  };
+  struct ReceptorSlot {
+    Receptor r;
+    bool alive = false;
+    bool orphan = false;  // lost its last internal input while in the wave front
+    Links lru;
+  };
+  struct EdgeSlot {
+    InternalEdge e;
+    std::uint32_t source = kNone;  // receptor slots
+    std::uint32_t target = kNone;
+    bool alive = false;
+    Links lru;
+  };
   struct RemoteReceptor {
     double activity = 0.0;
-    Time last = 0.0;
-    std::vector<std::uint32_t> out;  // cross edges leaving it
+    std::optional<Time> last;
+    std::vector<EdgeIndex> out;  // cross edges leaving it
   };
   struct MostActive {
     ReceptorId receptor = 0;
@@ -172,40 +260,107 @@ class TemporalMap {
   };
   struct Modality {
     std::string name;
-    std::unordered_map<ReceptorId, RemoteReceptor> receptors;
-    std::optional<MostActive>
-        most_active;  // R_lma since the last cross-edge creation; ties: latest
+    std::uint64_t map_id = 0;
+    bool alive = false;    // the slot holds a modality
+    bool present = false;  // heard since it last left
+    std::uint64_t heard = 0;
+    std::unordered_map<ReceptorId, RemoteReceptor> receptors;  // sources of cross edges only
+    std::optional<MostActive> most_active;  // R_lma since the last cross-edge creation
+  };
+  struct CrossSlot {
+    CrossEdge e;  // e.modality: a slot of modalities_
+    std::uint32_t target = kNone;
+    bool alive = false;
+    Links lru;
   };
   struct Evaluation {
     double activity = 0.0;
-    std::optional<std::uint32_t> best_edge;  // the most active internal input edge
+    std::uint32_t best_edge = kNone;  // the most active internal input edge
+  };
+  struct Evaluated {
+    std::uint32_t slot = kNone;
+    Evaluation ev;
   };
 
-  Evaluation EvaluateDetailed(ReceptorId id, Time t) const;
-  double EdgeActivity(const InternalEdge& e, Time t) const;
-  double CrossActivity(const CrossEdge& e, Time t) const;
-  ReceptorId CreateReceptor(EventId event);
-  void AddEdge(ReceptorId source, ReceptorId target, Time t);
+  // Slots and lists.
+  std::uint32_t SlotOf(ReceptorId id) const;
+  std::uint32_t NewReceptor(EventId event);
+  std::uint32_t NewEdgeSlot();
+  std::uint32_t NewCrossSlot();
+  template <typename Slots>
+  void Unlink(Slots& slots, LruList& list, std::uint32_t i);
+  template <typename Slots>
+  void Append(Slots& slots, LruList& list, std::uint32_t i);
+  void TouchReceptor(std::uint32_t slot);
+  void TouchEdge(std::uint32_t edge);
+  void TouchCross(std::uint32_t cross);
+
+  // Evaluation (16)-(19).
+  Evaluation EvaluateSlot(std::uint32_t slot, Time t) const;
+  double EdgeActivity(const EdgeSlot& e, Time t) const;
+  double CrossActivity(const CrossSlot& e, Time t) const;
+  double GammaSlot(std::uint32_t slot, Time t) const;
+
+  // Learning.
   DelayLine NewLine(Duration delay) const;
   void AdaptLine(DelayLine& line, Duration warped_elapsed) const;
-  void DecayOutputs(const std::vector<std::uint32_t>& outputs, bool cross);
-  void Adapt(ReceptorId winner, Time t, const Evaluation& evaluation);
-  std::size_t CreateCrossEdges(ReceptorId winner, Time t);
+  static void CombineLine(DelayLine& kept, const DelayLine& other, double lambda_min);
+  std::uint32_t AddEdge(std::uint32_t source, std::uint32_t target, Time t);
+  void DecayInternal(std::uint32_t source);
+  void Adapt(std::uint32_t winner, Time t, const Evaluation& evaluation);
+  void UpdateWarp(std::uint32_t winner, const EdgeSlot& best, Duration elapsed, Duration delay);
+  std::size_t CreateCrossEdges(std::uint32_t winner, Time t);
+  std::optional<std::uint32_t> Consolidation(const std::vector<Evaluated>& evaluated,
+                                             const std::vector<std::uint32_t>& sources,
+                                             Time t) const;
+  std::size_t MergeDuplicates(std::vector<Evaluated>& evaluated, Time t);
+  void Merge(std::uint32_t kept, std::uint32_t gone);
+  std::uint32_t FindEdgeSlot(std::uint32_t source, std::uint32_t target) const;
   void Predict();
-  ModalityIndex ModalityFor(std::string_view name);
+
+  // Removal.
+  bool InFront(std::uint32_t slot) const;
+  void RemoveEdge(std::uint32_t edge);
+  void RemoveCross(std::uint32_t cross);
+  void RemoveReceptor(std::uint32_t slot);
+  void ForgetFront(std::uint32_t slot);
+  void Maintain();
+  void RemoveModality(std::uint32_t m);
+  std::uint32_t ModalityFor(std::string_view name, std::uint64_t map_id);
+  std::optional<std::uint32_t> FindModality(std::string_view name) const;
 
   MappingOptions mapping_;
   FusionOptions fusion_;
-  std::vector<Receptor> receptors_;
-  std::vector<InternalEdge> edges_;
-  std::vector<CrossEdge> cross_edges_;
+  std::vector<ReceptorSlot> receptors_;
+  std::vector<std::uint32_t> free_receptors_;
+  std::unordered_map<ReceptorId, std::uint32_t> slot_of_;
+  std::unordered_map<EventId, std::vector<std::uint32_t>> by_event_;
+  LruList receptor_lru_;
+  std::vector<EdgeSlot> edges_;
+  std::vector<std::uint32_t> free_edges_;
+  std::size_t edge_count_ = 0;
+  LruList edge_lru_;
+  std::vector<CrossSlot> cross_;
+  std::vector<std::uint32_t> free_cross_;
+  std::size_t cross_count_ = 0;
+  LruList cross_lru_;
   std::vector<Modality> modalities_;
-  std::unordered_map<EventId, std::vector<ReceptorId>> by_event_;
-  std::optional<ReceptorId> winner_;
-  std::optional<ReceptorId> last_created_;  // R_new of E11(b)
-  std::vector<ReceptorId> previous_high_;   // receptors at >= alpha_high at the last event
+  ReceptorId next_id_ = 0;
+  std::uint64_t clock_ = 0;
+  MapCounters counters_;
+
+  std::optional<std::uint32_t> winner_;        // slots
+  std::optional<std::uint32_t> last_created_;  // R_new of E11(b)
+  std::vector<std::uint32_t> previous_high_;   // at >= alpha_high at the last event
   std::optional<Time> last_event_time_;
   std::optional<Prediction> prediction_;
+
+  // Work lists of one call.
+  std::vector<std::uint32_t> weak_edges_;  // decayed below edge_min_weight
+  std::vector<std::uint32_t> weak_cross_;
+  std::vector<std::uint32_t> orphans_;  // receptors that lost their last internal input
+  std::vector<Evaluated> evaluated_;
+  std::vector<std::pair<ReceptorId, ReceptorId>> merged_into_;  // gone, kept
 };
 
 }  // namespace ratem::mapping

@@ -10,13 +10,15 @@ PredictionScore::PredictionScore(std::size_t window, std::size_t warmup)
     throw std::invalid_argument("the H window must hold at least one event");
 }
 
-void PredictionScore::Record(bool predicted, bool hit, bool recognised) {
+void PredictionScore::Record(bool predicted, bool hit, bool recognised, bool event_hit) {
   hit = hit && predicted;
+  event_hit = event_hit && predicted;
   ++events_;
   if (events_ > warmup_) {
     ++scored_events_;
     predictions_ += predicted ? 1 : 0;
     hits_ += hit ? 1 : 0;
+    event_hits_ += event_hit ? 1 : 0;
     recognised_ += recognised ? 1 : 0;
   }
   recent_.push_back(static_cast<std::uint8_t>((predicted ? 1 : 0) | (hit ? 2 : 0)));

@@ -14,9 +14,10 @@ class PredictionScore {
   // Throws std::invalid_argument for a zero window.
   PredictionScore(std::size_t window, std::size_t warmup);
 
-  // Records one local event: whether a prediction stood, whether it was a hit,
-  // whether the winner was recognised.
-  void Record(bool predicted, bool hit, bool recognised);
+  // Records one local event: whether a prediction stood, whether it was a hit
+  // (named the winning receptor), whether the winner was recognised, and
+  // whether the prediction named the right event.
+  void Record(bool predicted, bool hit, bool recognised, bool event_hit);
 
   // H over the last `window` events: hits / predictions, 0 with no predictions.
   double windowed_h() const;
@@ -24,6 +25,7 @@ class PredictionScore {
   std::uint64_t scored_events() const { return scored_events_; }
   std::uint64_t predictions() const { return predictions_; }
   std::uint64_t hits() const { return hits_; }
+  std::uint64_t event_hits() const { return event_hits_; }
   std::uint64_t recognised() const { return recognised_; }
   // hits / predictions over the scored events, 0 with no predictions.
   double hit_rate() const;
@@ -38,6 +40,7 @@ class PredictionScore {
   std::uint64_t scored_events_ = 0;
   std::uint64_t predictions_ = 0;
   std::uint64_t hits_ = 0;
+  std::uint64_t event_hits_ = 0;
   std::uint64_t recognised_ = 0;
 };
 

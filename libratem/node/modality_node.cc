@@ -22,19 +22,35 @@ const NodeOptions& Validated(const NodeOptions& options) {
 }
 }  // namespace
 
-ModalityNode::ModalityNode(const NodeOptions& options)
+double NodeStatus::coverage() const {
+  return scored_events == 0 ? 0.0
+                            : static_cast<double>(predictions) / static_cast<double>(scored_events);
+}
+
+double NodeStatus::event_accuracy() const {
+  return scored_events == 0 ? 0.0
+                            : static_cast<double>(event_hits) / static_cast<double>(scored_events);
+}
+
+double NodeStatus::hit_rate() const {
+  return predictions == 0 ? 0.0 : static_cast<double>(hits) / static_cast<double>(predictions);
+}
+
+ModalityNode::ModalityNode(const NodeOptions& options, std::uint64_t map_id)
     : options_(Validated(options)),
       clustering_(options_.clustering),
       map_(options_.mapping, options_.fusion),
-      score_(options_.h_window, options_.warmup) {}
+      score_(options_.h_window, options_.warmup),
+      map_id_(map_id) {}
 
 ModalityNode::ModalityNode(const NodeOptions& options,
                            const clustering::ClusteringState& clustering,
-                           const mapping::MapState& map)
+                           const mapping::MapState& map, std::uint64_t map_id)
     : options_(Validated(options)),
       clustering_(options_.clustering, clustering),
       map_(options_.mapping, options_.fusion, map),
-      score_(options_.h_window, options_.warmup) {}
+      score_(options_.h_window, options_.warmup),
+      map_id_(map_id) {}
 
 std::optional<StepOutput> ModalityNode::OnSample(const Eigen::VectorXd& sample, Time t) {
   if (!std::isfinite(t))
@@ -44,6 +60,9 @@ std::optional<StepOutput> ModalityNode::OnSample(const Eigen::VectorXd& sample, 
     throw std::invalid_argument("sample time precedes the last event");
   const clustering::Observation observation = clustering_.Observe(sample);
   ++samples_;
+  // Receptors of deleted cells go with them (their events never come again).
+  for (const clustering::CellId cell : observation.deleted_ids)
+    map_.RemoveEvent(static_cast<mapping::EventId>(cell));
   if (!observation.event)
     return std::nullopt;
   return OnEvent(static_cast<mapping::EventId>(*observation.event), t);
@@ -54,20 +73,25 @@ StepOutput ModalityNode::OnEvent(mapping::EventId event, Time t) {
     throw std::invalid_argument("event ids are non-negative");
   StepOutput out;
   out.result = map_.OnEvent(event, t);
-  score_.Record(out.result.predicted, out.result.hit, out.result.recognised);
+  score_.Record(out.result.predicted, out.result.hit, out.result.recognised,
+                out.result.predicted && out.result.predicted_event == event);
   recognised_now_ = out.result.recognised;
-  out.activation = Activation{out.result.winner, out.result.activity, t};
+  out.activation = Activation{out.result.winner, out.result.activity, t, map_id_};
   out.prediction = map_.prediction();
   return out;
 }
 
-void ModalityNode::OnRemoteActivation(std::string_view modality, mapping::ReceptorId receptor,
-                                      double activity, Time t) {
+void ModalityNode::OnRemoteActivation(std::string_view modality, std::uint64_t map_id,
+                                      mapping::ReceptorId receptor, double activity, Time t) {
   if (modality == options_.name) {
     throw std::invalid_argument("an activation from this node's own modality");
   }
-  map_.OnRemoteActivation(modality, receptor, activity, t);
+  map_.OnRemoteActivation(modality, map_id, receptor, activity, t);
   ++remote_activations_;
+}
+
+void ModalityNode::OnPeerLeft(std::string_view modality) {
+  map_.OnModalityLeft(modality);
 }
 
 NodeStatus ModalityNode::status() const {
@@ -83,6 +107,10 @@ NodeStatus ModalityNode::status() const {
   s.h = score_.windowed_h();
   s.predictions = score_.predictions();
   s.hits = score_.hits();
+  s.event_hits = score_.event_hits();
+  s.remote_modalities = map_.modality_count();
+  s.map = map_.counters();
+  s.cells_removed = clustering_.removed_count();
   s.recognised = score_.recognised();
   s.scored_events = score_.scored_events();
   s.recognised_now = recognised_now_;

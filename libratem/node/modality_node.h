@@ -35,6 +35,7 @@ struct Activation {
   mapping::ReceptorId receptor = 0;
   double activity = 0.0;
   Time time = 0.0;
+  std::uint64_t map_id = 0;  // the node's map: receptor ids mean something only within it
 };
 
 // What a local event produced.
@@ -57,22 +58,31 @@ struct NodeStatus {
   double h = 0.0;  // windowed H
   std::uint64_t predictions = 0;
   std::uint64_t hits = 0;
+  std::uint64_t event_hits = 0;  // scored events whose standing prediction named the event
   std::uint64_t recognised = 0;
   std::uint64_t scored_events = 0;
   bool recognised_now = false;
+  std::size_t remote_modalities = 0;
+  mapping::MapCounters map;  // what the map removed
+  std::uint64_t cells_removed = 0;
+  double coverage() const;        // predictions / scored events
+  double event_accuracy() const;  // event hits / scored events
+  double hit_rate() const;        // hits / predictions
 };
 
 // One modality: sensor clustering (2-1) feeding the temporal map (2-2, 3, 4),
 // with its prediction score. Pure: time is a parameter.
 class ModalityNode {
  public:
-  // Validates the options; throws OptionsError.
-  explicit ModalityNode(const NodeOptions& options);
+  // Validates the options; throws OptionsError. `map_id` names the map this
+  // node starts; peers key their cross edges from it by it.
+  explicit ModalityNode(const NodeOptions& options, std::uint64_t map_id = 0);
 
-  // Continues from a saved state. Throws OptionsError for invalid options and
-  // std::invalid_argument for an inconsistent state.
+  // Continues from a saved state, the map named `map_id`. Throws
+  // OptionsError for invalid options and std::invalid_argument for an
+  // inconsistent state.
   ModalityNode(const NodeOptions& options, const clustering::ClusteringState& clustering,
-               const mapping::MapState& map);
+               const mapping::MapState& map, std::uint64_t map_id);
 
   // A raw sample at time t. When the closest cell changes, its id is the
   // event passed to the map and the step is returned. Throws
@@ -84,14 +94,19 @@ class ModalityNode {
   // std::invalid_argument for a negative event or a time before the last event.
   StepOutput OnEvent(mapping::EventId event, Time t);
 
-  // An activation of receptor `receptor` of modality `modality`, dated `t`.
-  // Throws std::invalid_argument for this node's own name or bad values.
-  void OnRemoteActivation(std::string_view modality, mapping::ReceptorId receptor, double activity,
-                          Time t);
+  // An activation of receptor `receptor` of modality `modality`, whose map
+  // is `map_id`, dated `t`. Throws std::invalid_argument for this node's own
+  // name or bad values.
+  void OnRemoteActivation(std::string_view modality, std::uint64_t map_id,
+                          mapping::ReceptorId receptor, double activity, Time t);
+
+  // The remote modality left (Bye or timeout); see TemporalMap::OnModalityLeft.
+  void OnPeerLeft(std::string_view modality);
 
   NodeStatus status() const;
   const NodeOptions& options() const { return options_; }
   const std::string& name() const { return options_.name; }
+  std::uint64_t map_id() const { return map_id_; }
   const mapping::TemporalMap& map() const { return map_; }
   const clustering::SensorClustering& clustering() const { return clustering_; }
   const metrics::PredictionScore& score() const { return score_; }
@@ -103,6 +118,7 @@ class ModalityNode {
   metrics::PredictionScore score_;
   std::uint64_t samples_ = 0;
   std::uint64_t remote_activations_ = 0;
+  std::uint64_t map_id_ = 0;
   bool recognised_now_ = false;
 };
 

@@ -132,22 +132,26 @@ Snapshot ToProto(const SnapshotData& data, std::uint64_t fingerprint) {
   if (data.clustering.winner)
     c->set_winner(*data.clustering.winner);
   c->set_next_id(data.clustering.next_id);
+  c->set_removed(data.clustering.removed);
 
   const mapping::MapState& state = data.map;
   TemporalMap* m = s.mutable_map();
-  for (const mapping::Receptor& r : state.receptors) {
+  for (const mapping::MapState::ReceptorState& r : state.receptors) {
     Receptor* out = m->add_receptors();
+    out->set_id(r.id);
     out->set_event(r.event);
     out->set_activity(r.activity);
     if (r.last)
       out->set_last(*r.last);
     out->set_warp(r.warp);
+    out->set_used(r.used);
   }
   for (const mapping::InternalEdge& e : state.edges) {
     InternalEdge* out = m->add_edges();
     out->set_source(e.source);
     out->set_target(e.target);
     SetLine(out->mutable_line(), e.line);
+    out->set_used(e.used);
   }
   for (const mapping::CrossEdge& e : state.cross_edges) {
     CrossEdge* out = m->add_cross_edges();
@@ -155,10 +159,14 @@ Snapshot ToProto(const SnapshotData& data, std::uint64_t fingerprint) {
     out->set_source(e.source);
     out->set_target(e.target);
     SetLine(out->mutable_line(), e.line);
+    out->set_used(e.used);
   }
   for (const mapping::MapState::ModalityState& modality : state.modalities) {
     Modality* out = m->add_modalities();
     out->set_name(modality.name);
+    out->set_map_id(modality.map_id);
+    out->set_absent(!modality.present);
+    out->set_heard(modality.heard);
     for (const auto& r : modality.receptors) {
       RemoteReceptor* rr = out->add_receptors();
       rr->set_id(r.id);
@@ -180,6 +188,16 @@ Snapshot ToProto(const SnapshotData& data, std::uint64_t fingerprint) {
     m->add_previous_high(r);
   if (state.last_event_time)
     m->set_last_event_time(*state.last_event_time);
+  m->set_next_id(state.next_id);
+  m->set_clock(state.clock);
+  MapCounters* counters = m->mutable_counters();
+  counters->set_receptors_removed(state.counters.receptors_removed);
+  counters->set_edges_removed(state.counters.edges_removed);
+  counters->set_evictions(state.counters.evictions);
+  counters->set_merges(state.counters.merges);
+  counters->set_consolidations(state.counters.consolidations);
+  counters->set_modalities_removed(state.counters.modalities_removed);
+  s.set_map_id(data.map_id);
   return s;
 }
 
@@ -200,24 +218,34 @@ SnapshotData FromProto(const Snapshot& s) {
   if (c.has_winner())
     data.clustering.winner = c.winner();
   data.clustering.next_id = c.next_id();
+  data.clustering.removed = c.removed();
 
   const TemporalMap& m = s.map();
   mapping::MapState& state = data.map;
+  // Format 1 names receptors by their index and knows no removals.
+  const bool v1 = s.format_version() == 1;
   for (const Receptor& r : m.receptors()) {
-    mapping::Receptor& out = state.receptors.emplace_back();
+    mapping::MapState::ReceptorState& out = state.receptors.emplace_back();
+    out.id = v1 ? static_cast<mapping::ReceptorId>(state.receptors.size() - 1) : r.id();
     out.event = r.event();
     out.activity = r.activity();
     if (r.has_last())
       out.last = r.last();
     out.warp = r.warp();
+    out.used = v1 ? 0 : r.used();
   }
   for (const InternalEdge& e : m.edges())
-    state.edges.push_back({e.source(), e.target(), GetLine(e.line())});
-  for (const CrossEdge& e : m.cross_edges())
-    state.cross_edges.push_back({e.modality(), e.source(), e.target(), GetLine(e.line())});
+    state.edges.push_back({e.source(), e.target(), GetLine(e.line()), v1 ? 0 : e.used()});
+  for (const CrossEdge& e : m.cross_edges()) {
+    state.cross_edges.push_back(
+        {e.modality(), e.source(), e.target(), GetLine(e.line()), v1 ? 0 : e.used()});
+  }
   for (const Modality& modality : m.modalities()) {
     mapping::MapState::ModalityState& out = state.modalities.emplace_back();
     out.name = modality.name();
+    out.map_id = modality.map_id();
+    out.present = !modality.absent();
+    out.heard = modality.heard();
     for (const RemoteReceptor& r : modality.receptors())
       out.receptors.push_back({r.id(), r.activity(), r.last()});
     if (modality.has_most_active()) {
@@ -232,12 +260,22 @@ SnapshotData FromProto(const Snapshot& s) {
   state.previous_high.assign(m.previous_high().begin(), m.previous_high().end());
   if (m.has_last_event_time())
     state.last_event_time = m.last_event_time();
+  state.next_id = v1 ? static_cast<mapping::ReceptorId>(state.receptors.size()) : m.next_id();
+  state.clock = m.clock();
+  const MapCounters& counters = m.counters();
+  state.counters.receptors_removed = counters.receptors_removed();
+  state.counters.edges_removed = counters.edges_removed();
+  state.counters.evictions = counters.evictions();
+  state.counters.merges = counters.merges();
+  state.counters.consolidations = counters.consolidations();
+  state.counters.modalities_removed = counters.modalities_removed();
+  data.map_id = s.map_id();
   return data;
 }
 
 // What the TemporalMap constructor does not check: times, remote receptors.
 std::string CheckMapTimes(const mapping::MapState& state) {
-  for (const mapping::Receptor& r : state.receptors) {
+  for (const mapping::MapState::ReceptorState& r : state.receptors) {
     if (r.last && !std::isfinite(*r.last))
       return "a receptor's last activation time is not finite";
   }
@@ -326,8 +364,11 @@ const char* SnapshotErrorKindName(SnapshotError::Kind kind) {
   return "unknown";
 }
 
-std::uint64_t ParametersFingerprint(const node::NodeOptions& options) {
+std::uint64_t ParametersFingerprint(const node::NodeOptions& options, std::uint32_t format) {
   CanonicalText text;
+  // Parameters that format 1 did not know are left out of its fingerprint:
+  // a format-1 snapshot was learned with them at no value at all.
+  const bool v2 = format >= 2;
   // Structured bindings name every member: a new option fails to compile here
   // until it is added to the fingerprint.
   {
@@ -346,7 +387,8 @@ std::uint64_t ParametersFingerprint(const node::NodeOptions& options) {
   }
   {
     const auto& [c_a, epsilon, alpha_high, alpha_low, lambda0, c_lambda, lambda_min, c_d, t_pmax_s,
-                 sigma0_factor, c_t, predict_strongest_wave, repair_chains] = options.mapping;
+                 sigma0_factor, c_t, tau_min, tau_max, predict_strongest_wave, repair_chains,
+                 edge_min_weight, max_receptors, max_edges, consolidate] = options.mapping;
     text.Add("mapping.c_a", c_a);
     text.Add("mapping.epsilon", epsilon);
     text.Add("mapping.alpha_high", alpha_high);
@@ -358,13 +400,26 @@ std::uint64_t ParametersFingerprint(const node::NodeOptions& options) {
     text.Add("mapping.t_pmax_s", t_pmax_s);
     text.Add("mapping.sigma0_factor", sigma0_factor);
     text.Add("mapping.c_t", c_t);
+    if (v2) {
+      text.Add("mapping.tau_min", tau_min);
+      text.Add("mapping.tau_max", tau_max);
+    }
     text.Add("mapping.predict_strongest_wave", predict_strongest_wave);
     text.Add("mapping.repair_chains", repair_chains);
+    if (v2) {
+      text.Add("mapping.edge_min_weight", edge_min_weight);
+      text.Add("mapping.consolidate", consolidate);
+    }
+    // The budgets bound the map; they do not change what it learned. A map
+    // restored above a smaller budget is evicted down at its next event.
+    static_cast<void>(max_receptors);
+    static_cast<void>(max_edges);
   }
   {
-    const auto& [c_l, c_m] = options.fusion;
+    const auto& [c_l, c_m, max_modalities] = options.fusion;
     text.Add("fusion.c_l", c_l);
     text.Add("fusion.c_m", c_m);
+    static_cast<void>(max_modalities);
   }
   return Fnv1a64(text.text());
 }
@@ -452,8 +507,8 @@ SnapshotData LoadSnapshot(const std::string& path, const node::NodeOptions& opti
   if (std::string_view(reinterpret_cast<const char*>(bytes.data()), kMagic.size()) != kMagic)
     fail(Kind::kCorrupt, "not a ratem snapshot (wrong magic)");
   const auto format = GetLittle<std::uint32_t>(bytes.data() + 8);
-  if (format != kSnapshotFormat) {
-    fail(Kind::kVersion, "file format " + std::to_string(format) + ", this build reads " +
+  if (format != 1 && format != kSnapshotFormat) {
+    fail(Kind::kVersion, "file format " + std::to_string(format) + ", this build reads 1 to " +
                              std::to_string(kSnapshotFormat));
   }
   const auto length = GetLittle<std::uint64_t>(bytes.data() + 12);
@@ -469,11 +524,11 @@ SnapshotData LoadSnapshot(const std::string& path, const node::NodeOptions& opti
   Snapshot snapshot;
   if (!snapshot.ParseFromArray(payload, static_cast<int>(length)))
     fail(Kind::kCorrupt, "payload is not a Snapshot protobuf");
-  if (snapshot.format_version() != kSnapshotFormat) {
+  if (snapshot.format_version() != format) {
     fail(Kind::kCorrupt, "payload format " + std::to_string(snapshot.format_version()) +
                              " differs from the header's");
   }
-  if (snapshot.parameters_fingerprint() != ParametersFingerprint(options)) {
+  if (snapshot.parameters_fingerprint() != ParametersFingerprint(options, format)) {
     fail(Kind::kFingerprint, "learned with other algorithm parameters");
   }
   if (snapshot.modality() != options.name) {
@@ -484,7 +539,7 @@ SnapshotData LoadSnapshot(const std::string& path, const node::NodeOptions& opti
   if (const std::string problem = CheckMapTimes(data.map); !problem.empty())
     fail(Kind::kCorrupt, "inconsistent state: " + problem);
   try {
-    const node::ModalityNode restored(options, data.clustering, data.map);
+    const node::ModalityNode restored(options, data.clustering, data.map, data.map_id);
   } catch (const std::exception& e) {
     fail(Kind::kCorrupt, std::string("inconsistent state: ") + e.what());
   }

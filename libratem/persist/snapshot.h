@@ -38,17 +38,21 @@ struct SnapshotData {
   std::string modality;
   clustering::ClusteringState clustering;
   mapping::MapState map;
-  double saved_at_s = 0;  // the saver's clock
+  double saved_at_s = 0;     // the saver's clock
+  std::uint64_t map_id = 0;  // names the learned map to the peers; 0 in a format-1 file
 };
 
-// The file format written by SaveSnapshot.
-inline constexpr std::uint32_t kSnapshotFormat = 1;
+// The file format written by SaveSnapshot. Format 1 (receptors named by
+// index, no removals) is still read.
+inline constexpr std::uint32_t kSnapshotFormat = 2;
 
 // A fingerprint of every algorithm parameter: the clustering, mapping and
 // fusion options, not the name, h_window or warmup. FNV-1a 64 over a canonical
 // text of the values (doubles in shortest round-trip form); a change of any
-// parameter changes it.
-std::uint64_t ParametersFingerprint(const node::NodeOptions& options);
+// parameter changes it. For `format` 1, only the parameters that format 1
+// knew, as it computed them.
+std::uint64_t ParametersFingerprint(const node::NodeOptions& options,
+                                    std::uint32_t format = kSnapshotFormat);
 
 // Writes `data` to `path`: the 8-byte magic "RATEMSNP", the uint32 format, the
 // uint64 payload length, the payload (a persist::Snapshot protobuf carrying
@@ -59,8 +63,9 @@ std::uint64_t ParametersFingerprint(const node::NodeOptions& options);
 // a previous file at `path` is left as it was.
 void SaveSnapshot(const std::string& path, const SnapshotData& data, std::uint64_t fingerprint);
 
-// Reads the snapshot at `path` and checks magic, format, length, CRC, the
-// protobuf, the fingerprint against ParametersFingerprint(options), that the
+// Reads the snapshot at `path` (format 1 or 2) and checks magic, format,
+// length, CRC, the protobuf, the fingerprint against
+// ParametersFingerprint(options, format), that the
 // modality is options.name, and that the states restore: a ModalityNode is
 // constructed from them with `options`. Throws OptionsError if `options` are
 // invalid; otherwise throws SnapshotError of the matching kind with a message

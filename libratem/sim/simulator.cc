@@ -43,8 +43,9 @@ class Bus {
       for (std::uint32_t m = 0; m < nodes_.size(); ++m) {
         if (m == d.from)
           continue;
-        nodes_[m]->OnRemoteActivation(modalities_[d.from], d.activation.receptor,
-                                      d.activation.activity, d.activation.time);
+        nodes_[m]->OnRemoteActivation(modalities_[d.from], d.activation.map_id,
+                                      d.activation.receptor, d.activation.activity,
+                                      d.activation.time);
       }
     }
   }
@@ -73,8 +74,9 @@ class Bus {
 };
 
 TraceRow Row(Time t, std::uint32_t modality, const mapping::EventResult& r) {
-  return {t,         modality,     r.event,     r.winner, r.activity,
-          r.created, r.recognised, r.predicted, r.hit,    r.predicted_event};
+  return {t,          modality,          r.event,       r.winner,
+          r.activity, r.created,         r.recognised,  r.predicted,
+          r.hit,      r.predicted_event, r.consolidated};
 }
 
 }  // namespace

@@ -33,6 +33,7 @@ struct TraceRow {
   bool predicted = false;
   bool hit = false;
   mapping::EventId predicted_event = -1;  // the event the standing prediction named
+  bool consolidated = false;              // an existing receptor took the event below alpha_high
 };
 
 // The end-of-run figures of one modality.

@@ -9,6 +9,7 @@
 #include <fstream>
 #include <sstream>
 #include <string>
+#include <vector>
 
 namespace {
 
@@ -99,11 +100,18 @@ TEST_F(RatemSimCli, TraceHasOneRowPerLocalEvent) {
   std::ifstream in(trace);
   std::string line;
   std::getline(in, line);
-  EXPECT_EQ(line, "t,modality,event,winner,activity,created,recognised,predicted,hit");
+  EXPECT_EQ(line,
+            "t,modality,event,winner,activity,created,recognised,consolidated,predicted,hit,"
+            "predicted_event");
   int rows = 0, hits = 0;
   while (std::getline(in, line)) {
     ++rows;
-    hits += line.back() == '1';
+    std::vector<std::string> fields;
+    std::stringstream ss(line);
+    for (std::string f; std::getline(ss, f, ',');)
+      fields.push_back(f);
+    ASSERT_EQ(fields.size(), 11u) << line;
+    hits += fields[9] == "1";
   }
   EXPECT_EQ(rows, 400);
   EXPECT_GT(hits, 200);

@@ -185,7 +185,8 @@ TEST(TemporalMapTest, TimeWarpFollowsATempoChange) {
 // late: the duplicate receptor it creates for event 3 takes over event 3
 // while the original receptor of event 4 keeps winning event 4.
 struct StalledCycle {
-  explicit StalledCycle(bool repair) : map(Options(repair), {}) {
+  explicit StalledCycle(bool repair, bool consolidate = false)
+      : map(Options(repair, consolidate), {}) {
     t = Play(map, kCycle, 50, 1.0);
     for (const EventId e : kCycle) {
       const EventResult r = map.OnEvent(e, t + (e == 3 ? 0.3 : 0.0));
@@ -194,9 +195,10 @@ struct StalledCycle {
       t += 1.0;
     }
   }
-  static MappingOptions Options(bool repair) {
+  static MappingOptions Options(bool repair, bool consolidate) {
     MappingOptions o;
     o.repair_chains = repair;
+    o.consolidate = consolidate;
     return o;
   }
   TemporalMap map;
@@ -218,6 +220,45 @@ TEST(TemporalMapTest, AStalledEventHealsOnlyWithRepairedChains) {
   // successor, which never comes again; one miss in every pass, for good.
   EXPECT_EQ(hits[false], 270);
   EXPECT_EQ(hits[true], 300);
+}
+
+TEST(TemporalMapTest, AStalledEventsDuplicateIsMergedIntoTheOriginal) {
+  // Consolidation alone, without repair_chains: at the next pass on time the
+  // original receptor of 3 and the duplicate reach alpha_high through the
+  // same source; the duplicate goes, its edges combined into the original.
+  MappingOptions o;
+  o.repair_chains = false;
+  TemporalMap map(o, {});
+  Time t = Play(map, kCycle, 50, 1.0);
+  const ReceptorId original3 = map.ReceptorsOf(3).front();
+  ReceptorId duplicate3 = 0;
+  for (const EventId e : kCycle) {
+    const EventResult r = map.OnEvent(e, t + (e == 3 ? 0.3 : 0.0));
+    if (e == 3) {
+      ASSERT_TRUE(r.created);
+      duplicate3 = r.winner;
+    }
+    t += 1.0;
+  }
+  ASSERT_TRUE(map.HasReceptor(duplicate3));
+  const std::size_t receptors = map.receptor_count();
+  std::size_t merged = 0;
+  int hits = 0;
+  for (int pass = 0; pass < 30; ++pass) {
+    for (const EventId e : kCycle) {
+      const EventResult r = map.OnEvent(e, t);
+      merged += r.receptors_merged;
+      hits += pass >= 2 && r.hit ? 1 : 0;
+      t += 1.0;
+    }
+  }
+  EXPECT_FALSE(map.HasReceptor(duplicate3));
+  EXPECT_TRUE(map.HasReceptor(original3));
+  EXPECT_EQ(map.ReceptorsOf(3), std::vector<ReceptorId>{original3});
+  EXPECT_GE(merged, 1u);
+  EXPECT_EQ(map.counters().merges, merged);
+  EXPECT_LT(map.receptor_count(), receptors);
+  EXPECT_EQ(hits, 280);  // every event from the third pass on
 }
 
 TEST(TemporalMapTest, RepairLinksThePreviousWinnerIntoTheChainThatRecognised) {
@@ -299,7 +340,7 @@ TEST(TemporalMapTest, CrossEdgesFormFromTheMostActiveRemoteReceptor) {
   Time t = 0.0;
   for (int k = 0; k < 40; ++k) {
     const EventId e = kCycle[static_cast<std::size_t>(k) % 10];
-    map.OnRemoteActivation("A", static_cast<ReceptorId>(100 + e), 0.95, t);
+    map.OnRemoteActivation("A", 0, static_cast<ReceptorId>(100 + e), 0.95, t);
     map.OnEvent(e, t + 0.3);
     t += 1.0;
   }
@@ -319,7 +360,7 @@ TEST(TemporalMapTest, InactiveRemoteReceptorsCreateNoCrossEdges) {
   TemporalMap map({}, {});
   Time t = 0.0;
   for (int k = 0; k < 40; ++k) {
-    map.OnRemoteActivation("A", 5, 0.5, t);  // below alpha_high
+    map.OnRemoteActivation("A", 0, 5, 0.5, t);  // below alpha_high
     map.OnEvent(kCycle[static_cast<std::size_t>(k) % 10], t + 0.3);
     t += 1.0;
   }
@@ -341,7 +382,7 @@ TEST(TemporalMapTest, CrossSupportDecidesTheBranchOfABifurcation) {
       if ((state >> 33) & 1)
         e = 10;
     }
-    map.OnRemoteActivation("A", static_cast<ReceptorId>(100 + e), 0.95, t);
+    map.OnRemoteActivation("A", 0, static_cast<ReceptorId>(100 + e), 0.95, t);
     const EventResult r = map.OnEvent(e, t + 0.3);
     if (k >= 500 && (k % 10) == 5) {
       predictions += r.predicted ? 1 : 0;
@@ -360,9 +401,9 @@ TEST(TemporalMapTest, RejectsTimeGoingBackwardsAndChangesNothing) {
   EXPECT_THROW(map.OnEvent(1, 4.0), std::invalid_argument);
   EXPECT_THROW(map.OnEvent(1, NAN), std::invalid_argument);
   EXPECT_EQ(map.receptor_count(), receptors);
-  EXPECT_THROW(map.OnRemoteActivation("", 1, 0.5, 1.0), std::invalid_argument);
-  EXPECT_THROW(map.OnRemoteActivation("A", 1, 1.5, 1.0), std::invalid_argument);
-  EXPECT_THROW(map.OnRemoteActivation("A", 1, 0.5, INFINITY), std::invalid_argument);
+  EXPECT_THROW(map.OnRemoteActivation("", 0, 1, 0.5, 1.0), std::invalid_argument);
+  EXPECT_THROW(map.OnRemoteActivation("A", 0, 1, 1.5, 1.0), std::invalid_argument);
+  EXPECT_THROW(map.OnRemoteActivation("A", 0, 1, 0.5, INFINITY), std::invalid_argument);
   EXPECT_TRUE(map.modality_names().empty());
 }
 
@@ -371,20 +412,20 @@ TEST(TemporalMapTest, ExportedStateContinuesIdentically) {
   Time t = 0.0;
   for (int k = 0; k < 300; ++k) {
     const EventId e = (k * 7 + k / 13) % 10;
-    a.OnRemoteActivation("X", static_cast<ReceptorId>(k % 4), 0.9, t);
+    a.OnRemoteActivation("X", 0, static_cast<ReceptorId>(k % 4), 0.9, t);
     a.OnEvent(e, t + 0.2);
     t += 1.0;
   }
   // A pending most active remote receptor (R_lma) must survive the export.
-  a.OnRemoteActivation("X", 3, 0.95, t - 0.5);
+  a.OnRemoteActivation("X", 0, 3, 0.95, t - 0.5);
   TemporalMap b(a.mapping_options(), a.fusion_options(), a.ExportState());
   EXPECT_EQ(b.receptor_count(), a.receptor_count());
   EXPECT_EQ(b.internal_edge_count(), a.internal_edge_count());
   EXPECT_EQ(b.cross_edge_count(), a.cross_edge_count());
   ASSERT_EQ(a.prediction().has_value(), b.prediction().has_value());
   for (int k = 0; k < 100; ++k) {
-    a.OnRemoteActivation("X", static_cast<ReceptorId>(k % 4), 0.9, t);
-    b.OnRemoteActivation("X", static_cast<ReceptorId>(k % 4), 0.9, t);
+    a.OnRemoteActivation("X", 0, static_cast<ReceptorId>(k % 4), 0.9, t);
+    b.OnRemoteActivation("X", 0, static_cast<ReceptorId>(k % 4), 0.9, t);
     const EventResult ra = a.OnEvent((k * 3) % 10, t + 0.2);
     const EventResult rb = b.OnEvent((k * 3) % 10, t + 0.2);
     EXPECT_EQ(ra.winner, rb.winner);
@@ -400,6 +441,7 @@ TEST(TemporalMapTest, ExportedStateContinuesIdentically) {
 TEST(TemporalMapTest, InconsistentStateIsRejected) {
   MapState state;
   state.receptors.resize(2);
+  state.receptors[1].id = 1;
   state.edges.push_back({0, 5, DelayLine{1.0, 0.1, 0.5, 1.0}});
   EXPECT_THROW(TemporalMap({}, {}, state), std::invalid_argument);
   state.edges[0].target = 1;

@@ -10,12 +10,12 @@ namespace {
 TEST(PredictionScoreTest, WarmupEventsAreNotScored) {
   PredictionScore s(100, 3);
   for (int i = 0; i < 3; ++i)
-    s.Record(true, true, true);
+    s.Record(true, true, true, true);
   EXPECT_EQ(s.events(), 3u);
   EXPECT_EQ(s.scored_events(), 0u);
   EXPECT_EQ(s.predictions(), 0u);
-  s.Record(true, false, true);
-  s.Record(false, false, false);
+  s.Record(true, false, true, false);
+  s.Record(false, false, false, false);
   EXPECT_EQ(s.scored_events(), 2u);
   EXPECT_EQ(s.predictions(), 1u);
   EXPECT_EQ(s.hits(), 0u);
@@ -26,21 +26,35 @@ TEST(PredictionScoreTest, WarmupEventsAreNotScored) {
 TEST(PredictionScoreTest, WindowedHCountsOnlyTheLastEvents) {
   PredictionScore s(4, 0);
   EXPECT_DOUBLE_EQ(s.windowed_h(), 0.0);
-  s.Record(true, false, false);
-  s.Record(true, false, false);
-  s.Record(true, true, true);
-  s.Record(false, false, false);  // no prediction: not in the ratio
+  s.Record(true, false, false, false);
+  s.Record(true, false, false, false);
+  s.Record(true, true, true, true);
+  s.Record(false, false, false, false);  // no prediction: not in the ratio
   EXPECT_DOUBLE_EQ(s.windowed_h(), 1.0 / 3.0);
-  s.Record(true, true, true);  // pushes out the first miss
-  s.Record(true, true, true);  // and the second
+  s.Record(true, true, true, true);  // pushes out the first miss
+  s.Record(true, true, true, true);  // and the second
   EXPECT_DOUBLE_EQ(s.windowed_h(), 1.0);
   EXPECT_DOUBLE_EQ(s.hit_rate(), 3.0 / 5.0);
 }
 
 TEST(PredictionScoreTest, AHitWithoutPredictionIsNoHit) {
   PredictionScore s(10, 0);
-  s.Record(false, true, true);
+  s.Record(false, true, true, true);
   EXPECT_EQ(s.hits(), 0u);
+  EXPECT_EQ(s.event_hits(), 0u);
+}
+
+TEST(PredictionScoreTest, EventHitsCountTheRightEventOverEveryScoredEvent) {
+  PredictionScore s(10, 1);
+  s.Record(true, true, true, true);     // warm-up
+  s.Record(true, false, true, true);    // right event, other receptor
+  s.Record(true, true, true, true);     // right receptor
+  s.Record(true, false, false, false);  // wrong event
+  s.Record(false, false, false, false);
+  EXPECT_EQ(s.scored_events(), 4u);
+  EXPECT_EQ(s.predictions(), 3u);
+  EXPECT_EQ(s.hits(), 1u);
+  EXPECT_EQ(s.event_hits(), 2u);
 }
 
 TEST(PredictionScoreTest, ZeroWindowIsRejected) {

@@ -95,8 +95,8 @@ TEST(ModalityNodeTest, BadSamplesChangeNothing) {
 
 TEST(ModalityNodeTest, RemoteActivationsFromItselfAreRejected) {
   ModalityNode n(Options("laser"));
-  EXPECT_THROW(n.OnRemoteActivation("laser", 1, 0.9, 1.0), std::invalid_argument);
-  n.OnRemoteActivation("sonar", 1, 0.9, 1.0);
+  EXPECT_THROW(n.OnRemoteActivation("laser", 0, 1, 0.9, 1.0), std::invalid_argument);
+  n.OnRemoteActivation("sonar", 0, 1, 0.9, 1.0);
   EXPECT_EQ(n.status().remote_activations, 1u);
   EXPECT_EQ(n.map().modality_names(), std::vector<std::string>{"sonar"});
 }

@@ -92,7 +92,7 @@ class Script {
         for (std::size_t i = 0; i < nodes.size(); ++i) {
           outputs[i].push_back(nodes[i]->OnSample(sample, t_));
           if (outputs[i].back())
-            nodes[i]->OnRemoteActivation("sonar", static_cast<std::uint64_t>(p), 0.9, t_ + 0.1);
+            nodes[i]->OnRemoteActivation("sonar", 0, static_cast<std::uint64_t>(p), 0.9, t_ + 0.1);
         }
         t_ += step(rng_);
       }
@@ -253,7 +253,7 @@ TEST(SnapshotTest, SaveLoadRoundTripContinuesIdentically) {
   ExpectStateEq(loaded.clustering, saved.clustering);
   ExpectStateEq(loaded.map, saved.map);
 
-  node::ModalityNode restored(options, loaded.clustering, loaded.map);
+  node::ModalityNode restored(options, loaded.clustering, loaded.map, loaded.map_id);
   ASSERT_TRUE(restored.map().prediction().has_value());
   EXPECT_EQ(restored.map().prediction()->receptor, original.map().prediction()->receptor);
   EXPECT_EQ(restored.map().prediction()->score, original.map().prediction()->score);
@@ -364,7 +364,7 @@ class SnapshotFileTest : public ::testing::Test {
 
 TEST_F(SnapshotFileTest, HeaderLayout) {
   EXPECT_EQ(std::string(bytes_.begin(), bytes_.begin() + 8), "RATEMSNP");
-  EXPECT_EQ(bytes_[8], 1);
+  EXPECT_EQ(bytes_[8], 2);
   EXPECT_EQ(bytes_[9], 0);
   EXPECT_EQ(bytes_[10], 0);
   EXPECT_EQ(bytes_[11], 0);
@@ -407,10 +407,17 @@ TEST_F(SnapshotFileTest, WrongMagicIsCorrupt) {
 }
 
 TEST_F(SnapshotFileTest, OtherFormatIsVersion) {
+  for (const char format : {0, 3, 7}) {
+    std::vector<char> bad = bytes_;
+    bad[8] = format;
+    WriteBytes(path_, bad);
+    EXPECT_EQ(LoadKind(path_, options_), Kind::kVersion) << int{format};
+  }
+  // A header that says 1 over a format-2 payload contradicts itself.
   std::vector<char> bad = bytes_;
-  bad[8] = 2;
+  bad[8] = 1;
   WriteBytes(path_, bad);
-  EXPECT_EQ(LoadKind(path_, options_), Kind::kVersion);
+  EXPECT_EQ(LoadKind(path_, options_), Kind::kCorrupt);
 }
 
 TEST_F(SnapshotFileTest, OtherParametersOrModalityIsFingerprint) {

@@ -117,21 +117,26 @@ TEST(RobustnessTest, RecognitionResumesWithinTwoEventsOfEachGap) {
         ++interrupted;
         continue;
       }
-      const bool resumed =
-          run.trace[i].recognised || (i + 1 < run.trace.size() && run.trace[i + 1].recognised);
+      // Taken by a known receptor: recognised, or consolidated through an
+      // edge that the gap made weak.
+      const auto known = [&](std::size_t k) {
+        return k < run.trace.size() && (run.trace[k].recognised || run.trace[k].consolidated);
+      };
+      const bool resumed = known(i) || known(i + 1);
       late += resumed ? 0 : 1;
     }
     const std::size_t gaps = gap_at.size();
     std::printf(
-        "missing 10 %% seed %llu: %zu gaps (%zu cut short by the next gap), recognition "
-        "resumed within 2 events after %zu of %zu, hits/predictions %.4f   paper: "
+        "missing 10 %% seed %llu: %zu gaps (%zu cut short by the next gap), a known "
+        "receptor won within 2 events after %zu of %zu, hits/predictions %.4f   paper: "
         "still recognised\n",
         static_cast<unsigned long long>(seed), gaps, interrupted, gaps - interrupted - late,
         gaps - interrupted, run.reports[0].hit_rate);
     EXPECT_GT(gaps, 150u);
     EXPECT_EQ(late, 0u);
-    // 0.72-0.75 measured with mapping.repair_chains, 0.48-0.69 without.
-    EXPECT_GE(run.reports[0].hit_rate, 0.65);
+    // 0.86-0.88 measured with consolidation and mapping.repair_chains; 0.72-0.75
+    // with repair_chains before consolidation, 0.48-0.69 with neither.
+    EXPECT_GE(run.reports[0].hit_rate, 0.8);
   }
 }
 
