@@ -43,14 +43,31 @@ void BindMappingOptions(Schema& s, mapping::MappingOptions* m, mapping::FusionOp
   s.Bind("mapping.sigma0_factor", &m->sigma0_factor,
          "a new edge's sigma is max(t_pmax_s, sigma0_factor * delay)");
   s.Bind("mapping.c_t", &m->c_t, "speed of the time-warp adaptation");
+  s.Bind("mapping.tau_min", &m->tau_min,
+         "lower bound of the time-warp factor tau (a stream up to 1/tau_min times slower), (0, 1]");
+  s.Bind("mapping.tau_max", &m->tau_max,
+         "upper bound of the time-warp factor tau (a stream up to tau_max times faster), [1, 100]");
   s.Bind("mapping.predict_strongest_wave", &m->predict_strongest_wave,
          "predict the receptor of the predicted event with the strongest wave (docs/design.md 3a)");
   s.Bind("mapping.repair_chains", &m->repair_chains,
          "decay and predict from every receptor at alpha_high, and link the previous winner to a "
          "winner it had no edge to, so that one late event does not cost predictions for good "
          "(docs/design.md 3a)");
+  s.Bind("mapping.edge_min_weight", &m->edge_min_weight,
+         "internal and cross edges whose weight falls below this are removed, [0, 1)");
+  s.Bind("mapping.max_receptors", &m->max_receptors,
+         "receptor budget: beyond it the least recently active receptor is evicted, >= 16");
+  s.Bind("mapping.max_edges", &m->max_edges,
+         "edge budget (internal and cross): beyond it the least recently used edge is evicted, "
+         ">= 16");
+  s.Bind("mapping.consolidate", &m->consolidate,
+         "merge receptors of one event that fire in the same context, and let an existing one "
+         "take an event instead of a new duplicate (docs/design.md 3a)");
   s.Bind("fusion.c_l", &f->c_l, "limit of the cross-edge support gamma (19)");
   s.Bind("fusion.c_m", &f->c_m, "modalities at which the cross-edge support saturates (19)");
+  s.Bind("fusion.max_modalities", &f->max_modalities,
+         "remote modalities kept; a new one beyond this evicts the one heard least recently, "
+         "[1, 1024]");
 }
 
 }  // namespace ratem::config
