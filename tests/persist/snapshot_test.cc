@@ -4,6 +4,8 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <algorithm>
+#include <cstdint>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -12,10 +14,12 @@
 #include <optional>
 #include <random>
 #include <set>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
 #include "common/options_error.h"
+#include "snapshot.pb.h"
 
 namespace ratem::persist {
 namespace {
@@ -141,21 +145,42 @@ void ExpectStateEq(const clustering::ClusteringState& a, const clustering::Clust
   }
   EXPECT_EQ(a.winner, b.winner);
   EXPECT_EQ(a.next_id, b.next_id);
+  EXPECT_EQ(a.removed, b.removed);
 }
 
+void ExpectRemoteEq(const mapping::MapState::RemoteReceptorState& a,
+                    const mapping::MapState::RemoteReceptorState& b) {
+  EXPECT_EQ(a.id, b.id);
+  EXPECT_EQ(a.activity, b.activity);
+  EXPECT_EQ(a.last, b.last);
+}
+
+void ExpectCountersEq(const mapping::MapCounters& a, const mapping::MapCounters& b) {
+  EXPECT_EQ(a.receptors_removed, b.receptors_removed);
+  EXPECT_EQ(a.edges_removed, b.edges_removed);
+  EXPECT_EQ(a.evictions, b.evictions);
+  EXPECT_EQ(a.merges, b.merges);
+  EXPECT_EQ(a.consolidations, b.consolidations);
+  EXPECT_EQ(a.modalities_removed, b.modalities_removed);
+}
+
+// Every field of the two states, ids, use stamps and counters included.
 void ExpectStateEq(const mapping::MapState& a, const mapping::MapState& b) {
   ASSERT_EQ(a.receptors.size(), b.receptors.size());
   for (std::size_t i = 0; i < a.receptors.size(); ++i) {
+    EXPECT_EQ(a.receptors[i].id, b.receptors[i].id);
     EXPECT_EQ(a.receptors[i].event, b.receptors[i].event);
     EXPECT_EQ(a.receptors[i].activity, b.receptors[i].activity);
     EXPECT_EQ(a.receptors[i].last, b.receptors[i].last);
     EXPECT_EQ(a.receptors[i].warp, b.receptors[i].warp);
+    EXPECT_EQ(a.receptors[i].used, b.receptors[i].used);
   }
   ASSERT_EQ(a.edges.size(), b.edges.size());
   for (std::size_t i = 0; i < a.edges.size(); ++i) {
     EXPECT_EQ(a.edges[i].source, b.edges[i].source);
     EXPECT_EQ(a.edges[i].target, b.edges[i].target);
     ExpectLineEq(a.edges[i].line, b.edges[i].line);
+    EXPECT_EQ(a.edges[i].used, b.edges[i].used);
   }
   ASSERT_EQ(a.cross_edges.size(), b.cross_edges.size());
   for (std::size_t i = 0; i < a.cross_edges.size(); ++i) {
@@ -163,21 +188,28 @@ void ExpectStateEq(const mapping::MapState& a, const mapping::MapState& b) {
     EXPECT_EQ(a.cross_edges[i].source, b.cross_edges[i].source);
     EXPECT_EQ(a.cross_edges[i].target, b.cross_edges[i].target);
     ExpectLineEq(a.cross_edges[i].line, b.cross_edges[i].line);
+    EXPECT_EQ(a.cross_edges[i].used, b.cross_edges[i].used);
   }
   ASSERT_EQ(a.modalities.size(), b.modalities.size());
   for (std::size_t i = 0; i < a.modalities.size(); ++i) {
     EXPECT_EQ(a.modalities[i].name, b.modalities[i].name);
+    EXPECT_EQ(a.modalities[i].map_id, b.modalities[i].map_id);
+    EXPECT_EQ(a.modalities[i].present, b.modalities[i].present);
+    EXPECT_EQ(a.modalities[i].heard, b.modalities[i].heard);
     ASSERT_EQ(a.modalities[i].receptors.size(), b.modalities[i].receptors.size());
-    for (std::size_t j = 0; j < a.modalities[i].receptors.size(); ++j) {
-      EXPECT_EQ(a.modalities[i].receptors[j].id, b.modalities[i].receptors[j].id);
-      EXPECT_EQ(a.modalities[i].receptors[j].activity, b.modalities[i].receptors[j].activity);
-      EXPECT_EQ(a.modalities[i].receptors[j].last, b.modalities[i].receptors[j].last);
-    }
+    for (std::size_t j = 0; j < a.modalities[i].receptors.size(); ++j)
+      ExpectRemoteEq(a.modalities[i].receptors[j], b.modalities[i].receptors[j]);
+    ASSERT_EQ(a.modalities[i].most_active.has_value(), b.modalities[i].most_active.has_value());
+    if (a.modalities[i].most_active)
+      ExpectRemoteEq(*a.modalities[i].most_active, *b.modalities[i].most_active);
   }
   EXPECT_EQ(a.winner, b.winner);
   EXPECT_EQ(a.last_created, b.last_created);
   EXPECT_EQ(a.previous_high, b.previous_high);
   EXPECT_EQ(a.last_event_time, b.last_event_time);
+  EXPECT_EQ(a.next_id, b.next_id);
+  EXPECT_EQ(a.clock, b.clock);
+  ExpectCountersEq(a.counters, b.counters);
 }
 
 void ExpectStepEq(const std::optional<node::StepOutput>& a,
@@ -190,13 +222,17 @@ void ExpectStepEq(const std::optional<node::StepOutput>& a,
   EXPECT_EQ(a->result.activity, b->result.activity);
   EXPECT_EQ(a->result.created, b->result.created);
   EXPECT_EQ(a->result.recognised, b->result.recognised);
+  EXPECT_EQ(a->result.consolidated, b->result.consolidated);
   EXPECT_EQ(a->result.predicted, b->result.predicted);
+  EXPECT_EQ(a->result.predicted_event, b->result.predicted_event);
   EXPECT_EQ(a->result.hit, b->result.hit);
   EXPECT_EQ(a->result.edges_created, b->result.edges_created);
   EXPECT_EQ(a->result.cross_edges_created, b->result.cross_edges_created);
+  EXPECT_EQ(a->result.receptors_merged, b->result.receptors_merged);
   EXPECT_EQ(a->activation.receptor, b->activation.receptor);
   EXPECT_EQ(a->activation.activity, b->activation.activity);
   EXPECT_EQ(a->activation.time, b->activation.time);
+  EXPECT_EQ(a->activation.map_id, b->activation.map_id);
   ASSERT_EQ(a->prediction.has_value(), b->prediction.has_value());
   if (a->prediction) {
     EXPECT_EQ(a->prediction->receptor, b->prediction->receptor);
@@ -269,6 +305,33 @@ TEST(SnapshotTest, SaveLoadRoundTripContinuesIdentically) {
   EXPECT_GE(events, 100u);
   ExpectStateEq(restored.clustering().ExportState(), original.clustering().ExportState());
   ExpectStateEq(restored.map().ExportState(), original.map().ExportState());
+}
+
+// Fails with the TemporalMap of this build (a mapping bug, not one of the
+// snapshot): its restoring constructor marks every receptor of the wave
+// front that has no internal input as an orphan, also one that never had an
+// input, such as the first receptor of a map. The live map removes only
+// receptors that lost their last input. Restored after its first event, the
+// map removes that receptor as the front moves on, then each new receptor,
+// whose only input came from the removed one, and so on: it never learns
+// again, while the original learns the cycle in a few events. Run with
+// --gtest_also_run_disabled_tests.
+TEST(SnapshotTest, DISABLED_YoungMapRestoredContinuesIdentically) {
+  const TempDir dir;
+  const node::NodeOptions options = Options();
+  node::ModalityNode original(options);
+  original.OnEvent(0, 0.0);
+  SaveSnapshot(dir / "s", DataOf(original), ParametersFingerprint(options));
+  const SnapshotData loaded = LoadSnapshot(dir / "s", options);
+  node::ModalityNode restored(options, loaded.clustering, loaded.map, loaded.map_id);
+  Time t = 0.5;
+  for (int i = 1; i < 40; ++i) {
+    ExpectStepEq(original.OnEvent(i % 5, t), restored.OnEvent(i % 5, t));
+    t += 0.5;
+    if (HasFailure())
+      FAIL() << "diverged at event " << i;
+  }
+  EXPECT_EQ(restored.map().receptor_count(), original.map().receptor_count());
 }
 
 TEST(SnapshotTest, EmptyNodeRoundTrips) {
@@ -527,6 +590,563 @@ TEST_F(SnapshotFileTest, FailedSaveKeepsTheOldSnapshotAndLeavesNoTemporary) {
   EXPECT_EQ(dir_.Entries(), before);
   EXPECT_EQ(ReadBytes(path_), bytes_);
   ExpectStateEq(LoadSnapshot(path_, options_).map, data_.map);
+}
+
+// ---------------------------------------------------------------------------
+// Files edited at the protobuf level: the payload decoded, changed, encoded
+// again under a correct header and CRC-32, as SaveSnapshot would write it.
+
+std::uint32_t TestCrc32(const std::string& bytes) {
+  std::uint32_t crc = 0xFFFFFFFFu;
+  for (const char c : bytes) {
+    crc ^= static_cast<unsigned char>(c);
+    for (int k = 0; k < 8; ++k)
+      crc = (crc & 1u) != 0 ? 0xEDB88320u ^ (crc >> 1) : crc >> 1;
+  }
+  return crc ^ 0xFFFFFFFFu;
+}
+
+// The header's format and the decoded payload of the snapshot file at `path`.
+struct DecodedFile {
+  std::uint32_t format = 0;
+  Snapshot payload;
+};
+
+DecodedFile Decode(const std::string& path) {
+  const std::vector<char> bytes = ReadBytes(path);
+  if (bytes.size() < 24)
+    throw std::runtime_error("short snapshot " + path);
+  DecodedFile file;
+  for (int i = 0; i < 4; ++i)
+    file.format |= static_cast<std::uint32_t>(static_cast<unsigned char>(bytes[8 + i])) << (8 * i);
+  if (!file.payload.ParseFromArray(bytes.data() + 20, static_cast<int>(bytes.size() - 24)))
+    throw std::runtime_error("undecodable snapshot " + path);
+  return file;
+}
+
+void Encode(const std::string& path, const DecodedFile& file) {
+  std::string payload;
+  if (!file.payload.SerializeToString(&payload))
+    throw std::runtime_error("cannot encode");
+  std::string bytes = "RATEMSNP";
+  const auto put = [&bytes](std::uint64_t value, int size) {
+    for (int i = 0; i < size; ++i)
+      bytes.push_back(static_cast<char>((value >> (8 * i)) & 0xFFu));
+  };
+  put(file.format, 4);
+  put(payload.size(), 8);
+  bytes += payload;
+  put(TestCrc32(payload), 4);
+  WriteBytes(path, std::vector<char>(bytes.begin(), bytes.end()));
+}
+
+// ---------------------------------------------------------------------------
+// A real format-1 snapshot, written by the code of commit 381332b (the last
+// before format 2) with a throwaway program linked against that build's
+// libratem_persist, libratem_node, libratem_clustering, libratem_mapping,
+// libratem_metrics and libratem_proto; see tests/data/README.md. Options:
+// Options() above, i.e. the defaults of that build with name "laser",
+// clustering.precision 0.5 and clustering.lambda 0.2. Fed, from t = 0: 16
+// passes; pass q visits the places (0,0) (5,0) (5,5) (0,5) (10,0) (10,5)
+// (indices 0..5) in the order 0 1 2 3 4 5 (q even) or 0 3 2 1 5 4 (q odd),
+// 3 samples per place, sample k at place p offset by (j, -j) with
+// j = 0.01 * ((7q + 3p + 5k) mod 5 - 2), and t advanced by
+// 0.25 * (1 + 0.1 * (q mod 3 - 1)) + 0.01 k after each sample; after every
+// sample that made an event, OnRemoteActivation("sonar", p, 0.9, t + 0.1);
+// at the end of a pass OnEvent(1000, t), then t += 0.5. Saved with
+// saved_at_s 42.5 and the old ParametersFingerprint(Options()). The old
+// build reported 6 cells, 12 cell edges, 15 receptors, 16 internal edges,
+// 12 cross edges and 1 modality.
+const std::string kV1Fixture = std::string(RATEM_SOURCE_DIR) + "/tests/data/snapshot-v1-laser.snp";
+
+// ParametersFingerprint(Options()) as printed by the build of commit 381332b
+// (format 1) for the fixture above. A compatibility contract: every format-1
+// file written with these options carries it, so ParametersFingerprint(o, 1)
+// must keep computing it.
+constexpr std::uint64_t kV1FingerprintOfOptions = 0xa090cd2b8799120dull;
+// The same, printed by that build for default-constructed NodeOptions.
+constexpr std::uint64_t kV1FingerprintOfDefaults = 0x91eee3399188a79eull;
+
+TEST(SnapshotV1Test, FingerprintOfFormat1IsTheOldBuilds) {
+  EXPECT_EQ(ParametersFingerprint(Options(), 1), kV1FingerprintOfOptions);
+  EXPECT_EQ(ParametersFingerprint(node::NodeOptions{}, 1), kV1FingerprintOfDefaults);
+  EXPECT_EQ(Decode(kV1Fixture).payload.parameters_fingerprint(), kV1FingerprintOfOptions);
+  // Format 2 covers more parameters, so it differs.
+  EXPECT_NE(ParametersFingerprint(Options()), kV1FingerprintOfOptions);
+  EXPECT_NE(ParametersFingerprint(Options(), 2), kV1FingerprintOfOptions);
+}
+
+TEST(SnapshotV1Test, FixtureIsARealFormat1File) {
+  EXPECT_EQ(ReadBytes(kV1Fixture).size(), 2260u);  // as written; never regenerated
+  const DecodedFile file = Decode(kV1Fixture);
+  EXPECT_EQ(file.format, 1u);
+  EXPECT_EQ(file.payload.format_version(), 1u);
+  EXPECT_EQ(file.payload.modality(), "laser");
+  EXPECT_EQ(file.payload.map_id(), 0u);
+  EXPECT_EQ(file.payload.map().next_id(), 0u);  // unknown to format 1
+  for (const Receptor& r : file.payload.map().receptors()) {
+    EXPECT_EQ(r.id(), 0u);
+    EXPECT_EQ(r.used(), 0u);
+  }
+}
+
+TEST(SnapshotV1Test, FixtureLoadsWithIndexIds) {
+  const node::NodeOptions options = Options();
+  const SnapshotData data = LoadSnapshot(kV1Fixture, options);
+  EXPECT_EQ(data.modality, "laser");
+  EXPECT_EQ(data.saved_at_s, 42.5);
+  EXPECT_EQ(data.map_id, 0u);
+
+  EXPECT_EQ(data.clustering.cells.size(), 6u);
+  EXPECT_EQ(data.clustering.edges.size(), 12u);
+  EXPECT_EQ(data.clustering.next_id, 6u);
+  EXPECT_EQ(data.clustering.removed, 0u);
+
+  const mapping::MapState& map = data.map;
+  ASSERT_EQ(map.receptors.size(), 15u);
+  // The events of the receptors in file order, as the old build exported them.
+  const std::vector<mapping::EventId> events = {0, 1, 2, 3, 4, 5, 1000, 0, 3, 2, 1, 5, 4, 1000, 1};
+  for (std::size_t i = 0; i < map.receptors.size(); ++i) {
+    EXPECT_EQ(map.receptors[i].id, i);
+    EXPECT_EQ(map.receptors[i].event, events[i]) << i;
+    EXPECT_EQ(map.receptors[i].used, 0u);
+  }
+  EXPECT_EQ(map.next_id, 15u);
+  EXPECT_EQ(map.clock, 0u);
+  ExpectCountersEq(map.counters, mapping::MapCounters{});
+  EXPECT_EQ(map.edges.size(), 16u);
+  EXPECT_EQ(map.cross_edges.size(), 12u);
+  for (const mapping::InternalEdge& e : map.edges) {
+    EXPECT_LT(e.source, 15u);
+    EXPECT_LT(e.target, 15u);
+    EXPECT_EQ(e.used, 0u);
+  }
+  ASSERT_EQ(map.modalities.size(), 1u);
+  EXPECT_EQ(map.modalities[0].name, "sonar");
+  EXPECT_EQ(map.modalities[0].map_id, 0u);
+  EXPECT_TRUE(map.modalities[0].present);
+  EXPECT_EQ(map.modalities[0].heard, 0u);
+  ASSERT_TRUE(map.winner.has_value());
+  EXPECT_EQ(*map.winner, 13u);
+  ASSERT_TRUE(map.last_event_time.has_value());
+}
+
+TEST(SnapshotV1Test, RestoredNodeKeepsRunning) {
+  const node::NodeOptions options = Options();
+  const SnapshotData data = LoadSnapshot(kV1Fixture, options);
+  node::ModalityNode n(options, data.clustering, data.map, 0x77);
+  EXPECT_EQ(n.map().receptor_count(), 15u);
+  EXPECT_EQ(n.map().next_id(), 15u);
+  EXPECT_EQ(n.map().cross_edge_count(), 12u);
+  for (mapping::ReceptorId id = 0; id < 15; ++id)
+    EXPECT_TRUE(n.map().HasReceptor(id)) << id;
+  EXPECT_TRUE(n.map().prediction().has_value());
+
+  Time t = *data.map.last_event_time + 1.0;
+  // A place never seen: a new cell, a new event, a new receptor, named n.
+  const auto fresh = n.OnSample(Eigen::Vector2d(20.0, 20.0), t);
+  ASSERT_TRUE(fresh.has_value());
+  EXPECT_EQ(fresh->result.event, 6);
+  EXPECT_TRUE(fresh->result.created);
+  EXPECT_EQ(fresh->result.winner, 15u);
+  EXPECT_EQ(fresh->activation.map_id, 0x77u);
+  EXPECT_EQ(n.map().next_id(), 16u);
+
+  // The old route again, with "sonar" now naming its map (the restored
+  // modality has none yet and takes the first one heard).
+  const Eigen::Vector2d places[] = {{0, 0}, {5, 0}, {5, 5}, {0, 5}, {10, 0}, {10, 5}};
+  std::size_t events = 0;
+  std::size_t recognised = 0;
+  for (int pass = 0; pass < 10; ++pass) {
+    for (int p = 0; p < 6; ++p) {
+      for (int k = 0; k < 3; ++k) {
+        const auto out = n.OnSample(places[p], t);
+        if (out) {
+          ++events;
+          recognised += out->result.recognised ? 1 : 0;
+          if (out->result.created) {
+            EXPECT_GE(out->result.winner, 16u);
+          }
+          n.OnRemoteActivation("sonar", 0x5eed, static_cast<std::uint64_t>(p), 0.9, t + 0.1);
+        }
+        t += 0.25;
+      }
+    }
+    n.OnEvent(1000, t);
+    t += 0.5;
+  }
+  EXPECT_GE(events, 60u);
+  EXPECT_GT(recognised, 0u);
+  for (const mapping::ReceptorId id : n.map().ReceptorIds())
+    EXPECT_LT(id, n.map().next_id());
+  const mapping::MapState after = n.map().ExportState();
+  ASSERT_EQ(after.modalities.size(), 1u);
+  EXPECT_EQ(after.modalities[0].map_id, 0x5eedu);
+  EXPECT_EQ(n.map().counters().modalities_removed, 0u);
+  EXPECT_GT(n.map().cross_edge_count(), 0u);
+
+  // Saved again, it is a format-2 file that loads to the same state.
+  const TempDir dir;
+  SaveSnapshot(dir / "s", SnapshotData{n.name(), n.clustering().ExportState(), after, 1.0, 0x77},
+               ParametersFingerprint(options));
+  EXPECT_EQ(Decode(dir / "s").format, 2u);
+  const SnapshotData again = LoadSnapshot(dir / "s", options);
+  EXPECT_EQ(again.map_id, 0x77u);
+  ExpectStateEq(again.clustering, n.clustering().ExportState());
+  ExpectStateEq(again.map, after);
+}
+
+TEST(SnapshotV1Test, OtherParametersOrModalityIsFingerprint) {
+  const std::vector<std::pair<std::string, std::function<void(node::NodeOptions&)>>> changes = {
+      {"clustering.precision", [](auto& o) { o.clustering.precision = 0.6; }},
+      {"clustering.lambda", [](auto& o) { o.clustering.lambda = 0.3; }},
+      {"clustering.search", [](auto& o) { o.clustering.search = clustering::Search::kExact; }},
+      {"mapping.c_t", [](auto& o) { o.mapping.c_t = 0.25; }},
+      {"mapping.alpha_high", [](auto& o) { o.mapping.alpha_high = 0.85; }},
+      {"mapping.repair_chains",
+       [](auto& o) { o.mapping.repair_chains = !o.mapping.repair_chains; }},
+      {"fusion.c_l", [](auto& o) { o.fusion.c_l = 0.2; }},
+  };
+  for (const auto& [name, change] : changes) {
+    node::NodeOptions o = Options();
+    change(o);
+    EXPECT_EQ(LoadKind(kV1Fixture, o), Kind::kFingerprint) << name;
+  }
+  EXPECT_EQ(LoadKind(kV1Fixture, Options("sonar")), Kind::kFingerprint);
+
+  // A fingerprint in the file that is not the one of these options.
+  const TempDir dir;
+  DecodedFile file = Decode(kV1Fixture);
+  file.payload.set_parameters_fingerprint(kV1FingerprintOfOptions ^ 1u);
+  Encode(dir / "s", file);
+  EXPECT_EQ(LoadKind(dir / "s", Options()), Kind::kFingerprint);
+  // Re-encoded unchanged, it loads: the editing keeps the file valid.
+  file.payload.set_parameters_fingerprint(kV1FingerprintOfOptions);
+  Encode(dir / "s", file);
+  EXPECT_NO_THROW(LoadSnapshot(dir / "s", Options()));
+}
+
+TEST(SnapshotV1Test, ParametersFormat1DidNotKnowDoNotCount) {
+  // A format-1 map was learned before these existed; they bound or steer
+  // what the map does from now on.
+  node::NodeOptions o = Options();
+  o.mapping.tau_min = 0.8;
+  o.mapping.tau_max = 1.5;
+  o.mapping.edge_min_weight = 0.1;
+  o.mapping.consolidate = false;
+  o.mapping.max_receptors = 16;
+  o.mapping.max_edges = 64;
+  o.fusion.max_modalities = 4;
+  EXPECT_EQ(ParametersFingerprint(o, 1), kV1FingerprintOfOptions);
+  const SnapshotData data = LoadSnapshot(kV1Fixture, o);
+  // Warps restore inside the new bounds.
+  const node::ModalityNode n(o, data.clustering, data.map, 0);
+  for (const mapping::ReceptorId id : n.map().ReceptorIds()) {
+    EXPECT_GE(n.map().receptor(id).warp, 0.8);
+    EXPECT_LE(n.map().receptor(id).warp, 1.5);
+  }
+}
+
+// ---------------------------------------------------------------------------
+// Format 2: a bounded map that removed receptors, edges and cells, with
+// remote maps named by id and a remote modality that left.
+
+// Samples along three routes through eight places, a route chosen at random
+// at the end of the last one, with seeded noise in place and timing; now and
+// then a place never seen before and never seen again (its cell is stranded
+// and deleted later) or a discrete event; after every local event, an
+// activation of each remote modality in `remotes` that is on.
+class RandomStream {
+ public:
+  struct Remote {
+    std::string name;
+    std::uint64_t map_id = 0;
+    bool on = true;
+  };
+
+  explicit RandomStream(unsigned seed) : rng_(seed) {}
+
+  // One sample (or discrete event) on every node in `nodes` with identical
+  // inputs; the outputs, one per node.
+  std::vector<std::optional<node::StepOutput>> Step(const std::vector<node::ModalityNode*>& nodes) {
+    static constexpr int kRoutes[3][6] = {
+        {0, 1, 2, 3, 4, 5}, {0, 4, 6, 2, 7, 5}, {1, 6, 3, 7, 0, 2}};
+    std::uniform_int_distribution<int> percent(0, 99);
+    std::normal_distribution<double> noise(0.0, 0.02);
+    std::uniform_real_distribution<double> step(0.2, 0.3);
+    std::uniform_real_distribution<double> activity(0.5, 1.0);
+    if (dwell_ == 0) {
+      dwell_ = 2 + percent(rng_) % 2;
+      if (percent(rng_) < 4) {
+        ++transients_;
+        centre_ = Eigen::Vector2d(100.0 + 5.0 * transients_, 100.0);
+        place_ = 100 + transients_;
+      } else {
+        if (position_ == 6) {
+          route_ = percent(rng_) % 3;
+          position_ = 0;
+        }
+        place_ = kRoutes[route_][position_++];
+        centre_ = Eigen::Vector2d(5.0 * (place_ % 4), 5.0 * (place_ / 4));
+      }
+    }
+    --dwell_;
+    const Eigen::Vector2d sample = centre_ + Eigen::Vector2d(noise(rng_), noise(rng_));
+    const bool discrete = percent(rng_) < 2;
+    std::vector<double> activities;
+    for (std::size_t i = 0; i < remotes.size(); ++i)
+      activities.push_back(activity(rng_));
+
+    std::vector<std::optional<node::StepOutput>> outputs;
+    for (node::ModalityNode* n : nodes) {
+      std::optional<node::StepOutput> out =
+          discrete ? std::optional<node::StepOutput>(n->OnEvent(2000, t_))
+                   : n->OnSample(sample, t_);
+      if (out) {
+        for (std::size_t i = 0; i < remotes.size(); ++i) {
+          if (remotes[i].on) {
+            n->OnRemoteActivation(remotes[i].name, remotes[i].map_id,
+                                  static_cast<mapping::ReceptorId>(place_ + 10 * i), activities[i],
+                                  t_ + 0.05);
+          }
+        }
+      }
+      outputs.push_back(std::move(out));
+    }
+    t_ += step(rng_);
+    return outputs;
+  }
+
+  std::vector<Remote> remotes = {{"sonar", 0x5eed0001, true}, {"radar", 0xabcdef0000000002, true}};
+
+ private:
+  std::mt19937 rng_;
+  Time t_ = 0.0;
+  int dwell_ = 0;
+  int route_ = 0;
+  int position_ = 0;
+  int place_ = 0;
+  int transients_ = 0;
+  Eigen::Vector2d centre_ = Eigen::Vector2d::Zero();
+};
+
+// Budgets small enough for the stream to hit both. (With max_receptors 16 or
+// max_edges 48 this stream makes the map of this build lose every chain:
+// once the receptor in the wave front is left without input, each receptor
+// created after it is too, and goes.) h_edge 2 strands the cells of the
+// one-off places soon enough for them to be deleted.
+node::NodeOptions BoundedOptions() {
+  node::NodeOptions o = Options();
+  o.clustering.h_edge = 2.0;
+  o.mapping.max_receptors = 32;
+  o.mapping.max_edges = 100;
+  return o;
+}
+
+constexpr std::uint64_t kLaserMap = 0x1a5e000000000042ull;
+
+// A node trained on `stream` until its map evicted, with "radar" gone at the
+// end.
+node::ModalityNode BoundedNode(const node::NodeOptions& options, RandomStream& stream) {
+  node::ModalityNode n(options, kLaserMap);
+  for (int i = 0; i < 1500; ++i)
+    stream.Step({&n});
+  n.OnPeerLeft("radar");
+  stream.remotes[1].on = false;
+  for (int i = 0; i < 20; ++i)
+    stream.Step({&n});
+  return n;
+}
+
+SnapshotData BoundedData(const node::ModalityNode& n) {
+  return SnapshotData{n.name(), n.clustering().ExportState(), n.map().ExportState(), 7.0,
+                      n.map_id()};
+}
+
+TEST(SnapshotV2Test, RoundTripOfRemovalsIdsAndRemoteMaps) {
+  const TempDir dir;
+  const node::NodeOptions options = BoundedOptions();
+  RandomStream stream(5);
+  node::ModalityNode original = BoundedNode(options, stream);
+
+  // The state is one that format 1 could not hold.
+  const mapping::MapState state = original.map().ExportState();
+  const mapping::MapCounters& counters = state.counters;
+  ASSERT_GT(counters.evictions, 0u);
+  ASSERT_GT(counters.receptors_removed, 0u);
+  ASSERT_GT(counters.edges_removed, 0u);
+  ASSERT_LE(state.receptors.size(), 32u);
+  ASSERT_GT(state.next_id, state.receptors.size() + 32);
+  // and still a map, not the remains of one.
+  ASSERT_GE(state.receptors.size(), 16u);
+  ASSERT_GE(state.edges.size(), 16u);
+  ASSERT_GT(state.clock, 0u);
+  ASSERT_GT(original.clustering().removed_count(), 0u);
+  ASSERT_EQ(state.modalities.size(), 2u);
+  for (const auto& m : state.modalities) {
+    if (m.name == "sonar") {
+      EXPECT_EQ(m.map_id, 0x5eed0001u);
+      EXPECT_TRUE(m.present);
+    } else {
+      EXPECT_EQ(m.name, "radar");
+      EXPECT_EQ(m.map_id, 0xabcdef0000000002u);
+      EXPECT_FALSE(m.present);
+    }
+    EXPECT_GT(m.heard, 0u);
+  }
+  ASSERT_GT(state.cross_edges.size(), 0u);
+  bool ids_have_gaps = false;
+  for (std::size_t i = 0; i < state.receptors.size(); ++i)
+    ids_have_gaps = ids_have_gaps || state.receptors[i].id >= state.receptors.size();
+  ASSERT_TRUE(ids_have_gaps);
+  std::set<std::uint64_t> stamps;
+  for (const auto& r : state.receptors)
+    stamps.insert(r.used);
+  for (const auto& e : state.edges)
+    stamps.insert(e.used);
+  for (const auto& e : state.cross_edges)
+    stamps.insert(e.used);
+  ASSERT_GT(stamps.size(), state.receptors.size());  // distinct stamps of the use clock
+  ASSERT_GE(*stamps.begin(), 1u);
+  ASSERT_LE(*stamps.rbegin(), state.clock);
+
+  const std::string path = dir / "laser.snap";
+  const SnapshotData saved = BoundedData(original);
+  SaveSnapshot(path, saved, ParametersFingerprint(options));
+  const SnapshotData loaded = LoadSnapshot(path, options);
+  EXPECT_EQ(loaded.map_id, kLaserMap);
+  EXPECT_EQ(loaded.saved_at_s, 7.0);
+  ExpectStateEq(loaded.clustering, saved.clustering);
+  EXPECT_EQ(loaded.clustering.removed, original.clustering().removed_count());
+  ExpectStateEq(loaded.map, saved.map);
+
+  node::ModalityNode restored(options, loaded.clustering, loaded.map, loaded.map_id);
+  EXPECT_EQ(restored.map_id(), kLaserMap);
+  EXPECT_EQ(restored.map().next_id(), original.map().next_id());
+  ExpectCountersEq(restored.map().counters(), original.map().counters());
+  EXPECT_EQ(restored.status().cells_removed, original.status().cells_removed);
+  // Re-exported at once, the restored map is the saved one.
+  ExpectStateEq(restored.map().ExportState(), saved.map);
+  ASSERT_EQ(restored.map().prediction().has_value(), original.map().prediction().has_value());
+  if (original.map().prediction()) {
+    EXPECT_EQ(restored.map().prediction()->receptor, original.map().prediction()->receptor);
+    EXPECT_EQ(restored.map().prediction()->score, original.map().prediction()->score);
+  }
+
+  std::size_t events = 0;
+  for (int i = 0; i < 900; ++i) {
+    if (i == 300)  // "radar" comes back with its map
+      stream.remotes[1].on = true;
+    if (i == 600)  // "sonar" started a new map
+      stream.remotes[0].map_id = 0x5eed0002;
+    const auto outputs = stream.Step({&original, &restored});
+    ExpectStepEq(outputs[0], outputs[1]);
+    events += outputs[0].has_value() ? 1 : 0;
+    if (HasFailure())
+      FAIL() << "diverged at step " << i;
+  }
+  EXPECT_GE(events, 300u);
+  EXPECT_GT(original.map().counters().modalities_removed, 0u);
+  ExpectStateEq(restored.clustering().ExportState(), original.clustering().ExportState());
+  ExpectStateEq(restored.map().ExportState(), original.map().ExportState());
+}
+
+class SnapshotV2CorruptTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    RandomStream stream(5);
+    const node::ModalityNode n = BoundedNode(options_, stream);
+    SaveSnapshot(path_, BoundedData(n), ParametersFingerprint(options_));
+    file_ = Decode(path_);
+    ASSERT_EQ(file_.format, 2u);
+    const TemporalMap& map = file_.payload.map();
+    ASSERT_GE(map.receptors_size(), 2);
+    ASSERT_GT(map.edges_size(), 0);
+    ASSERT_GT(map.cross_edges_size(), 0);
+    std::set<std::uint64_t> live;
+    for (const Receptor& r : map.receptors())
+      live.insert(r.id());
+    for (std::uint64_t id = 0; id < map.next_id(); ++id) {
+      if (!live.contains(id)) {
+        removed_ = id;
+        break;
+      }
+    }
+    ASSERT_FALSE(live.contains(removed_));
+    ASSERT_LT(removed_, map.next_id());
+    // The editing itself keeps a file valid.
+    Encode(path_, file_);
+    ASSERT_NO_THROW(LoadSnapshot(path_, options_));
+  }
+
+  // `edit` applied to the decoded map, encoded again: the load's kind.
+  Kind LoadEdited(const std::function<void(TemporalMap&)>& edit) {
+    DecodedFile bad = file_;
+    edit(*bad.payload.mutable_map());
+    Encode(path_, bad);
+    return LoadKind(path_, options_);
+  }
+
+  const TempDir dir_;
+  const node::NodeOptions options_ = BoundedOptions();
+  const std::string path_ = dir_ / "laser.snap";
+  DecodedFile file_;
+  std::uint64_t removed_ = 0;  // an id given out and removed
+};
+
+TEST_F(SnapshotV2CorruptTest, DuplicateReceptorIdIsCorrupt) {
+  EXPECT_EQ(LoadEdited([](TemporalMap& m) { m.mutable_receptors(1)->set_id(m.receptors(0).id()); }),
+            Kind::kCorrupt);
+}
+
+TEST_F(SnapshotV2CorruptTest, ReceptorIdAtOrAboveNextIdIsCorrupt) {
+  EXPECT_EQ(LoadEdited([](TemporalMap& m) { m.mutable_receptors(0)->set_id(m.next_id()); }),
+            Kind::kCorrupt);
+  EXPECT_EQ(LoadEdited([](TemporalMap& m) { m.mutable_receptors(0)->set_id(m.next_id() + 1000); }),
+            Kind::kCorrupt);
+  // next_id lowered to the largest id.
+  EXPECT_EQ(LoadEdited([](TemporalMap& m) {
+              std::uint64_t largest = 0;
+              for (const Receptor& r : m.receptors())
+                largest = std::max(largest, r.id());
+              m.set_next_id(largest);
+            }),
+            Kind::kCorrupt);
+}
+
+// Disabled until LoadSnapshot rejects it: today such a file loads, and the
+// map takes one above its largest id as next_id (what it does for a state
+// from before next_id existed).
+TEST_F(SnapshotV2CorruptTest, DISABLED_MissingNextIdIsCorrupt) {
+  // Format 2 always writes next_id; without it, the ids of removed receptors
+  // above the largest live one could be given out again.
+  EXPECT_EQ(LoadEdited([](TemporalMap& m) { m.clear_next_id(); }), Kind::kCorrupt);
+}
+
+TEST_F(SnapshotV2CorruptTest, ReferenceToARemovedReceptorIsCorrupt) {
+  const std::uint64_t gone = removed_;
+  EXPECT_EQ(LoadEdited([gone](TemporalMap& m) { m.mutable_edges(0)->set_source(gone); }),
+            Kind::kCorrupt);
+  EXPECT_EQ(LoadEdited([gone](TemporalMap& m) { m.mutable_edges(0)->set_target(gone); }),
+            Kind::kCorrupt);
+  EXPECT_EQ(LoadEdited([gone](TemporalMap& m) { m.mutable_cross_edges(0)->set_target(gone); }),
+            Kind::kCorrupt);
+  EXPECT_EQ(LoadEdited([gone](TemporalMap& m) { m.set_winner(gone); }), Kind::kCorrupt);
+  EXPECT_EQ(LoadEdited([gone](TemporalMap& m) { m.set_last_created(gone); }), Kind::kCorrupt);
+  EXPECT_EQ(LoadEdited([gone](TemporalMap& m) { m.add_previous_high(gone); }), Kind::kCorrupt);
+}
+
+TEST_F(SnapshotV2CorruptTest, CrossEdgeOfAMissingModalityIsCorrupt) {
+  EXPECT_EQ(
+      LoadEdited([](TemporalMap& m) {
+        m.mutable_cross_edges(0)->set_modality(static_cast<std::uint32_t>(m.modalities_size()));
+      }),
+      Kind::kCorrupt);
+}
+
+TEST_F(SnapshotV2CorruptTest, DuplicateModalityIsCorrupt) {
+  EXPECT_EQ(LoadEdited([](TemporalMap& m) { *m.add_modalities() = m.modalities(0); }),
+            Kind::kCorrupt);
 }
 
 TEST(SnapshotErrorTest, KindNames) {
