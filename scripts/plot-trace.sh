@@ -13,9 +13,13 @@ command -v gnuplot >/dev/null || { echo "plot-trace: gnuplot is not installed (s
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 
-# One file per modality: t activity H, with H over the last W events.
+# One file per modality: t activity H, with H over the last W events; and one
+# summary line per modality over all the events of the trace (warm-up
+# included): coverage is predictions / events, event-acc the events whose
+# standing prediction named the right next event / events ("-" for a trace
+# without the predicted_event column).
 awk -F, -v W="$window" -v dir="$work" '
-  NR == 1 { for (i = 1; i <= NF; i++) col[$i] = i; next }
+  NR == 1 { for (i = 1; i <= NF; i++) col[$i] = i; has_pe = ("predicted_event" in col); next }
   {
     m = $(col["modality"]); t = $(col["t"]); a = $(col["activity"])
     p = $(col["predicted"]) + 0; h = $(col["hit"]) + 0
@@ -23,10 +27,23 @@ awk -F, -v W="$window" -v dir="$work" '
     preds[m] += p - (n[m] > W ? oldp[m, k] : 0); hits[m] += h - (n[m] > W ? oldh[m, k] : 0)
     oldp[m, k] = p; oldh[m, k] = h
     H = preds[m] > 0 ? hits[m] / preds[m] : 0
+    total_p[m] += p; total_h[m] += h
+    if (has_pe && p && $(col["predicted_event"]) == $(col["event"])) total_e[m]++
     if (!(m in seen)) { seen[m] = 1; order[++count] = m }
     print t, a, H > (dir "/" m ".dat")
   }
-  END { for (i = 1; i <= count; i++) print order[i] > (dir "/modalities") }' "$trace"
+  END {
+    for (i = 1; i <= count; i++) {
+      m = order[i]
+      print m > (dir "/modalities")
+      cov = total_p[m] / n[m]
+      print sprintf("%.3f", cov) > (dir "/" m ".coverage")
+      printf "%s: events %d  predictions %d  hits %d  hits/pred %s  coverage %.4f  event-acc %s\n", \
+        m, n[m], total_p[m], total_h[m], \
+        (total_p[m] > 0 ? sprintf("%.4f", total_h[m] / total_p[m]) : "-"), cov, \
+        (has_pe ? sprintf("%.4f", total_e[m] / n[m]) : "-") > (dir "/summary")
+    }
+  }' "$trace"
 
 modalities=$(cat "$work/modalities")
 count=$(wc -l < "$work/modalities")
@@ -38,7 +55,7 @@ count=$(wc -l < "$work/modalities")
   echo "set ylabel 'activity, H(t)'"
   echo "set key outside right"
   for m in $modalities; do
-    echo "set title '$m'"
+    echo "set title '$m (coverage $(cat "$work/$m.coverage"): predictions / events)'"
     echo "plot '$work/$m.dat' using 1:2 with points pt 7 ps 0.3 lc rgb '#888888' title 'activity', \\"
     echo "     '' using 1:3 with lines lw 2 lc rgb '#c03030' title 'H(t), last $window events'"
   done
@@ -46,3 +63,4 @@ count=$(wc -l < "$work/modalities")
 } > "$work/plot.gp"
 gnuplot "$work/plot.gp"
 echo "wrote $out"
+cat "$work/summary"

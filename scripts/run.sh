@@ -76,15 +76,17 @@ wait "$world" || { echo "ratem-world failed:"; cat "$run/world.log"; exit 1; }
 
 echo
 echo "== summary (paper, figure 3: 50-60 % correct predictions among hundreds of receptors)"
-printf '%-9s %7s %7s %9s %6s %9s %7s %6s %8s\n' modality events cells receptors cross hits/pred H peers p99_us
+echo "   (coverage: predictions / scored events; event-acc: scored events whose prediction named the right next event / scored events)"
+printf '%-9s %7s %7s %9s %6s %9s %8s %9s %7s %6s %8s\n' modality events cells receptors cross hits/pred coverage event-acc H peers p99_us
 for m in "${modalities[@]}"; do
   j=$("$bin/ratemctl" status --json --target "127.0.0.1:${status_port[$m]}")
   echo "$j" >"$run/$m.status.json"
   awk -v m="$m" -v e="$(field events_in "$j")" -v c="$(field cells "$j")" -v r="$(field receptors "$j")" \
       -v x="$(field cross_edges "$j")" -v h="$(field hits "$j")" -v p="$(field predictions "$j")" \
+      -v cov="$(field coverage "$j")" -v acc="$(field event_accuracy "$j")" \
       -v H="$(field h "$j")" -v a="$(grep -o '"alive":true' <<<"$j" | wc -l)" \
       -v l="$(field latency_p99_us "$j")" \
-      'BEGIN { printf "%-9s %7d %7d %9d %6d %9.3f %7.3f %6d %8.0f\n", m, e, c, r, x, (p > 0 ? h / p : 0), H, a, l }'
+      'BEGIN { printf "%-9s %7d %7d %9d %6d %9.3f %8.3f %9.3f %7.3f %6d %8.0f\n", m, e, c, r, x, (p > 0 ? h / p : 0), cov, acc, H, a, l }'
 done
 
 for p in "${pids[@]}"; do kill -TERM "$p" 2>/dev/null || true; done

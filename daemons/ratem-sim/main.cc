@@ -39,22 +39,41 @@ std::string PaperFigure(const std::string& scenario, const std::string& modality
   return "";
 }
 
+// `v` with six digits after the point, for the JSON reports.
+std::string Six(double v) {
+  char b[64];
+  std::snprintf(b, sizeof b, "%.6f", v);
+  return b;
+}
+
+// The fields every JSON report shares: coverage and event accuracy over the
+// scored events beside hits/predictions, and what the map and the clustering
+// removed. `event_hits` and `event_accuracy` are given: the sample path takes
+// them from its own evaluation (SampleModalityReport).
+void PrintCommonJson(const ratem::node::NodeStatus& s, double hit_rate, std::uint64_t event_hits,
+                     double event_accuracy, std::ostream& out) {
+  out << ",\"scored_events\":" << s.scored_events << ",\"predictions\":" << s.predictions
+      << ",\"hits\":" << s.hits << ",\"hit_rate\":" << Six(hit_rate)
+      << ",\"event_hits\":" << event_hits << ",\"coverage\":" << Six(s.coverage())
+      << ",\"event_accuracy\":" << Six(event_accuracy) << ",\"H\":" << Six(s.h)
+      << ",\"recognised\":" << s.recognised << ",\"cells\":" << s.cells
+      << ",\"cells_removed\":" << s.cells_removed << ",\"receptors\":" << s.receptors
+      << ",\"internal_edges\":" << s.internal_edges << ",\"cross_edges\":" << s.cross_edges
+      << ",\"receptors_removed\":" << s.map.receptors_removed
+      << ",\"edges_removed\":" << s.map.edges_removed << ",\"evictions\":" << s.map.evictions
+      << ",\"merges\":" << s.map.merges;
+}
+
 void PrintJson(const std::vector<ModalityReport>& reports, const std::string& source,
                std::ostream& out) {
   out << "{\"source\":" << ratem::tools::JsonString(source) << ",\"modalities\":[";
-  char buffer[64];
   for (std::size_t i = 0; i < reports.size(); ++i) {
     const ModalityReport& r = reports[i];
     const ratem::node::NodeStatus& s = r.status;
-    std::snprintf(buffer, sizeof buffer, "%.6f", s.h);
-    const std::string h = buffer;
-    std::snprintf(buffer, sizeof buffer, "%.6f", r.hit_rate);
-    out << (i ? "," : "") << "{\"name\":\"" << r.name << "\",\"events\":" << s.events
-        << ",\"scored_events\":" << s.scored_events << ",\"predictions\":" << s.predictions
-        << ",\"hits\":" << s.hits << ",\"hit_rate\":" << buffer << ",\"H\":" << h
-        << ",\"recognised\":" << s.recognised << ",\"receptors\":" << s.receptors
-        << ",\"internal_edges\":" << s.internal_edges << ",\"cross_edges\":" << s.cross_edges
-        << "}";
+    out << (i ? "," : "") << "{\"name\":" << ratem::tools::JsonString(r.name)
+        << ",\"events\":" << s.events;
+    PrintCommonJson(s, r.hit_rate, s.event_hits, s.event_accuracy(), out);
+    out << "}";
   }
   out << "]}\n";
 }
@@ -62,22 +81,25 @@ void PrintJson(const std::vector<ModalityReport>& reports, const std::string& so
 void PrintTable(const std::vector<ModalityReport>& reports, const std::string& source,
                 const std::string& scenario, std::ostream& out) {
   out << "ratem-sim: " << source << "\n";
-  char line[256];
-  std::snprintf(line, sizeof line, "%-10s %7s %7s %7s %7s %9s %7s %10s %9s %6s  %s\n", "modality",
-                "events", "scored", "predict", "hits", "hits/pred", "H", "recognised", "receptors",
-                "cross", "paper");
+  char line[320];
+  std::snprintf(line, sizeof line, "%-10s %7s %7s %7s %7s %9s %8s %9s %7s %10s %9s %6s  %s\n",
+                "modality", "events", "scored", "predict", "hits", "hits/pred", "coverage",
+                "event-acc", "H", "recognised", "receptors", "cross", "paper");
   out << line;
   for (const ModalityReport& r : reports) {
     const ratem::node::NodeStatus& s = r.status;
-    std::snprintf(
-        line, sizeof line, "%-10s %7llu %7llu %7llu %7llu %9.4f %7.3f %10llu %9zu %6zu  %s\n",
-        r.name.c_str(), static_cast<unsigned long long>(s.events),
-        static_cast<unsigned long long>(s.scored_events),
-        static_cast<unsigned long long>(s.predictions), static_cast<unsigned long long>(s.hits),
-        r.hit_rate, s.h, static_cast<unsigned long long>(s.recognised), s.receptors, s.cross_edges,
-        PaperFigure(scenario, r.name).c_str());
+    std::snprintf(line, sizeof line,
+                  "%-10s %7llu %7llu %7llu %7llu %9.4f %8.4f %9.4f %7.3f %10llu %9zu %6zu  %s\n",
+                  r.name.c_str(), static_cast<unsigned long long>(s.events),
+                  static_cast<unsigned long long>(s.scored_events),
+                  static_cast<unsigned long long>(s.predictions),
+                  static_cast<unsigned long long>(s.hits), r.hit_rate, s.coverage(),
+                  s.event_accuracy(), s.h, static_cast<unsigned long long>(s.recognised),
+                  s.receptors, s.cross_edges, PaperFigure(scenario, r.name).c_str());
     out << line;
   }
+  out << "coverage: predictions / scored events; event-acc: scored events whose prediction "
+         "named the right next event / scored events\n";
 }
 
 // Attaches the poses of a ratem-world poses file (t,modality,x,y,theta[,in_external_range],
@@ -177,16 +199,14 @@ void PrintSampleJson(const std::vector<ratem::sim::SampleModalityReport>& report
   for (std::size_t i = 0; i < reports.size(); ++i) {
     const ratem::sim::SampleModalityReport& r = reports[i];
     const ratem::node::NodeStatus& s = r.ratem.status;
-    out << (i ? "," : "") << "{\"name\":\"" << r.ratem.name << "\",\"samples\":" << r.samples
-        << ",\"cells\":" << s.cells << ",\"events\":" << s.events
-        << ",\"scored_events\":" << s.scored_events << ",\"predictions\":" << s.predictions
-        << ",\"hits\":" << s.hits;
-    std::snprintf(b, sizeof b, ",\"hit_rate\":%.6f,\"H\":%.6f", r.ratem.hit_rate, s.h);
-    out << b << ",\"recognised\":" << s.recognised << ",\"receptors\":" << s.receptors
-        << ",\"internal_edges\":" << s.internal_edges << ",\"cross_edges\":" << s.cross_edges;
-    std::snprintf(b, sizeof b, ",\"event_accuracy\":%.6f,\"markov_accuracy\":%.6f",
-                  r.event_accuracy(), r.markov_accuracy());
-    out << b;
+    out << (i ? "," : "") << "{\"name\":" << ratem::tools::JsonString(r.ratem.name)
+        << ",\"samples\":" << r.samples << ",\"events\":" << s.events;
+    PrintCommonJson(s, r.ratem.hit_rate, r.event_hits, r.event_accuracy(), out);
+    // The Markov baseline over the same scored events as event_accuracy.
+    out << ",\"markov_predictions\":" << r.markov_predictions
+        << ",\"markov_hits\":" << r.markov_hits
+        << ",\"markov_coverage\":" << Six(r.markov_coverage())
+        << ",\"markov_accuracy\":" << Six(r.markov_accuracy());
     if (r.exact) {
       std::snprintf(b, sizeof b, ",\"exact_hit_rate\":%.6f,\"exact_cells\":%zu", r.exact->hit_rate,
                     r.exact->status.cells);
@@ -216,23 +236,26 @@ void PrintSampleTable(const std::vector<ratem::sim::SampleModalityReport>& repor
                       const std::string& source, std::size_t skipped, std::ostream& out) {
   out << "ratem-sim: " << source << " (" << skipped << " input lines skipped)\n";
   char line[320];
-  std::snprintf(line, sizeof line, "%-9s %7s %6s %6s %9s %9s %9s %9s %9s %9s %10s\n", "modality",
-                "samples", "cells", "events", "receptors", "hits/pred", "event-acc", "markov",
-                "exact-NN", "loc-med-m", "loc<=1m");
+  std::snprintf(line, sizeof line, "%-9s %7s %6s %6s %9s %9s %8s %9s %9s %10s %9s %9s %10s\n",
+                "modality", "samples", "cells", "events", "receptors", "hits/pred", "coverage",
+                "event-acc", "markov", "markov-cov", "exact-NN", "loc-med-m", "loc<=1m");
   out << line;
   for (const ratem::sim::SampleModalityReport& r : reports) {
     const ratem::node::NodeStatus& s = r.ratem.status;
     std::snprintf(
-        line, sizeof line, "%-9s %7zu %6zu %6llu %9zu %9.4f %9.4f %9.4f %9s %9s %10s\n",
+        line, sizeof line,
+        "%-9s %7zu %6zu %6llu %9zu %9.4f %8.4f %9.4f %9.4f %10.4f %9s %9s %10s\n",
         r.ratem.name.c_str(), r.samples, s.cells, static_cast<unsigned long long>(s.events),
-        s.receptors, r.ratem.hit_rate, r.event_accuracy(), r.markov_accuracy(),
-        r.exact ? std::to_string(r.exact->hit_rate).substr(0, 6).c_str() : "-",
+        s.receptors, r.ratem.hit_rate, s.coverage(), r.event_accuracy(), r.markov_accuracy(),
+        r.markov_coverage(), r.exact ? std::to_string(r.exact->hit_rate).substr(0, 6).c_str() : "-",
         r.localisation_distances ? std::to_string(r.localisation_median_m).substr(0, 6).c_str()
                                  : "-",
         r.localisation_distances ? std::to_string(r.localisation_within_1m).substr(0, 6).c_str()
                                  : "-");
     out << line;
   }
+  out << "coverage: predictions / scored events; event-acc and markov: scored events whose "
+         "prediction named the right next event / scored events (an abstention is a miss)\n";
   bool split = false;
   for (const ratem::sim::SampleModalityReport& r : reports)
     split |= r.in_range_predictions > 0;

@@ -197,7 +197,7 @@ std::string JsonNumber(double v) {
   return std::string(buf, r.ptr);
 }
 
-// The instance id as 16 lower-case hex digits.
+// An id (instance, map) as 16 lower-case hex digits.
 std::string Hex(std::uint64_t v) {
   char buf[17];
   std::snprintf(buf, sizeof buf, "%016" PRIx64, v);
@@ -211,6 +211,21 @@ std::string Fixed(double v, int digits) {
   return buf;
 }
 
+// predictions / scored events: how often a prediction stood; 0 with no scored events.
+double Coverage(const ratem::wire::StatusReply& r) {
+  return r.scored_events() == 0
+             ? 0.0
+             : static_cast<double>(r.predictions()) / static_cast<double>(r.scored_events());
+}
+
+// Scored events whose standing prediction named the right next event / scored
+// events (an event without a prediction is a miss); 0 with no scored events.
+double EventAccuracy(const ratem::wire::StatusReply& r) {
+  return r.scored_events() == 0
+             ? 0.0
+             : static_cast<double>(r.event_hits()) / static_cast<double>(r.scored_events());
+}
+
 // The reply as one JSON object on one line, keys as documented in the README.
 std::string ToJson(const ratem::wire::StatusReply& r) {
   std::ostringstream o;
@@ -220,7 +235,15 @@ std::string ToJson(const ratem::wire::StatusReply& r) {
     << ",\"receptors\":" << r.receptors() << ",\"internal_edges\":" << r.internal_edges()
     << ",\"cross_edges\":" << r.cross_edges() << ",\"h\":" << JsonNumber(r.h())
     << ",\"hits\":" << r.hits() << ",\"predictions\":" << r.predictions()
-    << ",\"recognised\":" << (r.recognised() ? "true" : "false") << ",\"peers\":[";
+    << ",\"scored_events\":" << r.scored_events() << ",\"event_hits\":" << r.event_hits()
+    << ",\"coverage\":" << JsonNumber(Coverage(r))
+    << ",\"event_accuracy\":" << JsonNumber(EventAccuracy(r))
+    << ",\"recognised\":" << (r.recognised() ? "true" : "false")
+    << ",\"cell_edges\":" << r.cell_edges() << ",\"cells_removed\":" << r.cells_removed()
+    << ",\"receptors_removed\":" << r.receptors_removed()
+    << ",\"edges_removed\":" << r.edges_removed() << ",\"evictions\":" << r.evictions()
+    << ",\"merges\":" << r.merges() << ",\"remote_modalities\":" << r.remote_modalities()
+    << ",\"map_id\":" << JsonString(Hex(r.map_id())) << ",\"peers\":[";
   for (int i = 0; i < r.peers_size(); ++i) {
     const ratem::wire::PeerStatus& p = r.peers(i);
     if (i > 0)
@@ -253,10 +276,17 @@ std::string ToText(const ratem::wire::StatusReply& r) {
   o << r.name() << "  instance " << Hex(r.instance()) << "  up " << Fixed(r.uptime_s(), 1)
     << " s\n";
   o << "  inputs      samples " << r.samples_in() << "  events " << r.events_in() << "\n";
-  o << "  map         cells " << r.cells() << "  receptors " << r.receptors() << "  internal edges "
-    << r.internal_edges() << "  cross edges " << r.cross_edges() << "\n";
+  o << "  map         id " << Hex(r.map_id()) << "  cells " << r.cells() << "  receptors "
+    << r.receptors() << "  internal edges " << r.internal_edges() << "  cross edges "
+    << r.cross_edges() << "  remote modalities " << r.remote_modalities() << "\n";
+  o << "  removed     receptors " << r.receptors_removed() << "  edges " << r.edges_removed()
+    << "  evictions " << r.evictions() << "  merges " << r.merges() << "  cells "
+    << r.cells_removed() << "\n";
   o << "  prediction  H " << Fixed(r.h(), 3) << "  hits/predictions " << r.hits() << "/"
-    << r.predictions() << "  recognised now " << (r.recognised() ? "yes" : "no") << "\n";
+    << r.predictions() << "  coverage " << Fixed(Coverage(r), 3) << " (" << r.predictions() << "/"
+    << r.scored_events() << " scored)  event accuracy " << Fixed(EventAccuracy(r), 3) << " ("
+    << r.event_hits() << "/" << r.scored_events() << ")  recognised now "
+    << (r.recognised() ? "yes" : "no") << "\n";
   o << "  peers       " << r.peers_size() << " known";
   if (r.peers_omitted() > 0)
     o << " (" << r.peers_omitted() << " more omitted)";
@@ -295,13 +325,16 @@ std::string ToTable(const std::vector<Target>& targets,
       name_w = std::max(name_w, r->name().size() + 2);
   }
   std::ostringstream o;
-  o << Pad("name", name_w) << Pad("H", 7) << Pad("hits/pred", 14) << Pad("receptors", 11)
-    << Pad("cross", 8) << Pad("peers", 8) << Pad("recog", 7) << Pad("p99 µs", 11) << "target\n";
+  o << Pad("name", name_w) << Pad("H", 7) << Pad("hits/pred", 14) << Pad("cover", 7)
+    << Pad("ev-acc", 7) << Pad("receptors", 11) << Pad("cross", 8) << Pad("rm rec/edg", 13)
+    << Pad("evict", 7) << Pad("merge", 7) << Pad("rm cell", 9) << Pad("remote", 8)
+    << Pad("peers", 8) << Pad("recog", 7) << Pad("p99 µs", 11) << Pad("map id", 18) << "target\n";
   for (std::size_t i = 0; i < targets.size(); ++i) {
     const auto& r = replies[i];
     if (!r) {
-      o << Pad("-", name_w) << Pad("no answer", 7 + 14 + 11 + 8 + 8 + 7 + 10) << targets[i].text
-        << "\n";
+      o << Pad("-", name_w)
+        << Pad("no answer", 7 + 14 + 7 + 7 + 11 + 8 + 13 + 7 + 7 + 9 + 8 + 8 + 7 + 10 + 18)
+        << targets[i].text << "\n";
       continue;
     }
     int alive = 0;
@@ -310,10 +343,15 @@ std::string ToTable(const std::vector<Target>& targets,
     const std::uint64_t known = static_cast<std::uint64_t>(r->peers_size()) + r->peers_omitted();
     o << Pad(r->name(), name_w) << Pad(Fixed(r->h(), 3), 7)
       << Pad(std::to_string(r->hits()) + "/" + std::to_string(r->predictions()), 14)
+      << Pad(Fixed(Coverage(*r), 3), 7) << Pad(Fixed(EventAccuracy(*r), 3), 7)
       << Pad(std::to_string(r->receptors()), 11) << Pad(std::to_string(r->cross_edges()), 8)
+      << Pad(std::to_string(r->receptors_removed()) + "/" + std::to_string(r->edges_removed()), 13)
+      << Pad(std::to_string(r->evictions()), 7) << Pad(std::to_string(r->merges()), 7)
+      << Pad(std::to_string(r->cells_removed()), 9)
+      << Pad(std::to_string(r->remote_modalities()), 8)
       << Pad(std::to_string(alive) + "/" + std::to_string(known), 8)
       << Pad(r->recognised() ? "yes" : "no", 7) << Pad(Fixed(r->latency_p99_us(), 1), 10)
-      << targets[i].text << "\n";
+      << Pad(Hex(r->map_id()), 18) << targets[i].text << "\n";
   }
   return o.str();
 }

@@ -4,16 +4,23 @@
 
 namespace ratem::sim {
 
+namespace {
+// `n` / `scored`, 0 with no scored events.
+double PerScoredEvent(std::uint64_t n, std::uint64_t scored) {
+  return scored == 0 ? 0.0 : static_cast<double>(n) / static_cast<double>(scored);
+}
+}  // namespace
+
 double SampleModalityReport::event_accuracy() const {
-  return event_predictions == 0
-             ? 0.0
-             : static_cast<double>(event_hits) / static_cast<double>(event_predictions);
+  return PerScoredEvent(event_hits, scored_events);
 }
 
 double SampleModalityReport::markov_accuracy() const {
-  return markov_predictions == 0
-             ? 0.0
-             : static_cast<double>(markov_hits) / static_cast<double>(markov_predictions);
+  return PerScoredEvent(markov_hits, scored_events);
+}
+
+double SampleModalityReport::markov_coverage() const {
+  return PerScoredEvent(markov_predictions, scored_events);
 }
 
 std::vector<SampleModalityReport> RunSampleEvaluation(
@@ -36,6 +43,7 @@ std::vector<SampleModalityReport> RunSampleEvaluation(
         const std::uint64_t markov_predictions = markov[r.modality].predictions();
         markov[r.modality].Observe(r.event);
         if (scored) {
+          ++report.scored_events;
           report.markov_predictions += markov[r.modality].predictions() - markov_predictions;
           report.markov_hits += markov[r.modality].hits() - markov_hits;
           if (r.predicted) {

@@ -13,14 +13,21 @@ namespace ratem::sim {
 // The figures of one modality of a raw-sample run, with the baselines of
 // issue 4: a first-order Markov predictor on the same events, the map fed by
 // exact-nearest-neighbour clustering, and localisation quality from poses.
+//
+// Every accuracy is over the scored events (the local events after the
+// warm-up), the denominator of NodeStatus::coverage(): an event without a
+// standing prediction counts as a miss, so that a predictor that abstains
+// cannot look good and ratem and the Markov baseline are compared on the same
+// footing. The share of scored events with a prediction is the coverage.
 struct SampleModalityReport {
   ModalityReport ratem;                  // the run itself (partial ordering, E7)
   std::size_t samples = 0;               // samples of the modality in the stream
+  std::uint64_t scored_events = 0;       // local events after the warm-up
   std::uint64_t event_predictions = 0;   // scored events with a standing prediction
   std::uint64_t event_hits = 0;          // ... that named the right event (not receptor)
-  std::uint64_t markov_predictions = 0;  // the Markov baseline on the same scored events
-  std::uint64_t markov_hits = 0;
-  std::optional<ModalityReport> exact;  // the same run with exact search, when asked
+  std::uint64_t markov_predictions = 0;  // scored events the Markov baseline predicted
+  std::uint64_t markov_hits = 0;         // ... rightly
+  std::optional<ModalityReport> exact;   // the same run with exact search, when asked
   std::size_t localisation_distances = 0;
   double localisation_median_m = 0.0;  // over recognised events with a known pose
   double localisation_within_1m = 0.0;
@@ -29,8 +36,16 @@ struct SampleModalityReport {
   std::uint64_t in_range_hits = 0;
   std::uint64_t out_range_predictions = 0;
   std::uint64_t out_range_hits = 0;
+  // event_hits / scored_events: the share of scored events whose standing
+  // prediction named the right next event; 0 with no scored events. (Not
+  // event_hits / event_predictions: that is NodeStatus-style hits/pred at the
+  // event level, which rewards abstaining.)
   double event_accuracy() const;
+  // markov_hits / scored_events, the same measure for the Markov baseline.
   double markov_accuracy() const;
+  // markov_predictions / scored_events: how often the baseline predicted at
+  // all (ratem's is ratem.status.coverage()).
+  double markov_coverage() const;
 };
 
 // Runs the samples through one node per modality (RunSampleSimulation) and

@@ -66,6 +66,23 @@ class RatemSimCli : public ::testing::Test {
     return std::strtod(json.c_str() + at + key.size() + 3, nullptr);
   }
 
+  // coverage = predictions / scored events and event_accuracy = event hits /
+  // scored events, as printed (six digits) for the modality whose object starts
+  // at `from`.
+  static void ExpectCoverageArithmetic(const std::string& json, std::size_t from = 0) {
+    const double scored = Field(json, "scored_events", from);
+    const double predictions = Field(json, "predictions", from);
+    const double hits = Field(json, "hits", from);
+    const double event_hits = Field(json, "event_hits", from);
+    ASSERT_GT(scored, 0);
+    EXPECT_NEAR(Field(json, "coverage", from), predictions / scored, 1e-6);
+    EXPECT_NEAR(Field(json, "event_accuracy", from), event_hits / scored, 1e-6);
+    EXPECT_NEAR(Field(json, "hit_rate", from), predictions > 0 ? hits / predictions : 0, 1e-6);
+    EXPECT_LE(predictions, scored);
+    EXPECT_LE(event_hits, predictions);
+    EXPECT_LE(hits, event_hits);  // the right receptor is the right event
+  }
+
   fs::path program_;
   fs::path dir_;
 };
@@ -73,8 +90,26 @@ class RatemSimCli : public ::testing::Test {
 TEST_F(RatemSimCli, JsonReportHasEveryField) {
   const Result r = Run("--scenario bifurcation --seed 3 --events 1000 --warmup 500 --json");
   ASSERT_EQ(r.code, 0) << r.err;
-  for (const char* key : {"name", "events", "predictions", "hits", "H", "recognised", "receptors",
-                          "internal_edges", "cross_edges"}) {
+  for (const char* key : {"name",
+                          "events",
+                          "scored_events",
+                          "predictions",
+                          "hits",
+                          "hit_rate",
+                          "event_hits",
+                          "coverage",
+                          "event_accuracy",
+                          "H",
+                          "recognised",
+                          "cells",
+                          "cells_removed",
+                          "receptors",
+                          "internal_edges",
+                          "cross_edges",
+                          "receptors_removed",
+                          "edges_removed",
+                          "evictions",
+                          "merges"}) {
     EXPECT_NE(r.out.find(std::string("\"") + key + "\":"), std::string::npos) << key;
   }
   const std::size_t b = r.out.find("\"name\":\"B\"");
@@ -87,10 +122,90 @@ TEST_F(RatemSimCli, JsonReportHasEveryField) {
   EXPECT_GT(Field(r.out, "cross_edges", b), 0);
 }
 
+TEST_F(RatemSimCli, PredictableCycleIsFullyCoveredAfterWarmUp) {
+  const Result r = Run("--scenario predictable --events 300 --warmup 30 --json");
+  ASSERT_EQ(r.code, 0) << r.err;
+  ExpectCoverageArithmetic(r.out);
+  EXPECT_EQ(Field(r.out, "scored_events"), 270);
+  EXPECT_GE(Field(r.out, "coverage"), 0.99);
+  EXPECT_GE(Field(r.out, "event_accuracy"), 0.99);
+}
+
+TEST_F(RatemSimCli, CoverageCountsTheEventsANodeCannotPredict) {
+  // 40 events never seen before (nothing to predict them from), then the
+  // cycle 0..4 for 200 events; nothing is warm-up, so every event is scored.
+  std::string csv = "t,modality,event\n";
+  int t = 0;
+  for (int k = 0; k < 40; ++k, ++t)
+    csv += std::to_string(t) + ",solo," + std::to_string(100 + k) + "\n";
+  for (int k = 0; k < 200; ++k, ++t)
+    csv += std::to_string(t) + ",solo," + std::to_string(k % 5) + "\n";
+  const fs::path f = Write("unpredictable-start.csv", csv);
+  const fs::path trace = dir_ / "trace.csv";
+  const Result r = Run("--events-file " + f.string() + " --json --trace " + trace.string());
+  ASSERT_EQ(r.code, 0) << r.err;
+  ExpectCoverageArithmetic(r.out);
+  EXPECT_EQ(Field(r.out, "scored_events"), 240);
+  // The trace says the same: rows with a prediction, and rows whose
+  // prediction named the event that came.
+  std::ifstream in(trace);
+  std::string line;
+  std::getline(in, line);
+  int rows = 0, predicted = 0, event_hits = 0, first_predicted = -1;
+  while (std::getline(in, line)) {
+    std::vector<std::string> fields;
+    std::stringstream ss(line);
+    for (std::string x; std::getline(ss, x, ',');)
+      fields.push_back(x);
+    ASSERT_EQ(fields.size(), 11u) << line;
+    if (fields[8] == "1") {
+      ++predicted;
+      event_hits += fields[10] == fields[2];
+      if (first_predicted < 0)
+        first_predicted = rows;
+    }
+    ++rows;
+  }
+  EXPECT_EQ(rows, 240);
+  EXPECT_EQ(Field(r.out, "predictions"), predicted);
+  EXPECT_EQ(Field(r.out, "event_hits"), event_hits);
+  // Nothing predicts the new events, nor the first pass through the cycle:
+  // coverage stays below 195/240. Event accuracy counts those abstentions as
+  // misses; hits/pred alone would hide them.
+  EXPECT_GE(first_predicted, 44);
+  const double coverage = Field(r.out, "coverage");
+  EXPECT_LE(coverage, 195.0 / 240.0 + 1e-6);
+  EXPECT_GE(coverage, 150.0 / 240.0);
+  EXPECT_LE(Field(r.out, "event_accuracy"), coverage + 1e-6);
+  EXPECT_GE(Field(r.out, "hit_rate"), 0.95);
+  EXPECT_LT(Field(r.out, "event_accuracy"), Field(r.out, "hit_rate") - 0.1);
+}
+
+TEST_F(RatemSimCli, SampleRunComparesRatemAndMarkovOverTheScoredEvents) {
+  const std::string log =
+      std::string(RATEM_SOURCE_DIR) + "/tests/data/uci-wall-following-sonar24.csv.gz";
+  const Result r = Run("--uci-sonar " + log + " --precision sonar=7 --warmup 200 --json");
+  ASSERT_EQ(r.code, 0) << r.err;
+  ExpectCoverageArithmetic(r.out);
+  const double scored = Field(r.out, "scored_events");
+  const double markov_predictions = Field(r.out, "markov_predictions");
+  EXPECT_NEAR(Field(r.out, "markov_coverage"), markov_predictions / scored, 1e-6);
+  EXPECT_NEAR(Field(r.out, "markov_accuracy"), Field(r.out, "markov_hits") / scored, 1e-6);
+  EXPECT_LE(markov_predictions, scored);
+  EXPECT_LE(Field(r.out, "event_accuracy"), Field(r.out, "coverage") + 1e-6);
+  EXPECT_LE(Field(r.out, "markov_accuracy"), Field(r.out, "markov_coverage") + 1e-6);
+  for (const char* key : {"samples", "cells", "cells_removed", "receptors_removed", "edges_removed",
+                          "evictions", "merges"}) {
+    EXPECT_GE(Field(r.out, key), 0) << key;
+  }
+}
+
 TEST_F(RatemSimCli, TableShowsThePapersFigure) {
   const Result r = Run("--scenario predictable --events 300 --warmup 30");
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_NE(r.out.find("approaching 100 % quickly"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("coverage"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("event-acc"), std::string::npos) << r.out;
 }
 
 TEST_F(RatemSimCli, TraceHasOneRowPerLocalEvent) {

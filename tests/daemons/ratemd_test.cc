@@ -143,6 +143,98 @@ TEST(RatemdTest, BifurcationOnTheSensorsOwnClock) {
   EXPECT_GE(HitRate(sb), 0.97);
 }
 
+// coverage and event_accuracy of a ratemctl status are predictions and event
+// hits over the scored events; the removal counters and the map id are there.
+void ExpectScoreFigures(const Json& s) {
+  const double scored = s["scored_events"].num(), predictions = s["predictions"].num();
+  const double hits = s["hits"].num(), event_hits = s["event_hits"].num();
+  ASSERT_GT(scored, 0) << s["name"].str();
+  EXPECT_DOUBLE_EQ(s["coverage"].num(), predictions / scored);
+  EXPECT_DOUBLE_EQ(s["event_accuracy"].num(), event_hits / scored);
+  EXPECT_LE(predictions, scored);
+  EXPECT_LE(event_hits, predictions);
+  EXPECT_LE(hits, event_hits);
+  for (const char* key : {"receptors_removed", "edges_removed", "evictions", "merges",
+                          "cells_removed", "cell_edges", "remote_modalities"}) {
+    EXPECT_GE(s[key].num(), 0) << key;  // num() is -1 for a missing key
+  }
+  const std::string id = s["map_id"].str();
+  EXPECT_EQ(id.size(), 16u) << id;
+  EXPECT_EQ(id.find_first_not_of("0123456789abcdef"), std::string::npos) << id;
+}
+
+TEST(RatemdTest, StatusShowsCoverageEventAccuracyAndRemovals) {
+  // On the sensors' clock (1 s intervals sent every 10 ms), so that the
+  // figures do not depend on this machine's scheduling.
+  TempDir dir;
+  const DaemonPorts a = FreePorts(), b = FreePorts();
+  std::vector<std::string> extra = RealtimeTiming(1.0);
+  extra.push_back("--input.use_sample_time=true");
+  extra.push_back("--node.warmup=100");
+  auto pa = StartDaemon("A", a, {b.peer_address()}, dir.path(), extra);
+  auto pb = StartDaemon("B", b, {a.peer_address()}, dir.path(), extra);
+  const Json before =
+      WaitFor(b, dir.path(), milliseconds(3000), [](const Json& s) { return PeerAlive(s, "A"); });
+  ASSERT_TRUE(PeerAlive(before, "A")) << pb->Log();
+  // No scored event yet: both figures are 0, not NaN.
+  EXPECT_EQ(before["scored_events"].num(), 0);
+  EXPECT_EQ(before["coverage"].num(), 0);
+  EXPECT_EQ(before["event_accuracy"].num(), 0);
+  const fs::path events = WriteScenario(dir.path(), "bifurcation", 600, 3);
+  const CommandResult fed =
+      RunCommand(RealtimeFeeder({Binary("ratem-feed").string(), "--events", events.string(),
+                                 "--speed", "100", "--with-time", "--to", "A=" + a.input_address(),
+                                 "--to", "B=" + b.input_address()}),
+                 dir.path());
+  ASSERT_EQ(fed.code, 0) << fed.out;
+  std::this_thread::sleep_for(milliseconds(200));
+  const Json sa = Status(a, dir.path()), sb = Status(b, dir.path());
+  ASSERT_FALSE(sa.is_null());
+  ASSERT_FALSE(sb.is_null());
+  std::printf(
+      "status figures, bifurcation on the sensors' clock, warm-up 100 of 600:\n"
+      "  A: hits/pred %.4f  coverage %.4f  event accuracy %.4f  (%g predictions, %g event hits, "
+      "%g scored)  removed %g receptors, %g edges, %g merges, %g evictions\n"
+      "  B: hits/pred %.4f  coverage %.4f  event accuracy %.4f  (%g predictions, %g event hits, "
+      "%g scored)  removed %g receptors, %g edges, %g merges, %g evictions\n",
+      HitRate(sa), sa["coverage"].num(), sa["event_accuracy"].num(), sa["predictions"].num(),
+      sa["event_hits"].num(), sa["scored_events"].num(), sa["receptors_removed"].num(),
+      sa["edges_removed"].num(), sa["merges"].num(), sa["evictions"].num(), HitRate(sb),
+      sb["coverage"].num(), sb["event_accuracy"].num(), sb["predictions"].num(),
+      sb["event_hits"].num(), sb["scored_events"].num(), sb["receptors_removed"].num(),
+      sb["edges_removed"].num(), sb["merges"].num(), sb["evictions"].num());
+  for (const Json* s : {&sa, &sb}) {
+    ExpectScoreFigures(*s);
+    EXPECT_EQ((*s)["events_in"].num(), 600);
+    EXPECT_EQ((*s)["scored_events"].num(), 500);
+    EXPECT_EQ((*s)["remote_modalities"].num(), 1);  // each maps the other's activations
+    EXPECT_GE((*s)["coverage"].num(), 0.97);        // a learned cycle: a prediction stands
+  }
+  EXPECT_NE(sa["map_id"].str(), sb["map_id"].str());
+  EXPECT_GE(sb["event_accuracy"].num(), 0.97);  // B follows A's lead
+  EXPECT_GE(sa["event_accuracy"].num(), 0.85);  // A cannot know the bifurcation's branch
+
+  // The human-readable status and the watch table show the same figures.
+  const CommandResult text = RunCommand(
+      {Binary("ratemctl").string(), "status", "--target", b.status_address()}, dir.path());
+  ASSERT_EQ(text.code, 0) << text.out;
+  char expected[96];
+  std::snprintf(expected, sizeof expected, "coverage %.3f", sb["coverage"].num());
+  EXPECT_NE(text.out.find(expected), std::string::npos) << text.out;
+  std::snprintf(expected, sizeof expected, "event accuracy %.3f", sb["event_accuracy"].num());
+  EXPECT_NE(text.out.find(expected), std::string::npos) << text.out;
+  EXPECT_NE(text.out.find("evictions"), std::string::npos) << text.out;
+  EXPECT_NE(text.out.find(sb["map_id"].str()), std::string::npos) << text.out;
+  const CommandResult table =
+      RunCommand({Binary("ratemctl").string(), "watch", "--count", "1", "--target",
+                  a.status_address(), "--target", b.status_address()},
+                 dir.path());
+  ASSERT_EQ(table.code, 0) << table.out;
+  EXPECT_NE(table.out.find("cover"), std::string::npos) << table.out;
+  EXPECT_NE(table.out.find("ev-acc"), std::string::npos) << table.out;
+  EXPECT_NE(table.out.find(sa["map_id"].str()), std::string::npos) << table.out;
+}
+
 TEST(RatemdTest, HotAddDropOutAndRejoin) {
   TempDir dir;
   const double interval = 0.02;

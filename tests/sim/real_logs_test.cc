@@ -36,6 +36,19 @@ TEST(RealLogsTest, UciSonarGivesBoundedCellsAndBeatsChanceAndMarkov) {
   EXPECT_GT(r.ratem.status.events, 300u);
   EXPECT_GT(r.ratem.hit_rate, 10 * chance);
   EXPECT_GT(r.event_accuracy(), r.markov_accuracy());
+  // Both accuracies are over the scored events, the denominator of coverage.
+  EXPECT_EQ(r.scored_events, r.ratem.status.scored_events);
+  EXPECT_EQ(r.event_predictions, r.ratem.status.predictions);
+  EXPECT_EQ(r.event_hits, r.ratem.status.event_hits);
+  EXPECT_DOUBLE_EQ(r.event_accuracy(), r.ratem.status.event_accuracy());
+  EXPECT_DOUBLE_EQ(r.event_accuracy(),
+                   static_cast<double>(r.event_hits) / static_cast<double>(r.scored_events));
+  EXPECT_DOUBLE_EQ(r.markov_accuracy(),
+                   static_cast<double>(r.markov_hits) / static_cast<double>(r.scored_events));
+  EXPECT_DOUBLE_EQ(r.markov_coverage(), static_cast<double>(r.markov_predictions) /
+                                            static_cast<double>(r.scored_events));
+  EXPECT_LE(r.markov_predictions, r.scored_events);
+  EXPECT_LE(r.event_accuracy(), r.ratem.status.coverage());
 }
 
 TEST(RealLogsTest, IntelLaserLogGivesBoundedCells) {
