@@ -522,6 +522,7 @@ void Daemon::RestoreSnapshot() {
       data.map.last_created.reset();
       data.map.previous_high.clear();
       data.map.last_event_time.reset();
+      data.map.carried.reset();
       // A format-1 snapshot named no map: it starts one now.
       const std::uint64_t map_id = data.map_id != 0 ? data.map_id : NewMapId();
       node_ =

@@ -26,6 +26,11 @@ void Validate(const ClusteringOptions& options) {
   Require(
       std::isfinite(options.hysteresis) && options.hysteresis > 0.0 && options.hysteresis <= 1.0,
       "clustering.hysteresis", "must be in (0, 1]", options.hysteresis);
+  Require(std::isfinite(options.alpha_min) && options.alpha_min >= 0.0 &&
+              options.alpha_min <= options.alpha0,
+          "clustering.alpha_min", "must be in [0, clustering.alpha0]", options.alpha_min);
+  Require(options.max_cells >= 16, "clustering.max_cells", "must be at least 16",
+          options.max_cells);
   Require(options.search == Search::kPartial || options.search == Search::kExact,
           "clustering.search", "must be \"partial\" or \"exact\"",
           static_cast<int>(options.search));

@@ -27,6 +27,13 @@ struct ClusteringOptions {
   // only when the new closest cell is closer than hysteresis times the
   // previous winner's distance. 1 = the paper's rule; in (0, 1].
   double hysteresis = 1.0;
+  // Floor of a cell's adaptation rate alpha: a cell that keeps winning keeps
+  // following its samples instead of decaying to 0 and freezing. In
+  // [0, alpha0].
+  double alpha_min = 0.001;
+  // Cell budget: a cell inserted beyond it evicts the cell that won least
+  // recently (never the winner); its events never come again. >= 16.
+  int max_cells = 20000;
 };
 
 // Returns normally if every parameter is in its range; otherwise throws

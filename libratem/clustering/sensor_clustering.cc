@@ -55,7 +55,8 @@ SensorClustering::SensorClustering(const ClusteringOptions& options, const Clust
     if (!slot_of_.emplace(cell.id, slot).second) {
       throw StateError("cell id " + Id(cell.id) + " appears twice");
     }
-    cells_.push_back(Cell{cell.id, cell.representative, cell.alpha, 0, {}});
+    cells_.push_back(Cell{cell.id, cell.representative, cell.alpha, 0, {}, cell.used});
+    lru_.emplace(cell.used, cell.id);
     order_.push_back(slot);
   }
   for (const EdgeState& edge : state.edges) {
@@ -94,6 +95,8 @@ SensorClustering::SensorClustering(const ClusteringOptions& options, const Clust
   dimension_ = dimension;
   next_id_ = state.next_id;
   removed_ = state.removed;
+  evicted_ = state.evicted;
+  samples_ = state.samples;
   edge_count_ = state.edges.size();
   zero_in_degree_ = static_cast<std::size_t>(
       std::count_if(cells_.begin(), cells_.end(), [](const Cell& c) { return c.in_degree == 0; }));
@@ -105,6 +108,7 @@ SensorClustering::SensorClustering(const ClusteringOptions& options, const Clust
 
 Observation SensorClustering::Observe(const Eigen::VectorXd& sample) {
   CheckSample(sample);
+  ++samples_;
   Observation observation;
   observation.scanned = Rank(sample);
   std::optional<std::uint32_t> inserted;
@@ -129,8 +133,23 @@ Observation SensorClustering::Observe(const Eigen::VectorXd& sample) {
     }
     winner_slot_ = winner;
   }
-  if (removed) {
-    observation.deleted = DeleteStranded(winner, inserted, &observation.deleted_ids);
+  const std::optional<CellId> inserted_id =
+      inserted ? std::optional<CellId>(cells_[*inserted].id) : std::nullopt;
+  const auto inserted_slot = [&]() -> std::optional<std::uint32_t> {
+    if (!inserted_id)
+      return std::nullopt;
+    return slot_of_.at(*inserted_id);
+  };
+  if (inserted && cells_.size() > static_cast<std::size_t>(options_.max_cells)) {
+    observation.deleted += Evict(*winner_slot_, inserted_slot(), &observation.deleted_ids);
+    removed = true;
+  }
+  // Deleting cells can leave others without input or without a path to the
+  // winner (13), (14): repeat until nothing more is stranded.
+  while (removed) {
+    const std::size_t n = DeleteStranded(*winner_slot_, inserted_slot(), &observation.deleted_ids);
+    observation.deleted += n;
+    removed = n > 0;
   }
   observation.winner = cells_[*winner_slot_].id;
   observation.inserted = inserted.has_value();
@@ -160,7 +179,7 @@ ClusteringState SensorClustering::ExportState() const {
   state.edges.reserve(edge_count_);
   for (const std::uint32_t slot : order_) {
     const Cell& cell = cells_[slot];
-    state.cells.push_back(CellState{cell.id, cell.representative, cell.alpha});
+    state.cells.push_back(CellState{cell.id, cell.representative, cell.alpha, cell.used});
     for (const OutEdge& edge : cell.out) {
       state.edges.push_back(EdgeState{cell.id, edge.to, edge.weight});
     }
@@ -168,6 +187,8 @@ ClusteringState SensorClustering::ExportState() const {
   state.winner = winner();
   state.next_id = next_id_;
   state.removed = removed_;
+  state.evicted = evicted_;
+  state.samples = samples_;
   return state;
 }
 
@@ -251,7 +272,8 @@ std::size_t SensorClustering::Rank(const Eigen::VectorXd& sample) {
 
 std::uint32_t SensorClustering::Insert(const Eigen::VectorXd& sample) {
   const auto slot = static_cast<std::uint32_t>(cells_.size());
-  cells_.push_back(Cell{next_id_, sample, options_.alpha0, 0, {}});
+  cells_.push_back(Cell{next_id_, sample, options_.alpha0, 0, {}, samples_});
+  lru_.emplace(samples_, next_id_);
   slot_of_.emplace(next_id_, slot);
   ++next_id_;
   ++zero_in_degree_;
@@ -277,7 +299,7 @@ void SensorClustering::Adapt(const Eigen::VectorXd& sample, std::size_t ranked) 
     if (rate != 0.0) {
       cell.representative += rate * (sample - cell.representative);
     }
-    cell.alpha *= alpha_keep_[rank];
+    cell.alpha = std::max(options_.alpha_min, cell.alpha * alpha_keep_[rank]);
   }
 }
 
@@ -307,7 +329,35 @@ void SensorClustering::RemoveInDegree(Cell& cell) {
   }
 }
 
+void SensorClustering::Use(std::uint32_t slot) {
+  Cell& cell = cells_[slot];
+  lru_.erase({cell.used, cell.id});
+  cell.used = samples_;
+  lru_.emplace(cell.used, cell.id);
+}
+
+std::size_t SensorClustering::Evict(std::uint32_t winner, std::optional<std::uint32_t> inserted,
+                                    std::vector<CellId>* ids) {
+  const std::size_t n = cells_.size();
+  const std::size_t excess = n - static_cast<std::size_t>(options_.max_cells);
+  marks_.assign(n, 0);
+  std::size_t marked = 0;
+  for (auto it = lru_.begin(); it != lru_.end() && marked < excess; ++it) {
+    const std::uint32_t slot = slot_of_.at(it->second);
+    if (slot == winner || inserted == slot)
+      continue;
+    marks_[slot] = 1;
+    ++marked;
+  }
+  if (marked > 0) {
+    RemoveMarked(marked, ids);
+    evicted_ += marked;
+  }
+  return marked;
+}
+
 bool SensorClustering::Depart(std::uint32_t from, std::uint32_t to) {
+  Use(from);
   const CellId target = cells_[to].id;
   std::vector<OutEdge>& out = cells_[from].out;
   const auto taken =
@@ -427,6 +477,7 @@ void SensorClustering::RemoveMarked(std::size_t marked, std::vector<CellId>* ids
   for (std::size_t slot = 0; slot < n; ++slot) {
     if (marks_[slot]) {
       slot_of_.erase(cells_[slot].id);
+      lru_.erase({cells_[slot].used, cells_[slot].id});
       ids->push_back(cells_[slot].id);
       ++removed_;
     }
@@ -434,8 +485,12 @@ void SensorClustering::RemoveMarked(std::size_t marked, std::vector<CellId>* ids
   if (has_input) {
     for (std::size_t slot = 0; slot < n; ++slot) {
       if (!marks_[slot]) {
-        edge_count_ -= std::erase_if(cells_[slot].out,
-                                     [&](const OutEdge& e) { return !slot_of_.contains(e.to); });
+        const std::size_t lost = std::erase_if(
+            cells_[slot].out, [&](const OutEdge& e) { return !slot_of_.contains(e.to); });
+        edge_count_ -= lost;
+        // A cell that lost an edge may have lost its path to the winner (13).
+        if (lost > 0)
+          all_reach_winner_ = false;
       }
     }
   }

@@ -4,6 +4,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <optional>
+#include <set>
 #include <unordered_map>
 #include <vector>
 
@@ -29,6 +30,7 @@ struct CellState {
   CellId id = 0;
   Eigen::VectorXd representative;
   double alpha = 0.0;
+  std::uint64_t used = 0;  // the sample count when it last stopped winning (LRU order)
 };
 
 // One directed edge of an exported network.
@@ -44,7 +46,9 @@ struct ClusteringState {
   std::vector<EdgeState> edges;
   std::optional<CellId> winner;  // set exactly when there are cells
   CellId next_id = 0;            // the id the next new cell gets
-  std::uint64_t removed = 0;     // cells deleted so far
+  std::uint64_t removed = 0;     // cells deleted so far, evictions included
+  std::uint64_t evicted = 0;     // cells evicted by the budget
+  std::uint64_t samples = 0;     // samples observed (the clock of `used`)
 };
 
 // Online clustering of one sensor stream into cells (paper 2-1, DESIGN.md E2-E8).
@@ -83,8 +87,9 @@ class SensorClustering {
   const ClusteringOptions& options() const { return options_; }
   std::size_t cell_count() const { return cells_.size(); }
   std::size_t edge_count() const { return edge_count_; }
-  // Cells deleted so far.
+  // Cells deleted so far (by (13), (14) or the budget), and by the budget alone.
   std::uint64_t removed_count() const { return removed_; }
+  std::uint64_t evicted_count() const { return evicted_; }
 
   // The dimension of the samples; 0 until the network has a cell.
   std::size_t dimension() const { return dimension_; }
@@ -116,6 +121,7 @@ class SensorClustering {
     double alpha = 0.0;
     std::uint32_t in_degree = 0;
     std::vector<OutEdge> out;
+    std::uint64_t used = 0;
   };
 
   struct Ranked {
@@ -138,6 +144,9 @@ class SensorClustering {
   std::size_t DeleteStranded(std::uint32_t winner, std::optional<std::uint32_t> inserted,
                              std::vector<CellId>* ids);
   void RemoveMarked(std::size_t marked, std::vector<CellId>* ids);
+  std::size_t Evict(std::uint32_t winner, std::optional<std::uint32_t> inserted,
+                    std::vector<CellId>* ids);
+  void Use(std::uint32_t slot);
 
   ClusteringOptions options_;
   double precision2_ = 0.0;
@@ -150,7 +159,10 @@ class SensorClustering {
   CellId next_id_ = 0;
   std::size_t edge_count_ = 0;
   std::uint64_t removed_ = 0;
-  std::size_t zero_in_degree_ = 0;  // cells without an incoming edge
+  std::uint64_t evicted_ = 0;
+  std::uint64_t samples_ = 0;
+  std::set<std::pair<std::uint64_t, CellId>> lru_;  // (used, id) of every cell
+  std::size_t zero_in_degree_ = 0;                  // cells without an incoming edge
   // Whether every cell has a path to the winner. Observe keeps this true once
   // it holds, so the reverse search is needed only for an imported state.
   bool all_reach_winner_ = true;

@@ -17,6 +17,11 @@ void BindClusteringOptions(Schema& s, clustering::ClusteringOptions* o) {
   s.Bind("clustering.t_edge", &o->t_edge, "edges below this weight are removed (12)");
   s.Bind("clustering.hysteresis", &o->hysteresis,
          "switch the winner only to a cell closer than this times the winner's distance; 1: off");
+  s.Bind("clustering.alpha_min", &o->alpha_min,
+         "floor of a cell's adaptation rate alpha, so that a cell that keeps winning keeps "
+         "adapting; [0, alpha0]");
+  s.Bind("clustering.max_cells", &o->max_cells,
+         "cell budget: a cell inserted beyond it evicts the cell that won least recently, >= 16");
   s.BindCustom(
       "clustering.search",
       [o](const Value& v) {
@@ -49,6 +54,9 @@ void BindMappingOptions(Schema& s, mapping::MappingOptions* m, mapping::FusionOp
          "upper bound of the time-warp factor tau (a stream up to tau_max times faster), [1, 100]");
   s.Bind("mapping.predict_strongest_wave", &m->predict_strongest_wave,
          "predict the receptor of the predicted event with the strongest wave (docs/design.md 3a)");
+  s.Bind("mapping.predict_fallback", &m->predict_fallback,
+         "when the winner knows no successor, predict from the other receptors of its event, or "
+         "keep a prediction whose wave can still arrive (docs/design.md 3a)");
   s.Bind("mapping.repair_chains", &m->repair_chains,
          "decay and predict from every receptor at alpha_high, and link the previous winner to a "
          "winner it had no edge to, so that one late event does not cost predictions for good "

@@ -29,6 +29,14 @@ struct MappingOptions {
   // prediction names, among the receptors of that edge's event, the one that
   // would be the most active at the expected time: the one that will win.
   bool predict_strongest_wave = true;
+  // When neither the winner nor the rest of the wave front knows a successor
+  // (a receptor just created, or an unknown event in a known sequence), E15
+  // names nothing. With this set (docs/design.md 3a) the node predicts from
+  // the other receptors of the winner's event, stimulated with it, and else
+  // keeps a standing prediction that the event did not fulfil while its
+  // wave can still arrive (section 7: an unexpected event does not stop a
+  // wave).
+  bool predict_fallback = true;
   // After a disruption (one late event) a duplicate chain can take over part
   // of a sequence and keep predicting what never comes. With this set
   // (docs/design.md 3a): E12 decays the output edges of every receptor that

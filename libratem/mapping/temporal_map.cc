@@ -188,6 +188,15 @@ TemporalMap::TemporalMap(const MappingOptions& mapping, const FusionOptions& fus
   if (state.last_event_time && !std::isfinite(*state.last_event_time))
     Inconsistent("last event time not finite");
   last_event_time_ = state.last_event_time;
+  if (state.carried) {
+    const Prediction& c = *state.carried;
+    if (!slot_of_.contains(c.receptor) || receptors_[slot_of_.at(c.receptor)].r.event != c.event)
+      Inconsistent("carried prediction names a missing receptor");
+    if (!std::isfinite(c.expected) || !std::isfinite(c.score) ||
+        !(std::isfinite(c.tolerance) && c.tolerance >= 0.0))
+      Inconsistent("carried prediction not finite");
+    carried_ = c;
+  }
   clock_ = clock;
   counters_ = state.counters;
   // Receptors without input that wait for the front to move on.
@@ -247,6 +256,7 @@ MapState TemporalMap::ExportState() const {
   for (const std::uint32_t slot : previous_high_)
     state.previous_high.push_back(id(slot));
   state.last_event_time = last_event_time_;
+  state.carried = carried_;
   state.next_id = next_id_;
   state.clock = clock_;
   state.counters = counters_;
@@ -859,6 +869,7 @@ void TemporalMap::Predict() {
       p.receptor = target.id;
       p.event = target.event;
       p.expected = *s.last + e.e.line.delay / s.warp;
+      p.tolerance = e.e.line.sigma / s.warp;
       p.score = mapping_.c_a *
                 (mapping_.epsilon + e.e.line.weight * s.activity + GammaSlot(e.target, p.expected));
       if (!prediction_ || p.score > prediction_->score ||
@@ -874,6 +885,33 @@ void TemporalMap::Predict() {
         consider(r);
     }
   }
+  if (!prediction_ && mapping_.predict_fallback) {
+    // The winner knows no successor yet: what followed its event in other
+    // contexts (the other receptors of the event, stimulated with it).
+    const Receptor& w = receptors_[*winner_].r;
+    for (const std::uint32_t r : by_event_.at(w.event)) {
+      if (r == *winner_ || receptors_[r].r.last != w.last)
+        continue;
+      const Receptor& s = receptors_[r].r;
+      for (const EdgeIndex index : s.out) {
+        const EdgeSlot& e = edges_[index];
+        const Receptor& target = receptors_[e.target].r;
+        Prediction p;
+        p.receptor = target.id;
+        p.event = target.event;
+        p.expected = *w.last + e.e.line.delay / s.warp;
+        p.tolerance = e.e.line.sigma / s.warp;
+        p.score = mapping_.c_a * (mapping_.epsilon + e.e.line.weight * s.activity +
+                                  GammaSlot(e.target, p.expected));
+        if (!prediction_ || p.score > prediction_->score ||
+            (p.score == prediction_->score && p.receptor < prediction_->receptor)) {
+          prediction_ = p;
+        }
+      }
+    }
+  }
+  if (!prediction_ && carried_ && slot_of_.contains(carried_->receptor))
+    prediction_ = carried_;
   if (!prediction_ || !mapping_.predict_strongest_wave)
     return;
   // Of the receptors of the predicted event, the one whose wave will be the
@@ -1102,19 +1140,26 @@ EventResult TemporalMap::OnEvent(EventId event, Time t) {
     std::erase_if(sources, [&](std::uint32_t s) { return !receptors_[s].r.last; });
     const std::optional<std::uint32_t> same =
         mapping_.consolidate ? Consolidation(evaluated_, sources, t) : std::nullopt;
+
     if (same) {
       winner = *same;
       result.consolidated = true;
       ++counters_.consolidations;
       for (const std::uint32_t s : sources) {
         const Receptor& source = receptors_[s].r;
+        bool linked = false;
         for (const EdgeIndex index : source.out) {
           if (edges_[index].target != winner)
             continue;
           DecayInternal(s);
           AdaptLine(edges_[index].e.line, source.warp * (t - *source.last));
           TouchEdge(index);
+          linked = true;
           break;
+        }
+        if (!linked && s != winner) {
+          AddEdge(s, winner, t);
+          ++result.edges_created;
         }
       }
       for (Evaluated& e : evaluated_) {
@@ -1155,6 +1200,13 @@ EventResult TemporalMap::OnEvent(EventId event, Time t) {
   last_event_time_ = t;
   result.hit = standing_receptor && !result.created && *standing_receptor == result.winner;
   Maintain();
+  // A standing prediction that this event did not fulfil is carried while
+  // its wave can still arrive (E15 with section 7: an unexpected event does
+  // not stop a wave).
+  carried_.reset();
+  if (mapping_.predict_fallback && standing && !result.hit && standing->event != event &&
+      slot_of_.contains(standing->receptor) && t <= standing->expected + standing->tolerance)
+    carried_ = standing;
   Predict();
   return result;
 }

@@ -70,8 +70,9 @@ struct Receptor {
 struct Prediction {
   ReceptorId receptor = 0;
   EventId event = 0;
-  Time expected = 0.0;  // t_winner + delay / warp
-  double score = 0.0;   // c_a (epsilon + w alpha_winner + gamma(expected))
+  Time expected = 0.0;       // t_winner + delay / warp
+  double score = 0.0;        // c_a (epsilon + w alpha_winner + gamma(expected))
+  Duration tolerance = 0.0;  // the predicting edge's sigma / warp
 };
 
 // What one local event did to the map.
@@ -131,6 +132,8 @@ struct MapState {
   std::optional<ReceptorId> last_created;
   std::vector<ReceptorId> previous_high;
   std::optional<Time> last_event_time;
+  // A standing prediction carried past an event that did not fulfil it.
+  std::optional<Prediction> carried;
   // Every id below next_id was given out; none is given out again. 0 in a
   // state that predates it: then one above the largest id.
   ReceptorId next_id = 0;
@@ -354,6 +357,7 @@ class TemporalMap {
   std::vector<std::uint32_t> previous_high_;   // at >= alpha_high at the last event
   std::optional<Time> last_event_time_;
   std::optional<Prediction> prediction_;
+  std::optional<Prediction> carried_;  // a prediction whose wave can still arrive
 
   // Work lists of one call.
   std::vector<std::uint32_t> weak_edges_;  // decayed below edge_min_weight

@@ -122,6 +122,7 @@ Snapshot ToProto(const SnapshotData& data, std::uint64_t fingerprint) {
     out->mutable_representative()->Add(cell.representative.data(),
                                        cell.representative.data() + cell.representative.size());
     out->set_alpha(cell.alpha);
+    out->set_used(cell.used);
   }
   for (const clustering::EdgeState& edge : data.clustering.edges) {
     CellEdge* out = c->add_edges();
@@ -133,6 +134,8 @@ Snapshot ToProto(const SnapshotData& data, std::uint64_t fingerprint) {
     c->set_winner(*data.clustering.winner);
   c->set_next_id(data.clustering.next_id);
   c->set_removed(data.clustering.removed);
+  c->set_evicted(data.clustering.evicted);
+  c->set_samples(data.clustering.samples);
 
   const mapping::MapState& state = data.map;
   TemporalMap* m = s.mutable_map();
@@ -197,6 +200,14 @@ Snapshot ToProto(const SnapshotData& data, std::uint64_t fingerprint) {
   counters->set_merges(state.counters.merges);
   counters->set_consolidations(state.counters.consolidations);
   counters->set_modalities_removed(state.counters.modalities_removed);
+  if (state.carried) {
+    Prediction* p = m->mutable_carried();
+    p->set_receptor(state.carried->receptor);
+    p->set_event(state.carried->event);
+    p->set_expected(state.carried->expected);
+    p->set_score(state.carried->score);
+    p->set_tolerance(state.carried->tolerance);
+  }
   s.set_map_id(data.map_id);
   return s;
 }
@@ -212,6 +223,7 @@ SnapshotData FromProto(const Snapshot& s) {
     out.representative =
         Eigen::Map<const Eigen::VectorXd>(cell.representative().data(), cell.representative_size());
     out.alpha = cell.alpha();
+    out.used = cell.used();
   }
   for (const CellEdge& edge : c.edges())
     data.clustering.edges.push_back({edge.from(), edge.to(), edge.weight()});
@@ -219,6 +231,8 @@ SnapshotData FromProto(const Snapshot& s) {
     data.clustering.winner = c.winner();
   data.clustering.next_id = c.next_id();
   data.clustering.removed = c.removed();
+  data.clustering.evicted = c.evicted();
+  data.clustering.samples = c.samples();
 
   const TemporalMap& m = s.map();
   mapping::MapState& state = data.map;
@@ -269,6 +283,11 @@ SnapshotData FromProto(const Snapshot& s) {
   state.counters.merges = counters.merges();
   state.counters.consolidations = counters.consolidations();
   state.counters.modalities_removed = counters.modalities_removed();
+  if (m.has_carried()) {
+    const Prediction& p = m.carried();
+    state.carried =
+        mapping::Prediction{p.receptor(), p.event(), p.expected(), p.score(), p.tolerance()};
+  }
   data.map_id = s.map_id();
   return data;
 }
@@ -373,7 +392,7 @@ std::uint64_t ParametersFingerprint(const node::NodeOptions& options, std::uint3
   // until it is added to the fingerprint.
   {
     const auto& [alpha0, lambda, precision, epsilon, neighbours, h_alpha, h_edge, t_edge, search,
-                 hysteresis] = options.clustering;
+                 hysteresis, alpha_min, max_cells] = options.clustering;
     text.Add("clustering.alpha0", alpha0);
     text.Add("clustering.lambda", lambda);
     text.Add("clustering.precision", precision);
@@ -384,11 +403,15 @@ std::uint64_t ParametersFingerprint(const node::NodeOptions& options, std::uint3
     text.Add("clustering.t_edge", t_edge);
     text.Add("clustering.search", search);
     text.Add("clustering.hysteresis", hysteresis);
+    if (v2)
+      text.Add("clustering.alpha_min", alpha_min);
+    static_cast<void>(max_cells);  // a budget, as the map's below
   }
   {
     const auto& [c_a, epsilon, alpha_high, alpha_low, lambda0, c_lambda, lambda_min, c_d, t_pmax_s,
-                 sigma0_factor, c_t, tau_min, tau_max, predict_strongest_wave, repair_chains,
-                 edge_min_weight, max_receptors, max_edges, consolidate] = options.mapping;
+                 sigma0_factor, c_t, tau_min, tau_max, predict_strongest_wave, predict_fallback,
+                 repair_chains, edge_min_weight, max_receptors, max_edges, consolidate] =
+        options.mapping;
     text.Add("mapping.c_a", c_a);
     text.Add("mapping.epsilon", epsilon);
     text.Add("mapping.alpha_high", alpha_high);
@@ -405,6 +428,8 @@ std::uint64_t ParametersFingerprint(const node::NodeOptions& options, std::uint3
       text.Add("mapping.tau_max", tau_max);
     }
     text.Add("mapping.predict_strongest_wave", predict_strongest_wave);
+    if (v2)
+      text.Add("mapping.predict_fallback", predict_fallback);
     text.Add("mapping.repair_chains", repair_chains);
     if (v2) {
       text.Add("mapping.edge_min_weight", edge_min_weight);

@@ -384,7 +384,7 @@ TEST(SensorClusteringTest, WinnerAndJustInsertedCellAreNeverDeleted) {
   EXPECT_EQ(clustering.cell_count(), 1u);
 }
 
-TEST(SensorClusteringTest, DeletionLooksAtTheNetworkBeforeTheStepsDeletions) {
+TEST(SensorClusteringTest, DeletionCascadesWithinTheStep) {
   ClusteringState state;
   state.cells = {{0, Vec({0.0, 0.0}), 0.1}, {1, Vec({0.0, 10.0}), 0.1}};
   state.edges = {{0, 1, 0.0505}, {1, 0, 1.0}};
@@ -392,13 +392,89 @@ TEST(SensorClusteringTest, DeletionLooksAtTheNetworkBeforeTheStepsDeletions) {
   state.next_id = 2;
   SensorClustering clustering(LocalOptions(), state);
 
+  // 0 -> 1 falls below t_E: cell 1 loses its only input (14); with it goes
+  // 1 -> 0, the only input of cell 0, which is deleted in the same step
+  // rather than at some later edge removal.
   const Observation far = clustering.Observe(Vec({50.0, 50.0}));
-  EXPECT_EQ(far.deleted, 1u);
+  EXPECT_EQ(far.deleted, 2u);
+  EXPECT_EQ(far.deleted_ids, (std::vector<CellId>{1, 0}));
   EXPECT_FALSE(clustering.HasCell(1));
-  EXPECT_TRUE(clustering.HasCell(0)) << "cell 0 still had its incoming edge 1 -> 0";
+  EXPECT_FALSE(clustering.HasCell(0));
   EXPECT_TRUE(clustering.HasCell(2));
-  EXPECT_EQ(clustering.edge_weight(0, 2), 1.0);
-  EXPECT_EQ(clustering.edge_count(), 1u);
+  EXPECT_EQ(clustering.edge_count(), 0u);
+  EXPECT_EQ(clustering.removed_count(), 2u);
+}
+
+TEST(SensorClusteringTest, ACellThatLostItsOnlyPathToTheWinnerIsDeleted) {
+  // The budget evicts cell 1; cell 3's only way out was 3 -> 1, so it can no
+  // longer reach the winner (13) and goes in the same step, although it keeps
+  // its input edge 2 -> 3. Cell 2 reaches the winner through 0.
+  ClusteringOptions options = LocalOptions();
+  options.max_cells = 16;
+  ClusteringState state;
+  for (CellId id = 0; id < 16; ++id)
+    state.cells.push_back({id, Vec({100.0 * static_cast<double>(id), 0.0}), 0.1, 100 + id});
+  state.cells[1].used = 1;  // won least recently
+  state.edges = {{0, 1, 1.0}, {1, 0, 1.0}, {2, 3, 1.0}, {3, 1, 1.0}, {2, 0, 1.0}, {0, 2, 1.0}};
+  for (CellId id = 4; id < 16; ++id) {
+    state.edges.push_back({0, id, 1.0});
+    state.edges.push_back({id, 0, 1.0});
+  }
+  state.winner = 0;
+  state.next_id = 16;
+  state.samples = 200;
+  SensorClustering clustering(options, state);
+  const Observation far = clustering.Observe(Vec({0.0, 5000.0}));
+  ASSERT_TRUE(far.inserted);
+  EXPECT_FALSE(clustering.HasCell(1));
+  EXPECT_FALSE(clustering.HasCell(3)) << "its only way out led to an evicted cell";
+  EXPECT_TRUE(clustering.HasCell(0));
+  EXPECT_TRUE(clustering.HasCell(2));
+  EXPECT_EQ(far.deleted, 2u);
+  EXPECT_EQ(clustering.evicted_count(), 1u);
+  EXPECT_EQ(clustering.removed_count(), 2u);
+}
+
+TEST(SensorClusteringTest, AlphaHasAFloor) {
+  ClusteringOptions options = LocalOptions();
+  options.h_alpha = 2.0;
+  options.alpha_min = 0.01;
+  SensorClustering clustering(options);
+  for (int k = 0; k < 5000; ++k)
+    clustering.Observe(Vec({0.0, 0.0}));
+  EXPECT_DOUBLE_EQ(clustering.alpha(0), 0.01);
+  // It still follows its samples.
+  const Eigen::VectorXd before = clustering.representative(0);
+  clustering.Observe(Vec({0.5, 0.0}));
+  EXPECT_GT(clustering.representative(0)[0], before[0]);
+  EXPECT_NEAR(clustering.representative(0)[0], 0.01 * 0.5, 1e-12);
+}
+
+TEST(SensorClusteringTest, TheCellBudgetEvictsTheCellThatWonLeastRecently) {
+  ClusteringOptions options = LocalOptions();
+  options.max_cells = 16;
+  SensorClustering clustering(options);
+  // Sixteen cells on a line, 10 apart, visited forward and back: every cell
+  // has an input from each neighbour. Going back, 15 stopped winning first.
+  for (int k = 0; k < 16; ++k)
+    clustering.Observe(Vec({10.0 * k, 0.0}));
+  for (int k = 14; k >= 0; --k)
+    clustering.Observe(Vec({10.0 * k, 0.0}));
+  ASSERT_EQ(clustering.cell_count(), 16u);
+  ASSERT_EQ(clustering.winner(), 0u);
+  const Observation far = clustering.Observe(Vec({1000.0, 0.0}));
+  EXPECT_TRUE(far.inserted);
+  EXPECT_EQ(far.deleted_ids, std::vector<CellId>{15});
+  EXPECT_EQ(clustering.cell_count(), 16u);
+  EXPECT_EQ(clustering.evicted_count(), 1u);
+  EXPECT_TRUE(clustering.HasCell(14)) << "it keeps its input from 13";
+  // Winning protects a cell: 14 wins again, so the next eviction takes 13.
+  clustering.Observe(Vec({140.0, 0.0}));
+  clustering.Observe(Vec({2000.0, 0.0}));
+  EXPECT_TRUE(clustering.HasCell(14));
+  EXPECT_FALSE(clustering.HasCell(13));
+  EXPECT_LE(clustering.cell_count(), 16u);
+  EXPECT_EQ(clustering.evicted_count(), 2u);
 }
 
 TEST(SensorClusteringTest, EventOnEachTransitionAndOnlyThen) {

@@ -114,5 +114,76 @@ TEST(ModalityNodeTest, WarmupIsNotScored) {
   EXPECT_EQ(s.hits, 75u);
 }
 
+TEST(ModalityNodeTest, ReceptorsOfDeletedCellsGoWithThem) {
+  NodeOptions o = Options("laser");
+  o.clustering.max_cells = 16;
+  ModalityNode n(o);
+  // A walk through ever new places, with returns to a few old ones: the
+  // budget evicts cells, and their receptors must leave the map.
+  Time t = 0.0;
+  std::uint64_t state = 7;
+  for (int k = 0; k < 2000; ++k) {
+    state = state * 6364136223846793005ULL + 1442695040888963407ULL;
+    const int place = (state >> 33) % 4 == 0 ? static_cast<int>((state >> 40) % 4) : k;
+    n.OnSample(Eigen::Vector2d(5.0 * place, 0.0), t);
+    t += 0.5;
+    for (const mapping::ReceptorId id : n.map().ReceptorIds()) {
+      const auto event = static_cast<clustering::CellId>(n.map().receptor(id).event);
+      ASSERT_TRUE(n.clustering().HasCell(event))
+          << "receptor " << id << " of deleted cell " << event << " at sample " << k;
+    }
+  }
+  const NodeStatus s = n.status();
+  EXPECT_GT(s.cells_removed, 100u);
+  EXPECT_LE(s.cells, 16u);
+  EXPECT_GT(s.map.receptors_removed, 100u);
+}
+
+TEST(ModalityNodeTest, StatusCountsCoverageAndEventAccuracy) {
+  NodeOptions o = Options("laser");
+  o.warmup = 10;
+  ModalityNode n(o);
+  Time t = 0.0;
+  for (int k = 0; k < 200; ++k) {
+    n.OnEvent(k % 5, t);
+    t += 1.0;
+  }
+  const NodeStatus s = n.status();
+  EXPECT_EQ(s.scored_events, 190u);
+  EXPECT_EQ(s.predictions, 190u);
+  EXPECT_EQ(s.event_hits, 190u);
+  EXPECT_DOUBLE_EQ(s.coverage(), 1.0);
+  EXPECT_DOUBLE_EQ(s.event_accuracy(), 1.0);
+  EXPECT_DOUBLE_EQ(s.hit_rate(), 1.0);
+  // A stream of new events: nothing can be predicted.
+  ModalityNode fresh(o);
+  for (int k = 0; k < 100; ++k)
+    fresh.OnEvent(1000 + k, 100.0 + k);
+  EXPECT_EQ(fresh.status().scored_events, 90u);
+  EXPECT_DOUBLE_EQ(fresh.status().coverage(), 0.0);
+  EXPECT_DOUBLE_EQ(fresh.status().event_accuracy(), 0.0);
+}
+
+TEST(ModalityNodeTest, APeerThatLeftKeepsItsCrossEdgesWithoutWaves) {
+  ModalityNode n(Options("laser"));
+  Time t = 0.0;
+  for (int k = 0; k < 100; ++k) {
+    n.OnRemoteActivation("sonar", 42, static_cast<mapping::ReceptorId>(k % 5), 0.95, t);
+    n.OnEvent(k % 5, t + 0.3);
+    t += 1.0;
+  }
+  const std::size_t cross = n.map().cross_edge_count();
+  ASSERT_GT(cross, 0u);
+  n.OnPeerLeft("sonar");
+  EXPECT_EQ(n.map().cross_edge_count(), cross);
+  // No wave from it any more: no cross support anywhere.
+  for (const mapping::ReceptorId id : n.map().ReceptorIds())
+    EXPECT_DOUBLE_EQ(n.map().Gamma(id, t + 0.3), 0.0) << id;
+  // The same peer with a new map: the cross edges from its old map go.
+  n.OnRemoteActivation("sonar", 43, 0, 0.95, t);
+  EXPECT_EQ(n.map().cross_edge_count(), 0u);
+  EXPECT_GE(n.status().map.edges_removed, cross);
+}
+
 }  // namespace
 }  // namespace ratem::node
