@@ -312,6 +312,19 @@ std::string CheckMapTimes(const mapping::MapState& state) {
   return {};
 }
 
+// Receptor ids that the TemporalMap constructor accepts but a snapshot must
+// not hold: in format 2, receptors without a next_id (the map would take one
+// above its largest id, as for a state from before next_id, and could give
+// out again the ids of receptors removed above it); in any format, a next_id
+// that new receptors would overflow.
+std::string CheckMapIds(const mapping::MapState& state, std::uint32_t format) {
+  if (format >= 2 && state.next_id == 0 && !state.receptors.empty())
+    return "receptors without a next_id";
+  if (state.next_id > (std::uint64_t{1} << 63))
+    return "next_id " + std::to_string(state.next_id) + " out of range";
+  return {};
+}
+
 // Closes a file descriptor on scope exit.
 class Fd {
  public:
@@ -562,6 +575,8 @@ SnapshotData LoadSnapshot(const std::string& path, const node::NodeOptions& opti
   }
   SnapshotData data = FromProto(snapshot);
   if (const std::string problem = CheckMapTimes(data.map); !problem.empty())
+    fail(Kind::kCorrupt, "inconsistent state: " + problem);
+  if (const std::string problem = CheckMapIds(data.map, format); !problem.empty())
     fail(Kind::kCorrupt, "inconsistent state: " + problem);
   try {
     const node::ModalityNode restored(options, data.clustering, data.map, data.map_id);

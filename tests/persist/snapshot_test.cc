@@ -1114,13 +1114,13 @@ TEST_F(SnapshotV2CorruptTest, ReceptorIdAtOrAboveNextIdIsCorrupt) {
             Kind::kCorrupt);
 }
 
-// Disabled until LoadSnapshot rejects it: today such a file loads, and the
-// map takes one above its largest id as next_id (what it does for a state
-// from before next_id existed).
-TEST_F(SnapshotV2CorruptTest, DISABLED_MissingNextIdIsCorrupt) {
+TEST_F(SnapshotV2CorruptTest, MissingNextIdIsCorrupt) {
   // Format 2 always writes next_id; without it, the ids of removed receptors
   // above the largest live one could be given out again.
   EXPECT_EQ(LoadEdited([](TemporalMap& m) { m.clear_next_id(); }), Kind::kCorrupt);
+  // One that new receptors would overflow: such a map loaded, and failed with
+  // std::out_of_range once ids wrapped around to live ones.
+  EXPECT_EQ(LoadEdited([](TemporalMap& m) { m.set_next_id(~std::uint64_t{0}); }), Kind::kCorrupt);
 }
 
 TEST_F(SnapshotV2CorruptTest, ReferenceToARemovedReceptorIsCorrupt) {
