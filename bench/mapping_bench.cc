@@ -1,15 +1,27 @@
-// Mapping cost per event at 1 000 and 100 000 receptors.
+// Mapping cost per event at 1 000 and 100 000 receptors, and after 1 000 and
+// 100 000 events of a stream over few event ids.
 //
 // cycle:  a learned cycle of N distinct events (N receptors in one chain) is
 //         replayed; every event is recognised and adapts its edge.
 // random: a map grown by a random stream over N/10 event ids until it holds N
 //         receptors; random events continue on a copy that is renewed every
 //         1024 events, so that the size stays near N.
+// For these two, mapping.max_receptors and max_edges are raised above N (the
+// defaults, 20 000 and 200 000, would not hold 100 000 receptors).
+// few:    a random stream over 10 event ids (consecutive events differ), one
+//         event a second +-5 %, default budgets: a map grown by N events of
+//         it; the stream continues on a copy renewed every min(1024, N/4)
+//         events, so that the map's age stays near N. `random` has about 10
+//         receptors per event id, which hides a pile-up of receptors on few
+//         ids; the cost here after 100 000 events over that after 1 000
+//         shows one.
 // The second argument is mapping.repair_chains (1, the default) or the
 // paper's plain reading (0), the baseline of that rule's cost.
 
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
+#include <cstddef>
 #include <cstdint>
 #include <random>
 
@@ -27,9 +39,21 @@ MappingOptions Options(const benchmark::State& state) {
   return o;
 }
 
+// Budgets that hold `receptors` receptors and their edges.
+MappingOptions OptionsFor(const benchmark::State& state, std::size_t receptors) {
+  MappingOptions o = Options(state);
+  o.max_receptors = std::max(o.max_receptors, static_cast<int>(2 * receptors));
+  o.max_edges = std::max(o.max_edges, static_cast<int>(20 * receptors));
+  return o;
+}
+
+double Uniform(std::mt19937_64& rng) {
+  return static_cast<double>(rng() >> 11) * 0x1.0p-53;
+}
+
 void BM_MapEventCycle(benchmark::State& state) {
   const auto n = static_cast<EventId>(state.range(0));
-  TemporalMap map(Options(state), {});
+  TemporalMap map(OptionsFor(state, static_cast<std::size_t>(n)), {});
   double t = 0.0;
   for (int pass = 0; pass < 3; ++pass) {
     for (EventId e = 0; e < n; ++e) {
@@ -53,9 +77,10 @@ void BM_MapEventRandom(benchmark::State& state) {
   const auto n = static_cast<std::size_t>(state.range(0));
   const auto ids = static_cast<std::uint64_t>(std::max<std::size_t>(10, n / 10));
   std::mt19937_64 rng(1);
-  TemporalMap grown(Options(state), {});
+  TemporalMap grown(OptionsFor(state, n), {});
   double t = 0.0;
-  while (grown.receptor_count() < n) {
+  // Bounded, should the map's own removals keep it below n.
+  for (std::size_t k = 0; grown.receptor_count() < n && k < 100 * n; ++k) {
     grown.OnEvent(static_cast<EventId>(rng() % ids), t);
     t += 1.0;
   }
@@ -80,6 +105,51 @@ void BM_MapEventRandom(benchmark::State& state) {
       static_cast<double>(recognised) / static_cast<double>(state.iterations());
 }
 
+void BM_MapEventFew(benchmark::State& state) {
+  const auto n = static_cast<std::size_t>(state.range(0));
+  constexpr EventId kIds = 10;
+  std::mt19937_64 rng(1);
+  EventId e = 0;
+  double t = 0.0;
+  // A random id other than the last one, one a second +-5 %.
+  const auto next = [&] {
+    e = (e + 1 + static_cast<EventId>(rng() % (kIds - 1))) % kIds;
+    t += 1.0 + 0.05 * (2.0 * Uniform(rng) - 1.0);
+  };
+  TemporalMap grown(Options(state), {});
+  for (std::size_t k = 0; k < n; ++k) {
+    next();
+    grown.OnEvent(e, t);
+  }
+  // The copies continue the same stream from the grown map's last event; a
+  // copy lives for at most a quarter of the map's age.
+  const std::size_t renew = std::min<std::size_t>(1024, n / 4);
+  const EventId e0 = e;
+  const double t0 = t;
+  const std::mt19937_64 rng0 = rng;
+  TemporalMap map = grown;
+  std::size_t since_copy = 0;
+  std::size_t recognised = 0;
+  for (auto _ : state) {
+    if (since_copy == renew) {
+      state.PauseTiming();
+      map = grown;
+      e = e0;
+      t = t0;
+      rng = rng0;
+      since_copy = 0;
+      state.ResumeTiming();
+    }
+    next();
+    recognised += map.OnEvent(e, t).recognised ? 1 : 0;
+    ++since_copy;
+  }
+  // The map at age N.
+  state.counters["receptors"] = static_cast<double>(grown.receptor_count());
+  state.counters["recognised"] =
+      static_cast<double>(recognised) / static_cast<double>(state.iterations());
+}
+
 BENCHMARK(BM_MapEventCycle)
     ->Name("BM_MapEvent/cycle")
     ->ArgNames({"receptors", "repair"})
@@ -87,6 +157,10 @@ BENCHMARK(BM_MapEventCycle)
 BENCHMARK(BM_MapEventRandom)
     ->Name("BM_MapEvent/random")
     ->ArgNames({"receptors", "repair"})
+    ->ArgsProduct({{1000, 100000}, {1, 0}});
+BENCHMARK(BM_MapEventFew)
+    ->Name("BM_MapEvent/few")
+    ->ArgNames({"events", "repair"})
     ->ArgsProduct({{1000, 100000}, {1, 0}});
 
 }  // namespace

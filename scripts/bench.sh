@@ -2,24 +2,38 @@
 # Builds and runs the benchmarks (bench/), prints each figure as a ratio
 # against its baseline measured in the same run, and writes docs/benchmarks.md.
 # Ratios: partial ordering / exact search per (cells, dimensions), mapping
-# cost per event at 100 000 / 1 000 receptors, and mapping.repair_chains on /
-# off (the paper's plain reading). Absolute times are shown for
+# cost per event at 100 000 / 1 000 receptors, after 100 000 / 1 000 events of
+# a stream over 10 event ids, and mapping.repair_chains on / off (the paper's
+# plain reading); and the long run of the map (bench/map_longrun.cc): cost of
+# its last block of events over its second, resident memory at the end over
+# that after the first block. Absolute times are shown for
 # reference only: this machine is shared and noisy.
-# Usage: scripts/bench.sh [--benchmark_min_time=SECONDS]
+# Usage: scripts/bench.sh [--benchmark_min_time=SECONDS] [--longrun_events=N]
+# RATEM_BENCH_BUILD_DIR: an already configured build directory to build and
+# run in instead of build/ (which scripts/build.sh configures).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-./scripts/build.sh --target ratem_bench
+bin=${RATEM_BENCH_BUILD_DIR:-build}
+if [ "$bin" = build ]; then
+  ./scripts/build.sh --target ratem_bench map_longrun
+else
+  cmake --build "$bin" -j "$(nproc)" --target ratem_bench map_longrun
+fi
 min_time=0.2
+longrun_events=1000000
 for a in "$@"; do
-  case "$a" in --benchmark_min_time=*) min_time=${a#*=} ;; esac
+  case "$a" in
+    --benchmark_min_time=*) min_time=${a#*=} ;;
+    --longrun_events=*) longrun_events=${a#*=} ;;
+  esac
 done
 csv=$(mktemp)
 err=$(mktemp)
 trap 'rm -f "$csv" "$err"' EXIT
 # One run per family: the CSV reporter needs the same counters in every row.
 for family in BM_Observe BM_MapEvent; do
-  if ! build/bench/ratem_bench --benchmark_filter="^$family/" --benchmark_min_time="$min_time" \
+  if ! "$bin"/bench/ratem_bench --benchmark_filter="^$family/" --benchmark_min_time="$min_time" \
       --benchmark_format=csv 2>"$err" >>"$csv"; then
     cat "$err" >&2
     echo "bench: ratem_bench failed" >&2
@@ -38,6 +52,7 @@ report=$(awk -F, '
       if (p[2] == "partial") agree[key] = $(col["agree"])
     } else if (name ~ /^BM_MapEvent\//) {
       split(name, p, "/"); m[p[2] "/" p[3] "/" p[4]] = ns; kinds[p[2]] = 1
+      n[p[2] "/" p[3] "/" p[4]] = $(col["receptors"])
     }
   }
   END {
@@ -63,8 +78,27 @@ report=$(awk -F, '
       if (a > 0 && b > 0 && a0 > 0 && b0 > 0)
         printf "| %s | %.0f | %.0f | %.3f | %.3f | %.3f |\n", k, a, b, b / a, a / a0, b / b0
     }
+    print ""
+    print "### Mapping cost per event on a random stream over 10 event ids, by the map'"'"'s age"
+    print ""
+    print "| repair_chains | after 1 000 events ns/event | receptors | after 100 000 events ns/event | receptors | 100k / 1k |"
+    print "|---|---|---|---|---|---|"
+    nr = split("1 0", rs, " ")
+    for (i = 1; i <= nr; i++) {
+      a = m["few/events:1000/repair:" rs[i]]; b = m["few/events:100000/repair:" rs[i]]
+      if (a > 0 && b > 0)
+        printf "| %s | %.0f | %.0f | %.0f | %.0f | %.3f |\n", rs[i] == 1 ? "on" : "off", a, n["few/events:1000/repair:" rs[i]], b, n["few/events:100000/repair:" rs[i]], b / a
+    }
   }' "$csv")
 echo "$report"
+
+# The long run prints its own markdown tables, one child process per budget.
+if ! longrun=$("$bin"/bench/map_longrun --events "$longrun_events" 2>"$err"); then
+  cat "$err" >&2
+  echo "bench: map_longrun failed" >&2
+  exit 1
+fi
+echo "$longrun"
 
 {
   echo "# Benchmarks"
@@ -75,12 +109,21 @@ echo "$report"
   echo
   echo "$report"
   echo
+  echo "$longrun"
+  echo
   echo "How the figures are made: \`bench/clustering_bench.cc\` prebuilds a network"
   echo "with the given number of cells and feeds a slowly varying stream near them;"
   echo "\`bench/mapping_bench.cc\` replays a learned cycle of N events (cycle) or continues"
   echo "a random stream on a map grown to N receptors (random), with mapping.repair_chains"
-  echo "on (the default) and off (the paper's plain reading; the last two columns). The last column of the"
-  echo "clustering table is measured untimed after each partial run, on 200 further samples:"
+  echo "on (the default) and off (the paper's plain reading; the last two columns); for these,"
+  echo "mapping.max_receptors and max_edges are raised above N. Its third table continues a random"
+  echo "stream over 10 event ids (consecutive ones differ, one a second +-5 %, default budgets) on a"
+  echo "map that has seen 1 000 or 100 000 events of it: receptors piling up on few ids would make"
+  echo "the last column grow. \`bench/map_longrun.cc\` runs such a stream for $longrun_events events,"
+  echo "once with the default budgets and once with both 10x larger, each in a process of its own,"
+  echo "in 10 blocks: map size, removal counters, VmRSS and ns/event (wall and CPU time) after each"
+  echo "block; its evictions column shows whether a budget was reached at all. The last column of"
+  echo "the clustering table is measured untimed after each partial run, on 200 further samples:"
   echo "how often the realtime ordering's winner is the exact nearest cell. The benchmark's"
   echo "network is dense (cells 0.8 p apart), where E7's early stop misses closer cells"
   echo "further down the order; tests/clustering checks >= 99 % on a sparser grown network."
