@@ -42,6 +42,7 @@ TemporalMap::TemporalMap(const MappingOptions& mapping, const FusionOptions& fus
 TemporalMap::TemporalMap(const MappingOptions& mapping, const FusionOptions& fusion,
                          const MapState& state)
     : TemporalMap(mapping, fusion) {
+  counters_ = state.counters;
   // Receptors, in the order of their last activation.
   std::vector<std::size_t> order(state.receptors.size());
   for (std::size_t i = 0; i < order.size(); ++i)
@@ -138,8 +139,6 @@ TemporalMap::TemporalMap(const MappingOptions& mapping, const FusionOptions& fus
           MostActive{m.most_active->id, m.most_active->activity, m.most_active->last};
     }
   }
-  if (modalities_.size() > static_cast<std::size_t>(fusion_.max_modalities))
-    Inconsistent("more remote modalities than fusion.max_modalities");
   std::vector<std::size_t> cross_order(state.cross_edges.size());
   for (std::size_t i = 0; i < cross_order.size(); ++i)
     cross_order[i] = i;
@@ -172,6 +171,19 @@ TemporalMap::TemporalMap(const MappingOptions& mapping, const FusionOptions& fus
   // Remote entries exist for the sources of cross edges only.
   for (Modality& m : modalities_)
     std::erase_if(m.receptors, [](const auto& entry) { return entry.second.out.empty(); });
+  // A state saved under a larger fusion.max_modalities keeps the modalities
+  // heard most recently.
+  while (modality_count() > static_cast<std::size_t>(fusion_.max_modalities)) {
+    std::uint32_t oldest = kNone;
+    for (std::uint32_t i = 0; i < modalities_.size(); ++i) {
+      if (modalities_[i].alive &&
+          (oldest == kNone || modalities_[i].heard < modalities_[oldest].heard)) {
+        oldest = i;
+      }
+    }
+    RemoveModality(oldest);
+    ++counters_.evictions;
+  }
 
   const auto slot_for = [&](ReceptorId id, const char* what) {
     const auto it = slot_of_.find(id);
@@ -198,10 +210,10 @@ TemporalMap::TemporalMap(const MappingOptions& mapping, const FusionOptions& fus
     carried_ = c;
   }
   clock_ = clock;
-  counters_ = state.counters;
-  // Receptors without input that wait for the front to move on.
-  for (std::uint32_t slot = 0; slot < receptors_.size(); ++slot) {
-    if (receptors_[slot].r.in.empty() && InFront(slot)) {
+  // Receptors that lost their input and wait for the front to move on.
+  for (const ReceptorId id : state.orphans) {
+    const std::uint32_t slot = slot_for(id, "orphans");
+    if (!receptors_[slot].orphan) {
       receptors_[slot].orphan = true;
       orphans_.push_back(slot);
     }
@@ -257,6 +269,8 @@ MapState TemporalMap::ExportState() const {
     state.previous_high.push_back(id(slot));
   state.last_event_time = last_event_time_;
   state.carried = carried_;
+  for (const std::uint32_t slot : orphans_)
+    state.orphans.push_back(receptors_[slot].r.id);
   state.next_id = next_id_;
   state.clock = clock_;
   state.counters = counters_;
@@ -565,9 +579,14 @@ std::uint32_t TemporalMap::AddEdge(std::uint32_t source, std::uint32_t target, T
   receptors_[target].r.in.push_back(index);
   Append(edges_, edge_lru_, index);
   e.e.used = ++clock_;
-  if (receptors_[target].orphan) {
-    receptors_[target].orphan = false;
-    std::erase(orphans_, target);
+  // A receptor with an input is no orphan; one that starts a new edge is the
+  // start of a chain that is being learned now, as a map's first receptor is,
+  // and removing it would take the chain with it.
+  for (const std::uint32_t end : {target, source}) {
+    if (receptors_[end].orphan) {
+      receptors_[end].orphan = false;
+      std::erase(orphans_, end);
+    }
   }
   return index;
 }
@@ -937,7 +956,7 @@ bool TemporalMap::InFront(std::uint32_t slot) const {
          std::find(previous_high_.begin(), previous_high_.end(), slot) != previous_high_.end();
 }
 
-void TemporalMap::RemoveEdge(std::uint32_t edge) {
+void TemporalMap::RemoveEdge(std::uint32_t edge, bool strand) {
   EdgeSlot& e = edges_[edge];
   if (!e.alive)
     return;
@@ -949,7 +968,7 @@ void TemporalMap::RemoveEdge(std::uint32_t edge) {
   free_edges_.push_back(edge);
   --edge_count_;
   ++counters_.edges_removed;
-  if (target.alive && target.r.in.empty() && !target.orphan) {
+  if (strand && target.alive && target.r.in.empty() && !target.orphan) {
     target.orphan = true;
     orphans_.push_back(e.target);
   }
@@ -974,20 +993,22 @@ void TemporalMap::RemoveCross(std::uint32_t cross) {
   ++counters_.edges_removed;
 }
 
-void TemporalMap::RemoveReceptor(std::uint32_t slot) {
+void TemporalMap::RemoveReceptor(std::uint32_t slot, bool strand) {
   ReceptorSlot& s = receptors_[slot];
   if (!s.alive)
     return;
   while (!s.r.in.empty())
     RemoveEdge(s.r.in.back());
   while (!s.r.out.empty())
-    RemoveEdge(s.r.out.back());
+    RemoveEdge(s.r.out.back(), strand);
   while (!s.r.cross_in.empty())
     RemoveCross(s.r.cross_in.back());
   auto& same_event = by_event_[s.r.event];
   std::erase(same_event, slot);
   if (same_event.empty())
     by_event_.erase(s.r.event);
+  if (carried_ && carried_->receptor == s.r.id)
+    carried_.reset();
   slot_of_.erase(s.r.id);
   Unlink(receptors_, receptor_lru_, slot);
   ForgetFront(slot);
@@ -1025,7 +1046,7 @@ void TemporalMap::Maintain() {
   while (slot_of_.size() > max_receptors && candidate != kNone) {
     const std::uint32_t next = receptors_[candidate].lru.next;
     if (!InFront(candidate)) {
-      RemoveReceptor(candidate);
+      RemoveReceptor(candidate, false);
       ++counters_.evictions;
     }
     candidate = next;
@@ -1035,7 +1056,7 @@ void TemporalMap::Maintain() {
     const std::uint32_t e = edge_lru_.head;
     const std::uint32_t c = cross_lru_.head;
     if (c == kNone || (e != kNone && edges_[e].e.used <= cross_[c].e.used))
-      RemoveEdge(e);
+      RemoveEdge(e, false);
     else
       RemoveCross(c);
     ++counters_.evictions;

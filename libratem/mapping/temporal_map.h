@@ -134,6 +134,9 @@ struct MapState {
   std::optional<Time> last_event_time;
   // A standing prediction carried past an event that did not fulfil it.
   std::optional<Prediction> carried;
+  // Receptors that lost their last input while in the wave front; they go
+  // once they leave it.
+  std::vector<ReceptorId> orphans;
   // Every id below next_id was given out; none is given out again. 0 in a
   // state that predates it: then one above the largest id.
   ReceptorId next_id = 0;
@@ -323,9 +326,13 @@ class TemporalMap {
 
   // Removal.
   bool InFront(std::uint32_t slot) const;
-  void RemoveEdge(std::uint32_t edge);
+  // `strand` false: the edge goes by a budget, and a receptor it leaves
+  // without input is not removed for that (it starts a chain, as a map's
+  // first receptor does), so that evicting the least recently used receptor
+  // does not take the more recent chain after it.
+  void RemoveEdge(std::uint32_t edge, bool strand = true);
   void RemoveCross(std::uint32_t cross);
-  void RemoveReceptor(std::uint32_t slot);
+  void RemoveReceptor(std::uint32_t slot, bool strand = true);
   void ForgetFront(std::uint32_t slot);
   void Maintain();
   void RemoveModality(std::uint32_t m);

@@ -208,6 +208,8 @@ Snapshot ToProto(const SnapshotData& data, std::uint64_t fingerprint) {
     p->set_score(state.carried->score);
     p->set_tolerance(state.carried->tolerance);
   }
+  for (const mapping::ReceptorId r : state.orphans)
+    m->add_orphans(r);
   s.set_map_id(data.map_id);
   return s;
 }
@@ -288,6 +290,7 @@ SnapshotData FromProto(const Snapshot& s) {
     state.carried =
         mapping::Prediction{p.receptor(), p.event(), p.expected(), p.score(), p.tolerance()};
   }
+  state.orphans.assign(m.orphans().begin(), m.orphans().end());
   data.map_id = s.map_id();
   return data;
 }

@@ -233,13 +233,41 @@ TEST(MapBoundsTest, AReceptorLeftWithoutInputGoesUnlessItIsTheWinner) {
   EXPECT_TRUE(map.receptor(r[4]).in.empty());
   EXPECT_EQ(map.counters().receptors_removed, 3u);
   EXPECT_EQ(map.internal_edge_count(), 0u);
-  // The front moves on: 4 goes.
+  // The front moves on to a new receptor learned from 4: 4 now starts that
+  // chain, as a map's first receptor does, and stays.
   const EventResult next = map.OnEvent(7, 5.0);
   ASSERT_TRUE(next.created);
-  EXPECT_FALSE(map.HasReceptor(r[4]));
+  EXPECT_TRUE(map.HasReceptor(r[4]));
+  EXPECT_NE(map.FindEdge(r[4], next.winner), nullptr);
   EXPECT_TRUE(map.HasReceptor(r[0]));
-  EXPECT_TRUE(map.HasReceptor(next.winner));
-  EXPECT_EQ(map.counters().receptors_removed, 4u);
+  EXPECT_EQ(map.counters().receptors_removed, 3u);
+}
+
+TEST(MapBoundsTest, AWaitingReceptorThatStartsNothingGoesWhenTheFrontMovesOn) {
+  // The cycle 0 1 2 is learned; at 1, the cell of event 0 goes: the winner
+  // (the receptor of 1) loses its inputs and waits. Event 2 is recognised
+  // through its existing edge, so the waiting receptor starts no new edge,
+  // and goes once the front has moved on; the receptor of 2 then waits.
+  TemporalMap map({}, {});
+  Time t = 0.0;
+  for (int pass = 0; pass < 10; ++pass)
+    t = PlayOnce(map, {0, 1, 2}, 1.0, t);
+  map.OnEvent(0, t);
+  const EventResult one = map.OnEvent(1, t + 1.0);
+  ASSERT_TRUE(one.recognised);
+  map.RemoveEvent(0);
+  ASSERT_TRUE(map.HasReceptor(one.winner));
+  ASSERT_TRUE(map.receptor(one.winner).in.empty());
+  const EventResult two = map.OnEvent(2, t + 2.0);
+  ASSERT_TRUE(two.recognised);
+  EXPECT_EQ(two.edges_created, 0u);
+  EXPECT_FALSE(map.HasReceptor(one.winner));
+  EXPECT_TRUE(map.HasReceptor(two.winner));
+  // 0 comes back: a new receptor learned from the waiting one, which stays.
+  const EventResult zero = map.OnEvent(0, t + 3.0);
+  EXPECT_TRUE(zero.created);
+  EXPECT_TRUE(map.HasReceptor(two.winner));
+  EXPECT_NE(map.FindEdge(two.winner, zero.winner), nullptr);
 }
 
 TEST(MapBoundsTest, TheWaveFrontWaitsAsAWhole) {
@@ -259,9 +287,10 @@ TEST(MapBoundsTest, TheWaveFrontWaitsAsAWhole) {
   const EventResult r = map.OnEvent(5, 11.0);
   ASSERT_TRUE(r.created);
   EXPECT_EQ(r.edges_created, 2u);  // from both receptors of the front
-  EXPECT_FALSE(map.HasReceptor(1));
-  EXPECT_FALSE(map.HasReceptor(2));
-  EXPECT_EQ(map.counters().receptors_removed, 3u);
+  // Both start the chain learned now, and stay.
+  EXPECT_TRUE(map.HasReceptor(1));
+  EXPECT_TRUE(map.HasReceptor(2));
+  EXPECT_EQ(map.counters().receptors_removed, 1u);
 }
 
 // The bug shown by this test: a receptor created from a winner that had lost
@@ -272,7 +301,7 @@ TEST(MapBoundsTest, TheWaveFrontWaitsAsAWhole) {
 // whatever the stream. The expectation below is what a bounded map must do:
 // learn the stream that follows. Disabled so that the suite stays green;
 // see the report of this change for the diagnosis.
-TEST(MapBoundsTest, DISABLED_TheMapLearnsAgainAfterItsWinnerLostItsInput) {
+TEST(MapBoundsTest, TheMapLearnsAgainAfterItsWinnerLostItsInput) {
   TemporalMap map({}, {});
   map.OnEvent(0, 0.0);
   map.OnEvent(1, 1.0);
@@ -298,7 +327,7 @@ TEST(MapBoundsTest, DISABLED_TheMapLearnsAgainAfterItsWinnerLostItsInput) {
 // instance right after its first event) loses it at the next event, and
 // then (by the bug above) every receptor after it. The live map keeps it.
 // Disabled so that the suite stays green; see the report of this change.
-TEST(MapBoundsTest, DISABLED_AMapRestoredAfterItsFirstEventContinuesIdentically) {
+TEST(MapBoundsTest, AMapRestoredAfterItsFirstEventContinuesIdentically) {
   TemporalMap live({}, {});
   live.OnEvent(0, 0.0);
   TemporalMap restored(live.mapping_options(), live.fusion_options(), live.ExportState());
@@ -470,7 +499,7 @@ TEST(MapBoundsTest, TheEdgeBudgetCountsCrossEdgesWithInternalOnes) {
 // every later receptor with it. The expectation is the budget's contract:
 // the 16 most recently active receptors stay. Disabled so that the suite
 // stays green; see the report of this change.
-TEST(MapBoundsTest, DISABLED_TheReceptorBudgetKeepsTheMostRecentChain) {
+TEST(MapBoundsTest, TheReceptorBudgetKeepsTheMostRecentChain) {
   MappingOptions o;
   o.max_receptors = 16;
   TemporalMap map(o, {});
@@ -488,7 +517,7 @@ TEST(MapBoundsTest, DISABLED_TheReceptorBudgetKeepsTheMostRecentChain) {
 // active and should make room; instead the first eviction takes the new
 // chain too, and the map never learns the new cycle (measured: 1 receptor,
 // 0 hits, every event creates a receptor). Disabled; see the report.
-TEST(MapBoundsTest, DISABLED_ANewCycleIsLearnedWhileTheBudgetEvictsTheOldOne) {
+TEST(MapBoundsTest, ANewCycleIsLearnedWhileTheBudgetEvictsTheOldOne) {
   MappingOptions o;
   o.max_receptors = 16;
   TemporalMap map(o, {});
@@ -903,7 +932,7 @@ TEST(MapBoundsTest, RemoveEventRemovesExactlyTheReceptorsOfThatEvent) {
 // rejects the state ("carried prediction names a missing receptor"): a
 // snapshot taken after a cell was deleted does not load. Disabled so that
 // the suite stays green; see the report of this change.
-TEST(MapBoundsTest, DISABLED_TheStateExportedAfterRemoveEventRestores) {
+TEST(MapBoundsTest, TheStateExportedAfterRemoveEventRestores) {
   TemporalMap map({}, {});
   Time t = 0.0;
   for (int pass = 0; pass < 5; ++pass)

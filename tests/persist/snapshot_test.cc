@@ -307,16 +307,10 @@ TEST(SnapshotTest, SaveLoadRoundTripContinuesIdentically) {
   ExpectStateEq(restored.map().ExportState(), original.map().ExportState());
 }
 
-// Fails with the TemporalMap of this build (a mapping bug, not one of the
-// snapshot): its restoring constructor marks every receptor of the wave
-// front that has no internal input as an orphan, also one that never had an
-// input, such as the first receptor of a map. The live map removes only
-// receptors that lost their last input. Restored after its first event, the
-// map removes that receptor as the front moves on, then each new receptor,
-// whose only input came from the removed one, and so on: it never learns
-// again, while the original learns the cycle in a few events. Run with
-// --gtest_also_run_disabled_tests.
-TEST(SnapshotTest, DISABLED_YoungMapRestoredContinuesIdentically) {
+// A map restored after its first event continues as the original: the
+// restored map must not take its first receptor, which never had an input,
+// for one that lost its input (the orphans are part of the state).
+TEST(SnapshotTest, YoungMapRestoredContinuesIdentically) {
   const TempDir dir;
   const node::NodeOptions options = Options();
   node::ModalityNode original(options);
