@@ -57,8 +57,9 @@ void PrintCommonJson(const ratem::node::NodeStatus& s, double hit_rate, std::uin
       << ",\"event_hits\":" << event_hits << ",\"coverage\":" << Six(s.coverage())
       << ",\"event_accuracy\":" << Six(event_accuracy) << ",\"H\":" << Six(s.h)
       << ",\"recognised\":" << s.recognised << ",\"cells\":" << s.cells
-      << ",\"cells_removed\":" << s.cells_removed << ",\"receptors\":" << s.receptors
-      << ",\"internal_edges\":" << s.internal_edges << ",\"cross_edges\":" << s.cross_edges
+      << ",\"cells_removed\":" << s.cells_removed << ",\"cells_evicted\":" << s.cells_evicted
+      << ",\"receptors\":" << s.receptors << ",\"internal_edges\":" << s.internal_edges
+      << ",\"cross_edges\":" << s.cross_edges
       << ",\"receptors_removed\":" << s.map.receptors_removed
       << ",\"edges_removed\":" << s.map.edges_removed << ",\"evictions\":" << s.map.evictions
       << ",\"merges\":" << s.map.merges;

@@ -240,6 +240,7 @@ std::string ToJson(const ratem::wire::StatusReply& r) {
     << ",\"event_accuracy\":" << JsonNumber(EventAccuracy(r))
     << ",\"recognised\":" << (r.recognised() ? "true" : "false")
     << ",\"cell_edges\":" << r.cell_edges() << ",\"cells_removed\":" << r.cells_removed()
+    << ",\"cells_evicted\":" << r.cells_evicted()
     << ",\"receptors_removed\":" << r.receptors_removed()
     << ",\"edges_removed\":" << r.edges_removed() << ",\"evictions\":" << r.evictions()
     << ",\"merges\":" << r.merges() << ",\"remote_modalities\":" << r.remote_modalities()
@@ -281,7 +282,7 @@ std::string ToText(const ratem::wire::StatusReply& r) {
     << r.cross_edges() << "  remote modalities " << r.remote_modalities() << "\n";
   o << "  removed     receptors " << r.receptors_removed() << "  edges " << r.edges_removed()
     << "  evictions " << r.evictions() << "  merges " << r.merges() << "  cells "
-    << r.cells_removed() << "\n";
+    << r.cells_removed() << " (evicted " << r.cells_evicted() << ")\n";
   o << "  prediction  H " << Fixed(r.h(), 3) << "  hits/predictions " << r.hits() << "/"
     << r.predictions() << "  coverage " << Fixed(Coverage(r), 3) << " (" << r.predictions() << "/"
     << r.scored_events() << " scored)  event accuracy " << Fixed(EventAccuracy(r), 3) << " ("

@@ -462,6 +462,7 @@ void Daemon::OnStatusRequest(const wire::Envelope& request, const udp::endpoint&
   r->set_evictions(s.map.evictions);
   r->set_merges(s.map.merges);
   r->set_cells_removed(s.cells_removed);
+  r->set_cells_evicted(s.cells_evicted);
   r->set_cell_edges(s.cell_edges);
   r->set_remote_modalities(s.remote_modalities);
   r->set_map_id(node_->map_id());

@@ -19,6 +19,17 @@ namespace {
   throw std::invalid_argument("inconsistent map state: " + what);
 }
 
+// The indices of `items` in the order of their `used` stamps (ties: as listed).
+template <typename T>
+std::vector<std::size_t> ByUse(const std::vector<T>& items) {
+  std::vector<std::size_t> order(items.size());
+  for (std::size_t i = 0; i < order.size(); ++i)
+    order[i] = i;
+  std::stable_sort(order.begin(), order.end(),
+                   [&](std::size_t a, std::size_t b) { return items[a].used < items[b].used; });
+  return order;
+}
+
 void EraseValue(std::vector<EdgeIndex>& v, EdgeIndex value) {
   const auto it = std::find(v.begin(), v.end(), value);
   if (it != v.end()) {
@@ -44,12 +55,7 @@ TemporalMap::TemporalMap(const MappingOptions& mapping, const FusionOptions& fus
     : TemporalMap(mapping, fusion) {
   counters_ = state.counters;
   // Receptors, in the order of their last activation.
-  std::vector<std::size_t> order(state.receptors.size());
-  for (std::size_t i = 0; i < order.size(); ++i)
-    order[i] = i;
-  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
-    return state.receptors[a].used < state.receptors[b].used;
-  });
+  const std::vector<std::size_t> order = ByUse(state.receptors);
   ReceptorId largest = 0;
   std::uint64_t clock = state.clock;
   receptors_.reserve(order.size());
@@ -83,13 +89,7 @@ TemporalMap::TemporalMap(const MappingOptions& mapping, const FusionOptions& fus
   }
   next_id_ = state.next_id != 0 ? state.next_id : (receptors_.empty() ? 0 : largest + 1);
 
-  std::vector<std::size_t> edge_order(state.edges.size());
-  for (std::size_t i = 0; i < edge_order.size(); ++i)
-    edge_order[i] = i;
-  std::stable_sort(edge_order.begin(), edge_order.end(), [&](std::size_t a, std::size_t b) {
-    return state.edges[a].used < state.edges[b].used;
-  });
-  for (const std::size_t i : edge_order) {
+  for (const std::size_t i : ByUse(state.edges)) {
     const InternalEdge& e = state.edges[i];
     const auto source = slot_of_.find(e.source);
     const auto target = slot_of_.find(e.target);
@@ -139,13 +139,7 @@ TemporalMap::TemporalMap(const MappingOptions& mapping, const FusionOptions& fus
           MostActive{m.most_active->id, m.most_active->activity, m.most_active->last};
     }
   }
-  std::vector<std::size_t> cross_order(state.cross_edges.size());
-  for (std::size_t i = 0; i < cross_order.size(); ++i)
-    cross_order[i] = i;
-  std::stable_sort(cross_order.begin(), cross_order.end(), [&](std::size_t a, std::size_t b) {
-    return state.cross_edges[a].used < state.cross_edges[b].used;
-  });
-  for (const std::size_t i : cross_order) {
+  for (const std::size_t i : ByUse(state.cross_edges)) {
     const CrossEdge& e = state.cross_edges[i];
     const auto target = slot_of_.find(e.target);
     if (target == slot_of_.end())
@@ -313,41 +307,46 @@ void TemporalMap::Append(Slots& slots, LruList& list, std::uint32_t i) {
   list.tail = i;
 }
 
+template <typename Slots>
+void TemporalMap::MoveToTail(Slots& slots, LruList& list, std::uint32_t i) {
+  if (list.tail == i)
+    return;
+  Unlink(slots, list, i);
+  Append(slots, list, i);
+}
+
 void TemporalMap::TouchReceptor(std::uint32_t slot) {
   receptors_[slot].r.used = ++clock_;
-  if (receptor_lru_.tail == slot)
-    return;
-  Unlink(receptors_, receptor_lru_, slot);
-  Append(receptors_, receptor_lru_, slot);
+  MoveToTail(receptors_, receptor_lru_, slot);
 }
 
 void TemporalMap::TouchEdge(std::uint32_t edge) {
   edges_[edge].e.used = ++clock_;
-  if (edge_lru_.tail == edge)
-    return;
-  Unlink(edges_, edge_lru_, edge);
-  Append(edges_, edge_lru_, edge);
+  MoveToTail(edges_, edge_lru_, edge);
 }
 
 void TemporalMap::TouchCross(std::uint32_t cross) {
   cross_[cross].e.used = ++clock_;
-  if (cross_lru_.tail == cross)
-    return;
-  Unlink(cross_, cross_lru_, cross);
-  Append(cross_, cross_lru_, cross);
+  MoveToTail(cross_, cross_lru_, cross);
+}
+
+template <typename Slots>
+std::uint32_t TemporalMap::TakeSlot(Slots& slots, std::vector<std::uint32_t>& free) {
+  std::uint32_t index;
+  if (!free.empty()) {
+    index = free.back();
+    free.pop_back();
+  } else {
+    index = static_cast<std::uint32_t>(slots.size());
+    slots.emplace_back();
+  }
+  slots[index].alive = true;
+  return index;
 }
 
 std::uint32_t TemporalMap::NewReceptor(EventId event) {
-  std::uint32_t slot;
-  if (!free_receptors_.empty()) {
-    slot = free_receptors_.back();
-    free_receptors_.pop_back();
-  } else {
-    slot = static_cast<std::uint32_t>(receptors_.size());
-    receptors_.emplace_back();
-  }
+  const std::uint32_t slot = TakeSlot(receptors_, free_receptors_);
   ReceptorSlot& s = receptors_[slot];
-  s.alive = true;
   s.orphan = false;
   s.r.id = next_id_++;
   s.r.event = event;
@@ -365,31 +364,13 @@ std::uint32_t TemporalMap::NewReceptor(EventId event) {
 }
 
 std::uint32_t TemporalMap::NewEdgeSlot() {
-  std::uint32_t index;
-  if (!free_edges_.empty()) {
-    index = free_edges_.back();
-    free_edges_.pop_back();
-  } else {
-    index = static_cast<std::uint32_t>(edges_.size());
-    edges_.emplace_back();
-  }
-  edges_[index].alive = true;
   ++edge_count_;
-  return index;
+  return TakeSlot(edges_, free_edges_);
 }
 
 std::uint32_t TemporalMap::NewCrossSlot() {
-  std::uint32_t index;
-  if (!free_cross_.empty()) {
-    index = free_cross_.back();
-    free_cross_.pop_back();
-  } else {
-    index = static_cast<std::uint32_t>(cross_.size());
-    cross_.emplace_back();
-  }
-  cross_[index].alive = true;
   ++cross_count_;
-  return index;
+  return TakeSlot(cross_, free_cross_);
 }
 
 // ---------------------------------------------------------------------------
@@ -591,11 +572,14 @@ std::uint32_t TemporalMap::AddEdge(std::uint32_t source, std::uint32_t target, T
   return index;
 }
 
+bool TemporalMap::Decay(DelayLine& line) const {
+  line.weight -= line.rate * mapping_.c_d * line.weight;  // (24)
+  return line.weight < mapping_.edge_min_weight;
+}
+
 void TemporalMap::DecayInternal(std::uint32_t source) {
   for (const EdgeIndex index : receptors_[source].r.out) {
-    DelayLine& line = edges_[index].e.line;
-    line.weight -= line.rate * mapping_.c_d * line.weight;  // (24)
-    if (line.weight < mapping_.edge_min_weight)
+    if (Decay(edges_[index].e.line))
       weak_edges_.push_back(index);
   }
 }
@@ -650,12 +634,8 @@ void TemporalMap::Adapt(std::uint32_t winner, Time t, const Evaluation& evaluati
     CrossSlot& c = cross_[index];
     if (!modalities_[c.e.modality].present || best[c.e.modality].first == index)
       continue;
-    if (CrossActivity(c, t) < mapping_.alpha_low) {
-      DelayLine& line = c.e.line;
-      line.weight -= line.rate * mapping_.c_d * line.weight;
-      if (line.weight < mapping_.edge_min_weight)
-        weak_cross_.push_back(index);
-    }
+    if (CrossActivity(c, t) < mapping_.alpha_low && Decay(c.e.line))
+      weak_cross_.push_back(index);
   }
   for (const auto& [index, activity] : best) {
     if (index == kNone)
@@ -663,9 +643,7 @@ void TemporalMap::Adapt(std::uint32_t winner, Time t, const Evaluation& evaluati
     CrossSlot& c = cross_[index];
     RemoteReceptor& source = modalities_[c.e.modality].receptors.at(c.e.source);
     for (const EdgeIndex sibling : source.out) {
-      DelayLine& line = cross_[sibling].e.line;
-      line.weight -= line.rate * mapping_.c_d * line.weight;  // (24)
-      if (line.weight < mapping_.edge_min_weight)
+      if (Decay(cross_[sibling].e.line))
         weak_cross_.push_back(sibling);
     }
     AdaptLine(c.e.line, t - *source.last);

@@ -297,6 +297,10 @@ class TemporalMap {
   void Unlink(Slots& slots, LruList& list, std::uint32_t i);
   template <typename Slots>
   void Append(Slots& slots, LruList& list, std::uint32_t i);
+  template <typename Slots>
+  void MoveToTail(Slots& slots, LruList& list, std::uint32_t i);
+  template <typename Slots>
+  std::uint32_t TakeSlot(Slots& slots, std::vector<std::uint32_t>& free);
   void TouchReceptor(std::uint32_t slot);
   void TouchEdge(std::uint32_t edge);
   void TouchCross(std::uint32_t cross);
@@ -312,6 +316,8 @@ class TemporalMap {
   void AdaptLine(DelayLine& line, Duration warped_elapsed) const;
   static void CombineLine(DelayLine& kept, const DelayLine& other, double lambda_min);
   std::uint32_t AddEdge(std::uint32_t source, std::uint32_t target, Time t);
+  // (24) on one line; true when it fell below edge_min_weight.
+  bool Decay(DelayLine& line) const;
   void DecayInternal(std::uint32_t source);
   void Adapt(std::uint32_t winner, Time t, const Evaluation& evaluation);
   void UpdateWarp(std::uint32_t winner, const EdgeSlot& best, Duration elapsed, Duration delay);

@@ -111,6 +111,7 @@ NodeStatus ModalityNode::status() const {
   s.remote_modalities = map_.modality_count();
   s.map = map_.counters();
   s.cells_removed = clustering_.removed_count();
+  s.cells_evicted = clustering_.evicted_count();
   s.recognised = score_.recognised();
   s.scored_events = score_.scored_events();
   s.recognised_now = recognised_now_;

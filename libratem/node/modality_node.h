@@ -63,11 +63,12 @@ struct NodeStatus {
   std::uint64_t scored_events = 0;
   bool recognised_now = false;
   std::size_t remote_modalities = 0;
-  mapping::MapCounters map;  // what the map removed
-  std::uint64_t cells_removed = 0;
-  double coverage() const;        // predictions / scored events
-  double event_accuracy() const;  // event hits / scored events
-  double hit_rate() const;        // hits / predictions
+  mapping::MapCounters map;         // what the map removed
+  std::uint64_t cells_removed = 0;  // by (13), (14) or the budget
+  std::uint64_t cells_evicted = 0;  // by the budget
+  double coverage() const;          // predictions / scored events
+  double event_accuracy() const;    // event hits / scored events
+  double hit_rate() const;          // hits / predictions
 };
 
 // One modality: sensor clustering (2-1) feeding the temporal map (2-2, 3, 4),

@@ -158,7 +158,9 @@ TEST(RobustnessTest, OneStalledEventCostsAFewPredictionsNotTheRest) {
   // intervals late, once. In the paper's reading of E12/E15 the duplicate
   // receptors this creates take over part of the cycle and keep predicting
   // what never comes, for good: this is what a stalled feeder did to ratemd
-  // in CI. With mapping.repair_chains the map heals within a few cycles.
+  // in CI. With mapping.repair_chains, or with consolidation, which merges
+  // the duplicates into the receptors they duplicate, the map heals within a
+  // few cycles.
   constexpr std::size_t kStallAt = 503;
   constexpr std::size_t kHealed = 600;  // score from this event on
   for (const std::uint64_t seed : {1, 2, 3}) {
@@ -176,26 +178,36 @@ TEST(RobustnessTest, OneStalledEventCostsAFewPredictionsNotTheRest) {
         break;
       }
     }
-    double rate[2][2] = {};  // [repair][modality]
-    std::size_t receptors[2][2] = {};
-    for (const bool repair : {false, true}) {
+    // 0: the paper's reading; 1: repair_chains alone; 2: consolidation alone;
+    // 3: the defaults (both).
+    double rate[4][2] = {};  // [variant][modality]
+    std::size_t receptors[4][2] = {};
+    for (int variant = 0; variant < 4; ++variant) {
       SimOptions o;
-      o.node.mapping.repair_chains = repair;
+      o.node.mapping.repair_chains = variant == 1 || variant == 3;
+      o.node.mapping.consolidate = variant >= 2;
+      o.node.mapping.predict_fallback = variant == 3;
       std::vector<TraceRow> trace;
       const auto reports = RunSimulation(o, stream, [&](const TraceRow& r) { trace.push_back(r); });
       for (std::uint32_t m = 0; m < 2; ++m) {
-        rate[repair][m] = HitRateFrom(trace, m, from);
-        receptors[repair][m] = reports[m].status.receptors;
+        rate[variant][m] = HitRateFrom(trace, m, from);
+        receptors[variant][m] = reports[m].status.receptors;
       }
     }
     std::printf(
-        "stall 0.3 intervals at event %zu, seed %llu, hits/pred from event %zu on: A %.4f, B "
-        "%.4f (receptors %zu/%zu); the paper's reading: A %.4f, B %.4f (receptors %zu/%zu)   "
-        "paper: 95 %% / 100 %%\n",
-        kStallAt, static_cast<unsigned long long>(seed), kHealed, rate[1][0], rate[1][1],
-        receptors[1][0], receptors[1][1], rate[0][0], rate[0][1], receptors[0][0], receptors[0][1]);
-    EXPECT_GE(rate[1][0], 0.92);
-    EXPECT_GE(rate[1][1], 0.99);
+        "stall 0.3 intervals at event %zu, seed %llu, hits/pred from event %zu on: defaults A "
+        "%.4f, B %.4f (receptors %zu/%zu); repair_chains alone A %.4f B %.4f; consolidation "
+        "alone A %.4f B %.4f; the paper's reading A %.4f B %.4f (receptors %zu/%zu)   paper: 95 "
+        "%% / 100 %%\n",
+        kStallAt, static_cast<unsigned long long>(seed), kHealed, rate[3][0], rate[3][1],
+        receptors[3][0], receptors[3][1], rate[1][0], rate[1][1], rate[2][0], rate[2][1],
+        rate[0][0], rate[0][1], receptors[0][0], receptors[0][1]);
+    for (int variant = 1; variant < 4; ++variant) {
+      EXPECT_GE(rate[variant][0], 0.92) << variant;
+      EXPECT_GE(rate[variant][1], 0.99) << variant;
+    }
+    // The paper's reading does not heal: B keeps missing.
+    EXPECT_LT(rate[0][1], 0.95);
   }
 }
 
