@@ -365,6 +365,234 @@ TEST(RatemdTest, CleanStopSaysByeAtOnce) {
   EXPECT_LT(ms, 1000);
 }
 
+// Peer restarts and cross edges. On the sensors' clock (1 s intervals of the
+// bifurcation, B lagging, sent every 10 ms), so that what the maps learn does
+// not depend on this machine's scheduling; the stream is fed in pieces whose
+// times go on from one to the next, so that a daemon restarted between two
+// pieces sees its stream continue.
+class PeerRestart {
+ public:
+  static constexpr std::size_t kEvents = 700;  // per modality
+  static constexpr std::size_t kLearn = 300;   // fed before B stops
+  static constexpr std::size_t kFirst = 5;     // fed first after B is back
+
+  PeerRestart(const fs::path& dir, std::vector<std::string> b_extra) : dir_(dir) {
+    sim::ScenarioOptions o;
+    o.scenario = "bifurcation";
+    o.events = kEvents;
+    o.seed = 1;
+    stream_ = sim::MakeScenario(o);
+    extra_ = RealtimeTiming(1.0);
+    extra_.push_back("--input.use_sample_time=true");
+    b_extra_ = extra_;
+    b_extra_.insert(b_extra_.end(), b_extra.begin(), b_extra.end());
+    pa_ = StartDaemon("A", a_, {b_.peer_address()}, dir_, extra_);
+    started_ = StartB();
+  }
+
+  // Whether A and B listed each other alive after the first start.
+  bool started() const { return started_; }
+
+  const DaemonPorts& a() const { return a_; }
+  const DaemonPorts& b() const { return b_; }
+  Process& pa() { return *pa_; }
+  Process& pb() { return *pb_; }
+
+  // Starts B (again); true once A and B list each other alive, so that B's
+  // activations reach A from its first event on.
+  bool StartB() {
+    pb_ = StartDaemon("B", b_, {a_.peer_address()}, dir_, b_extra_);
+    return PeerAlive(WaitFor(a_, dir_, milliseconds(3000),
+                             [](const Json& s) { return PeerAlive(s, "B"); }),
+                     "B") &&
+           PeerAlive(WaitFor(b_, dir_, milliseconds(3000),
+                             [](const Json& s) { return PeerAlive(s, "A"); }),
+                     "A");
+  }
+
+  // SIGTERM to B: it says Bye, saves its snapshot if it has a path, exits 0.
+  int StopB() {
+    pb_->Signal(SIGTERM);
+    return pb_->Wait(milliseconds(3000));
+  }
+
+  // Feeds A's events [from, to) and the B events that follow each of them;
+  // returns A's status once A has taken all A's events fed so far and
+  // `ready` holds, or the last status after 5 s.
+  template <typename Ready>
+  Json Feed(std::size_t from, std::size_t to, Ready ready) {
+    sim::EventStream piece;
+    piece.modalities = stream_.modalities;
+    std::size_t a_index = 0;
+    bool in = false;
+    for (const sim::TimedEvent& e : stream_.events) {
+      if (e.modality == 0) {
+        in = a_index >= from && a_index < to;
+        ++a_index;
+      }
+      if (in)
+        piece.events.push_back(e);
+    }
+    const fs::path path = dir_ / ("piece-" + std::to_string(from) + ".csv");
+    {
+      std::ofstream out(path);
+      sim::WriteEventsCsv(piece, out);
+    }
+    const CommandResult fed =
+        RunCommand(RealtimeFeeder({Binary("ratem-feed").string(), "--events", path.string(),
+                                   "--speed", "100", "--with-time", "--to",
+                                   "A=" + a_.input_address(), "--to", "B=" + b_.input_address()}),
+                   dir_);
+    EXPECT_EQ(fed.code, 0) << fed.out;
+    return WaitFor(a_, dir_, milliseconds(5000), [&](const Json& s) {
+      return s["events_in"].num() == static_cast<double>(to) && ready(s);
+    });
+  }
+
+ private:
+  fs::path dir_;
+  sim::EventStream stream_;
+  DaemonPorts a_ = FreePorts(), b_ = FreePorts();
+  std::vector<std::string> extra_, b_extra_;
+  std::unique_ptr<Process> pa_, pb_;
+  bool started_ = false;
+};
+
+// Activations A received from B so far.
+double FromB(const Json& a) {
+  const Json* p = PeerIn(a, "B");
+  return p != nullptr ? (*p)["activations_received"].num() : 0.0;
+}
+
+TEST(RatemdTest, PeerRestartedWithoutItsSnapshotLosesItsOldCrossEdges) {
+  TempDir dir;
+  PeerRestart r(dir.path(), {});
+  ASSERT_TRUE(r.started()) << r.pa().Log() << r.pb().Log();
+  const Json learned =
+      r.Feed(0, PeerRestart::kLearn, [](const Json& s) { return s["cross_edges"].num() > 0; });
+  const Json b_before = Status(r.b(), dir.path());
+  ASSERT_GT(learned["cross_edges"].num(), 0) << r.pa().Log();
+  ASSERT_EQ(learned["remote_modalities"].num(), 1);
+  const double cross = learned["cross_edges"].num(), removed = learned["edges_removed"].num();
+
+  ASSERT_EQ(r.StopB(), 0) << r.pb().Log();
+  const Json gone = WaitFor(r.a(), dir.path(), milliseconds(2000),
+                            [](const Json& s) { return !PeerAlive(s, "B"); });
+  EXPECT_FALSE(PeerAlive(gone, "B"));
+  EXPECT_EQ(gone["cross_edges"].num(), cross);  // Bye keeps them
+
+  // B comes back without a snapshot: a new, empty map under a new id, whose
+  // receptor ids mean other things than the old ones.
+  ASSERT_TRUE(r.StartB()) << r.pb().Log();
+  const Json b_after = Status(r.b(), dir.path());
+  EXPECT_EQ(b_after["receptors"].num(), 0);
+  EXPECT_EQ(b_after["map_id"].str().size(), 16u);
+  EXPECT_NE(b_after["map_id"].str(), b_before["map_id"].str());
+
+  // Its first activations carry the new id: A drops every cross edge of the
+  // old map. At most one cross edge from B can form per event of A since.
+  const double heard = FromB(gone);
+  const Json first =
+      r.Feed(PeerRestart::kLearn, PeerRestart::kLearn + PeerRestart::kFirst, [&](const Json& s) {
+        return FromB(s) >= heard + PeerRestart::kFirst &&
+               s["edges_removed"].num() >= removed + cross;
+      });
+  // Then the new map's cross edges grow again.
+  const Json relearned = r.Feed(PeerRestart::kLearn + PeerRestart::kFirst, PeerRestart::kEvents,
+                                [](const Json&) { return true; });
+  std::printf(
+      "B restarted without its snapshot (map %s -> %s): A's cross edges %g before, %g after %zu "
+      "events of the new B, %g after %zu; edges removed %g -> %g\n",
+      b_before["map_id"].str().c_str(), b_after["map_id"].str().c_str(), cross,
+      first["cross_edges"].num(), PeerRestart::kFirst, relearned["cross_edges"].num(),
+      PeerRestart::kEvents - PeerRestart::kLearn, removed, first["edges_removed"].num());
+  EXPECT_GE(FromB(first), heard + PeerRestart::kFirst);
+  EXPECT_GE(first["edges_removed"].num() - removed, cross);
+  EXPECT_LE(first["cross_edges"].num(), static_cast<double>(PeerRestart::kFirst));
+  EXPECT_LT(first["cross_edges"].num(), cross);
+  EXPECT_GT(relearned["cross_edges"].num(), first["cross_edges"].num());
+  EXPECT_EQ(relearned["events_in"].num(), static_cast<double>(PeerRestart::kEvents));
+  for (const Json* s : {&gone, &first, &relearned})
+    EXPECT_EQ((*s)["remote_modalities"].num(), 1);
+  EXPECT_EQ(Status(r.b(), dir.path())["map_id"].str(), b_after["map_id"].str());
+}
+
+TEST(RatemdTest, PeerRestartedFromItsSnapshotKeepsItsMapIdAndCrossEdges) {
+  TempDir dir;
+  const fs::path snapshot = dir.path() / "B.snp";
+  PeerRestart r(dir.path(), {"--snapshot.path=" + snapshot.string()});
+  ASSERT_TRUE(r.started()) << r.pa().Log() << r.pb().Log();
+  const Json learned =
+      r.Feed(0, PeerRestart::kLearn, [](const Json& s) { return s["cross_edges"].num() > 0; });
+  const Json b_before = Status(r.b(), dir.path());
+  ASSERT_GT(learned["cross_edges"].num(), 0) << r.pa().Log();
+  const double cross = learned["cross_edges"].num(), removed = learned["edges_removed"].num();
+
+  ASSERT_EQ(r.StopB(), 0) << r.pb().Log();
+  ASSERT_TRUE(fs::exists(snapshot));
+  ASSERT_TRUE(r.StartB()) << r.pb().Log();
+  const Json b_after = Status(r.b(), dir.path());
+  EXPECT_EQ(b_after["map_id"].str(), b_before["map_id"].str());
+  EXPECT_EQ(b_after["receptors"].num(), b_before["receptors"].num());
+  EXPECT_NE(b_after["instance"].str(), b_before["instance"].str());
+
+  // Its activations carry the same id: A keeps the cross edges from it.
+  const Json gone = Status(r.a(), dir.path());
+  const double heard = FromB(gone);
+  const Json first = r.Feed(PeerRestart::kLearn, PeerRestart::kLearn + PeerRestart::kFirst,
+                            [&](const Json& s) { return FromB(s) >= heard + PeerRestart::kFirst; });
+  const Json rest = r.Feed(PeerRestart::kLearn + PeerRestart::kFirst, PeerRestart::kEvents,
+                           [](const Json&) { return true; });
+  std::printf(
+      "B restarted from its snapshot (map %s, kept): A's cross edges %g before, %g after %zu "
+      "events, %g after %zu; edges removed %g -> %g -> %g\n",
+      b_after["map_id"].str().c_str(), cross, first["cross_edges"].num(), PeerRestart::kFirst,
+      rest["cross_edges"].num(), PeerRestart::kEvents - PeerRestart::kLearn, removed,
+      first["edges_removed"].num(), rest["edges_removed"].num());
+  EXPECT_GE(FromB(first), heard + PeerRestart::kFirst);
+  EXPECT_LT(first["edges_removed"].num() - removed, cross);
+  EXPECT_GT(first["cross_edges"].num(), static_cast<double>(PeerRestart::kFirst));
+  EXPECT_GE(first["cross_edges"].num(), cross / 2);
+  EXPECT_GE(rest["cross_edges"].num(), cross / 2);
+  for (const Json* s : {&gone, &first, &rest})
+    EXPECT_EQ((*s)["remote_modalities"].num(), 1);
+}
+
+TEST(RatemdTest, ByeAndTimeoutKeepTheCrossEdges) {
+  TempDir dir;
+  PeerRestart r(dir.path(), {});
+  ASSERT_TRUE(r.started()) << r.pa().Log() << r.pb().Log();
+  const Json learned =
+      r.Feed(0, PeerRestart::kLearn, [](const Json& s) { return s["cross_edges"].num() > 0; });
+  ASSERT_GT(learned["cross_edges"].num(), 0) << r.pa().Log();
+
+  // Bye: B is listed gone at once, its cross edges stay (without input).
+  ASSERT_EQ(r.StopB(), 0) << r.pb().Log();
+  const Json bye = WaitFor(r.a(), dir.path(), milliseconds(1000),
+                           [](const Json& s) { return !PeerAlive(s, "B"); });
+  EXPECT_FALSE(PeerAlive(bye, "B"));
+  EXPECT_NE(r.pa().Log().find("peer B said bye"), std::string::npos) << r.pa().Log();
+  EXPECT_EQ(bye["cross_edges"].num(), learned["cross_edges"].num());
+  EXPECT_EQ(bye["edges_removed"].num(), learned["edges_removed"].num());
+  EXPECT_EQ(bye["remote_modalities"].num(), 1);
+
+  // Timeout: B back (no activation sent, so A learns nothing of its new map),
+  // then killed; A marks it not alive after the timeout and keeps the edges.
+  ASSERT_TRUE(r.StartB()) << r.pb().Log();
+  r.pb().Signal(SIGKILL);
+  r.pb().Wait(milliseconds(1000));
+  const Json timeout = WaitFor(r.a(), dir.path(), milliseconds(3000),
+                               [](const Json& s) { return !PeerAlive(s, "B"); });
+  std::printf(
+      "bye and timeout: A's cross edges %g before B's clean stop, %g after it, %g after B "
+      "timed out\n",
+      learned["cross_edges"].num(), bye["cross_edges"].num(), timeout["cross_edges"].num());
+  EXPECT_FALSE(PeerAlive(timeout, "B"));
+  EXPECT_EQ(timeout["cross_edges"].num(), learned["cross_edges"].num());
+  EXPECT_EQ(timeout["edges_removed"].num(), learned["edges_removed"].num());
+  EXPECT_EQ(timeout["remote_modalities"].num(), 1);
+}
+
 TEST(RatemdTest, GarbageIsDroppedCountedAndNeverAnswered) {
   TempDir dir;
   const DaemonPorts a = FreePorts();
