@@ -771,42 +771,40 @@ void TemporalMap::Merge(std::uint32_t kept, std::uint32_t gone) {
     return FindEdgeSlot(source, target);
   };
   const ReceptorId kept_id = receptors_[kept].r.id;
-  // Input edges of the duplicate, a self-loop among them.
-  const std::vector<EdgeIndex> in = receptors_[gone].r.in;
-  for (const EdgeIndex e : in) {
-    const std::uint32_t source = edges_[e].source == gone ? kept : edges_[e].source;
-    const std::uint32_t existing = find_out(source, kept);
-    if (existing != kNone) {
-      CombineLine(edges_[existing].e.line, edges_[e].e.line, mapping_.lambda_min);
-      TouchEdge(existing);
-      RemoveEdge(e);
-      continue;
-    }
-    EraseValue(receptors_[gone].r.in, e);
-    edges_[e].target = kept;
-    edges_[e].e.target = kept_id;
-    receptors_[kept].r.in.push_back(e);
-    if (edges_[e].source == gone) {
-      EraseValue(receptors_[gone].r.out, e);
-      edges_[e].source = kept;
-      edges_[e].e.source = kept_id;
-      receptors_[kept].r.out.push_back(e);
-    }
-  }
-  const std::vector<EdgeIndex> out = receptors_[gone].r.out;
-  for (const EdgeIndex e : out) {
-    const std::uint32_t target = edges_[e].target;
-    const std::uint32_t existing = find_out(kept, target);
-    if (existing != kNone) {
-      CombineLine(edges_[existing].e.line, edges_[e].e.line, mapping_.lambda_min);
-      TouchEdge(existing);
-      RemoveEdge(e);
-      continue;
-    }
+  const auto move_source = [&](EdgeIndex e) {
     EraseValue(receptors_[gone].r.out, e);
     edges_[e].source = kept;
     edges_[e].e.source = kept_id;
     receptors_[kept].r.out.push_back(e);
+  };
+  // Folds edge `e` into `existing` when there is one.
+  const auto combined = [&](std::uint32_t existing, EdgeIndex e) {
+    if (existing == kNone)
+      return false;
+    CombineLine(edges_[existing].e.line, edges_[e].e.line, mapping_.lambda_min);
+    TouchEdge(existing);
+    RemoveEdge(e);
+    return true;
+  };
+  // Input edges of the duplicate, a self-loop among them.
+  const std::vector<EdgeIndex> in = receptors_[gone].r.in;
+  for (const EdgeIndex e : in) {
+    const std::uint32_t source = edges_[e].source == gone ? kept : edges_[e].source;
+    if (combined(find_out(source, kept), e))
+      continue;
+    EraseValue(receptors_[gone].r.in, e);
+    edges_[e].target = kept;
+    edges_[e].e.target = kept_id;
+    receptors_[kept].r.in.push_back(e);
+    if (edges_[e].source == gone)
+      move_source(e);
+  }
+  const std::vector<EdgeIndex> out = receptors_[gone].r.out;
+  for (const EdgeIndex e : out) {
+    const std::uint32_t target = edges_[e].target;
+    if (combined(find_out(kept, target), e))
+      continue;
+    move_source(e);
   }
   const std::vector<EdgeIndex> cross_in = receptors_[gone].r.cross_in;
   for (const EdgeIndex c : cross_in) {
@@ -887,24 +885,8 @@ void TemporalMap::Predict() {
     // contexts (the other receptors of the event, stimulated with it).
     const Receptor& w = receptors_[*winner_].r;
     for (const std::uint32_t r : by_event_.at(w.event)) {
-      if (r == *winner_ || receptors_[r].r.last != w.last)
-        continue;
-      const Receptor& s = receptors_[r].r;
-      for (const EdgeIndex index : s.out) {
-        const EdgeSlot& e = edges_[index];
-        const Receptor& target = receptors_[e.target].r;
-        Prediction p;
-        p.receptor = target.id;
-        p.event = target.event;
-        p.expected = *w.last + e.e.line.delay / s.warp;
-        p.tolerance = e.e.line.sigma / s.warp;
-        p.score = mapping_.c_a * (mapping_.epsilon + e.e.line.weight * s.activity +
-                                  GammaSlot(e.target, p.expected));
-        if (!prediction_ || p.score > prediction_->score ||
-            (p.score == prediction_->score && p.receptor < prediction_->receptor)) {
-          prediction_ = p;
-        }
-      }
+      if (r != *winner_ && receptors_[r].r.last == w.last)
+        consider(r);
     }
   }
   if (!prediction_ && carried_ && slot_of_.contains(carried_->receptor))
