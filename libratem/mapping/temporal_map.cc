@@ -168,15 +168,7 @@ TemporalMap::TemporalMap(const MappingOptions& mapping, const FusionOptions& fus
   // A state saved under a larger fusion.max_modalities keeps the modalities
   // heard most recently.
   while (modality_count() > static_cast<std::size_t>(fusion_.max_modalities)) {
-    std::uint32_t oldest = kNone;
-    for (std::uint32_t i = 0; i < modalities_.size(); ++i) {
-      if (modalities_[i].alive &&
-          (oldest == kNone || modalities_[i].heard < modalities_[oldest].heard)) {
-        oldest = i;
-      }
-    }
-    RemoveModality(oldest);
-    ++counters_.evictions;
+    EvictOldestModality();
   }
 
   const auto slot_for = [&](ReceptorId id, const char* what) {
@@ -620,7 +612,8 @@ void TemporalMap::Adapt(std::uint32_t winner, Time t, const Evaluation& evaluati
   // present modality that gave nothing decay (24), so that cross edges from
   // a remote receptor that is gone fade by the same rule.
   Receptor& r = receptors_[winner].r;
-  std::vector<std::pair<std::uint32_t, double>> best(modalities_.size(), {kNone, 0.0});
+  std::vector<std::pair<std::uint32_t, double>>& best = cross_best_;
+  best.assign(modalities_.size(), {kNone, 0.0});
   for (const EdgeIndex index : r.cross_in) {
     const CrossSlot& c = cross_[index];
     if (!modalities_[c.e.modality].present)
@@ -1024,7 +1017,8 @@ void TemporalMap::Maintain() {
   // Receptors left without internal input can never be reached by a wave:
   // they go once they are out of the wave front; removing one may leave its
   // successors without input in turn.
-  std::vector<std::uint32_t> waiting;
+  std::vector<std::uint32_t>& waiting = waiting_;
+  waiting.clear();
   while (!orphans_.empty()) {
     const std::uint32_t slot = orphans_.back();
     orphans_.pop_back();
@@ -1126,22 +1120,13 @@ EventResult TemporalMap::OnEvent(EventId event, Time t) {
       winner = *same;
       result.consolidated = true;
       ++counters_.consolidations;
+      // Consolidation() found an edge from every source: adapt each (E12).
       for (const std::uint32_t s : sources) {
         const Receptor& source = receptors_[s].r;
-        bool linked = false;
-        for (const EdgeIndex index : source.out) {
-          if (edges_[index].target != winner)
-            continue;
-          DecayInternal(s);
-          AdaptLine(edges_[index].e.line, source.warp * (t - *source.last));
-          TouchEdge(index);
-          linked = true;
-          break;
-        }
-        if (!linked && s != winner) {
-          AddEdge(s, winner, t);
-          ++result.edges_created;
-        }
+        const std::uint32_t index = FindEdgeSlot(s, winner);
+        DecayInternal(s);
+        AdaptLine(edges_[index].e.line, source.warp * (t - *source.last));
+        TouchEdge(index);
       }
       for (Evaluated& e : evaluated_) {
         if (e.slot == winner)
@@ -1204,12 +1189,26 @@ std::optional<std::uint32_t> TemporalMap::FindModality(std::string_view name) co
 }
 
 void TemporalMap::RemoveModality(std::uint32_t m) {
-  for (std::uint32_t c = 0; c < cross_.size(); ++c) {
-    if (cross_[c].alive && cross_[c].e.modality == m)
-      RemoveCross(c);
-  }
+  // Its remote entries are the sources of its cross edges, and only those.
+  std::vector<EdgeIndex> gone;
+  for (const auto& [id, r] : modalities_[m].receptors)
+    gone.insert(gone.end(), r.out.begin(), r.out.end());
+  for (const EdgeIndex c : gone)
+    RemoveCross(c);
   modalities_[m] = Modality{};
   ++counters_.modalities_removed;
+}
+
+void TemporalMap::EvictOldestModality() {
+  std::uint32_t oldest = kNone;
+  for (std::uint32_t i = 0; i < modalities_.size(); ++i) {
+    if (modalities_[i].alive &&
+        (oldest == kNone || modalities_[i].heard < modalities_[oldest].heard)) {
+      oldest = i;
+    }
+  }
+  RemoveModality(oldest);
+  ++counters_.evictions;
 }
 
 std::uint32_t TemporalMap::ModalityFor(std::string_view name, std::uint64_t map_id) {
@@ -1222,15 +1221,7 @@ std::uint32_t TemporalMap::ModalityFor(std::string_view name, std::uint64_t map_
     // A new map under the same name: the old receptor ids mean nothing now.
     RemoveModality(*found);
   } else if (modality_count() >= static_cast<std::size_t>(fusion_.max_modalities)) {
-    std::uint32_t oldest = kNone;
-    for (std::uint32_t i = 0; i < modalities_.size(); ++i) {
-      if (modalities_[i].alive &&
-          (oldest == kNone || modalities_[i].heard < modalities_[oldest].heard)) {
-        oldest = i;
-      }
-    }
-    RemoveModality(oldest);
-    ++counters_.evictions;
+    EvictOldestModality();
   }
   std::uint32_t slot = kNone;
   for (std::uint32_t i = 0; i < modalities_.size(); ++i) {

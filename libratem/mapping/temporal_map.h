@@ -342,6 +342,7 @@ class TemporalMap {
   void ForgetFront(std::uint32_t slot);
   void Maintain();
   void RemoveModality(std::uint32_t m);
+  void EvictOldestModality();
   std::uint32_t ModalityFor(std::string_view name, std::uint64_t map_id);
   std::optional<std::uint32_t> FindModality(std::string_view name) const;
 
@@ -377,6 +378,8 @@ class TemporalMap {
   std::vector<std::uint32_t> weak_cross_;
   std::vector<std::uint32_t> orphans_;  // receptors that lost their last internal input
   std::vector<Evaluated> evaluated_;
+  std::vector<std::pair<std::uint32_t, double>> cross_best_;    // per modality, in Adapt
+  std::vector<std::uint32_t> waiting_;                          // orphans still in the front
   std::vector<std::pair<ReceptorId, ReceptorId>> merged_into_;  // gone, kept
 };
 

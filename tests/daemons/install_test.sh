@@ -16,6 +16,8 @@ for f in bin/ratemd bin/ratemctl bin/ratem-feed bin/ratem-sim \
     status=1
   fi
 done
-"$prefix/bin/ratemd" --print-keys | grep -q '^net.listen = ' || { echo "installed ratemd does not run"; status=1; }
+# Not `| grep -q`: with pipefail, grep leaving early makes ratemd die of SIGPIPE.
+"$prefix/bin/ratemd" --print-keys >"$prefix/keys" && grep -q '^net.listen = ' "$prefix/keys" ||
+  { echo "installed ratemd does not run"; status=1; }
 [ $status -eq 0 ] && echo "install layout complete"
 exit $status
