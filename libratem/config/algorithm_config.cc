@@ -71,6 +71,9 @@ void BindMappingOptions(Schema& s, mapping::MappingOptions* m, mapping::FusionOp
   s.Bind("mapping.consolidate", &m->consolidate,
          "merge receptors of one event that fire in the same context, and let an existing one "
          "take an event instead of a new duplicate (docs/design.md 3a)");
+  s.Bind("mapping.context_depth", &m->context_depth,
+         "high-order context: how many receptors back a chain may be split so that what follows "
+         "a receptor depends on what led to it; 0: first-order, [0, 64] (docs/design.md 3b)");
   s.Bind("fusion.c_l", &f->c_l, "limit of the cross-edge support gamma (19)");
   s.Bind("fusion.c_m", &f->c_m, "modalities at which the cross-edge support saturates (19)");
   s.Bind("fusion.max_modalities", &f->max_modalities,

@@ -61,6 +61,13 @@ struct MappingOptions {
   // receptor of the event whose input edges from the same sources cover the
   // observed delays.
   bool consolidate = true;
+  // High-order context (docs/design.md 3b). When the previous winner meets
+  // an event that never followed it, and the chain of winners that led to it
+  // joined another chain at most context_depth receptors back, the receptors
+  // from that join to the winner are split: copies take the chain of this
+  // context, so that what follows them depends on what led to them. 0: the
+  // map is first-order. In [0, 64].
+  int context_depth = 8;
 };
 
 // Parameters of sensor fusion by cross edges (paper 3). Config section [fusion].

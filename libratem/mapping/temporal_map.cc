@@ -196,6 +196,17 @@ TemporalMap::TemporalMap(const MappingOptions& mapping, const FusionOptions& fus
     carried_ = c;
   }
   clock_ = clock;
+  // The chain of winners; ids that no longer name a receptor only end the
+  // walk of a context split.
+  if (state.history.size() > static_cast<std::size_t>(mapping_.context_depth) + 1) {
+    history_.assign(state.history.end() - mapping_.context_depth - 1, state.history.end());
+  } else {
+    history_ = state.history;
+  }
+  for (const ReceptorId id : history_) {
+    if (state.next_id != 0 && id >= state.next_id)
+      Inconsistent("history names receptor id " + std::to_string(id) + " not below next_id");
+  }
   // Receptors that lost their input and wait for the front to move on.
   for (const ReceptorId id : state.orphans) {
     const std::uint32_t slot = slot_for(id, "orphans");
@@ -257,6 +268,7 @@ MapState TemporalMap::ExportState() const {
   state.carried = carried_;
   for (const std::uint32_t slot : orphans_)
     state.orphans.push_back(receptors_[slot].r.id);
+  state.history = history_;
   state.next_id = next_id_;
   state.clock = clock_;
   state.counters = counters_;
@@ -541,13 +553,17 @@ void TemporalMap::CombineLine(DelayLine& kept, const DelayLine& other, double la
 
 std::uint32_t TemporalMap::AddEdge(std::uint32_t source, std::uint32_t target, Time t) {
   const Receptor& s = receptors_[source].r;
+  return LinkEdge(source, target, NewLine(s.warp * std::max(0.0, t - *s.last)));
+}
+
+std::uint32_t TemporalMap::LinkEdge(std::uint32_t source, std::uint32_t target, DelayLine line) {
   const std::uint32_t index = NewEdgeSlot();
   EdgeSlot& e = edges_[index];
   e.source = source;
   e.target = target;
-  e.e.source = s.id;
+  e.e.source = receptors_[source].r.id;
   e.e.target = receptors_[target].r.id;
-  e.e.line = NewLine(s.warp * std::max(0.0, t - *s.last));
+  e.e.line = line;
   receptors_[source].r.out.push_back(index);
   receptors_[target].r.in.push_back(index);
   Append(edges_, edge_lru_, index);
@@ -710,6 +726,30 @@ std::optional<std::uint32_t> TemporalMap::Consolidation(const std::vector<Evalua
   return best;
 }
 
+std::optional<std::uint32_t> TemporalMap::Unknown(const std::vector<Evaluated>& evaluated,
+                                                  const std::vector<std::uint32_t>& sources) const {
+  // A context that knows no successor (a receptor just created, or none at
+  // all) cannot tell the receptors of this event apart: a new one would only
+  // copy them. The most active takes the event (ties: the oldest), and the
+  // context split (docs/design.md 3b) separates them once what follows
+  // differs.
+  if (evaluated.empty())
+    return std::nullopt;
+  if (!std::all_of(sources.begin(), sources.end(),
+                   [&](std::uint32_t s) { return receptors_[s].r.out.empty(); })) {
+    return std::nullopt;
+  }
+  const Evaluated* best = nullptr;
+  for (const Evaluated& e : evaluated) {
+    if (!best || e.ev.activity > best->ev.activity ||
+        (e.ev.activity == best->ev.activity &&
+         receptors_[e.slot].r.id < receptors_[best->slot].r.id)) {
+      best = &e;
+    }
+  }
+  return best->slot;
+}
+
 std::size_t TemporalMap::MergeDuplicates(std::vector<Evaluated>& evaluated, Time t) {
   // Receptors of this event at alpha_high through the same source receptor
   // fire in the same context: they are one receptor.
@@ -839,6 +879,132 @@ void TemporalMap::Merge(std::uint32_t kept, std::uint32_t gone) {
   ++counters_.merges;
   merged_into_.emplace_back(receptors_[gone].r.id, kept_id);
   RemoveReceptor(gone);
+}
+
+double TemporalMap::Evidence(const DelayLine& line) const {
+  // rate = max(lambda_min, lambda0 * c_lambda^n) after n adaptations (23).
+  if (mapping_.c_lambda >= 1.0 || line.rate >= mapping_.lambda0)
+    return 0.0;
+  const double floor = std::max(line.rate, std::max(mapping_.lambda_min, 1e-12));
+  return std::log(floor / mapping_.lambda0) / std::log(mapping_.c_lambda);
+}
+
+bool TemporalMap::SplitContext(EventId event, const std::optional<Prediction>& standing) {
+  const auto depth = static_cast<std::size_t>(mapping_.context_depth);
+  if (depth == 0 || !winner_ || history_.size() < 2)
+    return false;
+  const std::uint32_t w = *winner_;
+  const Receptor& wr = receptors_[w].r;
+  if (wr.out.empty() || !wr.last || history_.back() != wr.id)
+    return false;
+  // The prediction named another event, and the winner has seen this one
+  // follow it often enough, beside others, that what follows it may depend
+  // on what led to it (a suffix-tree split: the continuation must carry a
+  // share of the winner's evidence; a rare one is noise, a gap or a slip,
+  // and the first-order weights (E12) handle it). An edge's evidence is the
+  // number of times it was adapted, read from its learning rate (23).
+  if (!standing || standing->event == event)
+    return false;
+  double evidence = 0.0;
+  double total = 0.0;
+  bool other = false;
+  for (const EdgeIndex i : wr.out) {
+    const double n = Evidence(edges_[i].e.line);
+    total += n;
+    if (receptors_[edges_[i].target].r.event == event)
+      evidence += n;
+    else
+      other = true;
+  }
+  if (!other || evidence < kSplitEvidence || evidence < kSplitShare * total)
+    return false;
+  // Walk back along the chain of winners that led here, to the nearest
+  // receptor that another chain also enters: the join.
+  const std::size_t n = history_.size();
+  std::vector<std::uint32_t>& path = split_path_;  // path[i - 1]: the winner i events back
+  path.clear();
+  std::size_t join = 0;
+  for (std::size_t j = 1; j <= depth && j < n; ++j) {
+    const auto r = slot_of_.find(history_[n - j]);
+    const auto p = slot_of_.find(history_[n - j - 1]);
+    if (r == slot_of_.end() || p == slot_of_.end() || FindEdgeSlot(p->second, r->second) == kNone)
+      return false;
+    // A chain through one receptor twice (a loop) is not split.
+    if (std::find(path.begin(), path.end(), r->second) != path.end())
+      return false;
+    path.push_back(r->second);
+    const bool joined = std::any_of(receptors_[r->second].r.in.begin(),
+                                    receptors_[r->second].r.in.end(), [&](EdgeIndex i) {
+                                      const std::uint32_t s = edges_[i].source;
+                                      return s != p->second && s != r->second;
+                                    });
+    if (joined) {
+      join = j;
+      break;
+    }
+  }
+  if (join == 0)
+    return false;
+  // Copies of the receptors from the join to the winner take this context:
+  // the edge from the predecessor of the join moves to the first copy, and
+  // each copy links to the next with the original's delay line.
+  const std::uint32_t before = slot_of_.at(history_[n - join - 1]);
+  std::uint32_t previous = before;
+  for (std::size_t i = join; i >= 1; --i) {
+    const std::uint32_t original = path[i - 1];
+    const std::uint32_t copy = NewReceptor(receptors_[original].r.event);
+    Receptor& c = receptors_[copy].r;
+    const Receptor& o = receptors_[original].r;
+    c.activity = o.activity;
+    c.last = o.last;
+    c.warp = o.warp;
+    if (i == join) {
+      MoveTarget(FindEdgeSlot(before, original), copy);
+    } else {
+      const std::uint32_t along = FindEdgeSlot(path[i], original);
+      LinkEdge(previous, copy, edges_[along].e.line);
+    }
+    history_[n - i] = receptors_[copy].r.id;
+    // The wave front names the copies.
+    for (std::uint32_t& s : previous_high_) {
+      if (s == original)
+        s = copy;
+    }
+    if (last_created_ == original)
+      last_created_ = copy;
+    if (winner_ == original)
+      winner_ = copy;
+    previous = copy;
+  }
+  // The winner's edges to this event belong to this context now.
+  {
+    const std::uint32_t copy = previous;
+    split_moved_.clear();
+    for (const EdgeIndex i : receptors_[w].r.out) {
+      if (receptors_[edges_[i].target].r.event == event)
+        split_moved_.push_back(i);
+    }
+    for (const std::uint32_t i : split_moved_)
+      MoveSource(i, copy);
+  }
+  ++counters_.splits;
+  return true;
+}
+
+void TemporalMap::MoveTarget(std::uint32_t edge, std::uint32_t target) {
+  EraseValue(receptors_[edges_[edge].target].r.in, edge);
+  edges_[edge].target = target;
+  edges_[edge].e.target = receptors_[target].r.id;
+  receptors_[target].r.in.push_back(edge);
+  TouchEdge(edge);
+}
+
+void TemporalMap::MoveSource(std::uint32_t edge, std::uint32_t source) {
+  EraseValue(receptors_[edges_[edge].source].r.out, edge);
+  edges_[edge].source = source;
+  edges_[edge].e.source = receptors_[source].r.id;
+  receptors_[source].r.out.push_back(edge);
+  TouchEdge(edge);
 }
 
 void TemporalMap::Predict() {
@@ -1056,6 +1222,7 @@ EventResult TemporalMap::OnEvent(EventId event, Time t) {
   std::optional<ReceptorId> standing_receptor;
   if (standing)
     standing_receptor = standing->receptor;
+  SplitContext(event, standing);
 
   // (a) Evaluate the receptors of the event against the state before it;
   // the activities are stored at the end, so that a repeated event sees the
@@ -1077,11 +1244,22 @@ EventResult TemporalMap::OnEvent(EventId event, Time t) {
     }
   }
 
-  // (b) Link the receptor created at the previous event to every active one.
-  if (last_created_) {
+  // (b) Link the receptor created at the previous event to the active ones:
+  // to every one (E11 b), or, with a context depth, to the most active only,
+  // so that a new context does not join every context of this event at once
+  // (docs/design.md 3b).
+  if (last_created_ && receptors_[*last_created_].r.last) {
     const std::uint32_t fresh = *last_created_;
+    Evaluated* strongest = nullptr;
     for (Evaluated& e : evaluated_) {
-      if (e.slot == fresh || e.ev.activity <= mapping_.alpha_low || !receptors_[fresh].r.last) {
+      if (e.slot == fresh || e.ev.activity <= mapping_.alpha_low)
+        continue;
+      if (mapping_.context_depth > 0) {
+        if (!strongest || e.ev.activity > strongest->ev.activity ||
+            (e.ev.activity == strongest->ev.activity &&
+             receptors_[e.slot].r.id < receptors_[strongest->slot].r.id)) {
+          strongest = &e;
+        }
         continue;
       }
       if (FindEdgeSlot(fresh, e.slot) != kNone)
@@ -1089,6 +1267,11 @@ EventResult TemporalMap::OnEvent(EventId event, Time t) {
       AddEdge(fresh, e.slot, t);
       ++result.edges_created;
       e.ev = EvaluateSlot(e.slot, t);
+    }
+    if (strongest && FindEdgeSlot(fresh, strongest->slot) == kNone) {
+      AddEdge(fresh, strongest->slot, t);
+      ++result.edges_created;
+      strongest->ev = EvaluateSlot(strongest->slot, t);
     }
   }
 
@@ -1113,17 +1296,24 @@ EventResult TemporalMap::OnEvent(EventId event, Time t) {
     if (sources.empty() && winner_)
       sources.push_back(*winner_);
     std::erase_if(sources, [&](std::uint32_t s) { return !receptors_[s].r.last; });
-    const std::optional<std::uint32_t> same =
+    std::optional<std::uint32_t> same =
         mapping_.consolidate ? Consolidation(evaluated_, sources, t) : std::nullopt;
+    if (!same && mapping_.context_depth > 0)
+      same = Unknown(evaluated_, sources);
 
     if (same) {
       winner = *same;
       result.consolidated = true;
       ++counters_.consolidations;
-      // Consolidation() found an edge from every source: adapt each (E12).
+      // Adapt the edge from each source (E12); an unknown context gets one.
       for (const std::uint32_t s : sources) {
         const Receptor& source = receptors_[s].r;
         const std::uint32_t index = FindEdgeSlot(s, winner);
+        if (index == kNone) {
+          AddEdge(s, winner, t);
+          ++result.edges_created;
+          continue;
+        }
         DecayInternal(s);
         AdaptLine(edges_[index].e.line, source.warp * (t - *source.last));
         TouchEdge(index);
@@ -1164,6 +1354,9 @@ EventResult TemporalMap::OnEvent(EventId event, Time t) {
     result.cross_edges_created = CreateCrossEdges(winner, t);
   winner_ = winner;
   last_event_time_ = t;
+  history_.push_back(receptors_[winner].r.id);
+  if (history_.size() > static_cast<std::size_t>(mapping_.context_depth) + 1)
+    history_.erase(history_.begin());
   result.hit = standing_receptor && !result.created && *standing_receptor == result.winner;
   Maintain();
   // A standing prediction that this event did not fulfil is carried while

@@ -99,6 +99,7 @@ struct MapCounters {
   std::uint64_t merges = 0;              // receptors merged into another
   std::uint64_t consolidations = 0;      // events taken by an existing receptor below alpha_high
   std::uint64_t modalities_removed = 0;  // remote modalities replaced or evicted
+  std::uint64_t splits = 0;              // chains split by their context (docs/design.md 3b)
 };
 
 // The complete learned state, for persistence.
@@ -137,6 +138,8 @@ struct MapState {
   // Receptors that lost their last input while in the wave front; they go
   // once they leave it.
   std::vector<ReceptorId> orphans;
+  // The winners of the last events, oldest first, at most context_depth + 1.
+  std::vector<ReceptorId> history;
   // Every id below next_id was given out; none is given out again. 0 in a
   // state that predates it: then one above the largest id.
   ReceptorId next_id = 0;
@@ -316,6 +319,18 @@ class TemporalMap {
   void AdaptLine(DelayLine& line, Duration warped_elapsed) const;
   static void CombineLine(DelayLine& kept, const DelayLine& other, double lambda_min);
   std::uint32_t AddEdge(std::uint32_t source, std::uint32_t target, Time t);
+  std::uint32_t LinkEdge(std::uint32_t source, std::uint32_t target, DelayLine line);
+  // The context split of docs/design.md 3b, before the event `event` is
+  // evaluated; true when it split.
+  bool SplitContext(EventId event, const std::optional<Prediction>& standing);
+  // How many times the line was adapted, read from its learning rate (23).
+  double Evidence(const DelayLine& line) const;
+  // A context split needs the continuation adapted at least this often and
+  // this share of the winner's output evidence (docs/design.md 3b).
+  static constexpr double kSplitEvidence = 4.0;
+  static constexpr double kSplitShare = 0.25;
+  void MoveTarget(std::uint32_t edge, std::uint32_t target);
+  void MoveSource(std::uint32_t edge, std::uint32_t source);
   // (24) on one line; true when it fell below edge_min_weight.
   bool Decay(DelayLine& line) const;
   void DecayInternal(std::uint32_t source);
@@ -325,6 +340,8 @@ class TemporalMap {
   std::optional<std::uint32_t> Consolidation(const std::vector<Evaluated>& evaluated,
                                              const std::vector<std::uint32_t>& sources,
                                              Time t) const;
+  std::optional<std::uint32_t> Unknown(const std::vector<Evaluated>& evaluated,
+                                       const std::vector<std::uint32_t>& sources) const;
   std::size_t MergeDuplicates(std::vector<Evaluated>& evaluated, Time t);
   void Merge(std::uint32_t kept, std::uint32_t gone);
   std::uint32_t FindEdgeSlot(std::uint32_t source, std::uint32_t target) const;
@@ -372,6 +389,7 @@ class TemporalMap {
   std::optional<Time> last_event_time_;
   std::optional<Prediction> prediction_;
   std::optional<Prediction> carried_;  // a prediction whose wave can still arrive
+  std::vector<ReceptorId> history_;    // the last winners, oldest first
 
   // Work lists of one call.
   std::vector<std::uint32_t> weak_edges_;  // decayed below edge_min_weight
@@ -381,6 +399,8 @@ class TemporalMap {
   std::vector<std::pair<std::uint32_t, double>> cross_best_;    // per modality, in Adapt
   std::vector<std::uint32_t> waiting_;                          // orphans still in the front
   std::vector<std::pair<ReceptorId, ReceptorId>> merged_into_;  // gone, kept
+  std::vector<std::uint32_t> split_path_;                       // in SplitContext
+  std::vector<std::uint32_t> split_moved_;
 };
 
 }  // namespace ratem::mapping

@@ -200,6 +200,7 @@ Snapshot ToProto(const SnapshotData& data, std::uint64_t fingerprint) {
   counters->set_merges(state.counters.merges);
   counters->set_consolidations(state.counters.consolidations);
   counters->set_modalities_removed(state.counters.modalities_removed);
+  counters->set_splits(state.counters.splits);
   if (state.carried) {
     Prediction* p = m->mutable_carried();
     p->set_receptor(state.carried->receptor);
@@ -210,6 +211,8 @@ Snapshot ToProto(const SnapshotData& data, std::uint64_t fingerprint) {
   }
   for (const mapping::ReceptorId r : state.orphans)
     m->add_orphans(r);
+  for (const mapping::ReceptorId r : state.history)
+    m->add_history(r);
   s.set_map_id(data.map_id);
   return s;
 }
@@ -285,12 +288,14 @@ SnapshotData FromProto(const Snapshot& s) {
   state.counters.merges = counters.merges();
   state.counters.consolidations = counters.consolidations();
   state.counters.modalities_removed = counters.modalities_removed();
+  state.counters.splits = counters.splits();
   if (m.has_carried()) {
     const Prediction& p = m.carried();
     state.carried =
         mapping::Prediction{p.receptor(), p.event(), p.expected(), p.score(), p.tolerance()};
   }
   state.orphans.assign(m.orphans().begin(), m.orphans().end());
+  state.history.assign(m.history().begin(), m.history().end());
   data.map_id = s.map_id();
   return data;
 }
@@ -404,6 +409,7 @@ std::uint64_t ParametersFingerprint(const node::NodeOptions& options, std::uint3
   // Parameters that format 1 did not know are left out of its fingerprint:
   // a format-1 snapshot was learned with them at no value at all.
   const bool v2 = format >= 2;
+  const bool v3 = format >= 3;
   // Structured bindings name every member: a new option fails to compile here
   // until it is added to the fingerprint.
   {
@@ -426,8 +432,8 @@ std::uint64_t ParametersFingerprint(const node::NodeOptions& options, std::uint3
   {
     const auto& [c_a, epsilon, alpha_high, alpha_low, lambda0, c_lambda, lambda_min, c_d, t_pmax_s,
                  sigma0_factor, c_t, tau_min, tau_max, predict_strongest_wave, predict_fallback,
-                 repair_chains, edge_min_weight, max_receptors, max_edges, consolidate] =
-        options.mapping;
+                 repair_chains, edge_min_weight, max_receptors, max_edges, consolidate,
+                 context_depth] = options.mapping;
     text.Add("mapping.c_a", c_a);
     text.Add("mapping.epsilon", epsilon);
     text.Add("mapping.alpha_high", alpha_high);
@@ -451,6 +457,8 @@ std::uint64_t ParametersFingerprint(const node::NodeOptions& options, std::uint3
       text.Add("mapping.edge_min_weight", edge_min_weight);
       text.Add("mapping.consolidate", consolidate);
     }
+    if (v3)
+      text.Add("mapping.context_depth", context_depth);
     // The budgets bound the map; they do not change what it learned. A map
     // restored above a smaller budget is evicted down at its next event.
     static_cast<void>(max_receptors);
@@ -548,7 +556,7 @@ SnapshotData LoadSnapshot(const std::string& path, const node::NodeOptions& opti
   if (std::string_view(reinterpret_cast<const char*>(bytes.data()), kMagic.size()) != kMagic)
     fail(Kind::kCorrupt, "not a ratem snapshot (wrong magic)");
   const auto format = GetLittle<std::uint32_t>(bytes.data() + 8);
-  if (format != 1 && format != kSnapshotFormat) {
+  if (format < 1 || format > kSnapshotFormat) {
     fail(Kind::kVersion, "file format " + std::to_string(format) + ", this build reads 1 to " +
                              std::to_string(kSnapshotFormat));
   }

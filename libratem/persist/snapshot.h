@@ -42,9 +42,9 @@ struct SnapshotData {
   std::uint64_t map_id = 0;  // names the learned map to the peers; 0 in a format-1 file
 };
 
-// The file format written by SaveSnapshot. Format 1 (receptors named by
-// index, no removals) is still read.
-inline constexpr std::uint32_t kSnapshotFormat = 2;
+// The file format written by SaveSnapshot. Formats 1 (receptors named by
+// index, no removals) and 2 (no context split, no front ends) are still read.
+inline constexpr std::uint32_t kSnapshotFormat = 3;
 
 // A fingerprint of every algorithm parameter: the clustering, mapping and
 // fusion options, not the name, h_window or warmup. FNV-1a 64 over a canonical
@@ -63,7 +63,7 @@ std::uint64_t ParametersFingerprint(const node::NodeOptions& options,
 // a previous file at `path` is left as it was.
 void SaveSnapshot(const std::string& path, const SnapshotData& data, std::uint64_t fingerprint);
 
-// Reads the snapshot at `path` (format 1 or 2) and checks magic, format,
+// Reads the snapshot at `path` (format 1, 2 or 3) and checks magic, format,
 // length, CRC, the protobuf, the fingerprint against
 // ParametersFingerprint(options, format), that the
 // modality is options.name, and that the states restore: a ModalityNode is

@@ -350,6 +350,7 @@ TEST(MapBoundsTest, TheReceptorBudgetEvictsTheLeastRecentlyActive) {
   // 16 receptors without edges, of events 100..115, last active in that order.
   MappingOptions o;
   o.max_receptors = 16;
+  o.context_depth = 0;  // every event below gets a new receptor
   MapState state;
   for (ReceptorId k = 0; k < 16; ++k)
     state.receptors.push_back(Rec(k, 100 + static_cast<EventId>(k), k + 1));
@@ -511,7 +512,7 @@ TEST(MapBoundsTest, TheReceptorBudgetKeepsTheMostRecentChain) {
   EXPECT_EQ(map.counters().evictions, 4u);
 }
 
-// The same bug on a realistic stream: a cycle of 10 events is learned (11
+// The same bug on a realistic stream: a cycle of 10 events is learned (10
 // receptors), then the stream changes to another cycle of 10 events under a
 // budget of 16 receptors. The old cycle's receptors are the least recently
 // active and should make room; instead the first eviction takes the new
@@ -524,7 +525,7 @@ TEST(MapBoundsTest, ANewCycleIsLearnedWhileTheBudgetEvictsTheOldOne) {
   Time t = 0.0;
   for (int pass = 0; pass < 20; ++pass)
     t = PlayOnce(map, kCycle, 1.0, t);
-  ASSERT_EQ(map.receptor_count(), 11u);
+  ASSERT_EQ(map.receptor_count(), 10u);
   int hits = 0;
   for (int pass = 0; pass < 60; ++pass) {
     for (EventId e = 10; e < 20; ++e) {
@@ -1239,6 +1240,7 @@ TEST(MapBoundsTest, PropertiesHoldOnRandomStreams) {
     std::set<ReceptorId> gone;               // seen, then no longer listed
     std::set<ReceptorId> listed;
     ReceptorId next_id = map.next_id();
+    std::uint64_t splits = map.counters().splits;
     std::optional<TemporalMap> copy;
     int copy_events = 0;
     int restores = 0;
@@ -1282,13 +1284,20 @@ TEST(MapBoundsTest, PropertiesHoldOnRandomStreams) {
         created += r->created ? 1 : 0;
         recognised += r->recognised ? 1 : 0;
         if (r->created) {
-          EXPECT_EQ(r->winner, next_id) << "step " << step << ": a new receptor, a new id";
-        } else {
+          // A new id; a context split before it may have given out others.
+          EXPECT_GE(r->winner, next_id) << "step " << step << ": a new receptor, a new id";
+          EXPECT_LT(r->winner, map.next_id()) << "step " << step;
+        } else if (map.counters().splits == splits) {
           EXPECT_LT(r->winner, next_id) << "step " << step;
+        } else {
+          // A copy made by the split at this event may take it (a repeated
+          // event); it is still an id given out now, never an old one.
+          EXPECT_LT(r->winner, map.next_id()) << "step " << step;
         }
       }
       EXPECT_GE(map.next_id(), next_id) << "step " << step;
       next_id = map.next_id();
+      splits = map.counters().splits;
 
       EXPECT_LE(map.receptor_count(), static_cast<std::size_t>(o.max_receptors)) << "step " << step;
       EXPECT_LE(map.internal_edge_count() + map.cross_edge_count(),

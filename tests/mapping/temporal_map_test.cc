@@ -60,12 +60,21 @@ TEST(TemporalMapTest, NewReceptorEdgesCarryTheObservedDelay) {
 }
 
 TEST(TemporalMapTest, APredictableCycleClosesWithElevenReceptors) {
+  // The paper's first-order reading (no context depth): ten for the first
+  // pass and one more for event 0, whose first receptor had no input;
+  // acquisition (E11 b) then links it into the chain.
+  MappingOptions paper;
+  paper.context_depth = 0;
+  TemporalMap first_order(paper, {});
+  Play(first_order, kCycle, 5, 1.0);
+  EXPECT_EQ(first_order.receptor_count(), 11u);
+  EXPECT_EQ(first_order.internal_edge_count(), 11u);
+  // With a context depth, event 0 comes back after a receptor that knows no
+  // successor yet: the receptor it has takes it (docs/design.md 3b).
   TemporalMap map({}, {});
   Play(map, kCycle, 5, 1.0);
-  // Ten for the first pass and one more for event 0, whose first receptor had
-  // no input; acquisition (E11 b) then links it into the chain.
-  EXPECT_EQ(map.receptor_count(), 11u);
-  EXPECT_EQ(map.internal_edge_count(), 11u);
+  EXPECT_EQ(map.receptor_count(), 10u);
+  EXPECT_EQ(map.internal_edge_count(), 10u);
 }
 
 TEST(TemporalMapTest, AKnownCycleIsRecognisedAndPredicted) {
@@ -131,6 +140,8 @@ TEST(TemporalMapTest, SigmaConvergesTowardsErrorPlusPrecisionFloor) {
 
 TEST(TemporalMapTest, SiblingOutputEdgesDecay) {
   MappingOptions o;
+  // The alternation below is context: a context depth would split it.
+  o.context_depth = 0;
   TemporalMap map(o, {});
   // Learn 0 -> 1 and 0 -> 3 (a bifurcation in the cycle 0, 1|3, 2).
   Time t = 0.0;
@@ -197,6 +208,7 @@ struct StalledCycle {
   }
   static MappingOptions Options(bool repair, bool consolidate) {
     MappingOptions o;
+    o.context_depth = 0;  // the repairs of the first-order map
     o.repair_chains = repair;
     o.consolidate = consolidate;
     return o;
@@ -326,12 +338,18 @@ TEST(TemporalMapTest, GammaAloneNeverReachesAlphaHigh) {
     remote.receptors.push_back({r, 1.0, 10.0});
     state.cross_edges.push_back({0, r, 0, DelayLine{0.5, 0.1, 0.5, 1.0}});
   }
-  TemporalMap map(m, f, state);
-  EXPECT_NEAR(map.Gamma(0, 10.5), f.c_l * std::tanh(20.0 / f.c_m), 1e-12);
-  const EventResult r = map.OnEvent(3, 10.5);
-  EXPECT_LT(map.Evaluate(0, 10.5), m.alpha_high);
-  EXPECT_FALSE(r.recognised);
-  EXPECT_TRUE(r.created);
+  for (const int depth : {0, 8}) {
+    m.context_depth = depth;
+    TemporalMap map(m, f, state);
+    EXPECT_NEAR(map.Gamma(0, 10.5), f.c_l * std::tanh(20.0 / f.c_m), 1e-12);
+    const EventResult r = map.OnEvent(3, 10.5);
+    EXPECT_LT(map.Evaluate(0, 10.5), m.alpha_high);
+    EXPECT_FALSE(r.recognised);
+    // First-order, the event gets a new receptor; with a context depth, the
+    // one it has takes it, as no context tells them apart.
+    EXPECT_EQ(r.created, depth == 0);
+    EXPECT_EQ(r.consolidated, depth != 0);
+  }
 }
 
 TEST(TemporalMapTest, CrossEdgesFormFromTheMostActiveRemoteReceptor) {

@@ -187,6 +187,8 @@ TEST(RobustnessTest, OneStalledEventCostsAFewPredictionsNotTheRest) {
       o.node.mapping.repair_chains = variant == 1 || variant == 3;
       o.node.mapping.consolidate = variant >= 2;
       o.node.mapping.predict_fallback = variant == 3;
+      if (variant != 3)
+        o.node.mapping.context_depth = 0;
       std::vector<TraceRow> trace;
       const auto reports = RunSimulation(o, stream, [&](const TraceRow& r) { trace.push_back(r); });
       for (std::uint32_t m = 0; m < 2; ++m) {
