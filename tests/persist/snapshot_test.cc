@@ -162,6 +162,7 @@ void ExpectCountersEq(const mapping::MapCounters& a, const mapping::MapCounters&
   EXPECT_EQ(a.merges, b.merges);
   EXPECT_EQ(a.consolidations, b.consolidations);
   EXPECT_EQ(a.modalities_removed, b.modalities_removed);
+  EXPECT_EQ(a.splits, b.splits);
 }
 
 // Every field of the two states, ids, use stamps and counters included.
@@ -207,6 +208,16 @@ void ExpectStateEq(const mapping::MapState& a, const mapping::MapState& b) {
   EXPECT_EQ(a.last_created, b.last_created);
   EXPECT_EQ(a.previous_high, b.previous_high);
   EXPECT_EQ(a.last_event_time, b.last_event_time);
+  ASSERT_EQ(a.carried.has_value(), b.carried.has_value());
+  if (a.carried) {
+    EXPECT_EQ(a.carried->receptor, b.carried->receptor);
+    EXPECT_EQ(a.carried->event, b.carried->event);
+    EXPECT_EQ(a.carried->expected, b.carried->expected);
+    EXPECT_EQ(a.carried->score, b.carried->score);
+    EXPECT_EQ(a.carried->tolerance, b.carried->tolerance);
+  }
+  EXPECT_EQ(a.orphans, b.orphans);
+  EXPECT_EQ(a.history, b.history);
   EXPECT_EQ(a.next_id, b.next_id);
   EXPECT_EQ(a.clock, b.clock);
   ExpectCountersEq(a.counters, b.counters);
@@ -382,6 +393,8 @@ TEST(SnapshotTest, FingerprintCoversEveryAlgorithmParameter) {
        [](auto& o) { o.mapping.predict_strongest_wave = !o.mapping.predict_strongest_wave; }},
       {"mapping.repair_chains",
        [](auto& o) { o.mapping.repair_chains = !o.mapping.repair_chains; }},
+      {"mapping.context_depth", [](auto& o) { o.mapping.context_depth = 4; }},
+      {"mapping.context_depth 0", [](auto& o) { o.mapping.context_depth = 0; }},
       {"fusion.c_l", [](auto& o) { o.fusion.c_l = 0.2; }},
       {"fusion.c_m", [](auto& o) { o.fusion.c_m = 2.0; }},
   };
@@ -399,6 +412,54 @@ TEST(SnapshotTest, FingerprintCoversEveryAlgorithmParameter) {
   other.h_window = 7;
   other.warmup = 30;
   EXPECT_EQ(ParametersFingerprint(other), reference);
+}
+
+// ---------------------------------------------------------------------------
+// Files edited at the protobuf level: the payload decoded, changed, encoded
+// again under a correct header and CRC-32, as SaveSnapshot would write it.
+
+std::uint32_t TestCrc32(const std::string& bytes) {
+  std::uint32_t crc = 0xFFFFFFFFu;
+  for (const char c : bytes) {
+    crc ^= static_cast<unsigned char>(c);
+    for (int k = 0; k < 8; ++k)
+      crc = (crc & 1u) != 0 ? 0xEDB88320u ^ (crc >> 1) : crc >> 1;
+  }
+  return crc ^ 0xFFFFFFFFu;
+}
+
+// The header's format and the decoded payload of the snapshot file at `path`.
+struct DecodedFile {
+  std::uint32_t format = 0;
+  Snapshot payload;
+};
+
+DecodedFile Decode(const std::string& path) {
+  const std::vector<char> bytes = ReadBytes(path);
+  if (bytes.size() < 24)
+    throw std::runtime_error("short snapshot " + path);
+  DecodedFile file;
+  for (int i = 0; i < 4; ++i)
+    file.format |= static_cast<std::uint32_t>(static_cast<unsigned char>(bytes[8 + i])) << (8 * i);
+  if (!file.payload.ParseFromArray(bytes.data() + 20, static_cast<int>(bytes.size() - 24)))
+    throw std::runtime_error("undecodable snapshot " + path);
+  return file;
+}
+
+void Encode(const std::string& path, const DecodedFile& file) {
+  std::string payload;
+  if (!file.payload.SerializeToString(&payload))
+    throw std::runtime_error("cannot encode");
+  std::string bytes = "RATEMSNP";
+  const auto put = [&bytes](std::uint64_t value, int size) {
+    for (int i = 0; i < size; ++i)
+      bytes.push_back(static_cast<char>((value >> (8 * i)) & 0xFFu));
+  };
+  put(file.format, 4);
+  put(payload.size(), 8);
+  bytes += payload;
+  put(TestCrc32(payload), 4);
+  WriteBytes(path, std::vector<char>(bytes.begin(), bytes.end()));
 }
 
 class SnapshotFileTest : public ::testing::Test {
@@ -421,7 +482,8 @@ class SnapshotFileTest : public ::testing::Test {
 
 TEST_F(SnapshotFileTest, HeaderLayout) {
   EXPECT_EQ(std::string(bytes_.begin(), bytes_.begin() + 8), "RATEMSNP");
-  EXPECT_EQ(bytes_[8], 2);
+  static_assert(kSnapshotFormat == 3);
+  EXPECT_EQ(bytes_[8], 3);
   EXPECT_EQ(bytes_[9], 0);
   EXPECT_EQ(bytes_[10], 0);
   EXPECT_EQ(bytes_[11], 0);
@@ -429,6 +491,7 @@ TEST_F(SnapshotFileTest, HeaderLayout) {
   for (int i = 0; i < 8; ++i)
     length |= static_cast<std::uint64_t>(static_cast<unsigned char>(bytes_[12 + i])) << (8 * i);
   EXPECT_EQ(length + 8 + 4 + 8 + 4, bytes_.size());
+  EXPECT_EQ(Decode(path_).payload.format_version(), 3u);
 }
 
 TEST_F(SnapshotFileTest, FlippedPayloadByteIsCorrupt) {
@@ -464,17 +527,26 @@ TEST_F(SnapshotFileTest, WrongMagicIsCorrupt) {
 }
 
 TEST_F(SnapshotFileTest, OtherFormatIsVersion) {
-  for (const char format : {0, 3, 7}) {
+  // 0 was never a format; 4 and above are formats of a later build.
+  for (const char format : {0, 4, 7}) {
     std::vector<char> bad = bytes_;
     bad[8] = format;
     WriteBytes(path_, bad);
     EXPECT_EQ(LoadKind(path_, options_), Kind::kVersion) << int{format};
   }
-  // A header that says 1 over a format-2 payload contradicts itself.
+  // A format in a higher byte of the little-endian field.
   std::vector<char> bad = bytes_;
-  bad[8] = 1;
+  bad[11] = 1;
   WriteBytes(path_, bad);
-  EXPECT_EQ(LoadKind(path_, options_), Kind::kCorrupt);
+  EXPECT_EQ(LoadKind(path_, options_), Kind::kVersion);
+  // A header that says 1 or 2 (formats this build reads) over a format-3
+  // payload contradicts itself.
+  for (const char format : {1, 2}) {
+    bad = bytes_;
+    bad[8] = format;
+    WriteBytes(path_, bad);
+    EXPECT_EQ(LoadKind(path_, options_), Kind::kCorrupt) << int{format};
+  }
 }
 
 TEST_F(SnapshotFileTest, OtherParametersOrModalityIsFingerprint) {
@@ -587,54 +659,6 @@ TEST_F(SnapshotFileTest, FailedSaveKeepsTheOldSnapshotAndLeavesNoTemporary) {
 }
 
 // ---------------------------------------------------------------------------
-// Files edited at the protobuf level: the payload decoded, changed, encoded
-// again under a correct header and CRC-32, as SaveSnapshot would write it.
-
-std::uint32_t TestCrc32(const std::string& bytes) {
-  std::uint32_t crc = 0xFFFFFFFFu;
-  for (const char c : bytes) {
-    crc ^= static_cast<unsigned char>(c);
-    for (int k = 0; k < 8; ++k)
-      crc = (crc & 1u) != 0 ? 0xEDB88320u ^ (crc >> 1) : crc >> 1;
-  }
-  return crc ^ 0xFFFFFFFFu;
-}
-
-// The header's format and the decoded payload of the snapshot file at `path`.
-struct DecodedFile {
-  std::uint32_t format = 0;
-  Snapshot payload;
-};
-
-DecodedFile Decode(const std::string& path) {
-  const std::vector<char> bytes = ReadBytes(path);
-  if (bytes.size() < 24)
-    throw std::runtime_error("short snapshot " + path);
-  DecodedFile file;
-  for (int i = 0; i < 4; ++i)
-    file.format |= static_cast<std::uint32_t>(static_cast<unsigned char>(bytes[8 + i])) << (8 * i);
-  if (!file.payload.ParseFromArray(bytes.data() + 20, static_cast<int>(bytes.size() - 24)))
-    throw std::runtime_error("undecodable snapshot " + path);
-  return file;
-}
-
-void Encode(const std::string& path, const DecodedFile& file) {
-  std::string payload;
-  if (!file.payload.SerializeToString(&payload))
-    throw std::runtime_error("cannot encode");
-  std::string bytes = "RATEMSNP";
-  const auto put = [&bytes](std::uint64_t value, int size) {
-    for (int i = 0; i < size; ++i)
-      bytes.push_back(static_cast<char>((value >> (8 * i)) & 0xFFu));
-  };
-  put(file.format, 4);
-  put(payload.size(), 8);
-  bytes += payload;
-  put(TestCrc32(payload), 4);
-  WriteBytes(path, std::vector<char>(bytes.begin(), bytes.end()));
-}
-
-// ---------------------------------------------------------------------------
 // A real format-1 snapshot, written by the code of commit 381332b (the last
 // before format 2) with a throwaway program linked against that build's
 // libratem_persist, libratem_node, libratem_clustering, libratem_mapping,
@@ -665,9 +689,10 @@ TEST(SnapshotV1Test, FingerprintOfFormat1IsTheOldBuilds) {
   EXPECT_EQ(ParametersFingerprint(Options(), 1), kV1FingerprintOfOptions);
   EXPECT_EQ(ParametersFingerprint(node::NodeOptions{}, 1), kV1FingerprintOfDefaults);
   EXPECT_EQ(Decode(kV1Fixture).payload.parameters_fingerprint(), kV1FingerprintOfOptions);
-  // Format 2 covers more parameters, so it differs.
+  // Formats 2 and 3 cover more parameters, so they differ.
   EXPECT_NE(ParametersFingerprint(Options()), kV1FingerprintOfOptions);
   EXPECT_NE(ParametersFingerprint(Options(), 2), kV1FingerprintOfOptions);
+  EXPECT_NE(ParametersFingerprint(Options(), 3), kV1FingerprintOfOptions);
 }
 
 TEST(SnapshotV1Test, FixtureIsARealFormat1File) {
@@ -708,6 +733,7 @@ TEST(SnapshotV1Test, FixtureLoadsWithIndexIds) {
   EXPECT_EQ(map.next_id, 15u);
   EXPECT_EQ(map.clock, 0u);
   ExpectCountersEq(map.counters, mapping::MapCounters{});
+  EXPECT_TRUE(map.history.empty());  // unknown to format 1
   EXPECT_EQ(map.edges.size(), 16u);
   EXPECT_EQ(map.cross_edges.size(), 12u);
   for (const mapping::InternalEdge& e : map.edges) {
@@ -779,11 +805,12 @@ TEST(SnapshotV1Test, RestoredNodeKeepsRunning) {
   EXPECT_EQ(n.map().counters().modalities_removed, 0u);
   EXPECT_GT(n.map().cross_edge_count(), 0u);
 
-  // Saved again, it is a format-2 file that loads to the same state.
+  // Saved again, it is a format-3 file that loads to the same state.
   const TempDir dir;
   SaveSnapshot(dir / "s", SnapshotData{n.name(), n.clustering().ExportState(), after, 1.0, 0x77},
                ParametersFingerprint(options));
-  EXPECT_EQ(Decode(dir / "s").format, 2u);
+  EXPECT_EQ(Decode(dir / "s").format, 3u);
+  EXPECT_EQ(Decode(dir / "s").payload.format_version(), 3u);
   const SnapshotData again = LoadSnapshot(dir / "s", options);
   EXPECT_EQ(again.map_id, 0x77u);
   ExpectStateEq(again.clustering, n.clustering().ExportState());
@@ -1045,18 +1072,291 @@ TEST(SnapshotV2Test, RoundTripOfRemovalsIdsAndRemoteMaps) {
   ExpectStateEq(restored.map().ExportState(), original.map().ExportState());
 }
 
-class SnapshotV2CorruptTest : public ::testing::Test {
+// ParametersFingerprint(Options()) and ParametersFingerprint(NodeOptions{})
+// as printed by the build of commit 510d2d9 (format 2, the last before
+// format 3). A compatibility contract, as kV1FingerprintOfOptions is for
+// format 1: every format-2 file written with these options carries it, so
+// ParametersFingerprint(o, 2) must keep computing it.
+constexpr std::uint64_t kV2FingerprintOfOptions = 0x01ad2eb33dd10ee1ull;
+constexpr std::uint64_t kV2FingerprintOfDefaults = 0x415c6e9bd7f3c064ull;
+// The same build's ParametersFingerprint(BoundedOptions()): the fingerprint
+// of its file of BoundedNode(BoundedOptions()).
+constexpr std::uint64_t kV2FingerprintOfBoundedOptions = 0x698b9e3e5fb015cdull;
+
+// The options of a map that learns as the format-2 build's did: with
+// mapping.context_depth 0 a new receptor is linked to every active one and
+// no context is ever split, as in that build. (Checked once against that
+// build: its file of BoundedNode(BoundedOptions()) is, byte for byte, the
+// one WriteFormat2 writes of BoundedNode(Format2Options()).)
+node::NodeOptions Format2Options() {
+  node::NodeOptions o = BoundedOptions();
+  o.mapping.context_depth = 0;
+  return o;
+}
+
+// Writes `data` as a format-2 file, by hand, as the format-2 build wrote it:
+// header format 2, payload format_version 2, the format-2 fingerprint of
+// Format2Options() (which leaves context_depth out), and neither the split
+// counter nor the history, which format 2 did not have.
+void WriteFormat2(const std::string& path, const SnapshotData& data) {
+  SaveSnapshot(path, data, ParametersFingerprint(Format2Options()));
+  DecodedFile file = Decode(path);
+  file.format = 2;
+  file.payload.set_format_version(2);
+  file.payload.set_parameters_fingerprint(ParametersFingerprint(Format2Options(), 2));
+  file.payload.mutable_map()->mutable_counters()->clear_splits();
+  file.payload.mutable_map()->clear_history();
+  Encode(path, file);
+}
+
+TEST(SnapshotV2Test, FingerprintOfFormat2IsTheOldBuilds) {
+  EXPECT_EQ(ParametersFingerprint(Options(), 2), kV2FingerprintOfOptions);
+  EXPECT_EQ(ParametersFingerprint(node::NodeOptions{}, 2), kV2FingerprintOfDefaults);
+  // Format 2 did not know context_depth: it does not count there.
+  for (const int depth : {0, 1, 8, 64}) {
+    node::NodeOptions o = Options();
+    o.mapping.context_depth = depth;
+    EXPECT_EQ(ParametersFingerprint(o, 2), kV2FingerprintOfOptions) << depth;
+  }
+  // Format 3 covers context_depth, so it differs, and it is the default.
+  EXPECT_NE(ParametersFingerprint(Options(), 3), kV2FingerprintOfOptions);
+  EXPECT_EQ(ParametersFingerprint(Options()), ParametersFingerprint(Options(), 3));
+  EXPECT_NE(ParametersFingerprint(Format2Options(), 3), ParametersFingerprint(BoundedOptions(), 3));
+}
+
+// A format-2 file, written as the format-2 build wrote it, loads in this
+// build: under the options it was learned with, or with this build's
+// default context_depth, which format 2 did not fingerprint.
+TEST(SnapshotV2Test, Format2FileStillLoads) {
+  const TempDir dir;
+  const node::NodeOptions learned = Format2Options();
+  RandomStream stream(5);
+  node::ModalityNode original = BoundedNode(learned, stream);
+  const mapping::MapState state = original.map().ExportState();
+  ASSERT_GT(state.counters.evictions, 0u);
+  ASSERT_GT(state.counters.receptors_removed, 0u);
+  ASSERT_EQ(state.counters.splits, 0u);
+  ASSERT_GE(state.receptors.size(), 16u);
+  ASSERT_EQ(state.modalities.size(), 2u);
+
+  const std::string path = dir / "laser.snap";
+  WriteFormat2(path, BoundedData(original));
+  const DecodedFile file = Decode(path);
+  ASSERT_EQ(file.format, 2u);
+  ASSERT_EQ(file.payload.format_version(), 2u);
+  ASSERT_EQ(file.payload.parameters_fingerprint(), kV2FingerprintOfBoundedOptions);
+  ASSERT_EQ(file.payload.map().history_size(), 0);
+  ASSERT_EQ(file.payload.map().counters().splits(), 0u);
+
+  // What the file holds: the state without the history format 2 lacked.
+  mapping::MapState expected = state;
+  expected.history.clear();
+  for (const node::NodeOptions& options : {learned, BoundedOptions()}) {
+    SCOPED_TRACE("context_depth " + std::to_string(options.mapping.context_depth));
+    const SnapshotData loaded = LoadSnapshot(path, options);
+    EXPECT_EQ(loaded.modality, "laser");
+    EXPECT_EQ(loaded.map_id, kLaserMap);
+    EXPECT_EQ(loaded.saved_at_s, 7.0);
+    ExpectStateEq(loaded.clustering, original.clustering().ExportState());
+    ExpectStateEq(loaded.map, expected);
+    const node::ModalityNode restored(options, loaded.clustering, loaded.map, loaded.map_id);
+    EXPECT_EQ(restored.map_id(), kLaserMap);
+    EXPECT_EQ(restored.map().next_id(), original.map().next_id());
+    ExpectStateEq(restored.map().ExportState(), expected);
+  }
+
+  // Checked against the format-2 fingerprint: one of format 3 in a
+  // format-2 file is of other parameters.
+  DecodedFile other = file;
+  other.payload.set_parameters_fingerprint(ParametersFingerprint(learned, 3));
+  Encode(dir / "other", other);
+  EXPECT_EQ(LoadKind(dir / "other", learned), Kind::kFingerprint);
+  // So is one of other format-2 parameters.
+  node::NodeOptions changed = learned;
+  changed.mapping.c_t = 0.25;
+  EXPECT_EQ(LoadKind(path, changed), Kind::kFingerprint);
+
+  // Restored as learned, the map continues as the original: the history it
+  // lacks is never read without context splits.
+  {
+    const SnapshotData loaded = LoadSnapshot(path, learned);
+    node::ModalityNode restored(learned, loaded.clustering, loaded.map, loaded.map_id);
+    RandomStream copy = stream;
+    std::size_t events = 0;
+    for (int i = 0; i < 600; ++i) {
+      const auto outputs = copy.Step({&original, &restored});
+      ExpectStepEq(outputs[0], outputs[1]);
+      events += outputs[0].has_value() ? 1 : 0;
+      if (HasFailure())
+        FAIL() << "diverged at step " << i;
+    }
+    EXPECT_GE(events, 200u);
+    ExpectStateEq(restored.clustering().ExportState(), original.clustering().ExportState());
+    ExpectStateEq(restored.map().ExportState(), original.map().ExportState());
+  }
+
+  // Restored with the default context_depth, it keeps learning, splits
+  // contexts from now on, and saves as a format-3 file that loads.
+  const node::NodeOptions options = BoundedOptions();
+  const SnapshotData loaded = LoadSnapshot(path, options);
+  node::ModalityNode n(options, loaded.clustering, loaded.map, loaded.map_id);
+  const mapping::ReceptorId first_new = n.map().next_id();
+  std::size_t events = 0;
+  std::size_t created = 0;
+  for (int i = 0; i < 600; ++i) {
+    const auto out = stream.Step({&n})[0];
+    if (!out)
+      continue;
+    ++events;
+    if (out->result.created) {
+      ++created;
+      EXPECT_GE(out->result.winner, first_new);
+    }
+  }
+  EXPECT_GE(events, 200u);
+  EXPECT_GT(created, 0u);
+  EXPECT_GT(n.map().counters().splits, 0u);
+  for (const mapping::ReceptorId id : n.map().ReceptorIds())
+    EXPECT_LT(id, n.map().next_id());
+  const mapping::MapState after = n.map().ExportState();
+  EXPECT_EQ(after.history.size(), static_cast<std::size_t>(options.mapping.context_depth) + 1);
+  SaveSnapshot(dir / "again", BoundedData(n), ParametersFingerprint(options));
+  EXPECT_EQ(Decode(dir / "again").format, 3u);
+  const SnapshotData again = LoadSnapshot(dir / "again", options);
+  ExpectStateEq(again.clustering, n.clustering().ExportState());
+  ExpectStateEq(again.map, after);
+}
+
+// ---------------------------------------------------------------------------
+// Format 3: the split counter and the history of winners, which the context
+// split reads.
+
+TEST(SnapshotV3Test, RoundTripOfSplitCounterAndHistory) {
+  const TempDir dir;
+  const node::NodeOptions options = BoundedOptions();
+  ASSERT_EQ(options.mapping.context_depth, 8);
+  RandomStream stream(5);
+  node::ModalityNode original = BoundedNode(options, stream);
+  // Trained on to the step before one that splits a context, found by a
+  // scout: the same node on the same stream.
+  {
+    RandomStream scout_stream(5);
+    node::ModalityNode scout = BoundedNode(options, scout_stream);
+    ASSERT_EQ(scout.map().counters().splits, original.map().counters().splits);
+    const std::uint64_t splits = scout.map().counters().splits;
+    int ahead = 0;
+    while (scout.map().counters().splits == splits) {
+      ASSERT_LT(ahead, 5000) << "no context split";
+      scout_stream.Step({&scout});
+      ++ahead;
+    }
+    for (int i = 0; i + 1 < ahead; ++i)
+      stream.Step({&original});
+  }
+  const mapping::MapState state = original.map().ExportState();
+  ASSERT_GT(state.counters.splits, 0u);
+  // The history is full: the winners of the last context_depth + 1 events,
+  // the last of them the winner.
+  ASSERT_EQ(state.history.size(), 9u);
+  ASSERT_TRUE(state.winner.has_value());
+  EXPECT_EQ(state.history.back(), *state.winner);
+  for (const mapping::ReceptorId id : state.history)
+    EXPECT_LT(id, state.next_id);
+  ASSERT_GT(std::set<mapping::ReceptorId>(state.history.begin(), state.history.end()).size(), 1u);
+
+  const std::string path = dir / "laser.snap";
+  const SnapshotData saved = BoundedData(original);
+  SaveSnapshot(path, saved, ParametersFingerprint(options));
+  // In the file: MapCounters.splits and TemporalMap.history, oldest first.
+  const DecodedFile file = Decode(path);
+  EXPECT_EQ(file.format, 3u);
+  EXPECT_EQ(file.payload.format_version(), 3u);
+  EXPECT_EQ(file.payload.map().counters().splits(), state.counters.splits);
+  EXPECT_EQ(std::vector<std::uint64_t>(file.payload.map().history().begin(),
+                                       file.payload.map().history().end()),
+            state.history);
+
+  const SnapshotData loaded = LoadSnapshot(path, options);
+  EXPECT_EQ(loaded.map.counters.splits, state.counters.splits);
+  EXPECT_EQ(loaded.map.history, state.history);
+  ExpectStateEq(loaded.clustering, saved.clustering);
+  ExpectStateEq(loaded.map, saved.map);
+
+  node::ModalityNode restored(options, loaded.clustering, loaded.map, loaded.map_id);
+  EXPECT_EQ(restored.map().counters().splits, state.counters.splits);
+  ExpectStateEq(restored.map().ExportState(), saved.map);
+
+  // The next step splits a context. The split walks the history back to the
+  // join: restored with it, the map splits as the original; restored
+  // without it, it cannot.
+  mapping::MapState forgetful = loaded.map;
+  forgetful.history.clear();
+  node::ModalityNode without(options, loaded.clustering, forgetful, loaded.map_id);
+  {
+    const auto outputs = stream.Step({&original, &restored, &without});
+    ASSERT_TRUE(outputs[0].has_value());
+    ExpectStepEq(outputs[0], outputs[1]);
+    EXPECT_EQ(original.map().counters().splits, state.counters.splits + 1);
+    EXPECT_EQ(restored.map().counters().splits, state.counters.splits + 1);
+    EXPECT_EQ(without.map().counters().splits, state.counters.splits);
+    ExpectStateEq(restored.map().ExportState(), original.map().ExportState());
+  }
+  // and continues as the original, splits included.
+  std::size_t events = 0;
+  for (int i = 0; i < 3000; ++i) {
+    if (i == 300)  // "radar" comes back with its map
+      stream.remotes[1].on = true;
+    const auto outputs = stream.Step({&original, &restored});
+    ExpectStepEq(outputs[0], outputs[1]);
+    events += outputs[0].has_value() ? 1 : 0;
+    if (HasFailure())
+      FAIL() << "diverged at step " << i;
+  }
+  EXPECT_GE(events, 500u);
+  EXPECT_GT(original.map().counters().splits, state.counters.splits + 1);
+  ExpectStateEq(restored.clustering().ExportState(), original.clustering().ExportState());
+  ExpectStateEq(restored.map().ExportState(), original.map().ExportState());
+
+  // Format 3 fingerprints context_depth: a map split at depth 8 is not one
+  // of depth 4 or 0.
+  for (const int depth : {0, 4}) {
+    node::NodeOptions other = options;
+    other.mapping.context_depth = depth;
+    EXPECT_EQ(LoadKind(path, other), Kind::kFingerprint) << depth;
+  }
+}
+
+// A snapshot file of a bounded map (removals, remote maps named by id, a
+// remote modality gone) in the format `format`: as SaveSnapshot writes it
+// (3), or a format-2 file written by hand (see WriteFormat2) from a map that
+// learned as the format-2 build did, without context splits.
+class CorruptFileFixture : public ::testing::Test {
  protected:
+  explicit CorruptFileFixture(std::uint32_t format) : format_(format) {}
+
   void SetUp() override {
     RandomStream stream(5);
-    const node::ModalityNode n = BoundedNode(options_, stream);
-    SaveSnapshot(path_, BoundedData(n), ParametersFingerprint(options_));
+    if (format_ == 2) {
+      const node::ModalityNode n = BoundedNode(Format2Options(), stream);
+      WriteFormat2(path_, BoundedData(n));
+    } else {
+      const node::ModalityNode n = BoundedNode(options_, stream);
+      SaveSnapshot(path_, BoundedData(n), ParametersFingerprint(options_));
+    }
     file_ = Decode(path_);
-    ASSERT_EQ(file_.format, 2u);
+    ASSERT_EQ(file_.format, format_);
+    ASSERT_EQ(file_.payload.format_version(), format_);
     const TemporalMap& map = file_.payload.map();
     ASSERT_GE(map.receptors_size(), 2);
     ASSERT_GT(map.edges_size(), 0);
     ASSERT_GT(map.cross_edges_size(), 0);
+    if (format_ >= 3) {
+      ASSERT_GE(map.history_size(), 2);
+      ASSERT_GT(map.counters().splits(), 0u);
+    } else {
+      ASSERT_EQ(map.history_size(), 0);
+      ASSERT_EQ(map.counters().splits(), 0u);
+    }
     std::set<std::uint64_t> live;
     for (const Receptor& r : map.receptors())
       live.insert(r.id());
@@ -1081,6 +1381,65 @@ class SnapshotV2CorruptTest : public ::testing::Test {
     return LoadKind(path_, options_);
   }
 
+  // The checks of every format from 2 on.
+  void CheckDuplicateReceptorId() {
+    EXPECT_EQ(
+        LoadEdited([](TemporalMap& m) { m.mutable_receptors(1)->set_id(m.receptors(0).id()); }),
+        Kind::kCorrupt);
+  }
+
+  void CheckReceptorIdAtOrAboveNextId() {
+    EXPECT_EQ(LoadEdited([](TemporalMap& m) { m.mutable_receptors(0)->set_id(m.next_id()); }),
+              Kind::kCorrupt);
+    EXPECT_EQ(
+        LoadEdited([](TemporalMap& m) { m.mutable_receptors(0)->set_id(m.next_id() + 1000); }),
+        Kind::kCorrupt);
+    // next_id lowered to the largest id.
+    EXPECT_EQ(LoadEdited([](TemporalMap& m) {
+                std::uint64_t largest = 0;
+                for (const Receptor& r : m.receptors())
+                  largest = std::max(largest, r.id());
+                m.set_next_id(largest);
+              }),
+              Kind::kCorrupt);
+  }
+
+  void CheckMissingNextId() {
+    // Formats 2 and 3 always write next_id; without it, the ids of removed
+    // receptors above the largest live one could be given out again.
+    EXPECT_EQ(LoadEdited([](TemporalMap& m) { m.clear_next_id(); }), Kind::kCorrupt);
+    // One that new receptors would overflow: such a map loaded, and failed
+    // with std::out_of_range once ids wrapped around to live ones.
+    EXPECT_EQ(LoadEdited([](TemporalMap& m) { m.set_next_id(~std::uint64_t{0}); }), Kind::kCorrupt);
+  }
+
+  void CheckReferenceToARemovedReceptor() {
+    const std::uint64_t gone = removed_;
+    EXPECT_EQ(LoadEdited([gone](TemporalMap& m) { m.mutable_edges(0)->set_source(gone); }),
+              Kind::kCorrupt);
+    EXPECT_EQ(LoadEdited([gone](TemporalMap& m) { m.mutable_edges(0)->set_target(gone); }),
+              Kind::kCorrupt);
+    EXPECT_EQ(LoadEdited([gone](TemporalMap& m) { m.mutable_cross_edges(0)->set_target(gone); }),
+              Kind::kCorrupt);
+    EXPECT_EQ(LoadEdited([gone](TemporalMap& m) { m.set_winner(gone); }), Kind::kCorrupt);
+    EXPECT_EQ(LoadEdited([gone](TemporalMap& m) { m.set_last_created(gone); }), Kind::kCorrupt);
+    EXPECT_EQ(LoadEdited([gone](TemporalMap& m) { m.add_previous_high(gone); }), Kind::kCorrupt);
+  }
+
+  void CheckCrossEdgeOfAMissingModality() {
+    EXPECT_EQ(
+        LoadEdited([](TemporalMap& m) {
+          m.mutable_cross_edges(0)->set_modality(static_cast<std::uint32_t>(m.modalities_size()));
+        }),
+        Kind::kCorrupt);
+  }
+
+  void CheckDuplicateModality() {
+    EXPECT_EQ(LoadEdited([](TemporalMap& m) { *m.add_modalities() = m.modalities(0); }),
+              Kind::kCorrupt);
+  }
+
+  const std::uint32_t format_;
   const TempDir dir_;
   const node::NodeOptions options_ = BoundedOptions();
   const std::string path_ = dir_ / "laser.snap";
@@ -1088,59 +1447,76 @@ class SnapshotV2CorruptTest : public ::testing::Test {
   std::uint64_t removed_ = 0;  // an id given out and removed
 };
 
+// A format-2 file, loaded by this build with its default context_depth.
+class SnapshotV2CorruptTest : public CorruptFileFixture {
+ protected:
+  SnapshotV2CorruptTest() : CorruptFileFixture(2) {}
+};
+
+class SnapshotV3CorruptTest : public CorruptFileFixture {
+ protected:
+  SnapshotV3CorruptTest() : CorruptFileFixture(3) {}
+};
+
 TEST_F(SnapshotV2CorruptTest, DuplicateReceptorIdIsCorrupt) {
-  EXPECT_EQ(LoadEdited([](TemporalMap& m) { m.mutable_receptors(1)->set_id(m.receptors(0).id()); }),
-            Kind::kCorrupt);
+  CheckDuplicateReceptorId();
+}
+TEST_F(SnapshotV3CorruptTest, DuplicateReceptorIdIsCorrupt) {
+  CheckDuplicateReceptorId();
 }
 
 TEST_F(SnapshotV2CorruptTest, ReceptorIdAtOrAboveNextIdIsCorrupt) {
-  EXPECT_EQ(LoadEdited([](TemporalMap& m) { m.mutable_receptors(0)->set_id(m.next_id()); }),
-            Kind::kCorrupt);
-  EXPECT_EQ(LoadEdited([](TemporalMap& m) { m.mutable_receptors(0)->set_id(m.next_id() + 1000); }),
-            Kind::kCorrupt);
-  // next_id lowered to the largest id.
-  EXPECT_EQ(LoadEdited([](TemporalMap& m) {
-              std::uint64_t largest = 0;
-              for (const Receptor& r : m.receptors())
-                largest = std::max(largest, r.id());
-              m.set_next_id(largest);
-            }),
-            Kind::kCorrupt);
+  CheckReceptorIdAtOrAboveNextId();
+}
+TEST_F(SnapshotV3CorruptTest, ReceptorIdAtOrAboveNextIdIsCorrupt) {
+  CheckReceptorIdAtOrAboveNextId();
 }
 
 TEST_F(SnapshotV2CorruptTest, MissingNextIdIsCorrupt) {
-  // Format 2 always writes next_id; without it, the ids of removed receptors
-  // above the largest live one could be given out again.
-  EXPECT_EQ(LoadEdited([](TemporalMap& m) { m.clear_next_id(); }), Kind::kCorrupt);
-  // One that new receptors would overflow: such a map loaded, and failed with
-  // std::out_of_range once ids wrapped around to live ones.
-  EXPECT_EQ(LoadEdited([](TemporalMap& m) { m.set_next_id(~std::uint64_t{0}); }), Kind::kCorrupt);
+  CheckMissingNextId();
+}
+TEST_F(SnapshotV3CorruptTest, MissingNextIdIsCorrupt) {
+  CheckMissingNextId();
 }
 
 TEST_F(SnapshotV2CorruptTest, ReferenceToARemovedReceptorIsCorrupt) {
-  const std::uint64_t gone = removed_;
-  EXPECT_EQ(LoadEdited([gone](TemporalMap& m) { m.mutable_edges(0)->set_source(gone); }),
-            Kind::kCorrupt);
-  EXPECT_EQ(LoadEdited([gone](TemporalMap& m) { m.mutable_edges(0)->set_target(gone); }),
-            Kind::kCorrupt);
-  EXPECT_EQ(LoadEdited([gone](TemporalMap& m) { m.mutable_cross_edges(0)->set_target(gone); }),
-            Kind::kCorrupt);
-  EXPECT_EQ(LoadEdited([gone](TemporalMap& m) { m.set_winner(gone); }), Kind::kCorrupt);
-  EXPECT_EQ(LoadEdited([gone](TemporalMap& m) { m.set_last_created(gone); }), Kind::kCorrupt);
-  EXPECT_EQ(LoadEdited([gone](TemporalMap& m) { m.add_previous_high(gone); }), Kind::kCorrupt);
+  CheckReferenceToARemovedReceptor();
+}
+TEST_F(SnapshotV3CorruptTest, ReferenceToARemovedReceptorIsCorrupt) {
+  CheckReferenceToARemovedReceptor();
 }
 
 TEST_F(SnapshotV2CorruptTest, CrossEdgeOfAMissingModalityIsCorrupt) {
-  EXPECT_EQ(
-      LoadEdited([](TemporalMap& m) {
-        m.mutable_cross_edges(0)->set_modality(static_cast<std::uint32_t>(m.modalities_size()));
-      }),
-      Kind::kCorrupt);
+  CheckCrossEdgeOfAMissingModality();
+}
+TEST_F(SnapshotV3CorruptTest, CrossEdgeOfAMissingModalityIsCorrupt) {
+  CheckCrossEdgeOfAMissingModality();
 }
 
 TEST_F(SnapshotV2CorruptTest, DuplicateModalityIsCorrupt) {
-  EXPECT_EQ(LoadEdited([](TemporalMap& m) { *m.add_modalities() = m.modalities(0); }),
-            Kind::kCorrupt);
+  CheckDuplicateModality();
+}
+TEST_F(SnapshotV3CorruptTest, DuplicateModalityIsCorrupt) {
+  CheckDuplicateModality();
+}
+
+TEST_F(SnapshotV3CorruptTest, HistoryIdAtOrAboveNextIdIsCorrupt) {
+  EXPECT_EQ(LoadEdited([](TemporalMap& m) { m.set_history(0, m.next_id()); }), Kind::kCorrupt);
+  EXPECT_EQ(LoadEdited([](TemporalMap& m) { m.add_history(m.next_id() + 1000); }), Kind::kCorrupt);
+}
+
+// The history outlives the receptors it names: a winner removed later (by
+// eviction or a merge) only ends the walk of a context split.
+TEST_F(SnapshotV3CorruptTest, HistoryOfARemovedReceptorLoads) {
+  DecodedFile edited = file_;
+  TemporalMap& m = *edited.payload.mutable_map();
+  m.set_history(0, removed_);
+  Encode(path_, edited);
+  const SnapshotData loaded = LoadSnapshot(path_, options_);
+  ASSERT_EQ(loaded.map.history.size(), static_cast<std::size_t>(m.history_size()));
+  EXPECT_EQ(loaded.map.history[0], removed_);
+  node::ModalityNode n(options_, loaded.clustering, loaded.map, loaded.map_id);
+  EXPECT_EQ(n.map().ExportState().history, loaded.map.history);
 }
 
 TEST(SnapshotErrorTest, KindNames) {
