@@ -212,6 +212,10 @@ for p in 15 25; do
   run_log "Radish intel (laser every ~3 s)" $p --carmen tests/data/radish-intel-corrected.log.gz --precision laser=$p
   run_log "Radish ACES" $p --carmen tests/data/radish-aces-corrected.log.gz --precision laser=$p
 done
+# Held out (tests/data/README.md): reported only, never tuned on; run at the
+# setting of the other lasers, not at one chosen for them.
+run_log "Radish Freiburg 101 (held out, 360 beams)" 25 --carmen tests/data/radish-freiburg-101-corrected.log.gz --precision laser=25
+run_log "Radish Edmonton (held out)" 25 --carmen tests/data/radish-edmonton-corrected.log.gz --precision laser=25
 "$sim" --uci-sonar tests/data/uci-wall-following-sonar24.csv.gz --precision sonar=7 --trace "$work/uci.csv" >/dev/null
 ./scripts/plot-trace.sh "$work/uci.csv" "$plots/uci-sonar.png" "UCI wall-following sonar, precision 7" >/dev/null
 for log in intel aces; do
@@ -219,6 +223,7 @@ for log in intel aces; do
   ./scripts/plot-trace.sh "$work/$log.csv" "$plots/radish-$log.png" "Radish $log laser, precision 25" 50 >/dev/null
 done
 echo
+echo "The two logs marked held out are used only here, to report: nothing was tuned on them."
 echo "The logs' first 200 events are not scored. Random pick among the receptors would give"
 echo "1/receptors. Localisation is scored where the log has poses (the lasers' corrected poses)."
 echo

@@ -1244,34 +1244,17 @@ EventResult TemporalMap::OnEvent(EventId event, Time t) {
     }
   }
 
-  // (b) Link the receptor created at the previous event to the active ones:
-  // to every one (E11 b), or, with a context depth, to the most active only,
-  // so that a new context does not join every context of this event at once
-  // (docs/design.md 3b).
+  // (b) Link the receptor created at the previous event to every active one.
   if (last_created_ && receptors_[*last_created_].r.last) {
     const std::uint32_t fresh = *last_created_;
-    Evaluated* strongest = nullptr;
     for (Evaluated& e : evaluated_) {
       if (e.slot == fresh || e.ev.activity <= mapping_.alpha_low)
         continue;
-      if (mapping_.context_depth > 0) {
-        if (!strongest || e.ev.activity > strongest->ev.activity ||
-            (e.ev.activity == strongest->ev.activity &&
-             receptors_[e.slot].r.id < receptors_[strongest->slot].r.id)) {
-          strongest = &e;
-        }
-        continue;
-      }
       if (FindEdgeSlot(fresh, e.slot) != kNone)
         continue;
       AddEdge(fresh, e.slot, t);
       ++result.edges_created;
       e.ev = EvaluateSlot(e.slot, t);
-    }
-    if (strongest && FindEdgeSlot(fresh, strongest->slot) == kNone) {
-      AddEdge(fresh, strongest->slot, t);
-      ++result.edges_created;
-      strongest->ev = EvaluateSlot(strongest->slot, t);
     }
   }
 

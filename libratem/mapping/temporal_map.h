@@ -328,7 +328,7 @@ class TemporalMap {
   // A context split needs the continuation adapted at least this often and
   // this share of the winner's output evidence (docs/design.md 3b).
   static constexpr double kSplitEvidence = 4.0;
-  static constexpr double kSplitShare = 0.25;
+  static constexpr double kSplitShare = 0.3;
   void MoveTarget(std::uint32_t edge, std::uint32_t target);
   void MoveSource(std::uint32_t edge, std::uint32_t source);
   // (24) on one line; true when it fell below edge_min_weight.
