@@ -9,6 +9,8 @@ target_sources(ratem_common INTERFACE FILE_SET HEADERS BASE_DIRS ${PROJECT_SOURC
 add_library(ratem_clustering STATIC
   clustering/clustering_options.cc
   clustering/clustering_options.h
+  clustering/front_end.cc
+  clustering/front_end.h
   clustering/sensor_clustering.cc
   clustering/sensor_clustering.h)
 target_link_libraries(ratem_clustering PUBLIC ratem_common Eigen3::Eigen PRIVATE ratem_warnings)

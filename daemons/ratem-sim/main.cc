@@ -57,9 +57,9 @@ void PrintCommonJson(const ratem::node::NodeStatus& s, double hit_rate, std::uin
       << ",\"event_hits\":" << event_hits << ",\"coverage\":" << Six(s.coverage())
       << ",\"event_accuracy\":" << Six(event_accuracy) << ",\"H\":" << Six(s.h)
       << ",\"recognised\":" << s.recognised << ",\"cells\":" << s.cells
-      << ",\"cells_removed\":" << s.cells_removed << ",\"cells_evicted\":" << s.cells_evicted
-      << ",\"receptors\":" << s.receptors << ",\"internal_edges\":" << s.internal_edges
-      << ",\"cross_edges\":" << s.cross_edges
+      << ",\"precision\":" << Six(s.precision) << ",\"cells_removed\":" << s.cells_removed
+      << ",\"cells_evicted\":" << s.cells_evicted << ",\"receptors\":" << s.receptors
+      << ",\"internal_edges\":" << s.internal_edges << ",\"cross_edges\":" << s.cross_edges
       << ",\"receptors_removed\":" << s.map.receptors_removed
       << ",\"edges_removed\":" << s.map.edges_removed << ",\"evictions\":" << s.map.evictions
       << ",\"merges\":" << s.map.merges;
@@ -237,18 +237,20 @@ void PrintSampleTable(const std::vector<ratem::sim::SampleModalityReport>& repor
                       const std::string& source, std::size_t skipped, std::ostream& out) {
   out << "ratem-sim: " << source << " (" << skipped << " input lines skipped)\n";
   char line[320];
-  std::snprintf(line, sizeof line, "%-9s %7s %6s %6s %9s %9s %8s %9s %9s %10s %9s %9s %10s\n",
-                "modality", "samples", "cells", "events", "receptors", "hits/pred", "coverage",
-                "event-acc", "markov", "markov-cov", "exact-NN", "loc-med-m", "loc<=1m");
+  std::snprintf(line, sizeof line, "%-9s %7s %9s %6s %6s %9s %9s %8s %9s %9s %10s %9s %9s %10s\n",
+                "modality", "samples", "precision", "cells", "events", "receptors", "hits/pred",
+                "coverage", "event-acc", "markov", "markov-cov", "exact-NN", "loc-med-m",
+                "loc<=1m");
   out << line;
   for (const ratem::sim::SampleModalityReport& r : reports) {
     const ratem::node::NodeStatus& s = r.ratem.status;
     std::snprintf(
         line, sizeof line,
-        "%-9s %7zu %6zu %6llu %9zu %9.4f %8.4f %9.4f %9.4f %10.4f %9s %9s %10s\n",
-        r.ratem.name.c_str(), r.samples, s.cells, static_cast<unsigned long long>(s.events),
-        s.receptors, r.ratem.hit_rate, s.coverage(), r.event_accuracy(), r.markov_accuracy(),
-        r.markov_coverage(), r.exact ? std::to_string(r.exact->hit_rate).substr(0, 6).c_str() : "-",
+        "%-9s %7zu %9.4g %6zu %6llu %9zu %9.4f %8.4f %9.4f %9.4f %10.4f %9s %9s %10s\n",
+        r.ratem.name.c_str(), r.samples, s.precision, s.cells,
+        static_cast<unsigned long long>(s.events), s.receptors, r.ratem.hit_rate, s.coverage(),
+        r.event_accuracy(), r.markov_accuracy(), r.markov_coverage(),
+        r.exact ? std::to_string(r.exact->hit_rate).substr(0, 6).c_str() : "-",
         r.localisation_distances ? std::to_string(r.localisation_median_m).substr(0, 6).c_str()
                                  : "-",
         r.localisation_distances ? std::to_string(r.localisation_within_1m).substr(0, 6).c_str()
@@ -330,7 +332,8 @@ int main(int argc, char** argv) {
   app.add_option("--uci-rate", uci_rate_hz, "with --uci-sonar: samples per second")
       ->capture_default_str();
   app.add_option("--precision", precisions,
-                 "MODALITY=P: clustering precision of one modality (may repeat)");
+                 "MODALITY=P: clustering precision of one modality, a distance or auto (may "
+                 "repeat)");
   app.add_option("--poses", poses_file,
                  "with --samples: ratem-world's poses CSV, one row per sample (for evaluation)");
   app.add_option("--drop", drop, "with raw samples: leave out this modality (may repeat)");
@@ -373,10 +376,18 @@ int main(int argc, char** argv) {
       if (eq == std::string::npos)
         throw std::runtime_error("--precision " + p + ": expected MODALITY=P");
       ratem::clustering::ClusteringOptions c = sim.node.clustering;
-      try {
-        c.precision = std::stod(p.substr(eq + 1));
-      } catch (const std::exception&) {
-        throw std::runtime_error("--precision " + p + ": P is not a number");
+      if (p.substr(eq + 1) == "auto") {
+        c.precision_auto = true;
+      } else {
+        try {
+          std::size_t used = 0;
+          c.precision = std::stod(p.substr(eq + 1), &used);
+          if (used != p.size() - eq - 1)
+            throw std::invalid_argument("trailing characters");
+        } catch (const std::exception&) {
+          throw std::runtime_error("--precision " + p + ": P is neither a number nor auto");
+        }
+        c.precision_auto = false;
       }
       sim.clustering_of[p.substr(0, eq)] = c;
     }

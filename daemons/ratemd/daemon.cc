@@ -319,7 +319,19 @@ void Daemon::OnInput(const wire::Envelope& e, Time arrival) {
       Eigen::VectorXd v(s.values_size());
       for (int i = 0; i < s.values_size(); ++i)
         v[i] = s.values(i);
-      out = node_->OnSample(v, t);
+      const node::SampleOutput sampled = node_->OnSample(v, t);
+      if (sampled.precision_chosen) {
+        spdlog::info(
+            "{}: clustering.precision = \"auto\" chose p = {:.6g} from the first {} "
+            "samples ({} times the mean of the larger half of their steps, features \"{}\")",
+            options_.node.name, node_->clustering().precision().value_or(0.0),
+            options_.node.clustering.auto_samples, options_.node.clustering.auto_factor,
+            clustering::FeaturesName(options_.node.clustering.features));
+      }
+      // The samples that chose p make their events now, dated as they came.
+      for (const auto& [index, step] : sampled.replayed)
+        Broadcast(step.activation, arrival);
+      out = sampled.step;
     } else {
       const wire::EventSample& s = e.event_sample();
       const Time t = options_.input.use_sample_time && s.has_t_s() ? s.t_s() : arrival;

@@ -34,6 +34,41 @@ void Validate(const ClusteringOptions& options) {
   Require(options.search == Search::kPartial || options.search == Search::kExact,
           "clustering.search", "must be \"partial\" or \"exact\"",
           static_cast<int>(options.search));
+  Require(options.features == Features::kRaw || options.features == Features::kSorted ||
+              options.features == Features::kHistogram || options.features == Features::kFft,
+          "clustering.features", "must be \"raw\", \"sorted\", \"histogram\" or \"fft\"",
+          static_cast<int>(options.features));
+  Require(options.feature_bins >= 2 && options.feature_bins <= 4096, "clustering.feature_bins",
+          "must be in [2, 4096]", options.feature_bins);
+  Require(std::isfinite(options.feature_range) && options.feature_range > 0.0,
+          "clustering.feature_range", "must be a finite range > 0", options.feature_range);
+  Require(options.auto_samples >= 10 && options.auto_samples <= 10000, "clustering.auto_samples",
+          "must be in [10, 10000]", options.auto_samples);
+  Require(std::isfinite(options.auto_factor) && options.auto_factor > 0.0, "clustering.auto_factor",
+          "must be a finite number > 0", options.auto_factor);
+}
+
+const char* FeaturesName(Features features) {
+  switch (features) {
+    case Features::kRaw:
+      return "raw";
+    case Features::kSorted:
+      return "sorted";
+    case Features::kHistogram:
+      return "histogram";
+    case Features::kFft:
+      return "fft";
+  }
+  return "unknown";
+}
+
+std::optional<Features> ParseFeatures(std::string_view name) {
+  for (const Features f :
+       {Features::kRaw, Features::kSorted, Features::kHistogram, Features::kFft}) {
+    if (name == FeaturesName(f))
+      return f;
+  }
+  return std::nullopt;
 }
 
 const char* SearchName(Search search) {

@@ -11,6 +11,14 @@ enum class Search {
   kExact,    // every distance and a full sort: the reference
 };
 
+// The front end before the clustering (front_end.h, docs/design.md 2c).
+enum class Features {
+  kRaw,        // the sample as it came
+  kSorted,     // the ranges sorted, as feature_bins quantiles
+  kHistogram,  // the share of beams per range bin over [0, feature_range]
+  kFft,        // magnitudes of the first feature_bins Fourier coefficients
+};
+
 // Parameters of the sensor clustering (paper 2-1). Field names are the config
 // keys of section [clustering]; distances are in the units of the samples.
 struct ClusteringOptions {
@@ -34,11 +42,28 @@ struct ClusteringOptions {
   // Cell budget: a cell inserted beyond it evicts the cell that won least
   // recently (never the winner); its events never come again. >= 16.
   int max_cells = 20000;
+  // The front end: what the cells are made of. raw = the paper's samples.
+  Features features = Features::kRaw;
+  int feature_bins = 32;        // values per sample for sorted, histogram, fft; [2, 4096]
+  double feature_range = 10.0;  // histogram: ranges binned over [0, this], sample units; > 0
+  // clustering.precision = "auto": p is chosen from the first `auto_samples`
+  // samples' features, `auto_factor` times the mean of the larger half of the
+  // steps between consecutive samples (ChoosePrecision); `precision` is then
+  // unused.
+  bool precision_auto = false;
+  int auto_samples = 300;    // [10, 10000]
+  double auto_factor = 1.0;  // > 0
 };
 
 // Returns normally if every parameter is in its range; otherwise throws
 // ratem::OptionsError naming the parameter, e.g. "clustering.precision".
 void Validate(const ClusteringOptions& options);
+
+// The config spelling of `features`: "raw", "sorted", "histogram" or "fft".
+const char* FeaturesName(Features features);
+
+// The front end spelled `name`; nullopt for any other string.
+std::optional<Features> ParseFeatures(std::string_view name);
 
 // The config spelling of `search`: "partial" or "exact".
 const char* SearchName(Search search);

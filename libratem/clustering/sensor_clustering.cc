@@ -6,6 +6,8 @@
 #include <string>
 #include <utility>
 
+#include "clustering/front_end.h"
+
 namespace ratem::clustering {
 namespace {
 
@@ -21,14 +23,32 @@ std::string Id(CellId id) {
 
 SensorClustering::SensorClustering(const ClusteringOptions& options) : options_(options) {
   Validate(options_);
-  precision2_ = options_.precision * options_.precision;
-  const double radius = options_.precision * options_.epsilon;
+  if (!options_.precision_auto)
+    SetPrecision(options_.precision);
+}
+
+void SensorClustering::SetPrecision(double precision) {
+  precision_ = precision;
+  precision2_ = precision * precision;
+  const double radius = precision * options_.epsilon;
   scan_radius2_ = radius * radius;
 }
 
 SensorClustering::SensorClustering(const ClusteringOptions& options, const ClusteringState& state)
     : SensorClustering(options) {
   const std::size_t n = state.cells.size();
+  if (state.precision) {
+    if (!options_.precision_auto) {
+      throw StateError("a chosen precision, but clustering.precision is fixed by the options");
+    }
+    if (!(std::isfinite(*state.precision) && *state.precision > 0.0)) {
+      throw StateError("chosen precision " + std::to_string(*state.precision) +
+                       " is not a finite number > 0");
+    }
+    SetPrecision(*state.precision);
+  } else if (options_.precision_auto && n > 0) {
+    throw StateError("cells, but clustering.precision = \"auto\" has not chosen p");
+  }
   if (n > 0 && state.cells.front().representative.size() == 0) {
     throw StateError("cell " + Id(state.cells.front().id) + " has dimension 0");
   }
@@ -107,6 +127,47 @@ SensorClustering::SensorClustering(const ClusteringOptions& options, const Clust
 }
 
 Observation SensorClustering::Observe(const Eigen::VectorXd& sample) {
+  if (!precision_)
+    return Calibrate(sample);
+  return Cluster(sample);
+}
+
+Observation SensorClustering::Calibrate(const Eigen::VectorXd& sample) {
+  if (sample.size() == 0)
+    throw std::invalid_argument("empty sample");
+  if (!sample.allFinite())
+    throw std::invalid_argument("sample has a non-finite value");
+  if (!calibration_.empty() && sample.size() != calibration_.front().size()) {
+    throw std::invalid_argument("sample of dimension " + std::to_string(sample.size()) +
+                                ", expected " + std::to_string(calibration_.front().size()));
+  }
+  calibration_.push_back(sample);
+  Observation calibrating;
+  calibrating.calibrating = true;
+  if (calibration_.size() < static_cast<std::size_t>(options_.auto_samples))
+    return calibrating;
+  const std::optional<double> chosen = ChoosePrecision(calibration_, options_.auto_factor);
+  if (!chosen) {
+    // Every sample so far is the same: nothing tells a scale yet.
+    calibration_.erase(calibration_.begin(), calibration_.end() - 1);
+    return calibrating;
+  }
+  SetPrecision(*chosen);
+  std::vector<Eigen::VectorXd> samples = std::move(calibration_);
+  calibration_ = {};
+  std::vector<Observation::Replayed> replayed;
+  replayed.reserve(samples.size() - 1);
+  for (std::size_t i = 0; i + 1 < samples.size(); ++i) {
+    Observation o = Cluster(samples[i]);
+    replayed.push_back({o.event, std::move(o.deleted_ids)});
+  }
+  Observation last = Cluster(samples.back());
+  last.precision_chosen = true;
+  last.replayed = std::move(replayed);
+  return last;
+}
+
+Observation SensorClustering::Cluster(const Eigen::VectorXd& sample) {
   CheckSample(sample);
   ++samples_;
   Observation observation;
@@ -189,7 +250,13 @@ ClusteringState SensorClustering::ExportState() const {
   state.removed = removed_;
   state.evicted = evicted_;
   state.samples = samples_;
+  if (options_.precision_auto)
+    state.precision = precision_;
   return state;
+}
+
+std::optional<double> SensorClustering::precision() const {
+  return precision_;
 }
 
 std::optional<CellId> SensorClustering::winner() const {

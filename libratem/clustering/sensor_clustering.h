@@ -23,6 +23,19 @@ struct Observation {
   std::size_t scanned = 0;          // distances computed for this sample
   std::size_t deleted = 0;          // cells deleted at this sample
   std::vector<CellId> deleted_ids;  // their ids
+  // clustering.precision = "auto": the sample was kept to choose p, and
+  // nothing else happened (no cells yet, `winner` is 0).
+  bool calibrating = false;
+  // p was chosen at this sample: the calibration samples were clustered in
+  // order, and this observation is that of the last of them.
+  bool precision_chosen = false;
+  // With precision_chosen: what each calibration sample before this one did,
+  // in order (its event, and the cells deleted at it).
+  struct Replayed {
+    std::optional<CellId> event;
+    std::vector<CellId> deleted_ids;
+  };
+  std::vector<Replayed> replayed;
 };
 
 // One cell of an exported network.
@@ -49,6 +62,9 @@ struct ClusteringState {
   std::uint64_t removed = 0;     // cells deleted so far, evictions included
   std::uint64_t evicted = 0;     // cells evicted by the budget
   std::uint64_t samples = 0;     // samples observed (the clock of `used`)
+  // The precision clustering.precision = "auto" chose; nullopt when the
+  // options fix it, or before it was chosen (then there are no cells).
+  std::optional<double> precision;
 };
 
 // Online clustering of one sensor stream into cells (paper 2-1, DESIGN.md E2-E8).
@@ -61,16 +77,22 @@ class SensorClustering {
   // ratem::OptionsError for invalid options and std::invalid_argument if the
   // state is inconsistent: cells of different or zero dimension, non-finite
   // values, alpha outside [0, 1], duplicate ids or ids >= next_id, edges naming
-  // unknown cells, self or duplicate edges, weights outside (0, 1], or a winner
-  // that is missing or not a cell.
+  // unknown cells, self or duplicate edges, weights outside (0, 1], a winner
+  // that is missing or not a cell, a chosen precision that is not a finite
+  // number > 0 or is set while the options fix p, or cells without a chosen
+  // precision under clustering.precision = "auto".
   SensorClustering(const ClusteringOptions& options, const ClusteringState& state);
 
-  // Clusters one sample: ranks the cells, inserts a cell or adapts the ranked
-  // ones, updates the edges when the closest cell changed and, after an edge
-  // was removed, deletes the cells that lost every incoming edge or their path
-  // to the closest cell. kPartial scans in the previous order until it has
-  // found `neighbours` cells within precision * epsilon, one of them within
-  // precision, and ranks only the scanned cells; kExact ranks all. Throws
+  // With clustering.precision = "auto", the first auto_samples samples only
+  // choose p (ChoosePrecision; the calibration starts again from the last
+  // sample while they are all equal) and are then clustered in order; the
+  // returned observation is that of the last one, with precision_chosen set
+  // and what the others did in `replayed`.
+  // Otherwise, or after that, clusters one sample: ranks the cells, inserts a cell or adapts the
+  // ranked ones, updates the edges when the closest cell changed and, after an edge was removed,
+  // deletes the cells that lost every incoming edge or their path to the closest cell. kPartial
+  // scans in the previous order until it has found `neighbours` cells within precision * epsilon,
+  // one of them within precision, and ranks only the scanned cells; kExact ranks all. Throws
   // std::invalid_argument, leaving the network unchanged, if the sample is
   // empty, has a non-finite value, or its dimension differs from the network's.
   Observation Observe(const Eigen::VectorXd& sample);
@@ -90,6 +112,10 @@ class SensorClustering {
   // Cells deleted so far (by (13), (14) or the budget), and by the budget alone.
   std::uint64_t removed_count() const { return removed_; }
   std::uint64_t evicted_count() const { return evicted_; }
+
+  // The precision p in use; nullopt while clustering.precision = "auto" is
+  // still choosing it.
+  std::optional<double> precision() const;
 
   // The dimension of the samples; 0 until the network has a cell.
   std::size_t dimension() const { return dimension_; }
@@ -131,6 +157,9 @@ class SensorClustering {
   };
 
   void CheckSample(const Eigen::VectorXd& sample) const;
+  void SetPrecision(double precision);
+  Observation Calibrate(const Eigen::VectorXd& sample);
+  Observation Cluster(const Eigen::VectorXd& sample);
   const Cell& CellOf(CellId id) const;
   std::size_t Rank(const Eigen::VectorXd& sample);
   std::uint32_t Insert(const Eigen::VectorXd& sample);
@@ -149,6 +178,8 @@ class SensorClustering {
   void Use(std::uint32_t slot);
 
   ClusteringOptions options_;
+  std::optional<double> precision_;           // nullopt while "auto" is choosing it
+  std::vector<Eigen::VectorXd> calibration_;  // "auto": the samples that choose p
   double precision2_ = 0.0;
   double scan_radius2_ = 0.0;
   std::size_t dimension_ = 0;

@@ -1,14 +1,47 @@
 #include "config/algorithm_config.h"
 
+#include <charconv>
 #include <string>
 
 namespace ratem::config {
+namespace {
+
+// A default value as the key table shows it (shortest round trip).
+std::string NumberText(double value) {
+  char buffer[64];
+  const auto [end, ec] = std::to_chars(buffer, buffer + sizeof buffer, value);
+  if (ec != std::errc())
+    return "?";
+  std::string text(buffer, end);
+  if (text.find_first_of(".eEn") == std::string::npos)
+    text += ".0";
+  return text;
+}
+
+}  // namespace
 
 void BindClusteringOptions(Schema& s, clustering::ClusteringOptions* o) {
   s.Bind("clustering.alpha0", &o->alpha0, "adaptation parameter of a new cell, alpha_0 (2)(8)");
   s.Bind("clustering.lambda", &o->lambda, "rank decay lambda of (9)-(11)");
-  s.Bind("clustering.precision", &o->precision,
-         "precision p: a sample farther than this from every cell inserts one (sample units)");
+  s.BindCustom(
+      "clustering.precision",
+      [o](const Value& v) {
+        if (v.kind == Value::Kind::kString) {
+          if (v.string != "auto")
+            throw std::invalid_argument("must be a distance > 0 or \"auto\"");
+          o->precision_auto = true;
+          return;
+        }
+        if (v.kind == Value::Kind::kFloat || v.kind == Value::Kind::kInteger) {
+          o->precision = v.kind == Value::Kind::kFloat ? v.number : static_cast<double>(v.integer);
+          o->precision_auto = false;
+          return;
+        }
+        throw std::invalid_argument("must be a distance > 0 or \"auto\"");
+      },
+      "precision p: a sample farther than this from every cell inserts one (feature units); "
+      "\"auto\": chosen from the first clustering.auto_samples samples and logged",
+      "float or \"auto\"", o->precision_auto ? std::string("\"auto\"") : NumberText(o->precision));
   s.Bind("clustering.epsilon", &o->epsilon, "the scan stops at m cells within p * epsilon (6)");
   s.Bind("clustering.neighbours", &o->neighbours, "m of (6): cells within p * epsilon to find");
   s.Bind("clustering.h_alpha", &o->h_alpha, "samples for the winner's alpha to halve (11)");
@@ -22,6 +55,28 @@ void BindClusteringOptions(Schema& s, clustering::ClusteringOptions* o) {
          "adapting; [0, alpha0]");
   s.Bind("clustering.max_cells", &o->max_cells,
          "cell budget: a cell inserted beyond it evicts the cell that won least recently, >= 16");
+  s.BindCustom(
+      "clustering.features",
+      [o](const Value& v) {
+        const auto features =
+            v.kind == Value::Kind::kString ? clustering::ParseFeatures(v.string) : std::nullopt;
+        if (!features)
+          throw std::invalid_argument("must be \"raw\", \"sorted\", \"histogram\" or \"fft\"");
+        o->features = *features;
+      },
+      "front end before the clustering: \"raw\" (the samples), \"sorted\" (ranges sorted, as "
+      "feature_bins quantiles), \"histogram\" (share of beams per range bin), \"fft\" "
+      "(Fourier magnitudes); docs/design.md 2c",
+      "string", std::string("\"") + clustering::FeaturesName(o->features) + "\"");
+  s.Bind("clustering.feature_bins", &o->feature_bins,
+         "values per sample of the sorted, histogram and fft front ends, [2, 4096]");
+  s.Bind("clustering.feature_range", &o->feature_range,
+         "histogram front end: ranges are binned over [0, this] (sample units), > 0");
+  s.Bind("clustering.auto_samples", &o->auto_samples,
+         "precision = \"auto\": samples whose steps choose p (they make no events), [10, 10000]");
+  s.Bind("clustering.auto_factor", &o->auto_factor,
+         "precision = \"auto\": p is this times the mean of the larger half of the steps "
+         "between consecutive samples, > 0");
   s.BindCustom(
       "clustering.search",
       [o](const Value& v) {

@@ -1,11 +1,16 @@
 #include "node/modality_node.h"
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 
 #include "common/options_error.h"
 
 namespace ratem::node {
+namespace {
+constexpr Time kInf = std::numeric_limits<Time>::infinity();
+}  // namespace
 
 void Validate(const NodeOptions& options) {
   Require(IsValidModalityName(options.name), "node.name",
@@ -38,6 +43,7 @@ double NodeStatus::hit_rate() const {
 
 ModalityNode::ModalityNode(const NodeOptions& options, std::uint64_t map_id)
     : options_(Validated(options)),
+      front_end_(options_.clustering),
       clustering_(options_.clustering),
       map_(options_.mapping, options_.fusion),
       score_(options_.h_window, options_.warmup),
@@ -47,25 +53,52 @@ ModalityNode::ModalityNode(const NodeOptions& options,
                            const clustering::ClusteringState& clustering,
                            const mapping::MapState& map, std::uint64_t map_id)
     : options_(Validated(options)),
+      front_end_(options_.clustering),
       clustering_(options_.clustering, clustering),
       map_(options_.mapping, options_.fusion, map),
       score_(options_.h_window, options_.warmup),
       map_id_(map_id) {}
 
-std::optional<StepOutput> ModalityNode::OnSample(const Eigen::VectorXd& sample, Time t) {
+SampleOutput ModalityNode::OnSample(const Eigen::VectorXd& sample, Time t) {
   if (!std::isfinite(t))
     throw std::invalid_argument("sample time is not finite");
   const auto last = map_.last_event_time();
   if (last && t < *last)
     throw std::invalid_argument("sample time precedes the last event");
-  const clustering::Observation observation = clustering_.Observe(sample);
+  if (!calibration_t_.empty() && t < calibration_t_.back())
+    throw std::invalid_argument("sample time precedes the last sample");
+  front_end_.Apply(sample, &features_);
+  clustering::Observation observation = clustering_.Observe(features_);
   ++samples_;
+  SampleOutput out;
+  out.calibrating = observation.calibrating;
+  out.precision_chosen = observation.precision_chosen;
+  if (observation.calibrating) {
+    // A standing stream starts again from its last sample (SensorClustering).
+    if (calibration_t_.size() + 1 >= static_cast<std::size_t>(options_.clustering.auto_samples))
+      calibration_t_.erase(calibration_t_.begin(), calibration_t_.end());
+    calibration_t_.push_back(t);
+    return out;
+  }
+  if (observation.precision_chosen) {
+    for (std::size_t i = 0; i < observation.replayed.size(); ++i) {
+      const clustering::Observation::Replayed& r = observation.replayed[i];
+      for (const clustering::CellId cell : r.deleted_ids)
+        map_.RemoveEvent(static_cast<mapping::EventId>(cell));
+      // A discrete event (OnEvent) that came while p was being chosen is
+      // later than these samples: they are dated no earlier than it.
+      const Time at = std::max(calibration_t_.at(i), map_.last_event_time().value_or(-kInf));
+      if (r.event)
+        out.replayed.emplace_back(i, OnEvent(static_cast<mapping::EventId>(*r.event), at));
+    }
+    calibration_t_ = {};
+  }
   // Receptors of deleted cells go with them (their events never come again).
   for (const clustering::CellId cell : observation.deleted_ids)
     map_.RemoveEvent(static_cast<mapping::EventId>(cell));
-  if (!observation.event)
-    return std::nullopt;
-  return OnEvent(static_cast<mapping::EventId>(*observation.event), t);
+  if (observation.event)
+    out.step = OnEvent(static_cast<mapping::EventId>(*observation.event), t);
+  return out;
 }
 
 StepOutput ModalityNode::OnEvent(mapping::EventId event, Time t) {
@@ -101,6 +134,7 @@ NodeStatus ModalityNode::status() const {
   s.remote_activations = remote_activations_;
   s.cells = clustering_.cell_count();
   s.cell_edges = clustering_.edge_count();
+  s.precision = clustering_.precision().value_or(0.0);
   s.receptors = map_.receptor_count();
   s.internal_edges = map_.internal_edge_count();
   s.cross_edges = map_.cross_edge_count();

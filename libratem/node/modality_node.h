@@ -5,7 +5,10 @@
 #include <optional>
 #include <string>
 #include <string_view>
+#include <utility>
+#include <vector>
 
+#include "clustering/front_end.h"
 #include "clustering/sensor_clustering.h"
 #include "common/names.h"
 #include "common/time.h"
@@ -45,6 +48,18 @@ struct StepOutput {
   std::optional<mapping::Prediction> prediction;  // the new standing prediction
 };
 
+// What one raw sample did.
+struct SampleOutput {
+  std::optional<StepOutput> step;  // when the closest cell changed: the event's step
+  bool calibrating = false;        // clustering.precision = "auto" is still choosing p
+  bool precision_chosen = false;   // p was chosen at this sample (clustering.precision())
+  // With precision_chosen: the steps of the calibration samples before this
+  // one, in order, each with the index of its sample among them (0 = the
+  // first sample the node saw) and dated by that sample's time (or by the
+  // last discrete event's, if OnEvent came in between and is later).
+  std::vector<std::pair<std::size_t, StepOutput>> replayed;
+};
+
 // The figures a status reply or a report shows.
 struct NodeStatus {
   std::uint64_t samples = 0;
@@ -52,6 +67,7 @@ struct NodeStatus {
   std::uint64_t remote_activations = 0;
   std::size_t cells = 0;
   std::size_t cell_edges = 0;
+  double precision = 0.0;  // the clustering's p; 0 while clustering.precision = "auto" chooses it
   std::size_t receptors = 0;
   std::size_t internal_edges = 0;
   std::size_t cross_edges = 0;
@@ -85,11 +101,14 @@ class ModalityNode {
   ModalityNode(const NodeOptions& options, const clustering::ClusteringState& clustering,
                const mapping::MapState& map, std::uint64_t map_id);
 
-  // A raw sample at time t. When the closest cell changes, its id is the
-  // event passed to the map and the step is returned. Throws
-  // std::invalid_argument for a sample of the wrong dimension or with a
-  // non-finite value, or a time before the last event; nothing changes then.
-  std::optional<StepOutput> OnSample(const Eigen::VectorXd& sample, Time t);
+  // A raw sample at time t, through the front end (clustering.features) into
+  // the clustering. When the closest cell changes, its id is the event
+  // passed to the map and the step is returned. Throws std::invalid_argument
+  // for a sample of the wrong dimension or with a non-finite value, or a time
+  // before the last event (or, while clustering.precision = "auto" chooses
+  // p, before the last sample); nothing changes then. The samples that
+  // choose p make their events when it is chosen (SampleOutput::replayed).
+  SampleOutput OnSample(const Eigen::VectorXd& sample, Time t);
 
   // A discrete event at time t, straight into the map. Throws
   // std::invalid_argument for a negative event or a time before the last event.
@@ -105,6 +124,8 @@ class ModalityNode {
   void OnPeerLeft(std::string_view modality);
 
   NodeStatus status() const;
+  // Samples held while clustering.precision = "auto" chooses p (0 after).
+  std::size_t calibrating_samples() const { return calibration_t_.size(); }
   const NodeOptions& options() const { return options_; }
   const std::string& name() const { return options_.name; }
   std::uint64_t map_id() const { return map_id_; }
@@ -114,6 +135,9 @@ class ModalityNode {
 
  private:
   NodeOptions options_;
+  clustering::FrontEnd front_end_;
+  Eigen::VectorXd features_;         // the front end's output for the current sample
+  std::vector<Time> calibration_t_;  // times of the samples that choose p
   clustering::SensorClustering clustering_;
   mapping::TemporalMap map_;
   metrics::PredictionScore score_;

@@ -37,6 +37,7 @@ class CanonicalText {
   }
   void Add(std::string_view key, int value) { Line(key, std::to_string(value)); }
   void Add(std::string_view key, bool value) { Line(key, value ? "true" : "false"); }
+  void AddText(std::string_view key, std::string_view value) { Line(key, value); }
   void Add(std::string_view key, clustering::Search value) {
     Line(key, clustering::SearchName(value));
   }
@@ -136,6 +137,8 @@ Snapshot ToProto(const SnapshotData& data, std::uint64_t fingerprint) {
   c->set_removed(data.clustering.removed);
   c->set_evicted(data.clustering.evicted);
   c->set_samples(data.clustering.samples);
+  if (data.clustering.precision)
+    c->set_precision(*data.clustering.precision);
 
   const mapping::MapState& state = data.map;
   TemporalMap* m = s.mutable_map();
@@ -238,6 +241,8 @@ SnapshotData FromProto(const Snapshot& s) {
   data.clustering.removed = c.removed();
   data.clustering.evicted = c.evicted();
   data.clustering.samples = c.samples();
+  if (c.has_precision())
+    data.clustering.precision = c.precision();
 
   const TemporalMap& m = s.map();
   mapping::MapState& state = data.map;
@@ -414,10 +419,15 @@ std::uint64_t ParametersFingerprint(const node::NodeOptions& options, std::uint3
   // until it is added to the fingerprint.
   {
     const auto& [alpha0, lambda, precision, epsilon, neighbours, h_alpha, h_edge, t_edge, search,
-                 hysteresis, alpha_min, max_cells] = options.clustering;
+                 hysteresis, alpha_min, max_cells, features, feature_bins, feature_range,
+                 precision_auto, auto_samples, auto_factor] = options.clustering;
     text.Add("clustering.alpha0", alpha0);
     text.Add("clustering.lambda", lambda);
-    text.Add("clustering.precision", precision);
+    // "auto" chose p when it learned; the chosen value is in the state.
+    if (precision_auto)
+      text.AddText("clustering.precision", "auto");
+    else
+      text.Add("clustering.precision", precision);
     text.Add("clustering.epsilon", epsilon);
     text.Add("clustering.neighbours", neighbours);
     text.Add("clustering.h_alpha", h_alpha);
@@ -428,6 +438,19 @@ std::uint64_t ParametersFingerprint(const node::NodeOptions& options, std::uint3
     if (v2)
       text.Add("clustering.alpha_min", alpha_min);
     static_cast<void>(max_cells);  // a budget, as the map's below
+    // Format 4 brought the front end and "auto". Before it every snapshot was
+    // learned on raw samples at a fixed p; such options keep the format-3
+    // fingerprint, so that a format-3 file still loads.
+    if (features != clustering::Features::kRaw) {
+      text.AddText("clustering.features", clustering::FeaturesName(features));
+      text.Add("clustering.feature_bins", feature_bins);
+      if (features == clustering::Features::kHistogram)
+        text.Add("clustering.feature_range", feature_range);
+    }
+    if (precision_auto) {
+      text.Add("clustering.auto_samples", auto_samples);
+      text.Add("clustering.auto_factor", auto_factor);
+    }
   }
   {
     const auto& [c_a, epsilon, alpha_high, alpha_low, lambda0, c_lambda, lambda_min, c_d, t_pmax_s,

@@ -43,8 +43,9 @@ struct SnapshotData {
 };
 
 // The file format written by SaveSnapshot. Formats 1 (receptors named by
-// index, no removals) and 2 (no context split, no front ends) are still read.
-inline constexpr std::uint32_t kSnapshotFormat = 3;
+// index, no removals), 2 (no context split) and 3 (raw samples at a fixed
+// precision only) are still read.
+inline constexpr std::uint32_t kSnapshotFormat = 4;
 
 // A fingerprint of every algorithm parameter: the clustering, mapping and
 // fusion options, not the name, h_window or warmup. FNV-1a 64 over a canonical

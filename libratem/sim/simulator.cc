@@ -98,20 +98,39 @@ std::vector<ModalityReport> RunSampleSimulation(
     const SimOptions& options, const SampleStream& stream,
     const std::function<void(const SampleTraceRow&)>& trace) {
   Bus bus(options, stream.modalities);
+  // Per modality, the samples that choose its precision ("auto"): their
+  // events come when it is chosen.
+  std::vector<std::vector<std::size_t>> calibrating(stream.modalities.size());
   for (std::size_t i = 0; i < stream.samples.size(); ++i) {
     const TimedSample& s = stream.samples[i];
     bus.DeliverUntil(s.t);
-    std::optional<node::StepOutput> out;
+    node::SampleOutput out;
     try {
       out = bus.node(s.modality).OnSample(s.values, s.t);
     } catch (const std::invalid_argument&) {
       continue;
     }
-    if (!out)
+    std::vector<std::size_t>& pending = calibrating[s.modality];
+    if (out.calibrating) {
+      // A stream that stood still starts its calibration again from here.
+      if (bus.node(s.modality).calibrating_samples() == 1)
+        pending.clear();
+      pending.push_back(i);
       continue;
-    bus.Send(s.modality, out->activation);
+    }
+    for (const auto& [k, step] : out.replayed) {
+      const TimedSample& c = stream.samples[pending.at(k)];
+      bus.Send(s.modality, step.activation);
+      if (trace)
+        trace({Row(c.t, s.modality, step.result), pending[k], c.pose, c.in_external_range});
+    }
+    if (out.precision_chosen)
+      pending = {};
+    if (!out.step)
+      continue;
+    bus.Send(s.modality, out.step->activation);
     if (trace)
-      trace({Row(s.t, s.modality, out->result), i, s.pose, s.in_external_range});
+      trace({Row(s.t, s.modality, out.step->result), i, s.pose, s.in_external_range});
   }
   return bus.Reports();
 }

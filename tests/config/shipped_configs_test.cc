@@ -33,5 +33,39 @@ TEST(AlgorithmConfigTest, KeysReachTheirFields) {
   EXPECT_THROW(schema.Apply(ParseToml("[mapping]\nc_b = 1\n", "x.toml")), ConfigError);
 }
 
+TEST(AlgorithmConfigTest, PrecisionIsADistanceOrAutoAndFeaturesAreNamed) {
+  clustering::ClusteringOptions c;
+  Schema schema;
+  BindClusteringOptions(schema, &c);
+  schema.Apply(
+      ParseToml("[clustering]\nprecision = \"auto\"\nfeatures = \"histogram\"\n"
+                "feature_bins = 24\nfeature_range = 8\nauto_samples = 50\n"
+                "auto_factor = 1.5\n",
+                "x.toml"));
+  EXPECT_TRUE(c.precision_auto);
+  EXPECT_EQ(c.features, clustering::Features::kHistogram);
+  EXPECT_EQ(c.feature_bins, 24);
+  EXPECT_DOUBLE_EQ(c.feature_range, 8.0);
+  EXPECT_EQ(c.auto_samples, 50);
+  EXPECT_DOUBLE_EQ(c.auto_factor, 1.5);
+  // A number again fixes p; an integer is a distance too.
+  schema.Apply(ParseToml("[clustering]\nprecision = 3\n", "x.toml"));
+  EXPECT_FALSE(c.precision_auto);
+  EXPECT_DOUBLE_EQ(c.precision, 3.0);
+  // On the command line, too.
+  schema.ApplyOverride("clustering.precision", "auto");
+  EXPECT_TRUE(c.precision_auto);
+  for (const char* bad :
+       {"precision = \"Auto\"", "precision = true", "features = \"polar\"", "features = 3"}) {
+    try {
+      schema.Apply(ParseToml(std::string("[clustering]\n") + bad + "\n", "x.toml"));
+      ADD_FAILURE() << "accepted " << bad;
+    } catch (const ConfigError& e) {
+      EXPECT_NE(std::string(e.what()).find("x.toml:2"), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find("clustering."), std::string::npos) << e.what();
+    }
+  }
+}
+
 }  // namespace
 }  // namespace ratem::config

@@ -2,7 +2,10 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <numeric>
 #include <stdexcept>
+#include <vector>
 
 #include "common/options_error.h"
 
@@ -60,7 +63,7 @@ TEST(ModalityNodeTest, SamplesBecomeEventsOnlyOnClusterTransitions) {
   for (int pass = 0; pass < 30; ++pass) {
     for (const Eigen::Vector2d& place : {a, b, c}) {
       for (int k = 0; k < 4; ++k) {
-        const auto out = n.OnSample(place + Eigen::Vector2d(0.01 * k, 0.0), t);
+        const auto out = n.OnSample(place + Eigen::Vector2d(0.01 * k, 0.0), t).step;
         if (out) {
           ++events;
           EXPECT_EQ(k, 0) << "an event without a transition";
@@ -183,6 +186,75 @@ TEST(ModalityNodeTest, APeerThatLeftKeepsItsCrossEdgesWithoutWaves) {
   n.OnRemoteActivation("sonar", 43, 0, 0.95, t);
   EXPECT_EQ(n.map().cross_edge_count(), 0u);
   EXPECT_GE(n.status().map.edges_removed, cross);
+}
+
+// Under clustering.precision = "auto" the samples that choose p make their
+// events when it is chosen, dated as they came: the node then holds the map
+// a node at that fixed p would hold.
+TEST(ModalityNodeTest, TheSamplesThatChooseThePrecisionMakeTheirEventsWhenItIsChosen) {
+  NodeOptions automatic = Options("laser");
+  automatic.clustering.precision_auto = true;
+  automatic.clustering.auto_samples = 31;
+  const Eigen::Vector2d places[] = {{0, 0}, {5, 0}, {5, 5}, {0, 5}};
+  std::vector<Eigen::VectorXd> samples;
+  std::vector<Time> times;
+  for (int i = 0; i < 240; ++i) {
+    // Three samples per place, 0.1 apart: steps of 0.1 and about 5.
+    samples.push_back(places[(i / 3) % 4] + Eigen::Vector2d(0.1 * (i % 3), 0.0));
+    times.push_back(0.5 * i);
+  }
+  ModalityNode n(automatic);
+  std::size_t replayed = 0;
+  for (int i = 0; i < 30; ++i) {
+    const SampleOutput out = n.OnSample(samples[i], times[i]);
+    EXPECT_TRUE(out.calibrating);
+    EXPECT_FALSE(out.step.has_value());
+  }
+  EXPECT_EQ(n.calibrating_samples(), 30u);
+  EXPECT_EQ(n.status().precision, 0.0);
+  EXPECT_EQ(n.status().events, 0u);
+  const SampleOutput chosen = n.OnSample(samples[30], times[30]);
+  ASSERT_TRUE(chosen.precision_chosen);
+  EXPECT_EQ(n.calibrating_samples(), 0u);
+  // The mean of the larger half of the 30 steps: the 10 between places
+  // (4.8 to 5.2) and 5 of 0.1.
+  std::vector<double> steps;
+  for (int i = 1; i <= 30; ++i)
+    steps.push_back((samples[i] - samples[i - 1]).norm());
+  std::sort(steps.begin(), steps.end());
+  EXPECT_NEAR(n.status().precision, std::accumulate(steps.begin() + 15, steps.end(), 0.0) / 15,
+              1e-12);
+  EXPECT_NEAR(n.status().precision, 3.35, 0.1);
+  for (const auto& [index, step] : chosen.replayed) {
+    EXPECT_EQ(step.activation.time, times[index]) << index;
+    EXPECT_EQ(index % 3, 0u) << "an event without a transition";
+    ++replayed;
+  }
+  EXPECT_EQ(replayed, 10u);  // the first cell at sample 0, then a place at 3, 6, ..., 27
+  EXPECT_TRUE(chosen.step.has_value());  // sample 30 comes to a place
+
+  NodeOptions fixed = Options("laser");
+  fixed.clustering.precision = n.status().precision;
+  ModalityNode reference(fixed);
+  for (int i = 0; i < 31; ++i)
+    reference.OnSample(samples[i], times[i]);
+  EXPECT_EQ(n.status().events, reference.status().events);
+  for (int i = 31; i < 240; ++i) {
+    const auto a = n.OnSample(samples[i], times[i]).step;
+    const auto b = reference.OnSample(samples[i], times[i]).step;
+    ASSERT_EQ(a.has_value(), b.has_value()) << i;
+    if (a) {
+      EXPECT_EQ(a->result.winner, b->result.winner) << i;
+      EXPECT_EQ(a->result.hit, b->result.hit) << i;
+    }
+  }
+  EXPECT_EQ(n.status().receptors, reference.status().receptors);
+  EXPECT_GT(n.status().hits, 0u);
+  // A calibration sample dated before the last one is refused.
+  ModalityNode late(automatic);
+  late.OnSample(samples[0], 10.0);
+  EXPECT_THROW(late.OnSample(samples[1], 9.0), std::invalid_argument);
+  EXPECT_EQ(late.calibrating_samples(), 1u);
 }
 
 }  // namespace

@@ -94,7 +94,7 @@ class Script {
       for (int k = 0; k < 3; ++k) {
         const Eigen::Vector2d sample = places[p] + Eigen::Vector2d(noise(rng_), noise(rng_));
         for (std::size_t i = 0; i < nodes.size(); ++i) {
-          outputs[i].push_back(nodes[i]->OnSample(sample, t_));
+          outputs[i].push_back(nodes[i]->OnSample(sample, t_).step);
           if (outputs[i].back())
             nodes[i]->OnRemoteActivation("sonar", 0, static_cast<std::uint64_t>(p), 0.9, t_ + 0.1);
         }
@@ -143,6 +143,7 @@ void ExpectStateEq(const clustering::ClusteringState& a, const clustering::Clust
     EXPECT_EQ(a.edges[i].to, b.edges[i].to);
     EXPECT_EQ(a.edges[i].weight, b.edges[i].weight);
   }
+  EXPECT_EQ(a.precision, b.precision);
   EXPECT_EQ(a.winner, b.winner);
   EXPECT_EQ(a.next_id, b.next_id);
   EXPECT_EQ(a.removed, b.removed);
@@ -378,6 +379,33 @@ TEST(SnapshotTest, FingerprintCoversEveryAlgorithmParameter) {
       {"clustering.h_edge", [](auto& o) { o.clustering.h_edge = 10.0; }},
       {"clustering.t_edge", [](auto& o) { o.clustering.t_edge = 0.1; }},
       {"clustering.search", [](auto& o) { o.clustering.search = clustering::Search::kExact; }},
+      {"clustering.precision auto", [](auto& o) { o.clustering.precision_auto = true; }},
+      {"clustering.precision auto, auto_samples",
+       [](auto& o) {
+         o.clustering.precision_auto = true;
+         o.clustering.auto_samples = 50;
+       }},
+      {"clustering.precision auto, auto_factor",
+       [](auto& o) {
+         o.clustering.precision_auto = true;
+         o.clustering.auto_factor = 2.0;
+       }},
+      {"clustering.features sorted",
+       [](auto& o) { o.clustering.features = clustering::Features::kSorted; }},
+      {"clustering.features fft",
+       [](auto& o) { o.clustering.features = clustering::Features::kFft; }},
+      {"clustering.features fft, feature_bins",
+       [](auto& o) {
+         o.clustering.features = clustering::Features::kFft;
+         o.clustering.feature_bins = 8;
+       }},
+      {"clustering.features histogram",
+       [](auto& o) { o.clustering.features = clustering::Features::kHistogram; }},
+      {"clustering.features histogram, feature_range",
+       [](auto& o) {
+         o.clustering.features = clustering::Features::kHistogram;
+         o.clustering.feature_range = 3.0;
+       }},
       {"mapping.c_a", [](auto& o) { o.mapping.c_a = 3.5; }},
       {"mapping.epsilon", [](auto& o) { o.mapping.epsilon = 0.02; }},
       {"mapping.alpha_high", [](auto& o) { o.mapping.alpha_high = 0.85; }},
@@ -482,8 +510,8 @@ class SnapshotFileTest : public ::testing::Test {
 
 TEST_F(SnapshotFileTest, HeaderLayout) {
   EXPECT_EQ(std::string(bytes_.begin(), bytes_.begin() + 8), "RATEMSNP");
-  static_assert(kSnapshotFormat == 3);
-  EXPECT_EQ(bytes_[8], 3);
+  static_assert(kSnapshotFormat == 4);
+  EXPECT_EQ(bytes_[8], 4);
   EXPECT_EQ(bytes_[9], 0);
   EXPECT_EQ(bytes_[10], 0);
   EXPECT_EQ(bytes_[11], 0);
@@ -491,7 +519,7 @@ TEST_F(SnapshotFileTest, HeaderLayout) {
   for (int i = 0; i < 8; ++i)
     length |= static_cast<std::uint64_t>(static_cast<unsigned char>(bytes_[12 + i])) << (8 * i);
   EXPECT_EQ(length + 8 + 4 + 8 + 4, bytes_.size());
-  EXPECT_EQ(Decode(path_).payload.format_version(), 3u);
+  EXPECT_EQ(Decode(path_).payload.format_version(), 4u);
 }
 
 TEST_F(SnapshotFileTest, FlippedPayloadByteIsCorrupt) {
@@ -527,8 +555,8 @@ TEST_F(SnapshotFileTest, WrongMagicIsCorrupt) {
 }
 
 TEST_F(SnapshotFileTest, OtherFormatIsVersion) {
-  // 0 was never a format; 4 and above are formats of a later build.
-  for (const char format : {0, 4, 7}) {
+  // 0 was never a format; 5 and above are formats of a later build.
+  for (const char format : {0, 5, 7}) {
     std::vector<char> bad = bytes_;
     bad[8] = format;
     WriteBytes(path_, bad);
@@ -539,7 +567,7 @@ TEST_F(SnapshotFileTest, OtherFormatIsVersion) {
   bad[11] = 1;
   WriteBytes(path_, bad);
   EXPECT_EQ(LoadKind(path_, options_), Kind::kVersion);
-  // A header that says 1 or 2 (formats this build reads) over a format-3
+  // A header that says 1 or 2 (formats this build reads) over a format-4
   // payload contradicts itself.
   for (const char format : {1, 2}) {
     bad = bytes_;
@@ -764,7 +792,7 @@ TEST(SnapshotV1Test, RestoredNodeKeepsRunning) {
 
   Time t = *data.map.last_event_time + 1.0;
   // A place never seen: a new cell, a new event, a new receptor, named n.
-  const auto fresh = n.OnSample(Eigen::Vector2d(20.0, 20.0), t);
+  const auto fresh = n.OnSample(Eigen::Vector2d(20.0, 20.0), t).step;
   ASSERT_TRUE(fresh.has_value());
   EXPECT_EQ(fresh->result.event, 6);
   EXPECT_TRUE(fresh->result.created);
@@ -780,7 +808,7 @@ TEST(SnapshotV1Test, RestoredNodeKeepsRunning) {
   for (int pass = 0; pass < 10; ++pass) {
     for (int p = 0; p < 6; ++p) {
       for (int k = 0; k < 3; ++k) {
-        const auto out = n.OnSample(places[p], t);
+        const auto out = n.OnSample(places[p], t).step;
         if (out) {
           ++events;
           recognised += out->result.recognised ? 1 : 0;
@@ -809,8 +837,8 @@ TEST(SnapshotV1Test, RestoredNodeKeepsRunning) {
   const TempDir dir;
   SaveSnapshot(dir / "s", SnapshotData{n.name(), n.clustering().ExportState(), after, 1.0, 0x77},
                ParametersFingerprint(options));
-  EXPECT_EQ(Decode(dir / "s").format, 3u);
-  EXPECT_EQ(Decode(dir / "s").payload.format_version(), 3u);
+  EXPECT_EQ(Decode(dir / "s").format, 4u);
+  EXPECT_EQ(Decode(dir / "s").payload.format_version(), 4u);
   const SnapshotData again = LoadSnapshot(dir / "s", options);
   EXPECT_EQ(again.map_id, 0x77u);
   ExpectStateEq(again.clustering, n.clustering().ExportState());
@@ -922,7 +950,7 @@ class RandomStream {
     for (node::ModalityNode* n : nodes) {
       std::optional<node::StepOutput> out =
           discrete ? std::optional<node::StepOutput>(n->OnEvent(2000, t_))
-                   : n->OnSample(sample, t_);
+                   : n->OnSample(sample, t_).step;
       if (out) {
         for (std::size_t i = 0; i < remotes.size(); ++i) {
           if (remotes[i].on) {
@@ -1221,7 +1249,7 @@ TEST(SnapshotV2Test, Format2FileStillLoads) {
   const mapping::MapState after = n.map().ExportState();
   EXPECT_EQ(after.history.size(), static_cast<std::size_t>(options.mapping.context_depth) + 1);
   SaveSnapshot(dir / "again", BoundedData(n), ParametersFingerprint(options));
-  EXPECT_EQ(Decode(dir / "again").format, 3u);
+  EXPECT_EQ(Decode(dir / "again").format, 4u);
   const SnapshotData again = LoadSnapshot(dir / "again", options);
   ExpectStateEq(again.clustering, n.clustering().ExportState());
   ExpectStateEq(again.map, after);
@@ -1269,8 +1297,8 @@ TEST(SnapshotV3Test, RoundTripOfSplitCounterAndHistory) {
   SaveSnapshot(path, saved, ParametersFingerprint(options));
   // In the file: MapCounters.splits and TemporalMap.history, oldest first.
   const DecodedFile file = Decode(path);
-  EXPECT_EQ(file.format, 3u);
-  EXPECT_EQ(file.payload.format_version(), 3u);
+  EXPECT_EQ(file.format, 4u);
+  EXPECT_EQ(file.payload.format_version(), 4u);
   EXPECT_EQ(file.payload.map().counters().splits(), state.counters.splits);
   EXPECT_EQ(std::vector<std::uint64_t>(file.payload.map().history().begin(),
                                        file.payload.map().history().end()),
@@ -1453,61 +1481,61 @@ class SnapshotV2CorruptTest : public CorruptFileFixture {
   SnapshotV2CorruptTest() : CorruptFileFixture(2) {}
 };
 
-class SnapshotV3CorruptTest : public CorruptFileFixture {
+class SnapshotV4CorruptTest : public CorruptFileFixture {
  protected:
-  SnapshotV3CorruptTest() : CorruptFileFixture(3) {}
+  SnapshotV4CorruptTest() : CorruptFileFixture(4) {}
 };
 
 TEST_F(SnapshotV2CorruptTest, DuplicateReceptorIdIsCorrupt) {
   CheckDuplicateReceptorId();
 }
-TEST_F(SnapshotV3CorruptTest, DuplicateReceptorIdIsCorrupt) {
+TEST_F(SnapshotV4CorruptTest, DuplicateReceptorIdIsCorrupt) {
   CheckDuplicateReceptorId();
 }
 
 TEST_F(SnapshotV2CorruptTest, ReceptorIdAtOrAboveNextIdIsCorrupt) {
   CheckReceptorIdAtOrAboveNextId();
 }
-TEST_F(SnapshotV3CorruptTest, ReceptorIdAtOrAboveNextIdIsCorrupt) {
+TEST_F(SnapshotV4CorruptTest, ReceptorIdAtOrAboveNextIdIsCorrupt) {
   CheckReceptorIdAtOrAboveNextId();
 }
 
 TEST_F(SnapshotV2CorruptTest, MissingNextIdIsCorrupt) {
   CheckMissingNextId();
 }
-TEST_F(SnapshotV3CorruptTest, MissingNextIdIsCorrupt) {
+TEST_F(SnapshotV4CorruptTest, MissingNextIdIsCorrupt) {
   CheckMissingNextId();
 }
 
 TEST_F(SnapshotV2CorruptTest, ReferenceToARemovedReceptorIsCorrupt) {
   CheckReferenceToARemovedReceptor();
 }
-TEST_F(SnapshotV3CorruptTest, ReferenceToARemovedReceptorIsCorrupt) {
+TEST_F(SnapshotV4CorruptTest, ReferenceToARemovedReceptorIsCorrupt) {
   CheckReferenceToARemovedReceptor();
 }
 
 TEST_F(SnapshotV2CorruptTest, CrossEdgeOfAMissingModalityIsCorrupt) {
   CheckCrossEdgeOfAMissingModality();
 }
-TEST_F(SnapshotV3CorruptTest, CrossEdgeOfAMissingModalityIsCorrupt) {
+TEST_F(SnapshotV4CorruptTest, CrossEdgeOfAMissingModalityIsCorrupt) {
   CheckCrossEdgeOfAMissingModality();
 }
 
 TEST_F(SnapshotV2CorruptTest, DuplicateModalityIsCorrupt) {
   CheckDuplicateModality();
 }
-TEST_F(SnapshotV3CorruptTest, DuplicateModalityIsCorrupt) {
+TEST_F(SnapshotV4CorruptTest, DuplicateModalityIsCorrupt) {
   CheckDuplicateModality();
 }
 
-TEST_F(SnapshotV3CorruptTest, HistoryIdAtOrAboveNextIdIsCorrupt) {
+TEST_F(SnapshotV4CorruptTest, HistoryIdAtOrAboveNextIdIsCorrupt) {
   EXPECT_EQ(LoadEdited([](TemporalMap& m) { m.set_history(0, m.next_id()); }), Kind::kCorrupt);
   EXPECT_EQ(LoadEdited([](TemporalMap& m) { m.add_history(m.next_id() + 1000); }), Kind::kCorrupt);
 }
 
 // The history outlives the receptors it names: a winner removed later (by
 // eviction or a merge) only ends the walk of a context split.
-TEST_F(SnapshotV3CorruptTest, HistoryOfARemovedReceptorLoads) {
+TEST_F(SnapshotV4CorruptTest, HistoryOfARemovedReceptorLoads) {
   DecodedFile edited = file_;
   TemporalMap& m = *edited.payload.mutable_map();
   m.set_history(0, removed_);
@@ -1526,6 +1554,44 @@ TEST(SnapshotErrorTest, KindNames) {
   EXPECT_STREQ(SnapshotErrorKindName(Kind::kVersion), "version");
   EXPECT_STREQ(SnapshotErrorKindName(Kind::kFingerprint), "fingerprint");
   EXPECT_STREQ(SnapshotErrorKindName(Kind::kWrite), "write");
+}
+
+// A node whose precision "auto" chose keeps it across a restart: the chosen
+// value is in the file (format 4), and the restored node goes on as the
+// original. Saved while still choosing, it chooses again after the restart.
+TEST(SnapshotTest, ChosenPrecisionRoundTrips) {
+  const TempDir dir;
+  node::NodeOptions options = Options();
+  options.clustering.precision_auto = true;
+  options.clustering.auto_samples = 20;
+  Script script(11);
+  node::ModalityNode calibrating(options);
+  script.Pass({&calibrating});
+  ASSERT_GT(calibrating.calibrating_samples(), 0u);
+  SaveSnapshot(dir / "early", DataOf(calibrating), ParametersFingerprint(options));
+  const SnapshotData early = LoadSnapshot(dir / "early", options);
+  EXPECT_EQ(early.clustering.precision, std::nullopt);
+  EXPECT_TRUE(early.clustering.cells.empty());
+
+  node::ModalityNode original = TrainedNode(options, script, 30);
+  ASSERT_TRUE(original.clustering().precision().has_value());
+  const SnapshotData saved = DataOf(original);
+  ASSERT_EQ(saved.clustering.precision, original.clustering().precision());
+  SaveSnapshot(dir / "s", saved, ParametersFingerprint(options));
+  EXPECT_TRUE(Decode(dir / "s").payload.clustering().has_precision());
+  const SnapshotData loaded = LoadSnapshot(dir / "s", options);
+  ExpectStateEq(loaded.clustering, saved.clustering);
+  node::ModalityNode restored(options, loaded.clustering, loaded.map, loaded.map_id);
+  EXPECT_EQ(restored.clustering().precision(), original.clustering().precision());
+  for (int pass = 0; pass < 10; ++pass) {
+    const auto outputs = script.Pass({&original, &restored});
+    for (std::size_t i = 0; i < outputs[0].size(); ++i)
+      ExpectStepEq(outputs[0][i], outputs[1][i]);
+  }
+  // The same file under a fixed precision is another parameter set.
+  node::NodeOptions fixed = options;
+  fixed.clustering.precision_auto = false;
+  EXPECT_EQ(LoadKind(dir / "s", fixed), Kind::kFingerprint);
 }
 
 }  // namespace

@@ -1,0 +1,112 @@
+#include "clustering/front_end.h"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+#include <stdexcept>
+#include <string>
+
+namespace ratem::clustering {
+
+FrontEnd::FrontEnd(const ClusteringOptions& options) : options_(options) {
+  Validate(options_);
+}
+
+void FrontEnd::Apply(const Eigen::VectorXd& raw, Eigen::VectorXd* out) {
+  const auto n = static_cast<std::size_t>(raw.size());
+  if (n == 0)
+    throw std::invalid_argument("empty sample");
+  if (!raw.allFinite())
+    throw std::invalid_argument("sample has a non-finite value");
+  if (raw_dimension_ != 0 && n != raw_dimension_) {
+    throw std::invalid_argument("sample of dimension " + std::to_string(n) + ", expected " +
+                                std::to_string(raw_dimension_));
+  }
+  const bool first = raw_dimension_ == 0;
+  raw_dimension_ = n;
+  const auto bins = static_cast<Eigen::Index>(options_.feature_bins);
+  switch (options_.features) {
+    case Features::kRaw:
+      *out = raw;
+      return;
+    case Features::kSorted: {
+      sorted_.assign(raw.data(), raw.data() + raw.size());
+      std::sort(sorted_.begin(), sorted_.end());
+      out->resize(bins);
+      // Quantile i of bins - 1 by linear interpolation between order statistics.
+      const double last = static_cast<double>(n - 1);
+      for (Eigen::Index i = 0; i < bins; ++i) {
+        const double x =
+            bins == 1 ? 0.5 * last : last * static_cast<double>(i) / static_cast<double>(bins - 1);
+        const auto lo = static_cast<std::size_t>(std::floor(x));
+        const std::size_t hi = std::min(lo + 1, n - 1);
+        const double f = x - static_cast<double>(lo);
+        (*out)(i) = sorted_[lo] + f * (sorted_[hi] - sorted_[lo]);
+      }
+      return;
+    }
+    case Features::kHistogram: {
+      out->setZero(bins);
+      const double scale = static_cast<double>(bins - 1) / options_.feature_range;
+      const double share = 1.0 / static_cast<double>(n);
+      for (Eigen::Index i = 0; i < raw.size(); ++i) {
+        const double x = std::clamp(raw(i) * scale, 0.0, static_cast<double>(bins - 1));
+        const auto lo = static_cast<Eigen::Index>(std::floor(x));
+        const Eigen::Index hi = std::min(lo + 1, bins - 1);
+        const double f = x - static_cast<double>(lo);
+        (*out)(lo) += share * (1.0 - f);
+        (*out)(hi) += share * f;
+      }
+      return;
+    }
+    case Features::kFft: {
+      if (first) {
+        cos_.resize(static_cast<std::size_t>(bins) * n);
+        sin_.resize(cos_.size());
+        for (std::size_t k = 0; k < static_cast<std::size_t>(bins); ++k) {
+          for (std::size_t i = 0; i < n; ++i) {
+            // k * i mod n keeps the angle small, so that cos and sin stay exact.
+            const double angle =
+                2.0 * std::numbers::pi * static_cast<double>((k * i) % n) / static_cast<double>(n);
+            cos_[k * n + i] = std::cos(angle);
+            sin_[k * n + i] = std::sin(angle);
+          }
+        }
+      }
+      out->resize(bins);
+      for (std::size_t k = 0; k < static_cast<std::size_t>(bins); ++k) {
+        double re = 0.0;
+        double im = 0.0;
+        for (std::size_t i = 0; i < n; ++i) {
+          re += raw(static_cast<Eigen::Index>(i)) * cos_[k * n + i];
+          im -= raw(static_cast<Eigen::Index>(i)) * sin_[k * n + i];
+        }
+        (*out)(static_cast<Eigen::Index>(k)) = std::hypot(re, im) / static_cast<double>(n);
+      }
+      return;
+    }
+  }
+}
+
+std::optional<double> ChoosePrecision(const std::vector<Eigen::VectorXd>& samples, double factor) {
+  std::vector<double> steps;
+  steps.reserve(samples.size());
+  for (std::size_t i = 1; i < samples.size(); ++i) {
+    if (samples[i].size() != samples[i - 1].size())
+      throw std::invalid_argument("samples of unequal dimension");
+    steps.push_back((samples[i] - samples[i - 1]).norm());
+  }
+  // The larger half: a robot that stands still for part of the calibration
+  // (steps of sensor noise only) does not shrink p to the noise.
+  const auto half = static_cast<std::ptrdiff_t>(steps.size() / 2);
+  std::nth_element(steps.begin(), steps.begin() + half, steps.end());
+  double sum = 0.0;
+  for (auto it = steps.begin() + half; it != steps.end(); ++it)
+    sum += *it;
+  const auto count = static_cast<double>(steps.end() - (steps.begin() + half));
+  if (count == 0.0 || !(sum > 0.0))
+    return std::nullopt;
+  return factor * sum / count;
+}
+
+}  // namespace ratem::clustering

@@ -1,0 +1,56 @@
+#pragma once
+
+#include <Eigen/Core>
+#include <cstddef>
+#include <optional>
+#include <vector>
+
+#include "clustering/clustering_options.h"
+
+namespace ratem::clustering {
+
+// The sensor front end before the clustering (docs/design.md 2c): turns one
+// raw sample into the vector the cells are made of. `raw` passes it through;
+// the others describe a range scan by what stays put when the robot turns a
+// little or its pose is noisy:
+//   sorted     the scan's ranges sorted, resampled to `feature_bins`
+//              quantiles (metres): the same set of ranges in any order maps
+//              to the same vector;
+//   histogram  the share of beams per range bin over [0, feature_range]
+//              metres, each beam split between its two nearest bins;
+//   fft        the magnitudes of the first `feature_bins` coefficients of the
+//              scan's discrete Fourier transform, divided by the beam count
+//              (exactly invariant to a cyclic shift, so to a turn of a
+//              full-circle scan; only in part for a 180-degree one).
+class FrontEnd {
+ public:
+  // Throws ratem::OptionsError if `options` is invalid.
+  explicit FrontEnd(const ClusteringOptions& options);
+
+  // The features of `raw` into `out` (resized as needed; no allocation once
+  // sized). Throws std::invalid_argument, leaving nothing changed, for an
+  // empty sample, a non-finite value, or a dimension other than that of the
+  // first sample this front end saw.
+  void Apply(const Eigen::VectorXd& raw, Eigen::VectorXd* out);
+
+  // The dimension of the raw samples; 0 before the first.
+  std::size_t raw_dimension() const { return raw_dimension_; }
+
+ private:
+  ClusteringOptions options_;
+  std::size_t raw_dimension_ = 0;
+  std::vector<double> sorted_;
+  std::vector<double> cos_;  // cos(2 pi k i / n), k-major, for the fft features
+  std::vector<double> sin_;
+};
+
+// The precision that `clustering.precision = "auto"` chooses from the first
+// samples' features: `factor` times the mean of the larger half of the
+// distances between consecutive samples (the steps the stream takes while it
+// moves; the smaller half, which is sensor noise while the robot stands, is
+// left out). It lies between `factor` times the median and the largest step.
+// nullopt when those steps are all 0 (a stream that has not moved yet).
+// Throws std::invalid_argument for samples of unequal dimension.
+std::optional<double> ChoosePrecision(const std::vector<Eigen::VectorXd>& samples, double factor);
+
+}  // namespace ratem::clustering
