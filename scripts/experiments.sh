@@ -27,6 +27,7 @@ get() {  # get FIELD LINE
 ratio() { awk -v a="$1" -v b="$2" 'BEGIN { if (b > 0) printf "%.3f", a / b; else printf "-" }'; }
 growth() { awk -v a="$1" -v b="$2" 'BEGIN { if (a > 0) printf "%+.1f %%", 100 * (b / a - 1); else printf "-" }'; }
 short() { cut -c1-5; }
+yes_if() { awk "BEGIN { if ($1) print \"yes\"; else print \"no\" }"; }  # yes_if "0.3 >= 0.2"
 progress() { echo "experiments: $*" >&2; }
 
 # events files: a cycle of 10 whose intervals alternate 0.15 s and 2.0 s, and
@@ -137,12 +138,14 @@ echo
 echo "### ratem-world over an hour"
 echo
 echo "ratem-world, seeds 1-3, 3600 s of virtual time (about 50 passes of the robot through four"
-echo "rooms and a corridor), the settings of section 3 below. Growth is over the last 1200 s (the"
+echo "rooms and a corridor), the default settings of section 3 below. Growth is over the last 1200 s (the"
 echo "same seed's run of 2400 s is the same world up to then)."
 echo
 echo "| seed | modality | cells at 2400 s | at 3600 s | growth | receptors at 2400 s | at 3600 s | growth | coverage | hits/pred | event-acc | markov |"
 echo "|---|---|---|---|---|---|---|---|---|---|---|---|"
-world_args=(--precision laser=10 --precision sonar=1 --precision external=1 --clustering.hysteresis=0.8 --warmup 300)
+# Default settings: every modality chooses its own precision ("auto"), the
+# laser takes the histogram front end (ratem-sim's defaults, docs/design.md 3c).
+world_args=(--clustering.hysteresis=0.8 --warmup 300)
 for seed in 1 2 3; do
   progress "ratem-world seed $seed"
   "$world" --seed $seed --duration 2400 --csv "$work/world${seed}_2400" 2>/dev/null
@@ -164,16 +167,21 @@ echo "event-acc 0.15-0.21 (seeds 1-3, the same inputs)."
 echo
 echo "## 3. The physical experiment (figure 3) on ratem-world"
 echo
-echo "The runs of section 2, 3600 s each: on-board laser (90 beams, 5 Hz, clustering precision"
-echo "10), sonar ring (16, 8 Hz, precision 1), external laser on a corridor wall (90 beams, 5 Hz,"
-echo "precision 1) that sees the robot only within 4 m. Clustering hysteresis 0.8 (the winner"
-echo "changes only to a cell closer than 0.8 times the winner's distance; not in the paper, see"
-echo "docs/design.md 3a). Warm-up 300 events per modality."
+echo "The runs of section 2, 3600 s each, at ratem-sim's default settings: no per-modality"
+echo "precision. Every modality sets its own (clustering.precision = \"auto\"; column p is the"
+echo "value it chose from its first 300 samples); the on-board laser (90 beams, 5 Hz) takes the"
+echo "histogram front end, the sonar ring (16, 8 Hz) and the external laser on a corridor wall"
+echo "(90 beams, 5 Hz, sees the robot only within 4 m) raw samples (docs/design.md 3c)."
+echo "Clustering hysteresis 0.8 (the winner changes only to a cell closer than 0.8 times the"
+echo "winner's distance; not in the paper, see docs/design.md 3a). Warm-up 300 events per modality."
 echo "\"in range\" / \"out\" split the internal sensors' hits/pred by whether the robot was in"
 echo "the external sensor's range; the same runs were made without the external modality."
+echo "loc. precision / recall: of the recognised events, those whose receptor's earlier"
+echo "activations lie within 1 m (median); of the revisits (within 1 m of a position of 30 s or"
+echo "more before), those recognised."
 echo
-echo "| seed | modality | external daemon | cells | receptors | hits/pred | coverage | in range | out | event-acc | markov | loc. median m | within 1 m |"
-echo "|---|---|---|---|---|---|---|---|---|---|---|---|---|"
+echo "| seed | modality | external daemon | p | cells | receptors | hits/pred | coverage | in range | out | event-acc | markov | loc. median m | loc. precision | loc. recall |"
+echo "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
 for seed in 1 2 3; do
   progress "ratem-world seed $seed without the external sensor"
   "$sim" --samples "$work/world$seed/samples.csv" --poses "$work/world$seed/poses.csv" "${world_args[@]}" \
@@ -181,7 +189,7 @@ for seed in 1 2 3; do
   for ext in with without; do
     file=$work/w$seed.rows; [ $ext = without ] && file=$work/w${seed}_without.rows
     while read -r line; do
-      echo "| $seed | $(get name "$line") | $ext | $(get cells "$line") | $(get receptors "$line") | $(get hit_rate "$line" | short) | $(get coverage "$line" | short) | $(ratio "$(get in_range_hits "$line")" "$(get in_range_predictions "$line")") | $(ratio "$(get out_range_hits "$line")" "$(get out_range_predictions "$line")") | $(get event_accuracy "$line" | short) | $(get markov_accuracy "$line" | short) | $(get localisation_median_m "$line") | $(get localisation_within_1m "$line" | short) |"
+      echo "| $seed | $(get name "$line") | $ext | $(get precision "$line" | short) | $(get cells "$line") | $(get receptors "$line") | $(get hit_rate "$line" | short) | $(get coverage "$line" | short) | $(ratio "$(get in_range_hits "$line")" "$(get in_range_predictions "$line")") | $(ratio "$(get out_range_hits "$line")" "$(get out_range_predictions "$line")") | $(get event_accuracy "$line" | short) | $(get markov_accuracy "$line" | short) | $(get localisation_median_m "$line") | $(get localisation_precision "$line" | short) | $(get localisation_recall "$line" | short) |"
     done <"$file"
   done
   rm -rf "$work/world$seed"
@@ -196,40 +204,131 @@ echo "![figure 3 on ratem-world](plots/fig3-world.png)"
 echo
 echo "## 4. Recorded logs"
 echo
-echo "| log | modality | precision | samples | cells | events | receptors | hits/pred | coverage | event-acc | markov | exact-NN hits/pred | loc. median m | within 1 m |"
-echo "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
-run_log() {  # run_log LABEL PRECISION ratem-sim-input-args...
-  local label=$1 p=$2; shift 2
-  "$sim" "$@" --warmup 200 --baselines --json | rows | while read -r line; do
-    echo "| $label | $(get name "$line") | $p | $(get samples "$line") | $(get cells "$line") | $(get events "$line") | $(get receptors "$line") | $(get hit_rate "$line" | short) | $(get coverage "$line" | short) | $(get event_accuracy "$line" | short) | $(get markov_accuracy "$line" | short) | $(get exact_hit_rate "$line" | short) | $(get localisation_median_m "$line") | $(get localisation_within_1m "$line" | short) |"
+echo "At ratem-sim's default settings (\"default\": the laser's histogram front end, precision"
+echo "\"auto\", column p the value chosen), and, for comparison, raw samples at the fixed"
+echo "precisions the earlier tables used (\"raw p\"). The first 100 events of each log are not"
+echo "scored."
+echo
+echo "| log | modality | setting | p | samples | cells | events | receptors | hits/pred | coverage | event-acc | markov | exact-NN hits/pred | loc. median m | loc. precision | loc. recall |"
+echo "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
+run_log() {  # run_log LABEL SETTING ratem-sim-input-args...
+  local label=$1 setting=$2; shift 2
+  "$sim" "$@" --warmup 100 --baselines --json | rows | while read -r line; do
+    echo "| $label | $(get name "$line") | $setting | $(get precision "$line" | short) | $(get samples "$line") | $(get cells "$line") | $(get events "$line") | $(get receptors "$line") | $(get hit_rate "$line" | short) | $(get coverage "$line" | short) | $(get event_accuracy "$line" | short) | $(get markov_accuracy "$line" | short) | $(get exact_hit_rate "$line" | short) | $(get localisation_median_m "$line") | $(get localisation_precision "$line" | short) | $(get localisation_recall "$line" | short) |"
   done
 }
 progress "recorded logs"
-for p in 5 7; do
-  run_log "UCI wall-following sonar (24, ~9 Hz)" $p --uci-sonar tests/data/uci-wall-following-sonar24.csv.gz --precision sonar=$p
-done
-for p in 15 25; do
-  run_log "Radish intel (laser every ~3 s)" $p --carmen tests/data/radish-intel-corrected.log.gz --precision laser=$p
-  run_log "Radish ACES" $p --carmen tests/data/radish-aces-corrected.log.gz --precision laser=$p
-done
-# Held out (tests/data/README.md): reported only, never tuned on; run at the
-# setting of the other lasers, not at one chosen for them.
-run_log "Radish Freiburg 101 (held out, 360 beams)" 25 --carmen tests/data/radish-freiburg-101-corrected.log.gz --precision laser=25
-run_log "Radish Edmonton (held out)" 25 --carmen tests/data/radish-edmonton-corrected.log.gz --precision laser=25
-"$sim" --uci-sonar tests/data/uci-wall-following-sonar24.csv.gz --precision sonar=7 --trace "$work/uci.csv" >/dev/null
-./scripts/plot-trace.sh "$work/uci.csv" "$plots/uci-sonar.png" "UCI wall-following sonar, precision 7" >/dev/null
+uci=(--uci-sonar tests/data/uci-wall-following-sonar24.csv.gz)
+intel=(--carmen tests/data/radish-intel-corrected.log.gz)
+aces=(--carmen tests/data/radish-aces-corrected.log.gz)
+run_log "UCI wall-following sonar (24, ~9 Hz)" default "${uci[@]}" | tee "$work/uci.row"
+run_log "UCI wall-following sonar (24, ~9 Hz)" "raw p 7" "${uci[@]}" --raw-front-ends --precision sonar=7
+run_log "Radish intel (laser every ~3 s)" default "${intel[@]}" | tee "$work/intel.row"
+run_log "Radish intel (laser every ~3 s)" "raw p 25" "${intel[@]}" --raw-front-ends --precision laser=25
+run_log "Radish ACES" default "${aces[@]}" | tee "$work/aces.row"
+run_log "Radish ACES" "raw p 25" "${aces[@]}" --raw-front-ends --precision laser=25
+# Held out (tests/data/README.md): reported only, never tuned on, at the
+# default settings.
+run_log "Radish Freiburg 101 (held out, 360 beams)" default --carmen tests/data/radish-freiburg-101-corrected.log.gz | tee "$work/freiburg.row"
+run_log "Radish Edmonton (held out)" default --carmen tests/data/radish-edmonton-corrected.log.gz | tee "$work/edmonton.row"
+"$sim" "${uci[@]}" --trace "$work/uci.csv" >/dev/null
+./scripts/plot-trace.sh "$work/uci.csv" "$plots/uci-sonar.png" "UCI wall-following sonar, default settings" >/dev/null
 for log in intel aces; do
-  "$sim" --carmen tests/data/radish-$log-corrected.log.gz --precision laser=25 --trace "$work/$log.csv" >/dev/null
-  ./scripts/plot-trace.sh "$work/$log.csv" "$plots/radish-$log.png" "Radish $log laser, precision 25" 50 >/dev/null
+  "$sim" --carmen tests/data/radish-$log-corrected.log.gz --trace "$work/$log.csv" >/dev/null
+  ./scripts/plot-trace.sh "$work/$log.csv" "$plots/radish-$log.png" "Radish $log laser, default settings" 50 >/dev/null
 done
 echo
 echo "The two logs marked held out are used only here, to report: nothing was tuned on them."
-echo "The logs' first 200 events are not scored. Random pick among the receptors would give"
-echo "1/receptors. Localisation is scored where the log has poses (the lasers' corrected poses)."
+echo "Random pick among the receptors would give 1/receptors. Localisation is scored where the"
+echo "log has poses (the lasers' corrected poses)."
 echo
 echo "![UCI sonar](plots/uci-sonar.png)"
 echo "![Radish intel](plots/radish-intel.png)"
 echo "![Radish ACES](plots/radish-aces.png)"
+echo
+echo "## 5. Targets of issue 8 at the default settings"
+echo
+echo "From the tables above. \"before\" is docs/results.md of 7d9a3c8, the build before the front"
+echo "ends: raw samples at the precision chosen by hand per log and modality (the best row),"
+echo "warm-up 200 events on the logs; the same inputs."
+echo
+echo "| target | log / run | now | before | met |"
+echo "|---|---|---|---|---|"
+target_rows() {  # target_rows LABEL ROWFILE BEFORE_ACC BEFORE_MARKOV
+  local line acc markov
+  line=$(head -1 "$2" | sed 's/^| //')
+  acc=$(cut -d'|' -f11 <<<"$line" | tr -d ' '); markov=$(cut -d'|' -f12 <<<"$line" | tr -d ' ')
+  echo "| event-acc >= 1.5 x markov | $1 | $acc vs $markov ($(ratio "$acc" "$markov")x) | $3 vs $4 | $(yes_if "$acc >= 1.5 * $markov && $markov > 0") |"
+  echo "| markov >= 0.2 | $1 | $markov | $4 | $(yes_if "$markov >= 0.2") |"
+}
+target_rows "UCI sonar" "$work/uci.row" 0.496 0.246
+target_rows "Radish intel" "$work/intel.row" 0.022 0.031
+target_rows "Radish ACES" "$work/aces.row" 0.005 0.005
+target_rows "Radish Freiburg 101 (held out)" "$work/freiburg.row" 0.000 0.000
+target_rows "Radish Edmonton (held out)" "$work/edmonton.row" 0.000 0.000
+declare -A before=([1laser]="0.297 at 0.769" [2laser]="0.273 at 0.782" [3laser]="0.305 at 0.790"
+  [1sonar]="0.341 at 0.631" [2sonar]="0.316 at 0.646" [3sonar]="0.327 at 0.647")
+for seed in 1 2 3; do
+  for name in laser sonar; do
+    line=$(grep "\"name\":\"$name\"" "$work/w$seed.rows")
+    hp=$(get hit_rate "$line" | short); cov=$(get coverage "$line" | short)
+    echo "| internal hits/pred >= 0.55 at coverage >= 0.6, receptors in the hundreds | ratem-world seed $seed $name | $hp at $cov, $(get receptors "$line") receptors | ${before[$seed$name]} | $(yes_if "$hp >= 0.55 && $cov >= 0.6") |"
+    prec=$(get localisation_precision "$line" | short); rec=$(get localisation_recall "$line" | short)
+    echo "| localisation precision >= 0.9 at recall >= 0.5 | ratem-world seed $seed $name | $prec at $rec | | $(yes_if "$prec >= 0.9 && $rec >= 0.5") |"
+  done
+done
+echo
+echo "### Localisation: precision and recall over alpha_high"
+echo
+echo "ratem-world seed 1 (section 3's settings) and the Radish intel log, mapping.alpha_high from"
+echo "0.65 to 0.93 (0.8 is the default; below 0.65 fusion.c_l = 0.3 breaks the bound of E14, above"
+echo "about 0.94 nothing is recognised)."
+echo
+echo "| run | modality | alpha_high | loc. precision | loc. recall | recognised revisits / revisits |"
+echo "|---|---|---|---|---|---|"
+progress "precision / recall over alpha_high"
+"$world" --seed 1 --duration 3600 --csv "$work/world1" 2>/dev/null
+: >"$work/pr.dat"
+for a in 0.65 0.7 0.8 0.9 0.93; do
+  for input in world intel; do
+    if [ $input = world ]; then
+      args=(--samples "$work/world1/samples.csv" --poses "$work/world1/poses.csv" "${world_args[@]}")
+    else
+      args=("${intel[@]}" --warmup 100)
+    fi
+    "$sim" "${args[@]}" --mapping.alpha_high=$a --json | rows | while read -r line; do
+      name=$(get name "$line"); prec=$(get localisation_precision "$line"); rec=$(get localisation_recall "$line")
+      [ -z "$prec" ] && continue
+      echo "| $input | $name | $a | $(short <<<"$prec") | $(short <<<"$rec") | $(get revisits "$line") |"
+      echo "$input-$name $a $prec $rec" >>"$work/pr.dat"
+    done
+  done
+done
+rm -rf "$work/world1"
+{
+  echo "set terminal pngcairo size 800,560 noenhanced"
+  echo "set output '$plots/localisation-pr.png'"
+  echo "set title 'Localisation: precision and recall over alpha_high (0.65 to 0.93)'"
+  echo "set xlabel 'recall (recognised revisits / revisits)'"
+  echo "set ylabel 'precision (recognised within 1 m / recognised)'"
+  echo "set xrange [0:1]; set yrange [0:1.05]; set key bottom left; set grid"
+  echo "set object 1 rect from 0.5,0.9 to 1,1.05 fc rgb '#ddffdd' fs solid 0.5 noborder behind"
+  printf "plot"
+  sep=""
+  for series in $(cut -d' ' -f1 "$work/pr.dat" | sort -u); do
+    printf "%s '-' using 1:2 with linespoints title '%s'" "$sep" "$series"
+    sep=","
+  done
+  echo
+  for series in $(cut -d' ' -f1 "$work/pr.dat" | sort -u); do
+    awk -v s="$series" '$1 == s { print $4, $3 }' "$work/pr.dat"
+    echo e
+  done
+} | gnuplot
+echo
+echo "The shaded corner is the target (precision >= 0.9 at recall >= 0.5)."
+echo
+echo "![precision and recall](plots/localisation-pr.png)"
 } >"$out"
 cat "$out" docs/results-notes.md >docs/results.md
 cat docs/results.md

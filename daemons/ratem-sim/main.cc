@@ -227,6 +227,12 @@ void PrintSampleJson(const std::vector<ratem::sim::SampleModalityReport>& report
       std::snprintf(b, sizeof b, ",\"localisation_median_m\":%.4f,\"localisation_within_1m\":%.4f",
                     r.localisation_median_m, r.localisation_within_1m);
       out << b;
+      std::snprintf(b, sizeof b,
+                    ",\"localisation_precision\":%.4f,\"localisation_recall\":%.4f,"
+                    "\"revisits\":%llu",
+                    r.localisation_precision, r.localisation_recall,
+                    static_cast<unsigned long long>(r.revisits));
+      out << b;
     }
     out << "}";
   }
@@ -275,9 +281,16 @@ void PrintSampleTable(const std::vector<ratem::sim::SampleModalityReport>& repor
 
 }  // namespace
 
+// The modalities ratem-sim treats as range scanners: CARMEN's laser and
+// ratem-world's on-board and external lasers get the histogram front end
+// unless --features or --raw-front-ends says otherwise (docs/design.md 3c).
+constexpr const char* kRangeScanners[] = {"laser"};
+
 int main(int argc, char** argv) {
   ratem::sim::ScenarioOptions scenario;
   ratem::sim::SimOptions sim;
+  // Raw samples choose their own precision unless told (docs/design.md 3c).
+  sim.node.clustering.precision_auto = true;
   std::string events_file;
   std::string samples_file;
   std::string carmen_file;
@@ -286,6 +299,8 @@ int main(int argc, char** argv) {
   bool carmen_odom = false;
   bool baselines = false;
   std::vector<std::string> precisions;
+  std::vector<std::string> features;
+  bool raw_everywhere = false;
   std::string poses_file;
   std::vector<std::string> drop;
   std::string config_file;
@@ -331,6 +346,11 @@ int main(int argc, char** argv) {
   app.add_option("--uci-sonar", uci_file, "the UCI wall-following sonar CSV (24 ranges, no times)");
   app.add_option("--uci-rate", uci_rate_hz, "with --uci-sonar: samples per second")
       ->capture_default_str();
+  app.add_option("--features", features,
+                 "MODALITY=KIND: the front end of one modality, raw, sorted, histogram or fft (may "
+                 "repeat); laser defaults to histogram");
+  app.add_flag("--raw-front-ends", raw_everywhere,
+               "no built-in front ends: every modality takes clustering.features");
   app.add_option("--precision", precisions,
                  "MODALITY=P: clustering precision of one modality, a distance or auto (may "
                  "repeat)");
@@ -371,25 +391,44 @@ int main(int argc, char** argv) {
   }
 
   try {
+    // Per modality: the built-in front ends of the range scanners, then
+    // --features, then --precision, each over the [clustering] options.
+    const auto of = [&sim](const std::string& modality) -> ratem::clustering::ClusteringOptions& {
+      return sim.clustering_of.try_emplace(modality, sim.node.clustering).first->second;
+    };
+    const auto split = [](const std::string& flag, const std::string& text) {
+      const std::size_t eq = text.find('=');
+      if (eq == std::string::npos || eq == 0)
+        throw std::runtime_error(flag + " " + text + ": expected MODALITY=VALUE");
+      return std::pair{text.substr(0, eq), text.substr(eq + 1)};
+    };
+    if (!raw_everywhere) {
+      for (const char* scanner : kRangeScanners)
+        of(scanner).features = ratem::clustering::Features::kHistogram;
+    }
+    for (const std::string& f : features) {
+      const auto [modality, name] = split("--features", f);
+      const auto kind = ratem::clustering::ParseFeatures(name);
+      if (!kind)
+        throw std::runtime_error("--features " + f + ": expected raw, sorted, histogram or fft");
+      of(modality).features = *kind;
+    }
     for (const std::string& p : precisions) {
-      const std::size_t eq = p.find('=');
-      if (eq == std::string::npos)
-        throw std::runtime_error("--precision " + p + ": expected MODALITY=P");
-      ratem::clustering::ClusteringOptions c = sim.node.clustering;
-      if (p.substr(eq + 1) == "auto") {
+      const auto [modality, value] = split("--precision", p);
+      ratem::clustering::ClusteringOptions& c = of(modality);
+      if (value == "auto") {
         c.precision_auto = true;
-      } else {
-        try {
-          std::size_t used = 0;
-          c.precision = std::stod(p.substr(eq + 1), &used);
-          if (used != p.size() - eq - 1)
-            throw std::invalid_argument("trailing characters");
-        } catch (const std::exception&) {
-          throw std::runtime_error("--precision " + p + ": P is neither a number nor auto");
-        }
-        c.precision_auto = false;
+        continue;
       }
-      sim.clustering_of[p.substr(0, eq)] = c;
+      try {
+        std::size_t used = 0;
+        c.precision = std::stod(value, &used);
+        if (used != value.size())
+          throw std::invalid_argument("trailing characters");
+      } catch (const std::exception&) {
+        throw std::runtime_error("--precision " + p + ": P is neither a number nor auto");
+      }
+      c.precision_auto = false;
     }
     const int sources =
         !events_file.empty() + !samples_file.empty() + !carmen_file.empty() + !uci_file.empty();
@@ -451,6 +490,15 @@ int main(int argc, char** argv) {
         return ratem::sim::RunSampleEvaluation(sim, samples, baselines, trace);
       });
       CloseTrace(trace_out, trace_file);
+      for (const ratem::sim::SampleModalityReport& r : reports) {
+        if (r.ratem.status.precision == 0.0 && r.ratem.status.samples > 0) {
+          std::cerr << "ratem-sim: warning: " << r.ratem.name
+                    << ": clustering.precision = \"auto\" never chose p: its "
+                    << r.ratem.status.samples
+                    << " samples were all spent choosing it (clustering.auto_samples), so it "
+                       "made no events\n";
+        }
+      }
       if (json) {
         PrintSampleJson(reports, source, samples.skipped, std::cout);
       } else {

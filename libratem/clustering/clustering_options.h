@@ -11,7 +11,7 @@ enum class Search {
   kExact,    // every distance and a full sort: the reference
 };
 
-// The front end before the clustering (front_end.h, docs/design.md 2c).
+// The front end before the clustering (front_end.h, docs/design.md 3c).
 enum class Features {
   kRaw,        // the sample as it came
   kSorted,     // the ranges sorted, as feature_bins quantiles

@@ -9,7 +9,7 @@
 
 namespace ratem::clustering {
 
-// The sensor front end before the clustering (docs/design.md 2c): turns one
+// The sensor front end before the clustering (docs/design.md 3c): turns one
 // raw sample into the vector the cells are made of. `raw` passes it through;
 // the others describe a range scan by what stays put when the robot turns a
 // little or its pose is noisy:

@@ -66,7 +66,7 @@ void BindClusteringOptions(Schema& s, clustering::ClusteringOptions* o) {
       },
       "front end before the clustering: \"raw\" (the samples), \"sorted\" (ranges sorted, as "
       "feature_bins quantiles), \"histogram\" (share of beams per range bin), \"fft\" "
-      "(Fourier magnitudes); docs/design.md 2c",
+      "(Fourier magnitudes); docs/design.md 3c",
       "string", std::string("\"") + clustering::FeaturesName(o->features) + "\"");
   s.Bind("clustering.feature_bins", &o->feature_bins,
          "values per sample of the sorted, histogram and fft front ends, [2, 4096]");

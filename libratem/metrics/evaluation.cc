@@ -33,15 +33,72 @@ double MarkovBaseline::hit_rate() const {
   return predictions_ == 0 ? 0.0 : static_cast<double>(hits_) / static_cast<double>(predictions_);
 }
 
-void LocalisationScore::Record(std::uint64_t receptor, bool recognised, double x, double y) {
+namespace {
+std::uint64_t GridKey(std::int64_t gx, std::int64_t gy) {
+  return (static_cast<std::uint64_t>(gx) << 32) ^ (static_cast<std::uint64_t>(gy) & 0xffffffffu);
+}
+}  // namespace
+
+void LocalisationScore::Record(std::uint64_t receptor, bool recognised, double x, double y,
+                               double t, bool scored) {
   std::vector<std::pair<double, double>>& seen = seen_[receptor];
   if (recognised) {
-    for (const auto& [px, py] : seen)
+    scratch_.clear();
+    for (const auto& [px, py] : seen) {
       distances_.push_back(std::hypot(x - px, y - py));
+      scratch_.push_back(distances_.back());
+    }
+    if (scored && !scratch_.empty()) {
+      ++recognised_;
+      const auto mid = scratch_.begin() + static_cast<std::ptrdiff_t>(scratch_.size() / 2);
+      std::nth_element(scratch_.begin(), mid, scratch_.end());
+      right_ += *mid <= 1.0 ? 1 : 0;
+    }
   }
   seen.emplace_back(x, y);
   if (seen.size() > keep_)
     seen.erase(seen.begin());
+
+  const auto gx = static_cast<std::int64_t>(std::floor(x));
+  const auto gy = static_cast<std::int64_t>(std::floor(y));
+  if (scored) {
+    bool revisit = false;
+    for (std::int64_t dx = -1; dx <= 1 && !revisit; ++dx) {
+      for (std::int64_t dy = -1; dy <= 1 && !revisit; ++dy) {
+        const auto it = grid_.find(GridKey(gx + dx, gy + dy));
+        if (it == grid_.end())
+          continue;
+        for (const auto& [px, py, pt] : it->second) {
+          if (pt <= t - kRevisitGap && std::hypot(x - px, y - py) <= 1.0) {
+            revisit = true;
+            break;
+          }
+        }
+      }
+    }
+    if (revisit) {
+      ++revisits_;
+      revisits_recognised_ += recognised ? 1 : 0;
+    }
+  }
+  // One earliest position per grid cell and 0.25 m is enough to tell a
+  // revisit; keep the grid small on long runs.
+  std::vector<std::array<double, 3>>& cell = grid_[GridKey(gx, gy)];
+  if (std::none_of(cell.begin(), cell.end(), [&](const std::array<double, 3>& p) {
+        return std::hypot(x - p[0], y - p[1]) <= 0.25;
+      })) {
+    cell.push_back({x, y, t});
+  }
+}
+
+double LocalisationScore::precision() const {
+  return recognised_ == 0 ? 0.0 : static_cast<double>(right_) / static_cast<double>(recognised_);
+}
+
+double LocalisationScore::recall() const {
+  return revisits_ == 0
+             ? 0.0
+             : static_cast<double>(revisits_recognised_) / static_cast<double>(revisits_);
 }
 
 double LocalisationScore::median() const {

@@ -1,5 +1,6 @@
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <unordered_map>
 #include <vector>
@@ -34,9 +35,26 @@ class LocalisationScore {
  public:
   explicit LocalisationScore(std::size_t keep = 20) : keep_(keep) {}
 
-  // Records that `receptor` won at position (x, y); when `recognised`, the
-  // distances to its earlier activations are scored first.
-  void Record(std::uint64_t receptor, bool recognised, double x, double y);
+  // Records that `receptor` won at position (x, y) at time t; when
+  // `recognised`, the distances to its earlier activations are scored first.
+  // When `scored`, the event also counts for precision and recall: a
+  // recognised event is right when the median of those distances is within
+  // 1 m; a revisit is an event within 1 m of an earlier one of at least
+  // kRevisitGap seconds before. Times must not decrease.
+  void Record(std::uint64_t receptor, bool recognised, double x, double y, double t = 0.0,
+              bool scored = false);
+
+  static constexpr double kRevisitGap = 30.0;  // s: closer in time is the same pass
+
+  // Recognised scored events whose receptor had earlier activations, and of
+  // those the ones within 1 m (median): precision = right / recognised.
+  std::uint64_t recognised() const { return recognised_; }
+  std::uint64_t recognised_right() const { return right_; }
+  // Scored revisits, and of those the ones recognised: recall.
+  std::uint64_t revisits() const { return revisits_; }
+  std::uint64_t revisits_recognised() const { return revisits_recognised_; }
+  double precision() const;
+  double recall() const;
 
   std::size_t distances() const { return distances_.size(); }
   // The median distance in metres, 0 with none.
@@ -48,6 +66,13 @@ class LocalisationScore {
   std::size_t keep_;
   std::unordered_map<std::uint64_t, std::vector<std::pair<double, double>>> seen_;
   std::vector<double> distances_;
+  std::vector<double> scratch_;
+  // Earlier event positions by 1 m grid cell, with their times.
+  std::unordered_map<std::uint64_t, std::vector<std::array<double, 3>>> grid_;
+  std::uint64_t recognised_ = 0;
+  std::uint64_t right_ = 0;
+  std::uint64_t revisits_ = 0;
+  std::uint64_t revisits_recognised_ = 0;
 };
 
 }  // namespace ratem::metrics

@@ -60,7 +60,7 @@ std::vector<SampleModalityReport> RunSampleEvaluation(
         }
         if (row.pose) {
           localisation[r.modality].Record(r.winner, r.recognised && scored, row.pose->x,
-                                          row.pose->y);
+                                          row.pose->y, row.event.t, scored);
         }
         if (trace)
           trace(row);
@@ -70,6 +70,9 @@ std::vector<SampleModalityReport> RunSampleEvaluation(
     reports[m].localisation_distances = localisation[m].distances();
     reports[m].localisation_median_m = localisation[m].median();
     reports[m].localisation_within_1m = localisation[m].share_within(1.0);
+    reports[m].localisation_precision = localisation[m].precision();
+    reports[m].localisation_recall = localisation[m].recall();
+    reports[m].revisits = localisation[m].revisits();
   }
   if (exact_baseline) {
     SimOptions exact = options;

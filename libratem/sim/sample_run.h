@@ -31,6 +31,12 @@ struct SampleModalityReport {
   std::size_t localisation_distances = 0;
   double localisation_median_m = 0.0;  // over recognised events with a known pose
   double localisation_within_1m = 0.0;
+  // metrics::LocalisationScore: recognised events within 1 m (median) of
+  // their receptor's earlier activations / recognised events, and recognised
+  // revisits / revisits.
+  double localisation_precision = 0.0;
+  double localisation_recall = 0.0;
+  std::uint64_t revisits = 0;
   // Receptor-exact predictions split by the ground truth of ratem-world.
   std::uint64_t in_range_predictions = 0;
   std::uint64_t in_range_hits = 0;

@@ -138,7 +138,7 @@ TEST(FrontEndTest, ATurnedAndNoisedScanMapsToTheSameCellAndAnotherRoomDoesNot) {
 TEST(FrontEndTest, FftOfAFullCircleScanIgnoresATurn) {
   // A full-circle scan turned by k beams is a cyclic shift: the Fourier
   // magnitudes do not change. (A 180-degree scan is not a circle; see
-  // docs/design.md 2c for how far that holds there.)
+  // docs/design.md 3c for how far that holds there.)
   std::mt19937 rng(3);
   std::uniform_real_distribution<double> range(0.5, 8.0);
   Eigen::VectorXd scan(360);

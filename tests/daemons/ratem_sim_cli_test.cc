@@ -200,6 +200,45 @@ TEST_F(RatemSimCli, SampleRunComparesRatemAndMarkovOverTheScoredEvents) {
   }
 }
 
+// The default settings on the Radish lasers in tests/data (docs/results.md
+// section 4): the histogram front end with a chosen precision makes events that
+// recur, where raw scans at the hand-set precision hardly do. Measured: intel
+// 382 events on 30 cells (raw p 25: 735 on 533), ACES 142 on 19 (391 on 337);
+// the Markov predictor names 0.19 and 0.21 of the events (raw: 0.04, 0.01).
+TEST_F(RatemSimCli, DefaultFrontEndMakesEventsRecurOnTheRadishLasers) {
+  for (const char* name : {"intel", "aces"}) {
+    const std::string log =
+        std::string(RATEM_SOURCE_DIR) + "/tests/data/radish-" + name + "-corrected.log.gz";
+    const Result r = Run("--carmen " + log + " --warmup 100 --json");
+    ASSERT_EQ(r.code, 0) << r.err;
+    const double p = Field(r.out, "precision");
+    EXPECT_GT(p, 0.05) << name;  // chosen, in units of the histogram's shares
+    EXPECT_LT(p, 1.0) << name;
+    const double events = Field(r.out, "events");
+    const double cells = Field(r.out, "cells");
+    EXPECT_GE(events, 4 * cells) << name << ": " << r.out;
+    EXPECT_GE(Field(r.out, "markov_accuracy"), 0.1) << name;
+    const Result raw = Run("--carmen " + log + " --raw-front-ends --precision laser=25 --json");
+    ASSERT_EQ(raw.code, 0) << raw.err;
+    EXPECT_LT(Field(raw.out, "events"), 2 * Field(raw.out, "cells")) << name;
+  }
+}
+
+// A log shorter than clustering.auto_samples never chooses its precision: it
+// makes no events, and ratem-sim says so instead of printing zeros silently.
+TEST_F(RatemSimCli, AStreamTooShortToChooseItsPrecisionIsReported) {
+  const std::string log = std::string(RATEM_SOURCE_DIR) + "/tests/data/carmen-extract.log.gz";
+  const Result r = Run("--carmen " + log + " --json");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(Field(r.out, "events"), 0);
+  EXPECT_NE(r.err.find("laser: clustering.precision = \"auto\" never chose p"), std::string::npos)
+      << r.err;
+  const Result fixed = Run("--carmen " + log + " --precision laser=0.05 --json");
+  ASSERT_EQ(fixed.code, 0) << fixed.err;
+  EXPECT_GT(Field(fixed.out, "events"), 0);
+  EXPECT_EQ(fixed.err.find("never chose p"), std::string::npos) << fixed.err;
+}
+
 TEST_F(RatemSimCli, TableShowsThePapersFigure) {
   const Result r = Run("--scenario predictable --events 300 --warmup 30");
   ASSERT_EQ(r.code, 0) << r.err;

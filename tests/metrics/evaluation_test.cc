@@ -46,5 +46,33 @@ TEST(LocalisationScoreTest, DistancesToEarlierActivationsOfTheSameReceptor) {
   EXPECT_NEAR(s.share_within(1.0), 2.0 / 5.0, 1e-12);
 }
 
+// A robot goes round a 10 m loop twice, one event a metre every 4 s. On the
+// second lap every event is a revisit; the map recognises half of them, and of
+// those one is named by a receptor that fired on the other side of the loop.
+TEST(LocalisationScoreTest, PrecisionAndRecallOfRecognisedRevisits) {
+  LocalisationScore s;
+  double t = 0.0;
+  for (int lap = 0; lap < 2; ++lap) {
+    for (int k = 0; k < 10; ++k) {
+      const bool recognised = lap == 1 && k % 2 == 0;
+      // Receptor k names place k, except that on the second lap place 4 is
+      // recognised as the receptor of place 9 (5 m away).
+      const std::uint64_t receptor = lap == 1 && k == 4 ? 9 : static_cast<std::uint64_t>(k);
+      s.Record(receptor, recognised, static_cast<double>(k), 0.0, t, true);
+      t += 4.0;
+    }
+  }
+  EXPECT_EQ(s.revisits(), 10u);  // within a lap, places 1 m apart are 4 s apart
+  EXPECT_EQ(s.revisits_recognised(), 5u);
+  EXPECT_EQ(s.recognised(), 5u);
+  EXPECT_EQ(s.recognised_right(), 4u);
+  EXPECT_DOUBLE_EQ(s.precision(), 0.8);
+  EXPECT_DOUBLE_EQ(s.recall(), 0.5);
+  // Unscored events count for neither.
+  s.Record(0, true, 0.0, 0.0, t + 100.0, false);
+  EXPECT_EQ(s.revisits(), 10u);
+  EXPECT_EQ(s.recognised(), 5u);
+}
+
 }  // namespace
 }  // namespace ratem::metrics
