@@ -240,8 +240,8 @@ std::string ToJson(const ratem::wire::StatusReply& r) {
     << ",\"event_accuracy\":" << JsonNumber(EventAccuracy(r))
     << ",\"recognised\":" << (r.recognised() ? "true" : "false")
     << ",\"cell_edges\":" << r.cell_edges() << ",\"cells_removed\":" << r.cells_removed()
-    << ",\"cells_evicted\":" << r.cells_evicted()
-    << ",\"receptors_removed\":" << r.receptors_removed()
+    << ",\"cells_evicted\":" << r.cells_evicted() << ",\"precision\":" << JsonNumber(r.precision())
+    << ",\"splits\":" << r.splits() << ",\"receptors_removed\":" << r.receptors_removed()
     << ",\"edges_removed\":" << r.edges_removed() << ",\"evictions\":" << r.evictions()
     << ",\"merges\":" << r.merges() << ",\"remote_modalities\":" << r.remote_modalities()
     << ",\"map_id\":" << JsonString(Hex(r.map_id())) << ",\"peers\":[";
@@ -277,12 +277,14 @@ std::string ToText(const ratem::wire::StatusReply& r) {
   o << r.name() << "  instance " << Hex(r.instance()) << "  up " << Fixed(r.uptime_s(), 1)
     << " s\n";
   o << "  inputs      samples " << r.samples_in() << "  events " << r.events_in() << "\n";
+  o << "  clustering  precision "
+    << (r.precision() > 0 ? std::to_string(r.precision()) : std::string("(choosing)")) << "\n";
   o << "  map         id " << Hex(r.map_id()) << "  cells " << r.cells() << "  receptors "
     << r.receptors() << "  internal edges " << r.internal_edges() << "  cross edges "
     << r.cross_edges() << "  remote modalities " << r.remote_modalities() << "\n";
   o << "  removed     receptors " << r.receptors_removed() << "  edges " << r.edges_removed()
-    << "  evictions " << r.evictions() << "  merges " << r.merges() << "  cells "
-    << r.cells_removed() << " (evicted " << r.cells_evicted() << ")\n";
+    << "  evictions " << r.evictions() << "  merges " << r.merges() << "  splits " << r.splits()
+    << "  cells " << r.cells_removed() << " (evicted " << r.cells_evicted() << ")\n";
   o << "  prediction  H " << Fixed(r.h(), 3) << "  hits/predictions " << r.hits() << "/"
     << r.predictions() << "  coverage " << Fixed(Coverage(r), 3) << " (" << r.predictions() << "/"
     << r.scored_events() << " scored)  event accuracy " << Fixed(EventAccuracy(r), 3) << " ("

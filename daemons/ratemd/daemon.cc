@@ -475,6 +475,8 @@ void Daemon::OnStatusRequest(const wire::Envelope& request, const udp::endpoint&
   r->set_merges(s.map.merges);
   r->set_cells_removed(s.cells_removed);
   r->set_cells_evicted(s.cells_evicted);
+  r->set_precision(s.precision);
+  r->set_splits(s.map.splits);
   r->set_cell_edges(s.cell_edges);
   r->set_remote_modalities(s.remote_modalities);
   r->set_map_id(node_->map_id());

@@ -762,11 +762,14 @@ TEST(RatemdTest, RawSamplesEndToEnd) {
   EXPECT_GT((*PeerIn(l, "sonar"))["activations_received"].num(), 50);
   EXPECT_EQ(l["inputs_rejected"].num(), 0);
 
-  // The same samples replayed by ratem-feed reach a fresh daemon just as well.
+  // The same samples replayed by ratem-feed reach a fresh daemon just as well,
+  // one that chooses its own precision on the histogram front end
+  // (config/laser.toml's setting) and logs the value it chose.
   const DaemonPorts again = FreePorts();
   auto ap = StartDaemon("laser", again, {}, dir.path(), [&] {
     auto e = extra;
-    e.push_back("--clustering.precision=10");
+    e.push_back("--clustering.precision=auto");
+    e.push_back("--clustering.features=histogram");
     return e;
   }());
   ASSERT_FALSE(
@@ -779,7 +782,25 @@ TEST(RatemdTest, RawSamplesEndToEnd) {
                  dir.path());
   ASSERT_EQ(fed.code, 0) << fed.out;
   std::this_thread::sleep_for(milliseconds(200));
-  EXPECT_EQ(Status(again, dir.path())["samples_in"].num(), static_cast<double>(laser_rows));
+  const Json a = Status(again, dir.path());
+  EXPECT_EQ(a["samples_in"].num(), static_cast<double>(laser_rows));
+  // The first 300 samples choose p and then make their events.
+  EXPECT_GT(a["events_in"].num(), 50) << ap->Log();
+  EXPECT_LT(a["events_in"].num(), a["samples_in"].num());
+  const std::string log = ap->Log();
+  const std::size_t chose = log.find("clustering.precision = \"auto\" chose p = ");
+  ASSERT_NE(chose, std::string::npos) << log;
+  const double p = std::strtod(log.c_str() + chose + 40, nullptr);
+  std::printf("replayed into a daemon at precision \"auto\", histogram: p = %g, %g events\n", p,
+              a["events_in"].num());
+  EXPECT_GT(p, 0.0);
+  EXPECT_LT(p, 1.0);  // a distance between shares of beams, at most sqrt(2)
+  EXPECT_NE(log.find("from the first 300 samples"), std::string::npos) << log;
+  // The status shows the chosen value (the log rounds it to 6 digits), and the
+  // fixed one of the first daemon.
+  EXPECT_NEAR(a["precision"].num(), p, 1e-5 * p);
+  EXPECT_EQ(l["precision"].num(), 10.0);
+  EXPECT_FALSE(a["splits"].is_null());
 }
 
 TEST(RatemdTest, TellsSystemdReadyWatchdogAndStopping) {
