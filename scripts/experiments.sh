@@ -252,14 +252,14 @@ echo "From the tables above. \"before\" is docs/results.md of 7d9a3c8, the build
 echo "ends: raw samples at the precision chosen by hand per log and modality (the best row),"
 echo "warm-up 200 events on the logs; the same inputs."
 echo
-echo "| target | log / run | now | before | met |"
-echo "|---|---|---|---|---|"
+echo "| target | log / run | now | before | paper | met |"
+echo "|---|---|---|---|---|---|"
 target_rows() {  # target_rows LABEL ROWFILE BEFORE_ACC BEFORE_MARKOV
   local line acc markov
   line=$(head -1 "$2" | sed 's/^| //')
   acc=$(cut -d'|' -f11 <<<"$line" | tr -d ' '); markov=$(cut -d'|' -f12 <<<"$line" | tr -d ' ')
-  echo "| event-acc >= 1.5 x markov | $1 | $acc vs $markov ($(ratio "$acc" "$markov")x) | $3 vs $4 | $(yes_if "$acc >= 1.5 * $markov && $markov > 0") |"
-  echo "| markov >= 0.2 | $1 | $markov | $4 | $(yes_if "$markov >= 0.2") |"
+  echo "| event-acc >= 1.5 x markov | $1 | $acc vs $markov ($(ratio "$acc" "$markov")x) | $3 vs $4 | - | $(yes_if "$acc >= 1.5 * $markov && $markov > 0") |"
+  echo "| markov >= 0.2 | $1 | $markov | $4 | - | $(yes_if "$markov >= 0.2") |"
 }
 target_rows "UCI sonar" "$work/uci.row" 0.496 0.246
 target_rows "Radish intel" "$work/intel.row" 0.022 0.031
@@ -272,9 +272,9 @@ for seed in 1 2 3; do
   for name in laser sonar; do
     line=$(grep "\"name\":\"$name\"" "$work/w$seed.rows")
     hp=$(get hit_rate "$line" | short); cov=$(get coverage "$line" | short)
-    echo "| internal hits/pred >= 0.55 at coverage >= 0.6, receptors in the hundreds | ratem-world seed $seed $name | $hp at $cov, $(get receptors "$line") receptors | ${before[$seed$name]} | $(yes_if "$hp >= 0.55 && $cov >= 0.6") |"
+    echo "| internal hits/pred >= 0.55 at coverage >= 0.6, receptors in the hundreds | ratem-world seed $seed $name | $hp at $cov, $(get receptors "$line") receptors | ${before[$seed$name]} | 50-60 % among hundreds of receptors | $(yes_if "$hp >= 0.55 && $cov >= 0.6") |"
     prec=$(get localisation_precision "$line" | short); rec=$(get localisation_recall "$line" | short)
-    echo "| localisation precision >= 0.9 at recall >= 0.5 | ratem-world seed $seed $name | $prec at $rec | | $(yes_if "$prec >= 0.9 && $rec >= 0.5") |"
+    echo "| localisation precision >= 0.9 at recall >= 0.5 | ratem-world seed $seed $name | $prec at $rec | - | - | $(yes_if "$prec >= 0.9 && $rec >= 0.5") |"
   done
 done
 echo

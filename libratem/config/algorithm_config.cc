@@ -1,7 +1,10 @@
 #include "config/algorithm_config.h"
 
 #include <charconv>
+#include <optional>
 #include <string>
+#include <string_view>
+#include <utility>
 
 namespace ratem::config {
 namespace {
@@ -16,6 +19,22 @@ std::string NumberText(double value) {
   if (text.find_first_of(".eEn") == std::string::npos)
     text += ".0";
   return text;
+}
+
+// A key whose value is one of the names `parse` knows, spelled back by `name`.
+template <typename E>
+void BindChoice(Schema& s, std::string key, E* target, std::optional<E> (*parse)(std::string_view),
+                const char* (*name)(E), std::string choices, std::string help) {
+  s.BindCustom(
+      std::move(key),
+      [target, parse, choices](const Value& v) {
+        const std::optional<E> value =
+            v.kind == Value::Kind::kString ? parse(v.string) : std::nullopt;
+        if (!value)
+          throw std::invalid_argument("must be " + choices);
+        *target = *value;
+      },
+      std::move(help), "string", std::string("\"") + name(*target) + "\"");
 }
 
 }  // namespace
@@ -55,39 +74,25 @@ void BindClusteringOptions(Schema& s, clustering::ClusteringOptions* o) {
          "adapting; [0, alpha0]");
   s.Bind("clustering.max_cells", &o->max_cells,
          "cell budget: a cell inserted beyond it evicts the cell that won least recently, >= 16");
-  s.BindCustom(
-      "clustering.features",
-      [o](const Value& v) {
-        const auto features =
-            v.kind == Value::Kind::kString ? clustering::ParseFeatures(v.string) : std::nullopt;
-        if (!features)
-          throw std::invalid_argument("must be \"raw\", \"sorted\", \"histogram\" or \"fft\"");
-        o->features = *features;
-      },
-      "front end before the clustering: \"raw\" (the samples), \"sorted\" (ranges sorted, as "
-      "feature_bins quantiles), \"histogram\" (share of beams per range bin), \"fft\" "
-      "(Fourier magnitudes); docs/design.md 3c",
-      "string", std::string("\"") + clustering::FeaturesName(o->features) + "\"");
+  BindChoice(s, "clustering.features", &o->features, clustering::ParseFeatures,
+             clustering::FeaturesName, "\"raw\", \"sorted\", \"histogram\" or \"fft\"",
+             "front end before the clustering: \"raw\" (the samples), \"sorted\" (ranges sorted, "
+             "as feature_bins quantiles), \"histogram\" (share of beams per range bin), \"fft\" "
+             "(Fourier magnitudes); docs/design.md 3c");
   s.Bind("clustering.feature_bins", &o->feature_bins,
          "values per sample of the sorted, histogram and fft front ends, [2, 4096]");
   s.Bind("clustering.feature_range", &o->feature_range,
          "histogram front end: ranges are binned over [0, this] (sample units), > 0");
-  s.Bind("clustering.auto_samples", &o->auto_samples,
-         "precision = \"auto\": samples whose steps choose p (they make no events), [10, 10000]");
+  s.Bind(
+      "clustering.auto_samples", &o->auto_samples,
+      "precision = \"auto\": samples whose steps choose p (their events come once it is chosen), "
+      "[10, 10000]");
   s.Bind("clustering.auto_factor", &o->auto_factor,
          "precision = \"auto\": p is this times the mean of the larger half of the steps "
          "between consecutive samples, > 0");
-  s.BindCustom(
-      "clustering.search",
-      [o](const Value& v) {
-        const auto search =
-            v.kind == Value::Kind::kString ? clustering::ParseSearch(v.string) : std::nullopt;
-        if (!search)
-          throw std::invalid_argument("must be \"partial\" or \"exact\"");
-        o->search = *search;
-      },
-      "\"partial\" (realtime ordering, E7) or \"exact\" (reference)", "string",
-      std::string("\"") + clustering::SearchName(o->search) + "\"");
+  BindChoice(s, "clustering.search", &o->search, clustering::ParseSearch, clustering::SearchName,
+             "\"partial\" or \"exact\"",
+             "\"partial\" (realtime ordering, E7) or \"exact\" (reference)");
 }
 
 void BindMappingOptions(Schema& s, mapping::MappingOptions* m, mapping::FusionOptions* f) {
