@@ -12,6 +12,19 @@ endif()
 option(RATEM_WERROR "Treat compiler warnings as errors" ON)
 option(RATEM_BUILD_TESTS "Build the tests" ON)
 option(RATEM_BUILD_BENCH "Build the benchmarks" ON)
+# The test tiers of scripts/test.sh: a sanitizer build that runs the unit and
+# daemon tests, and libFuzzer targets (clang) for everything that reads
+# untrusted bytes.
+option(RATEM_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(RATEM_FUZZ "Build the libFuzzer targets of tests/fuzz (needs clang)" OFF)
+if(RATEM_SANITIZE OR RATEM_FUZZ)
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined
+                      -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+if(RATEM_FUZZ)
+  add_compile_options(-fsanitize=fuzzer-no-link)
+endif()
 
 # Every dependency comes from Debian (see scripts/deps.sh).
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
@@ -44,4 +57,7 @@ endif()
 if(RATEM_BUILD_BENCH)
   find_package(benchmark REQUIRED)
   add_subdirectory(bench)
+endif()
+if(RATEM_FUZZ)
+  add_subdirectory(tests/fuzz)
 endif()

@@ -8,6 +8,7 @@ packages=(
   libeigen3-dev libboost-dev libprotobuf-dev protobuf-compiler libspdlog-dev libcli11-dev
   libgtest-dev libgmock-dev libbenchmark-dev zlib1g-dev
   systemd iproute2 nftables
+  clang libclang-rt-14-dev
 )
 
 missing=()

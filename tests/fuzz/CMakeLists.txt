@@ -1,0 +1,18 @@
+# libFuzzer targets (configure with -DRATEM_FUZZ=ON and clang; scripts/fuzz.sh).
+# Each reads untrusted bytes the way the daemons and tools do; the seed corpus
+# of each is tests/fuzz/corpus/<name>/.
+function(ratem_fuzz name source)
+  add_executable(${name} ${source})
+  target_link_libraries(${name} PRIVATE ${ARGN})
+  target_link_options(${name} PRIVATE -fsanitize=fuzzer)
+endfunction()
+
+ratem_fuzz(fuzz_decode fuzz_decode.cc ratem_net)
+ratem_fuzz(fuzz_snapshot fuzz_snapshot.cc ratem_persist)
+ratem_fuzz(fuzz_config fuzz_config.cc ratemd_core)
+ratem_fuzz(fuzz_readers fuzz_readers.cc ratem_io)
+
+# Writes a few valid datagrams as the seed corpus of fuzz_decode.
+add_executable(fuzz_seeds fuzz_seeds.cc)
+target_link_libraries(fuzz_seeds PRIVATE ratem_net)
+target_link_options(fuzz_seeds PRIVATE -fsanitize=fuzzer-no-link)

@@ -1,0 +1,51 @@
+// Writes valid datagrams of every payload kind into DIR, as the seed corpus
+// of fuzz_decode: fuzz_seeds DIR.
+#include <cstdio>
+#include <fstream>
+#include <string>
+#include <vector>
+
+#include "net/codec.h"
+
+int main(int argc, char** argv) {
+  if (argc != 2) {
+    std::fprintf(stderr, "usage: fuzz_seeds DIR\n");
+    return 2;
+  }
+  using ratem::net::MakeEnvelope;
+  std::vector<std::pair<std::string, ratem::wire::Envelope>> seeds;
+  auto add = [&](const std::string& name) -> ratem::wire::Envelope& {
+    seeds.emplace_back(name, MakeEnvelope("laser", 0x1234abcd, seeds.size() + 1));
+    return seeds.back().second;
+  };
+  {
+    auto& e = add("hello");
+    e.mutable_hello()->set_listen("127.0.0.1:7500");
+    auto* k = e.mutable_hello()->add_known();
+    k->set_name("sonar");
+    k->set_address("127.0.0.1:7510");
+  }
+  add("heartbeat").mutable_heartbeat()->set_listen("127.0.0.1:7500");
+  add("bye").mutable_bye();
+  {
+    auto* a = add("activation").mutable_activation();
+    a->set_receptor(7);
+    a->set_activity(0.9);
+    a->set_map_id(0x77);
+  }
+  add("status_request").mutable_status_request()->set_nonce(42);
+  {
+    auto* s = add("sensor_sample").mutable_sensor_sample();
+    for (int i = 0; i < 16; ++i)
+      s->add_values(1.0f + 0.1f * static_cast<float>(i));
+    s->set_t_s(12.5);
+  }
+  add("event_sample").mutable_event_sample()->set_event(3);
+  for (const auto& [name, envelope] : seeds) {
+    const std::vector<std::uint8_t> bytes = ratem::net::Encode(envelope);
+    std::ofstream(std::string(argv[1]) + "/" + name, std::ios::binary)
+        .write(reinterpret_cast<const char*>(bytes.data()),
+               static_cast<std::streamsize>(bytes.size()));
+  }
+  return 0;
+}
