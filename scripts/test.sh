@@ -1,8 +1,49 @@
 #!/usr/bin/env bash
-# Builds ratem and runs every test (ctest). This is what CI runs.
+# Builds ratem and runs every test tier. This is what CI runs.
+#   1. unit and daemon tests: ctest on build/ (plain build);
+#   2. sanitizers: the same tests built with AddressSanitizer and
+#      UndefinedBehaviorSanitizer in build-asan/ (the checks that only read
+#      sources or scripts, such as clang_format, run in tier 1 only);
+#   3. fuzz smoke: each libFuzzer target of tests/fuzz for 10 s from its seed
+#      corpus (scripts/fuzz.sh 10; clang from Debian).
+# Usage: scripts/test.sh [--tier 1|2|3] [ctest arguments for tiers 1 and 2]
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-./scripts/build.sh
-cd build
-ctest --output-on-failure -j "$(nproc)" --timeout 600 "$@"
+tiers=(1 2 3)
+if [ "${1:-}" = "--tier" ]; then
+  tiers=("$2")
+  shift 2
+fi
+source_only='clang_format|readme_config_keys|systemd_units_verify|install_layout'
+started=$(date +%s)
+tier_done() { echo "test.sh: tier $1 passed ($(( $(date +%s) - started )) s since start)"; }
+
+for tier in "${tiers[@]}"; do
+  case "$tier" in
+    1)
+      ./scripts/build.sh
+      (cd build && ctest --output-on-failure -j "$(nproc)" --timeout 600 "$@")
+      tier_done 1
+      ;;
+    2)
+      ./scripts/deps.sh
+      cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DRATEM_SANITIZE=ON \
+        -DRATEM_BUILD_BENCH=OFF >/dev/null
+      cmake --build build-asan -j "$(nproc)"
+      (cd build-asan &&
+        ASAN_OPTIONS=detect_leaks=1:abort_on_error=1:strict_string_checks=1 \
+        UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
+        ctest --output-on-failure -j "$(nproc)" --timeout 900 -E "$source_only" "$@")
+      tier_done 2
+      ;;
+    3)
+      ./scripts/fuzz.sh 10
+      tier_done 3
+      ;;
+    *)
+      echo "test.sh: unknown tier $tier (1, 2 or 3)" >&2
+      exit 2
+      ;;
+  esac
+done

@@ -339,8 +339,9 @@ int main(int argc, char** argv) {
     return 2;
   }
 
-  std::optional<Feeder> feeder;
+  // The io_context outlives the feeder's sockets: declared first, destroyed last.
   asio::io_context io;
+  std::optional<Feeder> feeder;
   try {
     const int inputs =
         !events_file.empty() + !samples_file.empty() + !carmen_file.empty() + !uci_file.empty();
