@@ -3,7 +3,8 @@
 #   1. unit and daemon tests: ctest on build/ (plain build);
 #   2. sanitizers: the same tests built with AddressSanitizer and
 #      UndefinedBehaviorSanitizer in build-asan/ (the checks that only read
-#      sources or scripts, such as clang_format, run in tier 1 only);
+#      sources or scripts, such as clang_format, run in tier 1 only; one test
+#      at a time, as the daemon tests bound wall-clock delays);
 #   3. fuzz smoke: each libFuzzer target of tests/fuzz for 10 s from its seed
 #      corpus (scripts/fuzz.sh 10; clang from Debian).
 # Usage: scripts/test.sh [--tier 1|2|3] [ctest arguments for tiers 1 and 2]
@@ -34,7 +35,7 @@ for tier in "${tiers[@]}"; do
       (cd build-asan &&
         ASAN_OPTIONS=detect_leaks=1:abort_on_error=1:strict_string_checks=1 \
         UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
-        ctest --output-on-failure -j "$(nproc)" --timeout 900 -E "$source_only" "$@")
+        ctest --output-on-failure -j 1 --timeout 900 -E "$source_only" "$@")
       tier_done 2
       ;;
     3)

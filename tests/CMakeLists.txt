@@ -40,6 +40,10 @@ ratem_test(daemon_unit_test SOURCES daemons/peers_test.cc LIBS ratemd_core)
 ratem_test(ratemd_test SOURCES daemons/ratemd_test.cc LIBS ratem_net ratem_sim
            LOCK realtime_daemons)
 target_include_directories(ratemd_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/daemons)
+if(RATEM_SANITIZE)
+  # Its bounds on wall-clock delays allow for the slower processes.
+  target_compile_definitions(ratemd_test PRIVATE RATEM_SANITIZED)
+endif()
 add_dependencies(ratemd_test ratemd ratemctl ratem-feed)
 ratem_test(netns_test SOURCES daemons/netns_test.cc LIBS ratem_sim LOCK realtime_daemons)
 target_include_directories(netns_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/daemons)

@@ -23,6 +23,14 @@ using Clock = std::chrono::steady_clock;
 
 constexpr int kHeartbeatMs = 100;
 constexpr int kTimeoutMs = 400;
+// Under the sanitizers (tier 2 of scripts/test.sh) every process runs a few
+// times slower: the allowances for status polling and scheduling grow, the
+// protocol's own periods do not.
+#ifdef RATEM_SANITIZED
+constexpr int kSlackMs = 300;
+#else
+constexpr int kSlackMs = 0;
+#endif
 
 std::vector<std::string> Timing(double interval_s) {
   return {"--net.heartbeat_ms=" + std::to_string(kHeartbeatMs),
@@ -269,7 +277,7 @@ TEST(RatemdTest, HotAddDropOutAndRejoin) {
   EXPECT_TRUE(PeerAlive(b1, "C"));
   EXPECT_TRUE(PeerAlive(c1, "A"));
   EXPECT_TRUE(PeerAlive(c1, "B"));
-  EXPECT_LE(join_ms, 2 * kHeartbeatMs + 100);  // status polling adds a little
+  EXPECT_LE(join_ms, 2 * kHeartbeatMs + 100 + kSlackMs);  // status polling adds a little
   // No other daemon restarted.
   EXPECT_EQ(a1["instance"].str(), a0["instance"].str());
   EXPECT_EQ(b1["instance"].str(), b0["instance"].str());
@@ -317,7 +325,7 @@ TEST(RatemdTest, HotAddDropOutAndRejoin) {
   const double leave_ms = Ms(Clock::now() - killed);
   EXPECT_FALSE(PeerAlive(a3, "C"));
   EXPECT_FALSE(PeerAlive(b3, "C"));
-  EXPECT_LE(leave_ms, kTimeoutMs + kHeartbeatMs + 200);
+  EXPECT_LE(leave_ms, kTimeoutMs + kHeartbeatMs + 200 + kSlackMs);
   const double events_before = a3["events_in"].num();
   ASSERT_EQ(Feed(cycle, {"A=" + a.input_address()}, 1.0 / interval, dir.path()).code, 0);
   const Json a4 = Status(a, dir.path());
