@@ -133,14 +133,7 @@ Observation SensorClustering::Observe(const Eigen::VectorXd& sample) {
 }
 
 Observation SensorClustering::Calibrate(const Eigen::VectorXd& sample) {
-  if (sample.size() == 0)
-    throw std::invalid_argument("empty sample");
-  if (!sample.allFinite())
-    throw std::invalid_argument("sample has a non-finite value");
-  if (!calibration_.empty() && sample.size() != calibration_.front().size()) {
-    throw std::invalid_argument("sample of dimension " + std::to_string(sample.size()) +
-                                ", expected " + std::to_string(calibration_.front().size()));
-  }
+  CheckSample(sample);
   calibration_.push_back(sample);
   Observation calibrating;
   calibrating.calibrating = true;
@@ -291,10 +284,13 @@ void SensorClustering::CheckSample(const Eigen::VectorXd& sample) const {
   if (sample.size() == 0) {
     throw std::invalid_argument("SensorClustering: the sample is empty");
   }
-  if (dimension_ != 0 && static_cast<std::size_t>(sample.size()) != dimension_) {
+  // While "auto" chooses p there are no cells yet: the kept samples set it.
+  const std::size_t dimension =
+      dimension_ != 0 || calibration_.empty() ? dimension_ : calibration_.front().size();
+  if (dimension != 0 && static_cast<std::size_t>(sample.size()) != dimension) {
     throw std::invalid_argument("SensorClustering: the sample has dimension " +
                                 std::to_string(sample.size()) + ", the network has " +
-                                std::to_string(dimension_));
+                                std::to_string(dimension));
   }
   if (!sample.allFinite()) {
     throw std::invalid_argument("SensorClustering: the sample has a non-finite value");

@@ -117,6 +117,9 @@ class SensorClustering {
   // still choosing it.
   std::optional<double> precision() const;
 
+  // The samples kept while "auto" chooses p, oldest first; 0 after.
+  std::size_t calibrating_samples() const { return calibration_.size(); }
+
   // The dimension of the samples; 0 until the network has a cell.
   std::size_t dimension() const { return dimension_; }
 

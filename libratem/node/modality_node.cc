@@ -74,10 +74,12 @@ SampleOutput ModalityNode::OnSample(const Eigen::VectorXd& sample, Time t) {
   out.calibrating = observation.calibrating;
   out.precision_chosen = observation.precision_chosen;
   if (observation.calibrating) {
-    // A standing stream starts again from its last sample (SensorClustering).
-    if (calibration_t_.size() + 1 >= static_cast<std::size_t>(options_.clustering.auto_samples))
-      calibration_t_.erase(calibration_t_.begin(), calibration_t_.end());
+    // The times of the samples the clustering keeps: the last ones (a
+    // standing stream starts again from its last sample).
     calibration_t_.push_back(t);
+    const std::size_t kept = clustering_.calibrating_samples();
+    calibration_t_.erase(calibration_t_.begin(),
+                         calibration_t_.end() - static_cast<std::ptrdiff_t>(kept));
     return out;
   }
   if (observation.precision_chosen) {

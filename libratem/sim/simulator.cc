@@ -112,10 +112,11 @@ std::vector<ModalityReport> RunSampleSimulation(
     }
     std::vector<std::size_t>& pending = calibrating[s.modality];
     if (out.calibrating) {
-      // A stream that stood still starts its calibration again from here.
-      if (bus.node(s.modality).calibrating_samples() == 1)
-        pending.clear();
+      // The samples the node keeps: the last ones (a stream that stood still
+      // starts its calibration again).
       pending.push_back(i);
+      const std::size_t kept = bus.node(s.modality).calibrating_samples();
+      pending.erase(pending.begin(), pending.end() - static_cast<std::ptrdiff_t>(kept));
       continue;
     }
     for (const auto& [k, step] : out.replayed) {
