@@ -33,6 +33,8 @@ find_package(Protobuf REQUIRED)
 find_package(spdlog REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(Threads REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(SODIUM REQUIRED IMPORTED_TARGET libsodium)
 # Boost 1.74's coroutine support does not compile as C++20 with GCC 12
 # (awaitable.hpp lacks <utility>); ratem does not use it.
 add_compile_definitions(BOOST_ASIO_DISABLE_CO_AWAIT)

@@ -59,7 +59,8 @@ target_link_libraries(ratem_sim PUBLIC ratem_node PRIVATE ratem_warnings)
 add_library(ratem_net STATIC
   net/codec.cc
   net/codec.h)
-target_link_libraries(ratem_net PUBLIC ratem_proto ratem_common PRIVATE ratem_warnings)
+target_link_libraries(ratem_net PUBLIC ratem_proto ratem_common PRIVATE ratem_warnings
+                      PkgConfig::SODIUM)
 
 add_library(ratem_persist STATIC
   persist/snapshot.cc

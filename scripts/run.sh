@@ -23,6 +23,12 @@ done
 bin=build/daemons
 run=out/run-$(date -u +%Y%m%dT%H%M%S)
 mkdir -p "$run"
+# The daemons and the world share one key (the configs name /etc/ratem/ratem.key;
+# here a key of the checkout's own, made once).
+key=out/ratem.key
+if [ ! -f "$key" ]; then
+  "$bin/ratemctl" keygen "$key"
+fi
 modalities=(laser sonar external)
 declare -A status_port=([laser]=7511 [sonar]=7521 [external]=7531)
 declare -A input_port=([laser]=7512 [sonar]=7522 [external]=7532)
@@ -38,6 +44,7 @@ trap cleanup EXIT
 
 for m in "${modalities[@]}"; do
   "$bin/ratemd" --config "config/$m.toml" --snapshot.path="$run/$m.snp" \
+    --net.key_file="$key" --input.key_file="$key" \
     --mapping.t_pmax_s="$t_pmax" --node.warmup=100 >"$run/$m.log" 2>&1 &
   pids+=($!)
 done
@@ -50,7 +57,7 @@ done
 
 echo "== ratem: three daemons on loopback, fed by ratem-world (seed $seed, ${duration} s of"
 echo "   virtual time at ${speed}x: about $(( duration / speed )) s); output in $run"
-"$bin/ratem-world" --seed "$seed" --duration "$duration" --speed "$speed" \
+"$bin/ratem-world" --seed "$seed" --duration "$duration" --speed "$speed" --key-file "$key" \
   --to laser=127.0.0.1:${input_port[laser]} --to sonar=127.0.0.1:${input_port[sonar]} \
   --to external=127.0.0.1:${input_port[external]} >"$run/world.log" 2>&1 &
 world=$!

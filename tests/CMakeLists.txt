@@ -45,6 +45,17 @@ if(RATEM_SANITIZE)
   target_compile_definitions(ratemd_test PRIVATE RATEM_SANITIZED)
 endif()
 add_dependencies(ratemd_test ratemd ratemctl ratem-feed)
+ratem_test(security_test SOURCES daemons/security_test.cc LIBS ratem_net LOCK realtime_daemons)
+target_include_directories(security_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/daemons)
+add_dependencies(security_test ratemd ratemctl)
+# The attacks of docs/reliability.md: run by scripts/attacks.sh, not by ctest.
+add_executable(ratem-attacks daemons/attacks.cc)
+target_link_libraries(ratem-attacks PRIVATE ratem_net GTest::gtest GTest::gtest_main ratem_warnings)
+target_include_directories(ratem-attacks PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/common
+                                                 ${CMAKE_CURRENT_SOURCE_DIR}/daemons)
+target_compile_definitions(ratem-attacks PRIVATE RATEM_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+                                                 RATEM_BINARY_DIR="${PROJECT_BINARY_DIR}")
+add_dependencies(ratem-attacks ratemd ratemctl)
 ratem_test(netns_test SOURCES daemons/netns_test.cc LIBS ratem_sim LOCK realtime_daemons)
 target_include_directories(netns_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/daemons)
 add_dependencies(netns_test ratemd ratemctl ratem-feed)
@@ -59,3 +70,11 @@ add_test(NAME readme_config_keys COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/daemons/rea
          ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR})
 add_test(NAME clang_format COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/format_test.sh ${PROJECT_SOURCE_DIR})
 set_tests_properties(clang_format PROPERTIES SKIP_RETURN_CODE 77)
+# ratem-relay: a UDP proxy that drops, duplicates, delays and reorders datagrams
+# between daemons on loopback (no tc netem here); beside the daemons it serves.
+add_executable(ratem-relay tools/ratem_relay.cc)
+target_link_libraries(ratem-relay PRIVATE CLI11::CLI11 ratem_warnings)
+set_target_properties(ratem-relay PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/daemons)
+ratem_test(relay_test SOURCES daemons/relay_test.cc LIBS ratem_sim LOCK realtime_daemons)
+target_include_directories(relay_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/daemons)
+add_dependencies(relay_test ratemd ratemctl ratem-feed ratem-relay)

@@ -1,6 +1,5 @@
 #include "udp_route.h"
 
-#include <random>
 #include <stdexcept>
 
 #include "net/codec.h"
@@ -49,10 +48,13 @@ UdpRoute ParseUdpRoute(asio::io_context& io, const std::string& text) {
 }
 
 std::uint64_t RandomInstance() {
-  std::random_device rd;
-  std::seed_seq seq{rd(), rd(), rd(), rd()};
-  std::mt19937_64 engine(seq);
-  return engine();
+  return net::NewInstance();
+}
+
+std::optional<net::Key> LoadKeyOption(const std::string& path) {
+  if (path.empty())
+    return std::nullopt;
+  return net::LoadKeyFile(path);
 }
 
 }  // namespace ratem::tools

@@ -2,7 +2,10 @@
 
 #include <boost/asio.hpp>
 #include <cstdint>
+#include <optional>
 #include <string>
+
+#include "net/codec.h"
 
 namespace ratem::tools {
 
@@ -17,7 +20,12 @@ struct UdpRoute {
 // preferring IPv4. Throws std::invalid_argument naming the argument.
 UdpRoute ParseUdpRoute(boost::asio::io_context& io, const std::string& text);
 
-// A random 64-bit instance id for this run of a tool.
+// The instance id of this run of a tool (net::NewInstance: later runs have
+// larger ids).
 std::uint64_t RandomInstance();
+
+// The key of a --key-file option: nullopt for an empty path; throws
+// std::runtime_error naming the file when it is unusable (net::LoadKeyFile).
+std::optional<net::Key> LoadKeyOption(const std::string& path);
 
 }  // namespace ratem::tools

@@ -214,6 +214,8 @@ class Feeder {
   }
 
   // One line: sent per modality, skipped, send errors, and the elapsed time.
+  void SetKey(std::optional<ratem::net::Key> key) { key_ = std::move(key); }
+
   std::string Summary(const char* verb) const {
     std::ostringstream o;
     o << "ratem-feed: " << verb << " ";
@@ -256,7 +258,7 @@ class Feeder {
       if (t_s)
         s->set_t_s(*t_s);
     }
-    const std::vector<std::uint8_t> bytes = ratem::net::Encode(e);
+    const std::vector<std::uint8_t> bytes = ratem::net::Encode(e, key_ ? &*key_ : nullptr);
     boost::system::error_code ec;
     udp::socket& socket = SocketFor(d.endpoint);
     socket.send_to(asio::buffer(bytes), d.endpoint, 0, ec);
@@ -287,6 +289,7 @@ class Feeder {
   std::unique_ptr<udp::socket> v4_;
   std::unique_ptr<udp::socket> v6_;
   const std::uint64_t instance_ = ratem::tools::RandomInstance();
+  std::optional<ratem::net::Key> key_;
   double period_ = 0.0;  // seconds of file time between the starts of two passes
   Clock::time_point start_ = Clock::now();
   std::uint64_t skipped_ = 0;
@@ -311,6 +314,7 @@ int main(int argc, char** argv) {
   double speed = 1.0;
   bool with_time = false;
   bool skip_unrouted = false;
+  std::string key_file;
   int passes = 1;
   app.add_option("--events", events_file, "events file, header t,modality,event");
   app.add_option("--samples", samples_file, "samples file, header t,modality,v0,v1,...");
@@ -328,6 +332,8 @@ int main(int argc, char** argv) {
   app.add_option("--loop", passes, "play the file this many times; 0: until interrupted")
       ->capture_default_str()
       ->check(CLI::NonNegativeNumber);
+  app.add_option("--key-file", key_file,
+                 "the daemons' input.key_file: every datagram carries its MAC");
   app.add_flag("--skip-unrouted", skip_unrouted,
                "skip (and count) rows of modalities without a --to instead of failing");
   try {
@@ -376,6 +382,7 @@ int main(int argc, char** argv) {
       items = FromSamples(ratem::io::ReadUciSonar(uci_file, "sonar", uci_rate));
     }
     feeder.emplace(io, std::move(items), std::move(routes), skip_unrouted);
+    feeder->SetKey(ratem::tools::LoadKeyOption(key_file));
   } catch (const std::exception& e) {
     std::cerr << "ratem-feed: " << e.what() << "\n";
     return 1;

@@ -152,7 +152,7 @@ class Sender {
       out->add_values(v);
     if (with_time)
       out->set_t_s(s.t);
-    const std::vector<std::uint8_t> bytes = ratem::net::Encode(e);
+    const std::vector<std::uint8_t> bytes = ratem::net::Encode(e, key_ ? &*key_ : nullptr);
     boost::system::error_code ec;
     socket_.send_to(asio::buffer(bytes), d.endpoint, 0, ec);
     if (ec) {
@@ -166,6 +166,7 @@ class Sender {
   }
 
   std::uint64_t send_errors() const { return send_errors_; }
+  void SetKey(std::optional<ratem::net::Key> key) { key_ = std::move(key); }
 
  private:
   // One distinct endpoint with its own sequence numbers.
@@ -178,6 +179,7 @@ class Sender {
   std::array<std::optional<Route>, world::kModalityCount> routes_;
   std::vector<Destination> destinations_;
   const std::uint64_t instance_ = ratem::tools::RandomInstance();
+  std::optional<ratem::net::Key> key_;
   std::uint64_t send_errors_ = 0;
 };
 
@@ -269,6 +271,7 @@ int main(int argc, char** argv) {
   std::string poses_file;
   bool no_external = false;
   bool with_time = false;
+  std::string key_file;
   app.add_option("--seed", options.seed, "random seed; the run is deterministic for a seed")
       ->capture_default_str();
   app.add_option("--duration", options.duration_s, "virtual seconds to simulate")
@@ -282,6 +285,8 @@ int main(int argc, char** argv) {
   app.add_option("--csv", csv_dir, "write DIR/samples.csv and DIR/poses.csv, as fast as possible");
   app.add_option("--poses", poses_file, "write the poses CSV (t,modality,x,y,theta,...) to FILE");
   app.add_flag("--no-external", no_external, "do not produce the external sensor");
+  app.add_option("--key-file", key_file,
+                 "the daemons' input.key_file: every datagram carries its MAC");
   app.add_flag("--with-time", with_time, "set each datagram's t_s to the sample's virtual time");
   try {
     app.parse(argc, argv);
@@ -313,7 +318,11 @@ int main(int argc, char** argv) {
         throw UsageError("--to " + t + " contradicts --no-external");
     }
     sender.emplace(io, routes);
+    sender->SetKey(ratem::tools::LoadKeyOption(key_file));
   } catch (const UsageError& e) {
+    std::cerr << "ratem-world: " << e.what() << "\n";
+    return 2;
+  } catch (const std::runtime_error& e) {
     std::cerr << "ratem-world: " << e.what() << "\n";
     return 2;
   }

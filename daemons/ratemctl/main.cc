@@ -108,9 +108,10 @@ Target OpenTarget(asio::io_context& io, const std::string& text) {
 // Sends a StatusRequest with `nonce` to `t`; a send failure is ignored (the
 // query then times out).
 void SendRequest(Target& t, std::uint64_t nonce) {
-  ratem::wire::Envelope e = ratem::net::MakeEnvelope("ratemctl", kInstance, ++t.sequence);
-  e.mutable_status_request()->set_nonce(nonce);
-  const std::vector<std::uint8_t> bytes = ratem::net::Encode(e);
+  // Padded: a daemon never answers with more bytes than it was sent.
+  const std::vector<std::uint8_t> bytes =
+      ratem::net::EncodeStatusRequest("ratemctl", kInstance, nonce);
+  ++t.sequence;
   boost::system::error_code ec;
   t.socket->send_to(asio::buffer(bytes), t.endpoint, 0, ec);
 }
@@ -262,7 +263,13 @@ std::string ToJson(const ratem::wire::StatusReply& r) {
     << ",\"latency_max_us\":" << JsonNumber(r.latency_max_us())
     << ",\"deadline_misses\":" << r.deadline_misses()
     << ",\"inputs_rejected\":" << r.inputs_rejected() << ",\"peers_omitted\":" << r.peers_omitted()
-    << "}";
+    << ",\"dropped_bad_mac\":" << r.dropped_bad_mac()
+    << ",\"dropped_replayed\":" << r.dropped_replayed()
+    << ",\"dropped_oversized\":" << r.dropped_oversized()
+    << ",\"dropped_wrong_port\":" << r.dropped_wrong_port()
+    << ",\"dropped_refused\":" << r.dropped_refused()
+    << ",\"handler_errors\":" << r.handler_errors() << ",\"cap_hits\":" << r.cap_hits()
+    << ",\"peers_forgotten\":" << r.peers_forgotten() << "}";
   return o.str();
 }
 
@@ -311,6 +318,10 @@ std::string ToText(const ratem::wire::StatusReply& r) {
   }
   o << "  datagrams   rx " << r.datagrams_rx() << "  tx " << r.datagrams_tx() << "  malformed "
     << r.datagrams_malformed() << "\n";
+  o << "  dropped     bad MAC " << r.dropped_bad_mac() << "  replayed " << r.dropped_replayed()
+    << "  oversized " << r.dropped_oversized() << "  wrong port " << r.dropped_wrong_port()
+    << "  refused " << r.dropped_refused() << "  handler errors " << r.handler_errors()
+    << "  caps hit " << r.cap_hits() << "  peers forgotten " << r.peers_forgotten() << "\n";
   o << "  latency     p50 " << Fixed(r.latency_p50_us(), 1) << " µs  p99 "
     << Fixed(r.latency_p99_us(), 1) << " µs  max " << Fixed(r.latency_max_us(), 1) << " µs\n";
   o << "  deadline misses " << r.deadline_misses() << "  inputs rejected " << r.inputs_rejected()
@@ -447,6 +458,12 @@ int main(int argc, char** argv) {
       ->capture_default_str()
       ->check(CLI::Range(1, 600000));
 
+  std::string key_out;
+  CLI::App* keygen = app.add_subcommand(
+      "keygen", "write a new random 32-byte key (net.key_file, input.key_file) with mode 0600");
+  keygen->add_option("FILE", key_out, "the key file to create; an existing file is not replaced")
+      ->required();
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
@@ -459,6 +476,12 @@ int main(int argc, char** argv) {
   }
 
   try {
+    if (keygen->parsed()) {
+      ratem::net::WriteNewKeyFile(key_out);
+      std::cerr << "ratemctl: wrote a new key to " << key_out
+                << " (mode 0600); give the same file to every daemon and feeder\n";
+      return 0;
+    }
     if (status->parsed())
       return RunStatus(status_target, json, timeout_ms);
     return RunWatch(watch_targets, interval_ms, count, watch_timeout_ms);

@@ -40,7 +40,7 @@ void Notify(const std::string& state) {
   ::close(fd);
 }
 
-udp::endpoint Endpoint(const std::string& host_port, const std::string& key) {
+udp::endpoint ParseEndpoint(const std::string& host_port, const std::string& key) {
   const auto hp = net::ParseHostPort(host_port);
   if (!hp)
     throw std::runtime_error(key + ": '" + host_port + "' is not host:port");
@@ -64,13 +64,13 @@ std::uint64_t NewMapId() {
   return RandomId();
 }
 
-std::string Text(const udp::endpoint& e) {
-  return e.address().to_string() + ":" + std::to_string(e.port());
-}
-
 void Bind(udp::socket& s, const udp::endpoint& at, const std::string& key, bool reuse) {
   boost::system::error_code ec;
   s.open(at.protocol(), ec);
+  if (!ec && at.address().is_v6()) {
+    // "[::]" takes IPv4 peers too (as ::ffff:a.b.c.d; Normalise).
+    s.set_option(asio::ip::v6_only(false), ec);
+  }
   if (!ec && reuse)
     s.set_option(udp::socket::reuse_address(true), ec);
   if (!ec)
@@ -91,13 +91,51 @@ Daemon::Daemon(asio::io_context& io, const DaemonOptions& options)
       heartbeat_timer_(io),
       snapshot_timer_(io),
       watchdog_timer_(io),
-      peers_(options.net.peer_timeout_ms / 1000.0),
+      peers_(PeerLimits{options.net.peer_timeout_ms / 1000.0, options.net.forget_after_s,
+                        static_cast<std::size_t>(options.net.max_peers),
+                        static_cast<std::size_t>(options.net.max_candidates),
+                        options.net.candidate_tries, options.net.heartbeat_ms / 1000.0}),
+      inputs_(static_cast<std::size_t>(options.input.max_senders),
+              options.net.peer_timeout_ms / 1000.0),
+      status_limit_(options.status.rate_hz, static_cast<std::size_t>(options.status.max_sources)),
       started_(Clock::now()) {
   Validate(options_);
-  instance_ = RandomId();
+  instance_ = net::NewInstance();
+  if (!options_.net.key_file.empty())
+    peer_key_ = net::LoadKeyFile(options_.net.key_file);
+  if (!options_.input.key_file.empty())
+    input_key_ = net::LoadKeyFile(options_.input.key_file);
+  if (!peer_key_ && options_.net.allow_unauthenticated) {
+    spdlog::warn(
+        "{}: no net.key_file and net.allow_unauthenticated: peer datagrams carry no MAC, "
+        "and anyone who reaches the peer port can control this daemon",
+        options_.node.name);
+  } else if (!peer_key_) {
+    spdlog::info(
+        "{}: no net.key_file: peer datagrams carry no MAC; the peer port stays on "
+        "loopback",
+        options_.node.name);
+  }
+  if (!input_key_ && options_.input.allow_unauthenticated) {
+    spdlog::warn(
+        "{}: no input.key_file and input.allow_unauthenticated: anyone who reaches the "
+        "sensor port can feed this daemon",
+        options_.node.name);
+  }
+  // A padded status request must always fit the largest reply without peers.
+  if (net::LargestStatusReplyWithoutPeers() > net::kStatusRequestSize) {
+    throw std::logic_error("status: the largest reply without peers (" +
+                           std::to_string(net::LargestStatusReplyWithoutPeers()) +
+                           " bytes) exceeds the padded request (" +
+                           std::to_string(net::kStatusRequestSize) + ")");
+  }
+  if (!options_.snapshot.path.empty()) {
+    for (const std::string& f : persist::RemoveTemporaries(options_.snapshot.path))
+      spdlog::info("{}: removed {}, left by a snapshot that was cut short", options_.node.name, f);
+  }
   RestoreSnapshot();
 
-  const udp::endpoint listen = Endpoint(options_.net.listen, "net.listen");
+  const udp::endpoint listen = ParseEndpoint(options_.net.listen, "net.listen");
   Bind(peer_.socket, listen, "net.listen", false);
   const udp::endpoint bound = peer_.socket.local_endpoint();
   // Peers reach us at the listen address; 0.0.0.0 means "any": we name the
@@ -105,12 +143,15 @@ Daemon::Daemon(asio::io_context& io, const DaemonOptions& options)
   listen_text_ = listen.address().is_unspecified()
                      ? options_.net.interface + ":" + std::to_string(bound.port())
                      : Text(bound);
-  Bind(input_.socket, Endpoint(options_.input.listen, "input.listen"), "input.listen", false);
-  Bind(status_.socket, Endpoint(options_.status.listen, "status.listen"), "status.listen", false);
+  Bind(input_.socket, ParseEndpoint(options_.input.listen, "input.listen"), "input.listen", false);
+  Bind(status_.socket, ParseEndpoint(options_.status.listen, "status.listen"), "status.listen",
+       false);
 
   if (!options_.net.multicast.empty()) {
-    const udp::endpoint group = Endpoint(options_.net.multicast, "net.multicast");
-    if (!group.address().is_multicast()) {
+    const udp::endpoint group = ParseEndpoint(options_.net.multicast, "net.multicast");
+    if (!listen.address().is_v4())
+      throw std::runtime_error("net.multicast: needs an IPv4 net.listen");
+    if (!group.address().is_v4() || !group.address().is_multicast()) {
       throw std::runtime_error("net.multicast: " + group.address().to_string() +
                                " is not a multicast group");
     }
@@ -118,8 +159,9 @@ Daemon::Daemon(asio::io_context& io, const DaemonOptions& options)
     const auto interface = asio::ip::make_address_v4(options_.net.interface, ec);
     if (ec)
       throw std::runtime_error("net.interface: '" + options_.net.interface + "' is not IPv4");
-    Bind(multicast_.socket, udp::endpoint(asio::ip::address_v4::any(), group.port()),
-         "net.multicast", true);
+    // Bound to the group itself, so that unicast datagrams to this port from
+    // anywhere do not arrive here.
+    Bind(multicast_.socket, group, "net.multicast", true);
     multicast_.socket.set_option(
         asio::ip::multicast::join_group(group.address().to_v4(), interface), ec);
     if (ec)
@@ -134,9 +176,8 @@ Daemon::Daemon(asio::io_context& io, const DaemonOptions& options)
       throw std::runtime_error("net.interface: cannot send multicast: " + ec.message());
     group_ = group;
   }
-  for (const std::string& p : options_.net.peers) {
-    peers_.AddCandidate(Text(Endpoint(p, "net.peers")));
-  }
+  for (const std::string& p : options_.net.peers)
+    peers_.AddCandidate(Normalise(ParseEndpoint(p, "net.peers")), true);
   spdlog::info("{}: peers on {}, sensor port {}, status port {}{}", options_.node.name, Text(bound),
                Text(input_.socket.local_endpoint()), Text(status_.socket.local_endpoint()),
                group_ ? ", multicast " + Text(*group_) : std::string());
@@ -152,10 +193,6 @@ void Daemon::Start() {
   Receive(status_, Port::kStatus);
   if (group_)
     Receive(multicast_, Port::kMulticast);
-  for (const std::string& c : peers_.candidates())
-    SendHello(Endpoint(c, "net.peers"), false);
-  if (group_)
-    SendHello(*group_, false);
   OnHeartbeatTimer();
   if (!options_.snapshot.path.empty() && options_.snapshot.interval_s > 0) {
     snapshot_timer_.expires_after(std::chrono::duration_cast<std::chrono::milliseconds>(
@@ -184,14 +221,14 @@ void Daemon::Stop() {
   for (const Peer& p : peers_.peers()) {
     if (!p.alive)
       continue;
-    wire::Envelope e = Envelope(PeerEndpoint(p.address));
+    wire::Envelope e = Envelope(p.address, p.name);
     e.mutable_bye();
-    SendTo(peer_, PeerEndpoint(p.address), net::Encode(e));
+    SendTo(peer_, p.address, net::Encode(e, peer_key()));
   }
   if (group_) {
-    wire::Envelope e = net::MakeEnvelope(options_.node.name, instance_, 0);
+    wire::Envelope e = Envelope(*group_, {});
     e.mutable_bye();
-    SendTo(peer_, *group_, net::Encode(e));
+    SendTo(peer_, *group_, net::Encode(e, peer_key()));
   }
   SaveSnapshot();
   heartbeat_timer_.cancel();
@@ -218,65 +255,155 @@ void Daemon::Receive(Socket& s, Port port) {
 
 void Daemon::OnDatagram(Port port, std::size_t size, const udp::endpoint& from, Time arrival) {
   ++counters_.rx;
+  // Nothing from the wire ends the daemon: whatever a handler throws is
+  // counted, logged (at most once a minute) and the loop goes on.
+  try {
+    HandleDatagram(port, size, from, arrival);
+  } catch (const std::exception& ex) {
+    ++counters_.handler_errors;
+    std::uint64_t held = 0;
+    if (log_error_.Allow(arrival, &held))
+      spdlog::error("{}: a datagram from {} raised: {} ({} more since the last such line)",
+                    options_.node.name, Text(from), ex.what(), held);
+  }
+}
+
+void Daemon::HandleDatagram(Port port, std::size_t size, const udp::endpoint& from, Time arrival) {
   Socket& s = port == Port::kPeer        ? peer_
               : port == Port::kMulticast ? multicast_
               : port == Port::kInput     ? input_
                                          : status_;
-  const net::Decoded d = net::Decode(s.buffer.data(), size);
+  const net::Key* key = port == Port::kInput    ? (input_key_ ? &*input_key_ : nullptr)
+                        : port == Port::kStatus ? nullptr
+                                                : peer_key();
+  const net::Decoded d = net::Decode(s.buffer.data(), size, key);
   if (!d.ok()) {
-    ++counters_.malformed;
-    spdlog::debug("{}: dropped a datagram from {}: {} {}", options_.node.name, Text(from),
-                  net::DecodeErrorName(d.error), d.detail);
+    switch (d.error) {
+      case net::DecodeError::kOversized:
+        ++counters_.oversized;
+        break;
+      case net::DecodeError::kBadMac:
+        ++counters_.bad_mac;
+        break;
+      default:
+        ++counters_.malformed;
+        break;
+    }
+    std::uint64_t held = 0;
+    if (log_drop_.Allow(arrival, &held))
+      spdlog::debug("{}: dropped a datagram from {}: {} {} ({} more since the last such line)",
+                    options_.node.name, Text(from), net::DecodeErrorName(d.error), d.detail, held);
     return;
   }
   const wire::Envelope& e = d.envelope;
   switch (port) {
     case Port::kPeer:
     case Port::kMulticast:
-      if (e.has_sensor_sample() || e.has_event_sample() || e.has_status_request() ||
-          e.has_status_reply()) {
-        ++counters_.malformed;  // not a peer payload
+      if (!e.has_hello() && !e.has_heartbeat() && !e.has_bye() && !e.has_activation()) {
+        ++counters_.wrong_port;
         return;
       }
-      OnPeerDatagram(e, from, arrival);
+      OnPeerDatagram(e, from, port == Port::kMulticast, arrival);
       return;
     case Port::kInput:
       if (!e.has_sensor_sample() && !e.has_event_sample()) {
-        ++counters_.malformed;
+        ++counters_.wrong_port;
         return;
+      }
+      switch (inputs_.Admit(e.sender(), e.instance(), e.sequence(), arrival)) {
+        case InputSenders::Verdict::kAccepted:
+          break;
+        case InputSenders::Verdict::kReplayed:
+          ++counters_.replayed;
+          return;
+        case InputSenders::Verdict::kRefused:
+          Refuse(log_refused_, "input from an older instance of " + e.sender());
+          return;
+        case InputSenders::Verdict::kFull:
+          ++counters_.cap_hits;
+          Refuse(log_cap_, "input.max_senders (" + std::to_string(options_.input.max_senders) +
+                               ") senders heard: input from " + e.sender() + " refused");
+          return;
       }
       OnInput(e, arrival);
       return;
     case Port::kStatus:
       if (!e.has_status_request()) {
-        ++counters_.malformed;
+        ++counters_.wrong_port;
         return;
       }
-      OnStatusRequest(e, from);
+      OnStatusRequest(e, size, from);
       return;
   }
 }
 
-void Daemon::OnPeerDatagram(const wire::Envelope& e, const udp::endpoint& from, Time arrival) {
+void Daemon::Refuse(LogLimit& limit, const std::string& what) {
+  ++counters_.refused;
+  std::uint64_t held = 0;
+  if (limit.Allow(Now(), &held))
+    spdlog::warn("{}: refused: {} ({} more since the last such line)", options_.node.name, what,
+                 held);
+}
+
+void Daemon::OnPeerDatagram(const wire::Envelope& e, const udp::endpoint& raw_from, bool multicast,
+                            Time arrival) {
+  const udp::endpoint from = Normalise(raw_from);
   if (e.sender() == options_.node.name) {
     if (e.instance() != instance_) {
-      spdlog::warn("{}: another daemon at {} uses the same name", options_.node.name, Text(from));
+      std::uint64_t held = 0;
+      if (log_refused_.Allow(arrival, &held))
+        spdlog::warn("{}: another daemon at {} uses the same name", options_.node.name, Text(from));
     }
     return;  // our own multicast, looped back
   }
+  if (!e.receiver().empty() && e.receiver() != options_.node.name) {
+    Refuse(log_refused_, "a datagram from " + e.sender() + " for " + e.receiver());
+    return;
+  }
+  Arrival a;
+  a.name = e.sender();
+  a.instance = e.instance();
+  a.sequence = e.sequence();
+  a.named = e.receiver() == options_.node.name;
+  a.multicast = multicast;
+  a.hello = e.has_hello();
+  a.bye = e.has_bye();
+  a.from = from;
+  a.now = arrival;
+  const Admission admitted = peers_.Admit(a);
+  switch (admitted.verdict) {
+    case Admission::Verdict::kAccepted:
+      break;
+    case Admission::Verdict::kReplayed:
+      ++counters_.replayed;
+      return;
+    case Admission::Verdict::kRefused:
+      Refuse(log_refused_, e.sender() + ": " + admitted.why);
+      return;
+    case Admission::Verdict::kFull:
+      ++counters_.cap_hits;
+      Refuse(log_cap_, "peer " + e.sender() + ": " + admitted.why);
+      return;
+  }
+  if (admitted.count_restart) {
+    spdlog::info("{}: peer {} restarted its sequence numbers", options_.node.name, e.sender());
+  }
   if (e.has_bye()) {
-    peers_.Bye(e.sender());
     node_->OnPeerLeft(e.sender());
     spdlog::info("{}: peer {} said bye", options_.node.name, e.sender());
     return;
   }
-  // Peers send from their listen socket, so `from` is where they are reached.
-  const bool greet = peers_.Heard(e.sender(), e.instance(), e.sequence(), Text(from), arrival);
-  if (greet)
-    spdlog::info("{}: peer {} alive at {}", options_.node.name, e.sender(), Text(from));
+  const Peer& peer = *peers_.Find(e.sender());
+  if (admitted.greet)
+    spdlog::info("{}: peer {} alive at {}{}", options_.node.name, e.sender(), Text(from),
+                 admitted.restarted ? " (a new instance)" : "");
   if (e.has_hello()) {
     if (!e.hello().reply())
-      SendHello(from, true);
+      SendHello(peer.address, peer.name, true);
+    // Addresses others know are greeted only when their list authenticated,
+    // or, without a key, when they are on loopback: a forged list must not
+    // make this daemon send to third parties.
+    bool learned = false;
     for (const wire::PeerAddress& p : e.hello().known()) {
       if (p.name() == options_.node.name || peers_.Find(p.name()) != nullptr)
         continue;
@@ -285,26 +412,45 @@ void Daemon::OnPeerDatagram(const wire::Envelope& e, const udp::endpoint& from, 
         continue;
       boost::system::error_code ec;
       const auto address = asio::ip::make_address(hp->host, ec);
-      if (ec)
+      if (ec || (!peer_key_ && !address.is_loopback()))
         continue;
-      peers_.AddCandidate(p.address());
-      SendHello(udp::endpoint(address, hp->port), false);
+      if (!peers_.AddCandidate(udp::endpoint(address, hp->port), false)) {
+        ++counters_.cap_hits;
+        std::uint64_t held = 0;
+        if (log_cap_.Allow(arrival, &held))
+          spdlog::warn("{}: net.max_candidates ({}) addresses to greet: {} not added ({} more)",
+                       options_.node.name, options_.net.max_candidates, p.address(), held);
+        break;
+      }
+      learned = true;
     }
-  } else if (greet && e.has_heartbeat()) {
-    SendHello(from, false);  // it may not know us yet
+    if (learned)
+      GreetCandidates(arrival);
+  } else if (admitted.greet && e.has_heartbeat()) {
+    SendHello(peer.address, peer.name, false);  // it may not know us yet
   }
   if (e.has_activation()) {
-    const wire::Activation& a = e.activation();
+    const wire::Activation& act = e.activation();
+    // E16: arrival minus age on our clock; with sample time, the sender's
+    // sample clock, which the inputs of both daemons share.
+    const bool sample_time = options_.input.use_sample_time && act.has_t_s();
+    const Time t = sample_time ? act.t_s() : arrival - act.age_s();
+    const double skew =
+        sample_time ? (last_input_time_ ? std::abs(t - *last_input_time_) : 0.0) : act.age_s();
+    if (!(skew <= options_.input.max_skew_s)) {
+      Refuse(log_refused_, "an activation from " + e.sender() + " " + std::to_string(skew) +
+                               " s away (input.max_skew_s)");
+      return;
+    }
     try {
-      // E16: arrival minus age on our clock; with sample time, the sender's
-      // sample clock, which the inputs of both daemons share.
-      const Time t = options_.input.use_sample_time && a.has_t_s() ? a.t_s() : arrival - a.age_s();
-      node_->OnRemoteActivation(e.sender(), a.map_id(), a.receptor(), a.activity(), t);
+      node_->OnRemoteActivation(e.sender(), act.map_id(), act.receptor(), act.activity(), t);
       peers_.CountActivation(e.sender());
     } catch (const std::invalid_argument& ex) {
       ++counters_.rejected;
-      spdlog::debug("{}: activation from {} refused: {}", options_.node.name, e.sender(),
-                    ex.what());
+      std::uint64_t held = 0;
+      if (log_drop_.Allow(arrival, &held))
+        spdlog::debug("{}: activation from {} refused: {} ({} more)", options_.node.name,
+                      e.sender(), ex.what(), held);
     }
   }
 }
@@ -312,7 +458,20 @@ void Daemon::OnPeerDatagram(const wire::Envelope& e, const udp::endpoint& from, 
 void Daemon::OnInput(const wire::Envelope& e, Time arrival) {
   const auto begin = Clock::now();
   std::optional<node::StepOutput> out;
+  bool sample_time = false;
   try {
+    sample_time =
+        options_.input.use_sample_time &&
+        (e.has_sensor_sample() ? e.sensor_sample().has_t_s() : e.event_sample().has_t_s());
+    if (sample_time) {
+      const Time t = e.has_sensor_sample() ? e.sensor_sample().t_s() : e.event_sample().t_s();
+      if (last_input_time_ && !(std::abs(t - *last_input_time_) <= options_.input.max_skew_s)) {
+        Refuse(log_refused_, "an input at t = " + std::to_string(t) + " s, more than " +
+                                 std::to_string(options_.input.max_skew_s) +
+                                 " s from the last accepted one (input.max_skew_s)");
+        return;
+      }
+    }
     if (e.has_sensor_sample()) {
       const wire::SensorSample& s = e.sensor_sample();
       const Time t = options_.input.use_sample_time && s.has_t_s() ? s.t_s() : arrival;
@@ -339,9 +498,14 @@ void Daemon::OnInput(const wire::Envelope& e, Time arrival) {
     }
   } catch (const std::invalid_argument& ex) {
     ++counters_.rejected;
-    spdlog::debug("{}: input refused: {}", options_.node.name, ex.what());
+    std::uint64_t held = 0;
+    if (log_drop_.Allow(arrival, &held))
+      spdlog::debug("{}: input refused: {} ({} more since the last such line)", options_.node.name,
+                    ex.what(), held);
     return;
   }
+  if (sample_time)
+    last_input_time_ = e.has_sensor_sample() ? e.sensor_sample().t_s() : e.event_sample().t_s();
   if (out)
     Broadcast(out->activation, arrival);
   const double us = std::chrono::duration<double, std::micro>(Clock::now() - begin).count();
@@ -354,8 +518,7 @@ void Daemon::Broadcast(const node::Activation& activation, Time activated) {
   for (const Peer& p : peers_.peers()) {
     if (!p.alive)
       continue;
-    const udp::endpoint to = PeerEndpoint(p.address);
-    wire::Envelope e = Envelope(to);
+    wire::Envelope e = Envelope(p.address, p.name);
     wire::Activation* a = e.mutable_activation();
     a->set_receptor(activation.receptor);
     a->set_activity(activation.activity);
@@ -363,42 +526,62 @@ void Daemon::Broadcast(const node::Activation& activation, Time activated) {
     a->set_map_id(activation.map_id);
     if (options_.input.use_sample_time)
       a->set_t_s(activation.time);
-    SendTo(peer_, to, net::Encode(e));
+    SendTo(peer_, p.address, net::Encode(e, peer_key()));
   }
 }
 
-const Daemon::udp::endpoint& Daemon::PeerEndpoint(const std::string& address) {
-  auto it = endpoints_.find(address);
-  if (it == endpoints_.end())
-    it = endpoints_.emplace(address, Endpoint(address, "peer")).first;
-  return it->second;
+wire::Envelope Daemon::Envelope(const udp::endpoint& to, std::string_view receiver) {
+  wire::Envelope e = net::MakeEnvelope(options_.node.name, instance_, ++sequences_[to]);
+  e.set_receiver(std::string(receiver));
+  return e;
 }
 
-wire::Envelope Daemon::Envelope(const udp::endpoint& to) {
-  return net::MakeEnvelope(options_.node.name, instance_, ++sequences_[to]);
-}
-
-void Daemon::SendHello(const udp::endpoint& to, bool reply) {
-  wire::Envelope e =
-      group_ && to == *group_ ? net::MakeEnvelope(options_.node.name, instance_, 0) : Envelope(to);
+void Daemon::SendHello(const udp::endpoint& to, std::string_view receiver, bool reply) {
+  wire::Envelope e = Envelope(to, receiver);
   wire::Hello* h = e.mutable_hello();
   h->set_listen(listen_text_);
   h->set_reply(reply);
-  for (const Peer& p : peers_.peers()) {
-    if (!p.alive)
-      continue;
-    wire::PeerAddress* k = h->add_known();
-    k->set_name(p.name);
-    k->set_address(p.address);
+  // Without a key an answer off loopback carries no list, so that it is no
+  // larger than a forged Hello that asks for it (on loopback, where an
+  // unauthenticated daemon stays unless allowed, a newcomer learns the rest
+  // from it).
+  if (peer_key_ || !reply || to.address().is_loopback()) {
+    for (const Peer& p : peers_.peers()) {
+      if (!p.alive)
+        continue;
+      wire::PeerAddress* k = h->add_known();
+      k->set_name(p.name);
+      k->set_address(Text(p.address));
+    }
   }
-  SendTo(peer_, to, net::EncodeHello(e));
+  SendTo(peer_, to, net::EncodeHello(e, peer_key()));
 }
 
-void Daemon::SendTo(Socket& s, const udp::endpoint& to, const std::vector<std::uint8_t>& bytes) {
+void Daemon::GreetCandidates(Time now) {
+  std::vector<udp::endpoint> given_up;
+  for (const udp::endpoint& c : peers_.DueForGreeting(now, &given_up))
+    SendHello(c, {}, false);
+  for (const udp::endpoint& c : given_up) {
+    sequences_.erase(c);
+    spdlog::info("{}: no answer from {} after {} greetings: given up", options_.node.name, Text(c),
+                 options_.net.candidate_tries);
+  }
+}
+
+void Daemon::SendTo(Socket& s, const udp::endpoint& raw, const std::vector<std::uint8_t>& bytes) {
+  // A dual-stack socket reaches IPv4 peers at their IPv4-mapped address.
+  udp::endpoint to = raw;
+  if (s.socket.local_endpoint().address().is_v6() && raw.address().is_v4()) {
+    to = udp::endpoint(asio::ip::make_address_v6(asio::ip::v4_mapped, raw.address().to_v4()),
+                       raw.port());
+  }
   boost::system::error_code ec;
   s.socket.send_to(asio::buffer(bytes), to, 0, ec);
   if (ec) {
-    spdlog::debug("{}: send to {} failed: {}", options_.node.name, Text(to), ec.message());
+    std::uint64_t held = 0;
+    if (log_drop_.Allow(Now(), &held))
+      spdlog::debug("{}: send to {} failed: {} ({} more)", options_.node.name, Text(to),
+                    ec.message(), held);
     return;
   }
   ++counters_.tx;
@@ -411,17 +594,21 @@ void Daemon::OnHeartbeatTimer() {
     spdlog::info("{}: peer {} not heard for {} ms: not alive", options_.node.name, gone,
                  options_.net.peer_timeout_ms);
   }
+  for (const Peer& p : peers_.Forget(now)) {
+    ++counters_.peers_forgotten;
+    sequences_.erase(p.address);
+    spdlog::info("{}: peer {} not alive for {} s: forgotten", options_.node.name, p.name,
+                 options_.net.forget_after_s);
+  }
   for (const Peer& p : peers_.peers()) {
-    const udp::endpoint to = PeerEndpoint(p.address);
-    wire::Envelope e = Envelope(to);
+    wire::Envelope e = Envelope(p.address, p.name);
     e.mutable_heartbeat()->set_listen(listen_text_);
-    SendTo(peer_, to, net::Encode(e));
+    SendTo(peer_, p.address, net::Encode(e, peer_key()));
   }
   // Addresses not heard from yet are greeted until they answer.
-  for (const std::string& c : peers_.candidates())
-    SendHello(PeerEndpoint(c), false);
+  GreetCandidates(now);
   if (group_)
-    SendHello(*group_, false);
+    SendHello(*group_, {}, false);
   heartbeat_timer_.expires_after(std::chrono::milliseconds(options_.net.heartbeat_ms));
   heartbeat_timer_.async_wait([this](const boost::system::error_code& ec) {
     if (!ec)
@@ -448,8 +635,14 @@ void Daemon::OnWatchdogTimer() {
   });
 }
 
-void Daemon::OnStatusRequest(const wire::Envelope& request, const udp::endpoint& from) {
+void Daemon::OnStatusRequest(const wire::Envelope& request, std::size_t size,
+                             const udp::endpoint& from) {
   const Time now = Now();
+  if (!status_limit_.Allow(from.address(), now)) {
+    Refuse(log_refused_,
+           "status requests from " + from.address().to_string() + " beyond status.rate_hz");
+    return;
+  }
   const node::NodeStatus s = node_->status();
   wire::Envelope e = net::MakeEnvelope(options_.node.name, instance_, 0);
   wire::StatusReply* r = e.mutable_status_reply();
@@ -483,11 +676,11 @@ void Daemon::OnStatusRequest(const wire::Envelope& request, const udp::endpoint&
   for (const Peer& p : peers_.peers()) {
     wire::PeerStatus* ps = r->add_peers();
     ps->set_name(p.name);
-    ps->set_address(p.address);
+    ps->set_address(Text(p.address));
     ps->set_alive(p.alive);
     ps->set_last_heard_s(now - p.last_heard);
     ps->set_activations_received(p.activations);
-    ps->set_datagrams_lost(p.lost);
+    ps->set_datagrams_lost(p.lost());
   }
   r->set_datagrams_rx(counters_.rx);
   r->set_datagrams_tx(counters_.tx + 1);
@@ -497,7 +690,25 @@ void Daemon::OnStatusRequest(const wire::Envelope& request, const udp::endpoint&
   r->set_latency_max_us(latency_.max());
   r->set_deadline_misses(counters_.deadline_misses);
   r->set_inputs_rejected(counters_.rejected);
-  SendTo(status_, from, net::EncodeStatusReply(e));
+  r->set_dropped_bad_mac(counters_.bad_mac);
+  r->set_dropped_replayed(counters_.replayed);
+  r->set_dropped_oversized(counters_.oversized);
+  r->set_dropped_wrong_port(counters_.wrong_port);
+  r->set_dropped_refused(counters_.refused);
+  r->set_handler_errors(counters_.handler_errors);
+  r->set_cap_hits(counters_.cap_hits);
+  r->set_peers_forgotten(counters_.peers_forgotten);
+  // Never larger than the request: no amplification (chrony's rule).
+  const auto bytes = net::EncodeStatusReply(e, size);
+  if (!bytes) {
+    Refuse(log_refused_, "a status request of " + std::to_string(size) + " bytes from " +
+                             Text(from) +
+                             ": too short for a reply (ratemctl pads "
+                             "its requests to " +
+                             std::to_string(net::kStatusRequestSize) + ")");
+    return;
+  }
+  SendTo(status_, from, *bytes);
 }
 
 void Daemon::SaveSnapshot() {

@@ -6,23 +6,35 @@
 #include <cstdint>
 #include <map>
 #include <memory>
+#include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "daemon_options.h"
+#include "net/codec.h"
 #include "node/modality_node.h"
 #include "peers.h"
 #include "ratem.pb.h"
 
 namespace ratem::daemon {
 
-// Datagram counters of the daemon, over all its sockets.
+// Datagram counters of the daemon, over all its sockets. Each datagram
+// dropped is counted once, under one reason.
 struct Counters {
   std::uint64_t rx = 0;
   std::uint64_t tx = 0;
-  std::uint64_t malformed = 0;
-  std::uint64_t rejected = 0;  // well-formed inputs the node refused
+  std::uint64_t malformed = 0;  // not an Envelope, wrong magic or version, invalid content
+  std::uint64_t rejected = 0;   // well-formed inputs the node refused
   std::uint64_t deadline_misses = 0;
+  std::uint64_t bad_mac = 0;
+  std::uint64_t replayed = 0;
+  std::uint64_t oversized = 0;
+  std::uint64_t wrong_port = 0;
+  std::uint64_t refused = 0;  // identity, a cap, time skew, short status request, rate limit
+  std::uint64_t handler_errors = 0;
+  std::uint64_t cap_hits = 0;
+  std::uint64_t peers_forgotten = 0;
 };
 
 // One ratemd: a single Boost.Asio loop drives the sensor port, the node of
@@ -56,15 +68,21 @@ class Daemon {
   Time Now() const;
   void Receive(Socket& s, Port port);
   void OnDatagram(Port port, std::size_t size, const udp::endpoint& from, Time arrival);
-  void OnPeerDatagram(const wire::Envelope& e, const udp::endpoint& from, Time arrival);
+  void HandleDatagram(Port port, std::size_t size, const udp::endpoint& from, Time arrival);
+  void OnPeerDatagram(const wire::Envelope& e, const udp::endpoint& from, bool multicast,
+                      Time arrival);
   void OnInput(const wire::Envelope& e, Time arrival);
-  void OnStatusRequest(const wire::Envelope& e, const udp::endpoint& from);
+  void OnStatusRequest(const wire::Envelope& e, std::size_t size, const udp::endpoint& from);
   void Broadcast(const node::Activation& activation, Time now);
-  void SendHello(const udp::endpoint& to, bool reply);
+  void SendHello(const udp::endpoint& to, std::string_view receiver, bool reply);
+  void GreetCandidates(Time now);
   void SendTo(Socket& s, const udp::endpoint& to, const std::vector<std::uint8_t>& bytes);
-  wire::Envelope Envelope(const udp::endpoint& to);
-  // The endpoint of a numeric "host:port" held in the peer table, parsed once.
-  const udp::endpoint& PeerEndpoint(const std::string& address);
+  // An envelope to `to`, with the next sequence for that address and the
+  // receiver's name when known.
+  wire::Envelope Envelope(const udp::endpoint& to, std::string_view receiver);
+  // Counts a refusal and logs it, at most once a minute per kind.
+  void Refuse(LogLimit& limit, const std::string& what);
+  const net::Key* peer_key() const { return peer_key_ ? &*peer_key_ : nullptr; }
   void OnHeartbeatTimer();
   void OnSnapshotTimer();
   void OnWatchdogTimer();
@@ -85,9 +103,19 @@ class Daemon {
   boost::asio::steady_timer snapshot_timer_;
   boost::asio::steady_timer watchdog_timer_;
   std::chrono::microseconds watchdog_interval_{0};
+  std::optional<net::Key> peer_key_;
+  std::optional<net::Key> input_key_;
   PeerTable peers_;
+  InputSenders inputs_;
+  RateLimiter status_limit_;
+  // The last sequence sent to each address: only peers, candidates and the
+  // multicast group, pruned with them.
   std::map<udp::endpoint, std::uint64_t> sequences_;
-  std::map<std::string, udp::endpoint> endpoints_;
+  std::optional<Time> last_input_time_;  // with use_sample_time: of the last accepted input
+  LogLimit log_drop_;
+  LogLimit log_refused_;
+  LogLimit log_cap_;
+  LogLimit log_error_;
   LatencyStats latency_;
   Counters counters_;
   Clock::time_point started_;

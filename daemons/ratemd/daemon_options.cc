@@ -1,5 +1,7 @@
 #include "daemon_options.h"
 
+#include <boost/asio/ip/address.hpp>
+
 #include "common/options_error.h"
 #include "config/algorithm_config.h"
 #include "net/codec.h"
@@ -27,6 +29,29 @@ void RequireHostPort(const std::string& key, const std::string& value, bool allo
           "'" + value + "'");
 }
 
+bool IsLoopback(const std::string& host) {
+  if (host == "localhost")
+    return true;
+  boost::system::error_code ec;
+  const auto a = boost::asio::ip::make_address(host, ec);
+  return !ec && a.is_loopback();
+}
+
+// Without a key, an address off loopback needs allow_unauthenticated.
+void RequireKeyOffLoopback(const std::string& key, const std::string& value,
+                           const std::string& key_file, const std::string& section, bool allowed) {
+  if (!key_file.empty() || allowed || value.empty())
+    return;
+  const auto hp = net::ParseHostPort(value);
+  if (hp && !IsLoopback(hp->host)) {
+    throw OptionsError(key, "'" + value + "' is not a loopback address, and " + section +
+                                ".key_file is not set: anyone who reaches it could control the "
+                                "daemon. Set " +
+                                section + ".key_file (ratemctl keygen FILE writes one) or " +
+                                section + ".allow_unauthenticated = true");
+  }
+}
+
 }  // namespace
 
 void BindDaemonOptions(config::Schema& s, DaemonOptions* o) {
@@ -40,12 +65,35 @@ void BindDaemonOptions(config::Schema& s, DaemonOptions* o) {
   s.Bind("net.heartbeat_ms", &o->net.heartbeat_ms, "milliseconds between heartbeats");
   s.Bind("net.peer_timeout_ms", &o->net.peer_timeout_ms,
          "a peer not heard for this many milliseconds is not alive");
+  s.Bind("net.key_file", &o->net.key_file,
+         "file of the peers' shared 32-byte key (ratemctl keygen); empty: no MAC, loopback only");
+  s.Bind("net.allow_unauthenticated", &o->net.allow_unauthenticated,
+         "without net.key_file, allow a listen or multicast address off loopback");
+  s.Bind("net.max_peers", &o->net.max_peers, "peers kept, alive or not, 1..4096");
+  s.Bind("net.max_candidates", &o->net.max_candidates,
+         "addresses learned from Hellos still to greet, 0..4096");
+  s.Bind("net.candidate_tries", &o->net.candidate_tries,
+         "greetings of a learned address before giving up, 1..100");
+  s.Bind("net.forget_after_s", &o->net.forget_after_s,
+         "a peer not alive for this many seconds is forgotten");
   s.Bind("status.listen", &o->status.listen, "host:port of the status port");
+  s.Bind("status.rate_hz", &o->status.rate_hz,
+         "status replies per second per source address (bursts of as many)");
+  s.Bind("status.max_sources", &o->status.max_sources,
+         "source addresses the status rate limit tracks, 1..65536");
   s.Bind("input.listen", &o->input.listen, "host:port of the sensor port");
   s.Bind("input.use_sample_time", &o->input.use_sample_time,
          "date inputs by their own timestamp t_s instead of on arrival");
   s.Bind("input.deadline_us", &o->input.deadline_us,
          "microseconds; an input processed slower is a deadline miss");
+  s.Bind("input.key_file", &o->input.key_file,
+         "file of the sensor port's 32-byte key; empty: no MAC, loopback only");
+  s.Bind("input.allow_unauthenticated", &o->input.allow_unauthenticated,
+         "without input.key_file, allow a listen address off loopback");
+  s.Bind("input.max_skew_s", &o->input.max_skew_s,
+         "an input or activation time further than this from the clock is refused");
+  s.Bind("input.max_senders", &o->input.max_senders,
+         "senders on the sensor port with a replay window each, 1..1024");
   config::BindClusteringOptions(s, &o->node.clustering);
   config::BindMappingOptions(s, &o->node.mapping, &o->node.fusion);
   s.Bind("snapshot.path", &o->snapshot.path, "file of the learned map; empty: no persistence");
@@ -67,9 +115,31 @@ void Validate(const DaemonOptions& o) {
           "must lie in 10..60000", o.net.heartbeat_ms);
   Require(o.net.peer_timeout_ms > o.net.heartbeat_ms, "net.peer_timeout_ms",
           "must exceed net.heartbeat_ms", o.net.peer_timeout_ms);
+  Require(o.net.max_peers >= 1 && o.net.max_peers <= 4096, "net.max_peers", "must lie in 1..4096",
+          o.net.max_peers);
+  Require(o.net.max_candidates >= 0 && o.net.max_candidates <= 4096, "net.max_candidates",
+          "must lie in 0..4096", o.net.max_candidates);
+  Require(o.net.candidate_tries >= 1 && o.net.candidate_tries <= 100, "net.candidate_tries",
+          "must lie in 1..100", o.net.candidate_tries);
+  Require(o.net.forget_after_s * 1000 >= o.net.peer_timeout_ms, "net.forget_after_s",
+          "must be at least net.peer_timeout_ms", o.net.forget_after_s);
   RequireHostPort("status.listen", o.status.listen, false);
+  Require(o.status.rate_hz >= 1 && o.status.rate_hz <= 100000, "status.rate_hz",
+          "must lie in 1..100000", o.status.rate_hz);
+  Require(o.status.max_sources >= 1 && o.status.max_sources <= 65536, "status.max_sources",
+          "must lie in 1..65536", o.status.max_sources);
   RequireHostPort("input.listen", o.input.listen, false);
   Require(o.input.deadline_us > 0, "input.deadline_us", "must be > 0", o.input.deadline_us);
+  Require(o.input.max_skew_s > 0, "input.max_skew_s", "must be > 0", o.input.max_skew_s);
+  Require(o.input.max_senders >= 1 && o.input.max_senders <= 1024, "input.max_senders",
+          "must lie in 1..1024", o.input.max_senders);
+  RequireKeyOffLoopback("net.listen", o.net.listen, o.net.key_file, "net",
+                        o.net.allow_unauthenticated);
+  if (!o.net.multicast.empty())
+    RequireKeyOffLoopback("net.interface", o.net.interface + ":1", o.net.key_file, "net",
+                          o.net.allow_unauthenticated);
+  RequireKeyOffLoopback("input.listen", o.input.listen, o.input.key_file, "input",
+                        o.input.allow_unauthenticated);
   Require(o.snapshot.interval_s >= 0, "snapshot.interval_s", "must be >= 0", o.snapshot.interval_s);
   Require(o.realtime.priority >= 0 && o.realtime.priority <= 99, "realtime.priority",
           "must lie in 0..99", o.realtime.priority);

@@ -11,17 +11,27 @@ namespace ratem::daemon {
 
 // [net]: peer datagrams and membership.
 struct NetOptions {
-  std::string listen = "0.0.0.0:7500";  // host:port for peer datagrams
-  std::vector<std::string> peers;       // host:port of peers to greet on start
-  std::string multicast;                // group:port for discovery; empty: none
-  std::string interface = "127.0.0.1";  // address of the interface for multicast
+  std::string listen = "127.0.0.1:7500";  // host:port for peer datagrams
+  std::vector<std::string> peers;         // host:port of peers to greet on start
+  std::string multicast;                  // group:port for discovery; empty: none
+  std::string interface = "127.0.0.1";    // address of the interface for multicast
   int heartbeat_ms = 500;
   int peer_timeout_ms = 2000;
+  // The shared key of the peers (32 bytes, ratemctl keygen); empty: none, and
+  // then only loopback addresses unless allow_unauthenticated.
+  std::string key_file;
+  bool allow_unauthenticated = false;
+  int max_peers = 64;           // peers kept, alive or not
+  int max_candidates = 64;      // addresses learned from Hellos still to greet
+  int candidate_tries = 5;      // greetings of a learned address before giving up
+  double forget_after_s = 600;  // a peer not alive this long is forgotten
 };
 
 // [status]: the monitoring port.
 struct StatusOptions {
   std::string listen = "127.0.0.1:7501";
+  double rate_hz = 50;    // replies per second per source address (bursts of as many)
+  int max_sources = 256;  // source addresses the rate limit tracks
 };
 
 // [input]: the sensor port.
@@ -29,6 +39,12 @@ struct InputOptions {
   std::string listen = "127.0.0.1:7502";
   bool use_sample_time = false;  // date inputs by their own t_s instead of on arrival
   int deadline_us = 5000;        // an input whose processing took longer is a deadline miss
+  std::string key_file;          // as net.key_file, for the sensor port
+  bool allow_unauthenticated = false;
+  // An input or activation time further than this from the daemon's clock
+  // (with use_sample_time: from the last accepted input time) is refused.
+  double max_skew_s = 3600;
+  int max_senders = 16;  // senders on the sensor port with a replay window each
 };
 
 // [snapshot]: persistence of the learned map.

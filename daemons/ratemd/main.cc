@@ -4,6 +4,7 @@
 
 #include <CLI/CLI.hpp>
 #include <boost/asio.hpp>
+#include <functional>
 #include <iostream>
 #include <string>
 #include <vector>
@@ -61,15 +62,34 @@ int main(int argc, char** argv) {
     boost::asio::io_context io(1);
     ratem::daemon::ApplyRealtime(options.realtime);
     ratem::daemon::Daemon daemon(io, options);
-    boost::asio::signal_set signals(io, SIGINT, SIGTERM);
-    signals.async_wait([&](const boost::system::error_code& ec, int signal) {
-      if (ec)
-        return;
-      spdlog::info("{}: signal {}: stopping", options.node.name, signal);
-      daemon.Stop();
-    });
+    boost::asio::signal_set signals(io, SIGINT, SIGTERM, SIGHUP);
+    std::function<void(const boost::system::error_code&, int)> on_signal =
+        [&](const boost::system::error_code& ec, int signal) {
+          if (ec)
+            return;
+          if (signal == SIGHUP) {
+            // The log goes to standard error (the journal under systemd):
+            // there is nothing to reopen. SIGHUP never stops the daemon.
+            spdlog::info("{}: SIGHUP: ignored (logs go to standard error, nothing to reopen)",
+                         options.node.name);
+            signals.async_wait(on_signal);
+            return;
+          }
+          spdlog::info("{}: signal {}: stopping", options.node.name, signal);
+          daemon.Stop();
+        };
+    signals.async_wait(on_signal);
     daemon.Start();
-    io.run();
+    // A handler that throws is a bug; the daemon logs it and goes on rather
+    // than exit without its snapshot.
+    for (;;) {
+      try {
+        io.run();
+        break;
+      } catch (const std::exception& e) {
+        spdlog::error("{}: a handler raised: {}; going on", options.node.name, e.what());
+      }
+    }
   } catch (const std::exception& e) {
     spdlog::critical("ratemd: {}", e.what());
     return 1;

@@ -4,66 +4,241 @@
 
 namespace ratem::daemon {
 
-void PeerTable::AddCandidate(const std::string& address) {
+Endpoint Normalise(const Endpoint& e) {
+  const auto a = e.address();
+  if (a.is_v6() && a.to_v6().is_v4_mapped()) {
+    return {boost::asio::ip::make_address_v4(boost::asio::ip::v4_mapped, a.to_v6()), e.port()};
+  }
+  return e;
+}
+
+std::string Text(const Endpoint& e) {
+  const auto a = e.address();
+  if (a.is_v6())
+    return "[" + a.to_string() + "]:" + std::to_string(e.port());
+  return a.to_string() + ":" + std::to_string(e.port());
+}
+
+void ReplayWindow::StartAt(std::uint64_t s) {
+  bits_.fill(0);
+  greatest_ = s;
+  first_ = s;
+  Set(s);
+}
+
+ReplayWindow::Verdict ReplayWindow::Accept(std::uint64_t s) {
+  if (s == 0)
+    return Verdict::kTooOld;
+  if (greatest_ == 0) {
+    StartAt(s);
+    return Verdict::kFresh;
+  }
+  if (s > greatest_) {
+    const std::uint64_t jump = s - greatest_;
+    if (jump > kRestartJump) {
+      StartAt(s);
+      return Verdict::kRestart;
+    }
+    lost_ += jump - 1;
+    if (jump >= kSize) {
+      bits_.fill(0);
+    } else {
+      for (std::uint64_t k = greatest_ + 1; k < s; ++k)
+        Clear(k);
+    }
+    Clear(s);
+    Set(s);
+    greatest_ = s;
+    return Verdict::kFresh;
+  }
+  if (greatest_ - s >= kSize)
+    return Verdict::kTooOld;
+  if (Test(s))
+    return Verdict::kReplayed;
+  Set(s);
+  // Skipped when a later one came, counted lost then; it is not.
+  if (s > first_ && lost_ > 0)
+    --lost_;
+  return Verdict::kFresh;
+}
+
+Peer* PeerTable::FindMutable(std::string_view name) {
+  for (Peer& p : peers_) {
+    if (p.name == name)
+      return &p;
+  }
+  return nullptr;
+}
+
+const Peer* PeerTable::Find(std::string_view name) const {
+  for (const Peer& p : peers_) {
+    if (p.name == name)
+      return &p;
+  }
+  return nullptr;
+}
+
+void PeerTable::RemoveCandidate(const Endpoint& address) {
+  candidates_.erase(std::remove_if(candidates_.begin(), candidates_.end(),
+                                   [&](const Candidate& c) { return c.address == address; }),
+                    candidates_.end());
+}
+
+bool PeerTable::MakeRoom() {
+  auto oldest = peers_.end();
+  for (auto it = peers_.begin(); it != peers_.end(); ++it) {
+    if (!it->alive && (oldest == peers_.end() || it->last_heard < oldest->last_heard))
+      oldest = it;
+  }
+  if (oldest == peers_.end())
+    return false;
+  peers_.erase(oldest);
+  return true;
+}
+
+Admission PeerTable::Admit(const Arrival& a) {
+  Admission out;
+  const auto refuse = [&out](Admission::Verdict v, std::string why) {
+    out.verdict = v;
+    out.why = std::move(why);
+    return out;
+  };
+  const Endpoint from = Normalise(a.from);
+  Peer* p = FindMutable(a.name);
+  if (p == nullptr) {
+    if (a.bye)
+      return refuse(Admission::Verdict::kRefused, "bye from a peer not known");
+    if (peers_.size() >= limits_.max_peers && !MakeRoom()) {
+      return refuse(Admission::Verdict::kFull,
+                    "net.max_peers (" + std::to_string(limits_.max_peers) + ") peers alive");
+    }
+    Peer fresh;
+    fresh.name = std::string(a.name);
+    fresh.address = from;
+    fresh.confirmed = a.named;
+    fresh.instance = a.instance;
+    (a.multicast ? fresh.multicast : fresh.unicast).Accept(a.sequence);
+    fresh.alive = true;
+    fresh.last_heard = a.now;
+    peers_.push_back(std::move(fresh));
+    RemoveCandidate(from);
+    out.greet = true;
+    return out;
+  }
+  if (a.instance != p->instance) {
+    if (!a.hello) {
+      return refuse(Admission::Verdict::kRefused,
+                    "instance not the known one, and not a Hello: a restart begins with a Hello");
+    }
+    if (a.instance < p->instance && p->alive) {
+      return refuse(Admission::Verdict::kRefused,
+                    "a Hello of an older instance while the known one is alive");
+    }
+    p->instance = a.instance;
+    p->unicast = ReplayWindow();
+    p->multicast = ReplayWindow();
+    (a.multicast ? p->multicast : p->unicast).Accept(a.sequence);
+    out.moved = p->address != from;
+    p->address = from;
+    p->confirmed = a.named;
+    p->alive = true;
+    p->last_heard = a.now;
+    RemoveCandidate(from);
+    out.greet = true;
+    out.restarted = true;
+    return out;
+  }
+  if (from != p->address && !a.named && p->confirmed) {
+    return refuse(Admission::Verdict::kRefused, "from " + Text(from) + ", not its address " +
+                                                    Text(p->address) +
+                                                    ", and not naming us as its receiver");
+  }
+  switch ((a.multicast ? p->multicast : p->unicast).Accept(a.sequence)) {
+    case ReplayWindow::Verdict::kReplayed:
+    case ReplayWindow::Verdict::kTooOld:
+      out.verdict = Admission::Verdict::kReplayed;
+      return out;
+    case ReplayWindow::Verdict::kRestart:
+      out.count_restart = true;
+      break;
+    case ReplayWindow::Verdict::kFresh:
+      break;
+  }
+  if (from != p->address) {
+    out.moved = true;
+    p->address = from;
+    p->confirmed = false;
+  }
+  if (a.named)
+    p->confirmed = true;
+  if (a.bye) {
+    p->alive = false;
+    return out;
+  }
+  out.greet = !p->alive;
+  p->alive = true;
+  p->last_heard = a.now;
+  RemoveCandidate(from);
+  return out;
+}
+
+bool PeerTable::AddCandidate(const Endpoint& raw, bool configured) {
+  const Endpoint address = Normalise(raw);
   for (const Peer& p : peers_) {
     if (p.address == address)
-      return;
+      return true;
   }
-  if (std::find(candidates_.begin(), candidates_.end(), address) == candidates_.end()) {
-    candidates_.push_back(address);
-  }
-}
-
-bool PeerTable::Heard(const std::string& name, std::uint64_t instance, std::uint64_t sequence,
-                      const std::string& address, Time now) {
-  candidates_.erase(std::remove(candidates_.begin(), candidates_.end(), address),
-                    candidates_.end());
-  auto it =
-      std::find_if(peers_.begin(), peers_.end(), [&](const Peer& p) { return p.name == name; });
-  bool greet = false;
-  if (it == peers_.end()) {
-    Peer p;
-    p.name = name;
-    p.instance = instance;
-    peers_.push_back(p);
-    it = peers_.end() - 1;
-    greet = true;
-  } else if (it->instance != instance) {
-    it->instance = instance;
-    it->last_sequence = 0;
-    greet = true;
-  }
-  greet = greet || !it->alive;
-  it->address = address;
-  it->alive = true;
-  it->last_heard = now;
-  if (sequence != 0) {
-    if (it->last_sequence != 0 && sequence > it->last_sequence + 1) {
-      it->lost += sequence - it->last_sequence - 1;
+  for (Candidate& c : candidates_) {
+    if (c.address == address) {
+      c.configured = c.configured || configured;
+      return true;
     }
-    it->last_sequence = std::max(it->last_sequence, sequence);
   }
-  return greet;
+  if (!configured) {
+    const auto learned = std::count_if(candidates_.begin(), candidates_.end(),
+                                       [](const Candidate& c) { return !c.configured; });
+    if (static_cast<std::size_t>(learned) >= limits_.max_candidates)
+      return false;
+  }
+  Candidate c;
+  c.address = address;
+  c.configured = configured;
+  candidates_.push_back(c);
+  return true;
 }
 
-void PeerTable::Bye(const std::string& name) {
-  for (Peer& p : peers_) {
-    if (p.name == name)
-      p.alive = false;
+std::vector<Endpoint> PeerTable::DueForGreeting(Time now, std::vector<Endpoint>* given_up) {
+  std::vector<Endpoint> due;
+  for (Candidate& c : candidates_) {
+    if (!c.configured && c.tries >= limits_.candidate_tries) {
+      if (given_up != nullptr)
+        given_up->push_back(c.address);
+      continue;
+    }
+    if (now - c.last_greeted < limits_.greet_interval)
+      continue;
+    ++c.tries;
+    c.last_greeted = now;
+    due.push_back(c.address);
   }
+  candidates_.erase(std::remove_if(candidates_.begin(), candidates_.end(),
+                                   [&](const Candidate& c) {
+                                     return !c.configured && c.tries >= limits_.candidate_tries &&
+                                            c.last_greeted != now;
+                                   }),
+                    candidates_.end());
+  return due;
 }
 
-void PeerTable::CountActivation(const std::string& name) {
-  for (Peer& p : peers_) {
-    if (p.name == name)
-      ++p.activations;
-  }
+void PeerTable::CountActivation(std::string_view name) {
+  if (Peer* p = FindMutable(name))
+    ++p->activations;
 }
 
 std::vector<std::string> PeerTable::Expire(Time now) {
   std::vector<std::string> gone;
   for (Peer& p : peers_) {
-    if (p.alive && now - p.last_heard > timeout_) {
+    if (p.alive && now - p.last_heard > limits_.timeout) {
       p.alive = false;
       gone.push_back(p.name);
     }
@@ -71,12 +246,88 @@ std::vector<std::string> PeerTable::Expire(Time now) {
   return gone;
 }
 
-const Peer* PeerTable::Find(const std::string& name) const {
-  for (const Peer& p : peers_) {
-    if (p.name == name)
-      return &p;
+std::vector<Peer> PeerTable::Forget(Time now) {
+  std::vector<Peer> forgotten;
+  for (auto it = peers_.begin(); it != peers_.end();) {
+    if (!it->alive && now - it->last_heard > limits_.forget_after) {
+      forgotten.push_back(std::move(*it));
+      it = peers_.erase(it);
+    } else {
+      ++it;
+    }
   }
-  return nullptr;
+  return forgotten;
+}
+
+InputSenders::Verdict InputSenders::Admit(std::string_view name, std::uint64_t instance,
+                                          std::uint64_t sequence, Time now) {
+  auto it = std::find_if(senders_.begin(), senders_.end(),
+                         [&](const Sender& s) { return s.name == name; });
+  if (it == senders_.end()) {
+    if (senders_.size() >= max_) {
+      it = std::min_element(senders_.begin(), senders_.end(),
+                            [](const Sender& x, const Sender& y) { return x.last < y.last; });
+      if (it == senders_.end() || now - it->last <= stale_)
+        return Verdict::kFull;
+      senders_.erase(it);
+    }
+    Sender s;
+    s.name = std::string(name);
+    s.instance = instance;
+    s.last = now;
+    s.window.Accept(sequence);
+    senders_.push_back(std::move(s));
+    return sequence == 0 ? Verdict::kReplayed : Verdict::kAccepted;
+  }
+  if (instance != it->instance) {
+    if (instance < it->instance && now - it->last <= stale_)
+      return Verdict::kRefused;
+    it->instance = instance;
+    it->window = ReplayWindow();
+  }
+  switch (it->window.Accept(sequence)) {
+    case ReplayWindow::Verdict::kReplayed:
+    case ReplayWindow::Verdict::kTooOld:
+      return Verdict::kReplayed;
+    case ReplayWindow::Verdict::kFresh:
+    case ReplayWindow::Verdict::kRestart:
+      break;
+  }
+  it->last = now;
+  return Verdict::kAccepted;
+}
+
+bool RateLimiter::Allow(const boost::asio::ip::address& source, Time now) {
+  auto it = std::find_if(sources_.begin(), sources_.end(),
+                         [&](const Source& s) { return s.address == source; });
+  if (it == sources_.end()) {
+    if (sources_.size() >= max_) {
+      it = std::min_element(sources_.begin(), sources_.end(),
+                            [](const Source& x, const Source& y) { return x.last < y.last; });
+      *it = Source{source, rate_, now};
+    } else {
+      sources_.push_back(Source{source, rate_, now});
+      it = sources_.end() - 1;
+    }
+  }
+  it->tokens = std::min(rate_, it->tokens + (now - it->last) * rate_);
+  it->last = now;
+  if (it->tokens < 1.0)
+    return false;
+  it->tokens -= 1.0;
+  return true;
+}
+
+bool LogLimit::Allow(Time now, std::uint64_t* suppressed) {
+  if (now - last_ < period_) {
+    ++held_;
+    return false;
+  }
+  if (suppressed != nullptr)
+    *suppressed = held_;
+  held_ = 0;
+  last_ = now;
+  return true;
 }
 
 void LatencyStats::Add(double microseconds) {

@@ -1208,8 +1208,8 @@ void TemporalMap::Maintain() {
 // Events.
 
 EventResult TemporalMap::OnEvent(EventId event, Time t) {
-  if (!std::isfinite(t))
-    throw std::invalid_argument("event time is not finite");
+  if (!IsValidTime(t))
+    throw std::invalid_argument("event time is not finite or beyond 1e12 s");
   if (last_event_time_ && t < *last_event_time_) {
     throw std::invalid_argument("event time precedes the previous local event");
   }
@@ -1424,8 +1424,8 @@ void TemporalMap::OnRemoteActivation(std::string_view modality, std::uint64_t ma
   if (!(activity >= 0.0 && activity <= 1.0)) {
     throw std::invalid_argument("remote activity outside [0, 1]");
   }
-  if (!std::isfinite(t))
-    throw std::invalid_argument("remote activation time is not finite");
+  if (!IsValidTime(t))
+    throw std::invalid_argument("remote activation time is not finite or beyond 1e12 s");
   Modality& m = modalities_[ModalityFor(modality, map_id)];
   m.present = true;
   m.heard = ++clock_;

@@ -1,7 +1,17 @@
 #include "net/codec.h"
 
+#include <fcntl.h>
+#include <sodium.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <cerrno>
 #include <charconv>
+#include <chrono>
 #include <cmath>
+#include <cstring>
+#include <limits>
+#include <random>
 #include <stdexcept>
 
 #include "common/names.h"
@@ -130,6 +140,8 @@ Problem CheckEventSample(const wire::EventSample& s) {
 Problem CheckContent(const wire::Envelope& e) {
   if (!IsValidModalityName(e.sender()))
     return "sender is not a valid modality name";
+  if (!e.receiver().empty() && !IsValidModalityName(e.receiver()))
+    return "receiver is not a valid modality name";
   switch (e.payload_case()) {
     case wire::Envelope::kHello:
       return CheckHello(e.hello());
@@ -156,6 +168,15 @@ std::size_t EncodedSize(const wire::Envelope& envelope) {
   return envelope.ByteSizeLong();
 }
 
+void EnsureSodium() {
+  static const int ok = sodium_init();
+  if (ok < 0)
+    throw std::runtime_error("libsodium cannot be initialised");
+}
+
+static_assert(kMacBytes == crypto_auth_BYTES);
+static_assert(kKeyBytes == crypto_auth_KEYBYTES);
+
 }  // namespace
 
 const char* DecodeErrorName(DecodeError error) {
@@ -164,6 +185,8 @@ const char* DecodeErrorName(DecodeError error) {
       return "none";
     case DecodeError::kOversized:
       return "oversized";
+    case DecodeError::kBadMac:
+      return "bad_mac";
     case DecodeError::kMalformed:
       return "malformed";
     case DecodeError::kWrongMagic:
@@ -176,7 +199,7 @@ const char* DecodeErrorName(DecodeError error) {
   return "unknown";
 }
 
-Decoded Decode(const std::uint8_t* data, std::size_t size) {
+Decoded Decode(const std::uint8_t* data, std::size_t size, const Key* key) {
   Decoded out;
   const auto fail = [&out](DecodeError error, std::string detail) {
     out.envelope.Clear();
@@ -190,6 +213,13 @@ Decoded Decode(const std::uint8_t* data, std::size_t size) {
   }
   if (size > 0 && data == nullptr)
     return fail(DecodeError::kMalformed, "no data");
+  if (key != nullptr) {
+    if (size < kMacBytes)
+      return fail(DecodeError::kBadMac, "shorter than a MAC");
+    size -= kMacBytes;
+    if (crypto_auth_verify(data + size, data, size, key->bytes.data()) != 0)
+      return fail(DecodeError::kBadMac, "MAC does not match");
+  }
   try {
     if (!out.envelope.ParseFromArray(data, static_cast<int>(size)))
       return fail(DecodeError::kMalformed, "not a protobuf Envelope");
@@ -207,36 +237,88 @@ Decoded Decode(const std::uint8_t* data, std::size_t size) {
   return out;
 }
 
-std::vector<std::uint8_t> Encode(wire::Envelope envelope) {
+std::vector<std::uint8_t> Encode(wire::Envelope envelope, const Key* key) {
   envelope.set_magic(kMagic);
   envelope.set_version(kVersion);
   if (Problem p = CheckContent(envelope); !p.empty())
     throw std::invalid_argument("cannot encode envelope: " + p);
   const std::size_t size = EncodedSize(envelope);
-  if (size > kMaxDatagram) {
+  if (size > kMaxEnvelope) {
     throw std::length_error("envelope of " + std::to_string(size) + " bytes, more than " +
-                            std::to_string(kMaxDatagram));
+                            std::to_string(kMaxEnvelope));
   }
-  std::vector<std::uint8_t> bytes(size);
+  std::vector<std::uint8_t> bytes(size + (key != nullptr ? kMacBytes : 0));
   if (!envelope.SerializeToArray(bytes.data(), static_cast<int>(size)))
     throw std::invalid_argument("cannot encode envelope: serialisation failed");
+  if (key != nullptr) {
+    EnsureSodium();
+    crypto_auth(bytes.data() + size, bytes.data(), size, key->bytes.data());
+  }
   return bytes;
 }
 
-std::vector<std::uint8_t> EncodeStatusReply(wire::Envelope envelope) {
+std::optional<std::vector<std::uint8_t>> EncodeStatusReply(wire::Envelope envelope,
+                                                           std::size_t max_size) {
   if (!envelope.has_status_reply())
     throw std::invalid_argument("EncodeStatusReply: the payload is not a StatusReply");
   envelope.set_magic(kMagic);
   envelope.set_version(kVersion);
+  max_size = std::min(max_size, kMaxEnvelope);
   wire::StatusReply& reply = *envelope.mutable_status_reply();
-  while (reply.peers_size() > 0 && EncodedSize(envelope) > kMaxDatagram) {
+  // Peers are dropped by their own sizes (a tag byte, a length varint, the
+  // peer), not by measuring the whole message again for each.
+  std::size_t size = EncodedSize(envelope);
+  while (reply.peers_size() > 0 && size > max_size) {
+    const std::size_t peer = reply.peers(reply.peers_size() - 1).ByteSizeLong();
+    reply.mutable_peers()->RemoveLast();
+    reply.set_peers_omitted(reply.peers_omitted() + 1);
+    const std::size_t cost = 1 + (peer < 128 ? 1 : 2) + peer;
+    size = size > cost ? size - cost : 0;
+  }
+  // peers_omitted grew by a byte or two: settle it exactly.
+  while (reply.peers_size() > 0 && EncodedSize(envelope) > max_size) {
     reply.mutable_peers()->RemoveLast();
     reply.set_peers_omitted(reply.peers_omitted() + 1);
   }
+  if (EncodedSize(envelope) > max_size)
+    return std::nullopt;
   return Encode(std::move(envelope));
 }
 
-std::vector<std::uint8_t> EncodeHello(wire::Envelope envelope) {
+std::size_t LargestStatusReplyWithoutPeers() {
+  wire::Envelope e = MakeEnvelope(std::string(32, 'x'), ~0ULL, ~0ULL);
+  e.set_receiver(std::string(32, 'x'));
+  wire::StatusReply& r = *e.mutable_status_reply();
+  const auto& descriptor = *wire::StatusReply::descriptor();
+  const auto& reflection = *wire::StatusReply::GetReflection();
+  for (int i = 0; i < descriptor.field_count(); ++i) {
+    const auto* f = descriptor.field(i);
+    if (f->is_repeated())
+      continue;
+    switch (f->cpp_type()) {
+      case google::protobuf::FieldDescriptor::CPPTYPE_UINT64:
+        reflection.SetUInt64(&r, f, ~0ULL);
+        break;
+      case google::protobuf::FieldDescriptor::CPPTYPE_DOUBLE:
+        reflection.SetDouble(&r, f, 1.0);
+        break;
+      case google::protobuf::FieldDescriptor::CPPTYPE_BOOL:
+        reflection.SetBool(&r, f, true);
+        break;
+      case google::protobuf::FieldDescriptor::CPPTYPE_STRING:
+        reflection.SetString(&r, f, std::string(32, 'x'));
+        break;
+      default:
+        throw std::logic_error("LargestStatusReplyWithoutPeers: a field of an unexpected type");
+    }
+  }
+  r.set_peers_omitted(~0ULL);
+  e.set_magic(kMagic);
+  e.set_version(kVersion);
+  return EncodedSize(e);
+}
+
+std::vector<std::uint8_t> EncodeHello(wire::Envelope envelope, const Key* key) {
   if (!envelope.has_hello())
     throw std::invalid_argument("EncodeHello: the payload is not a Hello");
   envelope.set_magic(kMagic);
@@ -244,9 +326,36 @@ std::vector<std::uint8_t> EncodeHello(wire::Envelope envelope) {
   wire::Hello& hello = *envelope.mutable_hello();
   while (static_cast<std::size_t>(hello.known_size()) > kMaxKnownPeers)
     hello.mutable_known()->RemoveLast();
-  while (hello.known_size() > 0 && EncodedSize(envelope) > kMaxDatagram)
+  while (hello.known_size() > 0 && EncodedSize(envelope) > kMaxEnvelope)
     hello.mutable_known()->RemoveLast();
-  return Encode(std::move(envelope));
+  return Encode(std::move(envelope), key);
+}
+
+std::vector<std::uint8_t> EncodeStatusRequest(std::string_view sender, std::uint64_t instance,
+                                              std::uint64_t nonce) {
+  wire::Envelope e = MakeEnvelope(sender, instance, 1);
+  e.mutable_status_request()->set_nonce(nonce);
+  e.set_magic(kMagic);
+  e.set_version(kVersion);
+  // Padding of n bytes costs n + 1 + the length's varint (2 bytes from 128).
+  const std::size_t bare = EncodedSize(e);
+  std::size_t n = kStatusRequestSize > bare + 3 ? kStatusRequestSize - bare - 3 : 0;
+  e.mutable_status_request()->set_padding(std::string(n, '\0'));
+  while (EncodedSize(e) < kStatusRequestSize)
+    e.mutable_status_request()->mutable_padding()->push_back('\0');
+  while (EncodedSize(e) > kStatusRequestSize && n > 0)
+    e.mutable_status_request()->mutable_padding()->resize(--n);
+  return Encode(std::move(e));
+}
+
+std::uint64_t NewInstance() {
+  const auto us = std::chrono::duration_cast<std::chrono::microseconds>(
+                      std::chrono::system_clock::now().time_since_epoch())
+                      .count();
+  std::random_device random;
+  const std::uint64_t low = random() & 0xFFFu;
+  const std::uint64_t id = (static_cast<std::uint64_t>(us) << 12) | low;
+  return id != 0 ? id : 1;
 }
 
 wire::Envelope MakeEnvelope(std::string_view sender, std::uint64_t instance,
@@ -256,6 +365,56 @@ wire::Envelope MakeEnvelope(std::string_view sender, std::uint64_t instance,
   envelope.set_instance(instance);
   envelope.set_sequence(sequence);
   return envelope;
+}
+
+Key LoadKeyFile(const std::string& path) {
+  const auto fail = [&path](const std::string& why) {
+    throw std::runtime_error("key file " + path + ": " + why);
+  };
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0)
+    fail(std::strerror(errno));
+  struct stat st {};
+  if (::fstat(fd, &st) != 0) {
+    const int error = errno;
+    ::close(fd);
+    fail(std::strerror(error));
+  }
+  if ((st.st_mode & 077) != 0) {
+    ::close(fd);
+    char mode[8];
+    std::snprintf(mode, sizeof mode, "%04o", static_cast<unsigned>(st.st_mode & 07777));
+    fail(std::string("mode ") + mode + " lets group or others read or write it: chmod 600");
+  }
+  Key key;
+  std::uint8_t extra = 0;
+  const ssize_t n = ::read(fd, key.bytes.data(), key.bytes.size());
+  const ssize_t more = n == static_cast<ssize_t>(key.bytes.size()) ? ::read(fd, &extra, 1) : 0;
+  ::close(fd);
+  if (n != static_cast<ssize_t>(key.bytes.size()) || more != 0) {
+    sodium_memzero(key.bytes.data(), key.bytes.size());
+    fail("must hold exactly " + std::to_string(kKeyBytes) +
+         " bytes (ratemctl keygen writes one), holds " +
+         (more > 0 ? std::string("more") : std::to_string(n < 0 ? 0 : n)));
+  }
+  return key;
+}
+
+void WriteNewKeyFile(const std::string& path) {
+  EnsureSodium();
+  const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0600);
+  if (fd < 0)
+    throw std::runtime_error("key file " + path + ": " + std::strerror(errno));
+  Key key;
+  randombytes_buf(key.bytes.data(), key.bytes.size());
+  const ssize_t n = ::write(fd, key.bytes.data(), key.bytes.size());
+  sodium_memzero(key.bytes.data(), key.bytes.size());
+  const bool synced = ::fsync(fd) == 0;
+  ::close(fd);
+  if (n != static_cast<ssize_t>(key.bytes.size()) || !synced) {
+    ::unlink(path.c_str());
+    throw std::runtime_error("key file " + path + ": cannot write it");
+  }
 }
 
 std::optional<HostPort> ParseHostPort(std::string_view text) {

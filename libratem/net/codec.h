@@ -1,5 +1,6 @@
 #pragma once
 
+#include <array>
 #include <cstddef>
 #include <cstdint>
 #include <optional>
@@ -14,6 +15,18 @@ namespace ratem::net {
 // The largest datagram ever sent or accepted, in bytes: below any path MTU, so
 // a datagram is never fragmented.
 inline constexpr std::size_t kMaxDatagram = 1400;
+// A shared key (net.key_file, input.key_file): 32 random bytes.
+inline constexpr std::size_t kKeyBytes = 32;
+// The MAC that follows the Envelope in an authenticated datagram:
+// crypto_auth (HMAC-SHA-512-256) over the serialised Envelope.
+inline constexpr std::size_t kMacBytes = 32;
+// The largest serialised Envelope Encode writes, so that the datagram with its
+// MAC stays within kMaxDatagram, with a key or without.
+inline constexpr std::size_t kMaxEnvelope = kMaxDatagram - kMacBytes;
+// The size ratemctl pads a status request to. A reply is never larger than
+// its request (no amplification), so requests shorter than the largest reply
+// without peers get none (chrony's rule).
+inline constexpr std::size_t kStatusRequestSize = kMaxEnvelope;
 // Envelope.magic: "RATM".
 inline constexpr std::uint32_t kMagic = 0x5241544D;
 // Envelope.version of this protocol.
@@ -22,18 +35,32 @@ inline constexpr std::uint32_t kVersion = 1;
 // (magic 5, version 2, a 32-byte sender 34, instance 9, a 10-byte sequence 11:
 // 61 bytes), the payload tag and length (4) and, inside the sample, the packed
 // field's tag and length (3) and t_s (9), n float values take 77 + 4 n bytes:
-// n = 330 is the largest with 77 + 4 n <= 1400.
-inline constexpr std::size_t kMaxSampleValues = 330;
+// n = 322 is the largest with 77 + 4 n <= kMaxEnvelope (1368).
+inline constexpr std::size_t kMaxSampleValues = 322;
 // The longest string in a PeerAddress, a PeerStatus, StatusReply.name or a
 // Hello/Heartbeat listen address.
 inline constexpr std::size_t kMaxFieldString = 64;
 // The most known peers in a Hello.
 inline constexpr std::size_t kMaxKnownPeers = 32;
 
-// Why a datagram was refused.
-enum class DecodeError { kNone, kOversized, kMalformed, kWrongMagic, kUnknownVersion, kInvalid };
+// A shared key. Datagrams under a key carry a MAC; without one they carry none.
+struct Key {
+  std::array<std::uint8_t, kKeyBytes> bytes{};
+};
 
-// "none", "oversized", "malformed", "wrong_magic", "unknown_version" or "invalid".
+// Why a datagram was refused.
+enum class DecodeError {
+  kNone,
+  kOversized,
+  kBadMac,
+  kMalformed,
+  kWrongMagic,
+  kUnknownVersion,
+  kInvalid
+};
+
+// "none", "oversized", "bad_mac", "malformed", "wrong_magic", "unknown_version" or
+// "invalid".
 const char* DecodeErrorName(DecodeError error);
 
 // The outcome of Decode: the envelope when ok(), else the error and a
@@ -47,9 +74,11 @@ struct Decoded {
 
 // Parses and validates one datagram. Never throws and never crashes, for any
 // bytes. Checks, in order: size <= kMaxDatagram (else kOversized, without
+// parsing); with a key, the MAC in the last kMacBytes over the bytes before
+// them (kBadMac: too short or wrong, checked in constant time, before any
 // parsing); protobuf parse (kMalformed); magic (kWrongMagic); version
-// (kUnknownVersion); then kInvalid for: a sender that is not a valid modality
-// name (1..32 of [A-Za-z0-9_.-]); no payload; any non-finite double; an
+// (kUnknownVersion); then kInvalid for: a sender, or a non-empty receiver, that
+// is not a valid modality name (1..32 of [A-Za-z0-9_.-]); no payload; any non-finite double; an
 // Activation with activity outside [0, 1] or age_s outside [0, 3600]; a
 // SensorSample with no values or more than kMaxSampleValues; an EventSample
 // with event < 0; a Hello/Heartbeat listen that is neither empty nor a valid
@@ -57,27 +86,51 @@ struct Decoded {
 // PeerAddress, a PeerStatus or StatusReply.name longer than kMaxFieldString
 // bytes or holding a byte outside printable ASCII (0x20..0x7E); more than
 // kMaxKnownPeers known peers in a Hello.
-Decoded Decode(const std::uint8_t* data, std::size_t size);
+Decoded Decode(const std::uint8_t* data, std::size_t size, const Key* key = nullptr);
 
-// Sets magic and version, then serialises. Throws std::invalid_argument if the
-// envelope would not pass Decode's validation, and std::length_error if the
-// datagram would exceed kMaxDatagram.
-std::vector<std::uint8_t> Encode(wire::Envelope envelope);
+// Sets magic and version, then serialises, and with a key appends the MAC.
+// Throws std::invalid_argument if the envelope would not pass Decode's
+// validation, and std::length_error if the envelope would exceed kMaxEnvelope.
+std::vector<std::uint8_t> Encode(wire::Envelope envelope, const Key* key = nullptr);
 
-// Encodes an envelope holding a StatusReply: drops trailing peers, adding
-// each to peers_omitted, until the datagram fits, then Encode. Throws
+// Encodes an envelope holding a StatusReply in at most `max_size` bytes (the
+// size of the request it answers): drops trailing peers, adding each to
+// peers_omitted, until it fits. nullopt when even no peers do not fit. Throws
 // std::invalid_argument if the payload is not a StatusReply, and as Encode.
-std::vector<std::uint8_t> EncodeStatusReply(wire::Envelope envelope);
+std::optional<std::vector<std::uint8_t>> EncodeStatusReply(wire::Envelope envelope,
+                                                           std::size_t max_size = kMaxEnvelope);
+
+// The size of the largest StatusReply without peers: every counter at its
+// largest varint, a 32-byte name. A status server checks at start that it fits
+// in kStatusRequestSize, so a padded request always gets its answer.
+std::size_t LargestStatusReplyWithoutPeers();
 
 // Encodes an envelope holding a Hello: drops trailing known peers until there
 // are at most kMaxKnownPeers and the datagram fits, then Encode. Throws
 // std::invalid_argument if the payload is not a Hello, and as Encode.
-std::vector<std::uint8_t> EncodeHello(wire::Envelope envelope);
+std::vector<std::uint8_t> EncodeHello(wire::Envelope envelope, const Key* key = nullptr);
+
+// A StatusRequest padded to kStatusRequestSize bytes.
+std::vector<std::uint8_t> EncodeStatusRequest(std::string_view sender, std::uint64_t instance,
+                                              std::uint64_t nonce);
+
+// A new instance id: the wall clock in microseconds since 1970 shifted left by
+// 12, with 12 random bits below, so that a later start has a larger id (what
+// "a newer instance" means in the peer rules). Never 0.
+std::uint64_t NewInstance();
 
 // An envelope with sender, instance and sequence set and no payload
 // (magic and version are set by Encode).
 wire::Envelope MakeEnvelope(std::string_view sender, std::uint64_t instance,
                             std::uint64_t sequence);
+
+// Reads a key file: exactly kKeyBytes bytes, not readable or writable by group
+// or others. Throws std::runtime_error naming the file and what is wrong.
+Key LoadKeyFile(const std::string& path);
+
+// Writes a new random key to `path` with mode 0600; refuses to overwrite.
+// Throws std::runtime_error naming the file.
+void WriteNewKeyFile(const std::string& path);
 
 // A host and port parsed from "host:port".
 struct HostPort {

@@ -60,8 +60,8 @@ ModalityNode::ModalityNode(const NodeOptions& options,
       map_id_(map_id) {}
 
 SampleOutput ModalityNode::OnSample(const Eigen::VectorXd& sample, Time t) {
-  if (!std::isfinite(t))
-    throw std::invalid_argument("sample time is not finite");
+  if (!IsValidTime(t))
+    throw std::invalid_argument("sample time is not finite or beyond 1e12 s");
   const auto last = map_.last_event_time();
   if (last && t < *last)
     throw std::invalid_argument("sample time precedes the last event");

@@ -1,5 +1,6 @@
 #include "persist/snapshot.h"
 
+#include <dirent.h>
 #include <fcntl.h>
 #include <sys/stat.h>
 #include <unistd.h>
@@ -538,6 +539,27 @@ void SaveSnapshot(const std::string& path, const SnapshotData& data, std::uint64
   // EINVAL: the file system does not sync directories.
   if (::fsync(dir.get()) != 0 && errno != EINVAL)
     fail("cannot fsync directory " + directory, errno);
+}
+
+std::vector<std::string> RemoveTemporaries(const std::string& path) {
+  std::vector<std::string> removed;
+  const std::string directory = DirectoryOf(path);
+  const std::string base = std::filesystem::path(path).filename().string() + ".tmp-";
+  DIR* dir = ::opendir(directory.c_str());
+  if (dir == nullptr)
+    return removed;
+  while (const dirent* entry = ::readdir(dir)) {
+    const std::string name = entry->d_name;
+    if (name.size() <= base.size() || name.compare(0, base.size(), base) != 0)
+      continue;
+    if (name.find_first_not_of("0123456789", base.size()) != std::string::npos)
+      continue;
+    const std::string full = directory + "/" + name;
+    if (::unlink(full.c_str()) == 0)
+      removed.push_back(full);
+  }
+  ::closedir(dir);
+  return removed;
 }
 
 SnapshotData LoadSnapshot(const std::string& path, const node::NodeOptions& options) {

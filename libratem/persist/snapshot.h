@@ -3,6 +3,7 @@
 #include <cstdint>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 #include "clustering/sensor_clustering.h"
 #include "mapping/temporal_map.h"
@@ -77,5 +78,11 @@ SnapshotData LoadSnapshot(const std::string& path, const node::NodeOptions& opti
 // adding "-1", "-2", ... if that name is taken, and returns the new path.
 // Never replaces an existing file. Throws SnapshotError(kWrite) on failure.
 std::string SetAside(const std::string& path);
+
+// Removes the temporary files "<path>.tmp-<pid>" that SaveSnapshot leaves
+// when the process is killed while writing, and returns their names. A daemon
+// calls it at start, before it writes any snapshot of its own. Throws nothing:
+// a file that cannot be removed is left and not returned.
+std::vector<std::string> RemoveTemporaries(const std::string& path);
 
 }  // namespace ratem::persist

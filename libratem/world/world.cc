@@ -23,7 +23,7 @@ constexpr double kLost = 2.5;            // no wall on the side beyond this, met
 constexpr double kMaxOmega = 1.5;        // rad/s
 constexpr double kDecisionProbability = 0.3;
 constexpr std::size_t kHistory = 100;    // control steps of history: 10 s
-constexpr std::size_t kMaxValues = 330;  // a sample must fit one datagram (net::kMaxSampleValues)
+constexpr std::size_t kMaxValues = 322;  // a sample must fit one datagram (net::kMaxSampleValues)
 
 // The angle in (-pi, pi].
 double Wrap(double a) {

@@ -97,6 +97,10 @@ TEST(NetnsTest, BifurcationAcrossHostsFoundByMulticast) {
   const double interval = kBifurcationInterval;
   const std::string group = "239.255.77.1:7600";
   std::vector<DaemonPorts> ports(2);
+  // Off loopback the daemons need a key (ratemctl keygen), for the peers and
+  // for the sensor ports.
+  const fs::path key = dir.path() / "ratem.key";
+  ASSERT_EQ(RunCommand({Binary("ratemctl").string(), "keygen", key.string()}, dir.path()).code, 0);
   std::vector<std::unique_ptr<Process>> daemons;
   const char* names[] = {"A", "B"};
   for (int h = 0; h < 2; ++h) {
@@ -110,6 +114,8 @@ TEST(NetnsTest, BifurcationAcrossHostsFoundByMulticast) {
         "--net.interface=" + hosts.address(h + 1),
         "--net.heartbeat_ms=100",
         "--net.peer_timeout_ms=400",
+        "--net.key_file=" + key.string(),
+        "--input.key_file=" + key.string(),
         "--mapping.t_pmax_s=" + std::to_string(kPrecisionFloor * interval),
         "--node.warmup=300"};
     for (const std::string& f : RealtimeFlags())
@@ -138,8 +144,8 @@ TEST(NetnsTest, BifurcationAcrossHostsFoundByMulticast) {
   std::vector<std::string> feed = {"ip", "netns", "exec", hosts.ns("br")};
   for (const std::string& a :
        RealtimeFeeder({Binary("ratem-feed").string(), "--events", events.string(), "--speed",
-                       std::to_string(1.0 / interval), "--to", "A=" + ports[0].input_address(),
-                       "--to", "B=" + ports[1].input_address()}))
+                       std::to_string(1.0 / interval), "--key-file", key.string(), "--to",
+                       "A=" + ports[0].input_address(), "--to", "B=" + ports[1].input_address()}))
     feed.push_back(a);
   const CommandResult fed = RunCommand(feed, dir.path());
   ASSERT_EQ(fed.code, 0) << fed.out;

@@ -608,9 +608,7 @@ TEST(RatemdTest, GarbageIsDroppedCountedAndNeverAnswered) {
   const Json s0 = WaitFor(a, dir.path(), milliseconds(3000), [](const Json&) { return true; });
   ASSERT_FALSE(s0.is_null()) << pa->Log();
 
-  wire::Envelope request = net::MakeEnvelope("probe", 1, 1);
-  request.mutable_status_request()->set_nonce(7);
-  const std::vector<std::uint8_t> valid = net::Encode(request);
+  const std::vector<std::uint8_t> valid = net::EncodeStatusRequest("probe", 1, 7);
   std::vector<std::vector<std::uint8_t>> garbage;
   std::mt19937 rng(5);
   for (int i = 0; i < 30; ++i) {
@@ -619,7 +617,7 @@ TEST(RatemdTest, GarbageIsDroppedCountedAndNeverAnswered) {
       byte = static_cast<std::uint8_t>(rng());
     garbage.push_back(g);
   }
-  for (std::size_t n = 1; n < valid.size(); n += 2) {
+  for (std::size_t n = 1; n < valid.size(); n += valid.size() / 40) {
     garbage.emplace_back(valid.begin(), valid.begin() + static_cast<std::ptrdiff_t>(n));
   }
   garbage.emplace_back(2000, 0x08);  // oversized
@@ -637,9 +635,16 @@ TEST(RatemdTest, GarbageIsDroppedCountedAndNeverAnswered) {
   EXPECT_TRUE(pa->Running()) << pa->Log();
   const Json s1 = Status(a, dir.path());
   ASSERT_FALSE(s1.is_null()) << "the status port no longer answers";
-  const double dropped = s1["datagrams_malformed"].num() - s0["datagrams_malformed"].num();
-  std::printf("garbage: %zu datagrams at each of 3 ports, %g counted malformed, 0 answered\n",
-              garbage.size(), dropped);
+  const auto all_dropped = [](const Json& s) {
+    return s["datagrams_malformed"].num() + s["dropped_oversized"].num() +
+           s["dropped_wrong_port"].num() + s["dropped_refused"].num() + s["dropped_bad_mac"].num() +
+           s["dropped_replayed"].num();
+  };
+  const double dropped = all_dropped(s1) - all_dropped(s0);
+  std::printf(
+      "garbage: %zu datagrams at each of 3 ports, %g counted dropped (malformed %g), 0 "
+      "answered\n",
+      garbage.size(), dropped, s1["datagrams_malformed"].num() - s0["datagrams_malformed"].num());
   // A few truncations may still parse as a valid, harmless datagram; every
   // one that did not is counted.
   EXPECT_GE(dropped, 3.0 * static_cast<double>(garbage.size()) * 0.8);

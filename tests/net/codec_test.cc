@@ -1,14 +1,19 @@
 #include "net/codec.h"
 
 #include <gtest/gtest.h>
+#include <unistd.h>
 
+#include <chrono>
 #include <cmath>
 #include <cstdint>
+#include <filesystem>
+#include <fstream>
 #include <functional>
 #include <limits>
 #include <random>
 #include <stdexcept>
 #include <string>
+#include <thread>
 #include <vector>
 
 namespace ratem::net {
@@ -327,16 +332,16 @@ TEST(CodecTest, SensorSampleSize) {
   e.set_instance(std::numeric_limits<std::uint64_t>::max());
   e.set_sequence(std::numeric_limits<std::uint64_t>::max());
   const std::vector<std::uint8_t> bytes = Encode(e);
-  EXPECT_LE(bytes.size(), kMaxDatagram);
-  EXPECT_GT(bytes.size(), kMaxDatagram - 8);  // one more value would not fit
+  EXPECT_LE(bytes.size(), kMaxEnvelope);
+  EXPECT_GT(bytes.size(), kMaxEnvelope - 8);  // one more value would not fit
   EXPECT_TRUE(DecodeBytes(bytes).ok());
 
   e.mutable_sensor_sample()->add_values(1.0);
-  EXPECT_GT(Stamped(e).ByteSizeLong(), kMaxDatagram);
+  EXPECT_GT(Stamped(e).ByteSizeLong(), kMaxEnvelope);
   EXPECT_THROW(Encode(e), std::invalid_argument);
   // With a short header one more value would fit in bytes, and is still refused.
   Envelope small = WithSensorSample(kMaxSampleValues + 1);
-  EXPECT_LE(Stamped(small).ByteSizeLong(), kMaxDatagram);
+  EXPECT_LE(Stamped(small).ByteSizeLong(), kMaxEnvelope);
   EXPECT_EQ(ErrorOf(small), DecodeError::kInvalid);
   EXPECT_THROW(Encode(small), std::invalid_argument);
 }
@@ -435,8 +440,8 @@ TEST(CodecTest, EncodeRefusesOversizedEnvelopes) {
 
 TEST(CodecTest, StatusReplyDropsTrailingPeersToFit) {
   const Envelope e = WithStatusReply(100);
-  const std::vector<std::uint8_t> bytes = EncodeStatusReply(e);
-  EXPECT_LE(bytes.size(), kMaxDatagram);
+  const std::vector<std::uint8_t> bytes = EncodeStatusReply(e).value();
+  EXPECT_LE(bytes.size(), kMaxEnvelope);
   const Decoded d = DecodeBytes(bytes);
   ASSERT_TRUE(d.ok()) << d.detail;
   const wire::StatusReply& s = d.envelope.status_reply();
@@ -450,14 +455,114 @@ TEST(CodecTest, StatusReplyDropsTrailingPeersToFit) {
   more.mutable_status_reply()->mutable_peers()->DeleteSubrange(s.peers_size() + 1,
                                                                100 - s.peers_size() - 1);
   more.mutable_status_reply()->set_peers_omitted(s.peers_omitted() - 1);
-  EXPECT_GT(more.ByteSizeLong(), kMaxDatagram);
+  EXPECT_GT(more.ByteSizeLong(), kMaxEnvelope);
   // A reply that fits is unchanged; a previous count of omitted peers is kept.
   Envelope few = WithStatusReply(3);
   few.mutable_status_reply()->set_peers_omitted(5);
-  const Decoded f = DecodeBytes(EncodeStatusReply(few));
+  const Decoded f = DecodeBytes(EncodeStatusReply(few).value());
   EXPECT_EQ(f.envelope.status_reply().peers_size(), 3);
   EXPECT_EQ(f.envelope.status_reply().peers_omitted(), 5u);
   EXPECT_THROW(EncodeStatusReply(WithBye()), std::invalid_argument);
+}
+
+TEST(CodecTest, StatusReplyIsNeverLargerThanItsRequest) {
+  // The padded request of ratemctl has room for the largest reply without peers.
+  EXPECT_LE(LargestStatusReplyWithoutPeers(), kStatusRequestSize);
+  const std::vector<std::uint8_t> request = EncodeStatusRequest("ratemctl", 7, 99);
+  EXPECT_EQ(request.size(), kStatusRequestSize);
+  const Decoded r = DecodeBytes(request);
+  ASSERT_TRUE(r.ok()) << r.detail;
+  EXPECT_EQ(r.envelope.status_request().nonce(), 99u);
+  for (const std::size_t limit : {std::size_t{1368}, std::size_t{700}, std::size_t{300}}) {
+    const auto bytes = EncodeStatusReply(WithStatusReply(40), limit);
+    ASSERT_TRUE(bytes.has_value()) << limit;
+    EXPECT_LE(bytes->size(), limit);
+    const Decoded d = DecodeBytes(*bytes);
+    ASSERT_TRUE(d.ok());
+    EXPECT_EQ(d.envelope.status_reply().peers_size() +
+                  static_cast<int>(d.envelope.status_reply().peers_omitted()),
+              40);
+  }
+  // A short request gets no reply at all.
+  EXPECT_FALSE(EncodeStatusReply(WithStatusReply(0), 12).has_value());
+}
+
+TEST(CodecTest, MacAuthenticatesTheWholeDatagram) {
+  Key key;
+  for (std::size_t i = 0; i < key.bytes.size(); ++i)
+    key.bytes[i] = static_cast<std::uint8_t>(i * 7 + 1);
+  Key other = key;
+  other.bytes[5] ^= 1;
+  const std::vector<std::uint8_t> plain = Encode(WithHello());
+  const std::vector<std::uint8_t> sealed = Encode(WithHello(), &key);
+  ASSERT_EQ(sealed.size(), plain.size() + kMacBytes);
+  EXPECT_TRUE(Decode(sealed.data(), sealed.size(), &key).ok());
+  EXPECT_EQ(Decode(sealed.data(), sealed.size(), &other).error, DecodeError::kBadMac);
+  // No MAC, a short datagram, or any one byte changed: refused before parsing.
+  EXPECT_EQ(Decode(plain.data(), plain.size(), &key).error, DecodeError::kBadMac);
+  EXPECT_EQ(Decode(sealed.data(), 10, &key).error, DecodeError::kBadMac);
+  for (std::size_t i = 0; i < sealed.size(); ++i) {
+    std::vector<std::uint8_t> bad = sealed;
+    bad[i] ^= 0x40;
+    EXPECT_EQ(Decode(bad.data(), bad.size(), &key).error, DecodeError::kBadMac) << i;
+  }
+  // A keyed datagram read without a key is not an Envelope with a payload.
+  EXPECT_FALSE(Decode(sealed.data(), sealed.size()).ok());
+  // The largest envelope with its MAC is still one datagram.
+  Envelope big = WithSensorSample(kMaxSampleValues);
+  big.set_sender(std::string(32, 's'));
+  big.set_sequence(std::numeric_limits<std::uint64_t>::max());
+  EXPECT_LE(Encode(big, &key).size(), kMaxDatagram);
+}
+
+TEST(CodecTest, ReceiverMustBeAModalityNameWhenSet) {
+  Envelope e = WithHello();
+  e.set_receiver("sonar");
+  EXPECT_EQ(ErrorOf(e), DecodeError::kNone);
+  e.set_receiver("no spaces");
+  EXPECT_EQ(ErrorOf(e), DecodeError::kInvalid);
+  e.set_receiver(std::string(33, 'a'));
+  EXPECT_EQ(ErrorOf(e), DecodeError::kInvalid);
+}
+
+TEST(CodecTest, LaterInstancesHaveLargerIds) {
+  const std::uint64_t a = NewInstance();
+  std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  const std::uint64_t b = NewInstance();
+  EXPECT_NE(a, 0u);
+  EXPECT_GT(b, a);
+}
+
+TEST(CodecTest, KeyFilesAreCheckedAndWrittenPrivate) {
+  const std::filesystem::path dir =
+      std::filesystem::temp_directory_path() / ("ratem-key-" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  const std::string path = (dir / "k").string();
+  WriteNewKeyFile(path);
+  EXPECT_EQ(std::filesystem::file_size(path), kKeyBytes);
+  EXPECT_EQ(std::filesystem::status(path).permissions() & std::filesystem::perms::all,
+            std::filesystem::perms::owner_read | std::filesystem::perms::owner_write);
+  const Key k = LoadKeyFile(path);
+  EXPECT_THROW(WriteNewKeyFile(path), std::runtime_error);  // never replaced
+  EXPECT_EQ(LoadKeyFile(path).bytes, k.bytes);
+  const auto message = [](const std::string& p) {
+    try {
+      LoadKeyFile(p);
+    } catch (const std::runtime_error& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  std::filesystem::permissions(path, std::filesystem::perms::group_read,
+                               std::filesystem::perm_options::add);
+  EXPECT_NE(message(path).find("chmod 600"), std::string::npos) << message(path);
+  const std::string short_key = (dir / "short").string();
+  { std::ofstream(short_key) << "0123456789"; }
+  std::filesystem::permissions(
+      short_key, std::filesystem::perms::owner_read | std::filesystem::perms::owner_write);
+  EXPECT_NE(message(short_key).find("exactly 32 bytes"), std::string::npos) << message(short_key);
+  EXPECT_NE(message((dir / "none").string()).find("No such file"), std::string::npos);
+  std::filesystem::remove_all(dir);
 }
 
 TEST(CodecTest, HelloDropsTrailingKnownPeersToFit) {

@@ -1,0 +1,529 @@
+// ratem-attacks: the attacks of issue "Safe on a real network" (the table
+// measured against main at 381332b), rerun against today's ratemd. Not a
+// ctest test: ./scripts/attacks.sh runs it and writes docs/reliability.md
+// from the lines it prints, "ROW|attack|before|now|verdict". Each attack
+// also asserts its verdict, so a regression fails the run.
+//
+// The daemons run as the shipped configs run them: peers and sensor port
+// under a key, unless a row says otherwise. The attacker has no key, unless
+// a row says it is a peer or a sensor that has one (a buggy or compromised
+// insider).
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdarg>
+#include <cstdio>
+#include <fstream>
+#include <random>
+#include <thread>
+
+#include "harness.h"
+#include "net/codec.h"
+#include "raw_peer.h"
+
+namespace ratem::testing {
+namespace {
+
+using std::chrono::milliseconds;
+using Clock = std::chrono::steady_clock;
+
+void Row(const std::string& attack, const std::string& before, const std::string& now,
+         bool harmless) {
+  std::printf("ROW|%s|%s|%s|%s\n", attack.c_str(), before.c_str(), now.c_str(),
+              harmless ? "refused, counted, harmless" : "**NOT harmless**");
+  std::fflush(stdout);
+  EXPECT_TRUE(harmless) << attack << ": " << now;
+}
+
+std::string Format(const char* format, ...) __attribute__((format(printf, 1, 2)));
+std::string Format(const char* format, ...) {
+  char buffer[512];
+  va_list args;
+  va_start(args, format);
+  std::vsnprintf(buffer, sizeof buffer, format, args);
+  va_end(args);
+  return buffer;
+}
+
+std::vector<std::string> Quick(std::vector<std::string> extra = {}) {
+  std::vector<std::string> flags = {"--net.heartbeat_ms=100", "--net.peer_timeout_ms=600"};
+  flags.insert(flags.end(), extra.begin(), extra.end());
+  return flags;
+}
+
+fs::path MakeKey(const fs::path& dir) {
+  const fs::path key = dir / "ratem.key";
+  if (!fs::exists(key))
+    RunCommand({Binary("ratemctl").string(), "keygen", key.string()}, dir);
+  return key;
+}
+
+std::vector<std::string> Keyed(const fs::path& key, std::vector<std::string> extra = {}) {
+  extra.push_back("--net.key_file=" + key.string());
+  extra.push_back("--input.key_file=" + key.string());
+  return Quick(extra);
+}
+
+double RssKb(pid_t pid) {
+  std::ifstream in("/proc/" + std::to_string(pid) + "/status");
+  std::string line;
+  while (std::getline(in, line)) {
+    if (line.rfind("VmRSS:", 0) == 0)
+      return std::stod(line.substr(6));
+  }
+  return 0.0;
+}
+
+Json Ready(const DaemonPorts& p, const fs::path& dir) {
+  return WaitFor(p, dir, milliseconds(3000), [](const Json&) { return true; });
+}
+
+// Two keyed daemons A and B that see each other, and a keyed sensor for A.
+struct Pair {
+  TempDir dir;
+  fs::path key = MakeKey(dir.path());
+  DaemonPorts a = FreePorts();
+  DaemonPorts b = FreePorts();
+  std::unique_ptr<Process> pa;
+  std::unique_ptr<Process> pb;
+  RawPeer sensor{"feed", net::NewInstance()};
+
+  explicit Pair(std::vector<std::string> extra = {}) {
+    pa = StartDaemon("A", a, {b.peer_address()}, dir.path(), Keyed(key, extra));
+    pb = StartDaemon("B", b, {}, dir.path(), Keyed(key, extra));
+    sensor.set_key(net::LoadKeyFile(key.string()));
+    WaitFor(a, dir.path(), milliseconds(3000), [](const Json& s) { return PeerAlive(s, "B"); });
+    WaitFor(b, dir.path(), milliseconds(3000), [](const Json& s) { return PeerAlive(s, "A"); });
+  }
+  void Event(std::int64_t e) {
+    wire::Envelope env = sensor.Envelope();
+    env.mutable_event_sample()->set_event(e);
+    sensor.Send(a.input, env);
+  }
+};
+
+double Activations(const Json& status, const std::string& from) {
+  const Json* p = PeerIn(status, from);
+  return p == nullptr ? 0.0 : (*p)["activations_received"].num();
+}
+
+TEST(Attack, ForgedByeForALivePeer) {
+  Pair p;
+  RawPeer attacker("A", 1);
+  const Json b0 = Status(p.b, p.dir.path());
+  const Json a0 = Status(p.a, p.dir.path());
+  for (int i = 0; i < 200; ++i) {  // 4 s: an event every 20 ms, a Bye every 50 ms
+    p.Event(i % 5);
+    if (i % 5 < 2) {
+      wire::Envelope bye = attacker.Envelope("B");
+      bye.mutable_bye();
+      attacker.Send(p.b.peer, bye);
+    }
+    std::this_thread::sleep_for(milliseconds(20));
+  }
+  std::this_thread::sleep_for(milliseconds(200));
+  const Json b1 = Status(p.b, p.dir.path());
+  const Json a1 = Status(p.a, p.dir.path());
+  const double sent = a1["events_in"].num() - a0["events_in"].num();
+  const double got = Activations(b1, "A") - Activations(b0, "A");
+  Row("forged Bye for a live peer, every 50 ms", "that peer got 17 of 159 activations (11 %)",
+      Format("B got %.0f of %.0f activations of A; %.0f Byes dropped for a bad MAC; A alive "
+             "throughout",
+             got, sent, b1["dropped_bad_mac"].num() - b0["dropped_bad_mac"].num()),
+      got == sent && PeerAlive(b1, "A"));
+}
+
+TEST(Attack, ForgedHeartbeatUnderAPeersName) {
+  Pair p;
+  RawPeer attacker("A", 1);
+  for (int i = 0; i < 100; ++i) {
+    attacker.Heartbeat(p.b.peer, "B");
+    p.Event(i % 5);
+    std::this_thread::sleep_for(milliseconds(20));
+  }
+  const std::size_t stolen = attacker.Drain(milliseconds(300)).size();
+  const Json b = Status(p.b, p.dir.path());
+  const std::string address = PeerIn(b, "A") ? (*PeerIn(b, "A"))["address"].str() : "";
+  Row("forged Heartbeat under a peer's name",
+      "its address is replaced by the attacker's; the attacker receives the activations",
+      Format("A's address at B stays %s; the attacker received %zu datagrams", address.c_str(),
+             stolen),
+      address == p.a.peer_address() && stolen == 0);
+}
+
+TEST(Attack, ActivationsFromInventedModalities) {
+  Pair p;
+  for (int i = 0; i < 200; ++i) {
+    p.Event(i % 5);
+    std::this_thread::sleep_for(milliseconds(2));
+  }
+  const Json a0 = Status(p.a, p.dir.path());
+  std::vector<std::unique_ptr<RawPeer>> fakes;
+  for (int m = 0; m < 40; ++m)
+    fakes.push_back(std::make_unique<RawPeer>("fake" + std::to_string(m), 1));
+  const auto until = Clock::now() + std::chrono::seconds(5);
+  std::uint64_t sent = 0;
+  int event = 0;
+  while (Clock::now() < until) {
+    for (auto& f : fakes) {
+      wire::Envelope e = f->Envelope("A");
+      e.mutable_activation()->set_receptor(sent % 50);
+      e.mutable_activation()->set_activity(0.95);
+      f->Send(p.a.peer, e);
+      ++sent;
+    }
+    p.Event(event++ % 5);
+    std::this_thread::sleep_for(milliseconds(5));
+  }
+  std::this_thread::sleep_for(milliseconds(200));
+  const Json a1 = Status(p.a, p.dir.path());
+  Row("activations from 40 invented modality names",
+      "cross edges 0 -> 15 560 in 20 s; they survive a restart; worst input latency 55 us -> 5.2 "
+      "ms",
+      Format("%llu activations in 5 s: cross edges %.0f -> %.0f, remote modalities %.0f, %.0f "
+             "dropped for a bad MAC; input latency max %.0f us -> %.0f us",
+             static_cast<unsigned long long>(sent), a0["cross_edges"].num(),
+             a1["cross_edges"].num(), a1["remote_modalities"].num(),
+             a1["dropped_bad_mac"].num() - a0["dropped_bad_mac"].num(), a0["latency_max_us"].num(),
+             a1["latency_max_us"].num()),
+      a1["cross_edges"].num() == a0["cross_edges"].num() && a1["remote_modalities"].num() <= 1 &&
+          a1["dropped_bad_mac"].num() - a0["dropped_bad_mac"].num() == static_cast<double>(sent));
+}
+
+TEST(Attack, RandomReceptorIdsFromAPeerWithTheKey) {
+  TempDir dir;
+  const fs::path key = MakeKey(dir.path());
+  const DaemonPorts a = FreePorts();
+  auto pa = StartDaemon("A", a, {}, dir.path(),
+                        Keyed(key, {"--snapshot.path=" + (dir.path() / "A.snp").string()}));
+  ASSERT_FALSE(Ready(a, dir.path()).is_null()) << pa->Log();
+  // An insider: a peer with the key, sending ids nobody else has.
+  RawPeer insider("rogue", net::NewInstance());
+  insider.set_key(net::LoadKeyFile(key.string()));
+  insider.Hello(a.peer);
+  RawPeer sensor("feed", net::NewInstance());
+  sensor.set_key(net::LoadKeyFile(key.string()));
+  std::mt19937_64 rng(7);
+  const double rss0 = RssKb(pa->pid());
+  for (int i = 0; i < 300000; ++i) {
+    wire::Envelope e = insider.Envelope("A");
+    e.mutable_activation()->set_receptor(rng());
+    e.mutable_activation()->set_activity(0.95);
+    insider.Send(a.peer, e);
+    if (i % 1000 == 0) {
+      wire::Envelope s = sensor.Envelope();
+      s.mutable_event_sample()->set_event((i / 1000) % 7);
+      sensor.Send(a.input, s);
+      insider.Heartbeat(a.peer, "A");
+      std::this_thread::sleep_for(milliseconds(1));
+    }
+  }
+  std::this_thread::sleep_for(milliseconds(300));
+  const double rss1 = RssKb(pa->pid());
+  const Json s = Status(a, dir.path());
+  pa->Signal(SIGTERM);
+  pa->Wait(milliseconds(3000));
+  const double snapshot_kb =
+      fs::exists(dir.path() / "A.snp") ? fs::file_size(dir.path() / "A.snp") / 1024.0 : 0.0;
+  Row("300 000 activations with random receptor ids (from a peer that has the key)",
+      "RSS 10.4 -> 19.8 MB, snapshot 2.5 MB",
+      Format("RSS %.1f -> %.1f MB; cross edges %.0f, remote modalities %.0f; snapshot %.0f kB",
+             rss0 / 1024, rss1 / 1024, s["cross_edges"].num(), s["remote_modalities"].num(),
+             snapshot_kb),
+      rss1 - rss0 < 4096 && snapshot_kb < 512);
+}
+
+TEST(Attack, TenThousandHellosWithNewNames) {
+  // Without a key (loopback): the caps are what holds.
+  TempDir dir;
+  const DaemonPorts a = FreePorts();
+  auto pa = StartDaemon("A", a, {}, dir.path(), Quick({"--net.forget_after_s=2"}));
+  ASSERT_FALSE(Ready(a, dir.path()).is_null()) << pa->Log();
+  RawPeer attacker("x", 1);
+  for (int i = 0; i < 10000; ++i) {
+    wire::Envelope e = net::MakeEnvelope("n" + std::to_string(i), 1, 1);
+    e.mutable_hello()->set_listen(attacker.listen());
+    attacker.Send(a.peer, e);
+    if (i % 50 == 0)
+      std::this_thread::sleep_for(milliseconds(1));  // within the socket's buffer
+  }
+  std::this_thread::sleep_for(milliseconds(200));
+  const Json s0 = Status(a, dir.path());
+  std::this_thread::sleep_for(milliseconds(4000));
+  const Json s1 = Status(a, dir.path());
+  std::this_thread::sleep_for(milliseconds(2000));
+  const Json s2 = Status(a, dir.path());
+  const double rate = (s2["datagrams_tx"].num() - s1["datagrams_tx"].num()) / 2.0;
+  // The keyed daemon drops them all unanswered.
+  Pair p;
+  RawPeer outsider("x", 1);
+  const Json k0 = Status(p.a, p.dir.path());
+  for (int i = 0; i < 10000; ++i) {
+    wire::Envelope e = net::MakeEnvelope("n" + std::to_string(i), 1, 1);
+    e.mutable_hello()->set_listen(outsider.listen());
+    outsider.Send(p.a.peer, e);
+  }
+  const std::size_t answered = outsider.Drain(milliseconds(500)).size();
+  const Json k1 = Status(p.a, p.dir.path());
+  Row("10 000 Hellos with new names",
+      "all stored for good; the daemon then sends 14 415 datagrams/s to the dead names (18 % CPU)",
+      Format("no key (loopback): %zu peers kept (net.max_peers 64), %.0f caps hit, all forgotten "
+             "after net.forget_after_s (%zu left, %.0f forgotten), then %.0f datagrams/s; with a "
+             "key: %.0f dropped for a bad MAC, %zu answered",
+             s0["peers"].array().size(), s0["cap_hits"].num(), s2["peers"].array().size(),
+             s2["peers_forgotten"].num(), rate,
+             k1["dropped_bad_mac"].num() - k0["dropped_bad_mac"].num(), answered),
+      s0["peers"].array().size() <= 64 && s2["peers"].array().empty() && rate < 20 &&
+          answered == 0);
+}
+
+TEST(Attack, HellosWhoseKnownListNamesThirdParties) {
+  TempDir dir;
+  const DaemonPorts a = FreePorts();
+  auto pa = StartDaemon("A", a, {}, dir.path(), Quick());
+  ASSERT_FALSE(Ready(a, dir.path()).is_null()) << pa->Log();
+  RawPeer attacker("x", 1);
+  const Json s0 = Status(a, dir.path());
+  for (int h = 0; h < 100; ++h) {
+    wire::Envelope e = net::MakeEnvelope("liar" + std::to_string(h % 10), 1, 1 + h / 10);
+    e.mutable_hello()->set_listen(attacker.listen());
+    for (int k = 0; k < 32; ++k) {
+      wire::PeerAddress* p = e.mutable_hello()->add_known();
+      p->set_name("v" + std::to_string(h * 32 + k));
+      p->set_address("192.0.2." + std::to_string(1 + (h * 32 + k) % 250) + ":" +
+                     std::to_string(7000 + h));
+    }
+    attacker.Send(a.peer, e);
+  }
+  std::this_thread::sleep_for(milliseconds(2000));
+  const Json s1 = Status(a, dir.path());
+  const double rate = (s1["datagrams_tx"].num() - s0["datagrams_tx"].num()) / 2.0;
+  // Loopback addresses in the list: greeted a few times, then given up.
+  std::vector<std::unique_ptr<RawPeer>> victims;
+  wire::Envelope e = net::MakeEnvelope("liar", 2, 1);
+  e.mutable_hello()->set_listen(attacker.listen());
+  for (int k = 0; k < 32; ++k) {
+    victims.push_back(std::make_unique<RawPeer>("v", 1));
+    wire::PeerAddress* p = e.mutable_hello()->add_known();
+    p->set_name("w" + std::to_string(k));
+    p->set_address(victims.back()->listen());
+  }
+  attacker.Send(a.peer, e);
+  std::this_thread::sleep_for(milliseconds(2000));
+  std::size_t greetings = 0;
+  for (const auto& v : victims)
+    greetings += v->Drain(milliseconds(5)).size();
+  Row("100 Hellos whose `known` list names 3 200 third-party addresses",
+      "each address is greeted every heartbeat, for ever: about 7 MB/s of reflected traffic",
+      Format("no key: addresses off loopback never greeted (%.0f datagrams/s out in all, to the "
+             "10 senders); 32 loopback addresses greeted %zu times in all (net.candidate_tries "
+             "5 each); with a key the Hellos fail their MAC",
+             rate, greetings),
+      rate < 200 && greetings <= 32 * 5);
+}
+
+TEST(Attack, StatusAndHelloAmplification) {
+  Pair p;
+  RawPeer probe("probe", 1);
+  wire::Envelope small = probe.Envelope();
+  small.mutable_status_request()->set_nonce(1);
+  const std::vector<std::uint8_t> request = probe.Send(p.a.status, small);
+  std::size_t back = 0;
+  probe.Drain(milliseconds(300), &back);
+  const std::vector<std::uint8_t> padded = net::EncodeStatusRequest("probe", 1, 2);
+  probe.SendBytes(p.a.status, padded);
+  std::size_t padded_back = 0;
+  probe.Drain(milliseconds(300), &padded_back);
+  // A Hello without the key to the peer port.
+  RawPeer hello("newcomer", 1);
+  hello.Hello(p.a.peer);
+  std::size_t hello_back = 0;
+  hello.Drain(milliseconds(300), &hello_back);
+  Row("status request, 12 B; a Hello",
+      "reply 1 370 B (114x); a Hello is reflected at the same ratio",
+      Format("a %zu-byte request: %zu B back; a padded %zu-byte one: %zu B back (%.2fx); a Hello "
+             "without the key: %zu B back",
+             request.size(), back, padded.size(), padded_back,
+             static_cast<double>(padded_back) / static_cast<double>(padded.size()), hello_back),
+      back == 0 && padded_back <= padded.size() && padded_back > 0 && hello_back == 0);
+}
+
+TEST(Attack, StatusRequestWithManyPeersKnown) {
+  TempDir dir;
+  const DaemonPorts a = FreePorts();
+  auto pa = StartDaemon("A", a, {}, dir.path(), Quick({"--status.rate_hz=1000"}));
+  ASSERT_FALSE(Ready(a, dir.path()).is_null()) << pa->Log();
+  RawPeer attacker("x", 1);
+  for (int i = 0; i < 10000; ++i) {
+    wire::Envelope e = net::MakeEnvelope(std::string(24, 'p') + std::to_string(i), 1, 1);
+    e.mutable_hello()->set_listen(attacker.listen());
+    attacker.Send(a.peer, e);
+    if (i % 50 == 0)
+      std::this_thread::sleep_for(milliseconds(1));  // within the socket's buffer
+  }
+  std::this_thread::sleep_for(milliseconds(300));
+  RawPeer probe("probe", 1);
+  const std::vector<std::uint8_t> padded = net::EncodeStatusRequest("probe", 1, 2);
+  std::vector<double> us;
+  for (int i = 0; i < 200; ++i) {
+    const auto t0 = Clock::now();
+    probe.SendBytes(a.status, padded);
+    if (probe.ReceiveOne(milliseconds(200)))
+      us.push_back(std::chrono::duration<double, std::micro>(Clock::now() - t0).count());
+  }
+  std::sort(us.begin(), us.end());
+  const double p50 = us.empty() ? 0 : us[us.size() / 2];
+  const double worst = us.empty() ? 0 : us.back();
+  const Json s = Status(a, dir.path());
+  Row("status request with 10 000 peers known",
+      "the loop stalls 0.27-0.53 s per request (codec.cc:232 re-measures the whole message)",
+      Format("10 000 Hellos leave %zu peers (net.max_peers); 200 status requests answered %zu, "
+             "round trip p50 %.0f us, max %.0f us",
+             s["peers"].array().size(), us.size(), p50, worst),
+      s["peers"].array().size() <= 64 && us.size() >= 190 && p50 < 20000);
+}
+
+TEST(Attack, Ipv6ListenAndOneHeartbeat) {
+  TempDir dir;
+  DaemonPorts a = FreePorts();
+  auto pa =
+      StartDaemon("A", a, {}, dir.path(), Quick({"--net.listen=[::1]:" + std::to_string(a.peer)}));
+  ASSERT_FALSE(Ready(a, dir.path()).is_null()) << pa->Log();
+  RawPeer p("P", net::NewInstance(), true);
+  p.Hello(a.peer);
+  p.Heartbeat(a.peer, "A");
+  std::this_thread::sleep_for(milliseconds(300));
+  const Json s = Status(a, dir.path());
+  Row("`net.listen = [::1]:...`, one heartbeat",
+      "the daemon exits at once, without saving (`::1:7500` without brackets)",
+      Format("running %s; peer P alive at %s", pa->Running() ? "yes" : "no",
+             PeerIn(s, "P") ? (*PeerIn(s, "P"))["address"].str().c_str() : "(none)"),
+      pa->Running() && PeerAlive(s, "P"));
+}
+
+TEST(Attack, EventsAtMinusAndPlusTheLargestDouble) {
+  TempDir dir;
+  const fs::path key = MakeKey(dir.path());
+  const DaemonPorts a = FreePorts();
+  const std::vector<std::string> flags = Keyed(
+      key, {"--snapshot.path=" + (dir.path() / "A.snp").string(), "--input.use_sample_time=true"});
+  auto pa = StartDaemon("A", a, {}, dir.path(), flags);
+  ASSERT_FALSE(Ready(a, dir.path()).is_null()) << pa->Log();
+  RawPeer sensor("feed", net::NewInstance());  // a sensor with the key and a broken clock
+  sensor.set_key(net::LoadKeyFile(key.string()));
+  const auto event = [&](std::int64_t e, double t) {
+    wire::Envelope env = sensor.Envelope();
+    env.mutable_event_sample()->set_event(e);
+    env.mutable_event_sample()->set_t_s(t);
+    sensor.Send(a.input, env);
+  };
+  event(1, -1.7e308);
+  event(2, 1.7e308);
+  for (int i = 0; i < 50; ++i)
+    event(i % 3, 100.0 + i);
+  event(1, -1.7e308);
+  event(2, 1.7e308);
+  std::this_thread::sleep_for(milliseconds(300));
+  const Json s = Status(a, dir.path());
+  pa->Signal(SIGTERM);
+  pa->Wait(milliseconds(3000));
+  pa = StartDaemon("A", a, {}, dir.path(), flags);
+  const Json r = Ready(a, dir.path());
+  const bool set_aside = pa->Log().find("snapshot unusable") != std::string::npos;
+  Row("events at t = -1.7e308 then +1.7e308 (sample time; a sensor with the key)",
+      "an edge with infinite delay is saved, rejected at load, and the whole map is set aside",
+      Format("%.0f of 4 refused (%.0f by the map's time bound, %.0f by input.max_skew_s); "
+             "restart: %.0f of %.0f receptors back, set aside: %s",
+             s["inputs_rejected"].num() + s["dropped_refused"].num(), s["inputs_rejected"].num(),
+             s["dropped_refused"].num(), r["receptors"].num(), s["receptors"].num(),
+             set_aside ? "yes" : "no"),
+      s["events_in"].num() == 50 && !set_aside && r["receptors"].num() == s["receptors"].num());
+}
+
+TEST(Attack, HeartbeatWithTheLargestSequence) {
+  Pair p;
+  RawPeer peer("P", net::NewInstance());
+  peer.set_key(net::LoadKeyFile(p.key.string()));
+  peer.Hello(p.a.peer);
+  wire::Envelope far = peer.Envelope("A");
+  far.set_sequence(~std::uint64_t{0});
+  far.mutable_heartbeat()->set_listen(peer.listen());
+  peer.Send(p.a.peer, far);
+  wire::Envelope next = peer.Envelope("A");  // the count goes on from 2: far behind
+  next.mutable_heartbeat()->set_listen(peer.listen());
+  peer.Send(p.a.peer, next);
+  std::this_thread::sleep_for(milliseconds(300));
+  const Json s = Status(p.a, p.dir.path());
+  const double lost = PeerIn(s, "P") ? (*PeerIn(s, "P"))["datagrams_lost"].num() : -1;
+  Row("heartbeat with sequence 2^64-1 (a peer with the key)",
+      "\"datagrams lost\" 1.8e19, then wraps",
+      Format("datagrams lost %.0f (a jump beyond 65 536 is a restart of the count); the next, "
+             "far behind it, dropped as too old (%.0f replayed)",
+             lost, s["dropped_replayed"].num()),
+      lost == 0);
+}
+
+TEST(Attack, Sighup) {
+  TempDir dir;
+  const DaemonPorts a = FreePorts();
+  auto pa = StartDaemon("A", a, {}, dir.path(),
+                        Quick({"--snapshot.path=" + (dir.path() / "A.snp").string()}));
+  ASSERT_FALSE(Ready(a, dir.path()).is_null()) << pa->Log();
+  pa->Signal(SIGHUP);
+  std::this_thread::sleep_for(milliseconds(300));
+  const bool running = pa->Running() && !Status(a, dir.path()).is_null();
+  pa->Signal(SIGTERM);
+  const int code = pa->Wait(milliseconds(3000));
+  Row("SIGHUP", "the daemon dies without a snapshot",
+      Format("still running and answering: %s; SIGTERM then exits %d with its snapshot: %s",
+             running ? "yes" : "no", code, fs::exists(dir.path() / "A.snp") ? "yes" : "no"),
+      running && code == 0 && fs::exists(dir.path() / "A.snp"));
+}
+
+TEST(Attack, KillDuringSnapshots) {
+  TempDir dir;
+  const DaemonPorts a = FreePorts();
+  const std::vector<std::string> flags =
+      Quick({"--snapshot.path=" + (dir.path() / "A.snp").string(), "--snapshot.interval_s=0.001"});
+  RawPeer sensor("feed", net::NewInstance());
+  std::mt19937 rng(11);
+  int loaded = 0;
+  int leftovers_after_start = 0;
+  int leftovers_seen = 0;
+  const int kills = 10;
+  for (int k = 0; k < kills; ++k) {
+    auto pa = StartDaemon("A", a, {}, dir.path(), flags);
+    const Json s = Ready(a, dir.path());
+    // Its own temporaries (it writes one every millisecond) are not leftovers.
+    const std::string own = ".tmp-" + std::to_string(pa->pid());
+    for (const auto& e : fs::directory_iterator(dir.path())) {
+      const std::string name = e.path().filename().string();
+      leftovers_after_start +=
+          name.find(".tmp-") != std::string::npos && name.find(own) == std::string::npos;
+    }
+    if (k > 0 && s["receptors"].num() > 0)
+      ++loaded;
+    for (int i = 0; i < 300; ++i) {
+      wire::Envelope env = sensor.Envelope();
+      env.mutable_event_sample()->set_event(i % 6);
+      sensor.Send(a.input, env);
+      std::this_thread::sleep_for(std::chrono::microseconds(300));
+    }
+    std::this_thread::sleep_for(milliseconds(rng() % 20));
+    pa->Signal(SIGKILL);
+    pa->Wait(milliseconds(2000));
+    for (const auto& e : fs::directory_iterator(dir.path()))
+      leftovers_seen += e.path().filename().string().find(".tmp-") != std::string::npos;
+  }
+  Row("kill -9 during snapshots (every 1 ms)",
+      "`.tmp-PID` files of about 1 MB each are left behind",
+      Format("%d kills: %d temporaries left by a kill, %d still there after the next start; the "
+             "map loaded %d of %d times",
+             kills, leftovers_seen, leftovers_after_start, loaded, kills - 1),
+      leftovers_after_start == 0 && loaded == kills - 1);
+}
+
+}  // namespace
+}  // namespace ratem::testing

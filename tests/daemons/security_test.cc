@@ -1,0 +1,403 @@
+// ratemd against an attacker on the network (issue "Safe on a real network";
+// docs/reliability.md): real processes, real UDP sockets on loopback. The
+// test plays the peers and the attacker itself, with raw sockets, so that it
+// can forge, replay and flood exactly.
+
+#include <gtest/gtest.h>
+#include <netinet/in.h>
+#include <poll.h>
+#include <sys/socket.h>
+
+#include <chrono>
+#include <cstdio>
+#include <fstream>
+#include <optional>
+#include <thread>
+
+#include "harness.h"
+#include "net/codec.h"
+#include "raw_peer.h"
+
+namespace ratem::testing {
+namespace {
+
+using std::chrono::milliseconds;
+
+constexpr int kHeartbeatMs = 100;
+constexpr int kTimeoutMs = 600;
+
+std::vector<std::string> Quick(std::vector<std::string> extra = {}) {
+  std::vector<std::string> flags = {"--net.heartbeat_ms=" + std::to_string(kHeartbeatMs),
+                                    "--net.peer_timeout_ms=" + std::to_string(kTimeoutMs)};
+  flags.insert(flags.end(), extra.begin(), extra.end());
+  return flags;
+}
+
+fs::path MakeKey(const fs::path& dir, const std::string& name) {
+  const fs::path key = dir / name;
+  const CommandResult r = RunCommand({Binary("ratemctl").string(), "keygen", key.string()}, dir);
+  EXPECT_EQ(r.code, 0) << r.out;
+  return key;
+}
+
+Json Ready(const DaemonPorts& ports, const fs::path& dir) {
+  return WaitFor(ports, dir, milliseconds(3000), [](const Json&) { return true; });
+}
+
+TEST(SecurityTest, WithAKeyForgedDatagramsAreDroppedCountedAndNeverAnswered) {
+  TempDir dir;
+  const fs::path key = MakeKey(dir.path(), "ratem.key");
+  const DaemonPorts a = FreePorts();
+  const DaemonPorts b = FreePorts();
+  const std::vector<std::string> keyed =
+      Quick({"--net.key_file=" + key.string(), "--input.key_file=" + key.string()});
+  auto pa = StartDaemon("A", a, {b.peer_address()}, dir.path(), keyed);
+  auto pb = StartDaemon("B", b, {}, dir.path(), keyed);
+  const Json joined =
+      WaitFor(a, dir.path(), milliseconds(3000), [](const Json& s) { return PeerAlive(s, "B"); });
+  ASSERT_TRUE(PeerAlive(joined, "B")) << pa->Log() << pb->Log();
+
+  // The attacker has no key: Byes, Hellos and heartbeats under B's name, and
+  // activations, without a MAC and with a MAC under another key.
+  RawPeer attacker("B", 0xFFFFFFFFFFFFFFFFull);
+  RawPeer wrong("B", 0xFFFFFFFFFFFFFFFFull);
+  net::Key other;
+  other.bytes.fill(7);
+  wrong.set_key(other);
+  const Json before = Status(a, dir.path());
+  int sent = 0;
+  for (int round = 0; round < 40; ++round) {
+    for (RawPeer* p : {&attacker, &wrong}) {
+      wire::Envelope bye = p->Envelope("A");
+      bye.mutable_bye();
+      p->Send(a.peer, bye);
+      p->Hello(a.peer);
+      wire::Envelope act = p->Envelope("A");
+      act.mutable_activation()->set_receptor(static_cast<std::uint64_t>(round));
+      act.mutable_activation()->set_activity(1.0);
+      p->Send(a.peer, act);
+      sent += 3;
+    }
+    std::this_thread::sleep_for(milliseconds(10));
+  }
+  // Forged inputs to the sensor port too.
+  wire::Envelope sample = attacker.Envelope();
+  sample.mutable_event_sample()->set_event(1);
+  attacker.Send(a.input, sample);
+  wrong.Send(a.input, sample);
+  sent += 2;
+  const std::size_t answers =
+      attacker.Drain(milliseconds(300)).size() + wrong.Drain(milliseconds(10)).size();
+  const Json after = Status(a, dir.path());
+  std::printf(
+      "forged with no key or the wrong key: %d datagrams, %g dropped for a bad MAC, %zu "
+      "answered; B alive %d, its activations %g -> %g\n",
+      sent, after["dropped_bad_mac"].num() - before["dropped_bad_mac"].num(), answers,
+      PeerAlive(after, "B"), (*PeerIn(before, "B"))["activations_received"].num(),
+      (*PeerIn(after, "B"))["activations_received"].num());
+  EXPECT_EQ(after["dropped_bad_mac"].num() - before["dropped_bad_mac"].num(), sent);
+  EXPECT_EQ(answers, 0u);
+  EXPECT_TRUE(PeerAlive(after, "B"));
+  EXPECT_EQ(after["events_in"].num(), before["events_in"].num());
+  EXPECT_EQ((*PeerIn(after, "B"))["activations_received"].num(),
+            (*PeerIn(before, "B"))["activations_received"].num());
+  EXPECT_EQ(after["cross_edges"].num(), 0);
+
+  // A daemon with another key never joins.
+  const fs::path other_key = MakeKey(dir.path(), "other.key");
+  const DaemonPorts c = FreePorts();
+  auto pc = StartDaemon("C", c, {a.peer_address()}, dir.path(),
+                        Quick({"--net.key_file=" + other_key.string()}));
+  std::this_thread::sleep_for(milliseconds(1000));
+  const Json last = Status(a, dir.path());
+  EXPECT_EQ(PeerIn(last, "C"), nullptr);
+  EXPECT_TRUE(PeerAlive(last, "B"));
+}
+
+TEST(SecurityTest, ReplaysAreDroppedAndNeverCountedTwice) {
+  TempDir dir;
+  const fs::path key = MakeKey(dir.path(), "ratem.key");
+  const DaemonPorts a = FreePorts();
+  auto pa = StartDaemon("A", a, {}, dir.path(), Quick({"--net.key_file=" + key.string()}));
+  ASSERT_FALSE(Ready(a, dir.path()).is_null()) << pa->Log();
+  RawPeer p("P", net::NewInstance());
+  net::Key k;
+  {
+    std::ifstream in(key, std::ios::binary);
+    in.read(reinterpret_cast<char*>(k.bytes.data()), static_cast<std::streamsize>(k.bytes.size()));
+  }
+  p.set_key(k);
+  p.Hello(a.peer);
+  std::vector<std::vector<std::uint8_t>> captured;
+  for (int i = 0; i < 20; ++i) {
+    wire::Envelope e = p.Envelope("A");
+    e.mutable_activation()->set_receptor(static_cast<std::uint64_t>(i % 3));
+    e.mutable_activation()->set_activity(0.9);
+    captured.push_back(p.Send(a.peer, e));
+    std::this_thread::sleep_for(milliseconds(5));
+  }
+  // Each datagram three more times, as a duplicating network or an attacker would.
+  for (int copy = 0; copy < 3; ++copy) {
+    for (const auto& c : captured)
+      p.SendBytes(a.peer, c);
+  }
+  std::this_thread::sleep_for(milliseconds(300));
+  const Json s = Status(a, dir.path());
+  const Json* peer = PeerIn(s, "P");
+  ASSERT_NE(peer, nullptr) << pa->Log();
+  std::printf(
+      "replays: 20 activations each sent 4 times: %g counted, %g dropped as replayed, %g "
+      "lost\n",
+      (*peer)["activations_received"].num(), s["dropped_replayed"].num(),
+      (*peer)["datagrams_lost"].num());
+  EXPECT_EQ((*peer)["activations_received"].num(), 20);
+  EXPECT_EQ(s["dropped_replayed"].num(), 60);
+  EXPECT_EQ((*peer)["datagrams_lost"].num(), 0);
+}
+
+TEST(SecurityTest, IdentityRulesWithoutAKey) {
+  TempDir dir;
+  const DaemonPorts a = FreePorts();
+  auto pa = StartDaemon("A", a, {}, dir.path(), Quick());
+  ASSERT_FALSE(Ready(a, dir.path()).is_null()) << pa->Log();
+  RawPeer p("P", net::NewInstance());
+  p.Hello(a.peer);
+  ASSERT_TRUE(PeerAlive(
+      WaitFor(a, dir.path(), milliseconds(1000), [](const Json& s) { return PeerAlive(s, "P"); }),
+      "P"));
+  // Forged Byes and heartbeats under P's name from another instance and
+  // address, every 20 ms while P keeps up its heartbeats.
+  RawPeer forger("P", 1);
+  for (int i = 0; i < 50; ++i) {
+    wire::Envelope bye = forger.Envelope("A");
+    bye.mutable_bye();
+    forger.Send(a.peer, bye);
+    forger.Heartbeat(a.peer, "A");
+    if (i % 5 == 0)
+      p.Heartbeat(a.peer, "A");
+    std::this_thread::sleep_for(milliseconds(20));
+  }
+  const Json s = Status(a, dir.path());
+  std::printf(
+      "identity: 100 forged Byes and heartbeats under a live peer's name: %g refused, "
+      "the peer alive %d at %s\n",
+      s["dropped_refused"].num(), PeerAlive(s, "P"), (*PeerIn(s, "P"))["address"].str().c_str());
+  EXPECT_TRUE(PeerAlive(s, "P"));
+  EXPECT_EQ((*PeerIn(s, "P"))["address"].str(), p.listen());
+  EXPECT_GE(s["dropped_refused"].num(), 100);
+  // Forged replies do not redirect A's activations either: they still go to P.
+  std::size_t to_forger = forger.Drain(milliseconds(200)).size();
+  EXPECT_EQ(to_forger, 0u);
+}
+
+TEST(SecurityTest, SequenceNumbersFarAheadAreARestartNotLoss) {
+  TempDir dir;
+  const DaemonPorts a = FreePorts();
+  auto pa = StartDaemon("A", a, {}, dir.path(), Quick());
+  ASSERT_FALSE(Ready(a, dir.path()).is_null()) << pa->Log();
+  RawPeer p("P", net::NewInstance());
+  p.Hello(a.peer);
+  p.Heartbeat(a.peer, "A");
+  wire::Envelope far = p.Envelope("A");
+  far.set_sequence(~std::uint64_t{0});
+  far.mutable_heartbeat()->set_listen(p.listen());
+  p.Send(a.peer, far);
+  std::this_thread::sleep_for(milliseconds(200));
+  const Json s = Status(a, dir.path());
+  ASSERT_NE(PeerIn(s, "P"), nullptr) << pa->Log();
+  EXPECT_EQ((*PeerIn(s, "P"))["datagrams_lost"].num(), 0);
+  EXPECT_TRUE(PeerAlive(s, "P"));
+}
+
+TEST(SecurityTest, TablesAreBoundedAndLearnedAddressesAreGivenUp) {
+  TempDir dir;
+  const DaemonPorts a = FreePorts();
+  auto pa = StartDaemon(
+      "A", a, {}, dir.path(),
+      Quick({"--net.max_peers=8", "--net.forget_after_s=1", "--net.candidate_tries=3"}));
+  ASSERT_FALSE(Ready(a, dir.path()).is_null()) << pa->Log();
+  // 200 Hellos with new names from one attacker.
+  RawPeer attacker("x", 1);
+  for (int i = 0; i < 200; ++i) {
+    wire::Envelope e = net::MakeEnvelope("n" + std::to_string(i), 1, 1);
+    e.mutable_hello()->set_listen(attacker.listen());
+    attacker.Send(a.peer, e);
+  }
+  std::this_thread::sleep_for(milliseconds(300));
+  const Json s = Status(a, dir.path());
+  std::printf("200 Hellos with new names: %zu peers kept (net.max_peers 8), %g caps hit\n",
+              s["peers"].array().size(), s["cap_hits"].num());
+  EXPECT_LE(s["peers"].array().size(), 8u);
+  EXPECT_GE(s["cap_hits"].num(), 192);
+  // They die and are forgotten.
+  const Json later = WaitFor(a, dir.path(), milliseconds(4000),
+                             [](const Json& j) { return j["peers"].array().empty(); });
+  EXPECT_TRUE(later["peers"].array().empty());
+  EXPECT_GE(later["peers_forgotten"].num(), 8);
+
+  // A Hello whose known list names listening loopback addresses (greeted
+  // candidate_tries times each, then given up) and third-party addresses off
+  // loopback (never greeted without a key).
+  std::vector<std::unique_ptr<RawPeer>> victims;
+  RawPeer liar("liar", 1);
+  wire::Envelope hello = liar.Envelope();
+  hello.mutable_hello()->set_listen(liar.listen());
+  for (int i = 0; i < 4; ++i) {
+    victims.push_back(std::make_unique<RawPeer>("v", 1));
+    wire::PeerAddress* k = hello.mutable_hello()->add_known();
+    k->set_name("v" + std::to_string(i));
+    k->set_address(victims.back()->listen());
+  }
+  for (int i = 0; i < 20; ++i) {
+    wire::PeerAddress* k = hello.mutable_hello()->add_known();
+    k->set_name("w" + std::to_string(i));
+    k->set_address("192.0.2." + std::to_string(i + 1) + ":7500");
+  }
+  liar.Send(a.peer, hello);
+  // Three tries a heartbeat (100 ms) apart, then nothing: wait well past that.
+  std::this_thread::sleep_for(milliseconds(1000));
+  std::size_t greetings = 0;
+  for (const auto& v : victims)
+    greetings += v->Drain(milliseconds(10)).size();
+  std::printf("a Hello naming 4 loopback addresses: %zu greetings in all (3 tries each at most)\n",
+              greetings);
+  EXPECT_GE(greetings, 4u);
+  EXPECT_LE(greetings, 4u * 3u);
+  EXPECT_TRUE(pa->Running());
+}
+
+TEST(SecurityTest, StatusRepliesAreNeverLargerThanTheRequestAndRateLimited) {
+  TempDir dir;
+  const DaemonPorts a = FreePorts();
+  auto pa = StartDaemon("A", a, {}, dir.path(), Quick({"--status.rate_hz=20"}));
+  ASSERT_FALSE(Ready(a, dir.path()).is_null()) << pa->Log();
+  std::this_thread::sleep_for(milliseconds(1100));  // the bucket refills
+  RawPeer probe("probe", 1);
+  // An unpadded request (a few bytes): no answer.
+  wire::Envelope small = probe.Envelope();
+  small.mutable_status_request()->set_nonce(1);
+  const std::vector<std::uint8_t> short_request = probe.Send(a.status, small);
+  std::size_t in = 0;
+  EXPECT_TRUE(probe.Drain(milliseconds(300), &in).empty());
+  // Padded: answered, never with more bytes.
+  const std::vector<std::uint8_t> padded = net::EncodeStatusRequest("probe", 1, 2);
+  probe.SendBytes(a.status, padded);
+  in = 0;
+  const auto replies = probe.Drain(milliseconds(300), &in);
+  ASSERT_EQ(replies.size(), 1u);
+  EXPECT_LE(in, padded.size());
+  std::printf("status: a %zu-byte request got no reply; a %zu-byte one got %zu bytes\n",
+              short_request.size(), padded.size(), in);
+  // 200 requests at once: at most a burst of rate_hz answered.
+  std::this_thread::sleep_for(milliseconds(1100));
+  for (int i = 0; i < 200; ++i)
+    probe.SendBytes(a.status, padded);
+  const std::size_t answered = probe.Drain(milliseconds(500)).size();
+  std::printf("status: 200 padded requests at once, %zu answered (status.rate_hz 20)\n", answered);
+  EXPECT_GE(answered, 15u);
+  EXPECT_LE(answered, 25u);
+}
+
+TEST(SecurityTest, Ipv6ListenWithIpv4Peers) {
+  TempDir dir;
+  const fs::path key = MakeKey(dir.path(), "ratem.key");
+  DaemonPorts a = FreePorts();
+  const DaemonPorts b = FreePorts();
+  // A on every address of both families, B on IPv4 loopback, greeting A there.
+  const std::vector<std::string> keyed = Quick({"--net.key_file=" + key.string()});
+  std::vector<std::string> a_flags = keyed;
+  a_flags.push_back("--net.listen=[::]:" + std::to_string(a.peer));
+  auto pa = StartDaemon("A", a, {}, dir.path(), a_flags);
+  auto pb = StartDaemon("B", b, {"127.0.0.1:" + std::to_string(a.peer)}, dir.path(), keyed);
+  const Json s =
+      WaitFor(a, dir.path(), milliseconds(3000), [](const Json& j) { return PeerAlive(j, "B"); });
+  EXPECT_TRUE(PeerAlive(s, "B")) << pa->Log() << pb->Log();
+  const Json t =
+      WaitFor(b, dir.path(), milliseconds(3000), [](const Json& j) { return PeerAlive(j, "A"); });
+  EXPECT_TRUE(PeerAlive(t, "A")) << pa->Log() << pb->Log();
+  if (PeerIn(s, "B") != nullptr) {
+    EXPECT_EQ((*PeerIn(s, "B"))["address"].str(), b.peer_address());
+  }
+  // A daemon on [::1] only, with an IPv6 peer.
+  DaemonPorts c = FreePorts();
+  DaemonPorts d = FreePorts();
+  auto pc =
+      StartDaemon("C", c, {}, dir.path(), Quick({"--net.listen=[::1]:" + std::to_string(c.peer)}));
+  auto pd = StartDaemon("D", d, {"[::1]:" + std::to_string(c.peer)}, dir.path(),
+                        Quick({"--net.listen=[::1]:" + std::to_string(d.peer)}));
+  const Json u =
+      WaitFor(c, dir.path(), milliseconds(3000), [](const Json& j) { return PeerAlive(j, "D"); });
+  EXPECT_TRUE(PeerAlive(u, "D")) << pc->Log() << pd->Log();
+  if (PeerIn(u, "D") != nullptr) {
+    EXPECT_EQ((*PeerIn(u, "D"))["address"].str(), "[::1]:" + std::to_string(d.peer));
+  }
+  EXPECT_TRUE(pc->Running());
+  EXPECT_TRUE(pd->Running());
+}
+
+TEST(SecurityTest, SighupKeepsTheDaemonAndLeftoverTemporariesAreRemoved) {
+  TempDir dir;
+  const DaemonPorts a = FreePorts();
+  const fs::path snapshot = dir.path() / "A.snp";
+  std::ofstream(dir.path() / "A.snp.tmp-4242") << std::string(1000, 'x');
+  std::ofstream(dir.path() / "A.snp.tmp-notapid") << "kept";
+  auto pa = StartDaemon("A", a, {}, dir.path(), Quick({"--snapshot.path=" + snapshot.string()}));
+  ASSERT_FALSE(Ready(a, dir.path()).is_null()) << pa->Log();
+  EXPECT_FALSE(fs::exists(dir.path() / "A.snp.tmp-4242"));
+  EXPECT_TRUE(fs::exists(dir.path() / "A.snp.tmp-notapid"));
+  pa->Signal(SIGHUP);
+  std::this_thread::sleep_for(milliseconds(300));
+  EXPECT_TRUE(pa->Running()) << pa->Log();
+  EXPECT_FALSE(Status(a, dir.path()).is_null());
+  pa->Signal(SIGTERM);
+  EXPECT_EQ(pa->Wait(milliseconds(3000)), 0) << pa->Log();
+  EXPECT_TRUE(fs::exists(snapshot));
+  EXPECT_NE(pa->Log().find("SIGHUP: ignored"), std::string::npos) << pa->Log();
+}
+
+TEST(SecurityTest, TimesFarFromTheClockAreRefusedAndTheSnapshotStaysLoadable) {
+  TempDir dir;
+  const DaemonPorts a = FreePorts();
+  const fs::path snapshot = dir.path() / "A.snp";
+  const std::vector<std::string> flags =
+      Quick({"--snapshot.path=" + snapshot.string(), "--input.use_sample_time=true",
+             "--input.max_skew_s=100"});
+  auto pa = StartDaemon("A", a, {}, dir.path(), flags);
+  ASSERT_FALSE(Ready(a, dir.path()).is_null()) << pa->Log();
+  RawPeer feed("feed", net::NewInstance());
+  double t = 1000.0;
+  const auto event = [&](std::int64_t ev, double at) {
+    wire::Envelope e = feed.Envelope();
+    e.mutable_event_sample()->set_event(ev);
+    e.mutable_event_sample()->set_t_s(at);
+    feed.Send(a.input, e);
+  };
+  for (int i = 0; i < 60; ++i) {
+    event(i % 4, t);
+    t += 1.0;
+  }
+  event(1, -1.7e308);
+  event(2, 1.7e308);
+  event(3, t + 5000.0);
+  for (int i = 0; i < 20; ++i) {
+    event(i % 4, t);
+    t += 1.0;
+  }
+  std::this_thread::sleep_for(milliseconds(300));
+  const Json s = Status(a, dir.path());
+  std::printf(
+      "times: 3 inputs at -1.7e308, +1.7e308 and 5000 s ahead (max_skew 100 s): %g "
+      "refused; events %g\n",
+      s["dropped_refused"].num() + s["inputs_rejected"].num(), s["events_in"].num());
+  EXPECT_EQ(s["events_in"].num(), 80);
+  EXPECT_EQ(s["dropped_refused"].num(), 3);
+  pa->Signal(SIGTERM);
+  ASSERT_EQ(pa->Wait(milliseconds(3000)), 0) << pa->Log();
+  pa = StartDaemon("A", a, {}, dir.path(), flags);
+  const Json r = Ready(a, dir.path());
+  EXPECT_EQ(r["receptors"].num(), s["receptors"].num()) << pa->Log();
+  EXPECT_EQ(pa->Log().find("snapshot unusable"), std::string::npos) << pa->Log();
+}
+
+}  // namespace
+}  // namespace ratem::testing
