@@ -104,6 +104,12 @@ struct Pair {
   }
 };
 
+// Peers the daemon keeps: those listed and those left out of the reply to
+// keep it within its request.
+std::size_t PeersKept(const Json& s) {
+  return s["peers"].array().size() + static_cast<std::size_t>(s["peers_omitted"].num());
+}
+
 double Activations(const Json& status, const std::string& from) {
   const Json* p = PeerIn(status, from);
   return p == nullptr ? 0.0 : (*p)["activations_received"].num();
@@ -272,11 +278,9 @@ TEST(Attack, TenThousandHellosWithNewNames) {
       Format("no key (loopback): %zu peers kept (net.max_peers 64), %.0f caps hit, all forgotten "
              "after net.forget_after_s (%zu left, %.0f forgotten), then %.0f datagrams/s; with a "
              "key: %.0f dropped for a bad MAC, %zu answered",
-             s0["peers"].array().size(), s0["cap_hits"].num(), s2["peers"].array().size(),
-             s2["peers_forgotten"].num(), rate,
+             PeersKept(s0), s0["cap_hits"].num(), PeersKept(s2), s2["peers_forgotten"].num(), rate,
              k1["dropped_bad_mac"].num() - k0["dropped_bad_mac"].num(), answered),
-      s0["peers"].array().size() <= 64 && s2["peers"].array().empty() && rate < 20 &&
-          answered == 0);
+      PeersKept(s0) <= 64 && PeersKept(s2) == 0 && rate < 20 && answered == 0);
 }
 
 TEST(Attack, HellosWhoseKnownListNamesThirdParties) {
@@ -381,8 +385,8 @@ TEST(Attack, StatusRequestWithManyPeersKnown) {
       "the loop stalls 0.27-0.53 s per request (codec.cc:232 re-measures the whole message)",
       Format("10 000 Hellos leave %zu peers (net.max_peers); 200 status requests answered %zu, "
              "round trip p50 %.0f us, max %.0f us",
-             s["peers"].array().size(), us.size(), p50, worst),
-      s["peers"].array().size() <= 64 && us.size() >= 190 && p50 < 20000);
+             PeersKept(s), us.size(), p50, worst),
+      PeersKept(s) <= 64 && us.size() >= 190 && p50 < 20000);
 }
 
 TEST(Attack, Ipv6ListenAndOneHeartbeat) {

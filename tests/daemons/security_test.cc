@@ -227,7 +227,7 @@ TEST(SecurityTest, TablesAreBoundedAndLearnedAddressesAreGivenUp) {
   const Json s = Status(a, dir.path());
   std::printf("200 Hellos with new names: %zu peers kept (net.max_peers 8), %g caps hit\n",
               s["peers"].array().size(), s["cap_hits"].num());
-  EXPECT_LE(s["peers"].array().size(), 8u);
+  EXPECT_LE(s["peers"].array().size() + static_cast<std::size_t>(s["peers_omitted"].num()), 8u);
   EXPECT_GE(s["cap_hits"].num(), 192);
   // They die and are forgotten.
   const Json later = WaitFor(a, dir.path(), milliseconds(4000),
