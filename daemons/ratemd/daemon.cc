@@ -82,8 +82,7 @@ void Bind(udp::socket& s, const udp::endpoint& at, const std::string& key, bool 
 }  // namespace
 
 Daemon::Daemon(asio::io_context& io, const DaemonOptions& options)
-    : io_(io),
-      options_(options),
+    : options_(options),
       peer_(io),
       multicast_(io),
       input_(io),

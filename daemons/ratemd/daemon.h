@@ -89,7 +89,6 @@ class Daemon {
   void SaveSnapshot();
   void RestoreSnapshot();
 
-  boost::asio::io_context& io_;
   DaemonOptions options_;
   std::unique_ptr<node::ModalityNode> node_;
   std::uint64_t instance_ = 0;

@@ -15,8 +15,11 @@ struct NetOptions {
   std::vector<std::string> peers;         // host:port of peers to greet on start
   std::string multicast;                  // group:port for discovery; empty: none
   std::string interface = "127.0.0.1";    // address of the interface for multicast
-  int heartbeat_ms = 500;
-  int peer_timeout_ms = 2000;
+  // Twelve heartbeats per timeout: a live peer is reported gone only when
+  // twelve in a row are lost, about 5e-7 at 30 % loss (a 300 s soak at 30 %
+  // with four beats per timeout saw false "not alive": docs/reliability.md).
+  int heartbeat_ms = 200;
+  int peer_timeout_ms = 2400;
   // The shared key of the peers (32 bytes, ratemctl keygen); empty: none, and
   // then only loopback addresses unless allow_unauthenticated.
   std::string key_file;

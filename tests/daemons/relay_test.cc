@@ -159,6 +159,7 @@ TEST(RelayTest, DuplicatedAndReorderedDatagramsAreCountedOnceAndNotLost) {
     EXPECT_GT((*d)["reordered"].num(), 0);
     EXPECT_EQ((*d)["dropped"].num(), 0);
     EXPECT_EQ((*d)["queue_full"].num(), 0);
+    EXPECT_EQ((*d)["orphaned"].num(), 0);
     EXPECT_EQ((*d)["send_errors"].num(), 0);
   }
   EXPECT_GE(up["received"].num(), kEvents);  // A's activations at least

@@ -14,9 +14,11 @@
 //   sent twice with probability --duplicate (the copy right after it).
 // At most 64 clients (the one idle longest makes room for a new one) and
 // --queue datagrams waiting for their delay (a datagram that finds the queue
-// full is dropped and counted). SIGTERM or SIGINT prints the counts to stderr
-// and to --stats FILE (one JSON object) and exits 0; SIGUSR1 writes them
-// without exiting. Bad arguments: a message and exit 2.
+// full is dropped and counted, as are those of a client forgotten).
+// Jitter larger than the gaps between datagrams reorders them too, as netem's
+// does; "reordered" counts only those --reorder held back. SIGTERM or SIGINT
+// prints the counts to stderr and to --stats FILE (one JSON object) and exits
+// 0; SIGUSR1 writes them without exiting. Bad arguments: a message, exit 2.
 
 #include <arpa/inet.h>
 #include <fcntl.h>
@@ -142,6 +144,7 @@ struct Counts {
   std::uint64_t dropped = 0;     // by --drop
   std::uint64_t reordered = 0;   // held back and sent after a later datagram
   std::uint64_t queue_full = 0;  // dropped: the delay queue was full
+  std::uint64_t orphaned = 0;    // dropped: their client was forgotten to make room
   std::uint64_t send_errors = 0;
 
   void Add(const Counts& o) {
@@ -151,6 +154,7 @@ struct Counts {
     dropped += o.dropped;
     reordered += o.reordered;
     queue_full += o.queue_full;
+    orphaned += o.orphaned;
     send_errors += o.send_errors;
   }
   std::string Json() const {
@@ -158,7 +162,7 @@ struct Counts {
     s << "\"received\": " << received << ", \"forwarded\": " << forwarded
       << ", \"duplicated\": " << duplicated << ", \"dropped\": " << dropped
       << ", \"reordered\": " << reordered << ", \"queue_full\": " << queue_full
-      << ", \"send_errors\": " << send_errors;
+      << ", \"orphaned\": " << orphaned << ", \"send_errors\": " << send_errors;
     return s.str();
   }
 };
@@ -340,6 +344,8 @@ class Relay {
           [](const Client& a, const Client& b) { return a.last_active < b.last_active; });
       std::fprintf(stderr, "ratem-relay: %zu clients: forgetting %s, idle longest\n", kMaxClients,
                    Text(idle->address).c_str());
+      up_.orphaned += idle->up.held ? 1 : 0;
+      down_.orphaned += idle->down.held ? 1 : 0;
       ::close(idle->fd);
       clients_.erase(idle);
       ++evicted_;
@@ -432,8 +438,10 @@ class Relay {
       Pending p = std::move(const_cast<Pending&>(queue_.top()));
       queue_.pop();
       Client* c = Find(p.client);
-      if (c == nullptr)
-        continue;  // evicted meanwhile
+      if (c == nullptr) {
+        ++(p.upstream ? up_ : down_).orphaned;  // evicted meanwhile
+        continue;
+      }
       Flow& flow = p.upstream ? c->up : c->down;
       if (p.reorder && !flow.held) {
         flow.held_until = now + static_cast<Micros>(o_.reorder_hold_ms * 1000.0);
