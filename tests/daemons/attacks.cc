@@ -277,7 +277,8 @@ TEST(Attack, TenThousandHellosWithNewNames) {
       "all stored for good; the daemon then sends 14 415 datagrams/s to the dead names (18 % CPU)",
       Format("no key (loopback): %zu peers kept (net.max_peers 64), %.0f caps hit, all forgotten "
              "after net.forget_after_s (%zu left, %.0f forgotten), then %.0f datagrams/s; with a "
-             "key: %.0f dropped for a bad MAC, %zu answered",
+             "key: %.0f of the 10 000 reached the daemon (the rest overflowed its socket buffer) "
+             "and were dropped for a bad MAC, %zu answered",
              PeersKept(s0), s0["cap_hits"].num(), PeersKept(s2), s2["peers_forgotten"].num(), rate,
              k1["dropped_bad_mac"].num() - k0["dropped_bad_mac"].num(), answered),
       PeersKept(s0) <= 64 && PeersKept(s2) == 0 && rate < 20 && answered == 0);
