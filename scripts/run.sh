@@ -35,6 +35,7 @@ declare -A input_port=([laser]=7512 [sonar]=7522 [external]=7532)
 # The edges' timing floor (E13) scales with the speed-up of the world.
 t_pmax=$(awk -v s="$speed" 'BEGIN { printf "%.5f", 0.1 / s }')
 
+results_port=7590  # every daemon's output.to: ratemctl listen prints their results here
 pids=()
 cleanup() {
   for p in "${pids[@]}"; do kill "$p" 2>/dev/null || true; done
@@ -44,10 +45,13 @@ trap cleanup EXIT
 
 for m in "${modalities[@]}"; do
   "$bin/ratemd" --config "config/$m.toml" --snapshot.path="$run/$m.snp" \
-    --net.key_file="$key" --input.key_file="$key" \
+    --net.key_file="$key" --input.key_file="$key" --output.to="127.0.0.1:$results_port" \
     --mapping.t_pmax_s="$t_pmax" --node.warmup=100 >"$run/$m.log" 2>&1 &
   pids+=($!)
 done
+# The results the daemons publish, one line per event (ratemctl listen).
+"$bin/ratemctl" listen "127.0.0.1:$results_port" >"$run/results.txt" 2>"$run/listen.log" &
+pids+=($!)
 targets=()
 for m in "${modalities[@]}"; do targets+=(--target "127.0.0.1:${status_port[$m]}"); done
 for _ in $(seq 50); do
@@ -78,6 +82,11 @@ while kill -0 "$world" 2>/dev/null; do
   done
   echo "-- ${now} s  ($(tail -1 "$run/world.log" 2>/dev/null | cut -c1-100))"
   "$bin/ratemctl" watch --count 1 "${targets[@]}" || true
+  echo "   last result of each (ratemctl listen 127.0.0.1:$results_port):"
+  for m in "${modalities[@]}"; do
+    line=$(grep "^$m " "$run/results.txt" | tail -1 || true)
+    echo "   ${line:-$m: none yet}"
+  done
 done
 wait "$world" || { echo "ratem-world failed:"; cat "$run/world.log"; exit 1; }
 

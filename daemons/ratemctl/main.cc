@@ -1,4 +1,5 @@
-// ratemctl: queries the status port of ratemd daemons (status, watch).
+// ratemctl: queries the status port of ratemd daemons (status, watch), prints
+// their results (listen) and writes keys (keygen).
 
 #include <poll.h>
 #include <unistd.h>
@@ -384,6 +385,103 @@ int RunStatus(const std::string& target_text, bool json, int timeout_ms) {
   return 0;
 }
 
+// One result as a line of text.
+std::string ResultLine(const ratem::net::ResultMessage& m) {
+  const ratem::wire::Result& r = m.result;
+  std::ostringstream o;
+  o << m.modality << "  #" << m.sequence << "  t " << Fixed(r.t_s(), 3) << "  event " << r.event()
+    << "  receptor " << r.receptor() << "  activity " << Fixed(r.activity(), 3) << "  "
+    << (r.recognised() ? "recognised" : "not recognised");
+  if (r.predicted()) {
+    o << "  -> event " << r.predicted_event() << " (receptor " << r.predicted_receptor() << ") in "
+      << Fixed(r.predicted_t_s() - r.t_s(), 3) << " s +- " << Fixed(r.predicted_tolerance_s(), 3)
+      << ", confidence " << Fixed(r.confidence(), 3);
+  } else {
+    o << "  -> no prediction";
+  }
+  o << "  H " << Fixed(r.h(), 3);
+  return o.str();
+}
+
+// One result as a JSON object on one line.
+std::string ResultJson(const ratem::net::ResultMessage& m) {
+  const ratem::wire::Result& r = m.result;
+  std::ostringstream o;
+  o << "{\"modality\":" << JsonString(m.modality) << ",\"instance\":" << JsonString(Hex(m.instance))
+    << ",\"sequence\":" << m.sequence << ",\"event\":" << r.event()
+    << ",\"receptor\":" << r.receptor() << ",\"activity\":" << JsonNumber(r.activity())
+    << ",\"recognised\":" << (r.recognised() ? "true" : "false")
+    << ",\"t_s\":" << JsonNumber(r.t_s()) << ",\"map_id\":" << JsonString(Hex(r.map_id()))
+    << ",\"predicted\":" << (r.predicted() ? "true" : "false");
+  if (r.predicted()) {
+    o << ",\"predicted_receptor\":" << r.predicted_receptor()
+      << ",\"predicted_event\":" << r.predicted_event()
+      << ",\"predicted_t_s\":" << JsonNumber(r.predicted_t_s())
+      << ",\"predicted_tolerance_s\":" << JsonNumber(r.predicted_tolerance_s())
+      << ",\"confidence\":" << JsonNumber(r.confidence());
+  }
+  o << ",\"h\":" << JsonNumber(r.h()) << "}";
+  return o.str();
+}
+
+// `ratemctl listen ADDR`: prints each result a daemon publishes to ADDR (its
+// output.to, or output.multicast joined on `interface`); `count` results, 0:
+// until killed. Exits 1 when nothing came within `timeout_ms` (0: wait for
+// ever).
+int RunListen(const std::string& address, const std::string& interface, bool json, int count,
+              int timeout_ms, const std::string& key_file) {
+  const auto hp = ratem::net::ParseHostPort(address);
+  if (!hp)
+    throw UsageError("listen: '" + address + "' is not HOST:PORT");
+  boost::system::error_code ec;
+  const asio::ip::address a = asio::ip::make_address(hp->host, ec);
+  if (ec)
+    throw UsageError("listen: '" + hp->host + "' is not a numeric IP address");
+  std::optional<ratem::net::Key> key;
+  if (!key_file.empty())
+    key = ratem::net::LoadKeyFile(key_file);
+  asio::io_context io;
+  udp::socket socket(io);
+  const udp::endpoint at(a, hp->port);
+  socket.open(at.protocol());
+  if (a.is_multicast()) {
+    socket.set_option(udp::socket::reuse_address(true));
+    socket.bind(at);
+    socket.set_option(
+        asio::ip::multicast::join_group(a.to_v4(), asio::ip::make_address_v4(interface)));
+  } else {
+    socket.bind(at, ec);
+    if (ec)
+      throw std::runtime_error("listen: cannot bind " + address + ": " + ec.message());
+  }
+  std::array<std::uint8_t, ratem::net::kMaxDatagram + 1> buffer{};
+  std::uint64_t bad = 0;
+  for (int n = 0; count == 0 || n < count;) {
+    pollfd p{socket.native_handle(), POLLIN, 0};
+    const int ready = ::poll(&p, 1, timeout_ms > 0 ? timeout_ms : -1);
+    if (ready == 0) {
+      std::cerr << "ratemctl: no result at " << address << " within " << timeout_ms << " ms\n";
+      return 1;
+    }
+    if (ready < 0)
+      continue;
+    udp::endpoint from;
+    const std::size_t size = socket.receive_from(asio::buffer(buffer), from, 0, ec);
+    if (ec)
+      continue;
+    std::string error;
+    const auto m = ratem::net::DecodeResult(buffer.data(), size, key ? &*key : nullptr, &error);
+    if (!m) {
+      if (bad++ == 0)
+        std::cerr << "ratemctl: dropped a datagram that is not a result: " << error << "\n";
+      continue;
+    }
+    std::cout << (json ? ResultJson(*m) : ResultLine(*m)) << "\n" << std::flush;
+    ++n;
+  }
+  return 0;
+}
+
 // `ratemctl watch`: refreshes `count` times (0: until killed), `interval_ms`
 // apart; returns 1 if some target did not answer the last refresh, else 0.
 int RunWatch(const std::vector<std::string>& target_texts, int interval_ms, int count,
@@ -458,6 +556,34 @@ int main(int argc, char** argv) {
       ->capture_default_str()
       ->check(CLI::Range(1, 600000));
 
+  std::string listen_address;
+  std::string listen_interface = "127.0.0.1";
+  std::string listen_key;
+  bool listen_json = false;
+  int listen_count = 0;
+  int listen_timeout_ms = 0;
+  CLI::App* listen = app.add_subcommand(
+      "listen", "print the results a daemon publishes (output.to), one line each, as they come");
+  listen
+      ->add_option("ADDR", listen_address,
+                   "HOST:PORT to receive at (a daemon's output.to, or "
+                   "its output.multicast group)")
+      ->required();
+  listen->add_flag("--json", listen_json, "one JSON object per line");
+  listen->add_option("--count", listen_count, "results before exiting; 0: until interrupted")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
+  listen
+      ->add_option("--timeout-ms", listen_timeout_ms,
+                   "exit 1 when no result comes for this long; 0: wait for ever")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
+  listen
+      ->add_option("--interface", listen_interface,
+                   "IPv4 address of the interface to join a multicast group on")
+      ->capture_default_str();
+  listen->add_option("--key-file", listen_key, "the daemons' output.key_file");
+
   std::string key_out;
   CLI::App* keygen = app.add_subcommand(
       "keygen", "write a new random 32-byte key (net.key_file, input.key_file) with mode 0600");
@@ -482,6 +608,9 @@ int main(int argc, char** argv) {
                 << " (mode 0600); give the same file to every daemon and feeder\n";
       return 0;
     }
+    if (listen->parsed())
+      return RunListen(listen_address, listen_interface, listen_json, listen_count,
+                       listen_timeout_ms, listen_key);
     if (status->parsed())
       return RunStatus(status_target, json, timeout_ms);
     return RunWatch(watch_targets, interval_ms, count, watch_timeout_ms);

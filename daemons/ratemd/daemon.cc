@@ -5,10 +5,12 @@
 #include <sys/un.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cstdlib>
 #include <cstring>
 #include <random>
 
+#include "mapping/mapping_options.h"
 #include "net/codec.h"
 #include "persist/snapshot.h"
 
@@ -87,6 +89,7 @@ Daemon::Daemon(asio::io_context& io, const DaemonOptions& options)
       multicast_(io),
       input_(io),
       status_(io),
+      output_(io),
       heartbeat_timer_(io),
       snapshot_timer_(io),
       watchdog_timer_(io),
@@ -104,6 +107,8 @@ Daemon::Daemon(asio::io_context& io, const DaemonOptions& options)
     peer_key_ = net::LoadKeyFile(options_.net.key_file);
   if (!options_.input.key_file.empty())
     input_key_ = net::LoadKeyFile(options_.input.key_file);
+  if (!options_.output.key_file.empty())
+    output_key_ = net::LoadKeyFile(options_.output.key_file);
   if (!peer_key_ && options_.net.allow_unauthenticated) {
     spdlog::warn(
         "{}: no net.key_file and net.allow_unauthenticated: peer datagrams carry no MAC, "
@@ -177,9 +182,61 @@ Daemon::Daemon(asio::io_context& io, const DaemonOptions& options)
   }
   for (const std::string& p : options_.net.peers)
     peers_.AddCandidate(Normalise(ParseEndpoint(p, "net.peers")), true);
+  OpenOutput();
   spdlog::info("{}: peers on {}, sensor port {}, status port {}{}", options_.node.name, Text(bound),
                Text(input_.socket.local_endpoint()), Text(status_.socket.local_endpoint()),
                group_ ? ", multicast " + Text(*group_) : std::string());
+}
+
+void Daemon::OpenOutput() {
+  for (const std::string& t : options_.output.to)
+    outputs_.push_back(ParseEndpoint(t, "output.to"));
+  if (!options_.output.multicast.empty())
+    outputs_.push_back(ParseEndpoint(options_.output.multicast, "output.multicast"));
+  if (outputs_.empty())
+    return;
+  const bool v6 = std::any_of(outputs_.begin(), outputs_.end(),
+                              [](const udp::endpoint& e) { return e.address().is_v6(); });
+  boost::system::error_code ec;
+  output_.socket.open(v6 ? udp::v6() : udp::v4(), ec);
+  if (!ec && v6)
+    output_.socket.set_option(asio::ip::v6_only(false), ec);
+  if (!ec && !options_.output.multicast.empty()) {
+    output_.socket.set_option(asio::ip::multicast::outbound_interface(
+                                  asio::ip::make_address_v4(options_.output.interface)),
+                              ec);
+    if (!ec)
+      output_.socket.set_option(asio::ip::multicast::hops(options_.output.ttl), ec);
+    if (!ec)
+      output_.socket.set_option(asio::ip::multicast::enable_loopback(true), ec);
+  }
+  if (ec)
+    throw std::runtime_error("output: cannot open the results socket: " + ec.message());
+}
+
+void Daemon::Publish(const node::StepOutput& step) {
+  if (outputs_.empty())
+    return;
+  wire::Envelope e = net::MakeEnvelope(options_.node.name, instance_, ++output_sequence_);
+  wire::Result* r = e.mutable_result();
+  r->set_event(step.result.event);
+  r->set_receptor(step.result.winner);
+  r->set_activity(step.result.activity);
+  r->set_recognised(step.result.recognised);
+  r->set_t_s(step.activation.time);
+  r->set_map_id(step.activation.map_id);
+  if (step.prediction) {
+    r->set_predicted(true);
+    r->set_predicted_receptor(step.prediction->receptor);
+    r->set_predicted_event(step.prediction->event);
+    r->set_predicted_t_s(step.prediction->expected);
+    r->set_predicted_tolerance_s(step.prediction->tolerance);
+    r->set_confidence(std::clamp(mapping::Phi(step.prediction->score), 0.0, 1.0));
+  }
+  r->set_h(std::clamp(node_->h(), 0.0, 1.0));
+  const std::vector<std::uint8_t> bytes = net::Encode(e, output_key_ ? &*output_key_ : nullptr);
+  for (const udp::endpoint& to : outputs_)
+    SendTo(output_, to, bytes);
 }
 
 Time Daemon::Now() const {
@@ -238,6 +295,7 @@ void Daemon::Stop() {
   multicast_.socket.close(ec);
   input_.socket.close(ec);
   status_.socket.close(ec);
+  output_.socket.close(ec);
   spdlog::info("{}: stopped", options_.node.name);
 }
 
@@ -487,8 +545,10 @@ void Daemon::OnInput(const wire::Envelope& e, Time arrival) {
             clustering::FeaturesName(options_.node.clustering.features));
       }
       // The samples that chose p make their events now, dated as they came.
-      for (const auto& [index, step] : sampled.replayed)
+      for (const auto& [index, step] : sampled.replayed) {
         Broadcast(step.activation, arrival);
+        Publish(step);
+      }
       out = sampled.step;
     } else {
       const wire::EventSample& s = e.event_sample();
@@ -505,8 +565,10 @@ void Daemon::OnInput(const wire::Envelope& e, Time arrival) {
   }
   if (sample_time)
     last_input_time_ = e.has_sensor_sample() ? e.sensor_sample().t_s() : e.event_sample().t_s();
-  if (out)
+  if (out) {
     Broadcast(out->activation, arrival);
+    Publish(*out);
+  }
   const double us = std::chrono::duration<double, std::micro>(Clock::now() - begin).count();
   latency_.Add(us);
   if (us > options_.input.deadline_us)

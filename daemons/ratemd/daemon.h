@@ -66,6 +66,7 @@ class Daemon {
   enum class Port { kPeer, kMulticast, kInput, kStatus };
 
   Time Now() const;
+  void OpenOutput();
   void Receive(Socket& s, Port port);
   void OnDatagram(Port port, std::size_t size, const udp::endpoint& from, Time arrival);
   void HandleDatagram(Port port, std::size_t size, const udp::endpoint& from, Time arrival);
@@ -74,6 +75,8 @@ class Daemon {
   void OnInput(const wire::Envelope& e, Time arrival);
   void OnStatusRequest(const wire::Envelope& e, std::size_t size, const udp::endpoint& from);
   void Broadcast(const node::Activation& activation, Time now);
+  // One Result datagram for a local event, to every output destination.
+  void Publish(const node::StepOutput& step);
   void SendHello(const udp::endpoint& to, std::string_view receiver, bool reply);
   void GreetCandidates(Time now);
   void SendTo(Socket& s, const udp::endpoint& to, const std::vector<std::uint8_t>& bytes);
@@ -97,6 +100,7 @@ class Daemon {
   Socket multicast_;
   Socket input_;
   Socket status_;
+  Socket output_;  // sends only: the results (output.to, output.multicast)
   std::optional<udp::endpoint> group_;
   boost::asio::steady_timer heartbeat_timer_;
   boost::asio::steady_timer snapshot_timer_;
@@ -104,6 +108,9 @@ class Daemon {
   std::chrono::microseconds watchdog_interval_{0};
   std::optional<net::Key> peer_key_;
   std::optional<net::Key> input_key_;
+  std::optional<net::Key> output_key_;
+  std::vector<udp::endpoint> outputs_;
+  std::uint64_t output_sequence_ = 0;
   PeerTable peers_;
   InputSenders inputs_;
   RateLimiter status_limit_;

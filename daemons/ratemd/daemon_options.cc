@@ -94,6 +94,14 @@ void BindDaemonOptions(config::Schema& s, DaemonOptions* o) {
          "an input or activation time further than this from the clock is refused");
   s.Bind("input.max_senders", &o->input.max_senders,
          "senders on the sensor port with a replay window each, 1..1024");
+  s.Bind("output.to", &o->output.to,
+         "host:port of a consumer of the results, one datagram per event (flag may repeat)");
+  s.Bind("output.multicast", &o->output.multicast, "group:port for the results; empty: none");
+  s.Bind("output.interface", &o->output.interface,
+         "IPv4 address of the interface for output.multicast");
+  s.Bind("output.ttl", &o->output.ttl, "multicast TTL of the results, 0..32");
+  s.Bind("output.key_file", &o->output.key_file,
+         "file of a 32-byte key: results carry a MAC (ratemctl listen --key-file); empty: none");
   config::BindClusteringOptions(s, &o->node.clustering);
   config::BindMappingOptions(s, &o->node.mapping, &o->node.fusion);
   s.Bind("snapshot.path", &o->snapshot.path, "file of the learned map; empty: no persistence");
@@ -133,6 +141,20 @@ void Validate(const DaemonOptions& o) {
   Require(o.input.max_skew_s > 0, "input.max_skew_s", "must be > 0", o.input.max_skew_s);
   Require(o.input.max_senders >= 1 && o.input.max_senders <= 1024, "input.max_senders",
           "must lie in 1..1024", o.input.max_senders);
+  for (const std::string& t : o.output.to)
+    RequireHostPort("output.to", t, false);
+  RequireHostPort("output.multicast", o.output.multicast, true);
+  if (!o.output.multicast.empty()) {
+    const auto hp = net::ParseHostPort(o.output.multicast);
+    boost::system::error_code ec;
+    const auto group = boost::asio::ip::make_address(hp->host, ec);
+    Require(!ec && group.is_v4() && group.is_multicast(), "output.multicast",
+            "must be an IPv4 multicast group:port", "'" + o.output.multicast + "'");
+    const auto interface = boost::asio::ip::make_address(o.output.interface, ec);
+    Require(!ec && interface.is_v4(), "output.interface", "must be an IPv4 address",
+            "'" + o.output.interface + "'");
+  }
+  Require(o.output.ttl >= 0 && o.output.ttl <= 32, "output.ttl", "must lie in 0..32", o.output.ttl);
   RequireKeyOffLoopback("net.listen", o.net.listen, o.net.key_file, "net",
                         o.net.allow_unauthenticated);
   if (!o.net.multicast.empty())

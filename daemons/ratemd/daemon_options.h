@@ -50,6 +50,15 @@ struct InputOptions {
   int max_senders = 16;  // senders on the sensor port with a replay window each
 };
 
+// [output]: the results a robot consumes (one Result datagram per local event).
+struct OutputOptions {
+  std::vector<std::string> to;          // host:port of each consumer
+  std::string multicast;                // group:port; empty: none
+  std::string interface = "127.0.0.1";  // IPv4 address of the interface for multicast
+  int ttl = 1;                          // multicast TTL, 0..32
+  std::string key_file;                 // results carry a MAC under this key; empty: none
+};
+
 // [snapshot]: persistence of the learned map.
 struct SnapshotOptions {
   std::string path;        // empty: no persistence
@@ -69,6 +78,7 @@ struct DaemonOptions {
   NetOptions net;
   StatusOptions status;
   InputOptions input;
+  OutputOptions output;
   SnapshotOptions snapshot;
   RealtimeOptions realtime;
 };

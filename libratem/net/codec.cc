@@ -136,6 +136,32 @@ Problem CheckEventSample(const wire::EventSample& s) {
   return {};
 }
 
+Problem CheckResult(const wire::Result& r) {
+  const std::pair<double, const char*> doubles[] = {
+      {r.activity(), "result.activity"},
+      {r.t_s(), "result.t_s"},
+      {r.predicted_t_s(), "result.predicted_t_s"},
+      {r.predicted_tolerance_s(), "result.predicted_tolerance_s"},
+      {r.confidence(), "result.confidence"},
+      {r.h(), "result.h"},
+  };
+  for (const auto& [value, field] : doubles) {
+    if (Problem p = CheckFinite(value, field); !p.empty())
+      return p;
+  }
+  if (r.event() < 0 || r.predicted_event() < 0)
+    return "result: a negative event";
+  if (r.activity() < 0.0 || r.activity() > 1.0)
+    return "result.activity outside [0, 1]";
+  if (r.confidence() < 0.0 || r.confidence() > 1.0)
+    return "result.confidence outside [0, 1]";
+  if (r.h() < 0.0 || r.h() > 1.0)
+    return "result.h outside [0, 1]";
+  if (r.predicted_tolerance_s() < 0.0)
+    return "result.predicted_tolerance_s is negative";
+  return {};
+}
+
 // Everything Decode checks after the magic and the version.
 Problem CheckContent(const wire::Envelope& e) {
   if (!IsValidModalityName(e.sender()))
@@ -158,6 +184,8 @@ Problem CheckContent(const wire::Envelope& e) {
       return CheckSensorSample(e.sensor_sample());
     case wire::Envelope::kEventSample:
       return CheckEventSample(e.event_sample());
+    case wire::Envelope::kResult:
+      return CheckResult(e.result());
     case wire::Envelope::PAYLOAD_NOT_SET:
       break;
   }
@@ -365,6 +393,26 @@ wire::Envelope MakeEnvelope(std::string_view sender, std::uint64_t instance,
   envelope.set_instance(instance);
   envelope.set_sequence(sequence);
   return envelope;
+}
+
+std::optional<ResultMessage> DecodeResult(const std::uint8_t* data, std::size_t size,
+                                          const Key* key, std::string* error) {
+  Decoded d = Decode(data, size, key);
+  if (d.ok() && !d.envelope.has_result()) {
+    d.error = DecodeError::kInvalid;
+    d.detail = "not a Result";
+  }
+  if (!d.ok()) {
+    if (error != nullptr)
+      *error = std::string(DecodeErrorName(d.error)) + ": " + d.detail;
+    return std::nullopt;
+  }
+  ResultMessage m;
+  m.modality = d.envelope.sender();
+  m.instance = d.envelope.instance();
+  m.sequence = d.envelope.sequence();
+  m.result = std::move(*d.envelope.mutable_result());
+  return m;
 }
 
 Key LoadKeyFile(const std::string& path) {

@@ -124,6 +124,20 @@ std::uint64_t NewInstance();
 wire::Envelope MakeEnvelope(std::string_view sender, std::uint64_t instance,
                             std::uint64_t sequence);
 
+// A daemon's result (output.to), as a client sees it.
+struct ResultMessage {
+  std::string modality;  // the sender
+  std::uint64_t instance = 0;
+  std::uint64_t sequence = 0;  // +1 per result: a gap is a lost datagram
+  wire::Result result;
+};
+
+// The client call: decodes one datagram from a daemon's output (with the key
+// of output.key_file, or none). nullopt, with the reason in `error`, for
+// anything that is not a valid Result.
+std::optional<ResultMessage> DecodeResult(const std::uint8_t* data, std::size_t size,
+                                          const Key* key = nullptr, std::string* error = nullptr);
+
 // Reads a key file: exactly kKeyBytes bytes, not readable or writable by group
 // or others. Throws std::runtime_error naming the file and what is wrong.
 Key LoadKeyFile(const std::string& path);

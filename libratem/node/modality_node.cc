@@ -129,6 +129,10 @@ void ModalityNode::OnPeerLeft(std::string_view modality) {
   map_.OnModalityLeft(modality);
 }
 
+double ModalityNode::h() const {
+  return score_.windowed_h();
+}
+
 NodeStatus ModalityNode::status() const {
   NodeStatus s;
   s.samples = samples_;

@@ -124,6 +124,8 @@ class ModalityNode {
   void OnPeerLeft(std::string_view modality);
 
   NodeStatus status() const;
+  // H over the last h_window local events (status().h, without the counts).
+  double h() const;
   // Samples held while clustering.precision = "auto" chooses p (0 after).
   std::size_t calibrating_samples() const { return calibration_t_.size(); }
   const NodeOptions& options() const { return options_; }

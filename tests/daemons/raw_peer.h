@@ -89,6 +89,17 @@ class RawPeer {
     e.mutable_heartbeat()->set_listen(listen());
     Send(port, e);
   }
+  // The bytes of the first datagram that arrives within `wait`; empty when none.
+  std::vector<std::uint8_t> ReceiveBytes(std::chrono::milliseconds wait) const {
+    pollfd p{fd_, POLLIN, 0};
+    if (::poll(&p, 1, static_cast<int>(wait.count())) <= 0)
+      return {};
+    std::vector<std::uint8_t> buffer(65536);
+    const ssize_t n = ::recv(fd_, buffer.data(), buffer.size(), 0);
+    buffer.resize(n > 0 ? static_cast<std::size_t>(n) : 0);
+    return buffer;
+  }
+
   // The first datagram that arrives within `wait`, decoded; nullopt when none
   // (or it does not decode).
   std::optional<wire::Envelope> ReceiveOne(std::chrono::milliseconds wait) const {

@@ -41,6 +41,19 @@ int main(int argc, char** argv) {
     s->set_t_s(12.5);
   }
   add("event_sample").mutable_event_sample()->set_event(3);
+  {
+    auto* r = add("result").mutable_result();
+    r->set_event(3);
+    r->set_receptor(17);
+    r->set_activity(0.9);
+    r->set_recognised(true);
+    r->set_t_s(12.5);
+    r->set_predicted(true);
+    r->set_predicted_event(4);
+    r->set_predicted_t_s(13.5);
+    r->set_confidence(0.8);
+    r->set_h(0.7);
+  }
   for (const auto& [name, envelope] : seeds) {
     const std::vector<std::uint8_t> bytes = ratem::net::Encode(envelope);
     std::ofstream(std::string(argv[1]) + "/" + name, std::ios::binary)

@@ -1,0 +1,180 @@
+// Results out (issue "What a robot uses"): each ratemd publishes one Result
+// datagram per local event on output.to; a client decodes it with
+// net::DecodeResult, and `ratemctl listen` prints it. Real processes, real
+// UDP sockets on loopback.
+
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <cstdio>
+#include <thread>
+
+#include "harness.h"
+#include "net/codec.h"
+#include "raw_peer.h"
+
+namespace ratem::testing {
+namespace {
+
+using std::chrono::milliseconds;
+
+// Receives the results at its own port, with DecodeResult (the client call).
+struct Consumer {
+  RawPeer socket{"consumer", 1};
+  std::vector<net::ResultMessage> results;
+  std::size_t refused = 0;
+  std::string last_error;
+
+  void Collect(milliseconds quiet, const net::Key* key = nullptr) {
+    for (;;) {
+      std::vector<std::uint8_t> bytes = socket.ReceiveBytes(quiet);
+      if (bytes.empty())
+        return;
+      std::string error;
+      auto m = net::DecodeResult(bytes.data(), bytes.size(), key, &error);
+      if (m) {
+        results.push_back(std::move(*m));
+      } else {
+        ++refused;
+        last_error = error;
+      }
+    }
+  }
+};
+
+void SendEvents(RawPeer& sensor, int port, const std::vector<std::int64_t>& events,
+                milliseconds gap) {
+  for (const std::int64_t e : events) {
+    wire::Envelope env = sensor.Envelope();
+    env.mutable_event_sample()->set_event(e);
+    sensor.Send(port, env);
+    std::this_thread::sleep_for(gap);
+  }
+}
+
+std::vector<std::int64_t> Cycle(int n) {
+  std::vector<std::int64_t> events;
+  for (int i = 0; i < n; ++i)
+    events.push_back(i % 4);
+  return events;
+}
+
+TEST(OutputTest, OneResultPerEventWithTheStandingPrediction) {
+  TempDir dir;
+  const DaemonPorts a = FreePorts();
+  Consumer consumer;
+  auto pa = StartDaemon("A", a, {}, dir.path(),
+                        {"--output.to=" + consumer.socket.listen(), "--mapping.t_pmax_s=0.01"});
+  ASSERT_FALSE(
+      WaitFor(a, dir.path(), milliseconds(3000), [](const Json&) { return true; }).is_null())
+      << pa->Log();
+  RawPeer sensor("feed", net::NewInstance());
+  const std::vector<std::int64_t> events = Cycle(200);
+  SendEvents(sensor, a.input, events, milliseconds(10));
+  consumer.Collect(milliseconds(300));
+  ASSERT_EQ(consumer.results.size(), events.size()) << pa->Log();
+  int right = 0;
+  int scored = 0;
+  int recognised = 0;
+  for (std::size_t i = 0; i < consumer.results.size(); ++i) {
+    const net::ResultMessage& m = consumer.results[i];
+    EXPECT_EQ(m.modality, "A");
+    EXPECT_EQ(m.sequence, i + 1);  // one count over all results: a gap is a loss
+    EXPECT_EQ(m.result.event(), events[i]);
+    EXPECT_GE(m.result.confidence(), 0.0);
+    EXPECT_LE(m.result.confidence(), 1.0);
+    if (i >= 100 && i + 1 < events.size()) {
+      ++scored;
+      right += m.result.predicted() && m.result.predicted_event() == events[i + 1];
+      recognised += m.result.recognised();
+      // The prediction is dated on the same clock, one interval ahead.
+      if (m.result.predicted()) {
+        EXPECT_GT(m.result.predicted_t_s(), m.result.t_s());
+        EXPECT_LT(m.result.predicted_t_s() - m.result.t_s(), 0.2);
+      }
+    }
+  }
+  std::printf(
+      "results: %zu for %zu events; after 100: next event predicted right %d of %d, "
+      "recognised %d; last H %.3f\n",
+      consumer.results.size(), events.size(), right, scored, recognised,
+      consumer.results.back().result.h());
+  EXPECT_GE(right, scored * 95 / 100);
+  EXPECT_GE(recognised, scored * 9 / 10);
+  EXPECT_GT(consumer.results.back().result.h(), 0.5);
+}
+
+TEST(OutputTest, ResultsUnderAKeyOpenOnlyWithIt) {
+  TempDir dir;
+  const fs::path key = dir.path() / "out.key";
+  ASSERT_EQ(RunCommand({Binary("ratemctl").string(), "keygen", key.string()}, dir.path()).code, 0);
+  const DaemonPorts a = FreePorts();
+  Consumer with_key;
+  Consumer without;
+  auto pa =
+      StartDaemon("A", a, {}, dir.path(),
+                  {"--output.to=" + with_key.socket.listen(),
+                   "--output.to=" + without.socket.listen(), "--output.key_file=" + key.string()});
+  ASSERT_FALSE(
+      WaitFor(a, dir.path(), milliseconds(3000), [](const Json&) { return true; }).is_null())
+      << pa->Log();
+  RawPeer sensor("feed", net::NewInstance());
+  SendEvents(sensor, a.input, Cycle(20), milliseconds(5));
+  const net::Key k = net::LoadKeyFile(key.string());
+  with_key.Collect(milliseconds(300), &k);
+  without.Collect(milliseconds(50));
+  EXPECT_EQ(with_key.results.size(), 20u);
+  EXPECT_EQ(with_key.refused, 0u);
+  EXPECT_TRUE(without.results.empty());
+  EXPECT_EQ(without.refused, 20u);
+  EXPECT_NE(without.last_error.find("malformed"), std::string::npos) << without.last_error;
+}
+
+TEST(OutputTest, RatemctlListenPrintsALineOrAJsonObjectPerResult) {
+  TempDir dir;
+  const DaemonPorts a = FreePorts();
+  const int text_port = FreeUdpPort();
+  const int json_port = FreeUdpPort();
+  auto pa = StartDaemon("A", a, {}, dir.path(),
+                        {"--output.to=127.0.0.1:" + std::to_string(text_port),
+                         "--output.to=127.0.0.1:" + std::to_string(json_port)});
+  ASSERT_FALSE(
+      WaitFor(a, dir.path(), milliseconds(3000), [](const Json&) { return true; }).is_null())
+      << pa->Log();
+  Process text({Binary("ratemctl").string(), "listen", "127.0.0.1:" + std::to_string(text_port),
+                "--count", "12", "--timeout-ms", "5000"},
+               dir.path() / "listen.txt");
+  Process json({Binary("ratemctl").string(), "listen", "127.0.0.1:" + std::to_string(json_port),
+                "--json", "--count", "12", "--timeout-ms", "5000"},
+               dir.path() / "listen.json");
+  std::this_thread::sleep_for(milliseconds(200));  // both bound
+  RawPeer sensor("feed", net::NewInstance());
+  SendEvents(sensor, a.input, Cycle(12), milliseconds(10));
+  EXPECT_EQ(text.Wait(milliseconds(5000)), 0) << text.Log();
+  EXPECT_EQ(json.Wait(milliseconds(5000)), 0) << json.Log();
+  std::istringstream lines(json.Log());
+  std::string line;
+  int n = 0;
+  while (std::getline(lines, line)) {
+    const Json j = JsonParser(line).Parse();
+    EXPECT_EQ(j["modality"].str(), "A");
+    EXPECT_EQ(j["sequence"].num(), n + 1);
+    EXPECT_EQ(j["event"].num(), n % 4);
+    EXPECT_FALSE(j["h"].is_null());
+    ++n;
+  }
+  EXPECT_EQ(n, 12);
+  const std::string t = text.Log();
+  EXPECT_NE(t.find("A  #12  "), std::string::npos) << t;
+  EXPECT_NE(t.find("-> event "), std::string::npos) << t;
+  // Nothing to listen to: a clear error and exit 1.
+  const CommandResult silent = RunCommand(
+      {Binary("ratemctl").string(), "listen", "127.0.0.1:" + std::to_string(FreeUdpPort()),
+       "--count", "1", "--timeout-ms", "200"},
+      dir.path());
+  EXPECT_EQ(silent.code, 1);
+  EXPECT_NE(silent.out.find("no result"), std::string::npos) << silent.out;
+}
+
+}  // namespace
+}  // namespace ratem::testing
