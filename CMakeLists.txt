@@ -9,7 +9,9 @@ if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE RelWithDebInfo)
 endif()
 
-option(RATEM_WERROR "Treat compiler warnings as errors" ON)
+# Off for users (a newer compiler may warn where this one does not); on in
+# scripts/build.sh and scripts/test.sh, so that CI fails on a warning.
+option(RATEM_WERROR "Treat compiler warnings as errors" OFF)
 option(RATEM_BUILD_TESTS "Build the tests" ON)
 option(RATEM_BUILD_BENCH "Build the benchmarks" ON)
 # The test tiers of scripts/test.sh: a sanitizer build that runs the unit and

@@ -6,5 +6,5 @@ cd "$(dirname "$0")/.."
 
 ./scripts/deps.sh
 build_type=${RATEM_BUILD_TYPE:-RelWithDebInfo}
-cmake -S . -B build -DCMAKE_BUILD_TYPE="$build_type" >/dev/null
+cmake -S . -B build -DCMAKE_BUILD_TYPE="$build_type" -DRATEM_WERROR=ON >/dev/null
 cmake --build build -j "$(nproc)" "$@"

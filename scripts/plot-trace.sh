@@ -5,6 +5,10 @@
 # W events (line).
 # Usage: scripts/plot-trace.sh TRACE.csv OUT.png [TITLE] [W=100]
 set -euo pipefail
+if [ $# -lt 2 ] || [ $# -gt 4 ]; then
+  echo "usage: scripts/plot-trace.sh TRACE.csv OUT.png [TITLE] [W=100]" >&2
+  exit 2
+fi
 trace=$1
 out=$2
 title=${3:-$(basename "$trace")}

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Builds ratem and runs every test tier. This is what CI runs.
-#   1. unit and daemon tests: ctest on build/ (plain build);
+#   1. unit and daemon tests: ctest on build/ (plain build, warnings are
+#      errors), then a Release build of the programs (build-release/);
 #   2. sanitizers: the same tests built with AddressSanitizer and
 #      UndefinedBehaviorSanitizer in build-asan/ (the checks that only read
 #      sources or scripts, such as clang_format, run in tier 1 only; one test
@@ -25,6 +26,10 @@ for tier in "${tiers[@]}"; do
     1)
       ./scripts/build.sh
       (cd build && ctest --output-on-failure -j "$(nproc)" --timeout 600 "$@")
+      # A user's Release build (-O3, warnings not errors) of the programs.
+      cmake -S . -B build-release -DCMAKE_BUILD_TYPE=Release -DRATEM_BUILD_TESTS=OFF \
+        -DRATEM_BUILD_BENCH=OFF >/dev/null
+      cmake --build build-release -j "$(nproc)" >/dev/null
       tier_done 1
       ;;
     2)

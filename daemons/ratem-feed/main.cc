@@ -152,7 +152,7 @@ class Feeder {
       }
       if (!route_of_[m] && !skip_unrouted) {
         throw SetupError("modality '" + stream_.modalities[m] +
-                         "' of the events file has no --to (add --to " + stream_.modalities[m] +
+                         "' of the input file has no --to (add --to " + stream_.modalities[m] +
                          "=HOST:PORT, or --skip-unrouted)");
       }
     }
@@ -160,7 +160,7 @@ class Feeder {
       if (std::find(stream_.modalities.begin(), stream_.modalities.end(), r.modality) ==
           stream_.modalities.end()) {
         std::cerr << "ratem-feed: warning: modality '" << r.modality
-                  << "' of --to does not occur in the events file\n";
+                  << "' of --to does not occur in the input file\n";
       }
     }
     if (!stream_.events.empty()) {

@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <cstdlib>
 #include <cstring>
+#include <filesystem>
 #include <random>
 
 #include "mapping/mapping_options.h"
@@ -134,6 +135,20 @@ Daemon::Daemon(asio::io_context& io, const DaemonOptions& options)
                            std::to_string(net::kStatusRequestSize) + ")");
   }
   if (!options_.snapshot.path.empty()) {
+    // The directory must exist and be writable: otherwise the map learned
+    // now would be lost at the stop. Stop at once, naming it.
+    const std::filesystem::path dir =
+        std::filesystem::absolute(options_.snapshot.path).parent_path();
+    std::error_code fs_error;
+    if (!std::filesystem::is_directory(dir, fs_error)) {
+      throw std::runtime_error("snapshot.path: the directory " + dir.string() +
+                               " does not exist (create it, or set snapshot.path elsewhere; "
+                               "under systemd it is the unit's StateDirectory)");
+    }
+    if (::access(dir.c_str(), W_OK) != 0) {
+      throw std::runtime_error("snapshot.path: the directory " + dir.string() +
+                               " is not writable: " + std::strerror(errno));
+    }
     for (const std::string& f : persist::RemoveTemporaries(options_.snapshot.path))
       spdlog::info("{}: removed {}, left by a snapshot that was cut short", options_.node.name, f);
   }
@@ -286,7 +301,7 @@ void Daemon::Stop() {
     e.mutable_bye();
     SendTo(peer_, *group_, net::Encode(e, peer_key()));
   }
-  SaveSnapshot();
+  final_save_failed_ = !SaveSnapshot();
   heartbeat_timer_.cancel();
   snapshot_timer_.cancel();
   watchdog_timer_.cancel();
@@ -392,6 +407,16 @@ void Daemon::HandleDatagram(Port port, std::size_t size, const udp::endpoint& fr
       OnStatusRequest(e, size, from);
       return;
   }
+}
+
+LogLimit& Daemon::RejectionLimit(const std::string& kind) {
+  auto it = log_rejected_.find(kind);
+  if (it == log_rejected_.end()) {
+    if (log_rejected_.size() >= 32)  // the node's reasons are a handful of fixed texts
+      return log_rejected_.begin()->second;
+    it = log_rejected_.emplace(kind, LogLimit()).first;
+  }
+  return it->second;
 }
 
 void Daemon::Refuse(LogLimit& limit, const std::string& what) {
@@ -557,10 +582,14 @@ void Daemon::OnInput(const wire::Envelope& e, Time arrival) {
     }
   } catch (const std::invalid_argument& ex) {
     ++counters_.rejected;
+    // The first refusal of each kind at warning level, then at most once a
+    // minute per kind: a sensor that sends the wrong thing is seen at once.
     std::uint64_t held = 0;
-    if (log_drop_.Allow(arrival, &held))
-      spdlog::debug("{}: input refused: {} ({} more since the last such line)", options_.node.name,
-                    ex.what(), held);
+    if (RejectionLimit(ex.what()).Allow(arrival, &held))
+      spdlog::warn(
+          "{}: input refused: {} ({} more of this kind since the last such line; "
+          "counted in inputs_rejected)",
+          options_.node.name, ex.what(), held);
     return;
   }
   if (sample_time)
@@ -772,9 +801,9 @@ void Daemon::OnStatusRequest(const wire::Envelope& request, std::size_t size,
   SendTo(status_, from, *bytes);
 }
 
-void Daemon::SaveSnapshot() {
+bool Daemon::SaveSnapshot() {
   if (options_.snapshot.path.empty())
-    return;
+    return true;
   persist::SnapshotData data;
   data.modality = options_.node.name;
   data.clustering = node_->clustering().ExportState();
@@ -786,8 +815,10 @@ void Daemon::SaveSnapshot() {
                           persist::ParametersFingerprint(options_.node));
     spdlog::info("{}: saved {} receptors to {}", options_.node.name, data.map.receptors.size(),
                  options_.snapshot.path);
+    return true;
   } catch (const std::exception& ex) {
     spdlog::error("{}: snapshot not saved: {}", options_.node.name, ex.what());
+    return false;
   }
 }
 

@@ -53,6 +53,10 @@ class Daemon {
   // Clean stop: Bye to every peer, snapshot, STOPPING; closes the sockets.
   void Stop();
 
+  // True when the snapshot of the clean stop could not be written: the
+  // daemon then exits non-zero, so that the loss of the map is not silent.
+  bool final_save_failed() const { return final_save_failed_; }
+
  private:
   using udp = boost::asio::ip::udp;
   using Clock = std::chrono::steady_clock;
@@ -83,13 +87,16 @@ class Daemon {
   // An envelope to `to`, with the next sequence for that address and the
   // receiver's name when known.
   wire::Envelope Envelope(const udp::endpoint& to, std::string_view receiver);
+  // The log limit of one reason for refusing an input.
+  LogLimit& RejectionLimit(const std::string& kind);
   // Counts a refusal and logs it, at most once a minute per kind.
   void Refuse(LogLimit& limit, const std::string& what);
   const net::Key* peer_key() const { return peer_key_ ? &*peer_key_ : nullptr; }
   void OnHeartbeatTimer();
   void OnSnapshotTimer();
   void OnWatchdogTimer();
-  void SaveSnapshot();
+  // False when the snapshot could not be written (logged).
+  bool SaveSnapshot();
   void RestoreSnapshot();
 
   DaemonOptions options_;
@@ -122,10 +129,12 @@ class Daemon {
   LogLimit log_refused_;
   LogLimit log_cap_;
   LogLimit log_error_;
+  std::map<std::string, LogLimit> log_rejected_;  // per reason an input was refused; at most 32
   LatencyStats latency_;
   Counters counters_;
   Clock::time_point started_;
   bool stopped_ = false;
+  bool final_save_failed_ = false;
 };
 
 }  // namespace ratem::daemon

@@ -90,6 +90,11 @@ int main(int argc, char** argv) {
         spdlog::error("{}: a handler raised: {}; going on", options.node.name, e.what());
       }
     }
+    if (daemon.final_save_failed()) {
+      spdlog::critical("{}: the map learned in this run is lost: its snapshot could not be saved",
+                       options.node.name);
+      return 1;
+    }
   } catch (const std::exception& e) {
     spdlog::critical("ratemd: {}", e.what());
     return 1;

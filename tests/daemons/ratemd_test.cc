@@ -12,6 +12,7 @@
 
 #include "harness.h"
 #include "net/codec.h"
+#include "raw_peer.h"
 #include "sim/events_csv.h"
 #include "sim/scenario.h"
 
@@ -883,6 +884,64 @@ TEST(RatemctlTest, SilentDaemonIsAClearError) {
                  dir.path());
   EXPECT_EQ(r.code, 1);
   EXPECT_NE(r.out.find("no answer"), std::string::npos) << r.out;
+}
+
+}  // namespace
+}  // namespace ratem::testing
+
+namespace ratem::testing {
+namespace {
+
+TEST(RatemdTest, ASnapshotThatCannotBeSavedIsNeverSilent) {
+  TempDir dir;
+  const DaemonPorts a = FreePorts();
+  // A directory that does not exist: the start stops, naming it.
+  auto missing = StartDaemon("A", a, {}, dir.path(),
+                             {"--snapshot.path=" + (dir.path() / "nowhere" / "A.snp").string()});
+  EXPECT_EQ(missing->Wait(milliseconds(3000)), 1) << missing->Log();
+  EXPECT_NE(missing->Log().find("does not exist"), std::string::npos) << missing->Log();
+  // The directory goes away while the daemon runs: the final save fails and
+  // the exit code says so.
+  const fs::path state = dir.path() / "state";
+  fs::create_directories(state);
+  auto pa = StartDaemon("A", a, {}, dir.path(), {"--snapshot.path=" + (state / "A.snp").string()});
+  ASSERT_FALSE(
+      WaitFor(a, dir.path(), milliseconds(3000), [](const Json&) { return true; }).is_null())
+      << pa->Log();
+  fs::remove_all(state);
+  pa->Signal(SIGTERM);
+  EXPECT_EQ(pa->Wait(milliseconds(3000)), 1) << pa->Log();
+  EXPECT_NE(pa->Log().find("snapshot not saved"), std::string::npos) << pa->Log();
+}
+
+TEST(RatemdTest, RefusedInputsAreLoggedOncePerKind) {
+  TempDir dir;
+  const DaemonPorts a = FreePorts();
+  auto pa = StartDaemon("A", a, {}, dir.path(), {"--clustering.precision=1"});
+  ASSERT_FALSE(
+      WaitFor(a, dir.path(), milliseconds(3000), [](const Json&) { return true; }).is_null())
+      << pa->Log();
+  // 90-value samples, then 180-value ones: the latter are refused.
+  RawPeer sensor("feed", net::NewInstance());
+  for (int k = 0; k < 40; ++k) {
+    wire::Envelope e = sensor.Envelope();
+    for (int i = 0; i < (k < 10 ? 90 : 180); ++i)
+      e.mutable_sensor_sample()->add_values(static_cast<float>(k % 3));
+    sensor.Send(a.input, e);
+    std::this_thread::sleep_for(milliseconds(2));
+  }
+  std::this_thread::sleep_for(milliseconds(200));
+  const Json s = Status(a, dir.path());
+  const std::string log = pa->Log();
+  std::size_t lines = 0;
+  for (std::size_t at = log.find("input refused"); at != std::string::npos;
+       at = log.find("input refused", at + 1))
+    ++lines;
+  std::printf("refused inputs: %g counted, %zu warning line(s)\n", s["inputs_rejected"].num(),
+              lines);
+  EXPECT_EQ(s["inputs_rejected"].num(), 30);
+  EXPECT_EQ(lines, 1u) << log;
+  EXPECT_NE(log.find("warning A: input refused"), std::string::npos) << log;
 }
 
 }  // namespace
