@@ -34,7 +34,7 @@ for tier in "${tiers[@]}"; do
       ;;
     2)
       ./scripts/deps.sh
-      cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DRATEM_SANITIZE=ON \
+      cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DRATEM_SANITIZE=ON -DRATEM_WERROR=ON \
         -DRATEM_BUILD_BENCH=OFF >/dev/null
       cmake --build build-asan -j "$(nproc)"
       (cd build-asan &&
