@@ -62,17 +62,17 @@ add_library(ratem_net STATIC
 target_link_libraries(ratem_net PUBLIC ratem_proto ratem_common PRIVATE ratem_warnings
                       PkgConfig::SODIUM)
 
+find_package(ZLIB REQUIRED)
 add_library(ratem_persist STATIC
   persist/snapshot.cc
   persist/snapshot.h)
-target_link_libraries(ratem_persist PUBLIC ratem_proto ratem_node PRIVATE ratem_warnings)
+target_link_libraries(ratem_persist PUBLIC ratem_proto ratem_node PRIVATE ratem_warnings ZLIB::ZLIB)
 
 add_library(ratem_world STATIC
   world/world.cc
   world/world.h)
 target_link_libraries(ratem_world PUBLIC ratem_common Eigen3::Eigen PRIVATE ratem_warnings)
 
-find_package(ZLIB REQUIRED)
 add_library(ratem_io STATIC
   io/carmen.cc
   io/carmen.h
