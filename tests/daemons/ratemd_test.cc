@@ -684,9 +684,13 @@ TEST(RatemdTest, RestartKeepsTheMap) {
   pa->Signal(SIGTERM);
   ASSERT_EQ(pa->Wait(milliseconds(3000)), 0);
   {
+    // Flip the bits of one payload byte (writing a fixed value would leave the
+    // file intact whenever the byte already held it: 1 run in 256).
     std::fstream f(dir.path() / "A.snp", std::ios::in | std::ios::out | std::ios::binary);
+    f.seekg(40);
+    const int byte = f.get();
     f.seekp(40);
-    f.put('\x5a');
+    f.put(static_cast<char>(byte ^ 0xFF));
   }
   pa = StartDaemon("A", a, {}, dir.path(), extra);
   const Json empty = WaitFor(a, dir.path(), milliseconds(3000), [](const Json&) { return true; });
