@@ -36,8 +36,8 @@ namespace asio = boost::asio;
 using udp = asio::ip::udp;
 using Clock = std::chrono::steady_clock;
 
-// A bad --to, an unrouted modality or another problem found before sending:
-// ratem-feed exits with code 1.
+// A bad --to, an unrouted modality or another problem of usage found before
+// sending: ratem-feed exits with code 2.
 class SetupError : public std::runtime_error {
  public:
   using std::runtime_error::runtime_error;
@@ -383,6 +383,9 @@ int main(int argc, char** argv) {
     }
     feeder.emplace(io, std::move(items), std::move(routes), skip_unrouted);
     feeder->SetKey(ratem::tools::LoadKeyOption(key_file));
+  } catch (const SetupError& e) {
+    std::cerr << "ratem-feed: " << e.what() << "\n";
+    return 2;  // usage: 2; a file that cannot be read or sent: 1 (README, "Exit codes")
   } catch (const std::exception& e) {
     std::cerr << "ratem-feed: " << e.what() << "\n";
     return 1;

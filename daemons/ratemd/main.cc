@@ -49,8 +49,11 @@ int main(int argc, char** argv) {
     } catch (const std::exception& e) {
       throw std::runtime_error((config_file.empty() ? "" : config_file + ": ") + e.what());
     }
-  } catch (const CLI::ParseError& e) {
+  } catch (const CLI::CallForHelp& e) {
     return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    app.exit(e);
+    return 2;  // usage and configuration: 2 (README, "Exit codes")
   } catch (const std::exception& e) {
     std::cerr << "ratemd: " << e.what() << "\n";
     return 2;

@@ -948,5 +948,21 @@ TEST(RatemdTest, RefusedInputsAreLoggedOncePerKind) {
   EXPECT_NE(log.find("warning A: input refused"), std::string::npos) << log;
 }
 
+TEST(RatemdTest, ExitCodesFollowOneRule) {
+  // 2 for usage and configuration, 1 at run time (README, "Exit codes").
+  TempDir dir;
+  const auto code = [&](const std::vector<std::string>& argv) {
+    return RunCommand(argv, dir.path()).code;
+  };
+  EXPECT_EQ(code({Binary("ratemd").string(), "--no-such-flag"}), 2);
+  EXPECT_EQ(code({Binary("ratemd").string(), "--node.name=a", "--net.heartbeat_ms=0"}), 2);
+  EXPECT_EQ(code({Binary("ratem-feed").string(), "--events", "/dev/null"}), 2);
+  EXPECT_EQ(code({Binary("ratemctl").string(), "listen", "not-an-address"}), 2);
+  EXPECT_EQ(code({Binary("ratemctl").string(), "status", "--target",
+                  "127.0.0.1:" + std::to_string(FreeUdpPort()), "--timeout-ms", "100"}),
+            1);
+  EXPECT_EQ(code({Binary("ratemd").string(), "--node.name=a", "--net.key_file=/nonexistent"}), 1);
+}
+
 }  // namespace
 }  // namespace ratem::testing
