@@ -157,6 +157,7 @@ Daemon::Daemon(asio::io_context& io, const DaemonOptions& options)
   const udp::endpoint listen = ParseEndpoint(options_.net.listen, "net.listen");
   Bind(peer_.socket, listen, "net.listen", false);
   const udp::endpoint bound = peer_.socket.local_endpoint();
+  peer_.v6 = bound.address().is_v6();
   // Peers reach us at the listen address; 0.0.0.0 means "any": we name the
   // interface address then.
   listen_text_ = listen.address().is_unspecified()
@@ -214,6 +215,7 @@ void Daemon::OpenOutput() {
                               [](const udp::endpoint& e) { return e.address().is_v6(); });
   boost::system::error_code ec;
   output_.socket.open(v6 ? udp::v6() : udp::v4(), ec);
+  output_.v6 = v6;
   if (!ec && v6)
     output_.socket.set_option(asio::ip::v6_only(false), ec);
   if (!ec && !options_.output.multicast.empty()) {
@@ -661,7 +663,7 @@ void Daemon::GreetCandidates(Time now) {
 void Daemon::SendTo(Socket& s, const udp::endpoint& raw, const std::vector<std::uint8_t>& bytes) {
   // A dual-stack socket reaches IPv4 peers at their IPv4-mapped address.
   udp::endpoint to = raw;
-  if (s.socket.local_endpoint().address().is_v6() && raw.address().is_v4()) {
+  if (s.v6 && raw.address().is_v4()) {
     to = udp::endpoint(asio::ip::make_address_v6(asio::ip::v4_mapped, raw.address().to_v4()),
                        raw.port());
   }

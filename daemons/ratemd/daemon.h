@@ -65,6 +65,7 @@ class Daemon {
     udp::socket socket;
     udp::endpoint from;
     std::array<std::uint8_t, 65536> buffer{};
+    bool v6 = false;  // an IPv6 (dual-stack) socket: IPv4 destinations are sent mapped
     explicit Socket(boost::asio::io_context& io) : socket(io) {}
   };
   enum class Port { kPeer, kMulticast, kInput, kStatus };
