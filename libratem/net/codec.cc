@@ -164,6 +164,8 @@ Problem CheckResult(const wire::Result& r) {
 
 // Everything Decode checks after the magic and the version.
 Problem CheckContent(const wire::Envelope& e) {
+  if (!e.mac().empty())
+    return "a MAC field inside the envelope (only the codec writes one, after it)";
   if (!IsValidModalityName(e.sender()))
     return "sender is not a valid modality name";
   if (!e.receiver().empty() && !IsValidModalityName(e.receiver()))
@@ -242,10 +244,12 @@ Decoded Decode(const std::uint8_t* data, std::size_t size, const Key* key) {
   if (size > 0 && data == nullptr)
     return fail(DecodeError::kMalformed, "no data");
   if (key != nullptr) {
-    if (size < kMacBytes)
+    if (size < kMacTrailerBytes)
       return fail(DecodeError::kBadMac, "shorter than a MAC");
-    size -= kMacBytes;
-    if (crypto_auth_verify(data + size, data, size, key->bytes.data()) != 0)
+    size -= kMacTrailerBytes;
+    if (data[size] != kMacTag || data[size + 1] != kMacBytes)
+      return fail(DecodeError::kBadMac, "no MAC at the end");
+    if (crypto_auth_verify(data + size + 2, data, size, key->bytes.data()) != 0)
       return fail(DecodeError::kBadMac, "MAC does not match");
   }
   try {
@@ -254,6 +258,8 @@ Decoded Decode(const std::uint8_t* data, std::size_t size, const Key* key) {
   } catch (const std::exception& e) {
     return fail(DecodeError::kMalformed, std::string("not a protobuf Envelope: ") + e.what());
   }
+  if (key == nullptr && !out.envelope.mac().empty())
+    return fail(DecodeError::kBadMac, "a keyed datagram, and no key to check it with");
   if (out.envelope.magic() != kMagic)
     return fail(DecodeError::kWrongMagic, "wrong magic number");
   if (out.envelope.version() != kVersion) {
@@ -275,12 +281,14 @@ std::vector<std::uint8_t> Encode(wire::Envelope envelope, const Key* key) {
     throw std::length_error("envelope of " + std::to_string(size) + " bytes, more than " +
                             std::to_string(kMaxEnvelope));
   }
-  std::vector<std::uint8_t> bytes(size + (key != nullptr ? kMacBytes : 0));
+  std::vector<std::uint8_t> bytes(size + (key != nullptr ? kMacTrailerBytes : 0));
   if (!envelope.SerializeToArray(bytes.data(), static_cast<int>(size)))
     throw std::invalid_argument("cannot encode envelope: serialisation failed");
   if (key != nullptr) {
     EnsureSodium();
-    crypto_auth(bytes.data() + size, bytes.data(), size, key->bytes.data());
+    bytes[size] = kMacTag;
+    bytes[size + 1] = kMacBytes;
+    crypto_auth(bytes.data() + size + 2, bytes.data(), size, key->bytes.data());
   }
   return bytes;
 }

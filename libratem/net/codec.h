@@ -20,9 +20,15 @@ inline constexpr std::size_t kKeyBytes = 32;
 // The MAC that follows the Envelope in an authenticated datagram:
 // crypto_auth (HMAC-SHA-512-256) over the serialised Envelope.
 inline constexpr std::size_t kMacBytes = 32;
+// The MAC travels as the Envelope's last field, `mac` (7): a tag byte, a
+// length byte, the MAC. So a receiver without a key parses it as a field and
+// refuses the datagram for it, always, instead of reading the MAC's random
+// bytes as more fields (which they would pass for now and then).
+inline constexpr std::uint8_t kMacTag = (7 << 3) | 2;
+inline constexpr std::size_t kMacTrailerBytes = 2 + kMacBytes;
 // The largest serialised Envelope Encode writes, so that the datagram with its
 // MAC stays within kMaxDatagram, with a key or without.
-inline constexpr std::size_t kMaxEnvelope = kMaxDatagram - kMacBytes;
+inline constexpr std::size_t kMaxEnvelope = kMaxDatagram - kMacTrailerBytes;
 // The size ratemctl pads a status request to. A reply is never larger than
 // its request (no amplification), so requests shorter than the largest reply
 // without peers get none (chrony's rule).
@@ -35,7 +41,7 @@ inline constexpr std::uint32_t kVersion = 1;
 // (magic 5, version 2, a 32-byte sender 34, instance 9, a 10-byte sequence 11:
 // 61 bytes), the payload tag and length (4) and, inside the sample, the packed
 // field's tag and length (3) and t_s (9), n float values take 77 + 4 n bytes:
-// n = 322 is the largest with 77 + 4 n <= kMaxEnvelope (1368).
+// n = 322 is the largest with 77 + 4 n <= kMaxEnvelope (1366).
 inline constexpr std::size_t kMaxSampleValues = 322;
 // The longest string in a PeerAddress, a PeerStatus, StatusReply.name or a
 // Hello/Heartbeat listen address.
@@ -74,10 +80,12 @@ struct Decoded {
 
 // Parses and validates one datagram. Never throws and never crashes, for any
 // bytes. Checks, in order: size <= kMaxDatagram (else kOversized, without
-// parsing); with a key, the MAC in the last kMacBytes over the bytes before
-// them (kBadMac: too short or wrong, checked in constant time, before any
-// parsing); protobuf parse (kMalformed); magic (kWrongMagic); version
-// (kUnknownVersion); then kInvalid for: a sender, or a non-empty receiver, that
+// parsing); with a key, the MAC field in the last kMacTrailerBytes over the
+// bytes before them (kBadMac: absent or wrong, checked in constant time,
+// before any parsing); protobuf parse (kMalformed); without a key, a MAC
+// field (kBadMac: a keyed datagram); magic (kWrongMagic); version
+// (kUnknownVersion); then kInvalid for: a MAC field inside the authenticated
+// bytes; a sender, or a non-empty receiver, that
 // is not a valid modality name (1..32 of [A-Za-z0-9_.-]); no payload; any non-finite double; an
 // Activation with activity outside [0, 1] or age_s outside [0, 3600]; a
 // SensorSample with no values or more than kMaxSampleValues; an EventSample
@@ -88,7 +96,8 @@ struct Decoded {
 // kMaxKnownPeers known peers in a Hello.
 Decoded Decode(const std::uint8_t* data, std::size_t size, const Key* key = nullptr);
 
-// Sets magic and version, then serialises, and with a key appends the MAC.
+// Sets magic and version, then serialises, and with a key appends the MAC
+// field.
 // Throws std::invalid_argument if the envelope would not pass Decode's
 // validation, and std::length_error if the envelope would exceed kMaxEnvelope.
 std::vector<std::uint8_t> Encode(wire::Envelope envelope, const Key* key = nullptr);

@@ -127,7 +127,7 @@ TEST(OutputTest, ResultsUnderAKeyOpenOnlyWithIt) {
   EXPECT_EQ(with_key.refused, 0u);
   EXPECT_TRUE(without.results.empty());
   EXPECT_EQ(without.refused, 20u);
-  EXPECT_NE(without.last_error.find("malformed"), std::string::npos) << without.last_error;
+  EXPECT_NE(without.last_error.find("bad_mac"), std::string::npos) << without.last_error;
 }
 
 TEST(OutputTest, RatemctlListenPrintsALineOrAJsonObjectPerResult) {

@@ -36,7 +36,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   }
   // Random bytes under a key: a forged MAC is (all but) never accepted.
   const ratem::net::Decoded keyed = ratem::net::Decode(data, size, &key);
-  if (keyed.ok() && size < ratem::net::kMacBytes)
+  if (keyed.ok() && size < ratem::net::kMacTrailerBytes)
     __builtin_trap();
   return 0;
 }

@@ -473,7 +473,7 @@ TEST(CodecTest, StatusReplyIsNeverLargerThanItsRequest) {
   const Decoded r = DecodeBytes(request);
   ASSERT_TRUE(r.ok()) << r.detail;
   EXPECT_EQ(r.envelope.status_request().nonce(), 99u);
-  for (const std::size_t limit : {std::size_t{1368}, std::size_t{700}, std::size_t{300}}) {
+  for (const std::size_t limit : {kMaxEnvelope, std::size_t{700}, std::size_t{300}}) {
     const auto bytes = EncodeStatusReply(WithStatusReply(40), limit);
     ASSERT_TRUE(bytes.has_value()) << limit;
     EXPECT_LE(bytes->size(), limit);
@@ -495,7 +495,7 @@ TEST(CodecTest, MacAuthenticatesTheWholeDatagram) {
   other.bytes[5] ^= 1;
   const std::vector<std::uint8_t> plain = Encode(WithHello());
   const std::vector<std::uint8_t> sealed = Encode(WithHello(), &key);
-  ASSERT_EQ(sealed.size(), plain.size() + kMacBytes);
+  ASSERT_EQ(sealed.size(), plain.size() + kMacTrailerBytes);
   EXPECT_TRUE(Decode(sealed.data(), sealed.size(), &key).ok());
   EXPECT_EQ(Decode(sealed.data(), sealed.size(), &other).error, DecodeError::kBadMac);
   // No MAC, a short datagram, or any one byte changed: refused before parsing.
@@ -506,13 +506,40 @@ TEST(CodecTest, MacAuthenticatesTheWholeDatagram) {
     bad[i] ^= 0x40;
     EXPECT_EQ(Decode(bad.data(), bad.size(), &key).error, DecodeError::kBadMac) << i;
   }
-  // A keyed datagram read without a key is not an Envelope with a payload.
-  EXPECT_FALSE(Decode(sealed.data(), sealed.size()).ok());
+  // A keyed datagram read without a key is refused for its MAC field.
+  EXPECT_EQ(Decode(sealed.data(), sealed.size()).error, DecodeError::kBadMac);
   // The largest envelope with its MAC is still one datagram.
   Envelope big = WithSensorSample(kMaxSampleValues);
   big.set_sender(std::string(32, 's'));
   big.set_sequence(std::numeric_limits<std::uint64_t>::max());
   EXPECT_LE(Encode(big, &key).size(), kMaxDatagram);
+}
+
+// Without a key a receiver refuses every keyed datagram, whatever the MAC's
+// bytes happen to be. (When the MAC was bare bytes after the Envelope, about
+// one in twenty of them parsed as more fields: a keyed result was accepted by a
+// client without the key.)
+TEST(CodecTest, AKeyedDatagramIsAlwaysRefusedWithoutTheKey) {
+  std::mt19937 random(17);
+  int refused = 0;
+  const int n = 5000;
+  for (int i = 0; i < n; ++i) {
+    Key key;
+    for (std::uint8_t& b : key.bytes)
+      b = static_cast<std::uint8_t>(random());
+    Envelope e = WithHello();
+    e.set_sequence(random());
+    const std::vector<std::uint8_t> sealed = Encode(e, &key);
+    const Decoded d = Decode(sealed.data(), sealed.size());
+    refused += d.error == DecodeError::kBadMac;
+    ASSERT_TRUE(Decode(sealed.data(), sealed.size(), &key).ok());
+  }
+  EXPECT_EQ(refused, n);
+  // Only the codec writes the MAC field: inside the authenticated bytes it is
+  // refused, and an envelope that carries one does not encode.
+  Envelope e = WithHello();
+  e.set_mac(std::string(kMacBytes, 'm'));
+  EXPECT_THROW(Encode(e), std::invalid_argument);
 }
 
 TEST(CodecTest, ReceiverMustBeAModalityNameWhenSet) {
