@@ -37,6 +37,9 @@ find_package(CLI11 REQUIRED)
 find_package(Threads REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(SODIUM REQUIRED IMPORTED_TARGET libsodium)
+find_package(tomlplusplus 3.3 REQUIRED)
+find_package(nlohmann_json 3.11 REQUIRED)
+find_program(DOT_EXECUTABLE dot REQUIRED)
 # Boost 1.74's coroutine support does not compile as C++20 with GCC 12
 # (awaitable.hpp lacks <utility>); ratem does not use it.
 add_compile_definitions(BOOST_ASIO_DISABLE_CO_AWAIT)
