@@ -40,6 +40,11 @@ install(TARGETS ratem-feed RUNTIME DESTINATION bin)
 install(FILES ../systemd/ratemd@.service ../systemd/ratem.target
         DESTINATION lib/systemd/system)
 
+add_executable(ratem-record ratem-record/main.cc)
+target_link_libraries(ratem-record PRIVATE ratem_tools ratem_net CLI11::CLI11 Boost::headers
+                      ratem_warnings)
+install(TARGETS ratem-record RUNTIME DESTINATION bin)
+
 add_executable(ratem-world ratem-world/main.cc)
 target_link_libraries(ratem-world PRIVATE ratem_tools ratem_world ratem_net CLI11::CLI11 Boost::headers
                       ratem_warnings)

@@ -56,13 +56,15 @@ add_library(ratem_sim STATIC
   sim/simulator.h)
 target_link_libraries(ratem_sim PUBLIC ratem_node PRIVATE ratem_warnings)
 
+find_package(ZLIB REQUIRED)
 add_library(ratem_net STATIC
   net/codec.cc
-  net/codec.h)
-target_link_libraries(ratem_net PUBLIC ratem_proto ratem_common PRIVATE ratem_warnings
+  net/codec.h
+  net/datagram_log.cc
+  net/datagram_log.h)
+target_link_libraries(ratem_net PUBLIC ratem_proto ratem_common ZLIB::ZLIB PRIVATE ratem_warnings
                       PkgConfig::SODIUM)
 
-find_package(ZLIB REQUIRED)
 add_library(ratem_persist STATIC
   persist/snapshot.cc
   persist/snapshot.h)

@@ -4,7 +4,7 @@
 
 add_library(ratem_proto STATIC)
 protobuf_generate(TARGET ratem_proto LANGUAGE cpp
-                  PROTOS ratem.proto snapshot.proto
+                  PROTOS ratem.proto snapshot.proto datagram_log.proto
                   IMPORT_DIRS ${CMAKE_CURRENT_SOURCE_DIR}
                   PROTOC_OUT_DIR ${CMAKE_CURRENT_BINARY_DIR})
 target_include_directories(ratem_proto SYSTEM PUBLIC ${CMAKE_CURRENT_BINARY_DIR})

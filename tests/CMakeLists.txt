@@ -31,7 +31,7 @@ ratem_test(sim_test SOURCES sim/paper_experiments_test.cc sim/robustness_test.cc
            LIBS ratem_sim)
 ratem_test(ratem_sim_cli_test SOURCES daemons/ratem_sim_cli_test.cc LIBS ratem_common)
 add_dependencies(ratem_sim_cli_test ratem-sim)
-ratem_test(net_test SOURCES net/codec_test.cc LIBS ratem_net)
+ratem_test(net_test SOURCES net/codec_test.cc net/datagram_log_test.cc LIBS ratem_net)
 ratem_test(persist_test SOURCES persist/snapshot_test.cc LIBS ratem_persist)
 ratem_test(daemon_unit_test SOURCES daemons/peers_test.cc LIBS ratemd_core)
 # The daemon tests run their daemons and feeders under SCHED_FIFO and measure
@@ -81,3 +81,6 @@ set_target_properties(ratem-relay PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_
 ratem_test(relay_test SOURCES daemons/relay_test.cc LIBS ratem_sim LOCK realtime_daemons)
 target_include_directories(relay_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/daemons)
 add_dependencies(relay_test ratemd ratemctl ratem-feed ratem-relay)
+ratem_test(record_test SOURCES daemons/record_test.cc LIBS ratem_net)
+target_include_directories(record_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/daemons)
+add_dependencies(record_test ratemd ratemctl ratem-feed ratem-record)

@@ -10,9 +10,9 @@ namespace ratem::tools {
 namespace asio = boost::asio;
 using udp = asio::ip::udp;
 
-UdpRoute ParseUdpRoute(asio::io_context& io, const std::string& text) {
+UdpRoute ParseUdpRoute(asio::io_context& io, const std::string& text, const std::string& flag) {
   const auto fail = [&](const std::string& why) {
-    throw std::invalid_argument("bad --to '" + text + "': " + why);
+    throw std::invalid_argument("bad " + flag + " '" + text + "': " + why);
   };
   const std::size_t eq = text.find('=');
   if (eq == std::string::npos)

@@ -17,8 +17,9 @@ struct UdpRoute {
 };
 
 // Parses "MODALITY=HOST:PORT" (the modality a valid name) and resolves HOST,
-// preferring IPv4. Throws std::invalid_argument naming the argument.
-UdpRoute ParseUdpRoute(boost::asio::io_context& io, const std::string& text);
+// preferring IPv4. Throws std::invalid_argument naming `flag` and the argument.
+UdpRoute ParseUdpRoute(boost::asio::io_context& io, const std::string& text,
+                       const std::string& flag = "--to");
 
 // The instance id of this run of a tool (net::NewInstance: later runs have
 // larger ids).

@@ -1,5 +1,6 @@
-// ratem-feed: replays an events file as EventSample datagrams to the sensor
-// ports of ratemd daemons, in real time (optionally sped up).
+// ratem-feed: replays an events file, raw samples or a ratem-record log as
+// datagrams to the sensor ports of ratemd daemons, in real time (optionally
+// sped up).
 
 #include <CLI/CLI.hpp>
 #include <algorithm>
@@ -25,6 +26,7 @@
 #include "io/carmen.h"
 #include "io/samples_csv.h"
 #include "net/codec.h"
+#include "net/datagram_log.h"
 #include "node/modality_node.h"
 #include "ratem.pb.h"
 #include "sim/events_csv.h"
@@ -91,6 +93,7 @@ struct Item {
   std::uint32_t modality = 0;
   std::int64_t event = 0;
   std::vector<float> values;
+  std::optional<double> t_s;  // a replayed input's own t_s, sent as it was
 };
 
 // Inputs of any number of modalities, in time order.
@@ -102,7 +105,7 @@ struct Items {
 Items FromEvents(const ratem::sim::EventStream& s) {
   Items items{s.modalities, {}};
   for (const ratem::sim::TimedEvent& e : s.events)
-    items.events.push_back({e.t, e.modality, e.event, {}});
+    items.events.push_back({e.t, e.modality, e.event, {}, std::nullopt});
   return items;
 }
 
@@ -114,11 +117,79 @@ Items FromSamples(const ratem::sim::SampleStream& s) {
                        " values does not fit one datagram (at most " +
                        std::to_string(ratem::net::kMaxSampleValues) + ")");
     }
-    Item item{x.t, x.modality, 0, {}};
+    Item item{x.t, x.modality, 0, {}, std::nullopt};
     for (Eigen::Index i = 0; i < x.values.size(); ++i) {
       item.values.push_back(static_cast<float>(x.values[i]));
     }
     items.events.push_back(std::move(item));
+  }
+  return items;
+}
+
+// The inputs of a datagram log (ratem-record), at their arrival times, each
+// with its own t_s if it had one; `routes` gains the tapped daemon of each
+// modality that has no --to yet. Throws std::runtime_error for a log that
+// cannot be read, or ends early unless `allow_truncated`; SetupError for
+// keyed inputs without a key.
+Items FromLog(asio::io_context& io, const std::string& path, const ratem::net::Key* key,
+              bool allow_truncated, std::vector<Route>& routes) {
+  ratem::net::LogReader log(path);
+  Items items;
+  for (const ratem::wire::LogTap& tap : log.header().taps()) {
+    const bool routed = std::any_of(routes.begin(), routes.end(),
+                                    [&](const Route& r) { return r.modality == tap.modality(); });
+    if (!routed)
+      routes.push_back(ParseRoute(io, tap.modality() + "=" + tap.forward()));
+  }
+  std::map<std::string, std::uint32_t> index;
+  std::uint64_t undecodable = 0;
+  std::string first_problem;
+  while (std::optional<ratem::wire::LogRecord> r = log.Next()) {
+    if (r->direction() != ratem::wire::LOG_INPUT)
+      continue;
+    const auto& bytes = r->datagram();
+    const ratem::net::Decoded d =
+        ratem::net::Decode(reinterpret_cast<const std::uint8_t*>(bytes.data()), bytes.size(), key);
+    if (!d.ok() || !(d.envelope.has_sensor_sample() || d.envelope.has_event_sample())) {
+      if (d.error == ratem::net::DecodeError::kBadMac && key == nullptr) {
+        throw SetupError(path +
+                         " holds keyed inputs: give the key they were sent with (--key-file)");
+      }
+      if (undecodable++ == 0) {
+        first_problem = d.ok()
+                            ? "not a sample"
+                            : std::string(ratem::net::DecodeErrorName(d.error)) + ": " + d.detail;
+      }
+      continue;
+    }
+    const auto [it, added] =
+        index.emplace(r->modality(), static_cast<std::uint32_t>(items.modalities.size()));
+    if (added)
+      items.modalities.push_back(r->modality());
+    Item item;
+    item.t = r->arrival_s();
+    item.modality = it->second;
+    if (d.envelope.has_event_sample()) {
+      item.event = d.envelope.event_sample().event();
+      if (d.envelope.event_sample().has_t_s())
+        item.t_s = d.envelope.event_sample().t_s();
+    } else {
+      const ratem::wire::SensorSample& s = d.envelope.sensor_sample();
+      item.values.assign(s.values().begin(), s.values().end());
+      if (s.has_t_s())
+        item.t_s = s.t_s();
+    }
+    items.events.push_back(std::move(item));
+  }
+  if (!log.problem().empty()) {
+    if (!allow_truncated)
+      throw std::runtime_error(log.problem() + " (--allow-truncated replays the records before)");
+    std::cerr << "ratem-feed: warning: " << log.problem() << "; replaying the records before\n";
+  }
+  if (undecodable > 0) {
+    std::cerr << "ratem-feed: " << path << ": skipped " << undecodable
+              << " recorded inputs that the daemon would have refused too (first: " << first_problem
+              << ")\n";
   }
   return items;
 }
@@ -207,7 +278,10 @@ class Feeder {
             break;
           std::this_thread::sleep_until(std::min({due, next_progress, now + kSleepSlice}));
         }
-        Send(routes_[*route], ev, with_time ? std::optional<double>(ev.t + offset) : std::nullopt);
+        Send(routes_[*route], ev,
+             ev.t_s      ? ev.t_s
+             : with_time ? std::optional<double>(ev.t + offset)
+                         : std::nullopt);
       }
     }
     return true;
@@ -307,6 +381,8 @@ int main(int argc, char** argv) {
   std::string samples_file;
   std::string carmen_file;
   std::string uci_file;
+  std::string replay_file;
+  bool allow_truncated = false;
   double uci_rate = 9.0;
   std::string laser_to;
   std::string odom_to;
@@ -324,6 +400,11 @@ int main(int argc, char** argv) {
   app.add_option("--uci-sonar", uci_file, "the UCI wall-following sonar CSV (modality 'sonar')");
   app.add_option("--uci-rate", uci_rate, "with --uci-sonar: samples per second")
       ->capture_default_str();
+  app.add_option("--replay", replay_file,
+                 "a ratem-record log: its inputs, at their arrival times, each with its own t_s, "
+                 "to the daemons it tapped (or --to)");
+  app.add_flag("--allow-truncated", allow_truncated,
+               "with --replay: replay the complete records of a log that ends early");
   app.add_option("--to", to, "MODALITY=HOST:PORT of a daemon's sensor port (may repeat)");
   app.add_option("--speed", speed, "replay speed: file times are divided by this")
       ->capture_default_str()
@@ -349,22 +430,29 @@ int main(int argc, char** argv) {
   asio::io_context io;
   std::optional<Feeder> feeder;
   try {
-    const int inputs =
-        !events_file.empty() + !samples_file.empty() + !carmen_file.empty() + !uci_file.empty();
+    const int inputs = !events_file.empty() + !samples_file.empty() + !carmen_file.empty() +
+                       !uci_file.empty() + !replay_file.empty();
     if (inputs != 1) {
-      throw SetupError("give exactly one of --events, --samples, --carmen, --uci-sonar");
+      throw SetupError("give exactly one of --events, --samples, --carmen, --uci-sonar, --replay");
     }
+    if (!replay_file.empty() && (with_time || passes != 1))
+      throw SetupError("--replay sends each input with its recorded t_s: no --with-time, --loop");
+    if (allow_truncated && replay_file.empty())
+      throw SetupError("--allow-truncated goes with --replay");
     if (!laser_to.empty())
       to.push_back("laser=" + laser_to);
     if (!odom_to.empty())
       to.push_back("odom=" + odom_to);
-    if (to.empty())
+    if (to.empty() && replay_file.empty())
       throw SetupError("no --to (or --laser-to): nowhere to send");
     std::vector<Route> routes;
     for (const std::string& t : to)
       routes.push_back(ParseRoute(io, t));
+    const std::optional<ratem::net::Key> key = ratem::tools::LoadKeyOption(key_file);
     Items items;
-    if (!events_file.empty()) {
+    if (!replay_file.empty()) {
+      items = FromLog(io, replay_file, key ? &*key : nullptr, allow_truncated, routes);
+    } else if (!events_file.empty()) {
       items = FromEvents(ratem::sim::ReadEventsCsvFile(events_file));
     } else if (!samples_file.empty()) {
       items = FromSamples(ratem::io::ReadSamplesCsv(samples_file));
@@ -382,7 +470,7 @@ int main(int argc, char** argv) {
       items = FromSamples(ratem::io::ReadUciSonar(uci_file, "sonar", uci_rate));
     }
     feeder.emplace(io, std::move(items), std::move(routes), skip_unrouted);
-    feeder->SetKey(ratem::tools::LoadKeyOption(key_file));
+    feeder->SetKey(key);
   } catch (const SetupError& e) {
     std::cerr << "ratem-feed: " << e.what() << "\n";
     return 2;  // usage: 2; a file that cannot be read or sent: 1 (README, "Exit codes")
