@@ -78,6 +78,8 @@ target_link_libraries(ratem_world PUBLIC ratem_common Eigen3::Eigen PRIVATE rate
 add_library(ratem_io STATIC
   io/carmen.cc
   io/carmen.h
+  io/csv.cc
+  io/csv.h
   io/samples_csv.cc
   io/samples_csv.h)
 target_link_libraries(ratem_io PUBLIC ratem_sim ZLIB::ZLIB PRIVATE ratem_warnings)

@@ -10,47 +10,13 @@
 #include <string_view>
 #include <vector>
 
+#include "io/csv.h"
 #include "node/modality_node.h"
 
 namespace ratem::io {
 namespace {
 
 constexpr std::size_t kUciSensors = 24;
-
-std::string_view Trim(std::string_view s) {
-  while (!s.empty() && (s.front() == ' ' || s.front() == '\t'))
-    s.remove_prefix(1);
-  while (!s.empty() && (s.back() == ' ' || s.back() == '\t'))
-    s.remove_suffix(1);
-  return s;
-}
-
-// The comma-separated fields of `line`, each trimmed.
-std::vector<std::string_view> SplitCommas(std::string_view line) {
-  std::vector<std::string_view> fields;
-  std::size_t start = 0;
-  while (true) {
-    const std::size_t comma = line.find(',', start);
-    fields.push_back(Trim(line.substr(start, comma == line.npos ? line.npos : comma - start)));
-    if (comma == line.npos)
-      break;
-    start = comma + 1;
-  }
-  return fields;
-}
-
-// `text` as a finite number, or nothing.
-std::optional<double> ParseFinite(std::string_view text) {
-  if (text.size() > 1 && text.front() == '+' && text[1] != '-')
-    text.remove_prefix(1);
-  double value = 0.0;
-  const auto [end, error] = std::from_chars(text.data(), text.data() + text.size(), value);
-  if (text.empty() || error != std::errc() || end != text.data() + text.size() ||
-      !std::isfinite(value)) {
-    return std::nullopt;
-  }
-  return value;
-}
 
 // Throws LogError "path:line: problem" for line numbers from 1.
 class LineErrors {
@@ -79,7 +45,7 @@ sim::SampleStream ReadSamplesCsv(const std::string& path) {
   const std::string expected_header = "the header t,modality,v0,v1,...";
   if (lines.empty())
     errors.Fail(1, "empty file; expected " + expected_header);
-  const std::vector<std::string_view> header = SplitCommas(lines[0]);
+  const std::vector<std::string_view> header = SplitCsvFields(lines[0]);
   if (header.size() < 2 || header[0] != "t" || header[1] != "modality")
     errors.Fail(1, "expected " + expected_header);
   for (std::size_t k = 2; k < header.size(); ++k) {
@@ -97,9 +63,9 @@ sim::SampleStream ReadSamplesCsv(const std::string& path) {
   double previous = -std::numeric_limits<double>::infinity();
   for (std::size_t i = 1; i < lines.size(); ++i) {
     const std::size_t line = i + 1;
-    if (Trim(lines[i]).empty())
+    if (lines[i].find_first_not_of(" \t") == std::string::npos)
       continue;
-    std::vector<std::string_view> fields = SplitCommas(lines[i]);
+    std::vector<std::string_view> fields = SplitCsvFields(lines[i]);
     while (fields.size() > 2 && fields.back().empty())
       fields.pop_back();
     if (fields.size() < 3)
@@ -213,7 +179,7 @@ sim::SampleStream ReadUciSonar(const std::string& path, const std::string& modal
   if (lines.empty())
     errors.Fail(1, "empty file; expected " + expected_header);
   {
-    const std::vector<std::string_view> header = SplitCommas(lines[0]);
+    const std::vector<std::string_view> header = SplitCsvFields(lines[0]);
     bool ok = header.size() == kUciSensors + 1 && header.back() == "OUTPUT";
     for (std::size_t k = 0; ok && k < kUciSensors; ++k)
       ok = header[k] == "S" + std::to_string(k + 1);
@@ -225,9 +191,9 @@ sim::SampleStream ReadUciSonar(const std::string& path, const std::string& modal
   stream.modalities.push_back(modality);
   for (std::size_t i = 1; i < lines.size(); ++i) {
     const std::size_t line = i + 1;
-    if (Trim(lines[i]).empty())
+    if (lines[i].find_first_not_of(" \t") == std::string::npos)
       continue;
-    const std::vector<std::string_view> fields = SplitCommas(lines[i]);
+    const std::vector<std::string_view> fields = SplitCsvFields(lines[i]);
     if (fields.size() != kUciSensors + 1) {
       errors.Fail(line, "expected 24 ranges and the label, found " + std::to_string(fields.size()) +
                             " fields");

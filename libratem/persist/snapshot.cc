@@ -557,8 +557,7 @@ std::vector<std::string> RemoveTemporaries(const std::string& path) {
   return removed;
 }
 
-SnapshotData LoadSnapshot(const std::string& path, const node::NodeOptions& options) {
-  node::Validate(options);
+SnapshotFile ReadSnapshot(const std::string& path) {
   using Kind = SnapshotError::Kind;
   const auto fail = [&path](Kind kind, const std::string& reason) {
     throw SnapshotError(kind, "snapshot " + path + ": " + reason);
@@ -617,18 +616,31 @@ SnapshotData LoadSnapshot(const std::string& path, const node::NodeOptions& opti
     fail(Kind::kCorrupt, "payload format " + std::to_string(snapshot.format_version()) +
                              " differs from the header's");
   }
-  if (snapshot.parameters_fingerprint() != ParametersFingerprint(options, format)) {
+  SnapshotFile file;
+  file.format = format;
+  file.fingerprint = snapshot.parameters_fingerprint();
+  file.data = FromProto(snapshot);
+  if (const std::string problem = CheckMapTimes(file.data.map); !problem.empty())
+    fail(Kind::kCorrupt, "inconsistent state: " + problem);
+  if (const std::string problem = CheckMapIds(file.data.map, format); !problem.empty())
+    fail(Kind::kCorrupt, "inconsistent state: " + problem);
+  return file;
+}
+
+SnapshotData LoadSnapshot(const std::string& path, const node::NodeOptions& options) {
+  node::Validate(options);
+  using Kind = SnapshotError::Kind;
+  const auto fail = [&path](Kind kind, const std::string& reason) {
+    throw SnapshotError(kind, "snapshot " + path + ": " + reason);
+  };
+  SnapshotFile file = ReadSnapshot(path);
+  if (file.fingerprint != ParametersFingerprint(options, file.format))
     fail(Kind::kFingerprint, "learned with other algorithm parameters");
-  }
-  if (snapshot.modality() != options.name) {
+  SnapshotData& data = file.data;
+  if (data.modality != options.name) {
     fail(Kind::kFingerprint,
-         "snapshot of modality '" + snapshot.modality() + "', expected '" + options.name + "'");
+         "snapshot of modality '" + data.modality + "', expected '" + options.name + "'");
   }
-  SnapshotData data = FromProto(snapshot);
-  if (const std::string problem = CheckMapTimes(data.map); !problem.empty())
-    fail(Kind::kCorrupt, "inconsistent state: " + problem);
-  if (const std::string problem = CheckMapIds(data.map, format); !problem.empty())
-    fail(Kind::kCorrupt, "inconsistent state: " + problem);
   try {
     const node::ModalityNode restored(options, data.clustering, data.map, data.map_id);
   } catch (const std::exception& e) {

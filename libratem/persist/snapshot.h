@@ -65,11 +65,24 @@ std::uint64_t ParametersFingerprint(const node::NodeOptions& options,
 // a previous file at `path` is left as it was.
 void SaveSnapshot(const std::string& path, const SnapshotData& data, std::uint64_t fingerprint);
 
-// Reads the snapshot at `path` (format 1, 2 or 3) and checks magic, format,
-// length, CRC, the protobuf, the fingerprint against
-// ParametersFingerprint(options, format), that the
-// modality is options.name, and that the states restore: a ModalityNode is
-// constructed from them with `options`. Throws OptionsError if `options` are
+// A snapshot file as read, before it is matched to any options.
+struct SnapshotFile {
+  std::uint32_t format = 0;
+  std::uint64_t fingerprint = 0;  // of the parameters it was learned with
+  SnapshotData data;
+};
+
+// Reads the snapshot at `path` (format 1 to kSnapshotFormat) and checks what
+// needs no options: magic, format, length, CRC, the protobuf, and that the
+// map's times and ids are consistent. For tools that show a map (ratemctl
+// map); a daemon loads with LoadSnapshot. Throws SnapshotError as
+// LoadSnapshot does.
+SnapshotFile ReadSnapshot(const std::string& path);
+
+// Reads the snapshot at `path` (ReadSnapshot) and checks the fingerprint
+// against ParametersFingerprint(options, format), that the modality is
+// options.name, and that the states restore: a ModalityNode is constructed
+// from them with `options`. Throws OptionsError if `options` are
 // invalid; otherwise throws SnapshotError of the matching kind with a message
 // naming the file and the reason.
 SnapshotData LoadSnapshot(const std::string& path, const node::NodeOptions& options);
