@@ -27,8 +27,9 @@ target_include_directories(ratem_tools PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/common
 target_link_libraries(ratem_tools PUBLIC ratem_net ratem_node Boost::headers CLI11::CLI11
                       PRIVATE ratem_warnings)
 
-add_executable(ratemctl ratemctl/main.cc)
-target_link_libraries(ratemctl PRIVATE ratem_tools ratem_net CLI11::CLI11 Boost::headers ratem_warnings)
+add_executable(ratemctl ratemctl/main.cc ratemctl/map.cc ratemctl/map.h)
+target_link_libraries(ratemctl PRIVATE ratem_tools ratem_net ratem_persist ratem_io CLI11::CLI11
+                      Boost::headers nlohmann_json::nlohmann_json ratem_warnings)
 install(TARGETS ratemctl RUNTIME DESTINATION bin)
 
 add_executable(ratem-feed ratem-feed/main.cc)

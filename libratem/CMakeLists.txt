@@ -16,6 +16,8 @@ add_library(ratem_clustering STATIC
 target_link_libraries(ratem_clustering PUBLIC ratem_common Eigen3::Eigen PRIVATE ratem_warnings)
 
 add_library(ratem_mapping STATIC
+  mapping/map_dot.cc
+  mapping/map_dot.h
   mapping/mapping_options.cc
   mapping/mapping_options.h
   mapping/temporal_map.cc

@@ -32,10 +32,12 @@ fi
 modalities=(laser sonar external)
 declare -A status_port=([laser]=7511 [sonar]=7521 [external]=7531)
 declare -A input_port=([laser]=7512 [sonar]=7522 [external]=7532)
-# The edges' timing floor (E13) scales with the speed-up of the world.
-t_pmax=$(awk -v s="$speed" 'BEGIN { printf "%.5f", 0.1 / s }')
-
+# The world stamps every sample with its virtual time (--with-time) and the
+# daemons date inputs by it (input.use_sample_time): the map learns the
+# world's timing, not this host's scheduling, at any --speed, and the results
+# line up with the world's poses for the map pictures.
 results_port=7590  # every daemon's output.to: ratemctl listen prints their results here
+json_port=7591     # and as JSON lines, for ratemctl map
 pids=()
 cleanup() {
   for p in "${pids[@]}"; do kill "$p" 2>/dev/null || true; done
@@ -46,11 +48,14 @@ trap cleanup EXIT
 for m in "${modalities[@]}"; do
   "$bin/ratemd" --config "config/$m.toml" --snapshot.path="$run/$m.snp" \
     --net.key_file="$key" --input.key_file="$key" --output.to="127.0.0.1:$results_port" \
-    --mapping.t_pmax_s="$t_pmax" --node.warmup=100 >"$run/$m.log" 2>&1 &
+    --output.to="127.0.0.1:$json_port" --input.use_sample_time=true --node.warmup=100 \
+    >"$run/$m.log" 2>&1 &
   pids+=($!)
 done
 # The results the daemons publish, one line per event (ratemctl listen).
 "$bin/ratemctl" listen "127.0.0.1:$results_port" >"$run/results.txt" 2>"$run/listen.log" &
+pids+=($!)
+"$bin/ratemctl" listen --json "127.0.0.1:$json_port" >"$run/results.jsonl" 2>>"$run/listen.log" &
 pids+=($!)
 targets=()
 for m in "${modalities[@]}"; do targets+=(--target "127.0.0.1:${status_port[$m]}"); done
@@ -63,7 +68,8 @@ echo "== ratem: three daemons on loopback, fed by ratem-world (seed $seed, ${dur
 echo "   virtual time at ${speed}x: about $(( duration / speed )) s); output in $run"
 "$bin/ratem-world" --seed "$seed" --duration "$duration" --speed "$speed" --key-file "$key" \
   --to laser=127.0.0.1:${input_port[laser]} --to sonar=127.0.0.1:${input_port[sonar]} \
-  --to external=127.0.0.1:${input_port[external]} >"$run/world.log" 2>&1 &
+  --to external=127.0.0.1:${input_port[external]} --with-time --poses "$run/poses.csv" \
+  --walls "$run/walls.csv" >"$run/world.log" 2>&1 &
 world=$!
 pids+=($world)
 
@@ -129,4 +135,14 @@ unset multiplot
 GP
   echo "plot: $run/status.png"
 fi
+# Pictures of the learned maps: each receptor at the mean pose of the robot
+# when it won, over the world's walls (ratemctl map).
+for m in "${modalities[@]}"; do
+  if "$bin/ratemctl" map "$run/$m.snp" --poses "$run/poses.csv" --results "$run/results.jsonl" \
+    --walls "$run/walls.csv" --dot "$run/map-$m.dot" --png "$run/map-$m.png" 2>>"$run/map.log"; then
+    echo "map: $run/map-$m.png ($(tail -1 "$run/map.log" | sed 's/^ratemctl map: //'))"
+  else
+    echo "map of $m failed: $(tail -1 "$run/map.log")"
+  fi
+done
 echo "logs, snapshots and status: $run"

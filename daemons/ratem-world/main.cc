@@ -269,6 +269,7 @@ int main(int argc, char** argv) {
   std::vector<std::string> to;
   std::string csv_dir;
   std::string poses_file;
+  std::string walls_file;
   bool no_external = false;
   bool with_time = false;
   std::string key_file;
@@ -284,6 +285,8 @@ int main(int argc, char** argv) {
                  "this sensor port (may repeat)");
   app.add_option("--csv", csv_dir, "write DIR/samples.csv and DIR/poses.csv, as fast as possible");
   app.add_option("--poses", poses_file, "write the poses CSV (t,modality,x,y,theta,...) to FILE");
+  app.add_option("--walls", walls_file,
+                 "write the world's walls (x0,y0,x1,y1 in metres) to FILE, for ratemctl map");
   app.add_flag("--no-external", no_external, "do not produce the external sensor");
   app.add_option("--key-file", key_file,
                  "the daemons' input.key_file: every datagram carries its MAC");
@@ -352,6 +355,20 @@ int main(int argc, char** argv) {
     if (!poses_file.empty()) {
       poses_only.emplace(poses_file);
       poses_only->Line(kPosesHeader);
+    }
+    if (!walls_file.empty()) {
+      CsvFile walls(walls_file);
+      walls.Line("x0,y0,x1,y1");
+      for (const auto& w : sim->walls()) {
+        for (std::size_t i = 0; i < 4; ++i) {
+          if (i > 0)
+            line.push_back(',');
+          Append(line, w[i], 4);
+        }
+        walls.Line(line);
+        line.clear();
+      }
+      walls.Close();
     }
   } catch (const std::exception& e) {
     std::cerr << "ratem-world: " << e.what() << "\n";

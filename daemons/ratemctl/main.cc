@@ -26,6 +26,7 @@
 #include <vector>
 
 #include "json.h"
+#include "map.h"
 #include "net/codec.h"
 #include "ratem.pb.h"
 
@@ -590,6 +591,23 @@ int main(int argc, char** argv) {
   keygen->add_option("FILE", key_out, "the key file to create; an existing file is not replaced")
       ->required();
 
+  ratem::tools::MapArgs map_args;
+  CLI::App* map = app.add_subcommand(
+      "map", "draw the learned graph of a snapshot (Graphviz DOT, PNG), or lay it over the world");
+  map->add_option("SNAPSHOT", map_args.snapshot, "a snapshot file (snapshot.path)")
+      ->required()
+      ->check(CLI::ExistingFile);
+  map->add_option("--dot", map_args.dot, "write the DOT text to FILE ('-': standard output)");
+  map->add_option("--png", map_args.png, "render it to FILE with graphviz");
+  map->add_option("--poses", map_args.poses,
+                  "ratem-world's poses CSV: lay each receptor at its mean pose (with --results)");
+  map->add_option("--results", map_args.results,
+                  "ratemctl listen --json output of the same run: which receptor won when");
+  map->add_option("--walls", map_args.walls, "ratem-world's walls CSV, drawn under the receptors");
+  map->add_option("--min-weight", map_args.min_weight, "leave out edges lighter than this")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 1.0));
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
@@ -608,6 +626,8 @@ int main(int argc, char** argv) {
                 << " (mode 0600); give the same file to every daemon and feeder\n";
       return 0;
     }
+    if (map->parsed())
+      return ratem::tools::RunMap(map_args);
     if (listen->parsed())
       return RunListen(listen_address, listen_interface, listen_json, listen_count,
                        listen_timeout_ms, listen_key);

@@ -7,7 +7,7 @@ prefix=$(mktemp -d)
 trap 'rm -rf "$prefix"' EXIT
 cmake --install "$build" --prefix "$prefix" >/dev/null
 status=0
-for f in bin/ratemd bin/ratemctl bin/ratem-feed bin/ratem-sim \
+for f in bin/ratemd bin/ratemctl bin/ratem-feed bin/ratem-sim bin/ratem-world bin/ratem-record \
          lib/systemd/system/ratemd@.service lib/systemd/system/ratem.target \
          share/ratem/config/laser.toml share/ratem/config/sonar.toml \
          share/ratem/config/external.toml share/ratem/config/sim-paper.toml; do

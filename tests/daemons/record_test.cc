@@ -8,6 +8,7 @@
 #include <chrono>
 #include <cmath>
 #include <csignal>
+#include <fstream>
 #include <thread>
 
 #include "harness.h"
@@ -40,9 +41,26 @@ wire::Envelope Sample(RawPeer& sensor, int i) {
   return e;
 }
 
-std::vector<std::string> Options(const fs::path& key) {
+std::vector<std::string> Options(const fs::path& key, const fs::path& snapshot) {
   return {"--input.use_sample_time=true", "--input.key_file=" + key.string(),
-          "--clustering.precision=0.5", "--mapping.t_pmax_s=0.01"};
+          "--clustering.precision=0.5", "--mapping.t_pmax_s=0.01",
+          "--snapshot.path=" + snapshot.string()};
+}
+
+// `ratemctl map SNAPSHOT --dot -`.
+CommandResult MapDot(const fs::path& snapshot, const fs::path& dir,
+                     const std::vector<std::string>& extra = {}) {
+  std::vector<std::string> argv = {Binary("ratemctl").string(), "map", snapshot.string(), "--dot",
+                                   "-"};
+  argv.insert(argv.end(), extra.begin(), extra.end());
+  return RunCommand(argv, dir);
+}
+
+std::size_t Count(const std::string& text, const std::string& what) {
+  std::size_t n = 0;
+  for (std::size_t at = text.find(what); at != std::string::npos; at = text.find(what, at + 1))
+    ++n;
+  return n;
 }
 
 Json Settled(const DaemonPorts& ports, const fs::path& dir) {
@@ -61,7 +79,7 @@ TEST(RecordTest, ReplayIntoAFreshDaemonGivesTheSameMap) {
   const DaemonPorts a = FreePorts();
   const int tap = FreeUdpPort();
   const int out = FreeUdpPort();
-  std::vector<std::string> options = Options(key);
+  std::vector<std::string> options = Options(key, dir.path() / "a.snp");
   options.push_back("--output.to=127.0.0.1:" + std::to_string(out));
   auto pa = StartDaemon("A", a, {}, dir.path(), options);
   ASSERT_FALSE(
@@ -118,7 +136,7 @@ TEST(RecordTest, ReplayIntoAFreshDaemonGivesTheSameMap) {
 
   // B: a fresh daemon, fed the replay four times as fast.
   TempDir dir_b;
-  auto pb = StartDaemon("A", b, {}, dir_b.path(), Options(key));
+  auto pb = StartDaemon("A", b, {}, dir_b.path(), Options(key, dir_b.path() / "b.snp"));
   ASSERT_FALSE(
       WaitFor(b, dir_b.path(), milliseconds(3000), [](const Json&) { return true; }).is_null())
       << pb->Log();
@@ -138,6 +156,98 @@ TEST(RecordTest, ReplayIntoAFreshDaemonGivesTheSameMap) {
                             "hits", "predictions", "h"}) {
     EXPECT_EQ(second[field].num(), first[field].num()) << field;
   }
+  // The maps themselves: every receptor, edge, delay and weight (ratemctl map).
+  pa->Signal(SIGTERM);
+  pb->Signal(SIGTERM);
+  ASSERT_EQ(pa->Wait(milliseconds(5000)), 0) << pa->Log();
+  ASSERT_EQ(pb->Wait(milliseconds(5000)), 0) << pb->Log();
+  const CommandResult dot_a = MapDot(dir.path() / "a.snp", dir.path());
+  const CommandResult dot_b = MapDot(dir_b.path() / "b.snp", dir_b.path());
+  ASSERT_EQ(dot_a.code, 0) << dot_a.out;
+  EXPECT_EQ(dot_a.out, dot_b.out);
+  EXPECT_EQ(Count(dot_a.out, " -> r"), static_cast<std::size_t>(first["internal_edges"].num()));
+}
+
+// ratemctl map: the DOT text holds every receptor and edge of the snapshot,
+// --png renders it, and with poses and results each receptor sits at the
+// mean pose where it won.
+TEST(MapTest, DrawsEveryReceptorAndEdgeAndLaysThemByPose) {
+  TempDir dir;
+  const fs::path key = dir.path() / "ratem.key";
+  ASSERT_EQ(RunCommand({Binary("ratemctl").string(), "keygen", key.string()}, dir.path()).code, 0);
+  const fs::path snapshot = dir.path() / "a.snp";
+  const DaemonPorts a = FreePorts();
+  const int out = FreeUdpPort();
+  std::vector<std::string> options = Options(key, snapshot);
+  options.push_back("--output.to=127.0.0.1:" + std::to_string(out));
+  auto pa = StartDaemon("A", a, {}, dir.path(), options);
+  ASSERT_FALSE(
+      WaitFor(a, dir.path(), milliseconds(3000), [](const Json&) { return true; }).is_null())
+      << pa->Log();
+  Process listen(
+      {Binary("ratemctl").string(), "listen", "--json", "127.0.0.1:" + std::to_string(out)},
+      dir.path() / "results.jsonl");
+  std::this_thread::sleep_for(milliseconds(300));
+  RawPeer sensor("sensor", net::NewInstance());
+  sensor.set_key(net::LoadKeyFile(key.string()));
+  for (int i = 0; i < kSamples; ++i) {
+    sensor.Send(a.input, Sample(sensor, i));
+    std::this_thread::sleep_for(milliseconds(2));
+  }
+  const Json status = Settled(a, dir.path());
+  std::this_thread::sleep_for(milliseconds(200));
+  listen.Signal(SIGTERM);
+  listen.Wait(milliseconds(2000));
+  pa->Signal(SIGTERM);
+  ASSERT_EQ(pa->Wait(milliseconds(5000)), 0) << pa->Log();
+
+  const CommandResult dot = MapDot(snapshot, dir.path());
+  ASSERT_EQ(dot.code, 0) << dot.out;
+  const auto receptors = static_cast<std::size_t>(status["receptors"].num());
+  EXPECT_NE(dot.out.find("A: " + std::to_string(receptors) + " receptors"), std::string::npos)
+      << dot.out;
+  EXPECT_EQ(Count(dot.out, "[label=\"r"), receptors);
+  EXPECT_EQ(Count(dot.out, " -> r"), static_cast<std::size_t>(status["internal_edges"].num()));
+
+  const fs::path png = dir.path() / "map.png";
+  ASSERT_EQ(
+      RunCommand({Binary("ratemctl").string(), "map", snapshot.string(), "--png", png.string()},
+                 dir.path())
+          .code,
+      0);
+  std::ifstream in(png, std::ios::binary);
+  std::string magic(8, '\0');
+  in.read(magic.data(), 8);
+  EXPECT_EQ(magic, "\x89PNG\r\n\x1a\n");
+
+  // Poses: the robot is at place (i / 3) % 5 at t = 1000 + 0.1 i, so every
+  // receptor's mean pose is one of the five places.
+  const fs::path poses = dir.path() / "poses.csv";
+  {
+    std::ofstream p(poses);
+    p << "t,modality,x,y,theta,in_external_range\n";
+    for (int i = 0; i < kSamples; ++i)
+      p << 1000.0 + 0.1 * i << ",A," << (i / 3) % 5 << "," << 2 * ((i / 3) % 5) << ",0,0\n";
+  }
+  const fs::path walls = dir.path() / "walls.csv";
+  { std::ofstream(walls) << "x0,y0,x1,y1\n-1,-1,5,-1\n"; }
+  const CommandResult laid =
+      MapDot(snapshot, dir.path(),
+             {"--poses", poses.string(), "--results", (dir.path() / "results.jsonl").string(),
+              "--walls", walls.string()});
+  ASSERT_EQ(laid.code, 0) << laid.out;
+  EXPECT_NE(laid.out.find(std::to_string(receptors) + " receptors at their mean pose, 0 without"),
+            std::string::npos)
+      << laid.out;
+  EXPECT_EQ(Count(laid.out, "[pos="), receptors);
+  EXPECT_EQ(Count(laid.out, "[dir=none"), 1u);  // the wall
+
+  // Usage and bad files: a clear message and the exit code of the rule.
+  EXPECT_EQ(MapDot(snapshot, dir.path(), {"--poses", poses.string()}).code, 2);
+  const fs::path bad = dir.path() / "bad.snp";
+  { std::ofstream(bad) << "not a snapshot"; }
+  const CommandResult corrupt = MapDot(bad, dir.path());
+  EXPECT_EQ(corrupt.code, 1);
 }
 
 }  // namespace

@@ -1,0 +1,26 @@
+#pragma once
+
+// `ratemctl map SNAPSHOT`: the learned temporal graph of a snapshot as
+// Graphviz DOT, rendered to PNG by graphviz; with the poses of ratem-world
+// and the results the daemon published, laid over the world by the mean
+// pose at which each receptor won.
+
+#include <string>
+
+namespace ratem::tools {
+
+struct MapArgs {
+  std::string snapshot;
+  std::string dot;      // "-" or empty without png: standard output
+  std::string png;      // rendered with `dot` (or `neato -n2` when laid out by poses)
+  std::string poses;    // ratem-world --poses: t,modality,x,y,...
+  std::string results;  // ratemctl listen --json lines of the same daemon
+  std::string walls;    // ratem-world --walls: x0,y0,x1,y1
+  double min_weight = 0.0;
+};
+
+// Returns the exit code: 0; 1 when a file cannot be read or graphviz fails;
+// 2 for a usage problem (printed to standard error).
+int RunMap(const MapArgs& args);
+
+}  // namespace ratem::tools
