@@ -38,8 +38,16 @@ target_link_libraries(ratem-feed PRIVATE ratem_tools ratem_net ratem_sim ratem_i
 install(TARGETS ratem-feed RUNTIME DESTINATION bin)
 
 # systemd units: one ratemd@<modality> instance per sensor, grouped by ratem.target.
-install(FILES ../systemd/ratemd@.service ../systemd/ratem.target
-        DESTINATION lib/systemd/system)
+# The unit names the programs by the prefix given at install time
+# (cmake --install --prefix X), so it is written then, not at configure time.
+install(FILES ../systemd/ratem.target DESTINATION lib/systemd/system)
+install(CODE "
+  set(RATEM_BINDIR \"\${CMAKE_INSTALL_PREFIX}/bin\")
+  set(RATEM_DATADIR \"\${CMAKE_INSTALL_PREFIX}/share/ratem\")
+  set(unit \"\$ENV{DESTDIR}\${CMAKE_INSTALL_PREFIX}/lib/systemd/system/ratemd@.service\")
+  message(STATUS \"Installing: \${unit}\")
+  configure_file(\"${PROJECT_SOURCE_DIR}/systemd/ratemd@.service.in\" \"\${unit}\" @ONLY)
+")
 
 add_executable(ratem-record ratem-record/main.cc)
 target_link_libraries(ratem-record PRIVATE ratem_tools ratem_net CLI11::CLI11 Boost::headers
