@@ -67,7 +67,7 @@ struct ClusteringState {
   std::optional<double> precision;
 };
 
-// Online clustering of one sensor stream into cells (paper 2-1, DESIGN.md E2-E8).
+// Online clustering of one sensor stream into cells (paper 2-1, docs/design.md E2-E8).
 class SensorClustering {
  public:
   // An empty network. Throws ratem::OptionsError if `options` is invalid.

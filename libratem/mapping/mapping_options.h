@@ -6,7 +6,7 @@ namespace ratem::mapping {
 
 // Parameters of the temporal map (paper 2-2 and 4). Field names are the
 // config keys of section [mapping]; defaults are the values with which the
-// paper's section 5 figures were reproduced (DESIGN.md, section 3).
+// paper's section 5 figures were reproduced (docs/design.md, section 3).
 struct MappingOptions {
   double c_a = 3.0;            // amplification factor c_a of (16); > 1
   double epsilon = 0.01;       // self-activation epsilon of (16); > 0, close to zero
