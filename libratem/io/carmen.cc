@@ -11,7 +11,7 @@
 #include <optional>
 #include <string_view>
 
-#include "node/modality_node.h"
+#include "common/names.h"
 
 namespace ratem::io {
 namespace {
@@ -179,7 +179,7 @@ Record ParseOdom(const Fields& f) {
 }
 
 void RequireModalityName(const std::string& name, const std::string& option) {
-  if (!node::IsValidModalityName(name)) {
+  if (!IsValidModalityName(name)) {
     throw std::invalid_argument("CarmenOptions." + option + ": '" + name +
                                 "' is not 1 to 32 characters of [A-Za-z0-9_.-]");
   }

@@ -10,8 +10,8 @@
 #include <string_view>
 #include <vector>
 
+#include "common/names.h"
 #include "io/csv.h"
-#include "node/modality_node.h"
 
 namespace ratem::io {
 namespace {
@@ -84,7 +84,7 @@ sim::SampleStream ReadSamplesCsv(const std::string& path) {
     }
     previous = *t;
     const std::string_view name = fields[1];
-    if (!node::IsValidModalityName(name)) {
+    if (!IsValidModalityName(name)) {
       errors.Fail(
           line, "modality '" + std::string(name) + "' is not 1 to 32 characters of [A-Za-z0-9_.-]");
     }
@@ -122,7 +122,7 @@ void WriteSamplesCsv(const sim::SampleStream& stream, std::ostream& out) {
     throw std::invalid_argument("WriteSamplesCsv: sample " + std::to_string(k) + ": " + problem);
   };
   for (const std::string& name : stream.modalities) {
-    if (!node::IsValidModalityName(name))
+    if (!IsValidModalityName(name))
       throw std::invalid_argument("WriteSamplesCsv: invalid modality name '" + name + "'");
   }
   std::vector<Eigen::Index> dimension(stream.modalities.size(), 0);
@@ -165,7 +165,7 @@ void WriteSamplesCsv(const sim::SampleStream& stream, std::ostream& out) {
 
 sim::SampleStream ReadUciSonar(const std::string& path, const std::string& modality,
                                double rate_hz) {
-  if (!node::IsValidModalityName(modality)) {
+  if (!IsValidModalityName(modality)) {
     throw std::invalid_argument("ReadUciSonar: modality '" + modality +
                                 "' is not 1 to 32 characters of [A-Za-z0-9_.-]");
   }
