@@ -20,11 +20,12 @@ add_executable(ratemd ratemd/main.cc)
 target_link_libraries(ratemd PRIVATE ratemd_core CLI11::CLI11 ratem_warnings)
 install(TARGETS ratemd RUNTIME DESTINATION bin)
 
-# Shared by the tools that send to daemons.
-add_library(ratem_tools STATIC common/cli_checks.h common/json.h common/udp_route.cc
+# Shared by the tools: sending to daemons, printing JSON.
+add_library(ratem_tools STATIC common/cli_checks.h common/json_line.h common/udp_route.cc
                         common/udp_route.h)
 target_include_directories(ratem_tools PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/common)
 target_link_libraries(ratem_tools PUBLIC ratem_net ratem_node Boost::headers CLI11::CLI11
+                      nlohmann_json::nlohmann_json
                       PRIVATE ratem_warnings)
 
 add_executable(ratemctl ratemctl/main.cc)

@@ -26,7 +26,13 @@ get() {  # get FIELD LINE
 }
 ratio() { awk -v a="$1" -v b="$2" 'BEGIN { if (b > 0) printf "%.3f", a / b; else printf "-" }'; }
 growth() { awk -v a="$1" -v b="$2" 'BEGIN { if (a > 0) printf "%+.1f %%", 100 * (b / a - 1); else printf "-" }'; }
-short() { cut -c1-5; }
+fixed() {  # fixed DIGITS: a number of ratem-sim's JSON (full precision) with DIGITS after the point
+  awk -v d="$1" '{ if ($0 ~ /^-?[0-9]/) printf "%." d "f\n", $0; else print }'
+}
+# short [DIGITS]: the first 5 characters of the number with DIGITS (6) after
+# the point, as the tables have shown them since ratem-sim printed 6 (4 for
+# the localisation figures) itself.
+short() { fixed "${1:-6}" | cut -c1-5; }
 yes_if() { awk "BEGIN { if ($1) print \"yes\"; else print \"no\" }"; }  # yes_if "0.3 >= 0.2"
 progress() { echo "experiments: $*" >&2; }
 
@@ -189,7 +195,7 @@ for seed in 1 2 3; do
   for ext in with without; do
     file=$work/w$seed.rows; [ $ext = without ] && file=$work/w${seed}_without.rows
     while read -r line; do
-      echo "| $seed | $(get name "$line") | $ext | $(get precision "$line" | short) | $(get cells "$line") | $(get receptors "$line") | $(get hit_rate "$line" | short) | $(get coverage "$line" | short) | $(ratio "$(get in_range_hits "$line")" "$(get in_range_predictions "$line")") | $(ratio "$(get out_range_hits "$line")" "$(get out_range_predictions "$line")") | $(get event_accuracy "$line" | short) | $(get markov_accuracy "$line" | short) | $(get localisation_median_m "$line") | $(get localisation_precision "$line" | short) | $(get localisation_recall "$line" | short) |"
+      echo "| $seed | $(get name "$line") | $ext | $(get precision "$line" | short) | $(get cells "$line") | $(get receptors "$line") | $(get hit_rate "$line" | short) | $(get coverage "$line" | short) | $(ratio "$(get in_range_hits "$line")" "$(get in_range_predictions "$line")") | $(ratio "$(get out_range_hits "$line")" "$(get out_range_predictions "$line")") | $(get event_accuracy "$line" | short) | $(get markov_accuracy "$line" | short) | $(get localisation_median_m "$line" | fixed 4) | $(get localisation_precision "$line" | short 4) | $(get localisation_recall "$line" | short 4) |"
     done <"$file"
   done
   rm -rf "$work/world$seed"
@@ -214,7 +220,7 @@ echo "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
 run_log() {  # run_log LABEL SETTING ratem-sim-input-args...
   local label=$1 setting=$2; shift 2
   "$sim" "$@" --warmup 100 --baselines --json | rows | while read -r line; do
-    echo "| $label | $(get name "$line") | $setting | $(get precision "$line" | short) | $(get samples "$line") | $(get cells "$line") | $(get events "$line") | $(get receptors "$line") | $(get hit_rate "$line" | short) | $(get coverage "$line" | short) | $(get event_accuracy "$line" | short) | $(get markov_accuracy "$line" | short) | $(get exact_hit_rate "$line" | short) | $(get localisation_median_m "$line") | $(get localisation_precision "$line" | short) | $(get localisation_recall "$line" | short) |"
+    echo "| $label | $(get name "$line") | $setting | $(get precision "$line" | short) | $(get samples "$line") | $(get cells "$line") | $(get events "$line") | $(get receptors "$line") | $(get hit_rate "$line" | short) | $(get coverage "$line" | short) | $(get event_accuracy "$line" | short) | $(get markov_accuracy "$line" | short) | $(get exact_hit_rate "$line" | short) | $(get localisation_median_m "$line" | fixed 4) | $(get localisation_precision "$line" | short 4) | $(get localisation_recall "$line" | short 4) |"
   done
 }
 progress "recorded logs"
@@ -273,7 +279,7 @@ for seed in 1 2 3; do
     line=$(grep "\"name\":\"$name\"" "$work/w$seed.rows")
     hp=$(get hit_rate "$line" | short); cov=$(get coverage "$line" | short)
     echo "| internal hits/pred >= 0.55 at coverage >= 0.6, receptors in the hundreds | ratem-world seed $seed $name | $hp at $cov, $(get receptors "$line") receptors | ${before[$seed$name]} | 50-60 % among hundreds of receptors | $(yes_if "$hp >= 0.55 && $cov >= 0.6") |"
-    prec=$(get localisation_precision "$line" | short); rec=$(get localisation_recall "$line" | short)
+    prec=$(get localisation_precision "$line" | short 4); rec=$(get localisation_recall "$line" | short 4)
     echo "| localisation precision >= 0.9 at recall >= 0.5 | ratem-world seed $seed $name | $prec at $rec | - | - | $(yes_if "$prec >= 0.9 && $rec >= 0.5") |"
   done
 done
@@ -299,7 +305,7 @@ for a in 0.65 0.7 0.8 0.9 0.93; do
     "$sim" "${args[@]}" --mapping.alpha_high=$a --json | rows | while read -r line; do
       name=$(get name "$line"); prec=$(get localisation_precision "$line"); rec=$(get localisation_recall "$line")
       [ -z "$prec" ] && continue
-      echo "| $input | $name | $a | $(short <<<"$prec") | $(short <<<"$rec") | $(get revisits "$line") |"
+      echo "| $input | $name | $a | $(short 4 <<<"$prec") | $(short 4 <<<"$rec") | $(get revisits "$line") |"
       echo "$input-$name $a $prec $rec" >>"$work/pr.dat"
     done
   done

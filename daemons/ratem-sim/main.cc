@@ -10,6 +10,7 @@
 #include <optional>
 #include <sstream>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "common/options_error.h"
@@ -18,7 +19,7 @@
 #include "config/toml.h"
 #include "io/carmen.h"
 #include "io/samples_csv.h"
-#include "json.h"
+#include "json_line.h"
 #include "sim/events_csv.h"
 #include "sim/sample_run.h"
 #include "sim/scenario.h"
@@ -27,6 +28,7 @@
 namespace {
 
 using ratem::sim::ModalityReport;
+using ratem::tools::JsonObject;
 
 // What the paper reports for its simulated experiments (section 5-1).
 std::string PaperFigure(const std::string& scenario, const std::string& modality) {
@@ -39,44 +41,48 @@ std::string PaperFigure(const std::string& scenario, const std::string& modality
   return "";
 }
 
-// `v` with six digits after the point, for the JSON reports.
-std::string Six(double v) {
-  char b[64];
-  std::snprintf(b, sizeof b, "%.6f", v);
-  return b;
-}
-
 // The fields every JSON report shares: coverage and event accuracy over the
 // scored events beside hits/predictions, and what the map and the clustering
 // removed. `event_hits` and `event_accuracy` are given: the sample path takes
 // them from its own evaluation (SampleModalityReport).
-void PrintCommonJson(const ratem::node::NodeStatus& s, double hit_rate, std::uint64_t event_hits,
-                     double event_accuracy, std::ostream& out) {
-  out << ",\"scored_events\":" << s.scored_events << ",\"predictions\":" << s.predictions
-      << ",\"hits\":" << s.hits << ",\"hit_rate\":" << Six(hit_rate)
-      << ",\"event_hits\":" << event_hits << ",\"coverage\":" << Six(s.coverage())
-      << ",\"event_accuracy\":" << Six(event_accuracy) << ",\"H\":" << Six(s.h)
-      << ",\"recognised\":" << s.recognised << ",\"cells\":" << s.cells
-      << ",\"precision\":" << Six(s.precision) << ",\"cells_removed\":" << s.cells_removed
-      << ",\"cells_evicted\":" << s.cells_evicted << ",\"receptors\":" << s.receptors
-      << ",\"internal_edges\":" << s.internal_edges << ",\"cross_edges\":" << s.cross_edges
-      << ",\"receptors_removed\":" << s.map.receptors_removed
-      << ",\"edges_removed\":" << s.map.edges_removed << ",\"evictions\":" << s.map.evictions
-      << ",\"merges\":" << s.map.merges;
+void AddCommonJson(const ratem::node::NodeStatus& s, double hit_rate, std::uint64_t event_hits,
+                   double event_accuracy, JsonObject& m) {
+  m["scored_events"] = s.scored_events;
+  m["predictions"] = s.predictions;
+  m["hits"] = s.hits;
+  m["hit_rate"] = hit_rate;
+  m["event_hits"] = event_hits;
+  m["coverage"] = s.coverage();
+  m["event_accuracy"] = event_accuracy;
+  m["H"] = s.h;
+  m["recognised"] = s.recognised;
+  m["cells"] = s.cells;
+  m["precision"] = s.precision;
+  m["cells_removed"] = s.cells_removed;
+  m["cells_evicted"] = s.cells_evicted;
+  m["receptors"] = s.receptors;
+  m["internal_edges"] = s.internal_edges;
+  m["cross_edges"] = s.cross_edges;
+  m["receptors_removed"] = s.map.receptors_removed;
+  m["edges_removed"] = s.map.edges_removed;
+  m["evictions"] = s.map.evictions;
+  m["merges"] = s.map.merges;
 }
 
 void PrintJson(const std::vector<ModalityReport>& reports, const std::string& source,
                std::ostream& out) {
-  out << "{\"source\":" << ratem::tools::JsonString(source) << ",\"modalities\":[";
-  for (std::size_t i = 0; i < reports.size(); ++i) {
-    const ModalityReport& r = reports[i];
+  JsonObject j;
+  j["source"] = source;
+  JsonObject& modalities = j["modalities"] = JsonObject::array();
+  for (const ModalityReport& r : reports) {
     const ratem::node::NodeStatus& s = r.status;
-    out << (i ? "," : "") << "{\"name\":" << ratem::tools::JsonString(r.name)
-        << ",\"events\":" << s.events;
-    PrintCommonJson(s, r.hit_rate, s.event_hits, s.event_accuracy(), out);
-    out << "}";
+    JsonObject m;
+    m["name"] = r.name;
+    m["events"] = s.events;
+    AddCommonJson(s, r.hit_rate, s.event_hits, s.event_accuracy(), m);
+    modalities.push_back(std::move(m));
   }
-  out << "]}\n";
+  out << ratem::tools::JsonLine(j) << "\n";
 }
 
 void PrintTable(const std::vector<ModalityReport>& reports, const std::string& source,
@@ -194,49 +200,42 @@ auto NamingConfig(const std::string& config_file, Run run) {
 
 void PrintSampleJson(const std::vector<ratem::sim::SampleModalityReport>& reports,
                      const std::string& source, std::size_t skipped, std::ostream& out) {
-  out << "{\"source\":" << ratem::tools::JsonString(source) << ",\"skipped_lines\":" << skipped
-      << ",\"modalities\":[";
-  char b[96];
-  for (std::size_t i = 0; i < reports.size(); ++i) {
-    const ratem::sim::SampleModalityReport& r = reports[i];
+  JsonObject j;
+  j["source"] = source;
+  j["skipped_lines"] = skipped;
+  JsonObject& modalities = j["modalities"] = JsonObject::array();
+  for (const ratem::sim::SampleModalityReport& r : reports) {
     const ratem::node::NodeStatus& s = r.ratem.status;
-    out << (i ? "," : "") << "{\"name\":" << ratem::tools::JsonString(r.ratem.name)
-        << ",\"samples\":" << r.samples << ",\"events\":" << s.events;
-    PrintCommonJson(s, r.ratem.hit_rate, r.event_hits, r.event_accuracy(), out);
+    JsonObject m;
+    m["name"] = r.ratem.name;
+    m["samples"] = r.samples;
+    m["events"] = s.events;
+    AddCommonJson(s, r.ratem.hit_rate, r.event_hits, r.event_accuracy(), m);
     // The Markov baseline over the same scored events as event_accuracy.
-    out << ",\"markov_predictions\":" << r.markov_predictions
-        << ",\"markov_hits\":" << r.markov_hits
-        << ",\"markov_coverage\":" << Six(r.markov_coverage())
-        << ",\"markov_accuracy\":" << Six(r.markov_accuracy());
+    m["markov_predictions"] = r.markov_predictions;
+    m["markov_hits"] = r.markov_hits;
+    m["markov_coverage"] = r.markov_coverage();
+    m["markov_accuracy"] = r.markov_accuracy();
     if (r.exact) {
-      std::snprintf(b, sizeof b, ",\"exact_hit_rate\":%.6f,\"exact_cells\":%zu", r.exact->hit_rate,
-                    r.exact->status.cells);
-      out << b;
+      m["exact_hit_rate"] = r.exact->hit_rate;
+      m["exact_cells"] = r.exact->status.cells;
     }
     if (r.in_range_predictions > 0) {
-      std::snprintf(b, sizeof b, ",\"in_range_predictions\":%llu,\"in_range_hits\":%llu",
-                    static_cast<unsigned long long>(r.in_range_predictions),
-                    static_cast<unsigned long long>(r.in_range_hits));
-      out << b;
-      std::snprintf(b, sizeof b, ",\"out_range_predictions\":%llu,\"out_range_hits\":%llu",
-                    static_cast<unsigned long long>(r.out_range_predictions),
-                    static_cast<unsigned long long>(r.out_range_hits));
-      out << b;
+      m["in_range_predictions"] = r.in_range_predictions;
+      m["in_range_hits"] = r.in_range_hits;
+      m["out_range_predictions"] = r.out_range_predictions;
+      m["out_range_hits"] = r.out_range_hits;
     }
     if (r.localisation_distances > 0) {
-      std::snprintf(b, sizeof b, ",\"localisation_median_m\":%.4f,\"localisation_within_1m\":%.4f",
-                    r.localisation_median_m, r.localisation_within_1m);
-      out << b;
-      std::snprintf(b, sizeof b,
-                    ",\"localisation_precision\":%.4f,\"localisation_recall\":%.4f,"
-                    "\"revisits\":%llu",
-                    r.localisation_precision, r.localisation_recall,
-                    static_cast<unsigned long long>(r.revisits));
-      out << b;
+      m["localisation_median_m"] = r.localisation_median_m;
+      m["localisation_within_1m"] = r.localisation_within_1m;
+      m["localisation_precision"] = r.localisation_precision;
+      m["localisation_recall"] = r.localisation_recall;
+      m["revisits"] = r.revisits;
     }
-    out << "}";
+    modalities.push_back(std::move(m));
   }
-  out << "]}\n";
+  out << ratem::tools::JsonLine(j) << "\n";
 }
 
 void PrintSampleTable(const std::vector<ratem::sim::SampleModalityReport>& reports,

@@ -9,10 +9,8 @@
 #include <array>
 #include <boost/asio.hpp>
 #include <cerrno>
-#include <charconv>
 #include <chrono>
 #include <cinttypes>
-#include <cmath>
 #include <cstdint>
 #include <cstdio>
 #include <iostream>
@@ -23,9 +21,10 @@
 #include <string>
 #include <system_error>
 #include <thread>
+#include <utility>
 #include <vector>
 
-#include "json.h"
+#include "json_line.h"
 #include "net/codec.h"
 #include "ratem.pb.h"
 
@@ -187,17 +186,7 @@ std::vector<std::optional<ratem::wire::StatusReply>> Query(std::vector<Target>& 
   return replies;
 }
 
-using ratem::tools::JsonString;
-
-// `v` as a JSON number: the shortest text that reads back as `v`; null if not
-// finite (the codec never lets one through).
-std::string JsonNumber(double v) {
-  if (!std::isfinite(v))
-    return "null";
-  char buf[32];
-  const auto r = std::to_chars(buf, buf + sizeof buf, v);
-  return std::string(buf, r.ptr);
-}
+using ratem::tools::JsonObject;
 
 // An id (instance, map) as 16 lower-case hex digits.
 std::string Hex(std::uint64_t v) {
@@ -230,48 +219,64 @@ double EventAccuracy(const ratem::wire::StatusReply& r) {
 
 // The reply as one JSON object on one line, keys as documented in the README.
 std::string ToJson(const ratem::wire::StatusReply& r) {
-  std::ostringstream o;
-  o << "{\"name\":" << JsonString(r.name()) << ",\"instance\":" << JsonString(Hex(r.instance()))
-    << ",\"uptime_s\":" << JsonNumber(r.uptime_s()) << ",\"samples_in\":" << r.samples_in()
-    << ",\"events_in\":" << r.events_in() << ",\"cells\":" << r.cells()
-    << ",\"receptors\":" << r.receptors() << ",\"internal_edges\":" << r.internal_edges()
-    << ",\"cross_edges\":" << r.cross_edges() << ",\"h\":" << JsonNumber(r.h())
-    << ",\"hits\":" << r.hits() << ",\"predictions\":" << r.predictions()
-    << ",\"scored_events\":" << r.scored_events() << ",\"event_hits\":" << r.event_hits()
-    << ",\"coverage\":" << JsonNumber(Coverage(r))
-    << ",\"event_accuracy\":" << JsonNumber(EventAccuracy(r))
-    << ",\"recognised\":" << (r.recognised() ? "true" : "false")
-    << ",\"cell_edges\":" << r.cell_edges() << ",\"cells_removed\":" << r.cells_removed()
-    << ",\"cells_evicted\":" << r.cells_evicted() << ",\"precision\":" << JsonNumber(r.precision())
-    << ",\"splits\":" << r.splits() << ",\"receptors_removed\":" << r.receptors_removed()
-    << ",\"edges_removed\":" << r.edges_removed() << ",\"evictions\":" << r.evictions()
-    << ",\"merges\":" << r.merges() << ",\"remote_modalities\":" << r.remote_modalities()
-    << ",\"map_id\":" << JsonString(Hex(r.map_id())) << ",\"peers\":[";
-  for (int i = 0; i < r.peers_size(); ++i) {
-    const ratem::wire::PeerStatus& p = r.peers(i);
-    if (i > 0)
-      o << ",";
-    o << "{\"name\":" << JsonString(p.name()) << ",\"address\":" << JsonString(p.address())
-      << ",\"alive\":" << (p.alive() ? "true" : "false")
-      << ",\"last_heard_s\":" << JsonNumber(p.last_heard_s())
-      << ",\"activations_received\":" << p.activations_received()
-      << ",\"datagrams_lost\":" << p.datagrams_lost() << "}";
+  JsonObject j;
+  j["name"] = r.name();
+  j["instance"] = Hex(r.instance());
+  j["uptime_s"] = r.uptime_s();
+  j["samples_in"] = r.samples_in();
+  j["events_in"] = r.events_in();
+  j["cells"] = r.cells();
+  j["receptors"] = r.receptors();
+  j["internal_edges"] = r.internal_edges();
+  j["cross_edges"] = r.cross_edges();
+  j["h"] = r.h();
+  j["hits"] = r.hits();
+  j["predictions"] = r.predictions();
+  j["scored_events"] = r.scored_events();
+  j["event_hits"] = r.event_hits();
+  j["coverage"] = Coverage(r);
+  j["event_accuracy"] = EventAccuracy(r);
+  j["recognised"] = r.recognised();
+  j["cell_edges"] = r.cell_edges();
+  j["cells_removed"] = r.cells_removed();
+  j["cells_evicted"] = r.cells_evicted();
+  j["precision"] = r.precision();
+  j["splits"] = r.splits();
+  j["receptors_removed"] = r.receptors_removed();
+  j["edges_removed"] = r.edges_removed();
+  j["evictions"] = r.evictions();
+  j["merges"] = r.merges();
+  j["remote_modalities"] = r.remote_modalities();
+  j["map_id"] = Hex(r.map_id());
+  JsonObject& peers = j["peers"] = JsonObject::array();
+  for (const ratem::wire::PeerStatus& p : r.peers()) {
+    JsonObject q;
+    q["name"] = p.name();
+    q["address"] = p.address();
+    q["alive"] = p.alive();
+    q["last_heard_s"] = p.last_heard_s();
+    q["activations_received"] = p.activations_received();
+    q["datagrams_lost"] = p.datagrams_lost();
+    peers.push_back(std::move(q));
   }
-  o << "],\"datagrams_rx\":" << r.datagrams_rx() << ",\"datagrams_tx\":" << r.datagrams_tx()
-    << ",\"datagrams_malformed\":" << r.datagrams_malformed()
-    << ",\"latency_p50_us\":" << JsonNumber(r.latency_p50_us())
-    << ",\"latency_p99_us\":" << JsonNumber(r.latency_p99_us())
-    << ",\"latency_max_us\":" << JsonNumber(r.latency_max_us())
-    << ",\"deadline_misses\":" << r.deadline_misses()
-    << ",\"inputs_rejected\":" << r.inputs_rejected() << ",\"peers_omitted\":" << r.peers_omitted()
-    << ",\"dropped_bad_mac\":" << r.dropped_bad_mac()
-    << ",\"dropped_replayed\":" << r.dropped_replayed()
-    << ",\"dropped_oversized\":" << r.dropped_oversized()
-    << ",\"dropped_wrong_port\":" << r.dropped_wrong_port()
-    << ",\"dropped_refused\":" << r.dropped_refused()
-    << ",\"handler_errors\":" << r.handler_errors() << ",\"cap_hits\":" << r.cap_hits()
-    << ",\"peers_forgotten\":" << r.peers_forgotten() << "}";
-  return o.str();
+  j["datagrams_rx"] = r.datagrams_rx();
+  j["datagrams_tx"] = r.datagrams_tx();
+  j["datagrams_malformed"] = r.datagrams_malformed();
+  j["latency_p50_us"] = r.latency_p50_us();
+  j["latency_p99_us"] = r.latency_p99_us();
+  j["latency_max_us"] = r.latency_max_us();
+  j["deadline_misses"] = r.deadline_misses();
+  j["inputs_rejected"] = r.inputs_rejected();
+  j["peers_omitted"] = r.peers_omitted();
+  j["dropped_bad_mac"] = r.dropped_bad_mac();
+  j["dropped_replayed"] = r.dropped_replayed();
+  j["dropped_oversized"] = r.dropped_oversized();
+  j["dropped_wrong_port"] = r.dropped_wrong_port();
+  j["dropped_refused"] = r.dropped_refused();
+  j["handler_errors"] = r.handler_errors();
+  j["cap_hits"] = r.cap_hits();
+  j["peers_forgotten"] = r.peers_forgotten();
+  return ratem::tools::JsonLine(j);
 }
 
 // `s` left-aligned in `width` columns (counting bytes; the fields are ASCII).
@@ -403,25 +408,30 @@ std::string ResultLine(const ratem::net::ResultMessage& m) {
   return o.str();
 }
 
-// One result as a JSON object on one line.
+// One result as a JSON object on one line; the prediction's fields only with
+// one.
 std::string ResultJson(const ratem::net::ResultMessage& m) {
   const ratem::wire::Result& r = m.result;
-  std::ostringstream o;
-  o << "{\"modality\":" << JsonString(m.modality) << ",\"instance\":" << JsonString(Hex(m.instance))
-    << ",\"sequence\":" << m.sequence << ",\"event\":" << r.event()
-    << ",\"receptor\":" << r.receptor() << ",\"activity\":" << JsonNumber(r.activity())
-    << ",\"recognised\":" << (r.recognised() ? "true" : "false")
-    << ",\"t_s\":" << JsonNumber(r.t_s()) << ",\"map_id\":" << JsonString(Hex(r.map_id()))
-    << ",\"predicted\":" << (r.predicted() ? "true" : "false");
+  JsonObject j;
+  j["modality"] = m.modality;
+  j["instance"] = Hex(m.instance);
+  j["sequence"] = m.sequence;
+  j["event"] = r.event();
+  j["receptor"] = r.receptor();
+  j["activity"] = r.activity();
+  j["recognised"] = r.recognised();
+  j["t_s"] = r.t_s();
+  j["map_id"] = Hex(r.map_id());
+  j["predicted"] = r.predicted();
   if (r.predicted()) {
-    o << ",\"predicted_receptor\":" << r.predicted_receptor()
-      << ",\"predicted_event\":" << r.predicted_event()
-      << ",\"predicted_t_s\":" << JsonNumber(r.predicted_t_s())
-      << ",\"predicted_tolerance_s\":" << JsonNumber(r.predicted_tolerance_s())
-      << ",\"confidence\":" << JsonNumber(r.confidence());
+    j["predicted_receptor"] = r.predicted_receptor();
+    j["predicted_event"] = r.predicted_event();
+    j["predicted_t_s"] = r.predicted_t_s();
+    j["predicted_tolerance_s"] = r.predicted_tolerance_s();
+    j["confidence"] = r.confidence();
   }
-  o << ",\"h\":" << JsonNumber(r.h()) << "}";
-  return o.str();
+  j["h"] = r.h();
+  return ratem::tools::JsonLine(j);
 }
 
 // `ratemctl listen ADDR`: prints each result a daemon publishes to ADDR (its
