@@ -76,7 +76,7 @@ set_tests_properties(clang_format PROPERTIES SKIP_RETURN_CODE 77)
 # ratem-relay: a UDP proxy that drops, duplicates, delays and reorders datagrams
 # between daemons on loopback (no tc netem here); beside the daemons it serves.
 add_executable(ratem-relay tools/ratem_relay.cc)
-target_link_libraries(ratem-relay PRIVATE CLI11::CLI11 ratem_warnings)
+target_link_libraries(ratem-relay PRIVATE CLI11::CLI11 nlohmann_json::nlohmann_json ratem_warnings)
 set_target_properties(ratem-relay PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/daemons)
 ratem_test(relay_test SOURCES daemons/relay_test.cc LIBS ratem_sim LOCK realtime_daemons)
 target_include_directories(relay_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/daemons)

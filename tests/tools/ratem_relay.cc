@@ -39,10 +39,10 @@
 #include <cstring>
 #include <fstream>
 #include <iostream>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <queue>
 #include <random>
-#include <sstream>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -157,15 +157,22 @@ struct Counts {
     orphaned += o.orphaned;
     send_errors += o.send_errors;
   }
-  std::string Json() const {
-    std::ostringstream s;
-    s << "\"received\": " << received << ", \"forwarded\": " << forwarded
-      << ", \"duplicated\": " << duplicated << ", \"dropped\": " << dropped
-      << ", \"reordered\": " << reordered << ", \"queue_full\": " << queue_full
-      << ", \"orphaned\": " << orphaned << ", \"send_errors\": " << send_errors;
-    return s.str();
+  nlohmann::ordered_json Json() const {
+    nlohmann::ordered_json j;
+    j["received"] = received;
+    j["forwarded"] = forwarded;
+    j["duplicated"] = duplicated;
+    j["dropped"] = dropped;
+    j["reordered"] = reordered;
+    j["queue_full"] = queue_full;
+    j["orphaned"] = orphaned;
+    j["send_errors"] = send_errors;
+    return j;
   }
 };
+}
+}
+;
 
 // A datagram on its way.
 struct Pending {
@@ -284,9 +291,13 @@ class Relay {
     const std::string tmp = o_.stats + ".tmp";
     {
       std::ofstream out(tmp);
-      out << "{" << total.Json() << ", \"clients\": " << clients_.size()
-          << ", \"clients_evicted\": " << evicted_ << ", \"pending\": " << Unsent()
-          << ", \"upstream\": {" << up_.Json() << "}, \"downstream\": {" << down_.Json() << "}}\n";
+      nlohmann::ordered_json j = total.Json();
+      j["clients"] = clients_.size();
+      j["clients_evicted"] = evicted_;
+      j["pending"] = Unsent();
+      j["upstream"] = up_.Json();
+      j["downstream"] = down_.Json();
+      out << j.dump() << "\n";
       if (!out) {
         std::fprintf(stderr, "ratem-relay: cannot write %s\n", tmp.c_str());
         return;
