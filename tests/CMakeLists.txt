@@ -29,7 +29,8 @@ ratem_test(config_test SOURCES config/toml_test.cc config/schema_test.cc config/
            LIBS ratem_config)
 ratem_test(sim_test SOURCES sim/paper_experiments_test.cc sim/robustness_test.cc sim/events_csv_test.cc
            LIBS ratem_sim)
-ratem_test(ratem_sim_cli_test SOURCES daemons/ratem_sim_cli_test.cc LIBS ratem_common)
+ratem_test(ratem_sim_cli_test SOURCES daemons/ratem_sim_cli_test.cc LIBS ratem_common
+           nlohmann_json::nlohmann_json)
 add_dependencies(ratem_sim_cli_test ratem-sim)
 ratem_test(net_test SOURCES net/codec_test.cc LIBS ratem_net)
 ratem_test(persist_test SOURCES persist/snapshot_test.cc LIBS ratem_persist)
@@ -38,28 +39,31 @@ ratem_test(daemon_unit_test SOURCES daemons/peers_test.cc LIBS ratemd_core)
 # figures that hang on milliseconds: two of them at once on this project's two
 # cores would delay each other's realtime threads, so they take turns.
 ratem_test(ratemd_test SOURCES daemons/ratemd_test.cc LIBS ratem_net ratem_sim
-           LOCK realtime_daemons)
+           nlohmann_json::nlohmann_json LOCK realtime_daemons)
 target_include_directories(ratemd_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/daemons)
 if(RATEM_SANITIZE)
   # Its bounds on wall-clock delays allow for the slower processes.
   target_compile_definitions(ratemd_test PRIVATE RATEM_SANITIZED)
 endif()
 add_dependencies(ratemd_test ratemd ratemctl ratem-feed)
-ratem_test(security_test SOURCES daemons/security_test.cc LIBS ratem_net LOCK realtime_daemons)
+ratem_test(security_test SOURCES daemons/security_test.cc LIBS ratem_net nlohmann_json::nlohmann_json
+           LOCK realtime_daemons)
 target_include_directories(security_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/daemons)
 add_dependencies(security_test ratemd ratemctl)
-ratem_test(output_test SOURCES daemons/output_test.cc LIBS ratem_net)
+ratem_test(output_test SOURCES daemons/output_test.cc LIBS ratem_net nlohmann_json::nlohmann_json)
 target_include_directories(output_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/daemons)
 add_dependencies(output_test ratemd ratemctl)
 # The attacks of docs/reliability.md: run by scripts/attacks.sh, not by ctest.
 add_executable(ratem-attacks daemons/attacks.cc)
-target_link_libraries(ratem-attacks PRIVATE ratem_net GTest::gtest GTest::gtest_main ratem_warnings)
+target_link_libraries(ratem-attacks PRIVATE ratem_net nlohmann_json::nlohmann_json GTest::gtest
+                      GTest::gtest_main ratem_warnings)
 target_include_directories(ratem-attacks PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/common
                                                  ${CMAKE_CURRENT_SOURCE_DIR}/daemons)
 target_compile_definitions(ratem-attacks PRIVATE RATEM_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                                                  RATEM_BINARY_DIR="${PROJECT_BINARY_DIR}")
 add_dependencies(ratem-attacks ratemd ratemctl)
-ratem_test(netns_test SOURCES daemons/netns_test.cc LIBS ratem_sim LOCK realtime_daemons)
+ratem_test(netns_test SOURCES daemons/netns_test.cc LIBS ratem_sim nlohmann_json::nlohmann_json
+           LOCK realtime_daemons)
 target_include_directories(netns_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/daemons)
 add_dependencies(netns_test ratemd ratemctl ratem-feed)
 add_test(NAME systemd_units_verify COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/daemons/systemd_units_test.sh ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR})
@@ -78,6 +82,7 @@ set_tests_properties(clang_format PROPERTIES SKIP_RETURN_CODE 77)
 add_executable(ratem-relay tools/ratem_relay.cc)
 target_link_libraries(ratem-relay PRIVATE CLI11::CLI11 nlohmann_json::nlohmann_json ratem_warnings)
 set_target_properties(ratem-relay PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/daemons)
-ratem_test(relay_test SOURCES daemons/relay_test.cc LIBS ratem_sim LOCK realtime_daemons)
+ratem_test(relay_test SOURCES daemons/relay_test.cc LIBS ratem_sim nlohmann_json::nlohmann_json
+           LOCK realtime_daemons)
 target_include_directories(relay_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/daemons)
 add_dependencies(relay_test ratemd ratemctl ratem-feed ratem-relay)

@@ -107,12 +107,12 @@ struct Pair {
 // Peers the daemon keeps: those listed and those left out of the reply to
 // keep it within its request.
 std::size_t PeersKept(const Json& s) {
-  return s["peers"].array().size() + static_cast<std::size_t>(s["peers_omitted"].num());
+  return s.at("peers").size() + static_cast<std::size_t>(Num(s, "peers_omitted"));
 }
 
 double Activations(const Json& status, const std::string& from) {
   const Json* p = PeerIn(status, from);
-  return p == nullptr ? 0.0 : (*p)["activations_received"].num();
+  return p == nullptr ? 0.0 : Num(*p, "activations_received");
 }
 
 TEST(Attack, ForgedByeForALivePeer) {
@@ -132,12 +132,12 @@ TEST(Attack, ForgedByeForALivePeer) {
   std::this_thread::sleep_for(milliseconds(200));
   const Json b1 = Status(p.b, p.dir.path());
   const Json a1 = Status(p.a, p.dir.path());
-  const double sent = a1["events_in"].num() - a0["events_in"].num();
+  const double sent = Num(a1, "events_in") - Num(a0, "events_in");
   const double got = Activations(b1, "A") - Activations(b0, "A");
   Row("forged Bye for a live peer, every 50 ms", "that peer got 17 of 159 activations (11 %)",
       Format("B got %.0f of %.0f activations of A; %.0f Byes dropped for a bad MAC; A alive "
              "throughout",
-             got, sent, b1["dropped_bad_mac"].num() - b0["dropped_bad_mac"].num()),
+             got, sent, Num(b1, "dropped_bad_mac") - Num(b0, "dropped_bad_mac")),
       got == sent && PeerAlive(b1, "A"));
 }
 
@@ -151,7 +151,7 @@ TEST(Attack, ForgedHeartbeatUnderAPeersName) {
   }
   const std::size_t stolen = attacker.Drain(milliseconds(300)).size();
   const Json b = Status(p.b, p.dir.path());
-  const std::string address = PeerIn(b, "A") ? (*PeerIn(b, "A"))["address"].str() : "";
+  const std::string address = PeerIn(b, "A") ? Str(*PeerIn(b, "A"), "address") : "";
   Row("forged Heartbeat under a peer's name",
       "its address is replaced by the attacker's; the attacker receives the activations",
       Format("A's address at B stays %s; the attacker received %zu datagrams", address.c_str(),
@@ -190,12 +190,11 @@ TEST(Attack, ActivationsFromInventedModalities) {
       "ms",
       Format("%llu activations in 5 s: cross edges %.0f -> %.0f, remote modalities %.0f, %.0f "
              "dropped for a bad MAC; input latency max %.0f us -> %.0f us",
-             static_cast<unsigned long long>(sent), a0["cross_edges"].num(),
-             a1["cross_edges"].num(), a1["remote_modalities"].num(),
-             a1["dropped_bad_mac"].num() - a0["dropped_bad_mac"].num(), a0["latency_max_us"].num(),
-             a1["latency_max_us"].num()),
-      a1["cross_edges"].num() == a0["cross_edges"].num() && a1["remote_modalities"].num() <= 1 &&
-          a1["dropped_bad_mac"].num() - a0["dropped_bad_mac"].num() == static_cast<double>(sent));
+             static_cast<unsigned long long>(sent), Num(a0, "cross_edges"), Num(a1, "cross_edges"),
+             Num(a1, "remote_modalities"), Num(a1, "dropped_bad_mac") - Num(a0, "dropped_bad_mac"),
+             Num(a0, "latency_max_us"), Num(a1, "latency_max_us")),
+      Num(a1, "cross_edges") == Num(a0, "cross_edges") && Num(a1, "remote_modalities") <= 1 &&
+          Num(a1, "dropped_bad_mac") - Num(a0, "dropped_bad_mac") == static_cast<double>(sent));
 }
 
 TEST(Attack, RandomReceptorIdsFromAPeerWithTheKey) {
@@ -236,7 +235,7 @@ TEST(Attack, RandomReceptorIdsFromAPeerWithTheKey) {
   Row("300 000 activations with random receptor ids (from a peer that has the key)",
       "RSS 10.4 -> 19.8 MB, snapshot 2.5 MB",
       Format("RSS %.1f -> %.1f MB; cross edges %.0f, remote modalities %.0f; snapshot %.0f kB",
-             rss0 / 1024, rss1 / 1024, s["cross_edges"].num(), s["remote_modalities"].num(),
+             rss0 / 1024, rss1 / 1024, Num(s, "cross_edges"), Num(s, "remote_modalities"),
              snapshot_kb),
       rss1 - rss0 < 4096 && snapshot_kb < 512);
 }
@@ -261,7 +260,7 @@ TEST(Attack, TenThousandHellosWithNewNames) {
   const Json s1 = Status(a, dir.path());
   std::this_thread::sleep_for(milliseconds(2000));
   const Json s2 = Status(a, dir.path());
-  const double rate = (s2["datagrams_tx"].num() - s1["datagrams_tx"].num()) / 2.0;
+  const double rate = (Num(s2, "datagrams_tx") - Num(s1, "datagrams_tx")) / 2.0;
   // The keyed daemon drops them all unanswered.
   Pair p;
   RawPeer outsider("x", 1);
@@ -279,8 +278,8 @@ TEST(Attack, TenThousandHellosWithNewNames) {
              "after net.forget_after_s (%zu left, %.0f forgotten), then %.0f datagrams/s; with a "
              "key: %.0f of the 10 000 reached the daemon (the rest overflowed its socket buffer) "
              "and were dropped for a bad MAC, %zu answered",
-             PeersKept(s0), s0["cap_hits"].num(), PeersKept(s2), s2["peers_forgotten"].num(), rate,
-             k1["dropped_bad_mac"].num() - k0["dropped_bad_mac"].num(), answered),
+             PeersKept(s0), Num(s0, "cap_hits"), PeersKept(s2), Num(s2, "peers_forgotten"), rate,
+             Num(k1, "dropped_bad_mac") - Num(k0, "dropped_bad_mac"), answered),
       PeersKept(s0) <= 64 && PeersKept(s2) == 0 && rate < 20 && answered == 0);
 }
 
@@ -304,7 +303,7 @@ TEST(Attack, HellosWhoseKnownListNamesThirdParties) {
   }
   std::this_thread::sleep_for(milliseconds(2000));
   const Json s1 = Status(a, dir.path());
-  const double rate = (s1["datagrams_tx"].num() - s0["datagrams_tx"].num()) / 2.0;
+  const double rate = (Num(s1, "datagrams_tx") - Num(s0, "datagrams_tx")) / 2.0;
   // Loopback addresses in the list: greeted a few times, then given up.
   std::vector<std::unique_ptr<RawPeer>> victims;
   wire::Envelope e = net::MakeEnvelope("liar", 2, 1);
@@ -404,7 +403,7 @@ TEST(Attack, Ipv6ListenAndOneHeartbeat) {
   Row("`net.listen = [::1]:...`, one heartbeat",
       "the daemon exits at once, without saving (`::1:7500` without brackets)",
       Format("running %s; peer P alive at %s", pa->Running() ? "yes" : "no",
-             PeerIn(s, "P") ? (*PeerIn(s, "P"))["address"].str().c_str() : "(none)"),
+             PeerIn(s, "P") ? Str(*PeerIn(s, "P"), "address").c_str() : "(none)"),
       pa->Running() && PeerAlive(s, "P"));
 }
 
@@ -441,10 +440,10 @@ TEST(Attack, EventsAtMinusAndPlusTheLargestDouble) {
       "an edge with infinite delay is saved, rejected at load, and the whole map is set aside",
       Format("%.0f of 4 refused (%.0f by the map's time bound, %.0f by input.max_skew_s); "
              "restart: %.0f of %.0f receptors back, set aside: %s",
-             s["inputs_rejected"].num() + s["dropped_refused"].num(), s["inputs_rejected"].num(),
-             s["dropped_refused"].num(), r["receptors"].num(), s["receptors"].num(),
+             Num(s, "inputs_rejected") + Num(s, "dropped_refused"), Num(s, "inputs_rejected"),
+             Num(s, "dropped_refused"), Num(r, "receptors"), Num(s, "receptors"),
              set_aside ? "yes" : "no"),
-      s["events_in"].num() == 50 && !set_aside && r["receptors"].num() == s["receptors"].num());
+      Num(s, "events_in") == 50 && !set_aside && Num(r, "receptors") == Num(s, "receptors"));
 }
 
 TEST(Attack, HeartbeatWithTheLargestSequence) {
@@ -461,12 +460,12 @@ TEST(Attack, HeartbeatWithTheLargestSequence) {
   peer.Send(p.a.peer, next);
   std::this_thread::sleep_for(milliseconds(300));
   const Json s = Status(p.a, p.dir.path());
-  const double lost = PeerIn(s, "P") ? (*PeerIn(s, "P"))["datagrams_lost"].num() : -1;
+  const double lost = PeerIn(s, "P") ? Num(*PeerIn(s, "P"), "datagrams_lost") : -1;
   Row("heartbeat with sequence 2^64-1 (a peer with the key)",
       "\"datagrams lost\" 1.8e19, then wraps",
       Format("datagrams lost %.0f (a jump beyond 65 536 is a restart of the count); the next, "
              "far behind it, dropped as too old (%.0f replayed)",
-             lost, s["dropped_replayed"].num()),
+             lost, Num(s, "dropped_replayed")),
       lost == 0);
 }
 
@@ -508,7 +507,7 @@ TEST(Attack, KillDuringSnapshots) {
       leftovers_after_start +=
           name.find(".tmp-") != std::string::npos && name.find(own) == std::string::npos;
     }
-    if (k > 0 && s["receptors"].num() > 0)
+    if (k > 0 && Num(s, "receptors") > 0)
       ++loaded;
     for (int i = 0; i < 300; ++i) {
       wire::Envelope env = sensor.Envelope();

@@ -18,13 +18,12 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
-#include <map>
 #include <memory>
+#include <nlohmann/json.hpp>
 #include <sstream>
 #include <stdexcept>
 #include <string>
 #include <thread>
-#include <variant>
 #include <vector>
 
 #include "temp_dir.h"
@@ -137,143 +136,27 @@ inline CommandResult RunCommand(const std::vector<std::string>& argv, const fs::
   return r;
 }
 
-// A small JSON value and parser, enough for ratemctl's output.
-struct Json {
-  std::variant<std::nullptr_t, bool, double, std::string, std::vector<Json>,
-               std::map<std::string, Json>>
-      v;
-  const Json& operator[](const std::string& key) const {
-    static const Json kNull;
-    const auto* m = std::get_if<std::map<std::string, Json>>(&v);
-    if (m == nullptr)
-      return kNull;
-    const auto it = m->find(key);
-    return it == m->end() ? kNull : it->second;
-  }
-  double num() const { return std::holds_alternative<double>(v) ? std::get<double>(v) : -1; }
-  bool boolean() const { return std::holds_alternative<bool>(v) && std::get<bool>(v); }
-  std::string str() const {
-    return std::holds_alternative<std::string>(v) ? std::get<std::string>(v) : "";
-  }
-  const std::vector<Json>& array() const {
-    static const std::vector<Json> kEmpty;
-    const auto* a = std::get_if<std::vector<Json>>(&v);
-    return a == nullptr ? kEmpty : *a;
-  }
-  bool is_null() const { return std::holds_alternative<std::nullptr_t>(v); }
-};
+// ratemctl's JSON, parsed by nlohmann-json. Read a field with Num, Str or
+// at(): they throw nlohmann::json::exception, which fails the test, when the
+// key is absent or holds another type, so a missing field never reads as a
+// value.
+using Json = nlohmann::json;
 
-class JsonParser {
- public:
-  explicit JsonParser(const std::string& s) : s_(s) {}
-  Json Parse() {
-    Json j = Value();
-    Space();
-    if (i_ != s_.size())
-      throw std::runtime_error("trailing text in JSON");
-    return j;
-  }
-
- private:
-  void Space() {
-    while (i_ < s_.size() && std::isspace(static_cast<unsigned char>(s_[i_])))
-      ++i_;
-  }
-  char Peek() {
-    Space();
-    if (i_ >= s_.size())
-      throw std::runtime_error("JSON ends early");
-    return s_[i_];
-  }
-  void Expect(char c) {
-    if (Peek() != c)
-      throw std::runtime_error(std::string("JSON: expected ") + c);
-    ++i_;
-  }
-  std::string String() {
-    Expect('"');
-    std::string out;
-    while (i_ < s_.size() && s_[i_] != '"') {
-      if (s_[i_] == '\\' && i_ + 1 < s_.size()) {
-        ++i_;
-        const char c = s_[i_];
-        if (c == 'n') {
-          out += '\n';
-        } else if (c == 't') {
-          out += '\t';
-        } else if (c == 'u' && i_ + 4 < s_.size()) {
-          out += static_cast<char>(std::stoi(s_.substr(i_ + 1, 4), nullptr, 16));
-          i_ += 4;
-        } else {
-          out += c;
-        }
-      } else {
-        out += s_[i_];
-      }
-      ++i_;
-    }
-    Expect('"');
-    return out;
-  }
-  Json Value() {
-    const char c = Peek();
-    Json j;
-    if (c == '{') {
-      ++i_;
-      std::map<std::string, Json> m;
-      if (Peek() == '}') {
-        ++i_;
-      } else {
-        while (true) {
-          std::string k = String();
-          Expect(':');
-          m[k] = Value();
-          if (Peek() == ',') {
-            ++i_;
-            continue;
-          }
-          Expect('}');
-          break;
-        }
-      }
-      j.v = std::move(m);
-    } else if (c == '[') {
-      ++i_;
-      std::vector<Json> a;
-      if (Peek() == ']') {
-        ++i_;
-      } else {
-        while (true) {
-          a.push_back(Value());
-          if (Peek() == ',') {
-            ++i_;
-            continue;
-          }
-          Expect(']');
-          break;
-        }
-      }
-      j.v = std::move(a);
-    } else if (c == '"') {
-      j.v = String();
-    } else if (s_.compare(i_, 4, "true") == 0) {
-      i_ += 4;
-      j.v = true;
-    } else if (s_.compare(i_, 5, "false") == 0) {
-      i_ += 5;
-      j.v = false;
-    } else if (s_.compare(i_, 4, "null") == 0) {
-      i_ += 4;
-    } else {
-      std::size_t used = 0;
-      j.v = std::stod(s_.substr(i_), &used);
-      i_ += used;
-    }
-    return j;
-  }
-  const std::string& s_;
-  std::size_t i_ = 0;
-};
+// The number at `key` (an integer too, as a double).
+inline double Num(const Json& j, const std::string& key) {
+  return j.at(key).get<double>();
+}
+// The string at `key`.
+inline std::string Str(const Json& j, const std::string& key) {
+  return j.at(key).get<std::string>();
+}
+// The keys of a JSON object in the order the text gave them.
+inline std::vector<std::string> Keys(const nlohmann::ordered_json& object) {
+  std::vector<std::string> keys;
+  for (const auto& [key, value] : object.items())
+    keys.push_back(key);
+  return keys;
+}
 
 // One ratemd under test, with its ports.
 struct DaemonPorts {
@@ -367,9 +250,9 @@ inline Json Status(const DaemonPorts& ports, const fs::path& dir, int timeout_ms
   if (r.code != 0)
     return {};
   try {
-    return JsonParser(r.out).Parse();
-  } catch (const std::exception&) {
-    ADD_FAILURE() << "ratemctl printed no JSON: " << r.out;
+    return Json::parse(r.out);
+  } catch (const Json::parse_error& e) {
+    ADD_FAILURE() << "ratemctl printed no JSON (" << e.what() << "): " << r.out;
     return {};
   }
 }
@@ -391,8 +274,8 @@ Json WaitFor(const DaemonPorts& ports, const fs::path& dir, std::chrono::millise
 
 // The peer entry named `name` in a status, or null.
 inline const Json* PeerIn(const Json& status, const std::string& name) {
-  for (const Json& p : status["peers"].array()) {
-    if (p["name"].str() == name)
+  for (const Json& p : status.at("peers")) {
+    if (Str(p, "name") == name)
       return &p;
   }
   return nullptr;
@@ -400,7 +283,7 @@ inline const Json* PeerIn(const Json& status, const std::string& name) {
 
 inline bool PeerAlive(const Json& status, const std::string& name) {
   const Json* p = PeerIn(status, name);
-  return p != nullptr && (*p)["alive"].boolean();
+  return p != nullptr && p->at("alive").get<bool>();
 }
 
 // Sends raw bytes to 127.0.0.1:port from a fresh socket and reports whether

@@ -129,7 +129,7 @@ TEST(NetnsTest, BifurcationAcrossHostsFoundByMulticast) {
         << names[h] << " never heard " << names[1 - h] << " by multicast:\n"
         << daemons[h]->Log();
     const Json* p = PeerIn(s, names[1 - h]);
-    EXPECT_EQ((*p)["address"].str(), ports[1 - h].peer_address());
+    EXPECT_EQ(Str(*p, "address"), ports[1 - h].peer_address());
   }
 
   // One feeder on the bridge's own address reaches both hosts' sensor ports.
@@ -151,15 +151,15 @@ TEST(NetnsTest, BifurcationAcrossHostsFoundByMulticast) {
   ASSERT_EQ(fed.code, 0) << fed.out;
   std::this_thread::sleep_for(milliseconds(200));
   const Json a = Status(ports[0], dir.path()), b = Status(ports[1], dir.path());
-  const auto rate = [](const Json& s) { return s["hits"].num() / s["predictions"].num(); };
+  const auto rate = [](const Json& s) { return Num(s, "hits") / Num(s, "predictions"); };
   std::printf(
       "netns bifurcation (multicast discovery, interval %.0f ms, 1000 events, warm-up "
       "300, SCHED_FIFO %s):\n  A: hits/predictions %.4f   paper: 95 %%\n  B: hits/predictions %.4f "
       "  "
       "paper: 100 %%\n",
       interval * 1000, RealtimeAllowed() ? "on" : "off", rate(a), rate(b));
-  EXPECT_EQ(a["events_in"].num(), 1000);
-  EXPECT_EQ(b["events_in"].num(), 1000);
+  EXPECT_EQ(Num(a, "events_in"), 1000);
+  EXPECT_EQ(Num(b, "events_in"), 1000);
   EXPECT_GE(rate(a), 0.92);
   EXPECT_LE(rate(a), 0.97);
   EXPECT_GE(rate(b), 0.97);

@@ -8,6 +8,7 @@
 #include <chrono>
 #include <cstdio>
 #include <thread>
+#include <vector>
 
 #include "harness.h"
 #include "net/codec.h"
@@ -154,16 +155,27 @@ TEST(OutputTest, RatemctlListenPrintsALineOrAJsonObjectPerResult) {
   EXPECT_EQ(json.Wait(milliseconds(5000)), 0) << json.Log();
   std::istringstream lines(json.Log());
   std::string line;
-  int n = 0;
+  int n = 0, predicted = 0;
   while (std::getline(lines, line)) {
-    const Json j = JsonParser(line).Parse();
-    EXPECT_EQ(j["modality"].str(), "A");
-    EXPECT_EQ(j["sequence"].num(), n + 1);
-    EXPECT_EQ(j["event"].num(), n % 4);
-    EXPECT_FALSE(j["h"].is_null());
+    const Json j = Json::parse(line);
+    EXPECT_EQ(Str(j, "modality"), "A");
+    EXPECT_EQ(Num(j, "sequence"), n + 1);
+    EXPECT_EQ(Num(j, "event"), n % 4);
+    EXPECT_TRUE(j.at("h").is_number());
+    // The README's keys in its order; the prediction's only with one.
+    std::vector<std::string> keys = {"modality", "instance",   "sequence", "event",  "receptor",
+                                     "activity", "recognised", "t_s",      "map_id", "predicted"};
+    if (j.at("predicted").get<bool>()) {
+      predicted += 1;
+      keys.insert(keys.end(), {"predicted_receptor", "predicted_event", "predicted_t_s",
+                               "predicted_tolerance_s", "confidence"});
+    }
+    keys.push_back("h");
+    EXPECT_EQ(Keys(nlohmann::ordered_json::parse(line)), keys) << line;
     ++n;
   }
   EXPECT_EQ(n, 12);
+  EXPECT_GT(predicted, 0);  // the cycle of 4 is learned within 12 events
   const std::string t = text.Log();
   EXPECT_NE(t.find("A  #12  "), std::string::npos) << t;
   EXPECT_NE(t.find("-> event "), std::string::npos) << t;

@@ -3,17 +3,21 @@
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <sstream>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
 namespace {
 
 namespace fs = std::filesystem;
+using Json = nlohmann::json;
 
 struct Result {
   int code = -1;
@@ -57,27 +61,38 @@ class RatemSimCli : public ::testing::Test {
     return s.str();
   }
 
-  // The number after "key": in a flat JSON text, from position `from`.
-  static double Field(const std::string& json, const std::string& key, std::size_t from = 0) {
-    const std::size_t at = json.find("\"" + key + "\":", from);
-    EXPECT_NE(at, std::string::npos) << key << " in " << json;
-    if (at == std::string::npos)
-      return -1;
-    return std::strtod(json.c_str() + at + key.size() + 3, nullptr);
+  // ratem-sim's --json report, one line, parsed by nlohmann-json (a parse
+  // error throws, failing the test).
+  static Json Report(const Result& r) {
+    EXPECT_EQ(std::count(r.out.begin(), r.out.end(), '\n'), 1) << r.out;
+    return Json::parse(r.out);
   }
 
-  // coverage = predictions / scored events and event_accuracy = event hits /
-  // scored events, as printed (six digits) for the modality whose object starts
-  // at `from`.
-  static void ExpectCoverageArithmetic(const std::string& json, std::size_t from = 0) {
-    const double scored = Field(json, "scored_events", from);
-    const double predictions = Field(json, "predictions", from);
-    const double hits = Field(json, "hits", from);
-    const double event_hits = Field(json, "event_hits", from);
+  // The report of the modality `name`, or of the first one; throws when there
+  // is none.
+  static Json Modality(const Result& r, const std::string& name = "") {
+    const Json report = Report(r);
+    for (const Json& m : report.at("modalities")) {
+      if (name.empty() || m.at("name") == name)
+        return m;
+    }
+    throw std::runtime_error("no modality '" + name + "' in " + r.out);
+  }
+
+  // The number at `key`; throws when it is absent or not a number.
+  static double Num(const Json& j, const std::string& key) { return j.at(key).get<double>(); }
+
+  // coverage = predictions / scored events, event_accuracy = event hits /
+  // scored events and hit_rate = hits / predictions in a modality's report.
+  static void ExpectCoverageArithmetic(const Json& m) {
+    const double scored = Num(m, "scored_events");
+    const double predictions = Num(m, "predictions");
+    const double hits = Num(m, "hits");
+    const double event_hits = Num(m, "event_hits");
     ASSERT_GT(scored, 0);
-    EXPECT_NEAR(Field(json, "coverage", from), predictions / scored, 1e-6);
-    EXPECT_NEAR(Field(json, "event_accuracy", from), event_hits / scored, 1e-6);
-    EXPECT_NEAR(Field(json, "hit_rate", from), predictions > 0 ? hits / predictions : 0, 1e-6);
+    EXPECT_DOUBLE_EQ(Num(m, "coverage"), predictions / scored);
+    EXPECT_DOUBLE_EQ(Num(m, "event_accuracy"), event_hits / scored);
+    EXPECT_DOUBLE_EQ(Num(m, "hit_rate"), predictions > 0 ? hits / predictions : 0);
     EXPECT_LE(predictions, scored);
     EXPECT_LE(event_hits, predictions);
     EXPECT_LE(hits, event_hits);  // the right receptor is the right event
@@ -87,48 +102,44 @@ class RatemSimCli : public ::testing::Test {
   fs::path dir_;
 };
 
+// The keys of the README, in its order.
 TEST_F(RatemSimCli, JsonReportHasEveryField) {
   const Result r = Run("--scenario bifurcation --seed 3 --events 1000 --warmup 500 --json");
   ASSERT_EQ(r.code, 0) << r.err;
-  for (const char* key : {"name",
-                          "events",
-                          "scored_events",
-                          "predictions",
-                          "hits",
-                          "hit_rate",
-                          "event_hits",
-                          "coverage",
-                          "event_accuracy",
-                          "H",
-                          "recognised",
-                          "cells",
-                          "cells_removed",
-                          "receptors",
-                          "internal_edges",
-                          "cross_edges",
-                          "receptors_removed",
-                          "edges_removed",
-                          "evictions",
-                          "merges"}) {
-    EXPECT_NE(r.out.find(std::string("\"") + key + "\":"), std::string::npos) << key;
+  const auto report = nlohmann::ordered_json::parse(r.out);
+  std::vector<std::string> keys;
+  for (const auto& [key, value] : report.items())
+    keys.push_back(key);
+  EXPECT_EQ(keys, (std::vector<std::string>{"source", "modalities"}));
+  ASSERT_EQ(report.at("modalities").size(), 2u);
+  for (const auto& m : report.at("modalities")) {
+    keys.clear();
+    for (const auto& [key, value] : m.items())
+      keys.push_back(key);
+    EXPECT_EQ(
+        keys,
+        (std::vector<std::string>{
+            "name",       "events",         "scored_events", "predictions",       "hits",
+            "hit_rate",   "event_hits",     "coverage",      "event_accuracy",    "H",
+            "recognised", "cells",          "precision",     "cells_removed",     "cells_evicted",
+            "receptors",  "internal_edges", "cross_edges",   "receptors_removed", "edges_removed",
+            "evictions",  "merges"}));
   }
-  const std::size_t b = r.out.find("\"name\":\"B\"");
-  ASSERT_NE(r.out.find("\"name\":\"A\""), std::string::npos);
-  ASSERT_NE(b, std::string::npos);
-  EXPECT_EQ(Field(r.out, "events"), 1000);
-  EXPECT_EQ(Field(r.out, "scored_events"), 500);
-  const double hits = Field(r.out, "hits", b), predictions = Field(r.out, "predictions", b);
-  EXPECT_GE(hits / predictions, 0.98);
-  EXPECT_GT(Field(r.out, "cross_edges", b), 0);
+  const Json a = Modality(r, "A"), b = Modality(r, "B");
+  EXPECT_EQ(Num(a, "events"), 1000);
+  EXPECT_EQ(Num(a, "scored_events"), 500);
+  EXPECT_GE(Num(b, "hits") / Num(b, "predictions"), 0.98);
+  EXPECT_GT(Num(b, "cross_edges"), 0);
 }
 
 TEST_F(RatemSimCli, PredictableCycleIsFullyCoveredAfterWarmUp) {
   const Result r = Run("--scenario predictable --events 300 --warmup 30 --json");
   ASSERT_EQ(r.code, 0) << r.err;
-  ExpectCoverageArithmetic(r.out);
-  EXPECT_EQ(Field(r.out, "scored_events"), 270);
-  EXPECT_GE(Field(r.out, "coverage"), 0.99);
-  EXPECT_GE(Field(r.out, "event_accuracy"), 0.99);
+  const Json m = Modality(r);
+  ExpectCoverageArithmetic(m);
+  EXPECT_EQ(Num(m, "scored_events"), 270);
+  EXPECT_GE(Num(m, "coverage"), 0.99);
+  EXPECT_GE(Num(m, "event_accuracy"), 0.99);
 }
 
 TEST_F(RatemSimCli, CoverageCountsTheEventsANodeCannotPredict) {
@@ -144,8 +155,9 @@ TEST_F(RatemSimCli, CoverageCountsTheEventsANodeCannotPredict) {
   const fs::path trace = dir_ / "trace.csv";
   const Result r = Run("--events-file " + f.string() + " --json --trace " + trace.string());
   ASSERT_EQ(r.code, 0) << r.err;
-  ExpectCoverageArithmetic(r.out);
-  EXPECT_EQ(Field(r.out, "scored_events"), 240);
+  const Json m = Modality(r);
+  ExpectCoverageArithmetic(m);
+  EXPECT_EQ(Num(m, "scored_events"), 240);
   // The trace says the same: rows with a prediction, and rows whose
   // prediction named the event that came.
   std::ifstream in(trace);
@@ -167,18 +179,18 @@ TEST_F(RatemSimCli, CoverageCountsTheEventsANodeCannotPredict) {
     ++rows;
   }
   EXPECT_EQ(rows, 240);
-  EXPECT_EQ(Field(r.out, "predictions"), predicted);
-  EXPECT_EQ(Field(r.out, "event_hits"), event_hits);
+  EXPECT_EQ(Num(m, "predictions"), predicted);
+  EXPECT_EQ(Num(m, "event_hits"), event_hits);
   // Nothing predicts the new events, nor the first pass through the cycle:
   // coverage stays below 195/240. Event accuracy counts those abstentions as
   // misses; hits/pred alone would hide them.
   EXPECT_GE(first_predicted, 44);
-  const double coverage = Field(r.out, "coverage");
+  const double coverage = Num(m, "coverage");
   EXPECT_LE(coverage, 195.0 / 240.0 + 1e-6);
   EXPECT_GE(coverage, 150.0 / 240.0);
-  EXPECT_LE(Field(r.out, "event_accuracy"), coverage + 1e-6);
-  EXPECT_GE(Field(r.out, "hit_rate"), 0.95);
-  EXPECT_LT(Field(r.out, "event_accuracy"), Field(r.out, "hit_rate") - 0.1);
+  EXPECT_LE(Num(m, "event_accuracy"), coverage + 1e-6);
+  EXPECT_GE(Num(m, "hit_rate"), 0.95);
+  EXPECT_LT(Num(m, "event_accuracy"), Num(m, "hit_rate") - 0.1);
 }
 
 TEST_F(RatemSimCli, SampleRunComparesRatemAndMarkovOverTheScoredEvents) {
@@ -186,17 +198,18 @@ TEST_F(RatemSimCli, SampleRunComparesRatemAndMarkovOverTheScoredEvents) {
       std::string(RATEM_SOURCE_DIR) + "/tests/data/uci-wall-following-sonar24.csv.gz";
   const Result r = Run("--uci-sonar " + log + " --precision sonar=7 --warmup 200 --json");
   ASSERT_EQ(r.code, 0) << r.err;
-  ExpectCoverageArithmetic(r.out);
-  const double scored = Field(r.out, "scored_events");
-  const double markov_predictions = Field(r.out, "markov_predictions");
-  EXPECT_NEAR(Field(r.out, "markov_coverage"), markov_predictions / scored, 1e-6);
-  EXPECT_NEAR(Field(r.out, "markov_accuracy"), Field(r.out, "markov_hits") / scored, 1e-6);
+  const Json m = Modality(r);
+  ExpectCoverageArithmetic(m);
+  const double scored = Num(m, "scored_events");
+  const double markov_predictions = Num(m, "markov_predictions");
+  EXPECT_DOUBLE_EQ(Num(m, "markov_coverage"), markov_predictions / scored);
+  EXPECT_DOUBLE_EQ(Num(m, "markov_accuracy"), Num(m, "markov_hits") / scored);
   EXPECT_LE(markov_predictions, scored);
-  EXPECT_LE(Field(r.out, "event_accuracy"), Field(r.out, "coverage") + 1e-6);
-  EXPECT_LE(Field(r.out, "markov_accuracy"), Field(r.out, "markov_coverage") + 1e-6);
+  EXPECT_LE(Num(m, "event_accuracy"), Num(m, "coverage") + 1e-6);
+  EXPECT_LE(Num(m, "markov_accuracy"), Num(m, "markov_coverage") + 1e-6);
   for (const char* key : {"samples", "cells", "cells_removed", "receptors_removed", "edges_removed",
                           "evictions", "merges"}) {
-    EXPECT_GE(Field(r.out, key), 0) << key;
+    EXPECT_GE(Num(m, key), 0) << key;
   }
 }
 
@@ -211,16 +224,18 @@ TEST_F(RatemSimCli, DefaultFrontEndMakesEventsRecurOnTheRadishLasers) {
         std::string(RATEM_SOURCE_DIR) + "/tests/data/radish-" + name + "-corrected.log.gz";
     const Result r = Run("--carmen " + log + " --warmup 100 --json");
     ASSERT_EQ(r.code, 0) << r.err;
-    const double p = Field(r.out, "precision");
+    const Json m = Modality(r, "laser");
+    const double p = Num(m, "precision");
     EXPECT_GT(p, 0.05) << name;  // chosen, in units of the histogram's shares
     EXPECT_LT(p, 1.0) << name;
-    const double events = Field(r.out, "events");
-    const double cells = Field(r.out, "cells");
+    const double events = Num(m, "events");
+    const double cells = Num(m, "cells");
     EXPECT_GE(events, 4 * cells) << name << ": " << r.out;
-    EXPECT_GE(Field(r.out, "markov_accuracy"), 0.1) << name;
+    EXPECT_GE(Num(m, "markov_accuracy"), 0.1) << name;
     const Result raw = Run("--carmen " + log + " --raw-front-ends --precision laser=25 --json");
     ASSERT_EQ(raw.code, 0) << raw.err;
-    EXPECT_LT(Field(raw.out, "events"), 2 * Field(raw.out, "cells")) << name;
+    const Json raw_m = Modality(raw, "laser");
+    EXPECT_LT(Num(raw_m, "events"), 2 * Num(raw_m, "cells")) << name;
   }
 }
 
@@ -230,12 +245,14 @@ TEST_F(RatemSimCli, AStreamTooShortToChooseItsPrecisionIsReported) {
   const std::string log = std::string(RATEM_SOURCE_DIR) + "/tests/data/carmen-extract.log.gz";
   const Result r = Run("--carmen " + log + " --json");
   ASSERT_EQ(r.code, 0) << r.err;
-  EXPECT_EQ(Field(r.out, "events"), 0);
+  const Json m = Modality(r, "laser");
+  EXPECT_EQ(Num(m, "events"), 0);
   EXPECT_NE(r.err.find("laser: clustering.precision = \"auto\" never chose p"), std::string::npos)
       << r.err;
   const Result fixed = Run("--carmen " + log + " --precision laser=0.05 --json");
   ASSERT_EQ(fixed.code, 0) << fixed.err;
-  EXPECT_GT(Field(fixed.out, "events"), 0);
+  const Json fixed_m = Modality(fixed, "laser");
+  EXPECT_GT(Num(fixed_m, "events"), 0);
   EXPECT_EQ(fixed.err.find("never chose p"), std::string::npos) << fixed.err;
 }
 
@@ -280,9 +297,26 @@ TEST_F(RatemSimCli, EventsFileRunsAnyModalities) {
   const fs::path f = Write("ev.csv", csv);
   const Result r = Run("--events-file " + f.string() + " --warmup 20 --json");
   ASSERT_EQ(r.code, 0) << r.err;
-  EXPECT_NE(r.out.find("\"name\":\"laser\""), std::string::npos);
-  EXPECT_NE(r.out.find("\"name\":\"ext\""), std::string::npos);
-  EXPECT_GE(Field(r.out, "hits"), 270);
+  const Json m = Modality(r, "laser");
+  Modality(r, "ext");
+  EXPECT_GE(Num(m, "hits"), 270);
+}
+
+// A file name is any bytes: the report escapes its control bytes, quote and
+// backslash, and gives U+FFFD for a byte that is not UTF-8, instead of failing.
+TEST_F(RatemSimCli, JsonReportOfAFileNameOfAnyBytesIsJson) {
+  std::string csv = "t,modality,event\n";
+  for (int k = 0; k < 50; ++k)
+    csv += std::to_string(k) + ",A," + std::to_string(k % 5) + "\n";
+  const fs::path f = Write("ev\x01\xff\"\\\t.csv", csv);
+  const Result r = Run("--events-file '" + f.string() + "' --json");
+  ASSERT_EQ(r.code, 0) << r.err;
+  std::string expected = f.string();
+  expected.replace(expected.find('\xff'), 1, "\xef\xbf\xbd");
+  EXPECT_EQ(Report(r).at("source"), expected) << r.out;
+  const std::string escaped = std::string(R"(ev\u0001)") + "\xef\xbf\xbd" + R"(\"\\\t.csv)";
+  EXPECT_NE(r.out.find(escaped), std::string::npos) << r.out;
+  EXPECT_EQ(Num(Modality(r, "A"), "events"), 50);
 }
 
 TEST_F(RatemSimCli, SameSeedSameOutput) {

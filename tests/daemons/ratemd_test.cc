@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 #include <sys/un.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <fstream>
@@ -72,7 +73,7 @@ CommandResult Feed(const fs::path& file, const std::vector<std::string>& routes,
 }
 
 double HitRate(const Json& s) {
-  return s["predictions"].num() > 0 ? s["hits"].num() / s["predictions"].num() : 0.0;
+  return Num(s, "predictions") > 0 ? Num(s, "hits") / Num(s, "predictions") : 0.0;
 }
 
 double Ms(Clock::duration d) {
@@ -104,18 +105,18 @@ TEST(RatemdTest, BifurcationOverUdp) {
       "  A: hits/predictions %.4f (%g/%g)  H %.3f  receptors %g  cross %g   paper: 95 %%\n"
       "  B: hits/predictions %.4f (%g/%g)  H %.3f  receptors %g  cross %g   paper: 100 %%\n"
       "  loop latency p50/p99/max: A %.0f/%.0f/%.0f us, B %.0f/%.0f/%.0f us\n",
-      interval * 1000, RealtimeAllowed() ? "on" : "off", HitRate(sa), sa["hits"].num(),
-      sa["predictions"].num(), sa["h"].num(), sa["receptors"].num(), sa["cross_edges"].num(),
-      HitRate(sb), sb["hits"].num(), sb["predictions"].num(), sb["h"].num(), sb["receptors"].num(),
-      sb["cross_edges"].num(), sa["latency_p50_us"].num(), sa["latency_p99_us"].num(),
-      sa["latency_max_us"].num(), sb["latency_p50_us"].num(), sb["latency_p99_us"].num(),
-      sb["latency_max_us"].num());
-  EXPECT_EQ(sa["events_in"].num(), 1000);
-  EXPECT_EQ(sb["events_in"].num(), 1000);
+      interval * 1000, RealtimeAllowed() ? "on" : "off", HitRate(sa), Num(sa, "hits"),
+      Num(sa, "predictions"), Num(sa, "h"), Num(sa, "receptors"), Num(sa, "cross_edges"),
+      HitRate(sb), Num(sb, "hits"), Num(sb, "predictions"), Num(sb, "h"), Num(sb, "receptors"),
+      Num(sb, "cross_edges"), Num(sa, "latency_p50_us"), Num(sa, "latency_p99_us"),
+      Num(sa, "latency_max_us"), Num(sb, "latency_p50_us"), Num(sb, "latency_p99_us"),
+      Num(sb, "latency_max_us"));
+  EXPECT_EQ(Num(sa, "events_in"), 1000);
+  EXPECT_EQ(Num(sb, "events_in"), 1000);
   EXPECT_GE(HitRate(sa), 0.92);
   EXPECT_LE(HitRate(sa), 0.97);
   EXPECT_GE(HitRate(sb), 0.97);
-  EXPECT_GT(PeerIn(sb, "A") ? (*PeerIn(sb, "A"))["activations_received"].num() : 0, 900);
+  EXPECT_GT(PeerIn(sb, "A") ? Num(*PeerIn(sb, "A"), "activations_received") : 0, 900);
 }
 
 TEST(RatemdTest, BifurcationOnTheSensorsOwnClock) {
@@ -146,7 +147,7 @@ TEST(RatemdTest, BifurcationOnTheSensorsOwnClock) {
       "bifurcation on the sensors' clock (1 s intervals sent every 10 ms): A %.4f, B %.4f"
       "   paper: 95 %% / 100 %%\n",
       HitRate(sa), HitRate(sb));
-  EXPECT_EQ(sb["events_in"].num(), 1000);
+  EXPECT_EQ(Num(sb, "events_in"), 1000);
   EXPECT_GE(HitRate(sa), 0.92);
   EXPECT_LE(HitRate(sa), 0.97);
   EXPECT_GE(HitRate(sb), 0.97);
@@ -155,19 +156,19 @@ TEST(RatemdTest, BifurcationOnTheSensorsOwnClock) {
 // coverage and event_accuracy of a ratemctl status are predictions and event
 // hits over the scored events; the removal counters and the map id are there.
 void ExpectScoreFigures(const Json& s) {
-  const double scored = s["scored_events"].num(), predictions = s["predictions"].num();
-  const double hits = s["hits"].num(), event_hits = s["event_hits"].num();
-  ASSERT_GT(scored, 0) << s["name"].str();
-  EXPECT_DOUBLE_EQ(s["coverage"].num(), predictions / scored);
-  EXPECT_DOUBLE_EQ(s["event_accuracy"].num(), event_hits / scored);
+  const double scored = Num(s, "scored_events"), predictions = Num(s, "predictions");
+  const double hits = Num(s, "hits"), event_hits = Num(s, "event_hits");
+  ASSERT_GT(scored, 0) << Str(s, "name");
+  EXPECT_DOUBLE_EQ(Num(s, "coverage"), predictions / scored);
+  EXPECT_DOUBLE_EQ(Num(s, "event_accuracy"), event_hits / scored);
   EXPECT_LE(predictions, scored);
   EXPECT_LE(event_hits, predictions);
   EXPECT_LE(hits, event_hits);
   for (const char* key : {"receptors_removed", "edges_removed", "evictions", "merges",
                           "cells_removed", "cell_edges", "remote_modalities"}) {
-    EXPECT_GE(s[key].num(), 0) << key;  // num() is -1 for a missing key
+    EXPECT_GE(Num(s, key), 0) << key;  // Num throws for a missing key
   }
-  const std::string id = s["map_id"].str();
+  const std::string id = Str(s, "map_id");
   EXPECT_EQ(id.size(), 16u) << id;
   EXPECT_EQ(id.find_first_not_of("0123456789abcdef"), std::string::npos) << id;
 }
@@ -186,9 +187,9 @@ TEST(RatemdTest, StatusShowsCoverageEventAccuracyAndRemovals) {
       WaitFor(b, dir.path(), milliseconds(3000), [](const Json& s) { return PeerAlive(s, "A"); });
   ASSERT_TRUE(PeerAlive(before, "A")) << pb->Log();
   // No scored event yet: both figures are 0, not NaN.
-  EXPECT_EQ(before["scored_events"].num(), 0);
-  EXPECT_EQ(before["coverage"].num(), 0);
-  EXPECT_EQ(before["event_accuracy"].num(), 0);
+  EXPECT_EQ(Num(before, "scored_events"), 0);
+  EXPECT_EQ(Num(before, "coverage"), 0);
+  EXPECT_EQ(Num(before, "event_accuracy"), 0);
   const fs::path events = WriteScenario(dir.path(), "bifurcation", 600, 3);
   const CommandResult fed =
       RunCommand(RealtimeFeeder({Binary("ratem-feed").string(), "--events", events.string(),
@@ -206,34 +207,93 @@ TEST(RatemdTest, StatusShowsCoverageEventAccuracyAndRemovals) {
       "%g scored)  removed %g receptors, %g edges, %g merges, %g evictions\n"
       "  B: hits/pred %.4f  coverage %.4f  event accuracy %.4f  (%g predictions, %g event hits, "
       "%g scored)  removed %g receptors, %g edges, %g merges, %g evictions\n",
-      HitRate(sa), sa["coverage"].num(), sa["event_accuracy"].num(), sa["predictions"].num(),
-      sa["event_hits"].num(), sa["scored_events"].num(), sa["receptors_removed"].num(),
-      sa["edges_removed"].num(), sa["merges"].num(), sa["evictions"].num(), HitRate(sb),
-      sb["coverage"].num(), sb["event_accuracy"].num(), sb["predictions"].num(),
-      sb["event_hits"].num(), sb["scored_events"].num(), sb["receptors_removed"].num(),
-      sb["edges_removed"].num(), sb["merges"].num(), sb["evictions"].num());
+      HitRate(sa), Num(sa, "coverage"), Num(sa, "event_accuracy"), Num(sa, "predictions"),
+      Num(sa, "event_hits"), Num(sa, "scored_events"), Num(sa, "receptors_removed"),
+      Num(sa, "edges_removed"), Num(sa, "merges"), Num(sa, "evictions"), HitRate(sb),
+      Num(sb, "coverage"), Num(sb, "event_accuracy"), Num(sb, "predictions"), Num(sb, "event_hits"),
+      Num(sb, "scored_events"), Num(sb, "receptors_removed"), Num(sb, "edges_removed"),
+      Num(sb, "merges"), Num(sb, "evictions"));
   for (const Json* s : {&sa, &sb}) {
     ExpectScoreFigures(*s);
-    EXPECT_EQ((*s)["events_in"].num(), 600);
-    EXPECT_EQ((*s)["scored_events"].num(), 500);
-    EXPECT_EQ((*s)["remote_modalities"].num(), 1);  // each maps the other's activations
-    EXPECT_GE((*s)["coverage"].num(), 0.97);        // a learned cycle: a prediction stands
+    EXPECT_EQ(Num(*s, "events_in"), 600);
+    EXPECT_EQ(Num(*s, "scored_events"), 500);
+    EXPECT_EQ(Num(*s, "remote_modalities"), 1);  // each maps the other's activations
+    EXPECT_GE(Num(*s, "coverage"), 0.97);        // a learned cycle: a prediction stands
   }
-  EXPECT_NE(sa["map_id"].str(), sb["map_id"].str());
-  EXPECT_GE(sb["event_accuracy"].num(), 0.97);  // B follows A's lead
-  EXPECT_GE(sa["event_accuracy"].num(), 0.85);  // A cannot know the bifurcation's branch
+  EXPECT_NE(Str(sa, "map_id"), Str(sb, "map_id"));
+  EXPECT_GE(Num(sb, "event_accuracy"), 0.97);  // B follows A's lead
+  EXPECT_GE(Num(sa, "event_accuracy"), 0.85);  // A cannot know the bifurcation's branch
 
   // The human-readable status and the watch table show the same figures.
   const CommandResult text = RunCommand(
       {Binary("ratemctl").string(), "status", "--target", b.status_address()}, dir.path());
   ASSERT_EQ(text.code, 0) << text.out;
   char expected[96];
-  std::snprintf(expected, sizeof expected, "coverage %.3f", sb["coverage"].num());
+  std::snprintf(expected, sizeof expected, "coverage %.3f", Num(sb, "coverage"));
   EXPECT_NE(text.out.find(expected), std::string::npos) << text.out;
-  std::snprintf(expected, sizeof expected, "event accuracy %.3f", sb["event_accuracy"].num());
+  std::snprintf(expected, sizeof expected, "event accuracy %.3f", Num(sb, "event_accuracy"));
   EXPECT_NE(text.out.find(expected), std::string::npos) << text.out;
   EXPECT_NE(text.out.find("evictions"), std::string::npos) << text.out;
-  EXPECT_NE(text.out.find(sb["map_id"].str()), std::string::npos) << text.out;
+  EXPECT_NE(text.out.find(Str(sb, "map_id")), std::string::npos) << text.out;
+  // --json: one line, the README's keys in its order.
+  const CommandResult json =
+      RunCommand({Binary("ratemctl").string(), "status", "--target", b.status_address(), "--json"},
+                 dir.path());
+  ASSERT_EQ(json.code, 0) << json.out;
+  EXPECT_EQ(std::count(json.out.begin(), json.out.end(), '\n'), 1) << json.out;
+  const auto ordered = nlohmann::ordered_json::parse(json.out);
+  EXPECT_EQ(Keys(ordered), (std::vector<std::string>{"name",
+                                                     "instance",
+                                                     "uptime_s",
+                                                     "samples_in",
+                                                     "events_in",
+                                                     "cells",
+                                                     "receptors",
+                                                     "internal_edges",
+                                                     "cross_edges",
+                                                     "h",
+                                                     "hits",
+                                                     "predictions",
+                                                     "scored_events",
+                                                     "event_hits",
+                                                     "coverage",
+                                                     "event_accuracy",
+                                                     "recognised",
+                                                     "cell_edges",
+                                                     "cells_removed",
+                                                     "cells_evicted",
+                                                     "precision",
+                                                     "splits",
+                                                     "receptors_removed",
+                                                     "edges_removed",
+                                                     "evictions",
+                                                     "merges",
+                                                     "remote_modalities",
+                                                     "map_id",
+                                                     "peers",
+                                                     "datagrams_rx",
+                                                     "datagrams_tx",
+                                                     "datagrams_malformed",
+                                                     "latency_p50_us",
+                                                     "latency_p99_us",
+                                                     "latency_max_us",
+                                                     "deadline_misses",
+                                                     "inputs_rejected",
+                                                     "peers_omitted",
+                                                     "dropped_bad_mac",
+                                                     "dropped_replayed",
+                                                     "dropped_oversized",
+                                                     "dropped_wrong_port",
+                                                     "dropped_refused",
+                                                     "handler_errors",
+                                                     "cap_hits",
+                                                     "peers_forgotten"}));
+  ASSERT_EQ(ordered.at("peers").size(), 1u);
+  EXPECT_EQ(Keys(ordered.at("peers").at(0)),
+            (std::vector<std::string>{"name", "address", "alive", "last_heard_s",
+                                      "activations_received", "datagrams_lost"}));
+  EXPECT_TRUE(ordered.at("recognised").is_boolean());
+  EXPECT_TRUE(ordered.at("peers").at(0).at("alive").is_boolean());
   const CommandResult table =
       RunCommand({Binary("ratemctl").string(), "watch", "--count", "1", "--target",
                   a.status_address(), "--target", b.status_address()},
@@ -241,7 +301,7 @@ TEST(RatemdTest, StatusShowsCoverageEventAccuracyAndRemovals) {
   ASSERT_EQ(table.code, 0) << table.out;
   EXPECT_NE(table.out.find("cover"), std::string::npos) << table.out;
   EXPECT_NE(table.out.find("ev-acc"), std::string::npos) << table.out;
-  EXPECT_NE(table.out.find(sa["map_id"].str()), std::string::npos) << table.out;
+  EXPECT_NE(table.out.find(Str(sa, "map_id")), std::string::npos) << table.out;
 }
 
 TEST(RatemdTest, HotAddDropOutAndRejoin) {
@@ -280,8 +340,8 @@ TEST(RatemdTest, HotAddDropOutAndRejoin) {
   EXPECT_TRUE(PeerAlive(c1, "B"));
   EXPECT_LE(join_ms, 2 * kHeartbeatMs + 100 + kSlackMs);  // status polling adds a little
   // No other daemon restarted.
-  EXPECT_EQ(a1["instance"].str(), a0["instance"].str());
-  EXPECT_EQ(b1["instance"].str(), b0["instance"].str());
+  EXPECT_EQ(Str(a1, "instance"), Str(a0, "instance"));
+  EXPECT_EQ(Str(b1, "instance"), Str(b0, "instance"));
 
   // Cross edges from C appear in A once both see the same stream.
   std::string both;
@@ -301,7 +361,7 @@ TEST(RatemdTest, HotAddDropOutAndRejoin) {
     sim::WriteEventsCsv(two, out);
     both = path.string();
   }
-  const double cross_before = Status(a, dir.path())["cross_edges"].num();
+  const double cross_before = Num(Status(a, dir.path()), "cross_edges");
   ASSERT_EQ(
       Feed(both, {"A=" + a.input_address(), "C=" + c.input_address()}, 1.0 / interval, dir.path())
           .code,
@@ -310,12 +370,12 @@ TEST(RatemdTest, HotAddDropOutAndRejoin) {
   const Json* c_at_a = PeerIn(a2, "C");
   ASSERT_NE(c_at_a, nullptr);
   std::printf("hot-add: A received %g activations from C; cross edges in A %g -> %g\n",
-              (*c_at_a)["activations_received"].num(), cross_before, a2["cross_edges"].num());
-  EXPECT_GE((*c_at_a)["activations_received"].num(), 290);
-  EXPECT_GT(a2["cross_edges"].num(), cross_before);
+              Num(*c_at_a, "activations_received"), cross_before, Num(a2, "cross_edges"));
+  EXPECT_GE(Num(*c_at_a, "activations_received"), 290);
+  EXPECT_GT(Num(a2, "cross_edges"), cross_before);
 
   // Drop-out: kill -9 C; A and B notice within the timeout and go on.
-  const double p99_before = a2["latency_p99_us"].num();
+  const double p99_before = Num(a2, "latency_p99_us");
   pc->Signal(SIGKILL);
   pc->Wait(milliseconds(1000));
   const auto killed = Clock::now();
@@ -327,18 +387,18 @@ TEST(RatemdTest, HotAddDropOutAndRejoin) {
   EXPECT_FALSE(PeerAlive(a3, "C"));
   EXPECT_FALSE(PeerAlive(b3, "C"));
   EXPECT_LE(leave_ms, kTimeoutMs + kHeartbeatMs + 200 + kSlackMs);
-  const double events_before = a3["events_in"].num();
+  const double events_before = Num(a3, "events_in");
   ASSERT_EQ(Feed(cycle, {"A=" + a.input_address()}, 1.0 / interval, dir.path()).code, 0);
   const Json a4 = Status(a, dir.path());
   std::printf(
       "drop-out: C (kill -9) marked not alive by A and B after %.0f ms (timeout %d ms); "
       "A's loop latency p99 %.0f us before, %.0f us after\n",
-      leave_ms, kTimeoutMs, p99_before, a4["latency_p99_us"].num());
-  EXPECT_EQ(a4["events_in"].num(), events_before + 200);
+      leave_ms, kTimeoutMs, p99_before, Num(a4, "latency_p99_us"));
+  EXPECT_EQ(Num(a4, "events_in"), events_before + 200);
   // The loop goes on unhindered: no input of A took longer than the 20 ms
   // deadline after C died. (Latencies themselves are reported, not asserted:
   // this machine is shared.)
-  EXPECT_LE(a4["deadline_misses"].num() - a3["deadline_misses"].num(), 2);
+  EXPECT_LE(Num(a4, "deadline_misses") - Num(a3, "deadline_misses"), 2);
   EXPECT_TRUE(PeerAlive(a4, "B"));
 
   // Restarted, C rejoins with a new instance.
@@ -454,7 +514,7 @@ class PeerRestart {
                    dir_);
     EXPECT_EQ(fed.code, 0) << fed.out;
     return WaitFor(a_, dir_, milliseconds(5000), [&](const Json& s) {
-      return s["events_in"].num() == static_cast<double>(to) && ready(s);
+      return Num(s, "events_in") == static_cast<double>(to) && ready(s);
     });
   }
 
@@ -470,7 +530,7 @@ class PeerRestart {
 // Activations A received from B so far.
 double FromB(const Json& a) {
   const Json* p = PeerIn(a, "B");
-  return p != nullptr ? (*p)["activations_received"].num() : 0.0;
+  return p != nullptr ? Num(*p, "activations_received") : 0.0;
 }
 
 TEST(RatemdTest, PeerRestartedWithoutItsSnapshotLosesItsOldCrossEdges) {
@@ -478,25 +538,25 @@ TEST(RatemdTest, PeerRestartedWithoutItsSnapshotLosesItsOldCrossEdges) {
   PeerRestart r(dir.path(), {});
   ASSERT_TRUE(r.started()) << r.pa().Log() << r.pb().Log();
   const Json learned =
-      r.Feed(0, PeerRestart::kLearn, [](const Json& s) { return s["cross_edges"].num() > 0; });
+      r.Feed(0, PeerRestart::kLearn, [](const Json& s) { return Num(s, "cross_edges") > 0; });
   const Json b_before = Status(r.b(), dir.path());
-  ASSERT_GT(learned["cross_edges"].num(), 0) << r.pa().Log();
-  ASSERT_EQ(learned["remote_modalities"].num(), 1);
-  const double cross = learned["cross_edges"].num(), removed = learned["edges_removed"].num();
+  ASSERT_GT(Num(learned, "cross_edges"), 0) << r.pa().Log();
+  ASSERT_EQ(Num(learned, "remote_modalities"), 1);
+  const double cross = Num(learned, "cross_edges"), removed = Num(learned, "edges_removed");
 
   ASSERT_EQ(r.StopB(), 0) << r.pb().Log();
   const Json gone = WaitFor(r.a(), dir.path(), milliseconds(2000),
                             [](const Json& s) { return !PeerAlive(s, "B"); });
   EXPECT_FALSE(PeerAlive(gone, "B"));
-  EXPECT_EQ(gone["cross_edges"].num(), cross);  // Bye keeps them
+  EXPECT_EQ(Num(gone, "cross_edges"), cross);  // Bye keeps them
 
   // B comes back without a snapshot: a new, empty map under a new id, whose
   // receptor ids mean other things than the old ones.
   ASSERT_TRUE(r.StartB()) << r.pb().Log();
   const Json b_after = Status(r.b(), dir.path());
-  EXPECT_EQ(b_after["receptors"].num(), 0);
-  EXPECT_EQ(b_after["map_id"].str().size(), 16u);
-  EXPECT_NE(b_after["map_id"].str(), b_before["map_id"].str());
+  EXPECT_EQ(Num(b_after, "receptors"), 0);
+  EXPECT_EQ(Str(b_after, "map_id").size(), 16u);
+  EXPECT_NE(Str(b_after, "map_id"), Str(b_before, "map_id"));
 
   // Its first activations carry the new id: A drops every cross edge of the
   // old map. At most one cross edge from B can form per event of A since.
@@ -504,7 +564,7 @@ TEST(RatemdTest, PeerRestartedWithoutItsSnapshotLosesItsOldCrossEdges) {
   const Json first =
       r.Feed(PeerRestart::kLearn, PeerRestart::kLearn + PeerRestart::kFirst, [&](const Json& s) {
         return FromB(s) >= heard + PeerRestart::kFirst &&
-               s["edges_removed"].num() >= removed + cross;
+               Num(s, "edges_removed") >= removed + cross;
       });
   // Then the new map's cross edges grow again.
   const Json relearned = r.Feed(PeerRestart::kLearn + PeerRestart::kFirst, PeerRestart::kEvents,
@@ -512,18 +572,18 @@ TEST(RatemdTest, PeerRestartedWithoutItsSnapshotLosesItsOldCrossEdges) {
   std::printf(
       "B restarted without its snapshot (map %s -> %s): A's cross edges %g before, %g after %zu "
       "events of the new B, %g after %zu; edges removed %g -> %g\n",
-      b_before["map_id"].str().c_str(), b_after["map_id"].str().c_str(), cross,
-      first["cross_edges"].num(), PeerRestart::kFirst, relearned["cross_edges"].num(),
-      PeerRestart::kEvents - PeerRestart::kLearn, removed, first["edges_removed"].num());
+      Str(b_before, "map_id").c_str(), Str(b_after, "map_id").c_str(), cross,
+      Num(first, "cross_edges"), PeerRestart::kFirst, Num(relearned, "cross_edges"),
+      PeerRestart::kEvents - PeerRestart::kLearn, removed, Num(first, "edges_removed"));
   EXPECT_GE(FromB(first), heard + PeerRestart::kFirst);
-  EXPECT_GE(first["edges_removed"].num() - removed, cross);
-  EXPECT_LE(first["cross_edges"].num(), static_cast<double>(PeerRestart::kFirst));
-  EXPECT_LT(first["cross_edges"].num(), cross);
-  EXPECT_GT(relearned["cross_edges"].num(), first["cross_edges"].num());
-  EXPECT_EQ(relearned["events_in"].num(), static_cast<double>(PeerRestart::kEvents));
+  EXPECT_GE(Num(first, "edges_removed") - removed, cross);
+  EXPECT_LE(Num(first, "cross_edges"), static_cast<double>(PeerRestart::kFirst));
+  EXPECT_LT(Num(first, "cross_edges"), cross);
+  EXPECT_GT(Num(relearned, "cross_edges"), Num(first, "cross_edges"));
+  EXPECT_EQ(Num(relearned, "events_in"), static_cast<double>(PeerRestart::kEvents));
   for (const Json* s : {&gone, &first, &relearned})
-    EXPECT_EQ((*s)["remote_modalities"].num(), 1);
-  EXPECT_EQ(Status(r.b(), dir.path())["map_id"].str(), b_after["map_id"].str());
+    EXPECT_EQ(Num(*s, "remote_modalities"), 1);
+  EXPECT_EQ(Str(Status(r.b(), dir.path()), "map_id"), Str(b_after, "map_id"));
 }
 
 TEST(RatemdTest, PeerRestartedFromItsSnapshotKeepsItsMapIdAndCrossEdges) {
@@ -532,18 +592,18 @@ TEST(RatemdTest, PeerRestartedFromItsSnapshotKeepsItsMapIdAndCrossEdges) {
   PeerRestart r(dir.path(), {"--snapshot.path=" + snapshot.string()});
   ASSERT_TRUE(r.started()) << r.pa().Log() << r.pb().Log();
   const Json learned =
-      r.Feed(0, PeerRestart::kLearn, [](const Json& s) { return s["cross_edges"].num() > 0; });
+      r.Feed(0, PeerRestart::kLearn, [](const Json& s) { return Num(s, "cross_edges") > 0; });
   const Json b_before = Status(r.b(), dir.path());
-  ASSERT_GT(learned["cross_edges"].num(), 0) << r.pa().Log();
-  const double cross = learned["cross_edges"].num(), removed = learned["edges_removed"].num();
+  ASSERT_GT(Num(learned, "cross_edges"), 0) << r.pa().Log();
+  const double cross = Num(learned, "cross_edges"), removed = Num(learned, "edges_removed");
 
   ASSERT_EQ(r.StopB(), 0) << r.pb().Log();
   ASSERT_TRUE(fs::exists(snapshot));
   ASSERT_TRUE(r.StartB()) << r.pb().Log();
   const Json b_after = Status(r.b(), dir.path());
-  EXPECT_EQ(b_after["map_id"].str(), b_before["map_id"].str());
-  EXPECT_EQ(b_after["receptors"].num(), b_before["receptors"].num());
-  EXPECT_NE(b_after["instance"].str(), b_before["instance"].str());
+  EXPECT_EQ(Str(b_after, "map_id"), Str(b_before, "map_id"));
+  EXPECT_EQ(Num(b_after, "receptors"), Num(b_before, "receptors"));
+  EXPECT_NE(Str(b_after, "instance"), Str(b_before, "instance"));
 
   // Its activations carry the same id: A keeps the cross edges from it.
   const Json gone = Status(r.a(), dir.path());
@@ -555,16 +615,16 @@ TEST(RatemdTest, PeerRestartedFromItsSnapshotKeepsItsMapIdAndCrossEdges) {
   std::printf(
       "B restarted from its snapshot (map %s, kept): A's cross edges %g before, %g after %zu "
       "events, %g after %zu; edges removed %g -> %g -> %g\n",
-      b_after["map_id"].str().c_str(), cross, first["cross_edges"].num(), PeerRestart::kFirst,
-      rest["cross_edges"].num(), PeerRestart::kEvents - PeerRestart::kLearn, removed,
-      first["edges_removed"].num(), rest["edges_removed"].num());
+      Str(b_after, "map_id").c_str(), cross, Num(first, "cross_edges"), PeerRestart::kFirst,
+      Num(rest, "cross_edges"), PeerRestart::kEvents - PeerRestart::kLearn, removed,
+      Num(first, "edges_removed"), Num(rest, "edges_removed"));
   EXPECT_GE(FromB(first), heard + PeerRestart::kFirst);
-  EXPECT_LT(first["edges_removed"].num() - removed, cross);
-  EXPECT_GT(first["cross_edges"].num(), static_cast<double>(PeerRestart::kFirst));
-  EXPECT_GE(first["cross_edges"].num(), cross / 2);
-  EXPECT_GE(rest["cross_edges"].num(), cross / 2);
+  EXPECT_LT(Num(first, "edges_removed") - removed, cross);
+  EXPECT_GT(Num(first, "cross_edges"), static_cast<double>(PeerRestart::kFirst));
+  EXPECT_GE(Num(first, "cross_edges"), cross / 2);
+  EXPECT_GE(Num(rest, "cross_edges"), cross / 2);
   for (const Json* s : {&gone, &first, &rest})
-    EXPECT_EQ((*s)["remote_modalities"].num(), 1);
+    EXPECT_EQ(Num(*s, "remote_modalities"), 1);
 }
 
 TEST(RatemdTest, ByeAndTimeoutKeepTheCrossEdges) {
@@ -572,8 +632,8 @@ TEST(RatemdTest, ByeAndTimeoutKeepTheCrossEdges) {
   PeerRestart r(dir.path(), {});
   ASSERT_TRUE(r.started()) << r.pa().Log() << r.pb().Log();
   const Json learned =
-      r.Feed(0, PeerRestart::kLearn, [](const Json& s) { return s["cross_edges"].num() > 0; });
-  ASSERT_GT(learned["cross_edges"].num(), 0) << r.pa().Log();
+      r.Feed(0, PeerRestart::kLearn, [](const Json& s) { return Num(s, "cross_edges") > 0; });
+  ASSERT_GT(Num(learned, "cross_edges"), 0) << r.pa().Log();
 
   // Bye: B is listed gone at once, its cross edges stay (without input).
   ASSERT_EQ(r.StopB(), 0) << r.pb().Log();
@@ -581,9 +641,9 @@ TEST(RatemdTest, ByeAndTimeoutKeepTheCrossEdges) {
                            [](const Json& s) { return !PeerAlive(s, "B"); });
   EXPECT_FALSE(PeerAlive(bye, "B"));
   EXPECT_NE(r.pa().Log().find("peer B said bye"), std::string::npos) << r.pa().Log();
-  EXPECT_EQ(bye["cross_edges"].num(), learned["cross_edges"].num());
-  EXPECT_EQ(bye["edges_removed"].num(), learned["edges_removed"].num());
-  EXPECT_EQ(bye["remote_modalities"].num(), 1);
+  EXPECT_EQ(Num(bye, "cross_edges"), Num(learned, "cross_edges"));
+  EXPECT_EQ(Num(bye, "edges_removed"), Num(learned, "edges_removed"));
+  EXPECT_EQ(Num(bye, "remote_modalities"), 1);
 
   // Timeout: B back (no activation sent, so A learns nothing of its new map),
   // then killed; A marks it not alive after the timeout and keeps the edges.
@@ -595,11 +655,11 @@ TEST(RatemdTest, ByeAndTimeoutKeepTheCrossEdges) {
   std::printf(
       "bye and timeout: A's cross edges %g before B's clean stop, %g after it, %g after B "
       "timed out\n",
-      learned["cross_edges"].num(), bye["cross_edges"].num(), timeout["cross_edges"].num());
+      Num(learned, "cross_edges"), Num(bye, "cross_edges"), Num(timeout, "cross_edges"));
   EXPECT_FALSE(PeerAlive(timeout, "B"));
-  EXPECT_EQ(timeout["cross_edges"].num(), learned["cross_edges"].num());
-  EXPECT_EQ(timeout["edges_removed"].num(), learned["edges_removed"].num());
-  EXPECT_EQ(timeout["remote_modalities"].num(), 1);
+  EXPECT_EQ(Num(timeout, "cross_edges"), Num(learned, "cross_edges"));
+  EXPECT_EQ(Num(timeout, "edges_removed"), Num(learned, "edges_removed"));
+  EXPECT_EQ(Num(timeout, "remote_modalities"), 1);
 }
 
 TEST(RatemdTest, GarbageIsDroppedCountedAndNeverAnswered) {
@@ -637,15 +697,15 @@ TEST(RatemdTest, GarbageIsDroppedCountedAndNeverAnswered) {
   const Json s1 = Status(a, dir.path());
   ASSERT_FALSE(s1.is_null()) << "the status port no longer answers";
   const auto all_dropped = [](const Json& s) {
-    return s["datagrams_malformed"].num() + s["dropped_oversized"].num() +
-           s["dropped_wrong_port"].num() + s["dropped_refused"].num() + s["dropped_bad_mac"].num() +
-           s["dropped_replayed"].num();
+    return Num(s, "datagrams_malformed") + Num(s, "dropped_oversized") +
+           Num(s, "dropped_wrong_port") + Num(s, "dropped_refused") + Num(s, "dropped_bad_mac") +
+           Num(s, "dropped_replayed");
   };
   const double dropped = all_dropped(s1) - all_dropped(s0);
   std::printf(
       "garbage: %zu datagrams at each of 3 ports, %g counted dropped (malformed %g), 0 "
       "answered\n",
-      garbage.size(), dropped, s1["datagrams_malformed"].num() - s0["datagrams_malformed"].num());
+      garbage.size(), dropped, Num(s1, "datagrams_malformed") - Num(s0, "datagrams_malformed"));
   // A few truncations may still parse as a valid, harmless datagram; every
   // one that did not is counted.
   EXPECT_GE(dropped, 3.0 * static_cast<double>(garbage.size()) * 0.8);
@@ -667,7 +727,7 @@ TEST(RatemdTest, RestartKeepsTheMap) {
                 .code,
             0);
   const Json before = Status(a, dir.path());
-  ASSERT_GT(before["receptors"].num(), 50);
+  ASSERT_GT(Num(before, "receptors"), 50);
   pa->Signal(SIGTERM);
   ASSERT_EQ(pa->Wait(milliseconds(3000)), 0) << pa->Log();
   ASSERT_TRUE(fs::exists(dir.path() / "A.snp"));
@@ -675,10 +735,10 @@ TEST(RatemdTest, RestartKeepsTheMap) {
   const Json after = WaitFor(a, dir.path(), milliseconds(3000), [](const Json&) { return true; });
   ASSERT_FALSE(after.is_null()) << pa->Log();
   std::printf("restart: receptors %g before the clean stop, %g after the restart\n",
-              before["receptors"].num(), after["receptors"].num());
-  EXPECT_EQ(after["receptors"].num(), before["receptors"].num());
-  EXPECT_EQ(after["internal_edges"].num(), before["internal_edges"].num());
-  EXPECT_NE(after["instance"].str(), before["instance"].str());
+              Num(before, "receptors"), Num(after, "receptors"));
+  EXPECT_EQ(Num(after, "receptors"), Num(before, "receptors"));
+  EXPECT_EQ(Num(after, "internal_edges"), Num(before, "internal_edges"));
+  EXPECT_NE(Str(after, "instance"), Str(before, "instance"));
 
   // A corrupt snapshot stops nothing: it is kept aside and the daemon starts empty.
   pa->Signal(SIGTERM);
@@ -695,7 +755,7 @@ TEST(RatemdTest, RestartKeepsTheMap) {
   pa = StartDaemon("A", a, {}, dir.path(), extra);
   const Json empty = WaitFor(a, dir.path(), milliseconds(3000), [](const Json&) { return true; });
   ASSERT_FALSE(empty.is_null()) << pa->Log();
-  EXPECT_EQ(empty["receptors"].num(), 0);
+  EXPECT_EQ(Num(empty, "receptors"), 0);
   int aside = 0;
   for (const auto& e : fs::directory_iterator(dir.path())) {
     aside += e.path().filename().string().rfind("A.snp.bad-", 0) == 0 ? 1 : 0;
@@ -768,17 +828,17 @@ TEST(RatemdTest, RawSamplesEndToEnd) {
       "raw samples through daemons: laser %g samples -> %g cells, %g events, %g receptors, "
       "hits/pred %.3f; sonar %g samples -> %g cells, %g events, %g receptors, hits/pred "
       "%.3f; cross edges %g / %g\n",
-      l["samples_in"].num(), l["cells"].num(), l["events_in"].num(), l["receptors"].num(),
-      HitRate(l), s["samples_in"].num(), s["cells"].num(), s["events_in"].num(),
-      s["receptors"].num(), HitRate(s), l["cross_edges"].num(), s["cross_edges"].num());
-  EXPECT_EQ(l["samples_in"].num(), static_cast<double>(laser_rows));
-  EXPECT_EQ(s["samples_in"].num(), static_cast<double>(sonar_rows));
-  EXPECT_GT(l["cells"].num(), 10);
-  EXPECT_GT(l["events_in"].num(), 50);
-  EXPECT_LT(l["events_in"].num(), l["samples_in"].num());  // events only on cluster transitions
-  EXPECT_GT(s["receptors"].num(), 10);
-  EXPECT_GT((*PeerIn(l, "sonar"))["activations_received"].num(), 50);
-  EXPECT_EQ(l["inputs_rejected"].num(), 0);
+      Num(l, "samples_in"), Num(l, "cells"), Num(l, "events_in"), Num(l, "receptors"), HitRate(l),
+      Num(s, "samples_in"), Num(s, "cells"), Num(s, "events_in"), Num(s, "receptors"), HitRate(s),
+      Num(l, "cross_edges"), Num(s, "cross_edges"));
+  EXPECT_EQ(Num(l, "samples_in"), static_cast<double>(laser_rows));
+  EXPECT_EQ(Num(s, "samples_in"), static_cast<double>(sonar_rows));
+  EXPECT_GT(Num(l, "cells"), 10);
+  EXPECT_GT(Num(l, "events_in"), 50);
+  EXPECT_LT(Num(l, "events_in"), Num(l, "samples_in"));  // events only on cluster transitions
+  EXPECT_GT(Num(s, "receptors"), 10);
+  EXPECT_GT(Num(*PeerIn(l, "sonar"), "activations_received"), 50);
+  EXPECT_EQ(Num(l, "inputs_rejected"), 0);
 
   // The same samples replayed by ratem-feed reach a fresh daemon just as well,
   // one that chooses its own precision on the histogram front end
@@ -801,24 +861,24 @@ TEST(RatemdTest, RawSamplesEndToEnd) {
   ASSERT_EQ(fed.code, 0) << fed.out;
   std::this_thread::sleep_for(milliseconds(200));
   const Json a = Status(again, dir.path());
-  EXPECT_EQ(a["samples_in"].num(), static_cast<double>(laser_rows));
+  EXPECT_EQ(Num(a, "samples_in"), static_cast<double>(laser_rows));
   // The first 300 samples choose p and then make their events.
-  EXPECT_GT(a["events_in"].num(), 50) << ap->Log();
-  EXPECT_LT(a["events_in"].num(), a["samples_in"].num());
+  EXPECT_GT(Num(a, "events_in"), 50) << ap->Log();
+  EXPECT_LT(Num(a, "events_in"), Num(a, "samples_in"));
   const std::string log = ap->Log();
   const std::size_t chose = log.find("clustering.precision = \"auto\" chose p = ");
   ASSERT_NE(chose, std::string::npos) << log;
   const double p = std::strtod(log.c_str() + chose + 40, nullptr);
   std::printf("replayed into a daemon at precision \"auto\", histogram: p = %g, %g events\n", p,
-              a["events_in"].num());
+              Num(a, "events_in"));
   EXPECT_GT(p, 0.0);
   EXPECT_LT(p, 1.0);  // a distance between shares of beams, at most sqrt(2)
   EXPECT_NE(log.find("from the first 300 samples"), std::string::npos) << log;
   // The status shows the chosen value (the log rounds it to 6 digits), and the
   // fixed one of the first daemon.
-  EXPECT_NEAR(a["precision"].num(), p, 1e-5 * p);
-  EXPECT_EQ(l["precision"].num(), 10.0);
-  EXPECT_FALSE(a["splits"].is_null());
+  EXPECT_NEAR(Num(a, "precision"), p, 1e-5 * p);
+  EXPECT_EQ(Num(l, "precision"), 10.0);
+  EXPECT_TRUE(a.at("splits").is_number_unsigned());
 }
 
 TEST(RatemdTest, TellsSystemdReadyWatchdogAndStopping) {
@@ -941,9 +1001,9 @@ TEST(RatemdTest, RefusedInputsAreLoggedOncePerKind) {
   for (std::size_t at = log.find("input refused"); at != std::string::npos;
        at = log.find("input refused", at + 1))
     ++lines;
-  std::printf("refused inputs: %g counted, %zu warning line(s)\n", s["inputs_rejected"].num(),
+  std::printf("refused inputs: %g counted, %zu warning line(s)\n", Num(s, "inputs_rejected"),
               lines);
-  EXPECT_EQ(s["inputs_rejected"].num(), 30);
+  EXPECT_EQ(Num(s, "inputs_rejected"), 30);
   EXPECT_EQ(lines, 1u) << log;
   EXPECT_NE(log.find("warning A: input refused"), std::string::npos) << log;
 }

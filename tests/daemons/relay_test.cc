@@ -27,16 +27,16 @@ constexpr int kEvents = 500;  // per modality: 5 s at 1 s intervals sent every 1
 
 double ActivationsFrom(const Json& status, const std::string& name) {
   const Json* p = PeerIn(status, name);
-  return p != nullptr ? (*p)["activations_received"].num() : -1.0;
+  return p != nullptr ? Num(*p, "activations_received") : -1.0;
 }
 
 double LostFrom(const Json& status, const std::string& name) {
   const Json* p = PeerIn(status, name);
-  return p != nullptr ? (*p)["datagrams_lost"].num() : -1.0;
+  return p != nullptr ? Num(*p, "datagrams_lost") : -1.0;
 }
 
 double HitRate(const Json& s) {
-  return s["predictions"].num() > 0 ? s["hits"].num() / s["predictions"].num() : 0.0;
+  return Num(s, "predictions") > 0 ? Num(s, "hits") / Num(s, "predictions") : 0.0;
 }
 
 Json ReadJsonFile(const fs::path& path) {
@@ -46,7 +46,7 @@ Json ReadJsonFile(const fs::path& path) {
   const std::string text = s.str();
   if (text.empty())
     return {};
-  return JsonParser(text).Parse();
+  return Json::parse(text);
 }
 
 TEST(RelayTest, DuplicatedAndReorderedDatagramsAreCountedOnceAndNotLost) {
@@ -88,15 +88,15 @@ TEST(RelayTest, DuplicatedAndReorderedDatagramsAreCountedOnceAndNotLost) {
   ASSERT_TRUE(PeerAlive(b0, "A")) << pb->Log() << pr.Log();
   // All their traffic goes through the relay: A knows B at the relay's
   // address, B knows A at the relay's socket for A, not at A's own.
-  EXPECT_EQ((*PeerIn(a0, "B"))["address"].str(), relay);
-  EXPECT_NE((*PeerIn(b0, "A"))["address"].str(), a.peer_address());
-  EXPECT_EQ(a0["peers"].array().size(), 1u);
-  EXPECT_EQ(b0["peers"].array().size(), 1u);
+  EXPECT_EQ(Str(*PeerIn(a0, "B"), "address"), relay);
+  EXPECT_NE(Str(*PeerIn(b0, "A"), "address"), a.peer_address());
+  EXPECT_EQ(a0.at("peers").size(), 1u);
+  EXPECT_EQ(b0.at("peers").size(), 1u);
   // Each listed the other alive before any event: every event either daemon
   // takes from now on makes one activation for the other (ratemd sends one
   // per local event to each alive peer), so the counts must match exactly.
-  ASSERT_EQ(a0["events_in"].num(), 0);
-  ASSERT_EQ(b0["events_in"].num(), 0);
+  ASSERT_EQ(Num(a0, "events_in"), 0);
+  ASSERT_EQ(Num(b0, "events_in"), 0);
 
   sim::ScenarioOptions o;
   o.scenario = "bifurcation";
@@ -117,10 +117,10 @@ TEST(RelayTest, DuplicatedAndReorderedDatagramsAreCountedOnceAndNotLost) {
   // The last activations may still be held back in the relay (at most its
   // hold time, 100 ms): wait until both counts settle on the events.
   const Json sa = WaitFor(a, dir.path(), milliseconds(3000), [](const Json& s) {
-    return s["events_in"].num() == kEvents && ActivationsFrom(s, "B") >= kEvents;
+    return Num(s, "events_in") == kEvents && ActivationsFrom(s, "B") >= kEvents;
   });
   const Json sb = WaitFor(b, dir.path(), milliseconds(3000), [](const Json& s) {
-    return s["events_in"].num() == kEvents && ActivationsFrom(s, "A") >= kEvents;
+    return Num(s, "events_in") == kEvents && ActivationsFrom(s, "A") >= kEvents;
   });
   ASSERT_FALSE(sa.is_null());
   ASSERT_FALSE(sb.is_null());
@@ -132,8 +132,9 @@ TEST(RelayTest, DuplicatedAndReorderedDatagramsAreCountedOnceAndNotLost) {
   pr.Signal(SIGTERM);
   EXPECT_EQ(pr.Wait(milliseconds(2000)), 0) << pr.Log();
   const Json rs = ReadJsonFile(relay_stats);
-  const Json& up = rs["upstream"];      // A -> B
-  const Json& down = rs["downstream"];  // B -> A
+  ASSERT_FALSE(rs.is_null()) << pr.Log();
+  const Json& up = rs.at("upstream");      // A -> B
+  const Json& down = rs.at("downstream");  // B -> A
 
   std::printf(
       "through ratem-relay (every datagram twice, 20 %% held back behind the next), "
@@ -142,28 +143,27 @@ TEST(RelayTest, DuplicatedAndReorderedDatagramsAreCountedOnceAndNotLost) {
       "  B: events %g, activations from A %g, lost %g, dropped_replayed %g, hits/pred %.4f\n"
       "  relay A->B: received %g, forwarded %g, duplicated %g, reordered %g; "
       "B->A: received %g, forwarded %g, duplicated %g, reordered %g\n",
-      kEvents, fa["events_in"].num(), ActivationsFrom(fa, "B"), LostFrom(fa, "B"),
-      fa["dropped_replayed"].num(), HitRate(fa), fb["events_in"].num(), ActivationsFrom(fb, "A"),
-      LostFrom(fb, "A"), fb["dropped_replayed"].num(), HitRate(fb), up["received"].num(),
-      up["forwarded"].num(), up["duplicated"].num(), up["reordered"].num(), down["received"].num(),
-      down["forwarded"].num(), down["duplicated"].num(), down["reordered"].num());
+      kEvents, Num(fa, "events_in"), ActivationsFrom(fa, "B"), LostFrom(fa, "B"),
+      Num(fa, "dropped_replayed"), HitRate(fa), Num(fb, "events_in"), ActivationsFrom(fb, "A"),
+      LostFrom(fb, "A"), Num(fb, "dropped_replayed"), HitRate(fb), Num(up, "received"),
+      Num(up, "forwarded"), Num(up, "duplicated"), Num(up, "reordered"), Num(down, "received"),
+      Num(down, "forwarded"), Num(down, "duplicated"), Num(down, "reordered"));
 
   // The relay did what it was asked: every datagram twice, some reordered,
   // nothing dropped.
-  ASSERT_FALSE(rs.is_null()) << pr.Log();
   for (const Json* d : {&up, &down}) {
     // At most one datagram per direction was still held back at the stop.
-    EXPECT_LE((*d)["forwarded"].num(), 2 * (*d)["received"].num());
-    EXPECT_GE((*d)["forwarded"].num(), 2 * (*d)["received"].num() - 2);
-    EXPECT_EQ((*d)["forwarded"].num(), 2 * (*d)["duplicated"].num());
-    EXPECT_GT((*d)["reordered"].num(), 0);
-    EXPECT_EQ((*d)["dropped"].num(), 0);
-    EXPECT_EQ((*d)["queue_full"].num(), 0);
-    EXPECT_EQ((*d)["orphaned"].num(), 0);
-    EXPECT_EQ((*d)["send_errors"].num(), 0);
+    EXPECT_LE(Num(*d, "forwarded"), 2 * Num(*d, "received"));
+    EXPECT_GE(Num(*d, "forwarded"), 2 * Num(*d, "received") - 2);
+    EXPECT_EQ(Num(*d, "forwarded"), 2 * Num(*d, "duplicated"));
+    EXPECT_GT(Num(*d, "reordered"), 0);
+    EXPECT_EQ(Num(*d, "dropped"), 0);
+    EXPECT_EQ(Num(*d, "queue_full"), 0);
+    EXPECT_EQ(Num(*d, "orphaned"), 0);
+    EXPECT_EQ(Num(*d, "send_errors"), 0);
   }
-  EXPECT_GE(up["received"].num(), kEvents);  // A's activations at least
-  EXPECT_GE(down["received"].num(), kEvents);
+  EXPECT_GE(Num(up, "received"), kEvents);  // A's activations at least
+  EXPECT_GE(Num(down, "received"), kEvents);
 
   // Neither daemon lost sight of the other on the way: no event of either
   // was sent while the other was not alive.
@@ -175,22 +175,22 @@ TEST(RelayTest, DuplicatedAndReorderedDatagramsAreCountedOnceAndNotLost) {
   EXPECT_EQ(pb->Log().find("peer A said bye"), std::string::npos);
 
   // Each activation counted once: not twice for its duplicate, none lost.
-  EXPECT_EQ(fa["events_in"].num(), kEvents);
-  EXPECT_EQ(fb["events_in"].num(), kEvents);
-  EXPECT_EQ(ActivationsFrom(fb, "A"), fa["events_in"].num());
-  EXPECT_EQ(ActivationsFrom(fa, "B"), fb["events_in"].num());
+  EXPECT_EQ(Num(fa, "events_in"), kEvents);
+  EXPECT_EQ(Num(fb, "events_in"), kEvents);
+  EXPECT_EQ(ActivationsFrom(fb, "A"), Num(fa, "events_in"));
+  EXPECT_EQ(ActivationsFrom(fa, "B"), Num(fb, "events_in"));
   // Duplicates and reordering are not losses.
   EXPECT_EQ(LostFrom(fb, "A"), 0);
   EXPECT_EQ(LostFrom(fa, "B"), 0);
   // Every datagram came twice, so each daemon dropped at least one duplicate
   // per activation it took, and at most one per datagram the relay doubled
   // towards it. (num() is -1 while the daemon does not report the field.)
-  EXPECT_GT(fb["dropped_replayed"].num(), 0);
-  EXPECT_GT(fa["dropped_replayed"].num(), 0);
-  EXPECT_GE(fb["dropped_replayed"].num(), ActivationsFrom(fb, "A"));
-  EXPECT_LE(fb["dropped_replayed"].num(), up["duplicated"].num());
-  EXPECT_GE(fa["dropped_replayed"].num(), ActivationsFrom(fa, "B"));
-  EXPECT_LE(fa["dropped_replayed"].num(), down["duplicated"].num());
+  EXPECT_GT(Num(fb, "dropped_replayed"), 0);
+  EXPECT_GT(Num(fa, "dropped_replayed"), 0);
+  EXPECT_GE(Num(fb, "dropped_replayed"), ActivationsFrom(fb, "A"));
+  EXPECT_LE(Num(fb, "dropped_replayed"), Num(up, "duplicated"));
+  EXPECT_GE(Num(fa, "dropped_replayed"), ActivationsFrom(fa, "B"));
+  EXPECT_LE(Num(fa, "dropped_replayed"), Num(down, "duplicated"));
 }
 
 TEST(RelayTest, BadArgumentsExitTwo) {

@@ -92,16 +92,16 @@ TEST(SecurityTest, WithAKeyForgedDatagramsAreDroppedCountedAndNeverAnswered) {
   std::printf(
       "forged with no key or the wrong key: %d datagrams, %g dropped for a bad MAC, %zu "
       "answered; B alive %d, its activations %g -> %g\n",
-      sent, after["dropped_bad_mac"].num() - before["dropped_bad_mac"].num(), answers,
-      PeerAlive(after, "B"), (*PeerIn(before, "B"))["activations_received"].num(),
-      (*PeerIn(after, "B"))["activations_received"].num());
-  EXPECT_EQ(after["dropped_bad_mac"].num() - before["dropped_bad_mac"].num(), sent);
+      sent, Num(after, "dropped_bad_mac") - Num(before, "dropped_bad_mac"), answers,
+      PeerAlive(after, "B"), Num(*PeerIn(before, "B"), "activations_received"),
+      Num(*PeerIn(after, "B"), "activations_received"));
+  EXPECT_EQ(Num(after, "dropped_bad_mac") - Num(before, "dropped_bad_mac"), sent);
   EXPECT_EQ(answers, 0u);
   EXPECT_TRUE(PeerAlive(after, "B"));
-  EXPECT_EQ(after["events_in"].num(), before["events_in"].num());
-  EXPECT_EQ((*PeerIn(after, "B"))["activations_received"].num(),
-            (*PeerIn(before, "B"))["activations_received"].num());
-  EXPECT_EQ(after["cross_edges"].num(), 0);
+  EXPECT_EQ(Num(after, "events_in"), Num(before, "events_in"));
+  EXPECT_EQ(Num(*PeerIn(after, "B"), "activations_received"),
+            Num(*PeerIn(before, "B"), "activations_received"));
+  EXPECT_EQ(Num(after, "cross_edges"), 0);
 
   // A daemon with another key never joins.
   const fs::path other_key = MakeKey(dir.path(), "other.key");
@@ -148,11 +148,10 @@ TEST(SecurityTest, ReplaysAreDroppedAndNeverCountedTwice) {
   std::printf(
       "replays: 20 activations each sent 4 times: %g counted, %g dropped as replayed, %g "
       "lost\n",
-      (*peer)["activations_received"].num(), s["dropped_replayed"].num(),
-      (*peer)["datagrams_lost"].num());
-  EXPECT_EQ((*peer)["activations_received"].num(), 20);
-  EXPECT_EQ(s["dropped_replayed"].num(), 60);
-  EXPECT_EQ((*peer)["datagrams_lost"].num(), 0);
+      Num(*peer, "activations_received"), Num(s, "dropped_replayed"), Num(*peer, "datagrams_lost"));
+  EXPECT_EQ(Num(*peer, "activations_received"), 20);
+  EXPECT_EQ(Num(s, "dropped_replayed"), 60);
+  EXPECT_EQ(Num(*peer, "datagrams_lost"), 0);
 }
 
 TEST(SecurityTest, IdentityRulesWithoutAKey) {
@@ -181,10 +180,10 @@ TEST(SecurityTest, IdentityRulesWithoutAKey) {
   std::printf(
       "identity: 100 forged Byes and heartbeats under a live peer's name: %g refused, "
       "the peer alive %d at %s\n",
-      s["dropped_refused"].num(), PeerAlive(s, "P"), (*PeerIn(s, "P"))["address"].str().c_str());
+      Num(s, "dropped_refused"), PeerAlive(s, "P"), Str(*PeerIn(s, "P"), "address").c_str());
   EXPECT_TRUE(PeerAlive(s, "P"));
-  EXPECT_EQ((*PeerIn(s, "P"))["address"].str(), p.listen());
-  EXPECT_GE(s["dropped_refused"].num(), 100);
+  EXPECT_EQ(Str(*PeerIn(s, "P"), "address"), p.listen());
+  EXPECT_GE(Num(s, "dropped_refused"), 100);
   // Forged replies do not redirect A's activations either: they still go to P.
   std::size_t to_forger = forger.Drain(milliseconds(200)).size();
   EXPECT_EQ(to_forger, 0u);
@@ -205,7 +204,7 @@ TEST(SecurityTest, SequenceNumbersFarAheadAreARestartNotLoss) {
   std::this_thread::sleep_for(milliseconds(200));
   const Json s = Status(a, dir.path());
   ASSERT_NE(PeerIn(s, "P"), nullptr) << pa->Log();
-  EXPECT_EQ((*PeerIn(s, "P"))["datagrams_lost"].num(), 0);
+  EXPECT_EQ(Num(*PeerIn(s, "P"), "datagrams_lost"), 0);
   EXPECT_TRUE(PeerAlive(s, "P"));
 }
 
@@ -226,14 +225,14 @@ TEST(SecurityTest, TablesAreBoundedAndLearnedAddressesAreGivenUp) {
   std::this_thread::sleep_for(milliseconds(300));
   const Json s = Status(a, dir.path());
   std::printf("200 Hellos with new names: %zu peers kept (net.max_peers 8), %g caps hit\n",
-              s["peers"].array().size(), s["cap_hits"].num());
-  EXPECT_LE(s["peers"].array().size() + static_cast<std::size_t>(s["peers_omitted"].num()), 8u);
-  EXPECT_GE(s["cap_hits"].num(), 192);
+              s.at("peers").size(), Num(s, "cap_hits"));
+  EXPECT_LE(s.at("peers").size() + static_cast<std::size_t>(Num(s, "peers_omitted")), 8u);
+  EXPECT_GE(Num(s, "cap_hits"), 192);
   // They die and are forgotten.
   const Json later = WaitFor(a, dir.path(), milliseconds(4000),
-                             [](const Json& j) { return j["peers"].array().empty(); });
-  EXPECT_TRUE(later["peers"].array().empty());
-  EXPECT_GE(later["peers_forgotten"].num(), 8);
+                             [](const Json& j) { return j.at("peers").empty(); });
+  EXPECT_TRUE(later.at("peers").empty());
+  EXPECT_GE(Num(later, "peers_forgotten"), 8);
 
   // A Hello whose known list names listening loopback addresses (greeted
   // candidate_tries times each, then given up) and third-party addresses off
@@ -316,7 +315,7 @@ TEST(SecurityTest, Ipv6ListenWithIpv4Peers) {
       WaitFor(b, dir.path(), milliseconds(3000), [](const Json& j) { return PeerAlive(j, "A"); });
   EXPECT_TRUE(PeerAlive(t, "A")) << pa->Log() << pb->Log();
   if (PeerIn(s, "B") != nullptr) {
-    EXPECT_EQ((*PeerIn(s, "B"))["address"].str(), b.peer_address());
+    EXPECT_EQ(Str(*PeerIn(s, "B"), "address"), b.peer_address());
   }
   // A daemon on [::1] only, with an IPv6 peer.
   DaemonPorts c = FreePorts();
@@ -329,7 +328,7 @@ TEST(SecurityTest, Ipv6ListenWithIpv4Peers) {
       WaitFor(c, dir.path(), milliseconds(3000), [](const Json& j) { return PeerAlive(j, "D"); });
   EXPECT_TRUE(PeerAlive(u, "D")) << pc->Log() << pd->Log();
   if (PeerIn(u, "D") != nullptr) {
-    EXPECT_EQ((*PeerIn(u, "D"))["address"].str(), "[::1]:" + std::to_string(d.peer));
+    EXPECT_EQ(Str(*PeerIn(u, "D"), "address"), "[::1]:" + std::to_string(d.peer));
   }
   EXPECT_TRUE(pc->Running());
   EXPECT_TRUE(pd->Running());
@@ -388,14 +387,14 @@ TEST(SecurityTest, TimesFarFromTheClockAreRefusedAndTheSnapshotStaysLoadable) {
   std::printf(
       "times: 3 inputs at -1.7e308, +1.7e308 and 5000 s ahead (max_skew 100 s): %g "
       "refused; events %g\n",
-      s["dropped_refused"].num() + s["inputs_rejected"].num(), s["events_in"].num());
-  EXPECT_EQ(s["events_in"].num(), 80);
-  EXPECT_EQ(s["dropped_refused"].num(), 3);
+      Num(s, "dropped_refused") + Num(s, "inputs_rejected"), Num(s, "events_in"));
+  EXPECT_EQ(Num(s, "events_in"), 80);
+  EXPECT_EQ(Num(s, "dropped_refused"), 3);
   pa->Signal(SIGTERM);
   ASSERT_EQ(pa->Wait(milliseconds(3000)), 0) << pa->Log();
   pa = StartDaemon("A", a, {}, dir.path(), flags);
   const Json r = Ready(a, dir.path());
-  EXPECT_EQ(r["receptors"].num(), s["receptors"].num()) << pa->Log();
+  EXPECT_EQ(Num(r, "receptors"), Num(s, "receptors")) << pa->Log();
   EXPECT_EQ(pa->Log().find("snapshot unusable"), std::string::npos) << pa->Log();
 }
 
