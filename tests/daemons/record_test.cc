@@ -65,7 +65,7 @@ std::size_t Count(const std::string& text, const std::string& what) {
 
 Json Settled(const DaemonPorts& ports, const fs::path& dir) {
   return WaitFor(ports, dir, milliseconds(10000),
-                 [](const Json& s) { return s["samples_in"].num() == kSamples; });
+                 [](const Json& s) { return Num(s, "samples_in") == kSamples; });
 }
 
 TEST(RecordTest, ReplayIntoAFreshDaemonGivesTheSameMap) {
@@ -99,7 +99,7 @@ TEST(RecordTest, ReplayIntoAFreshDaemonGivesTheSameMap) {
     std::this_thread::sleep_for(milliseconds(2));
   }
   const Json first = Settled(a, dir.path());
-  ASSERT_EQ(first["samples_in"].num(), kSamples) << pa->Log() << recorder.Log();
+  ASSERT_EQ(Num(first, "samples_in"), kSamples) << pa->Log() << recorder.Log();
   std::this_thread::sleep_for(milliseconds(200));  // the last results reach the recorder
   recorder.Signal(SIGINT);
   ASSERT_EQ(recorder.Wait(milliseconds(5000)), 0) << recorder.Log();
@@ -122,9 +122,9 @@ TEST(RecordTest, ReplayIntoAFreshDaemonGivesTheSameMap) {
     }
     EXPECT_EQ(reader.problem(), "");
     EXPECT_EQ(inputs, kSamples);
-    EXPECT_EQ(outputs, first["events_in"].num());
+    EXPECT_EQ(outputs, Num(first, "events_in"));
   }
-  const double receptors = first["receptors"].num();
+  const double receptors = Num(first, "receptors");
   EXPECT_GE(receptors, 5);  // the five places were learned
 
   // Without the key the replay is refused, naming the option.
@@ -147,14 +147,14 @@ TEST(RecordTest, ReplayIntoAFreshDaemonGivesTheSameMap) {
   ASSERT_EQ(replay.code, 0) << replay.out;
   const Json second = Settled(b, dir_b.path());
   std::printf("recorded: %d samples, %g events, %g cells, %g receptors, %g edges, H %.6f\n",
-              kSamples, first["events_in"].num(), first["cells"].num(), receptors,
-              first["internal_edges"].num(), first["h"].num());
+              kSamples, Num(first, "events_in"), Num(first, "cells"), receptors,
+              Num(first, "internal_edges"), Num(first, "h"));
   std::printf("replayed: %g samples, %g events, %g cells, %g receptors, %g edges, H %.6f\n",
-              second["samples_in"].num(), second["events_in"].num(), second["cells"].num(),
-              second["receptors"].num(), second["internal_edges"].num(), second["h"].num());
+              Num(second, "samples_in"), Num(second, "events_in"), Num(second, "cells"),
+              Num(second, "receptors"), Num(second, "internal_edges"), Num(second, "h"));
   for (const char* field : {"samples_in", "events_in", "cells", "receptors", "internal_edges",
                             "hits", "predictions", "h"}) {
-    EXPECT_EQ(second[field].num(), first[field].num()) << field;
+    EXPECT_EQ(Num(second, field), Num(first, field)) << field;
   }
   // The maps themselves: every receptor, edge, delay and weight (ratemctl map).
   pa->Signal(SIGTERM);
@@ -165,7 +165,7 @@ TEST(RecordTest, ReplayIntoAFreshDaemonGivesTheSameMap) {
   const CommandResult dot_b = MapDot(dir_b.path() / "b.snp", dir_b.path());
   ASSERT_EQ(dot_a.code, 0) << dot_a.out;
   EXPECT_EQ(dot_a.out, dot_b.out);
-  EXPECT_EQ(Count(dot_a.out, " -> r"), static_cast<std::size_t>(first["internal_edges"].num()));
+  EXPECT_EQ(Count(dot_a.out, " -> r"), static_cast<std::size_t>(Num(first, "internal_edges")));
 }
 
 // ratemctl map: the DOT text holds every receptor and edge of the snapshot,
@@ -203,11 +203,11 @@ TEST(MapTest, DrawsEveryReceptorAndEdgeAndLaysThemByPose) {
 
   const CommandResult dot = MapDot(snapshot, dir.path());
   ASSERT_EQ(dot.code, 0) << dot.out;
-  const auto receptors = static_cast<std::size_t>(status["receptors"].num());
+  const auto receptors = static_cast<std::size_t>(Num(status, "receptors"));
   EXPECT_NE(dot.out.find("A: " + std::to_string(receptors) + " receptors"), std::string::npos)
       << dot.out;
   EXPECT_EQ(Count(dot.out, "[label=\"r"), receptors);
-  EXPECT_EQ(Count(dot.out, " -> r"), static_cast<std::size_t>(status["internal_edges"].num()));
+  EXPECT_EQ(Count(dot.out, " -> r"), static_cast<std::size_t>(Num(status, "internal_edges")));
 
   const fs::path png = dir.path() / "map.png";
   ASSERT_EQ(
