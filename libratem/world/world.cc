@@ -19,11 +19,76 @@ constexpr double kControlRange = 8.0;    // the behaviour's own ranges, metres
 constexpr int kControlRays = 48;         // 7.5 degrees apart, all around
 constexpr double kMargin = 0.03;         // extra clearance a step must keep, metres
 constexpr double kWallThickness = 0.12;  // interior walls, metres
-constexpr double kLost = 2.5;            // no wall on the side beyond this, metres
 constexpr double kMaxOmega = 1.5;        // rad/s
-constexpr double kDecisionProbability = 0.3;
-constexpr std::size_t kHistory = 100;    // control steps of history: 10 s
 constexpr std::size_t kMaxValues = 322;  // a sample must fit one datagram (net::kMaxSampleValues)
+
+// The controller's drift processes (Ornstein-Uhlenbeck): deviation and correlation time.
+constexpr double kBiasSigma = 0.06;      // turn-rate bias, rad/s
+constexpr double kBiasTau = 4.0;         // seconds
+constexpr double kSpeedSigma = 0.12;     // speed factor, relative to options.speed_mps
+constexpr double kSpeedTau = 8.0;        // seconds
+constexpr double kTargetSigma = 0.1;     // wall distance kept, metres
+constexpr double kTargetTau = 12.0;      // seconds
+constexpr double kTarget = 0.8;          // nominal wall distance kept, metres
+constexpr double kTargetMin = 0.6;       // the drifting wall distance at least, metres
+constexpr double kTargetMax = 1.0;       // and at most, metres
+constexpr double kSpeedFactorMin = 0.6;  // the drifting speed at least this of speed_mps
+constexpr double kSpeedFactorMax = 1.3;  // and at most this
+
+// Sensing: the windows of the derived distances, as angles from the heading.
+constexpr double kAngleSlack = 1e-9;        // rays on a window's edge belong to it, radians
+constexpr double kFrontCone = 30.0 * kDeg;  // front: within this of the heading
+constexpr double kSideAngle = 90.0 * kDeg;  // the followed side's normal; the opposite's is minus
+constexpr double kSideWindow = 7.5 * kDeg;  // side and opposite: within this of kSideAngle
+constexpr double kCurvatureSlack = 1e-9;    // a parabola flatter than this is not refined
+constexpr std::size_t kHistory = 100;       // control steps of history: 10 s
+constexpr double kStillRadius = 0.35;       // stuck: all of the history within this, metres
+
+// Escape: turn in place towards the widest ray, then go straight.
+constexpr double kEscapeJitterDeg = 60.0;  // heading: the widest ray's +- half this, degrees
+constexpr double kEscapeTurn = 1.0;        // turn rate, rad/s
+constexpr double kEscapeAligned = 0.15;    // heading error at which the turn ends, radians
+constexpr double kEscapeTimeout = 6.0;     // the turn ends after this anyway, seconds
+
+// Straight: hold a heading until a wall is ahead or reacquired on the followed side.
+constexpr double kHoldGain = 1.5;        // turn rate per radian of heading error
+constexpr double kStraightFront = 1.0;   // straight ends when the front is nearer, metres
+constexpr double kStraightMax = 5.0;     // or after this far, metres
+constexpr double kReacquireAfter = 1.2;  // or, after this far, when the wall is reacquired, m
+constexpr double kReacquireFrom = 45.0 * kDeg;  // reacquired: a ray on the followed side from
+constexpr double kReacquireTo = 110.0 * kDeg;   // this angle to this one
+constexpr double kReacquireRange = 1.5;         // is nearer than this, metres
+
+// Follow: decisions at openings, where a side's wall ends.
+constexpr double kDecisionProbability = 0.3;  // chance of passing / taking an opening
+constexpr double kSideNear = 1.6;             // the followed side's wall is near within this, m
+constexpr double kSideOpen = 2.6;             // its wall has ended beyond this: opening, metres
+constexpr double kOppositeNear = 2.2;         // the opposite side's wall is near within this, m
+constexpr double kOppositeOpen = 3.0;         // its wall has ended beyond this: opening, metres
+constexpr double kWallAlong = 1.0;            // an opening counts after this far along its wall, m
+constexpr double kDecisionSpacing = 2.0;      // metres travelled between decisions
+
+// Follow: steering along the wall.
+constexpr double kLost = 2.5;              // no wall on the side beyond this, metres
+constexpr double kLostRadius = 3.0;        // lost: circle towards the side at this radius, m
+constexpr double kMaxDistanceError = 0.6;  // the distance error steered by is clamped to this, m
+constexpr double kAngleGain = 1.6;         // turn rate per radian of the wall's angle off parallel
+constexpr double kDistanceGain = 1.2;      // turn rate per metre of distance error
+constexpr double kParallelAngle = 10.0 * kDeg;  // the wall's angle off parallel within this
+constexpr double kParallelRange = 1.2;          // and the wall nearer than this: parallel, m
+constexpr double kLapExitDeg = 30.0;            // leaving an island: turn away by this, degrees
+constexpr double kLapExitSpreadDeg = 60.0;      // plus up to this more, degrees
+
+// Speed shaping and obstacle avoidance.
+constexpr double kOmegaNoise = 0.05;     // turn-rate noise, rad/s
+constexpr double kSlowFront = 0.4;       // slowest with the front this near, metres
+constexpr double kSlowSpan = 0.8;        // full speed with the front this much further, metres
+constexpr double kMinSlowFactor = 0.15;  // the slowest, relative to the nominal speed
+constexpr double kTurnSlowdown = 0.4;    // speed lost per rad/s of turning, relative
+constexpr double kMinTurnFactor = 0.3;   // the slowest in a turn, relative
+constexpr double kAvoidFront = 0.45;     // turn in place when the front is nearer, metres
+constexpr double kAvoidClear = 0.7;      // until it is further than this, metres
+constexpr double kRoomCap = 3.0;         // a ray counts for a side's room up to this, metres
 
 // The angle in (-pi, pi].
 double Wrap(double a) {
@@ -216,8 +281,8 @@ World::World(const WorldOptions& options) : options_(options) {
   prev_ = cur_;
   pose_ = cur_;
   side_ = Uniform(motion_) < 0.5 ? 1 : -1;
-  speed_factor_ = 0.12 * Normal(motion_);
-  target_drift_ = 0.1 * Normal(motion_);
+  speed_factor_ = kSpeedSigma * Normal(motion_);
+  target_drift_ = kTargetSigma * Normal(motion_);
   parallel_heading_ = cur_.theta;
   lap_threshold_ = 2.0 * kPi * (1.0 + Uniform(motion_));
 }
@@ -300,11 +365,12 @@ void World::Control() {
   const Pose p = cur_;
   const double s = static_cast<double>(side_);
   mode_time_ += kControlPeriod;
-  bias_ = Ou(bias_, 0.06, 4.0, kControlPeriod, motion_);
-  speed_factor_ = Ou(speed_factor_, 0.12, 8.0, kControlPeriod, motion_);
-  target_drift_ = Ou(target_drift_, 0.1, 12.0, kControlPeriod, motion_);
-  const double target = std::clamp(0.8 + target_drift_, 0.6, 1.0);
-  const double v_nominal = options_.speed_mps * std::clamp(1.0 + speed_factor_, 0.6, 1.3);
+  bias_ = Ou(bias_, kBiasSigma, kBiasTau, kControlPeriod, motion_);
+  speed_factor_ = Ou(speed_factor_, kSpeedSigma, kSpeedTau, kControlPeriod, motion_);
+  target_drift_ = Ou(target_drift_, kTargetSigma, kTargetTau, kControlPeriod, motion_);
+  const double target = std::clamp(kTarget + target_drift_, kTargetMin, kTargetMax);
+  const double v_nominal =
+      options_.speed_mps * std::clamp(1.0 + speed_factor_, kSpeedFactorMin, kSpeedFactorMax);
 
   // Ranges all around; q is the angle on the followed side (left-handed when side_ = -1).
   std::array<double, kControlRays> r{};
@@ -313,7 +379,7 @@ void World::Control() {
     const double a = Wrap(2.0 * kPi * i / kControlRays);
     r[static_cast<std::size_t>(i)] = Cast(p.x, p.y, p.theta + a, kControlRange);
     double qi = Wrap(s * a);
-    if (qi <= -kPi + 1e-9)
+    if (qi <= -kPi + kAngleSlack)
       qi = kPi;
     q[static_cast<std::size_t>(i)] = qi;
   }
@@ -323,13 +389,13 @@ void World::Control() {
   std::size_t near = 0;
   double d_near = std::numeric_limits<double>::infinity();
   for (std::size_t i = 0; i < r.size(); ++i) {
-    if (std::abs(q[i]) <= 30.0 * kDeg + 1e-9)
+    if (std::abs(q[i]) <= kFrontCone + kAngleSlack)
       d_front = std::min(d_front, r[i]);
-    if (std::abs(q[i] + 90.0 * kDeg) <= 7.5 * kDeg + 1e-9)
+    if (std::abs(q[i] + kSideAngle) <= kSideWindow + kAngleSlack)
       d_opposite = std::min(d_opposite, r[i]);
-    if (std::abs(q[i] - 90.0 * kDeg) <= 7.5 * kDeg + 1e-9)
+    if (std::abs(q[i] - kSideAngle) <= kSideWindow + kAngleSlack)
       d_side = std::min(d_side, r[i]);
-    if (q[i] >= -30.0 * kDeg - 1e-9 && r[i] < d_near) {
+    if (q[i] >= -kFrontCone - kAngleSlack && r[i] < d_near) {
       d_near = r[i];
       near = i;
     }
@@ -340,7 +406,7 @@ void World::Control() {
     const double rm = r[(near + kControlRays - 1) % kControlRays];
     const double rp = r[(near + 1) % kControlRays];
     const double den = rm - 2.0 * r[near] + rp;
-    if (den > 1e-9) {
+    if (den > kCurvatureSlack) {
       const double offset = std::clamp(0.5 * (rm - rp) / den, -0.5, 0.5);
       q_near += s * offset * 2.0 * kPi / kControlRays;
     }
@@ -353,7 +419,7 @@ void World::Control() {
   if (mode_ != Mode::kEscape && history_.size() == kHistory) {
     bool still = true;
     for (const auto& h : history_)
-      still = still && std::hypot(h[0] - p.x, h[1] - p.y) < 0.35;
+      still = still && std::hypot(h[0] - p.x, h[1] - p.y) < kStillRadius;
     if (still) {
       std::size_t widest = 0;
       for (std::size_t i = 0; i < r.size(); ++i) {
@@ -362,7 +428,7 @@ void World::Control() {
       }
       mode_ = Mode::kEscape;
       hold_heading_ = Wrap(p.theta + 2.0 * kPi * static_cast<double>(widest) / kControlRays +
-                           (Uniform(motion_) - 0.5) * 60.0 * kDeg);
+                           (Uniform(motion_) - 0.5) * kEscapeJitterDeg * kDeg);
       if (Uniform(motion_) < 0.5)
         side_ = -side_;
       mode_distance_ = 0;
@@ -379,9 +445,9 @@ void World::Control() {
   double omega = 0;
   if (mode_ == Mode::kEscape) {
     const double err = Wrap(hold_heading_ - p.theta);
-    if (std::abs(err) > 0.15 && mode_time_ < 6.0) {
+    if (std::abs(err) > kEscapeAligned && mode_time_ < kEscapeTimeout) {
       v_ = 0;
-      omega_ = std::copysign(1.0, err);
+      omega_ = std::copysign(kEscapeTurn, err);
       return;
     }
     mode_ = Mode::kStraight;
@@ -391,24 +457,27 @@ void World::Control() {
   if (mode_ == Mode::kStraight) {
     bool reacquired = false;
     for (std::size_t i = 0; i < r.size(); ++i) {
-      reacquired = reacquired || (q[i] >= 45.0 * kDeg && q[i] <= 110.0 * kDeg && r[i] < 1.5);
+      reacquired =
+          reacquired || (q[i] >= kReacquireFrom && q[i] <= kReacquireTo && r[i] < kReacquireRange);
     }
-    if (d_front < 1.0 || mode_distance_ > 5.0 || (mode_distance_ > 1.2 && reacquired)) {
+    if (d_front < kStraightFront || mode_distance_ > kStraightMax ||
+        (mode_distance_ > kReacquireAfter && reacquired)) {
       mode_ = Mode::kFollow;
       mode_distance_ = 0;
       mode_time_ = 0;
       side_near_distance_ = 0;
       opposite_near_distance_ = 0;
     } else {
-      omega = 1.5 * Wrap(hold_heading_ - p.theta);
+      omega = kHoldGain * Wrap(hold_heading_ - p.theta);
     }
   }
   if (mode_ == Mode::kFollow) {
     // Random decisions at openings: the followed side's wall ends.
-    if (d_side < 1.6) {
+    if (d_side < kSideNear) {
       side_near_distance_ += v_ * kControlPeriod;
     } else {
-      if (d_side > 2.6 && side_near_distance_ > 1.0 && decision_distance_ >= 2.0) {
+      if (d_side > kSideOpen && side_near_distance_ > kWallAlong &&
+          decision_distance_ >= kDecisionSpacing) {
         decision_distance_ = 0;
         if (Uniform(motion_) < kDecisionProbability) {
           mode_ = Mode::kStraight;
@@ -416,16 +485,17 @@ void World::Control() {
           mode_distance_ = 0;
           mode_time_ = 0;
           turned_ = 0;
-          omega = 1.5 * Wrap(hold_heading_ - p.theta);
+          omega = kHoldGain * Wrap(hold_heading_ - p.theta);
         }
       }
       side_near_distance_ = 0;
     }
     if (mode_ == Mode::kFollow) {
-      if (d_opposite < 2.2) {
+      if (d_opposite < kOppositeNear) {
         opposite_near_distance_ += v_ * kControlPeriod;
       } else {
-        if (d_opposite > 3.0 && opposite_near_distance_ > 1.0 && decision_distance_ >= 2.0) {
+        if (d_opposite > kOppositeOpen && opposite_near_distance_ > kWallAlong &&
+            decision_distance_ >= kDecisionSpacing) {
           decision_distance_ = 0;
           if (Uniform(motion_) < kDecisionProbability) {
             side_ = -side_;
@@ -443,54 +513,55 @@ void World::Control() {
       d_near = std::numeric_limits<double>::infinity();
       for (std::size_t i = 0; i < r.size(); ++i) {
         double qi = -q[i];
-        if (qi <= -kPi + 1e-9)
+        if (qi <= -kPi + kAngleSlack)
           qi = kPi;
-        if (qi >= -30.0 * kDeg - 1e-9 && r[i] < d_near) {
+        if (qi >= -kFrontCone - kAngleSlack && r[i] < d_near) {
           d_near = r[i];
           q_near = qi;
         }
       }
     }
     if (d_near > kLost) {
-      omega = sd * v / 3.0;
+      omega = sd * v / kLostRadius;
     } else {
       const double phi = q_near - kPi / 2.0;
-      const double err = std::clamp(d_near - target, -0.6, 0.6);
-      omega = sd * (1.6 * phi + 1.2 * err);
-      if (std::abs(phi) < 10.0 * kDeg && d_near < 1.2)
+      const double err = std::clamp(d_near - target, -kMaxDistanceError, kMaxDistanceError);
+      omega = sd * (kAngleGain * phi + kDistanceGain * err);
+      if (std::abs(phi) < kParallelAngle && d_near < kParallelRange)
         parallel_heading_ = p.theta;
       // Island lap: net turning towards the followed side.
       turned_ = std::max(0.0, turned_ + sd * Wrap(p.theta - last_theta_));
       if (turned_ > lap_threshold_) {
         mode_ = Mode::kStraight;
-        hold_heading_ = Wrap(p.theta - sd * (30.0 + 60.0 * Uniform(motion_)) * kDeg);
+        hold_heading_ =
+            Wrap(p.theta - sd * (kLapExitDeg + kLapExitSpreadDeg * Uniform(motion_)) * kDeg);
         mode_distance_ = 0;
         mode_time_ = 0;
         turned_ = 0;
         lap_threshold_ = 2.0 * kPi * (1.0 + Uniform(motion_));
-        omega = 1.5 * Wrap(hold_heading_ - p.theta);
+        omega = kHoldGain * Wrap(hold_heading_ - p.theta);
       }
     }
   }
   last_theta_ = p.theta;
 
   // Speed: slow down before obstacles ahead, and in tight turns.
-  omega = std::clamp(omega + bias_ + 0.05 * Normal(motion_), -kMaxOmega, kMaxOmega);
-  v *= std::clamp((d_front - 0.4) / 0.8, 0.15, 1.0);
-  v *= std::max(0.3, 1.0 - 0.4 * std::abs(omega));
+  omega = std::clamp(omega + bias_ + kOmegaNoise * Normal(motion_), -kMaxOmega, kMaxOmega);
+  v *= std::clamp((d_front - kSlowFront) / kSlowSpan, kMinSlowFactor, 1.0);
+  v *= std::max(kMinTurnFactor, 1.0 - kTurnSlowdown * std::abs(omega));
   // Blocked ahead: turn in place towards the roomier side until clear.
-  if (avoid_ == 0 && (d_front < 0.45 || blocked_)) {
+  if (avoid_ == 0 && (d_front < kAvoidFront || blocked_)) {
     double left = 0, right = 0;
     for (std::size_t i = 0; i < r.size(); ++i) {
       const double a = s * q[i];
-      if (a > 1e-9 && a <= kPi / 2.0 + 1e-9)
-        left += std::min(r[i], 3.0);
-      if (a < -1e-9 && a >= -kPi / 2.0 - 1e-9)
-        right += std::min(r[i], 3.0);
+      if (a > kAngleSlack && a <= kPi / 2.0 + kAngleSlack)
+        left += std::min(r[i], kRoomCap);
+      if (a < -kAngleSlack && a >= -kPi / 2.0 - kAngleSlack)
+        right += std::min(r[i], kRoomCap);
     }
     avoid_ = left >= right ? 1 : -1;
   }
-  if (avoid_ != 0 && d_front > 0.7 && !blocked_)
+  if (avoid_ != 0 && d_front > kAvoidClear && !blocked_)
     avoid_ = 0;
   if (avoid_ != 0) {
     v = 0;
