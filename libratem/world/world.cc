@@ -15,8 +15,9 @@ constexpr double kDeg = kPi / 180.0;
 constexpr double kStep = 0.02;       // seconds per integration step
 constexpr int kStepsPerControl = 5;  // the controller runs at 10 Hz
 constexpr double kControlPeriod = kStep * kStepsPerControl;
-constexpr double kControlRange = 8.0;    // the behaviour's own ranges, metres
-constexpr int kControlRays = 48;         // 7.5 degrees apart, all around
+constexpr double kControlRange = 8.0;  // the behaviour's own ranges, metres
+constexpr int kControlRays = 48;       // 7.5 degrees apart, all around
+constexpr double kInfinity = std::numeric_limits<double>::infinity();
 constexpr double kMargin = 0.03;         // extra clearance a step must keep, metres
 constexpr double kWallThickness = 0.12;  // interior walls, metres
 constexpr double kMaxOmega = 1.5;        // rad/s
@@ -356,212 +357,254 @@ void World::Step() {
   ++step_;
 }
 
-// The exploration behaviour: follows the wall on side_ at a drifting distance
-// of about 0.8 m, rounds wall ends into openings, and at random (probability
-// kDecisionProbability) passes an opening on the followed side or turns into
-// one on the other side; leaves an island after one to two laps around it;
-// escapes when it has hardly moved for 10 s.
-void World::Control() {
-  const Pose p = cur_;
-  const double s = static_cast<double>(side_);
-  mode_time_ += kControlPeriod;
-  bias_ = Ou(bias_, kBiasSigma, kBiasTau, kControlPeriod, motion_);
-  speed_factor_ = Ou(speed_factor_, kSpeedSigma, kSpeedTau, kControlPeriod, motion_);
-  target_drift_ = Ou(target_drift_, kTargetSigma, kTargetTau, kControlPeriod, motion_);
-  const double target = std::clamp(kTarget + target_drift_, kTargetMin, kTargetMax);
-  const double v_nominal =
-      options_.speed_mps * std::clamp(1.0 + speed_factor_, kSpeedFactorMin, kSpeedFactorMax);
-
-  // Ranges all around; q is the angle on the followed side (left-handed when side_ = -1).
-  std::array<double, kControlRays> r{};
+// What the controller senses at one control step, from the followed side
+// of that step.
+struct World::Ranges {
+  double side = 1;                       // side_ when sensed
+  std::array<double, kControlRays> r{};  // the range of ray i, at 2 pi i / kControlRays
+  // Ray i's angle from the heading on the followed side (left-handed when
+  // side = -1), in (-pi, pi].
   std::array<double, kControlRays> q{};
+  double d_front = kInfinity;     // the nearest range within kFrontCone ahead
+  double d_opposite = kInfinity;  // the nearest within kSideWindow of the opposite side's normal
+  double d_side = kInfinity;      // the nearest within kSideWindow of the followed side's normal
+  double d_near = kInfinity;      // the nearest from -kFrontCone round over the followed side
+  double q_near = 0;              // its angle, refined between the rays
+
+  // The nearest point as seen from the other side (after a switch of side_),
+  // without refinement; leaves *q_other unchanged if there is none.
+  void NearestOnOtherSide(double* d, double* q_other) const {
+    *d = kInfinity;
+    for (std::size_t i = 0; i < r.size(); ++i) {
+      double qi = -q[i];
+      if (qi <= -kPi + kAngleSlack)
+        qi = kPi;
+      if (qi >= -kFrontCone - kAngleSlack && r[i] < *d) {
+        *d = r[i];
+        *q_other = qi;
+      }
+    }
+  }
+};
+
+// The ranges all around the robot at p and the distances derived from them.
+World::Ranges World::Sense(const Pose& p) const {
+  Ranges g;
+  g.side = static_cast<double>(side_);
   for (int i = 0; i < kControlRays; ++i) {
     const double a = Wrap(2.0 * kPi * i / kControlRays);
-    r[static_cast<std::size_t>(i)] = Cast(p.x, p.y, p.theta + a, kControlRange);
-    double qi = Wrap(s * a);
+    g.r[static_cast<std::size_t>(i)] = Cast(p.x, p.y, p.theta + a, kControlRange);
+    double qi = Wrap(g.side * a);
     if (qi <= -kPi + kAngleSlack)
       qi = kPi;
-    q[static_cast<std::size_t>(i)] = qi;
+    g.q[static_cast<std::size_t>(i)] = qi;
   }
-  double d_front = std::numeric_limits<double>::infinity();
-  double d_opposite = std::numeric_limits<double>::infinity();
-  double d_side = std::numeric_limits<double>::infinity();
   std::size_t near = 0;
-  double d_near = std::numeric_limits<double>::infinity();
-  for (std::size_t i = 0; i < r.size(); ++i) {
-    if (std::abs(q[i]) <= kFrontCone + kAngleSlack)
-      d_front = std::min(d_front, r[i]);
-    if (std::abs(q[i] + kSideAngle) <= kSideWindow + kAngleSlack)
-      d_opposite = std::min(d_opposite, r[i]);
-    if (std::abs(q[i] - kSideAngle) <= kSideWindow + kAngleSlack)
-      d_side = std::min(d_side, r[i]);
-    if (q[i] >= -kFrontCone - kAngleSlack && r[i] < d_near) {
-      d_near = r[i];
+  for (std::size_t i = 0; i < g.r.size(); ++i) {
+    if (std::abs(g.q[i]) <= kFrontCone + kAngleSlack)
+      g.d_front = std::min(g.d_front, g.r[i]);
+    if (std::abs(g.q[i] + kSideAngle) <= kSideWindow + kAngleSlack)
+      g.d_opposite = std::min(g.d_opposite, g.r[i]);
+    if (std::abs(g.q[i] - kSideAngle) <= kSideWindow + kAngleSlack)
+      g.d_side = std::min(g.d_side, g.r[i]);
+    if (g.q[i] >= -kFrontCone - kAngleSlack && g.r[i] < g.d_near) {
+      g.d_near = g.r[i];
       near = i;
     }
   }
   // Refine the nearest point's angle by a parabola through its neighbours.
-  double q_near = q[near];
-  {
-    const double rm = r[(near + kControlRays - 1) % kControlRays];
-    const double rp = r[(near + 1) % kControlRays];
-    const double den = rm - 2.0 * r[near] + rp;
-    if (den > kCurvatureSlack) {
-      const double offset = std::clamp(0.5 * (rm - rp) / den, -0.5, 0.5);
-      q_near += s * offset * 2.0 * kPi / kControlRays;
-    }
+  g.q_near = g.q[near];
+  const double rm = g.r[(near + kControlRays - 1) % kControlRays];
+  const double rp = g.r[(near + 1) % kControlRays];
+  const double den = rm - 2.0 * g.r[near] + rp;
+  if (den > kCurvatureSlack) {
+    const double offset = std::clamp(0.5 * (rm - rp) / den, -0.5, 0.5);
+    g.q_near += g.side * offset * 2.0 * kPi / kControlRays;
   }
+  return g;
+}
 
-  // Stuck: hardly moved over the last 10 s.
+// Records p in the history; true if the robot has not left kStillRadius of
+// it over the whole history, unless it is escaping already.
+bool World::Stuck(const Pose& p) {
   history_.push_back({p.x, p.y});
   if (history_.size() > kHistory)
     history_.erase(history_.begin());
-  if (mode_ != Mode::kEscape && history_.size() == kHistory) {
-    bool still = true;
-    for (const auto& h : history_)
-      still = still && std::hypot(h[0] - p.x, h[1] - p.y) < kStillRadius;
-    if (still) {
-      std::size_t widest = 0;
-      for (std::size_t i = 0; i < r.size(); ++i) {
-        if (r[i] > r[widest])
-          widest = i;
-      }
-      mode_ = Mode::kEscape;
-      hold_heading_ = Wrap(p.theta + 2.0 * kPi * static_cast<double>(widest) / kControlRays +
-                           (Uniform(motion_) - 0.5) * kEscapeJitterDeg * kDeg);
-      if (Uniform(motion_) < 0.5)
-        side_ = -side_;
-      mode_distance_ = 0;
-      mode_time_ = 0;
-      turned_ = 0;
-      history_.clear();
-      v_ = 0;
-      omega_ = 0;
-      return;
-    }
-  }
+  if (mode_ == Mode::kEscape || history_.size() != kHistory)
+    return false;
+  bool still = true;
+  for (const auto& h : history_)
+    still = still && std::hypot(h[0] - p.x, h[1] - p.y) < kStillRadius;
+  return still;
+}
 
-  double v = v_nominal;
-  double omega = 0;
-  if (mode_ == Mode::kEscape) {
-    const double err = Wrap(hold_heading_ - p.theta);
-    if (std::abs(err) > kEscapeAligned && mode_time_ < kEscapeTimeout) {
-      v_ = 0;
-      omega_ = std::copysign(kEscapeTurn, err);
-      return;
-    }
-    mode_ = Mode::kStraight;
+// Starts kEscape towards the widest ray (+- kEscapeJitterDeg / 2), switching
+// the followed side at random, and stops.
+void World::BeginEscape(const Pose& p, const Ranges& g) {
+  std::size_t widest = 0;
+  for (std::size_t i = 0; i < g.r.size(); ++i) {
+    if (g.r[i] > g.r[widest])
+      widest = i;
+  }
+  mode_ = Mode::kEscape;
+  hold_heading_ = Wrap(p.theta + 2.0 * kPi * static_cast<double>(widest) / kControlRays +
+                       (Uniform(motion_) - 0.5) * kEscapeJitterDeg * kDeg);
+  if (Uniform(motion_) < 0.5)
+    side_ = -side_;
+  mode_distance_ = 0;
+  mode_time_ = 0;
+  turned_ = 0;
+  history_.clear();
+  v_ = 0;
+  omega_ = 0;
+}
+
+// kEscape: turns in place towards hold_heading_ and returns true (the command
+// set) until within kEscapeAligned of it or kEscapeTimeout has passed; then
+// switches to kStraight and returns false.
+bool World::EscapeTurn(const Pose& p) {
+  const double err = Wrap(hold_heading_ - p.theta);
+  if (std::abs(err) > kEscapeAligned && mode_time_ < kEscapeTimeout) {
+    v_ = 0;
+    omega_ = std::copysign(kEscapeTurn, err);
+    return true;
+  }
+  mode_ = Mode::kStraight;
+  mode_distance_ = 0;
+  mode_time_ = 0;
+  return false;
+}
+
+// Switches to kStraight holding `heading`.
+void World::BeginStraight(double heading) {
+  mode_ = Mode::kStraight;
+  hold_heading_ = heading;
+  mode_distance_ = 0;
+  mode_time_ = 0;
+  turned_ = 0;
+}
+
+// kStraight: the turn rate holding hold_heading_; switches to kFollow (and
+// returns 0) when the front is near, after kStraightMax, or when a wall is
+// reacquired on the followed side after kReacquireAfter.
+double World::Straight(const Pose& p, const Ranges& g) {
+  bool reacquired = false;
+  for (std::size_t i = 0; i < g.r.size(); ++i) {
+    reacquired = reacquired ||
+                 (g.q[i] >= kReacquireFrom && g.q[i] <= kReacquireTo && g.r[i] < kReacquireRange);
+  }
+  if (g.d_front < kStraightFront || mode_distance_ > kStraightMax ||
+      (mode_distance_ > kReacquireAfter && reacquired)) {
+    mode_ = Mode::kFollow;
     mode_distance_ = 0;
     mode_time_ = 0;
+    side_near_distance_ = 0;
+    opposite_near_distance_ = 0;
+    return 0;
   }
-  if (mode_ == Mode::kStraight) {
-    bool reacquired = false;
-    for (std::size_t i = 0; i < r.size(); ++i) {
-      reacquired =
-          reacquired || (q[i] >= kReacquireFrom && q[i] <= kReacquireTo && r[i] < kReacquireRange);
-    }
-    if (d_front < kStraightFront || mode_distance_ > kStraightMax ||
-        (mode_distance_ > kReacquireAfter && reacquired)) {
-      mode_ = Mode::kFollow;
-      mode_distance_ = 0;
-      mode_time_ = 0;
-      side_near_distance_ = 0;
-      opposite_near_distance_ = 0;
-    } else {
-      omega = kHoldGain * Wrap(hold_heading_ - p.theta);
-    }
-  }
-  if (mode_ == Mode::kFollow) {
-    // Random decisions at openings: the followed side's wall ends.
-    if (d_side < kSideNear) {
-      side_near_distance_ += v_ * kControlPeriod;
-    } else {
-      if (d_side > kSideOpen && side_near_distance_ > kWallAlong &&
-          decision_distance_ >= kDecisionSpacing) {
-        decision_distance_ = 0;
-        if (Uniform(motion_) < kDecisionProbability) {
-          mode_ = Mode::kStraight;
-          hold_heading_ = parallel_heading_;
-          mode_distance_ = 0;
-          mode_time_ = 0;
-          turned_ = 0;
-          omega = kHoldGain * Wrap(hold_heading_ - p.theta);
-        }
-      }
-      side_near_distance_ = 0;
-    }
-    if (mode_ == Mode::kFollow) {
-      if (d_opposite < kOppositeNear) {
-        opposite_near_distance_ += v_ * kControlPeriod;
-      } else {
-        if (d_opposite > kOppositeOpen && opposite_near_distance_ > kWallAlong &&
-            decision_distance_ >= kDecisionSpacing) {
-          decision_distance_ = 0;
-          if (Uniform(motion_) < kDecisionProbability) {
-            side_ = -side_;
-            turned_ = 0;
-          }
-        }
-        opposite_near_distance_ = 0;
-      }
-    }
-  }
-  if (mode_ == Mode::kFollow) {
-    const double sd = static_cast<double>(side_);
-    if (sd != s) {
-      // Side switched: recompute the nearest point on the new side.
-      d_near = std::numeric_limits<double>::infinity();
-      for (std::size_t i = 0; i < r.size(); ++i) {
-        double qi = -q[i];
-        if (qi <= -kPi + kAngleSlack)
-          qi = kPi;
-        if (qi >= -kFrontCone - kAngleSlack && r[i] < d_near) {
-          d_near = r[i];
-          q_near = qi;
-        }
-      }
-    }
-    if (d_near > kLost) {
-      omega = sd * v / kLostRadius;
-    } else {
-      const double phi = q_near - kPi / 2.0;
-      const double err = std::clamp(d_near - target, -kMaxDistanceError, kMaxDistanceError);
-      omega = sd * (kAngleGain * phi + kDistanceGain * err);
-      if (std::abs(phi) < kParallelAngle && d_near < kParallelRange)
-        parallel_heading_ = p.theta;
-      // Island lap: net turning towards the followed side.
-      turned_ = std::max(0.0, turned_ + sd * Wrap(p.theta - last_theta_));
-      if (turned_ > lap_threshold_) {
-        mode_ = Mode::kStraight;
-        hold_heading_ =
-            Wrap(p.theta - sd * (kLapExitDeg + kLapExitSpreadDeg * Uniform(motion_)) * kDeg);
-        mode_distance_ = 0;
-        mode_time_ = 0;
-        turned_ = 0;
-        lap_threshold_ = 2.0 * kPi * (1.0 + Uniform(motion_));
-        omega = kHoldGain * Wrap(hold_heading_ - p.theta);
-      }
-    }
-  }
-  last_theta_ = p.theta;
+  return kHoldGain * Wrap(hold_heading_ - p.theta);
+}
 
-  // Speed: slow down before obstacles ahead, and in tight turns.
+// At an opening of the followed side (its wall near for kWallAlong, then
+// ended), decides at random whether to pass it: then goes straight on along
+// the wall's last parallel heading and returns true.
+bool World::PassOpening(const Ranges& g) {
+  if (g.d_side < kSideNear) {
+    side_near_distance_ += v_ * kControlPeriod;
+    return false;
+  }
+  bool pass = false;
+  if (g.d_side > kSideOpen && side_near_distance_ > kWallAlong &&
+      decision_distance_ >= kDecisionSpacing) {
+    decision_distance_ = 0;
+    if (Uniform(motion_) < kDecisionProbability) {
+      BeginStraight(parallel_heading_);
+      pass = true;
+    }
+  }
+  side_near_distance_ = 0;
+  return pass;
+}
+
+// At an opening of the opposite side, decides at random whether to take it:
+// then follows that side.
+void World::TakeOpening(const Ranges& g) {
+  if (g.d_opposite < kOppositeNear) {
+    opposite_near_distance_ += v_ * kControlPeriod;
+    return;
+  }
+  if (g.d_opposite > kOppositeOpen && opposite_near_distance_ > kWallAlong &&
+      decision_distance_ >= kDecisionSpacing) {
+    decision_distance_ = 0;
+    if (Uniform(motion_) < kDecisionProbability) {
+      side_ = -side_;
+      turned_ = 0;
+    }
+  }
+  opposite_near_distance_ = 0;
+}
+
+// Adds the heading change since the last control step towards the followed
+// side (sd) to turned_; past lap_threshold_ (one to two laps around an
+// island) goes straight away from it and returns true.
+bool World::IslandLap(const Pose& p, double sd) {
+  turned_ = std::max(0.0, turned_ + sd * Wrap(p.theta - last_theta_));
+  if (turned_ > lap_threshold_) {
+    BeginStraight(Wrap(p.theta - sd * (kLapExitDeg + kLapExitSpreadDeg * Uniform(motion_)) * kDeg));
+    lap_threshold_ = 2.0 * kPi * (1.0 + Uniform(motion_));
+    return true;
+  }
+  return false;
+}
+
+// kFollow: the turn rate keeping the wall on side_ at `target`, parallel;
+// circles towards side_ when no wall is within kLost. May switch to kStraight
+// after an island lap.
+double World::FollowWall(const Pose& p, const Ranges& g, double target, double v) {
+  const double sd = static_cast<double>(side_);
+  double d_near = g.d_near;
+  double q_near = g.q_near;
+  if (sd != g.side)
+    g.NearestOnOtherSide(&d_near, &q_near);
+  if (d_near > kLost)
+    return sd * v / kLostRadius;
+  const double phi = q_near - kPi / 2.0;
+  const double err = std::clamp(d_near - target, -kMaxDistanceError, kMaxDistanceError);
+  const double omega = sd * (kAngleGain * phi + kDistanceGain * err);
+  if (std::abs(phi) < kParallelAngle && d_near < kParallelRange)
+    parallel_heading_ = p.theta;
+  if (IslandLap(p, sd))
+    return kHoldGain * Wrap(hold_heading_ - p.theta);
+  return omega;
+}
+
+// kFollow: the random decisions at openings, then wall following; the turn rate.
+double World::Follow(const Pose& p, const Ranges& g, double target, double v) {
+  if (PassOpening(g))
+    return kHoldGain * Wrap(hold_heading_ - p.theta);
+  TakeOpening(g);
+  return FollowWall(p, g, target, v);
+}
+
+// Sets the command from the behaviour's speed v and turn rate omega: adds
+// the bias and noise to omega, slows down before obstacles ahead and in
+// tight turns, and turns in place towards the roomier side while blocked.
+void World::Command(const Ranges& g, double v, double omega) {
   omega = std::clamp(omega + bias_ + kOmegaNoise * Normal(motion_), -kMaxOmega, kMaxOmega);
-  v *= std::clamp((d_front - kSlowFront) / kSlowSpan, kMinSlowFactor, 1.0);
+  v *= std::clamp((g.d_front - kSlowFront) / kSlowSpan, kMinSlowFactor, 1.0);
   v *= std::max(kMinTurnFactor, 1.0 - kTurnSlowdown * std::abs(omega));
-  // Blocked ahead: turn in place towards the roomier side until clear.
-  if (avoid_ == 0 && (d_front < kAvoidFront || blocked_)) {
+  if (avoid_ == 0 && (g.d_front < kAvoidFront || blocked_)) {
     double left = 0, right = 0;
-    for (std::size_t i = 0; i < r.size(); ++i) {
-      const double a = s * q[i];
+    for (std::size_t i = 0; i < g.r.size(); ++i) {
+      const double a = g.side * g.q[i];
       if (a > kAngleSlack && a <= kPi / 2.0 + kAngleSlack)
-        left += std::min(r[i], kRoomCap);
+        left += std::min(g.r[i], kRoomCap);
       if (a < -kAngleSlack && a >= -kPi / 2.0 - kAngleSlack)
-        right += std::min(r[i], kRoomCap);
+        right += std::min(g.r[i], kRoomCap);
     }
     avoid_ = left >= right ? 1 : -1;
   }
-  if (avoid_ != 0 && d_front > kAvoidClear && !blocked_)
+  if (avoid_ != 0 && g.d_front > kAvoidClear && !blocked_)
     avoid_ = 0;
   if (avoid_ != 0) {
     v = 0;
@@ -570,6 +613,37 @@ void World::Control() {
   blocked_ = false;
   v_ = v;
   omega_ = omega;
+}
+
+// The exploration behaviour: follows the wall on side_ at a drifting distance
+// of about kTarget, rounds wall ends into openings, and at random (probability
+// kDecisionProbability) passes an opening on the followed side or turns into
+// one on the other side; leaves an island after one to two laps around it;
+// escapes when it has hardly moved for 10 s.
+void World::Control() {
+  const Pose p = cur_;
+  mode_time_ += kControlPeriod;
+  bias_ = Ou(bias_, kBiasSigma, kBiasTau, kControlPeriod, motion_);
+  speed_factor_ = Ou(speed_factor_, kSpeedSigma, kSpeedTau, kControlPeriod, motion_);
+  target_drift_ = Ou(target_drift_, kTargetSigma, kTargetTau, kControlPeriod, motion_);
+  const double target = std::clamp(kTarget + target_drift_, kTargetMin, kTargetMax);
+  const double v_nominal =
+      options_.speed_mps * std::clamp(1.0 + speed_factor_, kSpeedFactorMin, kSpeedFactorMax);
+
+  const Ranges g = Sense(p);
+  if (Stuck(p)) {
+    BeginEscape(p, g);
+    return;
+  }
+  if (mode_ == Mode::kEscape && EscapeTurn(p))
+    return;
+  double omega = 0;
+  if (mode_ == Mode::kStraight)
+    omega = Straight(p, g);
+  if (mode_ == Mode::kFollow)
+    omega = Follow(p, g, target, v_nominal);
+  last_theta_ = p.theta;
+  Command(g, v_nominal, omega);
 }
 
 // Adds Gaussian noise to a range that hit something, clipped to [0, max_range];

@@ -120,6 +120,25 @@ class World {
   void Step();
   // The exploration behaviour: sets the command (v_, omega_) from the ranges.
   void Control();
+  // Its steps, in this order (see world.cc). Sensing: what one control step
+  // senses, from the followed side.
+  struct Ranges;
+  Ranges Sense(const Pose& p) const;
+  // The stuck check and the escape.
+  bool Stuck(const Pose& p);
+  void BeginEscape(const Pose& p, const Ranges& g);
+  bool EscapeTurn(const Pose& p);
+  // The behaviour modes: Straight and Follow return the turn rate; Follow
+  // decides at openings and follows the wall, with the island-lap rule.
+  void BeginStraight(double heading);
+  double Straight(const Pose& p, const Ranges& g);
+  double Follow(const Pose& p, const Ranges& g, double target, double v);
+  bool PassOpening(const Ranges& g);
+  void TakeOpening(const Ranges& g);
+  double FollowWall(const Pose& p, const Ranges& g, double target, double v);
+  bool IslandLap(const Pose& p, double sd);
+  // Speed shaping and obstacle avoidance: sets the command.
+  void Command(const Ranges& g, double v, double omega);
   // The on-board laser's scan, the sonar ring's readings, and the external
   // laser's scan (with noise if add_noise; sets *sees_robot) with the robot at p.
   std::vector<float> LaserScan(const Pose& p);
