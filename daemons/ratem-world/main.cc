@@ -256,14 +256,8 @@ std::string CountsText(const Counts& c, const Sender& sender, bool external) {
   return o.str();
 }
 
-}  // namespace
-
-int main(int argc, char** argv) {
-  CLI::App app{
-      "ratem-world: a simulated 2-D environment (four rooms and a corridor) with a robot\n"
-      "strolling under a wall-following exploration behaviour, sampled by an on-board laser,\n"
-      "a sonar ring and an external laser fixed on a wall. Sends each sample to the sensor\n"
-      "port of its modality's daemon at virtual time / --speed, and/or writes CSV files."};
+// What the command line asks for.
+struct Args {
   world::WorldOptions options;
   double speed = 1.0;
   std::vector<std::string> to;
@@ -273,24 +267,39 @@ int main(int argc, char** argv) {
   bool no_external = false;
   bool with_time = false;
   std::string key_file;
+};
+
+// Parses the command line into `args`. Returns the exit code if ratem-world
+// is to exit now: 0 after --help, 2 for a bad argument (reported).
+std::optional<int> ParseArgs(int argc, char** argv, Args& args) {
+  CLI::App app{
+      "ratem-world: a simulated 2-D environment (four rooms and a corridor) with a robot\n"
+      "strolling under a wall-following exploration behaviour, sampled by an on-board laser,\n"
+      "a sonar ring and an external laser fixed on a wall. Sends each sample to the sensor\n"
+      "port of its modality's daemon at virtual time / --speed, and/or writes CSV files."};
+  world::WorldOptions& options = args.options;
   app.add_option("--seed", options.seed, "random seed; the run is deterministic for a seed")
       ->capture_default_str();
   app.add_option("--duration", options.duration_s, "virtual seconds to simulate")
       ->capture_default_str();
-  app.add_option("--speed", speed, "real-time factor: virtual time runs this many times faster")
+  app.add_option("--speed", args.speed,
+                 "real-time factor: virtual time runs this many times faster")
       ->capture_default_str()
       ->check(ratem::tools::PositiveNumber());
-  app.add_option("--to", to,
+  app.add_option("--to", args.to,
                  "MODALITY=HOST:PORT: send that modality's samples (laser, sonar, external) to "
                  "this sensor port (may repeat)");
-  app.add_option("--csv", csv_dir, "write DIR/samples.csv and DIR/poses.csv, as fast as possible");
-  app.add_option("--poses", poses_file, "write the poses CSV (t,modality,x,y,theta,...) to FILE");
-  app.add_option("--walls", walls_file,
+  app.add_option("--csv", args.csv_dir,
+                 "write DIR/samples.csv and DIR/poses.csv, as fast as possible");
+  app.add_option("--poses", args.poses_file,
+                 "write the poses CSV (t,modality,x,y,theta,...) to FILE");
+  app.add_option("--walls", args.walls_file,
                  "write the world's walls (x0,y0,x1,y1 in metres) to FILE, for ratemctl map");
-  app.add_flag("--no-external", no_external, "do not produce the external sensor");
-  app.add_option("--key-file", key_file,
+  app.add_flag("--no-external", args.no_external, "do not produce the external sensor");
+  app.add_option("--key-file", args.key_file,
                  "the daemons' input.key_file: every datagram carries its MAC");
-  app.add_flag("--with-time", with_time, "set each datagram's t_s to the sample's virtual time");
+  app.add_flag("--with-time", args.with_time,
+               "set each datagram's t_s to the sample's virtual time");
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
@@ -299,29 +308,90 @@ int main(int argc, char** argv) {
     app.exit(e);
     return 2;
   }
-  options.external = !no_external;
+  options.external = !args.no_external;
+  return std::nullopt;
+}
 
-  asio::io_context io;
+// The world, where its samples go, and the output files.
+struct Setup {
   std::optional<world::World> sim;
   std::optional<Sender> sender;
+  std::optional<CsvFile> samples_csv, poses_csv, poses_only;
+};
+
+// Builds the world and the sender with its routes and key; throws
+// UsageError or std::runtime_error.
+void SetUpWorldAndSender(const Args& args, asio::io_context& io, Setup& setup) {
   try {
-    try {
-      sim.emplace(options);
-    } catch (const std::invalid_argument& e) {
-      // Only --duration can be out of range: name the flag, not the field.
-      const std::string what = e.what();
-      if (what.rfind("duration_s", 0) == 0)
-        throw UsageError("--duration" + what.substr(10));
-      throw UsageError(what);
+    setup.sim.emplace(args.options);
+  } catch (const std::invalid_argument& e) {
+    // Only --duration can be out of range: name the flag, not the field.
+    const std::string what = e.what();
+    if (what.rfind("duration_s", 0) == 0)
+      throw UsageError("--duration" + what.substr(10));
+    throw UsageError(what);
+  }
+  std::vector<std::pair<std::uint32_t, Route>> routes;
+  for (const std::string& t : args.to) {
+    routes.push_back(ParseRoute(io, t));
+    if (routes.back().first == world::kExternal && args.no_external)
+      throw UsageError("--to " + t + " contradicts --no-external");
+  }
+  setup.sender.emplace(io, routes);
+  setup.sender->SetKey(ratem::tools::LoadKeyOption(args.key_file));
+}
+
+// Writes the walls file.
+void WriteWalls(const std::string& path, const world::World& sim) {
+  CsvFile walls(path);
+  walls.Line("x0,y0,x1,y1");
+  std::string line;
+  for (const auto& w : sim.walls()) {
+    for (std::size_t i = 0; i < 4; ++i) {
+      if (i > 0)
+        line.push_back(',');
+      Append(line, w[i], 4);
     }
-    std::vector<std::pair<std::uint32_t, Route>> routes;
-    for (const std::string& t : to) {
-      routes.push_back(ParseRoute(io, t));
-      if (routes.back().first == world::kExternal && no_external)
-        throw UsageError("--to " + t + " contradicts --no-external");
+    walls.Line(line);
+    line.clear();
+  }
+  walls.Close();
+}
+
+// Opens the CSV files with their headers and writes the walls file; throws
+// std::exception.
+void OpenOutputs(const Args& args, Setup& setup) {
+  if (!args.csv_dir.empty()) {
+    std::error_code ec;
+    std::filesystem::create_directories(args.csv_dir, ec);
+    if (ec)
+      throw std::runtime_error("cannot create directory '" + args.csv_dir + "': " + ec.message());
+    setup.samples_csv.emplace((std::filesystem::path(args.csv_dir) / "samples.csv").string());
+    setup.poses_csv.emplace((std::filesystem::path(args.csv_dir) / "poses.csv").string());
+    std::size_t n = 0;
+    for (std::uint32_t m = 0; m < world::kModalityCount; ++m) {
+      if (m != world::kExternal || args.options.external)
+        n = std::max(n, setup.sim->Dimension(m));
     }
-    sender.emplace(io, routes);
-    sender->SetKey(ratem::tools::LoadKeyOption(key_file));
+    std::string line = "t,modality";
+    for (std::size_t i = 0; i < n; ++i)
+      line += ",v" + std::to_string(i);
+    setup.samples_csv->Line(line);
+    setup.poses_csv->Line(kPosesHeader);
+  }
+  if (!args.poses_file.empty()) {
+    setup.poses_only.emplace(args.poses_file);
+    setup.poses_only->Line(kPosesHeader);
+  }
+  if (!args.walls_file.empty())
+    WriteWalls(args.walls_file, *setup.sim);
+}
+
+// Sets up everything. Returns the exit code of a failure (reported): 2 for a
+// bad argument, 1 for an output file.
+std::optional<int> SetUp(const Args& args, asio::io_context& io, Setup& setup) {
+  try {
+    SetUpWorldAndSender(args, io, setup);
   } catch (const UsageError& e) {
     std::cerr << "ratem-world: " << e.what() << "\n";
     return 2;
@@ -329,154 +399,155 @@ int main(int argc, char** argv) {
     std::cerr << "ratem-world: " << e.what() << "\n";
     return 2;
   }
-
-  std::optional<CsvFile> samples_csv, poses_csv, poses_only;
-  std::string line;
   try {
-    if (!csv_dir.empty()) {
-      std::error_code ec;
-      std::filesystem::create_directories(csv_dir, ec);
-      if (ec)
-        throw std::runtime_error("cannot create directory '" + csv_dir + "': " + ec.message());
-      samples_csv.emplace((std::filesystem::path(csv_dir) / "samples.csv").string());
-      poses_csv.emplace((std::filesystem::path(csv_dir) / "poses.csv").string());
-      std::size_t n = 0;
-      for (std::uint32_t m = 0; m < world::kModalityCount; ++m) {
-        if (m != world::kExternal || options.external)
-          n = std::max(n, sim->Dimension(m));
-      }
-      line = "t,modality";
-      for (std::size_t i = 0; i < n; ++i)
-        line += ",v" + std::to_string(i);
-      samples_csv->Line(line);
-      line.clear();
-      poses_csv->Line(kPosesHeader);
-    }
-    if (!poses_file.empty()) {
-      poses_only.emplace(poses_file);
-      poses_only->Line(kPosesHeader);
-    }
-    if (!walls_file.empty()) {
-      CsvFile walls(walls_file);
-      walls.Line("x0,y0,x1,y1");
-      for (const auto& w : sim->walls()) {
-        for (std::size_t i = 0; i < 4; ++i) {
-          if (i > 0)
-            line.push_back(',');
-          Append(line, w[i], 4);
-        }
-        walls.Line(line);
-        line.clear();
-      }
-      walls.Close();
-    }
+    OpenOutputs(args, setup);
   } catch (const std::exception& e) {
     std::cerr << "ratem-world: " << e.what() << "\n";
     return 1;
   }
+  return std::nullopt;
+}
 
-  std::signal(SIGINT, OnSignal);
-  std::signal(SIGTERM, OnSignal);
-  const bool paced = sender->any();
-  const Clock::time_point start = Clock::now();
-  Clock::time_point next_progress = start + kProgressEvery;
+// Writes the sample's rows to the CSV files open; `line` is a buffer.
+void WriteRows(const world::Sample& s, Setup& setup, std::string& line) {
+  const char* name = world::ModalityName(s.modality);
+  if (setup.samples_csv) {
+    Append(line, s.t, 4);
+    line.push_back(',');
+    line += name;
+    for (float v : s.values) {
+      line.push_back(',');
+      Append(line, v, 3);
+    }
+    setup.samples_csv->Line(line);
+    line.clear();
+  }
+  if (setup.poses_csv || setup.poses_only) {
+    Append(line, s.t, 4);
+    line.push_back(',');
+    line += name;
+    line.push_back(',');
+    Append(line, s.pose.x, 4);
+    line.push_back(',');
+    Append(line, s.pose.y, 4);
+    line.push_back(',');
+    Append(line, s.pose.theta, 4);
+    line += s.robot_in_external_range ? ",1" : ",0";
+    if (setup.poses_csv)
+      setup.poses_csv->Line(line);
+    if (setup.poses_only)
+      setup.poses_only->Line(line);
+    line.clear();
+  }
+}
+
+// How far a run got.
+struct Outcome {
   Counts counts;
-  double reached = 0;
+  double reached = 0;  // the virtual time of the last sample
   bool interrupted = false;
+};
+
+// Runs the world to its end or to SIGINT/SIGTERM from `start`, sending each
+// sample (paced to virtual time / --speed if any is sent) and writing it, with
+// progress lines every kProgressEvery; closes the files. Throws std::exception
+// if writing fails.
+void RunLoop(const Args& args, Clock::time_point start, Setup& setup, Outcome& out) {
+  world::World& sim = *setup.sim;
+  Sender& sender = *setup.sender;
+  const bool paced = sender.any();
+  Clock::time_point next_progress = start + kProgressEvery;
   const auto progress = [&](Clock::time_point now) {
     char at[32];
-    std::snprintf(at, sizeof at, "%.1f", reached);
+    std::snprintf(at, sizeof at, "%.1f", out.reached);
     std::cerr << "ratem-world: t = " << at << " s virtual, "
-              << CountsText(counts, *sender, options.external) << ", robot "
-              << PoseText(sim->robot_pose()) << "\n";
+              << CountsText(out.counts, sender, args.options.external) << ", robot "
+              << PoseText(sim.robot_pose()) << "\n";
     next_progress = now + kProgressEvery;
   };
-  try {
-    while (const std::optional<world::Sample> s = sim->Next()) {
-      if (paced) {
-        const Clock::time_point due = start + std::chrono::duration_cast<Clock::duration>(
-                                                  std::chrono::duration<double>(s->t / speed));
-        for (;;) {
-          if (g_interrupted.load())
-            break;
-          const Clock::time_point now = Clock::now();
-          if (now >= next_progress)
-            progress(now);
-          if (now >= due)
-            break;
-          std::this_thread::sleep_until(std::min({due, next_progress, now + kSleepSlice}));
-        }
-      }
-      if (g_interrupted.load()) {
-        interrupted = true;
-        break;
-      }
-      reached = s->t;
-      ++counts.samples;
-      ++counts.produced[s->modality];
-      counts.in_range += s->robot_in_external_range ? 1 : 0;
-      if (sender->Send(*s, with_time))
-        ++counts.sent[s->modality];
-      const char* name = world::ModalityName(s->modality);
-      if (samples_csv) {
-        Append(line, s->t, 4);
-        line.push_back(',');
-        line += name;
-        for (float v : s->values) {
-          line.push_back(',');
-          Append(line, v, 3);
-        }
-        samples_csv->Line(line);
-        line.clear();
-      }
-      if (poses_csv || poses_only) {
-        Append(line, s->t, 4);
-        line.push_back(',');
-        line += name;
-        line.push_back(',');
-        Append(line, s->pose.x, 4);
-        line.push_back(',');
-        Append(line, s->pose.y, 4);
-        line.push_back(',');
-        Append(line, s->pose.theta, 4);
-        line += s->robot_in_external_range ? ",1" : ",0";
-        if (poses_csv)
-          poses_csv->Line(line);
-        if (poses_only)
-          poses_only->Line(line);
-        line.clear();
-      }
-      if (!paced) {
+  std::string line;
+  while (const std::optional<world::Sample> s = sim.Next()) {
+    if (paced) {
+      const Clock::time_point due = start + std::chrono::duration_cast<Clock::duration>(
+                                                std::chrono::duration<double>(s->t / args.speed));
+      for (;;) {
+        if (g_interrupted.load())
+          break;
         const Clock::time_point now = Clock::now();
         if (now >= next_progress)
           progress(now);
+        if (now >= due)
+          break;
+        std::this_thread::sleep_until(std::min({due, next_progress, now + kSleepSlice}));
       }
     }
-    if (samples_csv)
-      samples_csv->Close();
-    if (poses_csv)
-      poses_csv->Close();
-    if (poses_only)
-      poses_only->Close();
-  } catch (const std::exception& e) {
-    std::cerr << "ratem-world: " << e.what() << "\n";
-    return 1;
+    if (g_interrupted.load()) {
+      out.interrupted = true;
+      break;
+    }
+    out.reached = s->t;
+    ++out.counts.samples;
+    ++out.counts.produced[s->modality];
+    out.counts.in_range += s->robot_in_external_range ? 1 : 0;
+    if (sender.Send(*s, args.with_time))
+      ++out.counts.sent[s->modality];
+    WriteRows(*s, setup, line);
+    if (!paced) {
+      const Clock::time_point now = Clock::now();
+      if (now >= next_progress)
+        progress(now);
+    }
   }
+  if (setup.samples_csv)
+    setup.samples_csv->Close();
+  if (setup.poses_csv)
+    setup.poses_csv->Close();
+  if (setup.poses_only)
+    setup.poses_only->Close();
+}
 
-  const double elapsed = std::chrono::duration<double>(Clock::now() - start).count();
+// Prints the summary line of the run, elapsed_s real seconds long.
+void PrintSummary(const Args& args, const Setup& setup, const Outcome& out, double elapsed_s) {
+  const Counts& counts = out.counts;
   const double share = counts.samples > 0 ? 100.0 * static_cast<double>(counts.in_range) /
                                                 static_cast<double>(counts.samples)
                                           : 0.0;
   char numbers[160];
-  std::snprintf(numbers, sizeof numbers, "%.1f s virtual in %.2f s", reached, elapsed);
+  std::snprintf(numbers, sizeof numbers, "%.1f s virtual in %.2f s", out.reached, elapsed_s);
   std::ostringstream o;
-  o << "ratem-world: " << (interrupted ? "interrupted at " : "done: ") << numbers << "; "
-    << CountsText(counts, *sender, options.external);
-  if (sender->send_errors() > 0)
-    o << "; " << sender->send_errors() << " send errors";
+  o << "ratem-world: " << (out.interrupted ? "interrupted at " : "done: ") << numbers << "; "
+    << CountsText(counts, *setup.sender, args.options.external);
+  if (setup.sender->send_errors() > 0)
+    o << "; " << setup.sender->send_errors() << " send errors";
   std::snprintf(numbers, sizeof numbers, "%.1f", share);
   o << "; robot in the external sensor's range for " << numbers << " % of samples; robot at "
-    << PoseText(sim->robot_pose());
+    << PoseText(setup.sim->robot_pose());
   std::cerr << o.str() << "\n";
-  return interrupted ? 130 : 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  Args args;
+  if (const std::optional<int> code = ParseArgs(argc, argv, args))
+    return *code;
+
+  asio::io_context io;
+  Setup setup;
+  if (const std::optional<int> code = SetUp(args, io, setup))
+    return *code;
+
+  std::signal(SIGINT, OnSignal);
+  std::signal(SIGTERM, OnSignal);
+  const Clock::time_point start = Clock::now();
+  Outcome out;
+  try {
+    RunLoop(args, start, setup, out);
+  } catch (const std::exception& e) {
+    std::cerr << "ratem-world: " << e.what() << "\n";
+    return 1;
+  }
+
+  PrintSummary(args, setup, out, std::chrono::duration<double>(Clock::now() - start).count());
+  return out.interrupted ? 130 : 0;
 }
