@@ -4,7 +4,8 @@
 add_library(ratem_common INTERFACE)
 target_include_directories(ratem_common INTERFACE ${PROJECT_SOURCE_DIR}/libratem)
 target_sources(ratem_common INTERFACE FILE_SET HEADERS BASE_DIRS ${PROJECT_SOURCE_DIR}/libratem
-               FILES common/names.h common/options_error.h common/time.h)
+               FILES common/names.h common/options_error.h common/samples.h common/time.h)
+target_link_libraries(ratem_common INTERFACE Eigen3::Eigen)
 
 add_library(ratem_clustering STATIC
   clustering/clustering_options.cc
@@ -51,7 +52,6 @@ add_library(ratem_sim STATIC
   sim/events_csv.h
   sim/sample_run.cc
   sim/sample_run.h
-  sim/samples.h
   sim/scenario.cc
   sim/scenario.h
   sim/simulator.cc
@@ -84,4 +84,5 @@ add_library(ratem_io STATIC
   io/csv.h
   io/samples_csv.cc
   io/samples_csv.h)
-target_link_libraries(ratem_io PUBLIC ratem_sim ZLIB::ZLIB PRIVATE ratem_warnings)
+# The readers depend on the common sample types only, not on the simulator or the node.
+target_link_libraries(ratem_io PUBLIC ratem_common ZLIB::ZLIB PRIVATE ratem_warnings)

@@ -72,7 +72,7 @@ add_test(NAME install_layout COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/daemons/install
                                      ${PROJECT_BINARY_DIR})
 ratem_test(world_test SOURCES world/world_test.cc LIBS ratem_world)
 ratem_test(io_test SOURCES io/carmen_test.cc io/samples_csv_test.cc LIBS ratem_io)
-ratem_test(real_logs_test SOURCES sim/real_logs_test.cc LIBS ratem_io)
+ratem_test(real_logs_test SOURCES sim/real_logs_test.cc LIBS ratem_io ratem_sim)
 add_test(NAME readme_config_keys COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/daemons/readme_keys_test.sh
          ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR})
 add_test(NAME clang_format COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/format_test.sh ${PROJECT_SOURCE_DIR})

@@ -109,9 +109,9 @@ Items FromEvents(const ratem::sim::EventStream& s) {
   return items;
 }
 
-Items FromSamples(const ratem::sim::SampleStream& s) {
+Items FromSamples(const ratem::SampleStream& s) {
   Items items{s.modalities, {}};
-  for (const ratem::sim::TimedSample& x : s.samples) {
+  for (const ratem::TimedSample& x : s.samples) {
     if (static_cast<std::size_t>(x.values.size()) > ratem::net::kMaxSampleValues) {
       throw SetupError("a sample of " + std::to_string(x.values.size()) +
                        " values does not fit one datagram (at most " +
@@ -460,7 +460,7 @@ int main(int argc, char** argv) {
       ratem::io::CarmenOptions c;
       if (odom_to.empty())
         c.odom_modality.clear();
-      const ratem::sim::SampleStream log = ratem::io::ReadCarmen(carmen_file, c);
+      const ratem::SampleStream log = ratem::io::ReadCarmen(carmen_file, c);
       if (log.skipped > 0) {
         std::cerr << "ratem-feed: " << carmen_file << ": skipped " << log.skipped
                   << " malformed lines\n";

@@ -111,7 +111,7 @@ void PrintTable(const std::vector<ModalityReport>& reports, const std::string& s
 
 // Attaches the poses of a ratem-world poses file (t,modality,x,y,theta[,in_external_range],
 // one row per sample, in the same order) to `samples`. Throws naming file:line.
-void AttachPoses(const std::string& path, ratem::sim::SampleStream& samples) {
+void AttachPoses(const std::string& path, ratem::SampleStream& samples) {
   std::ifstream in(path);
   if (!in)
     throw std::runtime_error(path + ": cannot open");
@@ -130,11 +130,11 @@ void AttachPoses(const std::string& path, ratem::sim::SampleStream& samples) {
     std::string field;
     while (std::getline(ss, field, ','))
       f.push_back(field);
-    ratem::sim::TimedSample& s = samples.samples[i++];
+    ratem::TimedSample& s = samples.samples[i++];
     try {
       if (f.size() < 5 || f[1] != samples.modalities[s.modality])
         throw std::invalid_argument("");
-      s.pose = ratem::sim::Pose2{std::stod(f[2]), std::stod(f[3]), std::stod(f[4])};
+      s.pose = ratem::Pose{std::stod(f[2]), std::stod(f[3]), std::stod(f[4])};
       s.in_external_range = f.size() > 5 && f[5] == "1";
     } catch (const std::exception&) {
       throw std::runtime_error(path + ":" + std::to_string(number) +
@@ -435,7 +435,7 @@ int main(int argc, char** argv) {
       throw std::runtime_error("give only one of --events-file, --samples, --carmen, --uci-sonar");
     }
     if (!samples_file.empty() || !carmen_file.empty() || !uci_file.empty()) {
-      ratem::sim::SampleStream samples;
+      ratem::SampleStream samples;
       std::string source;
       if (!samples_file.empty()) {
         samples = ratem::io::ReadSamplesCsv(samples_file);
@@ -453,7 +453,7 @@ int main(int argc, char** argv) {
       if (!poses_file.empty())
         AttachPoses(poses_file, samples);
       if (!drop.empty()) {
-        ratem::sim::SampleStream kept;
+        ratem::SampleStream kept;
         std::vector<std::int64_t> index(samples.modalities.size(), -1);
         for (std::size_t m = 0; m < samples.modalities.size(); ++m) {
           if (std::find(drop.begin(), drop.end(), samples.modalities[m]) != drop.end())
@@ -461,7 +461,7 @@ int main(int argc, char** argv) {
           index[m] = static_cast<std::int64_t>(kept.modalities.size());
           kept.modalities.push_back(samples.modalities[m]);
         }
-        for (ratem::sim::TimedSample& x : samples.samples) {
+        for (ratem::TimedSample& x : samples.samples) {
           if (index[x.modality] < 0)
             continue;
           x.modality = static_cast<std::uint32_t>(index[x.modality]);

@@ -141,7 +141,7 @@ class Sender {
 
   // Sends the sample to its modality's route (if any), with t_s if `with_time`.
   // Returns true if it was sent.
-  bool Send(const world::Sample& s, bool with_time) {
+  bool Send(const ratem::TimedSample& s, bool with_time) {
     if (!routes_[s.modality])
       return false;
     Route& route = *routes_[s.modality];
@@ -226,7 +226,7 @@ class CsvFile {
 };
 
 // The line of the robot's pose.
-std::string PoseText(const world::Pose& p) {
+std::string PoseText(const ratem::Pose& p) {
   char buf[96];
   std::snprintf(buf, sizeof buf, "(%.2f, %.2f, %.0f deg)", p.x, p.y,
                 p.theta * 180.0 / std::numbers::pi);
@@ -409,7 +409,7 @@ std::optional<int> SetUp(const Args& args, asio::io_context& io, Setup& setup) {
 }
 
 // Writes the sample's rows to the CSV files open; `line` is a buffer.
-void WriteRows(const world::Sample& s, Setup& setup, std::string& line) {
+void WriteRows(const ratem::TimedSample& s, Setup& setup, std::string& line) {
   const char* name = world::ModalityName(s.modality);
   if (setup.samples_csv) {
     Append(line, s.t, 4);
@@ -427,12 +427,12 @@ void WriteRows(const world::Sample& s, Setup& setup, std::string& line) {
     line.push_back(',');
     line += name;
     line.push_back(',');
-    Append(line, s.pose.x, 4);
+    Append(line, s.pose->x, 4);
     line.push_back(',');
-    Append(line, s.pose.y, 4);
+    Append(line, s.pose->y, 4);
     line.push_back(',');
-    Append(line, s.pose.theta, 4);
-    line += s.robot_in_external_range ? ",1" : ",0";
+    Append(line, s.pose->theta, 4);
+    line += s.in_external_range ? ",1" : ",0";
     if (setup.poses_csv)
       setup.poses_csv->Line(line);
     if (setup.poses_only)
@@ -466,7 +466,7 @@ void RunLoop(const Args& args, Clock::time_point start, Setup& setup, Outcome& o
     next_progress = now + kProgressEvery;
   };
   std::string line;
-  while (const std::optional<world::Sample> s = sim.Next()) {
+  while (const std::optional<ratem::TimedSample> s = sim.Next()) {
     if (paced) {
       const Clock::time_point due = start + std::chrono::duration_cast<Clock::duration>(
                                                 std::chrono::duration<double>(s->t / args.speed));
@@ -488,7 +488,7 @@ void RunLoop(const Args& args, Clock::time_point start, Setup& setup, Outcome& o
     out.reached = s->t;
     ++out.counts.samples;
     ++out.counts.produced[s->modality];
-    out.counts.in_range += s->robot_in_external_range ? 1 : 0;
+    out.counts.in_range += s->in_external_range ? 1 : 0;
     if (sender.Send(*s, args.with_time))
       ++out.counts.sent[s->modality];
     WriteRows(*s, setup, line);

@@ -102,7 +102,7 @@ class Fields {
   }
 
   // Fields [first, first + 3) as a pose.
-  sim::Pose2 Pose(std::size_t first, const std::string& name) const {
+  ratem::Pose Pose(std::size_t first, const std::string& name) const {
     return {Number(first, name + " x"), Number(first + 1, name + " y"),
             Number(first + 2, name + " theta")};
   }
@@ -133,7 +133,7 @@ struct Record {
   bool laser = false;
   double t = 0.0;
   Eigen::VectorXd values;
-  sim::Pose2 pose;
+  ratem::Pose pose;
 };
 
 Record ParseFlaser(const Fields& f) {
@@ -185,7 +185,7 @@ void RequireModalityName(const std::string& name, const std::string& option) {
   }
 }
 
-bool SamePose(const sim::Pose2& a, const sim::Pose2& b) {
+bool SamePose(const ratem::Pose& a, const ratem::Pose& b) {
   return a.x == b.x && a.y == b.y && a.theta == b.theta;
 }
 
@@ -237,7 +237,7 @@ std::vector<std::string> ReadLines(const std::string& path) {
   return lines;
 }
 
-sim::SampleStream ReadCarmen(const std::string& path, const CarmenOptions& options) {
+ratem::SampleStream ReadCarmen(const std::string& path, const CarmenOptions& options) {
   RequireModalityName(options.laser_modality, "laser_modality");
   const bool with_odom = !options.odom_modality.empty();
   if (with_odom) {
@@ -249,14 +249,14 @@ sim::SampleStream ReadCarmen(const std::string& path, const CarmenOptions& optio
   }
 
   const std::vector<std::string> lines = ReadLines(path);
-  sim::SampleStream stream;
+  ratem::SampleStream stream;
   stream.modalities.push_back(options.laser_modality);
   if (with_odom)
     stream.modalities.push_back(options.odom_modality);
 
   // The last scan read, to recognise the pose echo on the line after it.
   std::optional<std::size_t> last_scan_line;
-  sim::Pose2 last_scan_pose;
+  ratem::Pose last_scan_pose;
   double last_scan_t = 0.0;
   for (std::size_t i = 0; i < lines.size(); ++i) {
     const Fields fields(lines[i]);
@@ -285,15 +285,16 @@ sim::SampleStream ReadCarmen(const std::string& path, const CarmenOptions& optio
                SamePose(record.pose, last_scan_pose) && record.t < last_scan_t) {
       continue;
     }
-    sim::TimedSample sample;
+    ratem::TimedSample sample;
     sample.t = record.t;
     sample.modality = record.laser ? 0 : 1;
     sample.values = std::move(record.values);
     sample.pose = record.pose;
     stream.samples.push_back(std::move(sample));
   }
-  std::stable_sort(stream.samples.begin(), stream.samples.end(),
-                   [](const sim::TimedSample& a, const sim::TimedSample& b) { return a.t < b.t; });
+  std::stable_sort(
+      stream.samples.begin(), stream.samples.end(),
+      [](const ratem::TimedSample& a, const ratem::TimedSample& b) { return a.t < b.t; });
   return stream;
 }
 

@@ -4,7 +4,7 @@
 #include <string>
 #include <vector>
 
-#include "sim/samples.h"
+#include "common/samples.h"
 
 namespace ratem::io {
 
@@ -50,6 +50,6 @@ struct CarmenOptions {
 // are sorted by time; equal times keep the order of the file. Throws
 // std::invalid_argument for an invalid or repeated modality name, LogError as
 // ReadLines does.
-sim::SampleStream ReadCarmen(const std::string& path, const CarmenOptions& options = {});
+ratem::SampleStream ReadCarmen(const std::string& path, const CarmenOptions& options = {});
 
 }  // namespace ratem::io

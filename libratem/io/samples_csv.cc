@@ -39,7 +39,7 @@ void AppendNumber(std::string& out, double value) {
 
 }  // namespace
 
-sim::SampleStream ReadSamplesCsv(const std::string& path) {
+ratem::SampleStream ReadSamplesCsv(const std::string& path) {
   const std::vector<std::string> lines = ReadLines(path);
   const LineErrors errors(path);
   const std::string expected_header = "the header t,modality,v0,v1,...";
@@ -57,7 +57,7 @@ sim::SampleStream ReadSamplesCsv(const std::string& path) {
   }
   const std::size_t columns = header.size() - 2;
 
-  sim::SampleStream stream;
+  ratem::SampleStream stream;
   std::map<std::string, std::uint32_t, std::less<>> index;
   std::vector<std::pair<std::size_t, std::size_t>> dimension;  // values and first line
   double previous = -std::numeric_limits<double>::infinity();
@@ -100,7 +100,7 @@ sim::SampleStream ReadSamplesCsv(const std::string& path) {
                             " values here but " + std::to_string(dim) + " on line " +
                             std::to_string(first_line));
     }
-    sim::TimedSample sample;
+    ratem::TimedSample sample;
     sample.t = *t;
     sample.modality = found->second;
     sample.values.resize(static_cast<Eigen::Index>(n));
@@ -117,7 +117,7 @@ sim::SampleStream ReadSamplesCsv(const std::string& path) {
   return stream;
 }
 
-void WriteSamplesCsv(const sim::SampleStream& stream, std::ostream& out) {
+void WriteSamplesCsv(const ratem::SampleStream& stream, std::ostream& out) {
   const auto fail = [](std::size_t k, const std::string& problem) {
     throw std::invalid_argument("WriteSamplesCsv: sample " + std::to_string(k) + ": " + problem);
   };
@@ -129,7 +129,7 @@ void WriteSamplesCsv(const sim::SampleStream& stream, std::ostream& out) {
   Eigen::Index columns = 0;
   double previous = -std::numeric_limits<double>::infinity();
   for (std::size_t k = 0; k < stream.samples.size(); ++k) {
-    const sim::TimedSample& s = stream.samples[k];
+    const ratem::TimedSample& s = stream.samples[k];
     if (s.modality >= stream.modalities.size())
       fail(k, "modality index " + std::to_string(s.modality) + " out of range");
     if (s.values.size() == 0)
@@ -150,7 +150,7 @@ void WriteSamplesCsv(const sim::SampleStream& stream, std::ostream& out) {
   for (Eigen::Index c = 0; c < columns; ++c)
     text += ",v" + std::to_string(c);
   text += '\n';
-  for (const sim::TimedSample& s : stream.samples) {
+  for (const ratem::TimedSample& s : stream.samples) {
     AppendNumber(text, s.t);
     text += ',';
     text += stream.modalities[s.modality];
@@ -163,8 +163,8 @@ void WriteSamplesCsv(const sim::SampleStream& stream, std::ostream& out) {
   out << text;
 }
 
-sim::SampleStream ReadUciSonar(const std::string& path, const std::string& modality,
-                               double rate_hz) {
+ratem::SampleStream ReadUciSonar(const std::string& path, const std::string& modality,
+                                 double rate_hz) {
   if (!IsValidModalityName(modality)) {
     throw std::invalid_argument("ReadUciSonar: modality '" + modality +
                                 "' is not 1 to 32 characters of [A-Za-z0-9_.-]");
@@ -187,7 +187,7 @@ sim::SampleStream ReadUciSonar(const std::string& path, const std::string& modal
       errors.Fail(1, "expected " + expected_header);
   }
 
-  sim::SampleStream stream;
+  ratem::SampleStream stream;
   stream.modalities.push_back(modality);
   for (std::size_t i = 1; i < lines.size(); ++i) {
     const std::size_t line = i + 1;
@@ -200,7 +200,7 @@ sim::SampleStream ReadUciSonar(const std::string& path, const std::string& modal
     }
     if (fields.back().empty())
       errors.Fail(line, "empty OUTPUT label");
-    sim::TimedSample sample;
+    ratem::TimedSample sample;
     sample.t = static_cast<double>(stream.samples.size()) / rate_hz;
     sample.values.resize(kUciSensors);
     for (std::size_t k = 0; k < kUciSensors; ++k) {

@@ -3,8 +3,8 @@
 #include <ostream>
 #include <string>
 
+#include "common/samples.h"
 #include "io/carmen.h"
-#include "sim/samples.h"
 
 namespace ratem::io {
 
@@ -16,7 +16,7 @@ namespace ratem::io {
 // spaces. Modalities are listed in order of first appearance; samples have no
 // pose. Throws LogError "file:line: problem" for any violation, LogError as
 // ReadLines does.
-sim::SampleStream ReadSamplesCsv(const std::string& path);
+ratem::SampleStream ReadSamplesCsv(const std::string& path);
 
 // Writes `stream` in the format ReadSamplesCsv reads, k the largest dimension,
 // numbers in their shortest exact form. Poses, the skipped count and
@@ -25,7 +25,7 @@ sim::SampleStream ReadSamplesCsv(const std::string& path);
 // modality index out of range, an invalid name, a sample without values, a
 // non-finite number, times out of order, or dimensions differing within a
 // modality.
-void WriteSamplesCsv(const sim::SampleStream& stream, std::ostream& out);
+void WriteSamplesCsv(const ratem::SampleStream& stream, std::ostream& out);
 
 // Reads the UCI wall-following sonar file (plain or gzip): header
 // `S1,...,S24,OUTPUT`, then rows of 24 finite non-negative ranges and a
@@ -35,7 +35,7 @@ void WriteSamplesCsv(const sim::SampleStream& stream, std::ostream& out);
 // problem" for a bad header or row, LogError as ReadLines does, and
 // std::invalid_argument for an invalid modality name or a rate that is not
 // finite and positive.
-sim::SampleStream ReadUciSonar(const std::string& path, const std::string& modality,
-                               double rate_hz);
+ratem::SampleStream ReadUciSonar(const std::string& path, const std::string& modality,
+                                 double rate_hz);
 
 }  // namespace ratem::io

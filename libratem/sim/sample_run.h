@@ -5,7 +5,7 @@
 #include <string>
 #include <vector>
 
-#include "sim/samples.h"
+#include "common/samples.h"
 #include "sim/simulator.h"
 
 namespace ratem::sim {

@@ -5,8 +5,8 @@
 #include <string>
 #include <vector>
 
+#include "common/samples.h"
 #include "node/modality_node.h"
-#include "sim/samples.h"
 #include "sim/scenario.h"
 
 namespace ratem::sim {
@@ -55,7 +55,7 @@ std::vector<ModalityReport> RunSimulation(const SimOptions& options, const Event
 struct SampleTraceRow {
   TraceRow event;
   std::size_t sample = 0;
-  std::optional<Pose2> pose;
+  std::optional<Pose> pose;
   bool in_external_range = false;
 };
 

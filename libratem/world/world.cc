@@ -715,7 +715,7 @@ std::vector<float> World::ExternalScan(const Pose& p, bool add_noise, bool* sees
   return values;
 }
 
-std::optional<Sample> World::Next() {
+std::optional<TimedSample> World::Next() {
   if (finished_)
     return std::nullopt;
   std::uint32_t m = kModalityCount;
@@ -728,26 +728,30 @@ std::optional<Sample> World::Next() {
     return std::nullopt;
   }
   Sensor& sensor = sensors_[m];
-  Sample sample;
+  TimedSample sample;
   sample.t = sensor.next_t;
   sample.modality = m;
   while (static_cast<double>(step_) * kStep < sample.t)
     Step();
   pose_ = InterpolatedPose(sample.t);
   sample.pose = pose_;
+  std::vector<float> values;
   switch (m) {
     case kLaser:
-      sample.values = LaserScan(pose_);
-      ExternalScan(pose_, false, &sample.robot_in_external_range);
+      values = LaserScan(pose_);
+      ExternalScan(pose_, false, &sample.in_external_range);
       break;
     case kSonar:
-      sample.values = SonarRing(pose_);
-      ExternalScan(pose_, false, &sample.robot_in_external_range);
+      values = SonarRing(pose_);
+      ExternalScan(pose_, false, &sample.in_external_range);
       break;
     default:
-      sample.values = ExternalScan(pose_, true, &sample.robot_in_external_range);
+      values = ExternalScan(pose_, true, &sample.in_external_range);
       break;
   }
+  sample.values =
+      Eigen::Map<const Eigen::VectorXf>(values.data(), static_cast<Eigen::Index>(values.size()))
+          .cast<double>();
   sensor.next_t += sensor.period * (1.0 + 0.1 * (2.0 * Uniform(sensor.timing) - 1.0));
   return sample;
 }

@@ -8,12 +8,9 @@
 #include <string>
 #include <vector>
 
-namespace ratem::world {
+#include "common/samples.h"
 
-// A planar pose: position in metres, heading in radians in (-pi, pi].
-struct Pose {
-  double x = 0, y = 0, theta = 0;
-};
+namespace ratem::world {
 
 // The simulated robot is a circle of this radius, in metres.
 inline constexpr double kRobotRadius = 0.25;
@@ -36,25 +33,12 @@ struct WorldOptions {
   bool external = true;    // false: the external laser produces no samples
 };
 
-// The three sensor modalities, as Sample::modality.
+// The three sensor modalities, as TimedSample::modality.
 enum Modality : std::uint32_t { kLaser = 0, kSonar = 1, kExternal = 2 };
 inline constexpr std::uint32_t kModalityCount = 3;
 
 // "laser", "sonar", "external"; "unknown" for any other value.
 const char* ModalityName(std::uint32_t m);
-
-// One reading of one sensor.
-struct Sample {
-  double t = 0;                // virtual seconds since the start
-  std::uint32_t modality = 0;  // a Modality
-  std::vector<float> values;   // ranges in metres, each in [0, that sensor's range]
-  Pose pose;                   // the robot's true pose at t (for evaluation only)
-  // Some beam of the external laser returns from the robot at t: a beam
-  // passing within 0.8 kRobotRadius of its centre, with that centre within
-  // external_range_m and the robot nearer than the background. Exactly then
-  // the external scan differs from external_background() by more than noise.
-  bool robot_in_external_range = false;
-};
 
 // A named axis-aligned region of the environment (a room or the corridor).
 struct Room {
@@ -77,8 +61,16 @@ class World {
 
   // The next sample of any sensor, in non-decreasing time order (ties: lower
   // modality first); nullopt once the next sample would come after duration_s.
-  // Deterministic for the options.
-  std::optional<Sample> Next();
+  // Deterministic for the options. A TimedSample (common/samples.h): t in
+  // virtual seconds since the start; modality a Modality; values the ranges
+  // in metres, each in [0, that sensor's range] (computed in float); pose the
+  // robot's true pose at t (always set; heading in (-pi, pi]);
+  // in_external_range: some beam of the external laser returns from the
+  // robot at t (a beam passing within 0.8 kRobotRadius of its centre, with
+  // that centre within external_range_m and the robot nearer than the
+  // background). Exactly then the external scan differs from
+  // external_background() by more than noise.
+  std::optional<TimedSample> Next();
 
   // Every wall and obstacle edge as a segment x0, y0, x1, y1.
   const std::vector<std::array<double, 4>>& walls() const { return walls_; }

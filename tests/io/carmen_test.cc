@@ -27,27 +27,28 @@ std::string ReadBytes(const std::string& path) {
   return std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
 }
 
-std::size_t CountOf(const sim::SampleStream& s, std::uint32_t modality) {
+std::size_t CountOf(const ratem::SampleStream& s, std::uint32_t modality) {
   std::size_t n = 0;
-  for (const sim::TimedSample& sample : s.samples)
+  for (const ratem::TimedSample& sample : s.samples)
     n += sample.modality == modality ? 1 : 0;
   return n;
 }
 
-const sim::TimedSample& NthOf(const sim::SampleStream& s, std::uint32_t modality, std::size_t n) {
-  for (const sim::TimedSample& sample : s.samples) {
+const ratem::TimedSample& NthOf(const ratem::SampleStream& s, std::uint32_t modality,
+                                std::size_t n) {
+  for (const ratem::TimedSample& sample : s.samples) {
     if (sample.modality == modality && n-- == 0)
       return sample;
   }
   throw std::out_of_range("no such sample");
 }
 
-void ExpectSorted(const sim::SampleStream& s) {
+void ExpectSorted(const ratem::SampleStream& s) {
   for (std::size_t k = 1; k < s.samples.size(); ++k)
     ASSERT_LE(s.samples[k - 1].t, s.samples[k].t) << "sample " << k;
 }
 
-void ExpectPose(const sim::TimedSample& s, double x, double y, double theta) {
+void ExpectPose(const ratem::TimedSample& s, double x, double y, double theta) {
   ASSERT_TRUE(s.pose.has_value());
   EXPECT_DOUBLE_EQ(s.pose->x, x);
   EXPECT_DOUBLE_EQ(s.pose->y, y);
@@ -68,31 +69,31 @@ void ExpectLogError(F f, const std::vector<std::string>& parts) {
 }
 
 TEST(CarmenTest, ReadsTheExtract) {
-  const sim::SampleStream s = ReadCarmen(DataFile("carmen-extract.log"));
+  const ratem::SampleStream s = ReadCarmen(DataFile("carmen-extract.log"));
   ASSERT_EQ(s.modalities, (std::vector<std::string>{"laser", "odom"}));
   EXPECT_EQ(s.skipped, 0u);
   ASSERT_EQ(CountOf(s, 0), 3u);
   ASSERT_EQ(CountOf(s, 1), 30u);  // 33 ODOM lines, 3 of them pose echoes
   ExpectSorted(s);
 
-  const sim::TimedSample& scan = NthOf(s, 0, 0);
+  const ratem::TimedSample& scan = NthOf(s, 0, 0);
   ASSERT_EQ(scan.values.size(), 180);
   EXPECT_DOUBLE_EQ(scan.values[0], 1.09);
   EXPECT_DOUBLE_EQ(scan.values[179], 1.23);
   EXPECT_DOUBLE_EQ(scan.t, 32.9068);
   ExpectPose(scan, 0.600266, -0.0320327, -0.354665);
-  const sim::TimedSample& last_scan = NthOf(s, 0, 2);
+  const ratem::TimedSample& last_scan = NthOf(s, 0, 2);
   EXPECT_DOUBLE_EQ(last_scan.values[0], 4.07);
   EXPECT_DOUBLE_EQ(last_scan.values[179], 81.83);
   EXPECT_DOUBLE_EQ(last_scan.t, 36.46);
   ExpectPose(last_scan, 0.697411, -0.0946492, -1.44586);
 
-  const sim::TimedSample& first = s.samples.front();
+  const ratem::TimedSample& first = s.samples.front();
   EXPECT_EQ(first.modality, 1u);
   EXPECT_DOUBLE_EQ(first.t, 0.000246);
   ASSERT_EQ(first.values.size(), 4);
   EXPECT_EQ(first.values, Eigen::Vector4d(0, 0, 1, 0));
-  const sim::TimedSample& last = s.samples.back();
+  const ratem::TimedSample& last = s.samples.back();
   EXPECT_EQ(last.modality, 1u);
   EXPECT_DOUBLE_EQ(last.t, 36.628);
   EXPECT_DOUBLE_EQ(last.values[0], 0.697411);
@@ -103,7 +104,7 @@ TEST(CarmenTest, ReadsTheExtract) {
 }
 
 TEST(CarmenTest, SortsByTimeKeepingTheFileOrderOfTies) {
-  const sim::SampleStream s = ReadCarmen(DataFile("carmen-extract.log"));
+  const ratem::SampleStream s = ReadCarmen(DataFile("carmen-extract.log"));
   // The log has ODOM 33.1085 before FLASER 32.9068, and ODOM 35.1051 just before FLASER 35.1051.
   std::size_t scan = 0;
   std::size_t tie = 0;
@@ -126,7 +127,7 @@ TEST(CarmenTest, SortsByTimeKeepingTheFileOrderOfTies) {
 TEST(CarmenTest, KeepsPoseEchoesWhenAsked) {
   CarmenOptions o;
   o.keep_pose_echoes = true;
-  const sim::SampleStream s = ReadCarmen(DataFile("carmen-extract.log"), o);
+  const ratem::SampleStream s = ReadCarmen(DataFile("carmen-extract.log"), o);
   ASSERT_EQ(CountOf(s, 1), 33u);
   // The three echoes have time 0 and so come first, with the scans' poses.
   for (std::size_t k = 0; k < 3; ++k) {
@@ -141,7 +142,7 @@ TEST(CarmenTest, NamesTheModalitiesAndCanLeaveOutOdometry) {
   CarmenOptions o;
   o.laser_modality = "front_laser";
   o.odom_modality = "";
-  const sim::SampleStream s = ReadCarmen(DataFile("carmen-extract.log"), o);
+  const ratem::SampleStream s = ReadCarmen(DataFile("carmen-extract.log"), o);
   ASSERT_EQ(s.modalities, (std::vector<std::string>{"front_laser"}));
   ASSERT_EQ(s.samples.size(), 3u);
   EXPECT_EQ(s.skipped, 0u);
@@ -166,17 +167,17 @@ TEST(CarmenTest, RejectsInvalidModalityNames) {
 TEST(CarmenTest, ReadsRobotLaser1) {
   CarmenOptions o;
   o.strict = true;
-  const sim::SampleStream s = ReadCarmen(DataFile("carmen-robotlaser.log"), o);
+  const ratem::SampleStream s = ReadCarmen(DataFile("carmen-robotlaser.log"), o);
   ASSERT_EQ(s.samples.size(), 2u);
   EXPECT_EQ(s.skipped, 0u);
-  const sim::TimedSample& a = s.samples[0];
+  const ratem::TimedSample& a = s.samples[0];
   EXPECT_EQ(a.modality, 0u);
   ASSERT_EQ(a.values.size(), 5);
   EXPECT_DOUBLE_EQ(a.values[0], 1.1);
   EXPECT_DOUBLE_EQ(a.values[4], 1.5);
   EXPECT_DOUBLE_EQ(a.t, 100.5);
   ExpectPose(a, 2.0, 3.0, 0.5);  // the laser's pose, not the robot's
-  const sim::TimedSample& b = s.samples[1];
+  const ratem::TimedSample& b = s.samples[1];
   ASSERT_EQ(b.values.size(), 5);  // remissions are not values
   EXPECT_DOUBLE_EQ(b.values[0], 2.1);
   EXPECT_DOUBLE_EQ(b.values[4], 2.5);
@@ -185,7 +186,7 @@ TEST(CarmenTest, ReadsRobotLaser1) {
 }
 
 TEST(CarmenTest, SkipsAndCountsMalformedLines) {
-  const sim::SampleStream s = ReadCarmen(DataFile("carmen-malformed.log"));
+  const ratem::SampleStream s = ReadCarmen(DataFile("carmen-malformed.log"));
   EXPECT_EQ(s.skipped, 9u);
   ASSERT_EQ(s.samples.size(), 4u);
   EXPECT_EQ(CountOf(s, 0), 2u);
@@ -247,7 +248,7 @@ TEST(CarmenTest, EachKindOfMalformedLineIsSkippedOrNamed) {
     SCOPED_TRACE(cases[k].first);
     const std::string name = "bad" + std::to_string(k) + ".log";
     const std::string path = dir.Write(name, good + cases[k].first + "\n" + good);
-    const sim::SampleStream s = ReadCarmen(path);
+    const ratem::SampleStream s = ReadCarmen(path);
     EXPECT_EQ(s.skipped, 1u);
     EXPECT_EQ(s.samples.size(), 2u);
     ExpectLogError([&] { ReadCarmen(path, strict); }, {name + ":2: ", cases[k].second});
@@ -263,7 +264,7 @@ TEST(CarmenTest, ValidEdgeCasesAreAccepted) {
       dir.Write("edge.log",
                 "\tFLASER 2 0 1e1 +0.5 -0.5 3 0 0 0 1.5e0 host 2\r\n"
                 "RLASER 2 1 2 3\r\nTRUEPOS 1 2 3 4 5 6 7 h 8\r\n\r\n# ODOM nothing\n");
-  const sim::SampleStream s = ReadCarmen(path, strict);
+  const ratem::SampleStream s = ReadCarmen(path, strict);
   ASSERT_EQ(s.samples.size(), 1u);
   EXPECT_EQ(s.samples[0].values, Eigen::Vector2d(0, 10));
   EXPECT_DOUBLE_EQ(s.samples[0].t, 1.5);
@@ -271,8 +272,8 @@ TEST(CarmenTest, ValidEdgeCasesAreAccepted) {
 }
 
 TEST(CarmenTest, GzipExtractEqualsThePlainOne) {
-  const sim::SampleStream plain = ReadCarmen(DataFile("carmen-extract.log"));
-  const sim::SampleStream gz = ReadCarmen(DataFile("carmen-extract.log.gz"));
+  const ratem::SampleStream plain = ReadCarmen(DataFile("carmen-extract.log"));
+  const ratem::SampleStream gz = ReadCarmen(DataFile("carmen-extract.log.gz"));
   EXPECT_EQ(ReadLines(DataFile("carmen-extract.log")),
             ReadLines(DataFile("carmen-extract.log.gz")));
   ASSERT_EQ(gz.modalities, plain.modalities);
@@ -327,14 +328,14 @@ TEST(CarmenTest, CorruptGzipIsALogErrorNamingTheFile) {
 TEST(CarmenTest, ReadsTheWholeIntelLog) {
   CarmenOptions o;
   o.strict = true;
-  const sim::SampleStream s = ReadCarmen(DataFile("radish-intel-corrected.log.gz"), o);
+  const ratem::SampleStream s = ReadCarmen(DataFile("radish-intel-corrected.log.gz"), o);
   EXPECT_EQ(s.skipped, 0u);
   ASSERT_EQ(CountOf(s, 0), 910u);
   EXPECT_EQ(CountOf(s, 1), 13631u);  // 14541 ODOM lines less the 910 pose echoes
   ExpectSorted(s);
   double first = INFINITY;
   double last = -INFINITY;
-  for (const sim::TimedSample& sample : s.samples) {
+  for (const ratem::TimedSample& sample : s.samples) {
     if (sample.modality != 0)
       continue;
     ASSERT_EQ(sample.values.size(), 180);
@@ -354,12 +355,12 @@ TEST(CarmenTest, ReadsTheWholeIntelLog) {
 TEST(CarmenTest, ReadsTheWholeAcesLog) {
   CarmenOptions o;
   o.strict = true;
-  const sim::SampleStream s = ReadCarmen(DataFile("radish-aces-corrected.log.gz"), o);
+  const ratem::SampleStream s = ReadCarmen(DataFile("radish-aces-corrected.log.gz"), o);
   EXPECT_EQ(s.skipped, 0u);
   ASSERT_EQ(CountOf(s, 0), 440u);
   EXPECT_EQ(CountOf(s, 1), 7374u);  // 7814 ODOM lines less the 440 pose echoes
   ExpectSorted(s);
-  for (const sim::TimedSample& sample : s.samples) {
+  for (const ratem::TimedSample& sample : s.samples) {
     if (sample.modality == 0) {
       ASSERT_EQ(sample.values.size(), 180);
     }

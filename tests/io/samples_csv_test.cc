@@ -38,8 +38,8 @@ std::string WriteGzip(const TempDir& dir, const std::string& name, const std::st
   return path;
 }
 
-sim::TimedSample Sample(double t, std::uint32_t modality, std::vector<double> values) {
-  sim::TimedSample s;
+ratem::TimedSample Sample(double t, std::uint32_t modality, std::vector<double> values) {
+  ratem::TimedSample s;
   s.t = t;
   s.modality = modality;
   s.values =
@@ -47,7 +47,7 @@ sim::TimedSample Sample(double t, std::uint32_t modality, std::vector<double> va
   return s;
 }
 
-void ExpectSameSamples(const sim::SampleStream& a, const sim::SampleStream& b) {
+void ExpectSameSamples(const ratem::SampleStream& a, const ratem::SampleStream& b) {
   ASSERT_EQ(a.modalities, b.modalities);
   ASSERT_EQ(a.samples.size(), b.samples.size());
   for (std::size_t k = 0; k < a.samples.size(); ++k) {
@@ -58,7 +58,7 @@ void ExpectSameSamples(const sim::SampleStream& a, const sim::SampleStream& b) {
   }
 }
 
-std::string ToCsv(const sim::SampleStream& s) {
+std::string ToCsv(const ratem::SampleStream& s) {
   std::ostringstream out;
   WriteSamplesCsv(s, out);
   return out.str();
@@ -78,7 +78,7 @@ void ExpectLogError(F f, const std::vector<std::string>& parts) {
 }
 
 TEST(SamplesCsvTest, ReadsTheExtract) {
-  const sim::SampleStream s = ReadSamplesCsv(DataFile("samples-extract.csv"));
+  const ratem::SampleStream s = ReadSamplesCsv(DataFile("samples-extract.csv"));
   ASSERT_EQ(s.modalities, (std::vector<std::string>{"laser", "odom", "sonar.front"}));
   ASSERT_EQ(s.samples.size(), 5u);
   EXPECT_EQ(s.skipped, 0u);
@@ -92,12 +92,12 @@ TEST(SamplesCsvTest, ReadsTheExtract) {
   EXPECT_EQ(s.samples[4].modality, 2u);
   ASSERT_EQ(s.samples[4].values.size(), 1);
   EXPECT_EQ(s.samples[4].values[0], 4.0);
-  for (const sim::TimedSample& sample : s.samples)
+  for (const ratem::TimedSample& sample : s.samples)
     EXPECT_FALSE(sample.pose.has_value());
 }
 
 TEST(SamplesCsvTest, RoundTripsExactlyWithVaryingDimensions) {
-  sim::SampleStream s;
+  ratem::SampleStream s;
   s.modalities = {"laser", "odom", "x.1-y_2"};
   s.samples = {Sample(-1.5, 0, {0.1, 1e-300, -0.0}),
                Sample(0.0, 1, {std::numbers::pi, 2.0 / 3.0, -1e300, 123456789.125}),
@@ -106,17 +106,17 @@ TEST(SamplesCsvTest, RoundTripsExactlyWithVaryingDimensions) {
   const std::string text = ToCsv(s);
   EXPECT_EQ(text.substr(0, text.find('\n')), "t,modality,v0,v1,v2,v3");
   const TempDir dir;
-  const sim::SampleStream back = ReadSamplesCsv(dir.Write("s.csv", text));
+  const ratem::SampleStream back = ReadSamplesCsv(dir.Write("s.csv", text));
   ExpectSameSamples(s, back);
   EXPECT_TRUE(std::signbit(back.samples[0].values[2]));
   EXPECT_EQ(ToCsv(back), text);
 }
 
 TEST(SamplesCsvTest, RoundTripsTheCarmenExtract) {
-  const sim::SampleStream log = ReadCarmen(DataFile("carmen-extract.log"));
+  const ratem::SampleStream log = ReadCarmen(DataFile("carmen-extract.log"));
   const TempDir dir;
   const std::string path = dir.Write("log.csv", ToCsv(log));
-  const sim::SampleStream back = ReadSamplesCsv(path);
+  const ratem::SampleStream back = ReadSamplesCsv(path);
   // Modalities come back in order of first appearance: the log starts with odometry.
   ASSERT_EQ(back.modalities, (std::vector<std::string>{"odom", "laser"}));
   ASSERT_EQ(back.samples.size(), log.samples.size());
@@ -128,10 +128,10 @@ TEST(SamplesCsvTest, RoundTripsTheCarmenExtract) {
 }
 
 TEST(SamplesCsvTest, WritesAnEmptyStreamItCanReadBack) {
-  const sim::SampleStream empty;
+  const ratem::SampleStream empty;
   EXPECT_EQ(ToCsv(empty), "t,modality\n");
   const TempDir dir;
-  const sim::SampleStream back = ReadSamplesCsv(dir.Write("e.csv", ToCsv(empty)));
+  const ratem::SampleStream back = ReadSamplesCsv(dir.Write("e.csv", ToCsv(empty)));
   EXPECT_TRUE(back.samples.empty());
   EXPECT_TRUE(back.modalities.empty());
 }
@@ -140,7 +140,7 @@ TEST(SamplesCsvTest, ReadsGzipAndCrlf) {
   const TempDir dir;
   const std::string path =
       WriteGzip(dir, "s.csv.gz", "t, modality ,v0,v1\r\n0.5,a,1,2\r\n0.5, b ,3\r\n");
-  const sim::SampleStream s = ReadSamplesCsv(path);
+  const ratem::SampleStream s = ReadSamplesCsv(path);
   ASSERT_EQ(s.modalities, (std::vector<std::string>{"a", "b"}));
   ASSERT_EQ(s.samples.size(), 2u);
   EXPECT_EQ(s.samples[0].values, Eigen::Vector2d(1, 2));
@@ -189,7 +189,7 @@ TEST(SamplesCsvTest, MissingFileIsALogError) {
 
 TEST(SamplesCsvTest, WriterRejectsStreamsItCouldNotReadBack) {
   std::ostringstream out;
-  sim::SampleStream s;
+  ratem::SampleStream s;
   s.modalities = {"a"};
   s.samples = {Sample(0, 1, {1})};
   EXPECT_THROW(WriteSamplesCsv(s, out), std::invalid_argument);  // index out of range
@@ -210,13 +210,13 @@ TEST(SamplesCsvTest, WriterRejectsStreamsItCouldNotReadBack) {
 }
 
 TEST(UciSonarTest, ReadsTheWholeFile) {
-  const sim::SampleStream s =
+  const ratem::SampleStream s =
       ReadUciSonar(DataFile("uci-wall-following-sonar24.csv.gz"), "sonar", 9.0);
   ASSERT_EQ(s.modalities, (std::vector<std::string>{"sonar"}));
   ASSERT_EQ(s.samples.size(), 5456u);
   EXPECT_EQ(s.skipped, 0u);
   for (std::size_t k = 0; k < s.samples.size(); ++k) {
-    const sim::TimedSample& sample = s.samples[k];
+    const ratem::TimedSample& sample = s.samples[k];
     ASSERT_EQ(sample.values.size(), 24);
     ASSERT_EQ(sample.modality, 0u);
     ASSERT_DOUBLE_EQ(sample.t, static_cast<double>(k) / 9.0);
@@ -227,7 +227,7 @@ TEST(UciSonarTest, ReadsTheWholeFile) {
   EXPECT_DOUBLE_EQ(s.samples[0].values[0], 0.438);
   EXPECT_DOUBLE_EQ(s.samples[0].values[23], 0.429);
   EXPECT_NEAR(s.samples.back().t, 606.1, 0.1);
-  const sim::SampleStream fast =
+  const ratem::SampleStream fast =
       ReadUciSonar(DataFile("uci-wall-following-sonar24.csv.gz"), "us", 10.0);
   EXPECT_DOUBLE_EQ(fast.samples.back().t, 545.5);
 }
@@ -264,7 +264,7 @@ TEST(UciSonarTest, MalformedRowsNameTheLine) {
     ExpectLogError([&] { ReadUciSonar(path, "sonar", 9.0); },
                    {name + ":" + std::to_string(line) + ": ", part});
   }
-  const sim::SampleStream s =
+  const ratem::SampleStream s =
       ReadUciSonar(dir.Write("ok.csv", header + good + "\n" + good), "s", 2.0);
   ASSERT_EQ(s.samples.size(), 2u);
   EXPECT_DOUBLE_EQ(s.samples[1].t, 0.5);

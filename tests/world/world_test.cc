@@ -15,10 +15,10 @@ namespace ratem::world {
 namespace {
 
 // Every sample of a run.
-std::vector<Sample> RunAll(const WorldOptions& o) {
+std::vector<TimedSample> RunAll(const WorldOptions& o) {
   World w(o);
-  std::vector<Sample> out;
-  while (std::optional<Sample> s = w.Next())
+  std::vector<TimedSample> out;
+  while (std::optional<TimedSample> s = w.Next())
     out.push_back(std::move(*s));
   return out;
 }
@@ -39,9 +39,9 @@ WorldOptions PoseProbe(std::uint64_t seed, double duration_s) {
 }
 
 // The robot's true poses at the laser samples of PoseProbe.
-std::vector<Sample> Poses(std::uint64_t seed, double duration_s) {
-  std::vector<Sample> all = RunAll(PoseProbe(seed, duration_s));
-  std::erase_if(all, [](const Sample& s) { return s.modality != kLaser; });
+std::vector<TimedSample> Poses(std::uint64_t seed, double duration_s) {
+  std::vector<TimedSample> all = RunAll(PoseProbe(seed, duration_s));
+  std::erase_if(all, [](const TimedSample& s) { return s.modality != kLaser; });
   return all;
 }
 
@@ -54,10 +54,10 @@ double SegmentDistance(double x, double y, const std::array<double, 4>& w) {
   return std::hypot(x - (w[0] + u * ex), y - (w[1] + u * ey));
 }
 
-bool SameSample(const Sample& a, const Sample& b) {
-  return a.t == b.t && a.modality == b.modality && a.values == b.values && a.pose.x == b.pose.x &&
-         a.pose.y == b.pose.y && a.pose.theta == b.pose.theta &&
-         a.robot_in_external_range == b.robot_in_external_range;
+bool SameSample(const TimedSample& a, const TimedSample& b) {
+  return a.t == b.t && a.modality == b.modality && a.values == b.values && a.pose->x == b.pose->x &&
+         a.pose->y == b.pose->y && a.pose->theta == b.pose->theta &&
+         a.in_external_range == b.in_external_range;
 }
 
 TEST(WorldTest, ModalityNames) {
@@ -70,28 +70,28 @@ TEST(WorldTest, ModalityNames) {
 TEST(WorldTest, DeterministicForASeed) {
   WorldOptions o;
   o.duration_s = 120;
-  const std::vector<Sample> a = RunAll(o);
-  const std::vector<Sample> b = RunAll(o);
+  const std::vector<TimedSample> a = RunAll(o);
+  const std::vector<TimedSample> b = RunAll(o);
   ASSERT_EQ(a.size(), b.size());
   ASSERT_GT(a.size(), 1000u);
   for (std::size_t i = 0; i < a.size(); ++i)
     ASSERT_TRUE(SameSample(a[i], b[i])) << "sample " << i;
 
   o.seed = 2;
-  const std::vector<Sample> c = RunAll(o);
+  const std::vector<TimedSample> c = RunAll(o);
   std::size_t same = 0;
   for (std::size_t i = 0; i < std::min(a.size(), c.size()); ++i)
     same += SameSample(a[i], c[i]) ? 1 : 0;
   EXPECT_EQ(same, 0u);
-  EXPECT_NE(a.back().pose.x, c.back().pose.x);
+  EXPECT_NE(a.back().pose->x, c.back().pose->x);
 }
 
 TEST(WorldTest, TimeOrderAndRates) {
   const WorldOptions o;
-  const std::vector<Sample> all = RunAll(o);
+  const std::vector<TimedSample> all = RunAll(o);
   std::array<std::size_t, kModalityCount> count{};
   double last = 0;
-  for (const Sample& s : all) {
+  for (const TimedSample& s : all) {
     ASSERT_GE(s.t, last);
     ASSERT_LE(s.t, o.duration_s);
     ASSERT_LT(s.modality, kModalityCount);
@@ -105,7 +105,7 @@ TEST(WorldTest, TimeOrderAndRates) {
   }
   // The periods jitter: consecutive laser intervals are not all equal.
   std::vector<double> laser_t;
-  for (const Sample& s : all) {
+  for (const TimedSample& s : all) {
     if (s.modality == kLaser)
       laser_t.push_back(s.t);
   }
@@ -123,9 +123,9 @@ TEST(WorldTest, EndsAfterDuration) {
   WorldOptions o;
   o.duration_s = 5;
   World w(o);
-  Sample last;
+  TimedSample last;
   std::size_t n = 0;
-  while (std::optional<Sample> s = w.Next()) {
+  while (std::optional<TimedSample> s = w.Next()) {
     last = *s;
     ++n;
   }
@@ -133,8 +133,8 @@ TEST(WorldTest, EndsAfterDuration) {
   EXPECT_GT(last.t, 4.5);
   EXPECT_GT(n, 80u);
   EXPECT_FALSE(w.Next().has_value());
-  EXPECT_EQ(w.robot_pose().x, last.pose.x);
-  EXPECT_EQ(w.robot_pose().y, last.pose.y);
+  EXPECT_EQ(w.robot_pose().x, last.pose->x);
+  EXPECT_EQ(w.robot_pose().y, last.pose->y);
 }
 
 TEST(WorldTest, ValuesWithinRangeAndOfTheirDimension) {
@@ -148,7 +148,7 @@ TEST(WorldTest, ValuesWithinRangeAndOfTheirDimension) {
                                                     o.external_range_m};
   std::array<double, kModalityCount> smallest = {1e9, 1e9, 1e9};
   std::array<bool, kModalityCount> saw_max{};
-  while (std::optional<Sample> s = w.Next()) {
+  while (std::optional<TimedSample> s = w.Next()) {
     ASSERT_EQ(s->values.size(), w.Dimension(s->modality));
     for (float v : s->values) {
       ASSERT_TRUE(std::isfinite(v));
@@ -176,17 +176,17 @@ TEST(WorldTest, LaserSeesTheWallsAroundTheRobot) {
   o.duration_s = 60;
   World w(o);
   std::size_t checked = 0;
-  while (std::optional<Sample> s = w.Next()) {
+  while (std::optional<TimedSample> s = w.Next()) {
     if (s->modality != kLaser)
       continue;
-    const double c = std::cos(s->pose.theta), sn = std::sin(s->pose.theta);
+    const double c = std::cos(s->pose->theta), sn = std::sin(s->pose->theta);
     double best = o.laser_range_m;
     for (const auto& seg : w.walls()) {
       const double ex = seg[2] - seg[0], ey = seg[3] - seg[1];
       const double den = c * ey - sn * ex;
       if (std::abs(den) < 1e-12)
         continue;
-      const double qx = seg[0] - s->pose.x, qy = seg[1] - s->pose.y;
+      const double qx = seg[0] - s->pose->x, qy = seg[1] - s->pose->y;
       const double t = (qx * ey - qy * ex) / den, u = (qx * sn - qy * c) / den;
       if (t >= 0 && u >= 0 && u <= 1)
         best = std::min(best, t);
@@ -201,18 +201,18 @@ TEST(WorldTest, RobotStaysInsideAndClearOfWalls) {
   World probe(PoseProbe(1, 1));
   const auto& walls = probe.walls();
   for (std::uint64_t seed : {1, 2, 3}) {
-    const std::vector<Sample> poses = Poses(seed, 600);
+    const std::vector<TimedSample> poses = Poses(seed, 600);
     ASSERT_GT(poses.size(), 50000u);
     double closest = 1e9;
-    for (const Sample& s : poses) {
-      ASSERT_GT(s.pose.x, kRobotRadius) << "seed " << seed << " t " << s.t;
-      ASSERT_LT(s.pose.x, 20.0 - kRobotRadius) << "seed " << seed << " t " << s.t;
-      ASSERT_GT(s.pose.y, kRobotRadius) << "seed " << seed << " t " << s.t;
-      ASSERT_LT(s.pose.y, 12.0 - kRobotRadius) << "seed " << seed << " t " << s.t;
+    for (const TimedSample& s : poses) {
+      ASSERT_GT(s.pose->x, kRobotRadius) << "seed " << seed << " t " << s.t;
+      ASSERT_LT(s.pose->x, 20.0 - kRobotRadius) << "seed " << seed << " t " << s.t;
+      ASSERT_GT(s.pose->y, kRobotRadius) << "seed " << seed << " t " << s.t;
+      ASSERT_LT(s.pose->y, 12.0 - kRobotRadius) << "seed " << seed << " t " << s.t;
       for (const auto& seg : walls)
-        closest = std::min(closest, SegmentDistance(s.pose.x, s.pose.y, seg));
+        closest = std::min(closest, SegmentDistance(s.pose->x, s.pose->y, seg));
       ASSERT_GE(closest, kRobotRadius) << "seed " << seed << " t " << s.t;
-      ASSERT_GE(probe.RoomAt(s.pose.x, s.pose.y), 0);
+      ASSERT_GE(probe.RoomAt(s.pose->x, s.pose->y), 0);
     }
     // It does follow walls closely.
     EXPECT_LT(closest, 0.6) << "seed " << seed;
@@ -223,12 +223,12 @@ TEST(WorldTest, ExploresRoomsAndReturnsOnSimilarPaths) {
   World probe(PoseProbe(1, 1));
   const int corridor = probe.RoomAt(10, 6);
   for (std::uint64_t seed : {1, 2, 3, 4, 5}) {
-    const std::vector<Sample> all = Poses(seed, 600);
+    const std::vector<TimedSample> all = Poses(seed, 600);
     // Keep 2 Hz.
     std::vector<Pose> p;
     std::vector<double> t;
     for (std::size_t i = 0; i < all.size(); i += 50) {
-      p.push_back(all[i].pose);
+      p.push_back(*all[i].pose);
       t.push_back(all[i].t);
     }
     std::set<int> rooms;
@@ -311,25 +311,25 @@ TEST(WorldTest, ExternalScanIsBackgroundExactlyWhenRobotOutOfRange) {
   std::size_t in = 0, out = 0, flagged_laser = 0;
   double sum2 = 0;
   std::size_t noisy = 0;
-  while (std::optional<Sample> s = w.Next()) {
+  while (std::optional<TimedSample> s = w.Next()) {
     if (s->modality != kExternal) {
-      flagged_laser += s->robot_in_external_range ? 1 : 0;
+      flagged_laser += s->in_external_range ? 1 : 0;
       continue;
     }
     double max_diff = 0;
     for (std::size_t i = 0; i < background.size(); ++i) {
       const double d = static_cast<double>(s->values[i]) - background[i];
       max_diff = std::max(max_diff, std::abs(d));
-      if (!s->robot_in_external_range && background[i] < o.external_range_m) {
+      if (!s->in_external_range && background[i] < o.external_range_m) {
         sum2 += d * d;
         ++noisy;
       }
     }
-    if (s->robot_in_external_range) {
+    if (s->in_external_range) {
       ++in;
       EXPECT_GT(max_diff, 0.08) << "t " << s->t;
       // The robot is within range of the sensor.
-      EXPECT_LT(std::hypot(s->pose.x - w.external_pose().x, s->pose.y - w.external_pose().y),
+      EXPECT_LT(std::hypot(s->pose->x - w.external_pose().x, s->pose->y - w.external_pose().y),
                 o.external_range_m + kRobotRadius);
     } else {
       ++out;
@@ -346,11 +346,11 @@ TEST(WorldTest, ExternalScanIsBackgroundExactlyWhenRobotOutOfRange) {
 TEST(WorldTest, WithoutExternalTheOtherSensorsAreUnchanged) {
   WorldOptions o;
   o.duration_s = 120;
-  const std::vector<Sample> with = RunAll(o);
+  const std::vector<TimedSample> with = RunAll(o);
   o.external = false;
-  const std::vector<Sample> without = RunAll(o);
-  std::vector<const Sample*> rest;
-  for (const Sample& s : with) {
+  const std::vector<TimedSample> without = RunAll(o);
+  std::vector<const TimedSample*> rest;
+  for (const TimedSample& s : with) {
     if (s.modality != kExternal)
       rest.push_back(&s);
   }

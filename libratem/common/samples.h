@@ -8,10 +8,14 @@
 
 #include "common/time.h"
 
-namespace ratem::sim {
+namespace ratem {
 
-// A robot pose, for evaluation only (ground truth or corrected log pose).
-struct Pose2 {
+// The one sample and pose types: ratem-world produces them, the readers of
+// io/ (CSV, CARMEN, UCI) return them, the simulator and the tools consume them.
+
+// A robot pose in metres and radians, for evaluation only (ground truth or
+// corrected log pose).
+struct Pose {
   double x = 0.0;
   double y = 0.0;
   double theta = 0.0;
@@ -22,7 +26,7 @@ struct TimedSample {
   Time t = 0.0;
   std::uint32_t modality = 0;  // index into SampleStream::modalities
   Eigen::VectorXd values;
-  std::optional<Pose2> pose;  // where the robot truly was, when known
+  std::optional<Pose> pose;  // where the robot truly was, when known
   bool in_external_range =
       false;  // ground truth of ratem-world: the external sensor sees the robot
 };
@@ -34,4 +38,4 @@ struct SampleStream {
   std::size_t skipped = 0;  // input lines skipped (and counted) by a reader
 };
 
-}  // namespace ratem::sim
+}  // namespace ratem
