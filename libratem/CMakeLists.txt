@@ -56,11 +56,25 @@ add_library(ratem_sim STATIC
   sim/simulator.h)
 target_link_libraries(ratem_sim PUBLIC ratem_node PRIVATE ratem_warnings)
 
+# The wire protocol, pure: the codec, endpoints, the Transport interface and
+# an in-memory network in virtual time.
 add_library(ratem_net STATIC
   net/codec.cc
-  net/codec.h)
+  net/codec.h
+  net/endpoint.cc
+  net/endpoint.h
+  net/memory_transport.cc
+  net/memory_transport.h
+  net/transport.h)
 target_link_libraries(ratem_net PUBLIC ratem_proto ratem_common PRIVATE ratem_warnings
                       PkgConfig::SODIUM)
+
+# The one Transport over real sockets (Boost.Asio UDP), apart so that the pure
+# libraries never link sockets.
+add_library(ratem_net_udp STATIC
+  net/udp_transport.cc
+  net/udp_transport.h)
+target_link_libraries(ratem_net_udp PUBLIC ratem_net Boost::headers PRIVATE ratem_warnings)
 
 find_package(ZLIB REQUIRED)
 add_library(ratem_persist STATIC

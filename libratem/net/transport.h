@@ -1,0 +1,49 @@
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <span>
+#include <string>
+
+#include "common/time.h"
+#include "net/endpoint.h"
+
+namespace ratem::net {
+
+// One datagram as a transport hands it over.
+struct Datagram {
+  Endpoint from;                        // as the socket reports it (not normalised)
+  std::span<const std::uint8_t> bytes;  // valid while the handler runs
+  Time arrival = 0.0;                   // on the transport's clock
+};
+
+// Where datagrams come from and go to: a bound UDP socket (UdpTransport, in
+// ratem_net_udp) or an address on a simulated network (MemoryNetwork, with a
+// virtual clock). Single-threaded: the handler runs in the loop that drives
+// the transport (an io_context, MemoryNetwork::RunUntil).
+class Transport {
+ public:
+  using Handler = std::function<void(const Datagram&)>;
+  virtual ~Transport() = default;
+
+  // The address it is bound to.
+  virtual Endpoint local() const = 0;
+  // Sends one datagram to `to`; false, with the reason in `error`, when it
+  // could not be sent (a datagram lost on the way is not known here).
+  virtual bool Send(const Endpoint& to, std::span<const std::uint8_t> bytes,
+                    std::string* error = nullptr) = 0;
+  // Hands every datagram that arrives from now on to `handler`, until Close.
+  virtual void Receive(Handler handler) = 0;
+  // Stops receiving; sends fail from now on.
+  virtual void Close() = 0;
+};
+
+// The time transports stamp arrivals with: the monotonic clock (SteadyClock)
+// or a simulated network's virtual time.
+class Clock {
+ public:
+  virtual ~Clock() = default;
+  virtual Time Now() const = 0;
+};
+
+}  // namespace ratem::net
