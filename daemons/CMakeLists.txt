@@ -8,12 +8,11 @@ add_library(ratemd_core STATIC
   ratemd/daemon.h
   ratemd/daemon_options.cc
   ratemd/daemon_options.h
-  ratemd/peers.cc
   ratemd/peers.h
   ratemd/realtime.cc
   ratemd/realtime.h)
 target_include_directories(ratemd_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/ratemd)
-target_link_libraries(ratemd_core PUBLIC ratem_node ratem_net ratem_persist ratem_config
+target_link_libraries(ratemd_core PUBLIC ratem_node ratem_net ratem_net_udp ratem_peer_node ratem_persist ratem_config
                       Boost::headers spdlog::spdlog Threads::Threads PRIVATE ratem_warnings)
 
 add_executable(ratemd ratemd/main.cc)

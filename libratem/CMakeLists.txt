@@ -56,15 +56,19 @@ add_library(ratem_sim STATIC
   sim/simulator.h)
 target_link_libraries(ratem_sim PUBLIC ratem_node PRIVATE ratem_warnings)
 
-# The wire protocol, pure: the codec, endpoints, the Transport interface and
-# an in-memory network in virtual time.
+# The wire protocol and membership, pure: the codec, endpoints, the peer
+# table, the Transport interface and an in-memory network in virtual time.
 add_library(ratem_net STATIC
   net/codec.cc
   net/codec.h
   net/endpoint.cc
   net/endpoint.h
+  net/membership.cc
+  net/membership.h
   net/memory_transport.cc
   net/memory_transport.h
+  net/peers.cc
+  net/peers.h
   net/transport.h)
 target_link_libraries(ratem_net PUBLIC ratem_proto ratem_common PRIVATE ratem_warnings
                       PkgConfig::SODIUM)
@@ -75,6 +79,13 @@ add_library(ratem_net_udp STATIC
   net/udp_transport.cc
   net/udp_transport.h)
 target_link_libraries(ratem_net_udp PUBLIC ratem_net Boost::headers PRIVATE ratem_warnings)
+
+# A modality node on the network (membership, sensor port, status, results)
+# over any Transport: what ratemd runs, and what the in-memory tests drive.
+add_library(ratem_peer_node STATIC
+  net/peer_node.cc
+  net/peer_node.h)
+target_link_libraries(ratem_peer_node PUBLIC ratem_net ratem_node PRIVATE ratem_warnings)
 
 find_package(ZLIB REQUIRED)
 add_library(ratem_persist STATIC

@@ -32,8 +32,10 @@ ratem_test(sim_test SOURCES sim/paper_experiments_test.cc sim/robustness_test.cc
 ratem_test(ratem_sim_cli_test SOURCES daemons/ratem_sim_cli_test.cc LIBS ratem_common)
 add_dependencies(ratem_sim_cli_test ratem-sim)
 ratem_test(net_test SOURCES net/codec_test.cc LIBS ratem_net)
-# The in-memory network, in virtual time.
-ratem_test(net_sim_test SOURCES net/memory_transport_test.cc LIBS ratem_net)
+# Membership and ratemd's logic (PeerNode) over the in-memory network, in
+# virtual time: the peer scenarios of the daemon tests in seconds.
+ratem_test(net_sim_test SOURCES net/memory_transport_test.cc net/membership_test.cc
+           net/peer_node_test.cc LIBS ratem_peer_node ratem_sim)
 ratem_test(persist_test SOURCES persist/snapshot_test.cc LIBS ratem_persist)
 ratem_test(daemon_unit_test SOURCES daemons/peers_test.cc LIBS ratemd_core)
 # The daemon tests run their daemons and feeders under SCHED_FIFO and measure

@@ -1,250 +1,28 @@
 #pragma once
 
-#include <array>
-#include <boost/asio/ip/udp.hpp>
-#include <cstdint>
-#include <limits>
-#include <optional>
-#include <string>
-#include <string_view>
-#include <vector>
+// Membership moved to libratem/net (net/peers.h, net/endpoint.h): pure code
+// that runs over any net::Transport. The daemon's names for it stay.
 
-#include "common/time.h"
+#include <boost/asio/ip/address.hpp>
+
+#include "net/endpoint.h"
+#include "net/peers.h"
 
 namespace ratem::daemon {
 
-using Endpoint = boost::asio::ip::udp::endpoint;
-
-// An IPv4-mapped IPv6 endpoint (::ffff:a.b.c.d, as a dual-stack socket
-// reports IPv4 senders) as the IPv4 endpoint it is; others unchanged. Peers are
-// kept and compared in this form.
-Endpoint Normalise(const Endpoint& e);
-
-// "a.b.c.d:port" or "[v6]:port": the form ParseHostPort reads back.
-std::string Text(const Endpoint& e);
-
-// The sliding replay window of WireGuard (RFC 6479) over the sequence numbers
-// of one sender instance: kSize slots behind the greatest sequence seen.
-// Pure and fixed in size.
-class ReplayWindow {
- public:
-  static constexpr std::uint64_t kSize = 2048;
-  // A sequence further ahead than this is a restart of the sender's count,
-  // not that many lost datagrams.
-  static constexpr std::uint64_t kRestartJump = 1u << 16;
-
-  enum class Verdict { kFresh, kRestart, kReplayed, kTooOld };
-
-  // Checks `sequence` and records it when fresh. kFresh: never seen and
-  // within or ahead of the window; kRestart: fresh, but so far ahead that the
-  // window starts again there; kReplayed: seen already; kTooOld: kSize or more
-  // behind the greatest, or 0 (sequences start at 1).
-  Verdict Accept(std::uint64_t sequence);
-
-  // Sequences skipped and not seen since (a late arrival within the window is
-  // taken back). Skips across a restart are not counted.
-  std::uint64_t lost() const { return lost_; }
-  std::uint64_t greatest() const { return greatest_; }
-
- private:
-  bool Test(std::uint64_t s) const { return (bits_[(s / 64) % kWords] >> (s % 64)) & 1u; }
-  void Set(std::uint64_t s) { bits_[(s / 64) % kWords] |= std::uint64_t{1} << (s % 64); }
-  void Clear(std::uint64_t s) { bits_[(s / 64) % kWords] &= ~(std::uint64_t{1} << (s % 64)); }
-  void StartAt(std::uint64_t s);
-
-  static constexpr std::size_t kWords = kSize / 64;
-  std::array<std::uint64_t, kWords> bits_{};
-  std::uint64_t greatest_ = 0;  // 0: nothing seen
-  std::uint64_t first_ = 0;     // the first sequence since the start or a restart
-  std::uint64_t lost_ = 0;
-};
-
-// The caps and periods of membership (net.*).
-struct PeerLimits {
-  Duration timeout = 2.0;           // not heard for this long: not alive
-  Duration forget_after = 600.0;    // not alive for this long: forgotten
-  std::size_t max_peers = 64;       // peers kept, alive or not
-  std::size_t max_candidates = 64;  // learned addresses still to greet (configured ones apart)
-  int candidate_tries = 5;          // greetings of a learned address before giving up
-  Duration greet_interval = 0.5;    // at most one greeting per address per this period
-};
-
-// What the daemon knows of one peer.
-struct Peer {
-  std::string name;
-  Endpoint address;        // where its datagrams come from and ours go
-  bool confirmed = false;  // a datagram naming us as its receiver came from `address`
-  std::uint64_t instance = 0;
-  Time last_heard = 0.0;
-  bool alive = false;
-  std::uint64_t activations = 0;
-  ReplayWindow unicast;
-  ReplayWindow multicast;
-  std::uint64_t lost() const { return unicast.lost(); }
-};
-
-// An address to greet until a peer is heard from it.
-struct Candidate {
-  Endpoint address;
-  bool configured = false;  // from net.peers: greeted for as long as nobody answers there
-  int tries = 0;
-  Time last_greeted = -std::numeric_limits<double>::infinity();
-};
-
-// One authenticated (or, without a key, well-formed) peer datagram, as Admit
-// needs it.
-struct Arrival {
-  std::string_view name;
-  std::uint64_t instance = 0;
-  std::uint64_t sequence = 0;
-  bool named = false;      // its receiver is our name
-  bool multicast = false;  // it came on the multicast socket
-  bool hello = false;
-  bool bye = false;
-  Endpoint from;
-  Time now = 0.0;
-};
-
-struct Admission {
-  enum class Verdict { kAccepted, kReplayed, kRefused, kFull };
-  Verdict verdict = Verdict::kAccepted;
-  bool greet = false;          // new, alive again, or restarted: greet it
-  bool restarted = false;      // a newer instance took over the name
-  bool moved = false;          // its address changed
-  bool count_restart = false;  // its sequence jumped ahead: a restart of its count
-  std::string why;             // for kRefused and kFull
-  bool accepted() const { return verdict == Verdict::kAccepted; }
-};
-
-// Membership: who is alive, by heartbeat timeout and Bye; addresses still to
-// greet; the replay windows. Every table is capped (PeerLimits). Pure: the
-// time is a parameter.
-class PeerTable {
- public:
-  explicit PeerTable(const PeerLimits& limits) : limits_(limits) {}
-
-  // The rules, in order (docs/reliability.md):
-  //  - a name not known is added (a Bye from it is refused); when the table is
-  //    full a peer dead for longest makes room, else kFull;
-  //  - another instance under a known name takes it over only with a Hello,
-  //    and only when it is newer (a larger id) or the known one is not alive;
-  //  - a known instance from another address moves there only when the
-  //    datagram names us as its receiver or the old address never did;
-  //  - then the replay window of the instance (one for unicast, one for
-  //    multicast): a replayed or too old sequence is kReplayed;
-  //  - a Bye marks the peer not alive.
-  // Nothing changes unless the verdict is kAccepted.
-  Admission Admit(const Arrival& a);
-
-  // Adds an address to greet. Configured addresses are always kept; learned
-  // ones only below max_candidates (false when that cap refused it). An
-  // address a peer is known at, or already a candidate, is not added again.
-  bool AddCandidate(const Endpoint& address, bool configured);
-
-  // The candidates due for a greeting at `now` (at most one per
-  // greet_interval each); counts the try. Learned candidates greeted
-  // candidate_tries times are given up and listed in `given_up`.
-  std::vector<Endpoint> DueForGreeting(Time now, std::vector<Endpoint>* given_up);
-
-  // Counts an activation received from `name`.
-  void CountActivation(std::string_view name);
-
-  // Marks peers not heard within the timeout as not alive; returns their names.
-  std::vector<std::string> Expire(Time now);
-
-  // Removes peers not alive for forget_after; returns them.
-  std::vector<Peer> Forget(Time now);
-
-  const std::vector<Peer>& peers() const { return peers_; }
-  const std::vector<Candidate>& candidates() const { return candidates_; }
-  const Peer* Find(std::string_view name) const;
-  const PeerLimits& limits() const { return limits_; }
-
- private:
-  Peer* FindMutable(std::string_view name);
-  void RemoveCandidate(const Endpoint& address);
-  bool MakeRoom();
-
-  PeerLimits limits_;
-  std::vector<Peer> peers_;
-  std::vector<Candidate> candidates_;
-};
-
-// The senders on the sensor port (ratem-feed, a driver): one replay window per
-// sender name, for its newest instance. Capped: a new name beyond max_senders
-// takes the place of one not heard for `stale`, else it is refused.
-class InputSenders {
- public:
-  InputSenders(std::size_t max_senders, Duration stale) : max_(max_senders), stale_(stale) {}
-
-  enum class Verdict { kAccepted, kReplayed, kRefused, kFull };
-  // An older instance is refused while the newer one is heard within `stale`.
-  Verdict Admit(std::string_view name, std::uint64_t instance, std::uint64_t sequence, Time now);
-  std::size_t size() const { return senders_.size(); }
-
- private:
-  struct Sender {
-    std::string name;
-    std::uint64_t instance = 0;
-    Time last = 0.0;
-    ReplayWindow window;
-  };
-  std::size_t max_;
-  Duration stale_;
-  std::vector<Sender> senders_;
-};
-
-// A token bucket per source address: at most `rate` requests a second, in
-// bursts of `rate`. At most max_sources addresses are tracked; a new one
-// beyond that takes the place of the one idle longest.
-class RateLimiter {
- public:
-  RateLimiter(double rate, std::size_t max_sources) : rate_(rate), max_(max_sources) {}
-  // True when a request from `source` at `now` is allowed (and spends a token).
-  bool Allow(const boost::asio::ip::address& source, Time now);
-  std::size_t size() const { return sources_.size(); }
-
- private:
-  struct Source {
-    boost::asio::ip::address address;
-    double tokens = 0.0;
-    Time last = 0.0;
-  };
-  double rate_;
-  std::size_t max_;
-  std::vector<Source> sources_;
-};
-
-// Lets a log line through at most once per `period` (per-datagram problems
-// must not flood the log); counts what it held back.
-class LogLimit {
- public:
-  explicit LogLimit(Duration period = 60.0) : period_(period) {}
-  // True when a line may be logged now; then `suppressed` is how many were
-  // held back since the last one.
-  bool Allow(Time now, std::uint64_t* suppressed);
-
- private:
-  Duration period_;
-  Time last_ = -std::numeric_limits<double>::infinity();
-  std::uint64_t held_ = 0;
-};
-
-// Processing latencies of the last inputs, with percentiles.
-class LatencyStats {
- public:
-  explicit LatencyStats(std::size_t capacity = 4096) : samples_(capacity, 0.0) {}
-  void Add(double microseconds);
-  // The q-quantile (0..1) of the kept samples, 0 with none.
-  double Quantile(double q) const;
-  double max() const { return max_; }
-  std::uint64_t count() const { return count_; }
-
- private:
-  std::vector<double> samples_;
-  std::size_t next_ = 0;
-  std::uint64_t count_ = 0;
-  double max_ = 0.0;
-};
+using net::Admission;
+using net::Arrival;
+using net::Candidate;
+using net::Endpoint;
+using net::InputSenders;
+using net::LatencyStats;
+using net::LogLimit;
+using net::Normalise;
+using net::Peer;
+using net::PeerLimits;
+using net::PeerTable;
+using net::RateLimiter;
+using net::ReplayWindow;
+using net::Text;
 
 }  // namespace ratem::daemon

@@ -1,23 +1,8 @@
-#include "peers.h"
+#include "net/peers.h"
 
 #include <algorithm>
 
-namespace ratem::daemon {
-
-Endpoint Normalise(const Endpoint& e) {
-  const auto a = e.address();
-  if (a.is_v6() && a.to_v6().is_v4_mapped()) {
-    return {boost::asio::ip::make_address_v4(boost::asio::ip::v4_mapped, a.to_v6()), e.port()};
-  }
-  return e;
-}
-
-std::string Text(const Endpoint& e) {
-  const auto a = e.address();
-  if (a.is_v6())
-    return "[" + a.to_string() + "]:" + std::to_string(e.port());
-  return a.to_string() + ":" + std::to_string(e.port());
-}
+namespace ratem::net {
 
 void ReplayWindow::StartAt(std::uint64_t s) {
   bits_.fill(0);
@@ -297,7 +282,7 @@ InputSenders::Verdict InputSenders::Admit(std::string_view name, std::uint64_t i
   return Verdict::kAccepted;
 }
 
-bool RateLimiter::Allow(const boost::asio::ip::address& source, Time now) {
+bool RateLimiter::Allow(const Address& source, Time now) {
   auto it = std::find_if(sources_.begin(), sources_.end(),
                          [&](const Source& s) { return s.address == source; });
   if (it == sources_.end()) {
@@ -347,4 +332,4 @@ double LatencyStats::Quantile(double q) const {
   return kept[k];
 }
 
-}  // namespace ratem::daemon
+}  // namespace ratem::net

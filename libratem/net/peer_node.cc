@@ -1,0 +1,412 @@
+#include "net/peer_node.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <stdexcept>
+
+#include "mapping/mapping_options.h"
+
+namespace ratem::net {
+namespace {
+
+MembershipOptions MembershipOf(const PeerNodeOptions& o, const std::string& name,
+                               std::uint64_t instance) {
+  MembershipOptions m;
+  m.name = name;
+  m.instance = instance;
+  m.listen = o.listen;
+  m.limits = o.limits;
+  m.key = o.peer_key;
+  m.group = o.group;
+  return m;
+}
+
+std::string Number(double v, const char* format) {
+  char text[64];
+  std::snprintf(text, sizeof text, format, v);
+  return text;
+}
+
+}  // namespace
+
+PeerNode::PeerNode(const PeerNodeOptions& options, std::unique_ptr<node::ModalityNode> node,
+                   std::uint64_t instance, const PeerNodeTransports& transports, const Clock& clock,
+                   LogSink log)
+    : options_(options),
+      node_(std::move(node)),
+      instance_(instance),
+      transports_(transports),
+      clock_(clock),
+      reporter_(node_->name(), std::move(log)),
+      membership_(MembershipOf(options, node_->name(), instance), reporter_),
+      inputs_(options.max_senders, options.limits.timeout),
+      status_limit_(options.status_rate_hz, options.status_max_sources),
+      started_(clock.Now()) {
+  if (transports_.peer == nullptr || transports_.input == nullptr || transports_.status == nullptr)
+    throw std::invalid_argument("PeerNode: the peer, input and status transports are required");
+  for (const Endpoint& p : options_.peers)
+    membership_.AddConfigured(p);
+}
+
+void PeerNode::Start() {
+  transports_.peer->Receive([this](const Datagram& d) { OnDatagram(Port::kPeer, d); });
+  transports_.input->Receive([this](const Datagram& d) { OnDatagram(Port::kInput, d); });
+  transports_.status->Receive([this](const Datagram& d) { OnDatagram(Port::kStatus, d); });
+  if (transports_.multicast != nullptr)
+    transports_.multicast->Receive([this](const Datagram& d) { OnDatagram(Port::kMulticast, d); });
+}
+
+void PeerNode::OnHeartbeat(Time now) {
+  Outbox out;
+  for (const std::string& gone : membership_.OnHeartbeat(now, out))
+    node_->OnPeerLeft(gone);
+  Flush(out);
+}
+
+void PeerNode::Stop() {
+  Outbox out;
+  membership_.Bye(out);
+  Flush(out);
+}
+
+void PeerNode::Flush(Outbox& out) {
+  for (const Outgoing& o : out)
+    SendTo(*transports_.peer, o.to, o.bytes);
+  out.clear();
+}
+
+void PeerNode::SendTo(Transport& t, const Endpoint& to, const std::vector<std::uint8_t>& bytes) {
+  std::string error;
+  if (!t.Send(to, bytes, &error)) {
+    std::uint64_t held = 0;
+    if (reporter_.drop.Allow(clock_.Now(), &held))
+      reporter_.Log(LogLevel::kDebug, "send to " + Text(to) + " failed: " + error + " (" +
+                                          std::to_string(held) + " more)");
+    return;
+  }
+  ++reporter_.counters.tx;
+}
+
+void PeerNode::OnDatagram(Port port, const Datagram& d) {
+  ++reporter_.counters.rx;
+  // Nothing from the wire ends the node: whatever a handler throws is
+  // counted, logged (at most once a minute) and the loop goes on.
+  try {
+    HandleDatagram(port, d);
+  } catch (const std::exception& ex) {
+    ++reporter_.counters.handler_errors;
+    std::uint64_t held = 0;
+    if (reporter_.error.Allow(d.arrival, &held))
+      reporter_.Log(LogLevel::kError, "a datagram from " + Text(d.from) + " raised: " + ex.what() +
+                                          " (" + std::to_string(held) +
+                                          " more since the last such line)");
+  }
+}
+
+void PeerNode::HandleDatagram(Port port, const Datagram& d) {
+  Counters& counters = reporter_.counters;
+  const Key* peer_key = options_.peer_key ? &*options_.peer_key : nullptr;
+  const Key* input_key = options_.input_key ? &*options_.input_key : nullptr;
+  const Key* key = port == Port::kInput ? input_key : port == Port::kStatus ? nullptr : peer_key;
+  const Decoded decoded = Decode(d.bytes.data(), d.bytes.size(), key);
+  if (!decoded.ok()) {
+    switch (decoded.error) {
+      case DecodeError::kOversized:
+        ++counters.oversized;
+        break;
+      case DecodeError::kBadMac:
+        ++counters.bad_mac;
+        break;
+      default:
+        ++counters.malformed;
+        break;
+    }
+    std::uint64_t held = 0;
+    if (reporter_.drop.Allow(d.arrival, &held))
+      reporter_.Log(LogLevel::kDebug, "dropped a datagram from " + Text(d.from) + ": " +
+                                          DecodeErrorName(decoded.error) + " " + decoded.detail +
+                                          " (" + std::to_string(held) +
+                                          " more since the last such line)");
+    return;
+  }
+  const wire::Envelope& e = decoded.envelope;
+  switch (port) {
+    case Port::kPeer:
+    case Port::kMulticast:
+      if (!e.has_hello() && !e.has_heartbeat() && !e.has_bye() && !e.has_activation()) {
+        ++counters.wrong_port;
+        return;
+      }
+      OnPeerDatagram(e, d.from, port == Port::kMulticast, d.arrival);
+      return;
+    case Port::kInput:
+      if (!e.has_sensor_sample() && !e.has_event_sample()) {
+        ++counters.wrong_port;
+        return;
+      }
+      switch (inputs_.Admit(e.sender(), e.instance(), e.sequence(), d.arrival)) {
+        case InputSenders::Verdict::kAccepted:
+          break;
+        case InputSenders::Verdict::kReplayed:
+          ++counters.replayed;
+          return;
+        case InputSenders::Verdict::kRefused:
+          reporter_.Refuse(reporter_.refused, clock_.Now(),
+                           "input from an older instance of " + e.sender());
+          return;
+        case InputSenders::Verdict::kFull:
+          ++counters.cap_hits;
+          reporter_.Refuse(reporter_.cap, clock_.Now(),
+                           "input.max_senders (" + std::to_string(options_.max_senders) +
+                               ") senders heard: input from " + e.sender() + " refused");
+          return;
+      }
+      OnInput(e, d.arrival);
+      return;
+    case Port::kStatus:
+      if (!e.has_status_request()) {
+        ++counters.wrong_port;
+        return;
+      }
+      OnStatusRequest(e, d.bytes.size(), d.from, d.arrival);
+      return;
+  }
+}
+
+LogLimit& PeerNode::RejectionLimit(const std::string& kind) {
+  auto it = log_rejected_.find(kind);
+  if (it == log_rejected_.end()) {
+    if (log_rejected_.size() >= 32)  // the node's reasons are a handful of fixed texts
+      return log_rejected_.begin()->second;
+    it = log_rejected_.emplace(kind, LogLimit()).first;
+  }
+  return it->second;
+}
+
+void PeerNode::OnPeerDatagram(const wire::Envelope& e, const Endpoint& from, bool multicast,
+                              Time arrival) {
+  Outbox out;
+  const Membership::Verdict verdict = membership_.OnDatagram(e, from, multicast, arrival, out);
+  Flush(out);
+  if (verdict == Membership::Verdict::kLeft)
+    node_->OnPeerLeft(e.sender());
+  if (verdict != Membership::Verdict::kAccepted || !e.has_activation())
+    return;
+  const wire::Activation& act = e.activation();
+  // E16: arrival minus age on our clock; with sample time, the sender's
+  // sample clock, which the inputs of both nodes share.
+  const bool sample_time = options_.use_sample_time && act.has_t_s();
+  const Time t = sample_time ? act.t_s() : arrival - act.age_s();
+  const double skew =
+      sample_time ? (last_input_time_ ? std::abs(t - *last_input_time_) : 0.0) : act.age_s();
+  if (!(skew <= options_.max_skew_s)) {
+    reporter_.Refuse(reporter_.refused, clock_.Now(),
+                     "an activation from " + e.sender() + " " + std::to_string(skew) +
+                         " s away (input.max_skew_s)");
+    return;
+  }
+  try {
+    node_->OnRemoteActivation(e.sender(), act.map_id(), act.receptor(), act.activity(), t);
+    membership_.CountActivation(e.sender());
+  } catch (const std::invalid_argument& ex) {
+    ++reporter_.counters.rejected;
+    std::uint64_t held = 0;
+    if (reporter_.drop.Allow(arrival, &held))
+      reporter_.Log(LogLevel::kDebug, "activation from " + e.sender() + " refused: " + ex.what() +
+                                          " (" + std::to_string(held) + " more)");
+  }
+}
+
+void PeerNode::OnInput(const wire::Envelope& e, Time arrival) {
+  const Time begin = clock_.Now();
+  std::optional<node::StepOutput> out;
+  bool sample_time = false;
+  try {
+    sample_time = options_.use_sample_time && (e.has_sensor_sample() ? e.sensor_sample().has_t_s()
+                                                                     : e.event_sample().has_t_s());
+    if (sample_time) {
+      const Time t = e.has_sensor_sample() ? e.sensor_sample().t_s() : e.event_sample().t_s();
+      if (last_input_time_ && !(std::abs(t - *last_input_time_) <= options_.max_skew_s)) {
+        reporter_.Refuse(reporter_.refused, clock_.Now(),
+                         "an input at t = " + std::to_string(t) + " s, more than " +
+                             std::to_string(options_.max_skew_s) +
+                             " s from the last accepted one (input.max_skew_s)");
+        return;
+      }
+    }
+    if (e.has_sensor_sample()) {
+      const wire::SensorSample& s = e.sensor_sample();
+      const Time t = options_.use_sample_time && s.has_t_s() ? s.t_s() : arrival;
+      Eigen::VectorXd v(s.values_size());
+      for (int i = 0; i < s.values_size(); ++i)
+        v[i] = s.values(i);
+      const node::SampleOutput sampled = node_->OnSample(v, t);
+      if (sampled.precision_chosen) {
+        const clustering::ClusteringOptions& c = node_->options().clustering;
+        reporter_.Log(LogLevel::kInfo,
+                      "clustering.precision = \"auto\" chose p = " +
+                          Number(node_->clustering().precision().value_or(0.0), "%.6g") +
+                          " from the first " + std::to_string(c.auto_samples) + " samples (" +
+                          DurationText(c.auto_factor) +
+                          " times the mean of the larger half of their steps, features \"" +
+                          clustering::FeaturesName(c.features) + "\")");
+      }
+      // The samples that chose p make their events now, dated as they came.
+      for (const auto& [index, step] : sampled.replayed) {
+        Broadcast(step.activation, arrival);
+        Publish(step);
+      }
+      out = sampled.step;
+    } else {
+      const wire::EventSample& s = e.event_sample();
+      const Time t = options_.use_sample_time && s.has_t_s() ? s.t_s() : arrival;
+      out = node_->OnEvent(s.event(), t);
+    }
+  } catch (const std::invalid_argument& ex) {
+    ++reporter_.counters.rejected;
+    // The first refusal of each kind at warning level, then at most once a
+    // minute per kind: a sensor that sends the wrong thing is seen at once.
+    std::uint64_t held = 0;
+    if (RejectionLimit(ex.what()).Allow(arrival, &held))
+      reporter_.Log(LogLevel::kWarn, std::string("input refused: ") + ex.what() + " (" +
+                                         std::to_string(held) +
+                                         " more of this kind since the last such line; "
+                                         "counted in inputs_rejected)");
+    return;
+  }
+  if (sample_time)
+    last_input_time_ = e.has_sensor_sample() ? e.sensor_sample().t_s() : e.event_sample().t_s();
+  if (out) {
+    Broadcast(out->activation, arrival);
+    Publish(*out);
+  }
+  const double us = (clock_.Now() - begin) * 1e6;
+  latency_.Add(us);
+  if (us > options_.deadline_us)
+    ++reporter_.counters.deadline_misses;
+}
+
+void PeerNode::Broadcast(const node::Activation& activation, Time activated) {
+  wire::Activation a;
+  a.set_receptor(activation.receptor);
+  a.set_activity(activation.activity);
+  a.set_age_s(std::clamp(clock_.Now() - activated, 0.0, 3600.0));
+  a.set_map_id(activation.map_id);
+  if (options_.use_sample_time)
+    a.set_t_s(activation.time);
+  Outbox out;
+  membership_.Broadcast(a, out);
+  Flush(out);
+}
+
+void PeerNode::Publish(const node::StepOutput& step) {
+  if (options_.outputs.empty() || transports_.output == nullptr)
+    return;
+  wire::Envelope e = MakeEnvelope(node_->name(), instance_, ++output_sequence_);
+  wire::Result* r = e.mutable_result();
+  r->set_event(step.result.event);
+  r->set_receptor(step.result.winner);
+  r->set_activity(step.result.activity);
+  r->set_recognised(step.result.recognised);
+  r->set_t_s(step.activation.time);
+  r->set_map_id(step.activation.map_id);
+  if (step.prediction) {
+    r->set_predicted(true);
+    r->set_predicted_receptor(step.prediction->receptor);
+    r->set_predicted_event(step.prediction->event);
+    r->set_predicted_t_s(step.prediction->expected);
+    r->set_predicted_tolerance_s(step.prediction->tolerance);
+    r->set_confidence(std::clamp(mapping::Phi(step.prediction->score), 0.0, 1.0));
+  }
+  r->set_h(std::clamp(node_->h(), 0.0, 1.0));
+  const std::vector<std::uint8_t> bytes =
+      Encode(e, options_.output_key ? &*options_.output_key : nullptr);
+  for (const Endpoint& to : options_.outputs)
+    SendTo(*transports_.output, to, bytes);
+}
+
+wire::StatusReply PeerNode::Status(Time now) const {
+  const node::NodeStatus s = node_->status();
+  const Counters& c = reporter_.counters;
+  wire::StatusReply r;
+  r.set_name(node_->name());
+  r.set_instance(instance_);
+  r.set_uptime_s(now - started_);
+  r.set_samples_in(s.samples);
+  r.set_events_in(s.events);
+  r.set_cells(s.cells);
+  r.set_receptors(s.receptors);
+  r.set_internal_edges(s.internal_edges);
+  r.set_cross_edges(s.cross_edges);
+  r.set_h(s.h);
+  r.set_hits(s.hits);
+  r.set_predictions(s.predictions);
+  r.set_recognised(s.recognised_now);
+  r.set_scored_events(s.scored_events);
+  r.set_event_hits(s.event_hits);
+  r.set_receptors_removed(s.map.receptors_removed);
+  r.set_edges_removed(s.map.edges_removed);
+  r.set_evictions(s.map.evictions);
+  r.set_merges(s.map.merges);
+  r.set_cells_removed(s.cells_removed);
+  r.set_cells_evicted(s.cells_evicted);
+  r.set_precision(s.precision);
+  r.set_splits(s.map.splits);
+  r.set_cell_edges(s.cell_edges);
+  r.set_remote_modalities(s.remote_modalities);
+  r.set_map_id(node_->map_id());
+  for (const Peer& p : membership_.table().peers()) {
+    wire::PeerStatus* ps = r.add_peers();
+    ps->set_name(p.name);
+    ps->set_address(Text(p.address));
+    ps->set_alive(p.alive);
+    ps->set_last_heard_s(now - p.last_heard);
+    ps->set_activations_received(p.activations);
+    ps->set_datagrams_lost(p.lost());
+  }
+  r.set_datagrams_rx(c.rx);
+  r.set_datagrams_tx(c.tx);
+  r.set_datagrams_malformed(c.malformed);
+  r.set_latency_p50_us(latency_.Quantile(0.5));
+  r.set_latency_p99_us(latency_.Quantile(0.99));
+  r.set_latency_max_us(latency_.max());
+  r.set_deadline_misses(c.deadline_misses);
+  r.set_inputs_rejected(c.rejected);
+  r.set_dropped_bad_mac(c.bad_mac);
+  r.set_dropped_replayed(c.replayed);
+  r.set_dropped_oversized(c.oversized);
+  r.set_dropped_wrong_port(c.wrong_port);
+  r.set_dropped_refused(c.refused);
+  r.set_handler_errors(c.handler_errors);
+  r.set_cap_hits(c.cap_hits);
+  r.set_peers_forgotten(c.peers_forgotten);
+  return r;
+}
+
+void PeerNode::OnStatusRequest(const wire::Envelope& request, std::size_t size,
+                               const Endpoint& from, Time /*arrival*/) {
+  const Time now = clock_.Now();
+  if (!status_limit_.Allow(from.address, now)) {
+    reporter_.Refuse(reporter_.refused, now,
+                     "status requests from " + from.address.ToString() + " beyond status.rate_hz");
+    return;
+  }
+  wire::Envelope e = MakeEnvelope(node_->name(), instance_, 0);
+  wire::StatusReply* r = e.mutable_status_reply();
+  *r = Status(now);
+  r->set_nonce(request.status_request().nonce());
+  r->set_datagrams_tx(reporter_.counters.tx + 1);  // this reply too
+  // Never larger than the request: no amplification (chrony's rule).
+  const auto bytes = EncodeStatusReply(e, size);
+  if (!bytes) {
+    reporter_.Refuse(reporter_.refused, now,
+                     "a status request of " + std::to_string(size) + " bytes from " + Text(from) +
+                         ": too short for a reply (ratemctl pads its requests to " +
+                         std::to_string(kStatusRequestSize) + ")");
+    return;
+  }
+  SendTo(*transports_.status, from, *bytes);
+}
+
+}  // namespace ratem::net

@@ -1,0 +1,355 @@
+// ratemd's logic (PeerNode: membership, the node, the sensor and status
+// ports) over a MemoryNetwork in virtual time: joins, drop-outs, rejoins,
+// loss, duplication and the paper's bifurcation, deterministic and in
+// seconds of real time. Every figure is read from the status reply, as
+// ratemctl reads it, or from the peer table.
+
+#include "net/peer_node.h"
+
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <string>
+
+#include "cluster.h"
+#include "sim/scenario.h"
+
+namespace ratem::net {
+namespace {
+
+using testing::Cluster;
+
+const wire::PeerStatus* PeerIn(const wire::StatusReply& s, const std::string& name) {
+  for (const wire::PeerStatus& p : s.peers()) {
+    if (p.name() == name)
+      return &p;
+  }
+  return nullptr;
+}
+
+double HitRate(const wire::StatusReply& s) {
+  return s.predictions() > 0 ? static_cast<double>(s.hits()) / s.predictions() : 0.0;
+}
+
+LinkFaults Delay(Duration delay, Duration jitter = 0.0) {
+  LinkFaults f;
+  f.delay = delay;
+  f.jitter = jitter;
+  return f;
+}
+
+// Feeds `stream` to the nodes named as its modalities, from `start` on:
+// event times scaled by `speed` (1: as they are) and, with `with_time`,
+// the file's own times as t_s (ratem-feed --with-time).
+void Feed(Cluster& c, const sim::EventStream& stream, Time start, double speed = 1.0,
+          bool with_time = false) {
+  for (const sim::TimedEvent& e : stream.events) {
+    const std::string& name = stream.modalities[e.modality];
+    c.FeedAt(start + e.t / speed, name, e.event,
+             with_time ? std::optional<Time>(e.t) : std::nullopt);
+  }
+}
+
+sim::EventStream Scenario(const std::string& name, std::size_t events, Duration interval,
+                          std::uint64_t seed = 1) {
+  sim::ScenarioOptions o;
+  o.scenario = name;
+  o.events = events;
+  o.interval = interval;
+  o.seed = seed;
+  return sim::MakeScenario(o);
+}
+
+TEST(InMemoryTest, JoinHotAddDropOutAndRejoin) {
+  Cluster c;  // heartbeat 100 ms, timeout 400 ms
+  c.net().SetFaults(Delay(0.001));
+  c.Add("A", {"B"});
+  c.Add("B", {"A"});
+  c.Start("A");
+  c.Start("B");
+  const auto joined = c.RunUntilTrue([&] { return c.Alive("A", "B") && c.Alive("B", "A"); }, 1.0);
+  ASSERT_TRUE(joined);
+  EXPECT_LE(*joined, 0.005);  // the greetings of the start, answered at once
+  const std::uint64_t a_instance = c.node("A").instance();
+  const std::uint64_t b_instance = c.PeerOf("A", "B")->instance;
+
+  // Hot-add: C names only A, and learns of B from A's answer.
+  c.RunFor(1.0);
+  c.Add("C", {"A"});
+  c.Start("C");
+  const auto all = c.RunUntilTrue(
+      [&] {
+        return c.Alive("A", "C") && c.Alive("B", "C") && c.Alive("C", "A") && c.Alive("C", "B");
+      },
+      2.0);
+  ASSERT_TRUE(all);
+  std::printf("in memory: C joined A and B in %.0f ms of virtual time\n", *all * 1000);
+  EXPECT_LE(*all, 0.2 + 0.005);  // within two heartbeats, as ratemd_test's bound
+  EXPECT_TRUE(c["C"].Logged("C: peer B alive at 127.0.0.2:7500"));
+  EXPECT_EQ(c.node("A").instance(), a_instance);  // no other node restarted
+  EXPECT_EQ(c.PeerOf("A", "B")->instance, b_instance);
+  EXPECT_EQ(c.node("A").counters().replayed, 0u);
+
+  // A and C see the same stream, C 0.3 intervals later: every activation of
+  // C reaches A, and A learns cross edges from them.
+  const double interval = 0.02;
+  sim::EventStream both;
+  both.modalities = {"A", "C"};
+  for (const sim::TimedEvent& e : Scenario("predictable", 300, interval).events) {
+    both.events.push_back({e.t, 0, e.event});
+    both.events.push_back({e.t + 0.3 * interval, 1, e.event});
+  }
+  const auto before = c.Status("A");
+  ASSERT_TRUE(before);
+  Feed(c, both, c.now() + 0.01);
+  c.RunFor(300 * interval + 0.5);
+  const auto fed = c.Status("A");
+  ASSERT_TRUE(fed);
+  EXPECT_EQ(fed->events_in(), 300u);
+  ASSERT_NE(PeerIn(*fed, "C"), nullptr);
+  EXPECT_EQ(PeerIn(*fed, "C")->activations_received(), 300u);
+  EXPECT_EQ(PeerIn(*fed, "C")->datagrams_lost(), 0u);
+  EXPECT_GT(fed->cross_edges(), before->cross_edges());
+  EXPECT_EQ(fed->remote_modalities(), 1u);
+
+  // Drop-out: C killed (no Bye); A and B mark it not alive after the
+  // timeout, at the first heartbeat past it, and keep its cross edges.
+  c.Kill("C");
+  const auto gone = c.RunUntilTrue([&] { return !c.Alive("A", "C") && !c.Alive("B", "C"); }, 2.0);
+  ASSERT_TRUE(gone);
+  std::printf("in memory: C (killed) marked not alive after %.0f ms of virtual time\n",
+              *gone * 1000);
+  EXPECT_GE(*gone, 0.4 - 0.1);  // C's last heartbeat came at most one period before
+  EXPECT_LE(*gone, 0.4 + 0.1 + 0.005);
+  EXPECT_TRUE(c["A"].Logged("A: peer C not heard for 400 ms: not alive"));
+  EXPECT_TRUE(c.Alive("A", "B"));
+  EXPECT_TRUE(c.Alive("B", "A"));
+  const auto after = c.Status("A");
+  ASSERT_TRUE(after);
+  EXPECT_FALSE(PeerIn(*after, "C")->alive());
+  EXPECT_EQ(after->cross_edges(), fed->cross_edges());
+  EXPECT_EQ(after->edges_removed(), fed->edges_removed());
+
+  // Restarted, C rejoins with a newer instance, and A and B take it.
+  const std::uint64_t old_c = c.PeerOf("A", "C")->instance;
+  c.Start("C");
+  const auto back = c.RunUntilTrue(
+      [&] { return c.Alive("A", "C") && c.Alive("B", "C") && c.Alive("C", "B"); }, 2.0);
+  ASSERT_TRUE(back);
+  EXPECT_LE(*back, 0.2 + 0.005);
+  EXPECT_GT(c.PeerOf("A", "C")->instance, old_c);
+  EXPECT_EQ(c.PeerOf("B", "C")->instance, c.node("C").instance());
+  EXPECT_TRUE(c["A"].Logged("A: peer C alive at 127.0.0.3:7500 (a new instance)"));
+  EXPECT_EQ(c.node("A").counters().refused, 0u);
+}
+
+TEST(InMemoryTest, CleanStopSaysByeAtOnceAndTheDeadAreForgotten) {
+  Cluster c(1, 0.1, 5.0);  // a timeout the Bye must beat by far
+  c.net().SetFaults(Delay(0.001));
+  c.Add("A", {"B"}, [](Cluster::Member& m) { m.options.limits.forget_after = 30.0; });
+  c.Add("B", {"A"});
+  c.Start("A");
+  c.Start("B");
+  ASSERT_TRUE(c.RunUntilTrue([&] { return c.Alive("A", "B"); }, 1.0));
+  c.RunFor(0.5);
+  c.Stop("B");
+  const auto gone = c.RunUntilTrue([&] { return !c.Alive("A", "B"); }, 6.0);
+  ASSERT_TRUE(gone);
+  EXPECT_LE(*gone, 0.002);  // one network delay
+  EXPECT_TRUE(c["A"].Logged("A: peer B said bye"));
+  // Listed not alive until forget_after, then forgotten and counted.
+  c.RunFor(29.0);
+  auto s = c.Status("A");
+  ASSERT_TRUE(s);
+  ASSERT_NE(PeerIn(*s, "B"), nullptr);
+  EXPECT_EQ(s->peers_forgotten(), 0u);
+  c.RunFor(1.2);
+  s = c.Status("A");
+  ASSERT_TRUE(s);
+  EXPECT_EQ(PeerIn(*s, "B"), nullptr);
+  EXPECT_EQ(s->peers_forgotten(), 1u);
+  EXPECT_TRUE(c["A"].Logged("A: peer B not alive for 30 s: forgotten"));
+}
+
+// The loss soak of docs/reliability.md (30 % on every peer datagram, both
+// ways, ratemd's default 200 ms heartbeat and 2400 ms timeout), 300 s of
+// virtual time: never reported gone, and each peer's datagrams_lost is
+// exactly what the network dropped on the way to it.
+TEST(InMemoryTest, LossIsCountedExactlyAndNeverTakenForADeparture) {
+  Cluster c(3, 0.2, 2.4);
+  c.Add("A", {"B"});
+  c.Add("B", {"A"});
+  const Endpoint a = c["A"].peer_address(), b = c["B"].peer_address();
+  c.net().SetFaults(Delay(0.001));
+  c.Start("A");
+  c.Start("B");
+  ASSERT_TRUE(c.RunUntilTrue([&] { return c.Alive("A", "B") && c.Alive("B", "A"); }, 1.0));
+  // Lossy from the first window on, so that every datagram lost is one the
+  // receiver's window can see missing.
+  c.RunFor(0.1);
+  LinkFaults lossy = Delay(0.001, 0.0005);
+  lossy.loss = 0.3;
+  c.net().SetFaults(a, b, lossy);
+  c.net().SetFaults(b, a, lossy);
+  const double interval = 0.1;
+  Feed(c, Scenario("bifurcation", 3000, interval), c.now() + 0.05);
+  const Time end = c.now() + 3000 * interval + 1.0;
+  bool always = true;
+  while (c.now() < end) {
+    c.RunFor(0.05);
+    always = always && c.Alive("A", "B") && c.Alive("B", "A");
+  }
+  // A last lossless second: every datagram lost is behind one that came.
+  c.net().SetFaults(a, b, Delay(0.001));
+  c.net().SetFaults(b, a, Delay(0.001));
+  c.RunFor(1.0);
+  const auto sa = c.Status("A"), sb = c.Status("B");
+  ASSERT_TRUE(sa && sb);
+  const MemoryNetwork::Stats ab = c.net().stats(a, b), ba = c.net().stats(b, a);
+  std::printf(
+      "in memory, 30 %% loss both ways for 300 s: A->B sent %llu lost %llu, B->A sent %llu "
+      "lost %llu; activations A<-B %llu, B<-A %llu of %llu / %llu events; hits/pred A %.4f "
+      "B %.4f\n",
+      static_cast<unsigned long long>(ab.sent), static_cast<unsigned long long>(ab.lost),
+      static_cast<unsigned long long>(ba.sent), static_cast<unsigned long long>(ba.lost),
+      static_cast<unsigned long long>(PeerIn(*sa, "B")->activations_received()),
+      static_cast<unsigned long long>(PeerIn(*sb, "A")->activations_received()),
+      static_cast<unsigned long long>(sa->events_in()),
+      static_cast<unsigned long long>(sb->events_in()), HitRate(*sa), HitRate(*sb));
+  EXPECT_TRUE(always);
+  EXPECT_FALSE(c["A"].Logged("not heard"));
+  EXPECT_FALSE(c["B"].Logged("not heard"));
+  EXPECT_NEAR(static_cast<double>(ab.lost) / ab.sent, 0.3, 0.03);
+  EXPECT_NEAR(static_cast<double>(ba.lost) / ba.sent, 0.3, 0.03);
+  EXPECT_EQ(PeerIn(*sb, "A")->datagrams_lost(), ab.lost);
+  EXPECT_EQ(PeerIn(*sa, "B")->datagrams_lost(), ba.lost);
+  EXPECT_EQ(sa->events_in(), 3000u);
+  EXPECT_EQ(sb->events_in(), 3000u);
+  // Each event made one activation for the other: those lost are missing.
+  EXPECT_LT(PeerIn(*sb, "A")->activations_received(), sa->events_in());
+  EXPECT_GE(PeerIn(*sb, "A")->activations_received() + ab.lost, sa->events_in());
+  EXPECT_EQ(sa->dropped_replayed(), 0u);
+  EXPECT_EQ(sb->dropped_replayed(), 0u);
+}
+
+// RelayTest's figures in virtual time: every peer datagram delivered twice,
+// in an order shuffled by a jitter of 1.5 event intervals; on the sensors'
+// clock (1 s intervals sent every 10 ms).
+TEST(InMemoryTest, DuplicatedAndReorderedDatagramsAreCountedOnceAndNotLost) {
+  Cluster c(7);
+  const auto sample_time = [](Cluster::Member& m) {
+    m.options.use_sample_time = true;
+    m.node_options.warmup = 200;
+  };
+  c.Add("A", {"B"}, sample_time);
+  c.Add("B", {"A"}, sample_time);
+  const Endpoint a = c["A"].peer_address(), b = c["B"].peer_address();
+  LinkFaults twice = Delay(0.001, 0.015);
+  twice.duplicate = 1.0;
+  c.net().SetFaults(a, b, twice);
+  c.net().SetFaults(b, a, twice);
+  c.net().SetFaults(Delay(0.001));
+  c.Start("A");
+  c.Start("B");
+  ASSERT_TRUE(c.RunUntilTrue([&] { return c.Alive("A", "B") && c.Alive("B", "A"); }, 2.0));
+  const int events = 1000;
+  Feed(c, Scenario("bifurcation", events, 1.0), c.now() + 0.05, 100.0, true);
+  c.RunFor(events / 100.0 + 1.0);
+  const auto sa = c.Status("A"), sb = c.Status("B");
+  ASSERT_TRUE(sa && sb);
+  const MemoryNetwork::Stats ab = c.net().stats(a, b), ba = c.net().stats(b, a);
+  std::printf(
+      "in memory, every datagram twice, jitter 15 ms: A dropped_replayed %llu (of %llu "
+      "copies), B %llu (of %llu); hits/pred A %.4f B %.4f\n",
+      static_cast<unsigned long long>(sa->dropped_replayed()),
+      static_cast<unsigned long long>(ba.duplicated),
+      static_cast<unsigned long long>(sb->dropped_replayed()),
+      static_cast<unsigned long long>(ab.duplicated), HitRate(*sa), HitRate(*sb));
+  EXPECT_EQ(ab.lost + ba.lost + ab.unreachable + ba.unreachable, 0u);
+  EXPECT_EQ(ab.duplicated, ab.sent);
+  EXPECT_EQ(sa->events_in(), static_cast<std::uint64_t>(events));
+  EXPECT_EQ(sb->events_in(), static_cast<std::uint64_t>(events));
+  // Each activation counted once: not twice for its duplicate, none lost.
+  EXPECT_EQ(PeerIn(*sb, "A")->activations_received(), sa->events_in());
+  EXPECT_EQ(PeerIn(*sa, "B")->activations_received(), sb->events_in());
+  EXPECT_EQ(PeerIn(*sb, "A")->datagrams_lost(), 0u);
+  EXPECT_EQ(PeerIn(*sa, "B")->datagrams_lost(), 0u);
+  // Every copy after the first of a datagram is a replay, and only those.
+  EXPECT_EQ(sb->dropped_replayed(), ab.duplicated);
+  EXPECT_EQ(sa->dropped_replayed(), ba.duplicated);
+  EXPECT_GE(sb->dropped_replayed(), PeerIn(*sb, "A")->activations_received());
+  EXPECT_TRUE(c.Alive("A", "B") && c.Alive("B", "A"));
+  EXPECT_FALSE(c["A"].Logged("not heard") || c["B"].Logged("not heard"));
+  EXPECT_FALSE(c["A"].Logged("said bye") || c["B"].Logged("said bye"));
+  // The hit rates are printed, not asserted (as RelayTest's): an activation
+  // of A held back past B's own event, 3 ms later, comes too late for B's
+  // prediction.
+}
+
+// RatemdTest.BifurcationOverUdp in virtual time: the same events, interval
+// (100 ms), warm-up and precision floor (0.2 of an interval), the
+// activations dated on arrival after a network delay of 0.5 to 1 ms.
+TEST(InMemoryTest, BifurcationOverTheProtocol) {
+  Cluster c(1);
+  const double interval = 0.1;
+  const auto options = [interval](Cluster::Member& m) {
+    m.node_options.warmup = 300;
+    m.node_options.mapping.t_pmax_s = 0.2 * interval;
+  };
+  c.Add("A", {"B"}, options);
+  c.Add("B", {"A"}, options);
+  c.net().SetFaults(Delay(0.0005, 0.0005));
+  c.Start("A");
+  c.Start("B");
+  ASSERT_TRUE(c.RunUntilTrue([&] { return c.Alive("A", "B") && c.Alive("B", "A"); }, 1.0));
+  Feed(c, Scenario("bifurcation", 1000, interval), c.now() + 0.05);
+  c.RunFor(1000 * interval + 0.5);
+  const auto sa = c.Status("A"), sb = c.Status("B");
+  ASSERT_TRUE(sa && sb);
+  std::printf(
+      "in memory, bifurcation, interval 100 ms, 1000 events, warm-up 300:\n"
+      "  A: hits/predictions %.4f (%llu/%llu) cross %llu   paper: 95 %%\n"
+      "  B: hits/predictions %.4f (%llu/%llu) cross %llu   paper: 100 %%\n",
+      HitRate(*sa), static_cast<unsigned long long>(sa->hits()),
+      static_cast<unsigned long long>(sa->predictions()),
+      static_cast<unsigned long long>(sa->cross_edges()), HitRate(*sb),
+      static_cast<unsigned long long>(sb->hits()),
+      static_cast<unsigned long long>(sb->predictions()),
+      static_cast<unsigned long long>(sb->cross_edges()));
+  EXPECT_EQ(sa->events_in(), 1000u);
+  EXPECT_EQ(sb->events_in(), 1000u);
+  EXPECT_GE(HitRate(*sa), 0.92);
+  EXPECT_LE(HitRate(*sa), 0.97);
+  EXPECT_GE(HitRate(*sb), 0.97);
+  EXPECT_EQ(PeerIn(*sb, "A")->activations_received(), 1000u);
+  EXPECT_EQ(PeerIn(*sa, "B")->activations_received(), 1000u);
+  EXPECT_GT(sb->cross_edges(), 0u);
+  // In virtual time nothing takes time: no input missed its deadline.
+  EXPECT_EQ(sa->deadline_misses(), 0u);
+  EXPECT_EQ(sa->latency_max_us(), 0.0);
+}
+
+// The same seed gives the same run, down to every counter.
+TEST(InMemoryTest, RunsAreDeterministic) {
+  const auto run = [](std::uint64_t seed) {
+    Cluster c(seed);
+    c.Add("A", {"B"});
+    c.Add("B", {"A"});
+    LinkFaults f = Delay(0.001, 0.02);
+    f.loss = 0.2;
+    f.duplicate = 0.2;
+    c.net().SetFaults(f);
+    c.Start("A");
+    c.Start("B");
+    Feed(c, Scenario("bifurcation", 300, 0.05), 0.5);
+    c.RunFor(20.0);
+    return c.node("B").Status(c.now()).SerializeAsString();
+  };
+  const std::string first = run(11);
+  EXPECT_FALSE(first.empty());
+  EXPECT_EQ(run(11), first);
+  EXPECT_NE(run(12), first);
+}
+
+}  // namespace
+}  // namespace ratem::net
