@@ -34,7 +34,7 @@ class Cluster {
     std::uint8_t host = 0;
     PeerNodeOptions options;
     node::NodeOptions node_options;
-    std::unique_ptr<MemoryTransport> peer, input, status;
+    std::unique_ptr<MemoryTransport> peer, input, status, multicast;
     std::unique_ptr<PeerNode> node;
     std::vector<std::string> log;
     int starts = 0;
@@ -105,6 +105,10 @@ class Cluster {
     t.peer = m.peer.get();
     t.input = m.input.get();
     t.status = m.status.get();
+    if (m.options.group) {
+      m.multicast = net_.Bind(*m.options.group);
+      t.multicast = m.multicast.get();
+    }
     // A later start has a larger id, as NewInstance gives.
     const std::uint64_t instance = (static_cast<std::uint64_t>(m.starts) << 32) | m.host;
     m.node = std::make_unique<PeerNode>(
@@ -122,6 +126,8 @@ class Cluster {
     m.peer->Close();
     m.input->Close();
     m.status->Close();
+    if (m.multicast)
+      m.multicast->Close();
   }
 
   // The clean stop: Bye, then the ports close.

@@ -171,6 +171,54 @@ TEST(InMemoryTest, CleanStopSaysByeAtOnceAndTheDeadAreForgotten) {
   EXPECT_TRUE(c["A"].Logged("A: peer B not alive for 30 s: forgotten"));
 }
 
+// Discovery by multicast (net.multicast, as NetnsTest's daemons find each
+// other): no peer configured; each node's group Hello is answered by the
+// others, under a key; its own Hello, looped back, is ignored.
+TEST(InMemoryTest, NodesFindEachOtherThroughTheGroup) {
+  Cluster c;
+  c.net().SetFaults(Delay(0.001));
+  Key key;
+  for (std::size_t i = 0; i < key.bytes.size(); ++i)
+    key.bytes[i] = static_cast<std::uint8_t>(i * 7 + 1);
+  const auto grouped = [&key](Cluster::Member& m) {
+    m.options.group = Endpoint(Address::V4({239, 255, 0, 1}), 7600);
+    m.options.peer_key = key;
+  };
+  for (const std::string name : {"A", "B", "C"})
+    c.Add(name, {}, grouped);
+  c.Start("A");
+  c.Start("B");
+  c.RunFor(0.05);
+  c.Start("C");
+  const auto found = c.RunUntilTrue(
+      [&] {
+        for (const std::string x : {"A", "B", "C"}) {
+          for (const std::string y : {"A", "B", "C"}) {
+            if (x != y && !c.Alive(x, y))
+              return false;
+          }
+        }
+        return true;
+      },
+      1.0);
+  ASSERT_TRUE(found);
+  EXPECT_LE(*found, 0.1 + 0.005);  // at the latest, A's and B's next group Hello
+  for (const std::string x : {"A", "B", "C"}) {
+    EXPECT_EQ(c.node(x).counters().refused, 0u) << x;
+    EXPECT_EQ(c.node(x).counters().bad_mac, 0u) << x;
+    EXPECT_FALSE(c[x].Logged("uses the same name")) << x;
+  }
+  // Without the key, a node hears the group but is let in by no one.
+  c.Add("D", {}, [](Cluster::Member& m) {
+    m.options.group = Endpoint(Address::V4({239, 255, 0, 1}), 7600);
+  });
+  c.Start("D");
+  c.RunFor(1.0);
+  EXPECT_EQ(c.PeerOf("A", "D"), nullptr);
+  EXPECT_GT(c.node("A").counters().malformed + c.node("A").counters().bad_mac, 0u);
+  EXPECT_EQ(c.PeerOf("D", "A"), nullptr);
+}
+
 // The loss soak of docs/reliability.md (30 % on every peer datagram, both
 // ways, ratemd's default 200 ms heartbeat and 2400 ms timeout), 300 s of
 // virtual time: never reported gone, and each peer's datagrams_lost is
