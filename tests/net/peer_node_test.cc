@@ -377,6 +377,38 @@ TEST(InMemoryTest, BifurcationOverTheProtocol) {
   EXPECT_EQ(sa->latency_max_us(), 0.0);
 }
 
+// RatemdTest.BifurcationOnTheSensorsOwnClock in virtual time: inputs and
+// activations dated by the sensors' timestamps (1 s intervals, sent every
+// 10 ms, seed 2). The network's delay (0.5 to 1 ms) stays below B's lag
+// behind A (3 ms at this speed): an activation of A that came after B's own
+// event would come too late for B's prediction, sample time or not (B
+// falls to 0.96 with 1 to 5 ms).
+TEST(InMemoryTest, BifurcationOnTheSensorsOwnClock) {
+  Cluster c(2);
+  const auto options = [](Cluster::Member& m) {
+    m.options.use_sample_time = true;
+    m.node_options.warmup = 300;
+    m.node_options.mapping.t_pmax_s = 0.2;
+  };
+  c.Add("A", {"B"}, options);
+  c.Add("B", {"A"}, options);
+  c.net().SetFaults(Delay(0.0005, 0.0005));
+  c.Start("A");
+  c.Start("B");
+  ASSERT_TRUE(c.RunUntilTrue([&] { return c.Alive("A", "B") && c.Alive("B", "A"); }, 1.0));
+  Feed(c, Scenario("bifurcation", 1000, 1.0, 2), c.now() + 0.05, 100.0, true);
+  c.RunFor(1000 / 100.0 + 0.5);
+  const auto sa = c.Status("A"), sb = c.Status("B");
+  ASSERT_TRUE(sa && sb);
+  std::printf("in memory, bifurcation on the sensors' clock: A %.4f, B %.4f\n", HitRate(*sa),
+              HitRate(*sb));
+  EXPECT_EQ(sb->events_in(), 1000u);
+  EXPECT_GE(HitRate(*sa), 0.92);
+  EXPECT_LE(HitRate(*sa), 0.97);
+  EXPECT_GE(HitRate(*sb), 0.97);
+  EXPECT_EQ(PeerIn(*sb, "A")->activations_received(), sa->events_in());
+}
+
 // The same seed gives the same run, down to every counter.
 TEST(InMemoryTest, RunsAreDeterministic) {
   const auto run = [](std::uint64_t seed) {
