@@ -33,6 +33,10 @@ ratem_test(ratem_sim_cli_test SOURCES daemons/ratem_sim_cli_test.cc LIBS ratem_c
            nlohmann_json::nlohmann_json)
 add_dependencies(ratem_sim_cli_test ratem-sim)
 ratem_test(net_test SOURCES net/codec_test.cc net/datagram_log_test.cc LIBS ratem_net)
+# Membership and ratemd's logic (PeerNode) over the in-memory network, in
+# virtual time: the peer scenarios of the daemon tests in seconds.
+ratem_test(net_sim_test SOURCES net/memory_transport_test.cc net/membership_test.cc
+           net/peer_node_test.cc LIBS ratem_peer_node ratem_sim)
 ratem_test(persist_test SOURCES persist/snapshot_test.cc LIBS ratem_persist)
 ratem_test(daemon_unit_test SOURCES daemons/peers_test.cc LIBS ratemd_core)
 # The daemon tests run their daemons and feeders under SCHED_FIFO and measure
