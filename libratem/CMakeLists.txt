@@ -36,13 +36,12 @@ target_link_libraries(ratem_node PUBLIC ratem_clustering ratem_mapping ratem_met
                       PRIVATE ratem_warnings)
 
 add_library(ratem_config STATIC
-  config/toml.cc
-  config/toml.h
   config/schema.cc
   config/schema.h
   config/algorithm_config.cc
   config/algorithm_config.h)
-target_link_libraries(ratem_config PUBLIC ratem_clustering ratem_mapping PRIVATE ratem_warnings)
+target_link_libraries(ratem_config PUBLIC ratem_clustering ratem_mapping
+                      PRIVATE tomlplusplus::tomlplusplus ratem_warnings)
 
 add_library(ratem_sim STATIC
   sim/events_csv.cc

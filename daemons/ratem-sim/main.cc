@@ -15,7 +15,6 @@
 #include "common/options_error.h"
 #include "config/algorithm_config.h"
 #include "config/schema.h"
-#include "config/toml.h"
 #include "io/carmen.h"
 #include "io/samples_csv.h"
 #include "json.h"

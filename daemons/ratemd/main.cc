@@ -10,7 +10,6 @@
 #include <vector>
 
 #include "config/schema.h"
-#include "config/toml.h"
 #include "daemon.h"
 #include "daemon_options.h"
 #include "realtime.h"

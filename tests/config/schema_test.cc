@@ -57,7 +57,7 @@ std::string ApplyError(const std::string& text) {
   TestOptions options;
   Schema schema = MakeSchema(options);
   try {
-    schema.Apply(ParseToml(text, "laser.toml"));
+    schema.ApplyToml(text, "laser.toml");
   } catch (const ConfigError& e) {
     return e.what();
   }
@@ -78,12 +78,12 @@ std::string OverrideError(const std::vector<std::string>& args) {
 TEST(SchemaTest, AppliesFileValuesToFields) {
   TestOptions options;
   Schema schema = MakeSchema(options);
-  schema.Apply(
-      ParseToml("[mapping]\nalpha = 0.25\nscale = 2\n"
-                "[node]\ncount = -3\nverbose = true\nname = \"laser\"\n"
-                "[net]\npeers = [\"127.0.0.1:7000\"]\n"
-                "[clustering]\nmetric = \"manhattan\"\n",
-                "laser.toml"));
+  schema.ApplyToml(
+      "[mapping]\nalpha = 0.25\nscale = 2\n"
+      "[node]\ncount = -3\nverbose = true\nname = \"laser\"\n"
+      "[net]\npeers = [\"127.0.0.1:7000\"]\n"
+      "[clustering]\nmetric = \"manhattan\"\n",
+      "laser.toml");
   EXPECT_DOUBLE_EQ(options.alpha, 0.25);
   EXPECT_DOUBLE_EQ(options.scale, 2.0);
   EXPECT_EQ(options.count, -3);
@@ -96,7 +96,7 @@ TEST(SchemaTest, AppliesFileValuesToFields) {
 TEST(SchemaTest, KeysAbsentFromTheFileKeepTheirValues) {
   TestOptions options;
   Schema schema = MakeSchema(options);
-  schema.Apply(ParseToml("[node]\ncount = 9\n", "laser.toml"));
+  schema.ApplyToml("[node]\ncount = 9\n", "laser.toml");
   EXPECT_EQ(options.count, 9);
   EXPECT_DOUBLE_EQ(options.alpha, 0.5);
   EXPECT_EQ(options.name, "default");
@@ -140,7 +140,7 @@ TEST(SchemaTest, UnknownKeyNamesKeyFileAndLine) {
 TEST(SchemaTest, CommandLineOverridesWinOverFileValues) {
   TestOptions options;
   Schema schema = MakeSchema(options);
-  schema.Apply(ParseToml("[node]\ncount = 4\nname = \"file\"\n[mapping]\nalpha = 0.1\n", "f"));
+  schema.ApplyToml("[node]\ncount = 4\nname = \"file\"\n[mapping]\nalpha = 0.1\n", "f");
   std::vector<std::string> rest =
       schema.ApplyOverrides({"--node.count=11", "--node.name", "cli", "--mapping.alpha=1"});
   EXPECT_TRUE(rest.empty());
@@ -183,7 +183,7 @@ TEST(SchemaTest, StringOverridesMayBeBare) {
 TEST(SchemaTest, RepeatedListFlagsAppend) {
   TestOptions options;
   Schema schema = MakeSchema(options);
-  schema.Apply(ParseToml("[net]\npeers = [\"file:1\", \"file:2\"]\n", "f"));
+  schema.ApplyToml("[net]\npeers = [\"file:1\", \"file:2\"]\n", "f");
   EXPECT_EQ(options.peers, (std::vector<std::string>{"file:1", "file:2"}));
   schema.ApplyOverrides({"--net.peers=127.0.0.1:7000", "--net.peers", "127.0.0.1:7001",
                          "--net.peers=[\"h:1\", 'h:2']"});

@@ -6,7 +6,7 @@
 
 #include "clustering/clustering_options.h"
 #include "config/algorithm_config.h"
-#include "config/toml.h"
+#include "config/schema.h"
 #include "mapping/mapping_options.h"
 
 namespace ratem::config {
@@ -19,29 +19,29 @@ TEST(AlgorithmConfigTest, KeysReachTheirFields) {
   Schema schema;
   BindClusteringOptions(schema, &c);
   BindMappingOptions(schema, &m, &f);
-  schema.Apply(
-      ParseToml("[clustering]\nprecision = 2.5\nneighbours = 4\nsearch = \"exact\"\n"
-                "[mapping]\nc_a = 4\nt_pmax_s = 0.2\n[fusion]\nc_l = 0.1\n",
-                "x.toml"));
+  schema.ApplyToml(
+      "[clustering]\nprecision = 2.5\nneighbours = 4\nsearch = \"exact\"\n"
+      "[mapping]\nc_a = 4\nt_pmax_s = 0.2\n[fusion]\nc_l = 0.1\n",
+      "x.toml");
   EXPECT_DOUBLE_EQ(c.precision, 2.5);
   EXPECT_EQ(c.neighbours, 4);
   EXPECT_EQ(c.search, clustering::Search::kExact);
   EXPECT_DOUBLE_EQ(m.c_a, 4.0);
   EXPECT_DOUBLE_EQ(m.t_pmax_s, 0.2);
   EXPECT_DOUBLE_EQ(f.c_l, 0.1);
-  EXPECT_THROW(schema.Apply(ParseToml("[clustering]\nsearch = \"fast\"\n", "x.toml")), ConfigError);
-  EXPECT_THROW(schema.Apply(ParseToml("[mapping]\nc_b = 1\n", "x.toml")), ConfigError);
+  EXPECT_THROW(schema.ApplyToml("[clustering]\nsearch = \"fast\"\n", "x.toml"), ConfigError);
+  EXPECT_THROW(schema.ApplyToml("[mapping]\nc_b = 1\n", "x.toml"), ConfigError);
 }
 
 TEST(AlgorithmConfigTest, PrecisionIsADistanceOrAutoAndFeaturesAreNamed) {
   clustering::ClusteringOptions c;
   Schema schema;
   BindClusteringOptions(schema, &c);
-  schema.Apply(
-      ParseToml("[clustering]\nprecision = \"auto\"\nfeatures = \"histogram\"\n"
-                "feature_bins = 24\nfeature_range = 8\nauto_samples = 50\n"
-                "auto_factor = 1.5\n",
-                "x.toml"));
+  schema.ApplyToml(
+      "[clustering]\nprecision = \"auto\"\nfeatures = \"histogram\"\n"
+      "feature_bins = 24\nfeature_range = 8\nauto_samples = 50\n"
+      "auto_factor = 1.5\n",
+      "x.toml");
   EXPECT_TRUE(c.precision_auto);
   EXPECT_EQ(c.features, clustering::Features::kHistogram);
   EXPECT_EQ(c.feature_bins, 24);
@@ -49,7 +49,7 @@ TEST(AlgorithmConfigTest, PrecisionIsADistanceOrAutoAndFeaturesAreNamed) {
   EXPECT_EQ(c.auto_samples, 50);
   EXPECT_DOUBLE_EQ(c.auto_factor, 1.5);
   // A number again fixes p; an integer is a distance too.
-  schema.Apply(ParseToml("[clustering]\nprecision = 3\n", "x.toml"));
+  schema.ApplyToml("[clustering]\nprecision = 3\n", "x.toml");
   EXPECT_FALSE(c.precision_auto);
   EXPECT_DOUBLE_EQ(c.precision, 3.0);
   // On the command line, too.
@@ -58,7 +58,7 @@ TEST(AlgorithmConfigTest, PrecisionIsADistanceOrAutoAndFeaturesAreNamed) {
   for (const char* bad :
        {"precision = \"Auto\"", "precision = true", "features = \"polar\"", "features = 3"}) {
     try {
-      schema.Apply(ParseToml(std::string("[clustering]\n") + bad + "\n", "x.toml"));
+      schema.ApplyToml(std::string("[clustering]\n") + bad + "\n", "x.toml");
       ADD_FAILURE() << "accepted " << bad;
     } catch (const ConfigError& e) {
       EXPECT_NE(std::string(e.what()).find("x.toml:2"), std::string::npos) << e.what();

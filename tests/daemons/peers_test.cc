@@ -9,7 +9,6 @@
 #include "common/options_error.h"
 #include "config/algorithm_config.h"
 #include "config/schema.h"
-#include "config/toml.h"
 #include "daemon_options.h"
 
 namespace ratem::daemon {
@@ -311,7 +310,7 @@ TEST(DaemonOptionsTest, EveryShippedConfigLoadsAndValidates) {
       BindDaemonOptions(s, &o);
       ++daemons;
     }
-    EXPECT_NO_THROW(s.Apply(config::LoadTomlFile(entry.path().string())));
+    EXPECT_NO_THROW(s.ApplyFile(entry.path().string()));
     EXPECT_NO_THROW(Validate(o));
   }
   EXPECT_GE(daemons, 3);

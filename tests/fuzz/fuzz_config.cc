@@ -5,7 +5,6 @@
 #include <string_view>
 
 #include "config/schema.h"
-#include "config/toml.h"
 #include "daemon_options.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
@@ -14,7 +13,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   ratem::config::Schema schema;
   ratem::daemon::BindDaemonOptions(schema, &options);
   try {
-    schema.Apply(ratem::config::ParseToml(text, "fuzz.toml"));
+    schema.ApplyToml(text, "fuzz.toml");
   } catch (const ratem::config::ConfigError&) {
   }
   return 0;
