@@ -38,9 +38,11 @@ target_link_libraries(ratem_node PUBLIC ratem_clustering ratem_mapping ratem_met
 add_library(ratem_config STATIC
   config/schema.cc
   config/schema.h
+  config/command_line.cc
+  config/command_line.h
   config/algorithm_config.cc
   config/algorithm_config.h)
-target_link_libraries(ratem_config PUBLIC ratem_clustering ratem_mapping
+target_link_libraries(ratem_config PUBLIC ratem_clustering ratem_mapping CLI11::CLI11
                       PRIVATE tomlplusplus::tomlplusplus ratem_warnings)
 
 add_library(ratem_sim STATIC

@@ -14,6 +14,7 @@
 
 #include "common/options_error.h"
 #include "config/algorithm_config.h"
+#include "config/command_line.h"
 #include "config/schema.h"
 #include "io/carmen.h"
 #include "io/samples_csv.h"
@@ -358,7 +359,8 @@ int main(int argc, char** argv) {
   app.add_option("--drop", drop, "with raw samples: leave out this modality (may repeat)");
   app.add_flag("--baselines", baselines,
                "raw samples: also run exact-nearest-neighbour clustering as a baseline");
-  app.add_option("--config", config_file, "TOML file of [clustering], [mapping], [fusion]");
+  ratem::config::CommandLine command_line(app, schema, &config_file,
+                                          "TOML file of [clustering], [mapping], [fusion]");
   app.add_option("--warmup", sim.node.warmup, "first N events of each modality not scored")
       ->capture_default_str();
   app.add_option("--window", sim.node.h_window, "events in the window of H")->capture_default_str();
@@ -366,22 +368,10 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_flag("--json", json, "print one JSON object instead of the table");
   app.add_option("--trace", trace_file, "write one CSV row per local event to this file");
-  app.footer([&schema] {
-    std::string text = "Config keys:\n";
-    for (const auto& k : schema.Keys()) {
-      text +=
-          "  --" + k.key + " (" + k.type + ", default " + k.default_text + "): " + k.help + "\n";
-    }
-    return text;
-  }());
 
   try {
-    std::vector<std::string> rest =
-        ratem::config::ApplyConfigAndOverrides(schema, argc, argv, &config_file);
-    std::vector<char*> cargs;
-    for (std::string& a : rest)
-      cargs.push_back(a.data());
-    app.parse(static_cast<int>(cargs.size()), cargs.data());
+    app.parse(argc, argv);
+    command_line.Apply();
   } catch (const CLI::ParseError& e) {
     return app.exit(e);
   } catch (const std::exception& e) {

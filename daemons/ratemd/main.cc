@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "config/command_line.h"
 #include "config/schema.h"
 #include "daemon.h"
 #include "daemon_options.h"
@@ -25,18 +26,14 @@ int main(int argc, char** argv) {
   CLI::App app{
       "ratemd: clustering and temporal event mapping for one sensor modality.\n"
       "Every config key is also a flag --section.key=value that overrides the file."};
-  app.add_option("--config", config_file, "TOML configuration file");
+  ratem::config::CommandLine command_line(app, schema, &config_file, "TOML configuration file");
   app.add_option("--log-level", log_level, "trace, debug, info, warn, error")
       ->capture_default_str();
   app.add_flag("--print-keys", print_keys, "print every config key with its default and exit");
 
   try {
-    std::vector<std::string> rest =
-        ratem::config::ApplyConfigAndOverrides(schema, argc, argv, &config_file);
-    std::vector<char*> cargs;
-    for (std::string& a : rest)
-      cargs.push_back(a.data());
-    app.parse(static_cast<int>(cargs.size()), cargs.data());
+    app.parse(argc, argv);
+    command_line.Apply();
     if (print_keys) {
       for (const auto& k : schema.Keys()) {
         std::cout << k.key << " = " << k.default_text << "  # " << k.type << ": " << k.help << "\n";

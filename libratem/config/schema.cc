@@ -608,6 +608,12 @@ void Schema::FailUnknown(std::string_view key, const std::string& file, int line
   throw ConfigError(file, line, problem);
 }
 
+void Schema::RequireKnown(std::string_view key, const std::string& file, int line) const {
+  if (!Has(key)) {
+    FailUnknown(key, file, line);
+  }
+}
+
 void Schema::FailUnknownSection(std::string_view section, const std::string& file, int line) const {
   std::string problem = "unknown section [" + std::string(section) + "]";
   std::vector<std::string> sections;
@@ -751,56 +757,6 @@ void Schema::ApplyOverride(std::string_view key, std::string_view value_text) {
   } catch (const std::logic_error& e) {
     throw ConfigError(kCommandLine, 0, "key '" + name + "': " + e.what());
   }
-}
-
-std::vector<std::string> Schema::ApplyOverrides(const std::vector<std::string>& args) {
-  std::vector<std::string> rest;
-  for (std::size_t i = 0; i < args.size(); ++i) {
-    const std::string& arg = args[i];
-    if (arg == "--") {
-      rest.insert(rest.end(), args.begin() + static_cast<std::ptrdiff_t>(i), args.end());
-      break;
-    }
-    if (arg.size() > 2 && arg.compare(0, 2, "--") == 0) {
-      std::string_view body(arg);
-      body.remove_prefix(2);
-      std::size_t equals = body.find('=');
-      std::string_view key = body.substr(0, equals);
-      if (key.find('.') != std::string_view::npos) {
-        if (!Has(key)) {
-          FailUnknown(key, kCommandLine, 0);
-        }
-        if (equals != std::string_view::npos) {
-          ApplyOverride(key, body.substr(equals + 1));
-        } else if (i + 1 < args.size() && args[i + 1].compare(0, 2, "--") != 0) {
-          ApplyOverride(key, args[++i]);
-        } else {
-          throw ConfigError(kCommandLine, 0,
-                            "key '" + std::string(key) + "': missing value (use --" +
-                                std::string(key) + "=VALUE or --" + std::string(key) + " VALUE)");
-        }
-        continue;
-      }
-    }
-    rest.push_back(arg);
-  }
-  return rest;
-}
-
-std::vector<std::string> ApplyConfigAndOverrides(Schema& schema, int argc, char** argv,
-                                                 std::string* config_file) {
-  const std::vector<std::string> args(argv + 1, argv + argc);
-  for (std::size_t i = 0; i < args.size(); ++i) {
-    if (args[i] == "--config" && i + 1 < args.size())
-      *config_file = args[i + 1];
-    if (args[i].rfind("--config=", 0) == 0)
-      *config_file = args[i].substr(9);
-  }
-  if (!config_file->empty())
-    schema.ApplyFile(*config_file);
-  std::vector<std::string> rest = schema.ApplyOverrides(args);
-  rest.insert(rest.begin(), argv[0]);
-  return rest;
 }
 
 ConfigError::ConfigError(std::string file, int line, std::string problem)

@@ -62,8 +62,9 @@ std::string QuoteString(std::string_view s);
 
 // Binds config keys ("section.key") to the fields of options structs, and
 // assigns those fields from a TOML file (parsed by toml++) and from
-// command-line overrides. Intended order: ApplyFile, then ApplyOverrides(argv),
-// so that the command line wins; the schema itself assigns in call order.
+// command-line overrides. Intended order: ApplyFile, then ApplyOverride for
+// each flag (CommandLine does both), so that the command line wins; the schema
+// itself assigns in call order.
 class Schema {
  public:
   // One registered key, for help output and documentation.
@@ -125,17 +126,15 @@ class Schema {
   // "command line" and no line.
   void ApplyOverride(std::string_view key, std::string_view value_text);
 
-  // Applies every `--key=value` and `--key value` in `args` whose key
-  // contains a '.', and returns the other arguments unchanged and in order.
-  // Arguments from a lone "--" on are returned untouched. Throws ConfigError
-  // for an unknown dotted key or a dotted key without a value.
-  std::vector<std::string> ApplyOverrides(const std::vector<std::string>& args);
-
   // The registered keys in registration order.
   std::vector<KeyInfo> Keys() const;
 
   // Whether `key` is registered.
   bool Has(std::string_view key) const;
+
+  // Throws ConfigError "file:line: unknown key 'x.y'", with the closest key
+  // if one is close, unless `key` is registered.
+  void RequireKnown(std::string_view key, const std::string& file, int line) const;
 
  private:
   using Custom = std::function<void(const Value&)>;
@@ -160,13 +159,5 @@ class Schema {
   std::map<std::string, std::size_t, std::less<>> index_;
   std::set<std::string, std::less<>> overridden_lists_;
 };
-
-// For a program's main: applies the TOML file named by `--config F` or
-// `--config=F` in argv (recording its name in `*config_file`), then every
-// `--section.key=value` override, so that the command line wins. Returns the
-// other arguments, the program name first, for the program's own parser.
-// Throws ConfigError as ApplyFile and ApplyOverrides do.
-std::vector<std::string> ApplyConfigAndOverrides(Schema& schema, int argc, char** argv,
-                                                 std::string* config_file);
 
 }  // namespace ratem::config

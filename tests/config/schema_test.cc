@@ -64,11 +64,12 @@ std::string ApplyError(const std::string& text) {
   return "";
 }
 
-std::string OverrideError(const std::vector<std::string>& args) {
+// The message of the ConfigError that the override --key=value throws.
+std::string OverrideError(const std::string& key, const std::string& value) {
   TestOptions options;
   Schema schema = MakeSchema(options);
   try {
-    schema.ApplyOverrides(args);
+    schema.ApplyOverride(key, value);
   } catch (const ConfigError& e) {
     return e.what();
   }
@@ -137,30 +138,22 @@ TEST(SchemaTest, UnknownKeyNamesKeyFileAndLine) {
   EXPECT_EQ(ApplyError("top = 1\n"), "laser.toml:1: unknown key 'top'");
 }
 
-TEST(SchemaTest, CommandLineOverridesWinOverFileValues) {
+TEST(SchemaTest, OverridesWinOverFileValues) {
   TestOptions options;
   Schema schema = MakeSchema(options);
   schema.ApplyToml("[node]\ncount = 4\nname = \"file\"\n[mapping]\nalpha = 0.1\n", "f");
-  std::vector<std::string> rest =
-      schema.ApplyOverrides({"--node.count=11", "--node.name", "cli", "--mapping.alpha=1"});
-  EXPECT_TRUE(rest.empty());
+  schema.ApplyOverride("node.count", "11");
+  schema.ApplyOverride("node.name", "cli");
+  schema.ApplyOverride("mapping.alpha", "1");
+  schema.ApplyOverride("node.verbose", "true");
   EXPECT_EQ(options.count, 11);
   EXPECT_EQ(options.name, "cli");
   EXPECT_DOUBLE_EQ(options.alpha, 1.0);
-}
-
-TEST(SchemaTest, BothOverrideFormsWorkAndOtherArgumentsPassThrough) {
-  TestOptions options;
-  Schema schema = MakeSchema(options);
-  std::vector<std::string> rest = schema.ApplyOverrides(
-      {"--config", "laser.toml", "--mapping.alpha", "0.75", "-v", "--node.verbose=true",
-       "input.csv", "--output=out.csv", "--node.count", "-2", "--", "--node.name=x"});
-  EXPECT_EQ(rest, (std::vector<std::string>{"--config", "laser.toml", "-v", "input.csv",
-                                            "--output=out.csv", "--", "--node.name=x"}));
-  EXPECT_DOUBLE_EQ(options.alpha, 0.75);
   EXPECT_TRUE(options.verbose);
+  schema.ApplyOverride("node.count", "-2");
   EXPECT_EQ(options.count, -2);
-  EXPECT_EQ(options.name, "default");
+  schema.ApplyOverride("mapping.scale", "2.5e-1");
+  EXPECT_DOUBLE_EQ(options.scale, 0.25);
 }
 
 TEST(SchemaTest, StringOverridesMayBeBare) {
@@ -174,44 +167,52 @@ TEST(SchemaTest, StringOverridesMayBeBare) {
   EXPECT_EQ(options.name, "123");
   schema.ApplyOverride("node.name", "");
   EXPECT_EQ(options.name, "");
+  schema.ApplyOverride("node.name", "1979-05-27");
+  EXPECT_EQ(options.name, "1979-05-27");
+  schema.ApplyOverride("node.name", "a = b");
+  EXPECT_EQ(options.name, "a = b");
   schema.ApplyOverride("net.peers", "127.0.0.1:7000");
   EXPECT_EQ(options.peers, std::vector<std::string>{"127.0.0.1:7000"});
   schema.ApplyOverride("clustering.metric", "manhattan");
   EXPECT_EQ(options.metric, Metric::kManhattan);
 }
 
-TEST(SchemaTest, RepeatedListFlagsAppend) {
+TEST(SchemaTest, RepeatedListOverridesAppend) {
   TestOptions options;
   Schema schema = MakeSchema(options);
   schema.ApplyToml("[net]\npeers = [\"file:1\", \"file:2\"]\n", "f");
   EXPECT_EQ(options.peers, (std::vector<std::string>{"file:1", "file:2"}));
-  schema.ApplyOverrides({"--net.peers=127.0.0.1:7000", "--net.peers", "127.0.0.1:7001",
-                         "--net.peers=[\"h:1\", 'h:2']"});
+  schema.ApplyOverride("net.peers", "127.0.0.1:7000");
+  EXPECT_EQ(options.peers, std::vector<std::string>{"127.0.0.1:7000"});
+  schema.ApplyOverride("net.peers", "127.0.0.1:7001");
+  schema.ApplyOverride("net.peers", "[\"h:1\", 'h:2']");
   EXPECT_EQ(options.peers,
             (std::vector<std::string>{"127.0.0.1:7000", "127.0.0.1:7001", "h:1", "h:2"}));
 }
 
 TEST(SchemaTest, OverrideErrorsNameTheKey) {
-  EXPECT_EQ(OverrideError({"--node.count=many"}),
+  EXPECT_EQ(OverrideError("node.count", "many"),
             "command line: key 'node.count': expected a value of type integer, got 'many'");
-  EXPECT_EQ(OverrideError({"--node.count=2.5"}),
+  EXPECT_EQ(OverrideError("node.count", "2.5"),
             "command line: key 'node.count': expected an integer, got float 2.5");
-  EXPECT_EQ(OverrideError({"--mapping.alpha", "high"}),
+  EXPECT_EQ(OverrideError("node.count", "1\nnode.verbose = true"),
+            "command line: key 'node.count': expected a value of type integer, got "
+            "'1\nnode.verbose = true'");
+  EXPECT_EQ(OverrideError("mapping.alpha", "high"),
             "command line: key 'mapping.alpha': expected a value of type float, got 'high'");
-  EXPECT_EQ(OverrideError({"--net.peers=[1]"}),
+  EXPECT_EQ(OverrideError("mapping.alpha", "nan"),
+            "command line: key 'mapping.alpha': expected a value of type float, got 'nan'");
+  EXPECT_EQ(OverrideError("node.verbose", "yes"),
+            "command line: key 'node.verbose': expected a value of type bool, got 'yes'");
+  EXPECT_EQ(OverrideError("net.peers", "[1]"),
             "command line: key 'net.peers': expected an array of strings, got array [1] with "
             "element integer 1");
-  EXPECT_EQ(OverrideError({"--clustering.metric=cosine"}),
+  EXPECT_EQ(OverrideError("clustering.metric", "cosine"),
             "command line: key 'clustering.metric': clustering.metric: must be \"euclidean\" or "
             "\"manhattan\" (got \"cosine\")");
-  EXPECT_EQ(OverrideError({"--net.lisen=1"}), "command line: unknown key 'net.lisen'");
-  EXPECT_EQ(OverrideError({"--node.nam", "x"}),
+  EXPECT_EQ(OverrideError("net.lisen", "1"), "command line: unknown key 'net.lisen'");
+  EXPECT_EQ(OverrideError("node.nam", "x"),
             "command line: unknown key 'node.nam' (did you mean 'node.name'?)");
-  EXPECT_EQ(OverrideError({"--node.count"}),
-            "command line: key 'node.count': missing value (use --node.count=VALUE or "
-            "--node.count VALUE)");
-  EXPECT_NE(OverrideError({"--node.count", "--node.verbose=true"}).find("missing value"),
-            std::string::npos);
 }
 
 TEST(SchemaTest, KeysListsRegistrationOrderTypesAndDefaults) {
