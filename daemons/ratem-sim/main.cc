@@ -182,13 +182,20 @@ void CloseTrace(std::ofstream& out, const std::string& path) {
     throw std::runtime_error(path + ": write failed");
 }
 
+// A usage or configuration error found after the command line was parsed:
+// exit code 2, as for a bad flag (README, "Exit codes").
+class UsageError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
 // Runs `run`, naming the config file in an invalid option's message.
 template <typename Run>
 auto NamingConfig(const std::string& config_file, Run run) {
   try {
     return run();
   } catch (const ratem::OptionsError& e) {
-    throw std::runtime_error((config_file.empty() ? "" : config_file + ": ") + e.what());
+    throw UsageError((config_file.empty() ? "" : config_file + ": ") + e.what());
   }
 }
 
@@ -372,8 +379,11 @@ int main(int argc, char** argv) {
   try {
     app.parse(argc, argv);
     command_line.Apply();
-  } catch (const CLI::ParseError& e) {
+  } catch (const CLI::CallForHelp& e) {
     return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    app.exit(e);
+    return 2;  // usage and configuration: 2 (README, "Exit codes")
   } catch (const std::exception& e) {
     std::cerr << "ratem-sim: " << e.what() << "\n";
     return 2;
@@ -388,7 +398,7 @@ int main(int argc, char** argv) {
     const auto split = [](const std::string& flag, const std::string& text) {
       const std::size_t eq = text.find('=');
       if (eq == std::string::npos || eq == 0)
-        throw std::runtime_error(flag + " " + text + ": expected MODALITY=VALUE");
+        throw UsageError(flag + " " + text + ": expected MODALITY=VALUE");
       return std::pair{text.substr(0, eq), text.substr(eq + 1)};
     };
     if (!raw_everywhere) {
@@ -399,7 +409,7 @@ int main(int argc, char** argv) {
       const auto [modality, name] = split("--features", f);
       const auto kind = ratem::clustering::ParseFeatures(name);
       if (!kind)
-        throw std::runtime_error("--features " + f + ": expected raw, sorted, histogram or fft");
+        throw UsageError("--features " + f + ": expected raw, sorted, histogram or fft");
       of(modality).features = *kind;
     }
     for (const std::string& p : precisions) {
@@ -415,14 +425,14 @@ int main(int argc, char** argv) {
         if (used != value.size())
           throw std::invalid_argument("trailing characters");
       } catch (const std::exception&) {
-        throw std::runtime_error("--precision " + p + ": P is neither a number nor auto");
+        throw UsageError("--precision " + p + ": P is neither a number nor auto");
       }
       c.precision_auto = false;
     }
     const int sources =
         !events_file.empty() + !samples_file.empty() + !carmen_file.empty() + !uci_file.empty();
     if (sources > 1) {
-      throw std::runtime_error("give only one of --events-file, --samples, --carmen, --uci-sonar");
+      throw UsageError("give only one of --events-file, --samples, --carmen, --uci-sonar");
     }
     if (!samples_file.empty() || !carmen_file.empty() || !uci_file.empty()) {
       ratem::sim::SampleStream samples;
@@ -522,6 +532,12 @@ int main(int argc, char** argv) {
     } else {
       PrintTable(reports, source, scenario.scenario, std::cout);
     }
+  } catch (const UsageError& e) {
+    std::cerr << "ratem-sim: " << e.what() << "\n";
+    return 2;
+  } catch (const ratem::OptionsError& e) {  // a bad scenario flag
+    std::cerr << "ratem-sim: " << e.what() << "\n";
+    return 2;
   } catch (const std::exception& e) {
     std::cerr << "ratem-sim: " << e.what() << "\n";
     return 1;

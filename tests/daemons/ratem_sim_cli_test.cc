@@ -320,23 +320,36 @@ TEST_F(RatemSimCli, ConfigFileAndOverrides) {
   EXPECT_EQ(Run("--events 100 --config " + good.string()).code, 0);
   const fs::path typo = Write("typo.toml", "[mapping]\n\nt_pmax = 0.12\n");
   Result r = Run("--events 100 --config " + typo.string());
-  EXPECT_NE(r.code, 0);
+  EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.err.find("typo.toml:3"), std::string::npos) << r.err;
   EXPECT_NE(r.err.find("mapping.t_pmax"), std::string::npos) << r.err;
   const fs::path invalid = Write("invalid.toml", "[mapping]\nc_a = 0.5\n");
   r = Run("--events 100 --config " + invalid.string());
-  EXPECT_NE(r.code, 0);
+  EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.err.find("invalid.toml"), std::string::npos) << r.err;
   EXPECT_NE(r.err.find("mapping.c_a"), std::string::npos) << r.err;
   r = Run("--events 100 --fusion.c_l=0.9");
-  EXPECT_NE(r.code, 0);
+  EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.err.find("fusion.c_l"), std::string::npos) << r.err;
   r = Run("--events 100 --config " + (dir_ / "absent.toml").string());
-  EXPECT_NE(r.code, 0);
+  EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.err.find("absent.toml"), std::string::npos) << r.err;
   r = Run("--scenario bogus");
-  EXPECT_NE(r.code, 0);
+  EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.err.find("--scenario"), std::string::npos) << r.err;
+}
+
+TEST_F(RatemSimCli, UsageErrorsExitWith2) {
+  // README, "Exit codes": 2 for usage and configuration, 1 at run time.
+  for (const char* args : {"--no-such-flag", "--events", "--events x", "--mapping.c_a",
+                           "--mapping.c_a=x", "--maping.c_a=4", "--features laser",
+                           "--precision laser=p", "--events-file a.csv --samples b.csv"}) {
+    const Result r = Run(args);
+    EXPECT_EQ(r.code, 2) << args << ": " << r.err;
+    EXPECT_FALSE(r.err.empty()) << args;
+  }
+  EXPECT_EQ(Run("--events-file " + (dir_ / "none.csv").string()).code, 1);
+  EXPECT_EQ(Run("--help").code, 0);
 }
 
 }  // namespace
