@@ -39,13 +39,14 @@ target_link_libraries(ratem_node PUBLIC ratem_clustering ratem_mapping ratem_met
                       PRIVATE ratem_warnings)
 
 add_library(ratem_config STATIC
-  config/toml.cc
-  config/toml.h
   config/schema.cc
   config/schema.h
+  config/command_line.cc
+  config/command_line.h
   config/algorithm_config.cc
   config/algorithm_config.h)
-target_link_libraries(ratem_config PUBLIC ratem_clustering ratem_mapping PRIVATE ratem_warnings)
+target_link_libraries(ratem_config PUBLIC ratem_clustering ratem_mapping CLI11::CLI11
+                      PRIVATE tomlplusplus::tomlplusplus ratem_warnings)
 
 add_library(ratem_sim STATIC
   sim/events_csv.cc

@@ -15,8 +15,8 @@
 
 #include "common/options_error.h"
 #include "config/algorithm_config.h"
+#include "config/command_line.h"
 #include "config/schema.h"
-#include "config/toml.h"
 #include "io/carmen.h"
 #include "io/samples_csv.h"
 #include "json_line.h"
@@ -188,13 +188,20 @@ void CloseTrace(std::ofstream& out, const std::string& path) {
     throw std::runtime_error(path + ": write failed");
 }
 
+// A usage or configuration error found after the command line was parsed:
+// exit code 2, as for a bad flag (README, "Exit codes").
+class UsageError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
 // Runs `run`, naming the config file in an invalid option's message.
 template <typename Run>
 auto NamingConfig(const std::string& config_file, Run run) {
   try {
     return run();
   } catch (const ratem::OptionsError& e) {
-    throw std::runtime_error((config_file.empty() ? "" : config_file + ": ") + e.what());
+    throw UsageError((config_file.empty() ? "" : config_file + ": ") + e.what());
   }
 }
 
@@ -358,7 +365,8 @@ int main(int argc, char** argv) {
   app.add_option("--drop", drop, "with raw samples: leave out this modality (may repeat)");
   app.add_flag("--baselines", baselines,
                "raw samples: also run exact-nearest-neighbour clustering as a baseline");
-  app.add_option("--config", config_file, "TOML file of [clustering], [mapping], [fusion]");
+  ratem::config::CommandLine command_line(app, schema, &config_file,
+                                          "TOML file of [clustering], [mapping], [fusion]");
   app.add_option("--warmup", sim.node.warmup, "first N events of each modality not scored")
       ->capture_default_str();
   app.add_option("--window", sim.node.h_window, "events in the window of H")->capture_default_str();
@@ -366,24 +374,15 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_flag("--json", json, "print one JSON object instead of the table");
   app.add_option("--trace", trace_file, "write one CSV row per local event to this file");
-  app.footer([&schema] {
-    std::string text = "Config keys:\n";
-    for (const auto& k : schema.Keys()) {
-      text +=
-          "  --" + k.key + " (" + k.type + ", default " + k.default_text + "): " + k.help + "\n";
-    }
-    return text;
-  }());
 
   try {
-    std::vector<std::string> rest =
-        ratem::config::ApplyConfigAndOverrides(schema, argc, argv, &config_file);
-    std::vector<char*> cargs;
-    for (std::string& a : rest)
-      cargs.push_back(a.data());
-    app.parse(static_cast<int>(cargs.size()), cargs.data());
-  } catch (const CLI::ParseError& e) {
+    app.parse(argc, argv);
+    command_line.Apply();
+  } catch (const CLI::CallForHelp& e) {
     return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    app.exit(e);
+    return 2;  // usage and configuration: 2 (README, "Exit codes")
   } catch (const std::exception& e) {
     std::cerr << "ratem-sim: " << e.what() << "\n";
     return 2;
@@ -398,7 +397,7 @@ int main(int argc, char** argv) {
     const auto split = [](const std::string& flag, const std::string& text) {
       const std::size_t eq = text.find('=');
       if (eq == std::string::npos || eq == 0)
-        throw std::runtime_error(flag + " " + text + ": expected MODALITY=VALUE");
+        throw UsageError(flag + " " + text + ": expected MODALITY=VALUE");
       return std::pair{text.substr(0, eq), text.substr(eq + 1)};
     };
     if (!raw_everywhere) {
@@ -409,7 +408,7 @@ int main(int argc, char** argv) {
       const auto [modality, name] = split("--features", f);
       const auto kind = ratem::clustering::ParseFeatures(name);
       if (!kind)
-        throw std::runtime_error("--features " + f + ": expected raw, sorted, histogram or fft");
+        throw UsageError("--features " + f + ": expected raw, sorted, histogram or fft");
       of(modality).features = *kind;
     }
     for (const std::string& p : precisions) {
@@ -425,14 +424,14 @@ int main(int argc, char** argv) {
         if (used != value.size())
           throw std::invalid_argument("trailing characters");
       } catch (const std::exception&) {
-        throw std::runtime_error("--precision " + p + ": P is neither a number nor auto");
+        throw UsageError("--precision " + p + ": P is neither a number nor auto");
       }
       c.precision_auto = false;
     }
     const int sources =
         !events_file.empty() + !samples_file.empty() + !carmen_file.empty() + !uci_file.empty();
     if (sources > 1) {
-      throw std::runtime_error("give only one of --events-file, --samples, --carmen, --uci-sonar");
+      throw UsageError("give only one of --events-file, --samples, --carmen, --uci-sonar");
     }
     if (!samples_file.empty() || !carmen_file.empty() || !uci_file.empty()) {
       ratem::SampleStream samples;
@@ -532,6 +531,12 @@ int main(int argc, char** argv) {
     } else {
       PrintTable(reports, source, scenario.scenario, std::cout);
     }
+  } catch (const UsageError& e) {
+    std::cerr << "ratem-sim: " << e.what() << "\n";
+    return 2;
+  } catch (const ratem::OptionsError& e) {  // a bad scenario flag
+    std::cerr << "ratem-sim: " << e.what() << "\n";
+    return 2;
   } catch (const std::exception& e) {
     std::cerr << "ratem-sim: " << e.what() << "\n";
     return 1;
