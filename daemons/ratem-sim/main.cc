@@ -18,6 +18,7 @@
 #include "config/command_line.h"
 #include "config/schema.h"
 #include "io/carmen.h"
+#include "io/csv.h"
 #include "io/samples_csv.h"
 #include "json_line.h"
 #include "sim/events_csv.h"
@@ -112,39 +113,28 @@ void PrintTable(const std::vector<ModalityReport>& reports, const std::string& s
 // Attaches the poses of a ratem-world poses file (t,modality,x,y,theta[,in_external_range],
 // one row per sample, in the same order) to `samples`. Throws naming file:line.
 void AttachPoses(const std::string& path, ratem::SampleStream& samples) {
-  std::ifstream in(path);
-  if (!in)
-    throw std::runtime_error(path + ": cannot open");
-  std::string line;
-  std::getline(in, line);
-  std::size_t i = 0, number = 1;
-  while (std::getline(in, line)) {
-    ++number;
-    if (line.empty())
-      continue;
-    if (i >= samples.samples.size()) {
-      throw std::runtime_error(path + ":" + std::to_string(number) + ": more poses than samples");
-    }
-    std::vector<std::string> f;
-    std::stringstream ss(line);
-    std::string field;
-    while (std::getline(ss, field, ','))
-      f.push_back(field);
-    ratem::TimedSample& s = samples.samples[i++];
-    try {
-      if (f.size() < 5 || f[1] != samples.modalities[s.modality])
-        throw std::invalid_argument("");
-      s.pose = ratem::Pose{std::stod(f[2]), std::stod(f[3]), std::stod(f[4])};
-      s.in_external_range = f.size() > 5 && f[5] == "1";
-    } catch (const std::exception&) {
-      throw std::runtime_error(path + ":" + std::to_string(number) +
-                               ": expected t,modality,x,y,theta[,in_external_range] of sample " +
-                               std::to_string(i));
-    }
-  }
-  if (i != samples.samples.size()) {
-    throw std::runtime_error(path + ": " + std::to_string(i) + " poses for " +
+  const ratem::io::CsvTable table = ratem::io::ReadCsv(path);
+  const std::size_t modality = table.Column("modality");
+  const std::size_t x = table.Column("x");
+  const std::size_t y = table.Column("y");
+  const std::size_t theta = table.Column("theta");
+  const auto in_range = std::find(table.header.begin(), table.header.end(), "in_external_range");
+  if (table.rows.size() != samples.samples.size()) {
+    throw std::runtime_error(path + ": " + std::to_string(table.rows.size()) + " poses for " +
                              std::to_string(samples.samples.size()) + " samples");
+  }
+  for (std::size_t i = 0; i < table.rows.size(); ++i) {
+    const ratem::io::CsvTable::Row& row = table.rows[i];
+    ratem::TimedSample& s = samples.samples[i];
+    if (modality >= row.fields.size() || row.fields[modality] != samples.modalities[s.modality]) {
+      throw std::runtime_error(path + ":" + std::to_string(row.line) + ": the pose of sample " +
+                               std::to_string(i + 1) + " is not of its modality '" +
+                               samples.modalities[s.modality] + "'");
+    }
+    s.pose = ratem::Pose{table.Number(row, x), table.Number(row, y), table.Number(row, theta)};
+    const auto c = static_cast<std::size_t>(in_range - table.header.begin());
+    s.in_external_range =
+        in_range != table.header.end() && c < row.fields.size() && row.fields[c] == "1";
   }
 }
 
