@@ -275,18 +275,15 @@ void PrintSampleTable(const std::vector<ratem::sim::SampleModalityReport>& repor
          "of receptors\n";
 }
 
-}  // namespace
-
 // The modalities ratem-sim treats as range scanners: CARMEN's laser and
 // ratem-world's on-board and external lasers get the histogram front end
 // unless --features or --raw-front-ends says otherwise (docs/design.md 3c).
 constexpr const char* kRangeScanners[] = {"laser"};
 
-int main(int argc, char** argv) {
+// What the command line asks for. The schema binds its fields: it must not move.
+struct Args {
   ratem::sim::ScenarioOptions scenario;
   ratem::sim::SimOptions sim;
-  // Raw samples choose their own precision unless told (docs/design.md 3c).
-  sim.node.clustering.precision_auto = true;
   std::string events_file;
   std::string samples_file;
   std::string carmen_file;
@@ -302,6 +299,16 @@ int main(int argc, char** argv) {
   std::string config_file;
   std::string trace_file;
   bool json = false;
+};
+
+// Parses the command line and the config file into `args`. Returns the exit
+// code if ratem-sim is to exit now: 0 after --help, 2 for a bad argument or
+// configuration (reported).
+std::optional<int> ParseArgs(int argc, char** argv, Args& args) {
+  ratem::sim::ScenarioOptions& scenario = args.scenario;
+  ratem::sim::SimOptions& sim = args.sim;
+  // Raw samples choose their own precision unless told (docs/design.md 3c).
+  sim.node.clustering.precision_auto = true;
 
   ratem::config::Schema schema;
   ratem::config::BindClusteringOptions(schema, &sim.node.clustering);
@@ -335,35 +342,38 @@ int main(int argc, char** argv) {
   app.add_option("--stall", scenario.stall,
                  "event --perturb-from alone comes F intervals late, in every modality")
       ->capture_default_str();
-  app.add_option("--events-file", events_file, "CSV t,modality,event instead of a scenario");
-  app.add_option("--samples", samples_file, "CSV t,modality,v0,v1,... of raw samples");
-  app.add_option("--carmen", carmen_file, "a CARMEN log (FLASER, ROBOTLASER1, ODOM; .gz or plain)");
-  app.add_flag("--carmen-odom", carmen_odom, "with --carmen: odometry is a second modality 'odom'");
-  app.add_option("--uci-sonar", uci_file, "the UCI wall-following sonar CSV (24 ranges, no times)");
-  app.add_option("--uci-rate", uci_rate_hz, "with --uci-sonar: samples per second")
+  app.add_option("--events-file", args.events_file, "CSV t,modality,event instead of a scenario");
+  app.add_option("--samples", args.samples_file, "CSV t,modality,v0,v1,... of raw samples");
+  app.add_option("--carmen", args.carmen_file,
+                 "a CARMEN log (FLASER, ROBOTLASER1, ODOM; .gz or plain)");
+  app.add_flag("--carmen-odom", args.carmen_odom,
+               "with --carmen: odometry is a second modality 'odom'");
+  app.add_option("--uci-sonar", args.uci_file,
+                 "the UCI wall-following sonar CSV (24 ranges, no times)");
+  app.add_option("--uci-rate", args.uci_rate_hz, "with --uci-sonar: samples per second")
       ->capture_default_str();
-  app.add_option("--features", features,
+  app.add_option("--features", args.features,
                  "MODALITY=KIND: the front end of one modality, raw, sorted, histogram or fft (may "
                  "repeat); laser defaults to histogram");
-  app.add_flag("--raw-front-ends", raw_everywhere,
+  app.add_flag("--raw-front-ends", args.raw_everywhere,
                "no built-in front ends: every modality takes clustering.features");
-  app.add_option("--precision", precisions,
+  app.add_option("--precision", args.precisions,
                  "MODALITY=P: clustering precision of one modality, a distance or auto (may "
                  "repeat)");
-  app.add_option("--poses", poses_file,
+  app.add_option("--poses", args.poses_file,
                  "with --samples: ratem-world's poses CSV, one row per sample (for evaluation)");
-  app.add_option("--drop", drop, "with raw samples: leave out this modality (may repeat)");
-  app.add_flag("--baselines", baselines,
+  app.add_option("--drop", args.drop, "with raw samples: leave out this modality (may repeat)");
+  app.add_flag("--baselines", args.baselines,
                "raw samples: also run exact-nearest-neighbour clustering as a baseline");
-  ratem::config::CommandLine command_line(app, schema, &config_file,
+  ratem::config::CommandLine command_line(app, schema, &args.config_file,
                                           "TOML file of [clustering], [mapping], [fusion]");
   app.add_option("--warmup", sim.node.warmup, "first N events of each modality not scored")
       ->capture_default_str();
   app.add_option("--window", sim.node.h_window, "events in the window of H")->capture_default_str();
   app.add_option("--latency", sim.latency, "seconds the bus takes to deliver an activation")
       ->capture_default_str();
-  app.add_flag("--json", json, "print one JSON object instead of the table");
-  app.add_option("--trace", trace_file, "write one CSV row per local event to this file");
+  app.add_flag("--json", args.json, "print one JSON object instead of the table");
+  app.add_option("--trace", args.trace_file, "write one CSV row per local event to this file");
 
   try {
     app.parse(argc, argv);
@@ -377,150 +387,194 @@ int main(int argc, char** argv) {
     std::cerr << "ratem-sim: " << e.what() << "\n";
     return 2;
   }
+  return std::nullopt;
+}
 
+// Per modality: the built-in front ends of the range scanners, then
+// --features, then --precision, each over the [clustering] options. Throws
+// UsageError.
+void SetFrontEnds(Args& args) {
+  ratem::sim::SimOptions& sim = args.sim;
+  const auto of = [&sim](const std::string& modality) -> ratem::clustering::ClusteringOptions& {
+    return sim.clustering_of.try_emplace(modality, sim.node.clustering).first->second;
+  };
+  const auto split = [](const std::string& flag, const std::string& text) {
+    const std::size_t eq = text.find('=');
+    if (eq == std::string::npos || eq == 0)
+      throw UsageError(flag + " " + text + ": expected MODALITY=VALUE");
+    return std::pair{text.substr(0, eq), text.substr(eq + 1)};
+  };
+  if (!args.raw_everywhere) {
+    for (const char* scanner : kRangeScanners)
+      of(scanner).features = ratem::clustering::Features::kHistogram;
+  }
+  for (const std::string& f : args.features) {
+    const auto [modality, name] = split("--features", f);
+    const auto kind = ratem::clustering::ParseFeatures(name);
+    if (!kind)
+      throw UsageError("--features " + f + ": expected raw, sorted, histogram or fft");
+    of(modality).features = *kind;
+  }
+  for (const std::string& p : args.precisions) {
+    const auto [modality, value] = split("--precision", p);
+    ratem::clustering::ClusteringOptions& c = of(modality);
+    if (value == "auto") {
+      c.precision_auto = true;
+      continue;
+    }
+    try {
+      std::size_t used = 0;
+      c.precision = std::stod(value, &used);
+      if (used != value.size())
+        throw std::invalid_argument("trailing characters");
+    } catch (const std::exception&) {
+      throw UsageError("--precision " + p + ": P is neither a number nor auto");
+    }
+    c.precision_auto = false;
+  }
+}
+
+// Leaves the modalities named by --drop out of `samples`.
+void DropModalities(const std::vector<std::string>& drop, ratem::SampleStream& samples) {
+  ratem::SampleStream kept;
+  std::vector<std::int64_t> index(samples.modalities.size(), -1);
+  for (std::size_t m = 0; m < samples.modalities.size(); ++m) {
+    if (std::find(drop.begin(), drop.end(), samples.modalities[m]) != drop.end())
+      continue;
+    index[m] = static_cast<std::int64_t>(kept.modalities.size());
+    kept.modalities.push_back(samples.modalities[m]);
+  }
+  for (ratem::TimedSample& x : samples.samples) {
+    if (index[x.modality] < 0)
+      continue;
+    x.modality = static_cast<std::uint32_t>(index[x.modality]);
+    kept.samples.push_back(std::move(x));
+  }
+  kept.skipped = samples.skipped;
+  samples = std::move(kept);
+}
+
+// Reads the raw samples of --samples, --carmen or --uci-sonar, with the
+// poses of --poses and without the modalities of --drop; sets `source` to
+// the file read. Throws naming the file.
+ratem::SampleStream LoadSamples(const Args& args, std::string& source) {
+  ratem::SampleStream samples;
+  if (!args.samples_file.empty()) {
+    samples = ratem::io::ReadSamplesCsv(args.samples_file);
+    source = args.samples_file;
+  } else if (!args.carmen_file.empty()) {
+    ratem::io::CarmenOptions c;
+    if (!args.carmen_odom)
+      c.odom_modality.clear();
+    samples = ratem::io::ReadCarmen(args.carmen_file, c);
+    source = args.carmen_file;
+  } else {
+    samples = ratem::io::ReadUciSonar(args.uci_file, "sonar", args.uci_rate_hz);
+    source = args.uci_file;
+  }
+  if (!args.poses_file.empty())
+    AttachPoses(args.poses_file, samples);
+  if (!args.drop.empty())
+    DropModalities(args.drop, samples);
+  return samples;
+}
+
+// Reads the events of --events-file or generates --scenario's; sets `source`
+// to what they are. Clears the scenario's name for an events file.
+ratem::sim::EventStream LoadEvents(Args& args, std::string& source) {
+  if (!args.events_file.empty()) {
+    source = args.events_file;
+    args.scenario.scenario.clear();
+    return ratem::sim::ReadEventsCsvFile(args.events_file);
+  }
+  source = "scenario " + args.scenario.scenario + ", seed " + std::to_string(args.scenario.seed);
+  return ratem::sim::MakeScenario(args.scenario);
+}
+
+// Runs the raw samples through the nodes and prints the report.
+void RunSamples(const Args& args) {
+  std::string source;
+  const ratem::SampleStream samples = LoadSamples(args, source);
+  std::ofstream trace_out;
+  std::function<void(const ratem::sim::SampleTraceRow&)> trace;
+  if (!args.trace_file.empty()) {
+    trace_out =
+        OpenTrace(args.trace_file, std::string(kTraceHeader) + ",sample,x,y,in_external_range");
+    trace = [&](const ratem::sim::SampleTraceRow& row) {
+      WriteTraceRow(trace_out, row.event, samples.modalities);
+      trace_out << ',' << row.sample << ',';
+      if (row.pose)
+        trace_out << row.pose->x << ',' << row.pose->y;
+      else
+        trace_out << ',';
+      trace_out << ',' << row.in_external_range << '\n';
+    };
+  }
+  const auto reports = NamingConfig(args.config_file, [&] {
+    return ratem::sim::RunSampleEvaluation(args.sim, samples, args.baselines, trace);
+  });
+  CloseTrace(trace_out, args.trace_file);
+  for (const ratem::sim::SampleModalityReport& r : reports) {
+    if (r.ratem.status.precision == 0.0 && r.ratem.status.samples > 0) {
+      std::cerr << "ratem-sim: warning: " << r.ratem.name
+                << ": clustering.precision = \"auto\" never chose p: its " << r.ratem.status.samples
+                << " samples were all spent choosing it (clustering.auto_samples), so it "
+                   "made no events\n";
+    }
+  }
+  if (args.json) {
+    PrintSampleJson(reports, source, samples.skipped, std::cout);
+  } else {
+    PrintSampleTable(reports, source, samples.skipped, std::cout);
+  }
+}
+
+// Runs the events through the nodes and prints the report.
+void RunEvents(Args& args) {
+  std::string source;
+  const ratem::sim::EventStream stream = LoadEvents(args, source);
+  std::ofstream trace_out;
+  std::function<void(const ratem::sim::TraceRow&)> trace;
+  if (!args.trace_file.empty()) {
+    trace_out = OpenTrace(args.trace_file, kTraceHeader);
+    trace = [&](const ratem::sim::TraceRow& r) {
+      WriteTraceRow(trace_out, r, stream.modalities);
+      trace_out << '\n';
+    };
+  }
+  const auto reports = NamingConfig(
+      args.config_file, [&] { return ratem::sim::RunSimulation(args.sim, stream, trace); });
+  CloseTrace(trace_out, args.trace_file);
+  if (args.json) {
+    PrintJson(reports, source, std::cout);
+  } else {
+    PrintTable(reports, source, args.scenario.scenario, std::cout);
+  }
+}
+
+// Sets the front ends and runs the samples or the events. Throws UsageError
+// or OptionsError (exit code 2) or another std::exception (1).
+void Run(Args& args) {
+  SetFrontEnds(args);
+  const int sources = !args.events_file.empty() + !args.samples_file.empty() +
+                      !args.carmen_file.empty() + !args.uci_file.empty();
+  if (sources > 1)
+    throw UsageError("give only one of --events-file, --samples, --carmen, --uci-sonar");
+  if (!args.samples_file.empty() || !args.carmen_file.empty() || !args.uci_file.empty()) {
+    RunSamples(args);
+  } else {
+    RunEvents(args);
+  }
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  Args args;
+  if (const std::optional<int> code = ParseArgs(argc, argv, args))
+    return *code;
   try {
-    // Per modality: the built-in front ends of the range scanners, then
-    // --features, then --precision, each over the [clustering] options.
-    const auto of = [&sim](const std::string& modality) -> ratem::clustering::ClusteringOptions& {
-      return sim.clustering_of.try_emplace(modality, sim.node.clustering).first->second;
-    };
-    const auto split = [](const std::string& flag, const std::string& text) {
-      const std::size_t eq = text.find('=');
-      if (eq == std::string::npos || eq == 0)
-        throw UsageError(flag + " " + text + ": expected MODALITY=VALUE");
-      return std::pair{text.substr(0, eq), text.substr(eq + 1)};
-    };
-    if (!raw_everywhere) {
-      for (const char* scanner : kRangeScanners)
-        of(scanner).features = ratem::clustering::Features::kHistogram;
-    }
-    for (const std::string& f : features) {
-      const auto [modality, name] = split("--features", f);
-      const auto kind = ratem::clustering::ParseFeatures(name);
-      if (!kind)
-        throw UsageError("--features " + f + ": expected raw, sorted, histogram or fft");
-      of(modality).features = *kind;
-    }
-    for (const std::string& p : precisions) {
-      const auto [modality, value] = split("--precision", p);
-      ratem::clustering::ClusteringOptions& c = of(modality);
-      if (value == "auto") {
-        c.precision_auto = true;
-        continue;
-      }
-      try {
-        std::size_t used = 0;
-        c.precision = std::stod(value, &used);
-        if (used != value.size())
-          throw std::invalid_argument("trailing characters");
-      } catch (const std::exception&) {
-        throw UsageError("--precision " + p + ": P is neither a number nor auto");
-      }
-      c.precision_auto = false;
-    }
-    const int sources =
-        !events_file.empty() + !samples_file.empty() + !carmen_file.empty() + !uci_file.empty();
-    if (sources > 1) {
-      throw UsageError("give only one of --events-file, --samples, --carmen, --uci-sonar");
-    }
-    if (!samples_file.empty() || !carmen_file.empty() || !uci_file.empty()) {
-      ratem::SampleStream samples;
-      std::string source;
-      if (!samples_file.empty()) {
-        samples = ratem::io::ReadSamplesCsv(samples_file);
-        source = samples_file;
-      } else if (!carmen_file.empty()) {
-        ratem::io::CarmenOptions c;
-        if (!carmen_odom)
-          c.odom_modality.clear();
-        samples = ratem::io::ReadCarmen(carmen_file, c);
-        source = carmen_file;
-      } else {
-        samples = ratem::io::ReadUciSonar(uci_file, "sonar", uci_rate_hz);
-        source = uci_file;
-      }
-      if (!poses_file.empty())
-        AttachPoses(poses_file, samples);
-      if (!drop.empty()) {
-        ratem::SampleStream kept;
-        std::vector<std::int64_t> index(samples.modalities.size(), -1);
-        for (std::size_t m = 0; m < samples.modalities.size(); ++m) {
-          if (std::find(drop.begin(), drop.end(), samples.modalities[m]) != drop.end())
-            continue;
-          index[m] = static_cast<std::int64_t>(kept.modalities.size());
-          kept.modalities.push_back(samples.modalities[m]);
-        }
-        for (ratem::TimedSample& x : samples.samples) {
-          if (index[x.modality] < 0)
-            continue;
-          x.modality = static_cast<std::uint32_t>(index[x.modality]);
-          kept.samples.push_back(std::move(x));
-        }
-        kept.skipped = samples.skipped;
-        samples = std::move(kept);
-      }
-      std::ofstream trace_out;
-      std::function<void(const ratem::sim::SampleTraceRow&)> trace;
-      if (!trace_file.empty()) {
-        trace_out =
-            OpenTrace(trace_file, std::string(kTraceHeader) + ",sample,x,y,in_external_range");
-        trace = [&](const ratem::sim::SampleTraceRow& row) {
-          WriteTraceRow(trace_out, row.event, samples.modalities);
-          trace_out << ',' << row.sample << ',';
-          if (row.pose)
-            trace_out << row.pose->x << ',' << row.pose->y;
-          else
-            trace_out << ',';
-          trace_out << ',' << row.in_external_range << '\n';
-        };
-      }
-      const auto reports = NamingConfig(config_file, [&] {
-        return ratem::sim::RunSampleEvaluation(sim, samples, baselines, trace);
-      });
-      CloseTrace(trace_out, trace_file);
-      for (const ratem::sim::SampleModalityReport& r : reports) {
-        if (r.ratem.status.precision == 0.0 && r.ratem.status.samples > 0) {
-          std::cerr << "ratem-sim: warning: " << r.ratem.name
-                    << ": clustering.precision = \"auto\" never chose p: its "
-                    << r.ratem.status.samples
-                    << " samples were all spent choosing it (clustering.auto_samples), so it "
-                       "made no events\n";
-        }
-      }
-      if (json) {
-        PrintSampleJson(reports, source, samples.skipped, std::cout);
-      } else {
-        PrintSampleTable(reports, source, samples.skipped, std::cout);
-      }
-      return 0;
-    }
-    ratem::sim::EventStream stream;
-    std::string source;
-    if (!events_file.empty()) {
-      stream = ratem::sim::ReadEventsCsvFile(events_file);
-      source = events_file;
-      scenario.scenario.clear();
-    } else {
-      stream = ratem::sim::MakeScenario(scenario);
-      source = "scenario " + scenario.scenario + ", seed " + std::to_string(scenario.seed);
-    }
-    std::ofstream trace_out;
-    std::function<void(const ratem::sim::TraceRow&)> trace;
-    if (!trace_file.empty()) {
-      trace_out = OpenTrace(trace_file, kTraceHeader);
-      trace = [&](const ratem::sim::TraceRow& r) {
-        WriteTraceRow(trace_out, r, stream.modalities);
-        trace_out << '\n';
-      };
-    }
-    const auto reports =
-        NamingConfig(config_file, [&] { return ratem::sim::RunSimulation(sim, stream, trace); });
-    CloseTrace(trace_out, trace_file);
-    if (json) {
-      PrintJson(reports, source, std::cout);
-    } else {
-      PrintTable(reports, source, scenario.scenario, std::cout);
-    }
+    Run(args);
   } catch (const UsageError& e) {
     std::cerr << "ratem-sim: " << e.what() << "\n";
     return 2;
