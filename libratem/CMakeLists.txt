@@ -44,8 +44,10 @@ add_library(ratem_config STATIC
   config/command_line.cc
   config/command_line.h
   config/algorithm_config.cc
-  config/algorithm_config.h)
-target_link_libraries(ratem_config PUBLIC ratem_clustering ratem_mapping CLI11::CLI11
+  config/algorithm_config.h
+  config/world_config.cc
+  config/world_config.h)
+target_link_libraries(ratem_config PUBLIC ratem_clustering ratem_mapping ratem_sim ratem_world CLI11::CLI11
                       PRIVATE tomlplusplus::tomlplusplus ratem_warnings)
 
 add_library(ratem_sim STATIC

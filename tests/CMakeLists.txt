@@ -26,7 +26,8 @@ ratem_test(metrics_test SOURCES metrics/prediction_score_test.cc metrics/evaluat
            LIBS ratem_metrics)
 ratem_test(node_test SOURCES node/modality_node_test.cc LIBS ratem_node)
 ratem_test(config_test SOURCES config/config_file_test.cc config/schema_test.cc
-           config/command_line_test.cc config/shipped_configs_test.cc LIBS ratem_config)
+           config/command_line_test.cc config/shipped_configs_test.cc config/world_config_test.cc
+           LIBS ratem_config)
 ratem_test(sim_test SOURCES sim/paper_experiments_test.cc sim/robustness_test.cc sim/events_csv_test.cc
            LIBS ratem_sim)
 ratem_test(ratem_sim_cli_test SOURCES daemons/ratem_sim_cli_test.cc LIBS ratem_common
@@ -79,6 +80,8 @@ ratem_test(io_test SOURCES io/carmen_test.cc io/samples_csv_test.cc LIBS ratem_i
 ratem_test(real_logs_test SOURCES sim/real_logs_test.cc LIBS ratem_io ratem_sim)
 add_test(NAME readme_config_keys COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/daemons/readme_keys_test.sh
          ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR})
+add_test(NAME world_config_keys COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/daemons/world_config_test.sh
+         ${PROJECT_BINARY_DIR})
 add_test(NAME clang_format COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/format_test.sh ${PROJECT_SOURCE_DIR})
 set_tests_properties(clang_format PROPERTIES SKIP_RETURN_CODE 77)
 # ratem-relay: a UDP proxy that drops, duplicates, delays and reorders datagrams

@@ -32,6 +32,9 @@
 #include <vector>
 
 #include "cli_checks.h"
+#include "config/command_line.h"
+#include "config/schema.h"
+#include "config/world_config.h"
 #include "net/codec.h"
 #include "ratem.pb.h"
 #include "udp_route.h"
@@ -267,21 +270,32 @@ struct Args {
   bool no_external = false;
   bool with_time = false;
   std::string key_file;
+  std::string config_file;
 };
 
-// Parses the command line into `args`. Returns the exit code if ratem-world
-// is to exit now: 0 after --help, 2 for a bad argument (reported).
+// Parses the command line and the config file into `args`. Returns the exit
+// code if ratem-world is to exit now: 0 after --help or --print-keys, 2 for a
+// bad argument or configuration (reported).
 std::optional<int> ParseArgs(int argc, char** argv, Args& args) {
   CLI::App app{
       "ratem-world: a simulated 2-D environment (four rooms and a corridor) with a robot\n"
       "strolling under a wall-following exploration behaviour, sampled by an on-board laser,\n"
       "a sonar ring and an external laser fixed on a wall. Sends each sample to the sensor\n"
-      "port of its modality's daemon at virtual time / --speed, and/or writes CSV files."};
+      "port of its modality's daemon at virtual time / --speed, and/or writes CSV files.\n"
+      "Every [world] key is also a flag --world.key=value that overrides --config; --seed,\n"
+      "--duration and --no-external override both."};
   world::WorldOptions& options = args.options;
-  app.add_option("--seed", options.seed, "random seed; the run is deterministic for a seed")
-      ->capture_default_str();
-  app.add_option("--duration", options.duration_s, "virtual seconds to simulate")
-      ->capture_default_str();
+  ratem::config::Schema schema;
+  ratem::config::BindWorldOptions(schema, &options);
+  // The short flags set these, applied after the config file and the keys.
+  world::WorldOptions flags = options;
+  bool print_keys = false;
+  CLI::Option* seed =
+      app.add_option("--seed", flags.seed, "random seed; the run is deterministic for a seed")
+          ->capture_default_str();
+  CLI::Option* duration =
+      app.add_option("--duration", flags.duration_s, "virtual seconds to simulate")
+          ->capture_default_str();
   app.add_option("--speed", args.speed,
                  "real-time factor: virtual time runs this many times faster")
       ->capture_default_str()
@@ -300,15 +314,32 @@ std::optional<int> ParseArgs(int argc, char** argv, Args& args) {
                  "the daemons' input.key_file: every datagram carries its MAC");
   app.add_flag("--with-time", args.with_time,
                "set each datagram's t_s to the sample's virtual time");
+  ratem::config::CommandLine command_line(app, schema, &args.config_file,
+                                          "TOML file of [world] keys");
+  app.add_flag("--print-keys", print_keys, "print every config key with its default and exit");
   try {
     app.parse(argc, argv);
+    command_line.Apply();
   } catch (const CLI::CallForHelp& e) {
     return app.exit(e);
   } catch (const CLI::ParseError& e) {
     app.exit(e);
     return 2;
+  } catch (const std::exception& e) {
+    std::cerr << "ratem-world: " << e.what() << "\n";
+    return 2;
   }
-  options.external = !args.no_external;
+  if (print_keys) {
+    for (const auto& k : schema.Keys())
+      std::cout << k.key << " = " << k.default_text << "  # " << k.type << ": " << k.help << "\n";
+    return 0;
+  }
+  if (seed->count() > 0)
+    options.seed = flags.seed;
+  if (duration->count() > 0)
+    options.duration_s = flags.duration_s;
+  if (args.no_external)
+    options.external = false;
   return std::nullopt;
 }
 
@@ -334,8 +365,10 @@ void SetUpWorldAndSender(const Args& args, asio::io_context& io, Setup& setup) {
   std::vector<std::pair<std::uint32_t, Route>> routes;
   for (const std::string& t : args.to) {
     routes.push_back(ParseRoute(io, t));
-    if (routes.back().first == world::kExternal && args.no_external)
-      throw UsageError("--to " + t + " contradicts --no-external");
+    if (routes.back().first == world::kExternal && !args.options.external) {
+      throw UsageError("--to " + t + " contradicts " +
+                       (args.no_external ? "--no-external" : "world.external = false"));
+    }
   }
   setup.sender.emplace(io, routes);
   setup.sender->SetKey(ratem::tools::LoadKeyOption(args.key_file));

@@ -527,6 +527,11 @@ void Schema::Bind(std::string key, int* target, std::string help) {
   Register(std::move(key), target, std::move(help), "integer", std::move(default_text));
 }
 
+void Schema::Bind(std::string key, std::uint64_t* target, std::string help) {
+  std::string default_text = std::to_string(Checked(key, target));
+  Register(std::move(key), target, std::move(help), "integer", std::move(default_text));
+}
+
 void Schema::Bind(std::string key, bool* target, std::string help) {
   std::string default_text = Checked(key, target) ? "true" : "false";
   Register(std::move(key), target, std::move(help), "bool", std::move(default_text));
@@ -568,7 +573,16 @@ void Schema::Register(std::string key, Target target, std::string help, std::str
   index_.emplace(key, bindings_.size());
   bindings_.push_back(
       Binding{KeyInfo{std::move(key), std::move(type), std::move(help), std::move(default_text)},
-              std::move(target)});
+              std::move(target),
+              {}});
+}
+
+void Schema::SetCheck(std::string_view key, std::function<void()> check) {
+  auto it = index_.find(key);
+  if (it == index_.end()) {
+    throw std::logic_error("Schema::SetCheck: key '" + std::string(key) + "' is not bound");
+  }
+  bindings_[it->second].check = std::move(check);
 }
 
 const Schema::Binding* Schema::FindBinding(std::string_view key) const {
@@ -651,6 +665,16 @@ void Schema::Assign(const Binding& binding, const Value& value, bool from_comman
                    }
                    *target = static_cast<int>(value.integer);
                  },
+                 [&](std::uint64_t* target) {
+                   if (value.kind != Value::Kind::kInteger) {
+                     WrongType("an integer", value);
+                   }
+                   if (value.integer < 0) {
+                     throw std::invalid_argument("integer " + std::to_string(value.integer) +
+                                                 " out of range (must be >= 0)");
+                   }
+                   *target = static_cast<std::uint64_t>(value.integer);
+                 },
                  [&](bool* target) {
                    if (value.kind != Value::Kind::kBool) {
                      WrongType("a bool (true or false)", value);
@@ -676,6 +700,9 @@ void Schema::Assign(const Binding& binding, const Value& value, bool from_comman
                  [&](const Custom& parse) { parse(value); },
              },
              binding.target);
+  if (binding.check) {
+    binding.check();
+  }
 }
 
 void Schema::ApplyToml(std::string_view text, const std::string& file_name) {

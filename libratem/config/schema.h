@@ -85,6 +85,9 @@ class Schema {
   // An integer key; the value must be an integer that fits in an int.
   void Bind(std::string key, int* target, std::string help);
 
+  // An unsigned integer key (seeds, counts); the value must be an integer >= 0.
+  void Bind(std::string key, std::uint64_t* target, std::string help);
+
   // A boolean key.
   void Bind(std::string key, bool* target, std::string help);
 
@@ -100,6 +103,12 @@ class Schema {
   // `type_name` and `default_text` are shown by Keys().
   void BindCustom(std::string key, std::function<void(const Value&)> parse, std::string help,
                   std::string type_name, std::string default_text = "");
+
+  // Makes `check` run after each assignment of the registered `key`; it
+  // throws std::invalid_argument (e.g. OptionsError) for a value its key may
+  // not take, reported as "file:line: key 'x.y': <what>" like a wrong type.
+  // Throws std::logic_error if `key` is not registered.
+  void SetCheck(std::string_view key, std::function<void()> check);
 
   // Parses `text` as a TOML document and assigns every key in it to its bound
   // field, in file order; a table such as [section.sub] or x = {a = 1} names
@@ -138,12 +147,13 @@ class Schema {
 
  private:
   using Custom = std::function<void(const Value&)>;
-  using Target =
-      std::variant<double*, int*, bool*, std::string*, std::vector<std::string>*, Custom>;
+  using Target = std::variant<double*, int*, std::uint64_t*, bool*, std::string*,
+                              std::vector<std::string>*, Custom>;
 
   struct Binding {
     KeyInfo info;
     Target target;
+    std::function<void()> check;  // may be empty
   };
 
   void Register(std::string key, Target target, std::string help, std::string type,
