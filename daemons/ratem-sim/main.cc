@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cstdio>
 #include <fstream>
+#include <functional>
 #include <iostream>
 #include <map>
 #include <optional>
@@ -17,6 +18,7 @@
 #include "config/algorithm_config.h"
 #include "config/command_line.h"
 #include "config/schema.h"
+#include "config/world_config.h"
 #include "io/carmen.h"
 #include "io/csv.h"
 #include "io/samples_csv.h"
@@ -313,35 +315,38 @@ std::optional<int> ParseArgs(int argc, char** argv, Args& args) {
   ratem::config::Schema schema;
   ratem::config::BindClusteringOptions(schema, &sim.node.clustering);
   ratem::config::BindMappingOptions(schema, &sim.node.mapping, &sim.node.fusion);
+  ratem::config::BindScenarioOptions(schema, &scenario);
+  bool print_keys = false;
 
   CLI::App app{
       "ratem-sim: the paper's simulated experiments, or an events file, in virtual time.\n"
-      "Any config key may also be given as --section.key=value (it overrides --config)."};
-  app.add_option("--scenario", scenario.scenario, "random | predictable | bifurcation")
-      ->capture_default_str();
-  app.add_option("--seed", scenario.seed, "seed of the scenario's random numbers")
-      ->capture_default_str();
-  app.add_option("--events", scenario.events, "events per modality")->capture_default_str();
-  app.add_option("--interval", scenario.interval, "seconds between events")->capture_default_str();
-  app.add_option("--jitter", scenario.jitter, "each interval varies by +- F * interval")
-      ->capture_default_str();
-  app.add_option("--lag", scenario.lag, "bifurcation: B sees the events F intervals later")
-      ->capture_default_str();
-  app.add_option("--perturb-from", scenario.perturb_from,
-                 "event index from which --tempo, --superimposed, --missing apply (--stall: at)")
-      ->capture_default_str();
-  app.add_option("--tempo", scenario.tempo, "factor on the intervals (0.8: 20 % faster)")
-      ->capture_default_str();
-  app.add_option("--tempo-ramp", scenario.tempo_ramp, "events over which --tempo is reached")
-      ->capture_default_str();
-  app.add_option("--superimposed", scenario.superimposed,
-                 "fraction of extra unknown events between the events")
-      ->capture_default_str();
-  app.add_option("--missing", scenario.missing, "fraction of events left out")
-      ->capture_default_str();
-  app.add_option("--stall", scenario.stall,
-                 "event --perturb-from alone comes F intervals late, in every modality")
-      ->capture_default_str();
+      "Any config key may also be given as --section.key=value (it overrides --config);\n"
+      "the scenario's short flags (--seed, --lag, ...) override both."};
+  // The scenario's short flags set these, applied after the config file and the keys.
+  ratem::sim::ScenarioOptions flags = scenario;
+  std::vector<std::pair<CLI::Option*, std::function<void()>>> short_flags;
+  const auto flag = [&](std::string name, auto field, std::string help) {
+    CLI::Option* option = app.add_option(std::move(name), flags.*field, std::move(help));
+    option->capture_default_str();
+    short_flags.emplace_back(option,
+                             [&scenario, &flags, field] { scenario.*field = flags.*field; });
+  };
+  using Scenario = ratem::sim::ScenarioOptions;
+  flag("--scenario", &Scenario::scenario, "random | predictable | bifurcation");
+  flag("--seed", &Scenario::seed, "seed of the scenario's random numbers");
+  flag("--events", &Scenario::events, "events per modality");
+  flag("--interval", &Scenario::interval, "seconds between events");
+  flag("--jitter", &Scenario::jitter, "each interval varies by +- F * interval");
+  flag("--lag", &Scenario::lag, "bifurcation: B sees the events F intervals later");
+  flag("--perturb-from", &Scenario::perturb_from,
+       "event index from which --tempo, --superimposed, --missing apply (--stall: at)");
+  flag("--tempo", &Scenario::tempo, "factor on the intervals (0.8: 20 % faster)");
+  flag("--tempo-ramp", &Scenario::tempo_ramp, "events over which --tempo is reached");
+  flag("--superimposed", &Scenario::superimposed,
+       "fraction of extra unknown events between the events");
+  flag("--missing", &Scenario::missing, "fraction of events left out");
+  flag("--stall", &Scenario::stall,
+       "event --perturb-from alone comes F intervals late, in every modality");
   app.add_option("--events-file", args.events_file, "CSV t,modality,event instead of a scenario");
   app.add_option("--samples", args.samples_file, "CSV t,modality,v0,v1,... of raw samples");
   app.add_option("--carmen", args.carmen_file,
@@ -365,8 +370,8 @@ std::optional<int> ParseArgs(int argc, char** argv, Args& args) {
   app.add_option("--drop", args.drop, "with raw samples: leave out this modality (may repeat)");
   app.add_flag("--baselines", args.baselines,
                "raw samples: also run exact-nearest-neighbour clustering as a baseline");
-  ratem::config::CommandLine command_line(app, schema, &args.config_file,
-                                          "TOML file of [clustering], [mapping], [fusion]");
+  ratem::config::CommandLine command_line(
+      app, schema, &args.config_file, "TOML file of [clustering], [mapping], [fusion], [scenario]");
   app.add_option("--warmup", sim.node.warmup, "first N events of each modality not scored")
       ->capture_default_str();
   app.add_option("--window", sim.node.h_window, "events in the window of H")->capture_default_str();
@@ -374,6 +379,7 @@ std::optional<int> ParseArgs(int argc, char** argv, Args& args) {
       ->capture_default_str();
   app.add_flag("--json", args.json, "print one JSON object instead of the table");
   app.add_option("--trace", args.trace_file, "write one CSV row per local event to this file");
+  app.add_flag("--print-keys", print_keys, "print every config key with its default and exit");
 
   try {
     app.parse(argc, argv);
@@ -386,6 +392,15 @@ std::optional<int> ParseArgs(int argc, char** argv, Args& args) {
   } catch (const std::exception& e) {
     std::cerr << "ratem-sim: " << e.what() << "\n";
     return 2;
+  }
+  if (print_keys) {
+    for (const auto& k : schema.Keys())
+      std::cout << k.key << " = " << k.default_text << "  # " << k.type << ": " << k.help << "\n";
+    return 0;
+  }
+  for (const auto& [option, apply] : short_flags) {
+    if (option->count() > 0)
+      apply();
   }
   return std::nullopt;
 }

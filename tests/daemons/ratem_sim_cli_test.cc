@@ -373,6 +373,30 @@ TEST_F(RatemSimCli, ConfigFileAndOverrides) {
   EXPECT_NE(r.err.find("--scenario"), std::string::npos) << r.err;
 }
 
+// The [scenario] keys: from a file and as flags, below the short flags; a bad
+// value names the key, with file and line.
+TEST_F(RatemSimCli, ScenarioKeysFromFileAndFlags) {
+  const std::string flags = Run("--scenario bifurcation --events 400 --lag 0.5 --json").out;
+  const fs::path file = Write("s.toml", "[scenario]\nscenario = \"bifurcation\"\n\nevents = 400\n");
+  Result r = Run("--config " + file.string() + " --scenario.lag=0.5 --json");
+  EXPECT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(r.out, flags);
+  EXPECT_EQ(Num(Modality(r, "A"), "events"), 400);
+  r = Run("--config " + file.string() + " --events 300 --json");
+  EXPECT_EQ(Num(Modality(r, "A"), "events"), 300);  // the short flag wins
+  const fs::path bad = Write("bad.toml", "[scenario]\nevents = 10\nlag = -1\n");
+  r = Run("--config " + bad.string());
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("bad.toml:3: key 'scenario.lag': must be >= 0"), std::string::npos) << r.err;
+  r = Run("--scenario.scenario=zigzag");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("command line: key 'scenario.scenario'"), std::string::npos) << r.err;
+  r = Run("--print-keys");
+  EXPECT_EQ(r.code, 0);
+  EXPECT_NE(r.out.find("scenario.events = 3000  # integer"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("mapping.c_a = "), std::string::npos) << r.out;
+}
+
 TEST_F(RatemSimCli, UsageErrorsExitWith2) {
   // README, "Exit codes": 2 for usage and configuration, 1 at run time.
   for (const char* args : {"--no-such-flag", "--events", "--events x", "--mapping.c_a",
