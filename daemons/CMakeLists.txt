@@ -33,7 +33,7 @@ target_link_libraries(ratemctl PRIVATE ratem_tools ratem_net ratem_persist ratem
 install(TARGETS ratemctl RUNTIME DESTINATION bin)
 
 add_executable(ratem-feed ratem-feed/main.cc)
-target_link_libraries(ratem-feed PRIVATE ratem_tools ratem_net ratem_sim ratem_io CLI11::CLI11 Boost::headers
+target_link_libraries(ratem-feed PRIVATE ratem_tools ratem_net ratem_node ratem_io CLI11::CLI11 Boost::headers
                       ratem_warnings)
 install(TARGETS ratem-feed RUNTIME DESTINATION bin)
 
@@ -55,6 +55,6 @@ target_link_libraries(ratem-record PRIVATE ratem_tools ratem_net CLI11::CLI11 Bo
 install(TARGETS ratem-record RUNTIME DESTINATION bin)
 
 add_executable(ratem-world ratem-world/main.cc)
-target_link_libraries(ratem-world PRIVATE ratem_tools ratem_world ratem_net CLI11::CLI11 Boost::headers
+target_link_libraries(ratem-world PRIVATE ratem_tools ratem_world ratem_io ratem_net CLI11::CLI11 Boost::headers
                       ratem_warnings)
 install(TARGETS ratem-world RUNTIME DESTINATION bin)

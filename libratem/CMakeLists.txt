@@ -49,8 +49,6 @@ target_link_libraries(ratem_config PUBLIC ratem_clustering ratem_mapping CLI11::
                       PRIVATE tomlplusplus::tomlplusplus ratem_warnings)
 
 add_library(ratem_sim STATIC
-  sim/events_csv.cc
-  sim/events_csv.h
   sim/sample_run.cc
   sim/sample_run.h
   sim/scenario.cc
@@ -109,6 +107,10 @@ add_library(ratem_io STATIC
   io/carmen.h
   io/csv.cc
   io/csv.h
+  io/csv_writer.cc
+  io/csv_writer.h
+  io/events_csv.cc
+  io/events_csv.h
   io/samples_csv.cc
   io/samples_csv.h)
 # The readers depend on the common sample types only, not on the simulator or the node.

@@ -27,7 +27,7 @@ ratem_test(metrics_test SOURCES metrics/prediction_score_test.cc metrics/evaluat
 ratem_test(node_test SOURCES node/modality_node_test.cc LIBS ratem_node)
 ratem_test(config_test SOURCES config/config_file_test.cc config/schema_test.cc
            config/command_line_test.cc config/shipped_configs_test.cc LIBS ratem_config)
-ratem_test(sim_test SOURCES sim/paper_experiments_test.cc sim/robustness_test.cc sim/events_csv_test.cc
+ratem_test(sim_test SOURCES sim/paper_experiments_test.cc sim/robustness_test.cc sim/scenario_test.cc
            LIBS ratem_sim)
 ratem_test(ratem_sim_cli_test SOURCES daemons/ratem_sim_cli_test.cc LIBS ratem_common
            nlohmann_json::nlohmann_json)
@@ -42,7 +42,7 @@ ratem_test(daemon_unit_test SOURCES daemons/peers_test.cc LIBS ratemd_core)
 # The daemon tests run their daemons and feeders under SCHED_FIFO and measure
 # figures that hang on milliseconds: two of them at once on this project's two
 # cores would delay each other's realtime threads, so they take turns.
-ratem_test(ratemd_test SOURCES daemons/ratemd_test.cc LIBS ratem_net ratem_sim
+ratem_test(ratemd_test SOURCES daemons/ratemd_test.cc LIBS ratem_net ratem_sim ratem_io
            nlohmann_json::nlohmann_json LOCK realtime_daemons)
 target_include_directories(ratemd_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/daemons)
 if(RATEM_SANITIZE)
@@ -66,7 +66,7 @@ target_include_directories(ratem-attacks PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/com
 target_compile_definitions(ratem-attacks PRIVATE RATEM_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                                                  RATEM_BINARY_DIR="${PROJECT_BINARY_DIR}")
 add_dependencies(ratem-attacks ratemd ratemctl)
-ratem_test(netns_test SOURCES daemons/netns_test.cc LIBS ratem_sim nlohmann_json::nlohmann_json
+ratem_test(netns_test SOURCES daemons/netns_test.cc LIBS ratem_sim ratem_io nlohmann_json::nlohmann_json
            LOCK realtime_daemons)
 target_include_directories(netns_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/daemons)
 add_dependencies(netns_test ratemd ratemctl ratem-feed)
@@ -75,7 +75,8 @@ set_tests_properties(systemd_units_verify PROPERTIES SKIP_RETURN_CODE 77)
 add_test(NAME install_layout COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/daemons/install_test.sh
                                      ${PROJECT_BINARY_DIR})
 ratem_test(world_test SOURCES world/world_test.cc LIBS ratem_world)
-ratem_test(io_test SOURCES io/carmen_test.cc io/samples_csv_test.cc LIBS ratem_io)
+ratem_test(io_test SOURCES io/carmen_test.cc io/events_csv_test.cc io/samples_csv_test.cc
+           LIBS ratem_io)
 ratem_test(real_logs_test SOURCES sim/real_logs_test.cc LIBS ratem_io ratem_sim)
 add_test(NAME readme_config_keys COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/daemons/readme_keys_test.sh
          ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR})
@@ -86,7 +87,7 @@ set_tests_properties(clang_format PROPERTIES SKIP_RETURN_CODE 77)
 add_executable(ratem-relay tools/ratem_relay.cc)
 target_link_libraries(ratem-relay PRIVATE CLI11::CLI11 nlohmann_json::nlohmann_json ratem_warnings)
 set_target_properties(ratem-relay PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/daemons)
-ratem_test(relay_test SOURCES daemons/relay_test.cc LIBS ratem_sim nlohmann_json::nlohmann_json
+ratem_test(relay_test SOURCES daemons/relay_test.cc LIBS ratem_sim ratem_io nlohmann_json::nlohmann_json
            LOCK realtime_daemons)
 target_include_directories(relay_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/daemons)
 add_dependencies(relay_test ratemd ratemctl ratem-feed ratem-relay)

@@ -24,12 +24,12 @@
 
 #include "cli_checks.h"
 #include "io/carmen.h"
+#include "io/events_csv.h"
 #include "io/samples_csv.h"
 #include "net/codec.h"
 #include "net/datagram_log.h"
 #include "node/modality_node.h"
 #include "ratem.pb.h"
-#include "sim/events_csv.h"
 #include "udp_route.h"
 
 namespace {
@@ -102,9 +102,9 @@ struct Items {
   std::vector<Item> events;
 };
 
-Items FromEvents(const ratem::sim::EventStream& s) {
+Items FromEvents(const ratem::EventStream& s) {
   Items items{s.modalities, {}};
-  for (const ratem::sim::TimedEvent& e : s.events)
+  for (const ratem::TimedEvent& e : s.events)
     items.events.push_back({e.t, e.modality, e.event, {}, std::nullopt});
   return items;
 }
@@ -453,7 +453,7 @@ int main(int argc, char** argv) {
     if (!replay_file.empty()) {
       items = FromLog(io, replay_file, key ? &*key : nullptr, allow_truncated, routes);
     } else if (!events_file.empty()) {
-      items = FromEvents(ratem::sim::ReadEventsCsvFile(events_file));
+      items = FromEvents(ratem::io::ReadEventsCsvFile(events_file));
     } else if (!samples_file.empty()) {
       items = FromSamples(ratem::io::ReadSamplesCsv(samples_file));
     } else if (!carmen_file.empty()) {

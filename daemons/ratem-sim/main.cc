@@ -19,9 +19,9 @@
 #include "config/schema.h"
 #include "io/carmen.h"
 #include "io/csv.h"
+#include "io/events_csv.h"
 #include "io/samples_csv.h"
 #include "json_line.h"
-#include "sim/events_csv.h"
 #include "sim/sample_run.h"
 #include "sim/scenario.h"
 #include "sim/simulator.h"
@@ -497,7 +497,7 @@ int main(int argc, char** argv) {
     ratem::sim::EventStream stream;
     std::string source;
     if (!events_file.empty()) {
-      stream = ratem::sim::ReadEventsCsvFile(events_file);
+      stream = ratem::io::ReadEventsCsvFile(events_file);
       source = events_file;
       scenario.scenario.clear();
     } else {

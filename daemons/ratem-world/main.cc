@@ -14,7 +14,6 @@
 #include <array>
 #include <atomic>
 #include <boost/asio.hpp>
-#include <charconv>
 #include <chrono>
 #include <cmath>
 #include <csignal>
@@ -32,6 +31,7 @@
 #include <vector>
 
 #include "cli_checks.h"
+#include "io/csv_writer.h"
 #include "net/codec.h"
 #include "ratem.pb.h"
 #include "udp_route.h"
@@ -46,7 +46,6 @@ using Clock = std::chrono::steady_clock;
 
 constexpr std::chrono::seconds kProgressEvery{10};
 constexpr std::chrono::milliseconds kSleepSlice{200};
-constexpr const char* kPosesHeader = "t,modality,x,y,theta,in_external_range";
 
 // A bad command-line argument: ratem-world exits with code 2.
 class UsageError : public std::runtime_error {
@@ -183,47 +182,8 @@ class Sender {
   std::uint64_t send_errors_ = 0;
 };
 
-// Appends `v` with `precision` decimals.
-void Append(std::string& out, double v, int precision) {
-  char buf[64];
-  const auto r = std::to_chars(buf, buf + sizeof buf, v, std::chars_format::fixed, precision);
-  out.append(buf, r.ptr);
-}
-
-// A CSV file written through a buffer; throws std::runtime_error naming the
-// file on failure.
-class CsvFile {
- public:
-  explicit CsvFile(const std::string& path) : path_(path), file_(std::fopen(path.c_str(), "w")) {
-    if (!file_)
-      throw std::runtime_error("cannot write '" + path + "'");
-  }
-  ~CsvFile() {
-    if (file_)
-      std::fclose(file_);
-  }
-  CsvFile(const CsvFile&) = delete;
-  CsvFile& operator=(const CsvFile&) = delete;
-
-  // Writes `text` and a newline.
-  void Line(const std::string& text) {
-    if (std::fwrite(text.data(), 1, text.size(), file_) != text.size() ||
-        std::fputc('\n', file_) == EOF)
-      throw std::runtime_error("writing '" + path_ + "' failed");
-  }
-  // Flushes and closes; throws on failure.
-  void Close() {
-    const bool ok = std::fflush(file_) == 0;
-    std::fclose(file_);
-    file_ = nullptr;
-    if (!ok)
-      throw std::runtime_error("writing '" + path_ + "' failed");
-  }
-
- private:
-  std::string path_;
-  std::FILE* file_;
-};
+const std::vector<std::string> kPosesHeader = {"t", "modality", "x",
+                                               "y", "theta",    "in_external_range"};
 
 // The line of the robot's pose.
 std::string PoseText(const ratem::Pose& p) {
@@ -316,7 +276,7 @@ std::optional<int> ParseArgs(int argc, char** argv, Args& args) {
 struct Setup {
   std::optional<world::World> sim;
   std::optional<Sender> sender;
-  std::optional<CsvFile> samples_csv, poses_csv, poses_only;
+  std::optional<ratem::io::CsvWriter> samples_csv, poses_csv, poses_only;
 };
 
 // Builds the world and the sender with its routes and key; throws
@@ -343,17 +303,12 @@ void SetUpWorldAndSender(const Args& args, asio::io_context& io, Setup& setup) {
 
 // Writes the walls file.
 void WriteWalls(const std::string& path, const world::World& sim) {
-  CsvFile walls(path);
-  walls.Line("x0,y0,x1,y1");
-  std::string line;
+  ratem::io::CsvWriter walls(path);
+  walls.Header({"x0", "y0", "x1", "y1"});
   for (const auto& w : sim.walls()) {
-    for (std::size_t i = 0; i < 4; ++i) {
-      if (i > 0)
-        line.push_back(',');
-      Append(line, w[i], 4);
-    }
-    walls.Line(line);
-    line.clear();
+    for (std::size_t i = 0; i < 4; ++i)
+      walls.Fixed(w[i], 4);
+    walls.EndRow();
   }
   walls.Close();
 }
@@ -373,15 +328,15 @@ void OpenOutputs(const Args& args, Setup& setup) {
       if (m != world::kExternal || args.options.external)
         n = std::max(n, setup.sim->Dimension(m));
     }
-    std::string line = "t,modality";
+    std::vector<std::string> header = {"t", "modality"};
     for (std::size_t i = 0; i < n; ++i)
-      line += ",v" + std::to_string(i);
-    setup.samples_csv->Line(line);
-    setup.poses_csv->Line(kPosesHeader);
+      header.push_back("v" + std::to_string(i));
+    setup.samples_csv->Header(header);
+    setup.poses_csv->Header(kPosesHeader);
   }
   if (!args.poses_file.empty()) {
     setup.poses_only.emplace(args.poses_file);
-    setup.poses_only->Line(kPosesHeader);
+    setup.poses_only->Header(kPosesHeader);
   }
   if (!args.walls_file.empty())
     WriteWalls(args.walls_file, *setup.sim);
@@ -408,37 +363,26 @@ std::optional<int> SetUp(const Args& args, asio::io_context& io, Setup& setup) {
   return std::nullopt;
 }
 
-// Writes the sample's rows to the CSV files open; `line` is a buffer.
-void WriteRows(const ratem::TimedSample& s, Setup& setup, std::string& line) {
-  const char* name = world::ModalityName(s.modality);
+// Writes the sample's row of the poses CSV.
+void WritePoseRow(const ratem::TimedSample& s, ratem::io::CsvWriter& csv) {
+  csv.Fixed(s.t, 4).Text(world::ModalityName(s.modality));
+  csv.Fixed(s.pose->x, 4).Fixed(s.pose->y, 4).Fixed(s.pose->theta, 4);
+  csv.Integer(s.in_external_range ? 1 : 0);
+  csv.EndRow();
+}
+
+// Writes the sample's rows to the CSV files open.
+void WriteRows(const ratem::TimedSample& s, Setup& setup) {
   if (setup.samples_csv) {
-    Append(line, s.t, 4);
-    line.push_back(',');
-    line += name;
-    for (float v : s.values) {
-      line.push_back(',');
-      Append(line, v, 3);
-    }
-    setup.samples_csv->Line(line);
-    line.clear();
+    setup.samples_csv->Fixed(s.t, 4).Text(world::ModalityName(s.modality));
+    for (float v : s.values)
+      setup.samples_csv->Fixed(v, 3);
+    setup.samples_csv->EndRow();
   }
-  if (setup.poses_csv || setup.poses_only) {
-    Append(line, s.t, 4);
-    line.push_back(',');
-    line += name;
-    line.push_back(',');
-    Append(line, s.pose->x, 4);
-    line.push_back(',');
-    Append(line, s.pose->y, 4);
-    line.push_back(',');
-    Append(line, s.pose->theta, 4);
-    line += s.in_external_range ? ",1" : ",0";
-    if (setup.poses_csv)
-      setup.poses_csv->Line(line);
-    if (setup.poses_only)
-      setup.poses_only->Line(line);
-    line.clear();
-  }
+  if (setup.poses_csv)
+    WritePoseRow(s, *setup.poses_csv);
+  if (setup.poses_only)
+    WritePoseRow(s, *setup.poses_only);
 }
 
 // How far a run got.
@@ -465,7 +409,6 @@ void RunLoop(const Args& args, Clock::time_point start, Setup& setup, Outcome& o
               << PoseText(sim.robot_pose()) << "\n";
     next_progress = now + kProgressEvery;
   };
-  std::string line;
   while (const std::optional<ratem::TimedSample> s = sim.Next()) {
     if (paced) {
       const Clock::time_point due = start + std::chrono::duration_cast<Clock::duration>(
@@ -491,7 +434,7 @@ void RunLoop(const Args& args, Clock::time_point start, Setup& setup, Outcome& o
     out.counts.in_range += s->in_external_range ? 1 : 0;
     if (sender.Send(*s, args.with_time))
       ++out.counts.sent[s->modality];
-    WriteRows(*s, setup, line);
+    WriteRows(*s, setup);
     if (!paced) {
       const Clock::time_point now = Clock::now();
       if (now >= next_progress)

@@ -10,8 +10,9 @@
 
 namespace ratem {
 
-// The one sample and pose types: ratem-world produces them, the readers of
-// io/ (CSV, CARMEN, UCI) return them, the simulator and the tools consume them.
+// The one sample, event and pose types: ratem-world produces samples, the
+// readers of io/ (CSV, CARMEN, UCI, events) return them, the simulator and the
+// tools consume them.
 
 // A robot pose in metres and radians, for evaluation only (ground truth or
 // corrected log pose).
@@ -36,6 +37,19 @@ struct SampleStream {
   std::vector<std::string> modalities;
   std::vector<TimedSample> samples;
   std::size_t skipped = 0;  // input lines skipped (and counted) by a reader
+};
+
+// One discrete event of one modality at a time.
+struct TimedEvent {
+  Time t = 0.0;
+  std::uint32_t modality = 0;  // index into EventStream::modalities
+  std::int64_t event = 0;      // a mapping::EventId
+};
+
+// Events of any number of modalities, in time order (ties keep input order).
+struct EventStream {
+  std::vector<std::string> modalities;
+  std::vector<TimedEvent> events;
 };
 
 }  // namespace ratem

@@ -1,7 +1,6 @@
 #include "io/samples_csv.h"
 
 #include <algorithm>
-#include <charconv>
 #include <cmath>
 #include <limits>
 #include <map>
@@ -12,6 +11,7 @@
 
 #include "common/names.h"
 #include "io/csv.h"
+#include "io/csv_writer.h"
 
 namespace ratem::io {
 namespace {
@@ -30,12 +30,6 @@ class LineErrors {
  private:
   const std::string& path_;
 };
-
-void AppendNumber(std::string& out, double value) {
-  char buffer[32];
-  const auto result = std::to_chars(buffer, buffer + sizeof(buffer), value);
-  out.append(buffer, result.ptr);
-}
 
 }  // namespace
 
@@ -146,21 +140,18 @@ void WriteSamplesCsv(const ratem::SampleStream& stream, std::ostream& out) {
     columns = std::max(columns, dim);
   }
 
-  std::string text = "t,modality";
+  CsvWriter csv(out);
+  std::vector<std::string> header = {"t", "modality"};
   for (Eigen::Index c = 0; c < columns; ++c)
-    text += ",v" + std::to_string(c);
-  text += '\n';
+    header.push_back("v" + std::to_string(c));
+  csv.Header(header);
   for (const ratem::TimedSample& s : stream.samples) {
-    AppendNumber(text, s.t);
-    text += ',';
-    text += stream.modalities[s.modality];
-    for (const double v : s.values) {
-      text += ',';
-      AppendNumber(text, v);
-    }
-    text += '\n';
+    csv.Number(s.t).Text(stream.modalities[s.modality]);
+    for (const double v : s.values)
+      csv.Number(v);
+    csv.EndRow();
   }
-  out << text;
+  csv.Close();
 }
 
 ratem::SampleStream ReadUciSonar(const std::string& path, const std::string& modality,

@@ -2,25 +2,19 @@
 
 #include <cstdint>
 #include <string>
+#include <type_traits>
 #include <vector>
 
+#include "common/samples.h"
 #include "common/time.h"
 #include "mapping/temporal_map.h"
 
 namespace ratem::sim {
 
-// One discrete event of one modality at a time.
-struct TimedEvent {
-  Time t = 0.0;
-  std::uint32_t modality = 0;  // index into EventStream::modalities
-  mapping::EventId event = 0;
-};
-
-// Events of any number of modalities, in time order (ties keep input order).
-struct EventStream {
-  std::vector<std::string> modalities;
-  std::vector<TimedEvent> events;
-};
+// The event types are common (common/samples.h), read and written by io/.
+using ratem::EventStream;
+using ratem::TimedEvent;
+static_assert(std::is_same_v<decltype(TimedEvent::event), mapping::EventId>);
 
 // Event ids at and above this are the superimposed unknown events.
 inline constexpr mapping::EventId kFirstUnknownEvent = 1'000'000;

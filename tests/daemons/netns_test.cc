@@ -11,7 +11,7 @@
 #include <thread>
 
 #include "harness.h"
-#include "sim/events_csv.h"
+#include "io/events_csv.h"
 #include "sim/scenario.h"
 
 namespace ratem::testing {
@@ -139,7 +139,7 @@ TEST(NetnsTest, BifurcationAcrossHostsFoundByMulticast) {
   const fs::path events = dir.path() / "bifurcation.csv";
   {
     std::ofstream out(events);
-    sim::WriteEventsCsv(sim::MakeScenario(o), out);
+    io::WriteEventsCsv(sim::MakeScenario(o), out);
   }
   std::vector<std::string> feed = {"ip", "netns", "exec", hosts.ns("br")};
   for (const std::string& a :

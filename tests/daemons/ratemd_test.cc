@@ -12,9 +12,9 @@
 #include <thread>
 
 #include "harness.h"
+#include "io/events_csv.h"
 #include "net/codec.h"
 #include "raw_peer.h"
-#include "sim/events_csv.h"
 #include "sim/scenario.h"
 
 namespace ratem::testing {
@@ -57,7 +57,7 @@ fs::path WriteScenario(const fs::path& dir, const std::string& scenario, std::si
   o.seed = seed;
   const fs::path path = dir / (scenario + ".csv");
   std::ofstream out(path);
-  sim::WriteEventsCsv(sim::MakeScenario(o), out);
+  io::WriteEventsCsv(sim::MakeScenario(o), out);
   return path;
 }
 
@@ -358,7 +358,7 @@ TEST(RatemdTest, HotAddDropOutAndRejoin) {
     }
     const fs::path path = dir.path() / "both.csv";
     std::ofstream out(path);
-    sim::WriteEventsCsv(two, out);
+    io::WriteEventsCsv(two, out);
     both = path.string();
   }
   const double cross_before = Num(Status(a, dir.path()), "cross_edges");
@@ -505,7 +505,7 @@ class PeerRestart {
     const fs::path path = dir_ / ("piece-" + std::to_string(from) + ".csv");
     {
       std::ofstream out(path);
-      sim::WriteEventsCsv(piece, out);
+      io::WriteEventsCsv(piece, out);
     }
     const CommandResult fed =
         RunCommand(RealtimeFeeder({Binary("ratem-feed").string(), "--events", path.string(),

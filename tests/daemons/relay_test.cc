@@ -13,7 +13,7 @@
 #include <thread>
 
 #include "harness.h"
-#include "sim/events_csv.h"
+#include "io/events_csv.h"
 #include "sim/scenario.h"
 
 namespace ratem::testing {
@@ -105,7 +105,7 @@ TEST(RelayTest, DuplicatedAndReorderedDatagramsAreCountedOnceAndNotLost) {
   const fs::path events = dir.path() / "bifurcation.csv";
   {
     std::ofstream out(events);
-    sim::WriteEventsCsv(sim::MakeScenario(o), out);
+    io::WriteEventsCsv(sim::MakeScenario(o), out);
   }
   const CommandResult fed =
       RunCommand(RealtimeFeeder({Binary("ratem-feed").string(), "--events", events.string(),
