@@ -21,9 +21,9 @@
 #include "config/world_config.h"
 #include "io/carmen.h"
 #include "io/csv.h"
+#include "io/events_csv.h"
 #include "io/samples_csv.h"
 #include "json_line.h"
-#include "sim/events_csv.h"
 #include "sim/sample_run.h"
 #include "sim/scenario.h"
 #include "sim/simulator.h"
@@ -500,7 +500,7 @@ ratem::sim::EventStream LoadEvents(Args& args, std::string& source) {
   if (!args.events_file.empty()) {
     source = args.events_file;
     args.scenario.scenario.clear();
-    return ratem::sim::ReadEventsCsvFile(args.events_file);
+    return ratem::io::ReadEventsCsvFile(args.events_file);
   }
   source = "scenario " + args.scenario.scenario + ", seed " + std::to_string(args.scenario.seed);
   return ratem::sim::MakeScenario(args.scenario);
