@@ -30,7 +30,13 @@ LogWriter::LogWriter(const std::string& path, wire::LogHeader header) : path_(pa
   }
   header.set_magic(kLogMagic);
   header.set_format_version(kLogFormatVersion);
-  Write(header);
+  try {
+    Write(header);
+  } catch (...) {
+    gzclose(file_);  // a constructor that throws runs no destructor
+    file_ = nullptr;
+    throw;
+  }
 }
 
 LogWriter::~LogWriter() {
@@ -79,6 +85,17 @@ LogReader::LogReader(const std::string& path) : path_(path) {
   file_ = gzopen(path.c_str(), "rb");
   if (file_ == nullptr)
     throw std::runtime_error("log " + path + ": cannot open: " + std::strerror(errno));
+  try {
+    CheckHeader();
+  } catch (...) {
+    gzclose(file_);  // a constructor that throws runs no destructor
+    file_ = nullptr;
+    throw;
+  }
+}
+
+void LogReader::CheckHeader() {
+  const std::string& path = path_;
   const bool read = Read(&header_);
   // zlib reads a file that is not gzip as it is; a log is always gzip.
   if (gzdirect(file_) == 1)

@@ -78,6 +78,8 @@ class LogReader {
   // problem (then problem_ is set).
   bool Read(google::protobuf::MessageLite* message);
   std::string Fail(const std::string& why) const;
+  // Reads and checks the header; throws as the constructor does.
+  void CheckHeader();
 
   std::string path_;
   gzFile file_ = nullptr;
