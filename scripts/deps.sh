@@ -10,6 +10,7 @@ packages=(
   libtomlplusplus-dev nlohmann-json3-dev graphviz
   systemd iproute2 nftables
   clang libclang-rt-14-dev
+  liblcm-dev
 )
 
 missing=()

@@ -1,0 +1,729 @@
+// The daemon's hot path on the wire (issue 11): a probe that joins a ratemd as
+// a peer, sends one input to its sensor port and waits for the Activation that
+// comes back, alternating each round with a raw UDP echo (a thread that
+// receives one datagram and sends it back: the limit for any process that does
+// the same) and, when built with LCM, with an LCM echo (PING -> PONG over udpm,
+// in a network namespace of its own that holds only a loopback).
+//
+//   wire_probe latency    --ratemd PATH [--input event|sample] [--rounds N] [--rate HZ]
+//   wire_probe throughput --ratemd PATH [--rates R,R,...] [--seconds S]
+//   wire_probe flood      --ratemd PATH [--flood-rate HZ] [--rounds N]
+//
+// Prints markdown rows; every figure that counts is a ratio against the raw
+// echo measured in the same run (absolute times are for orientation only: the
+// machine is shared and noisy).
+
+#include <arpa/inet.h>
+#include <fcntl.h>
+#include <netinet/in.h>
+#include <poll.h>
+#include <sched.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/socket.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <CLI/CLI.hpp>
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <csignal>
+#include <cstdint>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <filesystem>
+#include <optional>
+#include <random>
+#include <sstream>
+#include <stdexcept>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "net/codec.h"
+
+#ifdef RATEM_HAVE_LCM
+#include <lcm/lcm.h>
+#endif
+
+extern char** environ;
+
+namespace {
+
+namespace fs = std::filesystem;
+using Clock = std::chrono::steady_clock;
+using ratem::net::Decode;
+using ratem::net::Encode;
+using ratem::net::MakeEnvelope;
+
+double Us(Clock::duration d) {
+  return std::chrono::duration<double, std::micro>(d).count();
+}
+
+// A UDP socket bound to 127.0.0.1 on a free port.
+class Socket {
+ public:
+  Socket() {
+    fd_ = ::socket(AF_INET, SOCK_DGRAM | SOCK_CLOEXEC, 0);
+    if (fd_ < 0)
+      throw std::runtime_error(std::string("socket: ") + std::strerror(errno));
+    sockaddr_in a{};
+    a.sin_family = AF_INET;
+    a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    if (::bind(fd_, reinterpret_cast<sockaddr*>(&a), sizeof a) != 0)
+      throw std::runtime_error(std::string("bind: ") + std::strerror(errno));
+    socklen_t len = sizeof a;
+    ::getsockname(fd_, reinterpret_cast<sockaddr*>(&a), &len);
+    port_ = ntohs(a.sin_port);
+    const int buffer = 4 << 20;
+    ::setsockopt(fd_, SOL_SOCKET, SO_RCVBUF, &buffer, sizeof buffer);
+  }
+  ~Socket() { ::close(fd_); }
+  Socket(const Socket&) = delete;
+  Socket& operator=(const Socket&) = delete;
+
+  int fd() const { return fd_; }
+  int port() const { return port_; }
+  void SendTo(int port, const std::uint8_t* data, std::size_t n) const {
+    sockaddr_in a{};
+    a.sin_family = AF_INET;
+    a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    a.sin_port = htons(static_cast<std::uint16_t>(port));
+    ::sendto(fd_, data, n, 0, reinterpret_cast<sockaddr*>(&a), sizeof a);
+  }
+  void SendTo(int port, const std::vector<std::uint8_t>& b) const {
+    SendTo(port, b.data(), b.size());
+  }
+  // One datagram within `wait_ms` into `buffer`; its size, or -1.
+  ssize_t Receive(std::vector<std::uint8_t>& buffer, int wait_ms) const {
+    pollfd p{fd_, POLLIN, 0};
+    if (::poll(&p, 1, wait_ms) <= 0)
+      return -1;
+    return ::recv(fd_, buffer.data(), buffer.size(), 0);
+  }
+
+ private:
+  int fd_ = -1;
+  int port_ = 0;
+};
+
+int FreePort() {
+  Socket s;
+  return s.port();
+}
+
+// The raw echo: a thread that sends each datagram back where it came from;
+// or the same loop in a process of its own (forked), which pays for the
+// switch between address spaces as a daemon does.
+class RawEcho {
+ public:
+  explicit RawEcho(bool process = false) {
+    if (!process) {
+      thread_ = std::thread([this] { Run(); });
+      return;
+    }
+    pid_ = ::fork();
+    if (pid_ == 0) {
+      Run();
+      std::_Exit(0);
+    }
+  }
+  ~RawEcho() {
+    stop_ = true;
+    const std::uint8_t b = 0;
+    Socket s;
+    s.SendTo(socket_.port(), &b, 1);
+    if (thread_.joinable())
+      thread_.join();
+    if (pid_ > 0) {
+      int status = 0;
+      ::waitpid(pid_, &status, 0);
+    }
+  }
+  RawEcho(const RawEcho&) = delete;
+  RawEcho& operator=(const RawEcho&) = delete;
+  int port() const { return socket_.port(); }
+
+ private:
+  void Run() {
+    std::vector<std::uint8_t> buffer(65536);
+    for (;;) {
+      sockaddr_in from{};
+      socklen_t len = sizeof from;
+      const ssize_t n = ::recvfrom(socket_.fd(), buffer.data(), buffer.size(), 0,
+                                   reinterpret_cast<sockaddr*>(&from), &len);
+      // The stop datagram: one byte (the thread also sees stop_).
+      if (stop_ || n == 1)
+        return;
+      if (n > 0)
+        ::sendto(socket_.fd(), buffer.data(), static_cast<std::size_t>(n), 0,
+                 reinterpret_cast<sockaddr*>(&from), len);
+    }
+  }
+  Socket socket_;
+  std::atomic<bool> stop_{false};
+  std::thread thread_;
+  pid_t pid_ = -1;
+};
+
+// ratemd, started with its ports on loopback; killed at the end.
+class Daemon {
+ public:
+  Daemon(const std::string& binary, const std::vector<std::string>& extra, const fs::path& log)
+      : peer_(FreePort()), input_(FreePort()), status_(FreePort()) {
+    std::vector<std::string> argv = {binary,
+                                     "--node.name=bench",
+                                     "--net.listen=127.0.0.1:" + std::to_string(peer_),
+                                     "--input.listen=127.0.0.1:" + std::to_string(input_),
+                                     "--status.listen=127.0.0.1:" + std::to_string(status_),
+                                     "--log-level=warn"};
+    argv.insert(argv.end(), extra.begin(), extra.end());
+    std::vector<char*> args;
+    for (std::string& a : argv)
+      args.push_back(a.data());
+    args.push_back(nullptr);
+    posix_spawn_file_actions_t actions;
+    posix_spawn_file_actions_init(&actions);
+    posix_spawn_file_actions_addopen(&actions, 1, log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    posix_spawn_file_actions_adddup2(&actions, 1, 2);
+    if (posix_spawn(&pid_, binary.c_str(), &actions, nullptr, args.data(), environ) != 0)
+      throw std::runtime_error("cannot start " + binary);
+    posix_spawn_file_actions_destroy(&actions);
+  }
+  ~Daemon() {
+    ::kill(pid_, SIGTERM);
+    int status = 0;
+    ::waitpid(pid_, &status, 0);
+  }
+  int peer() const { return peer_; }
+  int input() const { return input_; }
+  int status() const { return status_; }
+
+ private:
+  int peer_;
+  int input_;
+  int status_;
+  pid_t pid_ = -1;
+};
+
+// The probe's side of the daemon: a peer that joined it, and a sensor.
+class Probe {
+ public:
+  explicit Probe(const Daemon& daemon)
+      : daemon_(daemon),
+        peer_instance_(ratem::net::NewInstance()),
+        sensor_instance_(ratem::net::NewInstance()),
+        buffer_(65536) {}
+
+  const Socket& peer() const { return peer_; }
+
+  // Greets the daemon until it answers (its Hello or heartbeat).
+  bool Join() {
+    for (int attempt = 0; attempt < 100; ++attempt) {
+      Hello();
+      const auto until = Clock::now() + std::chrono::milliseconds(50);
+      while (Clock::now() < until) {
+        const ssize_t n = peer_.Receive(buffer_, 10);
+        if (n <= 0)
+          continue;
+        const ratem::net::Decoded d = Decode(buffer_.data(), static_cast<std::size_t>(n));
+        if (d.ok() && (d.envelope.has_hello() || d.envelope.has_heartbeat()))
+          return true;
+      }
+    }
+    return false;
+  }
+  // A heartbeat now and then keeps the probe alive in the daemon's table.
+  void KeepAlive() {
+    if (Clock::now() - last_heartbeat_ < std::chrono::milliseconds(100))
+      return;
+    ratem::wire::Envelope e = MakeEnvelope("probe", peer_instance_, ++peer_sequence_);
+    e.set_receiver("bench");
+    e.mutable_heartbeat()->set_listen("127.0.0.1:" + std::to_string(peer_.port()));
+    peer_.SendTo(daemon_.peer(), Encode(e));
+    last_heartbeat_ = Clock::now();
+  }
+  std::vector<std::uint8_t> Event(std::int64_t event) {
+    ratem::wire::Envelope e = MakeEnvelope("sensor", sensor_instance_, ++sensor_sequence_);
+    e.mutable_event_sample()->set_event(event);
+    return Encode(e);
+  }
+  std::vector<std::uint8_t> Sample(const std::vector<float>& values) {
+    ratem::wire::Envelope e = MakeEnvelope("sensor", sensor_instance_, ++sensor_sequence_);
+    for (const float v : values)
+      e.mutable_sensor_sample()->add_values(v);
+    return Encode(e);
+  }
+  // Waits up to `wait_ms` for an Activation; false when none came.
+  bool AwaitActivation(int wait_ms) {
+    const auto until = Clock::now() + std::chrono::milliseconds(wait_ms);
+    while (Clock::now() < until) {
+      const ssize_t n = peer_.Receive(buffer_, wait_ms);
+      if (n <= 0)
+        return false;
+      if (IsActivation(buffer_.data(), static_cast<std::size_t>(n)))
+        return true;
+    }
+    return false;
+  }
+  static bool IsActivation(const std::uint8_t* data, std::size_t n) {
+    const ratem::net::Decoded d = Decode(data, n);
+    return d.ok() && d.envelope.has_activation();
+  }
+  // The daemon's status reply, or nullopt.
+  std::optional<ratem::wire::StatusReply> Status() {
+    Socket s;
+    s.SendTo(daemon_.status(), ratem::net::EncodeStatusRequest("probe", 1, 7));
+    const ssize_t n = s.Receive(buffer_, 1000);
+    if (n <= 0)
+      return std::nullopt;
+    const ratem::net::Decoded d = Decode(buffer_.data(), static_cast<std::size_t>(n));
+    if (!d.ok() || !d.envelope.has_status_reply())
+      return std::nullopt;
+    return d.envelope.status_reply();
+  }
+
+ private:
+  void Hello() {
+    ratem::wire::Envelope e = MakeEnvelope("probe", peer_instance_, ++peer_sequence_);
+    e.mutable_hello()->set_listen("127.0.0.1:" + std::to_string(peer_.port()));
+    peer_.SendTo(daemon_.peer(), ratem::net::EncodeHello(e));
+  }
+
+  const Daemon& daemon_;
+  Socket peer_;
+  Socket sensor_;
+  std::uint64_t peer_instance_;
+  std::uint64_t sensor_instance_;
+  std::uint64_t peer_sequence_ = 0;
+  std::uint64_t sensor_sequence_ = 0;
+  Clock::time_point last_heartbeat_{};
+  std::vector<std::uint8_t> buffer_;
+
+ public:
+  const Socket& sensor() const { return sensor_; }
+};
+
+struct Quantiles {
+  double p50 = 0.0;
+  double p99 = 0.0;
+  double max = 0.0;
+  std::size_t lost = 0;
+};
+
+Quantiles Summarise(std::vector<double> us, std::size_t lost) {
+  Quantiles q;
+  q.lost = lost;
+  if (us.empty())
+    return q;
+  std::sort(us.begin(), us.end());
+  const auto at = [&](double f) {
+    return us[std::min(us.size() - 1,
+                       static_cast<std::size_t>(f * static_cast<double>(us.size())))];
+  };
+  q.p50 = at(0.5);
+  q.p99 = at(0.99);
+  q.max = us.back();
+  return q;
+}
+
+// The inputs of a run: events cycling over 10 ids, or 180-value samples at
+// the centres of `cells` places on a closed curve, 2 p apart (p = 1), visited
+// in turn, so that every input is an event.
+class Inputs {
+ public:
+  Inputs(const std::string& kind, int cells, int dim) : kind_(kind) {
+    if (kind_ == "sample") {
+      std::mt19937 random(1);
+      std::normal_distribution<double> gauss(0.0, 1.0);
+      // A closed curve: a circle in a random 2-plane plus small harmonics in
+      // others, scaled so that neighbours are about 2 p apart.
+      std::vector<std::vector<double>> basis(6, std::vector<double>(static_cast<std::size_t>(dim)));
+      for (auto& b : basis)
+        for (double& v : b)
+          v = gauss(random) / std::sqrt(static_cast<double>(dim));
+      const double radius = 2.0 * cells / (2.0 * M_PI);
+      for (int k = 0; k < cells; ++k) {
+        const double a = 2.0 * M_PI * k / cells;
+        std::vector<float> x(static_cast<std::size_t>(dim));
+        for (int d = 0; d < dim; ++d) {
+          const auto i = static_cast<std::size_t>(d);
+          x[i] = static_cast<float>(
+              radius * (basis[0][i] * std::cos(a) + basis[1][i] * std::sin(a)) +
+              3.0 * (basis[2][i] * std::cos(7 * a) + basis[3][i] * std::sin(7 * a)) +
+              3.0 * (basis[4][i] * std::cos(13 * a) + basis[5][i] * std::sin(13 * a)));
+        }
+        places_.push_back(std::move(x));
+      }
+    }
+  }
+  std::size_t warmup() const { return kind_ == "sample" ? 3 * places_.size() : 2000; }
+  std::vector<std::uint8_t> Next(Probe& probe) {
+    const std::size_t k = next_++;
+    if (kind_ == "sample")
+      return probe.Sample(places_[k % places_.size()]);
+    return probe.Event(static_cast<std::int64_t>(k % 10));
+  }
+  std::vector<std::string> DaemonFlags() const {
+    if (kind_ == "sample")
+      return {"--clustering.precision=1", "--clustering.features=raw"};
+    return {};
+  }
+
+ private:
+  std::string kind_;
+  std::vector<std::vector<float>> places_;
+  std::size_t next_ = 0;
+};
+
+void Pace(Clock::time_point& next, double rate) {
+  next += std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(1.0 / rate));
+  std::this_thread::sleep_until(next);
+}
+
+// Warm-up: inputs until the map is learned (each answered, or 20 ms passed).
+void WarmUp(Probe& probe, Inputs& inputs, const Daemon& daemon) {
+  for (std::size_t k = 0; k < inputs.warmup(); ++k) {
+    probe.KeepAlive();
+    probe.sensor().SendTo(daemon.input(), inputs.Next(probe));
+    probe.AwaitActivation(20);
+  }
+}
+
+void PrintStatus(Probe& probe, const char* when) {
+  if (const auto s = probe.Status()) {
+    std::fprintf(stderr,
+                 "wire_probe: %s: %llu cells, %llu receptors, loop p50 %.1f us p99 %.1f us, "
+                 "%llu deadline misses, rx %llu tx %llu, malformed %llu\n",
+                 when, static_cast<unsigned long long>(s->cells()),
+                 static_cast<unsigned long long>(s->receptors()), s->latency_p50_us(),
+                 s->latency_p99_us(), static_cast<unsigned long long>(s->deadline_misses()),
+                 static_cast<unsigned long long>(s->datagrams_rx()),
+                 static_cast<unsigned long long>(s->datagrams_tx()),
+                 static_cast<unsigned long long>(s->datagrams_malformed()));
+  }
+}
+
+#ifdef RATEM_HAVE_LCM
+// The LCM echo, in a child process in a network namespace of its own (only a
+// loopback, with the multicast route on it, TTL 0): PING -> PONG. The child
+// alternates each round with a raw echo in the same namespace and writes
+// "raw_p50 raw_p99 raw_max lcm_p50 lcm_p99 lcm_max" to `out`.
+struct LcmFigures {
+  Quantiles raw;
+  Quantiles lcm;
+  std::string note;
+};
+
+void OnPong(const lcm_recv_buf_t*, const char*, void* user) {
+  *static_cast<bool*>(user) = true;
+}
+void OnPing(const lcm_recv_buf_t* rbuf, const char*, void* user) {
+  lcm_publish(static_cast<lcm_t*>(user), "PONG", rbuf->data, rbuf->data_size);
+}
+
+LcmFigures MeasureLcm(int rounds, double rate) {
+  LcmFigures f;
+  int pipe_fd[2];
+  if (::pipe(pipe_fd) != 0) {
+    f.note = "no pipe";
+    return f;
+  }
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    ::close(pipe_fd[0]);
+    std::string line = "error";
+    if (::unshare(CLONE_NEWNET) == 0 &&
+        std::system("ip link set lo up && ip route add 224.0.0.0/4 dev lo") == 0) {
+      const char* url = "udpm://239.255.76.67:7667?ttl=0";
+      lcm_t* ping = lcm_create(url);
+      lcm_t* pong = lcm_create(url);
+      if (ping != nullptr && pong != nullptr) {
+        bool got = false;
+        lcm_subscribe(ping, "PONG", OnPong, &got);
+        lcm_subscribe(pong, "PING", OnPing, pong);
+        std::atomic<bool> stop{false};
+        std::thread echo([&] {
+          const int fd = lcm_get_fileno(pong);
+          while (!stop) {
+            pollfd p{fd, POLLIN, 0};
+            if (::poll(&p, 1, 50) > 0)
+              lcm_handle(pong);
+          }
+        });
+        RawEcho raw;
+        Socket client;
+        std::vector<std::uint8_t> buffer(65536);
+        std::vector<std::uint8_t> payload(24, 1);
+        std::vector<double> raw_us;
+        std::vector<double> lcm_us;
+        std::size_t raw_lost = 0;
+        std::size_t lcm_lost = 0;
+        const int fd = lcm_get_fileno(ping);
+        Clock::time_point next = Clock::now();
+        for (int r = 0; r < 2 * rounds + 200; ++r) {
+          Pace(next, rate);
+          const bool measure = r >= 200;
+          if (r % 2 == 0) {
+            const auto t0 = Clock::now();
+            client.SendTo(raw.port(), payload);
+            const bool ok = client.Receive(buffer, 100) > 0;
+            if (measure)
+              ok ? raw_us.push_back(Us(Clock::now() - t0)) : static_cast<void>(++raw_lost);
+          } else {
+            got = false;
+            const auto t0 = Clock::now();
+            lcm_publish(ping, "PING", payload.data(), static_cast<unsigned>(payload.size()));
+            const auto until = t0 + std::chrono::milliseconds(100);
+            while (!got && Clock::now() < until) {
+              pollfd p{fd, POLLIN, 0};
+              if (::poll(&p, 1, 100) > 0)
+                lcm_handle(ping);
+            }
+            if (measure)
+              got ? lcm_us.push_back(Us(Clock::now() - t0)) : static_cast<void>(++lcm_lost);
+          }
+        }
+        stop = true;
+        echo.join();
+        const Quantiles a = Summarise(raw_us, raw_lost);
+        const Quantiles b = Summarise(lcm_us, lcm_lost);
+        std::ostringstream o;
+        o << a.p50 << ' ' << a.p99 << ' ' << a.max << ' ' << a.lost << ' ' << b.p50 << ' ' << b.p99
+          << ' ' << b.max << ' ' << b.lost;
+        line = o.str();
+      }
+      if (ping != nullptr)
+        lcm_destroy(ping);
+      if (pong != nullptr)
+        lcm_destroy(pong);
+    }
+    (void)!::write(pipe_fd[1], line.data(), line.size());
+    ::close(pipe_fd[1]);
+    std::_Exit(0);
+  }
+  ::close(pipe_fd[1]);
+  std::string text;
+  char chunk[256];
+  ssize_t n = 0;
+  while ((n = ::read(pipe_fd[0], chunk, sizeof chunk)) > 0)
+    text.append(chunk, static_cast<std::size_t>(n));
+  ::close(pipe_fd[0]);
+  int status = 0;
+  ::waitpid(pid, &status, 0);
+  std::istringstream in(text);
+  if (!(in >> f.raw.p50 >> f.raw.p99 >> f.raw.max >> f.raw.lost >> f.lcm.p50 >> f.lcm.p99 >>
+        f.lcm.max >> f.lcm.lost)) {
+    f.note = "LCM echo not measured: its network namespace could not be made (needs root)";
+  }
+  return f;
+}
+#endif
+
+int Latency(const std::string& ratemd, const std::string& kind, int rounds, double rate, int cells,
+            int dim, bool lcm, const fs::path& log) {
+  Inputs inputs(kind, cells, dim);
+  Daemon daemon(ratemd, inputs.DaemonFlags(), log);
+  Probe probe(daemon);
+  if (!probe.Join()) {
+    std::fprintf(stderr, "wire_probe: the daemon did not answer (log: %s)\n", log.c_str());
+    return 1;
+  }
+  WarmUp(probe, inputs, daemon);
+  PrintStatus(probe, "after warm-up");
+  RawEcho echo;
+  RawEcho echo_process(true);
+  std::vector<std::uint8_t> buffer(65536);
+  // Each round one path, in turn: the echo thread, the echo process, ratemd.
+  std::vector<double> us[3];
+  std::size_t lost[3] = {0, 0, 0};
+  Clock::time_point next = Clock::now();
+  for (int r = 0; r < 3 * rounds; ++r) {
+    Pace(next, rate);
+    probe.KeepAlive();
+    const std::vector<std::uint8_t> bytes = inputs.Next(probe);
+    const int path = r % 3;
+    const auto t0 = Clock::now();
+    bool ok = false;
+    if (path < 2) {
+      probe.sensor().SendTo(path == 0 ? echo.port() : echo_process.port(), bytes);
+      ok = probe.sensor().Receive(buffer, 100) > 0;
+    } else {
+      probe.sensor().SendTo(daemon.input(), bytes);
+      ok = probe.AwaitActivation(100);
+    }
+    if (ok)
+      us[path].push_back(Us(Clock::now() - t0));
+    else
+      ++lost[path];
+  }
+  PrintStatus(probe, "at the end");
+  const Quantiles a = Summarise(us[0], lost[0]);
+  const Quantiles p = Summarise(us[1], lost[1]);
+  const Quantiles b = Summarise(us[2], lost[2]);
+  const std::string what = kind == "sample" ? "sample of " + std::to_string(dim) + " values, " +
+                                                  std::to_string(cells) + " cells"
+                                            : std::string("event");
+  std::printf("| raw UDP echo (thread) | %.0f | %.0f | %.0f | %zu | 1 | 1 |\n", a.p50, a.p99, a.max,
+              a.lost);
+  std::printf("| raw UDP echo (process) | %.0f | %.0f | %.0f | %zu | %.2f | %.2f |\n", p.p50, p.p99,
+              p.max, p.lost, p.p50 / a.p50, p.p99 / a.p99);
+  std::printf("| ratemd: %s in -> activation out | %.0f | %.0f | %.0f | %zu | %.2f | %.2f |\n",
+              what.c_str(), b.p50, b.p99, b.max, b.lost, b.p50 / a.p50, b.p99 / a.p99);
+  std::printf("| ratemd against the echo process | | | | | %.2f | %.2f |\n", b.p50 / p.p50,
+              b.p99 / p.p99);
+#ifdef RATEM_HAVE_LCM
+  if (lcm) {
+    const LcmFigures f = MeasureLcm(rounds, rate);
+    if (f.note.empty()) {
+      std::printf(
+          "| LCM echo (own namespace; raw echo there %.0f / %.0f us) | %.0f | %.0f | %.0f | "
+          "%zu | %.2f | %.2f |\n",
+          f.raw.p50, f.raw.p99, f.lcm.p50, f.lcm.p99, f.lcm.max, f.lcm.lost, f.lcm.p50 / f.raw.p50,
+          f.lcm.p99 / f.raw.p99);
+    } else {
+      std::printf("| LCM echo | %s | | | | | |\n", f.note.c_str());
+    }
+  }
+#else
+  if (lcm)
+    std::printf("| LCM echo | not built: liblcm-dev was not found | | | | | |\n");
+#endif
+  return 0;
+}
+
+// Sends `count` datagrams at `rate` to `port` and counts what comes back to
+// the sender socket (`is_answer`), until 0.5 s after the last.
+template <typename IsAnswer>
+double Returned(const Socket& from, int port, const std::vector<std::vector<std::uint8_t>>& bytes,
+                double rate, const Socket& answers, IsAnswer is_answer) {
+  std::atomic<bool> done{false};
+  std::size_t back = 0;
+  std::thread receiver([&] {
+    std::vector<std::uint8_t> buffer(65536);
+    Clock::time_point quiet{};
+    for (;;) {
+      const ssize_t n = answers.Receive(buffer, 20);
+      if (n > 0) {
+        if (is_answer(buffer.data(), static_cast<std::size_t>(n)))
+          ++back;
+        continue;
+      }
+      if (done && quiet == Clock::time_point{})
+        quiet = Clock::now();
+      if (done && Clock::now() - quiet > std::chrono::milliseconds(500))
+        return;
+    }
+  });
+  // Sent in bursts of 1 ms worth.
+  const auto start = Clock::now();
+  const std::size_t per_ms = std::max<std::size_t>(1, static_cast<std::size_t>(rate / 1000.0));
+  for (std::size_t k = 0; k < bytes.size(); ++k) {
+    if (k % per_ms == 0) {
+      std::this_thread::sleep_until(
+          start + std::chrono::duration_cast<Clock::duration>(
+                      std::chrono::duration<double>(static_cast<double>(k) / rate)));
+    }
+    from.SendTo(port, bytes[k]);
+  }
+  done = true;
+  receiver.join();
+  return static_cast<double>(back) / static_cast<double>(bytes.size());
+}
+
+int Throughput(const std::string& ratemd, const std::vector<double>& rates, double seconds,
+               const fs::path& log) {
+  Inputs inputs("event", 0, 0);
+  Daemon daemon(ratemd, {}, log);
+  Probe probe(daemon);
+  if (!probe.Join()) {
+    std::fprintf(stderr, "wire_probe: the daemon did not answer (log: %s)\n", log.c_str());
+    return 1;
+  }
+  WarmUp(probe, inputs, daemon);
+  RawEcho echo;
+  std::atomic<bool> stop{false};
+  std::thread keep([&] {
+    while (!stop) {
+      probe.KeepAlive();
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    }
+  });
+  double echo_lossless = 0.0;
+  double ratemd_lossless = 0.0;
+  for (const double rate : rates) {
+    const auto n = static_cast<std::size_t>(rate * seconds);
+    std::vector<std::vector<std::uint8_t>> bytes;
+    bytes.reserve(n);
+    for (std::size_t k = 0; k < n; ++k)
+      bytes.push_back(inputs.Next(probe));
+    const double raw = Returned(probe.sensor(), echo.port(), bytes, rate, probe.sensor(),
+                                [](const std::uint8_t*, std::size_t) { return true; });
+    const double got =
+        Returned(probe.sensor(), daemon.input(), bytes, rate, probe.peer(),
+                 [](const std::uint8_t* d, std::size_t m) { return Probe::IsActivation(d, m); });
+    if (raw >= 0.999)
+      echo_lossless = rate;
+    if (got >= 0.999)
+      ratemd_lossless = rate;
+    std::printf("| %.0f | %.1f %% | %.1f %% |\n", rate, 100.0 * raw, 100.0 * got);
+    std::fflush(stdout);
+  }
+  stop = true;
+  keep.join();
+  PrintStatus(probe, "at the end");
+  std::printf(
+      "\nlossless (>= 99.9 %% back): raw echo up to %.0f/s, ratemd up to %.0f/s: "
+      "ratemd / raw echo = %.2f\n",
+      echo_lossless, ratemd_lossless, echo_lossless > 0 ? ratemd_lossless / echo_lossless : 0.0);
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"wire_probe: ratemd's hot path against a raw UDP echo"};
+  app.require_subcommand(1);
+  std::string ratemd;
+  std::string input = "event";
+  int rounds = 3000;
+  double rate = 500.0;
+  int cells = 1000;
+  int dim = 180;
+  bool lcm = false;
+  std::string rates_text = "10000,20000,30000,45000,60000,80000,100000";
+  double seconds = 2.0;
+  std::string log = "wire_probe-ratemd.log";
+  auto* latency = app.add_subcommand("latency", "round trips, alternating with the raw echo");
+  auto* throughput = app.add_subcommand("throughput", "share returned at fixed rates");
+  for (auto* sub : {latency, throughput}) {
+    sub->add_option("--ratemd", ratemd, "the ratemd binary")->required();
+    sub->add_option("--log", log, "ratemd's log file");
+  }
+  latency->add_option("--input", input, "event | sample")
+      ->check(CLI::IsMember({"event", "sample"}));
+  latency->add_option("--rounds", rounds, "rounds per path")->check(CLI::PositiveNumber);
+  latency->add_option("--rate", rate, "rounds per second")->check(CLI::PositiveNumber);
+  latency->add_option("--cells", cells, "sample: places (cells)")->check(CLI::PositiveNumber);
+  latency->add_option("--dim", dim, "sample: values per sample")->check(CLI::Range(1, 322));
+  latency->add_flag("--lcm", lcm, "also the LCM echo (needs root: own network namespace)");
+  throughput->add_option("--rates", rates_text, "datagrams per second, comma-separated");
+  throughput->add_option("--seconds", seconds, "seconds per rate")->check(CLI::PositiveNumber);
+  CLI11_PARSE(app, argc, argv);
+  std::signal(SIGPIPE, SIG_IGN);
+  try {
+    if (latency->parsed())
+      return Latency(ratemd, input, rounds, rate, cells, dim, lcm, log);
+    std::vector<double> rates;
+    std::stringstream in(rates_text);
+    for (std::string r; std::getline(in, r, ',');)
+      rates.push_back(std::stod(r));
+    return Throughput(ratemd, rates, seconds, log);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "wire_probe: %s\n", e.what());
+    return 1;
+  }
+}
