@@ -682,6 +682,106 @@ int Throughput(const std::string& ratemd, const std::vector<double>& rates, doub
   return 0;
 }
 
+// A garbage flood of the sensor port (random bytes at `flood_rate`) against
+// the other ports: a peer's Hello (answered with a Hello) and a status request
+// (answered with a reply), each `rounds` times at 200/s, quiet and then under
+// the flood. The figures: their p99 under the flood over the quiet p99.
+int Flood(const std::string& ratemd, double flood_rate, int rounds, const fs::path& log) {
+  Daemon daemon(ratemd, {"--status.rate_hz=1000"}, log);
+  Probe probe(daemon);
+  if (!probe.Join()) {
+    std::fprintf(stderr, "wire_probe: the daemon did not answer (log: %s)\n", log.c_str());
+    return 1;
+  }
+  Socket status;
+  std::vector<std::uint8_t> buffer(65536);
+  const std::vector<std::uint8_t> request = ratem::net::EncodeStatusRequest("probe", 1, 7);
+  std::uint64_t peer_instance = ratem::net::NewInstance();
+  std::uint64_t peer_sequence = 0;
+  Socket hello_socket;
+  const auto measure = [&](std::vector<double>& hello_us, std::vector<double>& status_us,
+                           std::size_t& lost) {
+    Clock::time_point next = Clock::now();
+    for (int r = 0; r < 2 * rounds; ++r) {
+      Pace(next, 200.0);
+      probe.KeepAlive();
+      if (r % 2 == 0) {
+        ratem::wire::Envelope e = MakeEnvelope("prober", peer_instance, ++peer_sequence);
+        e.mutable_hello()->set_listen("127.0.0.1:" + std::to_string(hello_socket.port()));
+        const std::vector<std::uint8_t> bytes = ratem::net::EncodeHello(e);
+        const auto t0 = Clock::now();
+        hello_socket.SendTo(daemon.peer(), bytes);
+        bool ok = false;
+        while (!ok) {
+          const ssize_t n = hello_socket.Receive(buffer, 200);
+          if (n <= 0)
+            break;
+          const ratem::net::Decoded d = Decode(buffer.data(), static_cast<std::size_t>(n));
+          ok = d.ok() && d.envelope.has_hello();
+        }
+        ok ? hello_us.push_back(Us(Clock::now() - t0)) : static_cast<void>(++lost);
+      } else {
+        const auto t0 = Clock::now();
+        status.SendTo(daemon.status(), request);
+        const bool ok = status.Receive(buffer, 200) > 0;
+        ok ? status_us.push_back(Us(Clock::now() - t0)) : static_cast<void>(++lost);
+      }
+    }
+  };
+  std::vector<double> quiet_hello;
+  std::vector<double> quiet_status;
+  std::size_t quiet_lost = 0;
+  measure(quiet_hello, quiet_status, quiet_lost);
+  PrintStatus(probe, "quiet");
+
+  std::atomic<bool> stop{false};
+  std::atomic<std::uint64_t> flooded{0};
+  std::thread flooder([&] {
+    Socket s;
+    std::mt19937 random(5);
+    std::vector<std::vector<std::uint8_t>> garbage(256, std::vector<std::uint8_t>(64));
+    for (auto& g : garbage)
+      for (auto& b : g)
+        b = static_cast<std::uint8_t>(random());
+    const auto start = Clock::now();
+    std::uint64_t k = 0;
+    while (!stop) {
+      // In bursts of 1 ms worth, on schedule.
+      std::this_thread::sleep_until(
+          start + std::chrono::duration_cast<Clock::duration>(
+                      std::chrono::duration<double>(static_cast<double>(k) / flood_rate)));
+      const auto burst = static_cast<std::uint64_t>(std::max(1.0, flood_rate / 1000.0));
+      for (std::uint64_t b = 0; b < burst; ++b, ++k)
+        s.SendTo(daemon.input(), garbage[k % garbage.size()]);
+    }
+    flooded = k;
+  });
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  const auto flood_start = Clock::now();
+  std::vector<double> flood_hello;
+  std::vector<double> flood_status;
+  std::size_t flood_lost = 0;
+  measure(flood_hello, flood_status, flood_lost);
+  const double flood_seconds =
+      std::chrono::duration<double>(Clock::now() - flood_start).count() + 0.3;
+  stop = true;
+  flooder.join();
+  PrintStatus(probe, "after the flood");
+  const Quantiles qh = Summarise(quiet_hello, 0);
+  const Quantiles qs = Summarise(quiet_status, 0);
+  const Quantiles fh = Summarise(flood_hello, 0);
+  const Quantiles fs_ = Summarise(flood_status, 0);
+  std::printf("| peer port: Hello -> Hello | %.0f | %.0f | %.0f | %.0f | %.2f |\n", qh.p50, qh.p99,
+              fh.p50, fh.p99, fh.p99 / qh.p99);
+  std::printf("| status port: request -> reply | %.0f | %.0f | %.0f | %.0f | %.2f |\n", qs.p50,
+              qs.p99, fs_.p50, fs_.p99, fs_.p99 / qs.p99);
+  std::printf(
+      "\nflood: %.0f garbage datagrams/s sent for %.1f s; lost answers quiet %zu, under "
+      "the flood %zu\n",
+      static_cast<double>(flooded.load()) / flood_seconds, flood_seconds, quiet_lost, flood_lost);
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -699,7 +799,9 @@ int main(int argc, char** argv) {
   std::string log = "wire_probe-ratemd.log";
   auto* latency = app.add_subcommand("latency", "round trips, alternating with the raw echo");
   auto* throughput = app.add_subcommand("throughput", "share returned at fixed rates");
-  for (auto* sub : {latency, throughput}) {
+  auto* flood = app.add_subcommand("flood", "other ports under a garbage flood of the sensor port");
+  double flood_rate = 75000.0;
+  for (auto* sub : {latency, throughput, flood}) {
     sub->add_option("--ratemd", ratemd, "the ratemd binary")->required();
     sub->add_option("--log", log, "ratemd's log file");
   }
@@ -712,11 +814,17 @@ int main(int argc, char** argv) {
   latency->add_flag("--lcm", lcm, "also the LCM echo (needs root: own network namespace)");
   throughput->add_option("--rates", rates_text, "datagrams per second, comma-separated");
   throughput->add_option("--seconds", seconds, "seconds per rate")->check(CLI::PositiveNumber);
+  flood->add_option("--flood-rate", flood_rate, "garbage datagrams per second")
+      ->check(CLI::PositiveNumber);
+  flood->add_option("--rounds", rounds, "round trips per port and phase")
+      ->check(CLI::PositiveNumber);
   CLI11_PARSE(app, argc, argv);
   std::signal(SIGPIPE, SIG_IGN);
   try {
     if (latency->parsed())
       return Latency(ratemd, input, rounds, rate, cells, dim, lcm, log);
+    if (flood->parsed())
+      return Flood(ratemd, flood_rate, rounds, log);
     std::vector<double> rates;
     std::stringstream in(rates_text);
     for (std::string r; std::getline(in, r, ',');)

@@ -97,3 +97,8 @@ add_dependencies(relay_test ratemd ratemctl ratem-feed ratem-relay)
 ratem_test(record_test SOURCES daemons/record_test.cc LIBS ratem_net)
 target_include_directories(record_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/daemons)
 add_dependencies(record_test ratemd ratemctl ratem-feed ratem-record)
+# UdpTransport on real loopback sockets: kernel time stamps, batches.
+ratem_test(udp_transport_test SOURCES net/udp_transport_test.cc LIBS ratem_net_udp)
+# No heap allocation per datagram on the hot path: its own program, because it
+# replaces the global operator new.
+ratem_test(hot_path_alloc_test SOURCES net/hot_path_alloc_test.cc LIBS ratem_peer_node ratem_net_udp)

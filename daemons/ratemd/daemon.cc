@@ -83,15 +83,23 @@ std::uint64_t NewMapId() {
   return RandomId();
 }
 
+// Every receiving socket: 32 datagrams per turn of the loop (so a flood of
+// one port costs the others at most 32 datagrams' work), each in a slot of
+// 2 KiB (every valid datagram fits; a longer one is refused as oversized).
+constexpr net::UdpTransport::Options kReceive{32, 2048};
+static_assert(kReceive.slot_bytes > net::kMaxDatagram);
+// The results socket only sends.
+constexpr net::UdpTransport::Options kSendOnly{1, 64};
+
 }  // namespace
 
 Daemon::Daemon(asio::io_context& io, const DaemonOptions& options)
     : options_(options),
-      peer_(io, clock_),
-      multicast_(io, clock_),
-      input_(io, clock_),
-      status_(io, clock_),
-      output_(io, clock_),
+      peer_(io, clock_, kReceive),
+      multicast_(io, clock_, kReceive),
+      input_(io, clock_, kReceive),
+      status_(io, clock_, kReceive),
+      output_(io, clock_, kSendOnly),
       heartbeat_timer_(io),
       snapshot_timer_(io),
       watchdog_timer_(io) {

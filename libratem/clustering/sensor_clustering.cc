@@ -394,9 +394,15 @@ void SensorClustering::RemoveInDegree(Cell& cell) {
 
 void SensorClustering::Use(std::uint32_t slot) {
   Cell& cell = cells_[slot];
-  lru_.erase({cell.used, cell.id});
+  // The set's node is moved, not freed and made again: no allocation.
+  auto node = lru_.extract({cell.used, cell.id});
   cell.used = samples_;
-  lru_.emplace(cell.used, cell.id);
+  if (node.empty()) {
+    lru_.emplace(cell.used, cell.id);
+    return;
+  }
+  node.value() = {cell.used, cell.id};
+  lru_.insert(std::move(node));
 }
 
 std::size_t SensorClustering::Evict(std::uint32_t winner, std::optional<std::uint32_t> inserted,

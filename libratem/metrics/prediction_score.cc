@@ -21,15 +21,18 @@ void PredictionScore::Record(bool predicted, bool hit, bool recognised, bool eve
     event_hits_ += event_hit ? 1 : 0;
     recognised_ += recognised ? 1 : 0;
   }
-  recent_.push_back(static_cast<std::uint8_t>((predicted ? 1 : 0) | (hit ? 2 : 0)));
+  const auto entry = static_cast<std::uint8_t>((predicted ? 1 : 0) | (hit ? 2 : 0));
   window_predictions_ += predicted ? 1 : 0;
   window_hits_ += hit ? 1 : 0;
-  if (recent_.size() > window_) {
-    const std::uint8_t old = recent_.front();
-    recent_.pop_front();
-    window_predictions_ -= old & 1;
-    window_hits_ -= (old >> 1) & 1;
+  if (recent_.size() < window_) {
+    recent_.push_back(entry);
+    return;
   }
+  const std::uint8_t old = recent_[oldest_];
+  recent_[oldest_] = entry;
+  oldest_ = (oldest_ + 1) % window_;
+  window_predictions_ -= old & 1;
+  window_hits_ -= (old >> 1) & 1;
 }
 
 double PredictionScore::windowed_h() const {

@@ -2,7 +2,7 @@
 
 #include <cstddef>
 #include <cstdint>
-#include <deque>
+#include <vector>
 
 namespace ratem::metrics {
 
@@ -33,7 +33,10 @@ class PredictionScore {
  private:
   std::size_t window_;
   std::size_t warmup_;
-  std::deque<std::uint8_t> recent_;  // bit 0: predicted, bit 1: hit
+  // The last `window` events, a ring (bit 0: predicted, bit 1: hit): it
+  // grows to the window once, then allocates no more.
+  std::vector<std::uint8_t> recent_;
+  std::size_t oldest_ = 0;  // once full: the slot of the oldest event
   std::size_t window_predictions_ = 0;
   std::size_t window_hits_ = 0;
   std::uint64_t events_ = 0;

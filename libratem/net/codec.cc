@@ -229,13 +229,13 @@ const char* DecodeErrorName(DecodeError error) {
   return "unknown";
 }
 
-Decoded Decode(const std::uint8_t* data, std::size_t size, const Key* key) {
-  Decoded out;
-  const auto fail = [&out](DecodeError error, std::string detail) {
-    out.envelope.Clear();
-    out.error = error;
-    out.detail = std::move(detail);
-    return std::move(out);
+DecodeError DecodeInto(const std::uint8_t* data, std::size_t size, const Key* key,
+                       wire::Envelope& envelope, std::string* detail) {
+  const auto fail = [&](DecodeError error, std::string text) {
+    envelope.Clear();
+    if (detail != nullptr)
+      *detail = std::move(text);
+    return error;
   };
   if (size > kMaxDatagram) {
     return fail(DecodeError::kOversized, "datagram of " + std::to_string(size) +
@@ -253,25 +253,31 @@ Decoded Decode(const std::uint8_t* data, std::size_t size, const Key* key) {
       return fail(DecodeError::kBadMac, "MAC does not match");
   }
   try {
-    if (!out.envelope.ParseFromArray(data, static_cast<int>(size)))
+    if (!envelope.ParseFromArray(data, static_cast<int>(size)))
       return fail(DecodeError::kMalformed, "not a protobuf Envelope");
   } catch (const std::exception& e) {
     return fail(DecodeError::kMalformed, std::string("not a protobuf Envelope: ") + e.what());
   }
-  if (key == nullptr && !out.envelope.mac().empty())
+  if (key == nullptr && !envelope.mac().empty())
     return fail(DecodeError::kBadMac, "a keyed datagram, and no key to check it with");
-  if (out.envelope.magic() != kMagic)
+  if (envelope.magic() != kMagic)
     return fail(DecodeError::kWrongMagic, "wrong magic number");
-  if (out.envelope.version() != kVersion) {
+  if (envelope.version() != kVersion) {
     return fail(DecodeError::kUnknownVersion,
-                "protocol version " + std::to_string(out.envelope.version()));
+                "protocol version " + std::to_string(envelope.version()));
   }
-  if (Problem p = CheckContent(out.envelope); !p.empty())
+  if (Problem p = CheckContent(envelope); !p.empty())
     return fail(DecodeError::kInvalid, std::move(p));
+  return DecodeError::kNone;
+}
+
+Decoded Decode(const std::uint8_t* data, std::size_t size, const Key* key) {
+  Decoded out;
+  out.error = DecodeInto(data, size, key, out.envelope, &out.detail);
   return out;
 }
 
-std::vector<std::uint8_t> Encode(wire::Envelope envelope, const Key* key) {
+void EncodeInto(wire::Envelope& envelope, const Key* key, std::vector<std::uint8_t>& bytes) {
   envelope.set_magic(kMagic);
   envelope.set_version(kVersion);
   if (Problem p = CheckContent(envelope); !p.empty())
@@ -281,7 +287,7 @@ std::vector<std::uint8_t> Encode(wire::Envelope envelope, const Key* key) {
     throw std::length_error("envelope of " + std::to_string(size) + " bytes, more than " +
                             std::to_string(kMaxEnvelope));
   }
-  std::vector<std::uint8_t> bytes(size + (key != nullptr ? kMacTrailerBytes : 0));
+  bytes.resize(size + (key != nullptr ? kMacTrailerBytes : 0));
   if (!envelope.SerializeToArray(bytes.data(), static_cast<int>(size)))
     throw std::invalid_argument("cannot encode envelope: serialisation failed");
   if (key != nullptr) {
@@ -290,6 +296,11 @@ std::vector<std::uint8_t> Encode(wire::Envelope envelope, const Key* key) {
     bytes[size + 1] = kMacBytes;
     crypto_auth(bytes.data() + size + 2, bytes.data(), size, key->bytes.data());
   }
+}
+
+std::vector<std::uint8_t> Encode(wire::Envelope envelope, const Key* key) {
+  std::vector<std::uint8_t> bytes;
+  EncodeInto(envelope, key, bytes);
   return bytes;
 }
 

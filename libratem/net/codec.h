@@ -96,11 +96,21 @@ struct Decoded {
 // kMaxKnownPeers known peers in a Hello.
 Decoded Decode(const std::uint8_t* data, std::size_t size, const Key* key = nullptr);
 
+// Decode into an envelope the caller keeps (on a protobuf Arena, so that the
+// hot path allocates nothing): the error, and in `detail` (when not null and
+// not kNone) why. The envelope is cleared on an error.
+DecodeError DecodeInto(const std::uint8_t* data, std::size_t size, const Key* key,
+                       wire::Envelope& envelope, std::string* detail = nullptr);
+
 // Sets magic and version, then serialises, and with a key appends the MAC
 // field.
 // Throws std::invalid_argument if the envelope would not pass Decode's
 // validation, and std::length_error if the envelope would exceed kMaxEnvelope.
 std::vector<std::uint8_t> Encode(wire::Envelope envelope, const Key* key = nullptr);
+
+// Encode into `bytes` (resized; no allocation once its capacity suffices).
+// Sets magic and version on `envelope` itself. Throws as Encode.
+void EncodeInto(wire::Envelope& envelope, const Key* key, std::vector<std::uint8_t>& bytes);
 
 // Encodes an envelope holding a StatusReply in at most `max_size` bytes (the
 // size of the request it answers): drops trailing peers, adding each to

@@ -146,13 +146,20 @@ std::vector<std::string> Membership::OnHeartbeat(Time now, Outbox& out) {
   return gone;
 }
 
-void Membership::Broadcast(const wire::Activation& activation, Outbox& out) {
+void Membership::Broadcast(const wire::Activation& activation, const Sink& send) {
+  wire::Envelope& e = activation_envelope_;
+  if (e.sender().empty()) {
+    e.set_sender(options_.name);
+    e.set_instance(options_.instance);
+  }
   for (const Peer& p : table_.peers()) {
     if (!p.alive)
       continue;
-    wire::Envelope e = Envelope(p.address, p.name);
+    e.set_receiver(p.name);
+    e.set_sequence(++sequences_[p.address]);
     *e.mutable_activation() = activation;
-    out.push_back({p.address, Encode(e, key())});
+    EncodeInto(e, key(), activation_bytes_);
+    send(p.address, activation_bytes_);
   }
 }
 

@@ -4,6 +4,7 @@
 #include <functional>
 #include <map>
 #include <optional>
+#include <span>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -109,8 +110,12 @@ class Membership {
   // every peer, greets the due candidates and, with a group, Hellos it.
   std::vector<std::string> OnHeartbeat(Time now, Outbox& out);
 
-  // `activation` (receptor, activity, age, map id, time) to every alive peer.
-  void Broadcast(const wire::Activation& activation, Outbox& out);
+  // Where Broadcast hands each datagram: valid only during the call.
+  using Sink = std::function<void(const Endpoint& to, std::span<const std::uint8_t> bytes)>;
+  // `activation` (receptor, activity, age, map id, time) to every alive peer,
+  // each datagram handed to `send` at once. The hot path: it reuses one
+  // envelope and one buffer, so that it allocates nothing.
+  void Broadcast(const wire::Activation& activation, const Sink& send);
 
   // Bye to every alive peer and to the group: the clean stop.
   void Bye(Outbox& out);
@@ -135,6 +140,8 @@ class Membership {
   // The last sequence sent to each address: only peers, candidates and the
   // multicast group, pruned with them.
   std::map<Endpoint, std::uint64_t> sequences_;
+  wire::Envelope activation_envelope_;  // Broadcast's, reused
+  std::vector<std::uint8_t> activation_bytes_;
 };
 
 // A duration as the log writes it ("2.4", "600").

@@ -135,7 +135,7 @@ void MemoryNetwork::Deliver(const Endpoint& from, const Endpoint& to,
     ++stats_.delivered;
     ++link.delivered;
     const Transport::Handler h = t->handler_;
-    h(Datagram{from, {bytes.data(), bytes.size()}, now_});
+    h(Datagram{from, {bytes.data(), bytes.size()}, now_, bytes.size()});
   }
 }
 

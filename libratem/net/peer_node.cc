@@ -22,6 +22,17 @@ MembershipOptions MembershipOf(const PeerNodeOptions& o, const std::string& name
   return m;
 }
 
+// The decoding arena's first block: holds any valid datagram's envelope
+// (kMaxDatagram bytes on the wire, a few times that as messages).
+constexpr std::size_t kArenaBlock = 64 * 1024;
+
+google::protobuf::ArenaOptions ArenaOptionsOn(char* block) {
+  google::protobuf::ArenaOptions o;
+  o.initial_block = block;
+  o.initial_block_size = kArenaBlock;
+  return o;
+}
+
 std::string Number(double v, const char* format) {
   char text[64];
   std::snprintf(text, sizeof text, format, v);
@@ -42,6 +53,8 @@ PeerNode::PeerNode(const PeerNodeOptions& options, std::unique_ptr<node::Modalit
       membership_(MembershipOf(options, node_->name(), instance), reporter_),
       inputs_(options.max_senders, options.limits.timeout),
       status_limit_(options.status_rate_hz, options.status_max_sources),
+      arena_block_(std::make_unique<char[]>(kArenaBlock)),
+      arena_(ArenaOptionsOn(arena_block_.get())),
       started_(clock.Now()) {
   if (transports_.peer == nullptr || transports_.input == nullptr || transports_.status == nullptr)
     throw std::invalid_argument("PeerNode: the peer, input and status transports are required");
@@ -76,7 +89,7 @@ void PeerNode::Flush(Outbox& out) {
   out.clear();
 }
 
-void PeerNode::SendTo(Transport& t, const Endpoint& to, const std::vector<std::uint8_t>& bytes) {
+void PeerNode::SendTo(Transport& t, const Endpoint& to, std::span<const std::uint8_t> bytes) {
   std::string error;
   if (!t.Send(to, bytes, &error)) {
     std::uint64_t held = 0;
@@ -109,9 +122,22 @@ void PeerNode::HandleDatagram(Port port, const Datagram& d) {
   const Key* peer_key = options_.peer_key ? &*options_.peer_key : nullptr;
   const Key* input_key = options_.input_key ? &*options_.input_key : nullptr;
   const Key* key = port == Port::kInput ? input_key : port == Port::kStatus ? nullptr : peer_key;
-  const Decoded decoded = Decode(d.bytes.data(), d.bytes.size(), key);
-  if (!decoded.ok()) {
-    switch (decoded.error) {
+  // Decoded onto the arena, which keeps its first block from one datagram to
+  // the next: no heap allocation for a datagram that fits it.
+  arena_.Reset();
+  wire::Envelope& e = *google::protobuf::Arena::CreateMessage<wire::Envelope>(&arena_);
+  // A datagram cut to the transport's receive slot is larger than any valid
+  // one (the slot holds kMaxDatagram): refused as oversized, by its real size.
+  std::string detail;
+  const DecodeError error = d.truncated()
+                                ? DecodeError::kOversized
+                                : DecodeInto(d.bytes.data(), d.bytes.size(), key, e, &detail);
+  if (d.truncated()) {
+    detail = "datagram of " + std::to_string(d.size) + " bytes, more than " +
+             std::to_string(kMaxDatagram);
+  }
+  if (error != DecodeError::kNone) {
+    switch (error) {
       case DecodeError::kOversized:
         ++counters.oversized;
         break;
@@ -125,12 +151,10 @@ void PeerNode::HandleDatagram(Port port, const Datagram& d) {
     std::uint64_t held = 0;
     if (reporter_.drop.Allow(d.arrival, &held))
       reporter_.Log(LogLevel::kDebug, "dropped a datagram from " + Text(d.from) + ": " +
-                                          DecodeErrorName(decoded.error) + " " + decoded.detail +
-                                          " (" + std::to_string(held) +
-                                          " more since the last such line)");
+                                          DecodeErrorName(error) + " " + detail + " (" +
+                                          std::to_string(held) + " more since the last such line)");
     return;
   }
-  const wire::Envelope& e = decoded.envelope;
   switch (port) {
     case Port::kPeer:
     case Port::kMulticast:
@@ -238,7 +262,8 @@ void PeerNode::OnInput(const wire::Envelope& e, Time arrival) {
     if (e.has_sensor_sample()) {
       const wire::SensorSample& s = e.sensor_sample();
       const Time t = options_.use_sample_time && s.has_t_s() ? s.t_s() : arrival;
-      Eigen::VectorXd v(s.values_size());
+      Eigen::VectorXd& v = sample_;  // kept: no allocation while the size stays
+      v.resize(s.values_size());
       for (int i = 0; i < s.values_size(); ++i)
         v[i] = s.values(i);
       const node::SampleOutput sampled = node_->OnSample(v, t);
@@ -295,16 +320,23 @@ void PeerNode::Broadcast(const node::Activation& activation, Time activated) {
   a.set_map_id(activation.map_id);
   if (options_.use_sample_time)
     a.set_t_s(activation.time);
-  Outbox out;
-  membership_.Broadcast(a, out);
-  Flush(out);
+  membership_.Broadcast(a, [this](const Endpoint& to, std::span<const std::uint8_t> bytes) {
+    SendTo(*transports_.peer, to, bytes);
+  });
 }
 
 void PeerNode::Publish(const node::StepOutput& step) {
   if (options_.outputs.empty() || transports_.output == nullptr)
     return;
-  wire::Envelope e = MakeEnvelope(node_->name(), instance_, ++output_sequence_);
+  // One envelope and one buffer, reused: no allocation per result.
+  wire::Envelope& e = result_envelope_;
+  if (e.sender().empty()) {
+    e.set_sender(node_->name());
+    e.set_instance(instance_);
+  }
+  e.set_sequence(++output_sequence_);
   wire::Result* r = e.mutable_result();
+  r->Clear();
   r->set_event(step.result.event);
   r->set_receptor(step.result.winner);
   r->set_activity(step.result.activity);
@@ -320,10 +352,9 @@ void PeerNode::Publish(const node::StepOutput& step) {
     r->set_confidence(std::clamp(mapping::Phi(step.prediction->score), 0.0, 1.0));
   }
   r->set_h(std::clamp(node_->h(), 0.0, 1.0));
-  const std::vector<std::uint8_t> bytes =
-      Encode(e, options_.output_key ? &*options_.output_key : nullptr);
+  EncodeInto(e, options_.output_key ? &*options_.output_key : nullptr, result_bytes_);
   for (const Endpoint& to : options_.outputs)
-    SendTo(*transports_.output, to, bytes);
+    SendTo(*transports_.output, to, result_bytes_);
 }
 
 wire::StatusReply PeerNode::Status(Time now) const {

@@ -1,9 +1,13 @@
 #pragma once
 
+#include <google/protobuf/arena.h>
+
+#include <Eigen/Core>
 #include <cstdint>
 #include <map>
 #include <memory>
 #include <optional>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -89,7 +93,7 @@ class PeerNode {
   void Broadcast(const node::Activation& activation, Time activated);
   // One Result datagram for a local event, to every output destination.
   void Publish(const node::StepOutput& step);
-  void SendTo(Transport& t, const Endpoint& to, const std::vector<std::uint8_t>& bytes);
+  void SendTo(Transport& t, const Endpoint& to, std::span<const std::uint8_t> bytes);
   void Flush(Outbox& out);
   // The log limit of one reason for refusing an input.
   LogLimit& RejectionLimit(const std::string& kind);
@@ -107,6 +111,13 @@ class PeerNode {
   std::optional<Time> last_input_time_;  // with use_sample_time: of the last accepted input
   std::map<std::string, LogLimit> log_rejected_;  // per reason an input was refused; at most 32
   LatencyStats latency_;
+  // The hot path's own memory, reused from one datagram to the next: the
+  // decoding arena (its first block), a sample, the results' envelope.
+  std::unique_ptr<char[]> arena_block_;
+  google::protobuf::Arena arena_;
+  Eigen::VectorXd sample_;
+  wire::Envelope result_envelope_;
+  std::vector<std::uint8_t> result_bytes_;
   Time started_ = 0.0;
 };
 

@@ -1,5 +1,6 @@
 #pragma once
 
+#include <cstddef>
 #include <cstdint>
 #include <functional>
 #include <span>
@@ -14,7 +15,11 @@ namespace ratem::net {
 struct Datagram {
   Endpoint from;                        // as the socket reports it (not normalised)
   std::span<const std::uint8_t> bytes;  // valid while the handler runs
-  Time arrival = 0.0;                   // on the transport's clock
+  Time arrival = 0.0;                   // on the transport's clock: when the kernel received it
+  // Its size on the wire: larger than bytes.size() when it did not fit the
+  // transport's receive slot and was cut (UdpTransport::Options::slot_bytes).
+  std::size_t size = 0;
+  bool truncated() const { return size > bytes.size(); }
 };
 
 // Where datagrams come from and go to: a bound UDP socket (UdpTransport, in

@@ -1,6 +1,12 @@
 #include "net/udp_transport.h"
 
+#include <sys/socket.h>
+#include <time.h>
+
+#include <algorithm>
+#include <cerrno>
 #include <chrono>
+#include <cstring>
 #include <stdexcept>
 
 namespace ratem::net {
@@ -23,6 +29,25 @@ Endpoint FromAsio(const udp::endpoint& e) {
   return {Address(e.address()), e.port()};
 }
 
+UdpTransport::UdpTransport(asio::io_context& io, const Clock& clock, const Options& options)
+    : socket_(io), clock_(clock), options_(options) {
+  if (options_.batch == 0 || options_.slot_bytes == 0)
+    throw std::invalid_argument("UdpTransport: batch and slot_bytes must be positive");
+}
+
+void UdpTransport::AfterOpen() {
+  // Arrivals dated by the kernel; without it they are dated when read.
+  const int on = 1;
+  ::setsockopt(socket_.native_handle(), SOL_SOCKET, SO_TIMESTAMPNS, &on, sizeof on);
+  socket_.non_blocking(true);
+  const std::size_t n = options_.batch;
+  buffers_.assign(n * options_.slot_bytes, 0);
+  headers_.assign(n, mmsghdr{});
+  vectors_.assign(n, iovec{});
+  addresses_.assign(n, sockaddr_storage{});
+  controls_.assign(n, {});
+}
+
 void UdpTransport::Bind(const Endpoint& at, const std::string& what, bool reuse_address) {
   boost::system::error_code ec;
   const udp::endpoint to = ToAsio(at);
@@ -39,6 +64,7 @@ void UdpTransport::Bind(const Endpoint& at, const std::string& what, bool reuse_
     throw std::runtime_error(what + ": cannot bind " + Text(at) + ": " + ec.message());
   // Whether it is dual-stack is known now, not looked up per datagram.
   v6_ = socket_.local_endpoint().address().is_v6();
+  AfterOpen();
 }
 
 void UdpTransport::Open(bool v6, const std::string& what) {
@@ -49,6 +75,7 @@ void UdpTransport::Open(bool v6, const std::string& what) {
   if (ec)
     throw std::runtime_error(what + ": " + ec.message());
   v6_ = v6;
+  AfterOpen();
 }
 
 Endpoint UdpTransport::local() const {
@@ -77,19 +104,84 @@ bool UdpTransport::Send(const Endpoint& raw, std::span<const std::uint8_t> bytes
 
 void UdpTransport::Receive(Handler handler) {
   handler_ = std::move(handler);
-  Next();
+  Wait();
 }
 
-void UdpTransport::Next() {
-  socket_.async_receive_from(
-      asio::buffer(buffer_), from_, [this](const boost::system::error_code& ec, std::size_t n) {
-        if (ec == asio::error::operation_aborted || closed_)
-          return;
-        if (!ec)
-          handler_(Datagram{FromAsio(from_), {buffer_.data(), n}, clock_.Now()});
+void UdpTransport::Wait() {
+  socket_.async_wait(udp::socket::wait_read, [this](const boost::system::error_code& ec) {
+    if (ec == asio::error::operation_aborted || closed_)
+      return;
+    if (ReadBatch()) {
+      // The socket has more: the loop's other work first, then the next
+      // batch (posted behind what is ready now).
+      asio::post(socket_.get_executor(), [this] {
         if (!closed_)
-          Next();
+          Wait();
       });
+      return;
+    }
+    if (!closed_)
+      Wait();
+  });
+}
+
+bool UdpTransport::ReadBatch() {
+  const std::size_t n = options_.batch;
+  for (std::size_t k = 0; k < n; ++k) {
+    vectors_[k] = iovec{buffers_.data() + k * options_.slot_bytes, options_.slot_bytes};
+    msghdr& h = headers_[k].msg_hdr;
+    h = msghdr{};
+    h.msg_name = &addresses_[k];
+    h.msg_namelen = sizeof(sockaddr_storage);
+    h.msg_iov = &vectors_[k];
+    h.msg_iovlen = 1;
+    h.msg_control = controls_[k].data();
+    h.msg_controllen = controls_[k].size();
+    headers_[k].msg_len = 0;
+  }
+  // MSG_TRUNC: msg_len is the datagram's real size even when it was cut.
+  const int got = ::recvmmsg(socket_.native_handle(), headers_.data(), static_cast<unsigned>(n),
+                             MSG_DONTWAIT | MSG_TRUNC, nullptr);
+  if (got <= 0)
+    return false;  // EAGAIN (another reader was first), or an error the next wait reports
+  ++batches_;
+  // The kernel's stamps are on CLOCK_REALTIME: each is moved onto `clock_`
+  // by its age now. A stamp in the future or more than a minute old (the
+  // wall clock was stepped) is not trusted.
+  const Time now = clock_.Now();
+  timespec wall{};
+  ::clock_gettime(CLOCK_REALTIME, &wall);
+  const double wall_now =
+      static_cast<double>(wall.tv_sec) + 1e-9 * static_cast<double>(wall.tv_nsec);
+  for (int k = 0; k < got && !closed_; ++k) {
+    const msghdr& h = headers_[static_cast<std::size_t>(k)].msg_hdr;
+    Time arrival = now;
+    bool stamped = false;
+    for (cmsghdr* c = CMSG_FIRSTHDR(&h); c != nullptr;
+         c = CMSG_NXTHDR(const_cast<msghdr*>(&h), c)) {
+      if (c->cmsg_level == SOL_SOCKET && c->cmsg_type == SCM_TIMESTAMPNS) {
+        timespec t{};
+        std::memcpy(&t, CMSG_DATA(c), sizeof t);
+        const double age =
+            wall_now - (static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec));
+        if (age >= 0.0 && age < 60.0) {
+          arrival = now - age;
+          stamped = true;
+        }
+      }
+    }
+    ++(stamped ? stamps_.kernel : stamps_.fallback);
+    udp::endpoint from;
+    const auto length = std::min<std::size_t>(h.msg_namelen, from.capacity());
+    std::memcpy(from.data(), h.msg_name, length);
+    from.resize(length);
+    const std::size_t size = headers_[static_cast<std::size_t>(k)].msg_len;
+    const std::uint8_t* bytes = buffers_.data() + static_cast<std::size_t>(k) * options_.slot_bytes;
+    handler_(Datagram{FromAsio(from), {bytes, std::min(size, options_.slot_bytes)}, arrival, size});
+  }
+  if (got == static_cast<int>(n))
+    ++full_batches_;
+  return got == static_cast<int>(n);
 }
 
 void UdpTransport::Close() {
