@@ -102,3 +102,9 @@ ratem_test(udp_transport_test SOURCES net/udp_transport_test.cc LIBS ratem_net_u
 # No heap allocation per datagram on the hot path: its own program, because it
 # replaces the global operator new.
 ratem_test(hot_path_alloc_test SOURCES net/hot_path_alloc_test.cc LIBS ratem_peer_node ratem_net_udp)
+# A garbage flood of the sensor port against the peer and status ports; it
+# loads both cores, so it takes turns with the timing-critical daemon tests.
+ratem_test(flood_test SOURCES daemons/flood_test.cc LIBS ratem_net nlohmann_json::nlohmann_json
+           LOCK realtime_daemons)
+target_include_directories(flood_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/daemons)
+add_dependencies(flood_test ratemd ratemctl)
