@@ -27,6 +27,7 @@
 #include <CLI/CLI.hpp>
 #include <algorithm>
 #include <atomic>
+#include <boost/asio.hpp>
 #include <chrono>
 #include <cmath>
 #include <csignal>
@@ -35,6 +36,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
+#include <functional>
 #include <optional>
 #include <random>
 #include <sstream>
@@ -44,6 +46,7 @@
 #include <vector>
 
 #include "net/codec.h"
+#include "net/udp_transport.h"
 
 #ifdef RATEM_HAVE_LCM
 #include <lcm/lcm.h>
@@ -782,6 +785,76 @@ int Flood(const std::string& ratemd, double flood_rate, int rounds, const fs::pa
   return 0;
 }
 
+// The timing jitter a daemon sees (docs/design.md E13): a sender thread sends
+// one datagram every `interval_ms` (as ratem-feed paces its events) to a
+// UdpTransport whose loop stalls for `stall_ms` every 300 ms (as a loaded
+// daemon's loop does). The deviation of each interval from the nominal one,
+// as a share of it: dated by the kernel (what ratemd uses now) and dated when
+// the handler ran (what it used before).
+int Jitter(double interval_ms, int count, double stall_ms) {
+  boost::asio::io_context io;
+  ratem::net::SteadyClock clock;
+  ratem::net::UdpTransport t(io, clock, {32, 2048});
+  t.Bind(ratem::net::Endpoint{*ratem::net::MakeAddress("127.0.0.1"), 0}, "jitter");
+  std::vector<double> kernel;
+  std::vector<double> handled;
+  t.Receive([&](const ratem::net::Datagram& d) {
+    kernel.push_back(d.arrival);
+    handled.push_back(clock.Now());
+  });
+  boost::asio::steady_timer stall(io);
+  std::function<void()> arm = [&] {
+    stall.expires_after(std::chrono::milliseconds(300));
+    stall.async_wait([&](const boost::system::error_code& ec) {
+      if (ec)
+        return;
+      std::this_thread::sleep_for(std::chrono::duration<double, std::milli>(stall_ms));
+      arm();
+    });
+  };
+  if (stall_ms > 0)
+    arm();
+  const int port = t.local().port;
+  std::thread sender([&] {
+    Socket s;
+    const std::uint8_t b[8] = {};
+    const auto start = Clock::now();
+    for (int k = 0; k < count; ++k) {
+      std::this_thread::sleep_until(
+          start + std::chrono::duration_cast<Clock::duration>(
+                      std::chrono::duration<double, std::milli>(interval_ms * k)));
+      s.SendTo(port, b, sizeof b);
+    }
+  });
+  while (kernel.size() < static_cast<std::size_t>(count)) {
+    io.run_for(std::chrono::milliseconds(50));
+    io.restart();
+  }
+  sender.join();
+  const auto deviations = [&](const std::vector<double>& times) {
+    std::vector<double> d;
+    for (std::size_t k = 1; k < times.size(); ++k)
+      d.push_back(std::abs((times[k] - times[k - 1]) * 1e3 - interval_ms) / interval_ms);
+    std::sort(d.begin(), d.end());
+    return d;
+  };
+  const auto row = [&](const char* what, const std::vector<double>& d) {
+    const auto at = [&](double f) {
+      return d[std::min(d.size() - 1, static_cast<std::size_t>(f * static_cast<double>(d.size())))];
+    };
+    std::printf("| %s | %.4f | %.4f | %.4f | %.4f |\n", what, at(0.5), at(0.99), at(0.999),
+                d.back());
+  };
+  row("dated by the kernel (SO_TIMESTAMPNS)", deviations(kernel));
+  row("dated when the handler ran", deviations(handled));
+  std::printf(
+      "\nkernel stamps: %llu, fallback: %llu; %d intervals of %.0f ms, loop stalled %.0f ms "
+      "every 300 ms\n",
+      static_cast<unsigned long long>(t.stamps().kernel),
+      static_cast<unsigned long long>(t.stamps().fallback), count - 1, interval_ms, stall_ms);
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -801,6 +874,15 @@ int main(int argc, char** argv) {
   auto* throughput = app.add_subcommand("throughput", "share returned at fixed rates");
   auto* flood = app.add_subcommand("flood", "other ports under a garbage flood of the sensor port");
   double flood_rate = 75000.0;
+  auto* jitter = app.add_subcommand("jitter", "interval jitter as the kernel and the loop date it");
+  double interval_ms = 100.0;
+  double stall_ms = 28.0;
+  int count = 600;
+  jitter->add_option("--interval-ms", interval_ms, "the sender's interval")
+      ->check(CLI::PositiveNumber);
+  jitter->add_option("--count", count, "datagrams")->check(CLI::Range(3, 1000000));
+  jitter->add_option("--stall-ms", stall_ms, "the loop's stall every 300 ms")
+      ->check(CLI::NonNegativeNumber);
   for (auto* sub : {latency, throughput, flood}) {
     sub->add_option("--ratemd", ratemd, "the ratemd binary")->required();
     sub->add_option("--log", log, "ratemd's log file");
@@ -823,6 +905,8 @@ int main(int argc, char** argv) {
   try {
     if (latency->parsed())
       return Latency(ratemd, input, rounds, rate, cells, dim, lcm, log);
+    if (jitter->parsed())
+      return Jitter(interval_ms, count, stall_ms);
     if (flood->parsed())
       return Flood(ratemd, flood_rate, rounds, log);
     std::vector<double> rates;

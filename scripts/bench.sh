@@ -8,7 +8,15 @@
 # its last block of events over its second, resident memory at the end over
 # that after the first block. Absolute times are shown for
 # reference only: this machine is shared and noisy.
-# Usage: scripts/bench.sh [--benchmark_min_time=SECONDS] [--longrun_events=N]
+# The hot path on the wire (bench/wire_probe.cc): ratemd's round trip against
+# a raw UDP echo (a thread, and a process) and the LCM echo, for events and for
+# 180-value samples against 1 000 cells; the lossless throughput against the
+# raw echo's; the peer and status ports under a garbage flood of the sensor
+# port against the quiet figures; and the interval jitter as the kernel and as
+# the loop date arrivals.
+# Usage: scripts/bench.sh [--benchmark_min_time=SECONDS] [--longrun_events=N] [--wire-only]
+# --wire-only: only the wire benchmarks; their section of docs/benchmarks.md is
+# replaced and the rest kept.
 # RATEM_BENCH_BUILD_DIR: an already configured build directory to build and
 # run in instead of build/ (which scripts/build.sh configures).
 set -euo pipefail
@@ -16,18 +24,107 @@ cd "$(dirname "$0")/.."
 
 bin=${RATEM_BENCH_BUILD_DIR:-build}
 if [ "$bin" = build ]; then
-  ./scripts/build.sh --target ratem_bench map_longrun
+  ./scripts/build.sh --target ratem_bench map_longrun wire_probe ratemd
 else
-  cmake --build "$bin" -j "$(nproc)" --target ratem_bench map_longrun
+  cmake --build "$bin" -j "$(nproc)" --target ratem_bench map_longrun wire_probe ratemd
 fi
 min_time=0.2
 longrun_events=1000000
+wire_only=0
 for a in "$@"; do
   case "$a" in
     --benchmark_min_time=*) min_time=${a#*=} ;;
     --longrun_events=*) longrun_events=${a#*=} ;;
+    --wire-only) wire_only=1 ;;
+    *) echo "bench: unknown argument $a" >&2; exit 2 ;;
   esac
 done
+
+# The wire benchmarks: each prints markdown rows.
+probe="$bin/bench/wire_probe"
+ratemd="$bin/daemons/ratemd"
+probe_log=$(mktemp)
+wire_section() {
+  local lcm=""
+  # The LCM echo runs in a network namespace of its own: root only.
+  if [ "$(id -u)" -eq 0 ]; then lcm="--lcm"; fi
+  echo "<!-- wire:begin -->"
+  echo "### The hot path on the wire: round trips (3 runs of 3 000 rounds per path, 500/s)"
+  echo
+  echo "Each round one path in turn: the raw UDP echo in a thread of the probe, the same echo"
+  echo "in a process of its own, and ratemd (event in -> activation out, to the probe as a"
+  echo "peer). Ratios are against the thread echo, as in the issue; the last row of each run is"
+  echo "ratemd against the echo process, which pays the same switch between processes."
+  echo
+  echo "Before (issue 11, on 381332b, the issue's own harness; thread echo):"
+  echo
+  echo "| path | p50 us | p99 us |"
+  echo "|---|---|---|"
+  echo "| raw UDP echo | 24-28 | 96-120 |"
+  echo "| ratemd: event in -> activation out | 52-76 | 184-233 |"
+  echo "| LCM echo | 131-153 | 774-891 |"
+  echo
+  for run in 1 2 3; do
+    echo "Run $run:"
+    echo
+    echo "| path | p50 us | p99 us | max us | lost | p50 / echo | p99 / echo |"
+    echo "|---|---|---|---|---|---|---|"
+    extra=""
+    if [ "$run" -eq 1 ]; then extra="$lcm"; fi
+    "$probe" latency --ratemd "$ratemd" --rounds 3000 --log "$probe_log" $extra 2>/dev/null
+    echo
+  done
+  echo "### 180-value samples against a map of 1 000 cells"
+  echo
+  echo "| path | p50 us | p99 us | max us | lost | p50 / echo | p99 / echo |"
+  echo "|---|---|---|---|---|---|---|"
+  "$probe" latency --input sample --ratemd "$ratemd" --rounds 2000 --log "$probe_log" 2>/dev/null
+  echo
+  echo "### Throughput: the share of events that come back, 2 s at each rate"
+  echo
+  echo "| events/s | raw echo | ratemd |"
+  echo "|---|---|---|"
+  "$probe" throughput --ratemd "$ratemd" --log "$probe_log" 2>/dev/null
+  echo
+  echo "### Under a 75 000/s garbage flood of the sensor port (1 000 round trips per port and phase, 200/s)"
+  echo
+  echo "| port | quiet p50 us | quiet p99 us | flood p50 us | flood p99 us | flood p99 / quiet p99 |"
+  echo "|---|---|---|---|---|---|"
+  "$probe" flood --ratemd "$ratemd" --rounds 1000 --log "$probe_log" 2>/dev/null
+  echo
+  echo "### Interval jitter as a share of a 100 ms interval (docs/design.md E13)"
+  echo
+  echo "The loop stalls 28 ms every 300 ms (the worst stall seen in a CI run); the sender runs"
+  echo "under SCHED_FIFO where allowed, as the daemon tests' feeders do."
+  echo
+  echo "| dated | p50 | p99 | p99.9 | max |"
+  echo "|---|---|---|---|---|"
+  chrt_prefix=""
+  if chrt -f 10 true 2>/dev/null; then chrt_prefix="chrt -f 10"; fi
+  $chrt_prefix "$probe" jitter --interval-ms 100 --count 600 --stall-ms 28 2>/dev/null
+  echo
+  echo "How: \`bench/wire_probe.cc\` (\`wire_probe latency|throughput|flood|jitter --help\`)."
+  echo "<!-- wire:end -->"
+}
+if [ "$wire_only" -eq 1 ]; then
+  wire=$(wire_section)
+  rm -f "$probe_log"
+  echo "$wire"
+  if [ -f docs/benchmarks.md ] && grep -q '<!-- wire:begin -->' docs/benchmarks.md; then
+    python3 - "$wire" <<'PY'
+import sys
+p = "docs/benchmarks.md"
+s = open(p).read()
+a = s.index("<!-- wire:begin -->")
+b = s.index("<!-- wire:end -->") + len("<!-- wire:end -->")
+open(p, "w").write(s[:a] + sys.argv[1] + s[b:])
+PY
+  else
+    printf '\n%s\n' "$wire" >> docs/benchmarks.md
+  fi
+  echo "wrote the wire section of docs/benchmarks.md"
+  exit 0
+fi
 csv=$(mktemp)
 err=$(mktemp)
 trap 'rm -f "$csv" "$err"' EXIT
@@ -100,6 +197,10 @@ if ! longrun=$("$bin"/bench/map_longrun --events "$longrun_events" 2>"$err"); th
 fi
 echo "$longrun"
 
+wire=$(wire_section)
+rm -f "$probe_log"
+echo "$wire"
+
 {
   echo "# Benchmarks"
   echo
@@ -110,6 +211,8 @@ echo "$longrun"
   echo "$report"
   echo
   echo "$longrun"
+  echo
+  echo "$wire"
   echo
   echo "How the figures are made: \`bench/clustering_bench.cc\` prebuilds a network"
   echo "with the given number of cells and feeds a slowly varying stream near them;"
