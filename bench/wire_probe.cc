@@ -867,7 +867,7 @@ int main(int argc, char** argv) {
   int cells = 1000;
   int dim = 180;
   bool lcm = false;
-  std::string rates_text = "10000,20000,30000,45000,60000,80000,100000";
+  std::string rates_text = "10000,30000,60000,100000,150000,200000,300000";
   double seconds = 2.0;
   std::string log = "wire_probe-ratemd.log";
   auto* latency = app.add_subcommand("latency", "round trips, alternating with the raw echo");

@@ -86,20 +86,30 @@ std::uint64_t NewMapId() {
 // Every receiving socket: 32 datagrams per turn of the loop (so a flood of
 // one port costs the others at most 32 datagrams' work), each in a slot of
 // 2 KiB (every valid datagram fits; a longer one is refused as oversized).
-constexpr net::UdpTransport::Options kReceive{32, 2048};
-static_assert(kReceive.slot_bytes > net::kMaxDatagram);
+// What the handlers of a batch send goes out at its end, with one sendmmsg
+// per socket (`sends`).
+net::UdpTransport::Options Receiving(net::SendBatching* sends) {
+  static_assert(2048 > net::kMaxDatagram);
+  static_assert(net::UdpTransport::kMaxSendBytes >= net::kMaxDatagram);
+  // A receive buffer of 4 MiB asked for, so that a stall of the loop of a
+  // few ms at tens of thousands of datagrams a second loses none (the kernel
+  // caps it at net.core.rmem_max; the log says what it set).
+  return {32, 2048, sends, 32, 4 << 20};
+}
 // The results socket only sends.
-constexpr net::UdpTransport::Options kSendOnly{1, 64};
+net::UdpTransport::Options SendOnly(net::SendBatching* sends) {
+  return {1, 64, sends, 32};
+}
 
 }  // namespace
 
 Daemon::Daemon(asio::io_context& io, const DaemonOptions& options)
     : options_(options),
-      peer_(io, clock_, kReceive),
-      multicast_(io, clock_, kReceive),
-      input_(io, clock_, kReceive),
-      status_(io, clock_, kReceive),
-      output_(io, clock_, kSendOnly),
+      peer_(io, clock_, Receiving(&sends_)),
+      multicast_(io, clock_, Receiving(&sends_)),
+      input_(io, clock_, Receiving(&sends_)),
+      status_(io, clock_, Receiving(&sends_)),
+      output_(io, clock_, SendOnly(&sends_)),
       heartbeat_timer_(io),
       snapshot_timer_(io),
       watchdog_timer_(io) {
@@ -219,9 +229,9 @@ Daemon::Daemon(asio::io_context& io, const DaemonOptions& options)
   t.status = &status_;
   t.output = output_.is_open() ? &output_ : nullptr;
   node_ = std::make_unique<net::PeerNode>(o, std::move(node), instance, t, clock_, Log);
-  spdlog::info("{}: peers on {}, sensor port {}, status port {}{}", options_.node.name, Text(bound),
-               Text(input_.local()), Text(status_.local()),
-               o.group ? ", multicast " + Text(*o.group) : std::string());
+  spdlog::info("{}: peers on {}, sensor port {}, status port {}{}; receive buffers {} bytes",
+               options_.node.name, Text(bound), Text(input_.local()), Text(status_.local()),
+               o.group ? ", multicast " + Text(*o.group) : std::string(), input_.receive_buffer());
 }
 
 void Daemon::OpenOutput(std::vector<net::Endpoint>* outputs) {

@@ -52,6 +52,7 @@ class Daemon {
 
   DaemonOptions options_;
   net::SteadyClock clock_;
+  net::SendBatching sends_;  // before the transports that use it
   net::UdpTransport peer_;
   net::UdpTransport multicast_;
   net::UdpTransport input_;

@@ -29,16 +29,70 @@ Endpoint FromAsio(const udp::endpoint& e) {
   return {Address(e.address()), e.port()};
 }
 
+void SendBatching::End() {
+  if (depth_ > 0 && --depth_ == 0) {
+    for (UdpTransport* t : transports_)
+      t->FlushSends();
+  }
+}
+
+void SendBatching::Add(UdpTransport* t) {
+  transports_.push_back(t);
+}
+
+void SendBatching::Remove(UdpTransport* t) {
+  std::erase(transports_, t);
+}
+
 UdpTransport::UdpTransport(asio::io_context& io, const Clock& clock, const Options& options)
     : socket_(io), clock_(clock), options_(options) {
   if (options_.batch == 0 || options_.slot_bytes == 0)
     throw std::invalid_argument("UdpTransport: batch and slot_bytes must be positive");
+  if (options_.sends != nullptr) {
+    if (options_.send_batch == 0)
+      throw std::invalid_argument("UdpTransport: send_batch must be positive");
+    const std::size_t n = options_.send_batch;
+    send_buffers_.assign(n * kMaxSendBytes, 0);
+    send_headers_.assign(n, mmsghdr{});
+    send_vectors_.assign(n, iovec{});
+    send_addresses_.assign(n, sockaddr_storage{});
+    options_.sends->Add(this);
+  }
+}
+
+UdpTransport::~UdpTransport() {
+  if (options_.sends != nullptr)
+    options_.sends->Remove(this);
+}
+
+void UdpTransport::FlushSends() {
+  std::size_t done = 0;
+  while (done < gathered_ && socket_.is_open()) {
+    const int n = ::sendmmsg(socket_.native_handle(), send_headers_.data() + done,
+                             static_cast<unsigned>(gathered_ - done), 0);
+    ++send_calls_;
+    if (n < 0) {
+      if (errno == EINTR)
+        continue;
+      // The first datagram left is refused (e.g. no route): skip it, go on.
+      ++gathered_failed_;
+      ++done;
+      continue;
+    }
+    gathered_sent_ += static_cast<std::uint64_t>(n);
+    done += static_cast<std::size_t>(n);
+  }
+  gathered_ = 0;
 }
 
 void UdpTransport::AfterOpen() {
   // Arrivals dated by the kernel; without it they are dated when read.
   const int on = 1;
   ::setsockopt(socket_.native_handle(), SOL_SOCKET, SO_TIMESTAMPNS, &on, sizeof on);
+  if (options_.receive_buffer > 0) {
+    ::setsockopt(socket_.native_handle(), SOL_SOCKET, SO_RCVBUF, &options_.receive_buffer,
+                 sizeof options_.receive_buffer);
+  }
   socket_.non_blocking(true);
   const std::size_t n = options_.batch;
   buffers_.assign(n * options_.slot_bytes, 0);
@@ -78,6 +132,16 @@ void UdpTransport::Open(bool v6, const std::string& what) {
   AfterOpen();
 }
 
+int UdpTransport::receive_buffer() const {
+  int size = 0;
+  socklen_t len = sizeof size;
+  if (!socket_.is_open() ||
+      ::getsockopt(const_cast<asio::ip::udp::socket&>(socket_).native_handle(), SOL_SOCKET,
+                   SO_RCVBUF, &size, &len) != 0)
+    return 0;
+  return size;
+}
+
 Endpoint UdpTransport::local() const {
   boost::system::error_code ec;
   const udp::endpoint e = socket_.local_endpoint(ec);
@@ -91,6 +155,22 @@ bool UdpTransport::Send(const Endpoint& raw, std::span<const std::uint8_t> bytes
   if (v6_ && to.address().is_v4()) {
     to = udp::endpoint(asio::ip::make_address_v6(asio::ip::v4_mapped, to.address().to_v4()),
                        to.port());
+  }
+  if (options_.sends != nullptr && options_.sends->active() && bytes.size() <= kMaxSendBytes) {
+    if (gathered_ == options_.send_batch)
+      FlushSends();
+    const std::size_t k = gathered_++;
+    std::uint8_t* slot = send_buffers_.data() + k * kMaxSendBytes;
+    std::memcpy(slot, bytes.data(), bytes.size());
+    send_vectors_[k] = iovec{slot, bytes.size()};
+    std::memcpy(&send_addresses_[k], to.data(), to.size());
+    msghdr& h = send_headers_[k].msg_hdr;
+    h = msghdr{};
+    h.msg_name = &send_addresses_[k];
+    h.msg_namelen = static_cast<socklen_t>(to.size());
+    h.msg_iov = &send_vectors_[k];
+    h.msg_iovlen = 1;
+    return true;
   }
   boost::system::error_code ec;
   socket_.send_to(asio::buffer(bytes.data(), bytes.size()), to, 0, ec);
@@ -153,6 +233,21 @@ bool UdpTransport::ReadBatch() {
   ::clock_gettime(CLOCK_REALTIME, &wall);
   const double wall_now =
       static_cast<double>(wall.tv_sec) + 1e-9 * static_cast<double>(wall.tv_nsec);
+  // The sends the handlers make go out together at the end of the batch,
+  // even when a handler throws.
+  struct Gather {
+    SendBatching* sends;
+    explicit Gather(SendBatching* s) : sends(s) {
+      if (sends != nullptr)
+        sends->Begin();
+    }
+    ~Gather() {
+      if (sends != nullptr)
+        sends->End();
+    }
+    Gather(const Gather&) = delete;
+    Gather& operator=(const Gather&) = delete;
+  } gather(options_.sends);
   for (int k = 0; k < got && !closed_; ++k) {
     const msghdr& h = headers_[static_cast<std::size_t>(k)].msg_hdr;
     Time arrival = now;

@@ -138,7 +138,9 @@ TEST_P(HotPathAllocTest, NoHeapAllocationPerDatagramAfterWarmUp) {
   const bool samples = GetParam().kind == "sample";
   boost::asio::io_context io;
   SteadyClock clock;
-  const UdpTransport::Options receive{32, 2048};
+  // As ratemd sets them up: batches of 32, sends gathered to their end.
+  SendBatching sends;
+  const UdpTransport::Options receive{32, 2048, &sends, 32};
   UdpTransport peer(io, clock, receive);
   UdpTransport input(io, clock, receive);
   UdpTransport status(io, clock, receive);

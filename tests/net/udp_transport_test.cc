@@ -135,11 +135,50 @@ TEST(UdpTransportTest, ADatagramLongerThanTheSlotIsCutAndSaysSo) {
   EXPECT_EQ(seen[1], std::make_pair(std::size_t{64}, std::size_t{64}));
 }
 
+TEST(UdpTransportTest, SendsMadeWhileABatchIsHandledGoOutTogetherAtItsEnd) {
+  boost::asio::io_context io;
+  SteadyClock clock;
+  SendBatching sends;
+  UdpTransport in(io, clock, {8, 2048, &sends, 4});
+  UdpTransport out(io, clock, {8, 2048, &sends, 4});
+  UdpTransport sink(io, clock);
+  in.Bind(Loopback(), "in");
+  out.Bind(Loopback(), "out");
+  sink.Bind(Loopback(), "sink");
+  std::vector<std::uint8_t> got;
+  sink.Receive([&](const Datagram& d) { got.push_back(d.bytes[0]); });
+  // Each datagram in makes three out, by the other transport.
+  in.Receive([&](const Datagram& d) {
+    for (std::uint8_t k = 0; k < 3; ++k)
+      EXPECT_TRUE(out.Send(
+          sink.local(), std::vector<std::uint8_t>{static_cast<std::uint8_t>(d.bytes[0] * 10 + k)}));
+  });
+  Sender sender;
+  sender.Send(in.local(), {1});
+  sender.Send(in.local(), {2});
+  RunUntil(io, [&] { return got.size() == 6; });
+  ASSERT_EQ(got.size(), 6u);
+  EXPECT_EQ(got, (std::vector<std::uint8_t>{10, 11, 12, 20, 21, 22}));
+  // One batch of two in, six out: held at most four at a time, so two calls.
+  EXPECT_EQ(in.batches(), 1u);
+  EXPECT_EQ(out.gathered_sent(), 6u);
+  EXPECT_EQ(out.send_calls(), 2u);
+  EXPECT_EQ(out.gathered_failed(), 0u);
+  // Outside a batch a send goes at once.
+  EXPECT_FALSE(sends.active());
+  EXPECT_TRUE(out.Send(sink.local(), std::vector<std::uint8_t>{7}));
+  EXPECT_EQ(out.gathered_sent(), 6u);
+  RunUntil(io, [&] { return got.size() == 7; });
+  EXPECT_EQ(got.back(), 7);
+}
+
 TEST(UdpTransportTest, OptionsMustBePositive) {
   boost::asio::io_context io;
   SteadyClock clock;
   EXPECT_THROW(UdpTransport(io, clock, {0, 2048}), std::invalid_argument);
   EXPECT_THROW(UdpTransport(io, clock, {8, 0}), std::invalid_argument);
+  SendBatching sends;
+  EXPECT_THROW(UdpTransport(io, clock, {8, 2048, &sends, 0}), std::invalid_argument);
 }
 
 }  // namespace
