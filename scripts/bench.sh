@@ -103,6 +103,16 @@ wire_section() {
   if chrt -f 10 true 2>/dev/null; then chrt_prefix="chrt -f 10"; fi
   $chrt_prefix "$probe" jitter --interval-ms 100 --count 600 --stall-ms 28 2>/dev/null
   echo
+  echo "Reading the round trips. The thread echo never leaves the probe's address space; the"
+  echo "echo process does, and its ratio to the thread echo (the second row of each run) is the"
+  echo "least any daemon in a process of its own pays on this VM. Against the echo process,"
+  echo "ratemd pays one more system call on the way (it wakes in epoll_wait and then reads with"
+  echo "recvmmsg, where the echo wakes inside recvfrom) and its own work: decoding, the map and"
+  echo "encoding, with no heap allocation (tests/net/hot_path_alloc_test.cc). Throughput: ratemd"
+  echo "reads up to 32 datagrams per recvmmsg and sends what they produce with one sendmmsg, so"
+  echo "at high rates it returns more than the one-at-a-time echo; both sockets ask for the"
+  echo "same 4 MiB receive buffer. Lossless means at least 99.9 % back."
+  echo
   echo "How: \`bench/wire_probe.cc\` (\`wire_probe latency|throughput|flood|jitter --help\`)."
   echo "<!-- wire:end -->"
 }

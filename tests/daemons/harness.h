@@ -185,7 +185,9 @@ inline DaemonPorts FreePorts() {
 // 0.14 of a 50 ms interval, and during a CI run the daemons' own loops stalled
 // for up to 28 ms. In virtual time 0.2 gives the paper's figures as 0.1 does
 // (bifurcation A 0.946-0.950, B 1.000, seeds 1-3), and keeps B at 0.998-1.000
-// when 3 % of the events come 5-15 % of an interval late.
+// when 3 % of the events come 5-15 % of an interval late. Since ratemd dates
+// arrivals by the kernel, its own stalls no longer count; the feeders' do
+// (up to 0.18 of a 100 ms interval here, docs/design.md E13), so 0.2 stays.
 constexpr double kPrecisionFloor = 0.2;
 // The event interval of the paper's bifurcation over UDP. At 50 ms (a 10 ms
 // floor) this VM's stalls cost the leading modality up to 0.03 (A 0.922 in

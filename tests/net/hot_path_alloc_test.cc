@@ -19,6 +19,7 @@
 #include <cstdlib>
 #include <memory>
 #include <new>
+#include <ostream>
 #include <random>
 #include <string>
 #include <vector>
@@ -131,6 +132,10 @@ struct Input {
   std::string kind;
   std::size_t warmup;
 };
+
+void PrintTo(const Input& input, std::ostream* os) {
+  *os << input.kind << " after " << input.warmup;
+}
 
 class HotPathAllocTest : public ::testing::TestWithParam<Input> {};
 
