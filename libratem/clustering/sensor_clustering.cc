@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 #include <string>
 #include <utility>
@@ -18,6 +19,23 @@ std::invalid_argument StateError(const std::string& problem) {
 std::string Id(CellId id) {
   return std::to_string(id);
 }
+
+constexpr double kInfinity = std::numeric_limits<double>::infinity();
+
+// kPartial: the relative error allowed for a computed distance or bound (a
+// squared norm of n terms is within n * 2^-53 of its value; this covers n up
+// to 10^6, and the rounding of the bounds).
+constexpr double kSlack = 1e-9;
+
+// kPartial: once the samples have moved this many precisions, the bounds are
+// taken relative to the current position again, so that they stay small
+// numbers whose rounding errors stay far below kSlack.
+constexpr double kRebase = 1024.0;
+
+// The order of ranks: closer first, then earlier in the scan order.
+constexpr auto kCloser = [](const auto& a, const auto& b) {
+  return a.distance2 < b.distance2 || (a.distance2 == b.distance2 && a.position < b.position);
+};
 
 }  // namespace
 
@@ -77,7 +95,8 @@ SensorClustering::SensorClustering(const ClusteringOptions& options, const Clust
     }
     cells_.push_back(Cell{cell.id, cell.representative, cell.alpha, 0, {}, cell.used});
     lru_.emplace(cell.used, cell.id);
-    order_.push_back(slot);
+    // No bound is known until the first sample has measured every cell.
+    order_.push_back(Ordered{-kInfinity, slot});
   }
   for (const EdgeState& edge : state.edges) {
     const std::string name = "edge " + Id(edge.from) + " -> " + Id(edge.to);
@@ -172,7 +191,8 @@ Observation SensorClustering::Cluster(const Eigen::VectorXd& sample) {
   } else {
     Adapt(sample, ranked_.size());
   }
-  std::uint32_t winner = order_.front();
+  Reorder(sample, inserted);
+  std::uint32_t winner = inserted ? *inserted : ranked_.front().slot;
   if (!inserted && winner_slot_ && winner != *winner_slot_ && options_.hysteresis < 1.0) {
     const double closest2 = (cells_[winner].representative - sample).squaredNorm();
     const double previous2 = (cells_[*winner_slot_].representative - sample).squaredNorm();
@@ -214,10 +234,10 @@ std::optional<CellId> SensorClustering::NearestExact(const Eigen::VectorXd& samp
   CheckSample(sample);
   std::optional<std::uint32_t> best;
   double best_distance2 = 0.0;
-  for (const std::uint32_t slot : order_) {
-    const double distance2 = (cells_[slot].representative - sample).squaredNorm();
+  for (const Ordered& ordered : order_) {
+    const double distance2 = (cells_[ordered.slot].representative - sample).squaredNorm();
     if (!best || distance2 < best_distance2) {
-      best = slot;
+      best = ordered.slot;
       best_distance2 = distance2;
     }
   }
@@ -231,7 +251,23 @@ ClusteringState SensorClustering::ExportState() const {
   ClusteringState state;
   state.cells.reserve(cells_.size());
   state.edges.reserve(edge_count_);
-  for (const std::uint32_t slot : order_) {
+  std::vector<std::pair<double, std::uint32_t>> order;
+  order.reserve(order_.size());
+  if (options_.search == Search::kPartial && last_sample_) {
+    // The scan order depends on the history of the bounds, which is not part
+    // of the state: export an order that only depends on the network.
+    for (const Ordered& ordered : order_) {
+      order.emplace_back((cells_[ordered.slot].representative - *last_sample_).squaredNorm(),
+                         ordered.slot);
+    }
+    std::sort(order.begin(), order.end(), [&](const auto& a, const auto& b) {
+      return a.first < b.first || (a.first == b.first && cells_[a.second].id < cells_[b.second].id);
+    });
+  } else {
+    for (const Ordered& ordered : order_)
+      order.emplace_back(0.0, ordered.slot);
+  }
+  for (const auto& [distance2, slot] : order) {
     const Cell& cell = cells_[slot];
     state.cells.push_back(CellState{cell.id, cell.representative, cell.alpha, cell.used});
     for (const OutEdge& edge : cell.out) {
@@ -306,31 +342,139 @@ const SensorClustering::Cell& SensorClustering::CellOf(CellId id) const {
 }
 
 std::size_t SensorClustering::Rank(const Eigen::VectorXd& sample) {
+  if (options_.search == Search::kPartial)
+    return RankBounded(sample);
   ranked_.clear();
-  const bool partial = options_.search == Search::kPartial;
-  const auto wanted = static_cast<std::size_t>(options_.neighbours);
   const auto n = static_cast<std::uint32_t>(order_.size());
-  std::size_t found = 0;
-  bool within_precision = false;
   for (std::uint32_t position = 0; position < n; ++position) {
-    const std::uint32_t slot = order_[position];
+    const std::uint32_t slot = order_[position].slot;
     const double distance2 = (cells_[slot].representative - sample).squaredNorm();
     ranked_.push_back(Ranked{distance2, slot, position});
-    if (partial && distance2 <= scan_radius2_) {
-      ++found;
-      within_precision = within_precision || distance2 <= precision2_;
-      if (found >= wanted && within_precision) {
-        break;
-      }
-    }
   }
-  std::sort(ranked_.begin(), ranked_.end(), [](const Ranked& a, const Ranked& b) {
-    return a.distance2 < b.distance2 || (a.distance2 == b.distance2 && a.position < b.position);
-  });
+  std::sort(ranked_.begin(), ranked_.end(), kCloser);
   for (std::size_t rank = 0; rank < ranked_.size(); ++rank) {
-    order_[rank] = ranked_[rank].slot;
+    order_[rank].slot = ranked_[rank].slot;
   }
   return ranked_.size();
+}
+
+// A cell's distance to the current sample x_t is at least its distance d to an
+// earlier sample x_s minus |x_t - x_s|, which is at most moved_(t) - moved_(s)
+// as long as the cell did not move: so d + moved_(s), its bound, minus
+// moved_(t) is a lower bound of the distance. Only ranked cells move, and they
+// were scanned. order_ is sorted by the bounds; the scan goes down it, keeping
+// the `neighbours` smallest distances, until the next bound is beyond the
+// largest of them: then no cell left can be closer.
+std::size_t SensorClustering::RankBounded(const Eigen::VectorXd& sample) {
+  if (last_sample_) {
+    const double step2 = (sample - *last_sample_).squaredNorm();
+    if (step2 > 0.0)
+      moved_ = std::nextafter(moved_ + std::sqrt(step2) * (1.0 + kSlack), kInfinity);
+    *last_sample_ = sample;
+  } else {
+    last_sample_ = sample;
+  }
+  if (moved_ > kRebase * *precision_) {
+    for (Ordered& ordered : order_)
+      ordered.bound = std::nextafter(ordered.bound - moved_, -kInfinity);
+    moved_ = 0.0;
+  }
+  ranked_.clear();
+  head_.clear();
+  nearest_.clear();
+  const auto wanted = static_cast<std::size_t>(options_.neighbours);
+  const auto n = static_cast<std::uint32_t>(order_.size());
+  double limit = kInfinity;  // bounds beyond it are of cells farther than the nearest_ found
+  std::uint32_t position = 0;
+  for (; position < n && order_[position].bound <= limit; ++position) {
+    const std::uint32_t slot = order_[position].slot;
+    const double distance2 = (cells_[slot].representative - sample).squaredNorm();
+    head_.push_back(Ranked{distance2, slot, position});
+    if (nearest_.size() < wanted) {
+      nearest_.push_back(distance2);
+      std::push_heap(nearest_.begin(), nearest_.end());
+    } else if (distance2 < nearest_.front()) {
+      std::pop_heap(nearest_.begin(), nearest_.end());
+      nearest_.back() = distance2;
+      std::push_heap(nearest_.begin(), nearest_.end());
+    } else {
+      continue;
+    }
+    if (nearest_.size() == wanted)
+      limit = (moved_ + std::sqrt(nearest_.front())) * (1.0 + kSlack);
+  }
+  // The `neighbours` closest cells are known: the paper's scan in the exact
+  // order would stop at the last of them if it lies within p * epsilon and the
+  // closest within p. Otherwise it would go through every cell.
+  const bool stops = nearest_.size() == wanted && nearest_.front() <= scan_radius2_ &&
+                     *std::min_element(nearest_.begin(), nearest_.end()) <= precision2_;
+  ranked_.assign(head_.begin(), head_.end());
+  if (stops) {
+    const auto last = ranked_.begin() + static_cast<std::ptrdiff_t>(wanted);
+    std::partial_sort(ranked_.begin(), last, ranked_.end(), kCloser);
+    ranked_.erase(last, ranked_.end());
+    return head_.size();
+  }
+  for (; position < n; ++position) {
+    const std::uint32_t slot = order_[position].slot;
+    const double distance2 = (cells_[slot].representative - sample).squaredNorm();
+    head_.push_back(Ranked{distance2, slot, position});
+    ranked_.push_back(head_.back());
+  }
+  std::sort(ranked_.begin(), ranked_.end(), kCloser);
+  return head_.size();
+}
+
+void SensorClustering::Reorder(const Eigen::VectorXd& sample,
+                               std::optional<std::uint32_t> inserted) {
+  if (options_.search != Search::kPartial) {
+    if (inserted)
+      order_.insert(order_.begin(), Ordered{0.0, *inserted});
+    return;
+  }
+  // Adapt moved the ranked cells towards the sample: measure them again.
+  const std::size_t adapted = inserted ? 0 : std::min(ranked_.size(), rank_weight_.size());
+  for (std::size_t rank = 0; rank < adapted; ++rank) {
+    Ranked& scanned = head_[ranked_[rank].position];
+    scanned.distance2 = (cells_[scanned.slot].representative - sample).squaredNorm();
+  }
+  // The scanned head gets its new bounds, a new cell the smallest; sorted,
+  // the head is merged into the rest of the order, which keeps its bounds.
+  resorted_.clear();
+  if (inserted)
+    resorted_.push_back(Ordered{moved_, *inserted});
+  const auto by_bound = [](const Ordered& a, const Ordered& b) { return a.bound < b.bound; };
+  if (ranked_.size() == head_.size()) {
+    // Every cell was ranked: in the order of the distances, which changed
+    // only for the adapted ranks.
+    for (const Ranked& ranked : ranked_) {
+      resorted_.push_back(
+          Ordered{std::sqrt(head_[ranked.position].distance2) + moved_, ranked.slot});
+    }
+    const auto first = resorted_.begin() + (inserted ? 1 : 0);
+    const auto middle = first + static_cast<std::ptrdiff_t>(adapted);
+    std::stable_sort(first, middle, by_bound);
+    std::inplace_merge(first, middle, resorted_.end(), by_bound);
+  } else {
+    for (const Ranked& scanned : head_)
+      resorted_.push_back(Ordered{std::sqrt(scanned.distance2) + moved_, scanned.slot});
+    std::stable_sort(resorted_.begin(), resorted_.end(), by_bound);
+  }
+  if (resorted_.empty())
+    return;
+  const std::size_t head = resorted_.size();
+  if (head > head_.size())
+    order_.insert(order_.begin() + static_cast<std::ptrdiff_t>(head_.size()), Ordered{});
+  // Merged from the front, a cell of the rest is written at or before where it
+  // was, after it was read; cells after the last of the head stay in place.
+  const std::size_t n = order_.size();
+  std::size_t from = head;
+  std::size_t to = 0;
+  for (const Ordered& scanned : resorted_) {
+    while (from < n && order_[from].bound < scanned.bound)
+      order_[to++] = order_[from++];
+    order_[to++] = scanned;
+  }
 }
 
 std::uint32_t SensorClustering::Insert(const Eigen::VectorXd& sample) {
@@ -340,7 +484,6 @@ std::uint32_t SensorClustering::Insert(const Eigen::VectorXd& sample) {
   slot_of_.emplace(next_id_, slot);
   ++next_id_;
   ++zero_in_degree_;
-  order_.insert(order_.begin(), slot);
   dimension_ = static_cast<std::size_t>(sample.size());
   return slot;
 }
@@ -557,7 +700,7 @@ void SensorClustering::RemoveMarked(std::size_t marked, std::vector<CellId>* ids
       }
     }
   }
-  std::erase_if(order_, [&](std::uint32_t slot) { return marks_[slot] != 0; });
+  std::erase_if(order_, [&](const Ordered& ordered) { return marks_[ordered.slot] != 0; });
 
   const std::size_t size = n - marked;
   scratch_.resize(n);
@@ -575,9 +718,9 @@ void SensorClustering::RemoveMarked(std::size_t marked, std::vector<CellId>* ids
     ++hole;
   }
   cells_.erase(cells_.begin() + static_cast<std::ptrdiff_t>(size), cells_.end());
-  for (std::uint32_t& slot : order_) {
-    if (slot >= size) {
-      slot = scratch_[slot];
+  for (Ordered& ordered : order_) {
+    if (ordered.slot >= size) {
+      ordered.slot = scratch_[ordered.slot];
     }
   }
   if (winner_slot_ && *winner_slot_ >= size) {

@@ -20,7 +20,7 @@ struct Observation {
   CellId winner = 0;                // the closest cell c_1 after this sample
   std::optional<CellId> event;      // the new c_1 when the closest cell changed (E8)
   bool inserted = false;            // a new cell was made for this sample
-  std::size_t scanned = 0;          // distances computed for this sample
+  std::size_t scanned = 0;          // cells whose distance to this sample was computed to rank them
   std::size_t deleted = 0;          // cells deleted at this sample
   std::vector<CellId> deleted_ids;  // their ids
   // clustering.precision = "auto": the sample was kept to choose p, and
@@ -55,7 +55,10 @@ struct EdgeState {
 
 // Everything a SensorClustering needs to continue exactly where it was.
 struct ClusteringState {
-  std::vector<CellState> cells;  // in the current partial order, closest to the last sample first
+  // Closest to the last sample first. kPartial: by the distance to the last
+  // sample after it adapted the cells, ties by id; kExact: in the order that
+  // sample ranked them. An imported state keeps its order until the next sample.
+  std::vector<CellState> cells;
   std::vector<EdgeState> edges;
   std::optional<CellId> winner;  // set exactly when there are cells
   CellId next_id = 0;            // the id the next new cell gets
@@ -91,8 +94,12 @@ class SensorClustering {
   // Otherwise, or after that, clusters one sample: ranks the cells, inserts a cell or adapts the
   // ranked ones, updates the edges when the closest cell changed and, after an edge was removed,
   // deletes the cells that lost every incoming edge or their path to the closest cell. kPartial
-  // scans in the previous order until it has found `neighbours` cells within precision * epsilon,
-  // one of them within precision, and ranks only the scanned cells; kExact ranks all. Throws
+  // ranks the `neighbours` cells closest to the sample when the farthest of them lies within
+  // precision * epsilon and the closest within precision, and every cell otherwise: what the
+  // paper's scan would rank in the exact order. It finds them exactly, scanning in the order of a
+  // lower bound of each cell's distance that the triangle inequality keeps from the previous
+  // samples (docs/design.md E7) and stopping when the bound proves that no closer cell is left;
+  // the first sample after an import scans every cell. kExact ranks all cells. Throws
   // std::invalid_argument, leaving the network unchanged, if the sample is
   // empty, has a non-finite value, or its dimension differs from the network's.
   Observation Observe(const Eigen::VectorXd& sample);
@@ -159,12 +166,21 @@ class SensorClustering {
     std::uint32_t position;
   };
 
+  // A cell in the scan order. kPartial: `bound` - moved_ is a lower bound of
+  // the cell's distance to the current sample, and order_ is sorted by it.
+  struct Ordered {
+    double bound;
+    std::uint32_t slot;
+  };
+
   void CheckSample(const Eigen::VectorXd& sample) const;
   void SetPrecision(double precision);
   Observation Calibrate(const Eigen::VectorXd& sample);
   Observation Cluster(const Eigen::VectorXd& sample);
   const Cell& CellOf(CellId id) const;
   std::size_t Rank(const Eigen::VectorXd& sample);
+  std::size_t RankBounded(const Eigen::VectorXd& sample);
+  void Reorder(const Eigen::VectorXd& sample, std::optional<std::uint32_t> inserted);
   std::uint32_t Insert(const Eigen::VectorXd& sample);
   void Boost(std::size_t ranked);
   void Adapt(const Eigen::VectorXd& sample, std::size_t ranked);
@@ -187,7 +203,7 @@ class SensorClustering {
   double scan_radius2_ = 0.0;
   std::size_t dimension_ = 0;
   std::vector<Cell> cells_;                            // by slot; compacted on deletion
-  std::vector<std::uint32_t> order_;                   // slots in the partial order
+  std::vector<Ordered> order_;                         // slots in the scan order
   std::unordered_map<CellId, std::uint32_t> slot_of_;  // id -> slot
   std::optional<std::uint32_t> winner_slot_;
   CellId next_id_ = 0;
@@ -205,6 +221,13 @@ class SensorClustering {
   std::vector<double> alpha_keep_;   // 1 - exp(-i / lambda) (1 - 2^(-1 / h_alpha))
   std::vector<double> boost_;        // exp(-i / (4 lambda)) until it underflows
   std::vector<Ranked> ranked_;
+  // kPartial: the distance the samples have moved, sum |x_t - x_(t-1)|, rounded up; the last
+  // sample, once one was clustered since the network was made or imported.
+  double moved_ = 0.0;
+  std::optional<Eigen::VectorXd> last_sample_;
+  std::vector<Ranked> head_;       // kPartial: the scanned cells, in the scan order
+  std::vector<double> nearest_;    // kPartial: a max-heap of the smallest distances scanned
+  std::vector<Ordered> resorted_;  // kPartial: the scanned head with its new bounds
   std::vector<std::uint8_t> marks_;
   std::vector<std::uint32_t> scratch_;
   std::vector<std::uint32_t> in_offsets_;

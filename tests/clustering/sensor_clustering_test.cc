@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <Eigen/Core>
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <functional>
@@ -53,12 +55,19 @@ void ExpectSameState(const ClusteringState& a, const ClusteringState& b) {
   EXPECT_EQ(a.next_id, b.next_id);
 }
 
-void ExpectSameObservation(const Observation& a, const Observation& b, int step) {
+// `scanned` too when `same_scan`: with kPartial, how many cells a sample
+// scans depends on the bounds the earlier samples left, which an exported
+// state does not carry.
+void ExpectSameObservation(const Observation& a, const Observation& b, int step,
+                           bool same_scan = true) {
   EXPECT_EQ(a.winner, b.winner) << "step " << step;
   EXPECT_EQ(a.event, b.event) << "step " << step;
   EXPECT_EQ(a.inserted, b.inserted) << "step " << step;
-  EXPECT_EQ(a.scanned, b.scanned) << "step " << step;
+  if (same_scan) {
+    EXPECT_EQ(a.scanned, b.scanned) << "step " << step;
+  }
   EXPECT_EQ(a.deleted, b.deleted) << "step " << step;
+  EXPECT_EQ(a.deleted_ids, b.deleted_ids) << "step " << step;
 }
 
 // Cells of `state` from which no directed path leads to the winner.
@@ -203,36 +212,75 @@ std::vector<CellId> Order(const SensorClustering& clustering) {
   return order;
 }
 
-TEST(SensorClusteringTest, PartialScanSortsOnlyTheScannedHeadAndAdaptsItByRank) {
+TEST(SensorClusteringTest, PartialSearchRanksTheNearestCellsAndAdaptsThemByRank) {
   const std::vector<double> positions = {10.0, 0.4, -0.3, 1.2, 0.1, 20.0};
   SensorClustering clustering(ClusteringOptions(), LineState(positions));
   const Observation observation = clustering.Observe(Vec({0.0}));
-  EXPECT_EQ(observation.scanned, 4u) << "stops at the third cell within p * epsilon";
+  EXPECT_EQ(observation.scanned, 6u) << "an imported state has no bounds yet";
   EXPECT_FALSE(observation.inserted);
-  EXPECT_EQ(observation.winner, 2u) << "cell 4 is closer but was not scanned";
-  EXPECT_EQ(Order(clustering), (std::vector<CellId>{2, 1, 3, 0, 4, 5}));
+  EXPECT_EQ(observation.winner, 4u);
+  EXPECT_EQ(Order(clustering), (std::vector<CellId>{4, 2, 1, 3, 0, 5}));
 
+  // The three closest cells (m = 3, the third within p * epsilon) are ranked.
   const double keep = 1.0 - std::exp2(-1.0 / 100.0);
-  const std::vector<std::pair<CellId, int>> ranks = {{2, 0}, {1, 1}, {3, 2}, {0, 3}};
+  const std::vector<std::pair<CellId, int>> ranks = {{4, 0}, {2, 1}, {1, 2}};
   for (const auto& [id, rank] : ranks) {
     const double weight = std::exp(-rank);
     EXPECT_NEAR(clustering.representative(id)[0], positions[id] * (1.0 - weight * 0.1), 1e-12)
         << "cell " << id;
     EXPECT_NEAR(clustering.alpha(id), 0.1 * (1.0 - weight * keep), 1e-12) << "cell " << id;
   }
-  for (const CellId id : {CellId{4}, CellId{5}}) {
+  for (const CellId id : {CellId{0}, CellId{3}, CellId{5}}) {
     EXPECT_EQ(clustering.representative(id)[0], positions[id]) << "cell " << id;
     EXPECT_EQ(clustering.alpha(id), 0.1) << "cell " << id;
   }
 }
 
-TEST(SensorClusteringTest, PartialScanGoesOnUntilACellWithinPrecisionIsFound) {
-  SensorClustering clustering(ClusteringOptions(), LineState({1.2, 1.3, 1.4, 0.5, 0.9}));
-  const Observation observation = clustering.Observe(Vec({0.0}));
-  EXPECT_EQ(observation.scanned, 4u);
+TEST(SensorClusteringTest, PartialSearchScansOnlyCellsTheTriangleInequalityCannotRuleOut) {
+  SensorClustering clustering(ClusteringOptions(), LineState({10.0, 0.4, -0.3, 1.2, 0.1, 20.0}));
+  clustering.Observe(Vec({0.0}));
+  // The sample moved 0.05: cell 3, 1.2 from the last one, is at least 1.15
+  // away, farther than the third closest scanned (cell 1, 0.35); so are
+  // cells 0 and 5.
+  const Observation near = clustering.Observe(Vec({0.05}));
+  EXPECT_EQ(near.scanned, 3u);
+  EXPECT_EQ(near.winner, 4u);
+  EXPECT_EQ(Order(clustering), (std::vector<CellId>{4, 2, 1, 3, 0, 5}));
+  // Moved 1.0 in all: cell 3 may be closer than cell 2 now. It is.
+  const Observation farther = clustering.Observe(Vec({1.0}));
+  EXPECT_EQ(farther.scanned, 4u);
+  EXPECT_EQ(farther.winner, 3u);
+  EXPECT_EQ(clustering.NearestExact(Vec({1.0})), 3u);
+  EXPECT_EQ(Order(clustering), (std::vector<CellId>{3, 1, 4, 2, 0, 5}));
+}
+
+TEST(SensorClusteringTest, PartialSearchScansANewCellFirst) {
+  SensorClustering clustering(ClusteringOptions(), LineState({-1.3, 1.3, 1.4, 10.0, 20.0}));
+  const Observation inserted = clustering.Observe(Vec({0.0}));
+  EXPECT_TRUE(inserted.inserted);
+  EXPECT_EQ(inserted.scanned, 5u) << "a sample beyond p of every cell ranks every cell";
+  EXPECT_EQ(inserted.winner, 5u);
+  // The new cell is at the sample: the next one there scans it and the two
+  // cells 1.3 away, and knows that the others are at least 1.4 away.
+  const Observation again = clustering.Observe(Vec({0.0}));
+  EXPECT_FALSE(again.inserted);
+  EXPECT_EQ(again.winner, 5u);
+  EXPECT_EQ(again.scanned, 3u);
+  EXPECT_EQ(Order(clustering), (std::vector<CellId>{5, 0, 1, 2, 3, 4}));
+}
+
+TEST(SensorClusteringTest, PartialSearchRanksEveryCellWhenFewerThanNeighboursLieWithinPEpsilon) {
+  const std::vector<double> positions = {1.2, 1.9, 1.4, 0.5, 0.9};
+  SensorClustering clustering(ClusteringOptions(), LineState(positions));
+  clustering.Observe(Vec({0.0}));
+  // At -0.5 only cells 3 (1.0) and 4 (1.4) lie within p * epsilon: like the
+  // paper's scan, which would not stop, every cell is ranked and adapted.
+  const Observation observation = clustering.Observe(Vec({-0.5}));
   EXPECT_FALSE(observation.inserted) << "cell 3 lies within p";
   EXPECT_EQ(observation.winner, 3u);
-  EXPECT_EQ(clustering.cell_count(), 5u);
+  EXPECT_EQ(observation.scanned, 5u);
+  EXPECT_EQ(Order(clustering), (std::vector<CellId>{3, 4, 0, 2, 1}));
+  EXPECT_NE(clustering.representative(1)[0], positions[1]) << "the farthest, rank 4, moved";
 }
 
 TEST(SensorClusteringTest, ExactSearchSortsEveryCell) {
@@ -669,9 +717,14 @@ TEST(SensorClusteringTest, ExportImportContinuesExactlyAsAnUninterruptedRun) {
     std::size_t deleted = 0;
     std::size_t events = 0;
     for (int k = 1500; k < 3000; ++k) {
+      const std::size_t cells = restored.cell_count();
       const Observation a = uninterrupted.Observe(stream[k]);
       const Observation b = restored.Observe(stream[k]);
-      ExpectSameObservation(a, b, k);
+      // kPartial: the bounds are not in the state, the first sample measures every cell.
+      if (search == Search::kPartial && k == 1500) {
+        EXPECT_EQ(b.scanned, cells);
+      }
+      ExpectSameObservation(a, b, k, search == Search::kExact);
       inserted += a.inserted ? 1 : 0;
       deleted += a.deleted;
       events += a.event ? 1 : 0;
@@ -740,6 +793,186 @@ std::vector<Eigen::VectorXd> CurveStream(int laps, int samples_per_lap, unsigned
     stream.push_back(x);
   }
   return stream;
+}
+
+// An orthonormal basis of a random plane in `dimension` dimensions.
+Eigen::MatrixXd PlaneBasis(int dimension, unsigned seed) {
+  std::mt19937 random(seed);
+  std::normal_distribution<double> gauss(0.0, 1.0);
+  Eigen::MatrixXd basis(dimension, 2);
+  for (Eigen::Index i = 0; i < basis.size(); ++i)
+    basis.data()[i] = gauss(random);
+  basis.col(0).normalize();
+  basis.col(1) -= basis.col(0).dot(basis.col(1)) * basis.col(0);
+  basis.col(1).normalize();
+  return basis;
+}
+
+// A point wandering over a square of side `side` in the plane of `basis`
+// (reflected at its edges), `step` per sample in a direction that turns
+// slowly, with noise of norm about `noise` in every dimension; with
+// probability `jump` a sample jumps to a random place of the square first.
+std::vector<Eigen::VectorXd> WanderingStream(int samples, const Eigen::MatrixXd& basis, double side,
+                                             double step, double noise, double jump,
+                                             unsigned seed) {
+  std::mt19937 random(seed);
+  std::normal_distribution<double> gauss(0.0, 1.0);
+  std::uniform_real_distribution<double> uniform(0.0, 1.0);
+  const double noise_per_dimension = noise / std::sqrt(static_cast<double>(basis.rows()));
+  Eigen::Vector2d at(side / 2.0, side / 2.0);
+  double heading = 0.0;
+  std::vector<Eigen::VectorXd> stream;
+  for (int k = 0; k < samples; ++k) {
+    if (uniform(random) < jump) {
+      at = Eigen::Vector2d(side * uniform(random), side * uniform(random));
+    }
+    heading += 0.3 * gauss(random);
+    at += step * Eigen::Vector2d(std::cos(heading), std::sin(heading));
+    for (int d = 0; d < 2; ++d) {
+      if (at[d] < 0.0 || at[d] > side) {
+        at[d] = std::clamp(at[d], 0.0, side);
+        heading += std::numbers::pi / 2.0;
+      }
+    }
+    Eigen::VectorXd x = basis * at;
+    for (Eigen::Index d = 0; d < x.size(); ++d)
+      x[d] += noise_per_dimension * gauss(random);
+    stream.push_back(std::move(x));
+  }
+  return stream;
+}
+
+// A grid of rows x columns cells `spacing` apart in the plane of `basis`,
+// each with edges to its four neighbours, so that every cell reaches the winner.
+ClusteringState GridNetwork(int rows, int columns, double spacing, const Eigen::MatrixXd& basis) {
+  ClusteringState network;
+  const auto id = [&](int row, int column) { return static_cast<CellId>(row * columns + column); };
+  for (int row = 0; row < rows; ++row) {
+    for (int column = 0; column < columns; ++column) {
+      network.cells.push_back(CellState{
+          id(row, column), basis * Eigen::Vector2d(row * spacing, column * spacing), 0.1});
+      const std::pair<int, int> neighbours[] = {
+          {row + 1, column}, {row - 1, column}, {row, column + 1}, {row, column - 1}};
+      for (const auto& [r, c] : neighbours) {
+        if (r >= 0 && r < rows && c >= 0 && c < columns)
+          network.edges.push_back(EdgeState{id(row, column), id(r, c), 1.0});
+      }
+    }
+  }
+  network.winner = 0;
+  network.next_id = static_cast<CellId>(rows * columns);
+  return network;
+}
+
+struct ExactnessCounts {
+  std::size_t samples = 0;
+  std::size_t scanned = 0;
+  std::size_t cells = 0;
+  std::size_t fewer_neighbours = 0;  // samples with fewer than m cells within p * epsilon
+  double moved = 0.0;                // sum of |x_t - x_(t-1)|
+};
+
+// Observes `stream` and checks each sample against an exact search over the
+// state before it: the winner is the closest cell, a cell is inserted exactly
+// when none lies within p, and when the m closest lie within p * epsilon,
+// exactly those move (kPartial ranks them; the others stay).
+ExactnessCounts ExpectExactRanking(SensorClustering& clustering,
+                                   const std::vector<Eigen::VectorXd>& stream) {
+  const ClusteringOptions& options = clustering.options();
+  const double precision = options.precision;
+  const auto m = static_cast<std::size_t>(options.neighbours);
+  ExactnessCounts counts;
+  for (std::size_t k = 0; k < stream.size() && !::testing::Test::HasFailure(); ++k) {
+    const Eigen::VectorXd& sample = stream[k];
+    if (k > 0)
+      counts.moved += (sample - stream[k - 1]).norm();
+    const ClusteringState before = clustering.ExportState();
+    std::vector<std::pair<double, CellId>> by_distance;
+    for (const CellState& cell : before.cells)
+      by_distance.emplace_back((cell.representative - sample).norm(), cell.id);
+    std::sort(by_distance.begin(), by_distance.end());
+    const std::optional<CellId> nearest = clustering.NearestExact(sample);
+    const Observation observation = clustering.Observe(sample);
+    counts.samples += 1;
+    counts.scanned += observation.scanned;
+    counts.cells += before.cells.size();
+    if (by_distance.empty()) {
+      EXPECT_TRUE(observation.inserted) << "sample " << k;
+      continue;
+    }
+    const bool far = by_distance.front().first > precision;
+    EXPECT_EQ(observation.inserted, far) << "sample " << k;
+    if (far)
+      continue;
+    EXPECT_EQ(observation.winner, *nearest) << "sample " << k;
+    const bool stops =
+        by_distance.size() >= m && by_distance[m - 1].first <= precision * options.epsilon;
+    if (!stops) {
+      ++counts.fewer_neighbours;
+      EXPECT_EQ(observation.scanned, before.cells.size()) << "sample " << k;
+      continue;
+    }
+    std::set<CellId> ranked;
+    for (std::size_t i = 0; i < m; ++i)
+      ranked.insert(by_distance[i].second);
+    for (const CellState& cell : before.cells) {
+      if (!clustering.HasCell(cell.id))
+        continue;
+      const bool moved = clustering.representative(cell.id) != cell.representative;
+      EXPECT_EQ(moved, ranked.contains(cell.id)) << "sample " << k << " cell " << cell.id;
+    }
+  }
+  return counts;
+}
+
+TEST(SensorClusteringTest, PartialSearchNeverMissesTheNearestCellsOnRandomStreams) {
+  struct Case {
+    const char* name;
+    int dimension;
+    double step;
+    double jump;
+  };
+  for (const Case& c : {Case{"2 dimensions", 2, 0.15, 0.0}, Case{"24 dimensions", 24, 0.3, 0.0},
+                        Case{"180 dimensions, jumps", 180, 0.15, 0.01}}) {
+    SCOPED_TRACE(c.name);
+    const std::vector<Eigen::VectorXd> stream =
+        WanderingStream(6000, PlaneBasis(c.dimension, 17), 12.0, c.step, 0.1, c.jump, 17);
+    SensorClustering clustering{ClusteringOptions()};
+    const ExactnessCounts counts = ExpectExactRanking(clustering, stream);
+    EXPECT_GT(clustering.cell_count(), 50u);
+    EXPECT_GT(counts.fewer_neighbours, 0u);
+    EXPECT_LT(counts.fewer_neighbours, counts.samples / 2);
+    EXPECT_LT(counts.scanned, counts.cells / 2) << "the bound rules out most cells";
+  }
+}
+
+TEST(SensorClusteringTest, PartialSearchNeverMissesTheNearestCellsAsCellsAreDeleted) {
+  const std::vector<Eigen::VectorXd> stream = ExcursionStream(4000, 23);
+  SensorClustering clustering(FastForgettingOptions(Search::kPartial));
+  ExpectExactRanking(clustering, stream);
+  EXPECT_GT(clustering.removed_count(), 20u);
+}
+
+// The bench's case on a small grid: cells 0.8 p apart, a slow noisy sample.
+// With more noise, the samples move more than 2 * 1024 p in all, so that the
+// bounds are rebased.
+TEST(SensorClusteringTest, PartialSearchNeverMissesTheNearestCellOnADenseGrid) {
+  const Eigen::MatrixXd basis = PlaneBasis(24, 29);
+  for (const double noise : {0.05, 0.25}) {
+    SCOPED_TRACE(noise);
+    SensorClustering clustering(ClusteringOptions(), GridNetwork(20, 20, 0.8, basis));
+    const std::vector<Eigen::VectorXd> stream =
+        WanderingStream(noise < 0.1 ? 3000 : 6000, basis, 15.2, 0.1, noise, 0.0, 29);
+    const ExactnessCounts counts = ExpectExactRanking(clustering, stream);
+    if (noise > 0.1) {
+      EXPECT_GT(counts.moved, 2.0 * 1024.0);
+    }
+    EXPECT_EQ(counts.fewer_neighbours, 0u);
+    EXPECT_LT(counts.scanned, counts.cells / 5);
+    std::printf("dense grid, noise %.2f p: %.1f of %.1f cells scanned per sample\n", noise,
+                static_cast<double>(counts.scanned) / static_cast<double>(counts.samples),
+                static_cast<double>(counts.cells) / static_cast<double>(counts.samples));
+  }
 }
 
 TEST(SensorClusteringTest, PartialOrderingPicksTheExactWinnerOnASlowlyVaryingStream) {
