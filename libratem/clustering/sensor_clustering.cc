@@ -443,7 +443,6 @@ void SensorClustering::Reorder(const Eigen::VectorXd& sample,
   resorted_.clear();
   if (inserted)
     resorted_.push_back(Ordered{moved_, *inserted});
-  const auto by_bound = [](const Ordered& a, const Ordered& b) { return a.bound < b.bound; };
   if (ranked_.size() == head_.size()) {
     // Every cell was ranked: in the order of the distances, which changed
     // only for the adapted ranks.
@@ -453,12 +452,12 @@ void SensorClustering::Reorder(const Eigen::VectorXd& sample,
     }
     const auto first = resorted_.begin() + (inserted ? 1 : 0);
     const auto middle = first + static_cast<std::ptrdiff_t>(adapted);
-    std::stable_sort(first, middle, by_bound);
-    std::inplace_merge(first, middle, resorted_.end(), by_bound);
+    SortByBound(first, middle);
+    MergeByBound(first, middle, resorted_.end());
   } else {
     for (const Ranked& scanned : head_)
       resorted_.push_back(Ordered{std::sqrt(scanned.distance2) + moved_, scanned.slot});
-    std::stable_sort(resorted_.begin(), resorted_.end(), by_bound);
+    SortByBound(resorted_.begin(), resorted_.end());
   }
   if (resorted_.empty())
     return;
@@ -474,6 +473,42 @@ void SensorClustering::Reorder(const Eigen::VectorXd& sample,
     while (from < n && order_[from].bound < scanned.bound)
       order_[to++] = order_[from++];
     order_[to++] = scanned;
+  }
+}
+
+void SensorClustering::MergeByBound(std::vector<Ordered>::iterator first,
+                                    std::vector<Ordered>::iterator middle,
+                                    std::vector<Ordered>::iterator last) {
+  if (first == middle || middle == last)
+    return;
+  merge_scratch_.assign(first, middle);
+  auto a = merge_scratch_.begin();
+  auto b = middle;
+  auto out = first;
+  // Ties keep the first run's element first, as std::inplace_merge does.
+  while (a != merge_scratch_.end() && b != last)
+    *out++ = b->bound < a->bound ? *b++ : *a++;
+  std::copy(a, merge_scratch_.end(), out);
+}
+
+void SensorClustering::SortByBound(std::vector<Ordered>::iterator first,
+                                   std::vector<Ordered>::iterator last) {
+  // Insertion sort for short runs, then merges of doubling width: stable.
+  const auto n = last - first;
+  constexpr std::ptrdiff_t kRun = 16;
+  for (std::ptrdiff_t begin = 0; begin < n; begin += kRun) {
+    const auto end = first + std::min(n, begin + kRun);
+    for (auto i = first + begin + 1; i < end; ++i) {
+      const Ordered item = *i;
+      auto j = i;
+      for (; j > first + begin && item.bound < (j - 1)->bound; --j)
+        *j = *(j - 1);
+      *j = item;
+    }
+  }
+  for (std::ptrdiff_t width = kRun; width < n; width *= 2) {
+    for (std::ptrdiff_t begin = 0; begin + width < n; begin += 2 * width)
+      MergeByBound(first + begin, first + begin + width, first + std::min(n, begin + 2 * width));
   }
 }
 

@@ -225,9 +225,16 @@ class SensorClustering {
   // sample, once one was clustered since the network was made or imported.
   double moved_ = 0.0;
   std::optional<Eigen::VectorXd> last_sample_;
-  std::vector<Ranked> head_;       // kPartial: the scanned cells, in the scan order
-  std::vector<double> nearest_;    // kPartial: a max-heap of the smallest distances scanned
-  std::vector<Ordered> resorted_;  // kPartial: the scanned head with its new bounds
+  std::vector<Ranked> head_;            // kPartial: the scanned cells, in the scan order
+  std::vector<double> nearest_;         // kPartial: a max-heap of the smallest distances scanned
+  std::vector<Ordered> resorted_;       // kPartial: the scanned head with its new bounds
+  std::vector<Ordered> merge_scratch_;  // SortByBound's buffer, kept: no allocation per sample
+  // Stable sort of [first, last) by bound through merge_scratch_ (std::stable_sort
+  // and std::inplace_merge would allocate a buffer on every call).
+  void SortByBound(std::vector<Ordered>::iterator first, std::vector<Ordered>::iterator last);
+  // Stable merge of the sorted runs [first, middle) and [middle, last).
+  void MergeByBound(std::vector<Ordered>::iterator first, std::vector<Ordered>::iterator middle,
+                    std::vector<Ordered>::iterator last);
   std::vector<std::uint8_t> marks_;
   std::vector<std::uint32_t> scratch_;
   std::vector<std::uint32_t> in_offsets_;
