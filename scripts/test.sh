@@ -4,8 +4,9 @@
 #      errors), then a Release build of the programs (build-release/);
 #   2. sanitizers: the same tests built with AddressSanitizer and
 #      UndefinedBehaviorSanitizer in build-asan/ (the checks that only read
-#      sources or scripts, such as clang_format, run in tier 1 only; one test
-#      at a time, as the daemon tests bound wall-clock delays);
+#      sources or scripts, such as clang_format, and the 100 s bifurcation
+#      over UDP run in tier 1 only; one test at a time, as the daemon tests
+#      bound wall-clock delays);
 #   3. fuzz smoke: each libFuzzer target of tests/fuzz for 10 s from its seed
 #      corpus (scripts/fuzz.sh 10; clang from Debian).
 # Usage: scripts/test.sh [--tier 1|2|3] [ctest arguments for tiers 1 and 2]
@@ -18,6 +19,12 @@ if [ "${1:-}" = "--tier" ]; then
   shift 2
 fi
 source_only='clang_format|readme_config_keys|systemd_units_verify|install_layout'
+# Tier 2 also leaves out the 100 s bifurcation over UDP on arrival time: tier 1
+# runs it for its figures, and under the sanitizers the same daemons and code
+# paths run in RatemdTest.BifurcationOnTheSensorsOwnClock (10 s) and
+# NetnsTest.BifurcationAcrossHostsFoundByMulticast, which keeps the whole run
+# under 40 minutes on this project's 2-core machine.
+sanitizer_skip="$source_only|RatemdTest.BifurcationOverUdp"
 started=$(date +%s)
 tier_done() { echo "test.sh: tier $1 passed ($(( $(date +%s) - started )) s since start)"; }
 
@@ -40,7 +47,7 @@ for tier in "${tiers[@]}"; do
       (cd build-asan &&
         ASAN_OPTIONS=detect_leaks=1:abort_on_error=1:strict_string_checks=1 \
         UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
-        ctest --output-on-failure -j 1 --timeout 900 -E "$source_only" "$@")
+        ctest --output-on-failure -j 1 --timeout 900 -E "$sanitizer_skip" "$@")
       tier_done 2
       ;;
     3)
