@@ -681,7 +681,9 @@ TEST(RatemdTest, GarbageIsDroppedCountedAndNeverAnswered) {
   for (std::size_t n = 1; n < valid.size(); n += valid.size() / 40) {
     garbage.emplace_back(valid.begin(), valid.begin() + static_cast<std::ptrdiff_t>(n));
   }
-  garbage.emplace_back(2000, 0x08);  // oversized
+  garbage.emplace_back(2000, 0x08);   // oversized
+  garbage.emplace_back(3000, 0x08);   // longer than ratemd's 2 KiB receive slot: cut
+  garbage.emplace_back(60000, 0x08);  // and far longer
   std::vector<std::uint8_t> wrong_magic = valid;
   wrong_magic[1] ^= 0xff;  // inside the fixed32 magic
   garbage.push_back(wrong_magic);
@@ -709,6 +711,9 @@ TEST(RatemdTest, GarbageIsDroppedCountedAndNeverAnswered) {
   // A few truncations may still parse as a valid, harmless datagram; every
   // one that did not is counted.
   EXPECT_GE(dropped, 3.0 * static_cast<double>(garbage.size()) * 0.8);
+  // Each of the three over kMaxDatagram, at each port, by its real size: the
+  // two cut to the receive slot as well.
+  EXPECT_GE(Num(s1, "dropped_oversized") - Num(s0, "dropped_oversized"), 9.0);
   // The valid request itself is answered.
   EXPECT_TRUE(SendRawGetsReply(a.status, valid, milliseconds(500)));
 }
