@@ -41,8 +41,11 @@ for tier in "${tiers[@]}"; do
       ;;
     2)
       ./scripts/deps.sh
+      # -O1 -g1, as the sanitizers' documentation advises: line tables are
+      # enough for their stack traces, and it compiles in less than half the
+      # time of -O2 -g (60 s against 26 s for tests/persist/snapshot_test.cc).
       cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DRATEM_SANITIZE=ON -DRATEM_WERROR=ON \
-        -DRATEM_BUILD_BENCH=OFF >/dev/null
+        -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g1 -DNDEBUG" -DRATEM_BUILD_BENCH=OFF >/dev/null
       cmake --build build-asan -j "$(nproc)"
       (cd build-asan &&
         ASAN_OPTIONS=detect_leaks=1:abort_on_error=1:strict_string_checks=1 \

@@ -257,6 +257,7 @@ std::string ToJson(const ratem::wire::StatusReply& r) {
     q["alive"] = p.alive();
     q["last_heard_s"] = p.last_heard_s();
     q["activations_received"] = p.activations_received();
+    q["activations_late"] = p.activations_late();
     q["datagrams_lost"] = p.datagrams_lost();
     peers.push_back(std::move(q));
   }
@@ -316,11 +317,12 @@ std::string ToText(const ratem::wire::StatusReply& r) {
       addr_w = std::max(addr_w, p.address().size() + 2);
     }
     o << "    " << Pad("name", name_w) << Pad("address", addr_w) << Pad("alive", 7)
-      << Pad("last heard s", 14) << Pad("activations", 13) << "lost\n";
+      << Pad("last heard s", 14) << Pad("activations", 13) << Pad("late", 8) << "lost\n";
     for (const auto& p : r.peers()) {
       o << "    " << Pad(p.name(), name_w) << Pad(p.address(), addr_w)
         << Pad(p.alive() ? "yes" : "no", 7) << Pad(Fixed(p.last_heard_s(), 1), 14)
-        << Pad(std::to_string(p.activations_received()), 13) << p.datagrams_lost() << "\n";
+        << Pad(std::to_string(p.activations_received()), 13)
+        << Pad(std::to_string(p.activations_late()), 8) << p.datagrams_lost() << "\n";
     }
   }
   o << "  datagrams   rx " << r.datagrams_rx() << "  tx " << r.datagrams_tx() << "  malformed "

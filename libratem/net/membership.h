@@ -120,8 +120,9 @@ class Membership {
   // Bye to every alive peer and to the group: the clean stop.
   void Bye(Outbox& out);
 
-  // Counts an activation the node took from `name`.
-  void CountActivation(std::string_view name) { table_.CountActivation(name); }
+  // Counts an activation the node took from `name`; `late`: dated before its
+  // last input.
+  void CountActivation(std::string_view name, bool late) { table_.CountActivation(name, late); }
 
   const PeerTable& table() const { return table_; }
   const MembershipOptions& options() const { return options_; }

@@ -232,7 +232,7 @@ void PeerNode::OnPeerDatagram(const wire::Envelope& e, const Endpoint& from, boo
   }
   try {
     node_->OnRemoteActivation(e.sender(), act.map_id(), act.receptor(), act.activity(), t);
-    membership_.CountActivation(e.sender());
+    membership_.CountActivation(e.sender(), last_input_dated_ && t < *last_input_dated_);
   } catch (const std::invalid_argument& ex) {
     ++reporter_.counters.rejected;
     std::uint64_t held = 0;
@@ -246,6 +246,7 @@ void PeerNode::OnInput(const wire::Envelope& e, Time arrival) {
   const Time begin = clock_.Now();
   std::optional<node::StepOutput> out;
   bool sample_time = false;
+  Time dated = arrival;
   try {
     sample_time = options_.use_sample_time && (e.has_sensor_sample() ? e.sensor_sample().has_t_s()
                                                                      : e.event_sample().has_t_s());
@@ -262,6 +263,7 @@ void PeerNode::OnInput(const wire::Envelope& e, Time arrival) {
     if (e.has_sensor_sample()) {
       const wire::SensorSample& s = e.sensor_sample();
       const Time t = options_.use_sample_time && s.has_t_s() ? s.t_s() : arrival;
+      dated = t;
       Eigen::VectorXd& v = sample_;  // kept: no allocation while the size stays
       v.resize(s.values_size());
       for (int i = 0; i < s.values_size(); ++i)
@@ -286,6 +288,7 @@ void PeerNode::OnInput(const wire::Envelope& e, Time arrival) {
     } else {
       const wire::EventSample& s = e.event_sample();
       const Time t = options_.use_sample_time && s.has_t_s() ? s.t_s() : arrival;
+      dated = t;
       out = node_->OnEvent(s.event(), t);
     }
   } catch (const std::invalid_argument& ex) {
@@ -302,6 +305,7 @@ void PeerNode::OnInput(const wire::Envelope& e, Time arrival) {
   }
   if (sample_time)
     last_input_time_ = e.has_sensor_sample() ? e.sensor_sample().t_s() : e.event_sample().t_s();
+  last_input_dated_ = dated;
   if (out) {
     Broadcast(out->activation, arrival);
     Publish(*out);
@@ -394,6 +398,7 @@ wire::StatusReply PeerNode::Status(Time now) const {
     ps->set_alive(p.alive);
     ps->set_last_heard_s(now - p.last_heard);
     ps->set_activations_received(p.activations);
+    ps->set_activations_late(p.activations_late);
     ps->set_datagrams_lost(p.lost());
   }
   r.set_datagrams_rx(c.rx);

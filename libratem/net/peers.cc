@@ -215,9 +215,12 @@ std::vector<Endpoint> PeerTable::DueForGreeting(Time now, std::vector<Endpoint>*
   return due;
 }
 
-void PeerTable::CountActivation(std::string_view name) {
-  if (Peer* p = FindMutable(name))
+void PeerTable::CountActivation(std::string_view name, bool late) {
+  if (Peer* p = FindMutable(name)) {
     ++p->activations;
+    if (late)
+      ++p->activations_late;
+  }
 }
 
 std::vector<std::string> PeerTable::Expire(Time now) {

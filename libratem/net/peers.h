@@ -68,6 +68,9 @@ struct Peer {
   Time last_heard = 0.0;
   bool alive = false;
   std::uint64_t activations = 0;
+  // Of those, dated before this node's last input: they came after an event
+  // of ours that they should have preceded, too late for its prediction.
+  std::uint64_t activations_late = 0;
   ReplayWindow unicast;
   ReplayWindow multicast;
   std::uint64_t lost() const { return unicast.lost(); }
@@ -136,8 +139,9 @@ class PeerTable {
   // candidate_tries times are given up and listed in `given_up`.
   std::vector<Endpoint> DueForGreeting(Time now, std::vector<Endpoint>* given_up);
 
-  // Counts an activation received from `name`.
-  void CountActivation(std::string_view name);
+  // Counts an activation received from `name`; `late`: dated before the
+  // node's last input.
+  void CountActivation(std::string_view name, bool late);
 
   // Marks peers not heard within the timeout as not alive; returns their names.
   std::vector<std::string> Expire(Time now);

@@ -407,6 +407,40 @@ TEST(InMemoryTest, BifurcationOnTheSensorsOwnClock) {
   EXPECT_LE(HitRate(*sa), 0.97);
   EXPECT_GE(HitRate(*sb), 0.97);
   EXPECT_EQ(PeerIn(*sb, "A")->activations_received(), sa->events_in());
+  EXPECT_EQ(PeerIn(*sb, "A")->activations_late(), 0u);
+}
+
+// The same run with A's link to B slower than B's lag (4 to 6 ms against
+// 3 ms): each activation of A comes after B's own event, dated 0.3 s before
+// it, so B counts it as late, and A no longer lifts B above A's own rate.
+// B's activations, 7 to 9 ms after A's event, still come before A's next.
+TEST(InMemoryTest, ActivationsSlowerThanTheLagAreCountedLateAndNoLongerHelp) {
+  Cluster c(2);
+  const auto options = [](Cluster::Member& m) {
+    m.options.use_sample_time = true;
+    m.node_options.warmup = 300;
+    m.node_options.mapping.t_pmax_s = 0.2;
+  };
+  c.Add("A", {"B"}, options);
+  c.Add("B", {"A"}, options);
+  c.net().SetFaults(Delay(0.0005, 0.0005));  // the sensors' links
+  c.net().SetFaults(c["A"].peer_address(), c["B"].peer_address(), Delay(0.004, 0.002));
+  c.Start("A");
+  c.Start("B");
+  ASSERT_TRUE(c.RunUntilTrue([&] { return c.Alive("A", "B") && c.Alive("B", "A"); }, 1.0));
+  Feed(c, Scenario("bifurcation", 1000, 1.0, 2), c.now() + 0.05, 100.0, true);
+  c.RunFor(1000 / 100.0 + 0.5);
+  const auto sa = c.Status("A"), sb = c.Status("B");
+  ASSERT_TRUE(sa && sb);
+  const wire::PeerStatus* from_a = PeerIn(*sb, "A");
+  ASSERT_NE(from_a, nullptr);
+  std::printf("in memory, network 4-6 ms behind a 3 ms lag: B %.4f, late %llu of %llu\n",
+              HitRate(*sb), static_cast<unsigned long long>(from_a->activations_late()),
+              static_cast<unsigned long long>(from_a->activations_received()));
+  EXPECT_EQ(from_a->activations_received(), sa->events_in());
+  EXPECT_EQ(from_a->activations_late(), from_a->activations_received());
+  EXPECT_LT(HitRate(*sb), 0.97);
+  EXPECT_EQ(PeerIn(*sa, "B")->activations_late(), 0u);
 }
 
 // The same seed gives the same run, down to every counter.
