@@ -1034,8 +1034,15 @@ void TemporalMap::Predict() {
   };
   consider(*winner_);
   if (mapping_.repair_chains) {
+    // Another receptor of the front predicts only where it is at least as
+    // active as the winner (or the winner names nothing): a chain of another
+    // context climbs by (16) towards the winner's activity along a shared
+    // middle, and its more practised edge would otherwise outvote the
+    // winner's continuation (docs/design.md 3b).
+    const double winner_activity = receptors_[*winner_].r.activity;
+    const bool winner_named = prediction_.has_value();
     for (const std::uint32_t r : previous_high_) {
-      if (r != *winner_)
+      if (r != *winner_ && (!winner_named || receptors_[r].r.activity >= winner_activity))
         consider(r);
     }
   }

@@ -97,8 +97,8 @@ TEST(ContextTest, TwoContextsOfASharedPairArePredicted) {
   }
 }
 
-TEST(ContextTest, SharedMiddlesOfTwoToFiveAreKeptApart) {
-  for (const int length : {2, 3, 4, 5}) {
+TEST(ContextTest, SharedMiddlesOfTwoToSixAreKeptApart) {
+  for (const int length : {2, 3, 4, 5, 6}) {
     for (const int sequences : {2, 3, 4}) {
       for (const unsigned seed : {1u, 2u}) {
         const Score s = SharedMiddle(MappingOptions{}, length, sequences, seed, 1000);
