@@ -10,7 +10,10 @@ cd "$(dirname "$0")/.."
 
 seconds=${1:-60}
 ./scripts/deps.sh
+# -O1 -g1, as libFuzzer's documentation builds: line tables for the
+# sanitizers' reports, and a quicker build for CI's 10 s smoke.
 CXX=clang++ cmake -S . -B build-fuzz -DCMAKE_BUILD_TYPE=RelWithDebInfo -DRATEM_FUZZ=ON \
+  -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g1 -DNDEBUG" \
   -DRATEM_BUILD_TESTS=OFF -DRATEM_BUILD_BENCH=OFF -DRATEM_WERROR=OFF >/dev/null
 targets=(decode snapshot config readers)
 cmake --build build-fuzz -j "$(nproc)" --target "${targets[@]/#/fuzz_}" >/dev/null

@@ -108,3 +108,7 @@ ratem_test(flood_test SOURCES daemons/flood_test.cc LIBS ratem_net nlohmann_json
            LOCK realtime_daemons)
 target_include_directories(flood_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/daemons)
 add_dependencies(flood_test ratemd ratemctl)
+if(RATEM_SANITIZE)
+  # The sanitized daemon and flooder would saturate both cores at the plain rate.
+  target_compile_definitions(flood_test PRIVATE RATEM_SANITIZED)
+endif()

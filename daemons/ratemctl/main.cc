@@ -278,6 +278,7 @@ std::string ToJson(const ratem::wire::StatusReply& r) {
   j["handler_errors"] = r.handler_errors();
   j["cap_hits"] = r.cap_hits();
   j["peers_forgotten"] = r.peers_forgotten();
+  j["send_errors"] = r.send_errors();
   return ratem::tools::JsonLine(j);
 }
 
@@ -326,7 +327,7 @@ std::string ToText(const ratem::wire::StatusReply& r) {
     }
   }
   o << "  datagrams   rx " << r.datagrams_rx() << "  tx " << r.datagrams_tx() << "  malformed "
-    << r.datagrams_malformed() << "\n";
+    << r.datagrams_malformed() << "  send errors " << r.send_errors() << "\n";
   o << "  dropped     bad MAC " << r.dropped_bad_mac() << "  replayed " << r.dropped_replayed()
     << "  oversized " << r.dropped_oversized() << "  wrong port " << r.dropped_wrong_port()
     << "  refused " << r.dropped_refused() << "  handler errors " << r.handler_errors()

@@ -33,6 +33,7 @@ struct Counters {
   std::uint64_t handler_errors = 0;
   std::uint64_t cap_hits = 0;
   std::uint64_t peers_forgotten = 0;
+  std::uint64_t send_errors = 0;  // datagrams a transport refused to send
 };
 
 enum class LogLevel { kDebug, kInfo, kWarn, kError };

@@ -92,6 +92,7 @@ void PeerNode::Flush(Outbox& out) {
 void PeerNode::SendTo(Transport& t, const Endpoint& to, std::span<const std::uint8_t> bytes) {
   std::string error;
   if (!t.Send(to, bytes, &error)) {
+    ++reporter_.counters.send_errors;
     std::uint64_t held = 0;
     if (reporter_.drop.Allow(clock_.Now(), &held))
       reporter_.Log(LogLevel::kDebug, "send to " + Text(to) + " failed: " + error + " (" +
@@ -401,8 +402,16 @@ wire::StatusReply PeerNode::Status(Time now) const {
     ps->set_activations_late(p.activations_late);
     ps->set_datagrams_lost(p.lost());
   }
+  // A gathered send the kernel refused at the batch's end was counted in tx
+  // when Send took it: it moves to send_errors.
+  std::uint64_t deferred = 0;
+  for (const Transport* t : {transports_.peer, transports_.status, transports_.output}) {
+    if (t != nullptr)
+      deferred += t->deferred_send_failures();
+  }
   r.set_datagrams_rx(c.rx);
-  r.set_datagrams_tx(c.tx);
+  r.set_datagrams_tx(c.tx - std::min(deferred, c.tx));
+  r.set_send_errors(c.send_errors + deferred);
   r.set_datagrams_malformed(c.malformed);
   r.set_latency_p50_us(latency_.Quantile(0.5));
   r.set_latency_p99_us(latency_.Quantile(0.99));
@@ -432,7 +441,7 @@ void PeerNode::OnStatusRequest(const wire::Envelope& request, std::size_t size,
   wire::StatusReply* r = e.mutable_status_reply();
   *r = Status(now);
   r->set_nonce(request.status_request().nonce());
-  r->set_datagrams_tx(reporter_.counters.tx + 1);  // this reply too
+  r->set_datagrams_tx(r->datagrams_tx() + 1);  // this reply too
   // Never larger than the request: no amplification (chrony's rule).
   const auto bytes = EncodeStatusReply(e, size);
   if (!bytes) {

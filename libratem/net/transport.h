@@ -41,6 +41,9 @@ class Transport {
   virtual void Receive(Handler handler) = 0;
   // Stops receiving; sends fail from now on.
   virtual void Close() = 0;
+  // Datagrams Send accepted and the kernel then refused, when it sends later
+  // than the call (UdpTransport's gathered sends): lost, and counted here.
+  virtual std::uint64_t deferred_send_failures() const { return 0; }
 };
 
 // The time transports stamp arrivals with: the monotonic clock (SteadyClock)

@@ -106,6 +106,7 @@ class UdpTransport final : public Transport {
   std::uint64_t send_calls() const { return send_calls_; }
   std::uint64_t gathered_sent() const { return gathered_sent_; }
   std::uint64_t gathered_failed() const { return gathered_failed_; }
+  std::uint64_t deferred_send_failures() const override { return gathered_failed_; }
 
   // Sends what was gathered (SendBatching::End calls it).
   void FlushSends();

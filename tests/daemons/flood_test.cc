@@ -24,6 +24,18 @@ namespace {
 using Clock = std::chrono::steady_clock;
 using std::chrono::milliseconds;
 
+// Garbage datagrams a second, sent in bursts of 1 ms. The sanitized daemon
+// (tier 2: -O1 and ASan) takes several times longer per datagram, and with
+// the flooder, itself sanitized, 75 000/s saturate both cores of the CI
+// machine: the round trips then measure the scheduler (p99 41 ms in CI at
+// -O1), not the transport's fairness. A third of the rate loads them as the
+// plain rate loads the plain build.
+#ifdef RATEM_SANITIZED
+constexpr int kFloodPerMs = 25;
+#else
+constexpr int kFloodPerMs = 75;
+#endif
+
 double P99(std::vector<double> us) {
   std::sort(us.begin(), us.end());
   return us.empty() ? 0.0 : us[std::min(us.size() - 1, us.size() * 99 / 100)];
@@ -68,7 +80,7 @@ TEST(FloodTest, AGarbageFloodOfTheSensorPortLeavesThePeerAndStatusPortsServed) {
   int quiet_lost = 0;
   measure(quiet, quiet_lost);
 
-  // 75 000 garbage datagrams a second at the sensor port, in bursts of 1 ms.
+  // kFloodPerMs * 1 000 garbage datagrams a second at the sensor port.
   std::atomic<bool> stop{false};
   std::atomic<long> sent{0};
   std::thread flooder([&] {
@@ -78,8 +90,8 @@ TEST(FloodTest, AGarbageFloodOfTheSensorPortLeavesThePeerAndStatusPortsServed) {
     const auto start = Clock::now();
     long k = 0;
     while (!stop) {
-      std::this_thread::sleep_until(start + std::chrono::microseconds(k * 1000 / 75));
-      for (int b = 0; b < 75; ++b, ++k) {
+      std::this_thread::sleep_until(start + std::chrono::microseconds(k * 1000 / kFloodPerMs));
+      for (int b = 0; b < kFloodPerMs; ++b, ++k) {
         for (auto& byte : garbage)
           byte = static_cast<std::uint8_t>(random());
         attacker.SendBytes(ports.input, garbage);

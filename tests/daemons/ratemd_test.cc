@@ -309,7 +309,8 @@ TEST(RatemdTest, StatusShowsCoverageEventAccuracyAndRemovals) {
                                                      "dropped_refused",
                                                      "handler_errors",
                                                      "cap_hits",
-                                                     "peers_forgotten"}));
+                                                     "peers_forgotten",
+                                                     "send_errors"}));
   ASSERT_EQ(ordered.at("peers").size(), 1u);
   EXPECT_EQ(
       Keys(ordered.at("peers").at(0)),

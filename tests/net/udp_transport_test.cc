@@ -164,12 +164,48 @@ TEST(UdpTransportTest, SendsMadeWhileABatchIsHandledGoOutTogetherAtItsEnd) {
   EXPECT_EQ(out.gathered_sent(), 6u);
   EXPECT_EQ(out.send_calls(), 2u);
   EXPECT_EQ(out.gathered_failed(), 0u);
+  EXPECT_EQ(out.deferred_send_failures(), 0u);
   // Outside a batch a send goes at once.
   EXPECT_FALSE(sends.active());
   EXPECT_TRUE(out.Send(sink.local(), std::vector<std::uint8_t>{7}));
   EXPECT_EQ(out.gathered_sent(), 6u);
   RunUntil(io, [&] { return got.size() == 7; });
   EXPECT_EQ(got.back(), 7);
+}
+
+// A gathered send the kernel refuses (port 0: EINVAL, on loopback) is known
+// only at the batch's end: it is counted, and the others still go out.
+TEST(UdpTransportTest, AGatheredSendTheKernelRefusesIsCounted) {
+  boost::asio::io_context io;
+  SteadyClock clock;
+  SendBatching sends;
+  UdpTransport in(io, clock, {8, 2048, &sends, 4});
+  UdpTransport out(io, clock, {8, 2048, &sends, 4});
+  UdpTransport sink(io, clock);
+  in.Bind(Loopback(), "in");
+  out.Bind(Loopback(), "out");
+  sink.Bind(Loopback(), "sink");
+  Endpoint nowhere = sink.local();
+  nowhere.port = 0;
+  std::vector<std::uint8_t> got;
+  sink.Receive([&](const Datagram& d) { got.push_back(d.bytes[0]); });
+  in.Receive([&](const Datagram& d) {
+    EXPECT_TRUE(out.Send(sink.local(), std::vector<std::uint8_t>{d.bytes[0]}));
+    EXPECT_TRUE(out.Send(nowhere, std::vector<std::uint8_t>{99}));  // taken, refused later
+    EXPECT_TRUE(out.Send(sink.local(),
+                         std::vector<std::uint8_t>{static_cast<std::uint8_t>(d.bytes[0] + 1)}));
+  });
+  Sender sender;
+  sender.Send(in.local(), {1});
+  RunUntil(io, [&] { return got.size() == 2; });
+  EXPECT_EQ(got, (std::vector<std::uint8_t>{1, 2}));
+  EXPECT_EQ(out.gathered_sent(), 2u);
+  EXPECT_EQ(out.deferred_send_failures(), 1u);
+  // Outside a batch the refusal is at once, and Send says so.
+  std::string error;
+  EXPECT_FALSE(out.Send(nowhere, std::vector<std::uint8_t>{98}, &error));
+  EXPECT_FALSE(error.empty());
+  EXPECT_EQ(out.deferred_send_failures(), 1u);
 }
 
 TEST(UdpTransportTest, OptionsMustBePositive) {
