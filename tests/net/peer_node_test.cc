@@ -10,6 +10,7 @@
 
 #include <cstdio>
 #include <string>
+#include <utility>
 
 #include "cluster.h"
 #include "sim/scenario.h"
@@ -377,13 +378,11 @@ TEST(InMemoryTest, BifurcationOverTheProtocol) {
   EXPECT_EQ(sa->latency_max_us(), 0.0);
 }
 
-// RatemdTest.BifurcationOnTheSensorsOwnClock in virtual time: inputs and
+// The bifurcation on the sensors' clock in virtual time: inputs and
 // activations dated by the sensors' timestamps (1 s intervals, sent every
-// 10 ms, seed 2). The network's delay (0.5 to 1 ms) stays below B's lag
-// behind A (3 ms at this speed): an activation of A that came after B's own
-// event would come too late for B's prediction, sample time or not (B
-// falls to 0.96 with 1 to 5 ms).
-TEST(InMemoryTest, BifurcationOnTheSensorsOwnClock) {
+// 10 ms, seed 2; B's lag behind A is 3 ms at this speed). Every link delays
+// 0.5 to 1 ms, A's link to B `a_to_b`. Returns the status of A and of B.
+std::pair<wire::StatusReply, wire::StatusReply> BifurcationOnTheSampleClock(LinkFaults a_to_b) {
   Cluster c(2);
   const auto options = [](Cluster::Member& m) {
     m.options.use_sample_time = true;
@@ -393,21 +392,32 @@ TEST(InMemoryTest, BifurcationOnTheSensorsOwnClock) {
   c.Add("A", {"B"}, options);
   c.Add("B", {"A"}, options);
   c.net().SetFaults(Delay(0.0005, 0.0005));
+  c.net().SetFaults(c["A"].peer_address(), c["B"].peer_address(), a_to_b);
   c.Start("A");
   c.Start("B");
-  ASSERT_TRUE(c.RunUntilTrue([&] { return c.Alive("A", "B") && c.Alive("B", "A"); }, 1.0));
+  EXPECT_TRUE(c.RunUntilTrue([&] { return c.Alive("A", "B") && c.Alive("B", "A"); }, 1.0));
   Feed(c, Scenario("bifurcation", 1000, 1.0, 2), c.now() + 0.05, 100.0, true);
   c.RunFor(1000 / 100.0 + 0.5);
   const auto sa = c.Status("A"), sb = c.Status("B");
-  ASSERT_TRUE(sa && sb);
-  std::printf("in memory, bifurcation on the sensors' clock: A %.4f, B %.4f\n", HitRate(*sa),
-              HitRate(*sb));
-  EXPECT_EQ(sb->events_in(), 1000u);
-  EXPECT_GE(HitRate(*sa), 0.92);
-  EXPECT_LE(HitRate(*sa), 0.97);
-  EXPECT_GE(HitRate(*sb), 0.97);
-  EXPECT_EQ(PeerIn(*sb, "A")->activations_received(), sa->events_in());
-  EXPECT_EQ(PeerIn(*sb, "A")->activations_late(), 0u);
+  EXPECT_TRUE(sa && sb);
+  return {sa.value_or(wire::StatusReply{}), sb.value_or(wire::StatusReply{})};
+}
+
+// RatemdTest.BifurcationOnTheSensorsOwnClock in virtual time. The network's
+// delay stays below B's lag: an activation of A that came after B's own
+// event would come too late for B's prediction, sample time or not (the
+// next test).
+TEST(InMemoryTest, BifurcationOnTheSensorsOwnClock) {
+  const auto [sa, sb] = BifurcationOnTheSampleClock(Delay(0.0005, 0.0005));
+  std::printf("in memory, bifurcation on the sensors' clock: A %.4f, B %.4f\n", HitRate(sa),
+              HitRate(sb));
+  EXPECT_EQ(sb.events_in(), 1000u);
+  EXPECT_GE(HitRate(sa), 0.92);
+  EXPECT_LE(HitRate(sa), 0.97);
+  EXPECT_GE(HitRate(sb), 0.97);
+  ASSERT_NE(PeerIn(sb, "A"), nullptr);
+  EXPECT_EQ(PeerIn(sb, "A")->activations_received(), sa.events_in());
+  EXPECT_EQ(PeerIn(sb, "A")->activations_late(), 0u);
 }
 
 // The same run with A's link to B slower than B's lag (4 to 6 ms against
@@ -415,32 +425,17 @@ TEST(InMemoryTest, BifurcationOnTheSensorsOwnClock) {
 // it, so B counts it as late, and A no longer lifts B above A's own rate.
 // B's activations, 7 to 9 ms after A's event, still come before A's next.
 TEST(InMemoryTest, ActivationsSlowerThanTheLagAreCountedLateAndNoLongerHelp) {
-  Cluster c(2);
-  const auto options = [](Cluster::Member& m) {
-    m.options.use_sample_time = true;
-    m.node_options.warmup = 300;
-    m.node_options.mapping.t_pmax_s = 0.2;
-  };
-  c.Add("A", {"B"}, options);
-  c.Add("B", {"A"}, options);
-  c.net().SetFaults(Delay(0.0005, 0.0005));  // the sensors' links
-  c.net().SetFaults(c["A"].peer_address(), c["B"].peer_address(), Delay(0.004, 0.002));
-  c.Start("A");
-  c.Start("B");
-  ASSERT_TRUE(c.RunUntilTrue([&] { return c.Alive("A", "B") && c.Alive("B", "A"); }, 1.0));
-  Feed(c, Scenario("bifurcation", 1000, 1.0, 2), c.now() + 0.05, 100.0, true);
-  c.RunFor(1000 / 100.0 + 0.5);
-  const auto sa = c.Status("A"), sb = c.Status("B");
-  ASSERT_TRUE(sa && sb);
-  const wire::PeerStatus* from_a = PeerIn(*sb, "A");
+  const auto [sa, sb] = BifurcationOnTheSampleClock(Delay(0.004, 0.002));
+  const wire::PeerStatus* from_a = PeerIn(sb, "A");
   ASSERT_NE(from_a, nullptr);
+  ASSERT_NE(PeerIn(sa, "B"), nullptr);
   std::printf("in memory, network 4-6 ms behind a 3 ms lag: B %.4f, late %llu of %llu\n",
-              HitRate(*sb), static_cast<unsigned long long>(from_a->activations_late()),
+              HitRate(sb), static_cast<unsigned long long>(from_a->activations_late()),
               static_cast<unsigned long long>(from_a->activations_received()));
-  EXPECT_EQ(from_a->activations_received(), sa->events_in());
+  EXPECT_EQ(from_a->activations_received(), sa.events_in());
   EXPECT_EQ(from_a->activations_late(), from_a->activations_received());
-  EXPECT_LT(HitRate(*sb), 0.97);
-  EXPECT_EQ(PeerIn(*sa, "B")->activations_late(), 0u);
+  EXPECT_LT(HitRate(sb), 0.97);
+  EXPECT_EQ(PeerIn(sa, "B")->activations_late(), 0u);
 }
 
 // The same seed gives the same run, down to every counter.

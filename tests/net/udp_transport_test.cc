@@ -135,18 +135,28 @@ TEST(UdpTransportTest, ADatagramLongerThanTheSlotIsCutAndSaysSo) {
   EXPECT_EQ(seen[1], std::make_pair(std::size_t{64}, std::size_t{64}));
 }
 
-TEST(UdpTransportTest, SendsMadeWhileABatchIsHandledGoOutTogetherAtItsEnd) {
+// Two transports that gather their sends while a batch is handled (`in`
+// receives, `out` sends, at most four held), and a plain `sink` whose
+// datagrams' first bytes are collected in `got`.
+struct GatheringPair {
   boost::asio::io_context io;
   SteadyClock clock;
   SendBatching sends;
-  UdpTransport in(io, clock, {8, 2048, &sends, 4});
-  UdpTransport out(io, clock, {8, 2048, &sends, 4});
-  UdpTransport sink(io, clock);
-  in.Bind(Loopback(), "in");
-  out.Bind(Loopback(), "out");
-  sink.Bind(Loopback(), "sink");
+  UdpTransport in{io, clock, {8, 2048, &sends, 4}};
+  UdpTransport out{io, clock, {8, 2048, &sends, 4}};
+  UdpTransport sink{io, clock};
   std::vector<std::uint8_t> got;
-  sink.Receive([&](const Datagram& d) { got.push_back(d.bytes[0]); });
+  GatheringPair() {
+    in.Bind(Loopback(), "in");
+    out.Bind(Loopback(), "out");
+    sink.Bind(Loopback(), "sink");
+    sink.Receive([this](const Datagram& d) { got.push_back(d.bytes[0]); });
+  }
+};
+
+TEST(UdpTransportTest, SendsMadeWhileABatchIsHandledGoOutTogetherAtItsEnd) {
+  GatheringPair pair;
+  auto& [io, clock, sends, in, out, sink, got] = pair;
   // Each datagram in makes three out, by the other transport.
   in.Receive([&](const Datagram& d) {
     for (std::uint8_t k = 0; k < 3; ++k)
@@ -176,19 +186,10 @@ TEST(UdpTransportTest, SendsMadeWhileABatchIsHandledGoOutTogetherAtItsEnd) {
 // A gathered send the kernel refuses (port 0: EINVAL, on loopback) is known
 // only at the batch's end: it is counted, and the others still go out.
 TEST(UdpTransportTest, AGatheredSendTheKernelRefusesIsCounted) {
-  boost::asio::io_context io;
-  SteadyClock clock;
-  SendBatching sends;
-  UdpTransport in(io, clock, {8, 2048, &sends, 4});
-  UdpTransport out(io, clock, {8, 2048, &sends, 4});
-  UdpTransport sink(io, clock);
-  in.Bind(Loopback(), "in");
-  out.Bind(Loopback(), "out");
-  sink.Bind(Loopback(), "sink");
+  GatheringPair pair;
+  auto& [io, clock, sends, in, out, sink, got] = pair;
   Endpoint nowhere = sink.local();
   nowhere.port = 0;
-  std::vector<std::uint8_t> got;
-  sink.Receive([&](const Datagram& d) { got.push_back(d.bytes[0]); });
   in.Receive([&](const Datagram& d) {
     EXPECT_TRUE(out.Send(sink.local(), std::vector<std::uint8_t>{d.bytes[0]}));
     EXPECT_TRUE(out.Send(nowhere, std::vector<std::uint8_t>{99}));  // taken, refused later
