@@ -247,12 +247,13 @@ void PeerNode::OnInput(const wire::Envelope& e, Time arrival) {
   const Time begin = clock_.Now();
   std::optional<node::StepOutput> out;
   bool sample_time = false;
-  Time dated = arrival;
+  Time dated = arrival;  // the input's own t_s with use_sample_time, else its arrival
   try {
     sample_time = options_.use_sample_time && (e.has_sensor_sample() ? e.sensor_sample().has_t_s()
                                                                      : e.event_sample().has_t_s());
     if (sample_time) {
       const Time t = e.has_sensor_sample() ? e.sensor_sample().t_s() : e.event_sample().t_s();
+      dated = t;
       if (last_input_time_ && !(std::abs(t - *last_input_time_) <= options_.max_skew_s)) {
         reporter_.Refuse(reporter_.refused, clock_.Now(),
                          "an input at t = " + std::to_string(t) + " s, more than " +
@@ -263,13 +264,11 @@ void PeerNode::OnInput(const wire::Envelope& e, Time arrival) {
     }
     if (e.has_sensor_sample()) {
       const wire::SensorSample& s = e.sensor_sample();
-      const Time t = options_.use_sample_time && s.has_t_s() ? s.t_s() : arrival;
-      dated = t;
       Eigen::VectorXd& v = sample_;  // kept: no allocation while the size stays
       v.resize(s.values_size());
       for (int i = 0; i < s.values_size(); ++i)
         v[i] = s.values(i);
-      const node::SampleOutput sampled = node_->OnSample(v, t);
+      const node::SampleOutput sampled = node_->OnSample(v, dated);
       if (sampled.precision_chosen) {
         const clustering::ClusteringOptions& c = node_->options().clustering;
         reporter_.Log(LogLevel::kInfo,
@@ -287,10 +286,7 @@ void PeerNode::OnInput(const wire::Envelope& e, Time arrival) {
       }
       out = sampled.step;
     } else {
-      const wire::EventSample& s = e.event_sample();
-      const Time t = options_.use_sample_time && s.has_t_s() ? s.t_s() : arrival;
-      dated = t;
-      out = node_->OnEvent(s.event(), t);
+      out = node_->OnEvent(e.event_sample().event(), dated);
     }
   } catch (const std::invalid_argument& ex) {
     ++reporter_.counters.rejected;
@@ -305,7 +301,7 @@ void PeerNode::OnInput(const wire::Envelope& e, Time arrival) {
     return;
   }
   if (sample_time)
-    last_input_time_ = e.has_sensor_sample() ? e.sensor_sample().t_s() : e.event_sample().t_s();
+    last_input_time_ = dated;
   last_input_dated_ = dated;
   if (out) {
     Broadcast(out->activation, arrival);
