@@ -147,10 +147,10 @@ echo "ratem-world, seeds 1-3, 3600 s of virtual time (about 50 passes of the rob
 echo "rooms and a corridor), the default settings of section 3 below. Growth is over the last 1200 s (the"
 echo "same seed's run of 2400 s is the same world up to then)."
 echo
-echo "| seed | modality | cells at 2400 s | at 3600 s | growth | receptors at 2400 s | at 3600 s | growth | coverage | hits/pred | event-acc | markov |"
-echo "|---|---|---|---|---|---|---|---|---|---|---|---|"
+echo "| seed | modality | cells at 2400 s | at 3600 s | growth | receptors at 2400 s | at 3600 s | growth | coverage | hits/pred | event-acc | markov | markov-4 |"
+echo "|---|---|---|---|---|---|---|---|---|---|---|---|---|"
 # Default settings: every modality chooses its own precision ("auto"), the
-# laser takes the histogram front end (ratem-sim's defaults, docs/design.md 3c).
+# laser takes the pairs front end (ratem-sim's defaults, docs/design.md 3c).
 world_args=(--clustering.hysteresis=0.8 --warmup 300)
 for seed in 1 2 3; do
   progress "ratem-world seed $seed"
@@ -162,7 +162,7 @@ for seed in 1 2 3; do
     $( [ $seed = 1 ] && echo --trace "$work/world.csv" ) | rows >"$work/w$seed.rows"
   for name in laser sonar external; do
     a=$(grep "\"name\":\"$name\"" "$work/w${seed}_2400.rows"); b=$(grep "\"name\":\"$name\"" "$work/w$seed.rows")
-    echo "| $seed | $name | $(get cells "$a") | $(get cells "$b") | $(growth "$(get cells "$a")" "$(get cells "$b")") | $(get receptors "$a") | $(get receptors "$b") | $(growth "$(get receptors "$a")" "$(get receptors "$b")") | $(get coverage "$b" | short) | $(get hit_rate "$b" | short) | $(get event_accuracy "$b" | short) | $(get markov_accuracy "$b" | short) |"
+    echo "| $seed | $name | $(get cells "$a") | $(get cells "$b") | $(growth "$(get cells "$a")" "$(get cells "$b")") | $(get receptors "$a") | $(get receptors "$b") | $(growth "$(get receptors "$a")" "$(get receptors "$b")") | $(get coverage "$b" | short) | $(get hit_rate "$b" | short) | $(get event_accuracy "$b" | short) | $(get markov_accuracy "$b" | short) | $(get markov4_accuracy "$b" | short) |"
   done
 done
 echo
@@ -176,7 +176,7 @@ echo
 echo "The runs of section 2, 3600 s each, at ratem-sim's default settings: no per-modality"
 echo "precision. Every modality sets its own (clustering.precision = \"auto\"; column p is the"
 echo "value it chose from its first 300 samples); the on-board laser (90 beams, 5 Hz) takes the"
-echo "histogram front end, the sonar ring (16, 8 Hz) and the external laser on a corridor wall"
+echo "pairs front end, the sonar ring (16, 8 Hz) and the external laser on a corridor wall"
 echo "(90 beams, 5 Hz, sees the robot only within 4 m) raw samples (docs/design.md 3c)."
 echo "Clustering hysteresis 0.8 (the winner changes only to a cell closer than 0.8 times the"
 echo "winner's distance; not in the paper, see docs/design.md 3a). Warm-up 300 events per modality."
@@ -210,17 +210,17 @@ echo "![figure 3 on ratem-world](plots/fig3-world.png)"
 echo
 echo "## 4. Recorded logs"
 echo
-echo "At ratem-sim's default settings (\"default\": the laser's histogram front end, precision"
+echo "At ratem-sim's default settings (\"default\": the laser's pairs front end, precision"
 echo "\"auto\", column p the value chosen), and, for comparison, raw samples at the fixed"
 echo "precisions the earlier tables used (\"raw p\"). The first 100 events of each log are not"
 echo "scored."
 echo
-echo "| log | modality | setting | p | samples | cells | events | receptors | hits/pred | coverage | event-acc | markov | exact-NN hits/pred | loc. median m | loc. precision | loc. recall |"
-echo "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
+echo "| log | modality | setting | p | samples | cells | events | receptors | hits/pred | coverage | event-acc | markov | markov-4 | exact-NN hits/pred | loc. median m | loc. precision | loc. recall |"
+echo "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
 run_log() {  # run_log LABEL SETTING ratem-sim-input-args...
   local label=$1 setting=$2; shift 2
   "$sim" "$@" --warmup 100 --baselines --json | rows | while read -r line; do
-    echo "| $label | $(get name "$line") | $setting | $(get precision "$line" | short) | $(get samples "$line") | $(get cells "$line") | $(get events "$line") | $(get receptors "$line") | $(get hit_rate "$line" | short) | $(get coverage "$line" | short) | $(get event_accuracy "$line" | short) | $(get markov_accuracy "$line" | short) | $(get exact_hit_rate "$line" | short) | $(get localisation_median_m "$line" | fixed 4) | $(get localisation_precision "$line" | short 4) | $(get localisation_recall "$line" | short 4) |"
+    echo "| $label | $(get name "$line") | $setting | $(get precision "$line" | short) | $(get samples "$line") | $(get cells "$line") | $(get events "$line") | $(get receptors "$line") | $(get hit_rate "$line" | short) | $(get coverage "$line" | short) | $(get event_accuracy "$line" | short) | $(get markov_accuracy "$line" | short) | $(get markov4_accuracy "$line" | short) | $(get exact_hit_rate "$line" | short) | $(get localisation_median_m "$line" | fixed 4) | $(get localisation_precision "$line" | short 4) | $(get localisation_recall "$line" | short 4) |"
   done
 }
 progress "recorded logs"
@@ -230,8 +230,10 @@ aces=(--carmen tests/data/radish-aces-corrected.log.gz)
 run_log "UCI wall-following sonar (24, ~9 Hz)" default "${uci[@]}" | tee "$work/uci.row"
 run_log "UCI wall-following sonar (24, ~9 Hz)" "raw p 7" "${uci[@]}" --raw-front-ends --precision sonar=7
 run_log "Radish intel (laser every ~3 s)" default "${intel[@]}" | tee "$work/intel.row"
+run_log "Radish intel (laser every ~3 s)" histogram "${intel[@]}" --features laser=histogram
 run_log "Radish intel (laser every ~3 s)" "raw p 25" "${intel[@]}" --raw-front-ends --precision laser=25
 run_log "Radish ACES" default "${aces[@]}" | tee "$work/aces.row"
+run_log "Radish ACES" histogram "${aces[@]}" --features laser=histogram
 run_log "Radish ACES" "raw p 25" "${aces[@]}" --raw-front-ends --precision laser=25
 # Held out (tests/data/README.md): reported only, never tuned on, at the
 # default settings.
@@ -266,6 +268,8 @@ target_rows() {  # target_rows LABEL ROWFILE BEFORE_ACC BEFORE_MARKOV
   acc=$(cut -d'|' -f11 <<<"$line" | tr -d ' '); markov=$(cut -d'|' -f12 <<<"$line" | tr -d ' ')
   echo "| event-acc >= 1.5 x markov | $1 | $acc vs $markov ($(ratio "$acc" "$markov")x) | $3 vs $4 | - | $(yes_if "$acc >= 1.5 * $markov && $markov > 0") |"
   echo "| markov >= 0.2 | $1 | $markov | $4 | - | $(yes_if "$markov >= 0.2") |"
+  m4=$(cut -d'|' -f13 <<<"$line" | tr -d ' ')
+  echo "| (what context holds: markov-4 / markov) | $1 | $m4 vs $markov ($(ratio "$m4" "$markov")x) | - | - | - |"
 }
 target_rows "UCI sonar" "$work/uci.row" 0.496 0.246
 target_rows "Radish intel" "$work/intel.row" 0.022 0.031

@@ -215,6 +215,8 @@ void PrintSampleJson(const std::vector<ratem::sim::SampleModalityReport>& report
     m["markov_hits"] = r.markov_hits;
     m["markov_coverage"] = r.markov_coverage();
     m["markov_accuracy"] = r.markov_accuracy();
+    m["markov4_hits"] = r.markov4_hits;
+    m["markov4_accuracy"] = r.markov4_accuracy();
     if (r.exact) {
       m["exact_hit_rate"] = r.exact->hit_rate;
       m["exact_cells"] = r.exact->status.cells;
@@ -278,8 +280,8 @@ void PrintSampleTable(const std::vector<ratem::sim::SampleModalityReport>& repor
 }
 
 // The modalities ratem-sim treats as range scanners: CARMEN's laser and
-// ratem-world's on-board and external lasers get the histogram front end
-// unless --features or --raw-front-ends says otherwise (docs/design.md 3c).
+// ratem-world's on-board laser get the pairs front end unless --features or
+// --raw-front-ends says otherwise (docs/design.md 3c).
 constexpr const char* kRangeScanners[] = {"laser"};
 
 // What the command line asks for. The schema binds its fields: it must not move.
@@ -357,9 +359,10 @@ std::optional<int> ParseArgs(int argc, char** argv, Args& args) {
                  "the UCI wall-following sonar CSV (24 ranges, no times)");
   app.add_option("--uci-rate", args.uci_rate_hz, "with --uci-sonar: samples per second")
       ->capture_default_str();
-  app.add_option("--features", args.features,
-                 "MODALITY=KIND: the front end of one modality, raw, sorted, histogram or fft (may "
-                 "repeat); laser defaults to histogram");
+  app.add_option(
+      "--features", args.features,
+      "MODALITY=KIND: the front end of one modality, raw, sorted, histogram, fft or pairs "
+      "(may repeat); laser defaults to pairs");
   app.add_flag("--raw-front-ends", args.raw_everywhere,
                "no built-in front ends: every modality takes clustering.features");
   app.add_option("--precision", args.precisions,
@@ -421,13 +424,13 @@ void SetFrontEnds(Args& args) {
   };
   if (!args.raw_everywhere) {
     for (const char* scanner : kRangeScanners)
-      of(scanner).features = ratem::clustering::Features::kHistogram;
+      of(scanner).features = ratem::clustering::Features::kPairs;
   }
   for (const std::string& f : args.features) {
     const auto [modality, name] = split("--features", f);
     const auto kind = ratem::clustering::ParseFeatures(name);
     if (!kind)
-      throw UsageError("--features " + f + ": expected raw, sorted, histogram or fft");
+      throw UsageError("--features " + f + ": expected raw, sorted, histogram, fft or pairs");
     of(modality).features = *kind;
   }
   for (const std::string& p : args.precisions) {

@@ -35,8 +35,9 @@ void Validate(const ClusteringOptions& options) {
           "clustering.search", "must be \"partial\" or \"exact\"",
           static_cast<int>(options.search));
   Require(options.features == Features::kRaw || options.features == Features::kSorted ||
-              options.features == Features::kHistogram || options.features == Features::kFft,
-          "clustering.features", "must be \"raw\", \"sorted\", \"histogram\" or \"fft\"",
+              options.features == Features::kHistogram || options.features == Features::kFft ||
+              options.features == Features::kPairs,
+          "clustering.features", "must be \"raw\", \"sorted\", \"histogram\", \"fft\" or \"pairs\"",
           static_cast<int>(options.features));
   Require(options.feature_bins >= 2 && options.feature_bins <= 4096, "clustering.feature_bins",
           "must be in [2, 4096]", options.feature_bins);
@@ -58,13 +59,15 @@ const char* FeaturesName(Features features) {
       return "histogram";
     case Features::kFft:
       return "fft";
+    case Features::kPairs:
+      return "pairs";
   }
   return "unknown";
 }
 
 std::optional<Features> ParseFeatures(std::string_view name) {
-  for (const Features f :
-       {Features::kRaw, Features::kSorted, Features::kHistogram, Features::kFft}) {
+  for (const Features f : {Features::kRaw, Features::kSorted, Features::kHistogram, Features::kFft,
+                           Features::kPairs}) {
     if (name == FeaturesName(f))
       return f;
   }

@@ -17,6 +17,7 @@ enum class Features {
   kSorted,     // the ranges sorted, as feature_bins quantiles
   kHistogram,  // the share of beams per range bin over [0, feature_range]
   kFft,        // magnitudes of the first feature_bins Fourier coefficients
+  kPairs,      // relations between the scan's points: length x direction harmonics
 };
 
 // Parameters of the sensor clustering (paper 2-1). Field names are the config
@@ -44,8 +45,10 @@ struct ClusteringOptions {
   int max_cells = 20000;
   // The front end: what the cells are made of. raw = the paper's samples.
   Features features = Features::kRaw;
-  int feature_bins = 32;        // values per sample for sorted, histogram, fft; [2, 4096]
-  double feature_range = 10.0;  // histogram: ranges binned over [0, this], sample units; > 0
+  int feature_bins = 32;        // values per sample for sorted, histogram, fft (pairs: 3 times
+                                // as many); [2, 4096]
+  double feature_range = 10.0;  // histogram: ranges binned over [0, this]; pairs: farther beams
+                                // are no return, segments binned over [0, this]; > 0
   // clustering.precision = "auto": p is chosen from the first `auto_samples`
   // samples' features, `auto_factor` times the mean of the larger half of the
   // steps between consecutive samples (ChoosePrecision); `precision` is then
@@ -59,7 +62,7 @@ struct ClusteringOptions {
 // ratem::OptionsError naming the parameter, e.g. "clustering.precision".
 void Validate(const ClusteringOptions& options);
 
-// The config spelling of `features`: "raw", "sorted", "histogram" or "fft".
+// The config spelling of `features`: "raw", "sorted", "histogram", "fft" or "pairs".
 const char* FeaturesName(Features features);
 
 // The front end spelled `name`; nullopt for any other string.

@@ -85,6 +85,85 @@ void FrontEnd::Apply(const Eigen::VectorXd& raw, Eigen::VectorXd* out) {
       }
       return;
     }
+    case Features::kPairs: {
+      PairFeatures(raw, first, out);
+      return;
+    }
+  }
+}
+
+void FrontEnd::PairFeatures(const Eigen::VectorXd& raw, bool first, Eigen::VectorXd* out) {
+  const auto n = static_cast<std::size_t>(raw.size());
+  if (first) {
+    cos_.resize(n);
+    sin_.resize(n);
+    for (std::size_t i = 0; i < n; ++i) {
+      const double phi =
+          n == 1 ? 0.0
+                 : std::numbers::pi * (static_cast<double>(i) / static_cast<double>(n - 1) - 0.5);
+      cos_[i] = std::cos(phi);
+      sin_[i] = std::sin(phi);
+    }
+  }
+  // The scan's points: every beam that returned within feature_range, at most
+  // kMaxPairPoints of them, evenly spread over the scan.
+  points_.clear();
+  std::size_t valid = 0;
+  for (std::size_t i = 0; i < n; ++i)
+    valid += raw(static_cast<Eigen::Index>(i)) < options_.feature_range ? 1 : 0;
+  const std::size_t stride =
+      std::max<std::size_t>(1, (valid + kMaxPairPoints - 1) / kMaxPairPoints);
+  std::size_t seen = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const double r = raw(static_cast<Eigen::Index>(i));
+    if (!(r < options_.feature_range))
+      continue;
+    if (seen++ % stride == 0)
+      points_.push_back({r * cos_[i], r * sin_[i]});
+  }
+  const auto bins = static_cast<Eigen::Index>(options_.feature_bins);
+  out->setZero(kPairHarmonics * bins);
+  if (points_.size() < 2)
+    return;
+  // For each pair: its length, binned linearly over [0, feature_range] (longer
+  // ones in the last bin), and the harmonics e^{i 2 k theta} of its direction
+  // theta (mod pi). A turn by delta multiplies harmonic k by e^{i 2 k delta},
+  // so their magnitudes do not change; a small move changes few pairs.
+  accum_.assign(static_cast<std::size_t>(2 * kPairHarmonics * bins), 0.0);
+  const double scale = static_cast<double>(bins - 1) / options_.feature_range;
+  for (std::size_t a = 0; a < points_.size(); ++a) {
+    for (std::size_t b = a + 1; b < points_.size(); ++b) {
+      const double dx = points_[b][0] - points_[a][0];
+      const double dy = points_[b][1] - points_[a][1];
+      const double rho2 = dx * dx + dy * dy;
+      if (!(rho2 > 0.0))
+        continue;
+      const double rho = std::sqrt(rho2);
+      const double c2 = (dx * dx - dy * dy) / rho2;  // cos 2 theta
+      const double s2 = 2.0 * dx * dy / rho2;        // sin 2 theta
+      const double x = std::min(rho * scale, static_cast<double>(bins - 1));
+      const auto lo = static_cast<Eigen::Index>(std::floor(x));
+      const Eigen::Index hi = std::min(lo + 1, bins - 1);
+      const double f = x - static_cast<double>(lo);
+      double re = 1.0;
+      double im = 0.0;
+      for (Eigen::Index k = 0; k < kPairHarmonics; ++k) {
+        const auto base = static_cast<std::size_t>(2 * (k * bins));
+        accum_[base + 2 * static_cast<std::size_t>(lo)] += (1.0 - f) * re;
+        accum_[base + 2 * static_cast<std::size_t>(lo) + 1] += (1.0 - f) * im;
+        accum_[base + 2 * static_cast<std::size_t>(hi)] += f * re;
+        accum_[base + 2 * static_cast<std::size_t>(hi) + 1] += f * im;
+        const double nre = re * c2 - im * s2;
+        im = re * s2 + im * c2;
+        re = nre;
+      }
+    }
+  }
+  const double pairs =
+      0.5 * static_cast<double>(points_.size()) * static_cast<double>(points_.size() - 1);
+  for (Eigen::Index j = 0; j < kPairHarmonics * bins; ++j) {
+    const auto u = static_cast<std::size_t>(2 * j);
+    (*out)(j) = std::hypot(accum_[u], accum_[u + 1]) / pairs;
   }
 }
 

@@ -1,6 +1,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <array>
 #include <cstddef>
 #include <optional>
 #include <vector>
@@ -21,7 +22,16 @@ namespace ratem::clustering {
 //   fft        the magnitudes of the first `feature_bins` coefficients of the
 //              scan's discrete Fourier transform, divided by the beam count
 //              (exactly invariant to a cyclic shift, so to a turn of a
-//              full-circle scan; only in part for a 180-degree one).
+//              full-circle scan; only in part for a 180-degree one);
+//   pairs      the segments between the scan's points (beams evenly over 180
+//              degrees; those at or beyond feature_range are no return; at
+//              most 64 points, evenly picked): per length bin over
+//              [0, feature_range] the magnitudes of the harmonics
+//              e^{i 2 k theta}, k = 0, 1, 2, of the segments' directions,
+//              divided by the number of pairs. A turn rotates every segment
+//              alike and leaves the magnitudes as they are; a small move
+//              changes few segments (after GLARE / GLAROT, which bin the
+//              direction instead). 3 x feature_bins values.
 class FrontEnd {
  public:
   // Throws ratem::OptionsError if `options` is invalid.
@@ -37,11 +47,17 @@ class FrontEnd {
   std::size_t raw_dimension() const { return raw_dimension_; }
 
  private:
+  static constexpr std::size_t kMaxPairPoints = 64;
+  static constexpr Eigen::Index kPairHarmonics = 3;
+  void PairFeatures(const Eigen::VectorXd& raw, bool first, Eigen::VectorXd* out);
+
   ClusteringOptions options_;
   std::size_t raw_dimension_ = 0;
   std::vector<double> sorted_;
   std::vector<double> cos_;  // cos(2 pi k i / n), k-major, for the fft features
   std::vector<double> sin_;
+  std::vector<std::array<double, 2>> points_;  // pairs: the scan's points
+  std::vector<double> accum_;                  // pairs: re, im per (harmonic, bin)
 };
 
 // The precision that `clustering.precision = "auto"` chooses from the first

@@ -75,14 +75,17 @@ void BindClusteringOptions(Schema& s, clustering::ClusteringOptions* o) {
   s.Bind("clustering.max_cells", &o->max_cells,
          "cell budget: a cell inserted beyond it evicts the cell that won least recently, >= 16");
   BindChoice(s, "clustering.features", &o->features, clustering::ParseFeatures,
-             clustering::FeaturesName, "\"raw\", \"sorted\", \"histogram\" or \"fft\"",
+             clustering::FeaturesName, "\"raw\", \"sorted\", \"histogram\", \"fft\" or \"pairs\"",
              "front end before the clustering: \"raw\" (the samples), \"sorted\" (ranges sorted, "
              "as feature_bins quantiles), \"histogram\" (share of beams per range bin), \"fft\" "
-             "(Fourier magnitudes); docs/design.md 3c");
+             "(Fourier magnitudes), \"pairs\" (lengths and turn-free direction harmonics of the "
+             "segments between the scan's points); docs/design.md 3c");
   s.Bind("clustering.feature_bins", &o->feature_bins,
-         "values per sample of the sorted, histogram and fft front ends, [2, 4096]");
+         "values per sample of the sorted, histogram and fft front ends; pairs: length bins "
+         "(3 harmonics each), [2, 4096]");
   s.Bind("clustering.feature_range", &o->feature_range,
-         "histogram front end: ranges are binned over [0, this] (sample units), > 0");
+         "histogram: ranges are binned over [0, this]; pairs: beams beyond it are no return and "
+         "segments are binned over [0, this] (sample units), > 0");
   s.Bind(
       "clustering.auto_samples", &o->auto_samples,
       "precision = \"auto\": samples whose steps choose p (their events come once it is chosen), "

@@ -2,30 +2,55 @@
 
 #include <algorithm>
 #include <cmath>
+#include <functional>
+#include <stdexcept>
 
 namespace ratem::metrics {
 
+MarkovBaseline::MarkovBaseline(int order)
+    : order_(order >= 1 && order <= 8
+                 ? static_cast<std::size_t>(order)
+                 : throw std::invalid_argument("MarkovBaseline: order must be in [1, 8]")),
+      successors_(order_) {
+  history_.reserve(order_);
+  context_.reserve(order_);
+}
+
+std::size_t MarkovBaseline::ContextHash::operator()(const std::vector<std::int64_t>& c) const {
+  std::size_t h = c.size();
+  for (const std::int64_t e : c)
+    h ^= std::hash<std::int64_t>{}(e) + 0x9e3779b97f4a7c15ULL + (h << 6) + (h >> 2);
+  return h;
+}
+
 bool MarkovBaseline::Observe(std::int64_t event) {
   bool hit = false;
-  if (has_current_) {
-    const auto it = successors_.find(current_);
-    if (it != successors_.end() && !it->second.empty()) {
-      std::int64_t best = 0;
-      std::uint64_t best_count = 0;
-      for (const auto& [next, count] : it->second) {
-        if (count > best_count || (count == best_count && next < best)) {
-          best = next;
-          best_count = count;
-        }
+  // The standing prediction: the longest context seen before.
+  for (std::size_t k = history_.size(); k >= 1; --k) {
+    context_.assign(history_.end() - static_cast<std::ptrdiff_t>(k), history_.end());
+    const auto it = successors_[k - 1].find(context_);
+    if (it == successors_[k - 1].end() || it->second.empty())
+      continue;
+    std::int64_t best = 0;
+    std::uint64_t best_count = 0;
+    for (const auto& [next, count] : it->second) {
+      if (count > best_count || (count == best_count && next < best)) {
+        best = next;
+        best_count = count;
       }
-      ++predictions_;
-      hit = best == event;
-      hits_ += hit ? 1 : 0;
     }
-    ++successors_[current_][event];
+    ++predictions_;
+    hit = best == event;
+    hits_ += hit ? 1 : 0;
+    break;
   }
-  current_ = event;
-  has_current_ = true;
+  for (std::size_t k = 1; k <= history_.size(); ++k) {
+    context_.assign(history_.end() - static_cast<std::ptrdiff_t>(k), history_.end());
+    ++successors_[k - 1][context_][event];
+  }
+  if (history_.size() == order_)
+    history_.erase(history_.begin());
+  history_.push_back(event);
   return hit;
 }
 

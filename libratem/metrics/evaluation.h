@@ -7,11 +7,17 @@
 
 namespace ratem::metrics {
 
-// A first-order Markov predictor of events, learned online: it predicts the
-// most frequent successor of the current event seen so far (ties: the
-// smallest id). The baseline that a temporal map must beat on real streams.
+// A Markov predictor of events of order `order`, learned online: it predicts
+// the most frequent successor seen so far of the last `order` events (ties:
+// the smallest id), backing off to the last order - 1, ..., 1 events when that
+// context has not been seen yet. Order 1 is the first-order baseline that a
+// temporal map must beat on real streams; a higher order measures how much
+// context the events hold at all (docs/results.md).
 class MarkovBaseline {
  public:
+  // Throws std::invalid_argument unless order is in [1, 8].
+  explicit MarkovBaseline(int order = 1);
+
   // Scores the standing prediction against `event`, then learns the
   // transition and predicts the next one. Returns whether a prediction stood
   // and named `event`.
@@ -21,9 +27,16 @@ class MarkovBaseline {
   double hit_rate() const;
 
  private:
-  std::unordered_map<std::int64_t, std::unordered_map<std::int64_t, std::uint64_t>> successors_;
-  std::int64_t current_ = -1;
-  bool has_current_ = false;
+  struct ContextHash {
+    std::size_t operator()(const std::vector<std::int64_t>& c) const;
+  };
+  using Successors = std::unordered_map<std::int64_t, std::uint64_t>;
+
+  std::size_t order_;
+  // successors_[k - 1]: the successors of each context of the last k events.
+  std::vector<std::unordered_map<std::vector<std::int64_t>, Successors, ContextHash>> successors_;
+  std::vector<std::int64_t> history_;  // the last `order_` events, oldest first
+  std::vector<std::int64_t> context_;  // scratch
   std::uint64_t predictions_ = 0;
   std::uint64_t hits_ = 0;
 };

@@ -440,7 +440,7 @@ std::uint64_t ParametersFingerprint(const node::NodeOptions& options, std::uint3
     if (features != clustering::Features::kRaw) {
       text.AddText("clustering.features", clustering::FeaturesName(features));
       text.Add("clustering.feature_bins", feature_bins);
-      if (features == clustering::Features::kHistogram)
+      if (features == clustering::Features::kHistogram || features == clustering::Features::kPairs)
         text.Add("clustering.feature_range", feature_range);
     }
     if (precision_auto) {

@@ -19,6 +19,10 @@ double SampleModalityReport::markov_accuracy() const {
   return PerScoredEvent(markov_hits, scored_events);
 }
 
+double SampleModalityReport::markov4_accuracy() const {
+  return PerScoredEvent(markov4_hits, scored_events);
+}
+
 double SampleModalityReport::markov_coverage() const {
   return PerScoredEvent(markov_predictions, scored_events);
 }
@@ -29,6 +33,7 @@ std::vector<SampleModalityReport> RunSampleEvaluation(
   const std::size_t n = stream.modalities.size();
   std::vector<SampleModalityReport> reports(n);
   std::vector<metrics::MarkovBaseline> markov(n);
+  std::vector<metrics::MarkovBaseline> markov4(n, metrics::MarkovBaseline(4));
   std::vector<metrics::LocalisationScore> localisation(n);
   std::vector<std::size_t> events(n, 0);
   for (const TimedSample& s : stream.samples)
@@ -42,7 +47,9 @@ std::vector<SampleModalityReport> RunSampleEvaluation(
         const std::uint64_t markov_hits = markov[r.modality].hits();
         const std::uint64_t markov_predictions = markov[r.modality].predictions();
         markov[r.modality].Observe(r.event);
+        const bool markov4_hit = markov4[r.modality].Observe(r.event);
         if (scored) {
+          report.markov4_hits += markov4_hit ? 1 : 0;
           ++report.scored_events;
           report.markov_predictions += markov[r.modality].predictions() - markov_predictions;
           report.markov_hits += markov[r.modality].hits() - markov_hits;

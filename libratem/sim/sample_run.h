@@ -27,7 +27,10 @@ struct SampleModalityReport {
   std::uint64_t event_hits = 0;          // ... that named the right event (not receptor)
   std::uint64_t markov_predictions = 0;  // scored events the Markov baseline predicted
   std::uint64_t markov_hits = 0;         // ... rightly
-  std::optional<ModalityReport> exact;   // the same run with exact search, when asked
+  // The same for a Markov predictor of order 4 with back-off: how much a
+  // predictor gains from the last four events instead of one, on these events.
+  std::uint64_t markov4_hits = 0;
+  std::optional<ModalityReport> exact;  // the same run with exact search, when asked
   std::size_t localisation_distances = 0;
   double localisation_median_m = 0.0;  // over recognised events with a known pose
   double localisation_within_1m = 0.0;
@@ -49,6 +52,8 @@ struct SampleModalityReport {
   double event_accuracy() const;
   // markov_hits / scored_events, the same measure for the Markov baseline.
   double markov_accuracy() const;
+  // markov4_hits / scored_events.
+  double markov4_accuracy() const;
   // markov_predictions / scored_events: how often the baseline predicted at
   // all (ratem's is ratem.status.coverage()).
   double markov_coverage() const;

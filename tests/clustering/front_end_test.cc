@@ -122,7 +122,7 @@ Returns Revisit(Features features) {
 }
 
 TEST(FrontEndTest, ATurnedAndNoisedScanMapsToTheSameCellAndAnotherRoomDoesNot) {
-  for (const Features f : {Features::kSorted, Features::kHistogram}) {
+  for (const Features f : {Features::kSorted, Features::kHistogram, Features::kPairs}) {
     const Returns r = Revisit(f);
     EXPECT_EQ(r.same_cell, 50) << FeaturesName(f);
     EXPECT_TRUE(r.corridor_apart) << FeaturesName(f);
@@ -159,6 +159,54 @@ TEST(FrontEndTest, FftOfAFullCircleScanIgnoresATurn) {
   EXPECT_NEAR(a(0), scan.mean(), 1e-9);
 }
 
+TEST(FrontEndTest, PairsIgnoreATurnOfTheScanner) {
+  // Beams 30-149 of 180 see the office; the rest see nothing (beyond
+  // feature_range). Turned by k beams, the same points are rotated by k
+  // degrees: every segment keeps its length and turns alike, so the pair
+  // features stay as they were (up to rounding), while raw beams move.
+  std::mt19937 rng(5);
+  const Room office{5.0, 4.0, 3.6, 2.9};
+  Eigen::VectorXd scan = Scan(office, 2.5, 1.5, 1.4, 0.0, rng);
+  for (Eigen::Index i = 0; i < 180; ++i) {
+    if (i < 30 || i >= 150)
+      scan(i) = 30.0;
+  }
+  FrontEnd front_end(WithFeatures(Features::kPairs));
+  const Eigen::VectorXd a = Features_(front_end, scan);
+  ASSERT_EQ(a.size(), 3 * 32);
+  EXPECT_GT(a.norm(), 0.1);
+  for (const int k : {-30, -7, 1, 12, 29}) {
+    Eigen::VectorXd turned = Eigen::VectorXd::Constant(180, 30.0);
+    for (Eigen::Index i = 30; i < 150; ++i)
+      turned(i + k) = scan(i);
+    EXPECT_LT((Features_(front_end, turned) - a).norm(), 1e-9 * a.norm()) << k;
+    EXPECT_GT((turned - scan).norm(), 1.0) << k;
+  }
+}
+
+TEST(FrontEndTest, PairsValues) {
+  // Three beams at -90, 0 and 90 degrees; the middle one sees nothing. The two
+  // points (0, -1) and (0, 1) make one segment of 2 m, straight across
+  // (theta = 90 degrees): each harmonic has magnitude 1, split between the
+  // length bins at 0 and 5 m as 0.6 and 0.4.
+  ClusteringOptions options = WithFeatures(Features::kPairs);
+  options.feature_bins = 3;
+  options.feature_range = 10.0;  // bins at 0, 5 and 10 m
+  FrontEnd pairs(options);
+  const Eigen::VectorXd v = Features_(pairs, (Eigen::VectorXd(3) << 1.0, 10.0, 1.0).finished());
+  const Eigen::VectorXd expected =
+      (Eigen::VectorXd(9) << 0.6, 0.4, 0, 0.6, 0.4, 0, 0.6, 0.4, 0).finished();
+  EXPECT_LT((v - expected).norm(), 1e-12) << v.transpose();
+  // Fewer than two points: no segment, all zero.
+  EXPECT_EQ(Features_(pairs, (Eigen::VectorXd(3) << 10.0, 1.0, 40.0).finished()),
+            Eigen::VectorXd::Zero(9));
+  // Three points: the harmonic 0 sums to 1 over the length bins (a third for
+  // each of the 3 pairs); the others are shorter sums of unit phasors.
+  const Eigen::VectorXd three = Features_(pairs, (Eigen::VectorXd(3) << 2.0, 3.0, 4.0).finished());
+  EXPECT_NEAR(three.head(3).sum(), 1.0, 1e-12);
+  EXPECT_LE(three.tail(6).sum(), 2.0 + 1e-12);
+}
+
 TEST(FrontEndTest, SortedAndHistogramValues) {
   ClusteringOptions options = WithFeatures(Features::kSorted);
   options.feature_bins = 5;
@@ -182,8 +230,8 @@ TEST(FrontEndTest, SortedAndHistogramValues) {
 }
 
 TEST(FrontEndTest, BadSamplesAreRefusedAndChangeNothing) {
-  for (const Features f :
-       {Features::kRaw, Features::kSorted, Features::kHistogram, Features::kFft}) {
+  for (const Features f : {Features::kRaw, Features::kSorted, Features::kHistogram, Features::kFft,
+                           Features::kPairs}) {
     FrontEnd front_end(WithFeatures(f));
     Eigen::VectorXd out;
     EXPECT_THROW(front_end.Apply(Eigen::VectorXd(), &out), std::invalid_argument);

@@ -214,10 +214,11 @@ TEST_F(RatemSimCli, SampleRunComparesRatemAndMarkovOverTheScoredEvents) {
 }
 
 // The default settings on the Radish lasers in tests/data (docs/results.md
-// section 4): the histogram front end with a chosen precision makes events that
+// section 4): the pairs front end with a chosen precision makes events that
 // recur, where raw scans at the hand-set precision hardly do. Measured: intel
-// 382 events on 30 cells (raw p 25: 735 on 533), ACES 142 on 19 (391 on 337);
-// the Markov predictor names 0.19 and 0.21 of the events (raw: 0.04, 0.01).
+// 475 events on 35 cells (raw p 25: 735 on 533), ACES 208 on 32 (391 on 337);
+// the Markov predictor names 0.27 and 0.25 of the events (issue 8's target
+// 0.2; the histogram front end gave 0.14 and 0.29, raw 0.04 and 0.01).
 TEST_F(RatemSimCli, DefaultFrontEndMakesEventsRecurOnTheRadishLasers) {
   for (const char* name : {"intel", "aces"}) {
     const std::string log =
@@ -226,12 +227,12 @@ TEST_F(RatemSimCli, DefaultFrontEndMakesEventsRecurOnTheRadishLasers) {
     ASSERT_EQ(r.code, 0) << r.err;
     const Json m = Modality(r, "laser");
     const double p = Num(m, "precision");
-    EXPECT_GT(p, 0.05) << name;  // chosen, in units of the histogram's shares
+    EXPECT_GT(p, 0.05) << name;  // chosen, in units of the pairs' shares
     EXPECT_LT(p, 1.0) << name;
     const double events = Num(m, "events");
     const double cells = Num(m, "cells");
     EXPECT_GE(events, 4 * cells) << name << ": " << r.out;
-    EXPECT_GE(Num(m, "markov_accuracy"), 0.1) << name;
+    EXPECT_GE(Num(m, "markov_accuracy"), 0.2) << name;
     const Result raw = Run("--carmen " + log + " --raw-front-ends --precision laser=25 --json");
     ASSERT_EQ(raw.code, 0) << raw.err;
     const Json raw_m = Modality(raw, "laser");

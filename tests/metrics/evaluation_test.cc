@@ -3,6 +3,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdint>
+#include <stdexcept>
 
 namespace ratem::metrics {
 namespace {
@@ -30,6 +32,34 @@ TEST(MarkovBaselineTest, LearnsAPredictableCycle) {
   // From the 12th event on: 9 -> 0 is first seen at the 11th.
   EXPECT_EQ(m.predictions(), 89u);
   EXPECT_EQ(m.hits(), 89u);
+}
+
+TEST(MarkovBaselineTest, AHigherOrderKeepsTwoContextsApart) {
+  // 1 2 3 4 and 5 2 3 6, alternating: after 3 the first order is right half
+  // the time at best; order 3 sees 1 2 3 or 5 2 3 and is always right once
+  // both have been seen, backing off to shorter contexts before.
+  MarkovBaseline first;
+  MarkovBaseline third(3);
+  std::uint64_t first_after_3 = 0;
+  std::uint64_t third_after_3 = 0;
+  for (int k = 0; k < 50; ++k) {
+    const bool a = k % 2 == 0;
+    for (const std::int64_t e : {a ? 1 : 5, 2, 3, a ? 4 : 6}) {
+      const bool f = first.Observe(e);
+      const bool t = third.Observe(e);
+      if (k >= 4 && (e == 4 || e == 6)) {
+        first_after_3 += f ? 1 : 0;
+        third_after_3 += t ? 1 : 0;
+      }
+    }
+  }
+  EXPECT_EQ(third_after_3, 46u);
+  EXPECT_LE(first_after_3, 23u);
+  // Backing off: the third order predicts from the first event it has a
+  // successor for, as the first order does.
+  EXPECT_EQ(third.predictions(), first.predictions());
+  EXPECT_THROW(MarkovBaseline(0), std::invalid_argument);
+  EXPECT_THROW(MarkovBaseline(9), std::invalid_argument);
 }
 
 TEST(LocalisationScoreTest, DistancesToEarlierActivationsOfTheSameReceptor) {

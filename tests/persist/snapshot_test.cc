@@ -406,6 +406,13 @@ TEST(SnapshotTest, FingerprintCoversEveryAlgorithmParameter) {
          o.clustering.features = clustering::Features::kHistogram;
          o.clustering.feature_range = 3.0;
        }},
+      {"clustering.features pairs",
+       [](auto& o) { o.clustering.features = clustering::Features::kPairs; }},
+      {"clustering.features pairs, feature_range",
+       [](auto& o) {
+         o.clustering.features = clustering::Features::kPairs;
+         o.clustering.feature_range = 3.0;
+       }},
       {"mapping.c_a", [](auto& o) { o.mapping.c_a = 3.5; }},
       {"mapping.epsilon", [](auto& o) { o.mapping.epsilon = 0.02; }},
       {"mapping.alpha_high", [](auto& o) { o.mapping.alpha_high = 0.85; }},
