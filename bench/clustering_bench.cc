@@ -9,6 +9,10 @@
 //          near existing cells, so the cell count stays near `cells`.
 //
 // Counters per sample: scanned (distances computed), inserted, deleted, events.
+//
+// BM_FrontEnd: the front end's cost per scan (docs/design.md 3c), each kind on
+// the same 64 scans of 180 beams, every beam within feature_range (for pairs
+// the worst case: 60 points, 1 770 segments).
 
 #include <benchmark/benchmark.h>
 
@@ -19,6 +23,7 @@
 #include <random>
 #include <vector>
 
+#include "clustering/front_end.h"
 #include "clustering/sensor_clustering.h"
 
 namespace {
@@ -28,6 +33,8 @@ using ratem::clustering::CellState;
 using ratem::clustering::ClusteringOptions;
 using ratem::clustering::ClusteringState;
 using ratem::clustering::EdgeState;
+using ratem::clustering::Features;
+using ratem::clustering::FrontEnd;
 using ratem::clustering::Observation;
 using ratem::clustering::Search;
 using ratem::clustering::SensorClustering;
@@ -157,6 +164,32 @@ void Sizes(benchmark::internal::Benchmark* benchmark) {
   }
   benchmark->Unit(benchmark::kMicrosecond);
 }
+
+void BM_FrontEnd(benchmark::State& state, Features kind) {
+  ClusteringOptions options;
+  options.features = kind;
+  FrontEnd front_end(options);
+  std::mt19937 random(1);
+  std::uniform_real_distribution<double> range(0.5, 0.95 * options.feature_range);
+  std::vector<Eigen::VectorXd> scans(64, Eigen::VectorXd(180));
+  for (Eigen::VectorXd& scan : scans) {
+    for (Eigen::Index i = 0; i < scan.size(); ++i)
+      scan(i) = range(random);
+  }
+  Eigen::VectorXd out;
+  std::size_t k = 0;
+  for (auto _ : state) {
+    front_end.Apply(scans[k], &out);
+    benchmark::DoNotOptimize(out.data());
+    k = (k + 1) % scans.size();
+  }
+}
+
+BENCHMARK_CAPTURE(BM_FrontEnd, raw, Features::kRaw)->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_FrontEnd, sorted, Features::kSorted)->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_FrontEnd, histogram, Features::kHistogram)->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_FrontEnd, fft, Features::kFft)->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_FrontEnd, pairs, Features::kPairs)->Unit(benchmark::kMicrosecond);
 
 BENCHMARK_CAPTURE(BM_Observe, partial, Search::kPartial)->Apply(Sizes);
 BENCHMARK_CAPTURE(BM_Observe, exact, Search::kExact)->Apply(Sizes);

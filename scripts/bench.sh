@@ -139,7 +139,7 @@ csv=$(mktemp)
 err=$(mktemp)
 trap 'rm -f "$csv" "$err"' EXIT
 # One run per family: the CSV reporter needs the same counters in every row.
-for family in BM_Observe BM_MapEvent; do
+for family in BM_Observe BM_FrontEnd BM_MapEvent; do
   if ! "$bin"/bench/ratem_bench --benchmark_filter="^$family/" --benchmark_min_time="$min_time" \
       --benchmark_format=csv 2>"$err" >>"$csv"; then
     cat "$err" >&2
@@ -157,6 +157,8 @@ report=$(awk -F, '
       split(name, p, "/"); key = p[3] "/" p[4]
       t[p[2] "/" key] = ns; keys[key] = 1
       if (p[2] == "partial") agree[key] = $(col["agree"])
+    } else if (name ~ /^BM_FrontEnd\//) {
+      split(name, p, "/"); fe[p[2]] = ns
     } else if (name ~ /^BM_MapEvent\//) {
       split(name, p, "/"); m[p[2] "/" p[3] "/" p[4]] = ns; kinds[p[2]] = 1
       n[p[2] "/" p[3] "/" p[4]] = $(col["receptors"])
@@ -172,6 +174,15 @@ report=$(awk -F, '
       k = "cells:" cells[i] "/dim:" dims[j]; pa = t["partial/" k]; ex = t["exact/" k]
       if (pa > 0 && ex > 0) printf "| %s, %s | %.0f | %.0f | %.3f | %.0f %% |\n", cells[i], dims[j], pa, ex, pa / ex, 100 * agree[k]
     }
+    print ""
+    print "### Front end cost per scan (180 beams, every one within feature_range)"
+    print ""
+    print "| front end | ns/scan | / histogram | / one partial clustering step at 1 000 cells, 180 dimensions |"
+    print "|---|---|---|---|"
+    nf = split("raw sorted histogram fft pairs", fs, " "); ob = t["partial/cells:1000/dim:180"]
+    for (i = 1; i <= nf; i++)
+      if (fe[fs[i]] > 0 && fe["histogram"] > 0 && ob > 0)
+        printf "| %s | %.0f | %.3f | %.3f |\n", fs[i], fe[fs[i]], fe[fs[i]] / fe["histogram"], fe[fs[i]] / ob
     print ""
     print "### Mapping cost per event"
     print ""

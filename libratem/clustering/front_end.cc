@@ -95,6 +95,7 @@ void FrontEnd::Apply(const Eigen::VectorXd& raw, Eigen::VectorXd* out) {
 void FrontEnd::PairFeatures(const Eigen::VectorXd& raw, bool first, Eigen::VectorXd* out) {
   const auto n = static_cast<std::size_t>(raw.size());
   if (first) {
+    points_.reserve(kMaxPairPoints);  // no allocation per scan after the first
     cos_.resize(n);
     sin_.resize(n);
     for (std::size_t i = 0; i < n; ++i) {
@@ -131,6 +132,10 @@ void FrontEnd::PairFeatures(const Eigen::VectorXd& raw, bool first, Eigen::Vecto
   // so their magnitudes do not change; a small move changes few pairs.
   accum_.assign(static_cast<std::size_t>(2 * kPairHarmonics * bins), 0.0);
   const double scale = static_cast<double>(bins - 1) / options_.feature_range;
+  const double last = static_cast<double>(bins - 1);
+  const auto nbins = static_cast<std::size_t>(bins);
+  const std::size_t top = nbins - 1;
+  static_assert(kPairHarmonics == 3, "the loop below writes harmonics 0, 1 and 2");
   for (std::size_t a = 0; a < points_.size(); ++a) {
     for (std::size_t b = a + 1; b < points_.size(); ++b) {
       const double dx = points_[b][0] - points_[a][0];
@@ -141,22 +146,28 @@ void FrontEnd::PairFeatures(const Eigen::VectorXd& raw, bool first, Eigen::Vecto
       const double rho = std::sqrt(rho2);
       const double c2 = (dx * dx - dy * dy) / rho2;  // cos 2 theta
       const double s2 = 2.0 * dx * dy / rho2;        // sin 2 theta
-      const double x = std::min(rho * scale, static_cast<double>(bins - 1));
-      const auto lo = static_cast<Eigen::Index>(std::floor(x));
-      const Eigen::Index hi = std::min(lo + 1, bins - 1);
+      const double x = std::min(rho * scale, last);
+      const auto lo = static_cast<std::size_t>(x);  // x >= 0: the cast is the floor
+      const std::size_t hi = std::min(lo + 1, top);
       const double f = x - static_cast<double>(lo);
-      double re = 1.0;
-      double im = 0.0;
-      for (Eigen::Index k = 0; k < kPairHarmonics; ++k) {
-        const auto base = static_cast<std::size_t>(2 * (k * bins));
-        accum_[base + 2 * static_cast<std::size_t>(lo)] += (1.0 - f) * re;
-        accum_[base + 2 * static_cast<std::size_t>(lo) + 1] += (1.0 - f) * im;
-        accum_[base + 2 * static_cast<std::size_t>(hi)] += f * re;
-        accum_[base + 2 * static_cast<std::size_t>(hi) + 1] += f * im;
-        const double nre = re * c2 - im * s2;
-        im = re * s2 + im * c2;
-        re = nre;
-      }
+      const double g = 1.0 - f;
+      // Harmonics 0, 1 and 2: (1, 0), (c2, s2) and their square, as
+      // e^{i 2 k theta} = e^{i 2 (k - 1) theta} e^{i 2 theta}.
+      const double c4 = c2 * c2 - s2 * s2;
+      const double s4 = c2 * s2 + s2 * c2;
+      double* h0 = accum_.data();
+      double* h1 = h0 + 2 * nbins;
+      double* h2 = h1 + 2 * nbins;
+      h0[2 * lo] += g;
+      h0[2 * hi] += f;
+      h1[2 * lo] += g * c2;
+      h1[2 * lo + 1] += g * s2;
+      h1[2 * hi] += f * c2;
+      h1[2 * hi + 1] += f * s2;
+      h2[2 * lo] += g * c4;
+      h2[2 * lo + 1] += g * s4;
+      h2[2 * hi] += f * c4;
+      h2[2 * hi + 1] += f * s4;
     }
   }
   const double pairs =
