@@ -60,7 +60,11 @@ echo "hits/pred is the paper's H: the share of predictions that named the exact 
 echo "coverage is the share of scored events at which a prediction stood; event-acc the share of"
 echo "scored events whose prediction named the right next event (so a node that seldom predicts"
 echo "cannot look good), the level at which a first-order Markov predictor (markov, over the same"
-echo "scored events) can be compared. The columns \"381332b\" were measured once with the build of"
+echo "scored events) can be compared. markov-4 is a Markov predictor of the last four events"
+echo "(backing off to fewer where a context is new): how much a predictor that reads the sequence"
+echo "gains from context on these events. recurring is the share of scored events whose event had come before, a bound"
+echo "on every event-level accuracy (no predictor names an event it has not seen)."
+echo "The columns \"381332b\" were measured once with the build of"
 echo "that commit (before the map was bounded) on the same inputs; they are not rerun."
 echo
 echo "## 1. Simulated experiments (paper 5-1)"
@@ -147,8 +151,8 @@ echo "ratem-world, seeds 1-3, 3600 s of virtual time (about 50 passes of the rob
 echo "rooms and a corridor), the default settings of section 3 below. Growth is over the last 1200 s (the"
 echo "same seed's run of 2400 s is the same world up to then)."
 echo
-echo "| seed | modality | cells at 2400 s | at 3600 s | growth | receptors at 2400 s | at 3600 s | growth | coverage | hits/pred | event-acc | markov | markov-4 |"
-echo "|---|---|---|---|---|---|---|---|---|---|---|---|---|"
+echo "| seed | modality | cells at 2400 s | at 3600 s | growth | receptors at 2400 s | at 3600 s | growth | coverage | hits/pred | event-acc | markov | markov-4 | recurring |"
+echo "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
 # Default settings: every modality chooses its own precision ("auto"), the
 # laser takes the pairs front end (ratem-sim's defaults, docs/design.md 3c).
 world_args=(--clustering.hysteresis=0.8 --warmup 300)
@@ -162,7 +166,7 @@ for seed in 1 2 3; do
     $( [ $seed = 1 ] && echo --trace "$work/world.csv" ) | rows >"$work/w$seed.rows"
   for name in laser sonar external; do
     a=$(grep "\"name\":\"$name\"" "$work/w${seed}_2400.rows"); b=$(grep "\"name\":\"$name\"" "$work/w$seed.rows")
-    echo "| $seed | $name | $(get cells "$a") | $(get cells "$b") | $(growth "$(get cells "$a")" "$(get cells "$b")") | $(get receptors "$a") | $(get receptors "$b") | $(growth "$(get receptors "$a")" "$(get receptors "$b")") | $(get coverage "$b" | short) | $(get hit_rate "$b" | short) | $(get event_accuracy "$b" | short) | $(get markov_accuracy "$b" | short) | $(get markov4_accuracy "$b" | short) |"
+    echo "| $seed | $name | $(get cells "$a") | $(get cells "$b") | $(growth "$(get cells "$a")" "$(get cells "$b")") | $(get receptors "$a") | $(get receptors "$b") | $(growth "$(get receptors "$a")" "$(get receptors "$b")") | $(get coverage "$b" | short) | $(get hit_rate "$b" | short) | $(get event_accuracy "$b" | short) | $(get markov_accuracy "$b" | short) | $(get markov4_accuracy "$b" | short) | $(get recurring_share "$b" | short) |"
   done
 done
 echo
@@ -215,12 +219,12 @@ echo "\"auto\", column p the value chosen), and, for comparison, raw samples at 
 echo "precisions the earlier tables used (\"raw p\"). The first 100 events of each log are not"
 echo "scored."
 echo
-echo "| log | modality | setting | p | samples | cells | events | receptors | hits/pred | coverage | event-acc | markov | markov-4 | exact-NN hits/pred | loc. median m | loc. precision | loc. recall |"
-echo "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
+echo "| log | modality | setting | p | samples | cells | events | receptors | hits/pred | coverage | event-acc | markov | markov-4 | recurring | exact-NN hits/pred | loc. median m | loc. precision | loc. recall |"
+echo "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
 run_log() {  # run_log LABEL SETTING ratem-sim-input-args...
   local label=$1 setting=$2; shift 2
   "$sim" "$@" --warmup 100 --baselines --json | rows | while read -r line; do
-    echo "| $label | $(get name "$line") | $setting | $(get precision "$line" | short) | $(get samples "$line") | $(get cells "$line") | $(get events "$line") | $(get receptors "$line") | $(get hit_rate "$line" | short) | $(get coverage "$line" | short) | $(get event_accuracy "$line" | short) | $(get markov_accuracy "$line" | short) | $(get markov4_accuracy "$line" | short) | $(get exact_hit_rate "$line" | short) | $(get localisation_median_m "$line" | fixed 4) | $(get localisation_precision "$line" | short 4) | $(get localisation_recall "$line" | short 4) |"
+    echo "| $label | $(get name "$line") | $setting | $(get precision "$line" | short) | $(get samples "$line") | $(get cells "$line") | $(get events "$line") | $(get receptors "$line") | $(get hit_rate "$line" | short) | $(get coverage "$line" | short) | $(get event_accuracy "$line" | short) | $(get markov_accuracy "$line" | short) | $(get markov4_accuracy "$line" | short) | $(get recurring_share "$line" | short) | $(get exact_hit_rate "$line" | short) | $(get localisation_median_m "$line" | fixed 4) | $(get localisation_precision "$line" | short 4) | $(get localisation_recall "$line" | short 4) |"
   done
 }
 progress "recorded logs"

@@ -217,6 +217,8 @@ void PrintSampleJson(const std::vector<ratem::sim::SampleModalityReport>& report
     m["markov_accuracy"] = r.markov_accuracy();
     m["markov4_hits"] = r.markov4_hits;
     m["markov4_accuracy"] = r.markov4_accuracy();
+    m["recurring_events"] = r.recurring_events;
+    m["recurring_share"] = r.recurring_share();
     if (r.exact) {
       m["exact_hit_rate"] = r.exact->hit_rate;
       m["exact_cells"] = r.exact->status.cells;

@@ -1,5 +1,8 @@
 #include "sim/sample_run.h"
 
+#include <cstdint>
+#include <unordered_set>
+
 #include "metrics/evaluation.h"
 
 namespace ratem::sim {
@@ -23,6 +26,10 @@ double SampleModalityReport::markov4_accuracy() const {
   return PerScoredEvent(markov4_hits, scored_events);
 }
 
+double SampleModalityReport::recurring_share() const {
+  return PerScoredEvent(recurring_events, scored_events);
+}
+
 double SampleModalityReport::markov_coverage() const {
   return PerScoredEvent(markov_predictions, scored_events);
 }
@@ -34,6 +41,7 @@ std::vector<SampleModalityReport> RunSampleEvaluation(
   std::vector<SampleModalityReport> reports(n);
   std::vector<metrics::MarkovBaseline> markov(n);
   std::vector<metrics::MarkovBaseline> markov4(n, metrics::MarkovBaseline(4));
+  std::vector<std::unordered_set<std::int64_t>> seen(n);
   std::vector<metrics::LocalisationScore> localisation(n);
   std::vector<std::size_t> events(n, 0);
   for (const TimedSample& s : stream.samples)
@@ -48,8 +56,10 @@ std::vector<SampleModalityReport> RunSampleEvaluation(
         const std::uint64_t markov_predictions = markov[r.modality].predictions();
         markov[r.modality].Observe(r.event);
         const bool markov4_hit = markov4[r.modality].Observe(r.event);
+        const bool recurring = !seen[r.modality].insert(r.event).second;
         if (scored) {
           report.markov4_hits += markov4_hit ? 1 : 0;
+          report.recurring_events += recurring ? 1 : 0;
           ++report.scored_events;
           report.markov_predictions += markov[r.modality].predictions() - markov_predictions;
           report.markov_hits += markov[r.modality].hits() - markov_hits;

@@ -30,6 +30,10 @@ struct SampleModalityReport {
   // The same for a Markov predictor of order 4 with back-off: how much a
   // predictor gains from the last four events instead of one, on these events.
   std::uint64_t markov4_hits = 0;
+  // Scored events whose event had come before in this modality: no predictor
+  // can name an event it has never seen, so their share bounds every
+  // event-level accuracy (issue 8: "the events recur").
+  std::uint64_t recurring_events = 0;
   std::optional<ModalityReport> exact;  // the same run with exact search, when asked
   std::size_t localisation_distances = 0;
   double localisation_median_m = 0.0;  // over recognised events with a known pose
@@ -54,6 +58,8 @@ struct SampleModalityReport {
   double markov_accuracy() const;
   // markov4_hits / scored_events.
   double markov4_accuracy() const;
+  // recurring_events / scored_events.
+  double recurring_share() const;
   // markov_predictions / scored_events: how often the baseline predicted at
   // all (ratem's is ratem.status.coverage()).
   double markov_coverage() const;

@@ -233,10 +233,14 @@ TEST_F(RatemSimCli, DefaultFrontEndMakesEventsRecurOnTheRadishLasers) {
     const double cells = Num(m, "cells");
     EXPECT_GE(events, 4 * cells) << name << ": " << r.out;
     EXPECT_GE(Num(m, "markov_accuracy"), 0.2) << name;
+    EXPECT_GE(Num(m, "recurring_share"), 0.8) << name;
+    EXPECT_DOUBLE_EQ(Num(m, "recurring_share"),
+                     Num(m, "recurring_events") / Num(m, "scored_events"));
     const Result raw = Run("--carmen " + log + " --raw-front-ends --precision laser=25 --json");
     ASSERT_EQ(raw.code, 0) << raw.err;
     const Json raw_m = Modality(raw, "laser");
     EXPECT_LT(Num(raw_m, "events"), 2 * Num(raw_m, "cells")) << name;
+    EXPECT_LT(Num(raw_m, "recurring_share"), 0.5) << name;
   }
 }
 

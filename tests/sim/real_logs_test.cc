@@ -49,6 +49,17 @@ TEST(RealLogsTest, UciSonarGivesBoundedCellsAndBeatsChanceAndMarkov) {
                                             static_cast<double>(r.scored_events));
   EXPECT_LE(r.markov_predictions, r.scored_events);
   EXPECT_LE(r.event_accuracy(), r.ratem.status.coverage());
+  // At this precision the events hold context beyond the current one: the
+  // fourth-order Markov baseline names far more of them than the first.
+  // And no predictor names an event that has not come before.
+  std::printf("  Markov of order 4 %.3f; events that came before %.3f\n", r.markov4_accuracy(),
+              r.recurring_share());
+  EXPECT_GE(r.markov4_accuracy(), 1.5 * r.markov_accuracy());
+  EXPECT_GE(r.recurring_share(), 0.95);
+  for (const double accuracy : {r.event_accuracy(), r.markov_accuracy(), r.markov4_accuracy()})
+    EXPECT_LE(accuracy, r.recurring_share());
+  EXPECT_DOUBLE_EQ(r.recurring_share(),
+                   static_cast<double>(r.recurring_events) / static_cast<double>(r.scored_events));
 }
 
 TEST(RealLogsTest, IntelLaserLogGivesBoundedCells) {
