@@ -43,6 +43,9 @@ void Validate(const ClusteringOptions& options) {
           "must be in [2, 4096]", options.feature_bins);
   Require(std::isfinite(options.feature_range) && options.feature_range > 0.0,
           "clustering.feature_range", "must be a finite range > 0", options.feature_range);
+  Require(std::isfinite(options.scan_fov_deg) && options.scan_fov_deg > 0.0 &&
+              options.scan_fov_deg <= 360.0,
+          "clustering.scan_fov_deg", "must be an angle in (0, 360] degrees", options.scan_fov_deg);
   Require(options.auto_samples >= 10 && options.auto_samples <= 10000, "clustering.auto_samples",
           "must be in [10, 10000]", options.auto_samples);
   Require(std::isfinite(options.auto_factor) && options.auto_factor > 0.0, "clustering.auto_factor",

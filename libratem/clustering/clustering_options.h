@@ -49,6 +49,10 @@ struct ClusteringOptions {
                                 // as many); [2, 4096]
   double feature_range = 10.0;  // histogram: ranges binned over [0, this]; pairs: farther beams
                                 // are no return, segments binned over [0, this]; > 0
+  // pairs: the angle the beams span, first to last, in degrees; the beams are
+  // evenly spaced over it. 360: a full circle, the last beam one step before
+  // the first. (0, 360].
+  double scan_fov_deg = 180.0;
   // clustering.precision = "auto": p is chosen from the first `auto_samples`
   // samples' features, `auto_factor` times the mean of the larger half of the
   // steps between consecutive samples (ChoosePrecision); `precision` is then

@@ -23,8 +23,9 @@ namespace ratem::clustering {
 //              scan's discrete Fourier transform, divided by the beam count
 //              (exactly invariant to a cyclic shift, so to a turn of a
 //              full-circle scan; only in part for a 180-degree one);
-//   pairs      the segments between the scan's points (beams evenly over 180
-//              degrees; those at or beyond feature_range are no return; at
+//   pairs      the segments between the scan's points (beams evenly over
+//              scan_fov_deg, 180 by default; those at or beyond feature_range
+//              are no return; at
 //              most 64 points, evenly picked): per length bin over
 //              [0, feature_range] the magnitudes of the harmonics
 //              e^{i 2 k theta}, k = 0, 1, 2, of the segments' directions,

@@ -86,6 +86,9 @@ void BindClusteringOptions(Schema& s, clustering::ClusteringOptions* o) {
   s.Bind("clustering.feature_range", &o->feature_range,
          "histogram: ranges are binned over [0, this]; pairs: beams beyond it are no return and "
          "segments are binned over [0, this] (sample units), > 0");
+  s.Bind("clustering.scan_fov_deg", &o->scan_fov_deg,
+         "pairs front end: the angle the beams span, first to last (360: a full circle), "
+         "degrees in (0, 360]");
   s.Bind(
       "clustering.auto_samples", &o->auto_samples,
       "precision = \"auto\": samples whose steps choose p (their events come once it is chosen), "

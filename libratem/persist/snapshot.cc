@@ -416,7 +416,7 @@ std::uint64_t ParametersFingerprint(const node::NodeOptions& options, std::uint3
   {
     const auto& [alpha0, lambda, precision, epsilon, neighbours, h_alpha, h_edge, t_edge, search,
                  hysteresis, alpha_min, max_cells, features, feature_bins, feature_range,
-                 precision_auto, auto_samples, auto_factor] = options.clustering;
+                 scan_fov_deg, precision_auto, auto_samples, auto_factor] = options.clustering;
     text.Add("clustering.alpha0", alpha0);
     text.Add("clustering.lambda", lambda);
     // "auto" chose p when it learned; the chosen value is in the state.
@@ -442,6 +442,10 @@ std::uint64_t ParametersFingerprint(const node::NodeOptions& options, std::uint3
       text.Add("clustering.feature_bins", feature_bins);
       if (features == clustering::Features::kHistogram || features == clustering::Features::kPairs)
         text.Add("clustering.feature_range", feature_range);
+      // Added after pairs first shipped at 180 degrees: that value keeps the
+      // fingerprint it had, so snapshots learned then still load.
+      if (features == clustering::Features::kPairs && scan_fov_deg != 180.0)
+        text.Add("clustering.scan_fov_deg", scan_fov_deg);
     }
     if (precision_auto) {
       text.Add("clustering.auto_samples", auto_samples);

@@ -207,6 +207,45 @@ TEST(FrontEndTest, PairsValues) {
   EXPECT_LE(three.tail(6).sum(), 2.0 + 1e-12);
 }
 
+TEST(FrontEndTest, PairsTakeTheScannersFieldOfView) {
+  // Three beams over 270 degrees: -135, 0 and 135. The two points at 1 m at
+  // -135 and 135 degrees are 2 sin(135) = 1.414 m apart; taken over the
+  // default 180 degrees they would be 2 m apart.
+  ClusteringOptions options = WithFeatures(Features::kPairs);
+  options.feature_bins = 3;
+  options.feature_range = 10.0;  // bins at 0, 5 and 10 m
+  options.scan_fov_deg = 270.0;
+  FrontEnd wide(options);
+  const Eigen::VectorXd v = Features_(wide, (Eigen::VectorXd(3) << 1.0, 10.0, 1.0).finished());
+  const double x = std::sqrt(2.0) / 5.0;  // the length in bins
+  EXPECT_NEAR(v(0), 1.0 - x, 1e-12);
+  EXPECT_NEAR(v(1), x, 1e-12);
+
+  // A full circle of 360 beams: a turn by any number of beams is a cyclic
+  // shift of the ranges, and the features do not change, with every beam
+  // returning (no gap at the ends to hide the shift).
+  std::mt19937 rng(11);
+  const Room office{5.0, 4.0, 3.6, 2.9};
+  Eigen::VectorXd scan(360);
+  for (Eigen::Index i = 0; i < 360; ++i)
+    scan(i) = Cast(office, 2.2, 1.7, -std::numbers::pi + 2.0 * std::numbers::pi * i / 360.0);
+  options = WithFeatures(Features::kPairs);
+  options.scan_fov_deg = 360.0;
+  FrontEnd circle(options);
+  // Every 6th beam is a point (360 of them within range, at most 64 kept):
+  // a shift by a multiple of 6 keeps the same points.
+  const Eigen::VectorXd a = Features_(circle, scan);
+  for (const int k : {6, 90, 174, 354}) {
+    Eigen::VectorXd turned(360);
+    for (Eigen::Index i = 0; i < 360; ++i)
+      turned((i + k) % 360) = scan(i);
+    EXPECT_LT((Features_(circle, turned) - a).norm(), 1e-9 * a.norm()) << k;
+  }
+  // Taken as 180 degrees, the same full-circle scan gives other features.
+  FrontEnd half(WithFeatures(Features::kPairs));
+  EXPECT_GT((Features_(half, scan) - a).norm(), 0.1 * a.norm());
+}
+
 TEST(FrontEndTest, SortedAndHistogramValues) {
   ClusteringOptions options = WithFeatures(Features::kSorted);
   options.feature_bins = 5;
@@ -257,6 +296,11 @@ TEST(FrontEndTest, OptionsAreValidated) {
   o = {};
   o.features = static_cast<Features>(9);
   EXPECT_THROW(FrontEnd{o}, OptionsError);
+  o = {};
+  for (const double fov : {0.0, -90.0, 360.5, static_cast<double>(NAN)}) {
+    o.scan_fov_deg = fov;
+    EXPECT_THROW(FrontEnd{o}, OptionsError) << fov;
+  }
   o = {};
   o.auto_samples = 9;
   EXPECT_THROW(FrontEnd{o}, OptionsError);

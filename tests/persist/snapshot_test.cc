@@ -408,6 +408,11 @@ TEST(SnapshotTest, FingerprintCoversEveryAlgorithmParameter) {
        }},
       {"clustering.features pairs",
        [](auto& o) { o.clustering.features = clustering::Features::kPairs; }},
+      {"clustering.features pairs, scan_fov_deg",
+       [](auto& o) {
+         o.clustering.features = clustering::Features::kPairs;
+         o.clustering.scan_fov_deg = 270.0;
+       }},
       {"clustering.features pairs, feature_range",
        [](auto& o) {
          o.clustering.features = clustering::Features::kPairs;
