@@ -535,11 +535,19 @@ void RunSamples(const Args& args) {
   });
   CloseTrace(trace_out, args.trace_file);
   for (const ratem::sim::SampleModalityReport& r : reports) {
+    const auto own = args.sim.clustering_of.find(r.ratem.name);
+    const ratem::clustering::ClusteringOptions& c =
+        own != args.sim.clustering_of.end() ? own->second : args.sim.node.clustering;
     if (r.ratem.status.precision == 0.0 && r.ratem.status.samples > 0) {
       std::cerr << "ratem-sim: warning: " << r.ratem.name
                 << ": clustering.precision = \"auto\" never chose p: its " << r.ratem.status.samples
-                << " samples were all spent choosing it (clustering.auto_samples), so it "
-                   "made no events\n";
+                << " samples were fewer than 2 or all equal, so it made no events\n";
+    } else if (c.precision_auto && r.ratem.status.samples > 0 &&
+               r.ratem.status.samples < static_cast<std::uint64_t>(c.auto_samples)) {
+      std::cerr << "ratem-sim: note: " << r.ratem.name << ": the log ended after "
+                << r.ratem.status.samples << " samples, fewer than clustering.auto_samples ("
+                << c.auto_samples << "): p = " << r.ratem.status.precision
+                << " was chosen from them\n";
     }
   }
   if (args.json) {

@@ -158,6 +158,21 @@ Observation SensorClustering::Calibrate(const Eigen::VectorXd& sample) {
   calibrating.calibrating = true;
   if (calibration_.size() < static_cast<std::size_t>(options_.auto_samples))
     return calibrating;
+  return ChooseFromKept();
+}
+
+Observation SensorClustering::FinishCalibration() {
+  if (precision_ || calibration_.size() < 2) {
+    Observation unchanged;
+    unchanged.calibrating = !precision_;
+    return unchanged;
+  }
+  return ChooseFromKept();
+}
+
+Observation SensorClustering::ChooseFromKept() {
+  Observation calibrating;
+  calibrating.calibrating = true;
   const std::optional<double> chosen = ChoosePrecision(calibration_, options_.auto_factor);
   if (!chosen) {
     // Every sample so far is the same: nothing tells a scale yet.

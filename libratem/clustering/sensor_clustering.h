@@ -109,6 +109,14 @@ class SensorClustering {
   // std::invalid_argument on the same samples as Observe.
   std::optional<CellId> NearestExact(const Eigen::VectorXd& sample) const;
 
+  // With clustering.precision = "auto", for a stream that ends before
+  // auto_samples samples came: chooses p from the samples kept so far (at
+  // least 2) and clusters them, as Observe does at the auto_samples-th; the
+  // observation is that of the last kept sample. Nothing changes, and the
+  // observation says calibrating, while fewer than 2 are kept or they are all
+  // equal; nor after p was chosen (then not calibrating).
+  Observation FinishCalibration();
+
   // A copy of the whole network, from which the two-argument constructor
   // continues with exactly the same observations.
   ClusteringState ExportState() const;
@@ -176,6 +184,8 @@ class SensorClustering {
   void CheckSample(const Eigen::VectorXd& sample) const;
   void SetPrecision(double precision);
   Observation Calibrate(const Eigen::VectorXd& sample);
+  // Chooses p from the kept samples and clusters them (the end of Calibrate).
+  Observation ChooseFromKept();
   Observation Cluster(const Eigen::VectorXd& sample);
   const Cell& CellOf(CellId id) const;
   std::size_t Rank(const Eigen::VectorXd& sample);

@@ -70,6 +70,30 @@ SampleOutput ModalityNode::OnSample(const Eigen::VectorXd& sample, Time t) {
   front_end_.Apply(sample, &features_);
   clustering::Observation observation = clustering_.Observe(features_);
   ++samples_;
+  return Conclude(observation, t);
+}
+
+SampleOutput ModalityNode::FinishCalibration() {
+  if (calibration_t_.empty()) {
+    SampleOutput out;
+    out.calibrating = !clustering_.precision().has_value();
+    return out;
+  }
+  const Time t = calibration_t_.back();
+  clustering::Observation observation = clustering_.FinishCalibration();
+  if (observation.calibrating) {
+    // All alike: the clustering kept only the last; so do the times.
+    calibration_t_.erase(
+        calibration_t_.begin(),
+        calibration_t_.end() - static_cast<std::ptrdiff_t>(clustering_.calibrating_samples()));
+    SampleOutput out;
+    out.calibrating = true;
+    return out;
+  }
+  return Conclude(observation, t);
+}
+
+SampleOutput ModalityNode::Conclude(clustering::Observation& observation, Time t) {
   SampleOutput out;
   out.calibrating = observation.calibrating;
   out.precision_chosen = observation.precision_chosen;

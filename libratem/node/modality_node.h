@@ -110,6 +110,15 @@ class ModalityNode {
   // choose p make their events when it is chosen (SampleOutput::replayed).
   SampleOutput OnSample(const Eigen::VectorXd& sample, Time t);
 
+  // The end of a finite stream (a log) while clustering.precision = "auto"
+  // still chooses p: chooses it from the samples kept so far and makes their
+  // events, dated as they came, as OnSample does at the auto_samples-th
+  // (SensorClustering::FinishCalibration); the step, if any, is that of the
+  // last kept sample. Returns calibrating, and changes nothing, while p cannot
+  // be chosen yet (fewer than 2 samples, or all equal); returns nothing to do
+  // once p is chosen.
+  SampleOutput FinishCalibration();
+
   // A discrete event at time t, straight into the map. Throws
   // std::invalid_argument for a negative event or a time before the last event.
   StepOutput OnEvent(mapping::EventId event, Time t);
@@ -136,6 +145,10 @@ class ModalityNode {
   const metrics::PredictionScore& score() const { return score_; }
 
  private:
+  // What a clustering observation at time t does to the map: the replayed
+  // calibration samples' events, the deleted cells, the event.
+  SampleOutput Conclude(clustering::Observation& observation, Time t);
+
   NodeOptions options_;
   clustering::FrontEnd front_end_;
   Eigen::VectorXd features_;         // the front end's output for the current sample

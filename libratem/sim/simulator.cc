@@ -94,6 +94,30 @@ std::vector<ModalityReport> RunSimulation(const SimOptions& options, const Event
   return bus.Reports();
 }
 
+namespace {
+// Sends what one sample of modality m (stream.samples[i]) made, and traces it:
+// first the events of the calibration samples `pending` (cleared when p was
+// chosen at it), then its own.
+void Emit(Bus& bus, const SampleStream& stream, std::uint32_t m, const node::SampleOutput& out,
+          std::vector<std::size_t>& pending, std::size_t i,
+          const std::function<void(const SampleTraceRow&)>& trace) {
+  for (const auto& [k, step] : out.replayed) {
+    const TimedSample& c = stream.samples[pending.at(k)];
+    bus.Send(m, step.activation);
+    if (trace)
+      trace({Row(c.t, m, step.result), pending[k], c.pose, c.in_external_range});
+  }
+  if (out.precision_chosen)
+    pending = {};
+  if (!out.step)
+    return;
+  const TimedSample& s = stream.samples[i];
+  bus.Send(m, out.step->activation);
+  if (trace)
+    trace({Row(s.t, m, out.step->result), i, s.pose, s.in_external_range});
+}
+}  // namespace
+
 std::vector<ModalityReport> RunSampleSimulation(
     const SimOptions& options, const SampleStream& stream,
     const std::function<void(const SampleTraceRow&)>& trace) {
@@ -119,19 +143,17 @@ std::vector<ModalityReport> RunSampleSimulation(
       pending.erase(pending.begin(), pending.end() - static_cast<std::ptrdiff_t>(kept));
       continue;
     }
-    for (const auto& [k, step] : out.replayed) {
-      const TimedSample& c = stream.samples[pending.at(k)];
-      bus.Send(s.modality, step.activation);
-      if (trace)
-        trace({Row(c.t, s.modality, step.result), pending[k], c.pose, c.in_external_range});
-    }
-    if (out.precision_chosen)
-      pending = {};
-    if (!out.step)
+    Emit(bus, stream, s.modality, out, pending, i, trace);
+  }
+  // A log shorter than a modality's auto_samples: p is chosen from what came.
+  for (std::uint32_t m = 0; m < stream.modalities.size(); ++m) {
+    std::vector<std::size_t>& pending = calibrating[m];
+    if (pending.empty())
       continue;
-    bus.Send(s.modality, out.step->activation);
-    if (trace)
-      trace({Row(s.t, s.modality, out.step->result), i, s.pose, s.in_external_range});
+    const std::size_t last = pending.back();
+    const node::SampleOutput out = bus.node(m).FinishCalibration();
+    if (!out.calibrating)
+      Emit(bus, stream, m, out, pending, last, trace);
   }
   return bus.Reports();
 }

@@ -244,21 +244,35 @@ TEST_F(RatemSimCli, DefaultFrontEndMakesEventsRecurOnTheRadishLasers) {
   }
 }
 
-// A log shorter than clustering.auto_samples never chooses its precision: it
-// makes no events, and ratem-sim says so instead of printing zeros silently.
+// A log shorter than clustering.auto_samples chooses its precision from what
+// came when it ends (3 scans here), makes their events and says so; one whose
+// samples are all alike cannot choose: it makes no events, and ratem-sim says
+// so instead of printing zeros silently.
 TEST_F(RatemSimCli, AStreamTooShortToChooseItsPrecisionIsReported) {
   const std::string log = std::string(RATEM_SOURCE_DIR) + "/tests/data/carmen-extract.log.gz";
   const Result r = Run("--carmen " + log + " --json");
   ASSERT_EQ(r.code, 0) << r.err;
   const Json m = Modality(r, "laser");
-  EXPECT_EQ(Num(m, "events"), 0);
-  EXPECT_NE(r.err.find("laser: clustering.precision = \"auto\" never chose p"), std::string::npos)
+  EXPECT_GT(Num(m, "events"), 0);
+  EXPECT_GT(Num(m, "precision"), 0);
+  EXPECT_NE(r.err.find("laser: the log ended after 3 samples, fewer than "
+                       "clustering.auto_samples (300): p = "),
+            std::string::npos)
       << r.err;
+  EXPECT_EQ(r.err.find("never chose p"), std::string::npos) << r.err;
   const Result fixed = Run("--carmen " + log + " --precision laser=0.05 --json");
   ASSERT_EQ(fixed.code, 0) << fixed.err;
   const Json fixed_m = Modality(fixed, "laser");
   EXPECT_GT(Num(fixed_m, "events"), 0);
-  EXPECT_EQ(fixed.err.find("never chose p"), std::string::npos) << fixed.err;
+  EXPECT_EQ(fixed.err.find("the log ended"), std::string::npos) << fixed.err;
+  const fs::path alike =
+      Write("alike.csv", "t,modality,v0,v1\n0,sonar,1,2\n0.1,sonar,1,2\n0.2,sonar,1,2\n");
+  const Result standing = Run("--samples " + alike.string() + " --json");
+  ASSERT_EQ(standing.code, 0) << standing.err;
+  EXPECT_EQ(Num(Modality(standing, "sonar"), "events"), 0);
+  EXPECT_NE(standing.err.find("sonar: clustering.precision = \"auto\" never chose p"),
+            std::string::npos)
+      << standing.err;
 }
 
 TEST_F(RatemSimCli, TableShowsThePapersFigure) {

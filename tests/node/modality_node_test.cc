@@ -257,5 +257,68 @@ TEST(ModalityNodeTest, TheSamplesThatChooseThePrecisionMakeTheirEventsWhenItIsCh
   EXPECT_EQ(late.calibrating_samples(), 1u);
 }
 
+// A stream that ends before auto_samples samples came (a short log):
+// FinishCalibration chooses p from what came and makes their events, dated as
+// they came, exactly as a node whose auto_samples is that count would have at
+// its last sample; then the node goes on as that one does.
+TEST(ModalityNodeTest, AStreamThatEndsWhileChoosingThePrecisionChoosesItFromWhatCame) {
+  NodeOptions automatic = Options("laser");
+  automatic.clustering.precision_auto = true;
+  automatic.clustering.auto_samples = 300;
+  NodeOptions exactly = automatic;
+  exactly.clustering.auto_samples = 40;
+  const Eigen::Vector2d places[] = {{0, 0}, {5, 0}, {5, 5}, {0, 5}};
+  std::vector<Eigen::VectorXd> samples;
+  for (int i = 0; i < 100; ++i)
+    samples.push_back(places[(i / 3) % 4] + Eigen::Vector2d(0.1 * (i % 3), 0.0));
+  ModalityNode n(automatic);
+  ModalityNode reference(exactly);
+  // Nothing to choose from yet: nothing happens.
+  EXPECT_TRUE(n.FinishCalibration().calibrating);
+  SampleOutput at_40;
+  for (int i = 0; i < 40; ++i) {
+    EXPECT_TRUE(n.OnSample(samples[i], 0.5 * i).calibrating);
+    at_40 = reference.OnSample(samples[i], 0.5 * i);
+  }
+  ASSERT_TRUE(at_40.precision_chosen);
+  const SampleOutput finished = n.FinishCalibration();
+  ASSERT_TRUE(finished.precision_chosen);
+  EXPECT_FALSE(finished.calibrating);
+  EXPECT_EQ(n.calibrating_samples(), 0u);
+  EXPECT_EQ(n.status().precision, reference.status().precision);
+  ASSERT_EQ(finished.replayed.size(), at_40.replayed.size());
+  for (std::size_t k = 0; k < finished.replayed.size(); ++k) {
+    EXPECT_EQ(finished.replayed[k].first, at_40.replayed[k].first);
+    EXPECT_EQ(finished.replayed[k].second.activation.time, 0.5 * finished.replayed[k].first);
+    EXPECT_EQ(finished.replayed[k].second.result.winner, at_40.replayed[k].second.result.winner);
+  }
+  ASSERT_EQ(finished.step.has_value(), at_40.step.has_value());
+  EXPECT_EQ(n.status().events, reference.status().events);
+  EXPECT_GT(n.status().events, 10u);
+  // Chosen once: a second call does nothing, and the node goes on.
+  const SampleOutput again = n.FinishCalibration();
+  EXPECT_FALSE(again.calibrating);
+  EXPECT_FALSE(again.precision_chosen);
+  EXPECT_TRUE(again.replayed.empty());
+  for (int i = 40; i < 100; ++i) {
+    const auto a = n.OnSample(samples[i], 0.5 * i).step;
+    const auto b = reference.OnSample(samples[i], 0.5 * i).step;
+    ASSERT_EQ(a.has_value(), b.has_value()) << i;
+    if (a) {
+      EXPECT_EQ(a->result.winner, b->result.winner) << i;
+    }
+  }
+  // One sample, or samples all alike, choose nothing.
+  ModalityNode one(automatic);
+  one.OnSample(samples[0], 0.0);
+  EXPECT_TRUE(one.FinishCalibration().calibrating);
+  EXPECT_EQ(one.status().precision, 0.0);
+  ModalityNode standing(automatic);
+  for (int i = 0; i < 5; ++i)
+    standing.OnSample(samples[0], 0.5 * i);
+  EXPECT_TRUE(standing.FinishCalibration().calibrating);
+  EXPECT_EQ(standing.status().events, 0u);
+}
+
 }  // namespace
 }  // namespace ratem::node

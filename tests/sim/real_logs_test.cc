@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <string>
 
+#include "clustering/clustering_options.h"
 #include "io/carmen.h"
 #include "io/samples_csv.h"
 #include "sim/sample_run.h"
@@ -80,6 +81,35 @@ TEST(RealLogsTest, IntelLaserLogGivesBoundedCells) {
   EXPECT_LT(r.ratem.status.cells, r.samples * 7 / 10);  // scans that recur share cells
   EXPECT_GT(r.ratem.status.predictions, 0u);
   EXPECT_GT(r.localisation_distances, 0u);
+}
+
+// A log shorter than clustering.auto_samples (the first 200 scans of ACES
+// against 300): at its end p is chosen from what came and those scans make
+// their events, as if auto_samples had been 200. Before, such a log made no
+// event at all.
+TEST(RealLogsTest, ALogShorterThanTheCalibrationStillMakesItsEvents) {
+  io::CarmenOptions c;
+  c.odom_modality.clear();
+  SampleStream stream = io::ReadCarmen(kData + "radish-aces-corrected.log.gz", c);
+  ASSERT_GT(stream.samples.size(), 200u);
+  stream.samples.resize(200);
+  SimOptions o;
+  o.node.clustering.features = clustering::Features::kPairs;
+  o.node.clustering.precision_auto = true;
+  o.node.warmup = 20;
+  SimOptions exactly = o;
+  exactly.node.clustering.auto_samples = 200;
+  const SampleModalityReport r = RunSampleEvaluation(o, stream, false).at(0);
+  const SampleModalityReport e = RunSampleEvaluation(exactly, stream, false).at(0);
+  std::printf("ACES, first 200 scans: p %.4f, %zu cells, %llu events, event-acc %.3f\n",
+              r.ratem.status.precision, r.ratem.status.cells,
+              static_cast<unsigned long long>(r.ratem.status.events), r.event_accuracy());
+  EXPECT_GT(r.ratem.status.precision, 0.0);
+  EXPECT_EQ(r.ratem.status.precision, e.ratem.status.precision);
+  EXPECT_GT(r.ratem.status.events, 40u);
+  EXPECT_EQ(r.ratem.status.events, e.ratem.status.events);
+  EXPECT_EQ(r.ratem.status.cells, e.ratem.status.cells);
+  EXPECT_EQ(r.event_hits, e.event_hits);
 }
 
 }  // namespace
