@@ -109,18 +109,21 @@ void FrontEnd::PairFeatures(const Eigen::VectorXd& raw, bool first, Eigen::Vecto
       sin_[i] = std::sin(phi);
     }
   }
-  // The scan's points: every beam that returned within feature_range, at most
-  // kMaxPairPoints of them, evenly spread over the scan.
+  // The scan's points: every beam that returned within [0, feature_range), at
+  // most kMaxPairPoints of them, evenly spread over the scan. A negative range
+  // is no return either: no scanner measures one, and a point from a huge
+  // negative value would overflow the segments.
+  const auto returned = [this](double r) { return r >= 0.0 && r < options_.feature_range; };
   points_.clear();
   std::size_t valid = 0;
   for (std::size_t i = 0; i < n; ++i)
-    valid += raw(static_cast<Eigen::Index>(i)) < options_.feature_range ? 1 : 0;
+    valid += returned(raw(static_cast<Eigen::Index>(i))) ? 1 : 0;
   const std::size_t stride =
       std::max<std::size_t>(1, (valid + kMaxPairPoints - 1) / kMaxPairPoints);
   std::size_t seen = 0;
   for (std::size_t i = 0; i < n; ++i) {
     const double r = raw(static_cast<Eigen::Index>(i));
-    if (!(r < options_.feature_range))
+    if (!returned(r))
       continue;
     if (seen++ % stride == 0)
       points_.push_back({r * cos_[i], r * sin_[i]});

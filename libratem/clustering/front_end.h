@@ -24,9 +24,9 @@ namespace ratem::clustering {
 //              (exactly invariant to a cyclic shift, so to a turn of a
 //              full-circle scan; only in part for a 180-degree one);
 //   pairs      the segments between the scan's points (beams evenly over
-//              scan_fov_deg, 180 by default; those at or beyond feature_range
-//              are no return; at
-//              most 64 points, evenly picked): per length bin over
+//              scan_fov_deg, 180 by default; those negative or at or beyond
+//              feature_range are no return; at most 64 points, evenly
+//              picked): per length bin over
 //              [0, feature_range] the magnitudes of the harmonics
 //              e^{i 2 k theta}, k = 0, 1, 2, of the segments' directions,
 //              divided by the number of pairs. A turn rotates every segment

@@ -200,6 +200,11 @@ TEST(FrontEndTest, PairsValues) {
   // Fewer than two points: no segment, all zero.
   EXPECT_EQ(Features_(pairs, (Eigen::VectorXd(3) << 10.0, 1.0, 40.0).finished()),
             Eigen::VectorXd::Zero(9));
+  // Negative ranges, however large, are no return: the features stay finite
+  // and are those of the beams that did return.
+  EXPECT_EQ(Features_(pairs, (Eigen::VectorXd(3) << 1.0, -1e300, 1.0).finished()), v);
+  EXPECT_EQ(Features_(pairs, (Eigen::VectorXd(3) << -1e300, -2.0, -1e300).finished()),
+            Eigen::VectorXd::Zero(9));
   // Three points: the harmonic 0 sums to 1 over the length bins (a third for
   // each of the 3 pairs); the others are shorter sums of unit phasors.
   const Eigen::VectorXd three = Features_(pairs, (Eigen::VectorXd(3) << 2.0, 3.0, 4.0).finished());
