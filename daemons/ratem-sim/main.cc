@@ -535,9 +535,7 @@ void RunSamples(const Args& args) {
   });
   CloseTrace(trace_out, args.trace_file);
   for (const ratem::sim::SampleModalityReport& r : reports) {
-    const auto own = args.sim.clustering_of.find(r.ratem.name);
-    const ratem::clustering::ClusteringOptions& c =
-        own != args.sim.clustering_of.end() ? own->second : args.sim.node.clustering;
+    const ratem::clustering::ClusteringOptions& c = args.sim.ClusteringOf(r.ratem.name);
     if (r.ratem.status.precision == 0.0 && r.ratem.status.samples > 0) {
       std::cerr << "ratem-sim: warning: " << r.ratem.name
                 << ": clustering.precision = \"auto\" never chose p: its " << r.ratem.status.samples

@@ -98,12 +98,12 @@ void FrontEnd::PairFeatures(const Eigen::VectorXd& raw, bool first, Eigen::Vecto
     points_.reserve(kMaxPairPoints);  // no allocation per scan after the first
     cos_.resize(n);
     sin_.resize(n);
+    // Evenly over scan_fov_deg, centred on the heading; a full circle leaves
+    // out the repeat of the first beam.
+    const double fov = options_.scan_fov_deg * std::numbers::pi / 180.0;
+    const double full = options_.scan_fov_deg >= 360.0 ? 1.0 : 0.0;
+    const double steps = static_cast<double>(n) - 1.0 + full;
     for (std::size_t i = 0; i < n; ++i) {
-      // Evenly over scan_fov_deg, centred on the heading; a full circle
-      // leaves out the repeat of the first beam.
-      const double fov = options_.scan_fov_deg * std::numbers::pi / 180.0;
-      const double full = options_.scan_fov_deg >= 360.0 ? 1.0 : 0.0;
-      const double steps = static_cast<double>(n) - 1.0 + full;
       const double phi = n == 1 ? 0.0 : fov * (static_cast<double>(i) / steps - 0.5);
       cos_[i] = std::cos(phi);
       sin_[i] = std::sin(phi);

@@ -83,14 +83,18 @@ SampleOutput ModalityNode::FinishCalibration() {
   clustering::Observation observation = clustering_.FinishCalibration();
   if (observation.calibrating) {
     // All alike: the clustering kept only the last; so do the times.
-    calibration_t_.erase(
-        calibration_t_.begin(),
-        calibration_t_.end() - static_cast<std::ptrdiff_t>(clustering_.calibrating_samples()));
+    KeepCalibrationTimes();
     SampleOutput out;
     out.calibrating = true;
     return out;
   }
   return Conclude(observation, t);
+}
+
+void ModalityNode::KeepCalibrationTimes() {
+  const std::size_t kept = clustering_.calibrating_samples();
+  calibration_t_.erase(calibration_t_.begin(),
+                       calibration_t_.end() - static_cast<std::ptrdiff_t>(kept));
 }
 
 SampleOutput ModalityNode::Conclude(clustering::Observation& observation, Time t) {
@@ -101,9 +105,7 @@ SampleOutput ModalityNode::Conclude(clustering::Observation& observation, Time t
     // The times of the samples the clustering keeps: the last ones (a
     // standing stream starts again from its last sample).
     calibration_t_.push_back(t);
-    const std::size_t kept = clustering_.calibrating_samples();
-    calibration_t_.erase(calibration_t_.begin(),
-                         calibration_t_.end() - static_cast<std::ptrdiff_t>(kept));
+    KeepCalibrationTimes();
     return out;
   }
   if (observation.precision_chosen) {

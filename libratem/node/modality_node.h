@@ -148,6 +148,8 @@ class ModalityNode {
   // What a clustering observation at time t does to the map: the replayed
   // calibration samples' events, the deleted cells, the event.
   SampleOutput Conclude(clustering::Observation& observation, Time t);
+  // Keeps the times of the samples the clustering still keeps: the last ones.
+  void KeepCalibrationTimes();
 
   NodeOptions options_;
   clustering::FrontEnd front_end_;

@@ -28,9 +28,7 @@ class Bus {
     for (const std::string& name : modalities) {
       node::NodeOptions o = options.node;
       o.name = name;
-      if (const auto it = options.clustering_of.find(name); it != options.clustering_of.end()) {
-        o.clustering = it->second;
-      }
+      o.clustering = options.ClusteringOf(name);
       nodes_.push_back(std::make_unique<node::ModalityNode>(o));
     }
   }

@@ -19,6 +19,12 @@ struct SimOptions {
   // Clustering options of particular modalities (raw samples of different
   // sensors need different precisions); the others use node.clustering.
   std::map<std::string, clustering::ClusteringOptions> clustering_of;
+
+  // The clustering options of modality `name`: its own, else node.clustering.
+  const clustering::ClusteringOptions& ClusteringOf(const std::string& name) const {
+    const auto it = clustering_of.find(name);
+    return it != clustering_of.end() ? it->second : node.clustering;
+  }
 };
 
 // One row of the trace: a local event of one modality.
