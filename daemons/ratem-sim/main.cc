@@ -210,6 +210,9 @@ void PrintSampleJson(const std::vector<ratem::sim::SampleModalityReport>& report
     m["samples"] = r.samples;
     m["events"] = s.events;
     AddCommonJson(s, r.ratem.hit_rate, r.event_hits, r.event_accuracy(), m);
+    // event_accuracy reads the forecast; this, E15's predicted receptor's event.
+    m["prediction_event_hits"] = r.prediction_event_hits;
+    m["prediction_event_accuracy"] = r.prediction_event_accuracy();
     // The Markov baseline over the same scored events as event_accuracy.
     m["markov_predictions"] = r.markov_predictions;
     m["markov_hits"] = r.markov_hits;

@@ -408,6 +408,8 @@ std::string ResultLine(const ratem::net::ResultMessage& m) {
   } else {
     o << "  -> no prediction";
   }
+  if (r.has_forecast_event())
+    o << "  next event " << r.forecast_event();
   o << "  H " << Fixed(r.h(), 3);
   return o.str();
 }
@@ -434,6 +436,8 @@ std::string ResultJson(const ratem::net::ResultMessage& m) {
     j["predicted_tolerance_s"] = r.predicted_tolerance_s();
     j["confidence"] = r.confidence();
   }
+  if (r.has_forecast_event())
+    j["forecast_event"] = r.forecast_event();
   j["h"] = r.h();
   return ratem::tools::JsonLine(j);
 }

@@ -140,6 +140,11 @@ void BindMappingOptions(Schema& s, mapping::MappingOptions* m, mapping::FusionOp
   s.Bind("mapping.context_depth", &m->context_depth,
          "high-order context: how many receptors back a chain may be split so that what follows "
          "a receptor depends on what led to it; 0: first-order, [0, 64] (docs/design.md 3b)");
+  s.Bind("mapping.forecast_practice", &m->forecast_practice,
+         "the forecast of the next event is the predicted receptor's once the winner's most "
+         "practised output edge was adapted this often, before that the event the winner's "
+         "event's receptors support most; 0: always the predicted receptor's, [0, 64] "
+         "(docs/design.md 3e)");
   s.Bind("fusion.c_l", &f->c_l, "limit of the cross-edge support gamma (19)");
   s.Bind("fusion.c_m", &f->c_m, "modalities at which the cross-edge support saturates (19)");
   s.Bind("fusion.max_modalities", &f->max_modalities,

@@ -46,6 +46,8 @@ void Validate(const MappingOptions& m, const FusionOptions& f) {
   Require(m.max_receptors >= 16, "mapping.max_receptors", "must be >= 16", m.max_receptors);
   Require(m.context_depth >= 0 && m.context_depth <= 64, "mapping.context_depth",
           "must lie in [0, 64]", m.context_depth);
+  Require(m.forecast_practice >= 0 && m.forecast_practice <= 64, "mapping.forecast_practice",
+          "must lie in [0, 64]", m.forecast_practice);
   Require(m.max_edges >= 16, "mapping.max_edges", "must be >= 16", m.max_edges);
 
   Require(std::isfinite(f.c_m) && f.c_m > 0.0, "fusion.c_m", "must be > 0", f.c_m);

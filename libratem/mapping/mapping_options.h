@@ -68,6 +68,14 @@ struct MappingOptions {
   // context, so that what follows them depends on what led to them. 0: the
   // map is first-order. In [0, 64].
   int context_depth = 8;
+  // The forecast of the next event (TemporalMap::forecast, docs/design.md
+  // 3e) is the predicted receptor's event once the winner's most practised
+  // output edge has been adapted this many times (E12's count, from its
+  // learning rate); before, the event that the receptors of the winner's
+  // event support most. 0: always the predicted receptor's event. In [0, 64];
+  // beyond log(lambda_min / lambda0) / log(c_lambda) (62.8 at the defaults)
+  // the winner never counts as practised.
+  int forecast_practice = 10;
 };
 
 // Parameters of sensor fusion by cross edges (paper 3). Config section [fusion].

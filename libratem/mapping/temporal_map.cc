@@ -1008,6 +1008,11 @@ void TemporalMap::MoveSource(std::uint32_t edge, std::uint32_t source) {
 }
 
 void TemporalMap::Predict() {
+  PredictReceptor();
+  Forecast();
+}
+
+void TemporalMap::PredictReceptor() {
   prediction_.reset();
   if (!winner_)
     return;
@@ -1072,6 +1077,53 @@ void TemporalMap::Predict() {
       prediction_->receptor = receptors_[r].r.id;
     }
   }
+}
+
+void TemporalMap::Forecast() {
+  forecast_.reset();
+  if (prediction_)
+    forecast_ = prediction_->event;
+  if (!winner_ || mapping_.forecast_practice == 0)
+    return;
+  const Receptor& w = receptors_[*winner_].r;
+  if (!w.last)
+    return;
+  // A practised winner names its own successor: its context (docs/design.md
+  // 3b) is what the event's other receptors lack.
+  double practice = 0.0;
+  for (const EdgeIndex index : w.out)
+    practice = std::max(practice, Evidence(edges_[index].e.line));
+  if (practice >= mapping_.forecast_practice)
+    return;
+  // Otherwise the event's other receptors, stimulated with the winner (E10),
+  // vote with what followed the event in their contexts: E15's score, summed
+  // over the edges into each event. This holds the wave front too: its
+  // receptors are receptors of this event, at alpha_high now.
+  support_.clear();
+  for (const std::uint32_t source : by_event_.at(w.event)) {
+    const Receptor& s = receptors_[source].r;
+    if (s.last != w.last)
+      continue;
+    for (const EdgeIndex index : s.out) {
+      const EdgeSlot& e = edges_[index];
+      const Time expected = *s.last + e.e.line.delay / s.warp;
+      const double score = mapping_.c_a * (mapping_.epsilon + e.e.line.weight * s.activity +
+                                           GammaSlot(e.target, expected));
+      const EventId event = receptors_[e.target].r.event;
+      const auto it = std::find_if(support_.begin(), support_.end(),
+                                   [event](const auto& p) { return p.first == event; });
+      if (it == support_.end())
+        support_.emplace_back(event, score);
+      else
+        it->second += score;
+    }
+  }
+  const auto best =
+      std::max_element(support_.begin(), support_.end(), [](const auto& a, const auto& b) {
+        return a.second < b.second || (a.second == b.second && a.first > b.first);
+      });
+  if (best != support_.end())
+    forecast_ = best->first;
 }
 
 // ---------------------------------------------------------------------------
@@ -1226,6 +1278,7 @@ EventResult TemporalMap::OnEvent(EventId event, Time t) {
   result.predicted = standing.has_value();
   if (standing)
     result.predicted_event = standing->event;
+  result.forecast_event = forecast_.value_or(-1);
   std::optional<ReceptorId> standing_receptor;
   if (standing)
     standing_receptor = standing->receptor;

@@ -85,6 +85,7 @@ struct EventResult {
   bool consolidated = false;     // an existing receptor took the event below alpha_high
   bool predicted = false;        // a prediction stood when the event came
   EventId predicted_event = -1;  // the event the standing prediction named
+  EventId forecast_event = -1;   // the event the standing forecast named (Forecast); -1: none
   bool hit = false;              // it named the winner, and the winner was not created
   std::size_t edges_created = 0;
   std::size_t cross_edges_created = 0;
@@ -191,6 +192,11 @@ class TemporalMap {
 
   // The standing prediction of the next local receptor, if any.
   const std::optional<Prediction>& prediction() const { return prediction_; }
+  // The standing forecast of the next local event (docs/design.md 3e): the
+  // predicted receptor's event once the winner is practised, else the event
+  // that the receptors of the winner's event, stimulated with it, support
+  // most. It changes nothing in the map.
+  const std::optional<EventId>& forecast() const { return forecast_; }
 
   // The receptor that won the last local event.
   std::optional<ReceptorId> winner() const;
@@ -345,7 +351,10 @@ class TemporalMap {
   std::size_t MergeDuplicates(std::vector<Evaluated>& evaluated, Time t);
   void Merge(std::uint32_t kept, std::uint32_t gone);
   std::uint32_t FindEdgeSlot(std::uint32_t source, std::uint32_t target) const;
+  // E15's prediction, then the forecast.
   void Predict();
+  void PredictReceptor();
+  void Forecast();
 
   // Removal.
   bool InFront(std::uint32_t slot) const;
@@ -388,8 +397,10 @@ class TemporalMap {
   std::vector<std::uint32_t> previous_high_;   // at >= alpha_high at the last event
   std::optional<Time> last_event_time_;
   std::optional<Prediction> prediction_;
-  std::optional<Prediction> carried_;  // a prediction whose wave can still arrive
-  std::vector<ReceptorId> history_;    // the last winners, oldest first
+  std::optional<EventId> forecast_;
+  std::vector<std::pair<EventId, double>> support_;  // Forecast's scratch: support per event
+  std::optional<Prediction> carried_;                // a prediction whose wave can still arrive
+  std::vector<ReceptorId> history_;                  // the last winners, oldest first
 
   // Work lists of one call.
   std::vector<std::uint32_t> weak_edges_;  // decayed below edge_min_weight

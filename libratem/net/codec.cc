@@ -149,7 +149,8 @@ Problem CheckResult(const wire::Result& r) {
     if (Problem p = CheckFinite(value, field); !p.empty())
       return p;
   }
-  if (r.event() < 0 || r.predicted_event() < 0)
+  if (r.event() < 0 || r.predicted_event() < 0 ||
+      (r.has_forecast_event() && r.forecast_event() < 0))
     return "result: a negative event";
   if (r.activity() < 0.0 || r.activity() > 1.0)
     return "result.activity outside [0, 1]";

@@ -352,6 +352,8 @@ void PeerNode::Publish(const node::StepOutput& step) {
     r->set_predicted_tolerance_s(step.prediction->tolerance);
     r->set_confidence(std::clamp(mapping::Phi(step.prediction->score), 0.0, 1.0));
   }
+  if (step.forecast)
+    r->set_forecast_event(*step.forecast);
   r->set_h(std::clamp(node_->h(), 0.0, 1.0));
   EncodeInto(e, options_.output_key ? &*options_.output_key : nullptr, result_bytes_);
   for (const Endpoint& to : options_.outputs)

@@ -135,10 +135,11 @@ StepOutput ModalityNode::OnEvent(mapping::EventId event, Time t) {
   StepOutput out;
   out.result = map_.OnEvent(event, t);
   score_.Record(out.result.predicted, out.result.hit, out.result.recognised,
-                out.result.predicted && out.result.predicted_event == event);
+                out.result.forecast_event == event);
   recognised_now_ = out.result.recognised;
   out.activation = Activation{out.result.winner, out.result.activity, t, map_id_};
   out.prediction = map_.prediction();
+  out.forecast = map_.forecast();
   return out;
 }
 

@@ -46,6 +46,7 @@ struct StepOutput {
   mapping::EventResult result;
   Activation activation;
   std::optional<mapping::Prediction> prediction;  // the new standing prediction
+  std::optional<mapping::EventId> forecast;       // the new standing forecast of the next event
 };
 
 // What one raw sample did.
@@ -74,7 +75,7 @@ struct NodeStatus {
   double h = 0.0;  // windowed H
   std::uint64_t predictions = 0;
   std::uint64_t hits = 0;
-  std::uint64_t event_hits = 0;  // scored events whose standing prediction named the event
+  std::uint64_t event_hits = 0;  // scored events whose standing forecast named the event
   std::uint64_t recognised = 0;
   std::uint64_t scored_events = 0;
   bool recognised_now = false;

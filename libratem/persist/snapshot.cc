@@ -456,7 +456,7 @@ std::uint64_t ParametersFingerprint(const node::NodeOptions& options, std::uint3
     const auto& [c_a, epsilon, alpha_high, alpha_low, lambda0, c_lambda, lambda_min, c_d, t_pmax_s,
                  sigma0_factor, c_t, tau_min, tau_max, predict_strongest_wave, predict_fallback,
                  repair_chains, edge_min_weight, max_receptors, max_edges, consolidate,
-                 context_depth] = options.mapping;
+                 context_depth, forecast_practice] = options.mapping;
     text.Add("mapping.c_a", c_a);
     text.Add("mapping.epsilon", epsilon);
     text.Add("mapping.alpha_high", alpha_high);
@@ -486,6 +486,8 @@ std::uint64_t ParametersFingerprint(const node::NodeOptions& options, std::uint3
     // restored above a smaller budget is evicted down at its next event.
     static_cast<void>(max_receptors);
     static_cast<void>(max_edges);
+    // The forecast reads the map and changes nothing in it.
+    static_cast<void>(forecast_practice);
   }
   {
     const auto& [c_l, c_m, max_modalities] = options.fusion;

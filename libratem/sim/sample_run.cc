@@ -18,6 +18,10 @@ double SampleModalityReport::event_accuracy() const {
   return PerScoredEvent(event_hits, scored_events);
 }
 
+double SampleModalityReport::prediction_event_accuracy() const {
+  return PerScoredEvent(prediction_event_hits, scored_events);
+}
+
 double SampleModalityReport::markov_accuracy() const {
   return PerScoredEvent(markov_hits, scored_events);
 }
@@ -63,9 +67,10 @@ std::vector<SampleModalityReport> RunSampleEvaluation(
           ++report.scored_events;
           report.markov_predictions += markov[r.modality].predictions() - markov_predictions;
           report.markov_hits += markov[r.modality].hits() - markov_hits;
+          report.event_hits += r.forecast_event == r.event ? 1 : 0;
           if (r.predicted) {
             ++report.event_predictions;
-            report.event_hits += r.predicted_event == r.event ? 1 : 0;
+            report.prediction_event_hits += r.predicted_event == r.event ? 1 : 0;
             if (row.in_external_range) {
               ++report.in_range_predictions;
               report.in_range_hits += r.hit ? 1 : 0;

@@ -20,13 +20,14 @@ namespace ratem::sim {
 // cannot look good and ratem and the Markov baseline are compared on the same
 // footing. The share of scored events with a prediction is the coverage.
 struct SampleModalityReport {
-  ModalityReport ratem;                  // the run itself (partial ordering, E7)
-  std::size_t samples = 0;               // samples of the modality in the stream
-  std::uint64_t scored_events = 0;       // local events after the warm-up
-  std::uint64_t event_predictions = 0;   // scored events with a standing prediction
-  std::uint64_t event_hits = 0;          // ... that named the right event (not receptor)
-  std::uint64_t markov_predictions = 0;  // scored events the Markov baseline predicted
-  std::uint64_t markov_hits = 0;         // ... rightly
+  ModalityReport ratem;                     // the run itself (partial ordering, E7)
+  std::size_t samples = 0;                  // samples of the modality in the stream
+  std::uint64_t scored_events = 0;          // local events after the warm-up
+  std::uint64_t event_predictions = 0;      // scored events with a standing prediction
+  std::uint64_t event_hits = 0;             // scored events whose forecast named the right event
+  std::uint64_t prediction_event_hits = 0;  // ... whose prediction's receptor was of it (E15)
+  std::uint64_t markov_predictions = 0;     // scored events the Markov baseline predicted
+  std::uint64_t markov_hits = 0;            // ... rightly
   // The same for a Markov predictor of order 4 with back-off: how much a
   // predictor gains from the last four events instead of one, on these events.
   std::uint64_t markov4_hits = 0;
@@ -50,10 +51,14 @@ struct SampleModalityReport {
   std::uint64_t out_range_predictions = 0;
   std::uint64_t out_range_hits = 0;
   // event_hits / scored_events: the share of scored events whose standing
-  // prediction named the right next event; 0 with no scored events. (Not
+  // forecast (mapping::TemporalMap::forecast) named the right next event; 0
+  // with no scored events. (Not
   // event_hits / event_predictions: that is NodeStatus-style hits/pred at the
   // event level, which rewards abstaining.)
   double event_accuracy() const;
+  // prediction_event_hits / scored_events: the same for the event of E15's
+  // predicted receptor.
+  double prediction_event_accuracy() const;
   // markov_hits / scored_events, the same measure for the Markov baseline.
   double markov_accuracy() const;
   // markov4_hits / scored_events.

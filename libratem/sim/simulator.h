@@ -40,6 +40,7 @@ struct TraceRow {
   bool hit = false;
   mapping::EventId predicted_event = -1;  // the event the standing prediction named
   bool consolidated = false;              // an existing receptor took the event below alpha_high
+  mapping::EventId forecast_event = -1;   // the event the standing forecast named
 };
 
 // The end-of-run figures of one modality.

@@ -169,6 +169,9 @@ TEST(OutputTest, RatemctlListenPrintsALineOrAJsonObjectPerResult) {
       predicted += 1;
       keys.insert(keys.end(), {"predicted_receptor", "predicted_event", "predicted_t_s",
                                "predicted_tolerance_s", "confidence"});
+      // One receptor per event: the forecast is the predicted receptor's event.
+      keys.push_back("forecast_event");
+      EXPECT_EQ(Num(j, "forecast_event"), Num(j, "predicted_event")) << line;
     }
     keys.push_back("h");
     EXPECT_EQ(Keys(nlohmann::ordered_json::parse(line)), keys) << line;
@@ -179,6 +182,7 @@ TEST(OutputTest, RatemctlListenPrintsALineOrAJsonObjectPerResult) {
   const std::string t = text.Log();
   EXPECT_NE(t.find("A  #12  "), std::string::npos) << t;
   EXPECT_NE(t.find("-> event "), std::string::npos) << t;
+  EXPECT_NE(t.find("  next event "), std::string::npos) << t;
   // Nothing to listen to: a clear error and exit 1.
   const CommandResult silent = RunCommand(
       {Binary("ratemctl").string(), "listen", "127.0.0.1:" + std::to_string(FreeUdpPort()),

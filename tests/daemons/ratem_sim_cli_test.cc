@@ -236,6 +236,15 @@ TEST_F(RatemSimCli, DefaultFrontEndMakesEventsRecurOnTheRadishLasers) {
     EXPECT_GE(Num(m, "recurring_share"), 0.8) << name;
     EXPECT_DOUBLE_EQ(Num(m, "recurring_share"),
                      Num(m, "recurring_events") / Num(m, "scored_events"));
+    // The forecast pools the event's receptors (docs/design.md 3e). Measured:
+    // intel 0.243 against E15's 0.200, ACES 0.296 against 0.269.
+    EXPECT_GE(Num(m, "event_accuracy"), Num(m, "prediction_event_accuracy") + 0.02) << name;
+    const Result e15 =
+        Run("--carmen " + log + " --warmup 100 --json --mapping.forecast_practice=0");
+    ASSERT_EQ(e15.code, 0) << e15.err;
+    EXPECT_DOUBLE_EQ(Num(Modality(e15, "laser"), "event_accuracy"),
+                     Num(m, "prediction_event_accuracy"))
+        << name;
     const Result raw = Run("--carmen " + log + " --raw-front-ends --precision laser=25 --json");
     ASSERT_EQ(raw.code, 0) << raw.err;
     const Json raw_m = Modality(raw, "laser");

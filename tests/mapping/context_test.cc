@@ -14,7 +14,8 @@ namespace ratem::mapping {
 namespace {
 
 struct Score {
-  double right = 0.0;  // share of right predictions of the scored element
+  double right = 0.0;     // share of right predictions of the scored element
+  double forecast = 0.0;  // share of right forecasts of it (TemporalMap::forecast)
   std::size_t receptors = 0;
   std::uint64_t splits = 0;
 };
@@ -34,6 +35,7 @@ Score TwoContexts(const MappingOptions& o, bool alternating, unsigned seed, int 
   std::mt19937 rng(seed);
   Time t = 0.0;
   int right = 0;
+  int forecast = 0;
   int scored = 0;
   for (int p = 0; p < presentations; ++p) {
     const std::size_t s = alternating ? static_cast<std::size_t>(p % 2) : rng() % 2;
@@ -42,11 +44,13 @@ Score TwoContexts(const MappingOptions& o, bool alternating, unsigned seed, int 
       if (i == 3 && p >= presentations / 2) {
         ++scored;
         right += r.predicted_event == seqs[s][i] ? 1 : 0;
+        forecast += r.forecast_event == seqs[s][i] ? 1 : 0;
       }
       t += 1.0;
     }
   }
-  return {static_cast<double>(right) / scored, map.receptor_count(), map.counters().splits};
+  return {static_cast<double>(right) / scored, static_cast<double>(forecast) / scored,
+          map.receptor_count(), map.counters().splits};
 }
 
 // `sequences` sequences p_k m_1 .. m_length q_k, chosen at random, each after
@@ -58,6 +62,7 @@ Score SharedMiddle(const MappingOptions& o, int length, int sequences, unsigned 
   Time t = 0.0;
   EventId separator = 1000;
   int right = 0;
+  int forecast = 0;
   int scored = 0;
   for (int p = 0; p < presentations; ++p) {
     const auto k = static_cast<EventId>(rng() % static_cast<unsigned>(sequences));
@@ -72,11 +77,13 @@ Score SharedMiddle(const MappingOptions& o, int length, int sequences, unsigned 
       if (i + 1 == seq.size() && p >= presentations / 2) {
         ++scored;
         right += r.predicted_event == seq[i] ? 1 : 0;
+        forecast += r.forecast_event == seq[i] ? 1 : 0;
       }
       t += 1.0;
     }
   }
-  return {static_cast<double>(right) / scored, map.receptor_count(), map.counters().splits};
+  return {static_cast<double>(right) / scored, static_cast<double>(forecast) / scored,
+          map.receptor_count(), map.counters().splits};
 }
 
 TEST(ContextTest, TwoContextsOfASharedPairArePredicted) {
@@ -90,6 +97,8 @@ TEST(ContextTest, TwoContextsOfASharedPairArePredicted) {
           alternating ? "alternating" : "at random", seed, high.right, high.receptors,
           static_cast<unsigned long long>(high.splits), first.right);
       EXPECT_GE(high.right, 0.95);
+      // The forecast keeps the context: a practised winner names its own.
+      EXPECT_GE(high.forecast, 0.95);
       EXPECT_GT(high.splits, 0u);
       // First-order it is chance, or worse when the contexts alternate.
       EXPECT_LE(first.right, 0.6);
@@ -109,6 +118,7 @@ TEST(ContextTest, SharedMiddlesOfTwoToSixAreKeptApart) {
             length, sequences, seed, s.right, static_cast<unsigned long long>(s.splits),
             first.right);
         EXPECT_GE(s.right, 0.95);
+        EXPECT_GE(s.forecast, 0.95);
         EXPECT_LT(first.right, 0.7);
       }
     }

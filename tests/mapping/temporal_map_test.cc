@@ -3,6 +3,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
+#include <random>
 #include <stdexcept>
 #include <vector>
 
@@ -470,6 +472,87 @@ TEST(TemporalMapTest, InconsistentStateIsRejected) {
   EXPECT_THROW(TemporalMap({}, {}, state), std::invalid_argument);
   state.winner = 1;
   EXPECT_NO_THROW(TemporalMap({}, {}, state));
+}
+
+// Shares of right next events over a noisy first-order stream: 6 events, from
+// i to i+1 (0.7), i+2 (0.2) or i+3 (0.1), intervals log-uniform over
+// [0.3, 10] s, so that an event's receptors split by timing and each learns
+// from few passes, as on the recorded logs (docs/design.md 3e).
+struct ForecastShares {
+  double forecast = 0.0;    // the standing forecast named the event
+  double prediction = 0.0;  // E15's predicted receptor was of the event
+  double markov = 0.0;      // the most frequent successor so far, counted per event
+  std::size_t receptors = 0;
+  bool forecast_is_prediction_event = true;  // at every event
+};
+
+ForecastShares NoisyMarkovStream(const MappingOptions& o, unsigned seed) {
+  TemporalMap map(o, {});
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  std::vector<std::vector<int>> counts(6, std::vector<int>(6, 0));
+  ForecastShares s;
+  int forecast = 0, prediction = 0, markov = 0, scored = 0;
+  EventId previous = 0;
+  Time t = 0.0;
+  for (int i = 0; i < 3000; ++i) {
+    EventId event = 0;
+    if (i > 0) {
+      const double x = u(rng);
+      event = (previous + (x < 0.7 ? 1 : x < 0.9 ? 2 : 3)) % 6;
+      t += 0.3 * std::pow(10.0 / 0.3, u(rng));
+    }
+    const EventResult r = map.OnEvent(event, t);
+    const EventId expected_forecast = map.prediction() ? map.prediction()->event : -1;
+    if (map.forecast().value_or(-1) != expected_forecast)
+      s.forecast_is_prediction_event = false;
+    if (i >= 1000) {
+      ++scored;
+      forecast += r.forecast_event == event ? 1 : 0;
+      prediction += r.predicted && r.predicted_event == event ? 1 : 0;
+      const std::vector<int>& row = counts[static_cast<std::size_t>(previous)];
+      markov += std::max_element(row.begin(), row.end()) - row.begin() == event ? 1 : 0;
+    }
+    if (i > 0)
+      ++counts[static_cast<std::size_t>(previous)][static_cast<std::size_t>(event)];
+    previous = event;
+  }
+  s.forecast = static_cast<double>(forecast) / scored;
+  s.prediction = static_cast<double>(prediction) / scored;
+  s.markov = static_cast<double>(markov) / scored;
+  s.receptors = map.receptor_count();
+  return s;
+}
+
+TEST(ForecastTest, PoolsTheEventsReceptorsWhereTheWinnerHasLittlePractice) {
+  for (const unsigned seed : {1u, 2u, 3u}) {
+    const ForecastShares s = NoisyMarkovStream(MappingOptions{}, seed);
+    std::printf(
+        "noisy first-order stream, seed %u: %zu receptors for 6 events; next event right: "
+        "forecast %.3f, E15's prediction %.3f, Markov %.3f\n",
+        seed, s.receptors, s.forecast, s.prediction, s.markov);
+    EXPECT_GT(s.receptors, 12u);  // the events' receptors are split
+    // Measured: +0.035 to +0.044 over E15, 0.74-0.78 of Markov's (seeds 1-3).
+    EXPECT_GE(s.forecast, s.prediction + 0.02);
+    EXPECT_GE(s.forecast, 0.7 * s.markov);
+    EXPECT_FALSE(s.forecast_is_prediction_event);
+  }
+}
+
+TEST(ForecastTest, PracticeZeroIsThePredictedReceptorsEvent) {
+  MappingOptions o;
+  o.forecast_practice = 0;
+  const ForecastShares s = NoisyMarkovStream(o, 1);
+  EXPECT_TRUE(s.forecast_is_prediction_event);
+  EXPECT_DOUBLE_EQ(s.forecast, s.prediction);
+}
+
+TEST(ForecastTest, PracticeIsValidated) {
+  for (const int bad : {-1, 65}) {
+    MappingOptions o;
+    o.forecast_practice = bad;
+    EXPECT_THROW(TemporalMap(o, {}), std::exception) << bad;
+  }
 }
 
 }  // namespace

@@ -357,6 +357,24 @@ TEST(CodecTest, EventSampleMustNotBeNegative) {
   EXPECT_EQ(ErrorOf(e), DecodeError::kNone);
 }
 
+TEST(CodecTest, AResultsEventsMustNotBeNegative) {
+  Envelope e = Base();
+  wire::Result* r = e.mutable_result();
+  r->set_event(3);
+  r->set_activity(0.9);
+  r->set_predicted(true);
+  r->set_predicted_event(4);
+  EXPECT_EQ(ErrorOf(e), DecodeError::kNone);  // no forecast: the field is absent
+  r->set_forecast_event(0);
+  EXPECT_EQ(ErrorOf(e), DecodeError::kNone);
+  r->set_forecast_event(-1);
+  EXPECT_EQ(ErrorOf(e), DecodeError::kInvalid);
+  EXPECT_THROW(Encode(e), std::invalid_argument);
+  r->set_forecast_event(5);
+  r->set_predicted_event(-2);
+  EXPECT_EQ(ErrorOf(e), DecodeError::kInvalid);
+}
+
 TEST(CodecTest, ListenAddresses) {
   const auto hello = [](const std::string& listen) {
     Envelope e = WithHello();

@@ -1093,6 +1093,8 @@ TEST(SnapshotV2Test, RoundTripOfRemovalsIdsAndRemoteMaps) {
     EXPECT_EQ(restored.map().prediction()->receptor, original.map().prediction()->receptor);
     EXPECT_EQ(restored.map().prediction()->score, original.map().prediction()->score);
   }
+  // The forecast is derived from the map: the restored one makes the same.
+  EXPECT_EQ(restored.map().forecast(), original.map().forecast());
 
   std::size_t events = 0;
   for (int i = 0; i < 900; ++i) {
