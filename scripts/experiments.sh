@@ -58,9 +58,12 @@ echo "Every figure below was measured by \`./scripts/experiments.sh\` (virtual t
 echo "for the seeds shown) on $(date -u +%Y-%m-%d); rerun it to reproduce the tables and plots."
 echo "hits/pred is the paper's H: the share of predictions that named the exact next receptor."
 echo "coverage is the share of scored events at which a prediction stood; event-acc the share of"
-echo "scored events whose prediction named the right next event (so a node that seldom predicts"
+echo "scored events whose forecast named the right next event (so a node that seldom predicts"
 echo "cannot look good), the level at which a first-order Markov predictor (markov, over the same"
-echo "scored events) can be compared. markov-4 is a Markov predictor of the last four events"
+echo "scored events) can be compared. The forecast (mapping.forecast_practice, docs/design.md 3e)"
+echo "is the predicted receptor's event once the winner is practised, else the event that the"
+echo "receptors of the winner's event support most; \"E15 event-acc\" is the same share for the"
+echo "predicted receptor's event alone, which event-acc was until 2026-12-20. markov-4 is a Markov predictor of the last four events"
 echo "(backing off to fewer where a context is new): how much a predictor that reads the sequence"
 echo "gains from context on these events. recurring is the share of scored events whose event had come before, a bound"
 echo "on every event-level accuracy (no predictor names an event it has not seen)."
@@ -190,8 +193,8 @@ echo "loc. precision / recall: of the recognised events, those whose receptor's 
 echo "activations lie within 1 m (median); of the revisits (within 1 m of a position of 30 s or"
 echo "more before), those recognised."
 echo
-echo "| seed | modality | external daemon | p | cells | receptors | hits/pred | coverage | in range | out | event-acc | markov | loc. median m | loc. precision | loc. recall |"
-echo "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
+echo "| seed | modality | external daemon | p | cells | receptors | hits/pred | coverage | in range | out | event-acc | markov | loc. median m | loc. precision | loc. recall | E15 event-acc |"
+echo "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
 for seed in 1 2 3; do
   progress "ratem-world seed $seed without the external sensor"
   "$sim" --samples "$work/world$seed/samples.csv" --poses "$work/world$seed/poses.csv" "${world_args[@]}" \
@@ -199,7 +202,7 @@ for seed in 1 2 3; do
   for ext in with without; do
     file=$work/w$seed.rows; [ $ext = without ] && file=$work/w${seed}_without.rows
     while read -r line; do
-      echo "| $seed | $(get name "$line") | $ext | $(get precision "$line" | short) | $(get cells "$line") | $(get receptors "$line") | $(get hit_rate "$line" | short) | $(get coverage "$line" | short) | $(ratio "$(get in_range_hits "$line")" "$(get in_range_predictions "$line")") | $(ratio "$(get out_range_hits "$line")" "$(get out_range_predictions "$line")") | $(get event_accuracy "$line" | short) | $(get markov_accuracy "$line" | short) | $(get localisation_median_m "$line" | fixed 4) | $(get localisation_precision "$line" | short 4) | $(get localisation_recall "$line" | short 4) |"
+      echo "| $seed | $(get name "$line") | $ext | $(get precision "$line" | short) | $(get cells "$line") | $(get receptors "$line") | $(get hit_rate "$line" | short) | $(get coverage "$line" | short) | $(ratio "$(get in_range_hits "$line")" "$(get in_range_predictions "$line")") | $(ratio "$(get out_range_hits "$line")" "$(get out_range_predictions "$line")") | $(get event_accuracy "$line" | short) | $(get markov_accuracy "$line" | short) | $(get localisation_median_m "$line" | fixed 4) | $(get localisation_precision "$line" | short 4) | $(get localisation_recall "$line" | short 4) | $(get prediction_event_accuracy "$line" | short) |"
     done <"$file"
   done
   rm -rf "$work/world$seed"
@@ -219,12 +222,12 @@ echo "\"auto\", column p the value chosen), and, for comparison, raw samples at 
 echo "precisions the earlier tables used (\"raw p\"). The first 100 events of each log are not"
 echo "scored."
 echo
-echo "| log | modality | setting | p | samples | cells | events | receptors | hits/pred | coverage | event-acc | markov | markov-4 | recurring | exact-NN hits/pred | loc. median m | loc. precision | loc. recall |"
-echo "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
+echo "| log | modality | setting | p | samples | cells | events | receptors | hits/pred | coverage | event-acc | markov | markov-4 | recurring | exact-NN hits/pred | loc. median m | loc. precision | loc. recall | E15 event-acc |"
+echo "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
 run_log() {  # run_log LABEL SETTING ratem-sim-input-args...
   local label=$1 setting=$2; shift 2
   "$sim" "$@" --warmup 100 --baselines --json | rows | while read -r line; do
-    echo "| $label | $(get name "$line") | $setting | $(get precision "$line" | short) | $(get samples "$line") | $(get cells "$line") | $(get events "$line") | $(get receptors "$line") | $(get hit_rate "$line" | short) | $(get coverage "$line" | short) | $(get event_accuracy "$line" | short) | $(get markov_accuracy "$line" | short) | $(get markov4_accuracy "$line" | short) | $(get recurring_share "$line" | short) | $(get exact_hit_rate "$line" | short) | $(get localisation_median_m "$line" | fixed 4) | $(get localisation_precision "$line" | short 4) | $(get localisation_recall "$line" | short 4) |"
+    echo "| $label | $(get name "$line") | $setting | $(get precision "$line" | short) | $(get samples "$line") | $(get cells "$line") | $(get events "$line") | $(get receptors "$line") | $(get hit_rate "$line" | short) | $(get coverage "$line" | short) | $(get event_accuracy "$line" | short) | $(get markov_accuracy "$line" | short) | $(get markov4_accuracy "$line" | short) | $(get recurring_share "$line" | short) | $(get exact_hit_rate "$line" | short) | $(get localisation_median_m "$line" | fixed 4) | $(get localisation_precision "$line" | short 4) | $(get localisation_recall "$line" | short 4) | $(get prediction_event_accuracy "$line" | short) |"
   done
 }
 progress "recorded logs"
