@@ -17,6 +17,9 @@
 //         shows one.
 // The second argument is mapping.repair_chains (1, the default) or the
 // paper's plain reading (0), the baseline of that rule's cost.
+// BM_Forecast runs `few` and `random` with mapping.forecast_practice 10 (the
+// default) and 0 (E15's event only, the forecast's baseline): the cost of
+// pooling the winner's event's receptors (docs/design.md 3e).
 
 #include <benchmark/benchmark.h>
 
@@ -33,15 +36,22 @@ using ratem::mapping::EventId;
 using ratem::mapping::MappingOptions;
 using ratem::mapping::TemporalMap;
 
-MappingOptions Options(const benchmark::State& state) {
+// The second argument: mapping.repair_chains for BM_MapEvent, and
+// mapping.forecast_practice for BM_Forecast (repair_chains at its default).
+enum class Second { kRepair, kPractice };
+
+MappingOptions Options(const benchmark::State& state, Second second = Second::kRepair) {
   MappingOptions o;
-  o.repair_chains = state.range(1) != 0;
+  if (second == Second::kPractice)
+    o.forecast_practice = static_cast<int>(state.range(1));
+  else
+    o.repair_chains = state.range(1) != 0;
   return o;
 }
 
 // Budgets that hold `receptors` receptors and their edges.
-MappingOptions OptionsFor(const benchmark::State& state, std::size_t receptors) {
-  MappingOptions o = Options(state);
+MappingOptions OptionsFor(const benchmark::State& state, std::size_t receptors, Second second) {
+  MappingOptions o = Options(state, second);
   o.max_receptors = std::max(o.max_receptors, static_cast<int>(2 * receptors));
   o.max_edges = std::max(o.max_edges, static_cast<int>(20 * receptors));
   return o;
@@ -53,7 +63,7 @@ double Uniform(std::mt19937_64& rng) {
 
 void BM_MapEventCycle(benchmark::State& state) {
   const auto n = static_cast<EventId>(state.range(0));
-  TemporalMap map(OptionsFor(state, static_cast<std::size_t>(n)), {});
+  TemporalMap map(OptionsFor(state, static_cast<std::size_t>(n), Second::kRepair), {});
   double t = 0.0;
   for (int pass = 0; pass < 3; ++pass) {
     for (EventId e = 0; e < n; ++e) {
@@ -73,11 +83,11 @@ void BM_MapEventCycle(benchmark::State& state) {
       static_cast<double>(recognised) / static_cast<double>(state.iterations());
 }
 
-void BM_MapEventRandom(benchmark::State& state) {
+void RunRandom(benchmark::State& state, Second second) {
   const auto n = static_cast<std::size_t>(state.range(0));
   const auto ids = static_cast<std::uint64_t>(std::max<std::size_t>(10, n / 10));
   std::mt19937_64 rng(1);
-  TemporalMap grown(OptionsFor(state, n), {});
+  TemporalMap grown(OptionsFor(state, n, second), {});
   double t = 0.0;
   // Bounded, should the map's own removals keep it below n.
   for (std::size_t k = 0; grown.receptor_count() < n && k < 100 * n; ++k) {
@@ -105,7 +115,7 @@ void BM_MapEventRandom(benchmark::State& state) {
       static_cast<double>(recognised) / static_cast<double>(state.iterations());
 }
 
-void BM_MapEventFew(benchmark::State& state) {
+void RunFew(benchmark::State& state, Second second) {
   const auto n = static_cast<std::size_t>(state.range(0));
   constexpr EventId kIds = 10;
   std::mt19937_64 rng(1);
@@ -116,7 +126,7 @@ void BM_MapEventFew(benchmark::State& state) {
     e = (e + 1 + static_cast<EventId>(rng() % (kIds - 1))) % kIds;
     t += 1.0 + 0.05 * (2.0 * Uniform(rng) - 1.0);
   };
-  TemporalMap grown(Options(state), {});
+  TemporalMap grown(Options(state, second), {});
   for (std::size_t k = 0; k < n; ++k) {
     next();
     grown.OnEvent(e, t);
@@ -150,6 +160,19 @@ void BM_MapEventFew(benchmark::State& state) {
       static_cast<double>(recognised) / static_cast<double>(state.iterations());
 }
 
+void BM_MapEventRandom(benchmark::State& state) {
+  RunRandom(state, Second::kRepair);
+}
+void BM_MapEventFew(benchmark::State& state) {
+  RunFew(state, Second::kRepair);
+}
+void BM_ForecastRandom(benchmark::State& state) {
+  RunRandom(state, Second::kPractice);
+}
+void BM_ForecastFew(benchmark::State& state) {
+  RunFew(state, Second::kPractice);
+}
+
 BENCHMARK(BM_MapEventCycle)
     ->Name("BM_MapEvent/cycle")
     ->ArgNames({"receptors", "repair"})
@@ -164,3 +187,11 @@ BENCHMARK(BM_MapEventFew)
     ->ArgsProduct({{1000, 100000}, {1, 0}});
 
 }  // namespace
+BENCHMARK(BM_ForecastFew)
+    ->Name("BM_Forecast/few")
+    ->ArgNames({"events", "practice"})
+    ->ArgsProduct({{1000, 100000}, {10, 0}});
+BENCHMARK(BM_ForecastRandom)
+    ->Name("BM_Forecast/random")
+    ->ArgNames({"receptors", "practice"})
+    ->ArgsProduct({{1000, 100000}, {10, 0}});

@@ -139,7 +139,7 @@ csv=$(mktemp)
 err=$(mktemp)
 trap 'rm -f "$csv" "$err"' EXIT
 # One run per family: the CSV reporter needs the same counters in every row.
-for family in BM_Observe BM_FrontEnd BM_MapEvent; do
+for family in BM_Observe BM_FrontEnd BM_MapEvent BM_Forecast; do
   if ! "$bin"/bench/ratem_bench --benchmark_filter="^$family/" --benchmark_min_time="$min_time" \
       --benchmark_format=csv 2>"$err" >>"$csv"; then
     cat "$err" >&2
@@ -162,6 +162,8 @@ report=$(awk -F, '
     } else if (name ~ /^BM_MapEvent\//) {
       split(name, p, "/"); m[p[2] "/" p[3] "/" p[4]] = ns; kinds[p[2]] = 1
       n[p[2] "/" p[3] "/" p[4]] = $(col["receptors"])
+    } else if (name ~ /^BM_Forecast\//) {
+      split(name, p, "/"); fc[p[2] "/" p[3] "/" p[4]] = ns
     }
   }
   END {
@@ -207,6 +209,17 @@ report=$(awk -F, '
       if (a > 0 && b > 0)
         printf "| %s | %.0f | %.0f | %.0f | %.0f | %.3f |\n", rs[i] == 1 ? "on" : "off", a, n["few/events:1000/repair:" rs[i]], b, n["few/events:100000/repair:" rs[i]], b / a
     }
+    print ""
+    print "### The forecast'"'"'s cost per event (mapping.forecast_practice 10, the default, against 0)"
+    print ""
+    print "| stream | size | practice 10 ns/event | practice 0 ns/event | 10 / 0 |"
+    print "|---|---|---|---|---|"
+    nf2 = split("few/events:1000 few/events:100000 random/receptors:1000 random/receptors:100000", fk, " ")
+    for (i = 1; i <= nf2; i++) {
+      a = fc[fk[i] "/practice:10"]; b = fc[fk[i] "/practice:0"]
+      split(fk[i], q, "/")
+      if (a > 0 && b > 0) printf "| %s | %s | %.0f | %.0f | %.3f |\n", q[1], q[2], a, b, a / b
+    }
   }' "$csv")
 echo "$report"
 
@@ -243,7 +256,9 @@ echo "$wire"
   echo "mapping.max_receptors and max_edges are raised above N. Its third table continues a random"
   echo "stream over 10 event ids (consecutive ones differ, one a second +-5 %, default budgets) on a"
   echo "map that has seen 1 000 or 100 000 events of it: receptors piling up on few ids would make"
-  echo "the last column grow. \`bench/map_longrun.cc\` runs such a stream for $longrun_events events,"
+  echo "the last column grow. The forecast table runs the few and random streams with"
+  echo "mapping.forecast_practice 10 and 0 (E15's event only; docs/design.md 3e)."
+  echo "\`bench/map_longrun.cc\` runs such a stream for $longrun_events events,"
   echo "once with the default budgets and once with both 10x larger, each in a process of its own,"
   echo "in 10 blocks: map size, removal counters, VmRSS and ns/event (wall and CPU time) after each"
   echo "block; its evictions column shows whether a budget was reached at all. The last column of"

@@ -20,10 +20,11 @@ trap 'rm -rf "$work"' EXIT
 # One file per modality: t activity H, with H over the last W events; and one
 # summary line per modality over all the events of the trace (warm-up
 # included): coverage is predictions / events, event-acc the events whose
-# standing prediction named the right next event / events ("-" for a trace
-# without the predicted_event column).
+# standing forecast named the right next event / events (docs/design.md 3e;
+# for a trace without the forecast_event column, that of older builds, the
+# events whose prediction did; "-" without either column).
 awk -F, -v W="$window" -v dir="$work" '
-  NR == 1 { for (i = 1; i <= NF; i++) col[$i] = i; has_pe = ("predicted_event" in col); next }
+  NR == 1 { for (i = 1; i <= NF; i++) col[$i] = i; has_pe = ("predicted_event" in col); has_fe = ("forecast_event" in col); next }
   {
     m = $(col["modality"]); t = $(col["t"]); a = $(col["activity"])
     p = $(col["predicted"]) + 0; h = $(col["hit"]) + 0
@@ -32,7 +33,8 @@ awk -F, -v W="$window" -v dir="$work" '
     oldp[m, k] = p; oldh[m, k] = h
     H = preds[m] > 0 ? hits[m] / preds[m] : 0
     total_p[m] += p; total_h[m] += h
-    if (has_pe && p && $(col["predicted_event"]) == $(col["event"])) total_e[m]++
+    if (has_fe) { if ($(col["forecast_event"]) == $(col["event"])) total_e[m]++ }
+    else if (has_pe && p && $(col["predicted_event"]) == $(col["event"])) total_e[m]++
     if (!(m in seen)) { seen[m] = 1; order[++count] = m }
     print t, a, H > (dir "/" m ".dat")
   }
@@ -45,7 +47,7 @@ awk -F, -v W="$window" -v dir="$work" '
       printf "%s: events %d  predictions %d  hits %d  hits/pred %s  coverage %.4f  event-acc %s\n", \
         m, n[m], total_p[m], total_h[m], \
         (total_p[m] > 0 ? sprintf("%.4f", total_h[m] / total_p[m]) : "-"), cov, \
-        (has_pe ? sprintf("%.4f", total_e[m] / n[m]) : "-") > (dir "/summary")
+        (has_pe || has_fe ? sprintf("%.4f", total_e[m] / n[m]) : "-") > (dir "/summary")
     }
   }' "$trace"
 

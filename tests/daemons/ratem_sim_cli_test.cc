@@ -159,7 +159,7 @@ TEST_F(RatemSimCli, CoverageCountsTheEventsANodeCannotPredict) {
   ExpectCoverageArithmetic(m);
   EXPECT_EQ(Num(m, "scored_events"), 240);
   // The trace says the same: rows with a prediction, and rows whose
-  // prediction named the event that came.
+  // forecast named the event that came.
   std::ifstream in(trace);
   std::string line;
   std::getline(in, line);
@@ -169,10 +169,10 @@ TEST_F(RatemSimCli, CoverageCountsTheEventsANodeCannotPredict) {
     std::stringstream ss(line);
     for (std::string x; std::getline(ss, x, ',');)
       fields.push_back(x);
-    ASSERT_EQ(fields.size(), 11u) << line;
+    ASSERT_EQ(fields.size(), 12u) << line;
+    event_hits += fields[11] == fields[2];
     if (fields[8] == "1") {
       ++predicted;
-      event_hits += fields[10] == fields[2];
       if (first_predicted < 0)
         first_predicted = rows;
     }
@@ -301,7 +301,7 @@ TEST_F(RatemSimCli, TraceHasOneRowPerLocalEvent) {
   std::getline(in, line);
   EXPECT_EQ(line,
             "t,modality,event,winner,activity,created,recognised,consolidated,predicted,hit,"
-            "predicted_event");
+            "predicted_event,forecast_event");
   int rows = 0, hits = 0;
   while (std::getline(in, line)) {
     ++rows;
@@ -309,7 +309,7 @@ TEST_F(RatemSimCli, TraceHasOneRowPerLocalEvent) {
     std::stringstream ss(line);
     for (std::string f; std::getline(ss, f, ',');)
       fields.push_back(f);
-    ASSERT_EQ(fields.size(), 11u) << line;
+    ASSERT_EQ(fields.size(), 12u) << line;
     hits += fields[9] == "1";
   }
   EXPECT_EQ(rows, 400);
