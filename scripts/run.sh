@@ -98,7 +98,7 @@ wait "$world" || { echo "ratem-world failed:"; cat "$run/world.log"; exit 1; }
 
 echo
 echo "== summary (paper, figure 3: 50-60 % correct predictions among hundreds of receptors)"
-echo "   (coverage: predictions / scored events; event-acc: scored events whose prediction named the right next event / scored events)"
+echo "   (coverage: predictions / scored events; event-acc: scored events whose forecast named the right next event / scored events)"
 printf '%-9s %7s %7s %9s %6s %9s %8s %9s %7s %6s %8s\n' modality events cells receptors cross hits/pred coverage event-acc H peers p99_us
 for m in "${modalities[@]}"; do
   j=$("$bin/ratemctl" status --json --target "127.0.0.1:${status_port[$m]}")

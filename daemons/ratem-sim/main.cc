@@ -108,7 +108,7 @@ void PrintTable(const std::vector<ModalityReport>& reports, const std::string& s
                   s.receptors, s.cross_edges, PaperFigure(scenario, r.name).c_str());
     out << line;
   }
-  out << "coverage: predictions / scored events; event-acc: scored events whose prediction "
+  out << "coverage: predictions / scored events; event-acc: scored events whose forecast "
          "named the right next event / scored events\n";
 }
 
@@ -269,7 +269,8 @@ void PrintSampleTable(const std::vector<ratem::sim::SampleModalityReport>& repor
     out << line;
   }
   out << "coverage: predictions / scored events; event-acc and markov: scored events whose "
-         "prediction named the right next event / scored events (an abstention is a miss)\n";
+         "forecast (ratem) or prediction (markov) named the right next event / scored events (an "
+         "abstention is a miss)\n";
   bool split = false;
   for (const ratem::sim::SampleModalityReport& r : reports)
     split |= r.in_range_predictions > 0;

@@ -210,8 +210,8 @@ double Coverage(const ratem::wire::StatusReply& r) {
              : static_cast<double>(r.predictions()) / static_cast<double>(r.scored_events());
 }
 
-// Scored events whose standing prediction named the right next event / scored
-// events (an event without a prediction is a miss); 0 with no scored events.
+// Scored events whose standing forecast named the right next event / scored
+// events (an event without one is a miss); 0 with no scored events.
 double EventAccuracy(const ratem::wire::StatusReply& r) {
   return r.scored_events() == 0
              ? 0.0

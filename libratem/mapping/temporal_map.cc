@@ -1081,8 +1081,12 @@ void TemporalMap::PredictReceptor() {
 
 void TemporalMap::Forecast() {
   forecast_.reset();
-  if (prediction_)
-    forecast_ = prediction_->event;
+  // It stands where a prediction stands (with predict_fallback the pooled
+  // receptors below are those the fallback tried), so that the event hits
+  // of the status and of an offline run count the same events.
+  if (!prediction_)
+    return;
+  forecast_ = prediction_->event;
   if (!winner_ || mapping_.forecast_practice == 0)
     return;
   const Receptor& w = receptors_[*winner_].r;
@@ -1093,12 +1097,16 @@ void TemporalMap::Forecast() {
   double practice = 0.0;
   for (const EdgeIndex index : w.out)
     practice = std::max(practice, Evidence(edges_[index].e.line));
-  if (practice >= mapping_.forecast_practice)
+  // Evidence works the count back from the rate: n adaptations can come out
+  // a hair below n.
+  if (practice + 1e-9 >= mapping_.forecast_practice)
     return;
   // Otherwise the event's other receptors, stimulated with the winner (E10),
   // vote with what followed the event in their contexts: E15's score, summed
   // over the edges into each event. This holds the wave front too: its
-  // receptors are receptors of this event, at alpha_high now.
+  // receptors are receptors of this event, at alpha_high now. The sums are
+  // taken in the order of (event, score), not of the slots, which a restored
+  // map lays out otherwise: its forecast is the same.
   support_.clear();
   for (const std::uint32_t source : by_event_.at(w.event)) {
     const Receptor& s = receptors_[source].r;
@@ -1109,20 +1117,20 @@ void TemporalMap::Forecast() {
       const Time expected = *s.last + e.e.line.delay / s.warp;
       const double score = mapping_.c_a * (mapping_.epsilon + e.e.line.weight * s.activity +
                                            GammaSlot(e.target, expected));
-      const EventId event = receptors_[e.target].r.event;
-      const auto it = std::find_if(support_.begin(), support_.end(),
-                                   [event](const auto& p) { return p.first == event; });
-      if (it == support_.end())
-        support_.emplace_back(event, score);
-      else
-        it->second += score;
+      support_.emplace_back(receptors_[e.target].r.event, score);
     }
   }
-  const auto best =
-      std::max_element(support_.begin(), support_.end(), [](const auto& a, const auto& b) {
-        return a.second < b.second || (a.second == b.second && a.first > b.first);
-      });
-  if (best != support_.end())
+  std::sort(support_.begin(), support_.end());
+  std::optional<std::pair<EventId, double>> best;
+  for (std::size_t i = 0; i < support_.size();) {
+    const EventId event = support_[i].first;
+    double sum = 0.0;
+    for (; i < support_.size() && support_[i].first == event; ++i)
+      sum += support_[i].second;
+    if (!best || sum > best->second)  // ties: the smaller event id, seen first
+      best.emplace(event, sum);
+  }
+  if (best)
     forecast_ = best->first;
 }
 

@@ -398,9 +398,10 @@ class TemporalMap {
   std::optional<Time> last_event_time_;
   std::optional<Prediction> prediction_;
   std::optional<EventId> forecast_;
-  std::vector<std::pair<EventId, double>> support_;  // Forecast's scratch: support per event
-  std::optional<Prediction> carried_;                // a prediction whose wave can still arrive
-  std::vector<ReceptorId> history_;                  // the last winners, oldest first
+  // Forecast's scratch: (event, score) of every edge that votes.
+  std::vector<std::pair<EventId, double>> support_;
+  std::optional<Prediction> carried_;  // a prediction whose wave can still arrive
+  std::vector<ReceptorId> history_;    // the last winners, oldest first
 
   // Work lists of one call.
   std::vector<std::uint32_t> weak_edges_;  // decayed below edge_min_weight

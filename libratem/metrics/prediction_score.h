@@ -16,7 +16,7 @@ class PredictionScore {
 
   // Records one local event: whether a prediction stood, whether it was a hit
   // (named the winning receptor), whether the winner was recognised, and
-  // whether the prediction named the right event.
+  // whether the forecast named the right event (mapping::TemporalMap::forecast).
   void Record(bool predicted, bool hit, bool recognised, bool event_hit);
 
   // H over the last `window` events: hits / predictions, 0 with no predictions.

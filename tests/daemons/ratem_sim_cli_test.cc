@@ -94,8 +94,10 @@ class RatemSimCli : public ::testing::Test {
     EXPECT_DOUBLE_EQ(Num(m, "event_accuracy"), event_hits / scored);
     EXPECT_DOUBLE_EQ(Num(m, "hit_rate"), predictions > 0 ? hits / predictions : 0);
     EXPECT_LE(predictions, scored);
-    EXPECT_LE(event_hits, predictions);
-    EXPECT_LE(hits, event_hits);  // the right receptor is the right event
+    EXPECT_LE(event_hits, predictions);  // a forecast stands only where a prediction does
+    EXPECT_LE(hits, predictions);
+    // Not hits <= event_hits: a hit is E15's, an event hit the forecast's,
+    // which can name another event where the winner has little practice.
   }
 
   fs::path program_;

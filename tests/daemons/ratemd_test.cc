@@ -184,8 +184,8 @@ void ExpectScoreFigures(const Json& s) {
   EXPECT_DOUBLE_EQ(Num(s, "coverage"), predictions / scored);
   EXPECT_DOUBLE_EQ(Num(s, "event_accuracy"), event_hits / scored);
   EXPECT_LE(predictions, scored);
-  EXPECT_LE(event_hits, predictions);
-  EXPECT_LE(hits, event_hits);
+  EXPECT_LE(event_hits, predictions);  // a forecast stands only where a prediction does
+  EXPECT_LE(hits, predictions);        // not <= event_hits: those are the forecast's
   for (const char* key : {"receptors_removed", "edges_removed", "evictions", "merges",
                           "cells_removed", "cell_edges", "remote_modalities"}) {
     EXPECT_GE(Num(s, key), 0) << key;  // Num throws for a missing key

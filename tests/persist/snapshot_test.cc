@@ -237,6 +237,8 @@ void ExpectStepEq(const std::optional<node::StepOutput>& a,
   EXPECT_EQ(a->result.consolidated, b->result.consolidated);
   EXPECT_EQ(a->result.predicted, b->result.predicted);
   EXPECT_EQ(a->result.predicted_event, b->result.predicted_event);
+  EXPECT_EQ(a->result.forecast_event, b->result.forecast_event);
+  EXPECT_EQ(a->forecast, b->forecast);
   EXPECT_EQ(a->result.hit, b->result.hit);
   EXPECT_EQ(a->result.edges_created, b->result.edges_created);
   EXPECT_EQ(a->result.cross_edges_created, b->result.cross_edges_created);
