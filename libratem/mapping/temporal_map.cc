@@ -886,7 +886,11 @@ double TemporalMap::Evidence(const DelayLine& line) const {
   if (mapping_.c_lambda >= 1.0 || line.rate >= mapping_.lambda0)
     return 0.0;
   const double floor = std::max(line.rate, std::max(mapping_.lambda_min, 1e-12));
-  return std::log(floor / mapping_.lambda0) / std::log(mapping_.c_lambda);
+  const double n = std::log(floor / mapping_.lambda0) / std::log(mapping_.c_lambda);
+  // The logarithms give n a hair off (3.9999999999999996 after exactly 4
+  // adaptations at the defaults): a count that close to a whole number is it.
+  const double whole = std::round(n);
+  return std::abs(n - whole) < 1e-9 ? whole : n;
 }
 
 bool TemporalMap::SplitContext(EventId event, const std::optional<Prediction>& standing) {
@@ -1097,16 +1101,12 @@ void TemporalMap::Forecast() {
   double practice = 0.0;
   for (const EdgeIndex index : w.out)
     practice = std::max(practice, Evidence(edges_[index].e.line));
-  // Evidence works the count back from the rate: n adaptations can come out
-  // a hair below n.
-  if (practice + 1e-9 >= mapping_.forecast_practice)
+  if (practice >= mapping_.forecast_practice)
     return;
   // Otherwise the event's other receptors, stimulated with the winner (E10),
   // vote with what followed the event in their contexts: E15's score, summed
   // over the edges into each event. This holds the wave front too: its
-  // receptors are receptors of this event, at alpha_high now. The sums are
-  // taken in the order of (event, score), not of the slots, which a restored
-  // map lays out otherwise: its forecast is the same.
+  // receptors are receptors of this event, at alpha_high now.
   support_.clear();
   for (const std::uint32_t source : by_event_.at(w.event)) {
     const Receptor& s = receptors_[source].r;
@@ -1117,18 +1117,27 @@ void TemporalMap::Forecast() {
       const Time expected = *s.last + e.e.line.delay / s.warp;
       const double score = mapping_.c_a * (mapping_.epsilon + e.e.line.weight * s.activity +
                                            GammaSlot(e.target, expected));
-      support_.emplace_back(receptors_[e.target].r.event, score);
+      const EventId event = receptors_[e.target].r.event;
+      const auto it = std::find_if(support_.begin(), support_.end(),
+                                   [event](const auto& p) { return p.first == event; });
+      if (it == support_.end())
+        support_.emplace_back(event, score);
+      else
+        it->second += score;
     }
   }
-  std::sort(support_.begin(), support_.end());
-  std::optional<std::pair<EventId, double>> best;
-  for (std::size_t i = 0; i < support_.size();) {
-    const EventId event = support_[i].first;
-    double sum = 0.0;
-    for (; i < support_.size() && support_[i].first == event; ++i)
-      sum += support_[i].second;
-    if (!best || sum > best->second)  // ties: the smaller event id, seen first
-      best.emplace(event, sum);
+  // Sums within a relative 1e-12 are a tie, which the smaller event id wins:
+  // a restored map, whose slots lie otherwise, adds in another order.
+  const std::pair<EventId, double>* best = nullptr;
+  for (const auto& candidate : support_) {
+    if (!best) {
+      best = &candidate;
+      continue;
+    }
+    const double tie = 1e-12 * std::max(std::abs(candidate.second), std::abs(best->second));
+    if (candidate.second > best->second + tie ||
+        (candidate.second >= best->second - tie && candidate.first < best->first))
+      best = &candidate;
   }
   if (best)
     forecast_ = best->first;

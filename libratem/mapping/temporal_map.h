@@ -398,7 +398,7 @@ class TemporalMap {
   std::optional<Time> last_event_time_;
   std::optional<Prediction> prediction_;
   std::optional<EventId> forecast_;
-  // Forecast's scratch: (event, score) of every edge that votes.
+  // Forecast's scratch: the summed score per event.
   std::vector<std::pair<EventId, double>> support_;
   std::optional<Prediction> carried_;  // a prediction whose wave can still arrive
   std::vector<ReceptorId> history_;    // the last winners, oldest first

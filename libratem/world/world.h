@@ -165,7 +165,6 @@ class World {
   double mode_time_ = 0;               // seconds since the mode began
   double decision_distance_ = 1e9;     // metres travelled since the last decision
   double side_near_distance_ = 0;      // metres travelled with the followed side close (< 1.6 m)
-  bool opposite_near_ = false;         // the opposite side was close (< 2.2 m) lately
   double opposite_near_distance_ = 0;  // metres travelled with the opposite side close
   double last_theta_ = 0;              // heading at the last control step
   double turned_ = 0;                  // signed heading change in kFollow since the last reset
