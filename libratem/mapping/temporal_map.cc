@@ -1016,6 +1016,19 @@ void TemporalMap::Predict() {
   Forecast();
 }
 
+Prediction TemporalMap::Candidate(const Receptor& source, EdgeIndex index) const {
+  const EdgeSlot& e = edges_[index];
+  const Receptor& target = receptors_[e.target].r;
+  Prediction p;
+  p.receptor = target.id;
+  p.event = target.event;
+  p.expected = *source.last + e.e.line.delay / source.warp;
+  p.tolerance = e.e.line.sigma / source.warp;
+  p.score = mapping_.c_a * (mapping_.epsilon + e.e.line.weight * source.activity +
+                            GammaSlot(e.target, p.expected));
+  return p;
+}
+
 void TemporalMap::PredictReceptor() {
   prediction_.reset();
   if (!winner_)
@@ -1026,15 +1039,7 @@ void TemporalMap::PredictReceptor() {
     if (!s.last)
       return;
     for (const EdgeIndex index : s.out) {
-      const EdgeSlot& e = edges_[index];
-      const Receptor& target = receptors_[e.target].r;
-      Prediction p;
-      p.receptor = target.id;
-      p.event = target.event;
-      p.expected = *s.last + e.e.line.delay / s.warp;
-      p.tolerance = e.e.line.sigma / s.warp;
-      p.score = mapping_.c_a *
-                (mapping_.epsilon + e.e.line.weight * s.activity + GammaSlot(e.target, p.expected));
+      const Prediction p = Candidate(s, index);
       if (!prediction_ || p.score > prediction_->score ||
           (p.score == prediction_->score && p.receptor < prediction_->receptor)) {
         prediction_ = p;
@@ -1090,8 +1095,8 @@ void TemporalMap::Forecast() {
   // of the status and of an offline run count the same events.
   if (!prediction_)
     return;
-  forecast_ = prediction_->event;
-  if (!winner_ || mapping_.forecast_practice == 0)
+  forecast_ = prediction_->event;  // a prediction stands only with a winner
+  if (mapping_.forecast_practice == 0)
     return;
   const Receptor& w = receptors_[*winner_].r;
   if (!w.last)
@@ -1113,17 +1118,13 @@ void TemporalMap::Forecast() {
     if (s.last != w.last)
       continue;
     for (const EdgeIndex index : s.out) {
-      const EdgeSlot& e = edges_[index];
-      const Time expected = *s.last + e.e.line.delay / s.warp;
-      const double score = mapping_.c_a * (mapping_.epsilon + e.e.line.weight * s.activity +
-                                           GammaSlot(e.target, expected));
-      const EventId event = receptors_[e.target].r.event;
+      const Prediction p = Candidate(s, index);
       const auto it = std::find_if(support_.begin(), support_.end(),
-                                   [event](const auto& p) { return p.first == event; });
+                                   [&p](const auto& v) { return v.first == p.event; });
       if (it == support_.end())
-        support_.emplace_back(event, score);
+        support_.emplace_back(p.event, p.score);
       else
-        it->second += score;
+        it->second += p.score;
     }
   }
   // Sums within a relative 1e-12 are a tie, which the smaller event id wins:

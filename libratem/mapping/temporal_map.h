@@ -354,6 +354,8 @@ class TemporalMap {
   // E15's prediction, then the forecast.
   void Predict();
   void PredictReceptor();
+  // E15's candidate through one output edge of `source` (which has `last`).
+  Prediction Candidate(const Receptor& source, EdgeIndex index) const;
   void Forecast();
 
   // Removal.
