@@ -21,8 +21,12 @@ mkdir -p "$plots"
 rows() {  # one JSON object per modality per line
   sed 's/.*"modalities":\[//; s/\]}$//; s/},{/}\n{/g'
 }
-get() {  # get FIELD LINE
-  sed -n "s/.*\"$1\":\"\{0,1\}\([^,}\"]*\).*/\1/p" <<<"$2"
+get() {  # get FIELD LINE: the first such key (by_source repeats "predictions" and "hits")
+  grep -o "\"$1\":\"\{0,1\}[^,}\"]*" <<<"$2" | head -1 | sed "s/^\"$1\":\"\{0,1\}//"
+}
+source_of() {  # source_of SOURCE LINE: "hits/predictions" of one prediction source
+  grep -o "\"$1\":{\"predictions\":[0-9]*,\"hits\":[0-9]*}" <<<"$2" | head -1 |
+    sed 's/.*"predictions":\([0-9]*\),"hits":\([0-9]*\)}/\2\/\1/'
 }
 ratio() { awk -v a="$1" -v b="$2" 'BEGIN { if (b > 0) printf "%.3f", a / b; else printf "-" }'; }
 growth() { awk -v a="$1" -v b="$2" 'BEGIN { if (a > 0) printf "%+.1f %%", 100 * (b / a - 1); else printf "-" }'; }
@@ -214,6 +218,27 @@ echo "several hundred receptors for both sensors; the external sensor slightly b
 echo "boosting the internal one while the robot is in its range."
 echo
 echo "![figure 3 on ratem-world](plots/fig3-world.png)"
+echo
+echo "### Predictions by source"
+echo
+echo "The same runs (with the external daemon): each modality's scored predictions split by"
+echo "where they came from (prediction_source of a result, by_source of the status;"
+echo "docs/design.md 3f), as hits / predictions (hits/pred). winner: an output edge of the"
+echo "winner (E15); front: of another receptor of the wave front; sibling: the winner names"
+echo "nothing, another receptor of its event does; carried: nothing names a successor, the"
+echo "earlier prediction is still in time."
+echo
+echo "| seed | modality | winner | front | sibling | carried | all |"
+echo "|---|---|---|---|---|---|---|"
+by_source_cell() {  # by_source_cell SOURCE LINE: "hits / predictions (hits/pred)"
+  local hp; hp=$(source_of "$1" "$2")
+  echo "${hp%/*} / ${hp#*/} ($(ratio "${hp%/*}" "${hp#*/}"))"
+}
+for seed in 1 2 3; do
+  while read -r line; do
+    echo "| $seed | $(get name "$line") | $(by_source_cell winner "$line") | $(by_source_cell front "$line") | $(by_source_cell sibling "$line") | $(by_source_cell carried "$line") | $(get hits "$line") / $(get predictions "$line") ($(get hit_rate "$line" | short)) |"
+  done <"$work/w$seed.rows"
+done
 echo
 echo "## 4. Recorded logs"
 echo

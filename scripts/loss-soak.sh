@@ -183,7 +183,7 @@ status() {
   in_ns "$1" "$bin/ratemctl" status --target "127.0.0.1:$status_port" --json --timeout-ms 500 2>/dev/null || true
 }
 # A top-level number of a status line (the peers' entries have other keys).
-field() { sed -n "s/.*\"$2\":\([-0-9.e+]*\).*/\1/p" <<<"$1" | head -1; }
+field() { grep -o "\"$2\":[-0-9.e+]*" <<<"$1" | head -1 | cut -d: -f2-; }  # the first: by_source repeats "hits"
 # A number of the one peer entry of a status line.
 peer_field() { sed -n "s/.*\"peers\":\[.*\"$2\":\([-0-9.e+]*\).*/\1/p" <<<"$1" | head -1; }
 alive() { grep -q '"alive":true' <<<"$1"; }

@@ -73,8 +73,8 @@ echo "   virtual time at ${speed}x: about $(( duration / speed )) s); output in 
 world=$!
 pids+=($world)
 
-field() {  # field NAME JSON: a number or boolean of ratemctl's JSON
-  sed -n "s/.*\"$1\":\([^,}]*\).*/\1/p" <<<"$2"
+field() {  # field NAME JSON: a number or boolean of ratemctl's JSON (the first such key: by_source repeats "hits")
+  grep -o "\"$1\":[^,}]*" <<<"$2" | head -1 | cut -d: -f2-
 }
 echo "t_s,modality,h,hits,predictions,receptors,cross_edges,recognised,peers_alive" >"$run/status.csv"
 start=$(date +%s.%N)

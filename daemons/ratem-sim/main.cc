@@ -70,6 +70,13 @@ void AddCommonJson(const ratem::node::NodeStatus& s, double hit_rate, std::uint6
   m["edges_removed"] = s.map.edges_removed;
   m["evictions"] = s.map.evictions;
   m["merges"] = s.map.merges;
+  JsonObject& by_source = m["by_source"] = JsonObject::object();
+  for (std::size_t i = 0; i < s.by_source.size(); ++i) {
+    const auto name =
+        ratem::mapping::PredictionSourceName(static_cast<ratem::mapping::PredictionSource>(i));
+    by_source[std::string(name)] = {{"predictions", s.by_source[i].predictions},
+                                    {"hits", s.by_source[i].hits}};
+  }
 }
 
 void PrintJson(const std::vector<ModalityReport>& reports, const std::string& source,
@@ -152,13 +159,14 @@ std::string Rate(std::uint64_t hits, std::uint64_t predictions) {
 // The columns of a trace row (scripts/plot-trace.sh reads them by name).
 constexpr const char* kTraceHeader =
     "t,modality,event,winner,activity,created,recognised,consolidated,predicted,hit,predicted_"
-    "event,forecast_event";
+    "event,forecast_event,prediction_source";
 
 void WriteTraceRow(std::ostream& out, const ratem::sim::TraceRow& r,
                    const std::vector<std::string>& modalities) {
   out << r.t << ',' << modalities[r.modality] << ',' << r.event << ',' << r.winner << ','
       << r.activity << ',' << r.created << ',' << r.recognised << ',' << r.consolidated << ','
-      << r.predicted << ',' << r.hit << ',' << r.predicted_event << ',' << r.forecast_event;
+      << r.predicted << ',' << r.hit << ',' << r.predicted_event << ',' << r.forecast_event << ','
+      << (r.predicted ? ratem::mapping::PredictionSourceName(r.predicted_source) : "none");
 }
 
 // Opens a trace file and writes its CSV header; throws naming the file.

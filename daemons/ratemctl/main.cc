@@ -218,6 +218,14 @@ double EventAccuracy(const ratem::wire::StatusReply& r) {
              : static_cast<double>(r.event_hits()) / static_cast<double>(r.scored_events());
 }
 
+// A prediction source as the README names it: "winner", "front", "sibling",
+// "carried" (the codec admits no other on a prediction).
+std::string SourceName(int source) {
+  static constexpr std::array<const char*, ratem::net::kStatusSources> kNames = {
+      "winner", "front", "sibling", "carried"};
+  return source >= 1 && source <= ratem::net::kStatusSources ? kNames[source - 1] : "none";
+}
+
 // The reply as one JSON object on one line, keys as documented in the README.
 std::string ToJson(const ratem::wire::StatusReply& r) {
   JsonObject j;
@@ -237,6 +245,11 @@ std::string ToJson(const ratem::wire::StatusReply& r) {
   j["event_hits"] = r.event_hits();
   j["coverage"] = Coverage(r);
   j["event_accuracy"] = EventAccuracy(r);
+  JsonObject& by_source = j["by_source"] = JsonObject::object();
+  for (int i = 0; i < r.predictions_by_source_size(); ++i) {
+    by_source[SourceName(i + 1)] = {{"predictions", r.predictions_by_source(i)},
+                                    {"hits", r.hits_by_source(i)}};
+  }
   j["recognised"] = r.recognised();
   j["cell_edges"] = r.cell_edges();
   j["cells_removed"] = r.cells_removed();
@@ -306,6 +319,14 @@ std::string ToText(const ratem::wire::StatusReply& r) {
     << r.scored_events() << " scored)  event accuracy " << Fixed(EventAccuracy(r), 3) << " ("
     << r.event_hits() << "/" << r.scored_events() << ")  recognised now "
     << (r.recognised() ? "yes" : "no") << "\n";
+  if (r.predictions_by_source_size() > 0) {
+    o << "  by source  ";
+    for (int i = 0; i < r.predictions_by_source_size(); ++i) {
+      o << " " << SourceName(i + 1) << " " << r.hits_by_source(i) << "/"
+        << r.predictions_by_source(i);
+    }
+    o << "  (hits/predictions)\n";
+  }
   o << "  peers       " << r.peers_size() << " known";
   if (r.peers_omitted() > 0)
     o << " (" << r.peers_omitted() << " more omitted)";
@@ -404,7 +425,8 @@ std::string ResultLine(const ratem::net::ResultMessage& m) {
   if (r.predicted()) {
     o << "  -> event " << r.predicted_event() << " (receptor " << r.predicted_receptor() << ") in "
       << Fixed(r.predicted_t_s() - r.t_s(), 3) << " s +- " << Fixed(r.predicted_tolerance_s(), 3)
-      << ", confidence " << Fixed(r.confidence(), 3);
+      << ", confidence " << Fixed(r.confidence(), 3) << ", from "
+      << SourceName(r.prediction_source());
   } else {
     o << "  -> no prediction";
   }
@@ -435,6 +457,7 @@ std::string ResultJson(const ratem::net::ResultMessage& m) {
     j["predicted_t_s"] = r.predicted_t_s();
     j["predicted_tolerance_s"] = r.predicted_tolerance_s();
     j["confidence"] = r.confidence();
+    j["prediction_source"] = SourceName(r.prediction_source());
   }
   if (r.has_forecast_event())
     j["forecast_event"] = r.forecast_event();

@@ -45,6 +45,20 @@ bool ValidLine(const DelayLine& l) {
 
 }  // namespace
 
+std::string_view PredictionSourceName(PredictionSource source) {
+  switch (source) {
+    case PredictionSource::kWinner:
+      return "winner";
+    case PredictionSource::kFront:
+      return "front";
+    case PredictionSource::kSibling:
+      return "sibling";
+    case PredictionSource::kCarried:
+      return "carried";
+  }
+  return "unknown";
+}
+
 TemporalMap::TemporalMap(const MappingOptions& mapping, const FusionOptions& fusion)
     : mapping_(mapping), fusion_(fusion) {
   Validate(mapping_, fusion_);
@@ -1034,19 +1048,20 @@ void TemporalMap::PredictReceptor() {
   if (!winner_)
     return;
   // The winner's output edges (E15), or those of the whole wave front.
-  const auto consider = [&](std::uint32_t source) {
+  const auto consider = [&](std::uint32_t source, PredictionSource kind) {
     const Receptor& s = receptors_[source].r;
     if (!s.last)
       return;
     for (const EdgeIndex index : s.out) {
-      const Prediction p = Candidate(s, index);
+      Prediction p = Candidate(s, index);
+      p.source = kind;
       if (!prediction_ || p.score > prediction_->score ||
           (p.score == prediction_->score && p.receptor < prediction_->receptor)) {
         prediction_ = p;
       }
     }
   };
-  consider(*winner_);
+  consider(*winner_, PredictionSource::kWinner);
   if (mapping_.repair_chains) {
     // Another receptor of the front predicts only where it is at least as
     // active as the winner (or the winner names nothing): a chain of another
@@ -1057,7 +1072,7 @@ void TemporalMap::PredictReceptor() {
     const bool winner_named = prediction_.has_value();
     for (const std::uint32_t r : previous_high_) {
       if (r != *winner_ && (!winner_named || receptors_[r].r.activity >= winner_activity))
-        consider(r);
+        consider(r, PredictionSource::kFront);
     }
   }
   if (!prediction_ && mapping_.predict_fallback) {
@@ -1066,11 +1081,13 @@ void TemporalMap::PredictReceptor() {
     const Receptor& w = receptors_[*winner_].r;
     for (const std::uint32_t r : by_event_.at(w.event)) {
       if (r != *winner_ && receptors_[r].r.last == w.last)
-        consider(r);
+        consider(r, PredictionSource::kSibling);
     }
   }
-  if (!prediction_ && carried_ && slot_of_.contains(carried_->receptor))
+  if (!prediction_ && carried_ && slot_of_.contains(carried_->receptor)) {
     prediction_ = carried_;
+    prediction_->source = PredictionSource::kCarried;
+  }
   if (!prediction_ || !mapping_.predict_strongest_wave)
     return;
   // Of the receptors of the predicted event, the one whose wave will be the
@@ -1294,8 +1311,10 @@ EventResult TemporalMap::OnEvent(EventId event, Time t) {
   result.event = event;
   const std::optional<Prediction> standing = prediction_;
   result.predicted = standing.has_value();
-  if (standing)
+  if (standing) {
     result.predicted_event = standing->event;
+    result.predicted_source = standing->source;
+  }
   result.forecast_event = forecast_.value_or(-1);
   std::optional<ReceptorId> standing_receptor;
   if (standing)

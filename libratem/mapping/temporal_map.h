@@ -66,6 +66,19 @@ struct Receptor {
   std::vector<EdgeIndex> cross_in;  // cross edges
 };
 
+// Where a prediction comes from (PredictReceptor, docs/design.md 3f), in
+// the order they are tried. The sources differ in how often they are right,
+// so results and the status carry it for a consumer to weigh.
+enum class PredictionSource : std::uint8_t {
+  kWinner,   // an output edge of the winner (E15)
+  kFront,    // an output edge of another receptor of the wave front
+  kSibling,  // the winner names nothing: another receptor of its event
+  kCarried,  // nothing names a successor: the earlier prediction still in time
+};
+inline constexpr std::size_t kPredictionSources = 4;
+// "winner", "front", "sibling", "carried".
+std::string_view PredictionSourceName(PredictionSource source);
+
 // The predicted next local receptor (E15).
 struct Prediction {
   ReceptorId receptor = 0;
@@ -73,6 +86,7 @@ struct Prediction {
   Time expected = 0.0;       // t_winner + delay / warp
   double score = 0.0;        // c_a (epsilon + w alpha_winner + gamma(expected))
   Duration tolerance = 0.0;  // the predicting edge's sigma / warp
+  PredictionSource source = PredictionSource::kWinner;
 };
 
 // What one local event did to the map.
@@ -85,8 +99,9 @@ struct EventResult {
   bool consolidated = false;     // an existing receptor took the event below alpha_high
   bool predicted = false;        // a prediction stood when the event came
   EventId predicted_event = -1;  // the event the standing prediction named
-  EventId forecast_event = -1;   // the event the standing forecast named (Forecast); -1: none
-  bool hit = false;              // it named the winner, and the winner was not created
+  PredictionSource predicted_source = PredictionSource::kWinner;  // meaningful when predicted
+  EventId forecast_event = -1;  // the event the standing forecast named (Forecast); -1: none
+  bool hit = false;             // it named the winner, and the winner was not created
   std::size_t edges_created = 0;
   std::size_t cross_edges_created = 0;
   std::size_t receptors_merged = 0;  // duplicates merged into another receptor at this event

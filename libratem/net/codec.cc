@@ -109,6 +109,14 @@ Problem CheckStatusReply(const wire::StatusReply& s) {
     if (Problem p = CheckFinite(peer.last_heard_s(), "status_reply.peers.last_heard_s"); !p.empty())
       return p;
   }
+  const int sources = s.predictions_by_source_size();
+  if ((sources != 0 && sources != kStatusSources) || s.hits_by_source_size() != sources)
+    return "status_reply: predictions_by_source and hits_by_source need " +
+           std::to_string(kStatusSources) + " counts each, or none";
+  for (int i = 0; i < sources; ++i) {
+    if (s.hits_by_source(i) > s.predictions_by_source(i))
+      return "status_reply: more hits than predictions of a source";
+  }
   return {};
 }
 
@@ -160,6 +168,10 @@ Problem CheckResult(const wire::Result& r) {
     return "result.h outside [0, 1]";
   if (r.predicted_tolerance_s() < 0.0)
     return "result.predicted_tolerance_s is negative";
+  if (!wire::PredictionSource_IsValid(r.prediction_source()))
+    return "result.prediction_source unknown";
+  if (r.predicted() != (r.prediction_source() != wire::PREDICTION_SOURCE_NONE))
+    return "result.prediction_source must be given exactly when predicted";
   return {};
 }
 
@@ -341,8 +353,14 @@ std::size_t LargestStatusReplyWithoutPeers() {
   const auto& reflection = *wire::StatusReply::GetReflection();
   for (int i = 0; i < descriptor.field_count(); ++i) {
     const auto* f = descriptor.field(i);
-    if (f->is_repeated())
+    if (f->is_repeated()) {
+      // The peers are counted apart; the counts by source are full.
+      if (f->cpp_type() == google::protobuf::FieldDescriptor::CPPTYPE_UINT64) {
+        for (int k = 0; k < kStatusSources; ++k)
+          reflection.AddUInt64(&r, f, ~0ULL);
+      }
       continue;
+    }
     switch (f->cpp_type()) {
       case google::protobuf::FieldDescriptor::CPPTYPE_UINT64:
         reflection.SetUInt64(&r, f, ~0ULL);

@@ -43,6 +43,9 @@ inline constexpr std::uint32_t kVersion = 1;
 // field's tag and length (3) and t_s (9), n float values take 77 + 4 n bytes:
 // n = 322 is the largest with 77 + 4 n <= kMaxEnvelope (1366).
 inline constexpr std::size_t kMaxSampleValues = 322;
+// A status reply's predictions_by_source and hits_by_source hold one count
+// per PredictionSource other than NONE (mapping::kPredictionSources), or none.
+inline constexpr int kStatusSources = 4;
 // The longest string in a PeerAddress, a PeerStatus, StatusReply.name or a
 // Hello/Heartbeat listen address.
 inline constexpr std::size_t kMaxFieldString = 64;

@@ -351,6 +351,8 @@ void PeerNode::Publish(const node::StepOutput& step) {
     r->set_predicted_t_s(step.prediction->expected);
     r->set_predicted_tolerance_s(step.prediction->tolerance);
     r->set_confidence(std::clamp(mapping::Phi(step.prediction->score), 0.0, 1.0));
+    r->set_prediction_source(
+        static_cast<wire::PredictionSource>(static_cast<int>(step.prediction->source) + 1));
   }
   if (step.forecast)
     r->set_forecast_event(*step.forecast);
@@ -379,6 +381,11 @@ wire::StatusReply PeerNode::Status(Time now) const {
   r.set_recognised(s.recognised_now);
   r.set_scored_events(s.scored_events);
   r.set_event_hits(s.event_hits);
+  static_assert(mapping::kPredictionSources == static_cast<std::size_t>(kStatusSources));
+  for (const node::SourceCount& count : s.by_source) {
+    r.add_predictions_by_source(count.predictions);
+    r.add_hits_by_source(count.hits);
+  }
   r.set_receptors_removed(s.map.receptors_removed);
   r.set_edges_removed(s.map.edges_removed);
   r.set_evictions(s.map.evictions);

@@ -134,8 +134,14 @@ StepOutput ModalityNode::OnEvent(mapping::EventId event, Time t) {
     throw std::invalid_argument("event ids are non-negative");
   StepOutput out;
   out.result = map_.OnEvent(event, t);
+  const std::uint64_t scored = score_.scored_events();
   score_.Record(out.result.predicted, out.result.hit, out.result.recognised,
                 out.result.forecast_event == event);
+  if (out.result.predicted && score_.scored_events() > scored) {
+    SourceCount& c = by_source_[static_cast<std::size_t>(out.result.predicted_source)];
+    ++c.predictions;
+    c.hits += out.result.hit ? 1 : 0;
+  }
   recognised_now_ = out.result.recognised;
   out.activation = Activation{out.result.winner, out.result.activity, t, map_id_};
   out.prediction = map_.prediction();
@@ -175,6 +181,7 @@ NodeStatus ModalityNode::status() const {
   s.predictions = score_.predictions();
   s.hits = score_.hits();
   s.event_hits = score_.event_hits();
+  s.by_source = by_source_;
   s.remote_modalities = map_.modality_count();
   s.map = map_.counters();
   s.cells_removed = clustering_.removed_count();

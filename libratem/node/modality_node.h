@@ -1,6 +1,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <array>
 #include <cstdint>
 #include <optional>
 #include <string>
@@ -61,6 +62,13 @@ struct SampleOutput {
   std::vector<std::pair<std::size_t, StepOutput>> replayed;
 };
 
+// Scored predictions of one source (mapping::PredictionSource), and of those
+// the hits.
+struct SourceCount {
+  std::uint64_t predictions = 0;
+  std::uint64_t hits = 0;
+};
+
 // The figures a status reply or a report shows.
 struct NodeStatus {
   std::uint64_t samples = 0;
@@ -76,6 +84,9 @@ struct NodeStatus {
   std::uint64_t predictions = 0;
   std::uint64_t hits = 0;
   std::uint64_t event_hits = 0;  // scored events whose standing forecast named the event
+  // predictions and hits split by where each prediction came from, indexed
+  // by mapping::PredictionSource; they sum to predictions and hits.
+  std::array<SourceCount, mapping::kPredictionSources> by_source{};
   std::uint64_t recognised = 0;
   std::uint64_t scored_events = 0;
   bool recognised_now = false;
@@ -163,6 +174,7 @@ class ModalityNode {
   std::uint64_t remote_activations_ = 0;
   std::uint64_t map_id_ = 0;
   bool recognised_now_ = false;
+  std::array<SourceCount, mapping::kPredictionSources> by_source_{};
 };
 
 }  // namespace ratem::node

@@ -72,9 +72,19 @@ class Bus {
 };
 
 TraceRow Row(Time t, std::uint32_t modality, const mapping::EventResult& r) {
-  return {t,          modality,          r.event,        r.winner,
-          r.activity, r.created,         r.recognised,   r.predicted,
-          r.hit,      r.predicted_event, r.consolidated, r.forecast_event};
+  return {t,
+          modality,
+          r.event,
+          r.winner,
+          r.activity,
+          r.created,
+          r.recognised,
+          r.predicted,
+          r.hit,
+          r.predicted_event,
+          r.consolidated,
+          r.forecast_event,
+          r.predicted_source};
 }
 
 }  // namespace

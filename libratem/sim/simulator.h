@@ -41,6 +41,7 @@ struct TraceRow {
   mapping::EventId predicted_event = -1;  // the event the standing prediction named
   bool consolidated = false;              // an existing receptor took the event below alpha_high
   mapping::EventId forecast_event = -1;   // the event the standing forecast named
+  mapping::PredictionSource predicted_source = mapping::PredictionSource::kWinner;  // if predicted
 };
 
 // The end-of-run figures of one modality.

@@ -168,7 +168,9 @@ TEST(OutputTest, RatemctlListenPrintsALineOrAJsonObjectPerResult) {
     if (j.at("predicted").get<bool>()) {
       predicted += 1;
       keys.insert(keys.end(), {"predicted_receptor", "predicted_event", "predicted_t_s",
-                               "predicted_tolerance_s", "confidence"});
+                               "predicted_tolerance_s", "confidence", "prediction_source"});
+      // A cycle's receptor names its successor by its own edge.
+      EXPECT_EQ(Str(j, "prediction_source"), "winner") << line;
       // One receptor per event: the forecast is the predicted receptor's event.
       keys.push_back("forecast_event");
       EXPECT_EQ(Num(j, "forecast_event"), Num(j, "predicted_event")) << line;
@@ -183,6 +185,7 @@ TEST(OutputTest, RatemctlListenPrintsALineOrAJsonObjectPerResult) {
   EXPECT_NE(t.find("A  #12  "), std::string::npos) << t;
   EXPECT_NE(t.find("-> event "), std::string::npos) << t;
   EXPECT_NE(t.find("  next event "), std::string::npos) << t;
+  EXPECT_NE(t.find(", from winner"), std::string::npos) << t;
   // Nothing to listen to: a clear error and exit 1.
   const CommandResult silent = RunCommand(
       {Binary("ratemctl").string(), "listen", "127.0.0.1:" + std::to_string(FreeUdpPort()),

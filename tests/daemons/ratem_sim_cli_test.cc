@@ -8,6 +8,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <stdexcept>
@@ -98,6 +99,18 @@ class RatemSimCli : public ::testing::Test {
     EXPECT_LE(hits, predictions);
     // Not hits <= event_hits: a hit is E15's, an event hit the forecast's,
     // which can name another event where the winner has little practice.
+    // The counts by source (docs/design.md 3f) sum to the totals.
+    double by_predictions = 0, by_hits = 0;
+    std::vector<std::string> sources;
+    for (const auto& [source, count] : m.at("by_source").items()) {
+      sources.push_back(source);
+      EXPECT_LE(Num(count, "hits"), Num(count, "predictions")) << source;
+      by_predictions += Num(count, "predictions");
+      by_hits += Num(count, "hits");
+    }
+    EXPECT_EQ(sources, (std::vector<std::string>{"carried", "front", "sibling", "winner"}));
+    EXPECT_EQ(by_predictions, predictions);
+    EXPECT_EQ(by_hits, hits);
   }
 
   fs::path program_;
@@ -125,7 +138,7 @@ TEST_F(RatemSimCli, JsonReportHasEveryField) {
             "hit_rate",   "event_hits",     "coverage",      "event_accuracy",    "H",
             "recognised", "cells",          "precision",     "cells_removed",     "cells_evicted",
             "receptors",  "internal_edges", "cross_edges",   "receptors_removed", "edges_removed",
-            "evictions",  "merges"}));
+            "evictions",  "merges",         "by_source"}));
   }
   const Json a = Modality(r, "A"), b = Modality(r, "B");
   EXPECT_EQ(Num(a, "events"), 1000);
@@ -166,14 +179,17 @@ TEST_F(RatemSimCli, CoverageCountsTheEventsANodeCannotPredict) {
   std::string line;
   std::getline(in, line);
   int rows = 0, predicted = 0, event_hits = 0, first_predicted = -1;
+  std::map<std::string, int> sources;
   while (std::getline(in, line)) {
     std::vector<std::string> fields;
     std::stringstream ss(line);
     for (std::string x; std::getline(ss, x, ',');)
       fields.push_back(x);
-    ASSERT_EQ(fields.size(), 12u) << line;
+    ASSERT_EQ(fields.size(), 13u) << line;
     event_hits += fields[11] == fields[2];
+    EXPECT_EQ(fields[12] == "none", fields[8] == "0") << line;  // a source with a prediction
     if (fields[8] == "1") {
+      ++sources[fields[12]];
       ++predicted;
       if (first_predicted < 0)
         first_predicted = rows;
@@ -182,6 +198,8 @@ TEST_F(RatemSimCli, CoverageCountsTheEventsANodeCannotPredict) {
   }
   EXPECT_EQ(rows, 240);
   EXPECT_EQ(Num(m, "predictions"), predicted);
+  for (const auto& [source, n] : sources)
+    EXPECT_EQ(Num(m.at("by_source").at(source), "predictions"), n) << source;
   EXPECT_EQ(Num(m, "event_hits"), event_hits);
   // Nothing predicts the new events, nor the first pass through the cycle:
   // coverage stays below 195/240. Event accuracy counts those abstentions as
@@ -238,6 +256,12 @@ TEST_F(RatemSimCli, DefaultFrontEndMakesEventsRecurOnTheRadishLasers) {
     EXPECT_GE(Num(m, "recurring_share"), 0.8) << name;
     EXPECT_DOUBLE_EQ(Num(m, "recurring_share"),
                      Num(m, "recurring_events") / Num(m, "scored_events"));
+    // Each of the four sources predicts here. Measured (winner, front,
+    // sibling, carried): intel 191 / 46 / 118 / 16 predictions, ACES 58 / 4 /
+    // 32 / 6.
+    ExpectCoverageArithmetic(m);
+    for (const char* source : {"winner", "front", "sibling", "carried"})
+      EXPECT_GT(Num(m.at("by_source").at(source), "predictions"), 0) << name << " " << source;
     // The forecast pools the event's receptors (docs/design.md 3e). Measured:
     // intel 0.243 against E15's 0.200, ACES 0.296 against 0.269.
     EXPECT_GE(Num(m, "event_accuracy"), Num(m, "prediction_event_accuracy") + 0.02) << name;
@@ -303,7 +327,7 @@ TEST_F(RatemSimCli, TraceHasOneRowPerLocalEvent) {
   std::getline(in, line);
   EXPECT_EQ(line,
             "t,modality,event,winner,activity,created,recognised,consolidated,predicted,hit,"
-            "predicted_event,forecast_event");
+            "predicted_event,forecast_event,prediction_source");
   int rows = 0, hits = 0;
   while (std::getline(in, line)) {
     ++rows;
@@ -311,7 +335,7 @@ TEST_F(RatemSimCli, TraceHasOneRowPerLocalEvent) {
     std::stringstream ss(line);
     for (std::string f; std::getline(ss, f, ',');)
       fields.push_back(f);
-    ASSERT_EQ(fields.size(), 12u) << line;
+    ASSERT_EQ(fields.size(), 13u) << line;
     hits += fields[9] == "1";
   }
   EXPECT_EQ(rows, 400);

@@ -186,6 +186,18 @@ void ExpectScoreFigures(const Json& s) {
   EXPECT_LE(predictions, scored);
   EXPECT_LE(event_hits, predictions);  // a forecast stands only where a prediction does
   EXPECT_LE(hits, predictions);        // not <= event_hits: those are the forecast's
+  // The counts by source (all four; this parser sorts the keys) sum to the totals.
+  double by_predictions = 0, by_hits = 0;
+  std::vector<std::string> sources;
+  for (const auto& [source, count] : s.at("by_source").items()) {
+    sources.push_back(source);
+    EXPECT_LE(Num(count, "hits"), Num(count, "predictions")) << source;
+    by_predictions += Num(count, "predictions");
+    by_hits += Num(count, "hits");
+  }
+  EXPECT_EQ(sources, (std::vector<std::string>{"carried", "front", "sibling", "winner"}));
+  EXPECT_EQ(by_predictions, predictions);
+  EXPECT_EQ(by_hits, hits);
   for (const char* key : {"receptors_removed", "edges_removed", "evictions", "merges",
                           "cells_removed", "cell_edges", "remote_modalities"}) {
     EXPECT_GE(Num(s, key), 0) << key;  // Num throws for a missing key
@@ -280,6 +292,7 @@ TEST(RatemdTest, StatusShowsCoverageEventAccuracyAndRemovals) {
                                                      "event_hits",
                                                      "coverage",
                                                      "event_accuracy",
+                                                     "by_source",
                                                      "recognised",
                                                      "cell_edges",
                                                      "cells_removed",

@@ -52,6 +52,8 @@ int main(int argc, char** argv) {
     r->set_predicted_event(4);
     r->set_predicted_t_s(13.5);
     r->set_confidence(0.8);
+    r->set_prediction_source(ratem::wire::PREDICTION_SOURCE_WINNER);
+    r->set_forecast_event(4);
     r->set_h(0.7);
   }
   for (const auto& [name, envelope] : seeds) {

@@ -555,5 +555,51 @@ TEST(ForecastTest, PracticeIsValidated) {
   }
 }
 
+// Every prediction says where it came from (docs/design.md 3f): on a known
+// cycle the winner's own output edge names the next receptor.
+TEST(PredictionSourceTest, AKnownCycleIsPredictedByTheWinner) {
+  TemporalMap map({}, {});
+  Time t = Play(map, kCycle, 3, 1.0);
+  for (const EventId e : kCycle) {
+    ASSERT_TRUE(map.prediction().has_value());
+    EXPECT_EQ(map.prediction()->source, PredictionSource::kWinner);
+    const EventResult r = map.OnEvent(e, t);
+    EXPECT_TRUE(r.predicted);
+    EXPECT_EQ(r.predicted_source, PredictionSource::kWinner) << "event " << e;
+    t += 1.0;
+  }
+  EXPECT_EQ(PredictionSourceName(PredictionSource::kWinner), "winner");
+  EXPECT_EQ(PredictionSourceName(PredictionSource::kCarried), "carried");
+}
+
+// An unexpected event in between makes a receptor that names no successor:
+// the earlier prediction, still in time, is carried, and says so; it is
+// fulfilled when its event comes on time.
+TEST(PredictionSourceTest, AnUnexpectedEventCarriesThePredictionAndSaysSo) {
+  TemporalMap map({}, {});
+  const Time t = Play(map, kCycle, 5, 1.0);
+  ASSERT_TRUE(map.prediction().has_value());
+  const Prediction before = *map.prediction();
+  EXPECT_EQ(before.event, 0);
+  EXPECT_EQ(before.source, PredictionSource::kWinner);
+
+  const EventResult novel = map.OnEvent(42, t - 0.5);
+  EXPECT_TRUE(novel.created);
+  EXPECT_FALSE(novel.hit);
+  EXPECT_EQ(novel.predicted_source, PredictionSource::kWinner);
+  ASSERT_TRUE(map.prediction().has_value());
+  EXPECT_EQ(map.prediction()->source, PredictionSource::kCarried);
+  EXPECT_EQ(map.prediction()->receptor, before.receptor);
+  EXPECT_NEAR(map.prediction()->expected, before.expected, 1e-12);
+
+  const EventResult on_time = map.OnEvent(0, t);
+  EXPECT_TRUE(on_time.predicted);
+  EXPECT_EQ(on_time.predicted_source, PredictionSource::kCarried);
+  EXPECT_EQ(on_time.predicted_event, 0);
+  EXPECT_TRUE(on_time.hit);
+  ASSERT_TRUE(map.prediction().has_value());
+  EXPECT_EQ(map.prediction()->source, PredictionSource::kWinner);
+}
+
 }  // namespace
 }  // namespace ratem::mapping

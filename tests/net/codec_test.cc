@@ -364,6 +364,7 @@ TEST(CodecTest, AResultsEventsMustNotBeNegative) {
   r->set_activity(0.9);
   r->set_predicted(true);
   r->set_predicted_event(4);
+  r->set_prediction_source(wire::PREDICTION_SOURCE_WINNER);
   EXPECT_EQ(ErrorOf(e), DecodeError::kNone);  // no forecast: the field is absent
   r->set_forecast_event(0);
   EXPECT_EQ(ErrorOf(e), DecodeError::kNone);
@@ -373,6 +374,58 @@ TEST(CodecTest, AResultsEventsMustNotBeNegative) {
   r->set_forecast_event(5);
   r->set_predicted_event(-2);
   EXPECT_EQ(ErrorOf(e), DecodeError::kInvalid);
+}
+
+// A result names its prediction's source exactly when a prediction stands,
+// and only a source the protocol knows.
+TEST(CodecTest, AResultsPredictionSourceIsCheckedAgainstItsPrediction) {
+  Envelope e = Base();
+  wire::Result* r = e.mutable_result();
+  r->set_event(3);
+  r->set_activity(0.9);
+  EXPECT_EQ(ErrorOf(e), DecodeError::kNone);  // no prediction, no source
+  r->set_prediction_source(wire::PREDICTION_SOURCE_CARRIED);
+  EXPECT_EQ(ErrorOf(e), DecodeError::kInvalid);  // a source without a prediction
+  EXPECT_THROW(Encode(e), std::invalid_argument);
+  r->set_predicted(true);
+  for (const wire::PredictionSource source :
+       {wire::PREDICTION_SOURCE_WINNER, wire::PREDICTION_SOURCE_FRONT,
+        wire::PREDICTION_SOURCE_SIBLING, wire::PREDICTION_SOURCE_CARRIED}) {
+    r->set_prediction_source(source);
+    EXPECT_EQ(ErrorOf(e), DecodeError::kNone) << source;
+  }
+  r->set_prediction_source(wire::PREDICTION_SOURCE_NONE);
+  EXPECT_EQ(ErrorOf(e), DecodeError::kInvalid);  // a prediction without a source
+  r->set_prediction_source(static_cast<wire::PredictionSource>(5));  // unknown, kept by proto3
+  EXPECT_EQ(ErrorOf(e), DecodeError::kInvalid);
+  r->set_prediction_source(static_cast<wire::PredictionSource>(-1));
+  EXPECT_EQ(ErrorOf(e), DecodeError::kInvalid);
+}
+
+// A status reply's counts by source come four each, or not at all, and no
+// source has more hits than predictions.
+TEST(CodecTest, AStatusReplysCountsBySourceAreChecked) {
+  Envelope e = WithStatusReply(1);
+  wire::StatusReply* s = e.mutable_status_reply();
+  EXPECT_EQ(ErrorOf(e), DecodeError::kNone);  // none
+  for (int i = 0; i < kStatusSources; ++i) {
+    s->add_predictions_by_source(10);
+    s->add_hits_by_source(3);
+  }
+  EXPECT_EQ(ErrorOf(e), DecodeError::kNone);
+  s->set_hits_by_source(2, 11);
+  EXPECT_EQ(ErrorOf(e), DecodeError::kInvalid);
+  EXPECT_THROW(Encode(e), std::invalid_argument);
+  s->set_hits_by_source(2, 10);
+  EXPECT_EQ(ErrorOf(e), DecodeError::kNone);
+  s->add_predictions_by_source(1);
+  s->add_hits_by_source(0);
+  EXPECT_EQ(ErrorOf(e), DecodeError::kInvalid);  // five
+  s->mutable_predictions_by_source()->RemoveLast();
+  EXPECT_EQ(ErrorOf(e), DecodeError::kInvalid);  // four and five
+  s->mutable_hits_by_source()->RemoveLast();
+  s->mutable_hits_by_source()->RemoveLast();
+  EXPECT_EQ(ErrorOf(e), DecodeError::kInvalid);  // four and three
 }
 
 TEST(CodecTest, ListenAddresses) {

@@ -155,6 +155,15 @@ TEST(ModalityNodeTest, StatusCountsCoverageAndEventAccuracy) {
   EXPECT_EQ(s.scored_events, 190u);
   EXPECT_EQ(s.predictions, 190u);
   EXPECT_EQ(s.event_hits, 190u);
+  // On a cycle every scored prediction is the winner's own edge, and hits.
+  const auto winner = static_cast<std::size_t>(mapping::PredictionSource::kWinner);
+  EXPECT_EQ(s.by_source[winner].predictions, 190u);
+  EXPECT_EQ(s.by_source[winner].hits, s.hits);
+  for (std::size_t i = 0; i < s.by_source.size(); ++i) {
+    if (i != winner) {
+      EXPECT_EQ(s.by_source[i].predictions, 0u) << i;
+    }
+  }
   EXPECT_DOUBLE_EQ(s.coverage(), 1.0);
   EXPECT_DOUBLE_EQ(s.event_accuracy(), 1.0);
   EXPECT_DOUBLE_EQ(s.hit_rate(), 1.0);

@@ -237,6 +237,9 @@ void ExpectStepEq(const std::optional<node::StepOutput>& a,
   EXPECT_EQ(a->result.consolidated, b->result.consolidated);
   EXPECT_EQ(a->result.predicted, b->result.predicted);
   EXPECT_EQ(a->result.predicted_event, b->result.predicted_event);
+  if (a->result.predicted) {
+    EXPECT_EQ(a->result.predicted_source, b->result.predicted_source);
+  }
   EXPECT_EQ(a->result.forecast_event, b->result.forecast_event);
   EXPECT_EQ(a->forecast, b->forecast);
   EXPECT_EQ(a->result.hit, b->result.hit);
