@@ -465,6 +465,15 @@ int main(int argc, char** argv) {
         std::cerr << "ratem-feed: " << carmen_file << ": skipped " << log.skipped
                   << " malformed lines\n";
       }
+      // The daemon takes its front end's geometry from its own config; say
+      // what it needs where the log's scans are not the default 180 degrees.
+      for (const auto& [modality, fov] : log.scan_fov_deg) {
+        if (std::abs(fov - ratem::clustering::ClusteringOptions{}.scan_fov_deg) > 0.01) {
+          std::cerr << "ratem-feed: note: " << carmen_file << ": the " << modality << " scans span "
+                    << fov << " degrees: give that daemon clustering.scan_fov_deg = " << fov
+                    << "\n";
+        }
+      }
       items = FromSamples(log);
     } else {
       items = FromSamples(ratem::io::ReadUciSonar(uci_file, "sonar", uci_rate));

@@ -523,10 +523,35 @@ ratem::sim::EventStream LoadEvents(Args& args, std::string& source) {
   return ratem::sim::MakeScenario(args.scenario);
 }
 
+// The angle a modality's scans span, where the input says it (CARMEN
+// ROBOTLASER1): the log's value replaces the default 180 degrees of
+// clustering.scan_fov_deg, with a note; a value given otherwise is kept, with
+// a warning.
+void TakeScanGeometry(const ratem::SampleStream& samples, ratem::sim::SimOptions& sim) {
+  constexpr double kDefault = ratem::clustering::ClusteringOptions{}.scan_fov_deg;
+  for (const auto& [modality, fov] : samples.scan_fov_deg) {
+    ratem::clustering::ClusteringOptions& c =
+        sim.clustering_of.try_emplace(modality, sim.node.clustering).first->second;
+    if (std::abs(c.scan_fov_deg - fov) <= 0.01)
+      continue;
+    if (c.scan_fov_deg == kDefault) {
+      std::cerr << "ratem-sim: note: " << modality << ": clustering.scan_fov_deg = " << fov
+                << " from the log (ROBOTLASER1's field of view)\n";
+      c.scan_fov_deg = fov;
+    } else {
+      std::cerr << "ratem-sim: warning: " << modality
+                << ": clustering.scan_fov_deg = " << c.scan_fov_deg
+                << " as given, but the log's scans span " << fov << " degrees\n";
+    }
+  }
+}
+
 // Runs the raw samples through the nodes and prints the report.
 void RunSamples(const Args& args) {
   std::string source;
   const ratem::SampleStream samples = LoadSamples(args, source);
+  ratem::sim::SimOptions sim = args.sim;
+  TakeScanGeometry(samples, sim);
   std::ofstream trace_out;
   std::function<void(const ratem::sim::SampleTraceRow&)> trace;
   if (!args.trace_file.empty()) {
@@ -543,11 +568,11 @@ void RunSamples(const Args& args) {
     };
   }
   const auto reports = NamingConfig(args.config_file, [&] {
-    return ratem::sim::RunSampleEvaluation(args.sim, samples, args.baselines, trace);
+    return ratem::sim::RunSampleEvaluation(sim, samples, args.baselines, trace);
   });
   CloseTrace(trace_out, args.trace_file);
   for (const ratem::sim::SampleModalityReport& r : reports) {
-    const ratem::clustering::ClusteringOptions& c = args.sim.ClusteringOf(r.ratem.name);
+    const ratem::clustering::ClusteringOptions& c = sim.ClusteringOf(r.ratem.name);
     if (r.ratem.status.precision == 0.0 && r.ratem.status.samples > 0) {
       std::cerr << "ratem-sim: warning: " << r.ratem.name
                 << ": clustering.precision = \"auto\" never chose p: its " << r.ratem.status.samples

@@ -2,6 +2,7 @@
 
 #include <Eigen/Core>
 #include <cstdint>
+#include <map>
 #include <optional>
 #include <string>
 #include <vector>
@@ -37,6 +38,9 @@ struct SampleStream {
   std::vector<std::string> modalities;
   std::vector<TimedSample> samples;
   std::size_t skipped = 0;  // input lines skipped (and counted) by a reader
+  // Per modality, the angle in degrees a range scan spans where the input
+  // says (CARMEN ROBOTLASER1); clustering.scan_fov_deg for the pairs front end.
+  std::map<std::string, double> scan_fov_deg;
 };
 
 // One discrete event of one modality at a time.

@@ -8,6 +8,7 @@
 #include <cmath>
 #include <cstring>
 #include <memory>
+#include <numbers>
 #include <optional>
 #include <string_view>
 
@@ -20,6 +21,10 @@ namespace {
 struct Malformed {
   std::string what;
 };
+
+// Two ROBOTLASER1 fields of view within this many degrees are the same
+// scanner (logs round 2 pi to 6 or so digits).
+constexpr double kFovSlackDeg = 0.01;
 
 std::vector<std::string_view> SplitWhitespace(std::string_view line) {
   std::vector<std::string_view> tokens;
@@ -43,6 +48,7 @@ class Fields {
 
   bool empty() const { return tokens_.empty(); }
   std::string_view type() const { return tokens_.front(); }
+  std::string_view token(std::size_t i) const { return tokens_.at(i); }
   std::size_t size() const { return tokens_.size(); }
 
   // Throws Malformed unless there are exactly `expected` fields.
@@ -134,6 +140,7 @@ struct Record {
   double t = 0.0;
   Eigen::VectorXd values;
   ratem::Pose pose;
+  std::optional<double> fov_deg;  // ROBOTLASER1's field of view
 };
 
 Record ParseFlaser(const Fields& f) {
@@ -158,6 +165,13 @@ Record ParseRobotLaser(const Fields& f) {
   f.RequireSize(n + m + 24, std::to_string(n) + " ranges and " + std::to_string(m) + " remissions");
   Record r;
   r.laser = true;
+  // CARMEN gives the field of view in radians.
+  const double fov = f.Number(3, "field of view") * 180.0 / std::numbers::pi;
+  if (!(fov > 0.0 && fov <= 360.0 + kFovSlackDeg))
+    f.Fail("field of view is " + std::string(f.token(3)) + " rad, outside (0, 2 pi]");
+  // Logs round 2 pi to 6 digits or so; a scanner's field of view is a whole
+  // number of degrees or near one, so it is kept to 0.01 degrees.
+  r.fov_deg = std::min(std::round(fov * 100.0) / 100.0, 360.0);
   r.values = f.Ranges(9, n);
   f.Numbers(10 + n, m, "remission");
   r.pose = f.Pose(10 + n + m, "laser pose");
@@ -276,6 +290,17 @@ ratem::SampleStream ReadCarmen(const std::string& path, const CarmenOptions& opt
         throw LogError(path + ":" + std::to_string(i + 1) + ": " + m.what);
       ++stream.skipped;
       continue;
+    }
+    if (record.fov_deg) {
+      if (!stream.scan_fov_deg.contains(options.laser_modality)) {
+        stream.scan_fov_deg[options.laser_modality] = *record.fov_deg;
+      } else if (std::abs(stream.scan_fov_deg[options.laser_modality] - *record.fov_deg) >
+                 kFovSlackDeg) {
+        // One front end cannot take scans of two geometries.
+        throw LogError(path + ":" + std::to_string(i + 1) + ": ROBOTLASER1: field of view " +
+                       std::to_string(*record.fov_deg) + " degrees, where the log's first said " +
+                       std::to_string(stream.scan_fov_deg[options.laser_modality]));
+      }
     }
     if (record.laser) {
       last_scan_line = i;

@@ -4,6 +4,7 @@
 #include <sys/wait.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -277,6 +278,69 @@ TEST_F(RatemSimCli, DefaultFrontEndMakesEventsRecurOnTheRadishLasers) {
     EXPECT_LT(Num(raw_m, "events"), 2 * Num(raw_m, "cells")) << name;
     EXPECT_LT(Num(raw_m, "recurring_share"), 0.5) << name;
   }
+}
+
+// A ROBOTLASER1 log of a robot driving up and down a 10 x 4 m room, 45
+// beams over `fov_rad`, 500 scans.
+std::string RoomLog(double fov_rad) {
+  std::ostringstream log;
+  log.precision(9);
+  const int beams = 45;
+  for (int k = 0; k < 500; ++k) {
+    const double phase = std::fmod(0.02 * k, 2.0);
+    const double x = 1.0 + 8.0 * (phase < 1.0 ? phase : 2.0 - phase);
+    const double y = 2.0 + 0.3 * std::sin(0.05 * k);
+    const double heading = phase < 1.0 ? 0.0 : 3.14159265358979;
+    log << "ROBOTLASER1 0 " << -fov_rad / 2 << " " << fov_rad << " " << fov_rad / (beams - 1)
+        << " 81.9 0.01 0 " << beams;
+    for (int b = 0; b < beams; ++b) {
+      const double a = heading - fov_rad / 2 + fov_rad * b / (beams - 1);
+      const double dx = std::cos(a), dy = std::sin(a);
+      double r = 50.0;
+      if (dx > 1e-9)
+        r = std::min(r, (10.0 - x) / dx);
+      if (dx < -1e-9)
+        r = std::min(r, -x / dx);
+      if (dy > 1e-9)
+        r = std::min(r, (4.0 - y) / dy);
+      if (dy < -1e-9)
+        r = std::min(r, -y / dy);
+      log << " " << r;
+    }
+    const double t = 100.0 + 0.2 * k;
+    log << " 0 " << x << " " << y << " " << heading << " " << x << " " << y << " " << heading
+        << " 0.5 0 100 100 0.55 " << t << " host " << t << "\n";
+  }
+  return log.str();
+}
+
+// The pairs front end needs the angle the beams span: ratem-sim takes it
+// from ROBOTLASER1's field of view (a note says so), as if it had been given;
+// one given otherwise is kept, with a warning, and makes other events.
+TEST_F(RatemSimCli, TakesTheScanGeometryFromTheLog) {
+  const fs::path log = Write("wide.log", RoomLog(4.71238898));
+  const Result taken = Run("--carmen " + log.string() + " --json");
+  ASSERT_EQ(taken.code, 0) << taken.err;
+  EXPECT_NE(taken.err.find("laser: clustering.scan_fov_deg = 270 from the log"), std::string::npos)
+      << taken.err;
+  const Result given = Run("--carmen " + log.string() + " --json --clustering.scan_fov_deg=270");
+  ASSERT_EQ(given.code, 0) << given.err;
+  EXPECT_EQ(given.err.find("scan_fov_deg"), std::string::npos) << given.err;
+  EXPECT_EQ(Report(taken), Report(given));
+  EXPECT_GT(Num(Modality(taken, "laser"), "events"), 50) << taken.out;
+
+  const Result other = Run("--carmen " + log.string() + " --json --clustering.scan_fov_deg=200");
+  ASSERT_EQ(other.code, 0) << other.err;
+  EXPECT_NE(other.err.find("clustering.scan_fov_deg = 200 as given, but the log's scans span 270"),
+            std::string::npos)
+      << other.err;
+  EXPECT_NE(Report(other), Report(taken));
+
+  // A log at the default 180 degrees says nothing.
+  const fs::path narrow = Write("narrow.log", RoomLog(3.14159265));
+  const Result plain = Run("--carmen " + narrow.string() + " --json");
+  ASSERT_EQ(plain.code, 0) << plain.err;
+  EXPECT_EQ(plain.err.find("scan_fov_deg"), std::string::npos) << plain.err;
 }
 
 // A log shorter than clustering.auto_samples chooses its precision from what

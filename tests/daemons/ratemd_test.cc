@@ -1066,5 +1066,35 @@ TEST(RatemdTest, ExitCodesFollowOneRule) {
   EXPECT_EQ(code({Binary("ratemd").string(), "--node.name=a", "--net.key_file=/nonexistent"}), 1);
 }
 
+// ratem-feed sends a CARMEN log's scans to a daemon that takes its front end's
+// geometry from its own config: where ROBOTLASER1 says the scans span other
+// than 180 degrees, it says what the daemon needs.
+TEST(RatemFeedTest, SaysWhichScanGeometryTheDaemonNeeds) {
+  TempDir dir;
+  const auto line = [](const std::string& fov, int t) {
+    return "ROBOTLASER1 0 -2.356194 " + fov +
+           " 0.785398 81.9 0.01 0 5 1.1 1.2 1.3 1.4 1.5 0 2.0 3.0 0.5 1.9 3.0 0.5 0.1 0.02 100 "
+           "100 0.55 " +
+           std::to_string(t) + " host " + std::to_string(t) + "\n";
+  };
+  const fs::path wide = dir.path() / "wide.log", narrow = dir.path() / "narrow.log";
+  std::ofstream(wide) << line("4.712389", 1) << line("4.712389", 2);
+  std::ofstream(narrow) << line("3.141593", 1) << line("3.141593", 2);
+  const std::string to = "127.0.0.1:" + std::to_string(FreeUdpPort());
+  const CommandResult w = RunCommand({Binary("ratem-feed").string(), "--carmen", wide.string(),
+                                      "--laser-to", to, "--speed", "100"},
+                                     dir.path());
+  EXPECT_EQ(w.code, 0) << w.out;
+  EXPECT_NE(
+      w.out.find("laser scans span 270 degrees: give that daemon clustering.scan_fov_deg = 270"),
+      std::string::npos)
+      << w.out;
+  const CommandResult n = RunCommand({Binary("ratem-feed").string(), "--carmen", narrow.string(),
+                                      "--laser-to", to, "--speed", "100"},
+                                     dir.path());
+  EXPECT_EQ(n.code, 0) << n.out;
+  EXPECT_EQ(n.out.find("scan_fov_deg"), std::string::npos) << n.out;
+}
+
 }  // namespace
 }  // namespace ratem::testing

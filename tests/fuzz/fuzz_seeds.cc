@@ -35,6 +35,23 @@ int main(int argc, char** argv) {
   }
   add("status_request").mutable_status_request()->set_nonce(42);
   {
+    auto* s = add("status_reply").mutable_status_reply();
+    s->set_nonce(42);
+    s->set_name("laser");
+    s->set_uptime_s(12.5);
+    s->set_h(0.5);
+    s->set_predictions(20);
+    s->set_hits(9);
+    for (int i = 0; i < ratem::net::kStatusSources; ++i) {
+      s->add_predictions_by_source(5);
+      s->add_hits_by_source(i < 1 ? 3 : 2);
+    }
+    auto* p = s->add_peers();
+    p->set_name("sonar");
+    p->set_address("127.0.0.1:7510");
+    p->set_alive(true);
+  }
+  {
     auto* s = add("sensor_sample").mutable_sensor_sample();
     for (int i = 0; i < 16; ++i)
       s->add_values(1.0f + 0.1f * static_cast<float>(i));

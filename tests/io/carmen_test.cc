@@ -183,6 +183,59 @@ TEST(CarmenTest, ReadsRobotLaser1) {
   EXPECT_DOUBLE_EQ(b.values[4], 2.5);
   EXPECT_DOUBLE_EQ(b.t, 101.5);
   ExpectPose(b, 2.5, 3.5, -0.5);
+  // Both lines say 3.14159 rad: the front end's 180 degrees, to 0.0002.
+  ASSERT_TRUE(s.scan_fov_deg.contains("laser"));
+  EXPECT_NEAR(s.scan_fov_deg.at("laser"), 180.0, 1e-3);
+  // FLASER says no field of view.
+  EXPECT_TRUE(ReadCarmen(DataFile("carmen-extract.log")).scan_fov_deg.empty());
+}
+
+// A ROBOTLASER1 line of 5 ranges over `fov` radians at time t.
+std::string RobotLaserLine(const std::string& fov, double t) {
+  return "ROBOTLASER1 0 -2.35619 " + fov +
+         " 0.785398 81.9 0.01 0 5 1.1 1.2 1.3 1.4 1.5 0 2.0 3.0 0.5 1.9 3.0 0.5 0.1 0.02 100 100 " +
+         "0.55 " + std::to_string(t) + " host " + std::to_string(t) + "\n";
+}
+
+TEST(CarmenTest, TakesTheFieldOfViewOfRobotLaser1AndRefusesTwo) {
+  TempDir dir;
+  const fs::path wide = dir.path() / "wide.log";
+  std::ofstream(wide) << RobotLaserLine("4.712389", 1.0) << RobotLaserLine("4.71239", 2.0);
+  const ratem::SampleStream s = ReadCarmen(wide.string());
+  EXPECT_EQ(s.samples.size(), 2u);
+  EXPECT_NEAR(s.scan_fov_deg.at("laser"), 270.0, 1e-3);
+
+  // Two geometries in one log: refused, naming the line.
+  const fs::path mixed = dir.path() / "mixed.log";
+  std::ofstream(mixed) << RobotLaserLine("4.712389", 1.0) << RobotLaserLine("3.14159", 2.0);
+  try {
+    ReadCarmen(mixed.string());
+    ADD_FAILURE() << "a log of two fields of view was read";
+  } catch (const LogError& e) {
+    EXPECT_NE(std::string(e.what()).find("mixed.log:2: ROBOTLASER1: field of view"),
+              std::string::npos)
+        << e.what();
+  }
+
+  // A field of view outside (0, 2 pi] is a malformed line: skipped and
+  // counted, or with strict an error.
+  const fs::path bad = dir.path() / "bad.log";
+  std::ofstream(bad) << RobotLaserLine("0", 1.0) << RobotLaserLine("7", 2.0)
+                     << RobotLaserLine("6.283185", 3.0);
+  const ratem::SampleStream b = ReadCarmen(bad.string());
+  EXPECT_EQ(b.skipped, 2u);
+  EXPECT_EQ(b.samples.size(), 1u);
+  EXPECT_NEAR(b.scan_fov_deg.at("laser"), 360.0, 1e-3);
+  CarmenOptions strict;
+  strict.strict = true;
+  try {
+    ReadCarmen(bad.string(), strict);
+    ADD_FAILURE() << "a field of view of 0 was read";
+  } catch (const LogError& e) {
+    EXPECT_NE(std::string(e.what()).find("bad.log:1: ROBOTLASER1: field of view is 0 rad"),
+              std::string::npos)
+        << e.what();
+  }
 }
 
 TEST(CarmenTest, SkipsAndCountsMalformedLines) {
