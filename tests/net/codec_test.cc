@@ -9,6 +9,7 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <iterator>
 #include <limits>
 #include <random>
 #include <stdexcept>
@@ -426,6 +427,23 @@ TEST(CodecTest, AStatusReplysCountsBySourceAreChecked) {
   s->mutable_hits_by_source()->RemoveLast();
   s->mutable_hits_by_source()->RemoveLast();
   EXPECT_EQ(ErrorOf(e), DecodeError::kInvalid);  // four and three
+}
+
+// The fuzzer's seeds (tests/fuzz/corpus/decode, written by fuzz_seeds) are
+// valid datagrams of every payload kind, so that it starts inside the codec.
+TEST(CodecTest, TheFuzzSeedsAreValidDatagrams) {
+  namespace fs = std::filesystem;
+  const fs::path dir = fs::path(RATEM_SOURCE_DIR) / "tests/fuzz/corpus/decode";
+  int seeds = 0;
+  for (const fs::directory_entry& f : fs::directory_iterator(dir)) {
+    std::ifstream in(f.path(), std::ios::binary);
+    const std::vector<std::uint8_t> bytes((std::istreambuf_iterator<char>(in)),
+                                          std::istreambuf_iterator<char>());
+    const Decoded d = DecodeBytes(bytes);
+    EXPECT_EQ(d.error, DecodeError::kNone) << f.path() << ": " << d.detail;
+    ++seeds;
+  }
+  EXPECT_GE(seeds, 9);
 }
 
 TEST(CodecTest, ListenAddresses) {
