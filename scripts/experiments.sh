@@ -195,10 +195,12 @@ echo "\"in range\" / \"out\" split the internal sensors' hits/pred by whether th
 echo "the external sensor's range; the same runs were made without the external modality."
 echo "loc. precision / recall: of the recognised events, those whose receptor's earlier"
 echo "activations lie within 1 m (median); of the revisits (within 1 m of a position of 30 s or"
-echo "more before), those recognised."
+echo "more before), those recognised. known revisits: of the revisits, those whose event had come within"
+echo "1 m of them before (30 s or more earlier): a bound on the revisits any map of these events can"
+echo "recognise right (a place whose event is new there has no receptor that names it)."
 echo
-echo "| seed | modality | external daemon | p | cells | receptors | hits/pred | coverage | in range | out | event-acc | markov | loc. median m | loc. precision | loc. recall | E15 event-acc |"
-echo "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
+echo "| seed | modality | external daemon | p | cells | receptors | hits/pred | coverage | in range | out | event-acc | markov | loc. median m | loc. precision | loc. recall | known revisits | E15 event-acc |"
+echo "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
 for seed in 1 2 3; do
   progress "ratem-world seed $seed without the external sensor"
   "$sim" --samples "$work/world$seed/samples.csv" --poses "$work/world$seed/poses.csv" "${world_args[@]}" \
@@ -206,7 +208,7 @@ for seed in 1 2 3; do
   for ext in with without; do
     file=$work/w$seed.rows; [ $ext = without ] && file=$work/w${seed}_without.rows
     while read -r line; do
-      echo "| $seed | $(get name "$line") | $ext | $(get precision "$line" | short) | $(get cells "$line") | $(get receptors "$line") | $(get hit_rate "$line" | short) | $(get coverage "$line" | short) | $(ratio "$(get in_range_hits "$line")" "$(get in_range_predictions "$line")") | $(ratio "$(get out_range_hits "$line")" "$(get out_range_predictions "$line")") | $(get event_accuracy "$line" | short) | $(get markov_accuracy "$line" | short) | $(get localisation_median_m "$line" | fixed 4) | $(get localisation_precision "$line" | short 4) | $(get localisation_recall "$line" | short 4) | $(get prediction_event_accuracy "$line" | short) |"
+      echo "| $seed | $(get name "$line") | $ext | $(get precision "$line" | short) | $(get cells "$line") | $(get receptors "$line") | $(get hit_rate "$line" | short) | $(get coverage "$line" | short) | $(ratio "$(get in_range_hits "$line")" "$(get in_range_predictions "$line")") | $(ratio "$(get out_range_hits "$line")" "$(get out_range_predictions "$line")") | $(get event_accuracy "$line" | short) | $(get markov_accuracy "$line" | short) | $(get localisation_median_m "$line" | fixed 4) | $(get localisation_precision "$line" | short 4) | $(get localisation_recall "$line" | short 4) | $(get localisation_known "$line" | short 4) | $(get prediction_event_accuracy "$line" | short) |"
     done <"$file"
   done
   rm -rf "$work/world$seed"
@@ -247,12 +249,12 @@ echo "\"auto\", column p the value chosen), and, for comparison, raw samples at 
 echo "precisions the earlier tables used (\"raw p\"). The first 100 events of each log are not"
 echo "scored."
 echo
-echo "| log | modality | setting | p | samples | cells | events | receptors | hits/pred | coverage | event-acc | markov | markov-4 | recurring | exact-NN hits/pred | loc. median m | loc. precision | loc. recall | E15 event-acc |"
-echo "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
+echo "| log | modality | setting | p | samples | cells | events | receptors | hits/pred | coverage | event-acc | markov | markov-4 | recurring | exact-NN hits/pred | loc. median m | loc. precision | loc. recall | known revisits | E15 event-acc |"
+echo "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
 run_log() {  # run_log LABEL SETTING ratem-sim-input-args...
   local label=$1 setting=$2; shift 2
   "$sim" "$@" --warmup 100 --baselines --json | rows | while read -r line; do
-    echo "| $label | $(get name "$line") | $setting | $(get precision "$line" | short) | $(get samples "$line") | $(get cells "$line") | $(get events "$line") | $(get receptors "$line") | $(get hit_rate "$line" | short) | $(get coverage "$line" | short) | $(get event_accuracy "$line" | short) | $(get markov_accuracy "$line" | short) | $(get markov4_accuracy "$line" | short) | $(get recurring_share "$line" | short) | $(get exact_hit_rate "$line" | short) | $(get localisation_median_m "$line" | fixed 4) | $(get localisation_precision "$line" | short 4) | $(get localisation_recall "$line" | short 4) | $(get prediction_event_accuracy "$line" | short) |"
+    echo "| $label | $(get name "$line") | $setting | $(get precision "$line" | short) | $(get samples "$line") | $(get cells "$line") | $(get events "$line") | $(get receptors "$line") | $(get hit_rate "$line" | short) | $(get coverage "$line" | short) | $(get event_accuracy "$line" | short) | $(get markov_accuracy "$line" | short) | $(get markov4_accuracy "$line" | short) | $(get recurring_share "$line" | short) | $(get exact_hit_rate "$line" | short) | $(get localisation_median_m "$line" | fixed 4) | $(get localisation_precision "$line" | short 4) | $(get localisation_recall "$line" | short 4) | $(get localisation_known "$line" | short 4) | $(get prediction_event_accuracy "$line" | short) |"
   done
 }
 progress "recorded logs"

@@ -246,6 +246,7 @@ void PrintSampleJson(const std::vector<ratem::sim::SampleModalityReport>& report
       m["localisation_precision"] = r.localisation_precision;
       m["localisation_recall"] = r.localisation_recall;
       m["revisits"] = r.revisits;
+      m["localisation_known"] = r.localisation_known;
     }
     modalities.push_back(std::move(m));
   }

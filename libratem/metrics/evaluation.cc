@@ -65,7 +65,7 @@ std::uint64_t GridKey(std::int64_t gx, std::int64_t gy) {
 }  // namespace
 
 void LocalisationScore::Record(std::uint64_t receptor, bool recognised, double x, double y,
-                               double t, bool scored) {
+                               double t, bool scored, std::int64_t event) {
   std::vector<std::pair<double, double>>& seen = seen_[receptor];
   if (recognised) {
     scratch_.clear();
@@ -104,6 +104,24 @@ void LocalisationScore::Record(std::uint64_t receptor, bool recognised, double x
     if (revisit) {
       ++revisits_;
       revisits_recognised_ += recognised ? 1 : 0;
+      if (event >= 0) {
+        const auto it = places_of_event_.find(event);
+        if (it != places_of_event_.end() &&
+            std::any_of(it->second.begin(), it->second.end(), [&](const std::array<double, 3>& p) {
+              return p[2] <= t - kRevisitGap && std::hypot(x - p[0], y - p[1]) <= 1.0;
+            })) {
+          ++revisits_known_;
+        }
+      }
+    }
+  }
+  if (event >= 0) {
+    std::vector<std::array<double, 3>>& places = places_of_event_[event];
+    if (places.size() < kKeepPerEvent &&
+        std::none_of(places.begin(), places.end(), [&](const std::array<double, 3>& p) {
+          return std::hypot(x - p[0], y - p[1]) <= 0.25;
+        })) {
+      places.push_back({x, y, t});
     }
   }
   // One earliest position per grid cell and 0.25 m is enough to tell a
@@ -124,6 +142,11 @@ double LocalisationScore::recall() const {
   return revisits_ == 0
              ? 0.0
              : static_cast<double>(revisits_recognised_) / static_cast<double>(revisits_);
+}
+
+double LocalisationScore::known_share() const {
+  return revisits_ == 0 ? 0.0
+                        : static_cast<double>(revisits_known_) / static_cast<double>(revisits_);
 }
 
 double LocalisationScore::median() const {

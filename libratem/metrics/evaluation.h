@@ -54,8 +54,11 @@ class LocalisationScore {
   // recognised event is right when the median of those distances is within
   // 1 m; a revisit is an event within 1 m of an earlier one of at least
   // kRevisitGap seconds before. Times must not decrease.
+  // With `event` >= 0 (the winner's event), a scored revisit also counts as
+  // known when that event had come within 1 m of here at least kRevisitGap
+  // seconds before.
   void Record(std::uint64_t receptor, bool recognised, double x, double y, double t = 0.0,
-              bool scored = false);
+              bool scored = false, std::int64_t event = -1);
 
   static constexpr double kRevisitGap = 30.0;  // s: closer in time is the same pass
 
@@ -66,6 +69,14 @@ class LocalisationScore {
   // Scored revisits, and of those the ones recognised: recall.
   std::uint64_t revisits() const { return revisits_; }
   std::uint64_t revisits_recognised() const { return revisits_recognised_; }
+  // Scored revisits whose event had come within 1 m of them before (at least
+  // kRevisitGap earlier): no receptor of a place whose event is new there can
+  // name it right, so known / revisits bounds what the events let a map
+  // recognise right. Of each event the first kKeepPerEvent positions at least
+  // 0.25 m apart are kept.
+  std::uint64_t revisits_known() const { return revisits_known_; }
+  double known_share() const;  // revisits_known / revisits, 0 with none
+  static constexpr std::size_t kKeepPerEvent = 64;
   double precision() const;
   double recall() const;
 
@@ -86,6 +97,8 @@ class LocalisationScore {
   std::uint64_t right_ = 0;
   std::uint64_t revisits_ = 0;
   std::uint64_t revisits_recognised_ = 0;
+  std::uint64_t revisits_known_ = 0;
+  std::unordered_map<std::int64_t, std::vector<std::array<double, 3>>> places_of_event_;
 };
 
 }  // namespace ratem::metrics

@@ -82,7 +82,7 @@ std::vector<SampleModalityReport> RunSampleEvaluation(
         }
         if (row.pose) {
           localisation[r.modality].Record(r.winner, r.recognised && scored, row.pose->x,
-                                          row.pose->y, row.event.t, scored);
+                                          row.pose->y, row.event.t, scored, r.event);
         }
         if (trace)
           trace(row);
@@ -95,6 +95,7 @@ std::vector<SampleModalityReport> RunSampleEvaluation(
     reports[m].localisation_precision = localisation[m].precision();
     reports[m].localisation_recall = localisation[m].recall();
     reports[m].revisits = localisation[m].revisits();
+    reports[m].localisation_known = localisation[m].known_share();
   }
   if (exact_baseline) {
     SimOptions exact = options;

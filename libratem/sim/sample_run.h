@@ -45,6 +45,7 @@ struct SampleModalityReport {
   double localisation_precision = 0.0;
   double localisation_recall = 0.0;
   std::uint64_t revisits = 0;
+  double localisation_known = 0.0;  // LocalisationScore::known_share: revisits of a known place
   // Receptor-exact predictions split by the ground truth of ratem-world.
   std::uint64_t in_range_predictions = 0;
   std::uint64_t in_range_hits = 0;

@@ -98,10 +98,39 @@ TEST(LocalisationScoreTest, PrecisionAndRecallOfRecognisedRevisits) {
   EXPECT_EQ(s.recognised_right(), 4u);
   EXPECT_DOUBLE_EQ(s.precision(), 0.8);
   EXPECT_DOUBLE_EQ(s.recall(), 0.5);
+  EXPECT_EQ(s.revisits_known(), 0u);  // no event was given
   // Unscored events count for neither.
   s.Record(0, true, 0.0, 0.0, t + 100.0, false);
   EXPECT_EQ(s.revisits(), 10u);
   EXPECT_EQ(s.recognised(), 5u);
+}
+
+// A revisit is known when its event came within 1 m of it before: on the
+// second lap of the loop, places 0-4 show their events again, places 5-8 new
+// ones (the map cannot name those right), and place 9 shows place 3's event,
+// which came 6 m away: not known either.
+TEST(LocalisationScoreTest, RevisitsOfAKnownPlaceBoundWhatCanBeRecognisedRight) {
+  LocalisationScore s;
+  double t = 0.0;
+  for (int lap = 0; lap < 2; ++lap) {
+    for (int k = 0; k < 10; ++k) {
+      std::int64_t event = k;
+      if (lap == 1 && k >= 5)
+        event = k == 9 ? 3 : 100 + k;
+      s.Record(static_cast<std::uint64_t>(k), false, static_cast<double>(k), 0.0, t, true, event);
+      t += 4.0;
+    }
+  }
+  EXPECT_EQ(s.revisits(), 10u);
+  EXPECT_EQ(s.revisits_known(), 5u);
+  EXPECT_DOUBLE_EQ(s.known_share(), 0.5);
+  // Within kRevisitGap the same event at the same place is the same pass.
+  LocalisationScore soon;
+  soon.Record(1, false, 0.0, 0.0, 0.0, true, 7);
+  soon.Record(1, false, 0.0, 0.0, 10.0, true, 7);
+  EXPECT_EQ(soon.revisits(), 0u);
+  EXPECT_EQ(soon.revisits_known(), 0u);
+  EXPECT_DOUBLE_EQ(soon.known_share(), 0.0);
 }
 
 }  // namespace
