@@ -16,6 +16,8 @@
 #include <string>
 #include <vector>
 
+#include "by_source_check.h"
+
 namespace {
 
 namespace fs = std::filesystem;
@@ -101,17 +103,7 @@ class RatemSimCli : public ::testing::Test {
     // Not hits <= event_hits: a hit is E15's, an event hit the forecast's,
     // which can name another event where the winner has little practice.
     // The counts by source (docs/design.md 3f) sum to the totals.
-    double by_predictions = 0, by_hits = 0;
-    std::vector<std::string> sources;
-    for (const auto& [source, count] : m.at("by_source").items()) {
-      sources.push_back(source);
-      EXPECT_LE(Num(count, "hits"), Num(count, "predictions")) << source;
-      by_predictions += Num(count, "predictions");
-      by_hits += Num(count, "hits");
-    }
-    EXPECT_EQ(sources, (std::vector<std::string>{"carried", "front", "sibling", "winner"}));
-    EXPECT_EQ(by_predictions, predictions);
-    EXPECT_EQ(by_hits, hits);
+    ratem::testing::ExpectBySourceSums(m);
   }
 
   fs::path program_;

@@ -11,6 +11,7 @@
 #include <random>
 #include <thread>
 
+#include "by_source_check.h"
 #include "harness.h"
 #include "io/events_csv.h"
 #include "net/codec.h"
@@ -187,17 +188,7 @@ void ExpectScoreFigures(const Json& s) {
   EXPECT_LE(event_hits, predictions);  // a forecast stands only where a prediction does
   EXPECT_LE(hits, predictions);        // not <= event_hits: those are the forecast's
   // The counts by source (all four; this parser sorts the keys) sum to the totals.
-  double by_predictions = 0, by_hits = 0;
-  std::vector<std::string> sources;
-  for (const auto& [source, count] : s.at("by_source").items()) {
-    sources.push_back(source);
-    EXPECT_LE(Num(count, "hits"), Num(count, "predictions")) << source;
-    by_predictions += Num(count, "predictions");
-    by_hits += Num(count, "hits");
-  }
-  EXPECT_EQ(sources, (std::vector<std::string>{"carried", "front", "sibling", "winner"}));
-  EXPECT_EQ(by_predictions, predictions);
-  EXPECT_EQ(by_hits, hits);
+  ratem::testing::ExpectBySourceSums(s);
   for (const char* key : {"receptors_removed", "edges_removed", "evictions", "merges",
                           "cells_removed", "cell_edges", "remote_modalities"}) {
     EXPECT_GE(Num(s, key), 0) << key;  // Num throws for a missing key
