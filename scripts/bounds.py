@@ -1,0 +1,146 @@
+#!/usr/bin/env python3
+"""Bounds that the events of a run set, read from a ratem-sim --trace file.
+
+Not part of the test tiers; the figures are quoted in docs/results.md (section 6) and
+in issue 8's notes. Needs only python3 (Debian package python3).
+
+  scripts/bounds.py context TRACE.csv [--warmup N]
+      Next-event predictors that read the event sequence and its timing, each backing
+      off to shorter contexts, scored as ratem-sim scores Markov (after N events, 100 by
+      default; every scored event counts, one without a guess is a miss): first and
+      second order Markov, and the current event with the log-binned interval that led
+      to it (bins x1.5, x2, x3), alone or with the previous event. Prints each one's
+      accuracy and its ratio to first-order Markov.
+
+  scripts/bounds.py aliasing TRACE.csv [--warmup N]
+      Needs a trace with poses (ratem-sim --samples F --poses P, or --carmen). Per
+      modality, of the recognised events (after N, 300 by default), the share whose
+      receptor's last 20 earlier activations lie within 1, 2, 3 and 8 m (median); and
+      precision / recall when a recognition counts only after k = 1, 2, 3 recognised
+      events in a row (LocalisationScore's definitions).
+
+Example (the tuning logs, then ratem-world seed 1):
+  build/daemons/ratem-sim --carmen tests/data/radish-intel-corrected.log.gz --warmup 100 \\
+      --json --trace /tmp/intel.csv >/dev/null && scripts/bounds.py context /tmp/intel.csv
+  build/daemons/ratem-world --seed 1 --duration 3600 --csv /tmp/w1
+  build/daemons/ratem-sim --samples /tmp/w1/samples.csv --poses /tmp/w1/poses.csv \\
+      --clustering.hysteresis=0.8 --warmup 300 --json --trace /tmp/w1.csv >/dev/null
+  scripts/bounds.py aliasing /tmp/w1.csv
+"""
+import argparse
+import collections
+import csv
+import math
+import sys
+
+
+def read(path):
+    with open(path, newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def context_bounds(rows, warmup):
+    for modality in sorted({r["modality"] for r in rows}):
+        mine = [r for r in rows if r["modality"] == modality]
+        ev = [int(r["event"]) for r in mine]
+        ts = [float(r["t"]) for r in mine]
+
+        def score(contexts_of):
+            counts = collections.defaultdict(collections.Counter)
+            hits = scored = 0
+            for i, e in enumerate(ev):
+                contexts = contexts_of(i) if i > 0 else []
+                guess = None
+                for c in contexts:
+                    if counts[c]:
+                        # The most frequent successor; ties to the smaller event, as MarkovBaseline.
+                        guess = max(counts[c].items(), key=lambda kv: (kv[1], -kv[0]))[0]
+                        break
+                if i >= warmup:
+                    scored += 1
+                    hits += guess == e
+                for c in contexts:
+                    counts[c][e] += 1
+            return hits / scored if scored else 0.0
+
+        def interval_bin(i, width):  # the interval that led to event i - 1
+            return math.floor(math.log(max(ts[i - 1] - ts[i - 2], 1e-3)) / math.log(width))
+
+        predictors = [("markov-1", lambda i: [(ev[i - 1],)]),
+                      ("markov-2", lambda i: ([(ev[i - 2], ev[i - 1])] if i > 1 else []) +
+                       [(ev[i - 1],)])]
+        for w in (1.5, 2.0, 3.0):
+            predictors.append((f"event+interval x{w:g}", lambda i, w=w: (
+                [(ev[i - 1], interval_bin(i, w))] if i > 1 else []) + [(ev[i - 1],)]))
+            predictors.append((f"2 events+interval x{w:g}", lambda i, w=w: (
+                [(ev[i - 2], ev[i - 1], interval_bin(i, w)), (ev[i - 2], ev[i - 1])]
+                if i > 1 else []) + [(ev[i - 1],)]))
+        markov = score(predictors[0][1])
+        print(f"{modality}: {len(ev) - min(warmup, len(ev))} scored events")
+        for name, contexts_of in predictors:
+            acc = score(contexts_of)
+            ratio = f"{acc / markov:.2f}x" if markov > 0 else "-"
+            print(f"  {name:26s} {acc:.3f}  ({ratio} markov-1)")
+
+
+def aliasing_bounds(rows, warmup):
+    if not rows or rows[0].get("x") is None:
+        sys.exit("bounds.py: the trace has no x, y columns (run ratem-sim with poses)")
+    for modality in sorted({r["modality"] for r in rows}):
+        mine = [r for r in rows if r["modality"] == modality and r["x"] != ""]
+        medians = []
+        chained = {}
+        for k in (0, 1, 2, 3):
+            seen = collections.defaultdict(list)
+            grid = collections.defaultdict(list)
+            run = recognised = right = revisits = revisits_recognised = 0
+            for n, r in enumerate(mine, 1):
+                x, y, t = float(r["x"]), float(r["y"]), float(r["t"])
+                scored = n > warmup
+                raw = r["recognised"] == "1"
+                rec = raw and run >= k
+                run = run + 1 if raw else 0
+                gx, gy = math.floor(x), math.floor(y)
+                revisit = any(pt <= t - 30 and math.hypot(x - px, y - py) <= 1.0
+                              for dx in (-1, 0, 1) for dy in (-1, 0, 1)
+                              for px, py, pt in grid[(gx + dx, gy + dy)])
+                earlier = seen[r["winner"]]
+                if scored:
+                    if revisit:
+                        revisits += 1
+                        revisits_recognised += rec
+                    if rec and earlier:
+                        d = sorted(math.hypot(x - px, y - py) for px, py in earlier)
+                        recognised += 1
+                        right += d[len(d) // 2] <= 1.0
+                        if k == 0:
+                            medians.append(d[len(d) // 2])
+                earlier.append((x, y))
+                del earlier[:-20]
+                cell = grid[(gx, gy)]
+                if not any(math.hypot(x - px, y - py) <= 0.25 for px, py, _ in cell):
+                    cell.append((x, y, t))
+            chained[k] = (right / recognised if recognised else 0.0,
+                          revisits_recognised / revisits if revisits else 0.0)
+        shares = " ".join(f"{m:g} m {sum(v <= m for v in medians) / len(medians):.3f}"
+                          for m in (1, 2, 3, 8)) if medians else "-"
+        print(f"{modality}: {len(medians)} recognitions; within {shares}")
+        for k, (p, rc) in chained.items():
+            print(f"  after {k} recognised in a row: precision {p:.3f}, recall {rc:.3f}")
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("what", choices=["context", "aliasing"])
+    parser.add_argument("trace")
+    parser.add_argument("--warmup", type=int)
+    args = parser.parse_args()
+    rows = read(args.trace)
+    if args.what == "context":
+        context_bounds(rows, 100 if args.warmup is None else args.warmup)
+    else:
+        aliasing_bounds(rows, 300 if args.warmup is None else args.warmup)
+
+
+if __name__ == "__main__":
+    main()
