@@ -219,11 +219,11 @@ double EventAccuracy(const ratem::wire::StatusReply& r) {
 }
 
 // A prediction source as the README names it: "winner", "front", "sibling",
-// "carried" (the codec admits no other on a prediction).
+// "carried", or "unknown" for a prediction from a sender older than the field.
 std::string SourceName(int source) {
   static constexpr std::array<const char*, ratem::net::kStatusSources> kNames = {
       "winner", "front", "sibling", "carried"};
-  return source >= 1 && source <= ratem::net::kStatusSources ? kNames[source - 1] : "none";
+  return source >= 1 && source <= ratem::net::kStatusSources ? kNames[source - 1] : "unknown";
 }
 
 // The reply as one JSON object on one line, keys as documented in the README.

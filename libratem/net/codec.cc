@@ -170,8 +170,10 @@ Problem CheckResult(const wire::Result& r) {
     return "result.predicted_tolerance_s is negative";
   if (!wire::PredictionSource_IsValid(r.prediction_source()))
     return "result.prediction_source unknown";
-  if (r.predicted() != (r.prediction_source() != wire::PREDICTION_SOURCE_NONE))
-    return "result.prediction_source must be given exactly when predicted";
+  // A prediction without a source is a sender from before the field (NONE is
+  // proto3's default); a source without a prediction is never valid.
+  if (!r.predicted() && r.prediction_source() != wire::PREDICTION_SOURCE_NONE)
+    return "result.prediction_source given without a prediction";
   return {};
 }
 

@@ -377,8 +377,8 @@ TEST(CodecTest, AResultsEventsMustNotBeNegative) {
   EXPECT_EQ(ErrorOf(e), DecodeError::kInvalid);
 }
 
-// A result names its prediction's source exactly when a prediction stands,
-// and only a source the protocol knows.
+// A result names a source only with a prediction, and only a source the
+// protocol knows; a prediction without one comes from an older sender.
 TEST(CodecTest, AResultsPredictionSourceIsCheckedAgainstItsPrediction) {
   Envelope e = Base();
   wire::Result* r = e.mutable_result();
@@ -395,8 +395,9 @@ TEST(CodecTest, AResultsPredictionSourceIsCheckedAgainstItsPrediction) {
     r->set_prediction_source(source);
     EXPECT_EQ(ErrorOf(e), DecodeError::kNone) << source;
   }
+  // A prediction without a source: a sender from before the field, still read.
   r->set_prediction_source(wire::PREDICTION_SOURCE_NONE);
-  EXPECT_EQ(ErrorOf(e), DecodeError::kInvalid);  // a prediction without a source
+  EXPECT_EQ(ErrorOf(e), DecodeError::kNone);
   r->set_prediction_source(static_cast<wire::PredictionSource>(5));  // unknown, kept by proto3
   EXPECT_EQ(ErrorOf(e), DecodeError::kInvalid);
   r->set_prediction_source(static_cast<wire::PredictionSource>(-1));
