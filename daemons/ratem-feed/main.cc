@@ -468,7 +468,8 @@ int main(int argc, char** argv) {
       // The daemon takes its front end's geometry from its own config; say
       // what it needs where the log's scans are not the default 180 degrees.
       for (const auto& [modality, fov] : log.scan_fov_deg) {
-        if (std::abs(fov - ratem::clustering::ClusteringOptions{}.scan_fov_deg) > 0.01) {
+        if (std::abs(fov - ratem::clustering::ClusteringOptions{}.scan_fov_deg) >
+            ratem::io::kFovSlackDeg) {
           std::cerr << "ratem-feed: note: " << carmen_file << ": the " << modality << " scans span "
                     << fov << " degrees: give that daemon clustering.scan_fov_deg = " << fov
                     << "\n";

@@ -533,7 +533,7 @@ void TakeScanGeometry(const ratem::SampleStream& samples, ratem::sim::SimOptions
   for (const auto& [modality, fov] : samples.scan_fov_deg) {
     ratem::clustering::ClusteringOptions& c =
         sim.clustering_of.try_emplace(modality, sim.node.clustering).first->second;
-    if (std::abs(c.scan_fov_deg - fov) <= 0.01)
+    if (std::abs(c.scan_fov_deg - fov) <= ratem::io::kFovSlackDeg)
       continue;
     if (c.scan_fov_deg == kDefault) {
       std::cerr << "ratem-sim: note: " << modality << ": clustering.scan_fov_deg = " << fov

@@ -26,6 +26,7 @@
 
 #include "json_line.h"
 #include "map.h"
+#include "mapping/temporal_map.h"
 #include "net/codec.h"
 #include "ratem.pb.h"
 
@@ -218,12 +219,13 @@ double EventAccuracy(const ratem::wire::StatusReply& r) {
              : static_cast<double>(r.event_hits()) / static_cast<double>(r.scored_events());
 }
 
-// A prediction source as the README names it: "winner", "front", "sibling",
-// "carried", or "unknown" for a prediction from a sender older than the field.
+// A wire prediction source (PredictionSource - 1 is the map's) by the map's
+// name, or "unknown" for a prediction from a sender older than the field.
 std::string SourceName(int source) {
-  static constexpr std::array<const char*, ratem::net::kStatusSources> kNames = {
-      "winner", "front", "sibling", "carried"};
-  return source >= 1 && source <= ratem::net::kStatusSources ? kNames[source - 1] : "unknown";
+  if (source < 1 || source > ratem::net::kStatusSources)
+    return "unknown";
+  return std::string(ratem::mapping::PredictionSourceName(
+      static_cast<ratem::mapping::PredictionSource>(source - 1)));
 }
 
 // The reply as one JSON object on one line, keys as documented in the README.

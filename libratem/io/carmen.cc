@@ -22,10 +22,6 @@ struct Malformed {
   std::string what;
 };
 
-// Two ROBOTLASER1 fields of view within this many degrees are the same
-// scanner (logs round 2 pi to 6 or so digits).
-constexpr double kFovSlackDeg = 0.01;
-
 std::vector<std::string_view> SplitWhitespace(std::string_view line) {
   std::vector<std::string_view> tokens;
   std::size_t i = 0;

@@ -21,6 +21,10 @@ class LogError : public std::runtime_error {
 // a corrupt or truncated gzip stream.
 std::vector<std::string> ReadLines(const std::string& path);
 
+// Two fields of view within this many degrees are the same scanner's (logs
+// round 2 pi to 6 or so digits); ReadCarmen keeps ROBOTLASER1's to it.
+inline constexpr double kFovSlackDeg = 0.01;
+
 // How ReadCarmen maps a CARMEN log onto modalities.
 struct CarmenOptions {
   std::string laser_modality = "laser";  // FLASER and ROBOTLASER1 scans
