@@ -38,6 +38,13 @@ void EraseValue(std::vector<EdgeIndex>& v, EdgeIndex value) {
   }
 }
 
+// As EraseValue, keeping the order of the rest.
+void EraseKeepingOrder(std::vector<EdgeIndex>& v, EdgeIndex value) {
+  const auto it = std::find(v.begin(), v.end(), value);
+  if (it != v.end())
+    v.erase(it);
+}
+
 bool ValidLine(const DelayLine& l) {
   return std::isfinite(l.delay) && l.delay >= 0.0 && std::isfinite(l.sigma) && l.sigma > 0.0 &&
          l.rate >= 0.0 && l.rate <= 1.0 && l.weight >= 0.0 && l.weight <= 1.0;
@@ -171,7 +178,7 @@ TemporalMap::TemporalMap(const MappingOptions& mapping, const FusionOptions& fus
     CrossSlot& slot = cross_[index];
     slot.e = e;
     slot.target = target->second;
-    receptors_[slot.target].r.cross_in.push_back(index);
+    AddCrossIn(index);
     source.out.push_back(index);
     Append(cross_, cross_lru_, index);
     clock = std::max(clock, e.used);
@@ -503,6 +510,21 @@ double TemporalMap::CrossActivity(const CrossSlot& e, Time t) const {
   return e.e.line.weight * Window(elapsed, e.e.line.delay, e.e.line.sigma) * it->second.activity;
 }
 
+// Lists the cross edge in its target's cross_in, which is kept ordered by
+// (modality, source): gamma's sum and the choice of the best cross edge then
+// go through the edges in an order that does not depend on when each was
+// made or removed, so a map restored from a snapshot (whose edges come back
+// in their order of use) sums to the same bits as the original.
+void TemporalMap::AddCrossIn(std::uint32_t cross) {
+  const CrossEdge& e = cross_[cross].e;
+  std::vector<EdgeIndex>& in = receptors_[cross_[cross].target].r.cross_in;
+  const auto at = std::lower_bound(in.begin(), in.end(), cross, [&](EdgeIndex a, EdgeIndex) {
+    const CrossEdge& x = cross_[a].e;
+    return x.modality < e.modality || (x.modality == e.modality && x.source < e.source);
+  });
+  in.insert(at, cross);
+}
+
 double TemporalMap::GammaSlot(std::uint32_t slot, Time t) const {
   const Receptor& r = receptors_[slot].r;
   if (r.cross_in.empty())
@@ -701,7 +723,7 @@ std::size_t TemporalMap::CreateCrossEdges(std::uint32_t winner, Time t) {
     c.e.target = receptors_[winner].r.id;
     c.e.line = NewLine(std::max(0.0, t - lma->time));
     source.out.push_back(index);
-    receptors_[winner].r.cross_in.push_back(index);
+    AddCrossIn(index);
     Append(cross_, cross_lru_, index);
     c.e.used = ++clock_;
     ++created;
@@ -867,10 +889,10 @@ void TemporalMap::Merge(std::uint32_t kept, std::uint32_t gone) {
       RemoveCross(c);
       continue;
     }
-    EraseValue(receptors_[gone].r.cross_in, c);
+    EraseKeepingOrder(receptors_[gone].r.cross_in, c);
     cross_[c].target = kept;
     cross_[c].e.target = kept_id;
-    receptors_[kept].r.cross_in.push_back(c);
+    AddCrossIn(c);
   }
   // The wave front names the receptor that stays.
   const auto replace = [&](std::optional<std::uint32_t>& slot) {
@@ -1191,7 +1213,7 @@ void TemporalMap::RemoveCross(std::uint32_t cross) {
   CrossSlot& c = cross_[cross];
   if (!c.alive)
     return;
-  EraseValue(receptors_[c.target].r.cross_in, cross);
+  EraseKeepingOrder(receptors_[c.target].r.cross_in, cross);
   auto& remote = modalities_[c.e.modality].receptors;
   const auto it = remote.find(c.e.source);
   if (it != remote.end()) {

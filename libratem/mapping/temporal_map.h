@@ -63,7 +63,7 @@ struct Receptor {
   std::uint64_t used = 0;     // the map's use clock at its last activation (LRU order)
   std::vector<EdgeIndex> in;  // internal edges
   std::vector<EdgeIndex> out;
-  std::vector<EdgeIndex> cross_in;  // cross edges
+  std::vector<EdgeIndex> cross_in;  // cross edges, ordered by (modality, source)
 };
 
 // Where a prediction comes from (PredictReceptor, docs/design.md 3f), in
@@ -381,6 +381,7 @@ class TemporalMap {
   // does not take the more recent chain after it.
   void RemoveEdge(std::uint32_t edge, bool strand = true);
   void RemoveCross(std::uint32_t cross);
+  void AddCrossIn(std::uint32_t cross);
   void RemoveReceptor(std::uint32_t slot, bool strand = true);
   void ForgetFront(std::uint32_t slot);
   void Maintain();
