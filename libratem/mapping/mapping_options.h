@@ -17,7 +17,7 @@ struct MappingOptions {
   double lambda_min = 0.02;    // floor of an edge's learning rate (E12)
   double c_d = 0.1;            // decay of sibling output edges (24)
   Duration t_pmax_s = 0.1;     // floor of an edge's tolerance sigma (21), seconds (E13)
-  double sigma0_factor = 0.5;  // a new edge's sigma is max(t_pmax_s, sigma0_factor * delay)
+  double sigma0_factor = 2.0;  // a new edge's sigma is max(t_pmax_s, sigma0_factor * delay)
   double c_t = 0.5;            // speed of the time-warp adaptation
   // Bounds of the time-warp factor tau (17), learned delay over observed
   // delay: the map follows a stream up to 1 / tau_min times slower and

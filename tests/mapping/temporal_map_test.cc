@@ -95,13 +95,45 @@ TEST(TemporalMapTest, AKnownCycleIsRecognisedAndPredicted) {
 }
 
 TEST(TemporalMapTest, WrongTimingIsNotRecognised) {
+  // Practised: (21) narrows sigma from the new edge's 2 s to about 0.12 s
+  // in ten passes (an unpractised edge would accept this, docs/design.md 3g).
   TemporalMap map({}, {});
-  Time t = Play(map, kCycle, 3, 1.0);
+  Time t = Play(map, kCycle, 10, 1.0);
+  ASSERT_LT(map.FindEdge(*map.ReceptorsOf(0).begin(), *map.ReceptorsOf(1).begin())->line.sigma,
+            0.15);
   map.OnEvent(0, t);
   const EventResult late = map.OnEvent(1, t + 1.5);  // far outside sigma
   EXPECT_FALSE(late.recognised);
   EXPECT_TRUE(late.created);
   EXPECT_FALSE(late.hit);
+}
+
+// An unpractised edge is tolerant (docs/design.md 3g): its window
+// exp(-((t - delay) / sigma)^4), sigma = 2 x its first delay, keeps half its
+// height up to 0.91 sigma past the delay, so the second time round a
+// transition is recognised at up to about 2.8 times its first delay. The
+// reading's 0.5 took it only within 0.54-1.46 times.
+TEST(TemporalMapTest, AnUnpractisedEdgeToleratesTheDelaysOfARealStream) {
+  for (const double factor : {2.5, 3.5}) {
+    for (const double sigma0 : {2.0, 0.5}) {
+      MappingOptions o;
+      o.sigma0_factor = sigma0;
+      TemporalMap map(o, {});
+      // The cycle 0 1 2 3, and once 1 5 3 instead of 1 2 3: the edge from
+      // 1 to the new receptor of 5 is learned once, with 1 s.
+      Time t = Play(map, {0, 1, 2, 3}, 10, 1.0);
+      t = Play(map, {0, 1, 5, 3}, 1, 1.0, t);
+      t = Play(map, {0, 1, 2, 3}, 3, 1.0, t);
+      // Again, 5 comes `factor` times its first delay after 1.
+      map.OnEvent(0, t);
+      ASSERT_TRUE(map.OnEvent(1, t + 1.0).recognised);
+      const EventResult second = map.OnEvent(5, t + 1.0 + factor);
+      EXPECT_EQ(second.recognised, sigma0 == 2.0 && factor == 2.5)
+          << "sigma0_factor " << sigma0 << ", " << factor << " x the first delay";
+      EXPECT_EQ(second.created, !second.recognised);
+    }
+  }
+  EXPECT_EQ(MappingOptions{}.sigma0_factor, 2.0);
 }
 
 TEST(TemporalMapTest, RecognisedTransitionRaisesWeightAndNarrowsSigma) {
@@ -211,6 +243,12 @@ struct StalledCycle {
   static MappingOptions Options(bool repair, bool consolidate) {
     MappingOptions o;
     o.context_depth = 0;  // the repairs of the first-order map
+    // New edges as narrow as the paper's reading made them (0.5 of the
+    // delay): the duplicate's own edges then miss the next pass on time,
+    // which is what the repairs are for. With the default's broad new
+    // edges (docs/design.md 3g) the duplicate's edge to 4 takes the next
+    // pass, and the paper's reading heals alone (300 hits of 300).
+    o.sigma0_factor = 0.5;
     o.repair_chains = repair;
     o.consolidate = consolidate;
     return o;
@@ -525,8 +563,15 @@ ForecastShares NoisyMarkovStream(const MappingOptions& o, unsigned seed) {
 }
 
 TEST(ForecastTest, PoolsTheEventsReceptorsWhereTheWinnerHasLittlePractice) {
+  // New edges as narrow as the paper's reading made them, so that the
+  // intervals (0.3-10 s) split each event's receptors. At the default's broad
+  // new edges (docs/design.md 3g) this stream makes 18-29 receptors, E15's
+  // prediction names the event as often as the forecast (within 0.011),
+  // and there is little left to pool.
+  MappingOptions o;
+  o.sigma0_factor = 0.5;
   for (const unsigned seed : {1u, 2u, 3u}) {
-    const ForecastShares s = NoisyMarkovStream(MappingOptions{}, seed);
+    const ForecastShares s = NoisyMarkovStream(o, seed);
     std::printf(
         "noisy first-order stream, seed %u: %zu receptors for 6 events; next event right: "
         "forecast %.3f, E15's prediction %.3f, Markov %.3f\n",

@@ -35,6 +35,20 @@ node::NodeOptions Options(const std::string& name = "laser") {
   return o;
 }
 
+// The builds that wrote the fixtures and printed the fingerprints below
+// had mapping.sigma0_factor 0.5 by default (2.0 since 2026-12-22, docs/design.md
+// 3g): their options are this build's with that value.
+node::NodeOptions OldDefaults() {
+  node::NodeOptions o;
+  o.mapping.sigma0_factor = 0.5;
+  return o;
+}
+node::NodeOptions OldBuildOptions(const std::string& name = "laser") {
+  node::NodeOptions o = Options(name);
+  o.mapping.sigma0_factor = 0.5;
+  return o;
+}
+
 // A fresh directory under the system's temporary directory, removed at the end.
 class TempDir {
  public:
@@ -731,13 +745,13 @@ constexpr std::uint64_t kV1FingerprintOfOptions = 0xa090cd2b8799120dull;
 constexpr std::uint64_t kV1FingerprintOfDefaults = 0x91eee3399188a79eull;
 
 TEST(SnapshotV1Test, FingerprintOfFormat1IsTheOldBuilds) {
-  EXPECT_EQ(ParametersFingerprint(Options(), 1), kV1FingerprintOfOptions);
-  EXPECT_EQ(ParametersFingerprint(node::NodeOptions{}, 1), kV1FingerprintOfDefaults);
+  EXPECT_EQ(ParametersFingerprint(OldBuildOptions(), 1), kV1FingerprintOfOptions);
+  EXPECT_EQ(ParametersFingerprint(OldDefaults(), 1), kV1FingerprintOfDefaults);
   EXPECT_EQ(Decode(kV1Fixture).payload.parameters_fingerprint(), kV1FingerprintOfOptions);
   // Formats 2 and 3 cover more parameters, so they differ.
-  EXPECT_NE(ParametersFingerprint(Options()), kV1FingerprintOfOptions);
-  EXPECT_NE(ParametersFingerprint(Options(), 2), kV1FingerprintOfOptions);
-  EXPECT_NE(ParametersFingerprint(Options(), 3), kV1FingerprintOfOptions);
+  EXPECT_NE(ParametersFingerprint(OldBuildOptions()), kV1FingerprintOfOptions);
+  EXPECT_NE(ParametersFingerprint(OldBuildOptions(), 2), kV1FingerprintOfOptions);
+  EXPECT_NE(ParametersFingerprint(OldBuildOptions(), 3), kV1FingerprintOfOptions);
 }
 
 TEST(SnapshotV1Test, FixtureIsARealFormat1File) {
@@ -755,7 +769,7 @@ TEST(SnapshotV1Test, FixtureIsARealFormat1File) {
 }
 
 TEST(SnapshotV1Test, FixtureLoadsWithIndexIds) {
-  const node::NodeOptions options = Options();
+  const node::NodeOptions options = OldBuildOptions();
   const SnapshotData data = LoadSnapshot(kV1Fixture, options);
   EXPECT_EQ(data.modality, "laser");
   EXPECT_EQ(data.saved_at_s, 42.5);
@@ -797,7 +811,7 @@ TEST(SnapshotV1Test, FixtureLoadsWithIndexIds) {
 }
 
 TEST(SnapshotV1Test, RestoredNodeKeepsRunning) {
-  const node::NodeOptions options = Options();
+  const node::NodeOptions options = OldBuildOptions();
   const SnapshotData data = LoadSnapshot(kV1Fixture, options);
   node::ModalityNode n(options, data.clustering, data.map, 0x77);
   EXPECT_EQ(n.map().receptor_count(), 15u);
@@ -874,28 +888,28 @@ TEST(SnapshotV1Test, OtherParametersOrModalityIsFingerprint) {
       {"fusion.c_l", [](auto& o) { o.fusion.c_l = 0.2; }},
   };
   for (const auto& [name, change] : changes) {
-    node::NodeOptions o = Options();
+    node::NodeOptions o = OldBuildOptions();
     change(o);
     EXPECT_EQ(LoadKind(kV1Fixture, o), Kind::kFingerprint) << name;
   }
-  EXPECT_EQ(LoadKind(kV1Fixture, Options("sonar")), Kind::kFingerprint);
+  EXPECT_EQ(LoadKind(kV1Fixture, OldBuildOptions("sonar")), Kind::kFingerprint);
 
   // A fingerprint in the file that is not the one of these options.
   const TempDir dir;
   DecodedFile file = Decode(kV1Fixture);
   file.payload.set_parameters_fingerprint(kV1FingerprintOfOptions ^ 1u);
   Encode(dir / "s", file);
-  EXPECT_EQ(LoadKind(dir / "s", Options()), Kind::kFingerprint);
+  EXPECT_EQ(LoadKind(dir / "s", OldBuildOptions()), Kind::kFingerprint);
   // Re-encoded unchanged, it loads: the editing keeps the file valid.
   file.payload.set_parameters_fingerprint(kV1FingerprintOfOptions);
   Encode(dir / "s", file);
-  EXPECT_NO_THROW(LoadSnapshot(dir / "s", Options()));
+  EXPECT_NO_THROW(LoadSnapshot(dir / "s", OldBuildOptions()));
 }
 
 TEST(SnapshotV1Test, ParametersFormat1DidNotKnowDoNotCount) {
   // A format-1 map was learned before these existed; they bound or steer
   // what the map does from now on.
-  node::NodeOptions o = Options();
+  node::NodeOptions o = OldBuildOptions();
   o.mapping.tau_min = 0.8;
   o.mapping.tau_max = 1.5;
   o.mapping.edge_min_weight = 0.1;
@@ -1138,6 +1152,15 @@ constexpr std::uint64_t kV2FingerprintOfBoundedOptions = 0x698b9e3e5fb015cdull;
 node::NodeOptions Format2Options() {
   node::NodeOptions o = BoundedOptions();
   o.mapping.context_depth = 0;
+  o.mapping.sigma0_factor = OldDefaults().mapping.sigma0_factor;
+  return o;
+}
+
+// The format-2 build's options at this build's context_depth, which format 2
+// did not fingerprint: a format-2 file of Format2Options() loads with them.
+node::NodeOptions Format2DeepOptions() {
+  node::NodeOptions o = Format2Options();
+  o.mapping.context_depth = BoundedOptions().mapping.context_depth;
   return o;
 }
 
@@ -1157,17 +1180,17 @@ void WriteFormat2(const std::string& path, const SnapshotData& data) {
 }
 
 TEST(SnapshotV2Test, FingerprintOfFormat2IsTheOldBuilds) {
-  EXPECT_EQ(ParametersFingerprint(Options(), 2), kV2FingerprintOfOptions);
-  EXPECT_EQ(ParametersFingerprint(node::NodeOptions{}, 2), kV2FingerprintOfDefaults);
+  EXPECT_EQ(ParametersFingerprint(OldBuildOptions(), 2), kV2FingerprintOfOptions);
+  EXPECT_EQ(ParametersFingerprint(OldDefaults(), 2), kV2FingerprintOfDefaults);
   // Format 2 did not know context_depth: it does not count there.
   for (const int depth : {0, 1, 8, 64}) {
-    node::NodeOptions o = Options();
+    node::NodeOptions o = OldBuildOptions();
     o.mapping.context_depth = depth;
     EXPECT_EQ(ParametersFingerprint(o, 2), kV2FingerprintOfOptions) << depth;
   }
   // Format 3 covers context_depth, so it differs, and it is the default.
-  EXPECT_NE(ParametersFingerprint(Options(), 3), kV2FingerprintOfOptions);
-  EXPECT_EQ(ParametersFingerprint(Options()), ParametersFingerprint(Options(), 3));
+  EXPECT_NE(ParametersFingerprint(OldBuildOptions(), 3), kV2FingerprintOfOptions);
+  EXPECT_EQ(ParametersFingerprint(OldBuildOptions()), ParametersFingerprint(OldBuildOptions(), 3));
   EXPECT_NE(ParametersFingerprint(Format2Options(), 3), ParametersFingerprint(BoundedOptions(), 3));
 }
 
@@ -1198,7 +1221,7 @@ TEST(SnapshotV2Test, Format2FileStillLoads) {
   // What the file holds: the state without the history format 2 lacked.
   mapping::MapState expected = state;
   expected.history.clear();
-  for (const node::NodeOptions& options : {learned, BoundedOptions()}) {
+  for (const node::NodeOptions& options : {learned, Format2DeepOptions()}) {
     SCOPED_TRACE("context_depth " + std::to_string(options.mapping.context_depth));
     const SnapshotData loaded = LoadSnapshot(path, options);
     EXPECT_EQ(loaded.modality, "laser");
@@ -1244,7 +1267,7 @@ TEST(SnapshotV2Test, Format2FileStillLoads) {
 
   // Restored with the default context_depth, it keeps learning, splits
   // contexts from now on, and saves as a format-3 file that loads.
-  const node::NodeOptions options = BoundedOptions();
+  const node::NodeOptions options = Format2DeepOptions();
   const SnapshotData loaded = LoadSnapshot(path, options);
   node::ModalityNode n(options, loaded.clustering, loaded.map, loaded.map_id);
   const mapping::ReceptorId first_new = n.map().next_id();
@@ -1488,7 +1511,7 @@ class CorruptFileFixture : public ::testing::Test {
 
   const std::uint32_t format_;
   const TempDir dir_;
-  const node::NodeOptions options_ = BoundedOptions();
+  const node::NodeOptions options_ = format_ == 2 ? Format2DeepOptions() : BoundedOptions();
   const std::string path_ = dir_ / "laser.snap";
   DecodedFile file_;
   std::uint64_t removed_ = 0;  // an id given out and removed

@@ -187,8 +187,14 @@ TEST(RobustnessTest, OneStalledEventCostsAFewPredictionsNotTheRest) {
       o.node.mapping.repair_chains = variant == 1 || variant == 3;
       o.node.mapping.consolidate = variant >= 2;
       o.node.mapping.predict_fallback = variant == 3;
-      if (variant != 3)
+      // The variants with new edges as narrow as the paper's reading made
+      // them (0.5 of the delay), where a stall of 0.3 intervals breaks the
+      // chain; at the default's broad new edges (docs/design.md 3g) the
+      // paper's reading gets B 0.94-0.96 on its own.
+      if (variant != 3) {
         o.node.mapping.context_depth = 0;
+        o.node.mapping.sigma0_factor = 0.5;
+      }
       std::vector<TraceRow> trace;
       const auto reports = RunSimulation(o, stream, [&](const TraceRow& r) { trace.push_back(r); });
       for (std::uint32_t m = 0; m < 2; ++m) {
