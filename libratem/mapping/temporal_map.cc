@@ -1462,11 +1462,12 @@ EventResult TemporalMap::OnEvent(EventId event, Time t) {
   result.hit = standing_receptor && !result.created && *standing_receptor == result.winner;
   Maintain();
   // A standing prediction that this event did not fulfil is carried while
-  // its wave can still arrive (E15 with section 7: an unexpected event does
-  // not stop a wave).
+  // its wave can still arrive on time (E15 with section 7: an unexpected
+  // event does not stop a wave): not past its expected time, since an
+  // unpractised edge's tolerance spans seconds (docs/design.md 3g).
   carried_.reset();
   if (mapping_.predict_fallback && standing && !result.hit && standing->event != event &&
-      slot_of_.contains(standing->receptor) && t <= standing->expected + standing->tolerance)
+      slot_of_.contains(standing->receptor) && t <= standing->expected)
     carried_ = standing;
   Predict();
   return result;

@@ -646,5 +646,23 @@ TEST(PredictionSourceTest, AnUnexpectedEventCarriesThePredictionAndSaysSo) {
   EXPECT_EQ(map.prediction()->source, PredictionSource::kWinner);
 }
 
+// An unexpected event after the standing prediction's expected time carries
+// nothing, even within the edge's tolerance: that prediction is already
+// late, and on ratem-world the tolerance of an unpractised edge (2 x its
+// delay, docs/design.md 3g) would carry guesses that are right 7-10 % of the
+// time for seconds.
+TEST(PredictionSourceTest, AnUnexpectedEventAfterThePredictedTimeCarriesNothing) {
+  TemporalMap map({}, {});
+  const Time t = Play(map, kCycle, 5, 1.0);
+  ASSERT_TRUE(map.prediction().has_value());
+  const Prediction before = *map.prediction();
+  ASSERT_NEAR(before.expected, t, 1e-9);
+  ASSERT_GT(before.tolerance, 0.05);
+  const EventResult late = map.OnEvent(42, t + 0.05);
+  EXPECT_TRUE(late.created);
+  EXPECT_EQ(late.predicted_source, PredictionSource::kWinner);
+  EXPECT_FALSE(map.prediction().has_value());
+}
+
 }  // namespace
 }  // namespace ratem::mapping
