@@ -316,7 +316,12 @@ for seed in 1 2 3; do
   for name in laser sonar; do
     line=$(grep "\"name\":\"$name\"" "$work/w$seed.rows")
     hp=$(get hit_rate "$line" | short); cov=$(get coverage "$line" | short)
-    echo "| internal hits/pred >= 0.55 at coverage >= 0.6, receptors in the hundreds | ratem-world seed $seed $name | $hp at $cov, $(get receptors "$line") receptors | ${before[$seed$name]} | 50-60 % among hundreds of receptors | $(yes_if "$hp >= 0.55 && $cov >= 0.6") |"
+    receptors=$(get receptors "$line")
+    met=$(yes_if "$hp >= 0.55 && $cov >= 0.6 && $receptors < 1000")
+    if [ "$met" = no ] && [ "$(yes_if "$hp >= 0.55 && $cov >= 0.6")" = yes ]; then
+      met="no (hits/pred and coverage met; receptors not in the hundreds)"
+    fi
+    echo "| internal hits/pred >= 0.55 at coverage >= 0.6, receptors in the hundreds | ratem-world seed $seed $name | $hp at $cov, $receptors receptors | ${before[$seed$name]} | 50-60 % among hundreds of receptors | $met |"
     prec=$(get localisation_precision "$line" | short 4); rec=$(get localisation_recall "$line" | short 4)
     echo "| localisation precision >= 0.9 at recall >= 0.5 | ratem-world seed $seed $name | $prec at $rec | - | - | $(yes_if "$prec >= 0.9 && $rec >= 0.5") |"
   done
