@@ -19,6 +19,14 @@ in issue 8's notes. Needs only python3 (Debian package python3).
       precision / recall when a recognition counts only after k = 1, 2, 3 recognised
       events in a row (LocalisationScore's definitions).
 
+  scripts/bounds.py misses TRACE.csv [--warmup N]
+      Per modality, where the scored predictions (after N events, 300 by default) went:
+      hits; the right event but another receptor; and the misses split by what the
+      past of the sequence knew: the next event had never come, the transition from
+      the current event to it had never come, or it had (and whether a first-order
+      Markov predictor named it). The first two kinds no predictor that names what
+      the sequence has shown can get.
+
 Example (the tuning logs, then ratem-world seed 1):
   build/daemons/ratem-sim --carmen tests/data/radish-intel-corrected.log.gz --warmup 100 \\
       --json --trace /tmp/intel.csv >/dev/null && scripts/bounds.py context /tmp/intel.csv
@@ -26,6 +34,7 @@ Example (the tuning logs, then ratem-world seed 1):
   build/daemons/ratem-sim --samples /tmp/w1/samples.csv --poses /tmp/w1/poses.csv \\
       --clustering.hysteresis=0.8 --warmup 300 --json --trace /tmp/w1.csv >/dev/null
   scripts/bounds.py aliasing /tmp/w1.csv
+  scripts/bounds.py misses /tmp/w1.csv
 """
 import argparse
 import collections
@@ -129,15 +138,53 @@ def aliasing_bounds(rows, warmup):
             print(f"  after {k} recognised in a row: precision {p:.3f}, recall {rc:.3f}")
 
 
+def misses(rows, warmup):
+    for modality in sorted({r["modality"] for r in rows}):
+        mine = [r for r in rows if r["modality"] == modality]
+        seen, transitions = set(), set()
+        successors = collections.defaultdict(collections.Counter)
+        kinds = collections.Counter()
+        for i in range(1, len(mine)):
+            prev, cur = int(mine[i - 1]["event"]), int(mine[i]["event"])
+            r = mine[i]
+            if i >= warmup and r["predicted"] == "1":
+                if r["hit"] == "1":
+                    kind = "hit"
+                elif int(r["predicted_event"]) == cur:
+                    kind = "right event, another receptor"
+                elif cur not in seen:
+                    kind = "miss: the next event had never come"
+                elif (prev, cur) not in transitions:
+                    kind = "miss: this transition had never come"
+                else:
+                    counts = successors[prev]
+                    markov = max(counts.items(), key=lambda kv: (kv[1], -kv[0]))[0]
+                    kind = ("miss: known transition, Markov names it" if markov == cur else
+                            "miss: known transition, Markov misses too")
+                kinds[kind] += 1
+            seen.update((prev, cur))
+            transitions.add((prev, cur))
+            successors[prev][cur] += 1
+        total = sum(kinds.values())
+        print(f"{modality}: {total} scored predictions")
+        for kind in ("hit", "right event, another receptor", "miss: the next event had never come",
+                     "miss: this transition had never come",
+                     "miss: known transition, Markov names it",
+                     "miss: known transition, Markov misses too"):
+            print(f"  {kind}: {kinds[kind]} ({kinds[kind] / total if total else 0.0:.3f})")
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("what", choices=["context", "aliasing"])
+    parser.add_argument("what", choices=["context", "aliasing", "misses"])
     parser.add_argument("trace")
     parser.add_argument("--warmup", type=int)
     args = parser.parse_args()
     rows = read(args.trace)
     if args.what == "context":
         context_bounds(rows, 100 if args.warmup is None else args.warmup)
+    elif args.what == "misses":
+        misses(rows, 300 if args.warmup is None else args.warmup)
     else:
         aliasing_bounds(rows, 300 if args.warmup is None else args.warmup)
 
