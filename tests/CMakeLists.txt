@@ -79,6 +79,7 @@ ratem_test(world_test SOURCES world/world_test.cc LIBS ratem_world)
 ratem_test(io_test SOURCES io/carmen_test.cc io/events_csv_test.cc io/samples_csv_test.cc
            LIBS ratem_io)
 ratem_test(real_logs_test SOURCES sim/real_logs_test.cc LIBS ratem_io ratem_sim)
+ratem_test(world_map_test SOURCES sim/world_map_test.cc LIBS ratem_sim ratem_world)
 add_test(NAME readme_config_keys COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/daemons/readme_keys_test.sh
          ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR})
 add_test(NAME world_config_keys COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/daemons/world_config_test.sh
