@@ -48,6 +48,11 @@ def read(path):
         return list(csv.DictReader(f))
 
 
+def most_frequent(successors):
+    """The most frequent successor; ties to the smaller event, as MarkovBaseline."""
+    return max(successors.items(), key=lambda kv: (kv[1], -kv[0]))[0]
+
+
 def context_bounds(rows, warmup):
     for modality in sorted({r["modality"] for r in rows}):
         mine = [r for r in rows if r["modality"] == modality]
@@ -62,8 +67,7 @@ def context_bounds(rows, warmup):
                 guess = None
                 for c in contexts:
                     if counts[c]:
-                        # The most frequent successor; ties to the smaller event, as MarkovBaseline.
-                        guess = max(counts[c].items(), key=lambda kv: (kv[1], -kv[0]))[0]
+                        guess = most_frequent(counts[c])
                         break
                 if i >= warmup:
                     scored += 1
@@ -157,8 +161,7 @@ def misses(rows, warmup):
                 elif (prev, cur) not in transitions:
                     kind = "miss: this transition had never come"
                 else:
-                    counts = successors[prev]
-                    markov = max(counts.items(), key=lambda kv: (kv[1], -kv[0]))[0]
+                    markov = most_frequent(successors[prev])
                     kind = ("miss: known transition, Markov names it" if markov == cur else
                             "miss: known transition, Markov misses too")
                 kinds[kind] += 1

@@ -38,14 +38,15 @@ node::NodeOptions Options(const std::string& name = "laser") {
 // The builds that wrote the fixtures and printed the fingerprints below
 // had mapping.sigma0_factor 0.5 by default (2.0 since 2026-12-22, docs/design.md
 // 3g): their options are this build's with that value.
+constexpr double kOldSigma0Factor = 0.5;
 node::NodeOptions OldDefaults() {
   node::NodeOptions o;
-  o.mapping.sigma0_factor = 0.5;
+  o.mapping.sigma0_factor = kOldSigma0Factor;
   return o;
 }
 node::NodeOptions OldBuildOptions(const std::string& name = "laser") {
   node::NodeOptions o = Options(name);
-  o.mapping.sigma0_factor = 0.5;
+  o.mapping.sigma0_factor = kOldSigma0Factor;
   return o;
 }
 
@@ -1152,7 +1153,7 @@ constexpr std::uint64_t kV2FingerprintOfBoundedOptions = 0x698b9e3e5fb015cdull;
 node::NodeOptions Format2Options() {
   node::NodeOptions o = BoundedOptions();
   o.mapping.context_depth = 0;
-  o.mapping.sigma0_factor = OldDefaults().mapping.sigma0_factor;
+  o.mapping.sigma0_factor = kOldSigma0Factor;
   return o;
 }
 
