@@ -39,7 +39,8 @@ ratem_test(net_test SOURCES net/codec_test.cc net/datagram_log_test.cc LIBS rate
 ratem_test(net_sim_test SOURCES net/memory_transport_test.cc net/membership_test.cc
            net/peer_node_test.cc LIBS ratem_peer_node ratem_sim)
 ratem_test(persist_test SOURCES persist/snapshot_test.cc LIBS ratem_persist)
-ratem_test(daemon_unit_test SOURCES daemons/peers_test.cc LIBS ratemd_core)
+ratem_test(daemon_unit_test SOURCES daemons/peers_test.cc daemons/daemon_stop_test.cc
+           LIBS ratemd_core)
 # The daemon tests run their daemons and feeders under SCHED_FIFO and measure
 # figures that hang on milliseconds: two of them at once on this project's two
 # cores would delay each other's realtime threads, so they take turns.

@@ -299,7 +299,13 @@ void Daemon::Stop() {
   spdlog::info("{}: stopped", options_.node.name);
 }
 
+// Each timer's handler may already be queued, with success, when Stop()
+// cancels it (its expiry and the signal were found in the same pass of the
+// loop): it then does nothing and arms nothing, or the loop never runs out of
+// work and the daemon never exits.
 void Daemon::OnHeartbeatTimer() {
+  if (stopped_)
+    return;
   node_->OnHeartbeat(clock_.Now());
   heartbeat_timer_.expires_after(std::chrono::milliseconds(options_.net.heartbeat_ms));
   heartbeat_timer_.async_wait([this](const boost::system::error_code& ec) {
@@ -309,6 +315,8 @@ void Daemon::OnHeartbeatTimer() {
 }
 
 void Daemon::OnSnapshotTimer() {
+  if (stopped_)
+    return;
   SaveSnapshot();
   snapshot_timer_.expires_after(std::chrono::duration_cast<std::chrono::milliseconds>(
       std::chrono::duration<double>(options_.snapshot.interval_s)));
@@ -319,6 +327,8 @@ void Daemon::OnSnapshotTimer() {
 }
 
 void Daemon::OnWatchdogTimer() {
+  if (stopped_)
+    return;
   Notify("WATCHDOG=1");
   watchdog_timer_.expires_after(watchdog_interval_);
   watchdog_timer_.async_wait([this](const boost::system::error_code& ec) {

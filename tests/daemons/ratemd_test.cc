@@ -775,7 +775,7 @@ TEST(RatemdTest, RestartKeepsTheMap) {
 
   // A corrupt snapshot stops nothing: it is kept aside and the daemon starts empty.
   pa->Signal(SIGTERM);
-  ASSERT_EQ(pa->Wait(milliseconds(3000)), 0);
+  ASSERT_EQ(pa->Wait(milliseconds(3000)), 0) << pa->Log();
   {
     // Flip the bits of one payload byte (writing a fixed value would leave the
     // file intact whenever the byte already held it: 1 run in 256).
