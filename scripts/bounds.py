@@ -27,6 +27,19 @@ in issue 8's notes. Needs only python3 (Debian package python3).
       Markov predictor named it). The first two kinds no predictor that names what
       the sequence has shown can get.
 
+  scripts/bounds.py fusion TRACE.csv [--warmup N]
+      Needs a trace with poses and the external modality (ratem-sim --samples F
+      --poses P of a ratem-world run). What the external sensor, or the robot's true
+      position itself, could add to each internal sensor's next-event prediction while
+      the robot is in the external sensor's range (the rows whose in_external_range is
+      1, after N events, 300 by default): first-order Markov on the current event (and,
+      for the receptor-exact figure, on the current winner), against the same keyed
+      also by the external's last event (if it came within the last 2 s) or by the
+      robot's position on a 0.5 m and a 0.25 m grid, each backing off to first order
+      where its key had not come before. Every scored event counts; one without a
+      guess is a miss. This bounds what any fusion rule could add on these events
+      (docs/design.md 3d).
+
 Example (the tuning logs, then ratem-world seed 1):
   build/daemons/ratem-sim --carmen tests/data/radish-intel-corrected.log.gz --warmup 100 \\
       --json --trace /tmp/intel.csv >/dev/null && scripts/bounds.py context /tmp/intel.csv
@@ -177,9 +190,56 @@ def misses(rows, warmup):
             print(f"  {kind}: {kinds[kind]} ({kinds[kind] / total if total else 0.0:.3f})")
 
 
+def fusion_bounds(rows, warmup):
+    if not rows or rows[0].get("in_external_range") is None:
+        sys.exit("bounds.py: the trace has no in_external_range column (run ratem-sim with poses)")
+    external = [(float(r["t"]), int(r["event"])) for r in rows if r["modality"] == "external"]
+    if not external:
+        sys.exit("bounds.py: the trace has no external modality")
+    for modality in sorted({r["modality"] for r in rows} - {"external"}):
+        mine = [r for r in rows if r["modality"] == modality and r["x"] != ""]
+        for column in ("event", "winner"):
+            keys = {
+                "first order": lambda r, e: (),
+                "+ external's last event (2 s)": lambda r, e: (e,),
+                "+ position, 0.5 m grid": lambda r, e: (math.floor(float(r["x"]) / 0.5),
+                                                        math.floor(float(r["y"]) / 0.5)),
+                "+ position, 0.25 m grid": lambda r, e: (math.floor(float(r["x"]) / 0.25),
+                                                         math.floor(float(r["y"]) / 0.25)),
+            }
+            tables = {name: collections.defaultdict(collections.Counter) for name in keys}
+            first = tables["first order"]
+            hits = collections.Counter()
+            scored = 0
+            k = 0  # external events up to the current row
+            for i in range(1, len(mine)):
+                prev, r = mine[i - 1], mine[i]
+                t_prev = float(prev["t"])
+                while k < len(external) and external[k][0] <= t_prev:
+                    k += 1
+                ext = external[k - 1][1] if k > 0 and t_prev - external[k - 1][0] <= 2.0 else -1
+                cur, nxt = int(prev[column]), int(r[column])
+                count = i >= warmup and r["in_external_range"] == "1"
+                scored += count
+                contexts = {name: (cur,) + key(prev, ext) for name, key in keys.items()}
+                for name, context in contexts.items():  # every guess before any learning
+                    successors = tables[name].get(context) or first.get((cur,))
+                    if count and successors and most_frequent(successors) == nxt:
+                        hits[name] += 1
+                for name, context in contexts.items():
+                    tables[name][context][nxt] += 1
+            base = hits["first order"]
+            print(f"{modality} ({column}): {scored} scored events in range")
+            for name in keys:
+                ratio = f"{hits[name] / base:.3f}x" if base else "-"
+                share = hits[name] / scored if scored else 0.0
+                gain = 100 * (hits[name] - base) / max(scored, 1)
+                print(f"  {name}: {share:.3f} ({ratio}, {gain:+.1f} points)")
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("what", choices=["context", "aliasing", "misses"])
+    parser.add_argument("what", choices=["context", "aliasing", "misses", "fusion"])
     parser.add_argument("trace")
     parser.add_argument("--warmup", type=int)
     args = parser.parse_args()
@@ -188,6 +248,8 @@ def main():
         context_bounds(rows, 100 if args.warmup is None else args.warmup)
     elif args.what == "misses":
         misses(rows, 300 if args.warmup is None else args.warmup)
+    elif args.what == "fusion":
+        fusion_bounds(rows, 300 if args.warmup is None else args.warmup)
     else:
         aliasing_bounds(rows, 300 if args.warmup is None else args.warmup)
 
