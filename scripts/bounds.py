@@ -27,7 +27,7 @@ in issue 8's notes. Needs only python3 (Debian package python3).
       Markov predictor named it). The first two kinds no predictor that names what
       the sequence has shown can get.
 
-  scripts/bounds.py fusion TRACE.csv [--warmup N]
+  scripts/bounds.py fusion TRACE.csv [--warmup N] [--poses POSES.csv]
       Needs a trace with poses and the external modality (ratem-sim --samples F
       --poses P of a ratem-world run). What the external sensor, or the robot's true
       position itself, could add to each internal sensor's next-event prediction while
@@ -36,9 +36,10 @@ in issue 8's notes. Needs only python3 (Debian package python3).
       for the receptor-exact figure, on the current winner), against the same keyed
       also by the external's last event (if it came within the last 2 s) or by the
       robot's position on a 0.5 m and a 0.25 m grid, each backing off to first order
-      where its key had not come before. Every scored event counts; one without a
-      guess is a miss. This bounds what any fusion rule could add on these events
-      (docs/design.md 3d).
+      where its key had not come before; with --poses (ratem-world's poses.csv), also
+      by the full pose: the 0.5 m grid and the heading in 8 sectors. Every scored event
+      counts; one without a guess is a miss. What such a predictor gains bounds what a
+      fusion rule could add on these events (docs/design.md 3d).
 
 Example (the tuning logs, then ratem-world seed 1):
   build/daemons/ratem-sim --carmen tests/data/radish-intel-corrected.log.gz --warmup 100 \\
@@ -50,6 +51,7 @@ Example (the tuning logs, then ratem-world seed 1):
   scripts/bounds.py misses /tmp/w1.csv
 """
 import argparse
+import bisect
 import collections
 import csv
 import math
@@ -190,7 +192,16 @@ def misses(rows, warmup):
             print(f"  {kind}: {kinds[kind]} ({kinds[kind] / total if total else 0.0:.3f})")
 
 
-def fusion_bounds(rows, warmup):
+def headings(path):
+    """Per modality, the sample times and headings of a ratem-world poses.csv."""
+    times, thetas = collections.defaultdict(list), collections.defaultdict(list)
+    for r in read(path):
+        times[r["modality"]].append(float(r["t"]))
+        thetas[r["modality"]].append(float(r["theta"]))
+    return times, thetas
+
+
+def fusion_bounds(rows, warmup, poses=None):
     if not rows or rows[0].get("in_external_range") is None:
         sys.exit("bounds.py: the trace has no in_external_range column (run ratem-sim with poses)")
     external = [(float(r["t"]), int(r["event"])) for r in rows if r["modality"] == "external"]
@@ -207,6 +218,16 @@ def fusion_bounds(rows, warmup):
                 "+ position, 0.25 m grid": lambda r, e: (math.floor(float(r["x"]) / 0.25),
                                                          math.floor(float(r["y"]) / 0.25)),
             }
+            if poses is not None:
+                times, thetas = poses[0][modality], poses[1][modality]
+
+                def sector(r):
+                    # The pose of the sample the event came at (the first at or after t).
+                    i = min(bisect.bisect_left(times, float(r["t"]) - 1e-6), len(times) - 1)
+                    return math.floor((thetas[i] + math.pi) / (math.pi / 4)) % 8
+
+                keys["+ pose, 0.5 m grid and 8 headings"] = lambda r, e: (
+                    math.floor(float(r["x"]) / 0.5), math.floor(float(r["y"]) / 0.5), sector(r))
             tables = {name: collections.defaultdict(collections.Counter) for name in keys}
             first = tables["first order"]
             hits = collections.Counter()
@@ -242,6 +263,7 @@ def main():
     parser.add_argument("what", choices=["context", "aliasing", "misses", "fusion"])
     parser.add_argument("trace")
     parser.add_argument("--warmup", type=int)
+    parser.add_argument("--poses", help="fusion: ratem-world's poses.csv, to key by heading too")
     args = parser.parse_args()
     rows = read(args.trace)
     if args.what == "context":
@@ -249,7 +271,8 @@ def main():
     elif args.what == "misses":
         misses(rows, 300 if args.warmup is None else args.warmup)
     elif args.what == "fusion":
-        fusion_bounds(rows, 300 if args.warmup is None else args.warmup)
+        fusion_bounds(rows, 300 if args.warmup is None else args.warmup,
+                      headings(args.poses) if args.poses else None)
     else:
         aliasing_bounds(rows, 300 if args.warmup is None else args.warmup)
 
