@@ -946,7 +946,7 @@ TEST(RatemdTest, TellsSystemdReadyWatchdogAndStopping) {
   EXPECT_NE(received.find("WATCHDOG=1"), std::string::npos) << received;
   p->Signal(SIGTERM);
   read_for(milliseconds(500));
-  EXPECT_EQ(p->Wait(milliseconds(2000)), 0);
+  EXPECT_EQ(p->Wait(milliseconds(2000)), 0) << p->Log();
   EXPECT_NE(received.find("STOPPING=1"), std::string::npos) << received;
   ::close(fd);
 }
