@@ -376,8 +376,8 @@ std::optional<int> ParseArgs(int argc, char** argv, Args& args) {
       ->capture_default_str();
   app.add_option(
       "--features", args.features,
-      "MODALITY=KIND: the front end of one modality, raw, sorted, histogram, fft or pairs "
-      "(may repeat); laser defaults to pairs");
+      "MODALITY=KIND: the front end of one modality, raw, sorted, histogram, fft, pairs or "
+      "signed_pairs (may repeat); laser defaults to signed_pairs");
   app.add_flag("--raw-front-ends", args.raw_everywhere,
                "no built-in front ends: every modality takes clustering.features");
   app.add_option("--precision", args.precisions,
@@ -439,13 +439,14 @@ void SetFrontEnds(Args& args) {
   };
   if (!args.raw_everywhere) {
     for (const char* scanner : kRangeScanners)
-      of(scanner).features = ratem::clustering::Features::kPairs;
+      of(scanner).features = ratem::clustering::Features::kSignedPairs;
   }
   for (const std::string& f : args.features) {
     const auto [modality, name] = split("--features", f);
     const auto kind = ratem::clustering::ParseFeatures(name);
     if (!kind)
-      throw UsageError("--features " + f + ": expected raw, sorted, histogram, fft or pairs");
+      throw UsageError("--features " + f +
+                       ": expected raw, sorted, histogram, fft, pairs or signed_pairs");
     of(modality).features = *kind;
   }
   for (const std::string& p : args.precisions) {

@@ -36,8 +36,9 @@ void Validate(const ClusteringOptions& options) {
           static_cast<int>(options.search));
   Require(options.features == Features::kRaw || options.features == Features::kSorted ||
               options.features == Features::kHistogram || options.features == Features::kFft ||
-              options.features == Features::kPairs,
-          "clustering.features", "must be \"raw\", \"sorted\", \"histogram\", \"fft\" or \"pairs\"",
+              options.features == Features::kPairs || options.features == Features::kSignedPairs,
+          "clustering.features",
+          "must be \"raw\", \"sorted\", \"histogram\", \"fft\", \"pairs\" or \"signed_pairs\"",
           static_cast<int>(options.features));
   Require(options.feature_bins >= 2 && options.feature_bins <= 4096, "clustering.feature_bins",
           "must be in [2, 4096]", options.feature_bins);
@@ -64,13 +65,15 @@ const char* FeaturesName(Features features) {
       return "fft";
     case Features::kPairs:
       return "pairs";
+    case Features::kSignedPairs:
+      return "signed_pairs";
   }
   return "unknown";
 }
 
 std::optional<Features> ParseFeatures(std::string_view name) {
   for (const Features f : {Features::kRaw, Features::kSorted, Features::kHistogram, Features::kFft,
-                           Features::kPairs}) {
+                           Features::kPairs, Features::kSignedPairs}) {
     if (name == FeaturesName(f))
       return f;
   }

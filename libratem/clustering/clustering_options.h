@@ -13,11 +13,12 @@ enum class Search {
 
 // The front end before the clustering (front_end.h, docs/design.md 3c).
 enum class Features {
-  kRaw,        // the sample as it came
-  kSorted,     // the ranges sorted, as feature_bins quantiles
-  kHistogram,  // the share of beams per range bin over [0, feature_range]
-  kFft,        // magnitudes of the first feature_bins Fourier coefficients
-  kPairs,      // relations between the scan's points: length x direction harmonics
+  kRaw,          // the sample as it came
+  kSorted,       // the ranges sorted, as feature_bins quantiles
+  kHistogram,    // the share of beams per range bin over [0, feature_range]
+  kFft,          // magnitudes of the first feature_bins Fourier coefficients
+  kPairs,        // relations between the scan's points: length x direction harmonics
+  kSignedPairs,  // pairs, and which way each length's segments lean: a mirror image differs
 };
 
 // Parameters of the sensor clustering (paper 2-1). Field names are the config
@@ -46,7 +47,7 @@ struct ClusteringOptions {
   // The front end: what the cells are made of. raw = the paper's samples.
   Features features = Features::kRaw;
   int feature_bins = 32;        // values per sample for sorted, histogram, fft (pairs: 3 times
-                                // as many); [2, 4096]
+                                // as many, signed_pairs 5 times); [2, 4096]
   double feature_range = 10.0;  // histogram: ranges binned over [0, this]; pairs: farther beams
                                 // are no return, segments binned over [0, this]; > 0
   // pairs: the angle the beams span, first to last, in degrees; the beams are
@@ -66,7 +67,8 @@ struct ClusteringOptions {
 // ratem::OptionsError naming the parameter, e.g. "clustering.precision".
 void Validate(const ClusteringOptions& options);
 
-// The config spelling of `features`: "raw", "sorted", "histogram", "fft" or "pairs".
+// The config spelling of `features`: "raw", "sorted", "histogram", "fft", "pairs" or
+// "signed_pairs".
 const char* FeaturesName(Features features);
 
 // The front end spelled `name`; nullopt for any other string.

@@ -85,14 +85,16 @@ void FrontEnd::Apply(const Eigen::VectorXd& raw, Eigen::VectorXd* out) {
       }
       return;
     }
-    case Features::kPairs: {
-      PairFeatures(raw, first, out);
+    case Features::kPairs:
+    case Features::kSignedPairs: {
+      PairFeatures(raw, first, options_.features == Features::kSignedPairs, out);
       return;
     }
   }
 }
 
-void FrontEnd::PairFeatures(const Eigen::VectorXd& raw, bool first, Eigen::VectorXd* out) {
+void FrontEnd::PairFeatures(const Eigen::VectorXd& raw, bool first, bool leaning,
+                            Eigen::VectorXd* out) {
   const auto n = static_cast<std::size_t>(raw.size());
   if (first) {
     points_.reserve(kMaxPairPoints);  // no allocation per scan after the first
@@ -129,7 +131,7 @@ void FrontEnd::PairFeatures(const Eigen::VectorXd& raw, bool first, Eigen::Vecto
       points_.push_back({r * cos_[i], r * sin_[i]});
   }
   const auto bins = static_cast<Eigen::Index>(options_.feature_bins);
-  out->setZero(kPairHarmonics * bins);
+  out->setZero((leaning ? kPairHarmonics + kLeaningHarmonics : kPairHarmonics) * bins);
   if (points_.size() < 2)
     return;
   // For each pair: its length, binned linearly over [0, feature_range] (longer
@@ -181,6 +183,32 @@ void FrontEnd::PairFeatures(const Eigen::VectorXd& raw, bool first, Eigen::Vecto
   for (Eigen::Index j = 0; j < kPairHarmonics * bins; ++j) {
     const auto u = static_cast<std::size_t>(2 * j);
     (*out)(j) = std::hypot(accum_[u], accum_[u + 1]) / pairs;
+  }
+  if (!leaning)
+    return;
+  // How each length bin's segments lean against the scan's own direction:
+  // for harmonics 1 and 2, the part of the bin's sum H(b) across the sum G of
+  // all bins, Im(H(b) conj(G)) / |G|. A turn multiplies H(b) and G by the
+  // same phase and leaves it as it is; a mirror image conjugates both and
+  // flips its sign (the magnitudes above cannot tell a place from its mirror
+  // image, which a robot's laser never sees: it is another place). 0 where G
+  // is 0.
+  for (Eigen::Index k = 1; k <= kLeaningHarmonics; ++k) {
+    const double* h = accum_.data() + 2 * static_cast<std::size_t>(k) * nbins;
+    double gr = 0.0;
+    double gi = 0.0;
+    for (std::size_t b = 0; b < nbins; ++b) {
+      gr += h[2 * b];
+      gi += h[2 * b + 1];
+    }
+    const double g = std::hypot(gr, gi);
+    if (!(g > 0.0))
+      continue;
+    const Eigen::Index base = (kPairHarmonics + k - 1) * bins;
+    for (std::size_t b = 0; b < nbins; ++b) {
+      (*out)(base + static_cast<Eigen::Index>(b)) =
+          (h[2 * b + 1] * gr - h[2 * b] * gi) / (g * pairs);
+    }
   }
 }
 

@@ -33,6 +33,14 @@ namespace ratem::clustering {
 //              alike and leaves the magnitudes as they are; a small move
 //              changes few segments (after GLARE / GLAROT, which bin the
 //              direction instead). 3 x feature_bins values.
+//   signed_pairs  pairs, and then for harmonics 1 and 2 how each length
+//              bin's segments lean against the scan's overall direction
+//              (the imaginary part of the bin's sum times the conjugate of
+//              the sum over all bins, divided by that sum's magnitude and by
+//              the number of pairs): a turn leaves it as it is, a mirror
+//              image flips its sign. pairs cannot tell a place from its
+//              mirror image, and symmetric buildings have both.
+//              5 x feature_bins values.
 class FrontEnd {
  public:
   // Throws ratem::OptionsError if `options` is invalid.
@@ -50,7 +58,8 @@ class FrontEnd {
  private:
   static constexpr std::size_t kMaxPairPoints = 64;
   static constexpr Eigen::Index kPairHarmonics = 3;
-  void PairFeatures(const Eigen::VectorXd& raw, bool first, Eigen::VectorXd* out);
+  static constexpr Eigen::Index kLeaningHarmonics = 2;  // signed_pairs: harmonics 1 and 2
+  void PairFeatures(const Eigen::VectorXd& raw, bool first, bool leaning, Eigen::VectorXd* out);
 
   ClusteringOptions options_;
   std::size_t raw_dimension_ = 0;

@@ -440,11 +440,13 @@ std::uint64_t ParametersFingerprint(const node::NodeOptions& options, std::uint3
     if (features != clustering::Features::kRaw) {
       text.AddText("clustering.features", clustering::FeaturesName(features));
       text.Add("clustering.feature_bins", feature_bins);
-      if (features == clustering::Features::kHistogram || features == clustering::Features::kPairs)
+      const bool pairs = features == clustering::Features::kPairs ||
+                         features == clustering::Features::kSignedPairs;
+      if (features == clustering::Features::kHistogram || pairs)
         text.Add("clustering.feature_range", feature_range);
       // Added after pairs first shipped at 180 degrees: that value keeps the
       // fingerprint it had, so snapshots learned then still load.
-      if (features == clustering::Features::kPairs && scan_fov_deg != 180.0)
+      if (pairs && scan_fov_deg != 180.0)
         text.Add("clustering.scan_fov_deg", scan_fov_deg);
     }
     if (precision_auto) {

@@ -122,7 +122,8 @@ Returns Revisit(Features features) {
 }
 
 TEST(FrontEndTest, ATurnedAndNoisedScanMapsToTheSameCellAndAnotherRoomDoesNot) {
-  for (const Features f : {Features::kSorted, Features::kHistogram, Features::kPairs}) {
+  for (const Features f :
+       {Features::kSorted, Features::kHistogram, Features::kPairs, Features::kSignedPairs}) {
     const Returns r = Revisit(f);
     EXPECT_EQ(r.same_cell, 50) << FeaturesName(f);
     EXPECT_TRUE(r.corridor_apart) << FeaturesName(f);
@@ -182,6 +183,50 @@ TEST(FrontEndTest, PairsIgnoreATurnOfTheScanner) {
     EXPECT_LT((Features_(front_end, turned) - a).norm(), 1e-9 * a.norm()) << k;
     EXPECT_GT((turned - scan).norm(), 1.0) << k;
   }
+}
+
+// A place and its mirror image (the scan's beams in reverse order: a robot in
+// the mirror-symmetric room next door) give the same pairs, since a mirror
+// conjugates every harmonic and keeps its magnitude. signed_pairs keeps the
+// pairs' values and adds how each length's segments lean, which a turn leaves
+// as it is and the mirror flips: the rooms of a symmetric building get cells
+// of their own (docs/design.md 3h).
+TEST(FrontEndTest, SignedPairsIgnoreATurnButNotAMirrorImage) {
+  // Beams 60-119 see the office: at most 64 points, so every beam is used
+  // and the mirror image has exactly the same points, mirrored.
+  std::mt19937 rng(5);
+  const Room office{5.0, 4.0, 3.6, 2.9};
+  Eigen::VectorXd scan = Scan(office, 2.5, 1.5, 1.4, 0.0, rng);
+  for (Eigen::Index i = 0; i < 180; ++i) {
+    if (i < 60 || i >= 120)
+      scan(i) = 30.0;
+  }
+  const Eigen::VectorXd mirrored = scan.reverse();
+  FrontEnd pairs(WithFeatures(Features::kPairs));
+  FrontEnd signed_pairs(WithFeatures(Features::kSignedPairs));
+  const Eigen::VectorXd p = Features_(pairs, scan);
+  const Eigen::VectorXd a = Features_(signed_pairs, scan);
+  ASSERT_EQ(a.size(), 5 * 32);
+  EXPECT_LT((a.head(3 * 32) - p).norm(), 1e-12 * p.norm());
+  const Eigen::VectorXd lean = a.tail(2 * 32);
+  EXPECT_GT(lean.norm(), 0.05 * a.norm());
+  for (const int k : {-60, -7, 1, 12, 59}) {
+    Eigen::VectorXd turned = Eigen::VectorXd::Constant(180, 30.0);
+    for (Eigen::Index i = 60; i < 120; ++i)
+      turned(i + k) = scan(i);
+    EXPECT_LT((Features_(signed_pairs, turned) - a).norm(), 1e-9 * a.norm()) << k;
+  }
+  EXPECT_LT((Features_(pairs, mirrored) - p).norm(), 1e-9 * p.norm());
+  const Eigen::VectorXd m = Features_(signed_pairs, mirrored);
+  EXPECT_LT((m.head(3 * 32) - p).norm(), 1e-9 * p.norm());
+  EXPECT_LT((m.tail(2 * 32) + lean).norm(), 1e-9 * lean.norm());
+  // Apart by more than the office and its turned, displaced, noisy returns
+  // (Revisit): the mirror image makes a cell of its own.
+  const Returns r = Revisit(Features::kSignedPairs);
+  EXPECT_GT((m - a).norm(), 3.0 * r.worst_return);
+  // No return at all, or a single point: zeros of the full dimension.
+  EXPECT_EQ(Features_(signed_pairs, Eigen::VectorXd::Constant(180, 30.0)).size(), 5 * 32);
+  EXPECT_EQ(Features_(signed_pairs, Eigen::VectorXd::Constant(180, 30.0)).norm(), 0.0);
 }
 
 TEST(FrontEndTest, PairsValues) {

@@ -1,7 +1,8 @@
 // ratem-world's on-board laser through clustering and the map, in virtual
-// time, at ratem-sim's settings (the pairs front end, precision "auto",
-// hysteresis 0.8, warm-up 300): what the tolerance of an unpractised edge
-// does to the map (docs/design.md 3g).
+// time, at ratem-sim's settings (the signed_pairs front end, precision
+// "auto", hysteresis 0.8, warm-up 300): what the tolerance of an unpractised
+// edge does to the map (docs/design.md 3g), and what the front end's sign
+// does to localisation (3h).
 
 #include <gtest/gtest.h>
 
@@ -33,11 +34,12 @@ SampleStream WorldLaser(std::uint64_t seed, double seconds) {
   return stream;
 }
 
-SampleModalityReport RunLaser(const SampleStream& stream, double sigma0_factor) {
+SampleModalityReport RunLaser(const SampleStream& stream, double sigma0_factor,
+                              clustering::Features features = clustering::Features::kSignedPairs) {
   SimOptions o;
   o.node.warmup = 300;
   o.node.clustering.precision_auto = true;  // ratem-sim's default
-  o.node.clustering.features = clustering::Features::kPairs;
+  o.node.clustering.features = features;
   o.node.clustering.hysteresis = 0.8;
   o.node.mapping.sigma0_factor = sigma0_factor;
   return RunSampleEvaluation(o, stream, false).at(0);
@@ -46,15 +48,17 @@ SampleModalityReport RunLaser(const SampleStream& stream, double sigma0_factor) 
 // A real stream's intervals vary more than the reading's narrow new edges
 // (0.5 of the delay) take: the map then makes a new receptor for events it
 // had just predicted. The default's broad new edges (2.0) keep those
-// receptors. Measured over 1 200 s: hits/pred 0.483 -> 0.611 (seed 1) and
+// receptors. Measured over 1 200 s on pairs, the front end of 3g (on
+// signed_pairs the same holds, at coverage 0.43-0.44 over these 1 200 s, and
+// hits/pred 0.563 -> 0.687 and 0.521 -> 0.620): hits/pred 0.483 -> 0.611 (seed 1) and
 // 0.484 -> 0.578 (seed 2), receptors 1 565 -> 1 450 and 1 594 -> 1 492, the
 // same cells and events, event-level accuracy 0.326 / 0.326 and 0.311 / 0.309.
 TEST(WorldMapTest, TolerantNewEdgesKeepTheReceptorsOfPredictedEvents) {
   EXPECT_EQ(mapping::MappingOptions{}.sigma0_factor, 2.0);
   for (const std::uint64_t seed : {1u, 2u}) {
     const SampleStream stream = WorldLaser(seed, 1200.0);
-    const SampleModalityReport broad = RunLaser(stream, 2.0);
-    const SampleModalityReport narrow = RunLaser(stream, 0.5);
+    const SampleModalityReport broad = RunLaser(stream, 2.0, clustering::Features::kPairs);
+    const SampleModalityReport narrow = RunLaser(stream, 0.5, clustering::Features::kPairs);
     std::printf(
         "ratem-world seed %llu, laser, 1200 s: sigma0_factor 2.0 hits/pred %.3f, %zu receptors, "
         "event-acc %.3f; 0.5: %.3f, %zu receptors, event-acc %.3f (%zu cells, %llu events)\n",
@@ -69,6 +73,29 @@ TEST(WorldMapTest, TolerantNewEdgesKeepTheReceptorsOfPredictedEvents) {
     EXPECT_LT(broad.ratem.status.receptors, narrow.ratem.status.receptors) << seed;
     EXPECT_NEAR(broad.event_accuracy(), narrow.event_accuracy(), 0.02) << seed;
     EXPECT_GE(broad.ratem.status.coverage(), 0.5) << seed;
+  }
+}
+
+// ratem-world's rooms A and B are close to mirror images of each other, and
+// pairs cannot tell a scan from its mirror image: on pairs, 502 of the 1 121
+// wrong recognitions of seed 1's hour lie within 1.5 m of the mirror image
+// (x -> 20 - x) of where the robot is. signed_pairs tells them apart.
+TEST(WorldMapTest, SignedPairsLocaliseWhereMirrorImagesAlias) {
+  for (const std::uint64_t seed : {1u, 2u}) {
+    const SampleStream stream = WorldLaser(seed, 1200.0);
+    const SampleModalityReport signed_pairs = RunLaser(stream, 2.0);
+    const SampleModalityReport pairs = RunLaser(stream, 2.0, clustering::Features::kPairs);
+    std::printf(
+        "ratem-world seed %llu, laser, 1200 s: signed_pairs localisation precision %.3f at recall "
+        "%.3f, hits/pred %.3f, %zu cells; pairs %.3f at %.3f, %.3f, %zu cells\n",
+        static_cast<unsigned long long>(seed), signed_pairs.localisation_precision,
+        signed_pairs.localisation_recall, signed_pairs.ratem.hit_rate,
+        signed_pairs.ratem.status.cells, pairs.localisation_precision, pairs.localisation_recall,
+        pairs.ratem.hit_rate, pairs.ratem.status.cells);
+    EXPECT_GT(pairs.localisation_recall, 0.3) << seed;  // both recognise places
+    EXPECT_GT(signed_pairs.localisation_recall, 0.3) << seed;
+    EXPECT_GE(signed_pairs.localisation_precision, pairs.localisation_precision + 0.08) << seed;
+    EXPECT_GE(signed_pairs.ratem.hit_rate, pairs.ratem.hit_rate) << seed;
   }
 }
 
