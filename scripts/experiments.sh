@@ -161,7 +161,7 @@ echo
 echo "| seed | modality | cells at 2400 s | at 3600 s | growth | receptors at 2400 s | at 3600 s | growth | coverage | hits/pred | event-acc | markov | markov-4 | recurring |"
 echo "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
 # Default settings: every modality chooses its own precision ("auto"), the
-# laser takes the pairs front end (ratem-sim's defaults, docs/design.md 3c).
+# laser takes the signed_pairs front end (ratem-sim's defaults, docs/design.md 3c, 3h).
 world_args=(--clustering.hysteresis=0.8 --warmup 300)
 for seed in 1 2 3; do
   progress "ratem-world seed $seed"
@@ -187,7 +187,7 @@ echo
 echo "The runs of section 2, 3600 s each, at ratem-sim's default settings: no per-modality"
 echo "precision. Every modality sets its own (clustering.precision = \"auto\"; column p is the"
 echo "value it chose from its first 300 samples); the on-board laser (90 beams, 5 Hz) takes the"
-echo "pairs front end, the sonar ring (16, 8 Hz) and the external laser on a corridor wall"
+echo "signed_pairs front end (3h), the sonar ring (16, 8 Hz) and the external laser on a corridor wall"
 echo "(90 beams, 5 Hz, sees the robot only within 4 m) raw samples (docs/design.md 3c)."
 echo "Clustering hysteresis 0.8 (the winner changes only to a cell closer than 0.8 times the"
 echo "winner's distance; not in the paper, see docs/design.md 3a). Warm-up 300 events per modality."
@@ -210,6 +210,11 @@ for seed in 1 2 3; do
     while read -r line; do
       echo "| $seed | $(get name "$line") | $ext | $(get precision "$line" | short) | $(get cells "$line") | $(get receptors "$line") | $(get hit_rate "$line" | short) | $(get coverage "$line" | short) | $(ratio "$(get in_range_hits "$line")" "$(get in_range_predictions "$line")") | $(ratio "$(get out_range_hits "$line")" "$(get out_range_predictions "$line")") | $(get event_accuracy "$line" | short) | $(get markov_accuracy "$line" | short) | $(get localisation_median_m "$line" | fixed 4) | $(get localisation_precision "$line" | short 4) | $(get localisation_recall "$line" | short 4) | $(get localisation_known "$line" | short 4) | $(get prediction_event_accuracy "$line" | short) |"
     done <"$file"
+  done
+  # The laser alone on each front end (docs/design.md 3h).
+  for f in signed_pairs pairs; do
+    "$sim" --samples "$work/world$seed/samples.csv" --poses "$work/world$seed/poses.csv" "${world_args[@]}" \
+      --drop sonar --drop external --features laser=$f --json | rows >"$work/w${seed}_$f.rows"
   done
   rm -rf "$work/world$seed"
 done
@@ -242,9 +247,24 @@ for seed in 1 2 3; do
   done <"$work/w$seed.rows"
 done
 echo
+echo "### The laser's front end: signed_pairs against pairs"
+echo
+echo "The laser alone (--drop sonar --drop external), the same runs' samples and settings, on"
+echo "the default front end and on pairs, the default before docs/design.md 3h: pairs cannot"
+echo "tell a place from its mirror image, and ratem-world's rooms A and B nearly are."
+echo
+echo "| seed | front end | p | cells | receptors | hits/pred | coverage | event-acc | markov | loc. precision | loc. recall |"
+echo "|---|---|---|---|---|---|---|---|---|---|---|"
+for seed in 1 2 3; do
+  for f in signed_pairs pairs; do
+    line=$(cat "$work/w${seed}_$f.rows")
+    echo "| $seed | $f | $(get precision "$line" | short) | $(get cells "$line") | $(get receptors "$line") | $(get hit_rate "$line" | short) | $(get coverage "$line" | short) | $(get event_accuracy "$line" | short) | $(get markov_accuracy "$line" | short) | $(get localisation_precision "$line" | short 4) | $(get localisation_recall "$line" | short 4) |"
+  done
+done
+echo
 echo "## 4. Recorded logs"
 echo
-echo "At ratem-sim's default settings (\"default\": the laser's pairs front end, precision"
+echo "At ratem-sim's default settings (\"default\": the laser's signed_pairs front end, precision"
 echo "\"auto\", column p the value chosen), and, for comparison, raw samples at the fixed"
 echo "precisions the earlier tables used (\"raw p\"). The first 100 events of each log are not"
 echo "scored."
@@ -264,15 +284,19 @@ aces=(--carmen tests/data/radish-aces-corrected.log.gz)
 run_log "UCI wall-following sonar (24, ~9 Hz)" default "${uci[@]}" | tee "$work/uci.row"
 run_log "UCI wall-following sonar (24, ~9 Hz)" "raw p 7" "${uci[@]}" --raw-front-ends --precision sonar=7
 run_log "Radish intel (laser every ~3 s)" default "${intel[@]}" | tee "$work/intel.row"
+run_log "Radish intel (laser every ~3 s)" pairs "${intel[@]}" --features laser=pairs
 run_log "Radish intel (laser every ~3 s)" histogram "${intel[@]}" --features laser=histogram
 run_log "Radish intel (laser every ~3 s)" "raw p 25" "${intel[@]}" --raw-front-ends --precision laser=25
 run_log "Radish ACES" default "${aces[@]}" | tee "$work/aces.row"
+run_log "Radish ACES" pairs "${aces[@]}" --features laser=pairs
 run_log "Radish ACES" histogram "${aces[@]}" --features laser=histogram
 run_log "Radish ACES" "raw p 25" "${aces[@]}" --raw-front-ends --precision laser=25
 # Held out (tests/data/README.md): reported only, never tuned on, at the
 # default settings.
 run_log "Radish Freiburg 101 (held out, 360 beams)" default --carmen tests/data/radish-freiburg-101-corrected.log.gz | tee "$work/freiburg.row"
+run_log "Radish Freiburg 101 (held out, 360 beams)" pairs --carmen tests/data/radish-freiburg-101-corrected.log.gz --features laser=pairs
 run_log "Radish Edmonton (held out)" default --carmen tests/data/radish-edmonton-corrected.log.gz | tee "$work/edmonton.row"
+run_log "Radish Edmonton (held out)" pairs --carmen tests/data/radish-edmonton-corrected.log.gz --features laser=pairs
 "$sim" "${uci[@]}" --trace "$work/uci.csv" >/dev/null
 ./scripts/plot-trace.sh "$work/uci.csv" "$plots/uci-sonar.png" "UCI wall-following sonar, default settings" >/dev/null
 for log in intel aces; do
