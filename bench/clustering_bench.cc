@@ -190,6 +190,7 @@ BENCHMARK_CAPTURE(BM_FrontEnd, sorted, Features::kSorted)->Unit(benchmark::kMicr
 BENCHMARK_CAPTURE(BM_FrontEnd, histogram, Features::kHistogram)->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(BM_FrontEnd, fft, Features::kFft)->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(BM_FrontEnd, pairs, Features::kPairs)->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_FrontEnd, signed_pairs, Features::kSignedPairs)->Unit(benchmark::kMicrosecond);
 
 BENCHMARK_CAPTURE(BM_Observe, partial, Search::kPartial)->Apply(Sizes);
 BENCHMARK_CAPTURE(BM_Observe, exact, Search::kExact)->Apply(Sizes);

@@ -181,7 +181,7 @@ report=$(awk -F, '
     print ""
     print "| front end | ns/scan | / histogram | / one partial clustering step at 1 000 cells, 180 dimensions |"
     print "|---|---|---|---|"
-    nf = split("raw sorted histogram fft pairs", fs, " "); ob = t["partial/cells:1000/dim:180"]
+    nf = split("raw sorted histogram fft pairs signed_pairs", fs, " "); ob = t["partial/cells:1000/dim:180"]
     for (i = 1; i <= nf; i++)
       if (fe[fs[i]] > 0 && fe["histogram"] > 0 && ob > 0)
         printf "| %s | %.0f | %.3f | %.3f |\n", fs[i], fe[fs[i]], fe[fs[i]] / fe["histogram"], fe[fs[i]] / ob
