@@ -160,26 +160,39 @@ TEST(FrontEndTest, FftOfAFullCircleScanIgnoresATurn) {
   EXPECT_NEAR(a(0), scan.mean(), 1e-9);
 }
 
+// The office scan of Revisit's first visit where only beams [from, to) see
+// it; the others see nothing (beyond feature_range).
+Eigen::VectorXd OfficeThrough(Eigen::Index from, Eigen::Index to) {
+  std::mt19937 rng(5);
+  const Room office{5.0, 4.0, 3.6, 2.9};
+  Eigen::VectorXd scan = Scan(office, 2.5, 1.5, 1.4, 0.0, rng);
+  for (Eigen::Index i = 0; i < 180; ++i) {
+    if (i < from || i >= to)
+      scan(i) = 30.0;
+  }
+  return scan;
+}
+
+// The scan turned by k beams: what beams [from, to) saw, k beams on.
+Eigen::VectorXd Turned(const Eigen::VectorXd& scan, Eigen::Index from, Eigen::Index to, int k) {
+  Eigen::VectorXd turned = Eigen::VectorXd::Constant(180, 30.0);
+  for (Eigen::Index i = from; i < to; ++i)
+    turned(i + k) = scan(i);
+  return turned;
+}
+
 TEST(FrontEndTest, PairsIgnoreATurnOfTheScanner) {
   // Beams 30-149 of 180 see the office; the rest see nothing (beyond
   // feature_range). Turned by k beams, the same points are rotated by k
   // degrees: every segment keeps its length and turns alike, so the pair
   // features stay as they were (up to rounding), while raw beams move.
-  std::mt19937 rng(5);
-  const Room office{5.0, 4.0, 3.6, 2.9};
-  Eigen::VectorXd scan = Scan(office, 2.5, 1.5, 1.4, 0.0, rng);
-  for (Eigen::Index i = 0; i < 180; ++i) {
-    if (i < 30 || i >= 150)
-      scan(i) = 30.0;
-  }
+  const Eigen::VectorXd scan = OfficeThrough(30, 150);
   FrontEnd front_end(WithFeatures(Features::kPairs));
   const Eigen::VectorXd a = Features_(front_end, scan);
   ASSERT_EQ(a.size(), 3 * 32);
   EXPECT_GT(a.norm(), 0.1);
   for (const int k : {-30, -7, 1, 12, 29}) {
-    Eigen::VectorXd turned = Eigen::VectorXd::Constant(180, 30.0);
-    for (Eigen::Index i = 30; i < 150; ++i)
-      turned(i + k) = scan(i);
+    const Eigen::VectorXd turned = Turned(scan, 30, 150, k);
     EXPECT_LT((Features_(front_end, turned) - a).norm(), 1e-9 * a.norm()) << k;
     EXPECT_GT((turned - scan).norm(), 1.0) << k;
   }
@@ -194,13 +207,7 @@ TEST(FrontEndTest, PairsIgnoreATurnOfTheScanner) {
 TEST(FrontEndTest, SignedPairsIgnoreATurnButNotAMirrorImage) {
   // Beams 60-119 see the office: at most 64 points, so every beam is used
   // and the mirror image has exactly the same points, mirrored.
-  std::mt19937 rng(5);
-  const Room office{5.0, 4.0, 3.6, 2.9};
-  Eigen::VectorXd scan = Scan(office, 2.5, 1.5, 1.4, 0.0, rng);
-  for (Eigen::Index i = 0; i < 180; ++i) {
-    if (i < 60 || i >= 120)
-      scan(i) = 30.0;
-  }
+  const Eigen::VectorXd scan = OfficeThrough(60, 120);
   const Eigen::VectorXd mirrored = scan.reverse();
   FrontEnd pairs(WithFeatures(Features::kPairs));
   FrontEnd signed_pairs(WithFeatures(Features::kSignedPairs));
@@ -211,10 +218,7 @@ TEST(FrontEndTest, SignedPairsIgnoreATurnButNotAMirrorImage) {
   const Eigen::VectorXd lean = a.tail(2 * 32);
   EXPECT_GT(lean.norm(), 0.05 * a.norm());
   for (const int k : {-60, -7, 1, 12, 59}) {
-    Eigen::VectorXd turned = Eigen::VectorXd::Constant(180, 30.0);
-    for (Eigen::Index i = 60; i < 120; ++i)
-      turned(i + k) = scan(i);
-    EXPECT_LT((Features_(signed_pairs, turned) - a).norm(), 1e-9 * a.norm()) << k;
+    EXPECT_LT((Features_(signed_pairs, Turned(scan, 60, 120, k)) - a).norm(), 1e-9 * a.norm()) << k;
   }
   EXPECT_LT((Features_(pairs, mirrored) - p).norm(), 1e-9 * p.norm());
   const Eigen::VectorXd m = Features_(signed_pairs, mirrored);
