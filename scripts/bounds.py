@@ -27,6 +27,14 @@ in issue 8's notes. Needs only python3 (Debian package python3).
       Markov predictor named it). The first two kinds no predictor that names what
       the sequence has shown can get.
 
+  scripts/bounds.py symmetry TRACE.csv [--warmup N]
+      Needs a trace of a ratem-world run with poses. Per modality, of the recognised
+      events (after N, 300 by default) whose receptor's last 20 earlier activations lie
+      more than 1 m away (median), how many lie within 1.5 m of the image of where the
+      robot is under maps of ratem-world's 20 m x 12 m plan: the mirror across x = 10
+      (rooms A and B), across y = 6, the rotation by 180 degrees about (10, 6), shifts
+      by 10 m, and mirrors across x = 6 and x = 16 as controls (docs/design.md 3h).
+
   scripts/bounds.py fusion TRACE.csv [--warmup N] [--poses POSES.csv]
       Needs a trace with poses and the external modality (ratem-sim --samples F
       --poses P of a ratem-world run). What the external sensor, or the robot's true
@@ -192,6 +200,41 @@ def misses(rows, warmup):
             print(f"  {kind}: {kinds[kind]} ({kinds[kind] / total if total else 0.0:.3f})")
 
 
+def symmetry_bounds(rows, warmup):
+    if not rows or rows[0].get("x") is None:
+        sys.exit("bounds.py: the trace has no x, y columns (run ratem-sim with poses)")
+    maps = {
+        "mirror across x = 10": lambda x, y: (20 - x, y),
+        "mirror across y = 6": lambda x, y: (x, 12 - y),
+        "rotation by 180 degrees about (10, 6)": lambda x, y: (20 - x, 12 - y),
+        "shift by +10 m in x": lambda x, y: (x + 10, y),
+        "shift by -10 m in x": lambda x, y: (x - 10, y),
+        "mirror across x = 6": lambda x, y: (12 - x, y),
+        "mirror across x = 16": lambda x, y: (32 - x, y),
+    }
+    for modality in sorted({r["modality"] for r in rows}):
+        mine = [r for r in rows if r["modality"] == modality and r["x"] != ""]
+        seen = collections.defaultdict(list)
+        recognised = 0
+        wrong = []  # (x, y, the earlier activation at the median distance)
+        for n, r in enumerate(mine, 1):
+            x, y = float(r["x"]), float(r["y"])
+            earlier = seen[r["winner"]]
+            if n > warmup and r["recognised"] == "1" and earlier:
+                recognised += 1
+                by_distance = sorted(earlier, key=lambda p: math.hypot(x - p[0], y - p[1]))
+                px, py = by_distance[len(by_distance) // 2]
+                if math.hypot(x - px, y - py) > 1.0:
+                    wrong.append((x, y, px, py))
+            earlier.append((x, y))
+            del earlier[:-20]
+        print(f"{modality}: {recognised} recognitions, {len(wrong)} more than 1 m off (median)")
+        for name, image in maps.items():
+            near = sum(math.hypot(image(x, y)[0] - px, image(x, y)[1] - py) <= 1.5
+                       for x, y, px, py in wrong)
+            print(f"  within 1.5 m of the {name}: {near}")
+
+
 def headings(path):
     """Per modality, the sample times and headings of a ratem-world poses.csv."""
     times, thetas = collections.defaultdict(list), collections.defaultdict(list)
@@ -260,7 +303,7 @@ def fusion_bounds(rows, warmup, poses=None):
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("what", choices=["context", "aliasing", "misses", "fusion"])
+    parser.add_argument("what", choices=["context", "aliasing", "misses", "fusion", "symmetry"])
     parser.add_argument("trace")
     parser.add_argument("--warmup", type=int)
     parser.add_argument("--poses", help="fusion: ratem-world's poses.csv, to key by heading too")
@@ -270,6 +313,8 @@ def main():
         context_bounds(rows, 100 if args.warmup is None else args.warmup)
     elif args.what == "misses":
         misses(rows, 300 if args.warmup is None else args.warmup)
+    elif args.what == "symmetry":
+        symmetry_bounds(rows, 300 if args.warmup is None else args.warmup)
     elif args.what == "fusion":
         fusion_bounds(rows, 300 if args.warmup is None else args.warmup,
                       headings(args.poses) if args.poses else None)
