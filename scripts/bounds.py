@@ -76,6 +76,20 @@ def most_frequent(successors):
     return max(successors.items(), key=lambda kv: (kv[1], -kv[0]))[0]
 
 
+KEEP_EARLIER = 20  # a receptor's earlier activations scored against, as LocalisationScore
+
+
+def median_earlier(earlier, x, y):
+    """(distance, (px, py)): the earlier activation at the median distance from (x, y)."""
+    d = sorted((math.hypot(x - px, y - py), (px, py)) for px, py in earlier)
+    return d[len(d) // 2]
+
+
+def remember(earlier, x, y):
+    earlier.append((x, y))
+    del earlier[:-KEEP_EARLIER]
+
+
 def context_bounds(rows, warmup):
     for modality in sorted({r["modality"] for r in rows}):
         mine = [r for r in rows if r["modality"] == modality]
@@ -146,13 +160,12 @@ def aliasing_bounds(rows, warmup):
                         revisits += 1
                         revisits_recognised += rec
                     if rec and earlier:
-                        d = sorted(math.hypot(x - px, y - py) for px, py in earlier)
+                        median, _ = median_earlier(earlier, x, y)
                         recognised += 1
-                        right += d[len(d) // 2] <= 1.0
+                        right += median <= 1.0
                         if k == 0:
-                            medians.append(d[len(d) // 2])
-                earlier.append((x, y))
-                del earlier[:-20]
+                            medians.append(median)
+                remember(earlier, x, y)
                 cell = grid[(gx, gy)]
                 if not any(math.hypot(x - px, y - py) <= 0.25 for px, py, _ in cell):
                     cell.append((x, y, t))
@@ -222,12 +235,10 @@ def symmetry_bounds(rows, warmup):
             earlier = seen[r["winner"]]
             if n > warmup and r["recognised"] == "1" and earlier:
                 recognised += 1
-                by_distance = sorted(earlier, key=lambda p: math.hypot(x - p[0], y - p[1]))
-                px, py = by_distance[len(by_distance) // 2]
-                if math.hypot(x - px, y - py) > 1.0:
+                median, (px, py) = median_earlier(earlier, x, y)
+                if median > 1.0:
                     wrong.append((x, y, px, py))
-            earlier.append((x, y))
-            del earlier[:-20]
+            remember(earlier, x, y)
         print(f"{modality}: {recognised} recognitions, {len(wrong)} more than 1 m off (median)")
         for name, image in maps.items():
             near = sum(math.hypot(image(x, y)[0] - px, image(x, y)[1] - py) <= 1.5
@@ -309,17 +320,12 @@ def main():
     parser.add_argument("--poses", help="fusion: ratem-world's poses.csv, to key by heading too")
     args = parser.parse_args()
     rows = read(args.trace)
-    if args.what == "context":
-        context_bounds(rows, 100 if args.warmup is None else args.warmup)
-    elif args.what == "misses":
-        misses(rows, 300 if args.warmup is None else args.warmup)
-    elif args.what == "symmetry":
-        symmetry_bounds(rows, 300 if args.warmup is None else args.warmup)
-    elif args.what == "fusion":
-        fusion_bounds(rows, 300 if args.warmup is None else args.warmup,
-                      headings(args.poses) if args.poses else None)
+    warmup = args.warmup if args.warmup is not None else 100 if args.what == "context" else 300
+    if args.what == "fusion":
+        fusion_bounds(rows, warmup, headings(args.poses) if args.poses else None)
     else:
-        aliasing_bounds(rows, 300 if args.warmup is None else args.warmup)
+        {"context": context_bounds, "aliasing": aliasing_bounds, "misses": misses,
+         "symmetry": symmetry_bounds}[args.what](rows, warmup)
 
 
 if __name__ == "__main__":

@@ -445,8 +445,7 @@ void SetFrontEnds(Args& args) {
     const auto [modality, name] = split("--features", f);
     const auto kind = ratem::clustering::ParseFeatures(name);
     if (!kind)
-      throw UsageError("--features " + f +
-                       ": expected raw, sorted, histogram, fft, pairs or signed_pairs");
+      throw UsageError("--features " + f + ": expected " + ratem::clustering::FeaturesChoices());
     of(modality).features = *kind;
   }
   for (const std::string& p : args.precisions) {

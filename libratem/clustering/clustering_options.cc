@@ -1,10 +1,19 @@
 #include "clustering/clustering_options.h"
 
+#include <algorithm>
 #include <cmath>
+#include <iterator>
+#include <string>
 
 #include "common/options_error.h"
 
 namespace ratem::clustering {
+namespace {
+
+constexpr Features kAllFeatures[] = {Features::kRaw, Features::kSorted, Features::kHistogram,
+                                     Features::kFft, Features::kPairs,  Features::kSignedPairs};
+
+}  // namespace
 
 void Validate(const ClusteringOptions& options) {
   Require(std::isfinite(options.alpha0) && options.alpha0 > 0.0 && options.alpha0 <= 1.0,
@@ -34,11 +43,9 @@ void Validate(const ClusteringOptions& options) {
   Require(options.search == Search::kPartial || options.search == Search::kExact,
           "clustering.search", "must be \"partial\" or \"exact\"",
           static_cast<int>(options.search));
-  Require(options.features == Features::kRaw || options.features == Features::kSorted ||
-              options.features == Features::kHistogram || options.features == Features::kFft ||
-              options.features == Features::kPairs || options.features == Features::kSignedPairs,
-          "clustering.features",
-          "must be \"raw\", \"sorted\", \"histogram\", \"fft\", \"pairs\" or \"signed_pairs\"",
+  Require(std::find(std::begin(kAllFeatures), std::end(kAllFeatures), options.features) !=
+              std::end(kAllFeatures),
+          "clustering.features", "must be " + FeaturesChoices(),
           static_cast<int>(options.features));
   Require(options.feature_bins >= 2 && options.feature_bins <= 4096, "clustering.feature_bins",
           "must be in [2, 4096]", options.feature_bins);
@@ -72,12 +79,21 @@ const char* FeaturesName(Features features) {
 }
 
 std::optional<Features> ParseFeatures(std::string_view name) {
-  for (const Features f : {Features::kRaw, Features::kSorted, Features::kHistogram, Features::kFft,
-                           Features::kPairs, Features::kSignedPairs}) {
+  for (const Features f : kAllFeatures) {
     if (name == FeaturesName(f))
       return f;
   }
   return std::nullopt;
+}
+
+std::string FeaturesChoices() {
+  std::string text;
+  const std::size_t n = std::size(kAllFeatures);
+  for (std::size_t i = 0; i < n; ++i) {
+    text += i == 0 ? "" : i + 1 == n ? " or " : ", ";
+    text += std::string("\"") + FeaturesName(kAllFeatures[i]) + "\"";
+  }
+  return text;
 }
 
 const char* SearchName(Search search) {

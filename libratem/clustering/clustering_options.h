@@ -1,6 +1,7 @@
 #pragma once
 
 #include <optional>
+#include <string>
 #include <string_view>
 
 namespace ratem::clustering {
@@ -73,6 +74,9 @@ const char* FeaturesName(Features features);
 
 // The front end spelled `name`; nullopt for any other string.
 std::optional<Features> ParseFeatures(std::string_view name);
+
+// Every spelling, quoted, for messages: "\"raw\", \"sorted\", ... or \"signed_pairs\"".
+std::string FeaturesChoices();
 
 // The config spelling of `search`: "partial" or "exact".
 const char* SearchName(Search search);

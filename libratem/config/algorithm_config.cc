@@ -75,8 +75,7 @@ void BindClusteringOptions(Schema& s, clustering::ClusteringOptions* o) {
   s.Bind("clustering.max_cells", &o->max_cells,
          "cell budget: a cell inserted beyond it evicts the cell that won least recently, >= 16");
   BindChoice(s, "clustering.features", &o->features, clustering::ParseFeatures,
-             clustering::FeaturesName,
-             "\"raw\", \"sorted\", \"histogram\", \"fft\", \"pairs\" or \"signed_pairs\"",
+             clustering::FeaturesName, clustering::FeaturesChoices(),
              "front end before the clustering: \"raw\" (the samples), \"sorted\" (ranges sorted, "
              "as feature_bins quantiles), \"histogram\" (share of beams per range bin), \"fft\" "
              "(Fourier magnitudes), \"pairs\" (lengths and turn-free direction harmonics of the "
@@ -87,8 +86,7 @@ void BindClusteringOptions(Schema& s, clustering::ClusteringOptions* o) {
          "(3 harmonics each; signed_pairs 5 values each), [2, 4096]");
   s.Bind("clustering.feature_range", &o->feature_range,
          "histogram: ranges are binned over [0, this]; (signed_)pairs: beams beyond it are no "
-         "return and "
-         "segments are binned over [0, this] (sample units), > 0");
+         "return and segments are binned over [0, this] (sample units), > 0");
   s.Bind("clustering.scan_fov_deg", &o->scan_fov_deg,
          "pairs and signed_pairs: the angle the beams span, first to last (360: a full circle), "
          "degrees in (0, 360]");
