@@ -159,14 +159,15 @@ std::string Rate(std::uint64_t hits, std::uint64_t predictions) {
 // The columns of a trace row (scripts/plot-trace.sh reads them by name).
 constexpr const char* kTraceHeader =
     "t,modality,event,winner,activity,created,recognised,consolidated,predicted,hit,predicted_"
-    "event,forecast_event,prediction_source";
+    "event,forecast_event,prediction_source,confidence";
 
 void WriteTraceRow(std::ostream& out, const ratem::sim::TraceRow& r,
                    const std::vector<std::string>& modalities) {
   out << r.t << ',' << modalities[r.modality] << ',' << r.event << ',' << r.winner << ','
       << r.activity << ',' << r.created << ',' << r.recognised << ',' << r.consolidated << ','
       << r.predicted << ',' << r.hit << ',' << r.predicted_event << ',' << r.forecast_event << ','
-      << (r.predicted ? ratem::mapping::PredictionSourceName(r.predicted_source) : "none");
+      << (r.predicted ? ratem::mapping::PredictionSourceName(r.predicted_source) : "none") << ','
+      << r.confidence;
 }
 
 // Opens a trace file and writes its CSV header; throws naming the file.

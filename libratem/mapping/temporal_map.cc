@@ -52,6 +52,10 @@ bool ValidLine(const DelayLine& l) {
 
 }  // namespace
 
+double Confidence(const Prediction& p) {
+  return p.total > 0.0 && p.support > 0.0 ? std::min(p.support / p.total, 1.0) : 0.0;
+}
+
 std::string_view PredictionSourceName(PredictionSource source) {
   switch (source) {
     case PredictionSource::kWinner:
@@ -214,6 +218,8 @@ TemporalMap::TemporalMap(const MappingOptions& mapping, const FusionOptions& fus
     if (!std::isfinite(c.expected) || !std::isfinite(c.score) ||
         !(std::isfinite(c.tolerance) && c.tolerance >= 0.0))
       Inconsistent("carried prediction not finite");
+    if (!(c.support >= 0.0 && c.total >= c.support && std::isfinite(c.total)))
+      Inconsistent("carried prediction's evidence not 0 <= support <= total");
     carried_ = c;
   }
   clock_ = clock;
@@ -1074,14 +1080,25 @@ void TemporalMap::PredictReceptor() {
     const Receptor& s = receptors_[source].r;
     if (!s.last)
       return;
+    std::optional<EdgeIndex> chosen;
     for (const EdgeIndex index : s.out) {
       Prediction p = Candidate(s, index);
       p.source = kind;
       if (!prediction_ || p.score > prediction_->score ||
           (p.score == prediction_->score && p.receptor < prediction_->receptor)) {
         prediction_ = p;
+        chosen = index;
       }
     }
+    if (!chosen)
+      return;
+    // The evidence (docs/design.md 3i): a transition creates its edge, and
+    // E12 counts each one after.
+    double total = 1.0;  // a successor not seen yet
+    for (const EdgeIndex index : s.out)
+      total += Evidence(edges_[index].e.line) + 1.0;
+    prediction_->support = Evidence(edges_[*chosen].e.line) + 1.0;
+    prediction_->total = total;
   };
   consider(*winner_, PredictionSource::kWinner);
   if (mapping_.repair_chains) {
@@ -1336,6 +1353,7 @@ EventResult TemporalMap::OnEvent(EventId event, Time t) {
   if (standing) {
     result.predicted_event = standing->event;
     result.predicted_source = standing->source;
+    result.predicted_confidence = Confidence(*standing);
   }
   result.forecast_event = forecast_.value_or(-1);
   std::optional<ReceptorId> standing_receptor;
@@ -1467,8 +1485,10 @@ EventResult TemporalMap::OnEvent(EventId event, Time t) {
   // unpractised edge's tolerance spans seconds (docs/design.md 3g).
   carried_.reset();
   if (mapping_.predict_fallback && standing && !result.hit && standing->event != event &&
-      slot_of_.contains(standing->receptor) && t <= standing->expected)
+      slot_of_.contains(standing->receptor) && t <= standing->expected) {
     carried_ = standing;
+    carried_->total += 1.0;  // the unexpected event counts against it (3i)
+  }
   Predict();
   return result;
 }

@@ -87,7 +87,18 @@ struct Prediction {
   double score = 0.0;        // c_a (epsilon + w alpha_winner + gamma(expected))
   Duration tolerance = 0.0;  // the predicting edge's sigma / warp
   PredictionSource source = PredictionSource::kWinner;
+  // The evidence for it (docs/design.md 3i): support, the transitions along
+  // the predicting edge (its E12 count + 1); total, those along all output
+  // edges of its source, + 1 for a successor not seen yet, + 1 for each
+  // unexpected event it was carried over. Confidence() is their ratio.
+  double support = 0.0;
+  double total = 0.0;
 };
+
+// A prediction's confidence, as results publish it: support / total, the
+// share of its source's transitions that went where it says, in [0, 1]; 0
+// without evidence.
+double Confidence(const Prediction& p);
 
 // What one local event did to the map.
 struct EventResult {
@@ -100,8 +111,9 @@ struct EventResult {
   bool predicted = false;        // a prediction stood when the event came
   EventId predicted_event = -1;  // the event the standing prediction named
   PredictionSource predicted_source = PredictionSource::kWinner;  // meaningful when predicted
-  EventId forecast_event = -1;  // the event the standing forecast named (Forecast); -1: none
-  bool hit = false;             // it named the winner, and the winner was not created
+  double predicted_confidence = 0.0;  // the standing prediction's Confidence; 0 without one
+  EventId forecast_event = -1;        // the event the standing forecast named (Forecast); -1: none
+  bool hit = false;                   // it named the winner, and the winner was not created
   std::size_t edges_created = 0;
   std::size_t cross_edges_created = 0;
   std::size_t receptors_merged = 0;  // duplicates merged into another receptor at this event

@@ -207,6 +207,8 @@ Snapshot ToProto(const SnapshotData& data, std::uint64_t fingerprint) {
     p->set_expected(state.carried->expected);
     p->set_score(state.carried->score);
     p->set_tolerance(state.carried->tolerance);
+    p->set_support(state.carried->support);
+    p->set_total(state.carried->total);
   }
   for (const mapping::ReceptorId r : state.orphans)
     m->add_orphans(r);
@@ -293,7 +295,9 @@ SnapshotData FromProto(const Snapshot& s) {
   if (m.has_carried()) {
     const Prediction& p = m.carried();
     state.carried =
-        mapping::Prediction{p.receptor(), p.event(), p.expected(), p.score(), p.tolerance()};
+        mapping::Prediction{p.receptor(), p.event(),     p.expected(),
+                            p.score(),    p.tolerance(), mapping::PredictionSource::kCarried,
+                            p.support(),  p.total()};
   }
   state.orphans.assign(m.orphans().begin(), m.orphans().end());
   state.history.assign(m.history().begin(), m.history().end());

@@ -84,7 +84,8 @@ TraceRow Row(Time t, std::uint32_t modality, const mapping::EventResult& r) {
           r.predicted_event,
           r.consolidated,
           r.forecast_event,
-          r.predicted_source};
+          r.predicted_source,
+          r.predicted_confidence};
 }
 
 }  // namespace

@@ -387,7 +387,7 @@ TEST_F(RatemSimCli, TraceHasOneRowPerLocalEvent) {
   std::getline(in, line);
   EXPECT_EQ(line,
             "t,modality,event,winner,activity,created,recognised,consolidated,predicted,hit,"
-            "predicted_event,forecast_event,prediction_source");
+            "predicted_event,forecast_event,prediction_source,confidence");
   int rows = 0, hits = 0;
   while (std::getline(in, line)) {
     ++rows;
@@ -395,8 +395,16 @@ TEST_F(RatemSimCli, TraceHasOneRowPerLocalEvent) {
     std::stringstream ss(line);
     for (std::string f; std::getline(ss, f, ',');)
       fields.push_back(f);
-    ASSERT_EQ(fields.size(), 13u) << line;
+    ASSERT_EQ(fields.size(), 14u) << line;
     hits += fields[9] == "1";
+    // The confidence a result would publish for the standing prediction; 0 without one.
+    const double confidence = std::stod(fields[13]);
+    if (fields[8] == "1") {
+      EXPECT_GT(confidence, 0.0) << line;
+      EXPECT_LE(confidence, 1.0) << line;
+    } else {
+      EXPECT_EQ(confidence, 0.0) << line;
+    }
   }
   EXPECT_EQ(rows, 400);
   EXPECT_GT(hits, 200);

@@ -510,6 +510,16 @@ TEST(TemporalMapTest, InconsistentStateIsRejected) {
   EXPECT_THROW(TemporalMap({}, {}, state), std::invalid_argument);
   state.winner = 1;
   EXPECT_NO_THROW(TemporalMap({}, {}, state));
+  // A carried prediction's evidence: 0 <= support <= total (3i).
+  state.carried = Prediction{1, 0, 2.0, 1.0, 0.1, PredictionSource::kCarried, 3.0, 2.0};
+  EXPECT_THROW(TemporalMap({}, {}, state), std::invalid_argument);
+  state.carried->total = std::nan("");
+  EXPECT_THROW(TemporalMap({}, {}, state), std::invalid_argument);
+  state.carried->support = -1.0;
+  state.carried->total = 2.0;
+  EXPECT_THROW(TemporalMap({}, {}, state), std::invalid_argument);
+  state.carried->support = 1.0;
+  EXPECT_NO_THROW(TemporalMap({}, {}, state));
 }
 
 // Shares of right next events over a noisy first-order stream: 6 events, from
@@ -636,6 +646,11 @@ TEST(PredictionSourceTest, AnUnexpectedEventCarriesThePredictionAndSaysSo) {
   EXPECT_EQ(map.prediction()->source, PredictionSource::kCarried);
   EXPECT_EQ(map.prediction()->receptor, before.receptor);
   EXPECT_NEAR(map.prediction()->expected, before.expected, 1e-12);
+  // The unexpected event counts against it (docs/design.md 3i).
+  EXPECT_EQ(map.prediction()->support, before.support);
+  EXPECT_EQ(map.prediction()->total, before.total + 1.0);
+  EXPECT_LT(Confidence(*map.prediction()), Confidence(before));
+  EXPECT_GT(Confidence(*map.prediction()), 0.0);
 
   const EventResult on_time = map.OnEvent(0, t);
   EXPECT_TRUE(on_time.predicted);
@@ -662,6 +677,67 @@ TEST(PredictionSourceTest, AnUnexpectedEventAfterThePredictedTimeCarriesNothing)
   EXPECT_TRUE(late.created);
   EXPECT_EQ(late.predicted_source, PredictionSource::kWinner);
   EXPECT_FALSE(map.prediction().has_value());
+}
+
+// A prediction's confidence is the share of its source's transitions that
+// went where it says (docs/design.md 3i): E12's count on the predicting edge
+// + 1, over the same on all the source's output edges + 1 for a successor
+// not seen yet.
+TEST(ConfidenceTest, AKnownTransitionGainsConfidenceWithPractice) {
+  TemporalMap map({}, {});
+  Time t = Play(map, kCycle, 2, 1.0);
+  std::vector<double> seen;
+  for (int pass = 0; pass < 12; ++pass) {
+    ASSERT_TRUE(map.prediction().has_value());
+    const Prediction& p = *map.prediction();
+    // One successor: support = n + 1 of total = n + 2, for a whole count n.
+    EXPECT_EQ(p.total, p.support + 1.0);
+    EXPECT_EQ(p.support, std::round(p.support));
+    EXPECT_DOUBLE_EQ(Confidence(p), p.support / p.total);
+    seen.push_back(Confidence(p));
+    t = Play(map, kCycle, 1, 1.0, t);
+  }
+  for (std::size_t i = 1; i < seen.size(); ++i)
+    EXPECT_GT(seen[i], seen[i - 1]) << "pass " << i;
+  EXPECT_GE(seen.back(), 0.9);
+  EXPECT_EQ(Confidence(Prediction{}), 0.0);
+}
+
+// Where the stream branches at random, the confidence says so, and it is
+// about as often right as it says, while the rest of the cycle is sure.
+TEST(ConfidenceTest, ARandomBranchIsAsSureAsItIsRight) {
+  TemporalMap map({}, {});
+  std::mt19937 rng(3);
+  std::bernoulli_distribution coin(0.5);
+  Time t = 0.0;
+  double branch_confidence = 0.0, rest_confidence = 0.0;
+  int branch_predictions = 0, branch_hits = 0, rest_predictions = 0, rest_hits = 0;
+  for (int pass = 0; pass < 300; ++pass) {
+    for (EventId e : kCycle) {
+      if (e == 5 && coin(rng))
+        e = 10;
+      const EventResult r = map.OnEvent(e, t);
+      t += 1.0;
+      if (pass < 100 || !r.predicted)
+        continue;
+      const bool branch = e == 5 || e == 10;
+      (branch ? branch_confidence : rest_confidence) += r.predicted_confidence;
+      (branch ? branch_predictions : rest_predictions) += 1;
+      (branch ? branch_hits : rest_hits) += r.hit ? 1 : 0;
+    }
+  }
+  ASSERT_GT(branch_predictions, 150);
+  ASSERT_GT(rest_predictions, 1500);
+  const double branch_share = static_cast<double>(branch_hits) / branch_predictions;
+  const double rest_share = static_cast<double>(rest_hits) / rest_predictions;
+  branch_confidence /= branch_predictions;
+  rest_confidence /= rest_predictions;
+  std::printf("branch: confidence %.3f, right %.3f; rest: confidence %.3f, right %.3f\n",
+              branch_confidence, branch_share, rest_confidence, rest_share);
+  EXPECT_LT(branch_confidence, 0.6);
+  EXPECT_GT(rest_confidence, 0.8);
+  EXPECT_NEAR(branch_confidence, branch_share, 0.15);
+  EXPECT_NEAR(rest_confidence, rest_share, 0.15);
 }
 
 }  // namespace

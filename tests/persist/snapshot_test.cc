@@ -231,6 +231,8 @@ void ExpectStateEq(const mapping::MapState& a, const mapping::MapState& b) {
     EXPECT_EQ(a.carried->expected, b.carried->expected);
     EXPECT_EQ(a.carried->score, b.carried->score);
     EXPECT_EQ(a.carried->tolerance, b.carried->tolerance);
+    EXPECT_EQ(a.carried->support, b.carried->support);
+    EXPECT_EQ(a.carried->total, b.carried->total);
   }
   EXPECT_EQ(a.orphans, b.orphans);
   EXPECT_EQ(a.history, b.history);
@@ -337,6 +339,28 @@ TEST(SnapshotTest, SaveLoadRoundTripContinuesIdentically) {
   EXPECT_GE(events, 100u);
   ExpectStateEq(restored.clustering().ExportState(), original.clustering().ExportState());
   ExpectStateEq(restored.map().ExportState(), original.map().ExportState());
+}
+
+// A carried prediction keeps its evidence through the file, and so the
+// confidence it is published with (docs/design.md 3i).
+TEST(SnapshotTest, CarriedPredictionKeepsItsEvidence) {
+  const TempDir dir;
+  const node::NodeOptions options = Options();
+  Script script(7);
+  const node::ModalityNode original = TrainedNode(options, script, 30);
+  SnapshotData saved = DataOf(original, 99.25);
+  ASSERT_FALSE(saved.map.receptors.empty());
+  const auto& r = saved.map.receptors.front();
+  saved.map.carried = mapping::Prediction{
+      r.id, r.event, 120.0, 2.5, 0.4, mapping::PredictionSource::kCarried, 3.0, 8.0};
+  const std::string path = dir / "laser.snap";
+  SaveSnapshot(path, saved, ParametersFingerprint(options));
+  const SnapshotData loaded = LoadSnapshot(path, options);
+  ASSERT_TRUE(loaded.map.carried.has_value());
+  EXPECT_EQ(loaded.map.carried->support, 3.0);
+  EXPECT_EQ(loaded.map.carried->total, 8.0);
+  EXPECT_DOUBLE_EQ(mapping::Confidence(*loaded.map.carried), 3.0 / 8.0);
+  ExpectStateEq(loaded.map, saved.map);
 }
 
 // A map restored after its first event continues as the original: the
