@@ -73,6 +73,7 @@ std::string_view PredictionSourceName(PredictionSource source) {
 TemporalMap::TemporalMap(const MappingOptions& mapping, const FusionOptions& fusion)
     : mapping_(mapping), fusion_(fusion) {
   Validate(mapping_, fusion_);
+  log_c_lambda_ = std::log(mapping_.c_lambda);
 }
 
 TemporalMap::TemporalMap(const MappingOptions& mapping, const FusionOptions& fusion,
@@ -928,7 +929,7 @@ double TemporalMap::Evidence(const DelayLine& line) const {
   if (mapping_.c_lambda >= 1.0 || line.rate >= mapping_.lambda0)
     return 0.0;
   const double floor = std::max(line.rate, std::max(mapping_.lambda_min, 1e-12));
-  const double n = std::log(floor / mapping_.lambda0) / std::log(mapping_.c_lambda);
+  const double n = std::log(floor / mapping_.lambda0) / log_c_lambda_;
   // The logarithms give n a hair off (3.9999999999999996 after exactly 4
   // adaptations at the defaults): a count that close to a whole number is it.
   const double whole = std::round(n);
@@ -1076,29 +1077,20 @@ void TemporalMap::PredictReceptor() {
   if (!winner_)
     return;
   // The winner's output edges (E15), or those of the whole wave front.
+  std::optional<std::pair<std::uint32_t, EdgeIndex>> chosen;  // the prediction's source and edge
   const auto consider = [&](std::uint32_t source, PredictionSource kind) {
     const Receptor& s = receptors_[source].r;
     if (!s.last)
       return;
-    std::optional<EdgeIndex> chosen;
     for (const EdgeIndex index : s.out) {
       Prediction p = Candidate(s, index);
       p.source = kind;
       if (!prediction_ || p.score > prediction_->score ||
           (p.score == prediction_->score && p.receptor < prediction_->receptor)) {
         prediction_ = p;
-        chosen = index;
+        chosen = {source, index};
       }
     }
-    if (!chosen)
-      return;
-    // The evidence (docs/design.md 3i): a transition creates its edge, and
-    // E12 counts each one after.
-    double total = 1.0;  // a successor not seen yet
-    for (const EdgeIndex index : s.out)
-      total += Evidence(edges_[index].e.line) + 1.0;
-    prediction_->support = Evidence(edges_[*chosen].e.line) + 1.0;
-    prediction_->total = total;
   };
   consider(*winner_, PredictionSource::kWinner);
   if (mapping_.repair_chains) {
@@ -1123,7 +1115,15 @@ void TemporalMap::PredictReceptor() {
         consider(r, PredictionSource::kSibling);
     }
   }
-  if (!prediction_ && carried_ && slot_of_.contains(carried_->receptor)) {
+  if (prediction_) {
+    // The evidence (docs/design.md 3i): a transition creates its edge, and
+    // E12 counts each one after.
+    double total = 1.0;  // a successor not seen yet
+    for (const EdgeIndex index : receptors_[chosen->first].r.out)
+      total += Evidence(edges_[index].e.line) + 1.0;
+    prediction_->support = Evidence(edges_[chosen->second].e.line) + 1.0;
+    prediction_->total = total;
+  } else if (carried_ && slot_of_.contains(carried_->receptor)) {
     prediction_ = carried_;
     prediction_->source = PredictionSource::kCarried;
   }

@@ -403,6 +403,7 @@ class TemporalMap {
   std::optional<std::uint32_t> FindModality(std::string_view name) const;
 
   MappingOptions mapping_;
+  double log_c_lambda_ = 0.0;  // log(mapping_.c_lambda), for Evidence
   FusionOptions fusion_;
   std::vector<ReceptorSlot> receptors_;
   std::vector<std::uint32_t> free_receptors_;
