@@ -49,6 +49,15 @@ in issue 8's notes. Needs only python3 (Debian package python3).
       counts; one without a guess is a miss. What such a predictor gains bounds what a
       fusion rule could add on these events (docs/design.md 3d).
 
+  scripts/bounds.py confidence TRACE.csv [--warmup N]
+      Per modality, the scored predictions (after N events, 300 by default) against the
+      confidence a result published with each (the trace's confidence column,
+      docs/design.md 3i): by bins of confidence, how many and how often right; the
+      calibration error (the bins' |confidence - share right|, weighted by their
+      predictions); and hits/pred when a robot keeps only the most confident
+      predictions, at a coverage (kept predictions over scored events) of 0.6, 0.5 and
+      0.3, ties kept together.
+
 Example (the tuning logs, then ratem-world seed 1):
   build/daemons/ratem-sim --carmen tests/data/radish-intel-corrected.log.gz --warmup 100 \\
       --json --trace /tmp/intel.csv >/dev/null && scripts/bounds.py context /tmp/intel.csv
@@ -57,6 +66,7 @@ Example (the tuning logs, then ratem-world seed 1):
       --clustering.hysteresis=0.8 --warmup 300 --json --trace /tmp/w1.csv >/dev/null
   scripts/bounds.py aliasing /tmp/w1.csv
   scripts/bounds.py misses /tmp/w1.csv
+  scripts/bounds.py confidence /tmp/w1.csv
 """
 import argparse
 import bisect
@@ -213,6 +223,39 @@ def misses(rows, warmup):
             print(f"  {kind}: {kinds[kind]} ({kinds[kind] / total if total else 0.0:.3f})")
 
 
+def confidence_bounds(rows, warmup):
+    for modality in sorted({r["modality"] for r in rows}):
+        scored = [r for r in rows if r["modality"] == modality][warmup:]
+        kept = sorted(((float(r["confidence"]), r["hit"] == "1") for r in scored
+                       if r["predicted"] == "1"), reverse=True)
+        print(f"{modality}: {len(kept)} scored predictions over {len(scored)} scored events")
+        if not kept:
+            continue
+        bins = collections.defaultdict(list)
+        for c, hit in kept:
+            bins[min(int(c * 10), 9)].append((c, hit))
+        error = 0.0
+        for b in sorted(bins):
+            mine = bins[b]
+            mean = sum(c for c, _ in mine) / len(mine)
+            right = sum(hit for _, hit in mine) / len(mine)
+            error += abs(mean - right) * len(mine)
+            print(f"  confidence {b / 10:.1f}-{(b + 1) / 10:.1f}: {len(mine):6d} predictions, "
+                  f"mean {mean:.3f}, right {right:.3f}")
+        print(f"  calibration error {error / len(kept):.3f}; all: hits/pred "
+              f"{sum(hit for _, hit in kept) / len(kept):.3f} at coverage "
+              f"{len(kept) / len(scored):.3f}")
+        for coverage in (0.6, 0.5, 0.3):
+            k = int(coverage * len(scored))
+            if k == 0 or k > len(kept):
+                print(f"  the most confident at coverage {coverage}: -")
+                continue
+            threshold = kept[k - 1][0]
+            top = [hit for c, hit in kept if c >= threshold]
+            print(f"  the most confident at coverage {coverage}: confidence >= {threshold:.3f}, "
+                  f"hits/pred {sum(top) / len(top):.3f} at coverage {len(top) / len(scored):.3f}")
+
+
 def symmetry_bounds(rows, warmup):
     if not rows or rows[0].get("x") is None:
         sys.exit("bounds.py: the trace has no x, y columns (run ratem-sim with poses)")
@@ -314,7 +357,8 @@ def fusion_bounds(rows, warmup, poses=None):
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("what", choices=["context", "aliasing", "misses", "fusion", "symmetry"])
+    parser.add_argument("what", choices=["context", "aliasing", "misses", "fusion", "symmetry",
+                                           "confidence"])
     parser.add_argument("trace")
     parser.add_argument("--warmup", type=int)
     parser.add_argument("--poses", help="fusion: ratem-world's poses.csv, to key by heading too")
@@ -325,7 +369,7 @@ def main():
         fusion_bounds(rows, warmup, headings(args.poses) if args.poses else None)
     else:
         {"context": context_bounds, "aliasing": aliasing_bounds, "misses": misses,
-         "symmetry": symmetry_bounds}[args.what](rows, warmup)
+         "symmetry": symmetry_bounds, "confidence": confidence_bounds}[args.what](rows, warmup)
 
 
 if __name__ == "__main__":

@@ -402,6 +402,39 @@ echo
 echo "The shaded corner is the target (precision >= 0.9 at recall >= 0.5)."
 echo
 echo "![precision and recall](plots/localisation-pr.png)"
+echo
+echo "### Confidence of the predictions"
+echo
+echo "The confidence a result publishes with its prediction (docs/design.md 3i), against how"
+echo "often that prediction came true: ratem-world seed 1 (section 3's run, after 300 events)"
+echo "and the tuning logs at their defaults (after 100). \`scripts/bounds.py confidence TRACE\`"
+echo "prints it; \"the most confident\" keeps only the predictions at or above a confidence, ties"
+echo "together, so that a robot would keep them at that coverage."
+echo
+progress "confidence"
+for run in "world 300" "intel 100" "aces 100" "uci 100"; do
+  set -- $run
+  echo "\`\`\`"
+  echo "$1 (scripts/bounds.py confidence, warm-up $2):"
+  ./scripts/bounds.py confidence "$work/$1.csv" --warmup "$2" | tee "$work/$1.confidence"
+  echo "\`\`\`"
+done
+{
+  echo "set terminal pngcairo size 640,480"
+  echo "set output '$plots/confidence.png'"
+  echo "set title 'Confidence against the share of predictions that came true'"
+  echo "set xlabel 'published confidence (mean of a bin of 0.1)'"
+  echo "set ylabel 'share right'"
+  echo "set xrange [0:1]; set yrange [0:1]; set key top left; set grid"
+  echo "plot x with lines dt 2 title 'calibrated', '-' using 1:2 with linespoints title 'world laser', '-' using 1:2 with linespoints title 'world sonar', '-' using 1:2 with linespoints title 'world external', '-' using 1:2 with linespoints title 'intel laser'"
+  for series in "world laser" "world sonar" "world external" "intel laser"; do
+    set -- $series
+    awk -v m="$2:" '$1 ~ /:$/ { on = ($1 == m) } on && $1 == "confidence" { gsub(",", ""); print $6, $8 }' "$work/$1.confidence"
+    echo e
+  done
+} | gnuplot
+echo
+echo "![confidence](plots/confidence.png)"
 } >"$out"
 cat "$out" docs/results-notes.md >docs/results.md
 cat docs/results.md
