@@ -178,7 +178,7 @@ TEST_F(RatemSimCli, CoverageCountsTheEventsANodeCannotPredict) {
     std::stringstream ss(line);
     for (std::string x; std::getline(ss, x, ',');)
       fields.push_back(x);
-    ASSERT_EQ(fields.size(), 13u) << line;
+    ASSERT_EQ(fields.size(), 14u) << line;
     event_hits += fields[11] == fields[2];
     EXPECT_EQ(fields[12] == "none", fields[8] == "0") << line;  // a source with a prediction
     if (fields[8] == "1") {
