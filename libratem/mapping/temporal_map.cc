@@ -52,9 +52,18 @@ bool ValidLine(const DelayLine& l) {
 
 }  // namespace
 
-double Confidence(const Prediction& p) {
+double EvidenceShare(const Prediction& p) {
   return p.total > 0.0 && p.support > 0.0 ? std::min(p.support / p.total, 1.0) : 0.0;
 }
+
+namespace {
+
+std::size_t CalibrationBinOf(double share) {
+  return std::min(static_cast<std::size_t>(std::max(share, 0.0) * kCalibrationBins),
+                  kCalibrationBins - 1);
+}
+
+}  // namespace
 
 std::string_view PredictionSourceName(PredictionSource source) {
   switch (source) {
@@ -235,6 +244,19 @@ TemporalMap::TemporalMap(const MappingOptions& mapping, const FusionOptions& fus
     if (state.next_id != 0 && id >= state.next_id)
       Inconsistent("history names receptor id " + std::to_string(id) + " not below next_id");
   }
+  // The calibration record (3i); a state without one starts it afresh.
+  if (!state.calibration.empty()) {
+    if (state.calibration.size() != kCalibrationBins)
+      Inconsistent("calibration has " + std::to_string(state.calibration.size()) + " bins, not " +
+                   std::to_string(kCalibrationBins));
+    for (std::size_t b = 0; b < kCalibrationBins; ++b) {
+      const CalibrationBin& c = state.calibration[b];
+      if (!(c.hits >= 0.0 && c.hits <= c.predictions && c.predictions < kCalibrationCap))
+        Inconsistent("calibration bin " + std::to_string(b) + " not 0 <= hits <= predictions < " +
+                     std::to_string(kCalibrationCap));
+      calibration_[b] = c;
+    }
+  }
   // Receptors that lost their input and wait for the front to move on.
   for (const ReceptorId id : state.orphans) {
     const std::uint32_t slot = slot_for(id, "orphans");
@@ -297,6 +319,7 @@ MapState TemporalMap::ExportState() const {
   for (const std::uint32_t slot : orphans_)
     state.orphans.push_back(receptors_[slot].r.id);
   state.history = history_;
+  state.calibration.assign(calibration_.begin(), calibration_.end());
   state.next_id = next_id_;
   state.clock = clock_;
   state.counters = counters_;
@@ -924,6 +947,22 @@ void TemporalMap::Merge(std::uint32_t kept, std::uint32_t gone) {
   RemoveReceptor(gone);
 }
 
+double TemporalMap::Calibrated(double share) const {
+  const CalibrationBin& b = calibration_[CalibrationBinOf(share)];
+  return std::clamp((b.hits + kCalibrationPrior * share) / (b.predictions + kCalibrationPrior), 0.0,
+                    1.0);
+}
+
+void TemporalMap::RecordOutcome(double share, bool hit) {
+  CalibrationBin& b = calibration_[CalibrationBinOf(share)];
+  b.predictions += 1.0;
+  b.hits += hit ? 1.0 : 0.0;
+  if (b.predictions >= kCalibrationCap) {
+    b.predictions /= 2.0;
+    b.hits /= 2.0;
+  }
+}
+
 double TemporalMap::Evidence(const DelayLine& line) const {
   // rate = max(lambda_min, lambda0 * c_lambda^n) after n adaptations (23).
   if (mapping_.c_lambda >= 1.0 || line.rate >= mapping_.lambda0)
@@ -1127,6 +1166,8 @@ void TemporalMap::PredictReceptor() {
     prediction_ = carried_;
     prediction_->source = PredictionSource::kCarried;
   }
+  if (prediction_)
+    prediction_->confidence = Calibrated(EvidenceShare(*prediction_));
   if (!prediction_ || !mapping_.predict_strongest_wave)
     return;
   // Of the receptors of the predicted event, the one whose wave will be the
@@ -1353,7 +1394,7 @@ EventResult TemporalMap::OnEvent(EventId event, Time t) {
   if (standing) {
     result.predicted_event = standing->event;
     result.predicted_source = standing->source;
-    result.predicted_confidence = Confidence(*standing);
+    result.predicted_confidence = standing->confidence;
   }
   result.forecast_event = forecast_.value_or(-1);
   std::optional<ReceptorId> standing_receptor;
@@ -1478,6 +1519,8 @@ EventResult TemporalMap::OnEvent(EventId event, Time t) {
   if (history_.size() > static_cast<std::size_t>(mapping_.context_depth) + 1)
     history_.erase(history_.begin());
   result.hit = standing_receptor && !result.created && *standing_receptor == result.winner;
+  if (standing)
+    RecordOutcome(EvidenceShare(*standing), result.hit);
   Maintain();
   // A standing prediction that this event did not fulfil is carried while
   // its wave can still arrive on time (E15 with section 7: an unexpected

@@ -1,5 +1,6 @@
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <optional>
 #include <string>
@@ -90,15 +91,30 @@ struct Prediction {
   // The evidence for it (docs/design.md 3i): support, the transitions along
   // the predicting edge (its E12 count + 1); total, those along all output
   // edges of its source, + 1 for a successor not seen yet, + 1 for each
-  // unexpected event it was carried over. Confidence() is their ratio.
+  // unexpected event it was carried over. EvidenceShare() is their ratio.
   double support = 0.0;
   double total = 0.0;
+  // What results publish: the share, calibrated by how often the map's
+  // predictions of that share came true (TemporalMap::Calibrated), in [0, 1].
+  double confidence = 0.0;
 };
 
-// A prediction's confidence, as results publish it: support / total, the
-// share of its source's transitions that went where it says, in [0, 1]; 0
-// without evidence.
-double Confidence(const Prediction& p);
+// support / total: the share of the prediction's source's transitions that
+// went where it says, in [0, 1]; 0 without evidence.
+double EvidenceShare(const Prediction& p);
+
+// The map's record of how often its predictions came true, by their
+// evidence share (docs/design.md 3i): kCalibrationBins bins of width
+// 1 / kCalibrationBins. A bin's published confidence is (hits + prior x
+// share) / (predictions + prior); a bin that reaches kCalibrationCap
+// predictions halves both counts, so the record follows a map that changes.
+inline constexpr std::size_t kCalibrationBins = 10;
+inline constexpr double kCalibrationPrior = 10.0;
+inline constexpr double kCalibrationCap = 1000.0;
+struct CalibrationBin {
+  double predictions = 0.0;
+  double hits = 0.0;
+};
 
 // What one local event did to the map.
 struct EventResult {
@@ -111,7 +127,7 @@ struct EventResult {
   bool predicted = false;        // a prediction stood when the event came
   EventId predicted_event = -1;  // the event the standing prediction named
   PredictionSource predicted_source = PredictionSource::kWinner;  // meaningful when predicted
-  double predicted_confidence = 0.0;  // the standing prediction's Confidence; 0 without one
+  double predicted_confidence = 0.0;  // the standing prediction's published confidence; 0: none
   EventId forecast_event = -1;        // the event the standing forecast named (Forecast); -1: none
   bool hit = false;                   // it named the winner, and the winner was not created
   std::size_t edges_created = 0;
@@ -173,6 +189,9 @@ struct MapState {
   ReceptorId next_id = 0;
   std::uint64_t clock = 0;  // the use clock; 0: the largest `used` seen
   MapCounters counters;
+  // The calibration record, kCalibrationBins bins; empty in a state that
+  // predates it (the record then starts afresh).
+  std::vector<CalibrationBin> calibration;
 };
 
 // The temporal map of one modality (paper 2-2, 3, 4): receptors and delay-line
@@ -358,6 +377,10 @@ class TemporalMap {
   bool SplitContext(EventId event, const std::optional<Prediction>& standing);
   // How many times the line was adapted, read from its learning rate (23).
   double Evidence(const DelayLine& line) const;
+  // The published confidence of a prediction with this evidence share, and
+  // the record of whether one came true (docs/design.md 3i).
+  double Calibrated(double share) const;
+  void RecordOutcome(double share, bool hit);
   // A context split needs the continuation adapted at least this often and
   // this share of the winner's output evidence (docs/design.md 3b).
   static constexpr double kSplitEvidence = 4.0;
@@ -433,6 +456,7 @@ class TemporalMap {
   std::vector<std::pair<EventId, double>> support_;
   std::optional<Prediction> carried_;  // a prediction whose wave can still arrive
   std::vector<ReceptorId> history_;    // the last winners, oldest first
+  std::array<CalibrationBin, kCalibrationBins> calibration_{};
 
   // Work lists of one call.
   std::vector<std::uint32_t> weak_edges_;  // decayed below edge_min_weight

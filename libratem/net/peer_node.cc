@@ -350,7 +350,7 @@ void PeerNode::Publish(const node::StepOutput& step) {
     r->set_predicted_event(step.prediction->event);
     r->set_predicted_t_s(step.prediction->expected);
     r->set_predicted_tolerance_s(step.prediction->tolerance);
-    r->set_confidence(mapping::Confidence(*step.prediction));
+    r->set_confidence(step.prediction->confidence);
     r->set_prediction_source(
         static_cast<wire::PredictionSource>(static_cast<int>(step.prediction->source) + 1));
   }

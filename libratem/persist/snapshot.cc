@@ -214,6 +214,10 @@ Snapshot ToProto(const SnapshotData& data, std::uint64_t fingerprint) {
     m->add_orphans(r);
   for (const mapping::ReceptorId r : state.history)
     m->add_history(r);
+  for (const mapping::CalibrationBin& b : state.calibration) {
+    m->add_calibration_predictions(b.predictions);
+    m->add_calibration_hits(b.hits);
+  }
   s.set_map_id(data.map_id);
   return s;
 }
@@ -301,6 +305,9 @@ SnapshotData FromProto(const Snapshot& s) {
   }
   state.orphans.assign(m.orphans().begin(), m.orphans().end());
   state.history.assign(m.history().begin(), m.history().end());
+  // ReadSnapshot refused counts that do not pair up.
+  for (int b = 0; b < std::min(m.calibration_predictions_size(), m.calibration_hits_size()); ++b)
+    state.calibration.push_back({m.calibration_predictions(b), m.calibration_hits(b)});
   data.map_id = s.map_id();
   return data;
 }
@@ -631,6 +638,12 @@ SnapshotFile ReadSnapshot(const std::string& path) {
   SnapshotFile file;
   file.format = format;
   file.fingerprint = snapshot.parameters_fingerprint();
+  if (const auto& m = snapshot.map();
+      m.calibration_predictions_size() != m.calibration_hits_size()) {
+    fail(Kind::kCorrupt,
+         "inconsistent state: calibration has " + std::to_string(m.calibration_predictions_size()) +
+             " prediction counts but " + std::to_string(m.calibration_hits_size()) + " hit counts");
+  }
   file.data = FromProto(snapshot);
   if (const std::string problem = CheckMapTimes(file.data.map); !problem.empty())
     fail(Kind::kCorrupt, "inconsistent state: " + problem);

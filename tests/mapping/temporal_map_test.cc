@@ -649,8 +649,8 @@ TEST(PredictionSourceTest, AnUnexpectedEventCarriesThePredictionAndSaysSo) {
   // The unexpected event counts against it (docs/design.md 3i).
   EXPECT_EQ(map.prediction()->support, before.support);
   EXPECT_EQ(map.prediction()->total, before.total + 1.0);
-  EXPECT_LT(Confidence(*map.prediction()), Confidence(before));
-  EXPECT_GT(Confidence(*map.prediction()), 0.0);
+  EXPECT_LT(EvidenceShare(*map.prediction()), EvidenceShare(before));
+  EXPECT_GT(EvidenceShare(*map.prediction()), 0.0);
 
   const EventResult on_time = map.OnEvent(0, t);
   EXPECT_TRUE(on_time.predicted);
@@ -693,14 +693,17 @@ TEST(ConfidenceTest, AKnownTransitionGainsConfidenceWithPractice) {
     // One successor: support = n + 1 of total = n + 2, for a whole count n.
     EXPECT_EQ(p.total, p.support + 1.0);
     EXPECT_EQ(p.support, std::round(p.support));
-    EXPECT_DOUBLE_EQ(Confidence(p), p.support / p.total);
-    seen.push_back(Confidence(p));
+    EXPECT_DOUBLE_EQ(EvidenceShare(p), p.support / p.total);
+    // Every prediction of the cycle came true: the record lifts the share.
+    EXPECT_GE(p.confidence, EvidenceShare(p));
+    EXPECT_LE(p.confidence, 1.0);
+    seen.push_back(EvidenceShare(p));
     t = Play(map, kCycle, 1, 1.0, t);
   }
   for (std::size_t i = 1; i < seen.size(); ++i)
     EXPECT_GT(seen[i], seen[i - 1]) << "pass " << i;
   EXPECT_GE(seen.back(), 0.9);
-  EXPECT_EQ(Confidence(Prediction{}), 0.0);
+  EXPECT_EQ(EvidenceShare(Prediction{}), 0.0);
 }
 
 // Where the stream branches at random, the confidence says so, and it is
@@ -738,6 +741,79 @@ TEST(ConfidenceTest, ARandomBranchIsAsSureAsItIsRight) {
   EXPECT_GT(rest_confidence, 0.8);
   EXPECT_NEAR(branch_confidence, branch_share, 0.15);
   EXPECT_NEAR(rest_confidence, rest_share, 0.15);
+}
+
+// The published confidence learns how often predictions of each evidence
+// share come true (docs/design.md 3i). Two maps see 400 new events once; then
+// one sees them again in order, the other every second one. Each prediction
+// rests on an edge seen once (share 1/2): the first map's all come true, the
+// second's never.
+TEST(CalibrationTest, ThePublishedConfidenceLearnsHowOftenAShareComesTrue) {
+  TemporalMap again({}, {}), skipping({}, {});
+  Time t = 0.0;
+  for (EventId e = 0; e < 400; ++e, t += 1.0) {
+    again.OnEvent(e, t);
+    skipping.OnEvent(e, t);
+  }
+  int again_hits = 0, again_predictions = 0, skipping_hits = 0, skipping_predictions = 0;
+  for (EventId e = 0; e < 400; ++e, t += 1.0) {
+    const EventResult a = again.OnEvent(e, t);
+    again_predictions += a.predicted ? 1 : 0;
+    again_hits += a.hit ? 1 : 0;
+    if (e % 2 == 0) {
+      const EventResult s = skipping.OnEvent(e, t);
+      skipping_predictions += s.predicted ? 1 : 0;
+      skipping_hits += s.hit ? 1 : 0;
+    }
+  }
+  ASSERT_GT(again_predictions, 300);
+  EXPECT_GE(again_hits, again_predictions - 5);
+  ASSERT_GT(skipping_predictions, 150);
+  EXPECT_LE(skipping_hits, 5);
+  ASSERT_TRUE(again.prediction().has_value());
+  ASSERT_TRUE(skipping.prediction().has_value());
+  EXPECT_DOUBLE_EQ(EvidenceShare(*again.prediction()), 0.5);
+  EXPECT_DOUBLE_EQ(EvidenceShare(*skipping.prediction()), 0.5);
+  EXPECT_GT(again.prediction()->confidence, 0.9);
+  EXPECT_LT(skipping.prediction()->confidence, 0.1);
+}
+
+// The record is ten bins whose counts halve at kCalibrationCap; it is part of
+// the exported state, and a state that breaks its bounds is refused.
+TEST(CalibrationTest, TheRecordIsBoundedAndExported) {
+  TemporalMap map({}, {});
+  const Time t = Play(map, kCycle, 400, 1.0);
+  MapState state = map.ExportState();
+  ASSERT_EQ(state.calibration.size(), kCalibrationBins);
+  double predictions = 0.0;
+  for (const CalibrationBin& b : state.calibration) {
+    EXPECT_LT(b.predictions, kCalibrationCap);
+    EXPECT_LE(b.hits, b.predictions);
+    predictions += b.predictions;
+  }
+  // 4 000 events, every one after the first pass predicted: the counts were halved.
+  EXPECT_GT(predictions, 0.0);
+  EXPECT_LT(predictions, 3900.0);
+  TemporalMap restored(map.mapping_options(), map.fusion_options(), state);
+  ASSERT_TRUE(restored.prediction().has_value());
+  EXPECT_EQ(restored.prediction()->confidence, map.prediction()->confidence);
+  const EventResult a = map.OnEvent(0, t);
+  const EventResult b = restored.OnEvent(0, t);
+  EXPECT_EQ(a.predicted_confidence, b.predicted_confidence);
+
+  for (const auto& bad :
+       {CalibrationBin{-1.0, 0.0}, CalibrationBin{2.0, 3.0}, CalibrationBin{kCalibrationCap, 1.0},
+        CalibrationBin{std::nan(""), 0.0}}) {
+    MapState broken = state;
+    broken.calibration[2] = bad;
+    EXPECT_THROW(TemporalMap({}, {}, broken), std::invalid_argument);
+  }
+  MapState short_record = state;
+  short_record.calibration.resize(3);
+  EXPECT_THROW(TemporalMap({}, {}, short_record), std::invalid_argument);
+  MapState no_record = state;
+  no_record.calibration.clear();
+  EXPECT_NO_THROW(TemporalMap({}, {}, no_record));
 }
 
 }  // namespace

@@ -236,6 +236,11 @@ void ExpectStateEq(const mapping::MapState& a, const mapping::MapState& b) {
   }
   EXPECT_EQ(a.orphans, b.orphans);
   EXPECT_EQ(a.history, b.history);
+  ASSERT_EQ(a.calibration.size(), b.calibration.size());
+  for (std::size_t i = 0; i < a.calibration.size(); ++i) {
+    EXPECT_EQ(a.calibration[i].predictions, b.calibration[i].predictions) << i;
+    EXPECT_EQ(a.calibration[i].hits, b.calibration[i].hits) << i;
+  }
   EXPECT_EQ(a.next_id, b.next_id);
   EXPECT_EQ(a.clock, b.clock);
   ExpectCountersEq(a.counters, b.counters);
@@ -359,7 +364,7 @@ TEST(SnapshotTest, CarriedPredictionKeepsItsEvidence) {
   ASSERT_TRUE(loaded.map.carried.has_value());
   EXPECT_EQ(loaded.map.carried->support, 3.0);
   EXPECT_EQ(loaded.map.carried->total, 8.0);
-  EXPECT_DOUBLE_EQ(mapping::Confidence(*loaded.map.carried), 3.0 / 8.0);
+  EXPECT_DOUBLE_EQ(mapping::EvidenceShare(*loaded.map.carried), 3.0 / 8.0);
   ExpectStateEq(loaded.map, saved.map);
 }
 
@@ -675,6 +680,46 @@ TEST_F(SnapshotFileTest, InconsistentStateIsCorrupt) {
   bad.map.modalities[0].receptors[0].last = std::numeric_limits<double>::infinity();
   SaveSnapshot(path_, bad, ParametersFingerprint(options_));
   EXPECT_EQ(LoadKind(path_, options_), Kind::kCorrupt);
+}
+
+// The calibration record of the confidence (docs/design.md 3i) is part of
+// the file; counts that do not pair up or break its bounds are corrupt, and
+// a file without a record (written before it) loads and starts one afresh.
+TEST_F(SnapshotFileTest, CalibrationRecordIsCheckedAndMayBeAbsent) {
+  ASSERT_EQ(data_.map.calibration.size(), mapping::kCalibrationBins);
+  double predictions = 0.0;
+  for (const mapping::CalibrationBin& b : data_.map.calibration)
+    predictions += b.predictions;
+  ASSERT_GT(predictions, 0.0);
+  DecodedFile file = Decode(path_);
+  EXPECT_EQ(file.payload.map().calibration_predictions_size(),
+            static_cast<int>(mapping::kCalibrationBins));
+  file.payload.mutable_map()->add_calibration_predictions(1.0);
+  Encode(path_, file);
+  EXPECT_EQ(LoadKind(path_, options_), Kind::kCorrupt);
+
+  SnapshotData bad = data_;
+  bad.map.calibration[3].hits = bad.map.calibration[3].predictions + 1.0;
+  SaveSnapshot(path_, bad, ParametersFingerprint(options_));
+  EXPECT_EQ(LoadKind(path_, options_), Kind::kCorrupt);
+  bad = data_;
+  bad.map.calibration[5].predictions = std::numeric_limits<double>::quiet_NaN();
+  SaveSnapshot(path_, bad, ParametersFingerprint(options_));
+  EXPECT_EQ(LoadKind(path_, options_), Kind::kCorrupt);
+  bad = data_;
+  bad.map.calibration.resize(4);
+  SaveSnapshot(path_, bad, ParametersFingerprint(options_));
+  EXPECT_EQ(LoadKind(path_, options_), Kind::kCorrupt);
+
+  file = Decode(path_);
+  file.payload.mutable_map()->clear_calibration_predictions();
+  file.payload.mutable_map()->clear_calibration_hits();
+  Encode(path_, file);
+  const SnapshotData loaded = LoadSnapshot(path_, options_);
+  EXPECT_TRUE(loaded.map.calibration.empty());
+  const node::ModalityNode restored(options_, loaded.clustering, loaded.map, loaded.map_id);
+  for (const mapping::CalibrationBin& b : restored.map().ExportState().calibration)
+    EXPECT_EQ(b.predictions, 0.0);
 }
 
 TEST_F(SnapshotFileTest, InvalidOptionsThrowOptionsError) {
