@@ -409,7 +409,9 @@ echo "The confidence a result publishes with its prediction (docs/design.md 3i),
 echo "often that prediction came true: ratem-world seed 1 (section 3's run, after 300 events)"
 echo "and the tuning logs at their defaults (after 100). \`scripts/bounds.py confidence TRACE\`"
 echo "prints it; \"the most confident\" keeps only the predictions at or above a confidence, ties"
-echo "together, so that a robot would keep them at that coverage."
+echo "together, so that a robot would keep them at that coverage. The confidence is the map's"
+echo "own calibration of its evidence share, learned online; the plot leaves out bins of fewer"
+echo "than 20 predictions."
 echo
 progress "confidence"
 for run in "world 300" "intel 100" "aces 100" "uci 100"; do
@@ -422,14 +424,14 @@ done
 {
   echo "set terminal pngcairo size 640,480"
   echo "set output '$plots/confidence.png'"
-  echo "set title 'Confidence against the share of predictions that came true'"
-  echo "set xlabel 'published confidence (mean of a bin of 0.1)'"
+  echo "set title 'Confidence against the share that came true (bins of >= 20)'"
+  echo "set xlabel 'published confidence, calibrated by the map (mean of a bin of 0.1)'"
   echo "set ylabel 'share right'"
   echo "set xrange [0:1]; set yrange [0:1]; set key top left; set grid"
   echo "plot x with lines dt 2 title 'calibrated', '-' using 1:2 with linespoints title 'world laser', '-' using 1:2 with linespoints title 'world sonar', '-' using 1:2 with linespoints title 'world external', '-' using 1:2 with linespoints title 'intel laser'"
   for series in "world laser" "world sonar" "world external" "intel laser"; do
     set -- $series
-    awk -v m="$2:" '$1 ~ /:$/ { on = ($1 == m) } on && $1 == "confidence" { gsub(",", ""); print $6, $8 }' "$work/$1.confidence"
+    awk -v m="$2:" '$1 ~ /:$/ { on = ($1 == m) } on && $1 == "confidence" && $3 >= 20 { gsub(",", ""); print $6, $8 }' "$work/$1.confidence"
     echo e
   done
 } | gnuplot
