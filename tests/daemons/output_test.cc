@@ -156,6 +156,7 @@ TEST(OutputTest, RatemctlListenPrintsALineOrAJsonObjectPerResult) {
   std::istringstream lines(json.Log());
   std::string line;
   int n = 0, predicted = 0;
+  std::vector<double> confidence;
   while (std::getline(lines, line)) {
     const Json j = Json::parse(line);
     EXPECT_EQ(Str(j, "modality"), "A");
@@ -171,6 +172,7 @@ TEST(OutputTest, RatemctlListenPrintsALineOrAJsonObjectPerResult) {
                                "predicted_tolerance_s", "confidence", "prediction_source"});
       // A cycle's receptor names its successor by its own edge.
       EXPECT_EQ(Str(j, "prediction_source"), "winner") << line;
+      confidence.push_back(Num(j, "confidence"));
       // One receptor per event: the forecast is the predicted receptor's event.
       keys.push_back("forecast_event");
       EXPECT_EQ(Num(j, "forecast_event"), Num(j, "predicted_event")) << line;
@@ -181,6 +183,14 @@ TEST(OutputTest, RatemctlListenPrintsALineOrAJsonObjectPerResult) {
   }
   EXPECT_EQ(n, 12);
   EXPECT_GT(predicted, 0);  // the cycle of 4 is learned within 12 events
+  // The confidence (docs/design.md 3i): an edge seen once is an even bet;
+  // practised, and every prediction so far right, it climbs.
+  ASSERT_GE(confidence.size(), 3u);
+  for (const double c : confidence)
+    std::printf("published confidence %.3f\n", c);
+  EXPECT_LE(confidence.front(), 0.55);
+  EXPECT_GT(confidence.back(), confidence.front());
+  EXPECT_GT(confidence.back(), 0.6);
   const std::string t = text.Log();
   EXPECT_NE(t.find("A  #12  "), std::string::npos) << t;
   EXPECT_NE(t.find("-> event "), std::string::npos) << t;
