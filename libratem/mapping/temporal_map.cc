@@ -1156,11 +1156,16 @@ void TemporalMap::PredictReceptor() {
   }
   if (prediction_) {
     // The evidence (docs/design.md 3i): a transition creates its edge, and
-    // E12 counts each one after.
+    // E12 counts each one after. Whole counts (Evidence is fractional only
+    // once the learning rate sits at its floor), so that the sum does not
+    // depend on the order of the edges, which a restored map need not keep.
+    const auto transitions = [&](EdgeIndex index) {
+      return std::round(Evidence(edges_[index].e.line)) + 1.0;
+    };
     double total = 1.0;  // a successor not seen yet
     for (const EdgeIndex index : receptors_[chosen->first].r.out)
-      total += Evidence(edges_[index].e.line) + 1.0;
-    prediction_->support = Evidence(edges_[chosen->second].e.line) + 1.0;
+      total += transitions(index);
+    prediction_->support = transitions(chosen->second);
     prediction_->total = total;
   } else if (carried_ && slot_of_.contains(carried_->receptor)) {
     prediction_ = carried_;

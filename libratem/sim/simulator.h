@@ -42,7 +42,7 @@ struct TraceRow {
   bool consolidated = false;              // an existing receptor took the event below alpha_high
   mapping::EventId forecast_event = -1;   // the event the standing forecast named
   mapping::PredictionSource predicted_source = mapping::PredictionSource::kWinner;  // if predicted
-  double confidence = 0.0;  // the standing prediction's, as results publish it (Confidence)
+  double confidence = 0.0;  // the standing prediction's, as results publish it (3i)
 };
 
 // The end-of-run figures of one modality.

@@ -695,7 +695,7 @@ TEST(ConfidenceTest, AKnownTransitionGainsConfidenceWithPractice) {
     EXPECT_EQ(p.support, std::round(p.support));
     EXPECT_DOUBLE_EQ(EvidenceShare(p), p.support / p.total);
     // Every prediction of the cycle came true: the record lifts the share.
-    EXPECT_GE(p.confidence, EvidenceShare(p));
+    EXPECT_GT(p.confidence, EvidenceShare(p));
     EXPECT_LE(p.confidence, 1.0);
     seen.push_back(EvidenceShare(p));
     t = Play(map, kCycle, 1, 1.0, t);

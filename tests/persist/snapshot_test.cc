@@ -262,6 +262,7 @@ void ExpectStepEq(const std::optional<node::StepOutput>& a,
   if (a->result.predicted) {
     EXPECT_EQ(a->result.predicted_source, b->result.predicted_source);
   }
+  EXPECT_EQ(a->result.predicted_confidence, b->result.predicted_confidence);
   EXPECT_EQ(a->result.forecast_event, b->result.forecast_event);
   EXPECT_EQ(a->forecast, b->forecast);
   EXPECT_EQ(a->result.hit, b->result.hit);
@@ -278,6 +279,9 @@ void ExpectStepEq(const std::optional<node::StepOutput>& a,
     EXPECT_EQ(a->prediction->event, b->prediction->event);
     EXPECT_EQ(a->prediction->expected, b->prediction->expected);
     EXPECT_EQ(a->prediction->score, b->prediction->score);
+    EXPECT_EQ(a->prediction->support, b->prediction->support);
+    EXPECT_EQ(a->prediction->total, b->prediction->total);
+    EXPECT_EQ(a->prediction->confidence, b->prediction->confidence);
   }
 }
 
@@ -346,8 +350,8 @@ TEST(SnapshotTest, SaveLoadRoundTripContinuesIdentically) {
   ExpectStateEq(restored.map().ExportState(), original.map().ExportState());
 }
 
-// A carried prediction keeps its evidence through the file, and so the
-// confidence it is published with (docs/design.md 3i).
+// A carried prediction keeps its evidence through the file (docs/design.md
+// 3i), from which the restored map calibrates the confidence it publishes.
 TEST(SnapshotTest, CarriedPredictionKeepsItsEvidence) {
   const TempDir dir;
   const node::NodeOptions options = Options();
@@ -711,6 +715,7 @@ TEST_F(SnapshotFileTest, CalibrationRecordIsCheckedAndMayBeAbsent) {
   SaveSnapshot(path_, bad, ParametersFingerprint(options_));
   EXPECT_EQ(LoadKind(path_, options_), Kind::kCorrupt);
 
+  SaveSnapshot(path_, data_, ParametersFingerprint(options_));
   file = Decode(path_);
   file.payload.mutable_map()->clear_calibration_predictions();
   file.payload.mutable_map()->clear_calibration_hits();
@@ -718,8 +723,12 @@ TEST_F(SnapshotFileTest, CalibrationRecordIsCheckedAndMayBeAbsent) {
   const SnapshotData loaded = LoadSnapshot(path_, options_);
   EXPECT_TRUE(loaded.map.calibration.empty());
   const node::ModalityNode restored(options_, loaded.clustering, loaded.map, loaded.map_id);
-  for (const mapping::CalibrationBin& b : restored.map().ExportState().calibration)
+  const std::vector<mapping::CalibrationBin> fresh = restored.map().ExportState().calibration;
+  ASSERT_EQ(fresh.size(), mapping::kCalibrationBins);
+  for (const mapping::CalibrationBin& b : fresh) {
     EXPECT_EQ(b.predictions, 0.0);
+    EXPECT_EQ(b.hits, 0.0);
+  }
 }
 
 TEST_F(SnapshotFileTest, InvalidOptionsThrowOptionsError) {
