@@ -1160,7 +1160,9 @@ void TemporalMap::PredictReceptor() {
     // once the learning rate sits at its floor), so that the sum does not
     // depend on the order of the edges, which a restored map need not keep.
     const auto transitions = [&](EdgeIndex index) {
-      return std::round(Evidence(edges_[index].e.line)) + 1.0;
+      // Evidence is in [0, 63]: truncation after + 0.5 rounds it (no libm call).
+      return static_cast<double>(static_cast<std::int64_t>(Evidence(edges_[index].e.line) + 0.5)) +
+             1.0;
     };
     double total = 1.0;  // a successor not seen yet
     for (const EdgeIndex index : receptors_[chosen->first].r.out)
