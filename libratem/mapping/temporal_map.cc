@@ -1619,9 +1619,14 @@ void TemporalMap::OnRemoteActivation(std::string_view modality, std::uint64_t ma
   Modality& m = modalities_[ModalityFor(modality, map_id)];
   m.present = true;
   m.heard = ++clock_;
+  // Datagrams come out of order (docs/design.md 3d): one older than what is
+  // known of its receptor says nothing new. One dated before the last local
+  // event (late) is taken as it is dated: it may still announce the next one.
   if (const auto it = m.receptors.find(receptor); it != m.receptors.end()) {
-    it->second.activity = activity;
-    it->second.last = t;
+    if (!it->second.last || t >= *it->second.last) {
+      it->second.activity = activity;
+      it->second.last = t;
+    }
   }
   if (!m.most_active || activity >= m.most_active->activity) {
     m.most_active = MostActive{receptor, activity, t};

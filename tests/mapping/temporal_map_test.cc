@@ -414,6 +414,76 @@ TEST(TemporalMapTest, CrossEdgesFormFromTheMostActiveRemoteReceptor) {
   EXPECT_LE(map.cross_edge_count(), map.receptor_count());
 }
 
+TEST(TemporalMapTest, ALateActivationStillInformsTheNextEvent) {
+  // The remote modality sees each position 1.3 s before the local one, and
+  // its activations come 0.5 s late: each one after the local event that
+  // followed its date, 0.8 s before the local event it announces. Dated
+  // (E16), it is still the most active remote receptor (R_lma) for that
+  // event, so the cross edges learn the branch across the network's delay.
+  // Taking only activations dated after the last local event would lose it
+  // (tried: B's hits at the branch fall to chance, ratem-sim --scenario
+  // bifurcation --lag 1.3 --latency 0.5, 0.950 against 0.999).
+  TemporalMap map({}, {});
+  std::uint64_t state = 12345;
+  int hits = 0;
+  int predictions = 0;
+  EventId previous = -1;
+  for (int k = 0; k < 2000; ++k) {
+    const auto t = static_cast<Time>(k);
+    if (previous >= 0) {
+      const EventResult r = map.OnEvent(previous, t + 0.3);
+      if (k - 1 >= 500 && ((k - 1) % 10) == 5) {
+        predictions += r.predicted ? 1 : 0;
+        hits += r.hit ? 1 : 0;
+      }
+    }
+    EventId e = k % 10;
+    if (e == 5) {
+      state = state * 6364136223846793005ULL + 1442695040888963407ULL;
+      if ((state >> 33) & 1)
+        e = 10;
+    }
+    map.OnRemoteActivation("A", 0, static_cast<ReceptorId>(100 + e), 0.95, t);
+    previous = e;
+  }
+  EXPECT_EQ(predictions, 150);
+  EXPECT_GE(hits, 147);
+}
+
+TEST(TemporalMapTest, AnOlderActivationLeavesARemoteReceptorAsItIs) {
+  TemporalMap map({}, {});
+  Time t = 0.0;
+  for (int k = 0; k < 40; ++k) {
+    const EventId e = kCycle[static_cast<std::size_t>(k) % 10];
+    map.OnRemoteActivation("A", 0, static_cast<ReceptorId>(100 + e), 0.95, t);
+    map.OnEvent(e, t + 0.3);
+    t += 1.0;
+  }
+  ASSERT_GT(map.cross_edge_count(), 0u);
+  const ReceptorId source = map.cross_edge(0).source;
+  const auto remote_state = [&]() {
+    const MapState state = map.ExportState();
+    for (const auto& r : state.modalities.at(0).receptors) {
+      if (r.id == source)
+        return r;
+    }
+    ADD_FAILURE() << "receptor " << source << " is not exported";
+    return MapState::RemoteReceptorState{};
+  };
+  map.OnRemoteActivation("A", 0, source, 0.9, t);
+  // Reordered on the way: an activation sent before the one above comes after it.
+  map.OnRemoteActivation("A", 0, source, 0.2, t - 0.2);
+  const MapState::RemoteReceptorState kept = remote_state();
+  EXPECT_DOUBLE_EQ(kept.last, t);
+  EXPECT_DOUBLE_EQ(kept.activity, 0.9);
+  // A newer one is news, even one that comes after a later local event: it
+  // is dated, and the next events' gamma reads it at its own time.
+  map.OnEvent(kCycle[0], t + 0.3);
+  map.OnRemoteActivation("A", 0, source, 0.4, t + 0.2);
+  EXPECT_DOUBLE_EQ(remote_state().last, t + 0.2);
+  EXPECT_DOUBLE_EQ(remote_state().activity, 0.4);
+}
+
 TEST(TemporalMapTest, InactiveRemoteReceptorsCreateNoCrossEdges) {
   TemporalMap map({}, {});
   Time t = 0.0;
