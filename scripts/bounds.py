@@ -17,7 +17,9 @@ in issue 8's notes. Needs only python3 (Debian package python3).
       modality, of the recognised events (after N, 300 by default), the share whose
       receptor's last 20 earlier activations lie within 1, 2, 3 and 8 m (median); and
       precision / recall when a recognition counts only after k = 1, 2, 3 recognised
-      events in a row (LocalisationScore's definitions).
+      events in a row (LocalisationScore's definitions); and how many of the
+      recognitions are right after a right one, a wrong one, and an event not recognised
+      (whether wrong recognitions start anew or run on along a chain).
 
   scripts/bounds.py misses TRACE.csv [--warmup N]
       Per modality, where the scored predictions (after N events, 300 by default) went:
@@ -150,7 +152,11 @@ def aliasing_bounds(rows, warmup):
         mine = [r for r in rows if r["modality"] == modality and r["x"] != ""]
         medians = []
         chained = {}
+        # k = 0: recognitions by what the event before was (a right or a wrong
+        # recognition, or none): whether the wrong ones start or run on.
+        after = collections.defaultdict(lambda: [0, 0])
         for k in (0, 1, 2, 3):
+            before = "none"
             seen = collections.defaultdict(list)
             grid = collections.defaultdict(list)
             run = recognised = right = revisits = revisits_recognised = 0
@@ -175,6 +181,13 @@ def aliasing_bounds(rows, warmup):
                         right += median <= 1.0
                         if k == 0:
                             medians.append(median)
+                            after[before][0] += 1
+                            after[before][1] += median <= 1.0
+                if k == 0:
+                    before = "none"
+                    if rec and earlier:
+                        right_now = median_earlier(earlier, x, y)[0] <= 1.0
+                        before = "right" if right_now else "wrong"
                 remember(earlier, x, y)
                 cell = grid[(gx, gy)]
                 if not any(math.hypot(x - px, y - py) <= 0.25 for px, py, _ in cell):
@@ -186,6 +199,11 @@ def aliasing_bounds(rows, warmup):
         print(f"{modality}: {len(medians)} recognitions; within {shares}")
         for k, (p, rc) in chained.items():
             print(f"  after {k} recognised in a row: precision {p:.3f}, recall {rc:.3f}")
+        for kind, text in (("right", "a right recognition"), ("wrong", "a wrong recognition"),
+                           ("none", "an event not recognised")):
+            n, ok = after[kind]
+            if n:
+                print(f"  after {text}: {ok} of {n} right ({ok / n:.3f})")
 
 
 def misses(rows, warmup):
