@@ -186,8 +186,9 @@ def aliasing_bounds(rows, warmup):
                 if k == 0:
                     before = "none"
                     if rec and earlier:
-                        right_now = median_earlier(earlier, x, y)[0] <= 1.0
-                        before = "right" if right_now else "wrong"
+                        before = "right" if median_earlier(earlier, x, y)[0] <= 1.0 else "wrong"
+                    elif rec:
+                        before = "unjudged"
                 remember(earlier, x, y)
                 cell = grid[(gx, gy)]
                 if not any(math.hypot(x - px, y - py) <= 0.25 for px, py, _ in cell):
@@ -200,7 +201,8 @@ def aliasing_bounds(rows, warmup):
         for k, (p, rc) in chained.items():
             print(f"  after {k} recognised in a row: precision {p:.3f}, recall {rc:.3f}")
         for kind, text in (("right", "a right recognition"), ("wrong", "a wrong recognition"),
-                           ("none", "an event not recognised")):
+                           ("none", "an event not recognised"),
+                           ("unjudged", "a recognition without earlier activations")):
             n, ok = after[kind]
             if n:
                 print(f"  after {text}: {ok} of {n} right ({ok / n:.3f})")

@@ -1619,16 +1619,20 @@ void TemporalMap::OnRemoteActivation(std::string_view modality, std::uint64_t ma
   Modality& m = modalities_[ModalityFor(modality, map_id)];
   m.present = true;
   m.heard = ++clock_;
-  // Datagrams come out of order (docs/design.md 3d): one older than what is
-  // known of its receptor says nothing new. One dated before the last local
-  // event (late) is taken as it is dated: it may still announce the next one.
+  // Datagrams come late and out of order (docs/design.md 3d); each counts at
+  // its date, so the state does not depend on the order they came in. One
+  // older than what is known of its receptor leaves that receptor's activity
+  // and time (gamma's input) as they are. Any one, late ones too, competes
+  // for R_lma, the most active since the last cross-edge creation; of equally
+  // active ones the latest dated wins.
   if (const auto it = m.receptors.find(receptor); it != m.receptors.end()) {
     if (!it->second.last || t >= *it->second.last) {
       it->second.activity = activity;
       it->second.last = t;
     }
   }
-  if (!m.most_active || activity >= m.most_active->activity) {
+  if (!m.most_active || activity > m.most_active->activity ||
+      (activity == m.most_active->activity && t >= m.most_active->time)) {
     m.most_active = MostActive{receptor, activity, t};
   }
   Predict();

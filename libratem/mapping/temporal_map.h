@@ -223,8 +223,10 @@ class TemporalMap {
   // E16), then predicts again. A map_id other than the one known for the
   // modality means the peer started a new map: the old one's cross edges go
   // (a modality restored without a map id, 0, takes the first one heard).
-  // One dated before what is known of that receptor leaves it as it is; a
-  // late one (dated before the last local event) counts at its date.
+  // Each counts at its date: one older than what is known of that receptor
+  // leaves the receptor's activity and time as they are, and any one, late
+  // (dated before the last local event) or not, competes for the most active
+  // remote receptor, the source of the next cross edge.
   // Throws std::invalid_argument for an empty name, an activity outside
   // [0, 1] or a non-finite time, and changes nothing then.
   void OnRemoteActivation(std::string_view modality, std::uint64_t map_id, ReceptorId receptor,

@@ -26,6 +26,29 @@ Time Play(TemporalMap& map, const std::vector<EventId>& cycle, int passes, Durat
 
 const std::vector<EventId> kCycle = {0, 1, 2, 3, 4, 5, 6, 7, 8, 9};
 
+// Plays kCycle for `events` events, one a second, each announced 0.3 s before
+// by the remote modality "A"'s receptor 100 + event. Returns the time after.
+Time PlayLeading(TemporalMap& map, int events) {
+  Time t = 0.0;
+  for (int k = 0; k < events; ++k) {
+    const EventId e = kCycle[static_cast<std::size_t>(k) % 10];
+    map.OnRemoteActivation("A", 0, static_cast<ReceptorId>(100 + e), 0.95, t);
+    map.OnEvent(e, t + 0.3);
+    t += 1.0;
+  }
+  return t;
+}
+
+// The k-th position of a cycle of 10 whose position 5 is event 5 or 10 at
+// random (a bifurcation), drawn from `state`.
+EventId BranchAt(int k, std::uint64_t& state) {
+  const EventId e = k % 10;
+  if (e != 5)
+    return e;
+  state = state * 6364136223846793005ULL + 1442695040888963407ULL;
+  return ((state >> 33) & 1) ? 10 : 5;
+}
+
 TEST(WindowTest, IsFlatToppedAndBounded) {
   EXPECT_DOUBLE_EQ(Window(1.0, 1.0, 0.1), 1.0);
   EXPECT_GT(Window(1.05, 1.0, 0.1), 0.9);  // flat top: 0.5 sigma off costs little
@@ -395,13 +418,7 @@ TEST(TemporalMapTest, GammaAloneNeverReachesAlphaHigh) {
 TEST(TemporalMapTest, CrossEdgesFormFromTheMostActiveRemoteReceptor) {
   TemporalMap map({}, {});
   // A remote modality "A" leads by 0.3 s; learn until the local stream is recognised.
-  Time t = 0.0;
-  for (int k = 0; k < 40; ++k) {
-    const EventId e = kCycle[static_cast<std::size_t>(k) % 10];
-    map.OnRemoteActivation("A", 0, static_cast<ReceptorId>(100 + e), 0.95, t);
-    map.OnEvent(e, t + 0.3);
-    t += 1.0;
-  }
+  PlayLeading(map, 40);
   ASSERT_GT(map.cross_edge_count(), 0u);
   EXPECT_EQ(map.modality_names(), std::vector<std::string>{"A"});
   for (std::uint32_t i = 0; i < map.cross_edge_count(); ++i) {
@@ -416,13 +433,14 @@ TEST(TemporalMapTest, CrossEdgesFormFromTheMostActiveRemoteReceptor) {
 
 TEST(TemporalMapTest, ALateActivationStillInformsTheNextEvent) {
   // The remote modality sees each position 1.3 s before the local one, and
-  // its activations come 0.5 s late: each one after the local event that
-  // followed its date, 0.8 s before the local event it announces. Dated
-  // (E16), it is still the most active remote receptor (R_lma) for that
-  // event, so the cross edges learn the branch across the network's delay.
-  // Taking only activations dated after the last local event would lose it
-  // (tried: B's hits at the branch fall to chance, ratem-sim --scenario
-  // bifurcation --lag 1.3 --latency 0.5, 0.950 against 0.999).
+  // its activations come 0.5 s late (here: by the order of the calls), each
+  // after the local event that followed its date and before the local event
+  // it announces. Dated (E16), it is still the most active remote receptor
+  // (R_lma) for that event, so the cross edges learn the branch across the
+  // network's delay. Taking only activations dated after the last local
+  // event would lose it (tried: B's hits at the branch fall to chance,
+  // ratem-sim --scenario bifurcation --lag 1.3 --latency 0.5, 0.950 against
+  // 0.999).
   TemporalMap map({}, {});
   std::uint64_t state = 12345;
   int hits = 0;
@@ -437,12 +455,7 @@ TEST(TemporalMapTest, ALateActivationStillInformsTheNextEvent) {
         hits += r.hit ? 1 : 0;
       }
     }
-    EventId e = k % 10;
-    if (e == 5) {
-      state = state * 6364136223846793005ULL + 1442695040888963407ULL;
-      if ((state >> 33) & 1)
-        e = 10;
-    }
+    const EventId e = BranchAt(k, state);
     map.OnRemoteActivation("A", 0, static_cast<ReceptorId>(100 + e), 0.95, t);
     previous = e;
   }
@@ -452,13 +465,7 @@ TEST(TemporalMapTest, ALateActivationStillInformsTheNextEvent) {
 
 TEST(TemporalMapTest, AnOlderActivationLeavesARemoteReceptorAsItIs) {
   TemporalMap map({}, {});
-  Time t = 0.0;
-  for (int k = 0; k < 40; ++k) {
-    const EventId e = kCycle[static_cast<std::size_t>(k) % 10];
-    map.OnRemoteActivation("A", 0, static_cast<ReceptorId>(100 + e), 0.95, t);
-    map.OnEvent(e, t + 0.3);
-    t += 1.0;
-  }
+  const Time t = PlayLeading(map, 40);
   ASSERT_GT(map.cross_edge_count(), 0u);
   const ReceptorId source = map.cross_edge(0).source;
   const auto remote_state = [&]() {
@@ -484,6 +491,33 @@ TEST(TemporalMapTest, AnOlderActivationLeavesARemoteReceptorAsItIs) {
   EXPECT_DOUBLE_EQ(remote_state().activity, 0.4);
 }
 
+TEST(TemporalMapTest, ReorderedDatagramsLeaveTheSameMap) {
+  // Two equally active remote receptors in one interval, heard in either
+  // order: the later dated is R_lma both times, and the cross edge it makes
+  // to the next recognised event is the same.
+  TemporalMap in_order({}, {});
+  TemporalMap reordered({}, {});
+  const Time t = PlayLeading(in_order, 40);
+  PlayLeading(reordered, 40);
+  in_order.OnRemoteActivation("A", 0, 200, 0.95, t);
+  in_order.OnRemoteActivation("A", 0, 201, 0.95, t + 0.1);
+  reordered.OnRemoteActivation("A", 0, 201, 0.95, t + 0.1);
+  reordered.OnRemoteActivation("A", 0, 200, 0.95, t);
+  const std::size_t before = in_order.cross_edge_count();
+  ASSERT_TRUE(in_order.OnEvent(kCycle[0], t + 0.3).recognised);
+  ASSERT_TRUE(reordered.OnEvent(kCycle[0], t + 0.3).recognised);
+  ASSERT_EQ(in_order.cross_edge_count(), before + 1);
+  ASSERT_EQ(reordered.cross_edge_count(), in_order.cross_edge_count());
+  for (std::uint32_t i = 0; i < in_order.cross_edge_count(); ++i) {
+    const CrossEdge& a = in_order.cross_edge(i);
+    const CrossEdge& b = reordered.cross_edge(i);
+    EXPECT_EQ(a.source, b.source);
+    EXPECT_EQ(a.target, b.target);
+    EXPECT_DOUBLE_EQ(a.line.delay, b.line.delay);
+  }
+  EXPECT_EQ(in_order.cross_edge(in_order.cross_edge_count() - 1).source, 201u);
+}
+
 TEST(TemporalMapTest, InactiveRemoteReceptorsCreateNoCrossEdges) {
   TemporalMap map({}, {});
   Time t = 0.0;
@@ -504,12 +538,7 @@ TEST(TemporalMapTest, CrossSupportDecidesTheBranchOfABifurcation) {
   int hits = 0;
   int predictions = 0;
   for (int k = 0; k < 2000; ++k) {
-    EventId e = k % 10;
-    if (e == 5) {
-      state = state * 6364136223846793005ULL + 1442695040888963407ULL;
-      if ((state >> 33) & 1)
-        e = 10;
-    }
+    const EventId e = BranchAt(k, state);
     map.OnRemoteActivation("A", 0, static_cast<ReceptorId>(100 + e), 0.95, t);
     const EventResult r = map.OnEvent(e, t + 0.3);
     if (k >= 500 && (k % 10) == 5) {
