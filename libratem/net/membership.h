@@ -122,7 +122,7 @@ class Membership {
   void Bye(Outbox& out);
 
   // Counts an activation the node took from `name`; `late`: dated before its
-  // last input.
+  // last local event.
   void CountActivation(std::string_view name, bool late) { table_.CountActivation(name, late); }
 
   const PeerTable& table() const { return table_; }

@@ -232,8 +232,11 @@ void PeerNode::OnPeerDatagram(const wire::Envelope& e, const Endpoint& from, boo
     return;
   }
   try {
+    // Late: dated before the last local event, which was evaluated and
+    // scored without it (most samples make no event, so not their time).
+    const std::optional<Time> last_event = node_->map().last_event_time();
     node_->OnRemoteActivation(e.sender(), act.map_id(), act.receptor(), act.activity(), t);
-    membership_.CountActivation(e.sender(), last_input_dated_ && t < *last_input_dated_);
+    membership_.CountActivation(e.sender(), last_event && t < *last_event);
   } catch (const std::invalid_argument& ex) {
     ++reporter_.counters.rejected;
     std::uint64_t held = 0;
@@ -302,7 +305,6 @@ void PeerNode::OnInput(const wire::Envelope& e, Time arrival) {
   }
   if (sample_time)
     last_input_time_ = dated;
-  last_input_dated_ = dated;
   if (out) {
     Broadcast(out->activation, arrival);
     Publish(*out);

@@ -109,10 +109,6 @@ class PeerNode {
   RateLimiter status_limit_;
   std::uint64_t output_sequence_ = 0;
   std::optional<Time> last_input_time_;  // with use_sample_time: of the last accepted input
-  // The time the last accepted input was dated by (its t_s or its arrival):
-  // a remote activation dated before it came too late for that input's
-  // prediction, and is counted as late.
-  std::optional<Time> last_input_dated_;
   std::map<std::string, LogLimit> log_rejected_;  // per reason an input was refused; at most 32
   LatencyStats latency_;
   // The hot path's own memory, reused from one datagram to the next: the

@@ -68,8 +68,9 @@ struct Peer {
   Time last_heard = 0.0;
   bool alive = false;
   std::uint64_t activations = 0;
-  // Of those, dated before this node's last input: they came after an event
-  // of ours that they should have preceded, too late for its prediction.
+  // Of those, dated before this node's last local event: they came after an
+  // event of ours that they should have preceded, too late for its
+  // prediction (docs/design.md 3d).
   std::uint64_t activations_late = 0;
   ReplayWindow unicast;
   ReplayWindow multicast;
@@ -140,7 +141,7 @@ class PeerTable {
   std::vector<Endpoint> DueForGreeting(Time now, std::vector<Endpoint>* given_up);
 
   // Counts an activation received from `name`; `late`: dated before the
-  // node's last input.
+  // node's last local event.
   void CountActivation(std::string_view name, bool late);
 
   // Marks peers not heard within the timeout as not alive; returns their names.

@@ -174,6 +174,22 @@ class Cluster {
     });
   }
 
+  // A raw sensor sample for `name` at virtual time `at`, as ratem-feed
+  // sends a scan (with --with-time: its own time `t_s`).
+  void FeedSampleAt(Time at, const std::string& name, const std::vector<float>& values,
+                    std::optional<Time> t_s = std::nullopt) {
+    net_.At(at, [this, name, values, t_s] {
+      Member& m = members_.at(name);
+      wire::Envelope e = MakeEnvelope("ratem-feed", 1, ++m.feed_sequence);
+      wire::SensorSample* s = e.mutable_sensor_sample();
+      for (const float v : values)
+        s->add_values(v);
+      if (t_s)
+        s->set_t_s(*t_s);
+      feeder_->Send(m.input_address(), Encode(e));
+    });
+  }
+
   // ratemctl status: a padded request from the client's address; the reply
   // as it came back, or nullopt.
   std::optional<wire::StatusReply> Status(const std::string& name) {

@@ -438,6 +438,35 @@ TEST(InMemoryTest, ActivationsSlowerThanTheLagAreCountedLateAndNoLongerHelp) {
   EXPECT_EQ(PeerIn(sa, "B")->activations_late(), 0u);
 }
 
+// B takes raw samples, and a sample that stays in the same cell makes no
+// event. An activation dated after B's last event but before its last sample
+// missed nothing and is not late; one dated before B's last event is.
+TEST(InMemoryTest, AnActivationIsLateOnlyForAnEventItMissed) {
+  Cluster c(3);
+  const auto options = [](Cluster::Member& m) { m.options.use_sample_time = true; };
+  c.Add("A", {"B"}, options);
+  c.Add("B", {"A"}, options);
+  c.net().SetFaults(Delay(0.001));
+  c.Start("A");
+  c.Start("B");
+  ASSERT_TRUE(c.RunUntilTrue([&] { return c.Alive("A", "B") && c.Alive("B", "A"); }, 1.0));
+  const Time at = c.now() + 0.01;
+  c.FeedSampleAt(at, "B", {0.0F}, 10.0);         // an event
+  c.FeedSampleAt(at + 0.01, "B", {0.0F}, 10.2);  // the same cell: no event
+  c.FeedAt(at + 0.02, "A", 1, 10.1);             // after B's event: not late
+  c.FeedSampleAt(at + 0.03, "B", {5.0F}, 10.4);  // an event
+  c.FeedAt(at + 0.04, "A", 2, 10.3);             // before it: late
+  c.RunFor(0.1);
+  const auto sb = c.Status("B");
+  ASSERT_TRUE(sb);
+  EXPECT_EQ(sb->samples_in(), 3u);
+  EXPECT_EQ(sb->events_in(), 2u);
+  const wire::PeerStatus* from_a = PeerIn(*sb, "A");
+  ASSERT_NE(from_a, nullptr);
+  EXPECT_EQ(from_a->activations_received(), 2u);
+  EXPECT_EQ(from_a->activations_late(), 1u);
+}
+
 // The same seed gives the same run, down to every counter.
 TEST(InMemoryTest, RunsAreDeterministic) {
   const auto run = [](std::uint64_t seed) {
