@@ -171,12 +171,12 @@ def aliasing_bounds(rows, warmup):
                               for dx in (-1, 0, 1) for dy in (-1, 0, 1)
                               for px, py, pt in grid[(gx + dx, gy + dy)])
                 earlier = seen[r["winner"]]
+                median = median_earlier(earlier, x, y)[0] if rec and earlier else None
                 if scored:
                     if revisit:
                         revisits += 1
                         revisits_recognised += rec
-                    if rec and earlier:
-                        median, _ = median_earlier(earlier, x, y)
+                    if median is not None:
                         recognised += 1
                         right += median <= 1.0
                         if k == 0:
@@ -184,11 +184,8 @@ def aliasing_bounds(rows, warmup):
                             after[before][0] += 1
                             after[before][1] += median <= 1.0
                 if k == 0:
-                    before = "none"
-                    if rec and earlier:
-                        before = "right" if median_earlier(earlier, x, y)[0] <= 1.0 else "wrong"
-                    elif rec:
-                        before = "unjudged"
+                    before = ("unjudged" if median is None else
+                              "right" if median <= 1.0 else "wrong") if rec else "none"
                 remember(earlier, x, y)
                 cell = grid[(gx, gy)]
                 if not any(math.hypot(x - px, y - py) <= 0.25 for px, py, _ in cell):
