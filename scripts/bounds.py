@@ -58,7 +58,10 @@ in issue 8's notes. Needs only python3 (Debian package python3).
       calibration error (the bins' |confidence - share right|, weighted by their
       predictions); and hits/pred when a robot keeps only the most confident
       predictions, at a coverage (kept predictions over scored events) of 0.6, 0.5 and
-      0.3, ties kept together.
+      0.3, ties kept together. Beside it, what a first- and a fourth-order Markov
+      predictor of the events gets when it keeps its own most confident guesses at the
+      same coverages (abstaining_markov): a bound that the events set on hits/pred at a
+      coverage, since naming the event is easier than naming its receptor.
 
 Example (the tuning logs, then ratem-world seed 1):
   build/daemons/ratem-sim --carmen tests/data/radish-intel-corrected.log.gz --warmup 100 \\
@@ -271,6 +274,38 @@ def confidence_bounds(rows, warmup):
             top = [hit for c, hit in kept if c >= threshold]
             print(f"  the most confident at coverage {coverage}: confidence >= {threshold:.3f}, "
                   f"hits/pred {sum(top) / len(top):.3f} at coverage {len(top) / len(scored):.3f}")
+        events = [int(r["event"]) for r in rows if r["modality"] == modality]
+        for order in (1, 4):
+            guesses = abstaining_markov(events, order, warmup)
+            for coverage in (0.6, 0.5, 0.3):
+                k = int(coverage * len(scored))
+                top = guesses[:k] if 0 < k <= len(guesses) else []
+                figure = (f"hits/pred {sum(top) / len(top):.3f} at coverage {len(top) / len(scored):.3f}"
+                          if top else "-")
+                print(f"  markov-{order} keeping its most confident at coverage {coverage}: {figure}")
+
+
+def abstaining_markov(events, order, warmup):
+    """A Markov predictor of the last ORDER events (backing off to fewer where a context is
+    new) that, like a robot keeping the most confident results, may abstain: its guesses at
+    the scored events (after WARMUP), each as a hit flag, most confident first. Its
+    confidence is the best successor's count over the context's count + 1, ties to the more
+    practised context, then to the earlier event. Event-level, so at least as lenient as
+    hits/pred, which names the receptor."""
+    counts = collections.defaultdict(collections.Counter)
+    guesses = []
+    for i, e in enumerate(events):
+        contexts = [tuple(events[i - k:i]) for k in range(min(order, i), 0, -1)]
+        if i >= warmup:
+            for c in contexts:
+                if counts[c]:
+                    total = sum(counts[c].values())
+                    best = most_frequent(counts[c])
+                    guesses.append((-counts[c][best] / (total + 1), -total, i, best == e))
+                    break
+        for c in contexts:
+            counts[c][e] += 1
+    return [hit for *_, hit in sorted(guesses)]
 
 
 def symmetry_bounds(rows, warmup):

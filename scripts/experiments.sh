@@ -163,6 +163,8 @@ echo "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
 # Default settings: every modality chooses its own precision ("auto"), the
 # laser takes the signed_pairs front end (ratem-sim's defaults, docs/design.md 3c, 3h).
 world_args=(--clustering.hysteresis=0.8 --warmup 300)
+# The internal sensors alone at "auto" and at coarser precisions (section 5).
+declare -A sweep=([laser]="auto 0.09 0.1 0.11 0.12 0.15" [sonar]="auto 2.5 3.5 5")
 for seed in 1 2 3; do
   progress "ratem-world seed $seed"
   "$world" --seed $seed --duration 2400 --csv "$work/world${seed}_2400" 2>/dev/null
@@ -215,6 +217,15 @@ for seed in 1 2 3; do
   for f in signed_pairs pairs; do
     "$sim" --samples "$work/world$seed/samples.csv" --poses "$work/world$seed/poses.csv" "${world_args[@]}" \
       --drop sonar --drop external --features laser=$f --json | rows >"$work/w${seed}_$f.rows"
+  done
+  # Each internal sensor alone along the precision axis (the receptors target).
+  for name in laser sonar; do
+    others=(--drop external --drop sonar); [ $name = sonar ] && others=(--drop external --drop laser)
+    for p in ${sweep[$name]}; do
+      "$sim" --samples "$work/world$seed/samples.csv" --poses "$work/world$seed/poses.csv" "${world_args[@]}" \
+        "${others[@]}" --precision $name=$p --json --trace "$work/sweep$seed-$name-$p.csv" |
+        rows >"$work/sweep$seed-$name-$p.rows"
+    done
   done
   rm -rf "$work/world$seed"
 done
@@ -350,6 +361,56 @@ for seed in 1 2 3; do
     echo "| localisation precision >= 0.9 at recall >= 0.5 | ratem-world seed $seed $name | $prec at $rec | - | - | $(yes_if "$prec >= 0.9 && $rec >= 0.5") |"
   done
 done
+echo
+echo "### Receptors in the hundreds: the internal sensors along the precision axis"
+echo
+echo "Each internal sensor alone (section 3's front ends and settings, no other modality) at the"
+echo "precision \"auto\" chooses and at coarser ones set by hand (\`--precision NAME=P\`): cells,"
+echo "receptors, hits/pred; what a robot keeping the most confident predictions gets at coverage"
+echo "0.6 (\`scripts/bounds.py confidence\` on the run's \`--trace\`); and what a first- and a"
+echo "fourth-order Markov predictor of the same events gets when it keeps its own most confident"
+echo "guesses at 0.6 (\"-\": its guesses do not reach coverage 0.6). That is a bound on these"
+echo "events, since it has only to name the event where hits/pred names the receptor."
+echo "Localisation as in section 3. Target: hits/pred >= 0.55 at coverage >= 0.6 with fewer"
+echo "than 1000 receptors, for both sensors (here the kept predictions count; the target rows"
+echo "above count all of them)."
+echo
+echo "| seed | modality | p | cells | receptors | hits/pred | coverage | most confident at 0.6 | markov-1 at 0.6 | markov-4 at 0.6 | loc. precision | loc. recall |"
+echo "|---|---|---|---|---|---|---|---|---|---|---|---|"
+: >"$work/sweep.dat"
+for name in laser sonar; do
+  for seed in 1 2 3; do
+    for p in ${sweep[$name]}; do
+      line=$(cat "$work/sweep$seed-$name-$p.rows")
+      ./scripts/bounds.py confidence "$work/sweep$seed-$name-$p.csv" >"$work/sweep.conf"
+      kept=$(awk '/the most confident at coverage 0.6:/ && $NF != "-" { print $(NF - 3) }' "$work/sweep.conf")
+      m1=$(awk '/markov-1 keeping its most confident at coverage 0.6:/ && $NF != "-" { print $(NF - 3) }' "$work/sweep.conf")
+      m4=$(awk '/markov-4 keeping its most confident at coverage 0.6:/ && $NF != "-" { print $(NF - 3) }' "$work/sweep.conf")
+      shown=$p; [ $p = auto ] && shown="auto ($(get precision "$line" | short))"
+      echo "| $seed | $name | $shown | $(get cells "$line") | $(get receptors "$line") | $(get hit_rate "$line" | short) | $(get coverage "$line" | short) | ${kept:--} | ${m1:--} | ${m4:--} | $(get localisation_precision "$line" | short 4) | $(get localisation_recall "$line" | short 4) |"
+      echo "$name $(get receptors "$line") ${kept:-NaN} ${m4:-NaN} $(get localisation_precision "$line")" >>"$work/sweep.dat"
+    done
+  done
+done
+{
+  echo "set terminal pngcairo size 800,560 noenhanced"
+  echo "set output '$plots/receptors-sweep.png'"
+  echo "set title 'Each internal sensor alone, auto and coarser precisions (seeds 1-3): kept at coverage 0.6'"
+  echo "set xlabel 'receptors'"
+  echo "set ylabel 'hits/pred at coverage 0.6; localisation precision'"
+  echo "set logscale x; set xrange [300:6000]; set yrange [0:1]; set key bottom right; set grid"
+  echo "set object 1 rect from 300,0.55 to 1000,1 fc rgb '#ddffdd' fs solid 0.5 noborder behind"
+  echo "plot '-' using 1:2 with points pt 7 lc 1 title 'laser: ratem, most confident', '-' using 1:2 with points pt 6 lc 1 title 'laser: markov-4 of the events, most confident', '-' using 1:2 with points pt 7 lc 2 title 'sonar: ratem, most confident', '-' using 1:2 with points pt 6 lc 2 title 'sonar: markov-4 of the events, most confident', '-' using 1:2 with points pt 2 lc 3 title 'laser: localisation precision'"
+  for series in "laser 3" "laser 4" "sonar 3" "sonar 4" "laser 5"; do
+    set -- $series
+    awk -v m=$1 -v c=$2 '$1 == m && $c != "NaN" { print $2, $c }' "$work/sweep.dat"
+    echo e
+  done
+} | gnuplot
+echo
+echo "The shaded region is the target (fewer than 1000 receptors, hits/pred >= 0.55 at 0.6)."
+echo
+echo "![receptors along the precision axis](plots/receptors-sweep.png)"
 echo
 echo "### Localisation: precision and recall over alpha_high"
 echo
