@@ -464,6 +464,24 @@ echo "The shaded corner is the target (precision >= 0.9 at recall >= 0.5)."
 echo
 echo "![precision and recall](plots/localisation-pr.png)"
 echo
+echo "On the tuning logs the precision moves localisation further than alpha_high does: the"
+echo "Radish intel and ACES lasers at the precision \"auto\" chooses and at finer ones set by hand"
+echo "(\`--precision laser=P\`, after 100 events). known revisits is section 3's bound: the"
+echo "revisits whose event had come within 1 m of them before."
+echo
+echo "| log | p | cells | receptors | events | revisits | loc. precision | loc. recall | known revisits | markov |"
+echo "|---|---|---|---|---|---|---|---|---|---|"
+progress "localisation on the logs along the precision axis"
+for log in intel aces; do
+  for p in auto 0.15 0.1 0.07 0.05; do
+    [ $log = intel ] && args=("${intel[@]}") || args=("${aces[@]}")
+    "$sim" "${args[@]}" --warmup 100 --precision laser=$p --json | rows | while read -r line; do
+      shown=$p; [ $p = auto ] && shown="auto ($(get precision "$line" | short))"
+      echo "| $log | $shown | $(get cells "$line") | $(get receptors "$line") | $(get events "$line") | $(get revisits "$line") | $(get localisation_precision "$line" | short 4) | $(get localisation_recall "$line" | short 4) | $(get localisation_known "$line" | short 4) | $(get markov_accuracy "$line" | short) |"
+    done
+  done
+done
+echo
 echo "### Confidence of the predictions"
 echo
 echo "The confidence a result publishes with its prediction (docs/design.md 3i), against how"
