@@ -465,19 +465,21 @@ echo
 echo "![precision and recall](plots/localisation-pr.png)"
 echo
 echo "On the tuning logs the precision moves localisation further than alpha_high does: the"
-echo "Radish intel and ACES lasers at the precision \"auto\" chooses and at finer ones set by hand"
+echo "Radish intel and ACES lasers at the precision \"auto\" chooses and at others set by hand"
 echo "(\`--precision laser=P\`, after 100 events). known revisits is section 3's bound: the"
-echo "revisits whose event had come within 1 m of them before."
+echo "revisits whose event had come within 1 m of them before. markov-4 / markov: what context"
+echo "could add at that precision (section 4)."
 echo
-echo "| log | p | cells | receptors | events | revisits | loc. precision | loc. recall | known revisits | markov |"
-echo "|---|---|---|---|---|---|---|---|---|---|"
+echo "| log | p | cells | receptors | events | revisits | loc. precision | loc. recall | known revisits | markov | event-acc | markov-4 / markov |"
+echo "|---|---|---|---|---|---|---|---|---|---|---|---|"
 progress "localisation on the logs along the precision axis"
 for log in intel aces; do
-  for p in auto 0.15 0.1 0.07 0.05; do
+  for p in 0.3 auto 0.15 0.1 0.07 0.05; do
     [ $log = intel ] && args=("${intel[@]}") || args=("${aces[@]}")
     "$sim" "${args[@]}" --warmup 100 --precision laser=$p --json | rows | while read -r line; do
       shown=$p; [ $p = auto ] && shown="auto ($(get precision "$line" | short))"
-      echo "| $log | $shown | $(get cells "$line") | $(get receptors "$line") | $(get events "$line") | $(get revisits "$line") | $(get localisation_precision "$line" | short 4) | $(get localisation_recall "$line" | short 4) | $(get localisation_known "$line" | short 4) | $(get markov_accuracy "$line" | short) |"
+      echo "| $log | $shown | $(get cells "$line") | $(get receptors "$line") | $(get events "$line") | $(get revisits "$line") | $(get localisation_precision "$line" | short 4) | $(get localisation_recall "$line" | short 4) | $(get localisation_known "$line" | short 4) | $(get markov_accuracy "$line" | short) | $(get event_accuracy "$line" | short) | $(ratio "$(get markov4_accuracy "$line")" "$(get markov_accuracy "$line")") |" |
+        sed 's/|  |/| - |/g; s/|  |/| - |/g'  # a log too short to score: "-"
     done
   done
 done
