@@ -3,10 +3,11 @@
 # the paper's simulated experiments (5-1); the convergence of the map (random
 # stream, uneven intervals, repeated events, ratem-world over an hour); the
 # physical experiment (figure 3) on ratem-world with and without the external
-# sensor; and the recorded logs (UCI sonar, Radish intel and ACES lasers)
+# sensor; the recorded logs (UCI sonar, Radish intel and ACES lasers)
 # against a first-order Markov predictor and exact-nearest-neighbour
-# clustering. Plots go to docs/plots/.
-# Usage: scripts/experiments.sh   (about five minutes)
+# clustering; and issue 8's targets, with the internal sensors and the logs
+# along the precision axis. Plots go to docs/plots/.
+# Usage: scripts/experiments.sh   (about two and a half minutes)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -213,11 +214,10 @@ for seed in 1 2 3; do
       echo "| $seed | $(get name "$line") | $ext | $(get precision "$line" | short) | $(get cells "$line") | $(get receptors "$line") | $(get hit_rate "$line" | short) | $(get coverage "$line" | short) | $(ratio "$(get in_range_hits "$line")" "$(get in_range_predictions "$line")") | $(ratio "$(get out_range_hits "$line")" "$(get out_range_predictions "$line")") | $(get event_accuracy "$line" | short) | $(get markov_accuracy "$line" | short) | $(get localisation_median_m "$line" | fixed 4) | $(get localisation_precision "$line" | short 4) | $(get localisation_recall "$line" | short 4) | $(get localisation_known "$line" | short 4) | $(get prediction_event_accuracy "$line" | short) |"
     done <"$file"
   done
-  # The laser alone on each front end (docs/design.md 3h).
-  for f in signed_pairs pairs; do
-    "$sim" --samples "$work/world$seed/samples.csv" --poses "$work/world$seed/poses.csv" "${world_args[@]}" \
-      --drop sonar --drop external --features laser=$f --json | rows >"$work/w${seed}_$f.rows"
-  done
+  # The laser alone on each front end (docs/design.md 3h); on its default,
+  # signed_pairs, the run at "auto" of the sweep below.
+  "$sim" --samples "$work/world$seed/samples.csv" --poses "$work/world$seed/poses.csv" "${world_args[@]}" \
+    --drop sonar --drop external --features laser=pairs --json | rows >"$work/w${seed}_pairs.rows"
   # Each internal sensor alone along the precision axis (the receptors target).
   for name in laser sonar; do
     others=(--drop external --drop sonar); [ $name = sonar ] && others=(--drop external --drop laser)
@@ -227,6 +227,7 @@ for seed in 1 2 3; do
         rows >"$work/sweep$seed-$name-$p.rows"
     done
   done
+  cp "$work/sweep$seed-laser-auto.rows" "$work/w${seed}_signed_pairs.rows"
   rm -rf "$work/world$seed"
 done
 ./scripts/plot-trace.sh "$work/world.csv" "$plots/fig3-world.png" "ratem-world, seed 1: activity and H(t) per modality (figure 3)" >/dev/null
