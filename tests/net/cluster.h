@@ -163,14 +163,11 @@ class Cluster {
   // (with --with-time: the sample's own time `t_s`).
   void FeedAt(Time at, const std::string& name, std::int64_t event,
               std::optional<Time> t_s = std::nullopt) {
-    net_.At(at, [this, name, event, t_s] {
-      Member& m = members_.at(name);
-      wire::Envelope e = MakeEnvelope("ratem-feed", 1, ++m.feed_sequence);
+    FeedEnvelopeAt(at, name, [event, t_s](wire::Envelope& e) {
       wire::EventSample* s = e.mutable_event_sample();
       s->set_event(event);
       if (t_s)
         s->set_t_s(*t_s);
-      feeder_->Send(m.input_address(), Encode(e));
     });
   }
 
@@ -178,14 +175,22 @@ class Cluster {
   // sends a scan (with --with-time: its own time `t_s`).
   void FeedSampleAt(Time at, const std::string& name, const std::vector<float>& values,
                     std::optional<Time> t_s = std::nullopt) {
-    net_.At(at, [this, name, values, t_s] {
-      Member& m = members_.at(name);
-      wire::Envelope e = MakeEnvelope("ratem-feed", 1, ++m.feed_sequence);
+    FeedEnvelopeAt(at, name, [values, t_s](wire::Envelope& e) {
       wire::SensorSample* s = e.mutable_sensor_sample();
       for (const float v : values)
         s->add_values(v);
       if (t_s)
         s->set_t_s(*t_s);
+    });
+  }
+
+  // ratem-feed's next datagram to `name`'s input at virtual time `at`, its
+  // payload filled in by `fill`.
+  void FeedEnvelopeAt(Time at, const std::string& name, std::function<void(wire::Envelope&)> fill) {
+    net_.At(at, [this, name, fill = std::move(fill)] {
+      Member& m = members_.at(name);
+      wire::Envelope e = MakeEnvelope("ratem-feed", 1, ++m.feed_sequence);
+      fill(e);
       feeder_->Send(m.input_address(), Encode(e));
     });
   }
