@@ -39,6 +39,7 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(SODIUM REQUIRED IMPORTED_TARGET libsodium)
 find_package(tomlplusplus 3.3 REQUIRED)
 find_package(nlohmann_json 3.11 REQUIRED)
+find_package(nanoflann 1.4 REQUIRED)
 find_program(DOT_EXECUTABLE dot REQUIRED)
 # Boost 1.74's coroutine support does not compile as C++20 with GCC 12
 # (awaitable.hpp lacks <utility>); ratem does not use it.

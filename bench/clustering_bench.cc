@@ -179,7 +179,7 @@ void BM_FrontEnd(benchmark::State& state, Features kind) {
   Eigen::VectorXd out;
   std::size_t k = 0;
   for (auto _ : state) {
-    front_end.Apply(scans[k], &out);
+    front_end.Apply(scans[k], nullptr, &out);
     benchmark::DoNotOptimize(out.data());
     k = (k + 1) % scans.size();
   }

@@ -7,14 +7,32 @@ target_sources(ratem_common INTERFACE FILE_SET HEADERS BASE_DIRS ${PROJECT_SOURC
                FILES common/names.h common/options_error.h common/samples.h common/time.h)
 target_link_libraries(ratem_common INTERFACE Eigen3::Eigen)
 
+# Range scans: beam geometry, preparation, correlative matching with its
+# gates, and the descriptor index of the place cells (docs/design.md, "Places").
+add_library(ratem_scan STATIC
+  scan/descriptor_index.cc
+  scan/descriptor_index.h
+  scan/geometry.cc
+  scan/geometry.h
+  scan/matcher.cc
+  scan/matcher.h)
+target_link_libraries(ratem_scan PUBLIC ratem_common PRIVATE nanoflann::nanoflann ratem_warnings)
+
 add_library(ratem_clustering STATIC
+  clustering/clusterer.cc
+  clustering/clusterer.h
   clustering/clustering_options.cc
   clustering/clustering_options.h
+  clustering/foreground.cc
+  clustering/foreground.h
   clustering/front_end.cc
   clustering/front_end.h
+  clustering/observation.h
+  clustering/place_clustering.cc
+  clustering/place_clustering.h
   clustering/sensor_clustering.cc
   clustering/sensor_clustering.h)
-target_link_libraries(ratem_clustering PUBLIC ratem_common Eigen3::Eigen PRIVATE ratem_warnings)
+target_link_libraries(ratem_clustering PUBLIC ratem_common ratem_scan Eigen3::Eigen PRIVATE ratem_warnings)
 
 add_library(ratem_mapping STATIC
   mapping/map_dot.cc
@@ -116,4 +134,4 @@ add_library(ratem_io STATIC
   io/samples_csv.cc
   io/samples_csv.h)
 # The readers depend on the common sample types only, not on the simulator or the node.
-target_link_libraries(ratem_io PUBLIC ratem_common ZLIB::ZLIB PRIVATE ratem_warnings)
+target_link_libraries(ratem_io PUBLIC ratem_common ratem_scan ZLIB::ZLIB PRIVATE ratem_warnings)

@@ -7,7 +7,7 @@ packages=(
   cmake make g++ pkg-config gnuplot-nox clang-format
   libeigen3-dev libboost-dev libprotobuf-dev protobuf-compiler libspdlog-dev libcli11-dev
   libgtest-dev libgmock-dev libbenchmark-dev zlib1g-dev libsodium-dev
-  libtomlplusplus-dev nlohmann-json3-dev graphviz
+  libtomlplusplus-dev nlohmann-json3-dev libnanoflann-dev graphviz
   systemd iproute2 nftables
   clang libclang-rt-14-dev
   liblcm-dev

@@ -10,8 +10,9 @@
 namespace ratem::clustering {
 namespace {
 
-constexpr Features kAllFeatures[] = {Features::kRaw, Features::kSorted, Features::kHistogram,
-                                     Features::kFft, Features::kPairs,  Features::kSignedPairs};
+constexpr Features kAllFeatures[] = {
+    Features::kRaw,   Features::kSorted,      Features::kHistogram, Features::kFft,
+    Features::kPairs, Features::kSignedPairs, Features::kScanMatch, Features::kForeground};
 
 }  // namespace
 
@@ -58,6 +59,63 @@ void Validate(const ClusteringOptions& options) {
           "must be in [10, 10000]", options.auto_samples);
   Require(std::isfinite(options.auto_factor) && options.auto_factor > 0.0, "clustering.auto_factor",
           "must be a finite number > 0", options.auto_factor);
+  const auto in = [](double v, double lo, double hi) {
+    return std::isfinite(v) && v > lo && v <= hi;
+  };
+  Require(in(options.place_radius_m, 0.0, 10.0), "clustering.place_radius_m",
+          "must be in (0, 10] metres", options.place_radius_m);
+  Require(std::isfinite(options.match_window_m) &&
+              options.match_window_m >= options.place_radius_m && options.match_window_m <= 5.0,
+          "clustering.match_window_m", "must be in [clustering.place_radius_m, 5] metres",
+          options.match_window_m);
+  Require(in(options.match_window_deg, 0.0, 180.0), "clustering.match_window_deg",
+          "must be in (0, 180] degrees", options.match_window_deg);
+  Require(std::isfinite(options.match_inliers) && options.match_inliers >= 0.0 &&
+              options.match_inliers <= 1.0,
+          "clustering.match_inliers", "must be a share in [0, 1] or \"auto\"",
+          options.match_inliers);
+  Require(options.match_auto_scans >= 3 && options.match_auto_scans <= 10000,
+          "clustering.match_auto_scans", "must be in [3, 10000]", options.match_auto_scans);
+  Require(in(options.match_auto_factor, 0.0, 1.0), "clustering.match_auto_factor",
+          "must be in (0, 1]", options.match_auto_factor);
+  Require(std::isfinite(options.match_free_space) && options.match_free_space >= 0.0 &&
+              options.match_free_space <= 1.0,
+          "clustering.match_free_space", "must be a share in [0, 1]", options.match_free_space);
+  Require(in(options.match_ambiguity, 0.0, 1.0), "clustering.match_ambiguity", "must be in (0, 1]",
+          options.match_ambiguity);
+  Require(options.match_candidates >= 1 && options.match_candidates <= 100,
+          "clustering.match_candidates", "must be in [1, 100]", options.match_candidates);
+  Require(options.match_cache >= 4 && options.match_cache <= 100000, "clustering.match_cache",
+          "must be in [4, 100000]", options.match_cache);
+  const int set = (std::isnan(options.scan_first_angle_deg) ? 0 : 1) +
+                  (std::isnan(options.scan_increment_deg) ? 0 : 1) +
+                  (std::isnan(options.scan_max_range_m) ? 0 : 1);
+  Require(set == 0 || set == 3, "clustering.scan_increment_deg",
+          "the beam geometry needs all of clustering.scan_first_angle_deg, scan_increment_deg "
+          "and scan_max_range_m, or none (keys set)",
+          set);
+  if (set == 3) {
+    Require(std::isfinite(options.scan_first_angle_deg) &&
+                std::abs(options.scan_first_angle_deg) <= 360.0,
+            "clustering.scan_first_angle_deg", "must be an angle in [-360, 360] degrees",
+            options.scan_first_angle_deg);
+    Require(std::isfinite(options.scan_increment_deg) && options.scan_increment_deg != 0.0 &&
+                std::abs(options.scan_increment_deg) <= 360.0,
+            "clustering.scan_increment_deg", "must be a nonzero angle in [-360, 360] degrees",
+            options.scan_increment_deg);
+    Require(in(options.scan_max_range_m, 0.01, 1000.0), "clustering.scan_max_range_m",
+            "must be in (0.01, 1000] metres", options.scan_max_range_m);
+  }
+  Require(in(options.foreground_margin_m, 0.0, 10.0), "clustering.foreground_margin_m",
+          "must be in (0, 10] metres", options.foreground_margin_m);
+  Require(options.foreground_adopt_samples >= 1 && options.foreground_adopt_samples <= 1000000,
+          "clustering.foreground_adopt_samples", "must be in [1, 1000000]",
+          options.foreground_adopt_samples);
+}
+
+bool HasGeometry(const ClusteringOptions& options) {
+  return !std::isnan(options.scan_first_angle_deg) && !std::isnan(options.scan_increment_deg) &&
+         !std::isnan(options.scan_max_range_m);
 }
 
 const char* FeaturesName(Features features) {
@@ -74,6 +132,10 @@ const char* FeaturesName(Features features) {
       return "pairs";
     case Features::kSignedPairs:
       return "signed_pairs";
+    case Features::kScanMatch:
+      return "scan_match";
+    case Features::kForeground:
+      return "foreground";
   }
   return "unknown";
 }

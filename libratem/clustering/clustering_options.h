@@ -1,5 +1,6 @@
 #pragma once
 
+#include <limits>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -20,6 +21,8 @@ enum class Features {
   kFft,          // magnitudes of the first feature_bins Fourier coefficients
   kPairs,        // relations between the scan's points: length x direction harmonics
   kSignedPairs,  // pairs, and which way each length's segments lean: a mirror image differs
+  kScanMatch,    // registration to keyframes: a cell is a place (place_clustering.h)
+  kForeground,   // a fixed sensor: where what moved against the static background is
 };
 
 // Parameters of the sensor clustering (paper 2-1). Field names are the config
@@ -62,7 +65,43 @@ struct ClusteringOptions {
   bool precision_auto = false;
   int auto_samples = 300;    // [10, 10000]
   double auto_factor = 1.0;  // > 0
+
+  // features = scan_match (docs/design.md, "Places"). A scan joins the cell
+  // whose keyframe it aligns to with a translation of at most
+  // place_radius_m; `precision` is not used.
+  double place_radius_m = 1.0;     // (0, 10]
+  double match_window_m = 1.5;     // translation searched, +- metres; [place_radius_m, 5]
+  double match_window_deg = 45.0;  // rotation searched, +- degrees; (0, 180]
+  // The inlier floor: a match leaves at least this share of the scan's
+  // points within scan::kInlierDistance of the keyframe. With
+  // match_inliers_auto, match_auto_factor times the median share of the
+  // first match_auto_scans scans' matches to their predecessors.
+  double match_inliers = 0.7;  // [0, 1]
+  bool match_inliers_auto = true;
+  int match_auto_scans = 100;      // [3, 10000]
+  double match_auto_factor = 0.8;  // (0, 1]
+  double match_free_space = 0.9;   // the free-space and weak-axis agreement floor, [0, 1]
+  double match_ambiguity = 0.85;   // the second peak's ceiling, (0, 1]
+  int match_candidates = 10;       // cells taken from the descriptor index per search, [1, 100]
+  int match_cache = 128;           // keyframes whose search structures are kept, [4, 100000]
+
+  // The beam geometry of range scans (scan_match, foreground): beam i at
+  // scan_first_angle_deg + i * scan_increment_deg; a range at or beyond
+  // scan_max_range_m is no return. NaN (the default, not settable): each
+  // sample must carry its geometry. Set all three or none.
+  double scan_first_angle_deg = std::numeric_limits<double>::quiet_NaN();
+  double scan_increment_deg = std::numeric_limits<double>::quiet_NaN();
+  double scan_max_range_m = std::numeric_limits<double>::quiet_NaN();
+
+  // features = foreground: a beam nearer than the background by more than
+  // foreground_margin_m is foreground; a foreground beam that stays at one
+  // range for foreground_adopt_samples samples becomes background.
+  double foreground_margin_m = 0.15;   // (0, 10]
+  int foreground_adopt_samples = 150;  // [1, 1000000]
 };
+
+// Whether `options` set the beam geometry (all three keys).
+bool HasGeometry(const ClusteringOptions& options);
 
 // Returns normally if every parameter is in its range; otherwise throws
 // ratem::OptionsError naming the parameter, e.g. "clustering.precision".

@@ -8,11 +8,11 @@
 
 namespace ratem::clustering {
 
-FrontEnd::FrontEnd(const ClusteringOptions& options) : options_(options) {
-  Validate(options_);
-}
+FrontEnd::FrontEnd(const ClusteringOptions& options)
+    : options_(options), foreground_((Validate(options), options)) {}
 
-void FrontEnd::Apply(const Eigen::VectorXd& raw, Eigen::VectorXd* out) {
+void FrontEnd::Apply(const Eigen::VectorXd& raw, const scan::Geometry* geometry,
+                     Eigen::VectorXd* out) {
   const auto n = static_cast<std::size_t>(raw.size());
   if (n == 0)
     throw std::invalid_argument("empty sample");
@@ -22,12 +22,18 @@ void FrontEnd::Apply(const Eigen::VectorXd& raw, Eigen::VectorXd* out) {
     throw std::invalid_argument("sample of dimension " + std::to_string(n) + ", expected " +
                                 std::to_string(raw_dimension_));
   }
+  if (options_.features == Features::kForeground && !geometry)
+    throw std::invalid_argument("the foreground front end needs the beam geometry");
   const bool first = raw_dimension_ == 0;
   raw_dimension_ = n;
   const auto bins = static_cast<Eigen::Index>(options_.feature_bins);
   switch (options_.features) {
     case Features::kRaw:
+    case Features::kScanMatch:
       *out = raw;
+      return;
+    case Features::kForeground:
+      foreground_.Apply(raw, *geometry, out);
       return;
     case Features::kSorted: {
       sorted_.assign(raw.data(), raw.data() + raw.size());

@@ -7,6 +7,8 @@
 #include <vector>
 
 #include "clustering/clustering_options.h"
+#include "clustering/foreground.h"
+#include "scan/geometry.h"
 
 namespace ratem::clustering {
 
@@ -41,6 +43,11 @@ namespace ratem::clustering {
 //              image flips its sign. pairs cannot tell a place from its
 //              mirror image, and symmetric buildings have both.
 //              5 x feature_bins values.
+//   foreground  a fixed sensor watching the robot: where what moved against
+//              the static scene is, (x, y) metres (foreground.h); needs the
+//              beam geometry.
+//   scan_match  the ranges as they came: the place clustering aligns them
+//              (place_clustering.h).
 class FrontEnd {
  public:
   // Throws ratem::OptionsError if `options` is invalid.
@@ -50,7 +57,9 @@ class FrontEnd {
   // sized). Throws std::invalid_argument, leaving nothing changed, for an
   // empty sample, a non-finite value, or a dimension other than that of the
   // first sample this front end saw.
-  void Apply(const Eigen::VectorXd& raw, Eigen::VectorXd* out);
+  // `geometry` is the sample's beam geometry, which foreground needs
+  // (std::invalid_argument without one) and the others ignore.
+  void Apply(const Eigen::VectorXd& raw, const scan::Geometry* geometry, Eigen::VectorXd* out);
 
   // The dimension of the raw samples; 0 before the first.
   std::size_t raw_dimension() const { return raw_dimension_; }
@@ -62,6 +71,7 @@ class FrontEnd {
   void PairFeatures(const Eigen::VectorXd& raw, bool first, bool leaning, Eigen::VectorXd* out);
 
   ClusteringOptions options_;
+  Foreground foreground_;
   std::size_t raw_dimension_ = 0;
   std::vector<double> sorted_;
   std::vector<double> cos_;  // cos(2 pi k i / n), k-major, for the fft features

@@ -186,7 +186,7 @@ Observation SensorClustering::ChooseFromKept() {
   replayed.reserve(samples.size() - 1);
   for (std::size_t i = 0; i + 1 < samples.size(); ++i) {
     Observation o = Cluster(samples[i]);
-    replayed.push_back({o.event, std::move(o.deleted_ids)});
+    replayed.push_back({o.event, std::move(o.deleted_ids), std::nullopt});
   }
   Observation last = Cluster(samples.back());
   last.precision_chosen = true;

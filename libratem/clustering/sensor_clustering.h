@@ -9,34 +9,10 @@
 #include <vector>
 
 #include "clustering/clustering_options.h"
+#include "clustering/observation.h"
+#include "clustering/place_clustering.h"
 
 namespace ratem::clustering {
-
-// Identifies a cell for the lifetime of a network; ids are never reused.
-using CellId = std::uint64_t;
-
-// What one sample did to the network.
-struct Observation {
-  CellId winner = 0;                // the closest cell c_1 after this sample
-  std::optional<CellId> event;      // the new c_1 when the closest cell changed (E8)
-  bool inserted = false;            // a new cell was made for this sample
-  std::size_t scanned = 0;          // cells whose distance to this sample was computed to rank them
-  std::size_t deleted = 0;          // cells deleted at this sample
-  std::vector<CellId> deleted_ids;  // their ids
-  // clustering.precision = "auto": the sample was kept to choose p, and
-  // nothing else happened (no cells yet, `winner` is 0).
-  bool calibrating = false;
-  // p was chosen at this sample: the calibration samples were clustered in
-  // order, and this observation is that of the last of them.
-  bool precision_chosen = false;
-  // With precision_chosen: what each calibration sample before this one did,
-  // in order (its event, and the cells deleted at it).
-  struct Replayed {
-    std::optional<CellId> event;
-    std::vector<CellId> deleted_ids;
-  };
-  std::vector<Replayed> replayed;
-};
 
 // One cell of an exported network.
 struct CellState {
@@ -68,6 +44,9 @@ struct ClusteringState {
   // The precision clustering.precision = "auto" chose; nullopt when the
   // options fix it, or before it was chosen (then there are no cells).
   std::optional<double> precision;
+  // features = scan_match: the place network (clusterer.h); every field
+  // above is then empty or zero.
+  std::optional<PlaceState> places;
 };
 
 // Online clustering of one sensor stream into cells (paper 2-1, docs/design.md E2-E8).

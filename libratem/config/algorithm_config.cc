@@ -80,7 +80,9 @@ void BindClusteringOptions(Schema& s, clustering::ClusteringOptions* o) {
              "as feature_bins quantiles), \"histogram\" (share of beams per range bin), \"fft\" "
              "(Fourier magnitudes), \"pairs\" (lengths and turn-free direction harmonics of the "
              "segments between the scan's points), \"signed_pairs\" (pairs, and which way each "
-             "length's segments lean: a mirror image differs); docs/design.md 3c");
+             "length's segments lean: a mirror image differs), \"scan_match\" (registration to "
+             "keyframes: a cell is a place), \"foreground\" (a fixed sensor: where what moved "
+             "against the static scene is); docs/design.md 3c");
   s.Bind("clustering.feature_bins", &o->feature_bins,
          "values per sample of the sorted, histogram and fft front ends; pairs: length bins "
          "(3 harmonics each; signed_pairs 5 values each), [2, 4096]");
@@ -100,6 +102,77 @@ void BindClusteringOptions(Schema& s, clustering::ClusteringOptions* o) {
   BindChoice(s, "clustering.search", &o->search, clustering::ParseSearch, clustering::SearchName,
              "\"partial\" or \"exact\"",
              "\"partial\" (realtime ordering, E7) or \"exact\" (reference)");
+  s.Bind("clustering.place_radius_m", &o->place_radius_m,
+         "scan_match: a scan joins a cell whose keyframe it aligns to within this translation, "
+         "metres in (0, 10] (the place radius; clustering.precision is not used)");
+  s.Bind("clustering.match_window_m", &o->match_window_m,
+         "scan_match: translations searched, +- metres, [place_radius_m, 5]");
+  s.Bind("clustering.match_window_deg", &o->match_window_deg,
+         "scan_match: rotations searched, +- degrees, (0, 180]");
+  s.BindCustom(
+      "clustering.match_inliers",
+      [o](const Value& v) {
+        if (v.kind == Value::Kind::kString) {
+          if (v.string != "auto")
+            throw std::invalid_argument("must be a share in [0, 1] or \"auto\"");
+          o->match_inliers_auto = true;
+          return;
+        }
+        if (v.kind == Value::Kind::kFloat || v.kind == Value::Kind::kInteger) {
+          o->match_inliers =
+              v.kind == Value::Kind::kFloat ? v.number : static_cast<double>(v.integer);
+          o->match_inliers_auto = false;
+          return;
+        }
+        throw std::invalid_argument("must be a share in [0, 1] or \"auto\"");
+      },
+      "scan_match: a match must leave at least this share of the scan's points within 0.1 m of "
+      "the keyframe; \"auto\": match_auto_factor times the median share of the first "
+      "match_auto_scans scans' matches to the scan before, logged",
+      "float or \"auto\"",
+      o->match_inliers_auto ? std::string("\"auto\"") : NumberText(o->match_inliers));
+  s.Bind("clustering.match_auto_scans", &o->match_auto_scans,
+         "scan_match, match_inliers = \"auto\": scans that choose the floor (their events come "
+         "once it is chosen), [3, 10000]");
+  s.Bind("clustering.match_auto_factor", &o->match_auto_factor,
+         "scan_match, match_inliers = \"auto\": the floor is this times the median, (0, 1]");
+  s.Bind("clustering.match_free_space", &o->match_free_space,
+         "scan_match: at least this share of both scans' judged returns agree with the other's "
+         "ranges (not seen through), overall and along the weakest direction, [0, 1]");
+  s.Bind("clustering.match_ambiguity", &o->match_ambiguity,
+         "scan_match: a search without continuity is refused when an offset 0.6 m or more from "
+         "the best scores more than this share of it, (0, 1]");
+  s.Bind("clustering.match_candidates", &o->match_candidates,
+         "scan_match: cells taken from the descriptor index per search, [1, 100]");
+  s.Bind("clustering.match_cache", &o->match_cache,
+         "scan_match: keyframes whose search structures are kept (the others are rebuilt when "
+         "used), [4, 100000]");
+  const auto geometry_key = [&](const char* key, double* target, const char* help) {
+    s.BindCustom(
+        key,
+        [target](const Value& v) {
+          if (v.kind == Value::Kind::kFloat)
+            *target = v.number;
+          else if (v.kind == Value::Kind::kInteger)
+            *target = static_cast<double>(v.integer);
+          else
+            throw std::invalid_argument("must be a number");
+        },
+        help, "float", "");
+  };
+  geometry_key(
+      "clustering.scan_first_angle_deg", &o->scan_first_angle_deg,
+      "scan_match, foreground: the first beam's angle, degrees (x ahead, counter-clockwise; "
+      "unset: each sample carries its geometry; set all three scan_ keys or none)");
+  geometry_key("clustering.scan_increment_deg", &o->scan_increment_deg,
+               "scan_match, foreground: the angle between consecutive beams, degrees, nonzero");
+  geometry_key("clustering.scan_max_range_m", &o->scan_max_range_m,
+               "scan_match, foreground: a range at or beyond this is no return, metres");
+  s.Bind("clustering.foreground_margin_m", &o->foreground_margin_m,
+         "foreground: a beam nearer than the background by more than this is foreground, metres");
+  s.Bind("clustering.foreground_adopt_samples", &o->foreground_adopt_samples,
+         "foreground: a foreground beam that holds one range this many samples becomes "
+         "background, [1, 1000000]");
 }
 
 void BindMappingOptions(Schema& s, mapping::MappingOptions* m, mapping::FusionOptions* f) {

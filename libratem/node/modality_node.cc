@@ -3,7 +3,9 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <numbers>
 #include <stdexcept>
+#include <string>
 
 #include "common/options_error.h"
 
@@ -59,7 +61,17 @@ ModalityNode::ModalityNode(const NodeOptions& options,
       score_(options_.h_window, options_.warmup),
       map_id_(map_id) {}
 
-SampleOutput ModalityNode::OnSample(const Eigen::VectorXd& sample, Time t) {
+std::optional<scan::Geometry> ModalityNode::ConfiguredGeometry() const {
+  const clustering::ClusteringOptions& c = options_.clustering;
+  if (!clustering::HasGeometry(c))
+    return std::nullopt;
+  constexpr double kDeg = std::numbers::pi / 180.0;
+  return scan::Geometry{c.scan_first_angle_deg * kDeg, c.scan_increment_deg * kDeg,
+                        c.scan_max_range_m};
+}
+
+SampleOutput ModalityNode::OnSample(const Eigen::VectorXd& sample, Time t,
+                                    const std::optional<scan::Geometry>& geometry) {
   if (!IsValidTime(t))
     throw std::invalid_argument("sample time is not finite or beyond 1e12 s");
   const auto last = map_.last_event_time();
@@ -67,8 +79,30 @@ SampleOutput ModalityNode::OnSample(const Eigen::VectorXd& sample, Time t) {
     throw std::invalid_argument("sample time precedes the last event");
   if (!calibration_t_.empty() && t < calibration_t_.back())
     throw std::invalid_argument("sample time precedes the last sample");
-  front_end_.Apply(sample, &features_);
-  clustering::Observation observation = clustering_.Observe(features_);
+  const clustering::Features features = options_.clustering.features;
+  const bool scans =
+      features == clustering::Features::kScanMatch || features == clustering::Features::kForeground;
+  std::optional<scan::Geometry> beams = geometry;
+  if (scans) {
+    const std::optional<scan::Geometry> configured = ConfiguredGeometry();
+    if (beams && configured && !(*beams == *configured)) {
+      throw std::invalid_argument("the sample's beam geometry (" + scan::Describe(*beams) +
+                                  ") differs from clustering.scan_* (" +
+                                  scan::Describe(*configured) + ")");
+    }
+    if (!beams)
+      beams = configured;
+    if (!beams) {
+      throw std::invalid_argument(
+          std::string("clustering.features = ") + clustering::FeaturesName(features) +
+          " needs the beam geometry: send it with each sample or set "
+          "clustering.scan_first_angle_deg, scan_increment_deg and scan_max_range_m");
+    }
+    if (const auto problem = scan::GeometryProblem(*beams, static_cast<std::size_t>(sample.size())))
+      throw std::invalid_argument("beam geometry: " + *problem);
+  }
+  front_end_.Apply(sample, beams ? &*beams : nullptr, &features_);
+  clustering::Observation observation = clustering_.Observe(features_, beams ? &*beams : nullptr);
   ++samples_;
   return Conclude(observation, t);
 }
@@ -116,16 +150,20 @@ SampleOutput ModalityNode::Conclude(clustering::Observation& observation, Time t
       // A discrete event (OnEvent) that came while p was being chosen is
       // later than these samples: they are dated no earlier than it.
       const Time at = std::max(calibration_t_.at(i), map_.last_event_time().value_or(-kInf));
-      if (r.event)
+      if (r.event) {
         out.replayed.emplace_back(i, OnEvent(static_cast<mapping::EventId>(*r.event), at));
+        out.replayed.back().second.alignment = r.alignment;
+      }
     }
     calibration_t_ = {};
   }
   // Receptors of deleted cells go with them (their events never come again).
   for (const clustering::CellId cell : observation.deleted_ids)
     map_.RemoveEvent(static_cast<mapping::EventId>(cell));
-  if (observation.event)
+  if (observation.event) {
     out.step = OnEvent(static_cast<mapping::EventId>(*observation.event), t);
+    out.step->alignment = observation.alignment;
+  }
   return out;
 }
 

@@ -9,12 +9,13 @@
 #include <utility>
 #include <vector>
 
+#include "clustering/clusterer.h"
 #include "clustering/front_end.h"
-#include "clustering/sensor_clustering.h"
 #include "common/names.h"
 #include "common/time.h"
 #include "mapping/temporal_map.h"
 #include "metrics/prediction_score.h"
+#include "scan/geometry.h"
 
 namespace ratem::node {
 
@@ -48,6 +49,9 @@ struct StepOutput {
   Activation activation;
   std::optional<mapping::Prediction> prediction;  // the new standing prediction
   std::optional<mapping::EventId> forecast;       // the new standing forecast of the next event
+  // scan_match: the sample's offset to the winning cell's keyframe and the
+  // match's quality (clustering::Alignment).
+  std::optional<clustering::Alignment> alignment;
 };
 
 // What one raw sample did.
@@ -115,12 +119,20 @@ class ModalityNode {
 
   // A raw sample at time t, through the front end (clustering.features) into
   // the clustering. When the closest cell changes, its id is the event
-  // passed to the map and the step is returned. Throws std::invalid_argument
-  // for a sample of the wrong dimension or with a non-finite value, or a time
-  // before the last event (or, while clustering.precision = "auto" chooses
-  // p, before the last sample); nothing changes then. The samples that
-  // choose p make their events when it is chosen (SampleOutput::replayed).
-  SampleOutput OnSample(const Eigen::VectorXd& sample, Time t);
+  // passed to the map and the step is returned. `geometry` is the beam
+  // geometry the sample carries, if any; scan_match and foreground need one,
+  // from the sample or from the clustering.scan_* keys (Geometry()). Throws
+  // std::invalid_argument for a sample of the wrong dimension or with a
+  // non-finite value, a missing geometry or one that differs from the
+  // configured one or does not fit the sample, or a time before the last
+  // event (or, while "auto" calibrates, before the last sample); nothing
+  // changes then. The samples that calibrate make their events when it is
+  // done (SampleOutput::replayed).
+  SampleOutput OnSample(const Eigen::VectorXd& sample, Time t,
+                        const std::optional<scan::Geometry>& geometry = std::nullopt);
+
+  // The beam geometry of the clustering.scan_* keys, if they are set.
+  std::optional<scan::Geometry> ConfiguredGeometry() const;
 
   // The end of a finite stream (a log) while clustering.precision = "auto"
   // still chooses p: chooses it from the samples kept so far and makes their
@@ -153,7 +165,7 @@ class ModalityNode {
   const std::string& name() const { return options_.name; }
   std::uint64_t map_id() const { return map_id_; }
   const mapping::TemporalMap& map() const { return map_; }
-  const clustering::SensorClustering& clustering() const { return clustering_; }
+  const clustering::Clusterer& clustering() const { return clustering_; }
   const metrics::PredictionScore& score() const { return score_; }
 
  private:
@@ -167,7 +179,7 @@ class ModalityNode {
   clustering::FrontEnd front_end_;
   Eigen::VectorXd features_;         // the front end's output for the current sample
   std::vector<Time> calibration_t_;  // times of the samples that choose p
-  clustering::SensorClustering clustering_;
+  clustering::Clusterer clustering_;
   mapping::TemporalMap map_;
   metrics::PredictionScore score_;
   std::uint64_t samples_ = 0;

@@ -106,6 +106,76 @@ mapping::DelayLine GetLine(const DelayLine& from) {
   return mapping::DelayLine{from.delay(), from.sigma(), from.rate(), from.weight()};
 }
 
+void SetPose(Pose2* to, const scan::Pose2& from) {
+  to->set_x(from.x);
+  to->set_y(from.y);
+  to->set_theta(from.theta);
+}
+
+scan::Pose2 GetPose(const Pose2& from) {
+  return scan::Pose2{from.x(), from.y(), from.theta()};
+}
+
+void SetPlaces(Places* to, const clustering::PlaceState& from) {
+  for (const clustering::PlaceCellState& cell : from.cells) {
+    PlaceCell* out = to->add_cells();
+    out->set_id(cell.id);
+    out->mutable_ranges()->Add(cell.ranges.begin(), cell.ranges.end());
+    ScanGeometry* g = out->mutable_geometry();
+    g->set_first_angle_rad(cell.geometry.first_angle_rad);
+    g->set_increment_rad(cell.geometry.increment_rad);
+    g->set_max_range_m(cell.geometry.max_range_m);
+    out->set_used(cell.used);
+  }
+  for (const clustering::PlaceEdgeState& edge : from.edges) {
+    PlaceEdge* out = to->add_edges();
+    out->set_from(edge.from);
+    out->set_to(edge.to);
+    out->set_weight(edge.weight);
+    SetPose(out->mutable_relative(), edge.relative);
+  }
+  if (from.winner)
+    to->set_winner(*from.winner);
+  if (from.offset)
+    SetPose(to->mutable_offset(), *from.offset);
+  for (const clustering::CellId id : from.recent)
+    to->add_recent(id);
+  SetPose(to->mutable_step(), from.step);
+  to->set_next_id(from.next_id);
+  to->set_removed(from.removed);
+  to->set_evicted(from.evicted);
+  to->set_samples(from.samples);
+  if (from.min_inliers)
+    to->set_min_inliers(*from.min_inliers);
+}
+
+clustering::PlaceState GetPlaces(const Places& from) {
+  clustering::PlaceState to;
+  for (const PlaceCell& cell : from.cells()) {
+    clustering::PlaceCellState& out = to.cells.emplace_back();
+    out.id = cell.id();
+    out.ranges.assign(cell.ranges().begin(), cell.ranges().end());
+    out.geometry = scan::Geometry{cell.geometry().first_angle_rad(),
+                                  cell.geometry().increment_rad(), cell.geometry().max_range_m()};
+    out.used = cell.used();
+  }
+  for (const PlaceEdge& edge : from.edges())
+    to.edges.push_back({edge.from(), edge.to(), edge.weight(), GetPose(edge.relative())});
+  if (from.has_winner())
+    to.winner = from.winner();
+  if (from.has_offset())
+    to.offset = GetPose(from.offset());
+  to.recent.assign(from.recent().begin(), from.recent().end());
+  to.step = GetPose(from.step());
+  to.next_id = from.next_id();
+  to.removed = from.removed();
+  to.evicted = from.evicted();
+  to.samples = from.samples();
+  if (from.has_min_inliers())
+    to.min_inliers = from.min_inliers();
+  return to;
+}
+
 Snapshot ToProto(const SnapshotData& data, std::uint64_t fingerprint) {
   Snapshot s;
   s.set_format_version(kSnapshotFormat);
@@ -135,6 +205,8 @@ Snapshot ToProto(const SnapshotData& data, std::uint64_t fingerprint) {
   c->set_samples(data.clustering.samples);
   if (data.clustering.precision)
     c->set_precision(*data.clustering.precision);
+  if (data.clustering.places)
+    SetPlaces(c->mutable_places(), *data.clustering.places);
 
   const mapping::MapState& state = data.map;
   TemporalMap* m = s.mutable_map();
@@ -245,6 +317,8 @@ SnapshotData FromProto(const Snapshot& s) {
   data.clustering.samples = c.samples();
   if (c.has_precision())
     data.clustering.precision = c.precision();
+  if (c.has_places())
+    data.clustering.places = GetPlaces(c.places());
 
   const TemporalMap& m = s.map();
   mapping::MapState& state = data.map;
@@ -427,7 +501,12 @@ std::uint64_t ParametersFingerprint(const node::NodeOptions& options, std::uint3
   {
     const auto& [alpha0, lambda, precision, epsilon, neighbours, h_alpha, h_edge, t_edge, search,
                  hysteresis, alpha_min, max_cells, features, feature_bins, feature_range,
-                 scan_fov_deg, precision_auto, auto_samples, auto_factor] = options.clustering;
+                 scan_fov_deg, precision_auto, auto_samples, auto_factor, place_radius_m,
+                 match_window_m, match_window_deg, match_inliers, match_inliers_auto,
+                 match_auto_scans, match_auto_factor, match_free_space, match_ambiguity,
+                 match_candidates, match_cache, scan_first_angle_deg, scan_increment_deg,
+                 scan_max_range_m, foreground_margin_m, foreground_adopt_samples] =
+        options.clustering;
     text.Add("clustering.alpha0", alpha0);
     text.Add("clustering.lambda", lambda);
     // "auto" chose p when it learned; the chosen value is in the state.
@@ -463,6 +542,33 @@ std::uint64_t ParametersFingerprint(const node::NodeOptions& options, std::uint3
     if (precision_auto) {
       text.Add("clustering.auto_samples", auto_samples);
       text.Add("clustering.auto_factor", auto_factor);
+    }
+    // Format 5 brought scan_match and foreground; the keys exist only for them.
+    if (features == clustering::Features::kScanMatch) {
+      text.Add("clustering.place_radius_m", place_radius_m);
+      text.Add("clustering.match_window_m", match_window_m);
+      text.Add("clustering.match_window_deg", match_window_deg);
+      if (match_inliers_auto) {
+        text.AddText("clustering.match_inliers", "auto");
+        text.Add("clustering.match_auto_scans", match_auto_scans);
+        text.Add("clustering.match_auto_factor", match_auto_factor);
+      } else {
+        text.Add("clustering.match_inliers", match_inliers);
+      }
+      text.Add("clustering.match_free_space", match_free_space);
+      text.Add("clustering.match_ambiguity", match_ambiguity);
+      text.Add("clustering.match_candidates", match_candidates);
+    }
+    static_cast<void>(match_cache);  // a budget of search structures, rebuilt on demand
+    if (features == clustering::Features::kForeground) {
+      text.Add("clustering.foreground_margin_m", foreground_margin_m);
+      text.Add("clustering.foreground_adopt_samples", foreground_adopt_samples);
+    }
+    // The keyframes carry their geometry; a configured one must equal them.
+    if (clustering::HasGeometry(options.clustering)) {
+      text.Add("clustering.scan_first_angle_deg", scan_first_angle_deg);
+      text.Add("clustering.scan_increment_deg", scan_increment_deg);
+      text.Add("clustering.scan_max_range_m", scan_max_range_m);
     }
   }
   {

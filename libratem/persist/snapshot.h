@@ -44,9 +44,9 @@ struct SnapshotData {
 };
 
 // The file format written by SaveSnapshot. Formats 1 (receptors named by
-// index, no removals), 2 (no context split) and 3 (raw samples at a fixed
-// precision only) are still read.
-inline constexpr std::uint32_t kSnapshotFormat = 4;
+// index, no removals), 2 (no context split), 3 (raw samples at a fixed
+// precision only) and 4 (no place networks) are still read.
+inline constexpr std::uint32_t kSnapshotFormat = 5;
 
 // A fingerprint of every algorithm parameter: the clustering, mapping and
 // fusion options, not the name, h_window or warmup. FNV-1a 64 over a canonical

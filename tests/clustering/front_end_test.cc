@@ -71,7 +71,7 @@ ClusteringOptions WithFeatures(Features features) {
 
 Eigen::VectorXd Features_(FrontEnd& front_end, const Eigen::VectorXd& raw) {
   Eigen::VectorXd out;
-  front_end.Apply(raw, &out);
+  front_end.Apply(raw, nullptr, &out);
   return out;
 }
 
@@ -327,13 +327,13 @@ TEST(FrontEndTest, BadSamplesAreRefusedAndChangeNothing) {
                            Features::kPairs}) {
     FrontEnd front_end(WithFeatures(f));
     Eigen::VectorXd out;
-    EXPECT_THROW(front_end.Apply(Eigen::VectorXd(), &out), std::invalid_argument);
-    EXPECT_THROW(front_end.Apply((Eigen::VectorXd(3) << 1, NAN, 2).finished(), &out),
+    EXPECT_THROW(front_end.Apply(Eigen::VectorXd(), nullptr, &out), std::invalid_argument);
+    EXPECT_THROW(front_end.Apply((Eigen::VectorXd(3) << 1, NAN, 2).finished(), nullptr, &out),
                  std::invalid_argument);
     EXPECT_EQ(front_end.raw_dimension(), 0u) << FeaturesName(f);
-    front_end.Apply((Eigen::VectorXd(3) << 1, 2, 3).finished(), &out);
+    front_end.Apply((Eigen::VectorXd(3) << 1, 2, 3).finished(), nullptr, &out);
     const Eigen::VectorXd before = out;
-    EXPECT_THROW(front_end.Apply((Eigen::VectorXd(4) << 1, 2, 3, 4).finished(), &out),
+    EXPECT_THROW(front_end.Apply((Eigen::VectorXd(4) << 1, 2, 3, 4).finished(), nullptr, &out),
                  std::invalid_argument);
     EXPECT_EQ(out, before) << FeaturesName(f);
     EXPECT_EQ(front_end.raw_dimension(), 3u);

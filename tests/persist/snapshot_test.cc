@@ -575,8 +575,8 @@ class SnapshotFileTest : public ::testing::Test {
 
 TEST_F(SnapshotFileTest, HeaderLayout) {
   EXPECT_EQ(std::string(bytes_.begin(), bytes_.begin() + 8), "RATEMSNP");
-  static_assert(kSnapshotFormat == 4);
-  EXPECT_EQ(bytes_[8], 4);
+  static_assert(kSnapshotFormat == 5);
+  EXPECT_EQ(bytes_[8], 5);
   EXPECT_EQ(bytes_[9], 0);
   EXPECT_EQ(bytes_[10], 0);
   EXPECT_EQ(bytes_[11], 0);
@@ -584,7 +584,7 @@ TEST_F(SnapshotFileTest, HeaderLayout) {
   for (int i = 0; i < 8; ++i)
     length |= static_cast<std::uint64_t>(static_cast<unsigned char>(bytes_[12 + i])) << (8 * i);
   EXPECT_EQ(length + 8 + 4 + 8 + 4, bytes_.size());
-  EXPECT_EQ(Decode(path_).payload.format_version(), 4u);
+  EXPECT_EQ(Decode(path_).payload.format_version(), 5u);
 }
 
 TEST_F(SnapshotFileTest, FlippedPayloadByteIsCorrupt) {
@@ -620,8 +620,8 @@ TEST_F(SnapshotFileTest, WrongMagicIsCorrupt) {
 }
 
 TEST_F(SnapshotFileTest, OtherFormatIsVersion) {
-  // 0 was never a format; 5 and above are formats of a later build.
-  for (const char format : {0, 5, 7}) {
+  // 0 was never a format; 6 and above are formats of a later build.
+  for (const char format : {0, 6, 7}) {
     std::vector<char> bad = bytes_;
     bad[8] = format;
     WriteBytes(path_, bad);
@@ -947,8 +947,8 @@ TEST(SnapshotV1Test, RestoredNodeKeepsRunning) {
   const TempDir dir;
   SaveSnapshot(dir / "s", SnapshotData{n.name(), n.clustering().ExportState(), after, 1.0, 0x77},
                ParametersFingerprint(options));
-  EXPECT_EQ(Decode(dir / "s").format, 4u);
-  EXPECT_EQ(Decode(dir / "s").payload.format_version(), 4u);
+  EXPECT_EQ(Decode(dir / "s").format, kSnapshotFormat);
+  EXPECT_EQ(Decode(dir / "s").payload.format_version(), kSnapshotFormat);
   const SnapshotData again = LoadSnapshot(dir / "s", options);
   EXPECT_EQ(again.map_id, 0x77u);
   ExpectStateEq(again.clustering, n.clustering().ExportState());
@@ -1370,7 +1370,7 @@ TEST(SnapshotV2Test, Format2FileStillLoads) {
   const mapping::MapState after = n.map().ExportState();
   EXPECT_EQ(after.history.size(), static_cast<std::size_t>(options.mapping.context_depth) + 1);
   SaveSnapshot(dir / "again", BoundedData(n), ParametersFingerprint(options));
-  EXPECT_EQ(Decode(dir / "again").format, 4u);
+  EXPECT_EQ(Decode(dir / "again").format, kSnapshotFormat);
   const SnapshotData again = LoadSnapshot(dir / "again", options);
   ExpectStateEq(again.clustering, n.clustering().ExportState());
   ExpectStateEq(again.map, after);
@@ -1418,8 +1418,8 @@ TEST(SnapshotV3Test, RoundTripOfSplitCounterAndHistory) {
   SaveSnapshot(path, saved, ParametersFingerprint(options));
   // In the file: MapCounters.splits and TemporalMap.history, oldest first.
   const DecodedFile file = Decode(path);
-  EXPECT_EQ(file.format, 4u);
-  EXPECT_EQ(file.payload.format_version(), 4u);
+  EXPECT_EQ(file.format, kSnapshotFormat);
+  EXPECT_EQ(file.payload.format_version(), kSnapshotFormat);
   EXPECT_EQ(file.payload.map().counters().splits(), state.counters.splits);
   EXPECT_EQ(std::vector<std::uint64_t>(file.payload.map().history().begin(),
                                        file.payload.map().history().end()),
@@ -1602,61 +1602,62 @@ class SnapshotV2CorruptTest : public CorruptFileFixture {
   SnapshotV2CorruptTest() : CorruptFileFixture(2) {}
 };
 
-class SnapshotV4CorruptTest : public CorruptFileFixture {
+// A file of this build's format.
+class SnapshotV5CorruptTest : public CorruptFileFixture {
  protected:
-  SnapshotV4CorruptTest() : CorruptFileFixture(4) {}
+  SnapshotV5CorruptTest() : CorruptFileFixture(kSnapshotFormat) {}
 };
 
 TEST_F(SnapshotV2CorruptTest, DuplicateReceptorIdIsCorrupt) {
   CheckDuplicateReceptorId();
 }
-TEST_F(SnapshotV4CorruptTest, DuplicateReceptorIdIsCorrupt) {
+TEST_F(SnapshotV5CorruptTest, DuplicateReceptorIdIsCorrupt) {
   CheckDuplicateReceptorId();
 }
 
 TEST_F(SnapshotV2CorruptTest, ReceptorIdAtOrAboveNextIdIsCorrupt) {
   CheckReceptorIdAtOrAboveNextId();
 }
-TEST_F(SnapshotV4CorruptTest, ReceptorIdAtOrAboveNextIdIsCorrupt) {
+TEST_F(SnapshotV5CorruptTest, ReceptorIdAtOrAboveNextIdIsCorrupt) {
   CheckReceptorIdAtOrAboveNextId();
 }
 
 TEST_F(SnapshotV2CorruptTest, MissingNextIdIsCorrupt) {
   CheckMissingNextId();
 }
-TEST_F(SnapshotV4CorruptTest, MissingNextIdIsCorrupt) {
+TEST_F(SnapshotV5CorruptTest, MissingNextIdIsCorrupt) {
   CheckMissingNextId();
 }
 
 TEST_F(SnapshotV2CorruptTest, ReferenceToARemovedReceptorIsCorrupt) {
   CheckReferenceToARemovedReceptor();
 }
-TEST_F(SnapshotV4CorruptTest, ReferenceToARemovedReceptorIsCorrupt) {
+TEST_F(SnapshotV5CorruptTest, ReferenceToARemovedReceptorIsCorrupt) {
   CheckReferenceToARemovedReceptor();
 }
 
 TEST_F(SnapshotV2CorruptTest, CrossEdgeOfAMissingModalityIsCorrupt) {
   CheckCrossEdgeOfAMissingModality();
 }
-TEST_F(SnapshotV4CorruptTest, CrossEdgeOfAMissingModalityIsCorrupt) {
+TEST_F(SnapshotV5CorruptTest, CrossEdgeOfAMissingModalityIsCorrupt) {
   CheckCrossEdgeOfAMissingModality();
 }
 
 TEST_F(SnapshotV2CorruptTest, DuplicateModalityIsCorrupt) {
   CheckDuplicateModality();
 }
-TEST_F(SnapshotV4CorruptTest, DuplicateModalityIsCorrupt) {
+TEST_F(SnapshotV5CorruptTest, DuplicateModalityIsCorrupt) {
   CheckDuplicateModality();
 }
 
-TEST_F(SnapshotV4CorruptTest, HistoryIdAtOrAboveNextIdIsCorrupt) {
+TEST_F(SnapshotV5CorruptTest, HistoryIdAtOrAboveNextIdIsCorrupt) {
   EXPECT_EQ(LoadEdited([](TemporalMap& m) { m.set_history(0, m.next_id()); }), Kind::kCorrupt);
   EXPECT_EQ(LoadEdited([](TemporalMap& m) { m.add_history(m.next_id() + 1000); }), Kind::kCorrupt);
 }
 
 // The history outlives the receptors it names: a winner removed later (by
 // eviction or a merge) only ends the walk of a context split.
-TEST_F(SnapshotV4CorruptTest, HistoryOfARemovedReceptorLoads) {
+TEST_F(SnapshotV5CorruptTest, HistoryOfARemovedReceptorLoads) {
   DecodedFile edited = file_;
   TemporalMap& m = *edited.payload.mutable_map();
   m.set_history(0, removed_);
