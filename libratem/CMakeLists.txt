@@ -46,6 +46,8 @@ target_link_libraries(ratem_mapping PUBLIC ratem_common PRIVATE ratem_warnings)
 add_library(ratem_metrics STATIC
   metrics/evaluation.cc
   metrics/evaluation.h
+  metrics/place_score.cc
+  metrics/place_score.h
   metrics/prediction_score.cc
   metrics/prediction_score.h)
 target_link_libraries(ratem_metrics PUBLIC ratem_common PRIVATE ratem_warnings)

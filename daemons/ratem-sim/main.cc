@@ -241,6 +241,15 @@ void PrintSampleJson(const std::vector<ratem::sim::SampleModalityReport>& report
       m["out_range_predictions"] = r.out_range_predictions;
       m["out_range_hits"] = r.out_range_hits;
     }
+    if (r.oracle.places > 0) {
+      m["duration_s"] = r.duration_s;
+      m["place_precision"] = r.places.precision();
+      m["place_recall"] = r.places.recall();
+      m["place_judged"] = r.places.judged;
+      m["place_revisits"] = r.places.revisits;
+      m["oracle_places"] = r.oracle.places;
+      m["oracle_changes"] = r.oracle.changes;
+    }
     if (r.localisation_distances > 0) {
       m["localisation_median_m"] = r.localisation_median_m;
       m["localisation_within_1m"] = r.localisation_within_1m;
@@ -295,10 +304,14 @@ void PrintSampleTable(const std::vector<ratem::sim::SampleModalityReport>& repor
          "of receptors\n";
 }
 
-// The modalities ratem-sim treats as range scanners: CARMEN's laser and
-// ratem-world's on-board laser get the pairs front end unless --features or
-// --raw-front-ends says otherwise (docs/design.md 3c).
+// The modalities ratem-sim gives a built-in front end unless --features or
+// --raw-front-ends says otherwise (docs/design.md, "Places"): the on-board
+// range scanners (CARMEN's laser, ratem-world's) scan_match, and
+// ratem-world's external laser, fixed in the environment, foreground.
 constexpr const char* kRangeScanners[] = {"laser"};
+constexpr const char* kFixedScanners[] = {"external"};
+// The precision of their cells: where the robot is in their view, metres.
+constexpr double kFixedPrecision = 0.5;
 
 // What the command line asks for. The schema binds its fields: it must not move.
 struct Args {
@@ -315,6 +328,7 @@ struct Args {
   std::vector<std::string> features;
   bool raw_everywhere = false;
   std::string poses_file;
+  std::string geometry_file;
   std::vector<std::string> drop;
   std::string config_file;
   std::string trace_file;
@@ -377,13 +391,17 @@ std::optional<int> ParseArgs(int argc, char** argv, Args& args) {
       ->capture_default_str();
   app.add_option(
       "--features", args.features,
-      "MODALITY=KIND: the front end of one modality, raw, sorted, histogram, fft, pairs or "
-      "signed_pairs (may repeat); laser defaults to signed_pairs");
+      "MODALITY=KIND: the front end of one modality, raw, sorted, histogram, fft, pairs, "
+      "signed_pairs, scan_match or foreground (may repeat); laser defaults to scan_match, "
+      "external to foreground");
   app.add_flag("--raw-front-ends", args.raw_everywhere,
                "no built-in front ends: every modality takes clustering.features");
   app.add_option("--precision", args.precisions,
                  "MODALITY=P: clustering precision of one modality, a distance or auto (may "
                  "repeat)");
+  app.add_option("--geometry", args.geometry_file,
+                 "with --samples: the beam geometry of its range scanners (ratem-world's "
+                 "geometry.csv: modality,first_angle_deg,increment_deg,max_range_m)");
   app.add_option("--poses", args.poses_file,
                  "with --samples: ratem-world's poses CSV, one row per sample (for evaluation)");
   app.add_option("--drop", args.drop, "with raw samples: leave out this modality (may repeat)");
@@ -440,7 +458,14 @@ void SetFrontEnds(Args& args) {
   };
   if (!args.raw_everywhere) {
     for (const char* scanner : kRangeScanners)
-      of(scanner).features = ratem::clustering::Features::kSignedPairs;
+      of(scanner).features = ratem::clustering::Features::kScanMatch;
+    // Its feature is a position in metres: cells of kFixedPrecision.
+    for (const char* scanner : kFixedScanners) {
+      ratem::clustering::ClusteringOptions& c = of(scanner);
+      c.features = ratem::clustering::Features::kForeground;
+      c.precision = kFixedPrecision;
+      c.precision_auto = false;
+    }
   }
   for (const std::string& f : args.features) {
     const auto [modality, name] = split("--features", f);
@@ -452,6 +477,11 @@ void SetFrontEnds(Args& args) {
   for (const std::string& p : args.precisions) {
     const auto [modality, value] = split("--precision", p);
     ratem::clustering::ClusteringOptions& c = of(modality);
+    if (c.features == ratem::clustering::Features::kScanMatch) {
+      throw UsageError("--precision " + p + ": " + modality +
+                       " takes scan_match, whose radius is clustering.place_radius_m (metres), "
+                       "not a precision");
+    }
     if (value == "auto") {
       c.precision_auto = true;
       continue;
@@ -506,6 +536,12 @@ ratem::SampleStream LoadSamples(const Args& args, std::string& source) {
     samples = ratem::io::ReadUciSonar(args.uci_file, "sonar", args.uci_rate_hz);
     source = args.uci_file;
   }
+  if (!args.geometry_file.empty()) {
+    if (args.samples_file.empty())
+      throw UsageError("--geometry goes with --samples (a CARMEN log carries its own)");
+    for (const auto& [modality, g] : ratem::io::ReadGeometryCsv(args.geometry_file))
+      samples.geometry[modality] = g;
+  }
   if (!args.poses_file.empty())
     AttachPoses(args.poses_file, samples);
   if (!args.drop.empty())
@@ -548,17 +584,62 @@ void TakeScanGeometry(const ratem::SampleStream& samples, ratem::sim::SimOptions
   }
 }
 
+// Every modality whose front end needs the beam geometry has one, from the
+// input or clustering.scan_*: a note of each, a UsageError naming the first
+// without.
+void CheckBeamGeometry(const ratem::SampleStream& samples, const ratem::sim::SimOptions& sim) {
+  for (const std::string& modality : samples.modalities) {
+    const ratem::clustering::ClusteringOptions& c = sim.ClusteringOf(modality);
+    if (c.features != ratem::clustering::Features::kScanMatch &&
+        c.features != ratem::clustering::Features::kForeground)
+      continue;
+    const auto given = samples.geometry.find(modality);
+    if (given != samples.geometry.end()) {
+      std::cerr << "ratem-sim: note: " << modality
+                << ": beam geometry from the input: " << ratem::scan::Describe(given->second)
+                << "\n";
+    } else if (!ratem::clustering::HasGeometry(c)) {
+      throw UsageError(modality +
+                       ": clustering.features = " + ratem::clustering::FeaturesName(c.features) +
+                       " needs the beam geometry: --geometry FILE, a CARMEN log, or "
+                       "clustering.scan_first_angle_deg, scan_increment_deg and "
+                       "scan_max_range_m");
+    }
+  }
+}
+
+// What clustering.match_inliers = "auto" chose for a scan_match modality, or
+// why it chose nothing.
+void NoteInlierFloor(const ratem::sim::SampleModalityReport& r,
+                     const ratem::clustering::ClusteringOptions& c) {
+  const ratem::node::NodeStatus& s = r.ratem.status;
+  if (!c.match_inliers_auto || s.samples == 0)
+    return;
+  if (s.match_inliers == 0.0) {
+    std::cerr << "ratem-sim: warning: " << r.ratem.name
+              << ": clustering.match_inliers = \"auto\" never chose the floor: its " << s.samples
+              << " scans were fewer than 3 or gave nothing to align, so it made no events\n";
+    return;
+  }
+  std::cerr << "ratem-sim: note: " << r.ratem.name << ": match_inliers = " << s.match_inliers
+            << " chosen from the first "
+            << std::min<std::uint64_t>(s.samples, static_cast<std::uint64_t>(c.match_auto_scans))
+            << " scans\n";
+}
+
 // Runs the raw samples through the nodes and prints the report.
 void RunSamples(const Args& args) {
   std::string source;
   const ratem::SampleStream samples = LoadSamples(args, source);
   ratem::sim::SimOptions sim = args.sim;
   TakeScanGeometry(samples, sim);
+  CheckBeamGeometry(samples, sim);
   std::ofstream trace_out;
   std::function<void(const ratem::sim::SampleTraceRow&)> trace;
   if (!args.trace_file.empty()) {
     trace_out =
-        OpenTrace(args.trace_file, std::string(kTraceHeader) + ",sample,x,y,in_external_range");
+        OpenTrace(args.trace_file,
+                  std::string(kTraceHeader) + ",sample,x,y,in_external_range,dx,dy,dtheta,quality");
     trace = [&](const ratem::sim::SampleTraceRow& row) {
       WriteTraceRow(trace_out, row.event, samples.modalities);
       trace_out << ',' << row.sample << ',';
@@ -566,7 +647,13 @@ void RunSamples(const Args& args) {
         trace_out << row.pose->x << ',' << row.pose->y;
       else
         trace_out << ',';
-      trace_out << ',' << row.in_external_range << '\n';
+      trace_out << ',' << row.in_external_range << ',';
+      if (row.alignment) {
+        trace_out << row.alignment->dx_m << ',' << row.alignment->dy_m << ','
+                  << row.alignment->dtheta_rad << ',' << row.alignment->quality << '\n';
+      } else {
+        trace_out << ",,,\n";
+      }
     };
   }
   const auto reports = NamingConfig(args.config_file, [&] {
@@ -575,6 +662,10 @@ void RunSamples(const Args& args) {
   CloseTrace(trace_out, args.trace_file);
   for (const ratem::sim::SampleModalityReport& r : reports) {
     const ratem::clustering::ClusteringOptions& c = sim.ClusteringOf(r.ratem.name);
+    if (c.features == ratem::clustering::Features::kScanMatch) {
+      NoteInlierFloor(r, c);
+      continue;
+    }
     if (r.ratem.status.precision == 0.0 && r.ratem.status.samples > 0) {
       std::cerr << "ratem-sim: warning: " << r.ratem.name
                 << ": clustering.precision = \"auto\" never chose p: its " << r.ratem.status.samples

@@ -8,6 +8,8 @@
 // so rows of smaller modalities (the sonar's 16) have fewer columns.
 // poses.csv (and --poses FILE): t,modality,x,y,theta,in_external_range, one
 // row per sample, for evaluation only.
+// geometry.csv: the lasers' beam geometry (io::ReadGeometryCsv), for
+// ratem-sim --geometry.
 
 #include <CLI/CLI.hpp>
 #include <algorithm>
@@ -20,7 +22,9 @@
 #include <cstdint>
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
 #include <iostream>
+#include <map>
 #include <numbers>
 #include <optional>
 #include <random>
@@ -35,6 +39,7 @@
 #include "config/schema.h"
 #include "config/world_config.h"
 #include "io/csv_writer.h"
+#include "io/samples_csv.h"
 #include "net/codec.h"
 #include "ratem.pb.h"
 #include "udp_route.h"
@@ -366,6 +371,19 @@ void OpenOutputs(const Args& args, Setup& setup) {
       header.push_back("v" + std::to_string(i));
     setup.samples_csv->Header(header);
     setup.poses_csv->Header(kPosesHeader);
+    // The lasers' beam geometry, for ratem-sim --geometry.
+    std::map<std::string, ratem::scan::Geometry> geometry;
+    for (std::uint32_t m = 0; m < world::kModalityCount; ++m) {
+      if (m == world::kExternal && !args.options.external)
+        continue;
+      if (const auto g = setup.sim->ScanGeometry(m))
+        geometry[world::ModalityName(m)] = *g;
+    }
+    const std::string path = (std::filesystem::path(args.csv_dir) / "geometry.csv").string();
+    std::ofstream out(path);
+    ratem::io::WriteGeometryCsv(geometry, out);
+    if (!out.flush())
+      throw std::runtime_error("writing '" + path + "' failed");
   }
   if (!args.poses_file.empty()) {
     setup.poses_only.emplace(args.poses_file);

@@ -79,7 +79,8 @@ PlaceClustering::PlaceClustering(const ClusteringOptions& options, const PlaceSt
     if (!std::all_of(cell.ranges.begin(), cell.ranges.end(),
                      [](float r) { return std::isfinite(r); }))
       throw StateError(name + " has a non-finite range");
-    if (geometry_ && (!(cell.geometry == *geometry_) || cell.ranges.size() != beams_))
+    if (geometry_ &&
+        (!scan::SameGeometry(cell.geometry, *geometry_) || cell.ranges.size() != beams_))
       throw StateError(name + " has another beam geometry than cell " + Id(state.cells.front().id));
     if (cell.id >= state.next_id)
       throw StateError("cell id " + Id(cell.id) + " is not below next_id " + Id(state.next_id));
@@ -162,7 +163,7 @@ void PlaceClustering::Check(const Eigen::VectorXd& ranges, const scan::Geometry&
   const std::size_t beams = kept ? calibration_.front().ranges.size() : beams_;
   const std::optional<scan::Geometry> known =
       kept ? std::optional<scan::Geometry>(calibration_.front().geometry) : geometry_;
-  if (known && (beams != n || !(geometry == *known))) {
+  if (known && (beams != n || !scan::SameGeometry(geometry, *known))) {
     throw std::invalid_argument("PlaceClustering: a scan of " + std::to_string(n) + " beams (" +
                                 scan::Describe(geometry) + "), the network's have " +
                                 std::to_string(beams) + " (" + scan::Describe(*known) + ")");

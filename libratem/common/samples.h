@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "common/time.h"
+#include "scan/geometry.h"
 
 namespace ratem {
 
@@ -41,6 +42,10 @@ struct SampleStream {
   // Per modality, the angle in degrees a range scan spans where the input
   // says (CARMEN ROBOTLASER1); clustering.scan_fov_deg for the pairs front end.
   std::map<std::string, double> scan_fov_deg;
+  // Per modality, the beam geometry of its range scans where the input gives
+  // one (CARMEN; ratem-world's geometry.csv): what scan_match and foreground
+  // need.
+  std::map<std::string, scan::Geometry> geometry;
 };
 
 // One discrete event of one modality at a time.

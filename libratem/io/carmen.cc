@@ -13,6 +13,7 @@
 #include <string_view>
 
 #include "common/names.h"
+#include "scan/geometry.h"
 
 namespace ratem::io {
 namespace {
@@ -136,7 +137,8 @@ struct Record {
   double t = 0.0;
   Eigen::VectorXd values;
   ratem::Pose pose;
-  std::optional<double> fov_deg;  // ROBOTLASER1's field of view
+  std::optional<double> fov_deg;           // ROBOTLASER1's field of view
+  std::optional<scan::Geometry> geometry;  // ROBOTLASER1's beam geometry
 };
 
 Record ParseFlaser(const Fields& f) {
@@ -168,6 +170,10 @@ Record ParseRobotLaser(const Fields& f) {
   // Logs round 2 pi to 6 digits or so; a scanner's field of view is a whole
   // number of degrees or near one, so it is kept to 0.01 degrees.
   r.fov_deg = std::min(std::round(fov * 100.0) / 100.0, 360.0);
+  r.geometry = scan::Geometry{f.Number(2, "start angle"), f.Number(4, "angular resolution"),
+                              f.Number(5, "maximum range")};
+  if (const auto problem = scan::GeometryProblem(*r.geometry, n))
+    f.Fail(*problem);
   r.values = f.Ranges(9, n);
   f.Numbers(10 + n, m, "remission");
   r.pose = f.Pose(10 + n + m, "laser pose");
@@ -264,6 +270,11 @@ ratem::SampleStream ReadCarmen(const std::string& path, const CarmenOptions& opt
   if (with_odom)
     stream.modalities.push_back(options.odom_modality);
 
+  // The beam geometry of the first scan (ROBOTLASER1's; FLASER says none, so
+  // it stays nullopt with the first scan's beam count in flaser_beams).
+  std::optional<std::optional<scan::Geometry>> scan_geometry;
+  std::size_t flaser_beams = 0;
+  double flaser_max = 0.0;
   // The last scan read, to recognise the pose echo on the line after it.
   std::optional<std::size_t> last_scan_line;
   ratem::Pose last_scan_pose;
@@ -299,6 +310,19 @@ ratem::SampleStream ReadCarmen(const std::string& path, const CarmenOptions& opt
       }
     }
     if (record.laser) {
+      const std::string where = path + ":" + std::to_string(i + 1) + ": " + std::string(type);
+      if (!scan_geometry) {
+        scan_geometry = record.geometry;
+        flaser_beams = record.geometry ? 0 : static_cast<std::size_t>(record.values.size());
+      } else if (!(record.geometry == *scan_geometry) ||
+                 (!record.geometry &&
+                  static_cast<std::size_t>(record.values.size()) != flaser_beams)) {
+        // One clustering cannot take scans of two geometries.
+        throw LogError(where + ": a scan of " + std::to_string(record.values.size()) +
+                       " beams in another geometry than the log's first scan");
+      }
+      if (!record.geometry)
+        flaser_max = std::max(flaser_max, record.values.maxCoeff());
       last_scan_line = i;
       last_scan_pose = record.pose;
       last_scan_t = record.t;
@@ -316,6 +340,11 @@ ratem::SampleStream ReadCarmen(const std::string& path, const CarmenOptions& opt
   std::stable_sort(
       stream.samples.begin(), stream.samples.end(),
       [](const ratem::TimedSample& a, const ratem::TimedSample& b) { return a.t < b.t; });
+  if (scan_geometry && *scan_geometry) {
+    stream.geometry[options.laser_modality] = **scan_geometry;
+  } else if (scan_geometry && flaser_max > scan::kMinRange) {
+    stream.geometry[options.laser_modality] = scan::CarmenFlaserGeometry(flaser_beams, flaser_max);
+  }
   return stream;
 }
 

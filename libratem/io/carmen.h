@@ -42,13 +42,17 @@ struct CarmenOptions {
 //     ts host logger_ts
 //   ODOM x y theta tv rv accel ts host logger_ts
 // A scan gives a laser sample: values the n ranges (n >= 1), pose the laser's
-// (corrected) pose x y theta. ROBOTLASER1's fov (radians, in (0, 2 pi]) goes
-// into the stream's scan_fov_deg, in degrees to 0.01, for the laser modality; a log
-// whose ROBOTLASER1 lines give fields of view more than 0.01 degrees apart
-// is a LogError naming the line (FLASER says none: 180 degrees by CARMEN's
-// convention, the front end's default). An ODOM line gives an odometry sample: values
-// (x, y, cos theta, sin theta), pose (x, y, theta). t is the `ts` field. Blank
-// lines, comments (#) and other messages (PARAM, SYNC, NEFF, TRUEPOS, RLASER,
+// (corrected) pose x y theta. The stream's geometry of the laser modality is
+// ROBOTLASER1's (start_angle, angular_res, max_range), or for FLASER, which
+// says none, CARMEN's convention: first beam at -90 degrees, 180 / n degrees
+// apart, and as the maximum range the largest reading of the log (a
+// scanner's no-return value). Every scan of a log has the same geometry and
+// beam count, or the log is a LogError naming the line. ROBOTLASER1's fov (radians, in (0, 2 pi])
+// goes into the stream's scan_fov_deg, in degrees to 0.01, for the laser modality; a log whose
+// ROBOTLASER1 lines give fields of view more than 0.01 degrees apart is a LogError naming the line
+// (FLASER says none: 180 degrees by CARMEN's convention, the front end's default). An ODOM line
+// gives an odometry sample: values (x, y, cos theta, sin theta), pose (x, y, theta). t is the `ts`
+// field. Blank lines, comments (#) and other messages (PARAM, SYNC, NEFF, TRUEPOS, RLASER,
 // ...) are ignored. So is, unless keep_pose_echoes, an ODOM line that directly
 // follows a scan, repeats its pose exactly and has a time before the scan's:
 // the Radish corrected logs write one after every scan, with time 0.

@@ -33,6 +33,44 @@ class LineErrors {
 
 }  // namespace
 
+std::map<std::string, scan::Geometry> ReadGeometryCsv(const std::string& path) {
+  const CsvTable table = ReadCsv(path);
+  const std::vector<std::string> expected = {"modality", "first_angle_deg", "increment_deg",
+                                             "max_range_m"};
+  if (table.header != expected) {
+    throw LogError(path +
+                   ":1: expected the header modality,first_angle_deg,increment_deg,max_range_m");
+  }
+  constexpr double kDeg = 3.14159265358979323846 / 180.0;
+  std::map<std::string, scan::Geometry> geometry;
+  for (const CsvTable::Row& row : table.rows) {
+    const std::string where = path + ":" + std::to_string(row.line) + ": ";
+    if (row.fields.size() != expected.size())
+      throw LogError(where + "expected 4 fields");
+    const std::string& name = row.fields[0];
+    if (!IsValidModalityName(name))
+      throw LogError(where + "modality '" + name + "' is not 1 to 32 characters of [A-Za-z0-9_.-]");
+    const scan::Geometry g{table.Number(row, 1) * kDeg, table.Number(row, 2) * kDeg,
+                           table.Number(row, 3)};
+    if (const auto problem = scan::GeometryProblem(g, 1))
+      throw LogError(where + *problem);
+    if (!geometry.emplace(name, g).second)
+      throw LogError(where + "modality '" + name + "' appears twice");
+  }
+  return geometry;
+}
+
+void WriteGeometryCsv(const std::map<std::string, scan::Geometry>& geometry, std::ostream& out) {
+  constexpr double kDeg = 3.14159265358979323846 / 180.0;
+  CsvWriter csv(out);
+  csv.Header({"modality", "first_angle_deg", "increment_deg", "max_range_m"});
+  for (const auto& [name, g] : geometry) {
+    csv.Text(name).Number(g.first_angle_rad / kDeg).Number(g.increment_rad / kDeg);
+    csv.Number(g.max_range_m).EndRow();
+  }
+  csv.Close();
+}
+
 ratem::SampleStream ReadSamplesCsv(const std::string& path) {
   const std::vector<std::string> lines = ReadLines(path);
   const LineErrors errors(path);

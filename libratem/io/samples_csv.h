@@ -1,10 +1,12 @@
 #pragma once
 
+#include <map>
 #include <ostream>
 #include <string>
 
 #include "common/samples.h"
 #include "io/carmen.h"
+#include "scan/geometry.h"
 
 namespace ratem::io {
 
@@ -26,6 +28,19 @@ ratem::SampleStream ReadSamplesCsv(const std::string& path);
 // non-finite number, times out of order, or dimensions differing within a
 // modality.
 void WriteSamplesCsv(const ratem::SampleStream& stream, std::ostream& out);
+
+// Reads a beam geometry file: header
+// `modality,first_angle_deg,increment_deg,max_range_m`, then one row per
+// modality (each at most once, a valid name) whose range scans have that
+// geometry (scan::Geometry; angles in degrees). Throws LogError
+// "file:line: problem" for a bad header, name, number or geometry
+// (scan::GeometryProblem for one beam, so any count of beams the increment
+// allows), LogError as ReadLines does.
+std::map<std::string, scan::Geometry> ReadGeometryCsv(const std::string& path);
+
+// Writes `geometry` in the format ReadGeometryCsv reads, numbers in their
+// shortest exact form (an angle read back may differ in its last bit).
+void WriteGeometryCsv(const std::map<std::string, scan::Geometry>& geometry, std::ostream& out);
 
 // Reads the UCI wall-following sonar file (plain or gzip): header
 // `S1,...,S24,OUTPUT`, then rows of 24 finite non-negative ranges and a

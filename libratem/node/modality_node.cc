@@ -85,12 +85,13 @@ SampleOutput ModalityNode::OnSample(const Eigen::VectorXd& sample, Time t,
   std::optional<scan::Geometry> beams = geometry;
   if (scans) {
     const std::optional<scan::Geometry> configured = ConfiguredGeometry();
-    if (beams && configured && !(*beams == *configured)) {
+    if (beams && configured && !scan::SameGeometry(*beams, *configured)) {
       throw std::invalid_argument("the sample's beam geometry (" + scan::Describe(*beams) +
                                   ") differs from clustering.scan_* (" +
                                   scan::Describe(*configured) + ")");
     }
-    if (!beams)
+    // The configured geometry, when both say the same: one value for the network.
+    if (configured)
       beams = configured;
     if (!beams) {
       throw std::invalid_argument(
@@ -224,6 +225,11 @@ NodeStatus ModalityNode::status() const {
   s.map = map_.counters();
   s.cells_removed = clustering_.removed_count();
   s.cells_evicted = clustering_.evicted_count();
+  if (const clustering::PlaceClustering* p = clustering_.places()) {
+    s.match_inliers = p->min_inliers().value_or(0.0);
+    s.cached_keyframes = p->cached_keyframes();
+    s.places = p->counters();
+  }
   s.recognised = score_.recognised();
   s.scored_events = score_.scored_events();
   s.recognised_now = recognised_now_;

@@ -98,9 +98,14 @@ struct NodeStatus {
   mapping::MapCounters map;         // what the map removed
   std::uint64_t cells_removed = 0;  // by (13), (14) or the budget
   std::uint64_t cells_evicted = 0;  // by the budget
-  double coverage() const;          // predictions / scored events
-  double event_accuracy() const;    // event hits / scored events
-  double hit_rate() const;          // hits / predictions
+  // scan_match: the inlier floor in use (0 while "auto" chooses it), the
+  // keyframes whose search structures are cached, and what the matches did.
+  double match_inliers = 0.0;
+  std::size_t cached_keyframes = 0;
+  std::optional<clustering::PlaceCounters> places;
+  double coverage() const;        // predictions / scored events
+  double event_accuracy() const;  // event hits / scored events
+  double hit_rate() const;        // hits / predictions
 };
 
 // One modality: sensor clustering (2-1) feeding the temporal map (2-2, 3, 4),

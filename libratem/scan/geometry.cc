@@ -25,6 +25,13 @@ std::optional<std::string> GeometryProblem(const Geometry& g, std::size_t beams)
   return std::nullopt;
 }
 
+bool SameGeometry(const Geometry& a, const Geometry& b) {
+  constexpr double kSlack = 1e-9;
+  return std::abs(a.first_angle_rad - b.first_angle_rad) <= kSlack &&
+         std::abs(a.increment_rad - b.increment_rad) <= kSlack &&
+         std::abs(a.max_range_m - b.max_range_m) <= kSlack;
+}
+
 Geometry CarmenFlaserGeometry(std::size_t beams, double max_range_m) {
   const double increment = std::numbers::pi / static_cast<double>(beams == 0 ? 1 : beams);
   return Geometry{-std::numbers::pi / 2.0, increment, max_range_m};

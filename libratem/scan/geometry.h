@@ -30,6 +30,11 @@ inline constexpr double kMinRange = 0.01;
 // within 360 degrees; max_range_m in (kMinRange, 1000]; beams >= 1.
 std::optional<std::string> GeometryProblem(const Geometry& geometry, std::size_t beams);
 
+// Whether a and b describe the same beams: within 1e-9 radians and 1e-9 m
+// (a geometry written in degrees and read back, or computed another way,
+// differs in its last bits).
+bool SameGeometry(const Geometry& a, const Geometry& b);
+
 // The angle of beam i.
 inline double BeamAngle(const Geometry& geometry, std::size_t i) {
   return geometry.first_angle_rad + static_cast<double>(i) * geometry.increment_rad;

@@ -12,6 +12,40 @@ namespace {
 double PerScoredEvent(std::uint64_t n, std::uint64_t scored) {
   return scored == 0 ? 0.0 : static_cast<double>(n) / static_cast<double>(scored);
 }
+// Fills each modality's place quality, oracle and duration from the poses.
+void ScorePlacesOf(const SampleStream& stream,
+                   const std::vector<std::vector<std::pair<std::size_t, std::int64_t>>>& events,
+                   std::vector<SampleModalityReport>& reports) {
+  const std::size_t n = stream.modalities.size();
+  std::vector<std::vector<metrics::PlacedSample>> placed(n);
+  std::vector<std::vector<Pose>> poses(n);
+  std::vector<std::size_t> next(n, 0);
+  std::vector<std::int64_t> cell(n, -1);
+  std::vector<double> first(n, 0.0), last(n, 0.0);
+  std::vector<bool> seen(n, false);
+  for (std::size_t i = 0; i < stream.samples.size(); ++i) {
+    const TimedSample& s = stream.samples[i];
+    const std::uint32_t m = s.modality;
+    while (next[m] < events[m].size() && events[m][next[m]].first <= i)
+      cell[m] = events[m][next[m]++].second;
+    if (!seen[m])
+      first[m] = s.t;
+    seen[m] = true;
+    last[m] = s.t;
+    if (!s.pose)
+      continue;
+    placed[m].push_back({s.t, *s.pose, cell[m]});
+    poses[m].push_back(*s.pose);
+  }
+  for (std::size_t m = 0; m < n; ++m) {
+    reports[m].duration_s = last[m] - first[m];
+    if (placed[m].empty())
+      continue;
+    reports[m].places = metrics::ScorePlaces(placed[m], first[m] + 0.5 * (last[m] - first[m]));
+    reports[m].oracle = metrics::LeaderPlaces(poses[m]);
+  }
+}
+
 }  // namespace
 
 double SampleModalityReport::event_accuracy() const {
@@ -48,6 +82,9 @@ std::vector<SampleModalityReport> RunSampleEvaluation(
   std::vector<std::unordered_set<std::int64_t>> seen(n);
   std::vector<metrics::LocalisationScore> localisation(n);
   std::vector<std::size_t> events(n, 0);
+  // Per modality, (sample index, event) of every local event: the cell each
+  // sample was assigned to is that of the last event at or before it.
+  std::vector<std::vector<std::pair<std::size_t, std::int64_t>>> cell_events(n);
   for (const TimedSample& s : stream.samples)
     ++reports[s.modality].samples;
 
@@ -84,9 +121,11 @@ std::vector<SampleModalityReport> RunSampleEvaluation(
           localisation[r.modality].Record(r.winner, r.recognised && scored, row.pose->x,
                                           row.pose->y, row.event.t, scored, r.event);
         }
+        cell_events[r.modality].emplace_back(row.sample, r.event);
         if (trace)
           trace(row);
       });
+  ScorePlacesOf(stream, cell_events, reports);
   for (std::size_t m = 0; m < n; ++m) {
     reports[m].ratem = run[m];
     reports[m].localisation_distances = localisation[m].distances();

@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "common/samples.h"
+#include "metrics/place_score.h"
 #include "sim/simulator.h"
 
 namespace ratem::sim {
@@ -46,6 +47,12 @@ struct SampleModalityReport {
   double localisation_recall = 0.0;
   std::uint64_t revisits = 0;
   double localisation_known = 0.0;  // LocalisationScore::known_share: revisits of a known place
+  // With poses: whether the cells are places (metrics::ScorePlaces over the
+  // second half of the modality's samples), and the distinct places the
+  // poses visited (metrics::LeaderPlaces, a ground-truth oracle).
+  metrics::PlaceQuality places;
+  metrics::OraclePlaces oracle;
+  double duration_s = 0.0;  // from the modality's first sample to its last
   // Receptor-exact predictions split by the ground truth of ratem-world.
   std::uint64_t in_range_predictions = 0;
   std::uint64_t in_range_hits = 0;

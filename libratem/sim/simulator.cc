@@ -114,7 +114,7 @@ void Emit(Bus& bus, const SampleStream& stream, std::uint32_t m, const node::Sam
     const TimedSample& c = stream.samples[pending.at(k)];
     bus.Send(m, step.activation);
     if (trace)
-      trace({Row(c.t, m, step.result), pending[k], c.pose, c.in_external_range});
+      trace({Row(c.t, m, step.result), pending[k], c.pose, c.in_external_range, step.alignment});
   }
   if (out.precision_chosen)
     pending = {};
@@ -123,7 +123,7 @@ void Emit(Bus& bus, const SampleStream& stream, std::uint32_t m, const node::Sam
   const TimedSample& s = stream.samples[i];
   bus.Send(m, out.step->activation);
   if (trace)
-    trace({Row(s.t, m, out.step->result), i, s.pose, s.in_external_range});
+    trace({Row(s.t, m, out.step->result), i, s.pose, s.in_external_range, out.step->alignment});
 }
 }  // namespace
 
@@ -134,12 +134,18 @@ std::vector<ModalityReport> RunSampleSimulation(
   // Per modality, the samples that choose its precision ("auto"): their
   // events come when it is chosen.
   std::vector<std::vector<std::size_t>> calibrating(stream.modalities.size());
+  std::vector<std::optional<scan::Geometry>> geometry(stream.modalities.size());
+  for (std::uint32_t m = 0; m < stream.modalities.size(); ++m) {
+    const auto g = stream.geometry.find(stream.modalities[m]);
+    if (g != stream.geometry.end())
+      geometry[m] = g->second;
+  }
   for (std::size_t i = 0; i < stream.samples.size(); ++i) {
     const TimedSample& s = stream.samples[i];
     bus.DeliverUntil(s.t);
     node::SampleOutput out;
     try {
-      out = bus.node(s.modality).OnSample(s.values, s.t);
+      out = bus.node(s.modality).OnSample(s.values, s.t, geometry[s.modality]);
     } catch (const std::invalid_argument&) {
       continue;
     }

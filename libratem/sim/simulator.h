@@ -66,12 +66,14 @@ struct SampleTraceRow {
   std::size_t sample = 0;
   std::optional<Pose> pose;
   bool in_external_range = false;
+  std::optional<clustering::Alignment> alignment;  // scan_match: the sample's, to the winner
 };
 
 // The same for raw samples: each node clusters its modality's samples (2-1),
-// and every cluster transition is an event of its map. A sample the node
-// refuses (wrong dimension, non-finite value) is skipped; NodeStatus::samples
-// counts only accepted ones.
+// and every cluster transition is an event of its map. Each sample goes with
+// its modality's beam geometry from stream.geometry, if any. A sample the
+// node refuses (wrong dimension, non-finite value, missing geometry) is
+// skipped; NodeStatus::samples counts only accepted ones.
 std::vector<ModalityReport> RunSampleSimulation(
     const SimOptions& options, const SampleStream& stream,
     const std::function<void(const SampleTraceRow&)>& trace = {});

@@ -297,6 +297,21 @@ int World::RoomAt(double x, double y) const {
   return -1;
 }
 
+std::optional<scan::Geometry> World::ScanGeometry(std::uint32_t m) const {
+  const auto fan = [](int beams, double range) {
+    const double increment = beams > 1 ? kPi / static_cast<double>(beams - 1) : kPi;
+    return scan::Geometry{beams > 1 ? -kPi / 2.0 : 0.0, increment, range};
+  };
+  switch (m) {
+    case kLaser:
+      return fan(options_.laser_beams, options_.laser_range_m);
+    case kExternal:
+      return fan(options_.external_beams, options_.external_range_m);
+    default:
+      return std::nullopt;
+  }
+}
+
 std::size_t World::Dimension(std::uint32_t m) const {
   switch (m) {
     case kLaser:

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "common/samples.h"
+#include "scan/geometry.h"
 
 namespace ratem::world {
 
@@ -86,6 +87,11 @@ class World {
   Pose robot_pose() const { return pose_; }
   // The number of values of a sample of modality m (0 for an unknown one).
   std::size_t Dimension(std::uint32_t m) const;
+  // The beam geometry of the lasers' scans (kLaser, kExternal: their beams
+  // spread over 180 degrees with both ends included, 180 / (n - 1) degrees
+  // apart; a range at the sensor's range is no return); nullopt for the
+  // sonar ring (each reading the nearest over a cone) and unknown ones.
+  std::optional<scan::Geometry> ScanGeometry(std::uint32_t m) const;
   // The options in force.
   const WorldOptions& options() const { return options_; }
 

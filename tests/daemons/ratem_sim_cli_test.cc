@@ -232,11 +232,11 @@ TEST_F(RatemSimCli, SampleRunComparesRatemAndMarkovOverTheScoredEvents) {
 // 475 events on 35 cells (raw p 25: 735 on 533), ACES 208 on 32 (391 on 337);
 // the Markov predictor names 0.27 and 0.25 of the events (issue 8's target
 // 0.2; the histogram front end gave 0.14 and 0.29, raw 0.04 and 0.01).
-TEST_F(RatemSimCli, DefaultFrontEndMakesEventsRecurOnTheRadishLasers) {
+TEST_F(RatemSimCli, SignedPairsMakesEventsRecurOnTheRadishLasers) {
   for (const char* name : {"intel", "aces"}) {
     const std::string log =
         std::string(RATEM_SOURCE_DIR) + "/tests/data/radish-" + name + "-corrected.log.gz";
-    const Result r = Run("--carmen " + log + " --warmup 100 --json");
+    const Result r = Run("--carmen " + log + " --warmup 100 --json --features laser=signed_pairs");
     ASSERT_EQ(r.code, 0) << r.err;
     const Json m = Modality(r, "laser");
     const double p = Num(m, "precision");
@@ -262,8 +262,9 @@ TEST_F(RatemSimCli, DefaultFrontEndMakesEventsRecurOnTheRadishLasers) {
     if (std::string(name) == "aces") {
       EXPECT_GE(Num(m, "event_accuracy"), Num(m, "prediction_event_accuracy") + 0.02);
     }
-    const Result e15 =
-        Run("--carmen " + log + " --warmup 100 --json --mapping.forecast_practice=0");
+    const Result e15 = Run("--carmen " + log +
+                           " --warmup 100 --json --mapping.forecast_practice=0 "
+                           "--features laser=signed_pairs");
     ASSERT_EQ(e15.code, 0) << e15.err;
     EXPECT_DOUBLE_EQ(Num(Modality(e15, "laser"), "event_accuracy"),
                      Num(m, "prediction_event_accuracy"))
@@ -313,19 +314,22 @@ std::string RoomLog(double fov_rad) {
 // The pairs front end needs the angle the beams span: ratem-sim takes it
 // from ROBOTLASER1's field of view (a note says so), as if it had been given;
 // one given otherwise is kept, with a warning, and makes other events.
-TEST_F(RatemSimCli, TakesTheScanGeometryFromTheLog) {
+TEST_F(RatemSimCli, TakesTheScanFieldOfViewFromTheLog) {
   const fs::path log = Write("wide.log", RoomLog(4.71238898));
-  const Result taken = Run("--carmen " + log.string() + " --json");
+  const std::string pairs = " --features laser=signed_pairs";
+  const Result taken = Run("--carmen " + log.string() + " --json" + pairs);
   ASSERT_EQ(taken.code, 0) << taken.err;
   EXPECT_NE(taken.err.find("laser: clustering.scan_fov_deg = 270 from the log"), std::string::npos)
       << taken.err;
-  const Result given = Run("--carmen " + log.string() + " --json --clustering.scan_fov_deg=270");
+  const Result given =
+      Run("--carmen " + log.string() + " --json --clustering.scan_fov_deg=270" + pairs);
   ASSERT_EQ(given.code, 0) << given.err;
   EXPECT_EQ(given.err.find("scan_fov_deg"), std::string::npos) << given.err;
   EXPECT_EQ(Report(taken), Report(given));
   EXPECT_GT(Num(Modality(taken, "laser"), "events"), 50) << taken.out;
 
-  const Result other = Run("--carmen " + log.string() + " --json --clustering.scan_fov_deg=200");
+  const Result other =
+      Run("--carmen " + log.string() + " --json --clustering.scan_fov_deg=200" + pairs);
   ASSERT_EQ(other.code, 0) << other.err;
   EXPECT_NE(other.err.find("clustering.scan_fov_deg = 200 as given, but the log's scans span 270"),
             std::string::npos)
@@ -334,7 +338,7 @@ TEST_F(RatemSimCli, TakesTheScanGeometryFromTheLog) {
 
   // A log at the default 180 degrees says nothing.
   const fs::path narrow = Write("narrow.log", RoomLog(3.14159265));
-  const Result plain = Run("--carmen " + narrow.string() + " --json");
+  const Result plain = Run("--carmen " + narrow.string() + " --json" + pairs);
   ASSERT_EQ(plain.code, 0) << plain.err;
   EXPECT_EQ(plain.err.find("scan_fov_deg"), std::string::npos) << plain.err;
 }
@@ -345,7 +349,17 @@ TEST_F(RatemSimCli, TakesTheScanGeometryFromTheLog) {
 // so instead of printing zeros silently.
 TEST_F(RatemSimCli, AStreamTooShortToChooseItsPrecisionIsReported) {
   const std::string log = std::string(RATEM_SOURCE_DIR) + "/tests/data/carmen-extract.log.gz";
-  const Result r = Run("--carmen " + log + " --json");
+  const Result places = Run("--carmen " + log + " --json");
+  ASSERT_EQ(places.code, 0) << places.err;
+  EXPECT_NE(places.err.find("laser: match_inliers = "), std::string::npos) << places.err;
+  EXPECT_NE(places.err.find(" chosen from the first 3 scans"), std::string::npos) << places.err;
+  EXPECT_GT(Num(Modality(places, "laser"), "events"), 0);
+  const Result no_precision = Run("--carmen " + log + " --precision laser=0.05 --json");
+  EXPECT_EQ(no_precision.code, 2);
+  EXPECT_NE(no_precision.err.find("clustering.place_radius_m"), std::string::npos)
+      << no_precision.err;
+
+  const Result r = Run("--carmen " + log + " --json --features laser=signed_pairs");
   ASSERT_EQ(r.code, 0) << r.err;
   const Json m = Modality(r, "laser");
   EXPECT_GT(Num(m, "events"), 0);
@@ -355,7 +369,8 @@ TEST_F(RatemSimCli, AStreamTooShortToChooseItsPrecisionIsReported) {
             std::string::npos)
       << r.err;
   EXPECT_EQ(r.err.find("never chose p"), std::string::npos) << r.err;
-  const Result fixed = Run("--carmen " + log + " --precision laser=0.05 --json");
+  const Result fixed =
+      Run("--carmen " + log + " --features laser=signed_pairs --precision laser=0.05 --json");
   ASSERT_EQ(fixed.code, 0) << fixed.err;
   const Json fixed_m = Modality(fixed, "laser");
   EXPECT_GT(Num(fixed_m, "events"), 0);
