@@ -93,7 +93,8 @@ struct Item {
   std::uint32_t modality = 0;
   std::int64_t event = 0;
   std::vector<float> values;
-  std::optional<double> t_s;  // a replayed input's own t_s, sent as it was
+  std::optional<double> t_s;                      // a replayed input's own t_s, sent as it was
+  std::optional<ratem::scan::Geometry> geometry;  // a range scan's beam geometry, sent with it
 };
 
 // Inputs of any number of modalities, in time order.
@@ -105,7 +106,7 @@ struct Items {
 Items FromEvents(const ratem::EventStream& s) {
   Items items{s.modalities, {}};
   for (const ratem::TimedEvent& e : s.events)
-    items.events.push_back({e.t, e.modality, e.event, {}, std::nullopt});
+    items.events.push_back({e.t, e.modality, e.event, {}, std::nullopt, std::nullopt});
   return items;
 }
 
@@ -117,7 +118,10 @@ Items FromSamples(const ratem::SampleStream& s) {
                        " values does not fit one datagram (at most " +
                        std::to_string(ratem::net::kMaxSampleValues) + ")");
     }
-    Item item{x.t, x.modality, 0, {}, std::nullopt};
+    Item item{x.t, x.modality, 0, {}, std::nullopt, std::nullopt};
+    const auto g = s.geometry.find(s.modalities[x.modality]);
+    if (g != s.geometry.end())
+      item.geometry = g->second;
     for (Eigen::Index i = 0; i < x.values.size(); ++i) {
       item.values.push_back(static_cast<float>(x.values[i]));
     }
@@ -178,6 +182,11 @@ Items FromLog(asio::io_context& io, const std::string& path, const ratem::net::K
       item.values.assign(s.values().begin(), s.values().end());
       if (s.has_t_s())
         item.t_s = s.t_s();
+      if (s.has_geometry()) {
+        item.geometry =
+            ratem::scan::Geometry{s.geometry().first_angle_rad(), s.geometry().increment_rad(),
+                                  s.geometry().max_range_m()};
+      }
     }
     items.events.push_back(std::move(item));
   }
@@ -331,6 +340,12 @@ class Feeder {
         s->add_values(v);
       if (t_s)
         s->set_t_s(*t_s);
+      if (ev.geometry) {
+        ratem::wire::ScanGeometry* g = s->mutable_geometry();
+        g->set_first_angle_rad(ev.geometry->first_angle_rad);
+        g->set_increment_rad(ev.geometry->increment_rad);
+        g->set_max_range_m(ev.geometry->max_range_m);
+      }
     }
     const std::vector<std::uint8_t> bytes = ratem::net::Encode(e, key_ ? &*key_ : nullptr);
     boost::system::error_code ec;
@@ -379,6 +394,7 @@ int main(int argc, char** argv) {
       "the sensor ports of ratemd daemons, at the file's times divided by --speed."};
   std::string events_file;
   std::string samples_file;
+  std::string geometry_file;
   std::string carmen_file;
   std::string uci_file;
   std::string replay_file;
@@ -394,6 +410,10 @@ int main(int argc, char** argv) {
   int passes = 1;
   app.add_option("--events", events_file, "events file, header t,modality,event");
   app.add_option("--samples", samples_file, "samples file, header t,modality,v0,v1,...");
+  app.add_option("--geometry", geometry_file,
+                 "with --samples: the beam geometry of its range scans, sent with each of them "
+                 "(header modality,first_angle_deg,increment_deg,max_range_m; ratem-world "
+                 "--csv writes one)");
   app.add_option("--carmen", carmen_file, "CARMEN log (.gz or plain): laser and odometry");
   app.add_option("--laser-to", laser_to, "with --carmen: HOST:PORT of the laser daemon");
   app.add_option("--odom-to", odom_to, "with --carmen: HOST:PORT of the odometry daemon");
@@ -439,6 +459,8 @@ int main(int argc, char** argv) {
       throw SetupError("--replay sends each input with its recorded t_s: no --with-time, --loop");
     if (allow_truncated && replay_file.empty())
       throw SetupError("--allow-truncated goes with --replay");
+    if (!geometry_file.empty() && samples_file.empty())
+      throw SetupError("--geometry goes with --samples (a CARMEN log and a replay carry theirs)");
     if (!laser_to.empty())
       to.push_back("laser=" + laser_to);
     if (!odom_to.empty())
@@ -455,7 +477,10 @@ int main(int argc, char** argv) {
     } else if (!events_file.empty()) {
       items = FromEvents(ratem::io::ReadEventsCsvFile(events_file));
     } else if (!samples_file.empty()) {
-      items = FromSamples(ratem::io::ReadSamplesCsv(samples_file));
+      ratem::SampleStream samples = ratem::io::ReadSamplesCsv(samples_file);
+      if (!geometry_file.empty())
+        samples.geometry = ratem::io::ReadGeometryCsv(geometry_file);
+      items = FromSamples(samples);
     } else if (!carmen_file.empty()) {
       ratem::io::CarmenOptions c;
       if (odom_to.empty())
@@ -465,8 +490,9 @@ int main(int argc, char** argv) {
         std::cerr << "ratem-feed: " << carmen_file << ": skipped " << log.skipped
                   << " malformed lines\n";
       }
-      // The daemon takes its front end's geometry from its own config; say
-      // what it needs where the log's scans are not the default 180 degrees.
+      // The beam geometry goes with each scan (scan_match); the pairs front
+      // ends take their field of view from the daemon's config: say what it
+      // needs where the log's scans are not the default 180 degrees.
       for (const auto& [modality, fov] : log.scan_fov_deg) {
         if (std::abs(fov - ratem::clustering::ClusteringOptions{}.scan_fov_deg) >
             ratem::io::kFovSlackDeg) {

@@ -146,9 +146,10 @@ class Sender {
   // True if samples of modality m are sent.
   bool routed(std::uint32_t m) const { return routes_[m].has_value(); }
 
-  // Sends the sample to its modality's route (if any), with t_s if `with_time`.
-  // Returns true if it was sent.
-  bool Send(const ratem::TimedSample& s, bool with_time) {
+  // Sends the sample to its modality's route (if any), with t_s if `with_time`
+  // and the beam geometry if given. Returns true if it was sent.
+  bool Send(const ratem::TimedSample& s, bool with_time,
+            const std::optional<ratem::scan::Geometry>& geometry) {
     if (!routes_[s.modality])
       return false;
     Route& route = *routes_[s.modality];
@@ -159,6 +160,12 @@ class Sender {
       out->add_values(v);
     if (with_time)
       out->set_t_s(s.t);
+    if (geometry) {
+      ratem::wire::ScanGeometry* g = out->mutable_geometry();
+      g->set_first_angle_rad(geometry->first_angle_rad);
+      g->set_increment_rad(geometry->increment_rad);
+      g->set_max_range_m(geometry->max_range_m);
+    }
     const std::vector<std::uint8_t> bytes = ratem::net::Encode(e, key_ ? &*key_ : nullptr);
     boost::system::error_code ec;
     socket_.send_to(asio::buffer(bytes), d.endpoint, 0, ec);
@@ -483,7 +490,7 @@ void RunLoop(const Args& args, Clock::time_point start, Setup& setup, Outcome& o
     ++out.counts.samples;
     ++out.counts.produced[s->modality];
     out.counts.in_range += s->in_external_range ? 1 : 0;
-    if (sender.Send(*s, args.with_time))
+    if (sender.Send(*s, args.with_time, sim.ScanGeometry(s->modality)))
       ++out.counts.sent[s->modality];
     WriteRows(*s, setup);
     if (!paced) {

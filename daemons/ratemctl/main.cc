@@ -15,6 +15,7 @@
 #include <cstdio>
 #include <iostream>
 #include <memory>
+#include <numbers>
 #include <optional>
 #include <random>
 #include <sstream>
@@ -434,6 +435,12 @@ std::string ResultLine(const ratem::net::ResultMessage& m) {
   }
   if (r.has_forecast_event())
     o << "  next event " << r.forecast_event();
+  if (r.has_alignment()) {
+    const ratem::wire::Alignment& a = r.alignment();
+    o << "  at dx " << Fixed(a.dx_m(), 3) << " dy " << Fixed(a.dy_m(), 3) << " m dtheta "
+      << Fixed(a.dtheta_rad() * 180.0 / std::numbers::pi, 1) << " deg (quality "
+      << Fixed(a.quality(), 2) << ")";
+  }
   o << "  H " << Fixed(r.h(), 3);
   return o.str();
 }
@@ -463,6 +470,12 @@ std::string ResultJson(const ratem::net::ResultMessage& m) {
   }
   if (r.has_forecast_event())
     j["forecast_event"] = r.forecast_event();
+  if (r.has_alignment()) {
+    j["dx_m"] = r.alignment().dx_m();
+    j["dy_m"] = r.alignment().dy_m();
+    j["dtheta_rad"] = r.alignment().dtheta_rad();
+    j["match_quality"] = r.alignment().quality();
+  }
   j["h"] = r.h();
   return ratem::tools::JsonLine(j);
 }

@@ -131,6 +131,16 @@ Problem CheckSensorSample(const wire::SensorSample& s) {
     if (Problem p = CheckFinite(v, "sensor_sample.values"); !p.empty())
       return p;
   }
+  if (s.has_geometry()) {
+    const wire::ScanGeometry& g = s.geometry();
+    for (const auto& [value, field] :
+         {std::pair{g.first_angle_rad(), "sensor_sample.geometry.first_angle_rad"},
+          std::pair{g.increment_rad(), "sensor_sample.geometry.increment_rad"},
+          std::pair{g.max_range_m(), "sensor_sample.geometry.max_range_m"}}) {
+      if (Problem p = CheckFinite(value, field); !p.empty())
+        return p;
+    }
+  }
   if (s.has_t_s())
     return CheckFinite(s.t_s(), "sensor_sample.t_s");
   return {};
@@ -156,6 +166,30 @@ Problem CheckResult(const wire::Result& r) {
   for (const auto& [value, field] : doubles) {
     if (Problem p = CheckFinite(value, field); !p.empty())
       return p;
+  }
+  if (r.has_alignment()) {
+    const wire::Alignment& a = r.alignment();
+    for (const auto& [value, field] : {std::pair{a.dx_m(), "result.alignment.dx_m"},
+                                       std::pair{a.dy_m(), "result.alignment.dy_m"},
+                                       std::pair{a.dtheta_rad(), "result.alignment.dtheta_rad"},
+                                       std::pair{a.quality(), "result.alignment.quality"}}) {
+      if (Problem p = CheckFinite(value, field); !p.empty())
+        return p;
+    }
+    if (!(a.quality() >= 0.0 && a.quality() <= 1.0))
+      return "result.alignment.quality is outside [0, 1]";
+  }
+  if (r.has_alignment()) {
+    const wire::Alignment& a = r.alignment();
+    for (const auto& [value, field] : {std::pair{a.dx_m(), "result.alignment.dx_m"},
+                                       std::pair{a.dy_m(), "result.alignment.dy_m"},
+                                       std::pair{a.dtheta_rad(), "result.alignment.dtheta_rad"},
+                                       std::pair{a.quality(), "result.alignment.quality"}}) {
+      if (Problem p = CheckFinite(value, field); !p.empty())
+        return p;
+    }
+    if (!(a.quality() >= 0.0 && a.quality() <= 1.0))
+      return "result.alignment.quality is outside [0, 1]";
   }
   if (r.event() < 0 || r.predicted_event() < 0 ||
       (r.has_forecast_event() && r.forecast_event() < 0))

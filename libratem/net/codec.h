@@ -40,9 +40,10 @@ inline constexpr std::uint32_t kVersion = 1;
 // The most values a SensorSample may carry. With the largest envelope header
 // (magic 5, version 2, a 32-byte sender 34, instance 9, a 10-byte sequence 11:
 // 61 bytes), the payload tag and length (4) and, inside the sample, the packed
-// field's tag and length (3) and t_s (9), n float values take 77 + 4 n bytes:
-// n = 322 is the largest with 77 + 4 n <= kMaxEnvelope (1366).
-inline constexpr std::size_t kMaxSampleValues = 322;
+// field's tag and length (3), t_s (9) and a geometry (tag and length 2, three
+// doubles 27), n float values take 106 + 4 n bytes: n = 315 is the largest
+// with 106 + 4 n <= kMaxEnvelope (1366).
+inline constexpr std::size_t kMaxSampleValues = 315;
 // A status reply's predictions_by_source and hits_by_source hold one count
 // per PredictionSource other than NONE (mapping::kPredictionSources), or none.
 inline constexpr int kStatusSources = 4;
@@ -91,7 +92,8 @@ struct Decoded {
 // bytes; a sender, or a non-empty receiver, that
 // is not a valid modality name (1..32 of [A-Za-z0-9_.-]); no payload; any non-finite double; an
 // Activation with activity outside [0, 1] or age_s outside [0, 3600]; a
-// SensorSample with no values or more than kMaxSampleValues; an EventSample
+// SensorSample with no values or more than kMaxSampleValues; a Result whose
+// alignment quality is outside [0, 1]; an EventSample
 // with event < 0; a Hello/Heartbeat listen that is neither empty nor a valid
 // "host:port" (ParseHostPort) of at most kMaxFieldString bytes; a string in a
 // PeerAddress, a PeerStatus or StatusReply.name longer than kMaxFieldString

@@ -271,8 +271,24 @@ void PeerNode::OnInput(const wire::Envelope& e, Time arrival) {
       v.resize(s.values_size());
       for (int i = 0; i < s.values_size(); ++i)
         v[i] = s.values(i);
-      const node::SampleOutput sampled = node_->OnSample(v, dated);
-      if (sampled.precision_chosen) {
+      std::optional<scan::Geometry> geometry;
+      if (s.has_geometry()) {
+        geometry = scan::Geometry{s.geometry().first_angle_rad(), s.geometry().increment_rad(),
+                                  s.geometry().max_range_m()};
+      }
+      const node::SampleOutput sampled = node_->OnSample(v, dated, geometry);
+      const clustering::PlaceClustering* places = node_->clustering().places();
+      if (sampled.precision_chosen && places) {
+        const clustering::ClusteringOptions& c = node_->options().clustering;
+        reporter_.Log(LogLevel::kInfo,
+                      "clustering.match_inliers = \"auto\" chose " +
+                          Number(places->min_inliers().value_or(0.0), "%.4g") + " from the first " +
+                          std::to_string(c.match_auto_scans) + " scans (" +
+                          Number(c.match_auto_factor, "%.3g") +
+                          " times the median inlier share of each scan's match to the one "
+                          "before; place radius " +
+                          Number(c.place_radius_m, "%.3g") + " m)");
+      } else if (sampled.precision_chosen) {
         const clustering::ClusteringOptions& c = node_->options().clustering;
         reporter_.Log(LogLevel::kInfo,
                       "clustering.precision = \"auto\" chose p = " +
@@ -358,6 +374,13 @@ void PeerNode::Publish(const node::StepOutput& step) {
   }
   if (step.forecast)
     r->set_forecast_event(*step.forecast);
+  if (step.alignment) {
+    wire::Alignment* a = r->mutable_alignment();
+    a->set_dx_m(step.alignment->dx_m);
+    a->set_dy_m(step.alignment->dy_m);
+    a->set_dtheta_rad(step.alignment->dtheta_rad);
+    a->set_quality(std::clamp(step.alignment->quality, 0.0, 1.0));
+  }
   r->set_h(std::clamp(node_->h(), 0.0, 1.0));
   EncodeInto(e, options_.output_key ? &*options_.output_key : nullptr, result_bytes_);
   for (const Endpoint& to : options_.outputs)

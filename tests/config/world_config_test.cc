@@ -52,7 +52,7 @@ TEST(WorldConfig, BadValueNamesTheKeyAndLine) {
   EXPECT_EQ(ErrorOf([&] { schema.ApplyToml("[world]\nseed = 2\n\nlaser_hz = 0\n", "w.toml"); }),
             "w.toml:4: key 'world.laser_hz': must be in (0, 1000] Hz (got 0)");
   EXPECT_EQ(ErrorOf([&] { schema.ApplyOverride("world.sonar_count", "400"); }),
-            "command line: key 'world.sonar_count': must be in [1, 330] (a sample must fit one "
+            "command line: key 'world.sonar_count': must be in [1, 315] (a sample must fit one "
             "datagram) (got 400)");
   EXPECT_EQ(ErrorOf([&] { schema.ApplyToml("world.seed = -1\n", "w.toml"); }),
             "w.toml:1: key 'world.seed': integer -1 out of range (must be >= 0)");

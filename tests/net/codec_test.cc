@@ -327,8 +327,13 @@ TEST(CodecTest, SensorSampleSize) {
   EXPECT_THROW(Encode(WithSensorSample(0)), std::invalid_argument);
   EXPECT_EQ(ErrorOf(WithSensorSample(1)), DecodeError::kNone);
 
-  // The largest envelope header: a 32-byte sender and the largest instance and sequence.
+  // The largest envelope header: a 32-byte sender and the largest instance and
+  // sequence, and a beam geometry.
   Envelope e = WithSensorSample(kMaxSampleValues);
+  wire::ScanGeometry* g = e.mutable_sensor_sample()->mutable_geometry();
+  g->set_first_angle_rad(-1.5707963267948966);
+  g->set_increment_rad(0.017453292519943295);
+  g->set_max_range_m(81.83);
   e.set_sender(std::string(32, 's'));
   e.set_instance(std::numeric_limits<std::uint64_t>::max());
   e.set_sequence(std::numeric_limits<std::uint64_t>::max());
@@ -345,6 +350,29 @@ TEST(CodecTest, SensorSampleSize) {
   EXPECT_LE(Stamped(small).ByteSizeLong(), kMaxEnvelope);
   EXPECT_EQ(ErrorOf(small), DecodeError::kInvalid);
   EXPECT_THROW(Encode(small), std::invalid_argument);
+}
+
+TEST(CodecTest, SampleGeometryAndResultAlignmentMustBeFinite) {
+  Envelope e = WithSensorSample(3);
+  e.mutable_sensor_sample()->mutable_geometry()->set_increment_rad(0.01);
+  e.mutable_sensor_sample()->mutable_geometry()->set_max_range_m(8.0);
+  EXPECT_EQ(ErrorOf(e), DecodeError::kNone);
+  e.mutable_sensor_sample()->mutable_geometry()->set_first_angle_rad(
+      std::numeric_limits<double>::quiet_NaN());
+  EXPECT_EQ(ErrorOf(e), DecodeError::kInvalid);
+  EXPECT_THROW(Encode(e), std::invalid_argument);
+
+  Envelope r = Base();
+  wire::Alignment* a = r.mutable_result()->mutable_alignment();
+  a->set_dx_m(0.3);
+  a->set_dtheta_rad(-0.1);
+  a->set_quality(1.0);
+  EXPECT_EQ(ErrorOf(r), DecodeError::kNone);
+  a->set_quality(1.01);
+  EXPECT_EQ(ErrorOf(r), DecodeError::kInvalid);
+  a->set_quality(0.5);
+  a->set_dy_m(std::numeric_limits<double>::infinity());
+  EXPECT_EQ(ErrorOf(r), DecodeError::kInvalid);
 }
 
 TEST(CodecTest, EventSampleMustNotBeNegative) {
