@@ -111,6 +111,25 @@ for m in "${modalities[@]}"; do
       'BEGIN { printf "%-9s %7d %7d %9d %6d %9.3f %8.3f %9.3f %7.3f %6d %8.0f\n", m, e, c, r, x, (p > 0 ? h / p : 0), cov, acc, H, a, l }'
 done
 
+# Does the map stop growing? Receptors added over the first and the last
+# quarter-run (240 virtual seconds of the default 720), from status.csv.
+window=$(awk -v d="$duration" -v s="$speed" 'BEGIN { w = d / 3; if (w > 240) w = 240; printf "%.1f", w / s }')
+for m in "${modalities[@]}"; do
+  awk -F, -v m="$m" -v w="$window" -v speed="$speed" '
+    $2 == m { t[n] = $1; r[n] = $6; n++ }
+    END {
+      if (n < 2) exit
+      first = 0; last = 0
+      for (i = 0; i < n; i++) {
+        if (t[i] <= t[0] + w) first = r[i] - r[0]
+        if (t[i] >= t[n - 1] - w && !found) { last = r[n - 1] - r[i]; found = 1 }
+      }
+      ratio = first > 0 ? last / first : 0
+      printf "   %s receptors: +%d over the first %.0f virtual s, +%d over the last %.0f (%.2f of the first)\n",
+        m, first, w * speed, last, w * speed, ratio
+    }' "$run/status.csv"
+done
+
 for p in "${pids[@]}"; do kill -TERM "$p" 2>/dev/null || true; done
 wait 2>/dev/null || true
 pids=()

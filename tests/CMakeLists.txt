@@ -20,6 +20,7 @@ endfunction()
 
 ratem_test(clustering_test SOURCES clustering/sensor_clustering_test.cc clustering/front_end_test.cc
            LIBS ratem_clustering)
+ratem_test(scan_test SOURCES scan/matcher_test.cc LIBS ratem_scan)
 ratem_test(mapping_test SOURCES mapping/temporal_map_test.cc mapping/mapping_options_test.cc
            mapping/map_bounds_test.cc mapping/context_test.cc LIBS ratem_mapping)
 ratem_test(metrics_test SOURCES metrics/prediction_score_test.cc metrics/evaluation_test.cc
