@@ -19,7 +19,8 @@ function(ratem_test name)
 endfunction()
 
 ratem_test(clustering_test SOURCES clustering/sensor_clustering_test.cc clustering/front_end_test.cc
-           LIBS ratem_clustering)
+           clustering/place_clustering_test.cc clustering/foreground_test.cc
+           LIBS ratem_clustering ratem_metrics ratem_world)
 ratem_test(scan_test SOURCES scan/matcher_test.cc LIBS ratem_scan)
 ratem_test(mapping_test SOURCES mapping/temporal_map_test.cc mapping/mapping_options_test.cc
            mapping/map_bounds_test.cc mapping/context_test.cc LIBS ratem_mapping)
@@ -39,7 +40,7 @@ ratem_test(net_test SOURCES net/codec_test.cc net/datagram_log_test.cc LIBS rate
 # virtual time: the peer scenarios of the daemon tests in seconds.
 ratem_test(net_sim_test SOURCES net/memory_transport_test.cc net/membership_test.cc
            net/peer_node_test.cc LIBS ratem_peer_node ratem_sim)
-ratem_test(persist_test SOURCES persist/snapshot_test.cc LIBS ratem_persist)
+ratem_test(persist_test SOURCES persist/snapshot_test.cc LIBS ratem_persist ratem_world)
 ratem_test(daemon_unit_test SOURCES daemons/peers_test.cc daemons/daemon_stop_test.cc
            LIBS ratemd_core)
 # The daemon tests run their daemons and feeders under SCHED_FIFO and measure
@@ -57,7 +58,8 @@ ratem_test(security_test SOURCES daemons/security_test.cc LIBS ratem_net nlohman
            LOCK realtime_daemons)
 target_include_directories(security_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/daemons)
 add_dependencies(security_test ratemd ratemctl)
-ratem_test(output_test SOURCES daemons/output_test.cc LIBS ratem_net nlohmann_json::nlohmann_json)
+ratem_test(output_test SOURCES daemons/output_test.cc LIBS ratem_net ratem_world
+           nlohmann_json::nlohmann_json)
 target_include_directories(output_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/daemons)
 add_dependencies(output_test ratemd ratemctl)
 # The attacks of docs/reliability.md: run by scripts/attacks.sh, not by ctest.

@@ -134,6 +134,8 @@ class PlaceClustering {
   const PlaceCounters& counters() const { return counters_; }
   // Keyframes whose search structures are cached now (at most match_cache).
   std::size_t cached_keyframes() const { return cache_.size(); }
+  // Cells in the descriptor index (every cell, exactly).
+  std::size_t indexed_keyframes() const { return index_.size(); }
 
  private:
   struct OutEdge {

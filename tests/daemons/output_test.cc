@@ -13,6 +13,7 @@
 #include "harness.h"
 #include "net/codec.h"
 #include "raw_peer.h"
+#include "world/world.h"
 
 namespace ratem::testing {
 namespace {
@@ -103,6 +104,72 @@ TEST(OutputTest, OneResultPerEventWithTheStandingPrediction) {
   EXPECT_GE(right, scored * 95 / 100);
   EXPECT_GE(recognised, scored * 9 / 10);
   EXPECT_GT(consumer.results.back().result.h(), 0.5);
+}
+
+// scan_match: each result carries where its sample lies relative to the
+// keyframe of the place it recognised. A scan without its beam geometry is
+// refused, counted and logged by name.
+TEST(OutputTest, ResultsOfScanMatchCarryTheAlignment) {
+  TempDir dir;
+  const DaemonPorts a = FreePorts();
+  Consumer consumer;
+  auto pa = StartDaemon("laser", a, {}, dir.path(),
+                        {"--output.to=" + consumer.socket.listen(), "--input.use_sample_time=true",
+                         "--clustering.features=scan_match", "--clustering.match_auto_scans=20"});
+  ASSERT_FALSE(
+      WaitFor(a, dir.path(), milliseconds(3000), [](const Json&) { return true; }).is_null())
+      << pa->Log();
+  world::WorldOptions o;
+  o.duration_s = 120;
+  o.external = false;
+  world::World sim(o);
+  const scan::Geometry g = *sim.ScanGeometry(world::kLaser);
+  RawPeer sensor("world", net::NewInstance());
+  int sent = 0;
+  while (const auto sample = sim.Next()) {
+    if (sample->modality != world::kLaser)
+      continue;
+    wire::Envelope env = sensor.Envelope();
+    wire::SensorSample* s = env.mutable_sensor_sample();
+    for (Eigen::Index i = 0; i < sample->values.size(); ++i)
+      s->add_values(static_cast<float>(sample->values[i]));
+    s->set_t_s(sample->t);
+    s->mutable_geometry()->set_first_angle_rad(g.first_angle_rad);
+    s->mutable_geometry()->set_increment_rad(g.increment_rad);
+    s->mutable_geometry()->set_max_range_m(g.max_range_m);
+    sensor.Send(a.input, env);
+    ++sent;
+    if (sent % 20 == 0)
+      std::this_thread::sleep_for(milliseconds(5));
+  }
+  consumer.Collect(milliseconds(500));
+  ASSERT_GT(consumer.results.size(), 20u) << pa->Log();
+  std::size_t founded = 0;
+  for (const net::ResultMessage& m : consumer.results) {
+    ASSERT_TRUE(m.result.has_alignment()) << m.sequence;
+    const wire::Alignment& al = m.result.alignment();
+    EXPECT_LE(std::hypot(al.dx_m(), al.dy_m()), 1.0 + 1e-9);
+    EXPECT_GT(al.quality(), 0.0);
+    EXPECT_LE(al.quality(), 1.0);
+    founded += al.quality() == 1.0 && al.dx_m() == 0.0 ? 1 : 0;
+  }
+  // Some results are revisits of a place founded before, not its founding scan.
+  EXPECT_LT(founded, consumer.results.size());
+  const Json s = Status(a, dir.path());
+  ASSERT_FALSE(s.is_null());
+  EXPECT_EQ(Num(s, "inputs_rejected"), 0) << pa->Log();
+  EXPECT_EQ(Num(s, "samples_in"), sent);
+
+  // Without a geometry the scan cannot be aligned: refused and said so.
+  wire::Envelope bare = sensor.Envelope();
+  for (int i = 0; i < 90; ++i)
+    bare.mutable_sensor_sample()->add_values(3.0F);
+  bare.mutable_sensor_sample()->set_t_s(121.0);
+  sensor.Send(a.input, bare);
+  const Json after = WaitFor(a, dir.path(), milliseconds(2000),
+                             [](const Json& j) { return Num(j, "inputs_rejected") >= 1; });
+  ASSERT_FALSE(after.is_null()) << pa->Log();
+  EXPECT_NE(pa->Log().find("needs the beam geometry"), std::string::npos) << pa->Log();
 }
 
 TEST(OutputTest, ResultsUnderAKeyOpenOnlyWithIt) {

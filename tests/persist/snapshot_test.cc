@@ -20,6 +20,7 @@
 
 #include "common/options_error.h"
 #include "snapshot.pb.h"
+#include "world/world.h"
 
 namespace ratem::persist {
 namespace {
@@ -1714,6 +1715,124 @@ TEST(SnapshotTest, ChosenPrecisionRoundTrips) {
   node::NodeOptions fixed = options;
   fixed.clustering.precision_auto = false;
   EXPECT_EQ(LoadKind(dir / "s", fixed), Kind::kFingerprint);
+}
+
+// A laser node on scan_match: its places (keyframes, edges with their
+// relative poses, the tracking state) go through the file and the restored
+// node continues exactly; a damaged place network is corrupt, and one
+// loaded under other features is learned with other parameters.
+class PlacesSnapshotTest : public ::testing::Test {
+ protected:
+  static node::NodeOptions PlaceOptions() {
+    node::NodeOptions o;
+    o.name = "laser";
+    o.clustering.features = clustering::Features::kScanMatch;
+    o.clustering.match_auto_scans = 30;
+    o.clustering.hysteresis = 0.8;
+    return o;
+  }
+
+  void SetUp() override {
+    world::WorldOptions w;
+    w.duration_s = 240;
+    w.external = false;
+    world::World sim(w);
+    geometry_ = *sim.ScanGeometry(world::kLaser);
+    while (const auto sample = sim.Next()) {
+      if (sample->modality == world::kLaser)
+        scans_.push_back({sample->t, sample->values});
+    }
+  }
+
+  std::optional<node::StepOutput> Feed(node::ModalityNode& n, std::size_t i) {
+    return n.OnSample(scans_[i].second, scans_[i].first, geometry_).step;
+  }
+
+  const TempDir dir_;
+  const std::string path_ = dir_ / "laser.snp";
+  scan::Geometry geometry_;
+  std::vector<std::pair<double, Eigen::VectorXd>> scans_;
+};
+
+TEST_F(PlacesSnapshotTest, KeyframesRoundTripAndTheNodeContinuesExactly) {
+  const node::NodeOptions options = PlaceOptions();
+  node::ModalityNode original(options);
+  const std::size_t half = scans_.size() / 2;
+  for (std::size_t i = 0; i < half; ++i)
+    Feed(original, i);
+  const clustering::ClusteringState state = original.clustering().ExportState();
+  ASSERT_TRUE(state.places);
+  ASSERT_GT(state.places->cells.size(), 10u);
+  ASSERT_GT(state.places->edges.size(), 10u);
+  SaveSnapshot(path_, DataOf(original, 5.0), ParametersFingerprint(options));
+  const SnapshotData loaded = LoadSnapshot(path_, options);
+  ASSERT_TRUE(loaded.clustering.places);
+  const clustering::PlaceState& a = *state.places;
+  const clustering::PlaceState& b = *loaded.clustering.places;
+  ASSERT_EQ(a.cells.size(), b.cells.size());
+  for (std::size_t i = 0; i < a.cells.size(); ++i) {
+    EXPECT_EQ(a.cells[i].id, b.cells[i].id);
+    EXPECT_EQ(a.cells[i].ranges, b.cells[i].ranges);
+    EXPECT_EQ(a.cells[i].geometry, b.cells[i].geometry);
+    EXPECT_EQ(a.cells[i].used, b.cells[i].used);
+  }
+  ASSERT_EQ(a.edges.size(), b.edges.size());
+  for (std::size_t i = 0; i < a.edges.size(); ++i) {
+    EXPECT_EQ(a.edges[i].from, b.edges[i].from);
+    EXPECT_EQ(a.edges[i].weight, b.edges[i].weight);
+    EXPECT_EQ(a.edges[i].relative.theta, b.edges[i].relative.theta);
+  }
+  EXPECT_EQ(a.offset->x, b.offset->x);
+  EXPECT_EQ(a.recent, b.recent);
+  EXPECT_EQ(a.min_inliers, b.min_inliers);
+  EXPECT_EQ(a.step.y, b.step.y);
+  node::ModalityNode restored(options, loaded.clustering, loaded.map, loaded.map_id);
+  std::size_t events = 0;
+  for (std::size_t i = half; i < scans_.size(); ++i) {
+    const auto x = Feed(original, i);
+    const auto y = Feed(restored, i);
+    ExpectStepEq(x, y);
+    ASSERT_EQ(x.has_value(), y.has_value());
+    if (x) {
+      ++events;
+      ASSERT_TRUE(x->alignment && y->alignment);
+      EXPECT_EQ(x->alignment->dx_m, y->alignment->dx_m);
+      EXPECT_EQ(x->alignment->quality, y->alignment->quality);
+    }
+  }
+  EXPECT_GT(events, 30u);
+}
+
+TEST_F(PlacesSnapshotTest, ADamagedPlaceNetworkIsCorrupt) {
+  const node::NodeOptions options = PlaceOptions();
+  node::ModalityNode n(options);
+  for (std::size_t i = 0; i < scans_.size() / 2; ++i)
+    Feed(n, i);
+  SaveSnapshot(path_, DataOf(n, 5.0), ParametersFingerprint(options));
+  const DecodedFile file = Decode(path_);
+  ASSERT_TRUE(file.payload.clustering().has_places());
+  const auto edited = [&](const std::function<void(Places&)>& edit) {
+    DecodedFile bad = file;
+    edit(*bad.payload.mutable_clustering()->mutable_places());
+    Encode(path_, bad);
+    return LoadKind(path_, options);
+  };
+  Encode(path_, file);
+  EXPECT_NO_THROW(LoadSnapshot(path_, options));
+  EXPECT_EQ(edited([](Places& p) { p.mutable_cells(0)->set_ranges(2, std::nanf("")); }),
+            Kind::kCorrupt);
+  EXPECT_EQ(edited([](Places& p) { p.mutable_cells(0)->mutable_geometry()->set_increment_rad(0); }),
+            Kind::kCorrupt);
+  EXPECT_EQ(edited([](Places& p) { p.mutable_edges(0)->set_to(p.next_id() + 3); }), Kind::kCorrupt);
+  EXPECT_EQ(edited([](Places& p) { p.mutable_edges(0)->set_weight(2.0); }), Kind::kCorrupt);
+  EXPECT_EQ(edited([](Places& p) { p.clear_winner(); }), Kind::kCorrupt);
+  EXPECT_EQ(edited([](Places& p) { p.set_min_inliers(-0.5); }), Kind::kCorrupt);
+  EXPECT_EQ(edited([](Places& p) { p.mutable_step()->set_x(INFINITY); }), Kind::kCorrupt);
+  // Places under a front end of vector cells: other parameters.
+  node::NodeOptions pairs = options;
+  pairs.clustering.features = clustering::Features::kSignedPairs;
+  Encode(path_, file);
+  EXPECT_EQ(LoadKind(path_, pairs), Kind::kFingerprint);
 }
 
 }  // namespace
