@@ -18,3 +18,6 @@ if(LCM_LIBRARY AND LCM_INCLUDE_DIR)
   target_link_libraries(wire_probe PRIVATE ${LCM_LIBRARY})
   target_compile_definitions(wire_probe PRIVATE RATEM_HAVE_LCM)
 endif()
+# The scan_match front end per scan against maps of 100 to 5 000 places.
+add_executable(places_bench places_bench.cc)
+target_link_libraries(places_bench PRIVATE ratem_clustering ratem_warnings)

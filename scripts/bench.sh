@@ -14,9 +14,13 @@
 # raw echo's; the peer and status ports under a garbage flood of the sensor
 # port against the quiet figures; and the interval jitter as the kernel and as
 # the loop date arrivals.
+# The scan_match front end (bench/places_bench.cc): its cost per scan against
+# maps of 100 to 5 000 places, 180 and 1 081 beams, as a share of a 40 Hz
+# lidar's period and as a ratio to the cost at 100 places.
 # Usage: scripts/bench.sh [--benchmark_min_time=SECONDS] [--longrun_events=N] [--wire-only]
-# --wire-only: only the wire benchmarks; their section of docs/benchmarks.md is
-# replaced and the rest kept.
+#        [--places-only]
+# --wire-only, --places-only: only those benchmarks; their section of
+# docs/benchmarks.md is replaced and the rest kept.
 # RATEM_BENCH_BUILD_DIR: an already configured build directory to build and
 # run in instead of build/ (which scripts/build.sh configures).
 set -euo pipefail
@@ -24,15 +28,17 @@ cd "$(dirname "$0")/.."
 
 bin=${RATEM_BENCH_BUILD_DIR:-build}
 if [ "$bin" = build ]; then
-  ./scripts/build.sh --target ratem_bench map_longrun wire_probe ratemd
+  ./scripts/build.sh --target ratem_bench map_longrun wire_probe places_bench ratemd
 else
-  cmake --build "$bin" -j "$(nproc)" --target ratem_bench map_longrun wire_probe ratemd
+  cmake --build "$bin" -j "$(nproc)" --target ratem_bench map_longrun wire_probe places_bench ratemd
 fi
 min_time=0.2
 longrun_events=1000000
 wire_only=0
+places_only=0
 for a in "$@"; do
   case "$a" in
+    --places-only) places_only=1 ;;
     --benchmark_min_time=*) min_time=${a#*=} ;;
     --longrun_events=*) longrun_events=${a#*=} ;;
     --wire-only) wire_only=1 ;;
@@ -116,6 +122,44 @@ wire_section() {
   echo "How: \`bench/wire_probe.cc\` (\`wire_probe latency|throughput|flood|jitter --help\`)."
   echo "<!-- wire:end -->"
 }
+places_section() {
+  echo "<!-- places:begin -->"
+  echo "### The scan_match front end per scan (bench/places_bench.cc)"
+  echo
+  echo "PlaceClustering::Observe against maps of random rooms, one keyframe each (the header of"
+  echo "bench/places_bench.cc says how they are made). tracked: scans that stay in the current"
+  echo "place and align to it from the last offset (the common case); lost: scans of rooms the"
+  echo "map has never seen, each matched without continuity to the recent winners and the"
+  echo "index's 10 nearest, then founding a place that evicts the least recently used one (the"
+  echo "worst case). Median of 3 runs of 200 scans. Targets (issue 26): at 2 000 places and"
+  echo "1 081 beams at most a quarter of the 25 ms period; at 5 000 places at most 2x the cost"
+  echo "at 100. The last column: lost scans that founded a place (the others aligned to a"
+  echo "random room that looked like theirs)."
+  echo
+  "$bin/bench/places_bench" --scans 200 --runs 3
+  echo "<!-- places:end -->"
+}
+replace_section() {  # replace_section NAME TEXT: the NAME section of docs/benchmarks.md
+  if [ -f docs/benchmarks.md ] && grep -q "<!-- $1:begin -->" docs/benchmarks.md; then
+    python3 - "$1" "$2" <<'PY'
+import sys
+p = "docs/benchmarks.md"
+s = open(p).read()
+a = s.index("<!-- %s:begin -->" % sys.argv[1])
+b = s.index("<!-- %s:end -->" % sys.argv[1]) + len("<!-- %s:end -->" % sys.argv[1])
+open(p, "w").write(s[:a] + sys.argv[2] + s[b:])
+PY
+  else
+    printf '\n%s\n' "$2" >> docs/benchmarks.md
+  fi
+  echo "wrote the $1 section of docs/benchmarks.md"
+}
+if [ "$places_only" -eq 1 ]; then
+  places=$(places_section)
+  echo "$places"
+  replace_section places "$places"
+  exit 0
+fi
 if [ "$wire_only" -eq 1 ]; then
   wire=$(wire_section)
   rm -f "$probe_log"
@@ -234,6 +278,8 @@ echo "$longrun"
 wire=$(wire_section)
 rm -f "$probe_log"
 echo "$wire"
+places=$(places_section)
+echo "$places"
 
 {
   echo "# Benchmarks"
@@ -247,6 +293,8 @@ echo "$wire"
   echo "$longrun"
   echo
   echo "$wire"
+  echo
+  echo "$places"
   echo
   echo "How the figures are made: \`bench/clustering_bench.cc\` prebuilds a network"
   echo "with the given number of cells and feeds a slowly varying stream near them;"

@@ -55,6 +55,183 @@ repeated() {  # repeated SEED "PATTERN" FILE
       t += 1.0 * (1 + 0.05 * (2 * rand() - 1)) } }' >"$3"
 }
 
+# Section 6 (issue 26): cells that are places. Reads the rows of sections 2-4
+# and runs the held-out seed, the main job's growth in virtual time and the
+# precision/recall sweeps.
+places_section() {
+echo
+echo "## 6. Places: cells that are places, a map that stops growing (issue 26)"
+echo
+echo "The laser's cells on scan_match (\\"now\\") against signed_pairs (\\"before\\": 22baccb's"
+echo "default, measured again here on the same inputs). The oracle is the world itself: the"
+echo "distinct places the robot's true poses visited, by leader clustering at 1 m and 45 degrees"
+echo "(metrics::LeaderPlaces, from the poses only; a change is a pose whose leader differs from"
+echo "the one before's). Growth is over the last 1200 s (the same seed's 2400 s run). Place"
+echo "precision: of the laser's samples in the second half whose cell had members 30 s or more"
+echo "earlier, the share within 1 m (median) of them; recall: of the revisits (within 1 m and 45"
+echo "degrees of a pose 30 s or more earlier), the share whose cell had such a member within 1 m"
+echo "(metrics::ScorePlaces). Recognitions: section 3's localisation precision and recall."
+echo "Seeds 1-3 are the tuning seeds; seed 4 was never looked at while tuning (held out)."
+echo
+echo "| seed | front end | oracle places | growth | cells | growth | cells / oracle | receptors | growth | receptors / oracle | events / min | oracle changes / min | events / changes |"
+echo "|---|---|---|---|---|---|---|---|---|---|---|---|---|"
+progress "places: held-out seed 4"
+"$world" --seed 4 --duration 2400 --csv "$work/world4_2400" 2>/dev/null
+"$world" --seed 4 --duration 3600 --csv "$work/world4" 2>/dev/null
+for run in "" _before; do
+  extra=(); [ "$run" = _before ] && extra=("${before_args[@]}")
+  "$sim" $(world_in "$work/world4_2400") "${world_args[@]}" "${extra[@]}" --json 2>/dev/null |
+    rows >"$work/w4_2400$run.rows"
+  "$sim" $(world_in "$work/world4") "${world_args[@]}" "${extra[@]}" --json 2>/dev/null |
+    rows >"$work/w4$run.rows"
+done
+rm -rf "$work/world4_2400" "$work/world4"
+: >"$work/places.targets"
+for seed in 1 2 3 4; do
+  for run in _before ""; do
+    a=$(grep '"name":"laser"' "$work/w${seed}_2400$run.rows"); b=$(grep '"name":"laser"' "$work/w$seed$run.rows")
+    front=scan_match; [ "$run" = _before ] && front=signed_pairs
+    label=$seed; [ $seed = 4 ] && label="4 (held out)"
+    minutes=$(awk -v d="$(get duration_s "$b")" 'BEGIN { print d / 60 }')
+    per_min() { awk -v n="$1" -v m="$minutes" 'BEGIN { printf "%.1f", n / m }'; }
+    echo "| $label | $front | $(get oracle_places "$b") | $(growth "$(get oracle_places "$a")" "$(get oracle_places "$b")") | $(get cells "$b") | $(growth "$(get cells "$a")" "$(get cells "$b")") | $(ratio "$(get cells "$b")" "$(get oracle_places "$b")") | $(get receptors "$b") | $(growth "$(get receptors "$a")" "$(get receptors "$b")") | $(ratio "$(get receptors "$b")" "$(get oracle_places "$b")") | $(per_min "$(get events "$b")") | $(per_min "$(get oracle_changes "$b")") | $(ratio "$(get events "$b")" "$(get oracle_changes "$b")") |"
+  done
+done
+echo
+echo "| seed | front end | place precision | place recall | revisits | loc. precision | loc. recall | hits/pred | coverage | event-acc | markov | in range: laser / sonar / external hits/pred |"
+echo "|---|---|---|---|---|---|---|---|---|---|---|---|"
+for seed in 1 2 3 4; do
+  for run in _before ""; do
+    b=$(grep '"name":"laser"' "$work/w$seed$run.rows")
+    front=scan_match; [ "$run" = _before ] && front=signed_pairs
+    label=$seed; [ $seed = 4 ] && label="4 (held out)"
+    in_range=""
+    for m in laser sonar external; do
+      l=$(grep "\"name\":\"$m\"" "$work/w$seed$run.rows")
+      in_range="$in_range / $(ratio "$(get in_range_hits "$l")" "$(get in_range_predictions "$l")")"
+    done
+    echo "| $label | $front | $(get place_precision "$b" | short) | $(get place_recall "$b" | short) | $(get place_revisits "$b") | $(get localisation_precision "$b" | short 4) | $(get localisation_recall "$b" | short 4) | $(get hit_rate "$b" | short) | $(get coverage "$b" | short) | $(get event_accuracy "$b" | short) | $(get markov_accuracy "$b" | short) | ${in_range# / } |"
+  done
+done
+echo
+echo "### Targets"
+echo
+echo "Every target of issue 26 at the defaults, \"before\" being signed_pairs on the same run."
+echo
+echo "| target | run | now | before | met |"
+echo "|---|---|---|---|---|"
+for seed in 1 2 3 4; do
+  label="ratem-world seed $seed"; [ $seed = 4 ] && label="ratem-world seed 4 (held out)"
+  a=$(grep '"name":"laser"' "$work/w${seed}_2400.rows"); b=$(grep '"name":"laser"' "$work/w$seed.rows")
+  a0=$(grep '"name":"laser"' "$work/w${seed}_2400_before.rows"); b0=$(grep '"name":"laser"' "$work/w${seed}_before.rows")
+  o=$(get oracle_places "$b"); o2=$(get oracle_places "$a")
+  og=$(awk -v a="$o2" -v b="$o" 'BEGIN { printf "%.1f", 100 * (b / a - 1) }')
+  pct() { awk -v a="$1" -v b="$2" 'BEGIN { printf "%.1f", 100 * (b / a - 1) }'; }
+  c=$(get cells "$b"); r=$(get receptors "$b"); c0=$(get cells "$b0"); r0=$(get receptors "$b0")
+  echo "| cells <= 1.5 x oracle places, receptors <= 2 x | $label | $c and $r for $o ($(ratio "$c" "$o")x, $(ratio "$r" "$o")x) | $c0 and $r0 ($(ratio "$c0" "$o")x, $(ratio "$r0" "$o")x) | $(yes_if "$c <= 1.5 * $o && $r <= 2 * $o") |"
+  cg=$(pct "$(get cells "$a")" "$c"); rg=$(pct "$(get receptors "$a")" "$r")
+  cg0=$(pct "$(get cells "$a0")" "$c0"); rg0=$(pct "$(get receptors "$a0")" "$r0")
+  echo "| growth over the last 1200 s <= oracle's + 5 points | $label | cells $cg %, receptors $rg %, oracle $og % | cells $cg0 %, receptors $rg0 % | $(yes_if "$cg <= $og + 5 && $rg <= $og + 5") |"
+  e=$(get events "$b"); e0=$(get events "$b0"); ch=$(get oracle_changes "$b")
+  echo "| events <= 2 x oracle place changes | $label | $e for $ch ($(ratio "$e" "$ch")x) | $e0 ($(ratio "$e0" "$ch")x) | $(yes_if "$e <= 2 * $ch") |"
+  pp=$(get place_precision "$b" | short); pr=$(get place_recall "$b" | short)
+  pp0=$(get place_precision "$b0" | short); pr0=$(get place_recall "$b0" | short)
+  echo "| place precision >= 0.85 at recall >= 0.7 | $label | $pp at $pr | $pp0 at $pr0 | $(yes_if "$pp >= 0.85 && $pr >= 0.7") |"
+  lp=$(get localisation_precision "$b" | short 4); lr=$(get localisation_recall "$b" | short 4)
+  lp0=$(get localisation_precision "$b0" | short 4); lr0=$(get localisation_recall "$b0" | short 4)
+  echo "| recognitions >= 0.95 precise at recall >= 0.6 | $label | $lp at $lr | $lp0 at $lr0 | $(yes_if "$lp >= 0.95 && $lr >= 0.6") |"
+  hp=$(get hit_rate "$b" | short); cv=$(get coverage "$b" | short)
+  hp0=$(get hit_rate "$b0" | short); cv0=$(get coverage "$b0" | short)
+  echo "| hits/pred >= 0.6 at coverage >= 0.6 | $label | $hp at $cv | $hp0 at $cv0 | $(yes_if "$hp >= 0.6 && $cv >= 0.6") |"
+  l=$(grep '"name":"laser"' "$work/w$seed.rows"); so=$(grep '"name":"sonar"' "$work/w$seed.rows"); ex=$(grep '"name":"external"' "$work/w$seed.rows")
+  xl=$(ratio "$(get in_range_hits "$l")" "$(get in_range_predictions "$l")"); xs=$(ratio "$(get in_range_hits "$so")" "$(get in_range_predictions "$so")")
+  xe=$(get hit_rate "$ex" | short)
+  echo "| external's hits/pred >= the internal ones' in its range | $label | external $xe, laser $xl, sonar $xs in range | - | $(yes_if "\\"$xe\\" != \\"-\\" && $xe >= $xl && $xe >= $xs" 2>/dev/null || echo no) |"
+done
+# The main job (scripts/run.sh: seed 1, 720 s, the daemons' settings, warm-up
+# 100), in virtual time: receptors after 240, 480 and 720 s.
+progress "places: the main job's receptor curve"
+"$world" --seed 1 --duration 720 --csv "$work/main" 2>/dev/null
+for d in 240 480 720; do
+  awk -F, -v d=$d 'NR == 1 || $1 <= d' "$work/main/samples.csv" >"$work/main/s$d.csv"
+  awk -F, -v d=$d 'NR == 1 || $1 <= d' "$work/main/poses.csv" >"$work/main/p$d.csv"
+  "$sim" --samples "$work/main/s$d.csv" --poses "$work/main/p$d.csv" --geometry "$work/main/geometry.csv" \
+    --clustering.hysteresis=0.8 --warmup 100 --json 2>/dev/null | rows | grep '"name":"laser"' >"$work/main$d.row"
+done
+r240=$(get receptors "$(cat "$work/main240.row")"); r480=$(get receptors "$(cat "$work/main480.row")"); r720=$(get receptors "$(cat "$work/main720.row")")
+last=$((r720 - r480))
+echo "| the laser's receptor curve bends: its last 240 s add less than a third of its first 240 s | main job (seed 1, 720 s, virtual time) | +$r240 then +$last ($(ratio "$last" "$r240") of the first) | - | $(yes_if "$last * 3 < $r240") |"
+rm -rf "$work/main"
+for log in intel aces; do
+  line=$(grep '"name":"laser"' <("$sim" --carmen tests/data/radish-$log-corrected.log.gz --warmup 100 --json 2>/dev/null | rows))
+  line0=$(grep '"name":"laser"' <("$sim" --carmen tests/data/radish-$log-corrected.log.gz --warmup 100 --features laser=signed_pairs --json 2>/dev/null | rows))
+  pp=$(get place_precision "$line" | short); pr=$(get place_recall "$line" | short)
+  pp0=$(get place_precision "$line0" | short); pr0=$(get place_recall "$line0" | short)
+  if [ $log = intel ]; then want="0.9 at recall >= 0.5"; test="$pp >= 0.9 && $pr >= 0.5"; else want="0.85 at recall >= 0.25"; test="$pp >= 0.85 && $pr >= 0.25"; fi
+  echo "| place precision >= $want | Radish $log | $pp at $pr ($(get place_revisits "$line") revisits) | $pp0 at $pr0 | $(yes_if "$test") |"
+done
+for log in freiburg-101 edmonton; do
+  line=$(grep '"name":"laser"' <("$sim" --carmen tests/data/radish-$log-corrected.log.gz --warmup 100 --json 2>/dev/null | rows))
+  line0=$(grep '"name":"laser"' <("$sim" --carmen tests/data/radish-$log-corrected.log.gz --warmup 100 --features laser=signed_pairs --json 2>/dev/null | rows))
+  echo "| report (held out, never tuned on) | Radish $log | place precision $(get place_precision "$line" | short) at recall $(get place_recall "$line" | short) ($(get place_revisits "$line") revisits), $(get cells "$line") cells | $(get place_precision "$line0" | short) at $(get place_recall "$line0" | short), $(get cells "$line0") cells | - |"
+done
+echo
+echo "The world's rooms alias by design (A and B nearly mirror each other; every room's corners"
+echo "look alike from close by), so one scan cannot always tell them apart; a held-out row"
+echo "is reported, never tuned on."
+echo
+echo "### Place precision against recall: scan_match and signed_pairs"
+echo
+echo "The laser alone. scan_match along clustering.match_auto_factor (the inlier floor, 0.6 to"
+echo "0.9; 0.8 is the default), signed_pairs along clustering.auto_factor (its precision, 0.25 to"
+echo "2; 1 is the default), on ratem-world seed 1 (3600 s) and the tuning logs."
+echo
+echo "| run | front end | setting | cells | place precision | place recall |"
+echo "|---|---|---|---|---|---|"
+progress "places: precision / recall sweeps"
+"$world" --seed 1 --duration 3600 --csv "$work/world1" 2>/dev/null
+: >"$work/places-pr.dat"
+for input in world intel aces; do
+  case $input in
+    world) args=($(world_in "$work/world1") "${world_args[@]}" --drop sonar --drop external) ;;
+    *) args=(--carmen tests/data/radish-$input-corrected.log.gz --warmup 100) ;;
+  esac
+  for f in 0.6 0.7 0.8 0.9; do
+    line=$("$sim" "${args[@]}" --clustering.match_auto_factor=$f --json 2>/dev/null | rows | grep '"name":"laser"')
+    echo "| $input | scan_match | match_auto_factor $f | $(get cells "$line") | $(get place_precision "$line" | short) | $(get place_recall "$line" | short) |"
+    echo "$input-scan_match $(get place_recall "$line") $(get place_precision "$line")" >>"$work/places-pr.dat"
+  done
+  for f in 0.25 0.5 1 2; do
+    line=$("$sim" "${args[@]}" --features laser=signed_pairs --clustering.auto_factor=$f --json 2>/dev/null | rows | grep '"name":"laser"')
+    echo "| $input | signed_pairs | auto_factor $f | $(get cells "$line") | $(get place_precision "$line" | short) | $(get place_recall "$line" | short) |"
+    echo "$input-signed_pairs $(get place_recall "$line") $(get place_precision "$line")" >>"$work/places-pr.dat"
+  done
+done
+rm -rf "$work/world1"
+{
+  echo "set terminal pngcairo size 800,560 noenhanced"
+  echo "set output '$plots/places-pr.png'"
+  echo "set title 'Cells as places: precision against recall (the laser alone)'"
+  echo "set xlabel 'place recall (revisits whose cell had an earlier member within 1 m)'"
+  echo "set ylabel 'place precision (samples within 1 m, median, of their cell)'"
+  echo "set xrange [0:1]; set yrange [0:1.05]; set key bottom left; set grid"
+  printf "plot"
+  sep=""
+  for series in $(cut -d' ' -f1 "$work/places-pr.dat" | sort -u); do
+    style=1; case $series in *signed_pairs) style=2 ;; esac
+    printf "%s '-' using 1:2 with linespoints dt %d lw 2 title '%s'" "$sep" "$style" "$series"
+    sep=","
+  done
+  echo
+  for series in $(cut -d' ' -f1 "$work/places-pr.dat" | sort -u); do
+    awk -v s="$series" '$1 == s { print $2, $3 }' "$work/places-pr.dat"
+    echo e
+  done
+} | gnuplot
+echo
+echo "![place precision against recall](plots/places-pr.png)"
+}
+
 out=$work/results.md
 {
 echo "# Results"
@@ -161,19 +338,30 @@ echo "same seed's run of 2400 s is the same world up to then)."
 echo
 echo "| seed | modality | cells at 2400 s | at 3600 s | growth | receptors at 2400 s | at 3600 s | growth | coverage | hits/pred | event-acc | markov | markov-4 | recurring |"
 echo "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
-# Default settings: every modality chooses its own precision ("auto"), the
-# laser takes the signed_pairs front end (ratem-sim's defaults, docs/design.md 3c, 3h).
+# Default settings (ratem-sim's): the laser takes scan_match (places,
+# docs/design.md "Places"), the external laser foreground, the sonar raw
+# samples at the precision "auto" chooses.
 world_args=(--clustering.hysteresis=0.8 --warmup 300)
+# The build before places (22baccb): the laser on signed_pairs and the external
+# laser on raw samples, both at "auto".
+before_args=(--features laser=signed_pairs --features external=raw --precision external=auto)
+world_in() {  # world_in DIR: ratem-sim's input arguments for a ratem-world --csv DIR
+  echo --samples "$1/samples.csv" --poses "$1/poses.csv" --geometry "$1/geometry.csv"
+}
 # The internal sensors alone at "auto" and at coarser precisions (section 5).
 declare -A sweep=([laser]="auto 0.09 0.1 0.11 0.12 0.15" [sonar]="auto 2.5 3.5 5")
 for seed in 1 2 3; do
   progress "ratem-world seed $seed"
   "$world" --seed $seed --duration 2400 --csv "$work/world${seed}_2400" 2>/dev/null
   "$world" --seed $seed --duration 3600 --csv "$work/world$seed" 2>/dev/null
-  "$sim" --samples "$work/world${seed}_2400/samples.csv" "${world_args[@]}" --json | rows >"$work/w${seed}_2400.rows"
+  "$sim" $(world_in "$work/world${seed}_2400") "${world_args[@]}" --json 2>/dev/null | rows >"$work/w${seed}_2400.rows"
+  "$sim" $(world_in "$work/world${seed}_2400") "${world_args[@]}" "${before_args[@]}" --json 2>/dev/null |
+    rows >"$work/w${seed}_2400_before.rows"
   rm -rf "$work/world${seed}_2400"
-  "$sim" --samples "$work/world$seed/samples.csv" --poses "$work/world$seed/poses.csv" "${world_args[@]}" --json \
+  "$sim" $(world_in "$work/world$seed") "${world_args[@]}" --json 2>/dev/null \
     $( [ $seed = 1 ] && echo --trace "$work/world.csv" ) | rows >"$work/w$seed.rows"
+  "$sim" $(world_in "$work/world$seed") "${world_args[@]}" "${before_args[@]}" --json 2>/dev/null |
+    rows >"$work/w${seed}_before.rows"
   for name in laser sonar external; do
     a=$(grep "\"name\":\"$name\"" "$work/w${seed}_2400.rows"); b=$(grep "\"name\":\"$name\"" "$work/w$seed.rows")
     echo "| $seed | $name | $(get cells "$a") | $(get cells "$b") | $(growth "$(get cells "$a")" "$(get cells "$b")") | $(get receptors "$a") | $(get receptors "$b") | $(growth "$(get receptors "$a")" "$(get receptors "$b")") | $(get coverage "$b" | short) | $(get hit_rate "$b" | short) | $(get event_accuracy "$b" | short) | $(get markov_accuracy "$b" | short) | $(get markov4_accuracy "$b" | short) | $(get recurring_share "$b" | short) |"
@@ -187,11 +375,11 @@ echo "event-acc 0.15-0.21 (seeds 1-3, the same inputs)."
 echo
 echo "## 3. The physical experiment (figure 3) on ratem-world"
 echo
-echo "The runs of section 2, 3600 s each, at ratem-sim's default settings: no per-modality"
-echo "precision. Every modality sets its own (clustering.precision = \"auto\"; column p is the"
-echo "value it chose from its first 300 samples); the on-board laser (90 beams, 5 Hz) takes the"
-echo "signed_pairs front end (3h), the sonar ring (16, 8 Hz) and the external laser on a corridor wall"
-echo "(90 beams, 5 Hz, sees the robot only within 4 m) raw samples (docs/design.md 3c)."
+echo "The runs of section 2, 3600 s each, at ratem-sim's default settings: the on-board laser"
+echo "(90 beams, 5 Hz) takes scan_match, its cells places of 1 m (column p: the place radius;"
+echo "section 6); the external laser on a corridor wall (90 beams, 5 Hz, sees the robot only"
+echo "within 4 m) takes foreground, cells of 0.5 m of where the robot is in its view; the sonar"
+echo "ring (16, 8 Hz) raw samples at the precision \"auto\" chooses from its first 300 (column p)."
 echo "Clustering hysteresis 0.8 (the winner changes only to a cell closer than 0.8 times the"
 echo "winner's distance; not in the paper, see docs/design.md 3a). Warm-up 300 events per modality."
 echo "\"in range\" / \"out\" split the internal sensors' hits/pred by whether the robot was in"
@@ -206,24 +394,28 @@ echo "| seed | modality | external daemon | p | cells | receptors | hits/pred | 
 echo "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
 for seed in 1 2 3; do
   progress "ratem-world seed $seed without the external sensor"
-  "$sim" --samples "$work/world$seed/samples.csv" --poses "$work/world$seed/poses.csv" "${world_args[@]}" \
-    --drop external --json | rows >"$work/w${seed}_without.rows"
+  "$sim" $(world_in "$work/world$seed") "${world_args[@]}" \
+    --drop external --json 2>/dev/null | rows >"$work/w${seed}_without.rows"
   for ext in with without; do
     file=$work/w$seed.rows; [ $ext = without ] && file=$work/w${seed}_without.rows
     while read -r line; do
       echo "| $seed | $(get name "$line") | $ext | $(get precision "$line" | short) | $(get cells "$line") | $(get receptors "$line") | $(get hit_rate "$line" | short) | $(get coverage "$line" | short) | $(ratio "$(get in_range_hits "$line")" "$(get in_range_predictions "$line")") | $(ratio "$(get out_range_hits "$line")" "$(get out_range_predictions "$line")") | $(get event_accuracy "$line" | short) | $(get markov_accuracy "$line" | short) | $(get localisation_median_m "$line" | fixed 4) | $(get localisation_precision "$line" | short 4) | $(get localisation_recall "$line" | short 4) | $(get localisation_known "$line" | short 4) | $(get prediction_event_accuracy "$line" | short) |"
     done <"$file"
   done
-  # The laser alone on each front end (docs/design.md 3h); on its default,
+  # The laser alone on each front end (docs/design.md 3h, "Places"); on
   # signed_pairs, the run at "auto" of the sweep below.
-  "$sim" --samples "$work/world$seed/samples.csv" --poses "$work/world$seed/poses.csv" "${world_args[@]}" \
-    --drop sonar --drop external --features laser=pairs --json | rows >"$work/w${seed}_pairs.rows"
-  # Each internal sensor alone along the precision axis (the receptors target).
+  "$sim" $(world_in "$work/world$seed") "${world_args[@]}" \
+    --drop sonar --drop external --features laser=pairs --json 2>/dev/null | rows >"$work/w${seed}_pairs.rows"
+  "$sim" $(world_in "$work/world$seed") "${world_args[@]}" \
+    --drop sonar --drop external --json 2>/dev/null | rows >"$work/w${seed}_scan_match.rows"
+  # Each internal sensor alone along the precision axis (the receptors target
+  # of issue 8; the laser on signed_pairs, where a precision means something).
   for name in laser sonar; do
-    others=(--drop external --drop sonar); [ $name = sonar ] && others=(--drop external --drop laser)
+    others=(--drop external --drop sonar --features laser=signed_pairs)
+    [ $name = sonar ] && others=(--drop external --drop laser)
     for p in ${sweep[$name]}; do
-      "$sim" --samples "$work/world$seed/samples.csv" --poses "$work/world$seed/poses.csv" "${world_args[@]}" \
-        "${others[@]}" --precision $name=$p --json --trace "$work/sweep$seed-$name-$p.csv" |
+      "$sim" $(world_in "$work/world$seed") "${world_args[@]}" \
+        "${others[@]}" --precision $name=$p --json --trace "$work/sweep$seed-$name-$p.csv" 2>/dev/null |
         rows >"$work/sweep$seed-$name-$p.rows"
     done
   done
@@ -259,16 +451,17 @@ for seed in 1 2 3; do
   done <"$work/w$seed.rows"
 done
 echo
-echo "### The laser's front end: signed_pairs against pairs"
+echo "### The laser's front end: scan_match against signed_pairs and pairs"
 echo
 echo "The laser alone (--drop sonar --drop external), the same runs' samples and settings, on"
-echo "the default front end and on pairs, the default before docs/design.md 3h: pairs cannot"
-echo "tell a place from its mirror image, and ratem-world's rooms A and B nearly are."
+echo "the default front end (scan_match), on signed_pairs (the default before it) and on pairs"
+echo "(the default before docs/design.md 3h: it cannot tell a place from its mirror image, and"
+echo "ratem-world's rooms A and B nearly are)."
 echo
 echo "| seed | front end | p | cells | receptors | hits/pred | coverage | event-acc | markov | loc. precision | loc. recall |"
 echo "|---|---|---|---|---|---|---|---|---|---|---|"
 for seed in 1 2 3; do
-  for f in signed_pairs pairs; do
+  for f in scan_match signed_pairs pairs; do
     line=$(cat "$work/w${seed}_$f.rows")
     echo "| $seed | $f | $(get precision "$line" | short) | $(get cells "$line") | $(get receptors "$line") | $(get hit_rate "$line" | short) | $(get coverage "$line" | short) | $(get event_accuracy "$line" | short) | $(get markov_accuracy "$line" | short) | $(get localisation_precision "$line" | short 4) | $(get localisation_recall "$line" | short 4) |"
   done
@@ -276,16 +469,17 @@ done
 echo
 echo "## 4. Recorded logs"
 echo
-echo "At ratem-sim's default settings (\"default\": the laser's signed_pairs front end, precision"
-echo "\"auto\", column p the value chosen), and, for comparison, raw samples at the fixed"
-echo "precisions the earlier tables used (\"raw p\"). The first 100 events of each log are not"
-echo "scored."
+echo "At ratem-sim's default settings (\"default\": the laser's scan_match front end, column p"
+echo "its place radius; the sonar's raw samples at the precision \"auto\" chooses), on the"
+echo "laser's earlier front ends (signed_pairs, pairs, histogram at \"auto\") and, for"
+echo "comparison, raw samples at the fixed precisions the earlier tables used (\"raw p\"). The"
+echo "first 100 events of each log are not scored."
 echo
 echo "| log | modality | setting | p | samples | cells | events | receptors | hits/pred | coverage | event-acc | markov | markov-4 | recurring | exact-NN hits/pred | loc. median m | loc. precision | loc. recall | known revisits | E15 event-acc |"
 echo "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
 run_log() {  # run_log LABEL SETTING ratem-sim-input-args...
   local label=$1 setting=$2; shift 2
-  "$sim" "$@" --warmup 100 --baselines --json | rows | while read -r line; do
+  "$sim" "$@" --warmup 100 --baselines --json 2>/dev/null | rows | while read -r line; do
     echo "| $label | $(get name "$line") | $setting | $(get precision "$line" | short) | $(get samples "$line") | $(get cells "$line") | $(get events "$line") | $(get receptors "$line") | $(get hit_rate "$line" | short) | $(get coverage "$line" | short) | $(get event_accuracy "$line" | short) | $(get markov_accuracy "$line" | short) | $(get markov4_accuracy "$line" | short) | $(get recurring_share "$line" | short) | $(get exact_hit_rate "$line" | short) | $(get localisation_median_m "$line" | fixed 4) | $(get localisation_precision "$line" | short 4) | $(get localisation_recall "$line" | short 4) | $(get localisation_known "$line" | short 4) | $(get prediction_event_accuracy "$line" | short) |"
   done
 }
@@ -296,23 +490,25 @@ aces=(--carmen tests/data/radish-aces-corrected.log.gz)
 run_log "UCI wall-following sonar (24, ~9 Hz)" default "${uci[@]}" | tee "$work/uci.row"
 run_log "UCI wall-following sonar (24, ~9 Hz)" "raw p 7" "${uci[@]}" --raw-front-ends --precision sonar=7
 run_log "Radish intel (laser every ~3 s)" default "${intel[@]}" | tee "$work/intel.row"
+run_log "Radish intel (laser every ~3 s)" signed_pairs "${intel[@]}" --features laser=signed_pairs
 run_log "Radish intel (laser every ~3 s)" pairs "${intel[@]}" --features laser=pairs
 run_log "Radish intel (laser every ~3 s)" histogram "${intel[@]}" --features laser=histogram
 run_log "Radish intel (laser every ~3 s)" "raw p 25" "${intel[@]}" --raw-front-ends --precision laser=25
 run_log "Radish ACES" default "${aces[@]}" | tee "$work/aces.row"
+run_log "Radish ACES" signed_pairs "${aces[@]}" --features laser=signed_pairs
 run_log "Radish ACES" pairs "${aces[@]}" --features laser=pairs
 run_log "Radish ACES" histogram "${aces[@]}" --features laser=histogram
 run_log "Radish ACES" "raw p 25" "${aces[@]}" --raw-front-ends --precision laser=25
 # Held out (tests/data/README.md): reported only, never tuned on, at the
 # default settings.
 run_log "Radish Freiburg 101 (held out, 360 beams)" default --carmen tests/data/radish-freiburg-101-corrected.log.gz | tee "$work/freiburg.row"
-run_log "Radish Freiburg 101 (held out, 360 beams)" pairs --carmen tests/data/radish-freiburg-101-corrected.log.gz --features laser=pairs
+run_log "Radish Freiburg 101 (held out, 360 beams)" signed_pairs --carmen tests/data/radish-freiburg-101-corrected.log.gz --features laser=signed_pairs
 run_log "Radish Edmonton (held out)" default --carmen tests/data/radish-edmonton-corrected.log.gz | tee "$work/edmonton.row"
-run_log "Radish Edmonton (held out)" pairs --carmen tests/data/radish-edmonton-corrected.log.gz --features laser=pairs
-"$sim" "${uci[@]}" --trace "$work/uci.csv" >/dev/null
+run_log "Radish Edmonton (held out)" signed_pairs --carmen tests/data/radish-edmonton-corrected.log.gz --features laser=signed_pairs
+"$sim" "${uci[@]}" --trace "$work/uci.csv" >/dev/null 2>&1
 ./scripts/plot-trace.sh "$work/uci.csv" "$plots/uci-sonar.png" "UCI wall-following sonar, default settings" >/dev/null
 for log in intel aces; do
-  "$sim" --carmen tests/data/radish-$log-corrected.log.gz --trace "$work/$log.csv" >/dev/null
+  "$sim" --carmen tests/data/radish-$log-corrected.log.gz --trace "$work/$log.csv" >/dev/null 2>&1
   ./scripts/plot-trace.sh "$work/$log.csv" "$plots/radish-$log.png" "Radish $log laser, default settings" 50 >/dev/null
 done
 echo
@@ -427,11 +623,11 @@ progress "precision / recall over alpha_high"
 for a in 0.65 0.7 0.8 0.9 0.93; do
   for input in world intel; do
     if [ $input = world ]; then
-      args=(--samples "$work/world1/samples.csv" --poses "$work/world1/poses.csv" "${world_args[@]}")
+      args=($(world_in "$work/world1") "${world_args[@]}")
     else
       args=("${intel[@]}" --warmup 100)
     fi
-    "$sim" "${args[@]}" --mapping.alpha_high=$a --json | rows | while read -r line; do
+    "$sim" "${args[@]}" --mapping.alpha_high=$a --json 2>/dev/null | rows | while read -r line; do
       name=$(get name "$line"); prec=$(get localisation_precision "$line"); rec=$(get localisation_recall "$line")
       [ -z "$prec" ] && continue
       echo "| $input | $name | $a | $(short 4 <<<"$prec") | $(short 4 <<<"$rec") | $(get revisits "$line") |"
@@ -466,8 +662,8 @@ echo
 echo "![precision and recall](plots/localisation-pr.png)"
 echo
 echo "On the tuning logs the precision moves localisation further than alpha_high does: the"
-echo "Radish intel and ACES lasers at the precision \"auto\" chooses and at others set by hand"
-echo "(\`--precision laser=P\`, after 100 events). known revisits is section 3's bound: the"
+echo "Radish intel and ACES lasers on signed_pairs (the default before scan_match) at the"
+echo "precision \"auto\" chooses and at others set by hand (\`--precision laser=P\`, after 100 events). known revisits is section 3's bound: the"
 echo "revisits whose event had come within 1 m of them before. markov-4 / markov: what context"
 echo "could add at that precision (section 4)."
 echo
@@ -477,7 +673,8 @@ progress "localisation on the logs along the precision axis"
 for log in intel aces; do
   for p in 0.3 auto 0.15 0.1 0.07 0.05; do
     [ $log = intel ] && args=("${intel[@]}") || args=("${aces[@]}")
-    "$sim" "${args[@]}" --warmup 100 --precision laser=$p --json | rows | while read -r line; do
+    "$sim" "${args[@]}" --warmup 100 --features laser=signed_pairs --precision laser=$p --json 2>/dev/null |
+      rows | while read -r line; do
       shown=$p; [ $p = auto ] && shown="auto ($(get precision "$line" | short))"
       echo "| $log | $shown | $(get cells "$line") | $(get receptors "$line") | $(get events "$line") | $(get revisits "$line") | $(get localisation_precision "$line" | short 4) | $(get localisation_recall "$line" | short 4) | $(get localisation_known "$line" | short 4) | $(get markov_accuracy "$line" | short) | $(get event_accuracy "$line" | short) | $(ratio "$(get markov4_accuracy "$line")" "$(get markov_accuracy "$line")") |" |
         sed 's/|  |/| - |/g; s/|  |/| - |/g'  # a log too short to score: "-"
@@ -519,6 +716,7 @@ done
 } | gnuplot
 echo
 echo "![confidence](plots/confidence.png)"
+places_section
 } >"$out"
 cat "$out" docs/results-notes.md >docs/results.md
 cat docs/results.md

@@ -80,7 +80,7 @@ class DistanceGrid {
  public:
   static constexpr double kGridResolution = 0.05;
   static constexpr double kDistanceUnit = 0.002;
-  static constexpr double kGridReach = 0.4;
+  static constexpr double kGridReach = 0.25;
 
   void Build(const PreparedScan& keyframe);
 
@@ -91,6 +91,10 @@ class DistanceGrid {
       return 255;
     return codes_[static_cast<std::size_t>(iy) * static_cast<std::size_t>(width_) +
                   static_cast<std::size_t>(ix)];
+  }
+  // Row iy of the codes, width() of them; iy must be in [0, height()).
+  const std::uint8_t* Row(int iy) const {
+    return codes_.data() + static_cast<std::size_t>(iy) * static_cast<std::size_t>(width_);
   }
   // The distance at (x, y), interpolated bilinearly between cell centres.
   double DistanceAt(double x, double y) const;
@@ -148,6 +152,10 @@ const char* RefusalName(Refusal refusal);
 struct MatchResult {
   Pose2 offset;             // the scan's sensor pose in the keyframe's frame
   double score = 0.0;       // mean fine kernel over the fine points, [0, 1]
+  double coarse = 0.0;      // the first level's best score (its kernel over the coarse points)
+  // Refused as kInliers after the first level: its score was far below the
+  // inlier floor, and the other figures were not computed.
+  bool abandoned = false;
   double inliers = 0.0;     // share of fine points within kInlierDistance
   double free_space = 0.0;  // the smaller of the two directions' agreement
   double weak_axis = 0.0;   // agreement of the returns that pin the weakest direction
