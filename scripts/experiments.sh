@@ -146,7 +146,9 @@ for seed in 1 2 3 4; do
   l=$(grep '"name":"laser"' "$work/w$seed.rows"); so=$(grep '"name":"sonar"' "$work/w$seed.rows"); ex=$(grep '"name":"external"' "$work/w$seed.rows")
   xl=$(ratio "$(get in_range_hits "$l")" "$(get in_range_predictions "$l")"); xs=$(ratio "$(get in_range_hits "$so")" "$(get in_range_predictions "$so")")
   xe=$(get hit_rate "$ex" | short)
-  echo "| external's hits/pred >= the internal ones' in its range | $label | external $xe, laser $xl, sonar $xs in range | - | $(yes_if "\\"$xe\\" != \\"-\\" && $xe >= $xl && $xe >= $xs" 2>/dev/null || echo no) |"
+  met=$(awk -v e="$xe" -v l="$xl" -v s="$xs" 'BEGIN {
+    print (e != "-" && l != "-" && s != "-" && e + 0 >= l + 0 && e + 0 >= s + 0) ? "yes" : "no" }')
+  echo "| external's hits/pred >= the internal ones' in its range | $label | external $xe, laser $xl, sonar $xs in range | - | $met |"
 done
 # The main job (scripts/run.sh: seed 1, 720 s, the daemons' settings, warm-up
 # 100), in virtual time: receptors after 240, 480 and 720 s.
