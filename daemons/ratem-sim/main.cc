@@ -515,6 +515,12 @@ void DropModalities(const std::vector<std::string>& drop, ratem::SampleStream& s
     kept.samples.push_back(std::move(x));
   }
   kept.skipped = samples.skipped;
+  for (const std::string& name : kept.modalities) {
+    if (const auto g = samples.geometry.find(name); g != samples.geometry.end())
+      kept.geometry.emplace(name, g->second);
+    if (const auto f = samples.scan_fov_deg.find(name); f != samples.scan_fov_deg.end())
+      kept.scan_fov_deg.emplace(name, f->second);
+  }
   samples = std::move(kept);
 }
 

@@ -158,7 +158,7 @@ void BindClusteringOptions(Schema& s, clustering::ClusteringOptions* o) {
           else
             throw std::invalid_argument("must be a number");
         },
-        help, "float", "");
+        help, "float", "unset");
   };
   geometry_key(
       "clustering.scan_first_angle_deg", &o->scan_first_angle_deg,

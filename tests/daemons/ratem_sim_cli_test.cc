@@ -385,6 +385,45 @@ TEST_F(RatemSimCli, AStreamTooShortToChooseItsPrecisionIsReported) {
       << standing.err;
 }
 
+// ratem-world's samples with its geometry.csv: the laser's places, the
+// external's foreground, the oracle and the place figures; a modality dropped
+// leaves the others' geometry; without the geometry the run stops, naming it.
+TEST_F(RatemSimCli, WorldSamplesTakeTheirGeometry) {
+  const fs::path world = fs::path(RATEM_BINARY_DIR) / "daemons" / "ratem-world";
+  ASSERT_TRUE(fs::exists(world)) << world;
+  const fs::path csv = dir_ / "world";
+  ASSERT_EQ(std::system(
+                (world.string() + " --seed 2 --duration 240 --csv " + csv.string() + " 2>/dev/null")
+                    .c_str()),
+            0);
+  const std::string in = "--samples " + (csv / "samples.csv").string() + " --poses " +
+                         (csv / "poses.csv").string() + " --geometry " +
+                         (csv / "geometry.csv").string() + " --warmup 50 --json";
+  const Result all = Run(in);
+  ASSERT_EQ(all.code, 0) << all.err;
+  EXPECT_NE(all.err.find("laser: beam geometry from the input: first -90.000 deg, increment "
+                         "2.0225 deg, max range 8.00 m"),
+            std::string::npos)
+      << all.err;
+  const Json laser = Modality(all, "laser");
+  EXPECT_EQ(Num(laser, "precision"), 1.0);  // the place radius
+  EXPECT_GT(Num(laser, "oracle_places"), 20);
+  EXPECT_GT(Num(laser, "place_judged"), 0);
+  EXPECT_LT(Num(laser, "cells"), 2 * Num(laser, "oracle_places"));
+  EXPECT_EQ(Num(Modality(all, "external"), "precision"), 0.5);
+  const Result alone = Run(in + " --drop sonar --drop external");
+  ASSERT_EQ(alone.code, 0) << alone.err;
+  EXPECT_EQ(Num(Modality(alone, "laser"), "cells"), Num(laser, "cells"));
+  const Result bare = Run("--samples " + (csv / "samples.csv").string() + " --json");
+  EXPECT_EQ(bare.code, 2);
+  EXPECT_NE(bare.err.find("needs the beam geometry"), std::string::npos) << bare.err;
+  const Result stray =
+      Run("--carmen " + std::string(RATEM_SOURCE_DIR) +
+          "/tests/data/carmen-extract.log.gz --geometry " + (csv / "geometry.csv").string());
+  EXPECT_EQ(stray.code, 2);
+  EXPECT_NE(stray.err.find("--geometry goes with --samples"), std::string::npos) << stray.err;
+}
+
 TEST_F(RatemSimCli, TableShowsThePapersFigure) {
   const Result r = Run("--scenario predictable --events 300 --warmup 30");
   ASSERT_EQ(r.code, 0) << r.err;
