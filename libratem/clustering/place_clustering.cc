@@ -11,6 +11,10 @@ namespace {
 
 // Recent winners tried as candidates, besides the graph and the index.
 constexpr std::size_t kRecent = 3;
+// Cells tried around the current one: this many edges away, at most this many.
+constexpr int kNeighbourDepth = 2;
+constexpr std::size_t kMaxNeighbours = 16;
+
 // The share of the smoothed step that each new step leaves.
 constexpr double kStepKeep = 0.7;
 
@@ -308,6 +312,7 @@ void PlaceClustering::Consider(CellId id, const scan::MatchResult& match,
                                std::optional<Candidate>* best) {
   if (!Accept(match))
     return;
+
   const double d = match.distance();
   if (!*best || d < (*best)->match.distance() ||
       (d == (*best)->match.distance() && id < (*best)->id))
@@ -349,27 +354,45 @@ Observation PlaceClustering::Cluster(const std::vector<float>& ranges,
     if (Accept(tracked))
       chosen = Candidate{*winner_, tracked};
   }
-  // Leaving the current cell, or more than halfway to its radius: its
-  // neighbours in the graph, each where its edge places it.
+  // Leaving the current cell, or more than halfway to its radius: the cells
+  // near it in the graph (kNeighbourDepth edges away, either way), each where
+  // the edges' relative poses place it, while that is within the window.
   const bool far = !chosen || chosen->match.distance() > 0.5 * options_.place_radius_m;
   if (winner_ && exit && far) {
     std::optional<Candidate> neighbour;
-    const Cell& current = cells_.at(*winner_);
-    for (const OutEdge& edge : current.out) {
-      const scan::Pose2 placed = Compose(scan::Inverse(edge.relative), *exit);
-      Consider(edge.to, MatchCell(edge.to, dense ? std::optional(placed) : std::nullopt),
-               &neighbour);
-      tried.push_back(edge.to);
+    // (cell, its keyframe in the current cell's frame), breadth first.
+    std::vector<std::pair<CellId, scan::Pose2>> near{{*winner_, scan::Pose2{}}};
+    std::size_t begin = 0;
+    for (int depth = 0; depth < kNeighbourDepth; ++depth) {
+      const std::size_t end = near.size();
+      for (std::size_t k = begin; k < end && near.size() < kMaxNeighbours + 1; ++k) {
+        const auto [id, placed] = near[k];
+        const auto add = [&](CellId other, const scan::Pose2& pose) {
+          if (near.size() < kMaxNeighbours + 1 &&
+              std::none_of(near.begin(), near.end(),
+                           [&](const auto& n) { return n.first == other; }))
+            near.emplace_back(other, pose);
+        };
+        const Cell& cell = cells_.at(id);
+        for (const OutEdge& edge : cell.out)
+          add(edge.to, Compose(placed, edge.relative));
+        for (const CellId source : cell.in) {
+          const auto& out = cells_.at(source).out;
+          const auto edge =
+              std::find_if(out.begin(), out.end(), [&](const OutEdge& e) { return e.to == id; });
+          if (edge != out.end())
+            add(source, Compose(placed, scan::Inverse(edge->relative)));
+        }
+      }
+      begin = end;
     }
-    for (const CellId source : current.in) {
-      const auto& out = cells_.at(source).out;
-      const auto edge =
-          std::find_if(out.begin(), out.end(), [&](const OutEdge& e) { return e.to == *winner_; });
-      if (edge == out.end() || std::find(tried.begin(), tried.end(), source) != tried.end())
+    for (std::size_t k = 1; k < near.size(); ++k) {
+      const auto& [id, placed] = near[k];
+      const scan::Pose2 there = Compose(scan::Inverse(placed), *exit);
+      if (std::hypot(there.x, there.y) > options_.match_window_m)
         continue;
-      const scan::Pose2 placed = Compose(edge->relative, *exit);
-      Consider(source, MatchCell(source, dense ? std::optional(placed) : std::nullopt), &neighbour);
-      tried.push_back(source);
+      Consider(id, MatchCell(id, dense ? std::optional(there) : std::nullopt), &neighbour);
+      tried.push_back(id);
     }
     // The paper's hysteresis: another cell takes over only when closer than
     // clustering.hysteresis times the current one.

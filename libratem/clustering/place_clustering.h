@@ -69,6 +69,7 @@ struct PlaceCounters {
   // Searches without continuity refused because the scan aligned to two
   // cells that the graph does not know to be neighbours.
   std::uint64_t refused_aliased = 0;
+
   std::uint64_t keyframes_prepared = 0;  // keyframe search structures built (cache misses)
   std::uint64_t joined_neighbour = 0;    // scans that changed cell to a neighbour in the graph
   std::uint64_t joined_search = 0;       // scans that joined a cell found without continuity
@@ -173,6 +174,7 @@ class PlaceClustering {
   scan::MatchResult MatchCell(CellId id, const std::optional<scan::Pose2>& prior);
   bool Accept(const scan::MatchResult& match);
   void Consider(CellId id, const scan::MatchResult& match, std::optional<Candidate>* best);
+
   CellId Insert(const std::vector<float>& ranges, const scan::Geometry& geometry);
   bool Depart(CellId from, CellId to, const scan::Pose2& relative);
   void RemoveEdge(CellId from, std::size_t index);

@@ -552,4 +552,13 @@ MatchResult Matcher::Match(const PreparedScan& scan, const PreparedScan& keyfram
   return result;
 }
 
+double Matcher::FreeSpace(const PreparedScan& scan, const PreparedScan& keyframe, const Pose2& pose,
+                          std::size_t* judged) const {
+  std::size_t forward_judged = 0, backward_judged = 0;
+  const double forward = Agreement(scan, keyframe, pose, &forward_judged, nullptr);
+  const double backward = Agreement(keyframe, scan, Inverse(pose), &backward_judged, nullptr);
+  *judged = std::min(forward_judged, backward_judged);
+  return std::min(forward, backward);
+}
+
 }  // namespace ratem::scan

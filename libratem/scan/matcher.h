@@ -150,9 +150,9 @@ const char* RefusalName(Refusal refusal);
 
 // The outcome of aligning a scan to a keyframe.
 struct MatchResult {
-  Pose2 offset;             // the scan's sensor pose in the keyframe's frame
-  double score = 0.0;       // mean fine kernel over the fine points, [0, 1]
-  double coarse = 0.0;      // the first level's best score (its kernel over the coarse points)
+  Pose2 offset;         // the scan's sensor pose in the keyframe's frame
+  double score = 0.0;   // mean fine kernel over the fine points, [0, 1]
+  double coarse = 0.0;  // the first level's best score (its kernel over the coarse points)
   // Refused as kInliers after the first level: its score was far below the
   // inlier floor, and the other figures were not computed.
   bool abandoned = false;
@@ -183,6 +183,12 @@ class Matcher {
   // so that where the scan pins nothing the estimate follows the prediction.
   MatchResult Match(const PreparedScan& scan, const PreparedScan& keyframe,
                     const DistanceGrid& grid, const std::optional<Pose2>& prior);
+
+  // The free-space agreement of `scan` at `pose` in `keyframe`'s frame: the
+  // smaller share of both scans' judged returns that agree with the other's
+  // ranges (the free-space gate), and in *judged the smaller count judged.
+  double FreeSpace(const PreparedScan& scan, const PreparedScan& keyframe, const Pose2& pose,
+                   std::size_t* judged) const;
 
   const MatchOptions& options() const { return options_; }
   void set_min_inliers(double value) { options_.min_inliers = value; }
