@@ -152,9 +152,9 @@ Figures Measure(std::size_t places, const Geometry& g, std::size_t beams, int sc
     std::vector<Eigen::VectorXd> queries;
     for (int i = 0; i < scans; ++i) {
       const double u = 0.3 * std::sin(0.067 * i);  // 2 cm steps, within 0.3 m
-      queries.push_back(
-          Cast(rooms[0], Pose2{keys[0].x + u, keys[0].y + 0.5 * u, keys[0].theta + 0.2 * u}, g,
-               beams, rng));
+      queries.push_back(Cast(rooms[0],
+                             Pose2{keys[0].x + u, keys[0].y + 0.5 * u, keys[0].theta + 0.2 * u}, g,
+                             beams, rng));
     }
     auto t0 = std::chrono::steady_clock::now();
     std::size_t events = 0;
