@@ -22,8 +22,8 @@ mkdir -p "$plots"
 rows() {  # one JSON object per modality per line
   sed 's/.*"modalities":\[//; s/\]}$//; s/},{/}\n{/g'
 }
-get() {  # get FIELD LINE: the first such key (by_source repeats "predictions" and "hits")
-  grep -o "\"$1\":\"\{0,1\}[^,}\"]*" <<<"$2" | head -1 | sed "s/^\"$1\":\"\{0,1\}//"
+get() {  # get FIELD LINE: the first such key (by_source repeats "predictions" and "hits"); empty if none
+  { grep -o "\"$1\":\"\{0,1\}[^,}\"]*" <<<"$2" || true; } | head -1 | sed "s/^\"$1\":\"\{0,1\}//"
 }
 source_of() {  # source_of SOURCE LINE: "hits/predictions" of one prediction source
   grep -o "\"$1\":{\"predictions\":[0-9]*,\"hits\":[0-9]*}" <<<"$2" | head -1 |

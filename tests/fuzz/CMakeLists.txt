@@ -16,3 +16,8 @@ ratem_fuzz(fuzz_readers fuzz_readers.cc ratem_io)
 add_executable(fuzz_seeds fuzz_seeds.cc)
 target_link_libraries(fuzz_seeds PRIVATE ratem_net)
 target_link_options(fuzz_seeds PRIVATE -fsanitize=fuzzer-no-link)
+
+# Writes the format-5 (places) snapshot seed of fuzz_snapshot.
+add_executable(make_places_seed make_places_seed.cc)
+target_link_libraries(make_places_seed PRIVATE ratem_persist ratem_world)
+target_link_options(make_places_seed PRIVATE -fsanitize=fuzzer-no-link)

@@ -57,6 +57,15 @@ int main(int argc, char** argv) {
       s->add_values(1.0f + 0.1f * static_cast<float>(i));
     s->set_t_s(12.5);
   }
+  {
+    auto* s = add("sensor_sample_geometry").mutable_sensor_sample();
+    for (int i = 0; i < 90; ++i)
+      s->add_values(2.0f + 0.05f * static_cast<float>(i % 20));
+    s->set_t_s(13.0);
+    s->mutable_geometry()->set_first_angle_rad(-1.5707963267948966);
+    s->mutable_geometry()->set_increment_rad(0.035299);
+    s->mutable_geometry()->set_max_range_m(8.0);
+  }
   add("event_sample").mutable_event_sample()->set_event(3);
   {
     auto* r = add("result").mutable_result();
@@ -72,6 +81,10 @@ int main(int argc, char** argv) {
     r->set_prediction_source(ratem::wire::PREDICTION_SOURCE_WINNER);
     r->set_forecast_event(4);
     r->set_h(0.7);
+    r->mutable_alignment()->set_dx_m(0.25);
+    r->mutable_alignment()->set_dy_m(-0.1);
+    r->mutable_alignment()->set_dtheta_rad(0.05);
+    r->mutable_alignment()->set_quality(0.9);
   }
   for (const auto& [name, envelope] : seeds) {
     const std::vector<std::uint8_t> bytes = ratem::net::Encode(envelope);
