@@ -366,7 +366,8 @@ Observation PlaceClustering::Cluster(const std::vector<float>& ranges,
     for (int depth = 0; depth < kNeighbourDepth; ++depth) {
       const std::size_t end = near.size();
       for (std::size_t k = begin; k < end && near.size() < kMaxNeighbours + 1; ++k) {
-        const auto [id, placed] = near[k];
+        const CellId id = near[k].first;
+        const scan::Pose2 placed = near[k].second;
         const auto add = [&](CellId other, const scan::Pose2& pose) {
           if (near.size() < kMaxNeighbours + 1 &&
               std::none_of(near.begin(), near.end(),
