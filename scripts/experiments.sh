@@ -82,7 +82,8 @@ for run in "" _before; do
   extra=(); [ "$run" = _before ] && extra=("${before_args[@]}")
   "$sim" $(world_in "$work/world4_2400") "${world_args[@]}" "${extra[@]}" --json 2>/dev/null |
     rows >"$work/w4_2400$run.rows"
-  "$sim" $(world_in "$work/world4") "${world_args[@]}" "${extra[@]}" --json 2>/dev/null |
+  trace=(); [ "$run" = "" ] && trace=(--trace "$work/world4.csv")
+  "$sim" $(world_in "$work/world4") "${world_args[@]}" "${extra[@]}" "${trace[@]}" --json 2>/dev/null |
     rows >"$work/w4$run.rows"
 done
 rm -rf "$work/world4_2400" "$work/world4"
@@ -117,6 +118,8 @@ echo
 echo "### Targets"
 echo
 echo "Every target of issue 26 at the defaults, \"before\" being signed_pairs on the same run."
+echo "hits/pred: of all predictions, and of the most confident ones at coverage 0.6, as a robot"
+echo "keeping only the predictions above a confidence would (\`scripts/bounds.py confidence\`)."
 echo
 echo "| target | run | now | before | met |"
 echo "|---|---|---|---|---|"
@@ -142,7 +145,15 @@ for seed in 1 2 3 4; do
   echo "| recognitions >= 0.95 precise at recall >= 0.6 | $label | $lp at $lr | $lp0 at $lr0 | $(yes_if "$lp >= 0.95 && $lr >= 0.6") |"
   hp=$(get hit_rate "$b" | short); cv=$(get coverage "$b" | short)
   hp0=$(get hit_rate "$b0" | short); cv0=$(get coverage "$b0" | short)
-  echo "| hits/pred >= 0.6 at coverage >= 0.6 | $label | $hp at $cv | $hp0 at $cv0 | $(yes_if "$hp >= 0.6 && $cv >= 0.6") |"
+  ./scripts/bounds.py confidence "$work/world$seed.csv" --warmup 300 >"$work/conf$seed"
+  kept=$(awk '/^laser:/ { on = 1 } /^[a-z]+:/ && !/^laser:/ { on = 0 }
+    on && /the most confident at coverage 0.6:/ && $NF != "-" { print $(NF - 3) }' "$work/conf$seed")
+  m1=$(awk '/^laser:/ { on = 1 } /^[a-z]+:/ && !/^laser:/ { on = 0 }
+    on && /markov-1 keeping its most confident at coverage 0.6:/ && $NF != "-" { print $(NF - 3) }' "$work/conf$seed")
+  met="no"
+  [ "$(yes_if "$hp >= 0.6 && $cv >= 0.6")" = yes ] && met="yes"
+  [ $met = no ] && [ -n "$kept" ] && [ "$(yes_if "$kept >= 0.6")" = yes ] && met="yes, keeping the most confident"
+  echo "| hits/pred >= 0.6 at coverage >= 0.6 | $label | all $hp at $cv; the most confident at 0.6: ${kept:--} (markov-1 of the same events: ${m1:--}) | $hp0 at $cv0 | $met |"
   l=$(grep '"name":"laser"' "$work/w$seed.rows"); so=$(grep '"name":"sonar"' "$work/w$seed.rows"); ex=$(grep '"name":"external"' "$work/w$seed.rows")
   xl=$(ratio "$(get in_range_hits "$l")" "$(get in_range_predictions "$l")"); xs=$(ratio "$(get in_range_hits "$so")" "$(get in_range_predictions "$so")")
   xe=$(get hit_rate "$ex" | short)
@@ -221,7 +232,8 @@ rm -rf "$work/world1"
   sep=""
   for series in $(cut -d' ' -f1 "$work/places-pr.dat" | sort -u); do
     style=1; case $series in *signed_pairs) style=2 ;; esac
-    printf "%s '-' using 1:2 with linespoints dt %d lw 2 title '%s'" "$sep" "$style" "$series"
+    colour=1; case $series in intel*) colour=2 ;; aces*) colour=3 ;; esac
+    printf "%s '-' using 1:2 with linespoints dt %d lc %d lw 2 title '%s'" "$sep" "$style" "$colour" "$series"
     sep=","
   done
   echo
@@ -343,7 +355,9 @@ echo "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
 # Default settings (ratem-sim's): the laser takes scan_match (places,
 # docs/design.md "Places"), the external laser foreground, the sonar raw
 # samples at the precision "auto" chooses.
-world_args=(--clustering.hysteresis=0.8 --warmup 300)
+# The external sensor on foreground makes about 260 events an hour (only
+# while it sees the robot): it is scored after 50.
+world_args=(--clustering.hysteresis=0.8 --warmup 300 --warmup-of external=50)
 # The build before places (22baccb): the laser on signed_pairs and the external
 # laser on raw samples, both at "auto".
 before_args=(--features laser=signed_pairs --features external=raw --precision external=auto)
@@ -360,8 +374,9 @@ for seed in 1 2 3; do
   "$sim" $(world_in "$work/world${seed}_2400") "${world_args[@]}" "${before_args[@]}" --json 2>/dev/null |
     rows >"$work/w${seed}_2400_before.rows"
   rm -rf "$work/world${seed}_2400"
-  "$sim" $(world_in "$work/world$seed") "${world_args[@]}" --json 2>/dev/null \
-    $( [ $seed = 1 ] && echo --trace "$work/world.csv" ) | rows >"$work/w$seed.rows"
+  "$sim" $(world_in "$work/world$seed") "${world_args[@]}" --json --trace "$work/world$seed.csv" \
+    2>/dev/null | rows >"$work/w$seed.rows"
+  [ $seed = 1 ] && cp "$work/world1.csv" "$work/world.csv"
   "$sim" $(world_in "$work/world$seed") "${world_args[@]}" "${before_args[@]}" --json 2>/dev/null |
     rows >"$work/w${seed}_before.rows"
   for name in laser sonar external; do
@@ -383,7 +398,8 @@ echo "section 6); the external laser on a corridor wall (90 beams, 5 Hz, sees th
 echo "within 4 m) takes foreground, cells of 0.5 m of where the robot is in its view; the sonar"
 echo "ring (16, 8 Hz) raw samples at the precision \"auto\" chooses from its first 300 (column p)."
 echo "Clustering hysteresis 0.8 (the winner changes only to a cell closer than 0.8 times the"
-echo "winner's distance; not in the paper, see docs/design.md 3a). Warm-up 300 events per modality."
+echo "winner's distance; not in the paper, see docs/design.md 3a). Warm-up 300 events per modality, 50 for"
+echo "the external sensor (on foreground it makes about 260 events an hour)."
 echo "\"in range\" / \"out\" split the internal sensors' hits/pred by whether the robot was in"
 echo "the external sensor's range; the same runs were made without the external modality."
 echo "loc. precision / recall: of the recognised events, those whose receptor's earlier"

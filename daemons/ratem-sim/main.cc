@@ -326,6 +326,7 @@ struct Args {
   bool baselines = false;
   std::vector<std::string> precisions;
   std::vector<std::string> features;
+  std::vector<std::string> warmups;
   bool raw_everywhere = false;
   std::string poses_file;
   std::string geometry_file;
@@ -411,6 +412,8 @@ std::optional<int> ParseArgs(int argc, char** argv, Args& args) {
       app, schema, &args.config_file, "TOML file of [clustering], [mapping], [fusion], [scenario]");
   app.add_option("--warmup", sim.node.warmup, "first N events of each modality not scored")
       ->capture_default_str();
+  app.add_option("--warmup-of", args.warmups,
+                 "MODALITY=N: the warm-up of one modality instead (may repeat)");
   app.add_option("--window", sim.node.h_window, "events in the window of H")->capture_default_str();
   app.add_option("--latency", sim.latency, "seconds the bus takes to deliver an activation")
       ->capture_default_str();
@@ -473,6 +476,19 @@ void SetFrontEnds(Args& args) {
     if (!kind)
       throw UsageError("--features " + f + ": expected " + ratem::clustering::FeaturesChoices());
     of(modality).features = *kind;
+  }
+  for (const std::string& w : args.warmups) {
+    const auto [modality, value] = split("--warmup-of", w);
+    std::size_t used = 0;
+    unsigned long n = 0;
+    try {
+      n = std::stoul(value, &used);
+    } catch (const std::exception&) {
+      used = 0;
+    }
+    if (used == 0 || used != value.size() || value.front() == '-')
+      throw UsageError("--warmup-of " + w + ": N is not a count of events");
+    sim.warmup_of[modality] = n;
   }
   for (const std::string& p : args.precisions) {
     const auto [modality, value] = split("--precision", p);

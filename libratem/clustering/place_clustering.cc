@@ -338,10 +338,8 @@ Observation PlaceClustering::Cluster(const std::vector<float>& ranges,
   const bool dense = std::hypot(step_.x, step_.y) <= 0.5 * scan::kTrackWindowM &&
                      std::abs(step_.theta) <= scan::kTrackWindowDeg * M_PI / 180.0;
   const std::optional<scan::Pose2> prior = dense ? exit : std::nullopt;
-  std::vector<CellId> tried;
   if (winner_ && exit) {
     const scan::MatchResult tracked = MatchCell(*winner_, prior);
-    tried.push_back(*winner_);
     if (tracked.accepted()) {
       // The step, smoothed: one jumpy match neither flips the stream to
       // sparse nor throws the next prediction off.
@@ -361,7 +359,8 @@ Observation PlaceClustering::Cluster(const std::vector<float>& ranges,
   if (winner_ && exit && far) {
     std::optional<Candidate> neighbour;
     // (cell, its keyframe in the current cell's frame), breadth first.
-    std::vector<std::pair<CellId, scan::Pose2>> near{{*winner_, scan::Pose2{}}};
+    std::vector<std::pair<CellId, scan::Pose2>>& near = near_cells_;
+    near.assign(1, {*winner_, scan::Pose2{}});
     std::size_t begin = 0;
     for (int depth = 0; depth < kNeighbourDepth; ++depth) {
       const std::size_t end = near.size();
@@ -393,7 +392,6 @@ Observation PlaceClustering::Cluster(const std::vector<float>& ranges,
       if (std::hypot(there.x, there.y) > options_.match_window_m)
         continue;
       Consider(id, MatchCell(id, dense ? std::optional(there) : std::nullopt), &neighbour);
-      tried.push_back(id);
     }
     // The paper's hysteresis: another cell takes over only when closer than
     // clustering.hysteresis times the current one.
@@ -412,8 +410,10 @@ Observation PlaceClustering::Cluster(const std::vector<float>& ranges,
     index_.Nearest(scan_.descriptor(), static_cast<std::size_t>(options_.match_candidates),
                    &nearest_);
     candidates_.insert(candidates_.end(), nearest_.begin(), nearest_.end());
-    std::vector<CellId> seen;
-    std::vector<CellId> accepted;
+    std::vector<CellId>& seen = seen_;
+    std::vector<CellId>& accepted = accepted_;
+    seen.clear();
+    accepted.clear();
     for (const CellId id : candidates_) {
       if (std::find(seen.begin(), seen.end(), id) != seen.end())
         continue;

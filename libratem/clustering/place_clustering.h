@@ -207,8 +207,12 @@ class PlaceClustering {
   std::list<CellId> cache_order_;  // most recently used first
   scan::PreparedScan scan_;        // the current sample, prepared
   PlaceCounters counters_;
+  // Scratch of one scan, kept: no allocation per scan once they have grown.
   std::vector<CellId> candidates_;
   std::vector<CellId> nearest_;
+  std::vector<std::pair<CellId, scan::Pose2>> near_cells_;
+  std::vector<CellId> seen_;
+  std::vector<CellId> accepted_;
 };
 
 }  // namespace ratem::clustering

@@ -87,12 +87,15 @@ std::vector<SampleModalityReport> RunSampleEvaluation(
   std::vector<std::vector<std::pair<std::size_t, std::int64_t>>> cell_events(n);
   for (const TimedSample& s : stream.samples)
     ++reports[s.modality].samples;
+  std::vector<std::size_t> warmup(n);
+  for (std::size_t m = 0; m < n; ++m)
+    warmup[m] = options.WarmupOf(stream.modalities[m]);
 
   const std::vector<ModalityReport> run =
       RunSampleSimulation(options, stream, [&](const SampleTraceRow& row) {
         const TraceRow& r = row.event;
         SampleModalityReport& report = reports[r.modality];
-        const bool scored = ++events[r.modality] > options.node.warmup;
+        const bool scored = ++events[r.modality] > warmup[r.modality];
         const std::uint64_t markov_hits = markov[r.modality].hits();
         const std::uint64_t markov_predictions = markov[r.modality].predictions();
         markov[r.modality].Observe(r.event);

@@ -29,6 +29,7 @@ class Bus {
       node::NodeOptions o = options.node;
       o.name = name;
       o.clustering = options.ClusteringOf(name);
+      o.warmup = options.WarmupOf(name);
       nodes_.push_back(std::make_unique<node::ModalityNode>(o));
     }
   }

@@ -25,6 +25,13 @@ struct SimOptions {
     const auto it = clustering_of.find(name);
     return it != clustering_of.end() ? it->second : node.clustering;
   }
+  // The warm-up of particular modalities (a sensor that sees the robot
+  // rarely makes few events); the others use node.warmup.
+  std::map<std::string, std::size_t> warmup_of;
+  std::size_t WarmupOf(const std::string& name) const {
+    const auto it = warmup_of.find(name);
+    return it != warmup_of.end() ? it->second : node.warmup;
+  }
 };
 
 // One row of the trace: a local event of one modality.

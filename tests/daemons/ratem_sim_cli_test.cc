@@ -232,6 +232,38 @@ TEST_F(RatemSimCli, SampleRunComparesRatemAndMarkovOverTheScoredEvents) {
 // 475 events on 35 cells (raw p 25: 735 on 533), ACES 208 on 32 (391 on 337);
 // the Markov predictor names 0.27 and 0.25 of the events (issue 8's target
 // 0.2; the histogram front end gave 0.14 and 0.29, raw 0.04 and 0.01).
+// The default laser front end, scan_match, on the tuning logs: cells that
+// are places (issue 26), far above signed_pairs. Measured (docs/results.md
+// section 6): intel place precision 0.89 at recall 0.44, 465 cells; ACES 0.45
+// at 0.22; signed_pairs 0.01-0.03 at 0.6-0.7.
+TEST_F(RatemSimCli, ScanMatchCellsArePlacesOnTheRadishLasers) {
+  for (const char* name : {"intel", "aces"}) {
+    const std::string log =
+        std::string(RATEM_SOURCE_DIR) + "/tests/data/radish-" + name + "-corrected.log.gz";
+    const Result r = Run("--carmen " + log + " --warmup 100 --json");
+    ASSERT_EQ(r.code, 0) << r.err;
+    EXPECT_NE(r.err.find("laser: beam geometry from the input: first -90.000 deg, increment "
+                         "1.0000 deg"),
+              std::string::npos)
+        << r.err;
+    const Json m = Modality(r, "laser");
+    EXPECT_EQ(Num(m, "precision"), 1.0) << name;  // the place radius, metres
+    EXPECT_GT(Num(m, "place_revisits"), 40) << name;
+    const Result pairs =
+        Run("--carmen " + log + " --warmup 100 --json --features laser=signed_pairs");
+    ASSERT_EQ(pairs.code, 0) << pairs.err;
+    const Json p = Modality(pairs, "laser");
+    if (std::string(name) == "intel") {
+      EXPECT_GT(Num(m, "place_precision"), 0.75) << r.out;
+      EXPECT_GT(Num(m, "place_recall"), 0.35) << r.out;
+    } else {
+      EXPECT_GT(Num(m, "place_precision"), 0.3) << r.out;
+      EXPECT_GT(Num(m, "place_recall"), 0.15) << r.out;
+    }
+    EXPECT_GT(Num(m, "place_precision"), Num(p, "place_precision") + 0.25) << name;
+  }
+}
+
 TEST_F(RatemSimCli, SignedPairsMakesEventsRecurOnTheRadishLasers) {
   for (const char* name : {"intel", "aces"}) {
     const std::string log =
@@ -411,6 +443,15 @@ TEST_F(RatemSimCli, WorldSamplesTakeTheirGeometry) {
   EXPECT_GT(Num(laser, "place_judged"), 0);
   EXPECT_LT(Num(laser, "cells"), 2 * Num(laser, "oracle_places"));
   EXPECT_EQ(Num(Modality(all, "external"), "precision"), 0.5);
+  // A sensor that makes few events takes a warm-up of its own.
+  const Result few = Run(in + " --warmup-of external=5");
+  ASSERT_EQ(few.code, 0) << few.err;
+  EXPECT_EQ(Num(Modality(few, "external"), "scored_events"),
+            Num(Modality(few, "external"), "events") - 5);
+  EXPECT_EQ(Num(Modality(few, "laser"), "scored_events"),
+            Num(Modality(all, "laser"), "scored_events"));
+  EXPECT_EQ(Run(in + " --warmup-of external=-3").code, 2);
+  EXPECT_EQ(Run(in + " --warmup-of external").code, 2);
   const Result alone = Run(in + " --drop sonar --drop external");
   ASSERT_EQ(alone.code, 0) << alone.err;
   EXPECT_EQ(Num(Modality(alone, "laser"), "cells"), Num(laser, "cells"));
