@@ -725,8 +725,8 @@ done
   echo "set xlabel 'published confidence, calibrated by the map (mean of a bin of 0.1)'"
   echo "set ylabel 'share right'"
   echo "set xrange [0:1]; set yrange [0:1]; set key top left; set grid"
-  echo "plot x with lines dt 2 title 'calibrated', '-' using 1:2 with linespoints title 'world laser', '-' using 1:2 with linespoints title 'world sonar', '-' using 1:2 with linespoints title 'world external', '-' using 1:2 with linespoints title 'intel laser'"
-  for series in "world laser" "world sonar" "world external" "intel laser"; do
+  echo "plot x with lines dt 2 title 'calibrated', '-' using 1:2 with linespoints title 'world laser', '-' using 1:2 with linespoints title 'world sonar', '-' using 1:2 with linespoints title 'intel laser'"
+  for series in "world laser" "world sonar" "intel laser"; do
     set -- $series
     awk -v m="$2:" '$1 ~ /:$/ { on = ($1 == m) } on && $1 == "confidence" && $3 >= 20 { gsub(",", ""); print $6, $8 }' "$work/$1.confidence"
     echo e

@@ -258,6 +258,11 @@ std::string ToJson(const ratem::wire::StatusReply& r) {
   j["cells_removed"] = r.cells_removed();
   j["cells_evicted"] = r.cells_evicted();
   j["precision"] = r.precision();
+  j["match_inliers"] = r.match_inliers();
+  j["keyframes_cached"] = r.keyframes_cached();
+  j["matches"] = r.matches();
+  j["matches_accepted"] = r.matches_accepted();
+  j["joins_refused_aliased"] = r.joins_refused_aliased();
   j["splits"] = r.splits();
   j["receptors_removed"] = r.receptors_removed();
   j["edges_removed"] = r.edges_removed();
@@ -310,7 +315,15 @@ std::string ToText(const ratem::wire::StatusReply& r) {
     << " s\n";
   o << "  inputs      samples " << r.samples_in() << "  events " << r.events_in() << "\n";
   o << "  clustering  precision "
-    << (r.precision() > 0 ? std::to_string(r.precision()) : std::string("(choosing)")) << "\n";
+    << (r.precision() > 0 ? std::to_string(r.precision()) : std::string("(choosing)"));
+  if (r.matches() > 0 || r.keyframes_cached() > 0) {
+    o << "  places: inlier floor "
+      << (r.match_inliers() > 0 ? Fixed(r.match_inliers(), 3) : std::string("(choosing)"))
+      << "  matches " << r.matches_accepted() << "/" << r.matches() << " accepted"
+      << "  aliased joins refused " << r.joins_refused_aliased() << "  keyframes cached "
+      << r.keyframes_cached();
+  }
+  o << "\n";
   o << "  map         id " << Hex(r.map_id()) << "  cells " << r.cells() << "  receptors "
     << r.receptors() << "  internal edges " << r.internal_edges() << "  cross edges "
     << r.cross_edges() << "  remote modalities " << r.remote_modalities() << "\n";

@@ -37,30 +37,36 @@ void BindChoice(Schema& s, std::string key, E* target, std::optional<E> (*parse)
       std::move(help), "string", std::string("\"") + name(*target) + "\"");
 }
 
+// A key that takes a number, which sets *number and clears *automatic, or
+// "auto", which sets *automatic.
+void BindNumberOrAuto(Schema& s, std::string key, double* number, bool* automatic,
+                      std::string problem, std::string help) {
+  s.BindCustom(
+      std::move(key),
+      [number, automatic, problem](const Value& v) {
+        if (v.kind == Value::Kind::kString && v.string == "auto") {
+          *automatic = true;
+        } else if (v.kind == Value::Kind::kFloat || v.kind == Value::Kind::kInteger) {
+          *number = v.kind == Value::Kind::kFloat ? v.number : static_cast<double>(v.integer);
+          *automatic = false;
+        } else {
+          throw std::invalid_argument(problem);
+        }
+      },
+      std::move(help), "float or \"auto\"",
+      *automatic ? std::string("\"auto\"") : NumberText(*number));
+}
+
 }  // namespace
 
 void BindClusteringOptions(Schema& s, clustering::ClusteringOptions* o) {
   s.Bind("clustering.alpha0", &o->alpha0, "adaptation parameter of a new cell, alpha_0 (2)(8)");
   s.Bind("clustering.lambda", &o->lambda, "rank decay lambda of (9)-(11)");
-  s.BindCustom(
-      "clustering.precision",
-      [o](const Value& v) {
-        if (v.kind == Value::Kind::kString) {
-          if (v.string != "auto")
-            throw std::invalid_argument("must be a distance > 0 or \"auto\"");
-          o->precision_auto = true;
-          return;
-        }
-        if (v.kind == Value::Kind::kFloat || v.kind == Value::Kind::kInteger) {
-          o->precision = v.kind == Value::Kind::kFloat ? v.number : static_cast<double>(v.integer);
-          o->precision_auto = false;
-          return;
-        }
-        throw std::invalid_argument("must be a distance > 0 or \"auto\"");
-      },
-      "precision p: a sample farther than this from every cell inserts one (feature units); "
-      "\"auto\": chosen from the first clustering.auto_samples samples and logged",
-      "float or \"auto\"", o->precision_auto ? std::string("\"auto\"") : NumberText(o->precision));
+  BindNumberOrAuto(s, "clustering.precision", &o->precision, &o->precision_auto,
+                   "must be a distance > 0 or \"auto\"",
+                   "precision p: a sample farther than this from every cell inserts one (feature "
+                   "units); \"auto\": chosen from the first clustering.auto_samples samples and "
+                   "logged");
   s.Bind("clustering.epsilon", &o->epsilon, "the scan stops at m cells within p * epsilon (6)");
   s.Bind("clustering.neighbours", &o->neighbours, "m of (6): cells within p * epsilon to find");
   s.Bind("clustering.h_alpha", &o->h_alpha, "samples for the winner's alpha to halve (11)");
@@ -109,28 +115,11 @@ void BindClusteringOptions(Schema& s, clustering::ClusteringOptions* o) {
          "scan_match: translations searched, +- metres, [place_radius_m, 5]");
   s.Bind("clustering.match_window_deg", &o->match_window_deg,
          "scan_match: rotations searched, +- degrees, (0, 180]");
-  s.BindCustom(
-      "clustering.match_inliers",
-      [o](const Value& v) {
-        if (v.kind == Value::Kind::kString) {
-          if (v.string != "auto")
-            throw std::invalid_argument("must be a share in [0, 1] or \"auto\"");
-          o->match_inliers_auto = true;
-          return;
-        }
-        if (v.kind == Value::Kind::kFloat || v.kind == Value::Kind::kInteger) {
-          o->match_inliers =
-              v.kind == Value::Kind::kFloat ? v.number : static_cast<double>(v.integer);
-          o->match_inliers_auto = false;
-          return;
-        }
-        throw std::invalid_argument("must be a share in [0, 1] or \"auto\"");
-      },
-      "scan_match: a match must leave at least this share of the scan's points within 0.1 m of "
-      "the keyframe; \"auto\": match_auto_factor times the median share of the first "
-      "match_auto_scans scans' matches to the scan before, logged",
-      "float or \"auto\"",
-      o->match_inliers_auto ? std::string("\"auto\"") : NumberText(o->match_inliers));
+  BindNumberOrAuto(s, "clustering.match_inliers", &o->match_inliers, &o->match_inliers_auto,
+                   "must be a share in [0, 1] or \"auto\"",
+                   "scan_match: a match must leave at least this share of the scan's points within "
+                   "0.1 m of the keyframe; \"auto\": match_auto_factor times the median share of "
+                   "the first match_auto_scans scans' matches to the scan before, logged");
   s.Bind("clustering.match_auto_scans", &o->match_auto_scans,
          "scan_match, match_inliers = \"auto\": scans that choose the floor (their events come "
          "once it is chosen), [3, 10000]");

@@ -10,6 +10,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstring>
+#include <initializer_list>
 #include <limits>
 #include <random>
 #include <stdexcept>
@@ -35,6 +36,15 @@ using Problem = std::string;
 Problem CheckFinite(double value, const char* field) {
   if (!std::isfinite(value))
     return std::string(field) + " is not finite";
+  return {};
+}
+
+// The first of `values` that is not finite, as CheckFinite says it.
+Problem CheckAllFinite(std::initializer_list<std::pair<double, const char*>> values) {
+  for (const auto& [value, field] : values) {
+    if (Problem p = CheckFinite(value, field); !p.empty())
+      return p;
+  }
   return {};
 }
 
@@ -133,13 +143,11 @@ Problem CheckSensorSample(const wire::SensorSample& s) {
   }
   if (s.has_geometry()) {
     const wire::ScanGeometry& g = s.geometry();
-    for (const auto& [value, field] :
-         {std::pair{g.first_angle_rad(), "sensor_sample.geometry.first_angle_rad"},
-          std::pair{g.increment_rad(), "sensor_sample.geometry.increment_rad"},
-          std::pair{g.max_range_m(), "sensor_sample.geometry.max_range_m"}}) {
-      if (Problem p = CheckFinite(value, field); !p.empty())
-        return p;
-    }
+    if (Problem p = CheckAllFinite({{g.first_angle_rad(), "sensor_sample.geometry.first_angle_rad"},
+                                    {g.increment_rad(), "sensor_sample.geometry.increment_rad"},
+                                    {g.max_range_m(), "sensor_sample.geometry.max_range_m"}});
+        !p.empty())
+      return p;
   }
   if (s.has_t_s())
     return CheckFinite(s.t_s(), "sensor_sample.t_s");
@@ -169,25 +177,12 @@ Problem CheckResult(const wire::Result& r) {
   }
   if (r.has_alignment()) {
     const wire::Alignment& a = r.alignment();
-    for (const auto& [value, field] : {std::pair{a.dx_m(), "result.alignment.dx_m"},
-                                       std::pair{a.dy_m(), "result.alignment.dy_m"},
-                                       std::pair{a.dtheta_rad(), "result.alignment.dtheta_rad"},
-                                       std::pair{a.quality(), "result.alignment.quality"}}) {
-      if (Problem p = CheckFinite(value, field); !p.empty())
-        return p;
-    }
-    if (!(a.quality() >= 0.0 && a.quality() <= 1.0))
-      return "result.alignment.quality is outside [0, 1]";
-  }
-  if (r.has_alignment()) {
-    const wire::Alignment& a = r.alignment();
-    for (const auto& [value, field] : {std::pair{a.dx_m(), "result.alignment.dx_m"},
-                                       std::pair{a.dy_m(), "result.alignment.dy_m"},
-                                       std::pair{a.dtheta_rad(), "result.alignment.dtheta_rad"},
-                                       std::pair{a.quality(), "result.alignment.quality"}}) {
-      if (Problem p = CheckFinite(value, field); !p.empty())
-        return p;
-    }
+    if (Problem p = CheckAllFinite({{a.dx_m(), "result.alignment.dx_m"},
+                                    {a.dy_m(), "result.alignment.dy_m"},
+                                    {a.dtheta_rad(), "result.alignment.dtheta_rad"},
+                                    {a.quality(), "result.alignment.quality"}});
+        !p.empty())
+      return p;
     if (!(a.quality() >= 0.0 && a.quality() <= 1.0))
       return "result.alignment.quality is outside [0, 1]";
   }

@@ -419,6 +419,13 @@ wire::StatusReply PeerNode::Status(Time now) const {
   r.set_cells_evicted(s.cells_evicted);
   r.set_precision(s.precision);
   r.set_splits(s.map.splits);
+  if (s.places) {
+    r.set_match_inliers(s.match_inliers);
+    r.set_keyframes_cached(s.cached_keyframes);
+    r.set_matches(s.places->matches);
+    r.set_matches_accepted(s.places->accepted);
+    r.set_joins_refused_aliased(s.places->refused_aliased);
+  }
   r.set_cell_edges(s.cell_edges);
   r.set_remote_modalities(s.remote_modalities);
   r.set_map_id(node_->map_id());

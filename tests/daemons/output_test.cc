@@ -159,6 +159,17 @@ TEST(OutputTest, ResultsOfScanMatchCarryTheAlignment) {
   ASSERT_FALSE(s.is_null());
   EXPECT_EQ(Num(s, "inputs_rejected"), 0) << pa->Log();
   EXPECT_EQ(Num(s, "samples_in"), sent);
+  // The places' own figures, and the floor "auto" chose, also in the log.
+  EXPECT_EQ(Num(s, "precision"), 1.0);  // the place radius
+  EXPECT_GT(Num(s, "match_inliers"), 0.5);
+  EXPECT_LT(Num(s, "match_inliers"), 1.0);
+  EXPECT_GT(Num(s, "matches"), sent / 2);
+  EXPECT_GT(Num(s, "matches_accepted"), 0);
+  EXPECT_LE(Num(s, "matches_accepted"), Num(s, "matches"));
+  EXPECT_GT(Num(s, "keyframes_cached"), 0);
+  EXPECT_LE(Num(s, "keyframes_cached"), 128);
+  EXPECT_NE(pa->Log().find("clustering.match_inliers = \"auto\" chose "), std::string::npos)
+      << pa->Log();
 
   // Without a geometry the scan cannot be aligned: refused and said so.
   wire::Envelope bare = sensor.Envelope();
