@@ -45,10 +45,13 @@ cleanup() {
 }
 trap cleanup EXIT
 
+# The external laser sees the robot rarely (about 40 events in 720 s): it is
+# scored after 10 events, the others after 100.
+declare -A warmup=([laser]=100 [sonar]=100 [external]=10)
 for m in "${modalities[@]}"; do
   "$bin/ratemd" --config "config/$m.toml" --snapshot.path="$run/$m.snp" \
     --net.key_file="$key" --input.key_file="$key" --output.to="127.0.0.1:$results_port" \
-    --output.to="127.0.0.1:$json_port" --input.use_sample_time=true --node.warmup=100 \
+    --output.to="127.0.0.1:$json_port" --input.use_sample_time=true --node.warmup=${warmup[$m]} \
     >"$run/$m.log" 2>&1 &
   pids+=($!)
 done
