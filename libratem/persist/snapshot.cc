@@ -17,6 +17,7 @@
 #include <filesystem>
 #include <limits>
 #include <string_view>
+#include <unordered_map>
 #include <unordered_set>
 #include <vector>
 
@@ -29,8 +30,8 @@ constexpr std::string_view kMagic = "RATEMSNP";
 constexpr std::size_t kHeaderSize = 8 + 4 + 8;
 constexpr std::size_t kTrailerSize = 4;
 
-// Canonical "key=value\n" lines of the parameters, for the fingerprint.
-class CanonicalText {
+// The parameters in their fixed order, as ParametersFingerprint lists them.
+class ParameterList {
  public:
   void Add(std::string_view key, double value) {
     std::array<char, 64> buffer{};
@@ -44,26 +45,18 @@ class CanonicalText {
   void Add(std::string_view key, clustering::Search value) {
     Line(key, clustering::SearchName(value));
   }
-  const std::string& text() const { return text_; }
+  // A value the hash leaves out (Parameter::implied).
+  void AddImplied(std::string_view key, std::string_view value) {
+    parameters_.push_back(Parameter{std::string(key), std::string(value), true});
+  }
+  std::vector<Parameter> Take() { return std::move(parameters_); }
 
  private:
   void Line(std::string_view key, std::string_view value) {
-    text_.append(key);
-    text_.push_back('=');
-    text_.append(value);
-    text_.push_back('\n');
+    parameters_.push_back(Parameter{std::string(key), std::string(value), false});
   }
-  std::string text_;
+  std::vector<Parameter> parameters_;
 };
-
-std::uint64_t Fnv1a64(std::string_view text) {
-  std::uint64_t hash = 0xcbf29ce484222325ull;
-  for (const char c : text) {
-    hash ^= static_cast<unsigned char>(c);
-    hash *= 0x100000001b3ull;
-  }
-  return hash;
-}
 
 // CRC-32 (IEEE 802.3, as gzip and PNG) of the payload: zlib's.
 std::uint32_t Crc32(const std::uint8_t* data, std::size_t size) {
@@ -176,10 +169,16 @@ clustering::PlaceState GetPlaces(const Places& from) {
   return to;
 }
 
-Snapshot ToProto(const SnapshotData& data, std::uint64_t fingerprint) {
+Snapshot ToProto(const SnapshotData& data, const Fingerprint& fingerprint) {
   Snapshot s;
   s.set_format_version(kSnapshotFormat);
-  s.set_parameters_fingerprint(fingerprint);
+  s.set_parameters_fingerprint(fingerprint.hash);
+  for (const Parameter& p : fingerprint.parameters) {
+    ParameterEntry* out = s.add_parameters();
+    out->set_key(p.key);
+    out->set_value(p.value);
+    out->set_implied(p.implied);
+  }
   s.set_modality(data.modality);
   s.set_saved_at_s(data.saved_at_s);
   Clustering* c = s.mutable_clustering();
@@ -470,6 +469,52 @@ std::string UtcStamp() {
   return std::string(buffer.data(), n);
 }
 
+// What follows "learned with other algorithm parameters" in the refusal of a
+// snapshot whose fingerprint is `snapshot` under parameters whose fingerprint
+// is `now` (their hashes differ): each parameter that differs, in `now`'s
+// order, then those that only the snapshot lists; at most kMaxNamed.
+std::string WhichDiffer(const Fingerprint& snapshot, const Fingerprint& now) {
+  if (snapshot.parameters.empty()) {
+    return " (the snapshot predates the list of parameters in snapshots, so which differ is not "
+           "known)";
+  }
+  if (HashParameters(snapshot.parameters) != snapshot.hash)
+    return " (the snapshot's list of parameters does not match its fingerprint)";
+  // The first value of each key (a file may list one twice).
+  std::unordered_map<std::string_view, std::string_view> then;
+  for (const Parameter& p : snapshot.parameters)
+    then.emplace(p.key, p.value);
+  constexpr std::size_t kMaxNamed = 64;
+  constexpr std::string_view kNotUsed = "not used";
+  std::string text;
+  std::size_t named = 0;
+  const auto differ = [&](std::string_view key, std::string_view was, std::string_view is) {
+    if (++named > kMaxNamed)
+      return;
+    text += text.empty() ? ": " : "; ";
+    text.append(key).append(" ").append(was).append(" (snapshot) vs ").append(is).append(" (now)");
+  };
+  std::unordered_set<std::string_view> done;
+  for (const Parameter& p : now.parameters) {
+    if (!done.insert(p.key).second)
+      continue;
+    const auto was = then.find(p.key);
+    if (was == then.end())
+      differ(p.key, kNotUsed, p.value);
+    else if (was->second != p.value)
+      differ(p.key, was->second, p.value);
+  }
+  for (const Parameter& p : snapshot.parameters) {
+    if (done.insert(p.key).second)
+      differ(p.key, then.at(p.key), kNotUsed);
+  }
+  if (named > kMaxNamed)
+    text += "; and " + std::to_string(named - kMaxNamed) + " more";
+  if (text.empty())
+    return " (the snapshot lists the same parameters, but its fingerprint differs)";
+  return text;
+}
+
 }  // namespace
 
 const char* SnapshotErrorKindName(SnapshotError::Kind kind) {
@@ -490,8 +535,27 @@ const char* SnapshotErrorKindName(SnapshotError::Kind kind) {
   return "unknown";
 }
 
-std::uint64_t ParametersFingerprint(const node::NodeOptions& options, std::uint32_t format) {
-  CanonicalText text;
+std::uint64_t HashParameters(const std::vector<Parameter>& parameters) {
+  std::uint64_t hash = 0xcbf29ce484222325ull;
+  const auto add = [&hash](std::string_view text) {
+    for (const char c : text) {
+      hash ^= static_cast<unsigned char>(c);
+      hash *= 0x100000001b3ull;
+    }
+  };
+  for (const Parameter& p : parameters) {
+    if (p.implied)
+      continue;
+    add(p.key);
+    add("=");
+    add(p.value);
+    add("\n");
+  }
+  return hash;
+}
+
+Fingerprint ParametersFingerprint(const node::NodeOptions& options, std::uint32_t format) {
+  ParameterList text;
   // Parameters that format 1 did not know are left out of its fingerprint:
   // a format-1 snapshot was learned with them at no value at all.
   const bool v2 = format >= 2;
@@ -527,7 +591,9 @@ std::uint64_t ParametersFingerprint(const node::NodeOptions& options, std::uint3
     // Format 4 brought the front end and "auto". Before it every snapshot was
     // learned on raw samples at a fixed p; such options keep the format-3
     // fingerprint, so that a format-3 file still loads.
-    if (features != clustering::Features::kRaw) {
+    if (features == clustering::Features::kRaw) {
+      text.AddImplied("clustering.features", clustering::FeaturesName(features));
+    } else {
       text.AddText("clustering.features", clustering::FeaturesName(features));
       text.Add("clustering.feature_bins", feature_bins);
       const bool pairs = features == clustering::Features::kPairs ||
@@ -538,6 +604,8 @@ std::uint64_t ParametersFingerprint(const node::NodeOptions& options, std::uint3
       // fingerprint it had, so snapshots learned then still load.
       if (pairs && scan_fov_deg != 180.0)
         text.Add("clustering.scan_fov_deg", scan_fov_deg);
+      else if (pairs)
+        text.AddImplied("clustering.scan_fov_deg", "180");
     }
     if (precision_auto) {
       text.Add("clustering.auto_samples", auto_samples);
@@ -569,6 +637,12 @@ std::uint64_t ParametersFingerprint(const node::NodeOptions& options, std::uint3
       text.Add("clustering.scan_first_angle_deg", scan_first_angle_deg);
       text.Add("clustering.scan_increment_deg", scan_increment_deg);
       text.Add("clustering.scan_max_range_m", scan_max_range_m);
+    } else if (features == clustering::Features::kScanMatch ||
+               features == clustering::Features::kForeground) {
+      // Each sample carries its geometry.
+      text.AddImplied("clustering.scan_first_angle_deg", "unset");
+      text.AddImplied("clustering.scan_increment_deg", "unset");
+      text.AddImplied("clustering.scan_max_range_m", "unset");
     }
   }
   {
@@ -614,10 +688,14 @@ std::uint64_t ParametersFingerprint(const node::NodeOptions& options, std::uint3
     text.Add("fusion.c_m", c_m);
     static_cast<void>(max_modalities);
   }
-  return Fnv1a64(text.text());
+  Fingerprint fingerprint;
+  fingerprint.parameters = text.Take();
+  fingerprint.hash = HashParameters(fingerprint.parameters);
+  return fingerprint;
 }
 
-void SaveSnapshot(const std::string& path, const SnapshotData& data, std::uint64_t fingerprint) {
+void SaveSnapshot(const std::string& path, const SnapshotData& data,
+                  const Fingerprint& fingerprint) {
   const auto fail = [&path](const std::string& what, int error) {
     throw SnapshotError(SnapshotError::Kind::kWrite,
                         "cannot save snapshot " + path + ": " + what +
@@ -743,7 +821,9 @@ SnapshotFile ReadSnapshot(const std::string& path) {
   }
   SnapshotFile file;
   file.format = format;
-  file.fingerprint = snapshot.parameters_fingerprint();
+  file.fingerprint.hash = snapshot.parameters_fingerprint();
+  for (const ParameterEntry& p : snapshot.parameters())
+    file.fingerprint.parameters.push_back(Parameter{p.key(), p.value(), p.implied()});
   if (const auto& m = snapshot.map();
       m.calibration_predictions_size() != m.calibration_hits_size()) {
     fail(Kind::kCorrupt,
@@ -765,8 +845,11 @@ SnapshotData LoadSnapshot(const std::string& path, const node::NodeOptions& opti
     throw SnapshotError(kind, "snapshot " + path + ": " + reason);
   };
   SnapshotFile file = ReadSnapshot(path);
-  if (file.fingerprint != ParametersFingerprint(options, file.format))
-    fail(Kind::kFingerprint, "learned with other algorithm parameters");
+  if (const Fingerprint now = ParametersFingerprint(options, file.format);
+      file.fingerprint.hash != now.hash) {
+    fail(Kind::kFingerprint,
+         "learned with other algorithm parameters" + WhichDiffer(file.fingerprint, now));
+  }
   SnapshotData& data = file.data;
   if (data.modality != options.name) {
     fail(Kind::kFingerprint,

@@ -297,6 +297,19 @@ Kind LoadKind(const std::string& path, const node::NodeOptions& options) {
   return Kind::kWrite;
 }
 
+// The message of the refusal to load `path` under `options`, which must be
+// one of kFingerprint.
+std::string FingerprintRefusal(const std::string& path, const node::NodeOptions& options) {
+  try {
+    LoadSnapshot(path, options);
+  } catch (const SnapshotError& e) {
+    EXPECT_EQ(e.kind(), Kind::kFingerprint) << e.what();
+    return e.what();
+  }
+  ADD_FAILURE() << "loaded " << path;
+  return "";
+}
+
 Kind SaveKind(const std::string& path, const SnapshotData& data) {
   try {
     SaveSnapshot(path, data, ParametersFingerprint(Options()));
@@ -420,8 +433,8 @@ TEST(SnapshotTest, SaveReplacesAnExistingSnapshot) {
 
 TEST(SnapshotTest, FingerprintCoversEveryAlgorithmParameter) {
   const node::NodeOptions base = Options();
-  const std::uint64_t reference = ParametersFingerprint(base);
-  EXPECT_EQ(ParametersFingerprint(Options()), reference);
+  const std::uint64_t reference = ParametersFingerprint(base).hash;
+  EXPECT_EQ(ParametersFingerprint(Options()).hash, reference);
 
   std::vector<std::pair<std::string, std::function<void(node::NodeOptions&)>>> changes = {
       {"clustering.alpha0", [](auto& o) { o.clustering.alpha0 = 0.2; }},
@@ -496,7 +509,9 @@ TEST(SnapshotTest, FingerprintCoversEveryAlgorithmParameter) {
   for (const auto& [name, change] : changes) {
     node::NodeOptions o = base;
     change(o);
-    const std::uint64_t f = ParametersFingerprint(o);
+    const Fingerprint fingerprint = ParametersFingerprint(o);
+    EXPECT_EQ(HashParameters(fingerprint.parameters), fingerprint.hash) << name;
+    const std::uint64_t f = fingerprint.hash;
     EXPECT_NE(f, reference) << name;
     EXPECT_TRUE(seen.insert(f).second) << name << " collides";
   }
@@ -505,7 +520,7 @@ TEST(SnapshotTest, FingerprintCoversEveryAlgorithmParameter) {
   other.name = "sonar";
   other.h_window = 7;
   other.warmup = 30;
-  EXPECT_EQ(ParametersFingerprint(other), reference);
+  EXPECT_EQ(ParametersFingerprint(other).hash, reference);
 }
 
 // ---------------------------------------------------------------------------
@@ -647,7 +662,9 @@ TEST_F(SnapshotFileTest, OtherParametersOrModalityIsFingerprint) {
   node::NodeOptions other = options_;
   other.mapping.c_t = 0.25;
   EXPECT_EQ(LoadKind(path_, other), Kind::kFingerprint);
-  SaveSnapshot(path_, data_, ParametersFingerprint(options_) ^ 1u);
+  Fingerprint tampered = ParametersFingerprint(options_);
+  tampered.hash ^= 1u;
+  SaveSnapshot(path_, data_, tampered);
   EXPECT_EQ(LoadKind(path_, options_), Kind::kFingerprint);
   SaveSnapshot(path_, data_, ParametersFingerprint(options_));
   EXPECT_EQ(LoadKind(path_, Options("sonar")), Kind::kFingerprint);
@@ -656,6 +673,143 @@ TEST_F(SnapshotFileTest, OtherParametersOrModalityIsFingerprint) {
   other.h_window = 5;
   other.warmup = 3;
   EXPECT_NO_THROW(LoadSnapshot(path_, other));
+}
+
+TEST_F(SnapshotFileTest, StoresTheParametersItsFingerprintIsMadeOf) {
+  const Fingerprint expected = ParametersFingerprint(options_);
+  EXPECT_EQ(HashParameters(expected.parameters), expected.hash);
+  const DecodedFile file = Decode(path_);
+  EXPECT_EQ(file.payload.parameters_fingerprint(), expected.hash);
+  std::vector<Parameter> stored;
+  for (const ParameterEntry& p : file.payload.parameters())
+    stored.push_back(Parameter{p.key(), p.value(), p.implied()});
+  EXPECT_EQ(stored, expected.parameters);
+  // As the config file names and spells them.
+  const auto value = [&stored](const std::string& key) -> std::string {
+    for (const Parameter& p : stored) {
+      if (p.key == key)
+        return p.value;
+    }
+    return "(absent)";
+  };
+  EXPECT_EQ(value("clustering.precision"), "0.5");
+  EXPECT_EQ(value("clustering.lambda"), "0.2");
+  EXPECT_EQ(value("clustering.search"), "partial");
+  EXPECT_EQ(value("clustering.features"), "raw");
+  EXPECT_EQ(value("mapping.alpha_high"), "0.8");
+  EXPECT_EQ(value("mapping.repair_chains"), options_.mapping.repair_chains ? "true" : "false");
+  EXPECT_EQ(value("fusion.c_l"), "0.3");
+  EXPECT_EQ(value("clustering.max_cells"), "(absent)");  // a budget
+  // The same parameters load, and saved again the file lists them again.
+  EXPECT_NO_THROW(LoadSnapshot(path_, options_));
+  const SnapshotFile read = ReadSnapshot(path_);
+  EXPECT_EQ(read.fingerprint.hash, expected.hash);
+  EXPECT_EQ(read.fingerprint.parameters, expected.parameters);
+}
+
+TEST_F(SnapshotFileTest, RefusalNamesEachOtherParameterWithBothValues) {
+  node::NodeOptions other = options_;
+  other.clustering.lambda = 0.3;
+  other.mapping.alpha_high = 0.85;
+  EXPECT_EQ(FingerprintRefusal(path_, other),
+            "snapshot " + path_ +
+                ": learned with other algorithm parameters: clustering.lambda 0.2 (snapshot) vs "
+                "0.3 (now); mapping.alpha_high 0.8 (snapshot) vs 0.85 (now)");
+  // Values the config spells as words.
+  other = options_;
+  other.clustering.search = clustering::Search::kExact;
+  other.mapping.repair_chains = !options_.mapping.repair_chains;
+  const auto word = [](bool b) { return std::string(b ? "true" : "false"); };
+  EXPECT_EQ(FingerprintRefusal(path_, other),
+            "snapshot " + path_ +
+                ": learned with other algorithm parameters: clustering.search partial (snapshot) "
+                "vs exact (now); mapping.repair_chains " +
+                word(options_.mapping.repair_chains) + " (snapshot) vs " +
+                word(other.mapping.repair_chains) + " (now)");
+  // A parameter that only one side uses: "not used" on the other.
+  other = options_;
+  other.clustering.precision_auto = true;
+  EXPECT_EQ(FingerprintRefusal(path_, other),
+            "snapshot " + path_ +
+                ": learned with other algorithm parameters: clustering.precision 0.5 (snapshot) "
+                "vs auto (now); clustering.auto_samples not used (snapshot) vs 300 (now); "
+                "clustering.auto_factor not used (snapshot) vs 1 (now)");
+  // Another front end: the snapshot's raw, which its fingerprint implies.
+  other = options_;
+  other.clustering.features = clustering::Features::kPairs;
+  other.clustering.scan_fov_deg = 270.0;
+  EXPECT_EQ(FingerprintRefusal(path_, other),
+            "snapshot " + path_ +
+                ": learned with other algorithm parameters: clustering.features raw (snapshot) vs "
+                "pairs (now); clustering.feature_bins not used (snapshot) vs 32 (now); "
+                "clustering.feature_range not used (snapshot) vs 10 (now); "
+                "clustering.scan_fov_deg not used (snapshot) vs 270 (now)");
+  // The budgets, the window and the warm-up are not algorithm parameters.
+  other = options_;
+  other.clustering.max_cells = 100;
+  other.mapping.max_receptors = 100;
+  other.h_window = 5;
+  EXPECT_NO_THROW(LoadSnapshot(path_, other));
+}
+
+TEST_F(SnapshotFileTest, ParametersOnlyTheSnapshotUsedAreNamed) {
+  node::NodeOptions pairs = options_;
+  pairs.clustering.features = clustering::Features::kPairs;
+  SaveSnapshot(path_, data_, ParametersFingerprint(pairs));
+  // 180 degrees, which the fingerprint leaves out, is named as well.
+  node::NodeOptions wide = pairs;
+  wide.clustering.scan_fov_deg = 360.0;
+  EXPECT_EQ(FingerprintRefusal(path_, wide),
+            "snapshot " + path_ +
+                ": learned with other algorithm parameters: clustering.scan_fov_deg 180 "
+                "(snapshot) vs 360 (now)");
+  EXPECT_EQ(FingerprintRefusal(path_, options_),
+            "snapshot " + path_ +
+                ": learned with other algorithm parameters: clustering.features pairs (snapshot) "
+                "vs raw (now); clustering.feature_bins 32 (snapshot) vs not used (now); "
+                "clustering.feature_range 10 (snapshot) vs not used (now); "
+                "clustering.scan_fov_deg 180 (snapshot) vs not used (now)");
+}
+
+// Snapshots written before the list (formats 1 to 4, and format 5 of the
+// builds before it) are judged by the hash alone, as before; a refusal says
+// that the parameters cannot be named.
+TEST_F(SnapshotFileTest, ASnapshotWithoutTheListIsJudgedByItsFingerprint) {
+  DecodedFile file = Decode(path_);
+  ASSERT_GT(file.payload.parameters_size(), 20);
+  file.payload.clear_parameters();
+  Encode(path_, file);
+  EXPECT_NO_THROW(LoadSnapshot(path_, options_));
+  EXPECT_TRUE(ReadSnapshot(path_).fingerprint.parameters.empty());
+  node::NodeOptions other = options_;
+  other.mapping.c_t = 0.25;
+  EXPECT_EQ(FingerprintRefusal(path_, other),
+            "snapshot " + path_ +
+                ": learned with other algorithm parameters (the snapshot predates the list of "
+                "parameters in snapshots, so which differ is not known)");
+}
+
+TEST_F(SnapshotFileTest, AListThatIsNotItsFingerprintsNamesNothing) {
+  Fingerprint tampered = ParametersFingerprint(options_);
+  tampered.hash ^= 1u;
+  SaveSnapshot(path_, data_, tampered);
+  EXPECT_EQ(FingerprintRefusal(path_, options_),
+            "snapshot " + path_ +
+                ": learned with other algorithm parameters (the snapshot's list of parameters "
+                "does not match its fingerprint)");
+  // A list edited to another value under the right hash: the hash decides,
+  // it loads; refused, it names nothing.
+  DecodedFile file = Decode(path_);
+  file.payload.set_parameters_fingerprint(ParametersFingerprint(options_).hash);
+  file.payload.mutable_parameters(0)->set_value("7");
+  Encode(path_, file);
+  EXPECT_NO_THROW(LoadSnapshot(path_, options_));
+  node::NodeOptions other = options_;
+  other.mapping.c_t = 0.25;
+  EXPECT_EQ(FingerprintRefusal(path_, other),
+            "snapshot " + path_ +
+                ": learned with other algorithm parameters (the snapshot's list of parameters "
+                "does not match its fingerprint)");
 }
 
 TEST_F(SnapshotFileTest, MissingIsNotFound) {
@@ -825,13 +979,13 @@ constexpr std::uint64_t kV1FingerprintOfOptions = 0xa090cd2b8799120dull;
 constexpr std::uint64_t kV1FingerprintOfDefaults = 0x91eee3399188a79eull;
 
 TEST(SnapshotV1Test, FingerprintOfFormat1IsTheOldBuilds) {
-  EXPECT_EQ(ParametersFingerprint(OldBuildOptions(), 1), kV1FingerprintOfOptions);
-  EXPECT_EQ(ParametersFingerprint(OldDefaults(), 1), kV1FingerprintOfDefaults);
+  EXPECT_EQ(ParametersFingerprint(OldBuildOptions(), 1).hash, kV1FingerprintOfOptions);
+  EXPECT_EQ(ParametersFingerprint(OldDefaults(), 1).hash, kV1FingerprintOfDefaults);
   EXPECT_EQ(Decode(kV1Fixture).payload.parameters_fingerprint(), kV1FingerprintOfOptions);
   // Formats 2 and 3 cover more parameters, so they differ.
-  EXPECT_NE(ParametersFingerprint(OldBuildOptions()), kV1FingerprintOfOptions);
-  EXPECT_NE(ParametersFingerprint(OldBuildOptions(), 2), kV1FingerprintOfOptions);
-  EXPECT_NE(ParametersFingerprint(OldBuildOptions(), 3), kV1FingerprintOfOptions);
+  EXPECT_NE(ParametersFingerprint(OldBuildOptions()).hash, kV1FingerprintOfOptions);
+  EXPECT_NE(ParametersFingerprint(OldBuildOptions(), 2).hash, kV1FingerprintOfOptions);
+  EXPECT_NE(ParametersFingerprint(OldBuildOptions(), 3).hash, kV1FingerprintOfOptions);
 }
 
 TEST(SnapshotV1Test, FixtureIsARealFormat1File) {
@@ -971,6 +1125,12 @@ TEST(SnapshotV1Test, OtherParametersOrModalityIsFingerprint) {
     node::NodeOptions o = OldBuildOptions();
     change(o);
     EXPECT_EQ(LoadKind(kV1Fixture, o), Kind::kFingerprint) << name;
+    // Format 1 listed no parameters: which differ cannot be named.
+    EXPECT_EQ(FingerprintRefusal(kV1Fixture, o),
+              "snapshot " + kV1Fixture +
+                  ": learned with other algorithm parameters (the snapshot predates the list of "
+                  "parameters in snapshots, so which differ is not known)")
+        << name;
   }
   EXPECT_EQ(LoadKind(kV1Fixture, OldBuildOptions("sonar")), Kind::kFingerprint);
 
@@ -997,7 +1157,7 @@ TEST(SnapshotV1Test, ParametersFormat1DidNotKnowDoNotCount) {
   o.mapping.max_receptors = 16;
   o.mapping.max_edges = 64;
   o.fusion.max_modalities = 4;
-  EXPECT_EQ(ParametersFingerprint(o, 1), kV1FingerprintOfOptions);
+  EXPECT_EQ(ParametersFingerprint(o, 1).hash, kV1FingerprintOfOptions);
   const SnapshotData data = LoadSnapshot(kV1Fixture, o);
   // Warps restore inside the new bounds.
   const node::ModalityNode n(o, data.clustering, data.map, 0);
@@ -1253,25 +1413,28 @@ void WriteFormat2(const std::string& path, const SnapshotData& data) {
   DecodedFile file = Decode(path);
   file.format = 2;
   file.payload.set_format_version(2);
-  file.payload.set_parameters_fingerprint(ParametersFingerprint(Format2Options(), 2));
+  file.payload.set_parameters_fingerprint(ParametersFingerprint(Format2Options(), 2).hash);
+  file.payload.clear_parameters();  // listed since a build of format 5
   file.payload.mutable_map()->mutable_counters()->clear_splits();
   file.payload.mutable_map()->clear_history();
   Encode(path, file);
 }
 
 TEST(SnapshotV2Test, FingerprintOfFormat2IsTheOldBuilds) {
-  EXPECT_EQ(ParametersFingerprint(OldBuildOptions(), 2), kV2FingerprintOfOptions);
-  EXPECT_EQ(ParametersFingerprint(OldDefaults(), 2), kV2FingerprintOfDefaults);
+  EXPECT_EQ(ParametersFingerprint(OldBuildOptions(), 2).hash, kV2FingerprintOfOptions);
+  EXPECT_EQ(ParametersFingerprint(OldDefaults(), 2).hash, kV2FingerprintOfDefaults);
   // Format 2 did not know context_depth: it does not count there.
   for (const int depth : {0, 1, 8, 64}) {
     node::NodeOptions o = OldBuildOptions();
     o.mapping.context_depth = depth;
-    EXPECT_EQ(ParametersFingerprint(o, 2), kV2FingerprintOfOptions) << depth;
+    EXPECT_EQ(ParametersFingerprint(o, 2).hash, kV2FingerprintOfOptions) << depth;
   }
   // Format 3 covers context_depth, so it differs, and it is the default.
-  EXPECT_NE(ParametersFingerprint(OldBuildOptions(), 3), kV2FingerprintOfOptions);
-  EXPECT_EQ(ParametersFingerprint(OldBuildOptions()), ParametersFingerprint(OldBuildOptions(), 3));
-  EXPECT_NE(ParametersFingerprint(Format2Options(), 3), ParametersFingerprint(BoundedOptions(), 3));
+  EXPECT_NE(ParametersFingerprint(OldBuildOptions(), 3).hash, kV2FingerprintOfOptions);
+  EXPECT_EQ(ParametersFingerprint(OldBuildOptions()).hash,
+            ParametersFingerprint(OldBuildOptions(), 3).hash);
+  EXPECT_NE(ParametersFingerprint(Format2Options(), 3).hash,
+            ParametersFingerprint(BoundedOptions(), 3).hash);
 }
 
 // A format-2 file, written as the format-2 build wrote it, loads in this
@@ -1318,7 +1481,7 @@ TEST(SnapshotV2Test, Format2FileStillLoads) {
   // Checked against the format-2 fingerprint: one of format 3 in a
   // format-2 file is of other parameters.
   DecodedFile other = file;
-  other.payload.set_parameters_fingerprint(ParametersFingerprint(learned, 3));
+  other.payload.set_parameters_fingerprint(ParametersFingerprint(learned, 3).hash);
   Encode(dir / "other", other);
   EXPECT_EQ(LoadKind(dir / "other", learned), Kind::kFingerprint);
   // So is one of other format-2 parameters.
@@ -1833,6 +1996,21 @@ TEST_F(PlacesSnapshotTest, ADamagedPlaceNetworkIsCorrupt) {
   pairs.clustering.features = clustering::Features::kSignedPairs;
   Encode(path_, file);
   EXPECT_EQ(LoadKind(path_, pairs), Kind::kFingerprint);
+  // Another place radius, a configured beam geometry and another mapping
+  // parameter: each named, with both values.
+  node::NodeOptions other = options;
+  other.clustering.place_radius_m = 1.5;
+  other.clustering.scan_first_angle_deg = -90.0;
+  other.clustering.scan_increment_deg = 0.5;
+  other.clustering.scan_max_range_m = 8.0;
+  other.mapping.alpha_high = 0.85;
+  EXPECT_EQ(FingerprintRefusal(path_, other),
+            "snapshot " + path_ +
+                ": learned with other algorithm parameters: clustering.place_radius_m 1 "
+                "(snapshot) vs 1.5 (now); clustering.scan_first_angle_deg unset (snapshot) vs -90 "
+                "(now); clustering.scan_increment_deg unset (snapshot) vs 0.5 (now); "
+                "clustering.scan_max_range_m unset (snapshot) vs 8 (now); mapping.alpha_high 0.8 "
+                "(snapshot) vs 0.85 (now)");
 }
 
 }  // namespace
