@@ -85,6 +85,8 @@ find_package(ZLIB REQUIRED)
 # in virtual time.
 add_library(ratem_net STATIC
   net/codec.cc
+  net/fragments.cc
+  net/fragments.h
   net/codec.h
   net/datagram_log.cc
   net/datagram_log.h

@@ -12,6 +12,7 @@
 #include <cstdint>
 #include <cstdio>
 #include <iostream>
+#include <limits>
 #include <map>
 #include <memory>
 #include <optional>
@@ -28,6 +29,7 @@
 #include "io/samples_csv.h"
 #include "net/codec.h"
 #include "net/datagram_log.h"
+#include "net/fragments.h"
 #include "node/modality_node.h"
 #include "ratem.pb.h"
 #include "udp_route.h"
@@ -54,10 +56,16 @@ struct Route {
   std::uint64_t sent = 0;
 };
 
-// One distinct endpoint with its own sequence numbers.
+// One distinct endpoint with its own sequence numbers, and its own socket,
+// connected, so that the kernel reports a port where nothing listens (an
+// ICMP port unreachable) as ECONNREFUSED on a later send.
 struct Destination {
   udp::endpoint endpoint;
+  std::string address;  // as the first --to that names it gave it
   std::uint64_t sequence = 0;
+  std::unique_ptr<udp::socket> socket;
+  std::uint64_t refused = 0;  // sends the kernel refused: nothing listened there
+  std::uint64_t datagrams = 0;
 };
 
 std::atomic<bool> g_interrupted{false};
@@ -113,10 +121,9 @@ Items FromEvents(const ratem::EventStream& s) {
 Items FromSamples(const ratem::SampleStream& s) {
   Items items{s.modalities, {}};
   for (const ratem::TimedSample& x : s.samples) {
-    if (static_cast<std::size_t>(x.values.size()) > ratem::net::kMaxSampleValues) {
-      throw SetupError("a sample of " + std::to_string(x.values.size()) +
-                       " values does not fit one datagram (at most " +
-                       std::to_string(ratem::net::kMaxSampleValues) + ")");
+    if (static_cast<std::size_t>(x.values.size()) > ratem::net::kMaxScanValues) {
+      throw SetupError("a sample of " + std::to_string(x.values.size()) + " values: at most " +
+                       std::to_string(ratem::net::kMaxScanValues) + " go to a sensor port");
     }
     Item item{x.t, x.modality, 0, {}, std::nullopt, std::nullopt};
     const auto g = s.geometry.find(s.modalities[x.modality]);
@@ -148,12 +155,34 @@ Items FromLog(asio::io_context& io, const std::string& path, const ratem::net::K
   std::map<std::string, std::uint32_t> index;
   std::uint64_t undecodable = 0;
   std::string first_problem;
+  // Fragmented samples, reassembled as the daemon would (and sent again as
+  // fragments of this feeder's own).
+  ratem::net::FragmentAssembler fragments;
+  ratem::net::WholeSample whole;
   while (std::optional<ratem::wire::LogRecord> r = log.Next()) {
     if (r->direction() != ratem::wire::LOG_INPUT)
       continue;
     const auto& bytes = r->datagram();
-    const ratem::net::Decoded d =
+    ratem::net::Decoded d =
         ratem::net::Decode(reinterpret_cast<const std::uint8_t*>(bytes.data()), bytes.size(), key);
+    if (d.ok() && d.envelope.has_sample_fragment()) {
+      std::string why;
+      const auto verdict = fragments.Add(d.envelope.sender(), d.envelope.instance(),
+                                         d.envelope.sample_fragment(), r->arrival_s(), whole, why);
+      if (verdict == ratem::net::FragmentAssembler::Verdict::kPending)
+        continue;
+      if (verdict == ratem::net::FragmentAssembler::Verdict::kRefused) {
+        if (undecodable++ == 0)
+          first_problem = why;
+        continue;
+      }
+      ratem::wire::SensorSample* s = d.envelope.mutable_sensor_sample();
+      s->mutable_values()->Add(whole.values.begin(), whole.values.end());
+      if (whole.t_s)
+        s->set_t_s(*whole.t_s);
+      if (whole.geometry)
+        *s->mutable_geometry() = *whole.geometry;
+    }
     if (!d.ok() || !(d.envelope.has_sensor_sample() || d.envelope.has_event_sample())) {
       if (d.error == ratem::net::DecodeError::kBadMac && key == nullptr) {
         throw SetupError(path +
@@ -195,6 +224,11 @@ Items FromLog(asio::io_context& io, const std::string& path, const ratem::net::K
       throw std::runtime_error(log.problem() + " (--allow-truncated replays the records before)");
     std::cerr << "ratem-feed: warning: " << log.problem() << "; replaying the records before\n";
   }
+  fragments.Expire(std::numeric_limits<double>::infinity());
+  if (fragments.counters().samples_incomplete > 0) {
+    std::cerr << "ratem-feed: " << path << ": skipped " << fragments.counters().samples_incomplete
+              << " fragmented samples recorded incomplete\n";
+  }
   if (undecodable > 0) {
     std::cerr << "ratem-feed: " << path << ": skipped " << undecodable
               << " recorded inputs that the daemon would have refused too (first: " << first_problem
@@ -220,8 +254,14 @@ class Feeder {
       std::size_t d = 0;
       while (d < destinations_.size() && destinations_[d].endpoint != routes_[i].endpoint)
         ++d;
-      if (d == destinations_.size())
-        destinations_.push_back({routes_[i].endpoint, 0});
+      if (d == destinations_.size()) {
+        Destination& added = destinations_.emplace_back();
+        added.endpoint = routes_[i].endpoint;
+        added.address = routes_[i].address;
+        added.socket = std::make_unique<udp::socket>(io_);
+        added.socket->open(added.endpoint.protocol());
+        added.socket->connect(added.endpoint);
+      }
       routes_[i].destination = d;
     }
     route_of_.assign(stream_.modalities.size(), std::nullopt);
@@ -328,55 +368,98 @@ class Feeder {
 
   void Send(Route& route, const Item& ev, std::optional<double> t_s) {
     Destination& d = destinations_[route.destination];
-    ratem::wire::Envelope e = ratem::net::MakeEnvelope("ratem-feed", instance_, ++d.sequence);
+    std::vector<ratem::wire::Envelope> envelopes;
     if (ev.values.empty()) {
-      ratem::wire::EventSample* s = e.mutable_event_sample();
+      ratem::wire::EventSample* s = envelopes.emplace_back().mutable_event_sample();
       s->set_event(ev.event);
       if (t_s)
         s->set_t_s(*t_s);
     } else {
-      ratem::wire::SensorSample* s = e.mutable_sensor_sample();
-      for (const float v : ev.values)
-        s->add_values(v);
-      if (t_s)
-        s->set_t_s(*t_s);
+      std::optional<ratem::wire::ScanGeometry> g;
       if (ev.geometry) {
-        ratem::wire::ScanGeometry* g = s->mutable_geometry();
+        g.emplace();
         g->set_first_angle_rad(ev.geometry->first_angle_rad);
         g->set_increment_rad(ev.geometry->increment_rad);
         g->set_max_range_m(ev.geometry->max_range_m);
       }
+      envelopes = ratem::net::SplitSample(ev.values, t_s, g ? &*g : nullptr, ++samples_split_);
     }
-    const std::vector<std::uint8_t> bytes = ratem::net::Encode(e, key_ ? &*key_ : nullptr);
+    bool sent = true;
+    for (ratem::wire::Envelope& e : envelopes) {
+      e.set_sender("ratem-feed");
+      e.set_instance(instance_);
+      e.set_sequence(++d.sequence);
+      sent = SendDatagram(route, d, ratem::net::Encode(e, key_ ? &*key_ : nullptr)) && sent;
+    }
+    if (sent)
+      ++route.sent;
+  }
+
+  bool SendDatagram(const Route& route, Destination& d, const std::vector<std::uint8_t>& bytes) {
+    ++d.datagrams;
     boost::system::error_code ec;
-    udp::socket& socket = SocketFor(d.endpoint);
-    socket.send_to(asio::buffer(bytes), d.endpoint, 0, ec);
+    d.socket->send(asio::buffer(bytes), 0, ec);
+    if (ec == asio::error::connection_refused) {
+      // An ICMP port unreachable for an earlier datagram: nothing listened
+      // there then. Said once now and summed up at the end.
+      if (d.refused++ == 0) {
+        std::cerr << "ratem-feed: warning: nothing listens on " << d.address
+                  << " (connection refused): is the daemon of '" << route.modality
+                  << "' running, and is that its input.listen?\n";
+      }
+      return false;
+    }
     if (ec) {
       if (send_errors_++ == 0) {
         std::cerr << "ratem-feed: warning: sending to " << route.address << ": " << ec.message()
                   << "\n";
       }
-      return;
+      return false;
     }
-    ++route.sent;
+    return true;
   }
 
-  udp::socket& SocketFor(const udp::endpoint& to) {
-    std::unique_ptr<udp::socket>& s = to.address().is_v4() ? v4_ : v6_;
-    if (!s) {
-      s = std::make_unique<udp::socket>(io_);
-      s->open(to.address().is_v4() ? udp::v4() : udp::v6());
+ public:
+  // After the last send: waits a moment for the kernel to report a port
+  // unreachable for the last datagrams, then names each destination where
+  // nothing listened at some time. True when every destination took the
+  // stream's last datagram (nothing was refused at the end).
+  bool CheckReached() {
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    bool reached = true;
+    for (Destination& d : destinations_) {
+      if (d.datagrams == 0)
+        continue;
+      // A pending ICMP error is reported by the next call on the socket.
+      boost::system::error_code ec;
+      d.socket->non_blocking(true);
+      std::uint8_t byte = 0;
+      d.socket->receive(asio::buffer(&byte, 1), 0, ec);
+      const bool refused_at_end = ec == asio::error::connection_refused;
+      if (refused_at_end)
+        ++d.refused;
+      if (d.refused == 0)
+        continue;
+      if (refused_at_end) {
+        reached = false;
+        std::cerr << "ratem-feed: error: nothing listens on " << d.address << ": " << d.refused
+                  << " of " << d.datagrams
+                  << " datagrams refused (connection refused), the last one among them\n";
+      } else {
+        std::cerr << "ratem-feed: warning: " << d.address << " refused " << d.refused << " of "
+                  << d.datagrams << " datagrams (nothing listened there for a while)\n";
+      }
     }
-    return *s;
+    return reached;
   }
 
+ private:
   asio::io_context& io_;
   Items stream_;
   std::vector<Route> routes_;
   std::vector<Destination> destinations_;
   std::vector<std::optional<std::size_t>> route_of_;  // per modality of the stream
-  std::unique_ptr<udp::socket> v4_;
-  std::unique_ptr<udp::socket> v6_;
+  std::uint64_t samples_split_ = 0;  // SampleFragment.sample of the last sample split
   const std::uint64_t instance_ = ratem::tools::RandomInstance();
   std::optional<ratem::net::Key> key_;
   double period_ = 0.0;  // seconds of file time between the starts of two passes
@@ -400,6 +483,7 @@ int main(int argc, char** argv) {
   std::string replay_file;
   bool allow_truncated = false;
   double uci_rate = 9.0;
+  double carmen_rate = 0.0;
   std::string laser_to;
   std::string odom_to;
   std::vector<std::string> to;
@@ -417,6 +501,10 @@ int main(int argc, char** argv) {
   app.add_option("--carmen", carmen_file, "CARMEN log (.gz or plain): laser and odometry");
   app.add_option("--laser-to", laser_to, "with --carmen: HOST:PORT of the laser daemon");
   app.add_option("--odom-to", odom_to, "with --carmen: HOST:PORT of the odometry daemon");
+  app.add_option("--rate", carmen_rate,
+                 "with --carmen: ignore the log's timestamps (needed where they do not advance) "
+                 "and space its scans evenly at HZ scans a second, in file order")
+      ->check(ratem::tools::PositiveNumber());
   app.add_option("--uci-sonar", uci_file, "the UCI wall-following sonar CSV (modality 'sonar')");
   app.add_option("--uci-rate", uci_rate, "with --uci-sonar: samples per second")
       ->capture_default_str();
@@ -485,6 +573,7 @@ int main(int argc, char** argv) {
       ratem::io::CarmenOptions c;
       if (odom_to.empty())
         c.odom_modality.clear();
+      c.rate_hz = carmen_rate;
       const ratem::SampleStream log = ratem::io::ReadCarmen(carmen_file, c);
       if (log.skipped > 0) {
         std::cerr << "ratem-feed: " << carmen_file << ": skipped " << log.skipped
@@ -520,6 +609,8 @@ int main(int argc, char** argv) {
   try {
     const bool finished = feeder->Run(speed, with_time, passes);
     std::cerr << feeder->Summary(finished ? "sent" : "interrupted after") << "\n";
+    if (!feeder->CheckReached())
+      return 1;
     return finished ? 0 : 130;
   } catch (const std::exception& e) {
     std::cerr << "ratem-feed: " << e.what() << "\n";

@@ -14,6 +14,7 @@
 #include <utility>
 #include <vector>
 
+#include "cli_checks.h"
 #include "common/options_error.h"
 #include "config/algorithm_config.h"
 #include "config/command_line.h"
@@ -322,6 +323,7 @@ struct Args {
   std::string carmen_file;
   std::string uci_file;
   double uci_rate_hz = 9.0;
+  double carmen_rate_hz = 0.0;  // --rate: 0, the log's own timestamps
   bool carmen_odom = false;
   bool baselines = false;
   std::vector<std::string> precisions;
@@ -386,6 +388,10 @@ std::optional<int> ParseArgs(int argc, char** argv, Args& args) {
                  "a CARMEN log (FLASER, ROBOTLASER1, ODOM; .gz or plain)");
   app.add_flag("--carmen-odom", args.carmen_odom,
                "with --carmen: odometry is a second modality 'odom'");
+  app.add_option("--rate", args.carmen_rate_hz,
+                 "with --carmen: ignore the log's timestamps (needed where they do not advance) "
+                 "and space its scans evenly at HZ scans a second, in file order")
+      ->check(ratem::tools::PositiveNumber());
   app.add_option("--uci-sonar", args.uci_file,
                  "the UCI wall-following sonar CSV (24 ranges, no times)");
   app.add_option("--uci-rate", args.uci_rate_hz, "with --uci-sonar: samples per second")
@@ -552,6 +558,7 @@ ratem::SampleStream LoadSamples(const Args& args, std::string& source) {
     ratem::io::CarmenOptions c;
     if (!args.carmen_odom)
       c.odom_modality.clear();
+    c.rate_hz = args.carmen_rate_hz;
     samples = ratem::io::ReadCarmen(args.carmen_file, c);
     source = args.carmen_file;
   } else {

@@ -279,6 +279,11 @@ ratem::SampleStream ReadCarmen(const std::string& path, const CarmenOptions& opt
   std::optional<std::size_t> last_scan_line;
   ratem::Pose last_scan_pose;
   double last_scan_t = 0.0;
+  if (!(options.rate_hz >= 0.0 && std::isfinite(options.rate_hz)))
+    throw std::invalid_argument("CarmenOptions.rate_hz must be finite and >= 0");
+  // Scans read so far, and of consecutive ones those whose ts did not advance.
+  std::size_t scans = 0;
+  std::size_t stalled = 0;
   for (std::size_t i = 0; i < lines.size(); ++i) {
     const Fields fields(lines[i]);
     if (fields.empty() || fields.type().front() == '#')
@@ -323,6 +328,11 @@ ratem::SampleStream ReadCarmen(const std::string& path, const CarmenOptions& opt
       }
       if (!record.geometry)
         flaser_max = std::max(flaser_max, record.values.maxCoeff());
+      if (scans > 0 && !(record.t > last_scan_t))
+        ++stalled;
+      if (options.rate_hz > 0.0)
+        record.t = static_cast<double>(scans) / options.rate_hz;
+      ++scans;
       last_scan_line = i;
       last_scan_pose = record.pose;
       last_scan_t = record.t;
@@ -330,12 +340,22 @@ ratem::SampleStream ReadCarmen(const std::string& path, const CarmenOptions& opt
                SamePose(record.pose, last_scan_pose) && record.t < last_scan_t) {
       continue;
     }
+    if (!record.laser && options.rate_hz > 0.0)
+      record.t = scans == 0 ? 0.0 : (static_cast<double>(scans - 1) + 0.5) / options.rate_hz;
     ratem::TimedSample sample;
     sample.t = record.t;
     sample.modality = record.laser ? 0 : 1;
     sample.values = std::move(record.values);
     sample.pose = record.pose;
     stream.samples.push_back(std::move(sample));
+  }
+  if (options.rate_hz == 0.0 && scans > 1 &&
+      static_cast<double>(stalled) > kMaxStalledScans * static_cast<double>(scans - 1)) {
+    throw LogError(path + ": the timestamps do not advance: " + std::to_string(stalled) + " of " +
+                   std::to_string(scans - 1) +
+                   " consecutive scans carry the same or an earlier time than the scan before "
+                   "(the log's clock is missing or rounded); give --rate HZ, the scanner's rate, "
+                   "to space the scans evenly in file order");
   }
   std::stable_sort(
       stream.samples.begin(), stream.samples.end(),

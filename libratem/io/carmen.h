@@ -31,7 +31,18 @@ struct CarmenOptions {
   std::string odom_modality = "odom";    // ODOM lines; empty: odometry is not a modality
   bool strict = false;  // true: a malformed line is a LogError; false: skipped and counted
   bool keep_pose_echoes = false;  // true: keep the ODOM line repeating a scan's pose (see below)
+  // > 0: the log's timestamps are ignored and its scans spaced evenly in
+  // file order, scan j at j / rate_hz seconds; an ODOM line after scan j
+  // (and before the next) at (j + 0.5) / rate_hz, one before the first scan
+  // at 0. 0: the `ts` fields, which must advance (see ReadCarmen).
+  double rate_hz = 0.0;
 };
+
+// Of consecutive scans in file order, the largest share whose timestamp may
+// not advance (the same or an earlier `ts`) before ReadCarmen refuses the
+// log's timestamps: Radish's orebro and freiburg-campus logs carry 0 on every
+// line, others round them to the second; the intel log has 4 in 909.
+inline constexpr double kMaxStalledScans = 0.05;
 
 // Reads a CARMEN log (plain or gzip). Modalities: {laser_modality} or
 // {laser_modality, odom_modality}. Messages read:
@@ -59,7 +70,10 @@ struct CarmenOptions {
 // A line with a wrong number of fields, a non-numeric or non-finite number, a
 // bad count or a negative range is malformed: it is skipped and counted in
 // `skipped`, or, when strict, a LogError "file:line: TYPE: problem". Samples
-// are sorted by time; equal times keep the order of the file. Throws
+// are sorted by time; equal times keep the order of the file. Timestamps
+// that do not advance (more than kMaxStalledScans of consecutive scans, or
+// all scans at one time) are a LogError that names the remedy, --rate HZ
+// (options.rate_hz > 0), unless rate_hz is given. Throws
 // std::invalid_argument for an invalid or repeated modality name, LogError as
 // ReadLines does.
 ratem::SampleStream ReadCarmen(const std::string& path, const CarmenOptions& options = {});

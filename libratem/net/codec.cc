@@ -16,6 +16,7 @@
 #include <stdexcept>
 
 #include "common/names.h"
+#include "net/fragments.h"
 
 namespace ratem::net {
 namespace {
@@ -154,6 +155,43 @@ Problem CheckSensorSample(const wire::SensorSample& s) {
   return {};
 }
 
+Problem CheckSampleFragment(const wire::SampleFragment& f) {
+  if (f.sample() == 0)
+    return "sample_fragment.sample is 0";
+  if (f.count() < 2 || f.count() > kMaxFragments)
+    return "sample_fragment.count is " + std::to_string(f.count()) + ", not in [2, " +
+           std::to_string(kMaxFragments) + "]";
+  if (f.index() >= f.count())
+    return "sample_fragment.index is not below its count";
+  if (f.total() <= kMaxSampleValues || f.total() > kMaxScanValues)
+    return "sample_fragment.total is " + std::to_string(f.total()) + ", not in [" +
+           std::to_string(kMaxSampleValues + 1) + ", " + std::to_string(kMaxScanValues) + "]";
+  const std::size_t n = static_cast<std::size_t>(f.values_size());
+  if (n == 0 || n > kMaxSampleValues)
+    return "sample_fragment has " + std::to_string(n) + " values, not in [1, " +
+           std::to_string(kMaxSampleValues) + "]";
+  if (static_cast<std::size_t>(f.offset()) + n > f.total())
+    return "sample_fragment's values run past its total";
+  for (const float v : f.values()) {
+    if (Problem p = CheckFinite(v, "sample_fragment.values"); !p.empty())
+      return p;
+  }
+  if (f.index() != 0 && (f.has_t_s() || f.has_geometry()))
+    return "sample_fragment: only fragment 0 carries t_s and the geometry";
+  if (f.has_geometry()) {
+    const wire::ScanGeometry& g = f.geometry();
+    if (Problem p =
+            CheckAllFinite({{g.first_angle_rad(), "sample_fragment.geometry.first_angle_rad"},
+                            {g.increment_rad(), "sample_fragment.geometry.increment_rad"},
+                            {g.max_range_m(), "sample_fragment.geometry.max_range_m"}});
+        !p.empty())
+      return p;
+  }
+  if (f.has_t_s())
+    return CheckFinite(f.t_s(), "sample_fragment.t_s");
+  return {};
+}
+
 Problem CheckEventSample(const wire::EventSample& s) {
   if (s.event() < 0)
     return "event_sample.event is negative";
@@ -197,6 +235,8 @@ Problem CheckResult(const wire::Result& r) {
     return "result.h outside [0, 1]";
   if (r.predicted_tolerance_s() < 0.0)
     return "result.predicted_tolerance_s is negative";
+  if (Problem p = CheckFinite(r.wall_time_s(), "result.wall_time_s"); !p.empty())
+    return p;
   if (!wire::PredictionSource_IsValid(r.prediction_source()))
     return "result.prediction_source unknown";
   // A prediction without a source is a sender from before the field (NONE is
@@ -230,6 +270,8 @@ Problem CheckContent(const wire::Envelope& e) {
       return CheckSensorSample(e.sensor_sample());
     case wire::Envelope::kEventSample:
       return CheckEventSample(e.event_sample());
+    case wire::Envelope::kSampleFragment:
+      return CheckSampleFragment(e.sample_fragment());
     case wire::Envelope::kResult:
       return CheckResult(e.result());
     case wire::Envelope::PAYLOAD_NOT_SET:

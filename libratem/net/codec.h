@@ -98,7 +98,9 @@ struct Decoded {
 // "host:port" (ParseHostPort) of at most kMaxFieldString bytes; a string in a
 // PeerAddress, a PeerStatus or StatusReply.name longer than kMaxFieldString
 // bytes or holding a byte outside printable ASCII (0x20..0x7E); more than
-// kMaxKnownPeers known peers in a Hello.
+// kMaxKnownPeers known peers in a Hello; a SampleFragment outside the limits
+// of proto/ratem.proto (count, index, total, values, offset + values <= total,
+// t_s and geometry on fragment 0 only).
 Decoded Decode(const std::uint8_t* data, std::size_t size, const Key* key = nullptr);
 
 // Decode into an envelope the caller keeps (on a protobuf Arena, so that the

@@ -1,5 +1,6 @@
 #include "net/membership.h"
 
+#include <algorithm>
 #include <sstream>
 
 namespace ratem::net {
@@ -22,6 +23,44 @@ void Reporter::Refuse(LogLimit& limit, Time now, const std::string& what) {
   if (limit.Allow(now, &held))
     Log(LogLevel::kWarn,
         "refused: " + what + " (" + std::to_string(held) + " more since the last such line)");
+}
+
+void Reporter::Dropped(std::string_view reason, const std::string& source, Time now,
+                       const std::string& detail) {
+  constexpr Duration kPeriod = 60.0;
+  DropPair* pair = nullptr;
+  for (DropPair& p : drop_pairs_) {
+    if (p.reason == reason && p.source == source) {
+      pair = &p;
+      break;
+    }
+  }
+  if (pair != nullptr && now - pair->last < kPeriod) {
+    ++pair->held;
+    return;
+  }
+  std::uint64_t held = 0;
+  if (pair == nullptr) {
+    if (drop_pairs_.size() < kDropPairs) {
+      pair = &drop_pairs_.emplace_back();
+    } else {
+      ++counters.cap_hits;
+      pair =
+          &*std::min_element(drop_pairs_.begin(), drop_pairs_.end(),
+                             [](const DropPair& a, const DropPair& b) { return a.last < b.last; });
+    }
+    pair->reason.assign(reason);
+    pair->source = source;
+  } else {
+    held = pair->held;
+  }
+  pair->last = now;
+  pair->held = 0;
+  Log(LogLevel::kWarn, "dropped a datagram from " + source + ": " + std::string(reason) + ", " +
+                           detail +
+                           (held > 0 ? " (" + std::to_string(held) +
+                                           " more of this kind from there since the last such line)"
+                                     : std::string()));
 }
 
 Membership::Membership(const MembershipOptions& options, Reporter& reporter)
@@ -64,6 +103,9 @@ Membership::Verdict Membership::OnDatagram(const wire::Envelope& e, const Endpoi
       break;
     case Admission::Verdict::kReplayed:
       ++reporter_.counters.replayed;
+      reporter_.Dropped("replayed", Text(from), now,
+                        "sequence " + std::to_string(e.sequence()) + " of " + e.sender() +
+                            " already seen or older than the replay window (dropped_replayed)");
       return Verdict::kDropped;
     case Admission::Verdict::kRefused:
       reporter_.Refuse(reporter_.refused, now, e.sender() + ": " + admitted.why);

@@ -50,8 +50,17 @@ class Reporter {
   void Log(LogLevel level, const std::string& text) const;
   // Counts a refusal and logs it as a warning, within `limit`.
   void Refuse(LogLimit& limit, Time now, const std::string& what);
+  // Logs a datagram dropped for `reason` (bad_mac, replayed, skew,
+  // oversized, ...; the caller counts it) from `source`, as a warning: the
+  // first of each (reason, source) pair at once, then at most once a minute
+  // per pair, with the count since the pair's last line. Keeps at most
+  // kDropPairs pairs; a new pair beyond them takes the slot of the pair
+  // logged longest ago (counted in cap_hits).
+  void Dropped(std::string_view reason, const std::string& source, Time now,
+               const std::string& detail);
 
   const std::string& name() const { return name_; }
+  static constexpr std::size_t kDropPairs = 64;
   Counters counters;
   LogLimit drop;
   LogLimit refused;
@@ -59,8 +68,15 @@ class Reporter {
   LogLimit error;
 
  private:
+  struct DropPair {
+    std::string reason;
+    std::string source;
+    Time last = 0.0;
+    std::uint64_t held = 0;
+  };
   std::string name_;
   LogSink sink_;
+  std::vector<DropPair> drop_pairs_;
 };
 
 // One datagram to send.

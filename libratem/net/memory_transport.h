@@ -64,6 +64,7 @@ class MemoryNetwork final : public Clock {
   MemoryNetwork& operator=(const MemoryNetwork&) = delete;
 
   Time Now() const override { return now_; }
+  double WallNow() const override { return now_; }
 
   // A transport at `at`; throws std::invalid_argument when a transport is
   // bound there already (unless `at` is a multicast group). Port 0 takes a

@@ -75,6 +75,20 @@ void PeerNode::OnHeartbeat(Time now) {
   for (const std::string& gone : membership_.OnHeartbeat(now, out))
     node_->OnPeerLeft(gone);
   Flush(out);
+  fragments_.Expire(now);
+  const std::uint64_t incomplete = fragments_.counters().samples_incomplete;
+  if (incomplete > incomplete_logged_) {
+    std::uint64_t held = 0;
+    if (reporter_.drop.Allow(now, &held)) {
+      reporter_.Log(LogLevel::kWarn,
+                    std::to_string(incomplete - incomplete_logged_) +
+                        " fragmented samples dropped incomplete since the last such line (a "
+                        "fragment lost, late by more than " +
+                        DurationText(kFragmentTimeout) +
+                        " s, or pushed out by newer samples; samples_incomplete)");
+      incomplete_logged_ = incomplete;
+    }
+  }
 }
 
 void PeerNode::Stop() {
@@ -149,11 +163,20 @@ void PeerNode::HandleDatagram(Port port, const Datagram& d) {
         ++counters.malformed;
         break;
     }
-    std::uint64_t held = 0;
-    if (reporter_.drop.Allow(d.arrival, &held))
-      reporter_.Log(LogLevel::kDebug, "dropped a datagram from " + Text(d.from) + ": " +
-                                          DecodeErrorName(error) + " " + detail + " (" +
-                                          std::to_string(held) + " more since the last such line)");
+    const char* port_name = port == Port::kInput    ? "sensor port"
+                            : port == Port::kStatus ? "status port"
+                                                    : "peer port";
+    std::string hint;
+    if (error == DecodeError::kBadMac) {
+      hint = port == Port::kInput ? "; is the sender's key input.key_file?"
+                                  : "; is the sender's key net.key_file?";
+    }
+    reporter_.Dropped(DecodeErrorName(error), Text(d.from), d.arrival,
+                      std::string("on the ") + port_name + ": " + detail + hint + " (dropped_" +
+                          (error == DecodeError::kBadMac      ? "bad_mac"
+                           : error == DecodeError::kOversized ? "oversized"
+                                                              : "malformed") +
+                          ")");
     return;
   }
   switch (port) {
@@ -166,8 +189,11 @@ void PeerNode::HandleDatagram(Port port, const Datagram& d) {
       OnPeerDatagram(e, d.from, port == Port::kMulticast, d.arrival);
       return;
     case Port::kInput:
-      if (!e.has_sensor_sample() && !e.has_event_sample()) {
+      if (!e.has_sensor_sample() && !e.has_event_sample() && !e.has_sample_fragment()) {
         ++counters.wrong_port;
+        reporter_.Dropped(
+            "wrong_port", Text(d.from), d.arrival,
+            "a datagram that is not a sample on the sensor port (dropped_wrong_port)");
         return;
       }
       switch (inputs_.Admit(e.sender(), e.instance(), e.sequence(), d.arrival)) {
@@ -175,6 +201,9 @@ void PeerNode::HandleDatagram(Port port, const Datagram& d) {
           break;
         case InputSenders::Verdict::kReplayed:
           ++counters.replayed;
+          reporter_.Dropped("replayed", Text(d.from), d.arrival,
+                            "input sequence " + std::to_string(e.sequence()) + " of " + e.sender() +
+                                " already seen or older than the replay window (dropped_replayed)");
           return;
         case InputSenders::Verdict::kRefused:
           reporter_.Refuse(reporter_.refused, clock_.Now(),
@@ -187,7 +216,40 @@ void PeerNode::HandleDatagram(Port port, const Datagram& d) {
                                ") senders heard: input from " + e.sender() + " refused");
           return;
       }
-      OnInput(e, d.arrival);
+      if (e.has_sample_fragment()) {
+        std::string why;
+        switch (
+            fragments_.Add(e.sender(), e.instance(), e.sample_fragment(), d.arrival, whole_, why)) {
+          case FragmentAssembler::Verdict::kPending:
+            return;
+          case FragmentAssembler::Verdict::kRefused:
+            reporter_.Dropped("fragment", Text(d.from), d.arrival,
+                              why + " (fragments_refused, samples_incomplete)");
+            return;
+          case FragmentAssembler::Verdict::kComplete:
+            break;
+        }
+        OnInput(InputView{true, whole_.values, whole_.t_s,
+                          whole_.geometry ? &*whole_.geometry : nullptr, 0, e.sender()},
+                Text(d.from), d.arrival);
+        return;
+      }
+      if (e.has_sensor_sample()) {
+        const wire::SensorSample& s = e.sensor_sample();
+        OnInput(InputView{true, std::span<const float>(s.values().data(), s.values_size()),
+                          s.has_t_s() ? std::optional<double>(s.t_s()) : std::nullopt,
+                          s.has_geometry() ? &s.geometry() : nullptr, 0, e.sender()},
+                Text(d.from), d.arrival);
+      } else {
+        const wire::EventSample& s = e.event_sample();
+        OnInput(InputView{false,
+                          {},
+                          s.has_t_s() ? std::optional<double>(s.t_s()) : std::nullopt,
+                          nullptr,
+                          s.event(),
+                          e.sender()},
+                Text(d.from), d.arrival);
+      }
       return;
     case Port::kStatus:
       if (!e.has_status_request()) {
@@ -246,35 +308,35 @@ void PeerNode::OnPeerDatagram(const wire::Envelope& e, const Endpoint& from, boo
   }
 }
 
-void PeerNode::OnInput(const wire::Envelope& e, Time arrival) {
+void PeerNode::OnInput(const InputView& in, const std::string& source, Time arrival) {
   const Time begin = clock_.Now();
+  wall_time_ = clock_.WallNow();
   std::optional<node::StepOutput> out;
   bool sample_time = false;
   Time dated = arrival;  // the input's own t_s with use_sample_time, else its arrival
   try {
-    sample_time = options_.use_sample_time && (e.has_sensor_sample() ? e.sensor_sample().has_t_s()
-                                                                     : e.event_sample().has_t_s());
+    sample_time = options_.use_sample_time && in.t_s.has_value();
     if (sample_time) {
-      const Time t = e.has_sensor_sample() ? e.sensor_sample().t_s() : e.event_sample().t_s();
+      const Time t = *in.t_s;
       dated = t;
       if (last_input_time_ && !(std::abs(t - *last_input_time_) <= options_.max_skew_s)) {
-        reporter_.Refuse(reporter_.refused, clock_.Now(),
-                         "an input at t = " + std::to_string(t) + " s, more than " +
-                             std::to_string(options_.max_skew_s) +
-                             " s from the last accepted one (input.max_skew_s)");
+        ++reporter_.counters.refused;
+        reporter_.Dropped("skew", source, arrival,
+                          "an input of " + in.sender + " at t = " + std::to_string(t) +
+                              " s, more than " + std::to_string(options_.max_skew_s) +
+                              " s from the last accepted one (input.max_skew_s; dropped_refused)");
         return;
       }
     }
-    if (e.has_sensor_sample()) {
-      const wire::SensorSample& s = e.sensor_sample();
+    if (in.sensor) {
       Eigen::VectorXd& v = sample_;  // kept: no allocation while the size stays
-      v.resize(s.values_size());
-      for (int i = 0; i < s.values_size(); ++i)
-        v[i] = s.values(i);
+      v.resize(static_cast<Eigen::Index>(in.values.size()));
+      for (std::size_t i = 0; i < in.values.size(); ++i)
+        v[static_cast<Eigen::Index>(i)] = in.values[i];
       std::optional<scan::Geometry> geometry;
-      if (s.has_geometry()) {
-        geometry = scan::Geometry{s.geometry().first_angle_rad(), s.geometry().increment_rad(),
-                                  s.geometry().max_range_m()};
+      if (in.geometry != nullptr) {
+        geometry = scan::Geometry{in.geometry->first_angle_rad(), in.geometry->increment_rad(),
+                                  in.geometry->max_range_m()};
       }
       const node::SampleOutput sampled = node_->OnSample(v, dated, geometry);
       const clustering::PlaceClustering* places = node_->clustering().places();
@@ -305,7 +367,7 @@ void PeerNode::OnInput(const wire::Envelope& e, Time arrival) {
       }
       out = sampled.step;
     } else {
-      out = node_->OnEvent(e.event_sample().event(), dated);
+      out = node_->OnEvent(in.event, dated);
     }
   } catch (const std::invalid_argument& ex) {
     ++reporter_.counters.rejected;
@@ -361,6 +423,7 @@ void PeerNode::Publish(const node::StepOutput& step) {
   r->set_activity(step.result.activity);
   r->set_recognised(step.result.recognised);
   r->set_t_s(step.activation.time);
+  r->set_wall_time_s(wall_time_);
   r->set_map_id(step.activation.map_id);
   if (step.prediction) {
     r->set_predicted(true);
@@ -463,6 +526,11 @@ wire::StatusReply PeerNode::Status(Time now) const {
   r.set_handler_errors(c.handler_errors);
   r.set_cap_hits(c.cap_hits);
   r.set_peers_forgotten(c.peers_forgotten);
+  const FragmentAssembler::Counters& f = fragments_.counters();
+  r.set_fragments_in(f.fragments_in);
+  r.set_samples_reassembled(f.samples_reassembled);
+  r.set_samples_incomplete(f.samples_incomplete);
+  r.set_fragments_refused(f.fragments_refused);
   return r;
 }
 

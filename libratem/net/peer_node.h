@@ -13,6 +13,7 @@
 
 #include "common/time.h"
 #include "net/codec.h"
+#include "net/fragments.h"
 #include "net/membership.h"
 #include "net/peers.h"
 #include "net/transport.h"
@@ -87,7 +88,17 @@ class PeerNode {
  private:
   void HandleDatagram(Port port, const Datagram& d);
   void OnPeerDatagram(const wire::Envelope& e, const Endpoint& from, bool multicast, Time arrival);
-  void OnInput(const wire::Envelope& e, Time arrival);
+  // One input, whole: a sensor sample (from one datagram or reassembled) or
+  // an event.
+  struct InputView {
+    bool sensor = false;
+    std::span<const float> values;
+    std::optional<double> t_s;
+    const wire::ScanGeometry* geometry = nullptr;
+    std::int64_t event = 0;
+    const std::string& sender;
+  };
+  void OnInput(const InputView& in, const std::string& source, Time arrival);
   void OnStatusRequest(const wire::Envelope& e, std::size_t size, const Endpoint& from,
                        Time arrival);
   void Broadcast(const node::Activation& activation, Time activated);
@@ -106,6 +117,10 @@ class PeerNode {
   Reporter reporter_;
   Membership membership_;
   InputSenders inputs_;
+  FragmentAssembler fragments_;
+  WholeSample whole_;                    // the last reassembled sample; its buffer is reused
+  std::uint64_t incomplete_logged_ = 0;  // samples_incomplete when last logged
+  double wall_time_ = 0.0;               // the wall clock when the input being handled came
   RateLimiter status_limit_;
   std::uint64_t output_sequence_ = 0;
   std::optional<Time> last_input_time_;  // with use_sample_time: of the last accepted input

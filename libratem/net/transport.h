@@ -52,6 +52,9 @@ class Clock {
  public:
   virtual ~Clock() = default;
   virtual Time Now() const = 0;
+  // The wall clock, Unix time in seconds, for the results' wall_time_s
+  // (SteadyClock: the system clock; a simulated network: its virtual time).
+  virtual double WallNow() const = 0;
 };
 
 }  // namespace ratem::net

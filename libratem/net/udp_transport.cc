@@ -18,6 +18,10 @@ Time SteadyClock::Now() const {
   return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
 }
 
+double SteadyClock::WallNow() const {
+  return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
+}
+
 udp::endpoint ToAsio(const Endpoint& e) {
   const Address& a = e.address;
   if (a.is_v4())

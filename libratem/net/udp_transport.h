@@ -16,6 +16,7 @@ namespace ratem::net {
 class SteadyClock final : public Clock {
  public:
   Time Now() const override;
+  double WallNow() const override;
 };
 
 boost::asio::ip::udp::endpoint ToAsio(const Endpoint& e);

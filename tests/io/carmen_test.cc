@@ -263,6 +263,7 @@ TEST(CarmenTest, StrictModeNamesTheFirstMalformedLine) {
 
 TEST(CarmenTest, EachKindOfMalformedLineIsSkippedOrNamed) {
   const std::string good = "FLASER 2 1 2 0 0 0 0 0 0 5.0 host 5.0\n";
+  const std::string later = "FLASER 2 1 2 0 0 0 0 0 0 7.0 host 7.0\n";
   const std::vector<std::pair<std::string, std::string>> cases = {
       {"FLASER 2 1", "FLASER: 2 ranges need 13 fields, found 3"},
       {"FLASER 2 1 x 0 0 0 0 0 0 6.0 host 6.0", "FLASER: range 2 is 'x', not a finite number"},
@@ -300,12 +301,51 @@ TEST(CarmenTest, EachKindOfMalformedLineIsSkippedOrNamed) {
   for (std::size_t k = 0; k < cases.size(); ++k) {
     SCOPED_TRACE(cases[k].first);
     const std::string name = "bad" + std::to_string(k) + ".log";
-    const std::string path = dir.Write(name, good + cases[k].first + "\n" + good);
+    const std::string path = dir.Write(name, good + cases[k].first + "\n" + later);
     const ratem::SampleStream s = ReadCarmen(path);
     EXPECT_EQ(s.skipped, 1u);
     EXPECT_EQ(s.samples.size(), 2u);
     ExpectLogError([&] { ReadCarmen(path, strict); }, {name + ":2: ", cases[k].second});
   }
+}
+
+TEST(CarmenTest, TimestampsThatDoNotAdvanceAreRefusedNamingTheRate) {
+  const TempDir dir;
+  std::string zeros;    // as Radish's orebro log: 0 on every line
+  std::string rounded;  // 10 scans a second, rounded to the second
+  for (int i = 0; i < 40; ++i) {
+    zeros += "FLASER 2 1 2 0 0 0 0 0 0 0 host 0\n";
+    const std::string t = std::to_string(i / 10);
+    rounded += "FLASER 2 1 2 0 0 0 0 0 0 " + t + " host " + t + "\n";
+    if (i % 4 == 0)
+      rounded += "ODOM 0 0 0 0 0 0 " + t + " host " + t + "\n";
+  }
+  for (const auto& [name, text] : {std::pair{"zeros.log", zeros}, {"rounded.log", rounded}}) {
+    SCOPED_TRACE(name);
+    const std::string path = dir.Write(name, text);
+    ExpectLogError([&] { ReadCarmen(path); }, {path, "do not advance", "--rate HZ"});
+    CarmenOptions o;
+    o.rate_hz = 10.0;
+    const ratem::SampleStream s = ReadCarmen(path, o);
+    std::vector<double> scans;
+    for (const ratem::TimedSample& x : s.samples) {
+      if (x.modality == 0)
+        scans.push_back(x.t);
+    }
+    ASSERT_EQ(scans.size(), 40u);
+    for (std::size_t i = 0; i < scans.size(); ++i)
+      EXPECT_DOUBLE_EQ(scans[i], static_cast<double>(i) / 10.0);
+  }
+  // Odometry between scans j and j + 1 falls half a period after scan j.
+  CarmenOptions o;
+  o.rate_hz = 10.0;
+  const ratem::SampleStream s = ReadCarmen(dir.Write("rounded.log", rounded), o);
+  ASSERT_EQ(s.samples[1].modality, 1u);
+  EXPECT_DOUBLE_EQ(s.samples[1].t, 0.05);
+  o.rate_hz = -1.0;
+  EXPECT_THROW(ReadCarmen(dir.Write("zeros.log", zeros), o), std::invalid_argument);
+  // A few repeated times (the intel log has 4 in 909) are no reason to refuse.
+  EXPECT_EQ(CountOf(ReadCarmen(DataFile("radish-intel-corrected.log.gz")), 0), 910u);
 }
 
 TEST(CarmenTest, ValidEdgeCasesAreAccepted) {

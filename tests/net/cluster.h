@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "net/codec.h"
+#include "net/fragments.h"
 #include "net/memory_transport.h"
 #include "net/peer_node.h"
 #include "node/modality_node.h"
@@ -59,7 +60,7 @@ class Cluster {
       : net_(seed),
         heartbeat_(heartbeat),
         timeout_(timeout),
-        feeder_(net_.Bind(At(100, 9000))),
+        feeder_(net_.Bind(feeder_address())),
         client_(net_.Bind(At(101, 9001))) {
     client_->Receive([this](const Datagram& d) {
       const Decoded r = Decode(d.bytes.data(), d.bytes.size());
@@ -173,16 +174,16 @@ class Cluster {
 
   // A raw sensor sample for `name` at virtual time `at`, as ratem-feed
   // sends a scan (with --with-time: its own time `t_s`).
+  // A scan of more than kMaxSampleValues goes as fragments, one datagram
+  // each, in order (net::SplitSample, as ratem-feed splits it).
   void FeedSampleAt(Time at, const std::string& name, const std::vector<float>& values,
                     std::optional<Time> t_s = std::nullopt) {
-    FeedEnvelopeAt(at, name, [values, t_s](wire::Envelope& e) {
-      wire::SensorSample* s = e.mutable_sensor_sample();
-      for (const float v : values)
-        s->add_values(v);
-      if (t_s)
-        s->set_t_s(*t_s);
-    });
+    const std::uint64_t sample = ++samples_split_;
+    for (const wire::Envelope& part : SplitSample(values, t_s, nullptr, sample))
+      FeedEnvelopeAt(at, name, [part](wire::Envelope& e) { e.MergeFrom(part); });
   }
+  // Where the feeder sends from (for faults on its links).
+  static Endpoint feeder_address() { return At(100, 9000); }
 
   // ratem-feed's next datagram to `name`'s input at virtual time `at`, its
   // payload filled in by `fill`.
@@ -235,6 +236,7 @@ class Cluster {
   std::map<std::string, Member> members_;
   std::vector<wire::StatusReply> replies_;
   std::uint64_t status_nonce_ = 0;
+  std::uint64_t samples_split_ = 0;
   std::map<std::string, std::uint8_t> hosts_;
 };
 

@@ -468,6 +468,53 @@ TEST(InMemoryTest, AnActivationIsLateOnlyForAnEventItMissed) {
 }
 
 // The same seed gives the same run, down to every counter.
+// Scans of 1 081 beams (a Hokuyo UTM-30LX) travel as 4 fragments each. With
+// reordering alone every scan is whole; with loss too, each scan is either
+// whole or counted incomplete once, never lost in silence, and nothing
+// incomplete reaches the node.
+TEST(InMemoryTest, LargeScansAreReassembledThroughLossAndReordering) {
+  for (const double loss : {0.0, 0.05}) {
+    SCOPED_TRACE(loss);
+    Cluster c(11);
+    c.Add("laser", {});
+    LinkFaults faults = Delay(0.001, 0.02);  // 20 ms of jitter: fragments overtake each other
+    faults.loss = loss;
+    c.net().SetFaults(Cluster::feeder_address(), c["laser"].input_address(), faults);
+    c.Start("laser");
+    const int scans = 300;
+    std::vector<float> scan(1081);
+    for (int i = 0; i < scans; ++i) {
+      for (std::size_t b = 0; b < scan.size(); ++b)
+        scan[b] = 1.0f + static_cast<float>((b * 7 + static_cast<std::size_t>(i)) % 50) * 0.1f;
+      c.FeedSampleAt(c.now() + 0.1 + 0.025 * i, "laser", scan);  // 40 Hz
+    }
+    c.RunFor(0.1 + 0.025 * scans + 2.0);  // and past the reassembly timeout
+    const auto s = c.Status("laser");
+    ASSERT_TRUE(s);
+    const MemoryNetwork::Stats link =
+        c.net().stats(Cluster::feeder_address(), c["laser"].input_address());
+    EXPECT_EQ(link.sent, static_cast<std::uint64_t>(4 * scans));
+    EXPECT_EQ(s->fragments_in(), link.sent - link.lost);
+    EXPECT_EQ(s->samples_reassembled() + s->samples_incomplete(),
+              static_cast<std::uint64_t>(scans));
+    EXPECT_EQ(s->samples_in(), s->samples_reassembled());
+    EXPECT_EQ(s->fragments_refused(), 0u);
+    if (loss == 0.0) {
+      EXPECT_EQ(s->samples_reassembled(), static_cast<std::uint64_t>(scans));
+    } else {
+      EXPECT_GT(link.lost, 0u);
+      EXPECT_GT(s->samples_incomplete(), 0u);
+      EXPECT_TRUE(c["laser"].Logged("dropped incomplete")) << "the loss is logged";
+    }
+    std::printf(
+        "1081-beam scans, loss %.2f: %llu of %d whole, %llu incomplete (%llu of %llu "
+        "fragments lost)\n",
+        loss, static_cast<unsigned long long>(s->samples_reassembled()), scans,
+        static_cast<unsigned long long>(s->samples_incomplete()),
+        static_cast<unsigned long long>(link.lost), static_cast<unsigned long long>(link.sent));
+  }
+}
+
 TEST(InMemoryTest, RunsAreDeterministic) {
   const auto run = [](std::uint64_t seed) {
     Cluster c(seed);
