@@ -3,6 +3,7 @@
 # Usage: scripts/build.sh [cmake --build arguments, e.g. --target ratem-sim]
 set -euo pipefail
 cd "$(dirname "$0")/.."
+source scripts/ccache.sh
 
 ./scripts/deps.sh
 build_type=${RATEM_BUILD_TYPE:-RelWithDebInfo}

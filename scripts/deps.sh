@@ -11,6 +11,7 @@ packages=(
   systemd iproute2 nftables
   clang libclang-rt-14-dev
   liblcm-dev
+  ccache
 )
 
 missing=()

@@ -7,6 +7,7 @@
 # Usage: scripts/fuzz.sh [SECONDS]
 set -euo pipefail
 cd "$(dirname "$0")/.."
+source scripts/ccache.sh
 
 seconds=${1:-60}
 ./scripts/deps.sh

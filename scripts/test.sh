@@ -12,6 +12,7 @@
 # Usage: scripts/test.sh [--tier 1|2|3] [ctest arguments for tiers 1 and 2]
 set -euo pipefail
 cd "$(dirname "$0")/.."
+source scripts/ccache.sh
 
 tiers=(1 2 3)
 if [ "${1:-}" = "--tier" ]; then
