@@ -401,7 +401,11 @@ class Feeder {
     d.socket->send(asio::buffer(bytes), 0, ec);
     if (ec == asio::error::connection_refused) {
       // An ICMP port unreachable for an earlier datagram: nothing listened
-      // there then. Said once now and summed up at the end.
+      // there then. The call reported that instead of sending this one, so
+      // it goes again (its own refusal, if any, comes back later); said once
+      // now and summed up at the end.
+      boost::system::error_code again;
+      d.socket->send(asio::buffer(bytes), 0, again);
       if (d.refused++ == 0) {
         std::cerr << "ratem-feed: warning: nothing listens on " << d.address
                   << " (connection refused): is the daemon of '" << route.modality

@@ -1,6 +1,16 @@
 #include "daemon_options.h"
 
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
 #include <boost/asio/ip/address.hpp>
+#include <cerrno>
+#include <cstdlib>
+#include <cstring>
+#include <filesystem>
+#include <optional>
+#include <stdexcept>
 
 #include "common/options_error.h"
 #include "config/algorithm_config.h"
@@ -166,6 +176,89 @@ void Validate(const DaemonOptions& o) {
   Require(o.realtime.priority >= 0 && o.realtime.priority <= 99, "realtime.priority",
           "must lie in 0..99", o.realtime.priority);
   Require(o.realtime.cpu >= -1, "realtime.cpu", "must be -1 or a CPU number", o.realtime.cpu);
+}
+
+StateDir FindStateDir(const std::string& state_dir_flag) {
+  if (!state_dir_flag.empty())
+    return {state_dir_flag, "--state-dir"};
+  const auto env = [](const char* name) -> std::string {
+    const char* v = std::getenv(name);
+    return v != nullptr ? v : "";
+  };
+  if (const std::string d = env("STATE_DIRECTORY"); !d.empty()) {
+    // systemd sets a colon-separated list when a unit names several.
+    return {d.substr(0, d.find(':')), "$STATE_DIRECTORY, systemd's StateDirectory="};
+  }
+  if (const std::string d = env("XDG_STATE_HOME"); !d.empty() && d.front() == '/')
+    return {d + "/ratem", "$XDG_STATE_HOME/ratem"};
+  if (const std::string h = env("HOME"); !h.empty())
+    return {h + "/.local/state/ratem", "$HOME/.local/state/ratem (XDG's default state directory)"};
+  throw std::runtime_error(
+      "no state directory for the config's relative paths: give --state-dir DIR "
+      "(or set XDG_STATE_HOME or HOME)");
+}
+
+namespace {
+
+// Writes a new key at `path` unless a file is there already; true when it
+// wrote one. The key goes to a file of its own first, then is linked into
+// place: link(2) fails if `path` exists, so two daemons starting at once
+// end up with the same key, never half of one.
+bool WriteKeyIfMissing(const std::string& path) {
+  if (::access(path.c_str(), F_OK) == 0)
+    return false;
+  const std::string aside = path + ".new-" + std::to_string(::getpid());
+  ::unlink(aside.c_str());
+  net::WriteNewKeyFile(aside);
+  const int linked = ::link(aside.c_str(), path.c_str());
+  const int error = errno;
+  ::unlink(aside.c_str());
+  if (linked == 0)
+    return true;
+  if (error == EEXIST)
+    return false;
+  throw std::runtime_error("key file " + path + ": " + std::strerror(error));
+}
+
+}  // namespace
+
+std::vector<std::string> ResolveStatePaths(DaemonOptions& o, const std::string& state_dir_flag) {
+  namespace fs = std::filesystem;
+  struct PathKey {
+    std::string* value;
+    bool key;
+  };
+  const PathKey paths[] = {{&o.net.key_file, true},
+                           {&o.input.key_file, true},
+                           {&o.output.key_file, true},
+                           {&o.snapshot.path, false}};
+  std::vector<std::string> lines;
+  std::optional<StateDir> found;
+  for (const PathKey& p : paths) {
+    if (p.value->empty() || fs::path(*p.value).is_absolute())
+      continue;
+    if (!found) {
+      found = FindStateDir(state_dir_flag);
+      const StateDir& dir = *found;
+      std::error_code ec;
+      if (!fs::is_directory(dir.path)) {
+        fs::create_directories(dir.path, ec);
+        if (ec)
+          throw std::runtime_error("state directory " + dir.path + " (" + dir.why +
+                                   "): cannot create it: " + ec.message());
+        ::chmod(dir.path.c_str(), 0700);
+      }
+      lines.push_back("relative paths are under the state directory " + dir.path + " (" + dir.why +
+                      ")");
+    }
+    *p.value = (fs::path(found->path) / *p.value).string();
+    if (p.key && WriteKeyIfMissing(*p.value)) {
+      lines.push_back("wrote a new key to " + *p.value +
+                      " (mode 0600): give the same file to this daemon's peers and feeders "
+                      "(ratem-feed --key-file)");
+    }
+  }
+  return lines;
 }
 
 }  // namespace ratem::daemon

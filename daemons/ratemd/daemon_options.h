@@ -90,4 +90,27 @@ void BindDaemonOptions(config::Schema& schema, DaemonOptions* options);
 // OptionsError naming the key.
 void Validate(const DaemonOptions& options);
 
+// The directory that a config's relative paths (net.key_file,
+// input.key_file, output.key_file, snapshot.path) are relative to, and why
+// it is that one: --state-dir when given, else $STATE_DIRECTORY (set by
+// systemd's StateDirectory=, /var/lib/ratem for ratemd@.service), else
+// $XDG_STATE_HOME/ratem, else $HOME/.local/state/ratem. Throws
+// std::runtime_error when none applies (no HOME).
+struct StateDir {
+  std::string path;
+  std::string why;
+};
+StateDir FindStateDir(const std::string& state_dir_flag);
+
+// Makes the relative paths of `options` absolute under the state directory
+// (FindStateDir(state_dir_flag), looked up only when a path is relative):
+// creates the directory (mode 0700) if missing, and writes a new
+// random key (mode 0600) for a relative key file that does not exist yet:
+// the daemons and feeders of one user then share it, whichever starts first
+// (written aside, then linked into place, so that no daemon reads half a
+// key). Returns what to log (the directory and why; each key written).
+// Throws std::runtime_error naming the path that cannot be made.
+std::vector<std::string> ResolveStatePaths(DaemonOptions& options,
+                                           const std::string& state_dir_flag);
+
 }  // namespace ratem::daemon

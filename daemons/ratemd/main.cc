@@ -22,6 +22,8 @@ int main(int argc, char** argv) {
   std::string config_file;
   std::string log_level = "info";
   bool print_keys = false;
+  std::string state_dir;
+  std::vector<std::string> state_lines;
 
   CLI::App app{
       "ratemd: clustering and temporal event mapping for one sensor modality.\n"
@@ -30,6 +32,10 @@ int main(int argc, char** argv) {
   app.add_option("--log-level", log_level, "trace, debug, info, warn, error")
       ->capture_default_str();
   app.add_flag("--print-keys", print_keys, "print every config key with its default and exit");
+  app.add_option("--state-dir", state_dir,
+                 "directory of the config's relative key_file and snapshot.path (default: "
+                 "$STATE_DIRECTORY, else $XDG_STATE_HOME/ratem, else ~/.local/state/ratem); "
+                 "a relative key file that does not exist is written there");
 
   try {
     app.parse(argc, argv);
@@ -45,6 +51,7 @@ int main(int argc, char** argv) {
     } catch (const std::exception& e) {
       throw std::runtime_error((config_file.empty() ? "" : config_file + ": ") + e.what());
     }
+    state_lines = ratem::daemon::ResolveStatePaths(options, state_dir);
   } catch (const CLI::CallForHelp& e) {
     return app.exit(e);
   } catch (const CLI::ParseError& e) {
@@ -57,6 +64,8 @@ int main(int argc, char** argv) {
 
   spdlog::set_level(spdlog::level::from_str(log_level));
   spdlog::set_pattern("%Y-%m-%dT%H:%M:%S.%e %^%l%$ %v");
+  for (const std::string& line : state_lines)
+    spdlog::info("{}: {}", options.node.name, line);
   try {
     boost::asio::io_context io(1);
     ratem::daemon::ApplyRealtime(options.realtime);

@@ -2,7 +2,9 @@
 // by ratem-feed and read through ratemctl status --json.
 
 #include <gtest/gtest.h>
+#include <sys/stat.h>
 #include <sys/un.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <chrono>
@@ -1076,11 +1078,12 @@ TEST(RatemFeedTest, SaysWhichScanGeometryTheDaemonNeeds) {
   const fs::path wide = dir.path() / "wide.log", narrow = dir.path() / "narrow.log";
   std::ofstream(wide) << line("4.712389", 1) << line("4.712389", 2);
   std::ofstream(narrow) << line("3.141593", 1) << line("3.141593", 2);
+  // Nothing listens there: the feeder says so and fails (FeedersSayWhenNothingListens).
   const std::string to = "127.0.0.1:" + std::to_string(FreeUdpPort());
   const CommandResult w = RunCommand({Binary("ratem-feed").string(), "--carmen", wide.string(),
                                       "--laser-to", to, "--speed", "100"},
                                      dir.path());
-  EXPECT_EQ(w.code, 0) << w.out;
+  EXPECT_EQ(w.code, 1) << w.out;
   EXPECT_NE(
       w.out.find("laser scans span 270 degrees: give that daemon clustering.scan_fov_deg = 270"),
       std::string::npos)
@@ -1088,8 +1091,151 @@ TEST(RatemFeedTest, SaysWhichScanGeometryTheDaemonNeeds) {
   const CommandResult n = RunCommand({Binary("ratem-feed").string(), "--carmen", narrow.string(),
                                       "--laser-to", to, "--speed", "100"},
                                      dir.path());
-  EXPECT_EQ(n.code, 0) << n.out;
+  EXPECT_EQ(n.code, 1) << n.out;
   EXPECT_EQ(n.out.find("scan_fov_deg"), std::string::npos) << n.out;
+}
+
+// A feed to a port where nothing listens is an error, named; to a daemon, not.
+TEST(RatemFeedTest, FeedersSayWhenNothingListens) {
+  TempDir dir;
+  const fs::path events = dir.path() / "events.csv";
+  std::ofstream(events) << "t,modality,event\n0,A,1\n0.1,B,2\n0.2,A,3\n0.3,B,1\n";
+  const int nowhere = FreeUdpPort();
+  const CommandResult lost = Feed(
+      events, {"A=127.0.0.1:" + std::to_string(nowhere), "B=127.0.0.1:" + std::to_string(nowhere)},
+      4.0, dir.path());
+  EXPECT_EQ(lost.code, 1) << lost.out;
+  EXPECT_NE(lost.out.find("nothing listens on 127.0.0.1:" + std::to_string(nowhere)),
+            std::string::npos)
+      << lost.out;
+  const DaemonPorts a = FreePorts();
+  auto pa = StartDaemon("A", a, {}, dir.path());
+  ASSERT_FALSE(
+      WaitFor(a, dir.path(), milliseconds(3000), [](const Json&) { return true; }).is_null())
+      << pa->Log();
+  const CommandResult fed =
+      Feed(events, {"A=" + a.input_address(), "B=" + a.input_address()}, 1.0, dir.path());
+  EXPECT_EQ(fed.code, 0) << fed.out;
+  EXPECT_EQ(fed.out.find("nothing listens"), std::string::npos) << fed.out;
+}
+
+// Every dropped datagram is logged by reason and source, once a minute per
+// pair with its count: a feeder without the key, a second one, replays, and
+// a peer under another key.
+TEST(RatemdTest, DropsAreLoggedByReasonAndSource) {
+  TempDir dir;
+  const fs::path key = dir.path() / "ratem.key", other = dir.path() / "other.key";
+  ASSERT_EQ(RunCommand({Binary("ratemctl").string(), "keygen", key.string()}, dir.path()).code, 0);
+  ASSERT_EQ(RunCommand({Binary("ratemctl").string(), "keygen", other.string()}, dir.path()).code,
+            0);
+  const DaemonPorts a = FreePorts(), b = FreePorts();
+  auto pa = StartDaemon("A", a, {b.peer_address()}, dir.path(),
+                        {"--input.key_file=" + key.string(), "--net.key_file=" + key.string()});
+  auto pb = StartDaemon("B", b, {a.peer_address()}, dir.path(),
+                        {"--input.key_file=" + key.string(), "--net.key_file=" + other.string()});
+  ASSERT_FALSE(
+      WaitFor(a, dir.path(), milliseconds(3000), [](const Json&) { return true; }).is_null())
+      << pa->Log();
+  RawPeer keyless("feed", net::NewInstance()), second("feed2", net::NewInstance());
+  for (int k = 0; k < 30; ++k) {
+    for (RawPeer* p : {&keyless, &second}) {
+      wire::Envelope e = p->Envelope();
+      e.mutable_event_sample()->set_event(k % 3);
+      p->Send(a.input, e);
+    }
+  }
+  RawPeer keyed("feed3", net::NewInstance());
+  keyed.set_key(net::LoadKeyFile(key.string()));
+  wire::Envelope e = keyed.Envelope();
+  e.mutable_event_sample()->set_event(1);
+  const std::vector<std::uint8_t> bytes = keyed.Send(a.input, e);
+  for (int k = 0; k < 5; ++k)
+    keyed.SendBytes(a.input, bytes);                // replays
+  std::this_thread::sleep_for(milliseconds(1500));  // a few heartbeats of B under its other key
+  const Json s = Status(a, dir.path());
+  EXPECT_EQ(Num(s, "dropped_bad_mac") >= 60, true) << s.dump();
+  EXPECT_EQ(Num(s, "dropped_replayed"), 5);
+  const std::string log = pa->Log();
+  const auto count = [&](const std::string& text) {
+    std::size_t n = 0;
+    for (std::size_t at = log.find(text); at != std::string::npos; at = log.find(text, at + 1))
+      ++n;
+    return n;
+  };
+  EXPECT_EQ(count("dropped a datagram from " + keyless.listen() + ": bad_mac, on the sensor port"),
+            1u)
+      << log;
+  EXPECT_EQ(count("dropped a datagram from " + second.listen() + ": bad_mac, on the sensor port"),
+            1u)
+      << log;
+  EXPECT_NE(log.find("is the sender's key input.key_file?"), std::string::npos) << log;
+  EXPECT_EQ(count("dropped a datagram from " + keyed.listen() + ": replayed"), 1u) << log;
+  EXPECT_EQ(count(": bad_mac, on the peer port"), 1u) << log;
+  EXPECT_NE(log.find("is the sender's key net.key_file?"), std::string::npos) << log;
+  // B hears A under the other key just the same.
+  EXPECT_NE(pb->Log().find(": bad_mac, on the peer port"), std::string::npos) << pb->Log();
+}
+
+// The shipped configs start as written for a user who is not root: the key
+// and the snapshot go under ~/.local/state/ratem, the key written by
+// whichever daemon starts first (mode 0600) and shared by the others. Run
+// as nobody when the test runs as root. The ports are the test's own, so
+// that parallel tests do not collide; every other key is the file's.
+TEST(RatemdTest, ShippedConfigsStartAsAUser) {
+  TempDir dir;
+  const fs::path home = dir.path() / "home";
+  fs::create_directories(home);
+  std::vector<std::string> as_user;
+  if (::geteuid() == 0) {
+    ::chmod(dir.path().c_str(), 0711);  // nobody may pass through to its home
+    ASSERT_EQ(::chown(home.c_str(), 65534, 65534), 0);
+    as_user = {"setpriv", "--reuid=65534", "--regid=65534", "--clear-groups"};
+  }
+  as_user.insert(as_user.end(),
+                 {"env", "-u", "XDG_STATE_HOME", "-u", "STATE_DIRECTORY", "HOME=" + home.string()});
+  std::vector<DaemonPorts> ports;
+  std::vector<std::unique_ptr<Process>> daemons;
+  const std::vector<std::string> modalities = {"laser", "sonar", "external"};
+  for (std::size_t i = 0; i < modalities.size(); ++i) {
+    DaemonPorts p = FreePorts();
+    p.prefix = as_user;
+    ports.push_back(p);
+  }
+  for (std::size_t i = 0; i < modalities.size(); ++i) {
+    std::vector<std::string> argv = as_user;
+    argv.insert(argv.end(), {Binary("ratemd").string(), "--config",
+                             std::string(RATEM_SOURCE_DIR) + "/config/" + modalities[i] + ".toml",
+                             "--net.listen=" + ports[i].peer_address(),
+                             "--status.listen=" + ports[i].status_address(),
+                             "--input.listen=" + ports[i].input_address(),
+                             "--net.peers=" + ports[(i + 1) % 3].peer_address()});
+    daemons.push_back(std::make_unique<Process>(argv, dir.path() / (modalities[i] + ".log")));
+  }
+  for (std::size_t i = 0; i < modalities.size(); ++i) {
+    const Json s = WaitFor(ports[i], dir.path(), milliseconds(5000),
+                           [&](const Json& j) { return PeerAlive(j, modalities[(i + 1) % 3]); });
+    ASSERT_FALSE(s.is_null()) << daemons[i]->Log();
+    EXPECT_TRUE(PeerAlive(s, modalities[(i + 1) % 3])) << daemons[i]->Log();
+  }
+  const fs::path state = home / ".local/state/ratem";
+  struct stat st {};
+  ASSERT_EQ(::stat((state / "ratem.key").c_str(), &st), 0);
+  EXPECT_EQ(st.st_mode & 0777, 0600u);
+  ASSERT_EQ(::stat(state.c_str(), &st), 0);
+  EXPECT_EQ(st.st_mode & 0777, 0700u);
+  std::size_t wrote = 0;
+  for (auto& d : daemons) {
+    d->Signal(SIGTERM);
+    EXPECT_EQ(d->Wait(milliseconds(5000)), 0) << d->Log();
+    wrote +=
+        d->Log().find("wrote a new key to " + (state / "ratem.key").string()) != std::string::npos;
+    EXPECT_NE(d->Log().find("relative paths are under the state directory " + state.string()),
+              std::string::npos)
+        << d->Log();
+  }
+  EXPECT_EQ(wrote, 1u) << "one daemon writes the key, the others read it";
+  for (const std::string& m : modalities)
+    EXPECT_TRUE(fs::exists(state / (m + ".snp"))) << m;
 }
 
 }  // namespace
