@@ -9,3 +9,18 @@ protobuf_generate(TARGET ratem_proto LANGUAGE cpp
                   PROTOC_OUT_DIR ${CMAKE_CURRENT_BINARY_DIR})
 target_include_directories(ratem_proto SYSTEM PUBLIC ${CMAKE_CURRENT_BINARY_DIR})
 target_link_libraries(ratem_proto PUBLIC protobuf::libprotobuf)
+
+# ratem_pb2.py: the wire protocol for Python clients (scripts/python/
+# ratem_client.py), generated into ${CMAKE_CURRENT_BINARY_DIR}/python with the
+# protoc that generates the C++ code, so that it matches Debian's
+# python3-protobuf of the same release.
+set(RATEM_PYTHON_PROTO_DIR ${CMAKE_CURRENT_BINARY_DIR}/python)
+add_custom_command(
+  OUTPUT ${RATEM_PYTHON_PROTO_DIR}/ratem_pb2.py
+  COMMAND ${CMAKE_COMMAND} -E make_directory ${RATEM_PYTHON_PROTO_DIR}
+  COMMAND protobuf::protoc --python_out=${RATEM_PYTHON_PROTO_DIR}
+          -I ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/ratem.proto
+  DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/ratem.proto protobuf::protoc
+  COMMENT "Generating the Python module ratem_pb2.py"
+  VERBATIM)
+add_custom_target(ratem_proto_python ALL DEPENDS ${RATEM_PYTHON_PROTO_DIR}/ratem_pb2.py)

@@ -118,3 +118,10 @@ if(RATEM_SANITIZE)
   # The sanitized daemon and flooder would saturate both cores at the plain rate.
   target_compile_definitions(flood_test PRIVATE RATEM_SANITIZED)
 endif()
+# The Python client (scripts/python/ratem_client.py): its datagrams against
+# the C++ codec, and it and the example driver against real daemons, run by
+# Debian's /usr/bin/python3 with the generated ratem_pb2.py.
+ratem_test(python_client_test SOURCES daemons/python_client_test.cc LIBS ratem_net
+           nlohmann_json::nlohmann_json LOCK realtime_daemons)
+target_include_directories(python_client_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/daemons)
+add_dependencies(python_client_test ratemd ratemctl ratem-relay ratem_proto_python)

@@ -1,0 +1,60 @@
+#!/usr/bin/python3
+"""Feeds range scans to a ratemd, prints its results as they come, then its status.
+
+  example_driver.py --to 127.0.0.1:7512 --results 127.0.0.1:7590 --status 127.0.0.1:7511 \\
+      --key-file ~/.local/state/ratem/ratem.key [--carmen LOG | --synthetic N] [--rate HZ]
+
+The scans: a CARMEN log's (FLASER, ROBOTLASER1; plain or .gz), or N synthetic
+720-beam scans. The daemon publishes its results to --results (its output.to).
+"""
+import argparse
+import sys
+import time
+
+import ratem_client as rc
+
+p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+p.add_argument("--to", required=True, help="HOST:PORT of the daemon's sensor port (input.listen)")
+p.add_argument("--results", help="HOST:PORT to receive its results on (its output.to)")
+p.add_argument("--status", help="HOST:PORT of its status port (status.listen)")
+p.add_argument("--key-file", help="the daemon's input.key_file")
+p.add_argument("--output-key-file", help="its output.key_file, if it has one")
+p.add_argument("--carmen", help="a CARMEN log")
+p.add_argument("--synthetic", type=int, default=200, help="synthetic scans (without --carmen)")
+p.add_argument("--rate", type=float, default=20.0, help="scans per second")
+a = p.parse_args()
+
+scans = rc.carmen_scans(a.carmen) if a.carmen else rc.synthetic_scans(a.synthetic)
+sender = rc.Sender("example-driver", key=a.key_file)
+results = rc.ResultReader(a.results, key=a.output_key_file) if a.results else None
+
+
+def show(r):
+    print(f"result {r.modality} #{r.sequence}: event {r.event}, recognised {r.recognised}, "
+          f"predicts {r.predicted_event if r.predicted else '-'}")
+
+
+next_due = time.monotonic()
+for t_s, ranges, geometry in scans:
+    sender.send_sample(a.to, ranges, t_s=t_s, geometry=geometry)  # fragments above 315 beams
+    next_due += 1.0 / a.rate
+    while results and (r := results.receive(max(0.0, next_due - time.monotonic()))):
+        show(r)
+    time.sleep(max(0.0, next_due - time.monotonic()))
+try:
+    sender.check_reached()  # NothingListens: the kernel refused the last datagram
+except rc.NothingListens as e:
+    sys.exit(f"example_driver: {e}")
+if results:
+    for r in results.receive_all(timeout=0.5):
+        show(r)
+    print(f"results: {results.received}, lost {results.lost}, refused {results.refused}")
+print(f"sent {len(scans)} scans ({sender.stats()[a.to]['datagrams']} datagrams)")
+if a.status:
+    s = rc.query_status(a.status)
+    print(f"status of {s.name.decode()}: samples_in {s.samples_in}, reassembled "
+          f"{s.samples_reassembled}, cells {s.cells}, receptors {s.receptors}, "
+          f"bad MAC {s.dropped_bad_mac}, rejected {s.inputs_rejected}")
+sender.close()
+if results:
+    results.close()
