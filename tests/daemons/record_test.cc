@@ -14,6 +14,7 @@
 #include "harness.h"
 #include "net/codec.h"
 #include "net/datagram_log.h"
+#include "net/fragments.h"
 #include "raw_peer.h"
 
 namespace ratem::testing {
@@ -25,20 +26,27 @@ constexpr int kSamples = 400;
 
 // A robot passing five places in turn, 10 samples a second in its own time
 // (t_s), with a little deterministic noise: the daemon clusters the samples
-// into events and maps their timing.
-wire::Envelope Sample(RawPeer& sensor, int i) {
+// into events and maps their timing. Each sample has `width` values (a
+// multiple of 3: the place's three repeated); above 315 it travels as
+// fragments, one datagram each, as ratem-feed sends it.
+std::vector<wire::Envelope> Sample(RawPeer& sensor, int i, int width) {
   static const float kPlaces[5][3] = {{1.0F, 2.0F, 3.0F},
                                       {3.0F, 1.0F, 0.5F},
                                       {0.2F, 0.4F, 2.5F},
                                       {2.5F, 2.5F, 2.5F},
                                       {0.5F, 3.0F, 1.0F}};
-  wire::Envelope e = sensor.Envelope();
-  wire::SensorSample* s = e.mutable_sensor_sample();
   const int place = (i / 3) % 5;  // three samples at each place
-  for (int k = 0; k < 3; ++k)
-    s->add_values(kPlaces[place][k] + 0.01F * static_cast<float>((i * 7 + k * 3) % 5));
-  s->set_t_s(1000.0 + 0.1 * i);
-  return e;
+  std::vector<float> values;
+  for (int k = 0; k < width; ++k)
+    values.push_back(kPlaces[place][k % 3] + 0.01F * static_cast<float>((i * 7 + k * 3) % 5));
+  std::vector<wire::Envelope> out =
+      net::SplitSample(values, 1000.0 + 0.1 * i, nullptr, static_cast<std::uint64_t>(i) + 1);
+  for (wire::Envelope& part : out) {
+    wire::Envelope e = sensor.Envelope();
+    e.MergeFrom(part);
+    part = e;
+  }
+  return out;
 }
 
 std::vector<std::string> Options(const fs::path& key, const fs::path& snapshot) {
@@ -68,7 +76,9 @@ Json Settled(const DaemonPorts& ports, const fs::path& dir) {
                  [](const Json& s) { return Num(s, "samples_in") == kSamples; });
 }
 
-TEST(RecordTest, ReplayIntoAFreshDaemonGivesTheSameMap) {
+// Records a daemon fed samples of `width` values, replays the log into a
+// fresh daemon, and compares the two maps.
+void RecordAndReplay(int width) {
   TempDir dir;
   const fs::path key = dir.path() / "ratem.key";
   ASSERT_EQ(RunCommand({Binary("ratemctl").string(), "keygen", key.string()}, dir.path()).code, 0);
@@ -94,8 +104,12 @@ TEST(RecordTest, ReplayIntoAFreshDaemonGivesTheSameMap) {
 
   RawPeer sensor("sensor", net::NewInstance());
   sensor.set_key(net::LoadKeyFile(key.string()));
+  int datagrams = 0;
   for (int i = 0; i < kSamples; ++i) {
-    sensor.Send(tap, Sample(sensor, i));
+    for (const wire::Envelope& e : Sample(sensor, i, width)) {
+      sensor.Send(tap, e);
+      ++datagrams;
+    }
     std::this_thread::sleep_for(milliseconds(2));
   }
   const Json first = Settled(a, dir.path());
@@ -103,7 +117,7 @@ TEST(RecordTest, ReplayIntoAFreshDaemonGivesTheSameMap) {
   std::this_thread::sleep_for(milliseconds(200));  // the last results reach the recorder
   recorder.Signal(SIGINT);
   ASSERT_EQ(recorder.Wait(milliseconds(5000)), 0) << recorder.Log();
-  EXPECT_NE(recorder.Log().find(std::to_string(kSamples) + " inputs"), std::string::npos)
+  EXPECT_NE(recorder.Log().find(std::to_string(datagrams) + " inputs"), std::string::npos)
       << recorder.Log();
 
   // The log holds every input, in order, and one result per event.
@@ -121,7 +135,7 @@ TEST(RecordTest, ReplayIntoAFreshDaemonGivesTheSameMap) {
       (r->direction() == wire::LOG_INPUT ? inputs : outputs) += 1;
     }
     EXPECT_EQ(reader.problem(), "");
-    EXPECT_EQ(inputs, kSamples);
+    EXPECT_EQ(inputs, datagrams);
     EXPECT_EQ(outputs, Num(first, "events_in"));
   }
   const double receptors = Num(first, "receptors");
@@ -166,6 +180,21 @@ TEST(RecordTest, ReplayIntoAFreshDaemonGivesTheSameMap) {
   ASSERT_EQ(dot_a.code, 0) << dot_a.out;
   EXPECT_EQ(dot_a.out, dot_b.out);
   EXPECT_EQ(Count(dot_a.out, " -> r"), static_cast<std::size_t>(Num(first, "internal_edges")));
+  if (width > static_cast<int>(net::kMaxSampleValues)) {
+    EXPECT_EQ(Num(first, "samples_reassembled"), kSamples);
+    EXPECT_EQ(Num(second, "samples_reassembled"), kSamples);
+    EXPECT_EQ(Num(second, "samples_incomplete"), 0);
+  }
+}
+
+TEST(RecordTest, ReplayIntoAFreshDaemonGivesTheSameMap) {
+  RecordAndReplay(3);
+}
+
+// Scans of 1 080 values, 4 fragments each: recorded as datagrams,
+// reassembled by the replay and split again.
+TEST(RecordTest, LargeScansReplayToTheSameMap) {
+  RecordAndReplay(1080);
 }
 
 // ratemctl map: the DOT text holds every receptor and edge of the snapshot,
@@ -191,7 +220,7 @@ TEST(MapTest, DrawsEveryReceptorAndEdgeAndLaysThemByPose) {
   RawPeer sensor("sensor", net::NewInstance());
   sensor.set_key(net::LoadKeyFile(key.string()));
   for (int i = 0; i < kSamples; ++i) {
-    sensor.Send(a.input, Sample(sensor, i));
+    sensor.Send(a.input, Sample(sensor, i, 3).front());
     std::this_thread::sleep_for(milliseconds(2));
   }
   const Json status = Settled(a, dir.path());
