@@ -5,8 +5,10 @@
 #include <cstddef>
 #include <cstdint>
 #include <stdexcept>
+#include <string>
 
 #include "net/codec.h"
+#include "net/fragments.h"
 
 namespace {
 
@@ -21,7 +23,22 @@ ratem::net::Key FuzzKey() {
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   static const ratem::net::Key key = FuzzKey();
+  // One reassembly for the whole run, as a daemon's sensor port keeps one:
+  // fragments from the fuzzer meet the state earlier ones left.
+  static ratem::net::FragmentAssembler fragments;
+  static ratem::net::WholeSample whole;
+  static double now = 0.0;
   const ratem::net::Decoded d = ratem::net::Decode(data, size);
+  if (d.ok() && d.envelope.has_sample_fragment()) {
+    now += 0.01 * static_cast<double>(size % 50);
+    std::string why;
+    if (fragments.Add(d.envelope.sender(), d.envelope.instance(), d.envelope.sample_fragment(), now,
+                      whole, why) == ratem::net::FragmentAssembler::Verdict::kComplete &&
+        whole.values.size() != d.envelope.sample_fragment().total())
+      __builtin_trap();
+    if (fragments.reassembling() > ratem::net::kMaxReassembling)
+      __builtin_trap();
+  }
   if (d.error == ratem::net::DecodeError::kNone) {
     // Accepted means valid: it encodes again (Encode validates as Decode does).
     try {

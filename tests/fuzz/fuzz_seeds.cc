@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "net/codec.h"
+#include "net/fragments.h"
 
 int main(int argc, char** argv) {
   if (argc != 2) {
@@ -85,6 +86,20 @@ int main(int argc, char** argv) {
     r->mutable_alignment()->set_dy_m(-0.1);
     r->mutable_alignment()->set_dtheta_rad(0.05);
     r->mutable_alignment()->set_quality(0.9);
+  }
+  {
+    // A 700-value scan as its 3 fragments: the first (t_s, geometry) and
+    // the last.
+    std::vector<float> scan(700);
+    for (std::size_t i = 0; i < scan.size(); ++i)
+      scan[i] = 0.5f + 0.01f * static_cast<float>(i % 300);
+    ratem::wire::ScanGeometry g;
+    g.set_first_angle_rad(-2.356);
+    g.set_increment_rad(0.0067);
+    g.set_max_range_m(30.0);
+    const std::vector<ratem::wire::Envelope> parts = ratem::net::SplitSample(scan, 12.5, &g, 3);
+    add("sample_fragment_first").MergeFrom(parts.front());
+    add("sample_fragment_last").MergeFrom(parts.back());
   }
   for (const auto& [name, envelope] : seeds) {
     const std::vector<std::uint8_t> bytes = ratem::net::Encode(envelope);
