@@ -58,3 +58,12 @@ add_executable(ratem-world ratem-world/main.cc)
 target_link_libraries(ratem-world PRIVATE ratem_tools ratem_world ratem_config ratem_io ratem_net CLI11::CLI11 Boost::headers
                       ratem_warnings)
 install(TARGETS ratem-world RUNTIME DESTINATION bin)
+
+# ROS 1 (RATEM_HAVE_ROS, see the top CMakeLists.txt): the bag input of
+# ratem-sim and ratem-feed (--rosbag), and the bridge ratem-ros.
+if(RATEM_HAVE_ROS)
+  foreach(tool ratem-sim ratem-feed)
+    target_link_libraries(${tool} PRIVATE ratem_io_rosbag)
+    target_compile_definitions(${tool} PRIVATE RATEM_HAVE_ROS=1)
+  endforeach()
+endif()

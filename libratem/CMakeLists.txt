@@ -139,3 +139,26 @@ add_library(ratem_io STATIC
   io/samples_csv.h)
 # The readers depend on the common sample types only, not on the simulator or the node.
 target_link_libraries(ratem_io PUBLIC ratem_common ratem_scan ZLIB::ZLIB PRIVATE ratem_warnings)
+
+# A ROS 1 bag's LaserScans as samples, and the rules for a live LaserScan
+# (ratem-ros): only where the ROS packages are (RATEM_HAVE_ROS). ROS 1's
+# message headers do not compile as C++20, so the code that includes them is
+# C++17 (ratem_ros1_io), behind a header of plain types (io/rosbag_reader.h).
+if(RATEM_HAVE_ROS)
+  add_library(ratem_ros_libs INTERFACE)
+  target_include_directories(ratem_ros_libs SYSTEM INTERFACE ${ROS1_BAG_INCLUDES})
+  target_link_libraries(ratem_ros_libs INTERFACE PkgConfig::ROS1 ${ROS1_ROSBAG_STORAGE}
+                        ${ROS1_CONSOLE_BRIDGE})
+  add_library(ratem_ros1_io STATIC
+    io/rosbag_reader.cc
+    io/rosbag_reader.h
+    io/ros_laser_scan.h)
+  set_target_properties(ratem_ros1_io PROPERTIES CXX_STANDARD 17)
+  target_include_directories(ratem_ros1_io PUBLIC ${PROJECT_SOURCE_DIR}/libratem)
+  target_link_libraries(ratem_ros1_io PRIVATE ratem_ros_libs ratem_warnings)
+  add_library(ratem_io_rosbag STATIC
+    io/rosbag_scans.cc
+    io/rosbag_scans.h)
+  target_link_libraries(ratem_io_rosbag PUBLIC ratem_io ratem_ros1_io PRIVATE ratem_net
+                        ratem_warnings)
+endif()

@@ -12,6 +12,11 @@ packages=(
   clang libclang-rt-14-dev
   liblcm-dev
   ccache
+  # ROS 1 at Debian's Noetic level: ratem-ros, --rosbag and their tests (the
+  # build skips them without; gencpp generates ratem-ros's message).
+  libroscpp-dev librosbag-storage-dev libsensor-msgs-dev libvisualization-msgs-dev
+  libtf2-ros-dev libstd-msgs-dev libgeometry-msgs-dev ros-core-dev
+  python3-gencpp python3-genmsg python3-genpy python3-rosbag python3-rosmaster python3-rospy
 )
 
 missing=()

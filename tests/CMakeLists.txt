@@ -125,3 +125,15 @@ ratem_test(python_client_test SOURCES daemons/python_client_test.cc LIBS ratem_n
            nlohmann_json::nlohmann_json LOCK realtime_daemons)
 target_include_directories(python_client_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/daemons)
 add_dependencies(python_client_test ratemd ratemctl ratem-relay ratem_proto_python)
+# ROS 1 (RATEM_HAVE_ROS): bags, and the bridge ratem-ros against a rosmaster
+# of the test's own. The code that includes ROS headers is C++17
+# (libratem/io/rosbag_reader.h says why): ratem_ros_fixtures.
+if(RATEM_HAVE_ROS)
+  add_library(ratem_ros_fixtures STATIC ros/ros_fixtures.cc ros/ros_fixtures.h)
+  set_target_properties(ratem_ros_fixtures PROPERTIES CXX_STANDARD 17)
+  target_link_libraries(ratem_ros_fixtures PRIVATE ratem_ros_libs ratem_warnings)
+  ratem_test(rosbag_test SOURCES ros/rosbag_test.cc LIBS ratem_io_rosbag ratem_ros_fixtures
+             nlohmann_json::nlohmann_json)
+  target_include_directories(rosbag_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/daemons)
+  add_dependencies(rosbag_test ratem-sim ratem-feed ratemd ratemctl)
+endif()

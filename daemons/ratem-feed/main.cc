@@ -27,6 +27,9 @@
 #include "io/carmen.h"
 #include "io/events_csv.h"
 #include "io/samples_csv.h"
+#ifdef RATEM_HAVE_ROS
+#include "io/rosbag_scans.h"
+#endif
 #include "net/codec.h"
 #include "net/datagram_log.h"
 #include "net/fragments.h"
@@ -483,6 +486,8 @@ int main(int argc, char** argv) {
   std::string samples_file;
   std::string geometry_file;
   std::string carmen_file;
+  std::string rosbag_file;
+  std::string rosbag_topic = "/scan";
   std::string uci_file;
   std::string replay_file;
   bool allow_truncated = false;
@@ -503,11 +508,18 @@ int main(int argc, char** argv) {
                  "(header modality,first_angle_deg,increment_deg,max_range_m; ratem-world "
                  "--csv writes one)");
   app.add_option("--carmen", carmen_file, "CARMEN log (.gz or plain): laser and odometry");
-  app.add_option("--laser-to", laser_to, "with --carmen: HOST:PORT of the laser daemon");
+  app.add_option("--rosbag", rosbag_file,
+                 "a ROS 1 bag: the sensor_msgs/LaserScan messages of --topic, as modality "
+                 "'laser', each with its beam geometry and header.stamp (builds with ROS only)");
+  CLI::Option* topic_option =
+      app.add_option("--topic", rosbag_topic, "with --rosbag: the LaserScan topic")
+          ->capture_default_str();
+  app.add_option("--laser-to", laser_to,
+                 "with --carmen or --rosbag: HOST:PORT of the laser daemon");
   app.add_option("--odom-to", odom_to, "with --carmen: HOST:PORT of the odometry daemon");
   app.add_option("--rate", carmen_rate,
-                 "with --carmen: ignore the log's timestamps (needed where they do not advance) "
-                 "and space its scans evenly at HZ scans a second, in file order")
+                 "with --carmen or --rosbag: ignore the log's timestamps (needed where they do not "
+                 "advance) and space its scans evenly at HZ scans a second, in file order")
       ->check(ratem::tools::PositiveNumber());
   app.add_option("--uci-sonar", uci_file, "the UCI wall-following sonar CSV (modality 'sonar')");
   app.add_option("--uci-rate", uci_rate, "with --uci-sonar: samples per second")
@@ -543,10 +555,20 @@ int main(int argc, char** argv) {
   std::optional<Feeder> feeder;
   try {
     const int inputs = !events_file.empty() + !samples_file.empty() + !carmen_file.empty() +
-                       !uci_file.empty() + !replay_file.empty();
+                       !rosbag_file.empty() + !uci_file.empty() + !replay_file.empty();
     if (inputs != 1) {
-      throw SetupError("give exactly one of --events, --samples, --carmen, --uci-sonar, --replay");
+      throw SetupError(
+          "give exactly one of --events, --samples, --carmen, --rosbag, --uci-sonar, --replay");
     }
+    if (rosbag_file.empty() && topic_option->count() > 0)
+      throw SetupError("--topic goes with --rosbag");
+#ifndef RATEM_HAVE_ROS
+    if (!rosbag_file.empty()) {
+      throw SetupError(
+          "--rosbag: this build has no ROS support (scripts/deps.sh installs the ROS "
+          "packages; then configure and build again)");
+    }
+#endif
     if (!replay_file.empty() && (with_time || passes != 1))
       throw SetupError("--replay sends each input with its recorded t_s: no --with-time, --loop");
     if (allow_truncated && replay_file.empty())
@@ -595,6 +617,21 @@ int main(int argc, char** argv) {
         }
       }
       items = FromSamples(log);
+    } else if (!rosbag_file.empty()) {
+#ifdef RATEM_HAVE_ROS
+      ratem::io::RosbagOptions o;
+      o.topic = rosbag_topic;
+      o.rate_hz = carmen_rate;
+      ratem::io::RosbagSummary seen;
+      const ratem::SampleStream bag = ratem::io::ReadRosbagScans(rosbag_file, o, &seen);
+      if (seen.ranges_replaced > 0) {
+        std::cerr << "ratem-feed: note: " << rosbag_file << " " << rosbag_topic << ": "
+                  << seen.ranges_replaced
+                  << " ranges NaN, infinite or outside [range_min, range_max] sent as range_max "
+                     "(no return)\n";
+      }
+      items = FromSamples(bag);
+#endif
     } else {
       items = FromSamples(ratem::io::ReadUciSonar(uci_file, "sonar", uci_rate));
     }

@@ -24,6 +24,9 @@
 #include "io/csv.h"
 #include "io/events_csv.h"
 #include "io/samples_csv.h"
+#ifdef RATEM_HAVE_ROS
+#include "io/rosbag_scans.h"
+#endif
 #include "json_line.h"
 #include "sim/sample_run.h"
 #include "sim/scenario.h"
@@ -321,9 +324,12 @@ struct Args {
   std::string events_file;
   std::string samples_file;
   std::string carmen_file;
+  std::string rosbag_file;
+  std::string rosbag_topic = "/scan";
+  bool topic_given = false;
   std::string uci_file;
   double uci_rate_hz = 9.0;
-  double carmen_rate_hz = 0.0;  // --rate: 0, the log's own timestamps
+  double carmen_rate_hz = 0.0;  // --rate: 0, the log's (or bag's) own timestamps
   bool carmen_odom = false;
   bool baselines = false;
   std::vector<std::string> precisions;
@@ -388,9 +394,15 @@ std::optional<int> ParseArgs(int argc, char** argv, Args& args) {
                  "a CARMEN log (FLASER, ROBOTLASER1, ODOM; .gz or plain)");
   app.add_flag("--carmen-odom", args.carmen_odom,
                "with --carmen: odometry is a second modality 'odom'");
+  app.add_option("--rosbag", args.rosbag_file,
+                 "a ROS 1 bag: the sensor_msgs/LaserScan messages of --topic as modality 'laser' "
+                 "(builds with ROS only)");
+  CLI::Option* topic =
+      app.add_option("--topic", args.rosbag_topic, "with --rosbag: the LaserScan topic")
+          ->capture_default_str();
   app.add_option("--rate", args.carmen_rate_hz,
-                 "with --carmen: ignore the log's timestamps (needed where they do not advance) "
-                 "and space its scans evenly at HZ scans a second, in file order")
+                 "with --carmen or --rosbag: ignore the log's timestamps (needed where they do "
+                 "not advance) and space its scans evenly at HZ scans a second, in file order")
       ->check(ratem::tools::PositiveNumber());
   app.add_option("--uci-sonar", args.uci_file,
                  "the UCI wall-following sonar CSV (24 ranges, no times)");
@@ -448,6 +460,7 @@ std::optional<int> ParseArgs(int argc, char** argv, Args& args) {
     if (option->count() > 0)
       apply();
   }
+  args.topic_given = topic->count() > 0;
   return std::nullopt;
 }
 
@@ -546,7 +559,7 @@ void DropModalities(const std::vector<std::string>& drop, ratem::SampleStream& s
   samples = std::move(kept);
 }
 
-// Reads the raw samples of --samples, --carmen or --uci-sonar, with the
+// Reads the raw samples of --samples, --carmen, --rosbag or --uci-sonar, with the
 // poses of --poses and without the modalities of --drop; sets `source` to
 // the file read. Throws naming the file.
 ratem::SampleStream LoadSamples(const Args& args, std::string& source) {
@@ -561,6 +574,24 @@ ratem::SampleStream LoadSamples(const Args& args, std::string& source) {
     c.rate_hz = args.carmen_rate_hz;
     samples = ratem::io::ReadCarmen(args.carmen_file, c);
     source = args.carmen_file;
+  } else if (!args.rosbag_file.empty()) {
+#ifdef RATEM_HAVE_ROS
+    ratem::io::RosbagOptions o;
+    o.topic = args.rosbag_topic;
+    o.rate_hz = args.carmen_rate_hz;
+    ratem::io::RosbagSummary seen;
+    samples = ratem::io::ReadRosbagScans(args.rosbag_file, o, &seen);
+    source = args.rosbag_file + " " + args.rosbag_topic;
+    if (seen.ranges_replaced > 0) {
+      std::cerr << "ratem-sim: note: " << source << ": " << seen.ranges_replaced
+                << " ranges NaN, infinite or outside [range_min, range_max] read as range_max "
+                   "(no return)\n";
+    }
+#else
+    throw UsageError(
+        "--rosbag: this build has no ROS support (scripts/deps.sh installs the ROS "
+        "packages; then configure and build again)");
+#endif
   } else {
     samples = ratem::io::ReadUciSonar(args.uci_file, "sonar", args.uci_rate_hz);
     source = args.uci_file;
@@ -742,10 +773,14 @@ void RunEvents(Args& args) {
 void Run(Args& args) {
   SetFrontEnds(args);
   const int sources = !args.events_file.empty() + !args.samples_file.empty() +
-                      !args.carmen_file.empty() + !args.uci_file.empty();
+                      !args.carmen_file.empty() + !args.rosbag_file.empty() +
+                      !args.uci_file.empty();
   if (sources > 1)
-    throw UsageError("give only one of --events-file, --samples, --carmen, --uci-sonar");
-  if (!args.samples_file.empty() || !args.carmen_file.empty() || !args.uci_file.empty()) {
+    throw UsageError("give only one of --events-file, --samples, --carmen, --rosbag, --uci-sonar");
+  if (args.rosbag_file.empty() && args.topic_given)
+    throw UsageError("--topic goes with --rosbag");
+  if (!args.samples_file.empty() || !args.carmen_file.empty() || !args.rosbag_file.empty() ||
+      !args.uci_file.empty()) {
     RunSamples(args);
   } else {
     RunEvents(args);
