@@ -103,6 +103,11 @@ add_dependencies(relay_test ratemd ratemctl ratem-feed ratem-relay)
 ratem_test(record_test SOURCES daemons/record_test.cc LIBS ratem_net)
 target_include_directories(record_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/daemons)
 add_dependencies(record_test ratemd ratemctl ratem-feed ratem-record)
+# ratemctl map of a large snapshot (graphviz) and ratemctl watch --json and its table.
+ratem_test(map_watch_test SOURCES daemons/map_watch_test.cc LIBS ratem_net
+           nlohmann_json::nlohmann_json)
+target_include_directories(map_watch_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/daemons)
+add_dependencies(map_watch_test ratemd ratemctl)
 # UdpTransport on real loopback sockets: kernel time stamps, batches.
 ratem_test(udp_transport_test SOURCES net/udp_transport_test.cc LIBS ratem_net_udp)
 # No heap allocation per datagram on the hot path: its own program, because it

@@ -13,6 +13,7 @@
 #include <cinttypes>
 #include <cstdint>
 #include <cstdio>
+#include <ctime>
 #include <iostream>
 #include <memory>
 #include <numbers>
@@ -229,8 +230,9 @@ std::string SourceName(int source) {
       static_cast<ratem::mapping::PredictionSource>(source - 1)));
 }
 
-// The reply as one JSON object on one line, keys as documented in the README.
-std::string ToJson(const ratem::wire::StatusReply& r) {
+// The reply as a JSON object, keys as documented in the README (status
+// --json prints it on one line; watch --json, one per target).
+JsonObject StatusJson(const ratem::wire::StatusReply& r) {
   JsonObject j;
   j["name"] = r.name();
   j["instance"] = Hex(r.instance());
@@ -300,7 +302,11 @@ std::string ToJson(const ratem::wire::StatusReply& r) {
   j["cap_hits"] = r.cap_hits();
   j["peers_forgotten"] = r.peers_forgotten();
   j["send_errors"] = r.send_errors();
-  return ratem::tools::JsonLine(j);
+  return j;
+}
+
+std::string ToJson(const ratem::wire::StatusReply& r) {
+  return ratem::tools::JsonLine(StatusJson(r));
 }
 
 // `s` left-aligned in `width` columns (counting bytes; the fields are ASCII).
@@ -376,43 +382,92 @@ std::string ToText(const ratem::wire::StatusReply& r) {
   return o.str();
 }
 
-// One row per target in fixed-width columns; a target that did not answer
-// shows "no answer".
+// The columns of watch's table, at most kTableColumns wide (documented in
+// watch --help): what tells at a glance whether a daemon localises, keeps up
+// and loses nothing. The rest is in `ratemctl status`.
+constexpr std::size_t kTableColumns = 100;
+constexpr const char* kTableHelp =
+    "One target: its full status, as ratemctl status prints it. Several: one row each,\n"
+    "at most 100 columns (a long name or target is cut, ending in ~):\n"
+    "  name    node.name\n"
+    "  H       H over the last node.h_window events\n"
+    "  cover   coverage: predictions / scored events\n"
+    "  ev-acc  event accuracy: scored events whose forecast named the next event / scored\n"
+    "  events  events in\n"
+    "  recep   receptors\n"
+    "  peers   peers alive / known\n"
+    "  rec     recognised now\n"
+    "  p99us   loop latency p99, microseconds\n"
+    "  drops   datagrams dropped: malformed, bad MAC, replayed, oversized, wrong port, refused\n"
+    "  map id  the map's id (a new one after a start without the snapshot)\n"
+    "  target  HOST:PORT as given; 'no answer' when it did not answer\n"
+    "The rest (edges, removals, peers' detail, every counter) is in ratemctl status.\n"
+    "--json: one JSON object per refresh on one line instead: time_unix_s (Unix epoch\n"
+    "seconds), time_utc (ISO-8601, ms), targets: [{target, answered, status}], status the\n"
+    "object of ratemctl status --json, null when the target did not answer.";
+
+// Every datagram a daemon dropped, whatever the reason.
+std::uint64_t Drops(const ratem::wire::StatusReply& r) {
+  return r.datagrams_malformed() + r.dropped_bad_mac() + r.dropped_replayed() +
+         r.dropped_oversized() + r.dropped_wrong_port() + r.dropped_refused();
+}
+
+// `s` cut to `width` bytes, its last one '~' when cut (the fields are ASCII).
+std::string Cut(const std::string& s, std::size_t width) {
+  if (s.size() <= width)
+    return s;
+  return width == 0 ? std::string() : s.substr(0, width - 1) + "~";
+}
+
+// One row per target in fixed-width columns, at most kTableColumns wide (a
+// long name or target is cut); a target that did not answer shows "no
+// answer".
 std::string ToTable(const std::vector<Target>& targets,
                     const std::vector<std::optional<ratem::wire::StatusReply>>& replies) {
+  // name H cover ev-acc events recep peers rec p99us drops map-id, then target
+  constexpr std::array<std::size_t, 10> kWidths = {6, 6, 7, 8, 6, 6, 4, 7, 6, 17};
+  std::size_t fixed = 0;
+  for (const std::size_t w : kWidths)
+    fixed += w;
+  // The rest goes to the target first (it says which daemon a row is), then
+  // to the name, at least 6 columns.
+  const std::size_t rest = kTableColumns - fixed;
+  std::size_t target_w = 6;
+  for (const Target& t : targets)
+    target_w = std::max(target_w, t.text.size());
+  target_w = std::min(target_w, rest - 6);
   std::size_t name_w = 6;
   for (const auto& r : replies) {
     if (r)
-      name_w = std::max(name_w, r->name().size() + 2);
+      name_w = std::max(name_w, r->name().size() + 1);
   }
+  name_w = std::min(name_w, rest - target_w);
   std::ostringstream o;
-  o << Pad("name", name_w) << Pad("H", 7) << Pad("hits/pred", 14) << Pad("cover", 7)
-    << Pad("ev-acc", 7) << Pad("receptors", 11) << Pad("cross", 8) << Pad("rm rec/edg", 13)
-    << Pad("evict", 7) << Pad("merge", 7) << Pad("rm cell", 9) << Pad("remote", 8)
-    << Pad("peers", 8) << Pad("recog", 7) << Pad("p99 µs", 11) << Pad("map id", 18) << "target\n";
+  o << Pad("name", name_w) << Pad("H", kWidths[0]) << Pad("cover", kWidths[1])
+    << Pad("ev-acc", kWidths[2]) << Pad("events", kWidths[3]) << Pad("recep", kWidths[4])
+    << Pad("peers", kWidths[5]) << Pad("rec", kWidths[6]) << Pad("p99us", kWidths[7])
+    << Pad("drops", kWidths[8]) << Pad("map id", kWidths[9]) << "target\n";
+  // A value that does not fit its column is cut, so that the row keeps the width.
+  const auto cell = [](const std::string& v, std::size_t w) { return Pad(Cut(v, w - 1), w); };
   for (std::size_t i = 0; i < targets.size(); ++i) {
     const auto& r = replies[i];
     if (!r) {
-      o << Pad("-", name_w)
-        << Pad("no answer", 7 + 14 + 7 + 7 + 11 + 8 + 13 + 7 + 7 + 9 + 8 + 8 + 7 + 10 + 18)
-        << targets[i].text << "\n";
+      o << Pad("-", name_w) << Pad("no answer", fixed) << Cut(targets[i].text, target_w) << "\n";
       continue;
     }
     int alive = 0;
     for (const auto& p : r->peers())
       alive += p.alive() ? 1 : 0;
     const std::uint64_t known = static_cast<std::uint64_t>(r->peers_size()) + r->peers_omitted();
-    o << Pad(r->name(), name_w) << Pad(Fixed(r->h(), 3), 7)
-      << Pad(std::to_string(r->hits()) + "/" + std::to_string(r->predictions()), 14)
-      << Pad(Fixed(Coverage(*r), 3), 7) << Pad(Fixed(EventAccuracy(*r), 3), 7)
-      << Pad(std::to_string(r->receptors()), 11) << Pad(std::to_string(r->cross_edges()), 8)
-      << Pad(std::to_string(r->receptors_removed()) + "/" + std::to_string(r->edges_removed()), 13)
-      << Pad(std::to_string(r->evictions()), 7) << Pad(std::to_string(r->merges()), 7)
-      << Pad(std::to_string(r->cells_removed()), 9)
-      << Pad(std::to_string(r->remote_modalities()), 8)
-      << Pad(std::to_string(alive) + "/" + std::to_string(known), 8)
-      << Pad(r->recognised() ? "yes" : "no", 7) << Pad(Fixed(r->latency_p99_us(), 1), 10)
-      << Pad(Hex(r->map_id()), 18) << targets[i].text << "\n";
+    o << cell(r->name(), name_w) << cell(Fixed(r->h(), 3), kWidths[0])
+      << cell(Fixed(Coverage(*r), 3), kWidths[1]) << cell(Fixed(EventAccuracy(*r), 3), kWidths[2])
+      << cell(std::to_string(r->events_in()), kWidths[3])
+      << cell(std::to_string(r->receptors()), kWidths[4])
+      << cell(std::to_string(alive) + "/" + std::to_string(known), kWidths[5])
+      << cell(r->recognised() ? "yes" : "no", kWidths[6])
+      << cell(Fixed(r->latency_p99_us(), 1), kWidths[7])
+      << cell(std::to_string(Drops(*r)), kWidths[8]) << cell(Hex(r->map_id()), kWidths[9])
+      << Cut(targets[i].text, target_w) << "\n";
   }
   return o.str();
 }
@@ -551,10 +606,41 @@ int RunListen(const std::string& address, const std::string& interface, bool jso
   return 0;
 }
 
+// Wall-clock time as ISO-8601 UTC to the millisecond: 2026-12-23T20:17:50.123Z.
+std::string IsoUtc(std::chrono::system_clock::time_point t) {
+  const auto ms = std::chrono::duration_cast<std::chrono::milliseconds>(t.time_since_epoch());
+  const std::time_t seconds = static_cast<std::time_t>(ms.count() / 1000);
+  std::tm utc{};
+  ::gmtime_r(&seconds, &utc);
+  char buf[40];
+  const std::size_t n = std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%S", &utc);
+  std::snprintf(buf + n, sizeof buf - n, ".%03dZ", static_cast<int>(ms.count() % 1000));
+  return buf;
+}
+
+// One refresh of watch --json: when it was asked, and per target its status
+// as status --json has it (null when it did not answer).
+std::string WatchJson(std::chrono::system_clock::time_point asked,
+                      const std::vector<Target>& targets,
+                      const std::vector<std::optional<ratem::wire::StatusReply>>& replies) {
+  JsonObject j;
+  j["time_unix_s"] = std::chrono::duration<double>(asked.time_since_epoch()).count();
+  j["time_utc"] = IsoUtc(asked);
+  JsonObject& list = j["targets"] = JsonObject::array();
+  for (std::size_t i = 0; i < targets.size(); ++i) {
+    JsonObject t;
+    t["target"] = targets[i].text;
+    t["answered"] = replies[i].has_value();
+    t["status"] = replies[i] ? StatusJson(*replies[i]) : JsonObject();
+    list.push_back(std::move(t));
+  }
+  return ratem::tools::JsonLine(j);
+}
+
 // `ratemctl watch`: refreshes `count` times (0: until killed), `interval_ms`
 // apart; returns 1 if some target did not answer the last refresh, else 0.
 int RunWatch(const std::vector<std::string>& target_texts, int interval_ms, int count,
-             int timeout_ms) {
+             int timeout_ms, bool json) {
   asio::io_context io;
   std::vector<Target> targets;
   for (const std::string& t : target_texts)
@@ -571,8 +657,13 @@ int RunWatch(const std::vector<std::string>& target_texts, int interval_ms, int 
         next = now;  // a slow refresh does not cause a burst
       std::this_thread::sleep_until(next);
     }
+    const auto asked = std::chrono::system_clock::now();
     const auto replies = Query(targets, std::chrono::milliseconds(timeout_ms));
     all_answered = std::all_of(replies.begin(), replies.end(), [](const auto& r) { return r; });
+    if (json) {
+      std::cout << WatchJson(asked, targets, replies) << "\n" << std::flush;
+      continue;
+    }
     std::string view;
     if (targets.size() == 1) {
       view = replies[0] ? ToText(*replies[0])
@@ -611,8 +702,10 @@ int main(int argc, char** argv) {
   int interval_ms = 1000;
   int count = 0;
   int watch_timeout_ms = 1000;
+  bool watch_json = false;
   CLI::App* watch =
       app.add_subcommand("watch", "refresh the status of one or more daemons periodically");
+  watch->footer(kTableHelp);
   watch->add_option("--target", watch_targets, "HOST:PORT of a status port (may repeat)")
       ->required();
   watch->add_option("--interval-ms", interval_ms, "milliseconds between refreshes")
@@ -624,6 +717,7 @@ int main(int argc, char** argv) {
   watch->add_option("--timeout-ms", watch_timeout_ms, "milliseconds to wait per try (two tries)")
       ->capture_default_str()
       ->check(CLI::Range(1, 600000));
+  watch->add_flag("--json", watch_json, "one JSON object per refresh, on one line (below)");
 
   std::string listen_address;
   std::string listen_interface = "127.0.0.1";
@@ -675,6 +769,13 @@ int main(int argc, char** argv) {
   map->add_option("--min-weight", map_args.min_weight, "leave out edges lighter than this")
       ->capture_default_str()
       ->check(CLI::Range(0.0, 1.0));
+  map->add_option("--max-px", map_args.max_px,
+                  "the PNG's largest side, pixels: a larger drawing is scaled down (a graph of "
+                  "more than " +
+                      std::to_string(ratem::tools::kMaxDotNodes) +
+                      " nodes is laid out by sfdp, one laid over the world at a scale that fits)")
+      ->capture_default_str()
+      ->check(CLI::Range(200, 32767));
 
   try {
     app.parse(argc, argv);
@@ -701,7 +802,7 @@ int main(int argc, char** argv) {
                        listen_timeout_ms, listen_key);
     if (status->parsed())
       return RunStatus(status_target, json, timeout_ms);
-    return RunWatch(watch_targets, interval_ms, count, watch_timeout_ms);
+    return RunWatch(watch_targets, interval_ms, count, watch_timeout_ms, watch_json);
   } catch (const UsageError& e) {
     std::cerr << "ratemctl: " << e.what() << "\n";
     return 2;
