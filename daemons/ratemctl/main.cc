@@ -11,6 +11,7 @@
 #include <cerrno>
 #include <chrono>
 #include <cinttypes>
+#include <csignal>
 #include <cstdint>
 #include <cstdio>
 #include <ctime>
@@ -302,6 +303,10 @@ JsonObject StatusJson(const ratem::wire::StatusReply& r) {
   j["cap_hits"] = r.cap_hits();
   j["peers_forgotten"] = r.peers_forgotten();
   j["send_errors"] = r.send_errors();
+  j["fragments_in"] = r.fragments_in();
+  j["samples_reassembled"] = r.samples_reassembled();
+  j["samples_incomplete"] = r.samples_incomplete();
+  j["fragments_refused"] = r.fragments_refused();
   return j;
 }
 
@@ -319,7 +324,12 @@ std::string ToText(const ratem::wire::StatusReply& r) {
   std::ostringstream o;
   o << r.name() << "  instance " << Hex(r.instance()) << "  up " << Fixed(r.uptime_s(), 1)
     << " s\n";
-  o << "  inputs      samples " << r.samples_in() << "  events " << r.events_in() << "\n";
+  o << "  inputs      samples " << r.samples_in() << "  events " << r.events_in();
+  if (r.fragments_in() > 0) {
+    o << "  fragments " << r.fragments_in() << ": samples whole " << r.samples_reassembled()
+      << ", incomplete " << r.samples_incomplete() << ", refused " << r.fragments_refused();
+  }
+  o << "\n";
   o << "  clustering  precision "
     << (r.precision() > 0 ? std::to_string(r.precision()) : std::string("(choosing)"));
   if (r.matches() > 0 || r.keyframes_cached() > 0) {
@@ -487,6 +497,18 @@ int RunStatus(const std::string& target_text, bool json, int timeout_ms) {
 }
 
 // One result as a line of text.
+// Wall-clock time as ISO-8601 UTC to the millisecond: 2026-12-23T20:17:50.123Z.
+std::string IsoUtc(std::chrono::system_clock::time_point t) {
+  const auto ms = std::chrono::duration_cast<std::chrono::milliseconds>(t.time_since_epoch());
+  const std::time_t seconds = static_cast<std::time_t>(ms.count() / 1000);
+  std::tm utc{};
+  ::gmtime_r(&seconds, &utc);
+  char buf[40];
+  const std::size_t n = std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%S", &utc);
+  std::snprintf(buf + n, sizeof buf - n, ".%03dZ", static_cast<int>(ms.count() % 1000));
+  return buf;
+}
+
 std::string ResultLine(const ratem::net::ResultMessage& m) {
   const ratem::wire::Result& r = m.result;
   std::ostringstream o;
@@ -510,6 +532,12 @@ std::string ResultLine(const ratem::net::ResultMessage& m) {
       << Fixed(a.quality(), 2) << ")";
   }
   o << "  H " << Fixed(r.h(), 3);
+  if (r.wall_time_s() > 0) {
+    o << "  at "
+      << IsoUtc(std::chrono::system_clock::time_point(
+             std::chrono::duration_cast<std::chrono::system_clock::duration>(
+                 std::chrono::duration<double>(r.wall_time_s()))));
+  }
   return o.str();
 }
 
@@ -526,6 +554,7 @@ std::string ResultJson(const ratem::net::ResultMessage& m) {
   j["activity"] = r.activity();
   j["recognised"] = r.recognised();
   j["t_s"] = r.t_s();
+  j["wall_time_s"] = r.wall_time_s();
   j["map_id"] = Hex(r.map_id());
   j["predicted"] = r.predicted();
   if (r.predicted()) {
@@ -548,10 +577,37 @@ std::string ResultJson(const ratem::net::ResultMessage& m) {
   return ratem::tools::JsonLine(j);
 }
 
+// SIGINT and SIGTERM, caught while alive (restored after): caught() is the
+// last one caught, 0 for none.
+class StopSignals {
+ public:
+  StopSignals() {
+    struct sigaction a {};
+    a.sa_handler = &StopSignals::On;
+    sigemptyset(&a.sa_mask);
+    ::sigaction(SIGINT, &a, &old_int_);
+    ::sigaction(SIGTERM, &a, &old_term_);
+  }
+  ~StopSignals() {
+    ::sigaction(SIGINT, &old_int_, nullptr);
+    ::sigaction(SIGTERM, &old_term_, nullptr);
+  }
+  StopSignals(const StopSignals&) = delete;
+  StopSignals& operator=(const StopSignals&) = delete;
+  int caught() const { return caught_; }
+
+ private:
+  static void On(int signal) { caught_ = signal; }
+  static inline volatile std::sig_atomic_t caught_ = 0;
+  struct sigaction old_int_ {};
+  struct sigaction old_term_ {};
+};
+
 // `ratemctl listen ADDR`: prints each result a daemon publishes to ADDR (its
 // output.to, or output.multicast joined on `interface`); `count` results, 0:
-// until killed. Exits 1 when nothing came within `timeout_ms` (0: wait for
-// ever).
+// until SIGINT or SIGTERM, which stop it (exit 0) once the results waiting
+// in its socket are printed. Each line is flushed as it is written. Exits 1
+// when nothing came within `timeout_ms` (0: wait for ever).
 int RunListen(const std::string& address, const std::string& interface, bool json, int count,
               int timeout_ms, const std::string& key_file) {
   const auto hp = ratem::net::ParseHostPort(address);
@@ -580,42 +636,62 @@ int RunListen(const std::string& address, const std::string& interface, bool jso
   }
   std::array<std::uint8_t, ratem::net::kMaxDatagram + 1> buffer{};
   std::uint64_t bad = 0;
-  for (int n = 0; count == 0 || n < count;) {
-    pollfd p{socket.native_handle(), POLLIN, 0};
-    const int ready = ::poll(&p, 1, timeout_ms > 0 ? timeout_ms : -1);
-    if (ready == 0) {
-      std::cerr << "ratemctl: no result at " << address << " within " << timeout_ms << " ms\n";
-      return 1;
-    }
-    if (ready < 0)
-      continue;
+  int n = 0;
+  // One datagram off the socket (non-blocking: poll says when), printed if
+  // it is a result; false when there was none.
+  socket.non_blocking(true);
+  const auto take = [&]() {
     udp::endpoint from;
-    const std::size_t size = socket.receive_from(asio::buffer(buffer), from, 0, ec);
-    if (ec)
-      continue;
+    boost::system::error_code rec;
+    const std::size_t size = socket.receive_from(asio::buffer(buffer), from, 0, rec);
+    if (rec)
+      return false;
     std::string error;
     const auto m = ratem::net::DecodeResult(buffer.data(), size, key ? &*key : nullptr, &error);
     if (!m) {
       if (bad++ == 0)
         std::cerr << "ratemctl: dropped a datagram that is not a result: " << error << "\n";
-      continue;
+      return true;
     }
     std::cout << (json ? ResultJson(*m) : ResultLine(*m)) << "\n" << std::flush;
     ++n;
+    return true;
+  };
+  // SIGINT and SIGTERM stop the loop, after every result already in the
+  // socket is printed: a pipe downstream gets everything that arrived.
+  StopSignals stop;
+  using Steady = std::chrono::steady_clock;
+  Steady::time_point quiet_since = Steady::now();
+  while (count == 0 || n < count) {
+    if (const int signal = stop.caught()) {
+      const int before = n;
+      while ((count == 0 || n < count) && take()) {
+      }
+      // Said on a terminal only: a script that keeps both streams in one
+      // file reads results alone.
+      if (::isatty(STDERR_FILENO) == 1) {
+        std::cerr << "ratemctl: signal " << signal << ": stopped after " << n << " results ("
+                  << n - before << " of them waiting in the socket)\n";
+      }
+      return 0;
+    }
+    // Slices of at most 100 ms, so that a signal between the check and
+    // the poll is seen within one.
+    int wait_ms = 100;
+    if (timeout_ms > 0) {
+      const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
+          quiet_since + std::chrono::milliseconds(timeout_ms) - Steady::now());
+      if (left.count() <= 0) {
+        std::cerr << "ratemctl: no result at " << address << " within " << timeout_ms << " ms\n";
+        return 1;
+      }
+      wait_ms = static_cast<int>(std::min<long long>(wait_ms, left.count()));
+    }
+    pollfd p{socket.native_handle(), POLLIN, 0};
+    if (::poll(&p, 1, wait_ms) > 0 && take())
+      quiet_since = Steady::now();
   }
   return 0;
-}
-
-// Wall-clock time as ISO-8601 UTC to the millisecond: 2026-12-23T20:17:50.123Z.
-std::string IsoUtc(std::chrono::system_clock::time_point t) {
-  const auto ms = std::chrono::duration_cast<std::chrono::milliseconds>(t.time_since_epoch());
-  const std::time_t seconds = static_cast<std::time_t>(ms.count() / 1000);
-  std::tm utc{};
-  ::gmtime_r(&seconds, &utc);
-  char buf[40];
-  const std::size_t n = std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%S", &utc);
-  std::snprintf(buf + n, sizeof buf - n, ".%03dZ", static_cast<int>(ms.count() % 1000));
-  return buf;
 }
 
 // One refresh of watch --json: when it was asked, and per target its status

@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <chrono>
+#include <csignal>
 #include <cstdio>
 #include <thread>
 #include <vector>
@@ -242,8 +243,14 @@ TEST(OutputTest, RatemctlListenPrintsALineOrAJsonObjectPerResult) {
     EXPECT_EQ(Num(j, "event"), n % 4);
     EXPECT_TRUE(j.at("h").is_number());
     // The README's keys in its order; the prediction's only with one.
-    std::vector<std::string> keys = {"modality", "instance",   "sequence", "event",  "receptor",
-                                     "activity", "recognised", "t_s",      "map_id", "predicted"};
+    std::vector<std::string> keys = {"modality",    "instance", "sequence",   "event",
+                                     "receptor",    "activity", "recognised", "t_s",
+                                     "wall_time_s", "map_id",   "predicted"};
+    // The daemon's wall clock when it handled the event: Unix time, now.
+    const double now =
+        std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
+    EXPECT_GT(Num(j, "wall_time_s"), now - 60) << line;
+    EXPECT_LE(Num(j, "wall_time_s"), now + 1) << line;
     if (j.at("predicted").get<bool>()) {
       predicted += 1;
       keys.insert(keys.end(), {"predicted_receptor", "predicted_event", "predicted_t_s",
@@ -281,6 +288,47 @@ TEST(OutputTest, RatemctlListenPrintsALineOrAJsonObjectPerResult) {
       dir.path());
   EXPECT_EQ(silent.code, 1);
   EXPECT_NE(silent.out.find("no result"), std::string::npos) << silent.out;
+}
+
+// `ratemctl listen` stopped by SIGINT or SIGTERM prints every result that
+// had reached its socket first: stopped (SIGSTOP) while 100 results arrive,
+// then signalled and continued, it still writes all 100 lines.
+TEST(OutputTest, ListenStoppedBySignalLosesNothing) {
+  for (const int signal : {SIGINT, SIGTERM}) {
+    SCOPED_TRACE(signal);
+    TempDir dir;
+    const DaemonPorts a = FreePorts();
+    const int port = FreeUdpPort();
+    auto pa =
+        StartDaemon("A", a, {}, dir.path(), {"--output.to=127.0.0.1:" + std::to_string(port)});
+    ASSERT_FALSE(
+        WaitFor(a, dir.path(), milliseconds(3000), [](const Json&) { return true; }).is_null())
+        << pa->Log();
+    Process listen(
+        {Binary("ratemctl").string(), "listen", "127.0.0.1:" + std::to_string(port), "--json"},
+        dir.path() / "listen.json");
+    std::this_thread::sleep_for(milliseconds(200));  // bound
+    listen.Signal(SIGSTOP);
+    RawPeer sensor("feed", net::NewInstance());
+    SendEvents(sensor, a.input, Cycle(100), milliseconds(1));
+    const Json s = WaitFor(a, dir.path(), milliseconds(3000),
+                           [](const Json& j) { return Num(j, "events_in") == 100; });
+    ASSERT_EQ(Num(s, "events_in"), 100) << pa->Log();
+    std::this_thread::sleep_for(milliseconds(100));  // the last results in its socket
+    listen.Signal(signal);
+    listen.Signal(SIGCONT);
+    EXPECT_EQ(listen.Wait(milliseconds(3000)), 0) << listen.Log();
+    std::istringstream lines(listen.Log());
+    std::string line;
+    int n = 0;
+    while (std::getline(lines, line)) {
+      if (line.empty() || line.front() != '{')
+        continue;  // its closing line on standard error
+      EXPECT_EQ(Num(Json::parse(line), "sequence"), n + 1) << line;
+      ++n;
+    }
+    EXPECT_EQ(n, 100) << listen.Log();
+  }
 }
 
 }  // namespace
