@@ -41,6 +41,7 @@
 #include "io/csv_writer.h"
 #include "io/samples_csv.h"
 #include "net/codec.h"
+#include "net/fragments.h"
 #include "ratem.pb.h"
 #include "udp_route.h"
 #include "world/world.h"
@@ -154,27 +155,31 @@ class Sender {
       return false;
     Route& route = *routes_[s.modality];
     Destination& d = destinations_[route.destination];
-    ratem::wire::Envelope e = ratem::net::MakeEnvelope("ratem-world", instance_, ++d.sequence);
-    ratem::wire::SensorSample* out = e.mutable_sensor_sample();
-    for (float v : s.values)
-      out->add_values(v);
-    if (with_time)
-      out->set_t_s(s.t);
+    std::optional<ratem::wire::ScanGeometry> g;
     if (geometry) {
-      ratem::wire::ScanGeometry* g = out->mutable_geometry();
+      g.emplace();
       g->set_first_angle_rad(geometry->first_angle_rad);
       g->set_increment_rad(geometry->increment_rad);
       g->set_max_range_m(geometry->max_range_m);
     }
-    const std::vector<std::uint8_t> bytes = ratem::net::Encode(e, key_ ? &*key_ : nullptr);
-    boost::system::error_code ec;
-    socket_.send_to(asio::buffer(bytes), d.endpoint, 0, ec);
-    if (ec) {
-      if (send_errors_++ == 0) {
-        std::cerr << "ratem-world: warning: sending to " << route.address << ": " << ec.message()
-                  << "\n";
+    values_.assign(s.values.begin(), s.values.end());
+    // Up to 315 values one SensorSample, above that fragments.
+    for (ratem::wire::Envelope& e :
+         ratem::net::SplitSample(values_, with_time ? std::optional<double>(s.t) : std::nullopt,
+                                 g ? &*g : nullptr, ++samples_split_)) {
+      e.set_sender("ratem-world");
+      e.set_instance(instance_);
+      e.set_sequence(++d.sequence);
+      const std::vector<std::uint8_t> bytes = ratem::net::Encode(e, key_ ? &*key_ : nullptr);
+      boost::system::error_code ec;
+      socket_.send_to(asio::buffer(bytes), d.endpoint, 0, ec);
+      if (ec) {
+        if (send_errors_++ == 0) {
+          std::cerr << "ratem-world: warning: sending to " << route.address << ": " << ec.message()
+                    << "\n";
+        }
+        return false;
       }
-      return false;
     }
     return true;
   }
@@ -195,6 +200,8 @@ class Sender {
   const std::uint64_t instance_ = ratem::tools::RandomInstance();
   std::optional<ratem::net::Key> key_;
   std::uint64_t send_errors_ = 0;
+  std::uint64_t samples_split_ = 0;  // SampleFragment.sample of the last sample split
+  std::vector<float> values_;        // the sample being sent, as floats
 };
 
 const std::vector<std::string> kPosesHeader = {"t", "modality", "x",

@@ -57,10 +57,10 @@ void BindWorldOptions(Schema& s, world::WorldOptions* o) {
   bind("sonar_hz", &world::WorldOptions::sonar_hz, "sonar ring readings per second");
   bind("external_hz", &world::WorldOptions::external_hz, "external laser scans per second");
   bind("laser_beams", &world::WorldOptions::laser_beams,
-       "on-board laser beams over 180 degrees, [1, 315]");
-  bind("sonar_count", &world::WorldOptions::sonar_count, "sonars in the ring, [1, 315]");
+       "on-board laser beams over 180 degrees, [1, 4096]");
+  bind("sonar_count", &world::WorldOptions::sonar_count, "sonars in the ring, [1, 4096]");
   bind("external_beams", &world::WorldOptions::external_beams,
-       "external laser beams over 180 degrees, [1, 315]");
+       "external laser beams over 180 degrees, [1, 4096]");
   bind("laser_range_m", &world::WorldOptions::laser_range_m,
        "on-board laser range, metres, (0, 100]");
   bind("sonar_range_m", &world::WorldOptions::sonar_range_m, "sonar range, metres, (0, 100]");

@@ -21,7 +21,8 @@ constexpr double kInfinity = std::numeric_limits<double>::infinity();
 constexpr double kMargin = 0.03;         // extra clearance a step must keep, metres
 constexpr double kWallThickness = 0.12;  // interior walls, metres
 constexpr double kMaxOmega = 1.5;        // rad/s
-constexpr std::size_t kMaxValues = 315;  // a sample must fit one datagram (net::kMaxSampleValues)
+constexpr std::size_t kMaxValues =
+    4096;  // the largest sample a sensor port takes (net::kMaxScanValues)
 
 // The controller's drift processes (Ornstein-Uhlenbeck): deviation and correlation time.
 constexpr double kBiasSigma = 0.06;      // turn-rate bias, rad/s
@@ -198,7 +199,7 @@ void Validate(const WorldOptions& o) {
   rate(o.external_hz, "external_hz");
   const auto count = [](int n, const char* name) {
     Require(n >= 1 && static_cast<std::size_t>(n) <= kMaxValues, name,
-            "must be in [1, 315] (a sample must fit one datagram)", n);
+            "must be in [1, 4096] (the largest sample a sensor port takes)", n);
   };
   count(o.laser_beams, "laser_beams");
   count(o.sonar_count, "sonar_count");

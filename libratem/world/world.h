@@ -48,7 +48,7 @@ struct Room {
 };
 
 // Throws std::invalid_argument (an OptionsError) naming the first bad field:
-// duration_s >= 0; rates in (0, 1000]; beams and sonar_count in [1, 315];
+// duration_s >= 0; rates in (0, 1000]; beams and sonar_count in [1, 4096];
 // ranges in (0, 100]; noises in [0, 1]; speed_mps in (0, 2]; all finite.
 void Validate(const WorldOptions& options);
 

@@ -51,9 +51,9 @@ TEST(WorldConfig, BadValueNamesTheKeyAndLine) {
   BindWorldOptions(schema, &o);
   EXPECT_EQ(ErrorOf([&] { schema.ApplyToml("[world]\nseed = 2\n\nlaser_hz = 0\n", "w.toml"); }),
             "w.toml:4: key 'world.laser_hz': must be in (0, 1000] Hz (got 0)");
-  EXPECT_EQ(ErrorOf([&] { schema.ApplyOverride("world.sonar_count", "400"); }),
-            "command line: key 'world.sonar_count': must be in [1, 315] (a sample must fit one "
-            "datagram) (got 400)");
+  EXPECT_EQ(ErrorOf([&] { schema.ApplyOverride("world.sonar_count", "5000"); }),
+            "command line: key 'world.sonar_count': must be in [1, 4096] (the largest sample a "
+            "sensor port takes) (got 5000)");
   EXPECT_EQ(ErrorOf([&] { schema.ApplyToml("world.seed = -1\n", "w.toml"); }),
             "w.toml:1: key 'world.seed': integer -1 out of range (must be >= 0)");
   EXPECT_EQ(ErrorOf([&] { schema.ApplyToml("world.duration_s = \"long\"\n", "w.toml"); }),

@@ -825,6 +825,47 @@ TEST(RatemdTest, BadConfigurationStopsStartUpNamingTheKey) {
   EXPECT_NE(r.out.find("none.toml"), std::string::npos) << r.out;
 }
 
+// ratem-world's laser as a Hokuyo UTM-30LX: 1 081 beams, 4 fragments a scan,
+// reassembled by the daemon and clustered into places by scan_match.
+TEST(RatemdTest, AWorldLidarOf1081BeamsArrivesWhole) {
+  TempDir dir;
+  const DaemonPorts laser = FreePorts();
+  auto lp = StartDaemon("laser", laser, {}, dir.path(),
+                        {"--clustering.features=scan_match", "--input.use_sample_time=true"});
+  ASSERT_FALSE(
+      WaitFor(laser, dir.path(), milliseconds(3000), [](const Json&) { return true; }).is_null())
+      << lp->Log();
+  const CommandResult world =
+      RunCommand({Binary("ratem-world").string(), "--duration", "60", "--speed", "10",
+                  "--no-external", "--world.laser_beams=1081", "--to",
+                  "laser=" + laser.input_address(), "--csv", (dir.path() / "world").string()},
+                 dir.path());
+  ASSERT_EQ(world.code, 0) << world.out;
+  std::size_t rows = 0;
+  {
+    std::ifstream in(dir.path() / "world" / "samples.csv");
+    std::string line;
+    std::getline(in, line);
+    while (std::getline(in, line))
+      rows += line.find(",laser,") != std::string::npos ? 1 : 0;
+  }
+  const Json s = WaitFor(laser, dir.path(), milliseconds(3000), [&](const Json& j) {
+    return Num(j, "samples_in") == static_cast<double>(rows);
+  });
+  std::printf(
+      "1081-beam world laser: %zu scans sent, %g fragments, %g whole, %g incomplete, "
+      "%g cells\n",
+      rows, Num(s, "fragments_in"), Num(s, "samples_reassembled"), Num(s, "samples_incomplete"),
+      Num(s, "cells"));
+  ASSERT_GT(rows, 100u);
+  EXPECT_EQ(Num(s, "samples_in"), static_cast<double>(rows)) << lp->Log();
+  EXPECT_EQ(Num(s, "samples_reassembled"), static_cast<double>(rows));
+  EXPECT_EQ(Num(s, "fragments_in"), 4.0 * static_cast<double>(rows));
+  EXPECT_EQ(Num(s, "samples_incomplete"), 0);
+  EXPECT_EQ(Num(s, "inputs_rejected"), 0) << lp->Log();
+  EXPECT_GT(Num(s, "cells"), 2);
+}
+
 TEST(RatemdTest, RawSamplesEndToEnd) {
   TempDir dir;
   const double speed = 20.0;
