@@ -24,6 +24,7 @@
 #include <vector>
 
 #include "cli_checks.h"
+#include "datagram_sender.h"
 #include "io/carmen.h"
 #include "io/events_csv.h"
 #include "io/samples_csv.h"
@@ -55,20 +56,8 @@ struct Route {
   std::string modality;
   std::string address;  // HOST:PORT as given
   udp::endpoint endpoint;
-  std::size_t destination = 0;  // index into Feeder::destinations_
+  std::size_t destination = 0;  // in Feeder::sender_
   std::uint64_t sent = 0;
-};
-
-// One distinct endpoint with its own sequence numbers, and its own socket,
-// connected, so that the kernel reports a port where nothing listens (an
-// ICMP port unreachable) as ECONNREFUSED on a later send.
-struct Destination {
-  udp::endpoint endpoint;
-  std::string address;  // as the first --to that names it gave it
-  std::uint64_t sequence = 0;
-  std::unique_ptr<udp::socket> socket;
-  std::uint64_t refused = 0;  // sends the kernel refused: nothing listened there
-  std::uint64_t datagrams = 0;
 };
 
 std::atomic<bool> g_interrupted{false};
@@ -254,18 +243,7 @@ class Feeder {
           throw SetupError("modality '" + routes_[i].modality + "' has more than one --to");
         }
       }
-      std::size_t d = 0;
-      while (d < destinations_.size() && destinations_[d].endpoint != routes_[i].endpoint)
-        ++d;
-      if (d == destinations_.size()) {
-        Destination& added = destinations_.emplace_back();
-        added.endpoint = routes_[i].endpoint;
-        added.address = routes_[i].address;
-        added.socket = std::make_unique<udp::socket>(io_);
-        added.socket->open(added.endpoint.protocol());
-        added.socket->connect(added.endpoint);
-      }
-      routes_[i].destination = d;
+      routes_[i].destination = sender_.Add(routes_[i].endpoint, routes_[i].address);
     }
     route_of_.assign(stream_.modalities.size(), std::nullopt);
     for (std::size_t m = 0; m < stream_.modalities.size(); ++m) {
@@ -351,8 +329,8 @@ class Feeder {
     o << " events";
     if (skipped_ > 0)
       o << ", skipped " << skipped_ << " unrouted";
-    if (send_errors_ > 0)
-      o << ", " << send_errors_ << " send errors";
+    if (sender_.send_errors() > 0)
+      o << ", " << sender_.send_errors() << " send errors";
     o << " in " << Seconds(std::chrono::duration<double>(Clock::now() - start_).count());
     return o.str();
   }
@@ -370,7 +348,6 @@ class Feeder {
   }
 
   void Send(Route& route, const Item& ev, std::optional<double> t_s) {
-    Destination& d = destinations_[route.destination];
     std::vector<ratem::wire::Envelope> envelopes;
     if (ev.values.empty()) {
       ratem::wire::EventSample* s = envelopes.emplace_back().mutable_event_sample();
@@ -391,80 +368,25 @@ class Feeder {
     for (ratem::wire::Envelope& e : envelopes) {
       e.set_sender("ratem-feed");
       e.set_instance(instance_);
-      e.set_sequence(++d.sequence);
-      sent = SendDatagram(route, d, ratem::net::Encode(e, key_ ? &*key_ : nullptr)) && sent;
+      e.set_sequence(sender_.NextSequence(route.destination));
+      sent =
+          sender_.Send(route.destination, ratem::net::Encode(e, key_ ? &*key_ : nullptr)) && sent;
     }
     if (sent)
       ++route.sent;
   }
 
-  bool SendDatagram(const Route& route, Destination& d, const std::vector<std::uint8_t>& bytes) {
-    ++d.datagrams;
-    boost::system::error_code ec;
-    d.socket->send(asio::buffer(bytes), 0, ec);
-    if (ec == asio::error::connection_refused) {
-      // An ICMP port unreachable for an earlier datagram: nothing listened
-      // there then. The call reported that instead of sending this one, so
-      // it goes again (its own refusal, if any, comes back later); said once
-      // now and summed up at the end.
-      boost::system::error_code again;
-      d.socket->send(asio::buffer(bytes), 0, again);
-      if (d.refused++ == 0) {
-        std::cerr << "ratem-feed: warning: nothing listens on " << d.address
-                  << " (connection refused): is the daemon of '" << route.modality
-                  << "' running, and is that its input.listen?\n";
-      }
-      return false;
-    }
-    if (ec) {
-      if (send_errors_++ == 0) {
-        std::cerr << "ratem-feed: warning: sending to " << route.address << ": " << ec.message()
-                  << "\n";
-      }
-      return false;
-    }
-    return true;
-  }
-
  public:
-  // After the last send: waits a moment for the kernel to report a port
-  // unreachable for the last datagrams, then names each destination where
-  // nothing listened at some time. True when every destination took the
-  // stream's last datagram (nothing was refused at the end).
-  bool CheckReached() {
-    std::this_thread::sleep_for(std::chrono::milliseconds(100));
-    bool reached = true;
-    for (Destination& d : destinations_) {
-      if (d.datagrams == 0)
-        continue;
-      // A pending ICMP error is reported by the next call on the socket.
-      boost::system::error_code ec;
-      d.socket->non_blocking(true);
-      std::uint8_t byte = 0;
-      d.socket->receive(asio::buffer(&byte, 1), 0, ec);
-      const bool refused_at_end = ec == asio::error::connection_refused;
-      if (refused_at_end)
-        ++d.refused;
-      if (d.refused == 0)
-        continue;
-      if (refused_at_end) {
-        reached = false;
-        std::cerr << "ratem-feed: error: nothing listens on " << d.address << ": " << d.refused
-                  << " of " << d.datagrams
-                  << " datagrams refused (connection refused), the last one among them\n";
-      } else {
-        std::cerr << "ratem-feed: warning: " << d.address << " refused " << d.refused << " of "
-                  << d.datagrams << " datagrams (nothing listened there for a while)\n";
-      }
-    }
-    return reached;
-  }
+  // After the last send: names each destination where nothing listened at
+  // some time (DatagramSender::CheckReached); false when nothing listened
+  // at the end.
+  bool CheckReached() { return sender_.CheckReached(std::cerr); }
 
  private:
   asio::io_context& io_;
   Items stream_;
   std::vector<Route> routes_;
-  std::vector<Destination> destinations_;
+  ratem::tools::DatagramSender sender_{io_, "ratem-feed"};
   std::vector<std::optional<std::size_t>> route_of_;  // per modality of the stream
   std::uint64_t samples_split_ = 0;  // SampleFragment.sample of the last sample split
   const std::uint64_t instance_ = ratem::tools::RandomInstance();
@@ -472,7 +394,6 @@ class Feeder {
   double period_ = 0.0;  // seconds of file time between the starts of two passes
   Clock::time_point start_ = Clock::now();
   std::uint64_t skipped_ = 0;
-  std::uint64_t send_errors_ = 0;
 };
 
 }  // namespace

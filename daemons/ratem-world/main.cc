@@ -38,6 +38,7 @@
 #include "config/command_line.h"
 #include "config/schema.h"
 #include "config/world_config.h"
+#include "datagram_sender.h"
 #include "io/csv_writer.h"
 #include "io/samples_csv.h"
 #include "net/codec.h"
@@ -81,7 +82,7 @@ std::optional<std::uint32_t> ModalityOf(const std::string& name) {
 struct Route {
   std::string address;  // HOST:PORT as given
   udp::endpoint endpoint;
-  std::size_t destination = 0;  // index into Sender::destinations_
+  std::size_t destination = 0;  // in Sender's DatagramSender
 };
 
 // Parses "MODALITY=HOST:PORT" (ratem::tools::ParseUdpRoute) for one of the
@@ -104,46 +105,26 @@ std::pair<std::uint32_t, Route> ParseRoute(asio::io_context& io, const std::stri
   return {*m, r};
 }
 
-// Sends samples over one UDP socket, with sequence numbers per destination.
+// Sends samples to the routes of their modalities (DatagramSender: a
+// connected socket and sequence numbers per destination).
 class Sender {
  public:
   // Takes the routes per modality (empty: not sent); throws UsageError for a
   // modality routed twice.
   Sender(asio::io_context& io, const std::vector<std::pair<std::uint32_t, Route>>& routes)
-      : socket_(io) {
-    bool any_v6 = false;
+      : sender_(io, "ratem-world") {
     for (const auto& [m, route] : routes) {
       if (routes_[m])
         throw UsageError(std::string("modality '") + world::ModalityName(m) +
                          "' has more than one --to");
       routes_[m] = route;
-      any_v6 = any_v6 || route.endpoint.address().is_v6();
-    }
-    if (routes.empty())
-      return;
-    // One socket: IPv4, or dual-stack IPv6 with IPv4 destinations mapped.
-    socket_.open(any_v6 ? udp::v6() : udp::v4());
-    if (any_v6)
-      socket_.set_option(asio::ip::v6_only(false));
-    for (auto& r : routes_) {
-      if (!r)
-        continue;
-      if (any_v6 && r->endpoint.address().is_v4()) {
-        r->endpoint = udp::endpoint(
-            asio::ip::make_address_v6(asio::ip::v4_mapped, r->endpoint.address().to_v4()),
-            r->endpoint.port());
-      }
-      std::size_t d = 0;
-      while (d < destinations_.size() && destinations_[d].endpoint != r->endpoint)
-        ++d;
-      if (d == destinations_.size())
-        destinations_.push_back({r->endpoint, 0});
-      r->destination = d;
+      routes_[m]->destination = sender_.Add(route.endpoint, route.address);
+      any_ = true;
     }
   }
 
   // True if some modality has a --to.
-  bool any() const { return !destinations_.empty(); }
+  bool any() const { return any_; }
   // True if samples of modality m are sent.
   bool routed(std::uint32_t m) const { return routes_[m].has_value(); }
 
@@ -153,8 +134,7 @@ class Sender {
             const std::optional<ratem::scan::Geometry>& geometry) {
     if (!routes_[s.modality])
       return false;
-    Route& route = *routes_[s.modality];
-    Destination& d = destinations_[route.destination];
+    const Route& route = *routes_[s.modality];
     std::optional<ratem::wire::ScanGeometry> g;
     if (geometry) {
       g.emplace();
@@ -164,42 +144,31 @@ class Sender {
     }
     values_.assign(s.values.begin(), s.values.end());
     // Up to 315 values one SensorSample, above that fragments.
+    bool sent = true;
     for (ratem::wire::Envelope& e :
          ratem::net::SplitSample(values_, with_time ? std::optional<double>(s.t) : std::nullopt,
                                  g ? &*g : nullptr, ++samples_split_)) {
       e.set_sender("ratem-world");
       e.set_instance(instance_);
-      e.set_sequence(++d.sequence);
-      const std::vector<std::uint8_t> bytes = ratem::net::Encode(e, key_ ? &*key_ : nullptr);
-      boost::system::error_code ec;
-      socket_.send_to(asio::buffer(bytes), d.endpoint, 0, ec);
-      if (ec) {
-        if (send_errors_++ == 0) {
-          std::cerr << "ratem-world: warning: sending to " << route.address << ": " << ec.message()
-                    << "\n";
-        }
-        return false;
-      }
+      e.set_sequence(sender_.NextSequence(route.destination));
+      sent =
+          sender_.Send(route.destination, ratem::net::Encode(e, key_ ? &*key_ : nullptr)) && sent;
     }
-    return true;
+    return sent;
   }
 
-  std::uint64_t send_errors() const { return send_errors_; }
+  std::uint64_t send_errors() const { return sender_.send_errors(); }
+  // After the last sample (DatagramSender::CheckReached): false when nothing
+  // listened on a --to at the end.
+  bool CheckReached() { return sender_.CheckReached(std::cerr); }
   void SetKey(std::optional<ratem::net::Key> key) { key_ = std::move(key); }
 
  private:
-  // One distinct endpoint with its own sequence numbers.
-  struct Destination {
-    udp::endpoint endpoint;
-    std::uint64_t sequence = 0;
-  };
-
-  udp::socket socket_;
+  ratem::tools::DatagramSender sender_;
   std::array<std::optional<Route>, world::kModalityCount> routes_;
-  std::vector<Destination> destinations_;
+  bool any_ = false;
   const std::uint64_t instance_ = ratem::tools::RandomInstance();
   std::optional<ratem::net::Key> key_;
-  std::uint64_t send_errors_ = 0;
   std::uint64_t samples_split_ = 0;  // SampleFragment.sample of the last sample split
   std::vector<float> values_;        // the sample being sent, as floats
 };
@@ -557,5 +526,7 @@ int main(int argc, char** argv) {
   }
 
   PrintSummary(args, setup, out, std::chrono::duration<double>(Clock::now() - start).count());
+  if (setup.sender->any() && !setup.sender->CheckReached())
+    return 1;
   return out.interrupted ? 130 : 0;
 }

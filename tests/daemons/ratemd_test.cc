@@ -1149,6 +1149,16 @@ TEST(RatemFeedTest, FeedersSayWhenNothingListens) {
   EXPECT_NE(lost.out.find("nothing listens on 127.0.0.1:" + std::to_string(nowhere)),
             std::string::npos)
       << lost.out;
+  // ratem-world too.
+  const CommandResult world =
+      RunCommand({Binary("ratem-world").string(), "--duration", "5", "--speed", "50", "--to",
+                  "laser=127.0.0.1:" + std::to_string(nowhere)},
+                 dir.path());
+  EXPECT_EQ(world.code, 1) << world.out;
+  EXPECT_NE(
+      world.out.find("ratem-world: error: nothing listens on 127.0.0.1:" + std::to_string(nowhere)),
+      std::string::npos)
+      << world.out;
   const DaemonPorts a = FreePorts();
   auto pa = StartDaemon("A", a, {}, dir.path());
   ASSERT_FALSE(
