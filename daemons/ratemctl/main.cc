@@ -324,33 +324,33 @@ std::string ToText(const ratem::wire::StatusReply& r) {
   std::ostringstream o;
   o << r.name() << "  instance " << Hex(r.instance()) << "  up " << Fixed(r.uptime_s(), 1)
     << " s\n";
-  o << "  inputs      samples " << r.samples_in() << "  events " << r.events_in();
+  o << "  inputs      samples " << r.samples_in() << "  events " << r.events_in() << "\n";
   if (r.fragments_in() > 0) {
-    o << "  fragments " << r.fragments_in() << ": samples whole " << r.samples_reassembled()
-      << ", incomplete " << r.samples_incomplete() << ", refused " << r.fragments_refused();
+    o << "  fragments   " << r.fragments_in() << ": samples whole " << r.samples_reassembled()
+      << ", incomplete " << r.samples_incomplete() << ", refused " << r.fragments_refused() << "\n";
   }
-  o << "\n";
   o << "  clustering  precision "
     << (r.precision() > 0 ? std::to_string(r.precision()) : std::string("(choosing)"));
+  o << "\n";
   if (r.matches() > 0 || r.keyframes_cached() > 0) {
-    o << "  places: inlier floor "
+    o << "  places      inlier floor "
       << (r.match_inliers() > 0 ? Fixed(r.match_inliers(), 3) : std::string("(choosing)"))
       << "  matches " << r.matches_accepted() << "/" << r.matches() << " accepted"
-      << "  aliased joins refused " << r.joins_refused_aliased() << "  keyframes cached "
-      << r.keyframes_cached();
+      << "  aliased joins refused " << r.joins_refused_aliased() << "\n"
+      << "              keyframes cached " << r.keyframes_cached() << "\n";
   }
-  o << "\n";
   o << "  map         id " << Hex(r.map_id()) << "  cells " << r.cells() << "  receptors "
-    << r.receptors() << "  internal edges " << r.internal_edges() << "  cross edges "
-    << r.cross_edges() << "  remote modalities " << r.remote_modalities() << "\n";
+    << r.receptors() << "\n"
+    << "              internal edges " << r.internal_edges() << "  cross edges " << r.cross_edges()
+    << "  remote modalities " << r.remote_modalities() << "\n";
   o << "  removed     receptors " << r.receptors_removed() << "  edges " << r.edges_removed()
     << "  evictions " << r.evictions() << "  merges " << r.merges() << "  splits " << r.splits()
     << "  cells " << r.cells_removed() << " (evicted " << r.cells_evicted() << ")\n";
   o << "  prediction  H " << Fixed(r.h(), 3) << "  hits/predictions " << r.hits() << "/"
     << r.predictions() << "  coverage " << Fixed(Coverage(r), 3) << " (" << r.predictions() << "/"
-    << r.scored_events() << " scored)  event accuracy " << Fixed(EventAccuracy(r), 3) << " ("
-    << r.event_hits() << "/" << r.scored_events() << ")  recognised now "
-    << (r.recognised() ? "yes" : "no") << "\n";
+    << r.scored_events() << " scored)\n"
+    << "              event accuracy " << Fixed(EventAccuracy(r), 3) << " (" << r.event_hits()
+    << "/" << r.scored_events() << ")  recognised now " << (r.recognised() ? "yes" : "no") << "\n";
   if (r.predictions_by_source_size() > 0) {
     o << "  by source  ";
     for (int i = 0; i < r.predictions_by_source_size(); ++i) {
@@ -383,8 +383,9 @@ std::string ToText(const ratem::wire::StatusReply& r) {
     << r.datagrams_malformed() << "  send errors " << r.send_errors() << "\n";
   o << "  dropped     bad MAC " << r.dropped_bad_mac() << "  replayed " << r.dropped_replayed()
     << "  oversized " << r.dropped_oversized() << "  wrong port " << r.dropped_wrong_port()
-    << "  refused " << r.dropped_refused() << "  handler errors " << r.handler_errors()
-    << "  caps hit " << r.cap_hits() << "  peers forgotten " << r.peers_forgotten() << "\n";
+    << "  refused " << r.dropped_refused() << "\n"
+    << "              handler errors " << r.handler_errors() << "  caps hit " << r.cap_hits()
+    << "  peers forgotten " << r.peers_forgotten() << "\n";
   o << "  latency     p50 " << Fixed(r.latency_p50_us(), 1) << " µs  p99 "
     << Fixed(r.latency_p99_us(), 1) << " µs  max " << Fixed(r.latency_max_us(), 1) << " µs\n";
   o << "  deadline misses " << r.deadline_misses() << "  inputs rejected " << r.inputs_rejected()

@@ -11,6 +11,7 @@
 #include <cstdio>
 #include <fstream>
 #include <random>
+#include <sstream>
 #include <thread>
 
 #include "by_source_check.h"
@@ -262,6 +263,16 @@ TEST(RatemdTest, StatusShowsCoverageEventAccuracyAndRemovals) {
   EXPECT_NE(text.out.find(expected), std::string::npos) << text.out;
   EXPECT_NE(text.out.find("evictions"), std::string::npos) << text.out;
   EXPECT_NE(text.out.find(Str(sb, "map_id")), std::string::npos) << text.out;
+  // Every line fits 100 columns (characters: "µs" is one byte more).
+  {
+    std::istringstream lines(text.out);
+    std::string line;
+    while (std::getline(lines, line)) {
+      const auto columns =
+          std::count_if(line.begin(), line.end(), [](char c) { return (c & 0xC0) != 0x80; });
+      EXPECT_LE(columns, 100) << line;
+    }
+  }
   // --json: one line, the README's keys in its order.
   const CommandResult json =
       RunCommand({Binary("ratemctl").string(), "status", "--target", b.status_address(), "--json"},
@@ -321,7 +332,11 @@ TEST(RatemdTest, StatusShowsCoverageEventAccuracyAndRemovals) {
                                                      "handler_errors",
                                                      "cap_hits",
                                                      "peers_forgotten",
-                                                     "send_errors"}));
+                                                     "send_errors",
+                                                     "fragments_in",
+                                                     "samples_reassembled",
+                                                     "samples_incomplete",
+                                                     "fragments_refused"}));
   ASSERT_EQ(ordered.at("peers").size(), 1u);
   EXPECT_EQ(
       Keys(ordered.at("peers").at(0)),
