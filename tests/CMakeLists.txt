@@ -141,4 +141,18 @@ if(RATEM_HAVE_ROS)
              nlohmann_json::nlohmann_json)
   target_include_directories(rosbag_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/daemons)
   add_dependencies(rosbag_test ratem-sim ratem-feed ratemd ratemctl)
+  # The robot of the bridge tests: a roscpp node that publishes LaserScans and
+  # tf and records the results and markers it receives (C++17).
+  add_executable(ratem-ros-test-node ros/ros_test_node.cc)
+  set_target_properties(ratem-ros-test-node PROPERTIES CXX_STANDARD 17 RUNTIME_OUTPUT_DIRECTORY
+                                                       ${PROJECT_BINARY_DIR}/daemons)
+  target_link_libraries(ratem-ros-test-node PRIVATE ratem_ros1_io ratem_msgs ratem_ros_libs
+                        CLI11::CLI11 nlohmann_json::nlohmann_json ratem_warnings)
+  target_include_directories(ratem-ros-test-node PRIVATE ${PROJECT_SOURCE_DIR}/libratem)
+  ratem_test(ros_bridge_test SOURCES ros/ros_bridge_test.cc LIBS ratem_io_rosbag
+             nlohmann_json::nlohmann_json)
+  target_include_directories(ros_bridge_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/daemons)
+  add_dependencies(ros_bridge_test ratem-ros ratem-ros-test-node ratemd ratemctl)
+  ratem_test(markers_test SOURCES ros/markers_test.cc LIBS ratem_ros_markers)
+  set_target_properties(markers_test PROPERTIES CXX_STANDARD 17)
 endif()

@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "harness.h"
+#include "intel_scans.h"
 #include "io/carmen.h"
 #include "io/rosbag_reader.h"
 #include "io/rosbag_scans.h"
@@ -28,8 +29,7 @@ namespace {
 using io::ros1::LaserScanFields;
 using std::chrono::milliseconds;
 
-const std::string kIntel =
-    std::string(RATEM_SOURCE_DIR) + "/tests/data/radish-intel-corrected.log.gz";
+const std::string& kIntel = kIntelLog;
 
 LaserScanFields Scan(double stamp, std::vector<float> ranges) {
   LaserScanFields f;
@@ -42,31 +42,6 @@ LaserScanFields Scan(double stamp, std::vector<float> ranges) {
   f.range_max = 30.0F;
   f.ranges = std::move(ranges);
   return f;
-}
-
-// The intel log's scans as LaserScans (header.stamp the log's time, the
-// geometry the log's, range_min 0 so that every reading is kept as it is).
-std::vector<LaserScanFields> IntelScans(std::size_t beams_factor = 1) {
-  io::CarmenOptions c;
-  c.odom_modality.clear();
-  const SampleStream log = io::ReadCarmen(kIntel, c);
-  const scan::Geometry g = log.geometry.at("laser");
-  std::vector<LaserScanFields> scans;
-  for (const TimedSample& s : log.samples) {
-    LaserScanFields f;
-    f.stamp_s = s.t;
-    f.frame_id = "laser";
-    const auto n = static_cast<std::size_t>(s.values.size()) * beams_factor;
-    f.angle_min = static_cast<float>(g.first_angle_rad);
-    f.angle_increment = static_cast<float>(g.increment_rad / static_cast<double>(beams_factor));
-    f.angle_max = f.angle_min + f.angle_increment * static_cast<float>(n - 1);
-    f.range_min = 0.0F;
-    f.range_max = static_cast<float>(g.max_range_m);
-    for (std::size_t i = 0; i < n; ++i)
-      f.ranges.push_back(static_cast<float>(s.values[static_cast<Eigen::Index>(i / beams_factor)]));
-    scans.push_back(std::move(f));
-  }
-  return scans;
 }
 
 std::vector<std::vector<std::string>> CsvRows(const fs::path& p) {
@@ -323,11 +298,7 @@ TEST(RosbagRoundTrip, TheIntelLogAsABagGivesTheSameEvents) {
   io::ros1::WriteLaserScans(bag, "/scan", scans);
   // The same scans as a CARMEN log: the bag's float32 ranges and angles and
   // its stamps, exactly, with the log's poses.
-  io::CarmenOptions c;
-  c.odom_modality.clear();
-  std::vector<Pose> poses;
-  for (const TimedSample& s : io::ReadCarmen(kIntel, c).samples)
-    poses.push_back(*s.pose);
+  const std::vector<Pose> poses = IntelPoses();
   std::vector<LaserScanFields> stamped = scans;
   {
     const SampleStream read = io::ReadRosbagScans(bag);
