@@ -67,6 +67,8 @@ if(RATEM_ROS)
   find_file(ROS1_GENCPP gen_cpp.py PATHS /usr/lib/gencpp NO_DEFAULT_PATH)
   find_path(ROS1_GENCPP_TEMPLATES msg.h.template PATHS /usr/share/gencpp NO_DEFAULT_PATH)
   find_path(ROS1_STD_MSGS Header.msg PATHS /usr/share/std_msgs/msg NO_DEFAULT_PATH)
+  # And its Python module by genpy, where it is (rostopic echo reads it).
+  find_file(ROS1_GENPY genmsg_py.py PATHS /usr/lib/genpy NO_DEFAULT_PATH)
   # Debian's python, which has gencpp and genmsg (a python3 on PATH may not).
   find_program(ROS1_PYTHON python3 PATHS /usr/bin NO_DEFAULT_PATH)
   set(ros_missing "")

@@ -84,6 +84,25 @@ if(RATEM_HAVE_ROS)
   add_library(ratem_msgs INTERFACE)
   target_include_directories(ratem_msgs SYSTEM INTERFACE ${ratem_msgs_include})
   add_dependencies(ratem_msgs ratem_msgs_cpp)
+  # Its Python module (genpy), for rostopic echo and rospy clients:
+  # PYTHONPATH=<build>/daemons/ratem_msgs/python.
+  if(ROS1_GENPY)
+    set(ratem_msgs_python ${CMAKE_CURRENT_BINARY_DIR}/ratem_msgs/python/ratem_msgs)
+    add_custom_command(
+      OUTPUT ${ratem_msgs_python}/msg/_Result.py ${ratem_msgs_python}/msg/__init__.py
+             ${ratem_msgs_python}/__init__.py
+      COMMAND ${ROS1_PYTHON} ${ROS1_GENPY} ${CMAKE_CURRENT_SOURCE_DIR}/ratem-ros/msg/Result.msg
+              -p ratem_msgs -o ${ratem_msgs_python}/msg
+              -I ratem_msgs:${CMAKE_CURRENT_SOURCE_DIR}/ratem-ros/msg -I std_msgs:${ROS1_STD_MSGS}
+      COMMAND ${ROS1_PYTHON} ${ROS1_GENPY} --initpy -p ratem_msgs -o ${ratem_msgs_python}/msg
+      COMMAND ${CMAKE_COMMAND} -E touch ${ratem_msgs_python}/__init__.py
+      DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/ratem-ros/msg/Result.msg
+      COMMENT "Generating the Python module ratem_msgs (genpy)"
+      VERBATIM)
+    add_custom_target(ratem_msgs_python ALL DEPENDS ${ratem_msgs_python}/msg/_Result.py)
+    install(DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}/ratem_msgs/python/ratem_msgs
+            DESTINATION share/ratem/python)
+  endif()
 
   # The ratem wire of ratem-ros (C++20): scans out, results in.
   add_library(ratem_ros_link STATIC ratem-ros/link.cc ratem-ros/link.h)

@@ -136,6 +136,15 @@ TEST_F(RosBridgeTest, ScansInResultsAndTheMapOut) {
                   // The scans go 150 times faster than the log's time: tf for all of it.
                   "--tf-cache-s", "100000"},
                  dir_.path() / "ratem-ros.log");
+  // rostopic reads the results through the generated Python module.
+  const fs::path python = fs::path(RATEM_BINARY_DIR) / "daemons" / "ratem_msgs" / "python";
+  std::unique_ptr<Process> echo;
+  if (fs::exists(python / "ratem_msgs" / "msg" / "_Result.py")) {
+    echo = std::make_unique<Process>(
+        std::vector<std::string>{"env", "PYTHONPATH=" + python.string(), "/usr/bin/rostopic",
+                                 "echo", "-n", "1", "/ratem/results"},
+        dir_.path() / "rostopic.log");
+  }
   const fs::path results = dir_.path() / "results.jsonl";
   const fs::path markers = dir_.path() / "markers.jsonl";
   const CommandResult node =
@@ -250,6 +259,12 @@ TEST_F(RosBridgeTest, ScansInResultsAndTheMapOut) {
     }
   }
   EXPECT_TRUE(spheres && lines && winner) << last.dump();
+
+  if (echo) {
+    EXPECT_EQ(echo->Wait(milliseconds(10000)), 0) << echo->Log();
+    EXPECT_NE(echo->Log().find("modality: \"laser\""), std::string::npos) << echo->Log();
+    EXPECT_NE(echo->Log().find("sequence: "), std::string::npos) << echo->Log();
+  }
 
   // A clean stop: the figures, exit 0.
   bridge.Signal(SIGINT);
