@@ -70,7 +70,7 @@ void MarkerMap::Reset(std::size_t m) {
   changed_ = true;
 }
 
-void MarkerMap::DropLine(const LineKey& key) {
+void MarkerMap::DropLine(LineKey key) {
   const auto it = lines_.find(key);
   if (it == lines_.end())
     return;
@@ -79,7 +79,7 @@ void MarkerMap::DropLine(const LineKey& key) {
   ++counters_.lines_dropped;
 }
 
-void MarkerMap::DropReceptor(const ReceptorKey& key) {
+void MarkerMap::DropReceptor(ReceptorKey key) {
   const auto it = receptors_.find(key);
   if (it == receptors_.end())
     return;

@@ -107,8 +107,12 @@ class RosBridgeTest : public ::testing::Test {
   }
 
   std::unique_ptr<Process> StartLaserDaemon(const DaemonPorts& ports, int results_port) {
+    // The inlier floor from 20 scans: their events come at once after it is
+    // chosen, and a slower (sanitised) daemon busy with 100 would let the
+    // fragments behind them expire.
     auto d = StartDaemon("laser", ports, {}, dir_.path(),
                          {"--input.use_sample_time=true", "--clustering.features=scan_match",
+                          "--clustering.match_auto_scans=20",
                           "--output.to=127.0.0.1:" + std::to_string(results_port),
                           "--snapshot.path=" + (dir_.path() / "laser.snp").string()});
     EXPECT_FALSE(
@@ -194,12 +198,12 @@ TEST_F(RosBridgeTest, ScansInResultsAndTheMapOut) {
   }
   std::printf("bridge: %zu recognised, %zu with a prediction\n", recognised, predicted);
   // From a scan's publication to its result on the topic, once the daemon
-  // chose its inlier floor (the first 100 scans make their events at once
+  // chose its inlier floor (the first 20 scans make their events at once
   // after it): LaserScan, ratem-ros, the sensor port, the daemon, its
   // output, ratem-ros, the results topic.
   std::vector<double> latency;
   for (const Json& m : r) {
-    if (m.contains("latency_ms") && Num(m, "t_s") > stamps_.at(120))
+    if (m.contains("latency_ms") && Num(m, "t_s") > stamps_.at(40))
       latency.push_back(Num(m, "latency_ms"));
   }
   ASSERT_GT(latency.size(), 50u);

@@ -360,7 +360,11 @@ TEST(RosbagFeed, TheBagsScansReachADaemon) {
     io::ros1::WriteLaserScans(bag, "/scan", scans);
     const DaemonPorts ports = FreePorts();
     auto daemon = StartDaemon("laser", ports, {}, dir.path(),
+                              // The floor from 20 scans: their events come at once after
+                              // it is chosen, and a slower (sanitised) daemon busy with 100
+                              // would let the fragments behind them expire.
                               {"--input.use_sample_time=true", "--clustering.features=scan_match",
+                               "--clustering.match_auto_scans=20",
                                "--snapshot.path=" + (dir.path() / "laser.snp").string()});
     ASSERT_FALSE(
         WaitFor(ports, dir.path(), milliseconds(5000), [](const Json&) { return true; }).is_null())
