@@ -87,18 +87,20 @@ class RosBridgeTest : public ::testing::Test {
     ASSERT_TRUE(Accepts(master_port_)) << master_->Log();
   }
 
-  // The intel log's first `n` scans (beams x `factor`) as a bag, and their
-  // poses as x,y,theta rows; returns the bag's path.
-  std::string WriteScans(std::size_t n, std::size_t factor, const fs::path& poses) {
+  // The intel log's `n` scans from scan `first` on (beams x `factor`) as a
+  // bag, and their poses as x,y,theta rows; returns the bag's path.
+  std::string WriteScans(std::size_t n, std::size_t factor, const fs::path& poses,
+                         std::size_t first = 0) {
     std::vector<io::ros1::LaserScanFields> scans = IntelScans(factor);
+    scans.erase(scans.begin(), scans.begin() + static_cast<std::ptrdiff_t>(first));
     scans.resize(n);
-    const std::string bag = (dir_.path() / "scans.bag").string();
+    const std::string bag = (dir_.path() / ("scans-" + std::to_string(first) + ".bag")).string();
     io::ros1::WriteLaserScans(bag, "/scan", scans);
     std::ofstream out(poses);
     out.precision(17);
     out << "x,y,theta\n";
     const std::vector<Pose> p = IntelPoses();
-    for (std::size_t i = 0; i < n; ++i)
+    for (std::size_t i = first; i < first + n; ++i)
       out << p[i].x << ',' << p[i].y << ',' << p[i].theta << '\n';
     stamps_.clear();
     for (const auto& s : scans)
@@ -393,6 +395,99 @@ TEST_F(RosBridgeTest, NoScansAndNoAnswerAreSaid) {
             std::string::npos)
       << log;
   EXPECT_EQ(log.find("nothing listens"), std::string::npos) << log;
+}
+
+// Under keys: the scans go sealed with --key-file, the results open with
+// --output-key-file; without that key ratem-ros says why nothing comes.
+TEST_F(RosBridgeTest, KeyedBothWaysAndABadMacSaidByName) {
+  const fs::path key = dir_.path() / "ratem.key";
+  ASSERT_EQ(RunCommand({Binary("ratemctl").string(), "keygen", key.string()}, dir_.path()).code, 0);
+  const DaemonPorts ports = FreePorts();
+  const int results_port = FreeUdpPort();
+  auto daemon = StartDaemon(
+      "laser", ports, {}, dir_.path(),
+      {"--input.use_sample_time=true", "--clustering.features=scan_match",
+       "--clustering.match_auto_scans=20", "--input.key_file=" + key.string(),
+       "--output.key_file=" + key.string(), "--output.to=127.0.0.1:" + std::to_string(results_port),
+       "--snapshot.path=" + (dir_.path() / "laser.snp").string()});
+  ASSERT_FALSE(
+      WaitFor(ports, dir_.path(), milliseconds(5000), [](const Json&) { return true; }).is_null())
+      << daemon->Log();
+  const fs::path poses = dir_.path() / "poses.csv";
+  const std::string listen = "127.0.0.1:" + std::to_string(results_port);
+  // Each run with scans after the last run's: the daemon takes no sample
+  // time twice.
+  std::size_t first = 0;
+  const auto run = [&](const std::vector<std::string>& keys, const fs::path& results) {
+    const std::string bag = WriteScans(80, 1, poses, first);
+    first += 80;
+    std::vector<std::string> argv = {Binary("ratem-ros").string(),
+                                     "--to",
+                                     ports.input_address(),
+                                     "--results-listen",
+                                     listen,
+                                     "--no-answer-s",
+                                     "2"};
+    argv.insert(argv.end(), keys.begin(), keys.end());
+    auto bridge = std::make_unique<Process>(argv, dir_.path() / (results.stem().string() + ".log"));
+    const CommandResult node =
+        RunCommand({Binary("ratem-ros-test-node").string(), "--bag", bag, "--rate", "40",
+                    "--results-out", results.string(), "--quiet-s", "3", "--timeout-s", "20"},
+                   dir_.path());
+    EXPECT_EQ(node.code, 0) << node.out << bridge->Log();
+    bridge->Signal(SIGINT);
+    EXPECT_GE(bridge->Wait(milliseconds(10000)), 0);
+    return bridge;
+  };
+  // The right keys: scans taken, results read.
+  auto keyed = run({"--key-file", key.string(), "--output-key-file", key.string()},
+                   dir_.path() / "keyed.jsonl");
+  EXPECT_GT(JsonLines(dir_.path() / "keyed.jsonl").size(), 20u) << keyed->Log();
+  EXPECT_EQ(keyed->Wait(milliseconds(0)), 0) << keyed->Log();
+  const Json s = Status(ports, dir_.path());
+  ASSERT_FALSE(s.is_null());
+  EXPECT_EQ(Num(s, "samples_in"), 80) << daemon->Log();
+  EXPECT_EQ(Num(s, "dropped_bad_mac"), 0) << daemon->Log();
+  // The results' key missing: every result refused, and said why.
+  auto unkeyed = run({"--key-file", key.string()}, dir_.path() / "unkeyed.jsonl");
+  EXPECT_TRUE(JsonLines(dir_.path() / "unkeyed.jsonl").empty());
+  EXPECT_EQ(unkeyed->Wait(milliseconds(0)), 1) << unkeyed->Log();
+  const std::string log = unkeyed->Log();
+  EXPECT_NE(log.find("error: no result from the daemon"), std::string::npos) << log;
+  EXPECT_NE(log.find("refused (first: bad_mac"), std::string::npos) << log;
+  EXPECT_NE(log.find("its output.key_file is not --output-key-file"), std::string::npos) << log;
+}
+
+// A daemon that dates inputs on arrival: its results' t_s is its own clock,
+// so ratem-ros stamps them by the daemon's wall clock.
+TEST_F(RosBridgeTest, ResultsOfADaemonOnItsOwnClockAreStampedByItsWallClock) {
+  const DaemonPorts ports = FreePorts();
+  const int results_port = FreeUdpPort();
+  auto daemon = StartDaemon("laser", ports, {}, dir_.path(),
+                            {"--clustering.features=scan_match", "--clustering.match_auto_scans=20",
+                             "--output.to=127.0.0.1:" + std::to_string(results_port),
+                             "--snapshot.path=" + (dir_.path() / "laser.snp").string()});
+  ASSERT_FALSE(
+      WaitFor(ports, dir_.path(), milliseconds(5000), [](const Json&) { return true; }).is_null())
+      << daemon->Log();
+  const fs::path poses = dir_.path() / "poses.csv";
+  const std::string bag = WriteScans(80, 1, poses);
+  Process bridge({Binary("ratem-ros").string(), "--to", ports.input_address(), "--results-listen",
+                  "127.0.0.1:" + std::to_string(results_port)},
+                 dir_.path() / "ratem-ros.log");
+  const fs::path results = dir_.path() / "results.jsonl";
+  const CommandResult node = RunCommand(
+      {Binary("ratem-ros-test-node").string(), "--bag", bag, "--rate", "40", "--expect-results",
+       "--results-out", results.string(), "--quiet-s", "2", "--timeout-s", "20"},
+      dir_.path());
+  ASSERT_EQ(node.code, 0) << node.out << bridge.Log();
+  const std::vector<Json> r = JsonLines(results);
+  ASSERT_GT(r.size(), 20u) << bridge.Log();
+  const std::set<double> stamps(stamps_.begin(), stamps_.end());
+  for (const Json& m : r) {
+    EXPECT_EQ(Num(m, "stamp"), Num(m, "wall_time_s")) << m.dump();
+    EXPECT_EQ(stamps.count(Num(m, "t_s")), 0u) << m.dump();
+  }
 }
 
 TEST(RosBridgeUsage, BadArgumentsExitTwo) {
