@@ -91,7 +91,7 @@ class MarkerMap {
   std::size_t ModalityIndex(const std::string& name);
   void Reset(std::size_t m);
   void DropReceptor(ReceptorKey key);  // by value: it may be an element of the LRU list
-  void DropLine(LineKey key);  // by value, as DropReceptor's
+  void DropLine(LineKey key);          // by value, as DropReceptor's
   Point Where(const Receptor& r) const;
 
   Options options_;
