@@ -49,10 +49,10 @@ std::size_t FragmentAssembler::reassembling() const {
       std::count_if(slots_.begin(), slots_.end(), [](const Partial& p) { return p.used; }));
 }
 
-std::size_t FragmentAssembler::Expire(Time now) {
+std::size_t FragmentAssembler::Expire(Time now, Duration timeout) {
   std::size_t expired = 0;
   for (Partial& p : slots_) {
-    if (p.used && !(now - p.first <= kFragmentTimeout)) {
+    if (p.used && !(now - p.first <= timeout)) {
       p.used = false;
       ++expired;
     }

@@ -27,8 +27,14 @@ inline constexpr std::size_t kFragmentValues = 300;
 // the oldest incomplete one.
 inline constexpr std::size_t kMaxReassembling = 8;
 // How long the sensor port waits for the rest of a sample after its first
-// fragment (a scanner at 1 Hz sends a whole scan well within it).
+// fragment, in the fragments' arrival times (a scanner at 1 Hz sends a whole
+// scan well within it).
 inline constexpr Duration kFragmentTimeout = 1.0;
+// The longer wait of the daemon's heartbeat, on its loop's clock: a sample
+// whose fragments stop coming is dropped (and counted) this long after its
+// first, while a stall of the loop shorter than it never drops a sample whose
+// last fragments still wait in the socket.
+inline constexpr Duration kFragmentIdleTimeout = 10.0;
 
 // A sensor sample, whole: what the sensor port hands the node.
 struct WholeSample {
@@ -69,8 +75,8 @@ class FragmentAssembler {
   Verdict Add(std::string_view sender, std::uint64_t instance, const wire::SampleFragment& f,
               Time now, WholeSample& out, std::string& why);
   // Drops (and counts) the samples whose first fragment came more than
-  // kFragmentTimeout before `now`; returns how many.
-  std::size_t Expire(Time now);
+  // `timeout` before `now`; returns how many.
+  std::size_t Expire(Time now, Duration timeout = kFragmentTimeout);
 
   std::size_t reassembling() const;
   const Counters& counters() const { return counters_; }

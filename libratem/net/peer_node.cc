@@ -75,7 +75,9 @@ void PeerNode::OnHeartbeat(Time now) {
   for (const std::string& gone : membership_.OnHeartbeat(now, out))
     node_->OnPeerLeft(gone);
   Flush(out);
-  fragments_.Expire(now);
+  // By the loop's clock only after the longer wait: fragments in the
+  // socket are dated by their arrival, which a stalled loop has not seen yet.
+  fragments_.Expire(now, kFragmentIdleTimeout);
   const std::uint64_t incomplete = fragments_.counters().samples_incomplete;
   if (incomplete > incomplete_logged_) {
     std::uint64_t held = 0;

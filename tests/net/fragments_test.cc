@@ -127,6 +127,22 @@ TEST(FragmentAssemblerTest, ALostFragmentExpiresTheSampleAndIsCounted) {
   EXPECT_EQ(a.counters().samples_reassembled, 0u);
 }
 
+// The heartbeat's longer wait: a sample survives a stall of the loop that
+// is shorter than it, whatever the arrival times say.
+TEST(FragmentAssemblerTest, TheIdleWaitIsLongerThanTheArrivalWait) {
+  const std::vector<wire::SampleFragment> f = OverTheWire(Ramp(700));
+  FragmentAssembler a;
+  WholeSample out;
+  std::string why;
+  EXPECT_EQ(a.Add("laser", 1, f[0], 0.0, out, why), FragmentAssembler::Verdict::kPending);
+  EXPECT_EQ(a.Expire(5.0, kFragmentIdleTimeout), 0u);  // a 5 s stall
+  EXPECT_EQ(a.Add("laser", 1, f[1], 0.01, out, why), FragmentAssembler::Verdict::kPending);
+  EXPECT_EQ(a.Add("laser", 1, f[2], 0.02, out, why), FragmentAssembler::Verdict::kComplete);
+  EXPECT_EQ(a.Add("laser", 1, f[0], 20.0, out, why), FragmentAssembler::Verdict::kPending);
+  EXPECT_EQ(a.Expire(30.5, kFragmentIdleTimeout), 1u);
+  EXPECT_EQ(a.counters().samples_incomplete, 1u);
+}
+
 TEST(FragmentAssemblerTest, RefusesDuplicatesAndInconsistentFragments) {
   std::vector<wire::SampleFragment> f = OverTheWire(Ramp(700));
   FragmentAssembler a;

@@ -488,7 +488,7 @@ TEST(InMemoryTest, LargeScansAreReassembledThroughLossAndReordering) {
         scan[b] = 1.0f + static_cast<float>((b * 7 + static_cast<std::size_t>(i)) % 50) * 0.1f;
       c.FeedSampleAt(c.now() + 0.1 + 0.025 * i, "laser", scan);  // 40 Hz
     }
-    c.RunFor(0.1 + 0.025 * scans + 2.0);  // and past the reassembly timeout
+    c.RunFor(0.1 + 0.025 * scans + 11.0);  // and past the heartbeat's wait (kFragmentIdleTimeout)
     const auto s = c.Status("laser");
     ASSERT_TRUE(s);
     const MemoryNetwork::Stats link =
