@@ -39,6 +39,26 @@ void Reporter::Dropped(std::string_view reason, const std::string& source, Time 
     ++pair->held;
     return;
   }
+  // All pairs together log at most kDropPairs lines a minute: a sender
+  // that changes its source port for every datagram cannot flood the log.
+  if (now - drop_window_start_ >= kPeriod) {
+    if (drop_window_held_ > 0) {
+      Log(LogLevel::kWarn, std::to_string(drop_window_held_) +
+                               " more dropped datagrams were not logged in the last minute (more "
+                               "than " +
+                               std::to_string(kDropPairs) + " lines; the status counts them all)");
+    }
+    drop_window_start_ = now;
+    drop_window_lines_ = 0;
+    drop_window_held_ = 0;
+  }
+  if (drop_window_lines_ >= kDropPairs) {
+    ++drop_window_held_;
+    if (pair != nullptr)
+      ++pair->held;
+    return;
+  }
+  ++drop_window_lines_;
   std::uint64_t held = 0;
   if (pair == nullptr) {
     if (drop_pairs_.size() < kDropPairs) {

@@ -55,7 +55,9 @@ class Reporter {
   // first of each (reason, source) pair at once, then at most once a minute
   // per pair, with the count since the pair's last line. Keeps at most
   // kDropPairs pairs; a new pair beyond them takes the slot of the pair
-  // logged longest ago (counted in cap_hits).
+  // logged longest ago (counted in cap_hits). All pairs together log at most
+  // kDropPairs lines a minute; the next minute's first line says how many
+  // were held back.
   void Dropped(std::string_view reason, const std::string& source, Time now,
                const std::string& detail);
 
@@ -77,6 +79,9 @@ class Reporter {
   std::string name_;
   LogSink sink_;
   std::vector<DropPair> drop_pairs_;
+  Time drop_window_start_ = -1e300;  // the minute of the lines below
+  std::uint64_t drop_window_lines_ = 0;
+  std::uint64_t drop_window_held_ = 0;
 };
 
 // One datagram to send.

@@ -186,6 +186,9 @@ void PeerNode::HandleDatagram(Port port, const Datagram& d) {
     case Port::kMulticast:
       if (!e.has_hello() && !e.has_heartbeat() && !e.has_bye() && !e.has_activation()) {
         ++counters.wrong_port;
+        reporter_.Dropped("wrong_port", Text(d.from), d.arrival,
+                          "a datagram that is not of the peer protocol on the peer port "
+                          "(dropped_wrong_port; samples go to input.listen)");
         return;
       }
       OnPeerDatagram(e, d.from, port == Port::kMulticast, d.arrival);
@@ -256,6 +259,9 @@ void PeerNode::HandleDatagram(Port port, const Datagram& d) {
     case Port::kStatus:
       if (!e.has_status_request()) {
         ++counters.wrong_port;
+        reporter_.Dropped("wrong_port", Text(d.from), d.arrival,
+                          "a datagram that is not a status request on the status port "
+                          "(dropped_wrong_port)");
         return;
       }
       OnStatusRequest(e, d.bytes.size(), d.from, d.arrival);

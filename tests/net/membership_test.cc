@@ -181,3 +181,42 @@ TEST(MembershipTest, ByeExpiryForgettingAndGivingUp) {
 
 }  // namespace
 }  // namespace ratem::net
+
+namespace ratem::net {
+namespace {
+
+// Drops are logged per (reason, source): the first at once, then once a
+// minute with the count; all pairs together at most kDropPairs lines a
+// minute, so that a sender rotating its source port cannot flood the log.
+TEST(ReporterTest, DropsAreLoggedOncePerPairAndBoundedOverall) {
+  std::vector<std::string> lines;
+  Reporter r("A", [&](LogLevel, const std::string& line) { lines.push_back(line); });
+  r.Dropped("bad_mac", "127.0.0.1:1000", 0.0, "x");
+  r.Dropped("bad_mac", "127.0.0.1:1000", 1.0, "x");
+  r.Dropped("replayed", "127.0.0.1:1000", 2.0, "x");
+  r.Dropped("bad_mac", "127.0.0.1:1001", 3.0, "x");
+  ASSERT_EQ(lines.size(), 3u);
+  EXPECT_NE(lines[0].find("A: dropped a datagram from 127.0.0.1:1000: bad_mac, x"),
+            std::string::npos)
+      << lines[0];
+  r.Dropped("bad_mac", "127.0.0.1:1000", 61.0, "x");
+  ASSERT_EQ(lines.size(), 4u);
+  EXPECT_NE(lines[3].find("(1 more of this kind from there since the last such line)"),
+            std::string::npos)
+      << lines[3];
+  // 500 sources in one minute: at most kDropPairs lines.
+  lines.clear();
+  for (int port = 0; port < 500; ++port)
+    r.Dropped("malformed", "127.0.0.1:" + std::to_string(2000 + port), 62.0 + 0.01 * port, "x");
+  EXPECT_EQ(lines.size(), Reporter::kDropPairs - 1);  // one went to the pair at 61 s
+  EXPECT_GT(r.counters.cap_hits, 0u);
+  lines.clear();
+  r.Dropped("malformed", "127.0.0.1:9999", 200.0, "x");
+  ASSERT_EQ(lines.size(), 2u);
+  EXPECT_NE(lines[0].find("more dropped datagrams were not logged in the last minute"),
+            std::string::npos)
+      << lines[0];
+}
+
+}  // namespace
+}  // namespace ratem::net
