@@ -378,7 +378,7 @@ TEST(WorldTest, InvalidOptionsAreRejectedNamingTheField) {
   expect("sonar_hz", [](WorldOptions& o) { o.sonar_hz = -3; });
   expect("external_hz", [](WorldOptions& o) { o.external_hz = INFINITY; });
   expect("laser_beams", [](WorldOptions& o) { o.laser_beams = 0; });
-  expect("sonar_count", [](WorldOptions& o) { o.sonar_count = 331; });
+  expect("sonar_count", [](WorldOptions& o) { o.sonar_count = 4097; });
   expect("external_beams", [](WorldOptions& o) { o.external_beams = -1; });
   expect("laser_range_m", [](WorldOptions& o) { o.laser_range_m = 0; });
   expect("sonar_range_m", [](WorldOptions& o) { o.sonar_range_m = 1000; });
