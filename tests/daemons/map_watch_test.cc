@@ -8,9 +8,9 @@
 
 #include <chrono>
 #include <csignal>
+#include <cstdio>
 #include <ctime>
 #include <fstream>
-#include <regex>
 #include <sstream>
 #include <thread>
 
@@ -223,11 +223,14 @@ TEST(MapTest, LargeSnapshotFitsWithLegendScaleAndRightWrongColours) {
   // of the 64 m width: 10 m.
   EXPECT_NE(laid_text.find("BGCOLOR=\"black\""), std::string::npos);
   EXPECT_NE(laid_text.find(">  10 m</TD>"), std::string::npos) << laid_text.substr(0, 3000);
-  std::smatch m;
-  ASSERT_TRUE(std::regex_search(laid.out, m, std::regex("recognitions (\\d+) wrong, (\\d+) right")))
+  // (No std::regex: GCC 12 warns inside <regex> under the sanitizer build.)
+  const std::size_t at = laid.out.find("recognitions ");
+  ASSERT_NE(at, std::string::npos) << laid.out;
+  int wrong = -1;
+  int right = -1;
+  ASSERT_EQ(std::sscanf(laid.out.c_str() + at, "recognitions %d wrong, %d right", &wrong, &right),
+            2)
       << laid.out;
-  const int wrong = std::stoi(m[1]);
-  const int right = std::stoi(m[2]);
   std::printf("recognitions over the world: %d right, %d wrong\n", right, wrong);
   EXPECT_GT(right, 0);
   EXPECT_GT(wrong, 0);
@@ -299,7 +302,6 @@ TEST(WatchTest, JsonPerRefreshWithTimestampsAndATableOfAtMost100Columns) {
   ASSERT_EQ(lines.size(), 3u) << watch.out;
   const std::vector<std::string> status_keys = Keys(OrderedStatus(a, dir.path()));
   ASSERT_FALSE(status_keys.empty());
-  const std::regex iso(R"((\d{4})-(\d\d)-(\d\d)T(\d\d):(\d\d):(\d\d)\.(\d{3})Z)");
   double last = 0;
   for (const std::string& line : lines) {
     nlohmann::ordered_json j;
@@ -313,16 +315,24 @@ TEST(WatchTest, JsonPerRefreshWithTimestampsAndATableOfAtMost100Columns) {
     last = t;
     // The ISO time is the same instant: seconds and milliseconds agree.
     const std::string utc = j.at("time_utc").get<std::string>();
-    std::smatch m;
-    ASSERT_TRUE(std::regex_match(utc, m, iso)) << utc;
+    int f[7] = {};
+    char z = 0;
+    int consumed = 0;
+    ASSERT_EQ(std::sscanf(utc.c_str(), "%4d-%2d-%2dT%2d:%2d:%2d.%3d%c%n", &f[0], &f[1], &f[2],
+                          &f[3], &f[4], &f[5], &f[6], &z, &consumed),
+              8)
+        << utc;
+    EXPECT_EQ(z, 'Z') << utc;
+    EXPECT_EQ(static_cast<std::size_t>(consumed), utc.size()) << utc;
+    EXPECT_EQ(utc.size(), 24u) << utc;  // YYYY-MM-DDTHH:MM:SS.mmmZ
     std::tm tm{};
-    tm.tm_year = std::stoi(m[1]) - 1900;
-    tm.tm_mon = std::stoi(m[2]) - 1;
-    tm.tm_mday = std::stoi(m[3]);
-    tm.tm_hour = std::stoi(m[4]);
-    tm.tm_min = std::stoi(m[5]);
-    tm.tm_sec = std::stoi(m[6]);
-    const double iso_t = static_cast<double>(::timegm(&tm)) + std::stoi(m[7]) / 1000.0;
+    tm.tm_year = f[0] - 1900;
+    tm.tm_mon = f[1] - 1;
+    tm.tm_mday = f[2];
+    tm.tm_hour = f[3];
+    tm.tm_min = f[4];
+    tm.tm_sec = f[5];
+    const double iso_t = static_cast<double>(::timegm(&tm)) + f[6] / 1000.0;
     EXPECT_NEAR(iso_t, t, 0.0015) << utc;
 
     const auto& targets = j.at("targets");
