@@ -236,7 +236,7 @@ void PeerNode::HandleDatagram(Port port, const Datagram& d) {
         }
         OnInput(InputView{true, whole_.values, whole_.t_s,
                           whole_.geometry ? &*whole_.geometry : nullptr, 0, e.sender()},
-                Text(d.from), d.arrival);
+                d.from, d.arrival);
         return;
       }
       if (e.has_sensor_sample()) {
@@ -244,7 +244,7 @@ void PeerNode::HandleDatagram(Port port, const Datagram& d) {
         OnInput(InputView{true, std::span<const float>(s.values().data(), s.values_size()),
                           s.has_t_s() ? std::optional<double>(s.t_s()) : std::nullopt,
                           s.has_geometry() ? &s.geometry() : nullptr, 0, e.sender()},
-                Text(d.from), d.arrival);
+                d.from, d.arrival);
       } else {
         const wire::EventSample& s = e.event_sample();
         OnInput(InputView{false,
@@ -253,7 +253,7 @@ void PeerNode::HandleDatagram(Port port, const Datagram& d) {
                           nullptr,
                           s.event(),
                           e.sender()},
-                Text(d.from), d.arrival);
+                d.from, d.arrival);
       }
       return;
     case Port::kStatus:
@@ -316,7 +316,7 @@ void PeerNode::OnPeerDatagram(const wire::Envelope& e, const Endpoint& from, boo
   }
 }
 
-void PeerNode::OnInput(const InputView& in, const std::string& source, Time arrival) {
+void PeerNode::OnInput(const InputView& in, const Endpoint& from, Time arrival) {
   const Time begin = clock_.Now();
   wall_time_ = clock_.WallNow();
   std::optional<node::StepOutput> out;
@@ -329,7 +329,7 @@ void PeerNode::OnInput(const InputView& in, const std::string& source, Time arri
       dated = t;
       if (last_input_time_ && !(std::abs(t - *last_input_time_) <= options_.max_skew_s)) {
         ++reporter_.counters.refused;
-        reporter_.Dropped("skew", source, arrival,
+        reporter_.Dropped("skew", Text(from), arrival,
                           "an input of " + in.sender + " at t = " + std::to_string(t) +
                               " s, more than " + std::to_string(options_.max_skew_s) +
                               " s from the last accepted one (input.max_skew_s; dropped_refused)");

@@ -98,7 +98,8 @@ class PeerNode {
     std::int64_t event = 0;
     const std::string& sender;
   };
-  void OnInput(const InputView& in, const std::string& source, Time arrival);
+  // `from` only names the sender in a log line (no string per datagram).
+  void OnInput(const InputView& in, const Endpoint& from, Time arrival);
   void OnStatusRequest(const wire::Envelope& e, std::size_t size, const Endpoint& from,
                        Time arrival);
   void Broadcast(const node::Activation& activation, Time activated);
