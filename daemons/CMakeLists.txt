@@ -114,6 +114,8 @@ if(RATEM_HAVE_ROS)
   target_include_directories(ratem_ros_markers PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/ratem-ros)
   target_link_libraries(ratem_ros_markers PUBLIC ratem_ros_libs PRIVATE ratem_warnings)
   add_executable(ratem-ros ratem-ros/main.cc)
+  # cli_checks.h only (header-only CLI11 checks; ratem_tools itself is C++20).
+  target_include_directories(ratem-ros PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/common)
   set_target_properties(ratem_ros_markers ratem-ros PROPERTIES CXX_STANDARD 17)
   target_link_libraries(ratem-ros PRIVATE ratem_ros_link ratem_ros_markers ratem_msgs ratem_ros_libs
                         CLI11::CLI11 Threads::Threads ratem_warnings)

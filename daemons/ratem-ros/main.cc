@@ -32,6 +32,7 @@
 #include <string>
 #include <thread>
 
+#include "cli_checks.h"
 #include "io/ros_laser_scan.h"
 #include "link.h"
 #include "markers.h"
@@ -431,18 +432,6 @@ class Bridge {
   bool said_no_answer_ = false;
 };
 
-// A CLI11 check: a finite number > 0.
-CLI::Validator Positive() {
-  return CLI::Validator(
-      [](std::string& text) -> std::string {
-        double v = 0;
-        return CLI::detail::lexical_cast(text, v) && v > 0 && std::isfinite(v)
-                   ? std::string()
-                   : "must be a number > 0, not '" + text + "'";
-      },
-      "POSITIVE");
-}
-
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -489,27 +478,27 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(std::size_t{1}, std::size_t{1000000}));
   app.add_option("--sphere-m", o.sphere_m, "a receptor's sphere, metres")
       ->capture_default_str()
-      ->check(Positive());
+      ->check(ratem::tools::PositiveNumber());
   app.add_option("--markers-hz", o.markers_hz, "map publications a second at most")
       ->capture_default_str()
-      ->check(Positive());
+      ->check(ratem::tools::PositiveNumber());
   app.add_option("--no-answer-s", o.no_answer_s,
                  "say so when no result (or no scan) has come this many seconds after the first "
                  "scan (the start)")
       ->capture_default_str()
-      ->check(Positive());
+      ->check(ratem::tools::PositiveNumber());
   app.add_option("--tf-timeout-s", o.tf_timeout_s,
                  "wait this long for the transform at a result's time before leaving it unplaced")
       ->capture_default_str()
-      ->check(Positive());
+      ->check(ratem::tools::PositiveNumber());
   app.add_option("--tf-cache-s", o.tf_cache_s,
                  "seconds of transforms kept, in the stamps' time (a bag played N times faster "
                  "than real time needs N times more)")
       ->capture_default_str()
-      ->check(Positive());
+      ->check(ratem::tools::PositiveNumber());
   app.add_option("--stats-s", o.stats_s, "print the figures this often (when they changed)")
       ->capture_default_str()
-      ->check(Positive());
+      ->check(ratem::tools::PositiveNumber());
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
