@@ -219,7 +219,12 @@ std::optional<ResultFields> ResultLink::Receive(std::chrono::milliseconds timeou
     return std::nullopt;
   }
   ++s.counters.results;
-  std::uint64_t& last = s.last_sequence[{m->modality, m->instance}];
+  const std::pair<std::string, std::uint64_t> sender{m->modality, m->instance};
+  if (!s.last_sequence.contains(sender) && s.last_sequence.size() >= kMaxSenders) {
+    s.last_sequence.erase(s.last_sequence.begin());
+    ++s.counters.senders_forgotten;
+  }
+  std::uint64_t& last = s.last_sequence[sender];
   if (last != 0 && m->sequence > last + 1)
     s.counters.lost += m->sequence - last - 1;
   last = std::max(last, m->sequence);

@@ -94,11 +94,16 @@ struct ResultFields {
 class ResultLink {
  public:
   struct Counters {
-    std::uint64_t datagrams = 0;  // received
-    std::uint64_t results = 0;    // decoded
-    std::uint64_t refused = 0;    // not a valid Result (a bad MAC among them)
-    std::uint64_t lost = 0;       // by sequence gaps within a daemon's instance
+    std::uint64_t datagrams = 0;          // received
+    std::uint64_t results = 0;            // decoded
+    std::uint64_t refused = 0;            // not a valid Result (a bad MAC among them)
+    std::uint64_t lost = 0;               // by sequence gaps within a daemon's instance
+    std::uint64_t senders_forgotten = 0;  // (modality, instance) pairs past kMaxSenders
   };
+  // The (modality, instance) pairs whose last sequence is kept for the loss
+  // count; a new one beyond them takes the place of one kept (anyone may send
+  // results to the port when it has no key).
+  static constexpr std::size_t kMaxSenders = 64;
 
   // Binds `listen` (HOST:PORT, a numeric address); `key_file` the daemons'
   // output.key_file or empty. Throws std::invalid_argument for a bad address,

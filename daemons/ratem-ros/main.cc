@@ -383,7 +383,8 @@ class Bridge {
         m = markers_->counters();
       }
       s << "; results " << r.results << " (" << r.lost << " lost, " << r.refused
-        << " refused datagrams); markers: " << m.receptors << " receptors, " << m.lines
+        << " refused datagrams, " << r.senders_forgotten
+        << " senders forgotten); markers: " << m.receptors << " receptors, " << m.lines
         << " lines, " << m.receptors_dropped << " receptors and " << m.lines_dropped
         << " lines dropped by the caps, " << m.maps_reset << " maps reset, " << m.results_unplaced
         << " results unplaced, " << marker_arrays_.load() << " arrays published";
