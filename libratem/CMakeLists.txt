@@ -92,12 +92,18 @@ add_library(ratem_net STATIC
   net/datagram_log.h
   net/endpoint.cc
   net/endpoint.h
+  net/identity.cc
+  net/identity.h
   net/membership.cc
   net/membership.h
   net/memory_transport.cc
   net/memory_transport.h
   net/peers.cc
   net/peers.h
+  net/secure_transport.cc
+  net/secure_transport.h
+  net/session.cc
+  net/session.h
   net/transport.h)
 target_link_libraries(ratem_net PUBLIC ratem_proto ratem_common ZLIB::ZLIB PRIVATE ratem_warnings
                       PkgConfig::SODIUM)

@@ -36,7 +36,8 @@ ratem_test(ratem_sim_cli_test SOURCES daemons/ratem_sim_cli_test.cc LIBS ratem_c
            nlohmann_json::nlohmann_json)
 add_dependencies(ratem_sim_cli_test ratem-sim ratem-world)
 ratem_test(net_test SOURCES net/codec_test.cc net/datagram_log_test.cc net/fragments_test.cc
-           LIBS ratem_net)
+           net/session_test.cc
+           LIBS ratem_net PkgConfig::SODIUM)
 # Membership and ratemd's logic (PeerNode) over the in-memory network, in
 # virtual time: the peer scenarios of the daemon tests in seconds.
 ratem_test(net_sim_test SOURCES net/memory_transport_test.cc net/membership_test.cc

@@ -19,6 +19,10 @@ struct Datagram {
   // Its size on the wire: larger than bytes.size() when it did not fit the
   // transport's receive slot and was cut (UdpTransport::Options::slot_bytes).
   std::size_t size = 0;
+  // The name the sender's session is bound to (SecureTransport: its
+  // identity's name, or the name its shared-key handshake claimed); null
+  // for a transport without sessions. Valid while the handler runs.
+  const std::string* session_name = nullptr;
   bool truncated() const { return size > bytes.size(); }
 };
 
@@ -41,6 +45,9 @@ class Transport {
   virtual void Receive(Handler handler) = 0;
   // Stops receiving; sends fail from now on.
   virtual void Close() = 0;
+  // Periodic work of a transport with state of its own (SecureTransport's
+  // retries and expiry); its owner calls it about every heartbeat.
+  virtual void Tick(Time /*now*/) {}
   // Datagrams Send accepted and the kernel then refused, when it sends later
   // than the call (UdpTransport's gathered sends): lost, and counted here.
   virtual std::uint64_t deferred_send_failures() const { return 0; }
