@@ -10,6 +10,7 @@
 #include "daemon_options.h"
 #include "net/endpoint.h"
 #include "net/peer_node.h"
+#include "net/secure_transport.h"
 #include "net/udp_transport.h"
 #include "node/modality_node.h"
 #include "peers.h"
@@ -57,7 +58,12 @@ class Daemon {
   net::UdpTransport multicast_;
   net::UdpTransport input_;
   net::UdpTransport status_;
-  net::UdpTransport output_;  // sends only: the results (output.to, output.multicast)
+  net::UdpTransport output_;  // the results (output.to, output.multicast)
+  // The session layers of the ports with identities or a shared key (null:
+  // none); declared after the transports they wrap, so destroyed before.
+  std::unique_ptr<net::SecureTransport> secure_peer_;
+  std::unique_ptr<net::SecureTransport> secure_input_;
+  std::unique_ptr<net::SecureTransport> secure_output_;
   boost::asio::steady_timer heartbeat_timer_;
   boost::asio::steady_timer snapshot_timer_;
   boost::asio::steady_timer watchdog_timer_;

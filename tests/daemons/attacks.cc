@@ -21,6 +21,7 @@
 
 #include "harness.h"
 #include "net/codec.h"
+#include "net/identity.h"
 #include "raw_peer.h"
 
 namespace ratem::testing {
@@ -527,6 +528,252 @@ TEST(Attack, KillDuringSnapshots) {
              "map loaded %d of %d times",
              kills, leftovers_seen, leftovers_after_start, loaded, kills - 1),
       leftovers_after_start == 0 && loaded == kills - 1);
+}
+
+// The attacks of issue "Identities and sessions" (the audit of main at
+// 22baccb), printed as "ROW28|...": daemons with identities, peers and
+// feeders played by RawPeers holding theirs, an attacker replaying what they
+// put on the wire.
+
+void Row28(const std::string& attack, const std::string& before, const std::string& now,
+           bool harmless) {
+  std::printf("ROW28|%s|%s|%s|%s\n", attack.c_str(), before.c_str(), now.c_str(),
+              harmless ? "refused, counted, harmless" : "**NOT harmless**");
+  std::fflush(stdout);
+  EXPECT_TRUE(harmless) << attack << ": " << now;
+}
+
+// Identities in `dir`: NAME.id and NAME.id.pub for each name.
+void MakeIdentities(const fs::path& dir, const std::vector<std::string>& names) {
+  for (const std::string& n : names) {
+    if (!fs::exists(dir / (n + ".id")))
+      net::WriteNewIdentity((dir / (n + ".id")).string(), n);
+  }
+}
+net::Identity IdentityOf(const fs::path& dir, const std::string& name) {
+  return net::LoadIdentityFile((dir / (name + ".id")).string());
+}
+net::PublicIdentity PublicOf(const fs::path& dir, const std::string& name) {
+  return net::LoadPublicFile((dir / (name + ".id.pub")).string());
+}
+
+// Daemon A with an identity, taking peer P and feeder F.
+std::unique_ptr<Process> StartIdentified(const DaemonPorts& a, const fs::path& dir,
+                                         std::vector<std::string> extra = {}) {
+  extra.push_back("--identity.key_file=" + (dir / "A.id").string());
+  extra.push_back("--net.peer_keys=" + (dir / "P.id.pub").string());
+  extra.push_back("--input.sensor_keys=" + (dir / "F.id.pub").string());
+  return StartDaemon("A", a, {}, dir, Quick(extra));
+}
+
+// What arrives at `who` within `wait`: bytes on the wire.
+std::size_t BytesIn(RawPeer& who, milliseconds wait) {
+  std::size_t bytes = 0;
+  who.Drain(wait, &bytes);
+  return bytes;
+}
+
+TEST(Attack28, AReplayedHelloOfAnEarlierInstanceAfterThePeersSilence) {
+  TempDir dir;
+  MakeIdentities(dir.path(), {"A", "P", "F"});
+  const DaemonPorts a = FreePorts();
+  auto pa = StartIdentified(a, dir.path());
+  ASSERT_FALSE(Ready(a, dir.path()).is_null()) << pa->Log();
+  const auto accepted = std::vector<net::PublicIdentity>{PublicOf(dir.path(), "A")};
+  // P's earlier instance: its Hello and heartbeats, all captured.
+  std::vector<RawPeer::Captured> old;
+  {
+    RawPeer p1("P", net::NewInstance());
+    p1.set_identity(IdentityOf(dir.path(), "P"), accepted);
+    p1.Hello(a.peer, "A");
+    for (int i = 0; i < 5; ++i) {
+      p1.Heartbeat(a.peer, "A");
+      p1.Pump(milliseconds(100));
+    }
+    old = p1.captured();
+  }
+  // P runs again, then falls silent for longer than the timeout (600 ms).
+  RawPeer p2("P", net::NewInstance());
+  p2.set_identity(IdentityOf(dir.path(), "P"), accepted);
+  p2.Hello(a.peer, "A");
+  for (int i = 0; i < 5; ++i) {
+    p2.Heartbeat(a.peer, "A");
+    p2.Pump(milliseconds(100));
+  }
+  const Json live = Status(a, dir.path());
+  ASSERT_TRUE(PeerAlive(live, "P")) << pa->Log();
+  const std::string p2_address = Str(*PeerIn(live, "P"), "address");
+  p2.Pump(milliseconds(900));
+  // The attacker replays the earlier instance's datagrams, once.
+  RawPeer attacker("x", 1);
+  for (const auto& c : old)
+    attacker.SendBytes(c.port, c.bytes);
+  const std::size_t to_attacker = BytesIn(attacker, milliseconds(1000));
+  const Json during = Status(a, dir.path());
+  // P comes back: alive again at its own address, nothing of it refused.
+  for (int i = 0; i < 5; ++i) {
+    p2.Heartbeat(a.peer, "A");
+    p2.Pump(milliseconds(100));
+  }
+  const Json after = Status(a, dir.path());
+  const bool back = PeerAlive(after, "P") && Str(*PeerIn(after, "P"), "address") == p2_address;
+  // The daemon restarts; the replay again.
+  pa->Signal(SIGTERM);
+  pa->Wait(milliseconds(3000));
+  pa = StartIdentified(a, dir.path());
+  ASSERT_FALSE(Ready(a, dir.path()).is_null()) << pa->Log();
+  for (const auto& c : old)
+    attacker.SendBytes(c.port, c.bytes);
+  const std::size_t to_attacker_after_restart = BytesIn(attacker, milliseconds(1000));
+  const Json restarted = Status(a, dir.path());
+  const bool none_after_restart =
+      PeerIn(restarted, "P") == nullptr && Num(restarted, "sessions_active") == 0;
+  Row28(
+      "a replayed Hello (and heartbeats) of a peer's earlier instance, sent after 0.9 s of the "
+      "peer's silence, then again after the daemon restarted",
+      "accepted: the running peer is refused for net.forget_after_s (600 s; 230 refused in "
+      "35 s) and the victim sends heartbeats to the attacker's address (4 784 B in 2 s, then 5 "
+      "a second)",
+      Format("%zu datagrams replayed: handshake refused (%.0f), %.0f sealed dropped; the "
+             "attacker got %zu B back (Unknown notes of 8 B); P alive again at its own address: "
+             "%s. After a restart of the daemon: %zu B back (a Response nobody can use), P not "
+             "known, %.0f sessions",
+             old.size(), Num(during, "handshakes_refused"), Num(during, "sealed_dropped"),
+             to_attacker, back ? "yes" : "no", to_attacker_after_restart,
+             Num(restarted, "sessions_active")),
+      back && none_after_restart && to_attacker <= 8 * old.size() &&
+          to_attacker_after_restart <= 200 + 8 * old.size() &&
+          Num(during, "handshakes_refused") >= 1);
+}
+
+TEST(Attack28, CapturedInputsAndActivationsAfterQuietOrARestart) {
+  TempDir dir;
+  MakeIdentities(dir.path(), {"A", "P", "F"});
+  const DaemonPorts a = FreePorts();
+  auto pa = StartIdentified(a, dir.path());
+  ASSERT_FALSE(Ready(a, dir.path()).is_null()) << pa->Log();
+  const auto accepted = std::vector<net::PublicIdentity>{PublicOf(dir.path(), "A")};
+  // An earlier feeder instance: 600 events, captured.
+  std::vector<RawPeer::Captured> inputs;
+  {
+    RawPeer f1("F", net::NewInstance());
+    f1.set_identity(IdentityOf(dir.path(), "F"), accepted);
+    for (int i = 0; i < 600; ++i) {
+      wire::Envelope e = f1.Envelope();
+      e.mutable_event_sample()->set_event(i % 6);
+      f1.Send(a.input, e);
+      if (i % 50 == 0)
+        f1.Pump(milliseconds(2));
+    }
+    f1.Pump(milliseconds(200));
+    inputs = f1.captured();
+  }
+  const Json s0 = Status(a, dir.path());
+  std::this_thread::sleep_for(milliseconds(3000));
+  RawPeer attacker("x", 1);
+  for (const auto& c : inputs) {
+    attacker.SendBytes(c.port, c.bytes);
+    std::this_thread::sleep_for(std::chrono::microseconds(50));
+  }
+  std::this_thread::sleep_for(milliseconds(300));
+  const Json s1 = Status(a, dir.path());
+  const double inputs_taken = Num(s1, "events_in") - Num(s0, "events_in");
+  // Activations of peer P, captured; then the daemon restarts and they are replayed.
+  std::vector<RawPeer::Captured> activations;
+  {
+    RawPeer p("P", net::NewInstance());
+    p.set_identity(IdentityOf(dir.path(), "P"), accepted);
+    p.Hello(a.peer, "A");
+    for (int i = 0; i < 60; ++i) {
+      wire::Envelope e = p.Envelope("A");
+      e.mutable_activation()->set_receptor(static_cast<std::uint64_t>(i % 3 + 1));
+      e.mutable_activation()->set_activity(0.9);
+      e.mutable_activation()->set_map_id(77);
+      p.Send(a.peer, e);
+      p.Pump(milliseconds(2));
+    }
+    activations = p.captured();
+  }
+  pa->Signal(SIGTERM);
+  pa->Wait(milliseconds(3000));
+  pa = StartIdentified(a, dir.path());
+  ASSERT_FALSE(Ready(a, dir.path()).is_null()) << pa->Log();
+  for (const auto& c : activations)
+    attacker.SendBytes(c.port, c.bytes);
+  std::this_thread::sleep_for(milliseconds(300));
+  const Json s2 = Status(a, dir.path());
+  const Json* p_after = PeerIn(s2, "P");
+  const double activations_taken = p_after == nullptr ? 0.0 : Num(*p_after, "activations_received");
+  Row28(
+      "captured sensor datagrams of an earlier feeder instance replayed after 3 s of quiet; "
+      "captured activations replayed after a restart of the receiver",
+      "600 of 600 inputs accepted again; 60 of 60 activations accepted",
+      Format("%zu datagrams of the feeder replayed: %.0f inputs taken, %.0f sealed dropped; "
+             "%zu of the peer replayed after the restart: %.0f activations taken, %.0f sealed "
+             "dropped, %.0f handshakes completed",
+             inputs.size(), inputs_taken, Num(s1, "sealed_dropped") - Num(s0, "sealed_dropped"),
+             activations.size(), activations_taken, Num(s2, "sealed_dropped"),
+             Num(s2, "handshakes_completed")),
+      inputs_taken == 0 && activations_taken == 0 && Num(s2, "handshakes_completed") == 0);
+}
+
+TEST(Attack28, AFeedersKeySpeaksNoPeerProtocolAndNoOtherName) {
+  TempDir dir;
+  MakeIdentities(dir.path(), {"A", "P", "F"});
+  const DaemonPorts a = FreePorts();
+  auto pa = StartIdentified(a, dir.path(), {"--input.use_sample_time=true"});
+  ASSERT_FALSE(Ready(a, dir.path()).is_null()) << pa->Log();
+  const auto accepted = std::vector<net::PublicIdentity>{PublicOf(dir.path(), "A")};
+  RawPeer p("P", net::NewInstance());
+  p.set_identity(IdentityOf(dir.path(), "P"), accepted);
+  p.Hello(a.peer, "A");
+  p.Pump(milliseconds(200));
+  const Json s0 = Status(a, dir.path());
+  ASSERT_TRUE(PeerAlive(s0, "P")) << pa->Log();
+  const std::string p_address = Str(*PeerIn(s0, "P"), "address");
+  // The feeder's key: a Hello as "P" with the largest instance, on the peer
+  // port; and the feeder's key under the name "P" on both ports.
+  RawPeer insider("P", ~0ULL);
+  insider.set_identity(IdentityOf(dir.path(), "F"), accepted);
+  insider.Hello(a.peer, "A");
+  net::Identity posing = IdentityOf(dir.path(), "F");
+  posing.name = "P";
+  RawPeer poser("P", ~0ULL);
+  poser.set_identity(posing, accepted);
+  poser.Hello(a.peer, "A");
+  wire::Envelope e = poser.Envelope();
+  e.mutable_event_sample()->set_event(1);
+  e.mutable_event_sample()->set_t_s(1000.0);
+  poser.Send(a.input, e);
+  // The feeder itself: one sample far ahead, then 50 real ones.
+  RawPeer f("F", net::NewInstance());
+  f.set_identity(IdentityOf(dir.path(), "F"), accepted);
+  const double t0 = 100.0;
+  for (int i = 0; i < 60; ++i) {
+    wire::Envelope in = f.Envelope();
+    in.mutable_event_sample()->set_event(i % 6);
+    in.mutable_event_sample()->set_t_s(i == 10 ? t0 + 3000.0 : t0 + 0.05 * i);
+    f.Send(a.input, in);
+    f.Pump(milliseconds(5));
+  }
+  for (int i = 0; i < 5; ++i) {
+    p.Heartbeat(a.peer, "A");
+    p.Pump(milliseconds(100));
+  }
+  const Json s1 = Status(a, dir.path());
+  const bool p_kept = PeerAlive(s1, "P") && Str(*PeerIn(s1, "P"), "address") == p_address;
+  const double events = Num(s1, "events_in");
+  Row28(
+      "a feeder's key on the peer port (a Hello as a live peer, instance 2^64-1), and under "
+      "another name on both ports; then one of its samples dated +3 000 s",
+      "the live peer's name is taken; the real sensor is locked out (50 of 50 refused) until "
+      "a restart",
+      Format("%.0f handshakes refused (its key is not in net.peer_keys; its name is bound to "
+             "it); peer P kept at its address: %s; of the feeder's 60 samples %.0f taken, the "
+             "one at +3 000 s refused (%.0f refused in all)",
+             Num(s1, "handshakes_refused"), p_kept ? "yes" : "no", events,
+             Num(s1, "dropped_refused")),
+      p_kept && Num(s1, "handshakes_refused") >= 3 && events == 59);
 }
 
 }  // namespace
