@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
-# Reruns the attacks of issue "Safe on a real network" against today's
-# ratemd (tests/daemons/attacks.cc), and the security and fault tests
-# (security_test, relay_test), and writes docs/reliability.md from what they
-# print, followed by docs/reliability-notes.md. About two minutes.
+# Reruns the attacks of issues "Safe on a real network" and "Identities and
+# sessions" against today's ratemd (tests/daemons/attacks.cc), and the
+# security, fault and partition tests (security_test, relay_test,
+# partition tests), and writes docs/reliability.md from what they print,
+# followed by docs/reliability-notes.md. About three minutes.
 # Usage: scripts/attacks.sh [--out FILE]
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -43,6 +44,17 @@ dirty=$(git status --porcelain 2>/dev/null | grep -qv '^??' && echo " (with unco
   echo "| attack | before | now | verdict |"
   echo "|---|---|---|---|"
   grep '^ROW|' "$work/attacks.log" | awk -F'|' '{ printf "| %s | %s | %s | %s |\n", $2, $3, $4, $5 }'
+  echo
+  echo "## The attacks of issue \"Identities and sessions\", rerun"
+  echo
+  echo "\"before\" is that issue's audit (main at 22baccb); \"now\" is this run. The daemon has an"
+  echo "identity and lists its peer's and its feeder's public keys (net.peer_keys,"
+  echo "input.sensor_keys); the peer and the feeder are played by the test with their own identities;"
+  echo "the attacker replays what they put on the wire, from its own address."
+  echo
+  echo "| attack | before | now | verdict |"
+  echo "|---|---|---|---|"
+  grep '^ROW28|' "$work/attacks.log" | awk -F'|' '{ printf "| %s | %s | %s | %s |\n", $2, $3, $4, $5 }'
   echo
   echo "Result of the attack run: $(grep -E '^\[  (PASSED|FAILED)  \]' "$work/attacks.log" | tr '\n' ' ')"
   echo

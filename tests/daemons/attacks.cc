@@ -4,10 +4,11 @@
 // from the lines it prints, "ROW|attack|before|now|verdict". Each attack
 // also asserts its verdict, so a regression fails the run.
 //
-// The daemons run as the shipped configs run them: peers and sensor port
-// under a key, unless a row says otherwise. The attacker has no key, unless
-// a row says it is a peer or a sensor that has one (a buggy or compromised
-// insider).
+// The rows of that issue run the daemons in the shared-key mode (peers and
+// sensor port under one key, in sessions) unless a row says otherwise; the
+// rows of issue "Identities and sessions" (ROW28, at the end) with
+// identities. The attacker has no key, unless a row says it is a peer or a
+// sensor that has one (a buggy or compromised insider).
 
 #include <gtest/gtest.h>
 
@@ -136,9 +137,9 @@ TEST(Attack, ForgedByeForALivePeer) {
   const double sent = Num(a1, "events_in") - Num(a0, "events_in");
   const double got = Activations(b1, "A") - Activations(b0, "A");
   Row("forged Bye for a live peer, every 50 ms", "that peer got 17 of 159 activations (11 %)",
-      Format("B got %.0f of %.0f activations of A; %.0f Byes dropped for a bad MAC; A alive "
+      Format("B got %.0f of %.0f activations of A; %.0f Byes dropped without a session; A alive "
              "throughout",
-             got, sent, Num(b1, "dropped_bad_mac") - Num(b0, "dropped_bad_mac")),
+             got, sent, Num(b1, "sealed_dropped") - Num(b0, "sealed_dropped")),
       got == sent && PeerAlive(b1, "A"));
 }
 
@@ -190,12 +191,12 @@ TEST(Attack, ActivationsFromInventedModalities) {
       "cross edges 0 -> 15 560 in 20 s; they survive a restart; worst input latency 55 us -> 5.2 "
       "ms",
       Format("%llu activations in 5 s: cross edges %.0f -> %.0f, remote modalities %.0f, %.0f "
-             "dropped for a bad MAC; input latency max %.0f us -> %.0f us",
+             "dropped without a session; input latency max %.0f us -> %.0f us",
              static_cast<unsigned long long>(sent), Num(a0, "cross_edges"), Num(a1, "cross_edges"),
-             Num(a1, "remote_modalities"), Num(a1, "dropped_bad_mac") - Num(a0, "dropped_bad_mac"),
+             Num(a1, "remote_modalities"), Num(a1, "sealed_dropped") - Num(a0, "sealed_dropped"),
              Num(a0, "latency_max_us"), Num(a1, "latency_max_us")),
       Num(a1, "cross_edges") == Num(a0, "cross_edges") && Num(a1, "remote_modalities") <= 1 &&
-          Num(a1, "dropped_bad_mac") - Num(a0, "dropped_bad_mac") == static_cast<double>(sent));
+          Num(a1, "sealed_dropped") - Num(a0, "sealed_dropped") == static_cast<double>(sent));
 }
 
 TEST(Attack, RandomReceptorIdsFromAPeerWithTheKey) {
@@ -278,9 +279,9 @@ TEST(Attack, TenThousandHellosWithNewNames) {
       Format("no key (loopback): %zu peers kept (net.max_peers 64), %.0f caps hit, all forgotten "
              "after net.forget_after_s (%zu left, %.0f forgotten), then %.0f datagrams/s; with a "
              "key: %.0f of the 10 000 reached the daemon (the rest overflowed its socket buffer) "
-             "and were dropped for a bad MAC, %zu answered",
+             "and were dropped without a session, %zu answered",
              PeersKept(s0), Num(s0, "cap_hits"), PeersKept(s2), Num(s2, "peers_forgotten"), rate,
-             Num(k1, "dropped_bad_mac") - Num(k0, "dropped_bad_mac"), answered),
+             Num(k1, "sealed_dropped") - Num(k0, "sealed_dropped"), answered),
       PeersKept(s0) <= 64 && PeersKept(s2) == 0 && rate < 20 && answered == 0);
 }
 
@@ -324,7 +325,7 @@ TEST(Attack, HellosWhoseKnownListNamesThirdParties) {
       "each address is greeted every heartbeat, for ever: about 7 MB/s of reflected traffic",
       Format("no key: addresses off loopback never greeted (%.0f datagrams/s out in all, to the "
              "10 senders); 32 loopback addresses greeted %zu times in all (net.candidate_tries "
-             "5 each); with a key the Hellos fail their MAC",
+             "5 each); with a key the Hellos have no session",
              rate, greetings),
       rate < 200 && greetings <= 32 * 5);
 }
@@ -646,18 +647,30 @@ TEST(Attack28, AReplayedHelloOfAnEarlierInstanceAfterThePeersSilence) {
           Num(during, "handshakes_refused") >= 1);
 }
 
-TEST(Attack28, CapturedInputsAndActivationsAfterQuietOrARestart) {
+// With identities, or (`shared`) with the shared key of one trusted network.
+void CapturedInputsAndActivations(bool shared) {
   TempDir dir;
   MakeIdentities(dir.path(), {"A", "P", "F"});
+  const fs::path key = MakeKey(dir.path());
   const DaemonPorts a = FreePorts();
-  auto pa = StartIdentified(a, dir.path());
+  const auto start = [&] {
+    return shared ? StartDaemon("A", a, {}, dir.path(), Keyed(key))
+                  : StartIdentified(a, dir.path());
+  };
+  auto pa = start();
   ASSERT_FALSE(Ready(a, dir.path()).is_null()) << pa->Log();
   const auto accepted = std::vector<net::PublicIdentity>{PublicOf(dir.path(), "A")};
+  const auto give = [&](RawPeer& r, const std::string& name) {
+    if (shared)
+      r.set_key(net::LoadKeyFile(key.string()));
+    else
+      r.set_identity(IdentityOf(dir.path(), name), accepted);
+  };
   // An earlier feeder instance: 600 events, captured.
   std::vector<RawPeer::Captured> inputs;
   {
     RawPeer f1("F", net::NewInstance());
-    f1.set_identity(IdentityOf(dir.path(), "F"), accepted);
+    give(f1, "F");
     for (int i = 0; i < 600; ++i) {
       wire::Envelope e = f1.Envelope();
       e.mutable_event_sample()->set_event(i % 6);
@@ -682,7 +695,7 @@ TEST(Attack28, CapturedInputsAndActivationsAfterQuietOrARestart) {
   std::vector<RawPeer::Captured> activations;
   {
     RawPeer p("P", net::NewInstance());
-    p.set_identity(IdentityOf(dir.path(), "P"), accepted);
+    give(p, "P");
     p.Hello(a.peer, "A");
     for (int i = 0; i < 60; ++i) {
       wire::Envelope e = p.Envelope("A");
@@ -696,7 +709,7 @@ TEST(Attack28, CapturedInputsAndActivationsAfterQuietOrARestart) {
   }
   pa->Signal(SIGTERM);
   pa->Wait(milliseconds(3000));
-  pa = StartIdentified(a, dir.path());
+  pa = start();
   ASSERT_FALSE(Ready(a, dir.path()).is_null()) << pa->Log();
   for (const auto& c : activations)
     attacker.SendBytes(c.port, c.bytes);
@@ -704,17 +717,25 @@ TEST(Attack28, CapturedInputsAndActivationsAfterQuietOrARestart) {
   const Json s2 = Status(a, dir.path());
   const Json* p_after = PeerIn(s2, "P");
   const double activations_taken = p_after == nullptr ? 0.0 : Num(*p_after, "activations_received");
-  Row28(
-      "captured sensor datagrams of an earlier feeder instance replayed after 3 s of quiet; "
-      "captured activations replayed after a restart of the receiver",
-      "600 of 600 inputs accepted again; 60 of 60 activations accepted",
-      Format("%zu datagrams of the feeder replayed: %.0f inputs taken, %.0f sealed dropped; "
-             "%zu of the peer replayed after the restart: %.0f activations taken, %.0f sealed "
-             "dropped, %.0f handshakes completed",
-             inputs.size(), inputs_taken, Num(s1, "sealed_dropped") - Num(s0, "sealed_dropped"),
-             activations.size(), activations_taken, Num(s2, "sealed_dropped"),
-             Num(s2, "handshakes_completed")),
-      inputs_taken == 0 && activations_taken == 0 && Num(s2, "handshakes_completed") == 0);
+  Row28(shared ? "the same, in the shared-key mode (net.key_file, input.key_file)"
+               : "captured sensor datagrams of an earlier feeder instance replayed after 3 s of "
+                 "quiet; captured activations replayed after a restart of the receiver",
+        "600 of 600 inputs accepted again; 60 of 60 activations accepted",
+        Format("%zu datagrams of the feeder replayed: %.0f inputs taken, %.0f sealed dropped; "
+               "%zu of the peer replayed after the restart: %.0f activations taken, %.0f sealed "
+               "dropped, %.0f handshakes completed",
+               inputs.size(), inputs_taken, Num(s1, "sealed_dropped") - Num(s0, "sealed_dropped"),
+               activations.size(), activations_taken, Num(s2, "sealed_dropped"),
+               Num(s2, "handshakes_completed")),
+        inputs_taken == 0 && activations_taken == 0 && Num(s2, "handshakes_completed") == 0);
+}
+
+TEST(Attack28, CapturedInputsAndActivationsAfterQuietOrARestart) {
+  CapturedInputsAndActivations(false);
+}
+
+TEST(Attack28, CapturedInputsAndActivationsInTheSharedKeyMode) {
+  CapturedInputsAndActivations(true);
 }
 
 TEST(Attack28, AFeedersKeySpeaksNoPeerProtocolAndNoOtherName) {
