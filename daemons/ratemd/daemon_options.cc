@@ -101,7 +101,8 @@ void BindDaemonOptions(config::Schema& s, DaemonOptions* o) {
   s.Bind("input.allow_unauthenticated", &o->input.allow_unauthenticated,
          "without input.key_file, allow a listen address off loopback");
   s.Bind("input.max_skew_s", &o->input.max_skew_s,
-         "an input or activation time further than this from the clock is refused");
+         "an input or activation time further than this from the clock (with sample time: from "
+         "where the last 32 inputs put the sample clock) is refused");
   s.Bind("input.max_senders", &o->input.max_senders,
          "senders on the sensor port with a replay window each, 1..1024");
   s.Bind("output.to", &o->output.to,

@@ -45,8 +45,11 @@ struct InputOptions {
   std::string key_file;          // as net.key_file, for the sensor port
   bool allow_unauthenticated = false;
   // An input or activation time further than this from the daemon's clock
-  // (with use_sample_time: from the last accepted input time) is refused.
-  double max_skew_s = 3600;
+  // (with use_sample_time: from where the last inputs put the sample clock,
+  // net::SampleClock) is refused. An input accepted ahead of the sensor's
+  // real time holds the map there, so this bounds how long one can keep the
+  // real sensor's inputs out.
+  double max_skew_s = 60;
   int max_senders = 16;  // senders on the sensor port with a replay window each
 };
 

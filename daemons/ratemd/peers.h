@@ -23,6 +23,7 @@ using net::PeerLimits;
 using net::PeerTable;
 using net::RateLimiter;
 using net::ReplayWindow;
+using net::SampleClock;
 using net::Text;
 
 }  // namespace ratem::daemon

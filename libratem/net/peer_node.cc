@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <stdexcept>
 
 #include "mapping/mapping_options.h"
@@ -293,8 +294,11 @@ void PeerNode::OnPeerDatagram(const wire::Envelope& e, const Endpoint& from, boo
   // sample clock, which the inputs of both nodes share.
   const bool sample_time = options_.use_sample_time && act.has_t_s();
   const Time t = sample_time ? act.t_s() : arrival - act.age_s();
-  const double skew =
-      sample_time ? (last_input_time_ ? std::abs(t - *last_input_time_) : 0.0) : act.age_s();
+  // With sample time, the bound is where this node's own inputs put the
+  // sample clock (SampleClock): no activation moves it.
+  const double skew = !sample_time     ? act.age_s()
+                      : IsValidTime(t) ? std::abs(sample_clock_.Skew(arrival, t).value_or(0.0))
+                                       : std::numeric_limits<double>::infinity();
   if (!(skew <= options_.max_skew_s)) {
     reporter_.Refuse(reporter_.refused, clock_.Now(),
                      "an activation from " + e.sender() + " " + std::to_string(skew) +
@@ -327,12 +331,27 @@ void PeerNode::OnInput(const InputView& in, const Endpoint& from, Time arrival) 
     if (sample_time) {
       const Time t = *in.t_s;
       dated = t;
-      if (last_input_time_ && !(std::abs(t - *last_input_time_) <= options_.max_skew_s)) {
+      // Bounded by where the last inputs put the sample clock, robustly
+      // (SampleClock), never by the last one alone: an input accepted far
+      // ahead would hold the map there (its time never goes back) and lock
+      // the real sensor out. Each valid time joins the window, refused or not.
+      const std::optional<Duration> skew =
+          IsValidTime(t) ? sample_clock_.Skew(arrival, t)
+                         : std::optional<Duration>(std::numeric_limits<double>::infinity());
+      const std::size_t window = sample_clock_.size();
+      if (IsValidTime(t))
+        sample_clock_.Observe(arrival, t);
+      if (skew && !(std::abs(*skew) <= options_.max_skew_s)) {
         ++reporter_.counters.refused;
-        reporter_.Dropped("skew", Text(from), arrival,
-                          "an input of " + in.sender + " at t = " + std::to_string(t) +
-                              " s, more than " + std::to_string(options_.max_skew_s) +
-                              " s from the last accepted one (input.max_skew_s; dropped_refused)");
+        reporter_.Dropped(
+            "skew", Text(from), arrival,
+            "an input of " + in.sender + " at t = " + std::to_string(t) + " s, " +
+                (IsValidTime(t)
+                     ? std::to_string(std::abs(*skew)) + (*skew > 0 ? " s ahead of" : " s behind") +
+                           " where the last " + std::to_string(window) +
+                           " inputs put the sample clock"
+                     : std::string("not a time (beyond 1e12 s)")) +
+                " (input.max_skew_s " + std::to_string(options_.max_skew_s) + "; dropped_refused)");
         return;
       }
     }
@@ -389,8 +408,6 @@ void PeerNode::OnInput(const InputView& in, const Endpoint& from, Time arrival) 
                                          "counted in inputs_rejected)");
     return;
   }
-  if (sample_time)
-    last_input_time_ = dated;
   if (out) {
     Broadcast(out->activation, arrival);
     Publish(*out);

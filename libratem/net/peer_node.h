@@ -33,7 +33,7 @@ struct PeerNodeOptions {
   std::optional<Key> output_key;  // output.key_file
   std::vector<Endpoint> outputs;  // output.to and output.multicast
   bool use_sample_time = false;   // input.use_sample_time
-  double max_skew_s = 3600;       // input.max_skew_s
+  double max_skew_s = 60;         // input.max_skew_s
   double deadline_us = 5000;      // input.deadline_us
   std::size_t max_senders = 16;   // input.max_senders
   double status_rate_hz = 50;     // status.rate_hz
@@ -124,7 +124,7 @@ class PeerNode {
   double wall_time_ = 0.0;               // the wall clock when the input being handled came
   RateLimiter status_limit_;
   std::uint64_t output_sequence_ = 0;
-  std::optional<Time> last_input_time_;  // with use_sample_time: of the last accepted input
+  SampleClock sample_clock_;  // with use_sample_time: where the inputs' clock stands
   std::map<std::string, LogLimit> log_rejected_;  // per reason an input was refused; at most 32
   LatencyStats latency_;
   // The hot path's own memory, reused from one datagram to the next: the

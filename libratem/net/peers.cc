@@ -1,6 +1,7 @@
 #include "net/peers.h"
 
 #include <algorithm>
+#include <cmath>
 
 namespace ratem::net {
 
@@ -283,6 +284,68 @@ InputSenders::Verdict InputSenders::Admit(std::string_view name, std::uint64_t i
   }
   it->last = now;
   return Verdict::kAccepted;
+}
+
+namespace {
+
+// The lower median of the first n values (n >= 1); reorders them.
+double Median(double* v, std::size_t n) {
+  const std::size_t k = (n - 1) / 2;
+  std::nth_element(v, v + k, v + n);
+  return v[k];
+}
+
+}  // namespace
+
+void SampleClock::Observe(Time arrival, Time t) {
+  arrival_[next_] = arrival;
+  t_[next_] = t;
+  next_ = (next_ + 1) % kWindow;
+  size_ = std::min(size_ + 1, kWindow);
+  ++observed_;
+}
+
+std::optional<double> SampleClock::Rate() const {
+  std::array<double, kWindow> medians{};
+  std::array<double, kWindow> slopes{};
+  std::size_t m = 0;
+  for (std::size_t i = 0; i < size_; ++i) {
+    std::size_t n = 0;
+    for (std::size_t j = 0; j < size_; ++j) {
+      const Duration da = arrival_[i] - arrival_[j];
+      if (j != i && std::abs(da) >= kMinSlopeSpan)
+        slopes[n++] = (t_[i] - t_[j]) / da;
+    }
+    if (n > 0)
+      medians[m++] = Median(slopes.data(), n);
+  }
+  if (m < 3)
+    return std::nullopt;
+  return Median(medians.data(), m);
+}
+
+std::optional<Duration> SampleClock::Skew(Time now, Time t) {
+  if (size_ == 0)
+    return std::nullopt;
+  std::array<double, kWindow> v{};
+  for (std::size_t j = 0; j < size_; ++j)
+    v[j] = t_[j] - arrival_[j];
+  const Duration real_time = t - (now + Median(v.data(), size_));
+  // The newest and the oldest arrival of the window.
+  const std::size_t newest = (next_ + kWindow - 1) % kWindow;
+  const Time oldest = *std::min_element(arrival_.begin(), arrival_.begin() + size_);
+  if (now - arrival_[newest] > arrival_[newest] - oldest)
+    return real_time;
+  if (!rate_ || observed_ - rate_at_ >= kRateEvery) {
+    rate_ = Rate();
+    rate_at_ = observed_;
+  }
+  if (!rate_)
+    return real_time;
+  for (std::size_t j = 0; j < size_; ++j)
+    v[j] = t_[j] + *rate_ * (now - arrival_[j]);
+  const Duration steady = t - Median(v.data(), size_);
+  return std::abs(steady) < std::abs(real_time) ? steady : real_time;
 }
 
 bool RateLimiter::Allow(const Address& source, Time now) {

@@ -189,6 +189,50 @@ class InputSenders {
   std::vector<Sender> senders_;
 };
 
+// Where the sample clock of the sensor port stands (input.use_sample_time),
+// from the times of the last kWindow inputs and the daemon's clock when each
+// came, so that no one input, nor any few of them (fewer than half of the
+// window), moves the bound on the next. Two models; a time fits when either
+// puts it within the bound:
+//  - a sensor on real time: its clock runs with the daemon's, and stands at
+//    `now` plus the median of the window's offsets (t - arrival);
+//  - a replay at a steady speed (ratem-feed --speed, a bag played faster):
+//    the rate is the repeated median (Siegel's) of the slopes between the
+//    window's inputs, and the clock stands at the median of
+//    t_j + rate * (now - arrival_j); only within the window's own span of
+//    arrivals (no extrapolation over a pause).
+// Every valid time goes into the window, refused or not, so that a lasting
+// step of the sample clock (a gap in a log, a sensor restarted) is followed
+// once it fills half the window. Pure and fixed in size.
+class SampleClock {
+ public:
+  static constexpr std::size_t kWindow = 32;
+  // Slopes only between inputs that came at least this far apart.
+  static constexpr Duration kMinSlopeSpan = 1e-3;
+
+  // An input dated `t` (a valid time) that came at `arrival`.
+  void Observe(Time arrival, Time t);
+  // `t` minus where the window puts the sample clock at `now`, by the model
+  // that puts it nearer; nullopt while the window is empty.
+  std::optional<Duration> Skew(Time now, Time t);
+  std::size_t size() const { return size_; }
+
+ private:
+  // The repeated median of the slopes; nullopt without one.
+  std::optional<double> Rate() const;
+
+  std::array<Time, kWindow> arrival_{};
+  std::array<Time, kWindow> t_{};
+  std::size_t size_ = 0;
+  std::size_t next_ = 0;
+  std::uint64_t observed_ = 0;
+  // The rate, computed again after every kRateEvery observations (and
+  // while there is none).
+  static constexpr std::uint64_t kRateEvery = 4;
+  std::uint64_t rate_at_ = 0;  // observed_ when it was computed
+  std::optional<double> rate_;
+};
+
 // A token bucket per source address: at most `rate` requests a second, in
 // bursts of `rate`. At most max_sources addresses are tracked; a new one
 // beyond that takes the place of the one idle longest.

@@ -266,6 +266,39 @@ TEST(RateLimiterTest, BurstThenRateAndBoundedSources) {
   EXPECT_EQ(r.size(), 3u);
 }
 
+TEST(SampleClockTest, OneInputDoesNotMoveItAndAStepIsFollowed) {
+  SampleClock c;
+  EXPECT_FALSE(c.Skew(0.0, 5.0));  // nothing to compare with
+  for (int k = 0; k < 40; ++k)
+    c.Observe(10.0 + k, 1000.0 + k);
+  EXPECT_NEAR(*c.Skew(50.0, 1040.0), 0.0, 1e-9);
+  EXPECT_NEAR(*c.Skew(50.0, 4040.0), 3000.0, 1e-9);
+  c.Observe(50.0, 4040.0);
+  EXPECT_NEAR(*c.Skew(51.0, 1041.0), 0.0, 1e-9);
+  EXPECT_NEAR(*c.Skew(51.0, -1959.0), -3000.0, 1e-9);
+  // 15 of 32 far off (that one and 14 more): still where the real ones put it.
+  for (int k = 0; k < 14; ++k)
+    c.Observe(51.0 + k * 0.01, 9000.0);
+  EXPECT_NEAR(*c.Skew(52.0, 1042.0), 0.0, 1e-9);
+  // A lasting step: followed once it is most of the window.
+  for (int k = 0; k < 17; ++k)
+    c.Observe(60.0 + k, 6000.0 + k);
+  EXPECT_NEAR(*c.Skew(77.0, 6017.0), 0.0, 1e-9);
+}
+
+TEST(SampleClockTest, ASteadyRateIsFollowedWithinTheWindowsSpan) {
+  SampleClock c;
+  // 100 times faster than the daemon's clock: the median offset lags by 16
+  // inputs (158 s), the rate carries the clock forward exactly.
+  for (int k = 0; k < 32; ++k)
+    c.Observe(0.1 * k, 10.0 * k);
+  EXPECT_NEAR(*c.Skew(3.2, 320.0), 0.0, 1e-6);
+  EXPECT_NEAR(*c.Skew(3.2, 3320.0), 3000.0, 1e-6);
+  // No extrapolation beyond the window's span (3.1 s): after a pause, the
+  // daemon's clock plus the median offset (9.9 * 15) alone.
+  EXPECT_NEAR(*c.Skew(100.0, 100.0 + 9.9 * 15), 0.0, 1e-6);
+}
+
 TEST(LogLimitTest, OncePerPeriodWithACountOfTheRest) {
   LogLimit l(60.0);
   std::uint64_t held = 99;

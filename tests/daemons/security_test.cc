@@ -398,5 +398,49 @@ TEST(SecurityTest, TimesFarFromTheClockAreRefusedAndTheSnapshotStaysLoadable) {
   EXPECT_EQ(pa->Log().find("snapshot unusable"), std::string::npos) << pa->Log();
 }
 
+// The audit of issue 28: one input dated 3 000 s ahead (and one 3 000 s
+// behind) between the real sensor's, with the shipped input.max_skew_s, from
+// a sender the sensor port authenticates (here: on loopback without a key;
+// with a key, one that holds it). When the bound was centred on the last
+// accepted input, the one ahead was accepted and held the map there: the
+// real sensor's next 50 inputs were refused. Now both are refused, and every
+// real one accepted.
+TEST(SecurityTest, OneInputFarAheadDoesNotLockTheRealSensorOut) {
+  TempDir dir;
+  const DaemonPorts a = FreePorts();
+  auto pa = StartDaemon("A", a, {}, dir.path(), Quick({"--input.use_sample_time=true"}));
+  ASSERT_FALSE(Ready(a, dir.path()).is_null()) << pa->Log();
+  RawPeer sensor("feed", net::NewInstance());
+  const auto event = [&](std::int64_t ev, double t) {
+    wire::Envelope e = sensor.Envelope();
+    e.mutable_event_sample()->set_event(ev);
+    e.mutable_event_sample()->set_t_s(t);
+    sensor.Send(a.input, e);
+  };
+  // The sensor's clock 50 times faster than the daemon's: 1 s apart, sent
+  // every 20 ms.
+  const double t0 = 1000.0;
+  for (int k = 0; k < 90; ++k) {
+    event(k % 4, t0 + k);
+    if (k == 39) {
+      event(1, t0 + 39.5 + 3000.0);
+      event(2, t0 + 39.5 - 3000.0);
+    }
+    std::this_thread::sleep_for(milliseconds(20));
+  }
+  std::this_thread::sleep_for(milliseconds(200));
+  const Json s = Status(a, dir.path());
+  std::printf(
+      "times: 1 input 3000 s ahead and 1 3000 s behind between 90 real ones (input.max_skew_s "
+      "60, sample time): %g refused; real accepted %g of 90, refused by the map %g\n",
+      Num(s, "dropped_refused"), Num(s, "events_in"), Num(s, "inputs_rejected"));
+  EXPECT_EQ(Num(s, "events_in"), 90);
+  EXPECT_EQ(Num(s, "dropped_refused"), 2);
+  EXPECT_EQ(Num(s, "inputs_rejected"), 0);
+  EXPECT_NE(pa->Log().find("s ahead of where the last 32 inputs put the sample clock"),
+            std::string::npos)
+      << pa->Log();
+}
+
 }  // namespace
 }  // namespace ratem::testing

@@ -536,5 +536,164 @@ TEST(InMemoryTest, RunsAreDeterministic) {
   EXPECT_NE(run(12), first);
 }
 
+// The audit of issue 28: one keyed input dated 3 000 s ahead, sent between
+// the real sensor's (1 s apart on both clocks), with the shipped
+// input.max_skew_s. When the bound was centred on the last accepted input
+// (and 3 600 s wide), it was accepted and held the map 3 000 s ahead: the
+// map refused the real sensor's next 50 inputs as before its last event.
+// Now it is refused, counted and logged, and all 50 are accepted.
+TEST(InMemoryTest, OneInputFarAheadDoesNotLockTheRealSensorOut) {
+  Cluster c(5);
+  c.Add("A", {}, [](Cluster::Member& m) { m.options.use_sample_time = true; });
+  c.Start("A");
+  const Time start = c.now() + 0.1;
+  const double t0 = 1000.0;
+  for (int k = 0; k < 40; ++k)
+    c.FeedAt(start + k, "A", k % 4, t0 + k);
+  c.FeedAt(start + 39.5, "A", 1, t0 + 39.5 + 3000.0);
+  for (int k = 40; k < 90; ++k)
+    c.FeedAt(start + k, "A", k % 4, t0 + k);
+  c.RunFor(91.0);
+  const auto s = c.Status("A");
+  ASSERT_TRUE(s);
+  std::printf(
+      "times: in memory, 1 input 3000 s ahead between 90 real ones (max_skew %.0f s): %llu "
+      "refused, real accepted %llu of 90, refused by the map %llu\n",
+      c["A"].options.max_skew_s, static_cast<unsigned long long>(s->dropped_refused()),
+      static_cast<unsigned long long>(s->events_in()),
+      static_cast<unsigned long long>(s->inputs_rejected()));
+  EXPECT_EQ(s->events_in(), 90u);
+  EXPECT_EQ(s->dropped_refused(), 1u);
+  EXPECT_EQ(s->inputs_rejected(), 0u);
+  EXPECT_TRUE(c["A"].Logged("s ahead of where the last 32 inputs put the sample clock"));
+}
+
+// Inputs that each fit the bound from the one before cannot walk it: with
+// max_skew_s 100, ten inputs at 90, 180, ... 900 s ahead of the real sensor.
+// Centred on the last accepted input, each moved the bound for the next, and
+// the map went 900 s ahead. Now only the first fits (its 90 s are the lock-out
+// the bound allows: the map refuses the real inputs dated before it), and the
+// nine others are refused.
+TEST(InMemoryTest, InputsThatEachFitTheOneBeforeCannotWalkTheBound) {
+  Cluster c(5);
+  c.Add("A", {}, [](Cluster::Member& m) {
+    m.options.use_sample_time = true;
+    m.options.max_skew_s = 100.0;
+  });
+  c.Start("A");
+  const Time start = c.now() + 0.1;
+  const double t0 = 1000.0;
+  for (int k = 0; k < 300; ++k)
+    c.FeedAt(start + k, "A", k % 4, t0 + k);
+  for (int j = 1; j <= 10; ++j)
+    c.FeedAt(start + 40.5 + 0.01 * j, "A", 1, t0 + 40.5 + 90.0 * j);
+  c.RunFor(301.0);
+  const auto s = c.Status("A");
+  ASSERT_TRUE(s);
+  std::printf(
+      "times: in memory, 10 inputs each 90 s beyond the one before (max_skew 100 s): %llu "
+      "refused; of 300 real, %llu accepted, %llu refused by the map (dated before the one "
+      "that fit)\n",
+      static_cast<unsigned long long>(s->dropped_refused()),
+      static_cast<unsigned long long>(s->events_in()) - 1,
+      static_cast<unsigned long long>(s->inputs_rejected()));
+  EXPECT_EQ(s->dropped_refused(), 9u);
+  // Real inputs dated 1041 .. 1130 precede the accepted 1130.5: 90 refused.
+  EXPECT_EQ(s->inputs_rejected(), 90u);
+  EXPECT_EQ(s->events_in(), 300u - 90u + 1u);
+}
+
+// A third of the inputs far ahead and far behind (3 000 s, alternately),
+// fewer than half of any window: each of them refused, every real one
+// accepted. Then the real clock steps 5 000 s ahead for good (a gap in a
+// log): refused until the new times are most of the window, then followed.
+TEST(InMemoryTest, AMinorityFarOffIsRefusedAndALastingStepIsFollowed) {
+  Cluster c(5);
+  c.Add("A", {}, [](Cluster::Member& m) { m.options.use_sample_time = true; });
+  c.Start("A");
+  const Time start = c.now() + 0.1;
+  const double t0 = 1000.0;
+  int outliers = 0;
+  for (int k = 0; k < 150; ++k) {
+    c.FeedAt(start + k, "A", k % 4, t0 + k);
+    if (k % 2 == 1) {
+      const double off = (outliers++ % 2 == 0) ? 3000.0 : -3000.0;
+      c.FeedAt(start + k + 0.5, "A", 1, t0 + k + 0.5 + off);
+    }
+  }
+  c.RunFor(151.0);
+  const auto s = c.Status("A");
+  ASSERT_TRUE(s);
+  EXPECT_EQ(s->events_in(), 150u);
+  EXPECT_EQ(s->dropped_refused(), static_cast<std::uint64_t>(outliers));
+  EXPECT_EQ(s->inputs_rejected(), 0u);
+  const Time later = c.now() + 0.1;
+  for (int k = 0; k < 60; ++k)
+    c.FeedAt(later + k, "A", k % 4, t0 + 5150.0 + k);
+  c.RunFor(61.0);
+  const auto after = c.Status("A");
+  ASSERT_TRUE(after);
+  const std::uint64_t refused = after->dropped_refused() - s->dropped_refused();
+  std::printf(
+      "times: in memory, %d of 225 inputs 3000 s ahead or behind: %llu refused, real accepted "
+      "%llu of 150; a lasting step of 5000 s: %llu of 60 refused, then followed\n",
+      outliers, static_cast<unsigned long long>(s->dropped_refused()),
+      static_cast<unsigned long long>(s->events_in()), static_cast<unsigned long long>(refused));
+  // A window of 32 holds 11 of them and 21 real when the step comes.
+  EXPECT_GE(refused, 1u);
+  EXPECT_LE(refused, SampleClock::kWindow / 2 + 1);
+  EXPECT_EQ(after->events_in(), 150u + 60u - refused);
+  EXPECT_EQ(after->inputs_rejected(), 0u);
+}
+
+// A replay 100 times faster than the daemon's clock, of events 20 s apart:
+// the window's median offset from the daemon's clock lags 16 inputs (320 s)
+// behind, more than max_skew_s; its steady rate carries it forward, and
+// every input fits. One 3 000 s ahead among them is refused.
+TEST(InMemoryTest, AReplaySpedUpIsFollowedByItsRate) {
+  Cluster c(5);
+  c.Add("A", {}, [](Cluster::Member& m) { m.options.use_sample_time = true; });
+  c.Start("A");
+  const Time start = c.now() + 0.1;
+  for (int k = 0; k < 200; ++k)
+    c.FeedAt(start + k * 0.2, "A", k % 4, 1000.0 + 20.0 * k);
+  c.FeedAt(start + 100 * 0.2 + 0.1, "A", 1, 1000.0 + 20.0 * 100.5 + 3000.0);
+  c.RunFor(200 * 0.2 + 1.0);
+  const auto s = c.Status("A");
+  ASSERT_TRUE(s);
+  std::printf(
+      "times: in memory, a replay at 100x of events 20 s apart (max_skew 60 s): %llu of 200 "
+      "accepted; 1 input 3000 s ahead among them: %llu refused\n",
+      static_cast<unsigned long long>(s->events_in()),
+      static_cast<unsigned long long>(s->dropped_refused()));
+  EXPECT_EQ(s->events_in(), 200u);
+  EXPECT_EQ(s->dropped_refused(), 1u);
+}
+
+// An activation is bounded by the receiver's own inputs' clock, which no
+// datagram of a peer moves. A's first input is 3 000 s ahead of the shared
+// sample clock (nothing to compare it with yet: accepted); B refuses the
+// activation it makes, and takes A's later ones, on the clock.
+TEST(InMemoryTest, AnActivationFarFromTheInputsClockIsRefused) {
+  Cluster c(6);
+  const auto options = [](Cluster::Member& m) { m.options.use_sample_time = true; };
+  c.Add("A", {"B"}, options);
+  c.Add("B", {"A"}, options);
+  c.Start("A");
+  c.Start("B");
+  ASSERT_TRUE(c.RunUntilTrue([&] { return c.Alive("A", "B") && c.Alive("B", "A"); }, 1.0));
+  const Time start = c.now() + 0.1;
+  for (int k = 0; k < 10; ++k)
+    c.FeedAt(start + k, "B", k % 3, 1000.0 + k);
+  c.FeedAt(start + 9.5, "A", 7, 1000.0 + 9.5 + 3000.0);
+  c.RunFor(11.0);
+  const auto sb = c.Status("B");
+  ASSERT_TRUE(sb);
+  EXPECT_EQ(sb->dropped_refused(), 1u);
+  EXPECT_TRUE(c["B"].Logged("an activation from A"));
+  ASSERT_NE(PeerIn(*sb, "A"), nullptr);
+  EXPECT_EQ(PeerIn(*sb, "A")->activations_received(), 0u);
+}
+
 }  // namespace
 }  // namespace ratem::net
