@@ -12,6 +12,9 @@ packages=(
   clang libclang-rt-14-dev
   liblcm-dev
   ccache
+  # The Python client (scripts/python): protobuf for its Envelopes, PyNaCl
+  # (libsodium) for its sessions with keyed daemons (ratem_session.py).
+  python3-protobuf python3-nacl
   # ROS 1 at Debian's Noetic level: ratem-ros, --rosbag and their tests (the
   # build skips them without; gencpp generates ratem-ros's message).
   libroscpp-dev librosbag-storage-dev libsensor-msgs-dev libvisualization-msgs-dev

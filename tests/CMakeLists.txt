@@ -131,6 +131,18 @@ ratem_test(python_client_test SOURCES daemons/python_client_test.cc LIBS ratem_n
            nlohmann_json::nlohmann_json LOCK realtime_daemons)
 target_include_directories(python_client_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/daemons)
 add_dependencies(python_client_test ratemd ratemctl ratem-relay ratem_proto_python)
+# ratem-session-peer: net::Sessions over a UDP socket on loopback, and the
+# Python session layer (scripts/python/ratem_session.py) against it both ways,
+# without a daemon (tests/python/session_interop.py).
+add_executable(ratem-session-peer tools/session_peer.cc)
+target_link_libraries(ratem-session-peer PRIVATE ratem_net CLI11::CLI11 nlohmann_json::nlohmann_json
+                      ratem_warnings)
+set_target_properties(ratem-session-peer PROPERTIES RUNTIME_OUTPUT_DIRECTORY
+                                                    ${PROJECT_BINARY_DIR}/daemons)
+ratem_test(python_session_test SOURCES daemons/python_session_test.cc LIBS ratem_net
+           nlohmann_json::nlohmann_json)
+target_include_directories(python_session_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/daemons)
+add_dependencies(python_session_test ratem-session-peer ratem_proto_python)
 # ROS 1 (RATEM_HAVE_ROS): bags, and the bridge ratem-ros against a rosmaster
 # of the test's own. The code that includes ROS headers is C++17
 # (libratem/io/rosbag_reader.h says why): ratem_ros_fixtures.

@@ -3,9 +3,16 @@
 
   example_driver.py --to 127.0.0.1:7512 --results 127.0.0.1:7590 --status 127.0.0.1:7511 \\
       --key-file ~/.local/state/ratem/ratem.key [--carmen LOG | --synthetic N] [--rate HZ]
+  example_driver.py ... --identity driver.id --accept laser.id.pub
 
 The scans: a CARMEN log's (FLASER, ROBOTLASER1; plain or .gz), or N synthetic
 720-beam scans. The daemon publishes its results to --results (its output.to).
+To a keyed daemon everything travels in sessions: with --key-file (its
+input.key_file; --output-key-file for its output.key_file) in the shared-key
+mode, or with --identity (our secret identity file, `ratemctl keygen --identity
+NAME FILE`, whose FILE.pub is in its input.sensor_keys and
+output.listener_keys) and --accept (its identity.key_file's public file),
+under the identity's name.
 """
 import argparse
 import sys
@@ -17,16 +24,32 @@ p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTex
 p.add_argument("--to", required=True, help="HOST:PORT of the daemon's sensor port (input.listen)")
 p.add_argument("--results", help="HOST:PORT to receive its results on (its output.to)")
 p.add_argument("--status", help="HOST:PORT of its status port (status.listen)")
-p.add_argument("--key-file", help="the daemon's input.key_file")
+p.add_argument("--key-file", help="the daemon's input.key_file (the shared-key mode)")
 p.add_argument("--output-key-file", help="its output.key_file, if it has one")
+p.add_argument("--identity", help="our secret identity file (instead of --key-file)")
+p.add_argument("--accept", action="append", default=[],
+               help="a public identity file of the daemon (repeatable; with --identity)")
 p.add_argument("--carmen", help="a CARMEN log")
 p.add_argument("--synthetic", type=int, default=200, help="synthetic scans (without --carmen)")
 p.add_argument("--rate", type=float, default=20.0, help="scans per second")
 a = p.parse_args()
+if a.identity and (a.key_file or a.output_key_file):
+    p.error("--identity goes without --key-file and --output-key-file")
+if bool(a.identity) != bool(a.accept):
+    p.error("--identity and --accept go together")
 
 scans = rc.carmen_scans(a.carmen) if a.carmen else rc.synthetic_scans(a.synthetic)
-sender = rc.Sender("example-driver", key=a.key_file)
-results = rc.ResultReader(a.results, key=a.output_key_file) if a.results else None
+try:
+    if a.identity:
+        sender = rc.Sender(identity=a.identity, accept=a.accept)
+        results = (rc.ResultReader(a.results, identity=a.identity, accept=a.accept)
+                   if a.results else None)
+    else:
+        sender = rc.Sender("example-driver", key=a.key_file)
+        results = (rc.ResultReader(a.results, key=a.output_key_file, name="example-driver")
+                   if a.results else None)
+except rc.RatemError as e:
+    sys.exit(f"example_driver: {e}")
 
 
 def show(r):
@@ -42,8 +65,10 @@ for t_s, ranges, geometry in scans:
         show(r)
     time.sleep(max(0.0, next_due - time.monotonic()))
 try:
-    sender.check_reached()  # NothingListens: the kernel refused the last datagram
-except rc.NothingListens as e:
+    # NothingListens: the kernel refused the last datagram; NoSession: a keyed
+    # daemon answered no handshake.
+    sender.check_reached()
+except rc.RatemError as e:
     sys.exit(f"example_driver: {e}")
 if results:
     for r in results.receive_all(timeout=0.5):

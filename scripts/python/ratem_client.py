@@ -1,14 +1,26 @@
 """ratem_client: a Python client of ratemd (its sensor, output and status ports).
 
-Needs only Debian's python3-protobuf and the standard library (hmac, hashlib,
-socket). The wire format is proto/ratem.proto; this module writes and checks it
-as libratem/net/codec.h and libratem/net/fragments.h do:
+Needs Debian's python3-protobuf and the standard library (hmac, hashlib,
+socket); the sessions of a keyed daemon need python3-nacl too (ratem_session,
+beside this file). The wire format is proto/ratem.proto; this module writes
+and checks it as libratem/net/codec.h and libratem/net/fragments.h do:
 
 - every datagram is one serialised Envelope (magic "RATM", version 1) of at
-  most 1366 bytes; with a key it is followed by the Envelope's field `mac`, the
-  bytes 0x3A 0x20 and a 32-byte MAC over the Envelope before them
-  (libsodium's crypto_auth: HMAC-SHA-512 truncated to 32 bytes), 1400 bytes in
-  all at most;
+  most 1366 bytes;
+- to a keyed port (a daemon with input.key_file or input.sensor_keys; results
+  of one with output.key_file or output.listener_keys) every datagram travels
+  sealed in a session (libratem/net/session.h, ratem_session.py): a signed
+  X25519 handshake first, then each Envelope, without a MAC field, sealed with
+  ChaCha20-Poly1305 (32 bytes more: 1398 at most). Two ways to be known:
+  `key=` (the shared-key mode: everyone holding the 32-byte key has the one
+  identity derived from it, under the name given) or `identity=` (a secret
+  identity file, `ratemctl keygen --identity NAME FILE`) and `accept=` (the
+  public files of the daemons: FILE.pub). The Envelope's sender is the
+  session's bound name (the identity's name), which a daemon checks;
+- `mac_key=`: the codec's MAC mode of daemons before sessions (issue 28):
+  the Envelope followed by its field `mac`, the bytes 0x3A 0x20 and a 32-byte
+  MAC over the Envelope before them (libsodium's crypto_auth: HMAC-SHA-512
+  truncated to 32 bytes), 1400 bytes in all at most;
 - a sample of more than 315 values (at most 4096) travels as SampleFragments
   of 300 values each (the last fewer), only fragment 0 with t_s and the
   geometry, each fragment a datagram of its own (net::SplitSample);
@@ -24,25 +36,30 @@ directories below.
 
     import ratem_client as rc
     key = rc.load_key_file(os.path.expanduser("~/.local/state/ratem/ratem.key"))
-    sender = rc.Sender("lidar", key=key)
+    sender = rc.Sender("lidar", key=key)           # sessions under the shared key
+    # or: rc.Sender(identity="lidar.id", accept=["laser.id.pub"])  (its name: lidar)
     sender.send_sample("127.0.0.1:7512", ranges, t_s=t,
                        geometry=rc.Geometry(-math.pi / 2, math.pi / 360, 30.0))
     sender.send_event("127.0.0.1:7522", 3)         # an EventSample
     sender.check_reached()                         # NothingListens where no daemon is
-    # The daemon's output.to; key=: its output.key_file, if it has one.
+    # The daemon's output.to; key=: its output.key_file, if it has one (or
+    # identity= and accept=, with our public file in its output.listener_keys).
     with rc.ResultReader("127.0.0.1:7590") as results:
         for r in results.receive_all(timeout=0.5):  # new valid results, no duplicates
             print(r.as_dict())                     # the keys of ratemctl listen --json
     print(rc.query_status("127.0.0.1:7511").samples_in)  # NoReply after 2 x 0.5 s
 
-Errors: KeyFileError (as net::LoadKeyFile: 32 bytes, mode 0600), OversizeError
-and InvalidInput (what a daemon would refuse), NoReply, NothingListens,
-DecodeError (its `reason` as net::DecodeErrorName); all are RatemError.
+Errors: KeyFileError (as net::LoadKeyFile: 32 bytes, mode 0600) and
+IdentityFileError (as net::LoadIdentityFile), OversizeError and InvalidInput
+(what a daemon would refuse), NoReply, NothingListens, NoSession (a keyed
+destination that never answered the handshake), DecodeError (its `reason` as
+net::DecodeErrorName); all are RatemError.
 """
 
 from __future__ import annotations
 
 import collections
+import dataclasses
 import glob
 import gzip
 import hashlib
@@ -51,6 +68,7 @@ import logging
 import math
 import os
 import secrets
+import select
 import socket
 import stat
 import sys
@@ -88,6 +106,12 @@ def _import_pb2():
 
 
 wire = _import_pb2()
+
+try:
+    import ratem_session as rs
+except ImportError:  # imported by path, its directory not on sys.path
+    sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+    import ratem_session as rs
 
 log = logging.getLogger("ratem_client")
 
@@ -136,6 +160,15 @@ class NoReply(RatemError, TimeoutError):
 
 class NothingListens(RatemError, ConnectionError):
     """The kernel reported a port where nothing listens (ICMP port unreachable)."""
+
+
+class IdentityFileError(KeyFileError, rs.IdentityFileError):
+    """An identity file that cannot be used (missing, malformed, open to others)."""
+
+
+class NoSession(RatemError):
+    """A keyed destination that answered no handshake (is our key, or our
+    public file, the one it takes?)."""
 
 
 class DecodeError(RatemError):
@@ -189,6 +222,75 @@ def as_key(key: KeyLike) -> Optional[bytes]:
             raise KeyFileError(f"a key is {KEY_BYTES} bytes, this one {len(key)}")
         return bytes(key)
     return load_key_file(key)
+
+
+def load_identity(identity) -> "rs.Identity":
+    """A secret identity file's path (as net::LoadIdentityFile: mode 0600), or
+    an rs.Identity as it is."""
+    if isinstance(identity, rs.Identity):
+        return identity
+    try:
+        return rs.load_identity_file(identity)
+    except rs.IdentityFileError as e:
+        raise IdentityFileError(str(e)) from None
+
+
+def load_public(public) -> "rs.PublicIdentity":
+    """A public identity file's path (FILE.pub), or an rs.PublicIdentity."""
+    if isinstance(public, rs.PublicIdentity):
+        return public
+    try:
+        return rs.load_public_file(public)
+    except rs.IdentityFileError as e:
+        raise IdentityFileError(str(e)) from None
+
+
+def write_new_identity(path, name: str) -> "rs.PublicIdentity":
+    """A new identity named `name` in `path` (0600) and `path`.pub (0644), as
+    `ratemctl keygen --identity NAME FILE`; refuses to overwrite either."""
+    try:
+        return rs.write_new_identity(path, name)
+    except rs.IdentityFileError as e:
+        raise IdentityFileError(str(e)) from None
+
+
+def _session_parties(name: Optional[str], key: KeyLike, identity, accept, default_name: str):
+    """(our identity, whom we accept) for key= or identity= and accept=, or
+    None for neither; raises InvalidInput for a mixture, RatemError without
+    PyNaCl."""
+    try:
+        return _parties(name, key, identity, accept, default_name)
+    except IdentityFileError:
+        raise
+    except rs.SessionError as e:  # no PyNaCl
+        raise RatemError(str(e)) from None
+
+
+def _parties(name, key, identity, accept, default_name):
+    if key is not None and identity is not None:
+        raise InvalidInput("give key= (the shared-key mode) or identity= and accept=, not both")
+    if identity is None:
+        if accept:
+            raise InvalidInput("accept= goes with identity=")
+        if key is None:
+            return None
+        name = default_name if name is None else name
+        if not valid_name(name):
+            raise InvalidInput(f"name {name!r} is not a valid modality name "
+                               "(1 to 32 of A-Z a-z 0-9 _ . -)")
+        k = as_key(key)
+        return rs.shared_identity(k, name), rs.shared_accepted(k)
+    me = load_identity(identity)
+    if name is not None and name != me.name:
+        raise InvalidInput(f"the name is the identity's ({me.name!r}), not {name!r}: a daemon "
+                           "checks that the sender is the name the session is bound to")
+    if isinstance(accept, (str, bytes, os.PathLike, rs.PublicIdentity)):
+        accept = [accept]
+    accepted = [load_public(a) for a in (accept or [])]
+    if not accepted:
+        raise InvalidInput("identity= needs accept=: the public files of the daemons "
+                           "(their identity.key_file's FILE.pub)")
+    return me, accepted
 
 
 def mac(key: bytes, data: bytes) -> bytes:
@@ -453,38 +555,78 @@ class _Destination:
     def __init__(self, address: str):
         self.address = address
         family, self.sockaddr = resolve(address)
+        self.endpoint = rs.normalise(self.sockaddr)
         self.socket = socket.socket(family, socket.SOCK_DGRAM)
         # Connected: the kernel reports an ICMP port unreachable for an earlier
-        # datagram as ECONNREFUSED on a later send (ratem-feed does the same).
+        # datagram as ECONNREFUSED on a later send (ratem-feed does the same),
+        # and only the destination's answers (the handshake's) come in.
         self.socket.connect(self.sockaddr)
         self.sequence = 0
         self.datagrams = 0
         self.refused = 0
         self.errors = 0
+        self.refused_seen = False  # a refusal since the last datagram that came from it
+        self.waited = False        # a handshake wait ran out; not waited for again until one works
 
 
 class Sender:
     """A sensor's client of one or more sensor ports (input.listen).
 
     `name` is the sender's modality name in every envelope (ratem-feed sends
-    as "ratem-feed"); `key` None (a daemon without input.key_file), 32 bytes or
-    a key file's path; `instance` defaults to a new one per Sender, as a
-    feeder's start makes it (a daemon refuses input from an older instance of
-    a name it heard, so two live Senders should not share a name). Each
-    destination has its own sequence numbers, +1 per datagram, from 1."""
+    as "ratem-feed"). To a keyed daemon every datagram goes in a session
+    (role: sensor port): `key` (its input.key_file: 32 bytes or a key file's
+    path) for the shared-key mode, under `name`; or `identity` (a secret
+    identity file, or an rs.Identity) and `accept` (the daemons' public
+    files), under the identity's name (`name` may be left out). Without
+    either, plain Envelopes (a daemon without a key). `mac_key`: the MAC
+    codec of daemons before sessions. `instance` defaults to a new one per
+    Sender, as a feeder's start makes it (a daemon refuses input from an older
+    instance of a name it heard, so two live Senders should not share a
+    name). Each destination has its own sequence numbers, +1 per datagram,
+    from 1.
 
-    def __init__(self, name: str = "ratem-python", key: KeyLike = None,
-                 instance: Optional[int] = None):
+    In a session, the first datagram to a destination starts the handshake
+    and waits for it up to `handshake_wait` seconds (the datagrams sent
+    meanwhile are held, at most 32); each send first takes what came back
+    (Responses of rekeys, every rekey_after_s; a daemon's Unknown after its
+    restart, which starts a new handshake). A long-running sender that pauses
+    may call service()."""
+
+    def __init__(self, name: Optional[str] = None, key: KeyLike = None,
+                 instance: Optional[int] = None, *, identity=None, accept=None,
+                 mac_key: KeyLike = None, session_options: Optional["rs.SessionOptions"] = None,
+                 handshake_wait: float = 2.0):
+        if mac_key is not None and (key is not None or identity is not None):
+            raise InvalidInput("mac_key= (the codec's MAC, daemons before sessions) goes alone")
+        parties = _session_parties(name, key, identity, accept, "ratem-python")
+        if parties is not None:
+            name = parties[0].name
+        elif name is None:
+            name = "ratem-python"
         if not valid_name(name):
             raise InvalidInput(f"sender name {name!r} is not a valid modality name "
                                "(1 to 32 of A-Z a-z 0-9 _ . -)")
         self.name = name
-        self.key = as_key(key)
+        self.mac_key = as_key(mac_key)
         self.instance = new_instance() if instance is None else int(instance)
         if not 0 < self.instance < 1 << 64:
             raise InvalidInput("an instance is a nonzero 64-bit number")
         self.samples_split = 0  # SampleFragment.sample of the last fragmented sample
+        self.handshake_wait = handshake_wait
         self._destinations = {}
+        self._by_endpoint = {}
+        self._last_tick = 0.0
+        self.sessions = None
+        if parties is not None:
+            options = dataclasses.replace(session_options or rs.SessionOptions(),
+                                          role=rs.ROLE_SENSOR)
+            self.sessions = rs.Sessions(parties[0], parties[1], options, self._emit,
+                                        lambda line: log.warning("%s", line))
+
+    @property
+    def key(self) -> Optional[bytes]:
+        """The MAC key (mac_key=), or None."""
+        return self.mac_key
 
     def destination(self, to: str) -> _Destination:
         d = self._destinations.get(to)
@@ -497,6 +639,7 @@ class Sender:
                     d = other
                     break
             self._destinations[to] = d
+            self._by_endpoint.setdefault(d.endpoint, d)
         return d
 
     def _seal(self, d: _Destination, envelopes: list) -> list:
@@ -506,14 +649,14 @@ class Sender:
             e.instance = self.instance
             d.sequence += 1
             e.sequence = d.sequence
-            out.append(encode(e, self.key))
+            out.append(encode(e, self.mac_key))
         return out
 
     def sample_datagrams(self, to: str, values: Sequence[float], t_s: Optional[float] = None,
                          geometry=None) -> list:
-        """The datagrams of one sample to `to`, sealed (sequence numbers taken,
-        MAC written), not sent: one for at most 315 values, else 2 to 14
-        fragments."""
+        """The datagrams of one sample to `to` (sequence numbers taken, with
+        mac_key the MAC written; in a session, the Envelopes that go into it),
+        not sent: one for at most 315 values, else 2 to 14 fragments."""
         n = len(values)
         fragmented = MAX_SAMPLE_VALUES < n <= MAX_SCAN_VALUES
         envelopes = split_sample(values, t_s, geometry, self.samples_split + 1)
@@ -549,6 +692,22 @@ class Sender:
 
     def _send(self, d: _Destination, data: bytes) -> bool:
         d.datagrams += 1
+        if self.sessions is None:
+            return self._send_raw(d, data)
+        self._service(d)
+        self.sessions.send(d.endpoint, data, time.monotonic(), time.time())
+        if self.sessions.has_session(d.endpoint, time.monotonic()):
+            d.waited = False
+        elif not d.waited:
+            self._await_session(d, self.handshake_wait)
+        return True
+
+    def _emit(self, to: "rs.Endpoint", data: bytes) -> None:
+        d = self._by_endpoint.get(to)
+        if d is not None:
+            self._send_raw(d, data)
+
+    def _send_raw(self, d: _Destination, data: bytes) -> bool:
         try:
             d.socket.send(data)
             return True
@@ -556,6 +715,7 @@ class Sender:
             # An ICMP port unreachable for an earlier datagram, reported
             # instead of sending this one: it goes again (as ratem-feed does;
             # its own refusal, if any, comes back later).
+            d.refused_seen = True
             try:
                 d.socket.send(data)
             except OSError:
@@ -570,10 +730,72 @@ class Sender:
             d.errors += 1
         return False
 
+    def _service(self, d: _Destination) -> None:
+        """Takes what `d` sent back (handshake answers, Unknown notes), then
+        the Sessions' retries and rotation (at most every 50 ms)."""
+        while True:
+            try:
+                data = d.socket.recv(MAX_DATAGRAM + 1, socket.MSG_DONTWAIT)
+            except (BlockingIOError, InterruptedError):
+                break
+            except ConnectionRefusedError:
+                d.refused_seen = True
+                d.refused += 1
+                continue
+            except OSError:
+                break
+            d.refused_seen = False
+            self.sessions.receive(d.endpoint, data, time.monotonic(), time.time())
+        now = time.monotonic()
+        if now - self._last_tick >= 0.05:
+            self._last_tick = now
+            self.sessions.tick(now, time.time())
+
+    def _await_session(self, d: _Destination, wait: float) -> bool:
+        deadline = time.monotonic() + wait
+        while not self.sessions.has_session(d.endpoint, time.monotonic()):
+            left = deadline - time.monotonic()
+            if left <= 0 or d.refused_seen:
+                d.waited = True
+                if not d.refused_seen:
+                    log.warning("no session with %s within %.1f s: %d handshakes unanswered (is "
+                                "our key, or our public file, the one it takes?)", d.address,
+                                wait, self.sessions.counters.handshakes_initiated)
+                return False
+            select.select([d.socket], [], [], min(left, 0.05))
+            self._service(d)
+        d.waited = False
+        return True
+
+    def service(self, timeout: float = 0.0) -> None:
+        """In sessions: takes what the destinations sent back for `timeout`
+        seconds (at least once), with the retries and rotation."""
+        if self.sessions is None:
+            return
+        deadline = time.monotonic() + timeout
+        while True:
+            destinations = list(set(self._destinations.values()))
+            for d in destinations:
+                self._service(d)
+            left = deadline - time.monotonic()
+            if left <= 0 or not destinations:
+                return
+            select.select([d.socket for d in destinations], [], [], min(left, 0.05))
+
+    def has_session(self, to: str) -> bool:
+        """In sessions: whether `to` has a confirmed session with us."""
+        return self.sessions is not None and \
+            self.sessions.has_session(self.destination(to).endpoint, time.monotonic())
+
     def check_reached(self, wait: float = 0.1) -> None:
         """After the last send: waits `wait` seconds for the kernel to report a
         port where nothing listens, then raises NothingListens naming each
-        destination whose last datagram was refused."""
+        destination whose last datagram was refused. In sessions, waits for
+        the handshakes still running too (up to handshake_wait), and raises
+        NoSession for a destination that answered none."""
+        if self.sessions is not None:
+            self._check_sessions(wait)
+            return
         time.sleep(wait)
         unreached = []
         for d in set(self._destinations.values()):
@@ -589,20 +811,53 @@ class Sender:
                 pass
             finally:
                 d.socket.setblocking(True)
+        self._raise_unreached(unreached)
+
+    def _check_sessions(self, wait: float) -> None:
+        used = [d for d in set(self._destinations.values()) if d.datagrams > 0]
+        deadline = time.monotonic() + max(wait, self.handshake_wait)
+        self.service(wait)
+        while time.monotonic() < deadline and any(
+                not d.refused_seen and not self.has_session(d.address) for d in used):
+            self.service(0.05)
+        unreached = [d for d in used if d.refused_seen]
+        if unreached:
+            raise NothingListens("; ".join(
+                f"nothing listens on {d.address}: connection refused ({d.refused} times, for "
+                f"{d.datagrams} datagrams in sessions and their handshakes)" for d in unreached))
+        silent = [d for d in used if not self.has_session(d.address)]
+        if silent:
+            raise NoSession("; ".join(
+                f"no session with {d.address}: our handshakes went unanswered (is the daemon "
+                "keyed with our key, or our public file in its input.sensor_keys, and its own in "
+                "our accept=?)" for d in silent))
+
+    @staticmethod
+    def _raise_unreached(unreached) -> None:
         if unreached:
             raise NothingListens("; ".join(
                 f"nothing listens on {d.address}: {d.refused} of {d.datagrams} datagrams refused "
                 "(connection refused), the last one among them" for d in unreached))
 
     def stats(self) -> dict:
-        return {d.address: {"sequence": d.sequence, "datagrams": d.datagrams,
-                            "refused": d.refused, "errors": d.errors}
-                for d in set(self._destinations.values())}
+        out = {}
+        for d in set(self._destinations.values()):
+            out[d.address] = {"sequence": d.sequence, "datagrams": d.datagrams,
+                              "refused": d.refused, "errors": d.errors}
+            if self.sessions is not None:
+                out[d.address]["session"] = self.sessions.has_session(d.endpoint,
+                                                                      time.monotonic())
+        return out
+
+    def session_counters(self) -> Optional[dict]:
+        """The Sessions' counters (net::SessionCounters), None without sessions."""
+        return None if self.sessions is None else self.sessions.counters.as_dict()
 
     def close(self) -> None:
         for d in set(self._destinations.values()):
             d.socket.close()
         self._destinations.clear()
+        self._by_endpoint.clear()
 
     def __enter__(self):
         return self
@@ -661,11 +916,13 @@ class Result:
 
 
 class ResultFilter:
-    """Decodes Result datagrams: checks the MAC under `key` (the daemon's
-    output.key_file) when given, drops what is not a valid Result (counted in
-    `refused`, the last reason in `last_error`) and duplicates by (modality,
-    instance, sequence) (counted in `duplicates`). `lost` counts the sequence
-    numbers not seen between the first and the highest of each stream."""
+    """Decodes Result datagrams: checks the MAC under `key` (the codec's MAC
+    mode, daemons before sessions) when given, drops what is not a valid
+    Result (counted in `refused`, the last reason in `last_error`) and
+    duplicates by (modality, instance, sequence) (counted in `duplicates`).
+    `lost` counts the sequence numbers not seen between the first and the
+    highest of each stream. feed_opened() takes the plaintext of a session
+    instead, whose Result must come from the name the session is bound to."""
 
     WINDOW = 4096     # sequence numbers remembered per stream; older ones are dropped
     MAX_STREAMS = 64  # (modality, instance) pairs remembered
@@ -705,19 +962,24 @@ class ResultFilter:
         return sum(max(0, highest - first + 1 - n) for first, highest, _, n in
                    self._streams.values())
 
-    def feed(self, data: bytes) -> Optional[Result]:
-        """The Result in `data`, or None: not a valid Result, or a duplicate."""
+    def _refuse(self, ex: DecodeError) -> None:
+        if self.refused == 0:
+            hint = (" (is the key the daemon's output.key_file?)"
+                    if ex.reason == "bad_mac" else "")
+            log.warning("dropped a datagram that is not a result: %s%s", ex, hint)
+        self.refused += 1
+        self.last_error = str(ex)
+
+    def _take(self, data: bytes, key: Optional[bytes], bound: Optional[str]) -> Optional[Result]:
         try:
-            e = decode(data, self.key)
+            e = decode(data, key)
             if e.WhichOneof("payload") != "result":
                 raise DecodeError("invalid", "not a Result")
+            if bound is not None and e.sender.decode("ascii") != bound:
+                raise DecodeError("invalid", f"sender {e.sender.decode('ascii')!r} in a session "
+                                  f"bound to {bound!r}")
         except DecodeError as ex:
-            if self.refused == 0:
-                hint = (" (is the key the daemon's output.key_file?)"
-                        if ex.reason == "bad_mac" else "")
-                log.warning("dropped a datagram that is not a result: %s%s", ex, hint)
-            self.refused += 1
-            self.last_error = str(ex)
+            self._refuse(ex)
             return None
         m = Result(e.sender.decode("ascii"), e.instance, e.sequence, e.result)
         if not self._fresh(m):
@@ -726,19 +988,44 @@ class ResultFilter:
         self.received += 1
         return m
 
+    def feed(self, data: bytes) -> Optional[Result]:
+        """The Result in `data`, or None: not a valid Result, or a duplicate."""
+        return self._take(data, self.key, None)
+
+    def feed_opened(self, plaintext: bytes, name: str) -> Optional[Result]:
+        """The Result a session opened (no MAC), sent by `name` (the
+        session's bound name), or None."""
+        return self._take(plaintext, None, name)
+
 
 class ResultReader(ResultFilter):
     """Receives the results a daemon publishes to `listen` (its output.to,
-    "host:port", bound here; a multicast group, joined on `interface`), as a
-    ResultFilter with `key` takes them: new valid results only."""
+    "host:port", bound here; a multicast group, joined on `interface`): new
+    valid results only.
 
-    def __init__(self, listen: str, key: KeyLike = None, interface: str = "127.0.0.1"):
-        super().__init__(key)
+    From a keyed daemon they come in sessions it starts (role: results port),
+    which this reader answers: `key` (its output.key_file) for the shared-key
+    mode, under `name`; or `identity` (a secret identity file whose public
+    half is in the daemon's output.listener_keys) and `accept` (the daemons'
+    public files). A session needs unicast. Without either, plain Envelopes;
+    `mac_key`: the MAC codec of daemons before sessions."""
+
+    def __init__(self, listen: str, key: KeyLike = None, interface: str = "127.0.0.1", *,
+                 identity=None, accept=None, name: Optional[str] = None,
+                 mac_key: KeyLike = None, session_options: Optional["rs.SessionOptions"] = None):
+        if mac_key is not None and (key is not None or identity is not None):
+            raise InvalidInput("mac_key= (the codec's MAC, daemons before sessions) goes alone")
+        parties = _session_parties(name, key, identity, accept, "ratem-python")
+        super().__init__(mac_key)
         family, sockaddr = resolve(listen)
-        self.socket = socket.socket(family, socket.SOCK_DGRAM)
         ip = sockaddr[0]
+        multicast = family == socket.AF_INET and 224 <= int(ip.split(".")[0]) <= 239
+        if multicast and parties is not None:
+            raise InvalidInput(f"{listen} is a multicast group: results in sessions go to one "
+                               "listener each (a unicast output.to)")
+        self.socket = socket.socket(family, socket.SOCK_DGRAM)
         try:
-            if family == socket.AF_INET and 224 <= int(ip.split(".")[0]) <= 239:
+            if multicast:
                 self.socket.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
                 self.socket.bind(sockaddr)
                 self.socket.setsockopt(socket.IPPROTO_IP, socket.IP_ADD_MEMBERSHIP,
@@ -749,21 +1036,67 @@ class ResultReader(ResultFilter):
             self.socket.close()
             raise RatemError(f"cannot listen on {listen}: {e.strerror}") from None
         self.address = "%s:%d" % self.socket.getsockname()[:2]
+        self.name = None if parties is None else parties[0].name
+        self.plain_refused = 0  # plain datagrams that came to a sessions reader
+        self._ready = collections.deque()
+        self._last_tick = 0.0
+        self.sessions = None
+        if parties is not None:
+            options = dataclasses.replace(session_options or rs.SessionOptions(),
+                                          role=rs.ROLE_RESULTS)
+            self.sessions = rs.Sessions(parties[0], parties[1], options, self._emit,
+                                        lambda line: log.warning("%s", line))
+
+    def _emit(self, to: "rs.Endpoint", data: bytes) -> None:
+        host, port = to
+        if self.socket.family == socket.AF_INET6 and ":" not in host:
+            host = "::ffff:" + host
+        try:
+            self.socket.sendto(data, (host, port))
+        except OSError:
+            pass  # as any datagram lost: the initiator retries
+
+    def _tick(self) -> None:
+        now = time.monotonic()
+        if self.sessions is not None and now - self._last_tick >= 0.05:
+            self._last_tick = now
+            self.sessions.tick(now, time.time())
+
+    def _take_datagram(self, data: bytes, source) -> Optional[Result]:
+        if self.sessions is None:
+            return self.feed(data)
+        if not rs.is_session_datagram(data):
+            self.plain_refused += 1
+            self._refuse(DecodeError("invalid", "not sealed in a session (a daemon without "
+                                     "output.key_file or output.listener_keys?)"))
+            return None
+        self.sessions.receive(source, data, time.monotonic(), time.time(),
+                              lambda o: self._ready.append(self.feed_opened(o.plaintext, o.name)))
+        while self._ready:
+            m = self._ready.popleft()
+            if m is not None:
+                return m
+        return None
 
     def receive(self, timeout: Optional[float] = None) -> Optional[Result]:
         """The next new valid result, or None when none came within `timeout`
         seconds (None: wait for ever; 0: only what is already there)."""
         deadline = None if timeout is None else time.monotonic() + timeout
         while True:
+            self._tick()
             left = None if deadline is None else max(0.0, deadline - time.monotonic())
+            if self.sessions is not None:  # wake up to tick
+                left = 0.05 if left is None else min(left, 0.05)
             self.socket.settimeout(left)
             try:
-                data = self.socket.recv(MAX_DATAGRAM + 1)
+                data, source = self.socket.recvfrom(MAX_DATAGRAM + 1)
             except (socket.timeout, BlockingIOError):
+                if deadline is None or time.monotonic() < deadline:
+                    continue
                 return None
             except ConnectionRefusedError:
                 continue
-            m = self.feed(data)
+            m = self._take_datagram(data, source)
             if m is not None:
                 return m
 
@@ -773,6 +1106,10 @@ class ResultReader(ResultFilter):
         while (m := self.receive(timeout)) is not None:
             out.append(m)
         return out
+
+    def session_counters(self) -> Optional[dict]:
+        """The Sessions' counters (net::SessionCounters), None without sessions."""
+        return None if self.sessions is None else self.sessions.counters.as_dict()
 
     def __iter__(self) -> Iterator[Result]:
         while True:

@@ -3,14 +3,14 @@
 (tests/daemons/python_client_test.cc holds the C++ side and the same cases).
 
   codec_vectors.py encode KEY_FILE
-      Prints the datagrams ratem_client writes for the cases below, one per
-      line: "DESTINATION HEX". The test builds the same with net::SplitSample
-      and net::Encode and compares the bytes.
+      Prints the datagrams ratem_client writes for the cases below under the
+      codec's MAC (mac_key=), one per line: "DESTINATION HEX". The test builds
+      the same with net::SplitSample and net::Encode and compares the bytes.
   codec_vectors.py decode KEY_FILE HEX_FILE
       Feeds the datagrams of HEX_FILE (one hex string a line) to a
-      ResultFilter under the key; prints each result taken as a JSON object,
-      then one line of counts {"received", "duplicates", "lost", "refused",
-      "errors"}.
+      ResultFilter under the key (the MAC); prints each result taken as a
+      JSON object, then one line of counts {"received", "duplicates", "lost",
+      "refused", "errors"}.
 """
 import json
 import math
@@ -32,7 +32,7 @@ def values(n, case):
 
 def encode(key_file):
     key = rc.load_key_file(key_file)
-    s = rc.Sender("py-vectors", key=key, instance=INSTANCE)
+    s = rc.Sender("py-vectors", mac_key=key, instance=INSTANCE)
     out = []  # (destination, datagram)
     out += [(A, d) for d in s.sample_datagrams(A, values(5, 1))]
     out += [(A, d) for d in s.sample_datagrams(A, values(315, 2), t_s=12.5, geometry=GEOMETRY)]
