@@ -27,10 +27,12 @@
 #include <utility>
 #include <vector>
 
+#include "common/names.h"
 #include "json_line.h"
 #include "map.h"
 #include "mapping/temporal_map.h"
 #include "net/codec.h"
+#include "net/identity.h"
 #include "ratem.pb.h"
 
 namespace {
@@ -825,10 +827,16 @@ int main(int argc, char** argv) {
   listen->add_option("--key-file", listen_key, "the daemons' output.key_file");
 
   std::string key_out;
+  std::string identity_name;
   CLI::App* keygen = app.add_subcommand(
-      "keygen", "write a new random 32-byte key (net.key_file, input.key_file) with mode 0600");
-  keygen->add_option("FILE", key_out, "the key file to create; an existing file is not replaced")
+      "keygen",
+      "write a new random 32-byte key (net.key_file, input.key_file) with mode 0600, or with "
+      "--identity NAME a new identity (identity.key_file, a tool's --identity) and its .pub");
+  keygen->add_option("FILE", key_out, "the file to create; an existing file is not replaced")
       ->required();
+  keygen->add_option("--identity", identity_name,
+                     "write the identity NAME (a daemon's node.name, or a tool's sender name) "
+                     "to FILE (secret, mode 0600) and its public half to FILE.pub");
 
   ratem::tools::MapArgs map_args;
   CLI::App* map = app.add_subcommand(
@@ -866,6 +874,21 @@ int main(int argc, char** argv) {
   }
 
   try {
+    if (keygen->parsed() && keygen->count("--identity") > 0) {
+      if (!ratem::IsValidModalityName(identity_name)) {
+        throw UsageError("keygen: identity name '" + identity_name +
+                         "' is not 1 to 32 of [A-Za-z0-9_.-]");
+      }
+      ratem::net::WriteNewIdentity(key_out, identity_name);
+      std::cerr << "ratemctl: wrote the identity " << identity_name << " to " << key_out
+                << " (secret, mode 0600: keep it on this host, as identity.key_file or a tool's "
+                   "--identity) and "
+                << key_out << ".pub (public: copy it to each host that is to accept "
+                << identity_name
+                << ", into its net.peer_keys, input.sensor_keys or output.listener_keys, or a "
+                   "tool's --accept)\n";
+      return 0;
+    }
     if (keygen->parsed()) {
       ratem::net::WriteNewKeyFile(key_out);
       std::cerr << "ratemctl: wrote a new key to " << key_out

@@ -18,6 +18,7 @@
 #include "harness.h"
 #include "io/events_csv.h"
 #include "net/codec.h"
+#include "net/identity.h"
 #include "raw_peer.h"
 #include "sim/scenario.h"
 
@@ -1044,6 +1045,72 @@ TEST(RatemctlTest, SilentDaemonIsAClearError) {
                  dir.path());
   EXPECT_EQ(r.code, 1);
   EXPECT_NE(r.out.find("no answer"), std::string::npos) << r.out;
+}
+
+// `ratemctl keygen --identity NAME FILE`: the secret FILE (0600) and FILE.pub
+// (0644), which net loads back as one key pair; never over an existing file,
+// never under a name that is no modality name. `keygen FILE` is the shared key.
+TEST(RatemctlTest, KeygenWritesAnIdentityAndItsPublicHalf) {
+  TempDir dir;
+  const fs::path file = dir.path() / "laser.key";
+  const auto keygen = [&](std::vector<std::string> args) {
+    args.insert(args.begin(), {Binary("ratemctl").string(), "keygen"});
+    return RunCommand(args, dir.path());
+  };
+  CommandResult r = keygen({"--identity", "laser", file.string()});
+  ASSERT_EQ(r.code, 0) << r.out;
+  std::printf("%s", r.out.c_str());
+  EXPECT_NE(r.out.find("wrote the identity laser to " + file.string() + " (secret, mode 0600"),
+            std::string::npos)
+      << r.out;
+  EXPECT_NE(r.out.find(file.string() + ".pub (public: copy it to each host that is to accept "
+                                       "laser, into its net.peer_keys, input.sensor_keys or "
+                                       "output.listener_keys, or a tool's --accept)"),
+            std::string::npos)
+      << r.out;
+  struct stat secret {};
+  struct stat pub {};
+  ASSERT_EQ(::stat(file.c_str(), &secret), 0);
+  ASSERT_EQ(::stat((file.string() + ".pub").c_str(), &pub), 0);
+  EXPECT_EQ(secret.st_mode & 0777, 0600u);
+  EXPECT_EQ(pub.st_mode & 0777, 0644u);
+  const net::Identity id = net::LoadIdentityFile(file.string());
+  const net::PublicIdentity p = net::LoadPublicFile(file.string() + ".pub");
+  EXPECT_EQ(id.name, "laser");
+  EXPECT_EQ(p.name, "laser");
+  EXPECT_EQ(p.public_key, id.public_key);
+  std::ifstream in(file.string() + ".pub");
+  std::string line;
+  std::getline(in, line);
+  EXPECT_EQ(line.rfind("ratem-public 1 laser ", 0), 0u) << line;
+
+  // Never over an existing file, secret or public: a run-time failure.
+  r = keygen({"--identity", "laser", file.string()});
+  EXPECT_EQ(r.code, 1) << r.out;
+  EXPECT_NE(r.out.find("File exists"), std::string::npos) << r.out;
+  fs::remove(file);
+  r = keygen({"--identity", "laser", file.string()});
+  EXPECT_EQ(r.code, 1) << r.out;
+  EXPECT_NE(r.out.find(file.string() + ".pub: File exists"), std::string::npos) << r.out;
+  EXPECT_FALSE(fs::exists(file));
+  // A name that is no modality name: a usage error, nothing written.
+  const fs::path bad = dir.path() / "bad.key";
+  r = keygen({"--identity", "two words", bad.string()});
+  EXPECT_EQ(r.code, 2) << r.out;
+  EXPECT_NE(r.out.find("identity name 'two words' is not 1 to 32 of [A-Za-z0-9_.-]"),
+            std::string::npos)
+      << r.out;
+  r = keygen({"--identity", std::string(33, 'a'), bad.string()});
+  EXPECT_EQ(r.code, 2) << r.out;
+  EXPECT_FALSE(fs::exists(bad));
+  EXPECT_FALSE(fs::exists(bad.string() + ".pub"));
+  // The shared key as before: 32 bytes, 0600, no .pub.
+  const fs::path shared = dir.path() / "shared.key";
+  r = keygen({shared.string()});
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_EQ(fs::file_size(shared), 32u);
+  EXPECT_FALSE(fs::exists(shared.string() + ".pub"));
+  EXPECT_NO_THROW(net::LoadKeyFile(shared.string()));
 }
 
 }  // namespace
