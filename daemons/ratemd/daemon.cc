@@ -127,6 +127,7 @@ Daemon::Daemon(asio::io_context& io, const DaemonOptions& options)
   o.max_senders = static_cast<std::size_t>(options_.input.max_senders);
   o.status_rate_hz = options_.status.rate_hz;
   o.status_max_sources = static_cast<std::size_t>(options_.status.max_sources);
+  o.status_max_replies_hz = options_.status.max_replies_hz;
   const std::uint64_t instance = net::NewInstance();
   if (!options_.net.key_file.empty())
     o.peer_key = net::LoadKeyFile(options_.net.key_file);
@@ -188,6 +189,13 @@ Daemon::Daemon(asio::io_context& io, const DaemonOptions& options)
                  : Text(bound);
   input_.Bind(ParseEndpoint(options_.input.listen, "input.listen"), "input.listen");
   status_.Bind(ParseEndpoint(options_.status.listen, "status.listen"), "status.listen");
+  if (!status_.local().address.is_loopback()) {
+    spdlog::warn(
+        "{}: status.listen {} is not a loopback address: the status port carries no MAC, and "
+        "anyone who reaches it reads the counters and the peers' names and addresses "
+        "(replies are bounded by status.rate_hz per source and status.max_replies_hz in all)",
+        options_.node.name, Text(status_.local()));
+  }
 
   if (!options_.net.multicast.empty()) {
     const net::Endpoint group = ParseEndpoint(options_.net.multicast, "net.multicast");

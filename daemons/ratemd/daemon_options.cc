@@ -91,6 +91,8 @@ void BindDaemonOptions(config::Schema& s, DaemonOptions* o) {
          "status replies per second per source address (bursts of as many)");
   s.Bind("status.max_sources", &o->status.max_sources,
          "source addresses the status rate limit tracks, 1..65536");
+  s.Bind("status.max_replies_hz", &o->status.max_replies_hz,
+         "status replies per second over all sources together (bursts of as many), 1..100000");
   s.Bind("input.listen", &o->input.listen, "host:port of the sensor port");
   s.Bind("input.use_sample_time", &o->input.use_sample_time,
          "date inputs by their own timestamp t_s instead of on arrival");
@@ -147,6 +149,8 @@ void Validate(const DaemonOptions& o) {
           "must lie in 1..100000", o.status.rate_hz);
   Require(o.status.max_sources >= 1 && o.status.max_sources <= 65536, "status.max_sources",
           "must lie in 1..65536", o.status.max_sources);
+  Require(o.status.max_replies_hz >= 1 && o.status.max_replies_hz <= 100000,
+          "status.max_replies_hz", "must lie in 1..100000", o.status.max_replies_hz);
   RequireHostPort("input.listen", o.input.listen, false);
   Require(o.input.deadline_us > 0, "input.deadline_us", "must be > 0", o.input.deadline_us);
   Require(o.input.max_skew_s > 0, "input.max_skew_s", "must be > 0", o.input.max_skew_s);

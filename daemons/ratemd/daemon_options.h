@@ -35,6 +35,9 @@ struct StatusOptions {
   std::string listen = "127.0.0.1:7501";
   double rate_hz = 50;    // replies per second per source address (bursts of as many)
   int max_sources = 256;  // source addresses the rate limit tracks
+  // Replies per second over all sources together (bursts of as many): what
+  // requests spread over more addresses than max_sources still get.
+  double max_replies_hz = 200;
 };
 
 // [input]: the sensor port.

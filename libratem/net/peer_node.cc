@@ -53,7 +53,8 @@ PeerNode::PeerNode(const PeerNodeOptions& options, std::unique_ptr<node::Modalit
       reporter_(node_->name(), std::move(log)),
       membership_(MembershipOf(options, node_->name(), instance), reporter_),
       inputs_(options.max_senders, options.limits.timeout),
-      status_limit_(options.status_rate_hz, options.status_max_sources),
+      status_limit_(options.status_rate_hz, options.status_max_sources,
+                    options.status_max_replies_hz),
       arena_block_(std::make_unique<char[]>(kArenaBlock)),
       arena_(ArenaOptionsOn(arena_block_.get())),
       started_(clock.Now()) {
@@ -562,10 +563,19 @@ wire::StatusReply PeerNode::Status(Time now) const {
 void PeerNode::OnStatusRequest(const wire::Envelope& request, std::size_t size,
                                const Endpoint& from, Time /*arrival*/) {
   const Time now = clock_.Now();
-  if (!status_limit_.Allow(from.address, now)) {
-    reporter_.Refuse(reporter_.refused, now,
-                     "status requests from " + from.address.ToString() + " beyond status.rate_hz");
-    return;
+  switch (status_limit_.Check(from.address, now)) {
+    case RateLimiter::Verdict::kAllowed:
+      break;
+    case RateLimiter::Verdict::kSourceLimit:
+      reporter_.Refuse(
+          reporter_.refused, now,
+          "status requests from " + from.address.ToString() + " beyond status.rate_hz");
+      return;
+    case RateLimiter::Verdict::kTotalLimit:
+      reporter_.Refuse(reporter_.refused, now,
+                       "status requests from all sources together beyond status.max_replies_hz (" +
+                           from.address.ToString() + " refused)");
+      return;
   }
   wire::Envelope e = MakeEnvelope(node_->name(), instance_, 0);
   wire::StatusReply* r = e.mutable_status_reply();

@@ -38,6 +38,7 @@ struct PeerNodeOptions {
   std::size_t max_senders = 16;   // input.max_senders
   double status_rate_hz = 50;     // status.rate_hz
   std::size_t status_max_sources = 256;
+  double status_max_replies_hz = 200;  // status.max_replies_hz: all sources together
 };
 
 // The transports of one node; multicast and output may be absent.

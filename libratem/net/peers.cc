@@ -348,7 +348,7 @@ std::optional<Duration> SampleClock::Skew(Time now, Time t) {
   return std::abs(steady) < std::abs(real_time) ? steady : real_time;
 }
 
-bool RateLimiter::Allow(const Address& source, Time now) {
+RateLimiter::Verdict RateLimiter::Check(const Address& source, Time now) {
   auto it = std::find_if(sources_.begin(), sources_.end(),
                          [&](const Source& s) { return s.address == source; });
   if (it == sources_.end()) {
@@ -363,10 +363,16 @@ bool RateLimiter::Allow(const Address& source, Time now) {
   }
   it->tokens = std::min(rate_, it->tokens + (now - it->last) * rate_);
   it->last = now;
+  if (total_last_ && std::isfinite(total_rate_))
+    total_tokens_ = std::min(total_rate_, total_tokens_ + (now - *total_last_) * total_rate_);
+  total_last_ = now;
   if (it->tokens < 1.0)
-    return false;
+    return Verdict::kSourceLimit;
+  if (total_tokens_ < 1.0)
+    return Verdict::kTotalLimit;
   it->tokens -= 1.0;
-  return true;
+  total_tokens_ -= 1.0;
+  return Verdict::kAllowed;
 }
 
 bool LogLimit::Allow(Time now, std::uint64_t* suppressed) {

@@ -234,13 +234,20 @@ class SampleClock {
 };
 
 // A token bucket per source address: at most `rate` requests a second, in
-// bursts of `rate`. At most max_sources addresses are tracked; a new one
-// beyond that takes the place of the one idle longest.
+// bursts of `rate`, and one over all sources together: at most `total_rate`
+// a second, in bursts of as many, so that spreading requests over many
+// addresses gains nothing beyond it. At most max_sources addresses are
+// tracked; a new one beyond that takes the place of the one idle longest.
 class RateLimiter {
  public:
-  RateLimiter(double rate, std::size_t max_sources) : rate_(rate), max_(max_sources) {}
-  // True when a request from `source` at `now` is allowed (and spends a token).
-  bool Allow(const Address& source, Time now);
+  RateLimiter(double rate, std::size_t max_sources,
+              double total_rate = std::numeric_limits<double>::infinity())
+      : rate_(rate), max_(max_sources), total_rate_(total_rate), total_tokens_(total_rate) {}
+  enum class Verdict { kAllowed, kSourceLimit, kTotalLimit };
+  // Whether a request from `source` at `now` is allowed; when it is, it
+  // spends a token of its source and one of the total.
+  Verdict Check(const Address& source, Time now);
+  bool Allow(const Address& source, Time now) { return Check(source, now) == Verdict::kAllowed; }
   std::size_t size() const { return sources_.size(); }
 
  private:
@@ -252,6 +259,9 @@ class RateLimiter {
   double rate_;
   std::size_t max_;
   std::vector<Source> sources_;
+  double total_rate_;
+  double total_tokens_;
+  std::optional<Time> total_last_;
 };
 
 // Lets a log line through at most once per `period` (per-datagram problems

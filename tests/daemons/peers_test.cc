@@ -266,6 +266,27 @@ TEST(RateLimiterTest, BurstThenRateAndBoundedSources) {
   EXPECT_EQ(r.size(), 3u);
 }
 
+TEST(RateLimiterTest, TheTotalBoundsManySources) {
+  RateLimiter r(10.0, 4, 25.0);
+  int allowed = 0;
+  int total_refused = 0;
+  for (int i = 1; i <= 100; ++i) {
+    const auto v = r.Check(boost::asio::ip::make_address("10.0.1." + std::to_string(i)), 0.0);
+    allowed += v == RateLimiter::Verdict::kAllowed;
+    total_refused += v == RateLimiter::Verdict::kTotalLimit;
+  }
+  EXPECT_EQ(allowed, 25);
+  EXPECT_EQ(total_refused, 75);
+  EXPECT_EQ(r.size(), 4u);
+  // A source's own limit first: it spends nothing of the total.
+  const auto a = boost::asio::ip::make_address("10.0.2.1");
+  for (int i = 0; i < 10; ++i)
+    EXPECT_EQ(r.Check(a, 1.0), RateLimiter::Verdict::kAllowed);
+  EXPECT_EQ(r.Check(a, 1.0), RateLimiter::Verdict::kSourceLimit);
+  EXPECT_EQ(r.Check(boost::asio::ip::make_address("10.0.2.2"), 1.0),
+            RateLimiter::Verdict::kAllowed);
+}
+
 TEST(SampleClockTest, OneInputDoesNotMoveItAndAStepIsFollowed) {
   SampleClock c;
   EXPECT_FALSE(c.Skew(0.0, 5.0));  // nothing to compare with
@@ -373,6 +394,8 @@ TEST(DaemonOptionsTest, InvalidValuesNameTheKey) {
   EXPECT_EQ(rejected([](DaemonOptions& o) { o.net.forget_after_s = 1; }), "net.forget_after_s");
   EXPECT_EQ(rejected([](DaemonOptions& o) { o.input.max_skew_s = 0; }), "input.max_skew_s");
   EXPECT_EQ(rejected([](DaemonOptions& o) { o.status.rate_hz = 0; }), "status.rate_hz");
+  EXPECT_EQ(rejected([](DaemonOptions& o) { o.status.max_replies_hz = 0; }),
+            "status.max_replies_hz");
   // Without a key: loopback only, unless allowed.
   EXPECT_EQ(rejected([](DaemonOptions& o) { o.net.listen = "0.0.0.0:7500"; }), "net.listen");
   EXPECT_EQ(rejected([](DaemonOptions& o) { o.input.listen = "[::]:7502"; }), "input.listen");

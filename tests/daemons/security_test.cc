@@ -11,8 +11,10 @@
 #include <chrono>
 #include <cstdio>
 #include <fstream>
+#include <memory>
 #include <optional>
 #include <thread>
+#include <vector>
 
 #include "harness.h"
 #include "net/codec.h"
@@ -440,6 +442,100 @@ TEST(SecurityTest, OneInputFarAheadDoesNotLockTheRealSensorOut) {
   EXPECT_NE(pa->Log().find("s ahead of where the last 32 inputs put the sample clock"),
             std::string::npos)
       << pa->Log();
+}
+
+// A UDP socket on a loopback address of its own (127.x.y.z).
+class SourceSocket {
+ public:
+  explicit SourceSocket(std::uint32_t address) : fd_(::socket(AF_INET, SOCK_DGRAM, 0)) {
+    sockaddr_in a{};
+    a.sin_family = AF_INET;
+    a.sin_addr.s_addr = htonl(address);
+    bound_ = ::bind(fd_, reinterpret_cast<sockaddr*>(&a), sizeof a) == 0;
+  }
+  ~SourceSocket() { ::close(fd_); }
+  SourceSocket(const SourceSocket&) = delete;
+  SourceSocket& operator=(const SourceSocket&) = delete;
+  bool bound() const { return bound_; }
+  void SendTo(int port, const std::vector<std::uint8_t>& bytes) const {
+    sockaddr_in a{};
+    a.sin_family = AF_INET;
+    a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    a.sin_port = htons(static_cast<std::uint16_t>(port));
+    ::sendto(fd_, bytes.data(), bytes.size(), 0, reinterpret_cast<sockaddr*>(&a), sizeof a);
+  }
+  // The sizes of the datagrams waiting, without blocking.
+  std::vector<std::size_t> Received() const {
+    std::vector<std::size_t> sizes;
+    std::vector<std::uint8_t> buffer(65536);
+    for (;;) {
+      const ssize_t n = ::recv(fd_, buffer.data(), buffer.size(), MSG_DONTWAIT);
+      if (n < 0)
+        return sizes;
+      sizes.push_back(static_cast<std::size_t>(n));
+    }
+  }
+
+ private:
+  int fd_;
+  bool bound_ = false;
+};
+
+// The status port's total budget against requests spread over 800 source
+// addresses, more than status.max_sources (256): a new address has a full
+// bucket of its own, so without the total every one was answered (the
+// audit: 800 of 800). 800 padded requests over about 1 s, one per address,
+// with status.max_replies_hz 100: at most its burst and its rate over the
+// time they took are answered, each no larger than its request. A status
+// port off loopback is warned about at start.
+TEST(SecurityTest, StatusRequestsFromManySourcesStayWithinTheTotalBudget) {
+  TempDir dir;
+  const DaemonPorts a = FreePorts();
+  auto pa = StartDaemon("A", a, {}, dir.path(),
+                        Quick({"--status.max_replies_hz=100",
+                               "--status.listen=0.0.0.0:" + std::to_string(a.status)}));
+  ASSERT_FALSE(Ready(a, dir.path()).is_null()) << pa->Log();
+  EXPECT_NE(pa->Log().find("is not a loopback address: the status port carries no MAC"),
+            std::string::npos)
+      << pa->Log();
+  std::this_thread::sleep_for(milliseconds(1100));  // the buckets refill
+  std::vector<std::unique_ptr<SourceSocket>> sources;
+  for (std::uint32_t i = 0; i < 800; ++i) {
+    // 127.1.0.1 .. 127.1.3.200
+    sources.push_back(std::make_unique<SourceSocket>((127u << 24) | (1u << 16) | ((i / 200) << 8) |
+                                                     (i % 200 + 1)));
+    ASSERT_TRUE(sources.back()->bound()) << i;
+  }
+  const std::vector<std::uint8_t> request = net::EncodeStatusRequest("probe", 1, 1);
+  const auto begin = std::chrono::steady_clock::now();
+  for (std::size_t i = 0; i < sources.size(); ++i) {
+    std::this_thread::sleep_until(begin + std::chrono::microseconds(1250 * i));
+    sources[i]->SendTo(a.status, request);
+  }
+  const double took =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - begin).count();
+  std::this_thread::sleep_for(milliseconds(300));
+  std::size_t answered = 0;
+  std::size_t larger = 0;
+  for (const auto& s : sources) {
+    for (const std::size_t n : s->Received()) {
+      ++answered;
+      larger += n > request.size();
+    }
+  }
+  std::this_thread::sleep_for(milliseconds(1100));
+  const Json st = Status(a, dir.path());
+  const double budget = 100.0 + 100.0 * took;
+  std::printf(
+      "status: 800 padded requests from 800 addresses in %.2f s (status.max_sources 256, "
+      "status.max_replies_hz 100): %zu answered (budget %.0f), %zu larger than the request; "
+      "refused %g\n",
+      took, answered, budget, larger, Num(st, "dropped_refused"));
+  EXPECT_LE(static_cast<double>(answered), budget + 2.0);
+  EXPECT_GE(answered, 100u);
+  EXPECT_EQ(larger, 0u);
+  EXPECT_GE(Num(st, "dropped_refused"), 800.0 - static_cast<double>(answered));
+  EXPECT_TRUE(pa->Running());
 }
 
 }  // namespace

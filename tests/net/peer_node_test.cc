@@ -695,5 +695,57 @@ TEST(InMemoryTest, AnActivationFarFromTheInputsClockIsRefused) {
   EXPECT_EQ(PeerIn(*sb, "A")->activations_received(), 0u);
 }
 
+// The status port's total budget (status.max_replies_hz, 200) against
+// requests from 800 addresses, more than status.max_sources (256): each new
+// address has a full bucket of its own, so without the total all 800 were
+// answered. Every reply is no larger than its request.
+TEST(InMemoryTest, StatusRequestsFromManySourcesGetNoMoreThanTheTotalBudget) {
+  Cluster c(8);
+  c.Add("A", {});
+  c.Start("A");
+  c.RunFor(1.0);
+  std::vector<std::unique_ptr<MemoryTransport>> sources;
+  std::size_t answered = 0;
+  std::size_t larger = 0;
+  const std::vector<std::uint8_t> request = EncodeStatusRequest("probe", 1, 1);
+  for (int i = 0; i < 800; ++i) {
+    sources.push_back(c.net().Bind({Address::V4({10, 0, static_cast<std::uint8_t>(i / 250),
+                                                 static_cast<std::uint8_t>(i % 250 + 1)}),
+                                    9100}));
+    sources.back()->Receive([&](const Datagram& d) {
+      ++answered;
+      larger += d.bytes.size() > request.size();
+    });
+  }
+  const Endpoint to = c["A"].status_address();
+  for (auto& s : sources)
+    s->Send(to, request);
+  c.RunFor(0.1);
+  const std::size_t at_once = answered;
+  // Then the same 800 spread over 2 s: the budget refills at 200 a second.
+  answered = 0;
+  for (std::size_t i = 0; i < sources.size(); ++i) {
+    c.net().At(c.now() + 2.0 * static_cast<double>(i) / 800.0,
+               [&, i] { sources[i]->Send(to, request); });
+  }
+  c.RunFor(2.1);
+  const std::size_t spread = answered;
+  const auto s = c.node("A").Status(c.now());
+  std::printf(
+      "status: in memory, 800 sources (status.max_sources 256, status.max_replies_hz 200): at "
+      "once %zu answered, over 2 s %zu answered; replies larger than the request %zu; refused "
+      "%llu\n",
+      at_once, spread, larger, static_cast<unsigned long long>(s.dropped_refused()));
+  EXPECT_EQ(at_once, 200u);
+  // 200 a second from the burst on (0.1 s before the first of them).
+  EXPECT_LE(spread, 2u * 200u + 20u + 1u);
+  EXPECT_GE(spread, 2u * 200u);
+  EXPECT_EQ(larger, 0u);
+  EXPECT_EQ(s.dropped_refused(), 1600u - at_once - spread);
+  // The budget refills: a client's next request is answered.
+  c.RunFor(1.0);
+  EXPECT_TRUE(c.Status("A"));
+}
+
 }  // namespace
 }  // namespace ratem::net
