@@ -309,6 +309,13 @@ JsonObject StatusJson(const ratem::wire::StatusReply& r) {
   j["samples_reassembled"] = r.samples_reassembled();
   j["samples_incomplete"] = r.samples_incomplete();
   j["fragments_refused"] = r.fragments_refused();
+  j["sessions_active"] = r.sessions_active();
+  j["handshakes_completed"] = r.handshakes_completed();
+  j["handshakes_refused"] = r.handshakes_refused();
+  j["handshakes_limited"] = r.handshakes_limited();
+  j["cookies_sent"] = r.cookies_sent();
+  j["sealed_dropped"] = r.sealed_dropped();
+  j["session_queue_dropped"] = r.session_queue_dropped();
   return j;
 }
 
@@ -330,6 +337,13 @@ std::string ToText(const ratem::wire::StatusReply& r) {
   if (r.fragments_in() > 0) {
     o << "  fragments   " << r.fragments_in() << ": samples whole " << r.samples_reassembled()
       << ", incomplete " << r.samples_incomplete() << ", refused " << r.fragments_refused() << "\n";
+  }
+  if (r.handshakes_completed() > 0 || r.handshakes_refused() > 0 || r.sealed_dropped() > 0) {
+    o << "  sessions    active " << r.sessions_active() << "  handshakes "
+      << r.handshakes_completed() << " (refused " << r.handshakes_refused() << ", limited "
+      << r.handshakes_limited() << ", cookies " << r.cookies_sent() << ")\n"
+      << "              sealed dropped " << r.sealed_dropped() << "  held and dropped "
+      << r.session_queue_dropped() << "\n";
   }
   o << "  clustering  precision "
     << (r.precision() > 0 ? std::to_string(r.precision()) : std::string("(choosing)"));

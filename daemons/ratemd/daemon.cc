@@ -13,6 +13,7 @@
 
 #include "mapping/mapping_options.h"
 #include "net/codec.h"
+#include "net/identity.h"
 #include "persist/snapshot.h"
 
 namespace ratem::daemon {
@@ -96,9 +97,24 @@ net::UdpTransport::Options Receiving(net::SendBatching* sends) {
   // caps it at net.core.rmem_max; the log says what it set).
   return {32, 2048, sends, 32, 4 << 20};
 }
-// The results socket only sends.
+// The results socket sends, and receives only its sessions' handshake
+// answers (with output.key_file or output.listener_keys).
 net::UdpTransport::Options SendOnly(net::SendBatching* sends) {
-  return {1, 64, sends, 32};
+  return {4, 2048, sends, 32};
+}
+
+// The daemon's identity (identity.key_file), its name checked against node.name.
+std::optional<net::Identity> LoadIdentity(const DaemonOptions& o) {
+  if (o.identity.key_file.empty())
+    return std::nullopt;
+  net::Identity id = net::LoadIdentityFile(o.identity.key_file);
+  if (id.name != o.node.name) {
+    throw std::runtime_error("identity.key_file " + o.identity.key_file + ": the identity is \"" +
+                             id.name + "\", but node.name is \"" + o.node.name +
+                             "\" (each daemon has its own: ratemctl keygen --identity " +
+                             o.node.name + " FILE)");
+  }
+  return id;
 }
 
 }  // namespace
@@ -129,27 +145,24 @@ Daemon::Daemon(asio::io_context& io, const DaemonOptions& options)
   o.status_max_sources = static_cast<std::size_t>(options_.status.max_sources);
   o.status_max_replies_hz = options_.status.max_replies_hz;
   const std::uint64_t instance = net::NewInstance();
-  if (!options_.net.key_file.empty())
-    o.peer_key = net::LoadKeyFile(options_.net.key_file);
-  if (!options_.input.key_file.empty())
-    o.input_key = net::LoadKeyFile(options_.input.key_file);
-  if (!options_.output.key_file.empty())
-    o.output_key = net::LoadKeyFile(options_.output.key_file);
-  if (!o.peer_key && options_.net.allow_unauthenticated) {
+  const bool peer_sessions = !options_.net.peer_keys.empty() || !options_.net.key_file.empty();
+  const bool input_sessions =
+      !options_.input.sensor_keys.empty() || !options_.input.key_file.empty();
+  if (!peer_sessions && options_.net.allow_unauthenticated) {
     spdlog::warn(
-        "{}: no net.key_file and net.allow_unauthenticated: peer datagrams carry no MAC, "
-        "and anyone who reaches the peer port can control this daemon",
+        "{}: no net.peer_keys or net.key_file, and net.allow_unauthenticated: peer datagrams "
+        "are not authenticated, and anyone who reaches the peer port can control this daemon",
         options_.node.name);
-  } else if (!o.peer_key) {
+  } else if (!peer_sessions) {
     spdlog::info(
-        "{}: no net.key_file: peer datagrams carry no MAC; the peer port stays on "
-        "loopback",
+        "{}: no net.peer_keys or net.key_file: peer datagrams are not authenticated; the peer "
+        "port stays on loopback",
         options_.node.name);
   }
-  if (!o.input_key && options_.input.allow_unauthenticated) {
+  if (!input_sessions && options_.input.allow_unauthenticated) {
     spdlog::warn(
-        "{}: no input.key_file and input.allow_unauthenticated: anyone who reaches the "
-        "sensor port can feed this daemon",
+        "{}: no input.sensor_keys or input.key_file, and input.allow_unauthenticated: anyone "
+        "who reaches the sensor port can feed this daemon",
         options_.node.name);
   }
   // A padded status request must always fit the largest reply without peers.
@@ -230,16 +243,74 @@ Daemon::Daemon(asio::io_context& io, const DaemonOptions& options)
   for (const std::string& p : options_.net.peers)
     o.peers.push_back(net::Normalise(ParseEndpoint(p, "net.peers")));
   OpenOutput(&o.outputs);
+  // Sessions on every port with identities or a shared key.
+  const std::optional<net::Identity> identity = LoadIdentity(options_);
+  const std::string name = options_.node.name;
+  const auto secure = [&](net::UdpTransport& inner, net::SessionRole role,
+                          const std::vector<std::string>& keys, const std::string& key_file,
+                          std::size_t max_remotes) -> std::unique_ptr<net::SecureTransport> {
+    net::Identity self;
+    std::vector<net::PublicIdentity> accepted;
+    if (!keys.empty()) {
+      self = *identity;
+      for (const std::string& f : keys)
+        accepted.push_back(net::LoadPublicFile(f));
+    } else if (!key_file.empty()) {
+      const net::Key key = net::LoadKeyFile(key_file);
+      self = net::SharedIdentity(key, name);
+      accepted = net::SharedAccepted(key);
+    } else {
+      return nullptr;
+    }
+    net::SessionOptions so;
+    so.role = role;
+    so.rekey_after_s = options_.session.rekey_after_s;
+    so.reject_after_s = options_.session.reject_after_s;
+    so.handshake_rate_hz = options_.session.handshake_rate_hz;
+    so.max_clock_skew_s = options_.session.max_clock_skew_s;
+    // An unanswered handshake goes again every heartbeat (at most every
+    // second), so that a peer is reached again within two heartbeats of
+    // the network coming back.
+    so.handshake_retry_s = std::min(1.0, options_.net.heartbeat_ms / 1000.0);
+    so.source_rate_hz = std::max(5.0, 3.0 / so.handshake_retry_s);
+    so.max_remotes = max_remotes;
+    return std::make_unique<net::SecureTransport>(
+        inner, clock_, std::move(self), std::move(accepted), so,
+        [name](net::LogLevel level, const std::string& line) { Log(level, name + ": " + line); });
+  };
+  const std::size_t max_peers = static_cast<std::size_t>(options_.net.max_peers) +
+                                static_cast<std::size_t>(options_.net.max_candidates) +
+                                options_.net.peers.size();
+  secure_peer_ = secure(peer_, net::SessionRole::kPeer, options_.net.peer_keys,
+                        options_.net.key_file, max_peers);
+  secure_input_ =
+      secure(input_, net::SessionRole::kSensor, options_.input.sensor_keys, options_.input.key_file,
+             2 * static_cast<std::size_t>(options_.input.max_senders));
+  if (output_.is_open()) {
+    secure_output_ = secure(output_, net::SessionRole::kResults, options_.output.listener_keys,
+                            options_.output.key_file, o.outputs.size() + 8);
+  }
   net::PeerNodeTransports t;
-  t.peer = &peer_;
+  t.peer = secure_peer_ ? static_cast<net::Transport*>(secure_peer_.get()) : &peer_;
   t.multicast = o.group ? &multicast_ : nullptr;
-  t.input = &input_;
+  t.input = secure_input_ ? static_cast<net::Transport*>(secure_input_.get()) : &input_;
   t.status = &status_;
-  t.output = output_.is_open() ? &output_ : nullptr;
+  t.output = secure_output_      ? static_cast<net::Transport*>(secure_output_.get())
+             : output_.is_open() ? &output_
+                                 : nullptr;
   node_ = std::make_unique<net::PeerNode>(o, std::move(node), instance, t, clock_, Log);
   spdlog::info("{}: peers on {}, sensor port {}, status port {}{}; receive buffers {} bytes",
                options_.node.name, Text(bound), Text(input_.local()), Text(status_.local()),
                o.group ? ", multicast " + Text(*o.group) : std::string(), input_.receive_buffer());
+  const auto mode = [](const std::vector<std::string>& keys, const std::string& key_file) {
+    return !keys.empty() ? "sessions with identities (" + std::to_string(keys.size()) + " keys)"
+           : !key_file.empty() ? std::string("sessions under a shared key")
+                               : std::string("no authentication");
+  };
+  spdlog::info("{}: peer port: {}; sensor port: {}; results: {}", name,
+               mode(options_.net.peer_keys, options_.net.key_file),
+               mode(options_.input.sensor_keys, options_.input.key_file),
+               mode(options_.output.listener_keys, options_.output.key_file));
 }
 
 void Daemon::OpenOutput(std::vector<net::Endpoint>* outputs) {

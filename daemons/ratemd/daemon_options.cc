@@ -15,6 +15,7 @@
 #include "common/options_error.h"
 #include "config/algorithm_config.h"
 #include "net/codec.h"
+#include "net/identity.h"
 
 namespace ratem::daemon {
 namespace {
@@ -77,6 +78,9 @@ void BindDaemonOptions(config::Schema& s, DaemonOptions* o) {
          "a peer not heard for this many milliseconds is not alive");
   s.Bind("net.key_file", &o->net.key_file,
          "file of the peers' shared 32-byte key (ratemctl keygen); empty: no MAC, loopback only");
+  s.Bind("net.peer_keys", &o->net.peer_keys,
+         "public identity files of the peers (ratemctl keygen --identity); sessions under "
+         "identity.key_file; instead of net.key_file");
   s.Bind("net.allow_unauthenticated", &o->net.allow_unauthenticated,
          "without net.key_file, allow a listen or multicast address off loopback");
   s.Bind("net.max_peers", &o->net.max_peers, "peers kept, alive or not, 1..4096");
@@ -100,6 +104,8 @@ void BindDaemonOptions(config::Schema& s, DaemonOptions* o) {
          "microseconds; an input processed slower is a deadline miss");
   s.Bind("input.key_file", &o->input.key_file,
          "file of the sensor port's 32-byte key; empty: no MAC, loopback only");
+  s.Bind("input.sensor_keys", &o->input.sensor_keys,
+         "public identity files of the feeders; instead of input.key_file");
   s.Bind("input.allow_unauthenticated", &o->input.allow_unauthenticated,
          "without input.key_file, allow a listen address off loopback");
   s.Bind("input.max_skew_s", &o->input.max_skew_s,
@@ -114,7 +120,21 @@ void BindDaemonOptions(config::Schema& s, DaemonOptions* o) {
          "IPv4 address of the interface for output.multicast");
   s.Bind("output.ttl", &o->output.ttl, "multicast TTL of the results, 0..32");
   s.Bind("output.key_file", &o->output.key_file,
-         "file of a 32-byte key: results carry a MAC (ratemctl listen --key-file); empty: none");
+         "file of a 32-byte key: results travel in sessions under it (ratemctl listen "
+         "--key-file); empty: none");
+  s.Bind("output.listener_keys", &o->output.listener_keys,
+         "public identity files of the listeners of output.to; instead of output.key_file");
+  s.Bind("identity.key_file", &o->identity.key_file,
+         "this daemon's secret identity file, named node.name (ratemctl keygen --identity); "
+         "written at first start when relative and missing");
+  s.Bind("session.rekey_after_s", &o->session.rekey_after_s,
+         "seconds after which the initiator of a session starts a new one, 1..86400");
+  s.Bind("session.reject_after_s", &o->session.reject_after_s,
+         "seconds after which a session is used no longer, above session.rekey_after_s");
+  s.Bind("session.handshake_rate_hz", &o->session.handshake_rate_hz,
+         "handshakes checked per second over all sources; beyond half of it a cookie is asked");
+  s.Bind("session.max_clock_skew_s", &o->session.max_clock_skew_s,
+         "a handshake whose wall clock is further than this from ours is refused");
   config::BindClusteringOptions(s, &o->node.clustering);
   config::BindMappingOptions(s, &o->node.mapping, &o->node.fusion);
   s.Bind("snapshot.path", &o->snapshot.path, "file of the learned map; empty: no persistence");
@@ -170,13 +190,51 @@ void Validate(const DaemonOptions& o) {
             "'" + o.output.interface + "'");
   }
   Require(o.output.ttl >= 0 && o.output.ttl <= 32, "output.ttl", "must lie in 0..32", o.output.ttl);
-  RequireKeyOffLoopback("net.listen", o.net.listen, o.net.key_file, "net",
-                        o.net.allow_unauthenticated);
+  // Sessions: a shared key or identities per port, not both.
+  const auto one_mode = [](const std::string& keys, const std::vector<std::string>& list,
+                           const std::string& file, const std::string& file_key) {
+    Require(list.empty() || file.empty(), keys,
+            "and " + file_key + " are both set: a port has identities or a shared key, not both",
+            "'" + file + "'");
+    for (const std::string& f : list)
+      Require(!f.empty(), keys, "holds an empty file name", "''");
+  };
+  one_mode("net.peer_keys", o.net.peer_keys, o.net.key_file, "net.key_file");
+  one_mode("input.sensor_keys", o.input.sensor_keys, o.input.key_file, "input.key_file");
+  one_mode("output.listener_keys", o.output.listener_keys, o.output.key_file, "output.key_file");
+  const bool identities =
+      !o.net.peer_keys.empty() || !o.input.sensor_keys.empty() || !o.output.listener_keys.empty();
+  Require(!identities || !o.identity.key_file.empty(), "identity.key_file",
+          "must be set: net.peer_keys, input.sensor_keys or output.listener_keys needs this "
+          "daemon's own identity (ratemctl keygen --identity NAME FILE)",
+          "''");
+  const bool peer_sessions = !o.net.peer_keys.empty() || !o.net.key_file.empty();
+  Require(!peer_sessions || o.net.multicast.empty(), "net.multicast",
+          "carries no sessions: with net.key_file or net.peer_keys, list the peers in net.peers",
+          "'" + o.net.multicast + "'");
+  const bool output_sessions = !o.output.listener_keys.empty() || !o.output.key_file.empty();
+  Require(!output_sessions || o.output.multicast.empty(), "output.multicast",
+          "carries no sessions: with output.key_file or output.listener_keys, list the listeners "
+          "in output.to",
+          "'" + o.output.multicast + "'");
+  const SessionTuning& st = o.session;
+  Require(st.rekey_after_s >= 1 && st.rekey_after_s <= 86400, "session.rekey_after_s",
+          "must lie in 1..86400", st.rekey_after_s);
+  Require(st.reject_after_s > st.rekey_after_s && st.reject_after_s <= 2 * 86400,
+          "session.reject_after_s", "must exceed session.rekey_after_s (and be at most 172800)",
+          st.reject_after_s);
+  Require(st.handshake_rate_hz >= 1 && st.handshake_rate_hz <= 100000, "session.handshake_rate_hz",
+          "must lie in 1..100000", st.handshake_rate_hz);
+  Require(st.max_clock_skew_s >= 1 && st.max_clock_skew_s <= 86400 * 366,
+          "session.max_clock_skew_s", "must lie in 1..31622400", st.max_clock_skew_s);
+  const std::string peer_auth = peer_sessions ? "sessions" : "";
+  RequireKeyOffLoopback("net.listen", o.net.listen, peer_auth, "net", o.net.allow_unauthenticated);
   if (!o.net.multicast.empty())
-    RequireKeyOffLoopback("net.interface", o.net.interface + ":1", o.net.key_file, "net",
+    RequireKeyOffLoopback("net.interface", o.net.interface + ":1", peer_auth, "net",
                           o.net.allow_unauthenticated);
-  RequireKeyOffLoopback("input.listen", o.input.listen, o.input.key_file, "input",
-                        o.input.allow_unauthenticated);
+  RequireKeyOffLoopback("input.listen", o.input.listen,
+                        o.input.sensor_keys.empty() && o.input.key_file.empty() ? "" : "sessions",
+                        "input", o.input.allow_unauthenticated);
   Require(o.snapshot.interval_s >= 0, "snapshot.interval_s", "must be >= 0", o.snapshot.interval_s);
   Require(o.realtime.priority >= 0 && o.realtime.priority <= 99, "realtime.priority",
           "must lie in 0..99", o.realtime.priority);
@@ -229,18 +287,20 @@ bool WriteKeyIfMissing(const std::string& path) {
 
 std::vector<std::string> ResolveStatePaths(DaemonOptions& o, const std::string& state_dir_flag) {
   namespace fs = std::filesystem;
-  struct PathKey {
-    std::string* value;
-    bool key;
-  };
-  const PathKey paths[] = {{&o.net.key_file, true},
-                           {&o.input.key_file, true},
-                           {&o.output.key_file, true},
-                           {&o.snapshot.path, false}};
+  enum class Kind { kKey, kIdentity, kOther };
+  std::vector<std::pair<std::string*, Kind>> paths = {{&o.net.key_file, Kind::kKey},
+                                                      {&o.input.key_file, Kind::kKey},
+                                                      {&o.output.key_file, Kind::kKey},
+                                                      {&o.identity.key_file, Kind::kIdentity},
+                                                      {&o.snapshot.path, Kind::kOther}};
+  for (auto* list : {&o.net.peer_keys, &o.input.sensor_keys, &o.output.listener_keys}) {
+    for (std::string& f : *list)
+      paths.emplace_back(&f, Kind::kOther);
+  }
   std::vector<std::string> lines;
   std::optional<StateDir> found;
-  for (const PathKey& p : paths) {
-    if (p.value->empty() || fs::path(*p.value).is_absolute())
+  for (const auto& [value, kind] : paths) {
+    if (value->empty() || fs::path(*value).is_absolute())
       continue;
     if (!found) {
       found = FindStateDir(state_dir_flag);
@@ -256,11 +316,18 @@ std::vector<std::string> ResolveStatePaths(DaemonOptions& o, const std::string& 
       lines.push_back("relative paths are under the state directory " + dir.path + " (" + dir.why +
                       ")");
     }
-    *p.value = (fs::path(found->path) / *p.value).string();
-    if (p.key && WriteKeyIfMissing(*p.value)) {
-      lines.push_back("wrote a new key to " + *p.value +
+    *value = (fs::path(found->path) / *value).string();
+    if (kind == Kind::kKey && WriteKeyIfMissing(*value)) {
+      lines.push_back("wrote a new key to " + *value +
                       " (mode 0600): give the same file to this daemon's peers and feeders "
                       "(ratem-feed --key-file)");
+    }
+    if (kind == Kind::kIdentity && ::access(value->c_str(), F_OK) != 0) {
+      net::WriteNewIdentity(*value, o.node.name);
+      lines.push_back("wrote a new identity \"" + o.node.name + "\" to " + *value +
+                      " (mode 0600) and its public half to " + *value +
+                      ".pub: list that file in the peers' net.peer_keys (or the feeders' "
+                      "--accept, the listeners' --accept)");
     }
   }
   return lines;

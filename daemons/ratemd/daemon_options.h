@@ -23,6 +23,10 @@ struct NetOptions {
   // The shared key of the peers (32 bytes, ratemctl keygen); empty: none, and
   // then only loopback addresses unless allow_unauthenticated.
   std::string key_file;
+  // The public identity files of the peers (ratemctl keygen --identity):
+  // sessions under identity.key_file, each peer bound to the name in its
+  // file. Instead of key_file, not with it.
+  std::vector<std::string> peer_keys;
   bool allow_unauthenticated = false;
   int max_peers = 64;           // peers kept, alive or not
   int max_candidates = 64;      // addresses learned from Hellos still to greet
@@ -43,9 +47,10 @@ struct StatusOptions {
 // [input]: the sensor port.
 struct InputOptions {
   std::string listen = "127.0.0.1:7502";
-  bool use_sample_time = false;  // date inputs by their own t_s instead of on arrival
-  int deadline_us = 5000;        // an input whose processing took longer is a deadline miss
-  std::string key_file;          // as net.key_file, for the sensor port
+  bool use_sample_time = false;          // date inputs by their own t_s instead of on arrival
+  int deadline_us = 5000;                // an input whose processing took longer is a deadline miss
+  std::string key_file;                  // as net.key_file, for the sensor port
+  std::vector<std::string> sensor_keys;  // as net.peer_keys: the feeders' public identity files
   bool allow_unauthenticated = false;
   // An input or activation time further than this from the daemon's clock
   // (with use_sample_time: from where the last inputs put the sample clock,
@@ -58,11 +63,30 @@ struct InputOptions {
 
 // [output]: the results a robot consumes (one Result datagram per local event).
 struct OutputOptions {
-  std::vector<std::string> to;          // host:port of each consumer
-  std::string multicast;                // group:port; empty: none
-  std::string interface = "127.0.0.1";  // IPv4 address of the interface for multicast
-  int ttl = 1;                          // multicast TTL, 0..32
-  std::string key_file;                 // results carry a MAC under this key; empty: none
+  std::vector<std::string> to;             // host:port of each consumer
+  std::string multicast;                   // group:port; empty: none
+  std::string interface = "127.0.0.1";     // IPv4 address of the interface for multicast
+  int ttl = 1;                             // multicast TTL, 0..32
+  std::string key_file;                    // results travel in sessions under this shared key
+  std::vector<std::string> listener_keys;  // or: the listeners' public identity files
+};
+
+// [identity]: who this daemon is to its peers, feeders and listeners.
+struct IdentityOptions {
+  // The daemon's secret identity file (ratemctl keygen --identity NAME FILE),
+  // named node.name; needed by net.peer_keys, input.sensor_keys and
+  // output.listener_keys. A relative path missing at start is written then,
+  // with FILE.pub beside it to give to the others.
+  std::string key_file;
+};
+
+// [session]: the sessions of every port that has identities or a shared key
+// (net::SessionOptions; docs/design.md section 4).
+struct SessionTuning {
+  double rekey_after_s = 120;      // the initiator of a session starts a new one
+  double reject_after_s = 180;     // a session is used no longer
+  double handshake_rate_hz = 100;  // handshakes checked per second, all sources together
+  double max_clock_skew_s = 300;   // a handshake's wall clock this far from ours is refused
 };
 
 // [snapshot]: persistence of the learned map.
@@ -85,6 +109,8 @@ struct DaemonOptions {
   StatusOptions status;
   InputOptions input;
   OutputOptions output;
+  IdentityOptions identity;
+  SessionTuning session;
   SnapshotOptions snapshot;
   RealtimeOptions realtime;
 };
@@ -97,7 +123,9 @@ void BindDaemonOptions(config::Schema& schema, DaemonOptions* options);
 void Validate(const DaemonOptions& options);
 
 // The directory that a config's relative paths (net.key_file,
-// input.key_file, output.key_file, snapshot.path) are relative to, and why
+// input.key_file, output.key_file, identity.key_file, the public identity
+// files of net.peer_keys, input.sensor_keys and output.listener_keys,
+// snapshot.path) are relative to, and why
 // it is that one: --state-dir when given, else $STATE_DIRECTORY (set by
 // systemd's StateDirectory=, /var/lib/ratem for ratemd@.service), else
 // $XDG_STATE_HOME/ratem, else $HOME/.local/state/ratem. Throws
@@ -111,7 +139,8 @@ StateDir FindStateDir(const std::string& state_dir_flag);
 // Makes the relative paths of `options` absolute under the state directory
 // (FindStateDir(state_dir_flag), looked up only when a path is relative):
 // creates the directory (mode 0700) if missing, and writes a new
-// random key (mode 0600) for a relative key file that does not exist yet:
+// random key (mode 0600) for a relative key file that does not exist yet
+// (and a new identity named node.name for a relative identity.key_file):
 // the daemons and feeders of one user then share it, whichever starts first
 // (written aside, then linked into place, so that no daemon reads half a
 // key). Returns what to log (the directory and why; each key written).

@@ -7,6 +7,7 @@
 #include <stdexcept>
 
 #include "mapping/mapping_options.h"
+#include "net/secure_transport.h"
 
 namespace ratem::net {
 namespace {
@@ -73,6 +74,11 @@ void PeerNode::Start() {
 }
 
 void PeerNode::OnHeartbeat(Time now) {
+  // The session layers' retries, rotation and expiry (SecureTransport).
+  for (Transport* t : {transports_.peer, transports_.input, transports_.output}) {
+    if (t != nullptr)
+      t->Tick(now);
+  }
   Outbox out;
   for (const std::string& gone : membership_.OnHeartbeat(now, out))
     node_->OnPeerLeft(gone);
@@ -181,6 +187,16 @@ void PeerNode::HandleDatagram(Port port, const Datagram& d) {
                            : error == DecodeError::kOversized ? "oversized"
                                                               : "malformed") +
                           ")");
+    return;
+  }
+  // A session speaks for the one name it is bound to (its identity's, or
+  // the one its shared-key handshake claimed), never for another.
+  if (d.session_name != nullptr && e.sender() != *d.session_name) {
+    ++counters.refused;
+    reporter_.Dropped("identity", Text(d.from), d.arrival,
+                      "a datagram under the sender name \"" + e.sender() +
+                          "\" in the session of \"" + *d.session_name +
+                          "\" (its key is bound to that name; dropped_refused)");
     return;
   }
   switch (port) {
@@ -557,6 +573,21 @@ wire::StatusReply PeerNode::Status(Time now) const {
   r.set_samples_reassembled(f.samples_reassembled);
   r.set_samples_incomplete(f.samples_incomplete);
   r.set_fragments_refused(f.fragments_refused);
+  // The session layers of the ports that have one.
+  for (const Transport* t : {transports_.peer, transports_.input, transports_.output}) {
+    const auto* secure = dynamic_cast<const SecureTransport*>(t);
+    if (secure == nullptr)
+      continue;
+    const SessionCounters& sc = secure->counters();
+    r.set_sessions_active(r.sessions_active() + secure->sessions().sessions_active(now));
+    r.set_handshakes_completed(r.handshakes_completed() + sc.handshakes_completed);
+    r.set_handshakes_refused(r.handshakes_refused() + sc.handshakes_refused);
+    r.set_handshakes_limited(r.handshakes_limited() + sc.handshakes_limited);
+    r.set_cookies_sent(r.cookies_sent() + sc.cookies_sent);
+    r.set_sealed_dropped(r.sealed_dropped() + secure->plain_dropped() + sc.sealed_unknown +
+                         sc.sealed_bad + sc.sealed_replayed + sc.sealed_expired + sc.malformed);
+    r.set_session_queue_dropped(r.session_queue_dropped() + sc.queue_dropped);
+  }
   return r;
 }
 

@@ -60,8 +60,12 @@ TEST(SecurityTest, WithAKeyForgedDatagramsAreDroppedCountedAndNeverAnswered) {
   ASSERT_TRUE(PeerAlive(joined, "B")) << pa->Log() << pb->Log();
 
   // The attacker has no key: Byes, Hellos and heartbeats under B's name, and
-  // activations, without a MAC and with a MAC under another key.
+  // activations, as plain Envelopes, as Envelopes with the MAC of builds
+  // before sessions under the right key (captured from one, say), and in
+  // sessions under another key (whose handshakes are refused).
   RawPeer attacker("B", 0xFFFFFFFFFFFFFFFFull);
+  RawPeer mac("B", 0xFFFFFFFFFFFFFFFFull);
+  mac.set_mac_key(net::LoadKeyFile(key.string()));
   RawPeer wrong("B", 0xFFFFFFFFFFFFFFFFull);
   net::Key other;
   other.bytes.fill(7);
@@ -69,7 +73,7 @@ TEST(SecurityTest, WithAKeyForgedDatagramsAreDroppedCountedAndNeverAnswered) {
   const Json before = Status(a, dir.path());
   int sent = 0;
   for (int round = 0; round < 40; ++round) {
-    for (RawPeer* p : {&attacker, &wrong}) {
+    for (RawPeer* p : {&attacker, &mac, &wrong}) {
       wire::Envelope bye = p->Envelope("A");
       bye.mutable_bye();
       p->Send(a.peer, bye);
@@ -78,7 +82,8 @@ TEST(SecurityTest, WithAKeyForgedDatagramsAreDroppedCountedAndNeverAnswered) {
       act.mutable_activation()->set_receptor(static_cast<std::uint64_t>(round));
       act.mutable_activation()->set_activity(1.0);
       p->Send(a.peer, act);
-      sent += 3;
+      if (p != &wrong)
+        sent += 3;  // the wrong key's are held: its handshakes are refused
     }
     std::this_thread::sleep_for(milliseconds(10));
   }
@@ -86,18 +91,24 @@ TEST(SecurityTest, WithAKeyForgedDatagramsAreDroppedCountedAndNeverAnswered) {
   wire::Envelope sample = attacker.Envelope();
   sample.mutable_event_sample()->set_event(1);
   attacker.Send(a.input, sample);
+  mac.Send(a.input, sample);
   wrong.Send(a.input, sample);
   sent += 2;
-  const std::size_t answers =
-      attacker.Drain(milliseconds(300)).size() + wrong.Drain(milliseconds(10)).size();
+  wrong.Pump(milliseconds(500));  // its handshakes again, refused again
+  const std::size_t answers = attacker.Drain(milliseconds(300)).size() +
+                              mac.Drain(milliseconds(10)).size() +
+                              wrong.Drain(milliseconds(10)).size();
   const Json after = Status(a, dir.path());
+  const double refused = Num(after, "handshakes_refused") - Num(before, "handshakes_refused");
   std::printf(
-      "forged with no key or the wrong key: %d datagrams, %g dropped for a bad MAC, %zu "
-      "answered; B alive %d, its activations %g -> %g\n",
-      sent, Num(after, "dropped_bad_mac") - Num(before, "dropped_bad_mac"), answers,
+      "forged with no key, an old MAC or the wrong key: %d datagrams without a session, %g "
+      "dropped by the session layer; %g handshakes under the wrong key refused; %zu answered; "
+      "B alive %d, its activations %g -> %g\n",
+      sent, Num(after, "sealed_dropped") - Num(before, "sealed_dropped"), refused, answers,
       PeerAlive(after, "B"), Num(*PeerIn(before, "B"), "activations_received"),
       Num(*PeerIn(after, "B"), "activations_received"));
-  EXPECT_EQ(Num(after, "dropped_bad_mac") - Num(before, "dropped_bad_mac"), sent);
+  EXPECT_EQ(Num(after, "sealed_dropped") - Num(before, "sealed_dropped"), sent);
+  EXPECT_GE(refused, 2);
   EXPECT_EQ(answers, 0u);
   EXPECT_TRUE(PeerAlive(after, "B"));
   EXPECT_EQ(Num(after, "events_in"), Num(before, "events_in"));
@@ -148,11 +159,11 @@ TEST(SecurityTest, ReplaysAreDroppedAndNeverCountedTwice) {
   const Json* peer = PeerIn(s, "P");
   ASSERT_NE(peer, nullptr) << pa->Log();
   std::printf(
-      "replays: 20 activations each sent 4 times: %g counted, %g dropped as replayed, %g "
-      "lost\n",
-      Num(*peer, "activations_received"), Num(s, "dropped_replayed"), Num(*peer, "datagrams_lost"));
+      "replays: 20 activations each sent 4 times: %g counted, %g dropped as replayed by their "
+      "session, %g lost\n",
+      Num(*peer, "activations_received"), Num(s, "sealed_dropped"), Num(*peer, "datagrams_lost"));
   EXPECT_EQ(Num(*peer, "activations_received"), 20);
-  EXPECT_EQ(Num(s, "dropped_replayed"), 60);
+  EXPECT_EQ(Num(s, "sealed_dropped"), 60);
   EXPECT_EQ(Num(*peer, "datagrams_lost"), 0);
 }
 
