@@ -218,7 +218,7 @@ void Membership::Broadcast(const wire::Activation& activation, const Sink& send)
     if (!p.alive)
       continue;
     e.set_receiver(p.name);
-    e.set_sequence(++sequences_[p.address]);
+    e.set_sequence(NextSequence(p.address));
     *e.mutable_activation() = activation;
     EncodeInto(e, key(), activation_bytes_);
     send(p.address, activation_bytes_);
@@ -241,9 +241,18 @@ void Membership::Bye(Outbox& out) {
 }
 
 wire::Envelope Membership::Envelope(const Endpoint& to, std::string_view receiver) {
-  wire::Envelope e = MakeEnvelope(options_.name, options_.instance, ++sequences_[to]);
+  wire::Envelope e = MakeEnvelope(options_.name, options_.instance, NextSequence(to));
   e.set_receiver(std::string(receiver));
   return e;
+}
+
+std::uint64_t Membership::NextSequence(const Endpoint& to) {
+  const auto [it, fresh] = sequences_.try_emplace(to, 0);
+  if (fresh && sequence_high_ > 0)
+    it->second = sequence_high_ + ReplayWindow::kRestartJump;
+  const std::uint64_t s = ++it->second;
+  sequence_high_ = std::max(sequence_high_, s);
+  return s;
 }
 
 void Membership::SendHello(const Endpoint& to, std::string_view receiver, bool reply, Outbox& out) {

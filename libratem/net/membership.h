@@ -153,6 +153,8 @@ class Membership {
   // An envelope to `to`, with the next sequence for that address and the
   // receiver's name when known.
   wire::Envelope Envelope(const Endpoint& to, std::string_view receiver);
+  // The next sequence towards `to` (the contract: sequences_).
+  std::uint64_t NextSequence(const Endpoint& to);
   void SendHello(const Endpoint& to, std::string_view receiver, bool reply, Outbox& out);
   void GreetCandidates(Time now, Outbox& out);
   const Key* key() const { return options_.key ? &*options_.key : nullptr; }
@@ -161,8 +163,27 @@ class Membership {
   Reporter& reporter_;
   PeerTable table_;
   // The last sequence sent to each address: only peers, candidates and the
-  // multicast group, pruned with them.
+  // multicast group, pruned with them. The contract, within one instance:
+  //  - a count runs per address, +1 per datagram, so that the gaps a
+  //    receiver sees in it are its own losses;
+  //  - no sequence is ever sent twice to one address, nor to any receiver
+  //    that may still hold this instance's replay window: an address's
+  //    count that starts afresh (the first datagram there, or the first after
+  //    its peer was forgotten or its candidate given up) starts at 1 only
+  //    for the instance's first count, and otherwise more than
+  //    ReplayWindow::kRestartJump above every sequence the instance has sent
+  //    (sequence_high_). A receiver that still knows this instance (it did
+  //    not forget us while we forgot it, or it is reached at a new address)
+  //    sees a restart of the count: fresh, no loss counted, and everything
+  //    it took before now too old. It never sees a sequence it took already,
+  //    so it has no reason to unlearn one: its window refuses every
+  //    duplicate and every captured datagram of the instance for as long as
+  //    it remembers the instance (PeerTable::Admit).
+  // A receiver never resets its window on our word (no datagram of ours
+  // could prove that it is not a replay): the window starts again only for a
+  // new instance (a Hello with a larger id), or when it forgot us.
   std::map<Endpoint, std::uint64_t> sequences_;
+  std::uint64_t sequence_high_ = 0;     // the largest sequence sent to anyone
   wire::Envelope activation_envelope_;  // Broadcast's, reused
   std::vector<std::uint8_t> activation_bytes_;
 };

@@ -79,8 +79,23 @@ bool PeerTable::MakeRoom() {
   if (oldest == peers_.end())
     return false;
   peers_.erase(oldest);
+  RestoreConfigured();
   return true;
 }
+
+void PeerTable::RestoreConfigured() {
+  for (const Endpoint& address : configured_)
+    AddCandidate(address, true);
+}
+
+namespace {
+
+// The window of `p` that `a` is checked against (Peer).
+ReplayWindow& WindowOf(Peer& p, const Arrival& a) {
+  return a.multicast ? p.multicast : a.named ? p.unicast : p.greetings;
+}
+
+}  // namespace
 
 Admission PeerTable::Admit(const Arrival& a) {
   Admission out;
@@ -103,7 +118,7 @@ Admission PeerTable::Admit(const Arrival& a) {
     fresh.address = from;
     fresh.confirmed = a.named;
     fresh.instance = a.instance;
-    (a.multicast ? fresh.multicast : fresh.unicast).Accept(a.sequence);
+    WindowOf(fresh, a).Accept(a.sequence);
     fresh.alive = true;
     fresh.last_heard = a.now;
     peers_.push_back(std::move(fresh));
@@ -122,8 +137,9 @@ Admission PeerTable::Admit(const Arrival& a) {
     }
     p->instance = a.instance;
     p->unicast = ReplayWindow();
+    p->greetings = ReplayWindow();
     p->multicast = ReplayWindow();
-    (a.multicast ? p->multicast : p->unicast).Accept(a.sequence);
+    WindowOf(*p, a).Accept(a.sequence);
     out.moved = p->address != from;
     p->address = from;
     p->confirmed = a.named;
@@ -139,7 +155,7 @@ Admission PeerTable::Admit(const Arrival& a) {
                                                     Text(p->address) +
                                                     ", and not naming us as its receiver");
   }
-  switch ((a.multicast ? p->multicast : p->unicast).Accept(a.sequence)) {
+  switch (WindowOf(*p, a).Accept(a.sequence)) {
     case ReplayWindow::Verdict::kReplayed:
     case ReplayWindow::Verdict::kTooOld:
       out.verdict = Admission::Verdict::kReplayed;
@@ -170,6 +186,8 @@ Admission PeerTable::Admit(const Arrival& a) {
 
 bool PeerTable::AddCandidate(const Endpoint& raw, bool configured) {
   const Endpoint address = Normalise(raw);
+  if (configured && std::find(configured_.begin(), configured_.end(), address) == configured_.end())
+    configured_.push_back(address);
   for (const Peer& p : peers_) {
     if (p.address == address)
       return true;
@@ -201,7 +219,9 @@ std::vector<Endpoint> PeerTable::DueForGreeting(Time now, std::vector<Endpoint>*
         given_up->push_back(c.address);
       continue;
     }
-    if (now - c.last_greeted < limits_.greet_interval)
+    // Within a microsecond of the period: a timer every greet_interval
+    // greets every time, whatever the rounding of its clock.
+    if (now - c.last_greeted < limits_.greet_interval - 1e-6)
       continue;
     ++c.tries;
     c.last_greeted = now;
@@ -245,6 +265,8 @@ std::vector<Peer> PeerTable::Forget(Time now) {
       ++it;
     }
   }
+  if (!forgotten.empty())
+    RestoreConfigured();
   return forgotten;
 }
 

@@ -72,8 +72,16 @@ struct Peer {
   // event of ours that they should have preceded, too late for its
   // prediction (docs/design.md 3d).
   std::uint64_t activations_late = 0;
+  // Its sequences, one window per stream that reaches us (Admit): the
+  // unicast datagrams that name us as their receiver; those that name no
+  // one (greetings, sent to an address before the peer knew who is there);
+  // its multicast ones. Only datagrams that name us (the MAC covers the
+  // name) move `unicast`, so a greeting captured on its way to another
+  // address cannot push it ahead of the peer's count towards us.
   ReplayWindow unicast;
+  ReplayWindow greetings;
   ReplayWindow multicast;
+  // Gaps in the datagrams that name us: they all went to our address.
   std::uint64_t lost() const { return unicast.lost(); }
 };
 
@@ -124,7 +132,8 @@ class PeerTable {
   //    and only when it is newer (a larger id) or the known one is not alive;
   //  - a known instance from another address moves there only when the
   //    datagram names us as its receiver or the old address never did;
-  //  - then the replay window of the instance (one for unicast, one for
+  //  - then the replay window of the instance (Peer: one for unicast
+  //    datagrams that name us, one for those that name no one, one for
   //    multicast): a replayed or too old sequence is kReplayed;
   //  - a Bye marks the peer not alive.
   // Nothing changes unless the verdict is kAccepted.
@@ -133,6 +142,10 @@ class PeerTable {
   // Adds an address to greet. Configured addresses are always kept; learned
   // ones only below max_candidates (false when that cap refused it). An
   // address a peer is known at, or already a candidate, is not added again.
+  // A configured address is remembered for good: whenever no peer is known
+  // there any more (forgotten, or pushed out by MakeRoom), it is a
+  // candidate again, greeted once per greet_interval for as long as nobody
+  // answers there, so that a partition of any length heals.
   bool AddCandidate(const Endpoint& address, bool configured);
 
   // The candidates due for a greeting at `now` (at most one per
@@ -147,7 +160,8 @@ class PeerTable {
   // Marks peers not heard within the timeout as not alive; returns their names.
   std::vector<std::string> Expire(Time now);
 
-  // Removes peers not alive for forget_after; returns them.
+  // Removes peers not alive for forget_after; returns them. A configured
+  // address no peer is known at any more is greeted again (AddCandidate).
   std::vector<Peer> Forget(Time now);
 
   const std::vector<Peer>& peers() const { return peers_; }
@@ -159,10 +173,13 @@ class PeerTable {
   Peer* FindMutable(std::string_view name);
   void RemoveCandidate(const Endpoint& address);
   bool MakeRoom();
+  // Every configured address is a candidate or a known peer's address.
+  void RestoreConfigured();
 
   PeerLimits limits_;
   std::vector<Peer> peers_;
   std::vector<Candidate> candidates_;
+  std::vector<Endpoint> configured_;  // net.peers, for good
 };
 
 // The senders on the sensor port (ratem-feed, a driver): one replay window per
