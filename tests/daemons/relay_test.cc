@@ -6,9 +6,12 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <fstream>
+#include <functional>
+#include <optional>
 #include <sstream>
 #include <thread>
 
@@ -191,6 +194,185 @@ TEST(RelayTest, DuplicatedAndReorderedDatagramsAreCountedOnceAndNotLost) {
   EXPECT_LE(Num(fb, "dropped_replayed"), Num(up, "duplicated"));
   EXPECT_GE(Num(fa, "dropped_replayed"), ActivationsFrom(fa, "B"));
   EXPECT_LE(Num(fa, "dropped_replayed"), Num(down, "duplicated"));
+}
+
+// Issue 28: a partition longer than net.forget_after_s heals. A names the
+// relay, B names no one and hears of A through it; the relay stops
+// forwarding (SIGUSR2) until A has forgotten B (and, with `b_forgets`, B has
+// forgotten A; else B, with a longer net.forget_after_s, still knows A, the
+// audit's case: A's new datagrams must not look like replays to it), then
+// forwards again. Each must list the other alive again within two
+// heartbeats (here with a margin for the processes and ratemctl's polls),
+// take every activation of the other, and drop none of its datagrams as
+// replayed.
+void PartitionHeals(bool b_forgets, bool keyed = false) {
+  constexpr int kForgetS = 2;
+  constexpr int kBatch = 100;  // events per modality, 1 s apart, sent at 100x
+  TempDir dir;
+  const DaemonPorts a = FreePorts(), b = FreePorts();
+  const std::string relay = "127.0.0.1:" + std::to_string(FreeUdpPort());
+  const fs::path relay_stats = dir.path() / "relay.json";
+  std::vector<std::string> common = {"--net.heartbeat_ms=" + std::to_string(kHeartbeatMs),
+                                     "--net.peer_timeout_ms=" + std::to_string(kTimeoutMs)};
+  for (const std::string& f : RealtimeFlags())
+    common.push_back(f);
+  if (keyed) {
+    const fs::path key = dir.path() / "ratem.key";
+    const CommandResult k =
+        RunCommand({Binary("ratemctl").string(), "keygen", key.string()}, dir.path());
+    ASSERT_EQ(k.code, 0) << k.out;
+    // Sessions used no longer after 2 s: the partition outlasts them too.
+    common.push_back("--net.key_file=" + key.string());
+    common.push_back("--session.rekey_after_s=1");
+    common.push_back("--session.reject_after_s=2");
+  }
+  std::vector<std::string> flags_a = common, flags_b = common;
+  flags_a.push_back("--net.forget_after_s=" + std::to_string(kForgetS));
+  flags_b.push_back("--net.forget_after_s=" + std::to_string(b_forgets ? kForgetS : 60));
+
+  auto pb = StartDaemon("B", b, {}, dir.path(), flags_b);
+  ASSERT_FALSE(
+      WaitFor(b, dir.path(), milliseconds(3000), [](const Json&) { return true; }).is_null())
+      << pb->Log();
+  Process pr(RealtimeFeeder({Binary("ratem-relay").string(), "--listen", relay, "--to",
+                             b.peer_address(), "--seed", "7", "--stats", relay_stats.string()}),
+             dir.path() / "relay.log");
+  std::this_thread::sleep_for(milliseconds(100));
+  ASSERT_TRUE(pr.Running()) << pr.Log();
+  auto pa = StartDaemon("A", a, {relay}, dir.path(), flags_a);
+  const auto both_alive = [&] {
+    return PeerAlive(Status(a, dir.path()), "B") && PeerAlive(Status(b, dir.path()), "A");
+  };
+  const auto until = [](std::chrono::milliseconds timeout, const std::function<bool()>& done) {
+    const auto end = std::chrono::steady_clock::now() + timeout;
+    while (std::chrono::steady_clock::now() < end) {
+      if (done())
+        return true;
+      std::this_thread::sleep_for(milliseconds(10));
+    }
+    return done();
+  };
+  ASSERT_TRUE(until(milliseconds(3000), both_alive)) << pa->Log() << pb->Log();
+
+  sim::ScenarioOptions o;
+  o.scenario = "bifurcation";
+  o.events = static_cast<std::size_t>(kBatch);
+  o.seed = 1;
+  const fs::path events = dir.path() / "bifurcation.csv";
+  {
+    std::ofstream out(events);
+    io::WriteEventsCsv(sim::MakeScenario(o), out);
+  }
+  // Each daemon's events, dated by their arrival, and what the other took
+  // of their activations, once both counts settled.
+  struct Counts {
+    double events_a = 0, events_b = 0, at_a_from_b = 0, at_b_from_a = 0;
+  };
+  const auto feed = [&]() -> std::optional<Counts> {
+    const Json a0 = Status(a, dir.path()), b0 = Status(b, dir.path());
+    if (a0.is_null() || b0.is_null())
+      return std::nullopt;
+    const CommandResult fed = RunCommand(
+        RealtimeFeeder({Binary("ratem-feed").string(), "--events", events.string(), "--speed",
+                        "100", "--to", "A=" + a.input_address(), "--to", "B=" + b.input_address()}),
+        dir.path());
+    EXPECT_EQ(fed.code, 0) << fed.out;
+    const double ea = Num(a0, "events_in") + kBatch, eb = Num(b0, "events_in") + kBatch;
+    const double fa0 = ActivationsFrom(a0, "B"), fb0 = ActivationsFrom(b0, "A");
+    WaitFor(a, dir.path(), milliseconds(3000), [&](const Json& s) {
+      return Num(s, "events_in") == ea && ActivationsFrom(s, "B") >= fa0 + kBatch;
+    });
+    WaitFor(b, dir.path(), milliseconds(3000), [&](const Json& s) {
+      return Num(s, "events_in") == eb && ActivationsFrom(s, "A") >= fb0 + kBatch;
+    });
+    std::this_thread::sleep_for(milliseconds(200));
+    const Json a1 = Status(a, dir.path()), b1 = Status(b, dir.path());
+    if (a1.is_null() || b1.is_null())
+      return std::nullopt;
+    return Counts{Num(a1, "events_in") - Num(a0, "events_in"),
+                  Num(b1, "events_in") - Num(b0, "events_in"),
+                  ActivationsFrom(a1, "B") - std::max(fa0, 0.0),
+                  ActivationsFrom(b1, "A") - std::max(fb0, 0.0)};
+  };
+  const auto before = feed();
+  ASSERT_TRUE(before);
+  EXPECT_EQ(before->at_b_from_a, before->events_a);
+  EXPECT_EQ(before->at_a_from_b, before->events_b);
+
+  // The partition: until A forgot B (and B forgot A, or lists it not alive).
+  pr.Signal(SIGUSR2);
+  const auto cut = std::chrono::steady_clock::now();
+  const auto apart = [&] {
+    const Json sa = Status(a, dir.path()), sb = Status(b, dir.path());
+    if (sa.is_null() || sb.is_null() || PeerIn(sa, "B") != nullptr)
+      return false;
+    return b_forgets ? PeerIn(sb, "A") == nullptr
+                     : PeerIn(sb, "A") != nullptr && !PeerAlive(sb, "A");
+  };
+  ASSERT_TRUE(until(milliseconds(kForgetS * 1000 + 4000), apart)) << pa->Log() << pb->Log();
+  const double forgot_after_ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - cut).count();
+  std::this_thread::sleep_for(milliseconds(500));  // and some heartbeats more
+  const Json sa = Status(a, dir.path());
+  ASSERT_FALSE(sa.is_null());
+  EXPECT_GE(Num(sa, "peers_forgotten"), 1);
+
+  // The network is back.
+  pr.Signal(SIGUSR2);
+  const auto healed_at = std::chrono::steady_clock::now();
+  const bool healed = until(milliseconds(5000), both_alive);
+  const double healed_ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - healed_at)
+          .count();
+  const double partition_ms = std::chrono::duration<double, std::milli>(healed_at - cut).count();
+  const auto after = healed ? feed() : std::nullopt;
+  const Json fa = Status(a, dir.path()), fb = Status(b, dir.path());
+  pr.Signal(SIGTERM);
+  EXPECT_EQ(pr.Wait(milliseconds(2000)), 0) << pr.Log();
+  const Json rs = ReadJsonFile(relay_stats);
+  ASSERT_FALSE(fa.is_null());
+  ASSERT_FALSE(fb.is_null());
+  ASSERT_FALSE(rs.is_null()) << pr.Log();
+  char healed_text[96] = "never (5 s)";
+  if (healed)
+    std::snprintf(healed_text, sizeof healed_text,
+                  "%.1f heartbeats of %d ms (%.0f ms, ratemctl's polls included)",
+                  healed_ms / kHeartbeatMs, kHeartbeatMs, healed_ms);
+  std::printf(
+      "partition real processes, %s: %.1f s through ratem-relay (%g datagrams dropped), "
+      "forgotten after %.0f ms; alive again after %s; dropped as replayed A %g, B %g; after "
+      "healing activations A->B %g of %g, B->A %g of %g\n",
+      (std::string(b_forgets ? "both forget after 2 s" : "A forgets after 2 s, B after 60 s") +
+       (keyed ? ", keyed (sessions of at most 2 s)" : ""))
+          .c_str(),
+      partition_ms / 1000, Num(rs, "partitioned"), forgot_after_ms, healed_text,
+      Num(fa, "dropped_replayed"), Num(fb, "dropped_replayed"), after ? after->at_b_from_a : -1.0,
+      after ? after->events_a : -1.0, after ? after->at_a_from_b : -1.0,
+      after ? after->events_b : -1.0);
+  ASSERT_TRUE(healed) << pa->Log() << pb->Log() << pr.Log();
+  EXPECT_LE(healed_ms, 2 * kHeartbeatMs + 300) << pa->Log() << pb->Log();
+  EXPECT_GT(Num(rs, "partitioned"), 0);
+  ASSERT_TRUE(after);
+  EXPECT_EQ(after->events_a, kBatch);
+  EXPECT_EQ(after->events_b, kBatch);
+  EXPECT_EQ(after->at_b_from_a, after->events_a);
+  EXPECT_EQ(after->at_a_from_b, after->events_b);
+  EXPECT_EQ(Num(fa, "dropped_replayed"), 0) << pa->Log();
+  EXPECT_EQ(Num(fb, "dropped_replayed"), 0) << pb->Log();
+  EXPECT_TRUE(PeerAlive(fa, "B"));
+  EXPECT_TRUE(PeerAlive(fb, "A"));
+}
+
+TEST(RelayTest, APartitionLongerThanForgetAfterHeals) {
+  PartitionHeals(true);
+}
+
+TEST(RelayTest, APartitionHealsWhileTheOtherSideStillKnowsThePeer) {
+  PartitionHeals(false);
+}
+
+TEST(RelayTest, AKeyedPartitionHeals) {
+  PartitionHeals(true, true);
 }
 
 TEST(RelayTest, BadArgumentsExitTwo) {

@@ -16,9 +16,12 @@
 // --queue datagrams waiting for their delay (a datagram that finds the queue
 // full is dropped and counted, as are those of a client forgotten).
 // Jitter larger than the gaps between datagrams reorders them too, as netem's
-// does; "reordered" counts only those --reorder held back. SIGTERM or SIGINT
-// prints the counts to stderr and to --stats FILE (one JSON object) and exits
-// 0; SIGUSR1 writes them without exiting. Bad arguments: a message, exit 2.
+// does; "reordered" counts only those --reorder held back. SIGUSR2 begins a
+// partition: every datagram that comes in, either way, is dropped (counted in
+// "partitioned") until the next SIGUSR2 ends it; the clients and their
+// sockets stay. SIGTERM or SIGINT prints the counts to stderr and to --stats
+// FILE (one JSON object) and exits 0; SIGUSR1 writes them without exiting.
+// Bad arguments: a message, exit 2.
 
 #include <arpa/inet.h>
 #include <fcntl.h>
@@ -138,13 +141,14 @@ struct Options {
 
 // Counts of one direction.
 struct Counts {
-  std::uint64_t received = 0;    // datagrams that came in
-  std::uint64_t forwarded = 0;   // datagrams sent on, copies included
-  std::uint64_t duplicated = 0;  // extra copies sent
-  std::uint64_t dropped = 0;     // by --drop
-  std::uint64_t reordered = 0;   // held back and sent after a later datagram
-  std::uint64_t queue_full = 0;  // dropped: the delay queue was full
-  std::uint64_t orphaned = 0;    // dropped: their client was forgotten to make room
+  std::uint64_t received = 0;     // datagrams that came in
+  std::uint64_t forwarded = 0;    // datagrams sent on, copies included
+  std::uint64_t duplicated = 0;   // extra copies sent
+  std::uint64_t dropped = 0;      // by --drop
+  std::uint64_t reordered = 0;    // held back and sent after a later datagram
+  std::uint64_t queue_full = 0;   // dropped: the delay queue was full
+  std::uint64_t orphaned = 0;     // dropped: their client was forgotten to make room
+  std::uint64_t partitioned = 0;  // dropped: they came during a partition (SIGUSR2)
   std::uint64_t send_errors = 0;
 
   void Add(const Counts& o) {
@@ -155,6 +159,7 @@ struct Counts {
     reordered += o.reordered;
     queue_full += o.queue_full;
     orphaned += o.orphaned;
+    partitioned += o.partitioned;
     send_errors += o.send_errors;
   }
   nlohmann::ordered_json Json() const {
@@ -166,6 +171,7 @@ struct Counts {
     j["reordered"] = reordered;
     j["queue_full"] = queue_full;
     j["orphaned"] = orphaned;
+    j["partitioned"] = partitioned;
     j["send_errors"] = send_errors;
     return j;
   }
@@ -215,6 +221,7 @@ class Relay {
     sigaddset(&signals, SIGTERM);
     sigaddset(&signals, SIGINT);
     sigaddset(&signals, SIGUSR1);
+    sigaddset(&signals, SIGUSR2);
     ::sigprocmask(SIG_BLOCK, &signals, nullptr);
     signal_fd_ = ::signalfd(-1, &signals, SFD_CLOEXEC | SFD_NONBLOCK);
     if (signal_fd_ < 0)
@@ -247,6 +254,9 @@ class Relay {
         while (::read(signal_fd_, &info, sizeof info) == static_cast<ssize_t>(sizeof info)) {
           if (info.ssi_signo == SIGUSR1) {
             Report();
+          } else if (info.ssi_signo == SIGUSR2) {
+            partitioned_ = !partitioned_;
+            std::fprintf(stderr, "ratem-relay: partition %s\n", partitioned_ ? "begins" : "ends");
           } else {
             return;
           }
@@ -291,6 +301,7 @@ class Relay {
       nlohmann::ordered_json j = total.Json();
       j["clients"] = clients_.size();
       j["clients_evicted"] = evicted_;
+      j["partition"] = partitioned_;
       j["pending"] = Unsent();
       j["upstream"] = up_.Json();
       j["downstream"] = down_.Json();
@@ -414,6 +425,10 @@ class Relay {
   void Accept(const Client& c, bool upstream, std::size_t size, Micros now) {
     Counts& counts = upstream ? up_ : down_;
     ++counts.received;
+    if (partitioned_) {
+      ++counts.partitioned;
+      return;
+    }
     if (Chance(o_.drop)) {
       ++counts.dropped;
       return;
@@ -504,6 +519,7 @@ class Relay {
   std::uint64_t next_client_ = 0;
   std::uint64_t evicted_ = 0;
   std::uint64_t order_ = 0;
+  bool partitioned_ = false;  // SIGUSR2
   std::priority_queue<Pending, std::vector<Pending>, Later> queue_;
   Counts up_, down_;
 };
