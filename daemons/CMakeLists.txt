@@ -21,10 +21,10 @@ install(TARGETS ratemd RUNTIME DESTINATION bin)
 
 # Shared by the tools: sending to daemons, printing JSON.
 add_library(ratem_tools STATIC common/cli_checks.h common/datagram_sender.cc
-                        common/datagram_sender.h common/json_line.h common/udp_route.cc
-                        common/udp_route.h)
+                        common/datagram_sender.h common/json_line.h common/session_keys.cc
+                        common/session_keys.h common/udp_route.cc common/udp_route.h)
 target_include_directories(ratem_tools PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/common)
-target_link_libraries(ratem_tools PUBLIC ratem_net ratem_node Boost::headers CLI11::CLI11
+target_link_libraries(ratem_tools PUBLIC ratem_net ratem_net_udp ratem_node Boost::headers CLI11::CLI11
                       nlohmann_json::nlohmann_json
                       PRIVATE ratem_warnings)
 

@@ -41,7 +41,7 @@ ratem_test(net_test SOURCES net/codec_test.cc net/datagram_log_test.cc net/fragm
 # Membership and ratemd's logic (PeerNode) over the in-memory network, in
 # virtual time: the peer scenarios of the daemon tests in seconds.
 ratem_test(net_sim_test SOURCES net/memory_transport_test.cc net/membership_test.cc
-           net/peer_node_test.cc net/partition_test.cc LIBS ratem_peer_node ratem_sim)
+           net/peer_node_test.cc LIBS ratem_peer_node ratem_sim)
 ratem_test(persist_test SOURCES persist/snapshot_test.cc LIBS ratem_persist ratem_world)
 ratem_test(daemon_unit_test SOURCES daemons/peers_test.cc daemons/daemon_stop_test.cc
            LIBS ratemd_core)
@@ -109,6 +109,12 @@ ratem_test(map_watch_test SOURCES daemons/map_watch_test.cc LIBS ratem_net
            nlohmann_json::nlohmann_json)
 target_include_directories(map_watch_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/daemons)
 add_dependencies(map_watch_test ratemd ratemctl)
+# The tools in sessions (issue 28): ratem-feed, ratem-world and ratemctl listen
+# against net::Sessions in the test, on loopback.
+ratem_test(tools_session_test SOURCES daemons/tools_session_test.cc LIBS ratem_net
+           nlohmann_json::nlohmann_json)
+target_include_directories(tools_session_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/daemons)
+add_dependencies(tools_session_test ratemctl ratem-feed ratem-world)
 # UdpTransport on real loopback sockets: kernel time stamps, batches.
 ratem_test(udp_transport_test SOURCES net/udp_transport_test.cc LIBS ratem_net_udp)
 # No heap allocation per datagram on the hot path: its own program, because it

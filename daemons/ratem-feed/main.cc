@@ -36,6 +36,7 @@
 #include "net/fragments.h"
 #include "node/modality_node.h"
 #include "ratem.pb.h"
+#include "session_keys.h"
 #include "udp_route.h"
 
 namespace {
@@ -283,6 +284,7 @@ class Feeder {
       passes = 1;  // nothing to send: one pass counts the skipped rows
     }
     const double first = stream_.events.front().t;
+    sender_.Handshake(ratem::tools::kHandshakeWait);
     start_ = Clock::now();
     Clock::time_point next_progress = start_ + kProgressEvery;
     for (int pass = 0; passes == 0 || pass < passes; ++pass) {
@@ -297,8 +299,11 @@ class Feeder {
         const Clock::time_point due = start_ + std::chrono::duration_cast<Clock::duration>(
                                                    std::chrono::duration<double>(due_s));
         for (;;) {
-          if (g_interrupted.load())
+          if (g_interrupted.load()) {
+            end_ = Clock::now();
             return false;
+          }
+          sender_.Service();
           const Clock::time_point now = Clock::now();
           if (now >= next_progress) {
             Progress(now);
@@ -314,12 +319,20 @@ class Feeder {
                          : std::nullopt);
       }
     }
+    end_ = Clock::now();
     return true;
   }
 
-  // One line: sent per modality, skipped, send errors, and the elapsed time.
+  // Every datagram carries the MAC of `key` (net::Encode).
   void SetKey(std::optional<ratem::net::Key> key) { key_ = std::move(key); }
+  // Every datagram goes sealed in a session under `keys`, sent as its name.
+  void UseSessions(ratem::tools::SessionKeys keys) {
+    sender_name_ = keys.self.name;
+    sender_.UseSessions(std::move(keys));
+  }
 
+  // One line: sent per modality, skipped, send errors, the datagrams sealed
+  // and not, and the time the sending took.
   std::string Summary(const char* verb) const {
     std::ostringstream o;
     o << "ratem-feed: " << verb << " ";
@@ -331,7 +344,8 @@ class Feeder {
       o << ", skipped " << skipped_ << " unrouted";
     if (sender_.send_errors() > 0)
       o << ", " << sender_.send_errors() << " send errors";
-    o << " in " << Seconds(std::chrono::duration<double>(Clock::now() - start_).count());
+    o << sender_.SessionSummary();
+    o << " in " << Seconds(std::chrono::duration<double>(end_ - start_).count());
     return o.str();
   }
 
@@ -366,7 +380,7 @@ class Feeder {
     }
     bool sent = true;
     for (ratem::wire::Envelope& e : envelopes) {
-      e.set_sender("ratem-feed");
+      e.set_sender(sender_name_);
       e.set_instance(instance_);
       e.set_sequence(sender_.NextSequence(route.destination));
       sent =
@@ -377,9 +391,12 @@ class Feeder {
   }
 
  public:
+  // After the last send: sends what waits for a handshake, and waits for the
+  // kernel's refusals (DatagramSender::Finish).
+  void Finish() { sender_.Finish(); }
   // After the last send: names each destination where nothing listened at
-  // some time (DatagramSender::CheckReached); false when nothing listened
-  // at the end.
+  // some time, or no handshake was answered (DatagramSender::CheckReached);
+  // false when nothing listened at the end, or nothing answered.
   bool CheckReached() { return sender_.CheckReached(std::cerr); }
 
  private:
@@ -391,8 +408,10 @@ class Feeder {
   std::uint64_t samples_split_ = 0;  // SampleFragment.sample of the last sample split
   const std::uint64_t instance_ = ratem::tools::RandomInstance();
   std::optional<ratem::net::Key> key_;
-  double period_ = 0.0;  // seconds of file time between the starts of two passes
+  std::string sender_name_ = "ratem-feed";  // Envelope.sender
+  double period_ = 0.0;                     // seconds of file time between the starts of two passes
   Clock::time_point start_ = Clock::now();
+  Clock::time_point end_ = Clock::now();
   std::uint64_t skipped_ = 0;
 };
 
@@ -421,6 +440,8 @@ int main(int argc, char** argv) {
   bool with_time = false;
   bool skip_unrouted = false;
   std::string key_file;
+  std::string identity_file;
+  std::vector<std::string> accept_files;
   int passes = 1;
   app.add_option("--events", events_file, "events file, header t,modality,event");
   app.add_option("--samples", samples_file, "samples file, header t,modality,v0,v1,...");
@@ -459,7 +480,15 @@ int main(int argc, char** argv) {
       ->capture_default_str()
       ->check(CLI::NonNegativeNumber);
   app.add_option("--key-file", key_file,
-                 "the daemons' input.key_file: every datagram carries its MAC");
+                 "the daemons' input.key_file: every datagram carries its MAC; with --replay also "
+                 "the key the log's inputs were recorded under");
+  app.add_option("--identity", identity_file,
+                 "this feeder's secret identity file (ratemctl keygen --identity NAME FILE): "
+                 "every datagram goes sealed in a session, sent as NAME; the daemons list "
+                 "FILE.pub in input.sensor_keys");
+  app.add_option("--accept", accept_files,
+                 "with --identity: a daemon's public identity file (the .pub of its "
+                 "identity.key_file) (may repeat)");
   app.add_flag("--skip-unrouted", skip_unrouted,
                "skip (and count) rows of modalities without a --to instead of failing");
   try {
@@ -505,6 +534,17 @@ int main(int argc, char** argv) {
     std::vector<Route> routes;
     for (const std::string& t : to)
       routes.push_back(ParseRoute(io, t));
+    // With --replay, --key-file may open the log while --identity seals the
+    // wire; else the two are two ways to key the wire.
+    ratem::tools::SessionFlags session_flags;
+    session_flags.identity_file = identity_file;
+    session_flags.accept_files = accept_files;
+    // The shared key seals sessions once ratemd runs them on input.key_file;
+    // until then it adds its MAC, and is here to be refused with --identity.
+    if (replay_file.empty() && !identity_file.empty())
+      session_flags.key_file = key_file;
+    std::optional<ratem::tools::SessionKeys> sessions =
+        ratem::tools::LoadSessionKeys(session_flags, "ratem-feed");
     const std::optional<ratem::net::Key> key = ratem::tools::LoadKeyOption(key_file);
     Items items;
     if (!replay_file.empty()) {
@@ -557,8 +597,14 @@ int main(int argc, char** argv) {
       items = FromSamples(ratem::io::ReadUciSonar(uci_file, "sonar", uci_rate));
     }
     feeder.emplace(io, std::move(items), std::move(routes), skip_unrouted);
-    feeder->SetKey(key);
+    if (sessions)
+      feeder->UseSessions(std::move(*sessions));
+    else
+      feeder->SetKey(key);
   } catch (const SetupError& e) {
+    std::cerr << "ratem-feed: " << e.what() << "\n";
+    return 2;
+  } catch (const ratem::tools::SessionUsageError& e) {
     std::cerr << "ratem-feed: " << e.what() << "\n";
     return 2;  // usage: 2; a file that cannot be read or sent: 1 (README, "Exit codes")
   } catch (const std::exception& e) {
@@ -570,6 +616,7 @@ int main(int argc, char** argv) {
   std::signal(SIGTERM, OnSignal);
   try {
     const bool finished = feeder->Run(speed, with_time, passes);
+    feeder->Finish();
     std::cerr << feeder->Summary(finished ? "sent" : "interrupted after") << "\n";
     if (!feeder->CheckReached())
       return 1;

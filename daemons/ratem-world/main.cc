@@ -44,6 +44,7 @@
 #include "net/codec.h"
 #include "net/fragments.h"
 #include "ratem.pb.h"
+#include "session_keys.h"
 #include "udp_route.h"
 #include "world/world.h"
 
@@ -148,7 +149,7 @@ class Sender {
     for (ratem::wire::Envelope& e :
          ratem::net::SplitSample(values_, with_time ? std::optional<double>(s.t) : std::nullopt,
                                  g ? &*g : nullptr, ++samples_split_)) {
-      e.set_sender("ratem-world");
+      e.set_sender(sender_name_);
       e.set_instance(instance_);
       e.set_sequence(sender_.NextSequence(route.destination));
       sent =
@@ -158,10 +159,25 @@ class Sender {
   }
 
   std::uint64_t send_errors() const { return sender_.send_errors(); }
+  // With sessions: the datagrams sealed and not (DatagramSender), else "".
+  std::string SessionSummary() const { return sender_.SessionSummary(); }
+  // Before the first sample: the handshakes (DatagramSender::Handshake).
+  void Handshake() { sender_.Handshake(ratem::tools::kHandshakeWait); }
+  // While waiting: the handshakes' answers and retries.
+  void Service() { sender_.Service(); }
+  // After the last sample: sends what waits for a handshake, and waits for
+  // the kernel's refusals (DatagramSender::Finish).
+  void Finish() { sender_.Finish(); }
   // After the last sample (DatagramSender::CheckReached): false when nothing
-  // listened on a --to at the end.
+  // listened on a --to at the end, or no handshake was answered.
   bool CheckReached() { return sender_.CheckReached(std::cerr); }
+  // Every datagram carries the MAC of `key` (net::Encode).
   void SetKey(std::optional<ratem::net::Key> key) { key_ = std::move(key); }
+  // Every datagram goes sealed in a session under `keys`, sent as its name.
+  void UseSessions(ratem::tools::SessionKeys keys) {
+    sender_name_ = keys.self.name;
+    sender_.UseSessions(std::move(keys));
+  }
 
  private:
   ratem::tools::DatagramSender sender_;
@@ -169,8 +185,9 @@ class Sender {
   bool any_ = false;
   const std::uint64_t instance_ = ratem::tools::RandomInstance();
   std::optional<ratem::net::Key> key_;
-  std::uint64_t samples_split_ = 0;  // SampleFragment.sample of the last sample split
-  std::vector<float> values_;        // the sample being sent, as floats
+  std::string sender_name_ = "ratem-world";  // Envelope.sender
+  std::uint64_t samples_split_ = 0;          // SampleFragment.sample of the last sample split
+  std::vector<float> values_;                // the sample being sent, as floats
 };
 
 const std::vector<std::string> kPosesHeader = {"t", "modality", "x",
@@ -218,6 +235,8 @@ struct Args {
   bool no_external = false;
   bool with_time = false;
   std::string key_file;
+  std::string identity_file;
+  std::vector<std::string> accept_files;
   std::string config_file;
 };
 
@@ -260,6 +279,13 @@ std::optional<int> ParseArgs(int argc, char** argv, Args& args) {
   app.add_flag("--no-external", args.no_external, "do not produce the external sensor");
   app.add_option("--key-file", args.key_file,
                  "the daemons' input.key_file: every datagram carries its MAC");
+  app.add_option("--identity", args.identity_file,
+                 "this simulator's secret identity file (ratemctl keygen --identity NAME FILE): "
+                 "every datagram goes sealed in a session, sent as NAME; the daemons list "
+                 "FILE.pub in input.sensor_keys");
+  app.add_option("--accept", args.accept_files,
+                 "with --identity: a daemon's public identity file (the .pub of its "
+                 "identity.key_file) (may repeat)");
   app.add_flag("--with-time", args.with_time,
                "set each datagram's t_s to the sample's virtual time");
   ratem::config::CommandLine command_line(app, schema, &args.config_file,
@@ -319,7 +345,19 @@ void SetUpWorldAndSender(const Args& args, asio::io_context& io, Setup& setup) {
     }
   }
   setup.sender.emplace(io, routes);
-  setup.sender->SetKey(ratem::tools::LoadKeyOption(args.key_file));
+  ratem::tools::SessionFlags flags;
+  flags.identity_file = args.identity_file;
+  flags.accept_files = args.accept_files;
+  // The shared key seals sessions once ratemd runs them on input.key_file;
+  // until then it adds its MAC, and is here to be refused with --identity.
+  if (!args.identity_file.empty())
+    flags.key_file = args.key_file;
+  if (std::optional<ratem::tools::SessionKeys> keys =
+          ratem::tools::LoadSessionKeys(flags, "ratem-world")) {
+    setup.sender->UseSessions(std::move(*keys));
+  } else {
+    setup.sender->SetKey(ratem::tools::LoadKeyOption(args.key_file));
+  }
 }
 
 // Writes the walls file.
@@ -377,16 +415,20 @@ void OpenOutputs(const Args& args, Setup& setup) {
 }
 
 // Sets up everything. Returns the exit code of a failure (reported): 2 for a
-// bad argument, 1 for an output file.
+// bad argument, 1 for a key or identity file that cannot be used, or an
+// output file.
 std::optional<int> SetUp(const Args& args, asio::io_context& io, Setup& setup) {
   try {
     SetUpWorldAndSender(args, io, setup);
   } catch (const UsageError& e) {
     std::cerr << "ratem-world: " << e.what() << "\n";
     return 2;
-  } catch (const std::runtime_error& e) {
+  } catch (const ratem::tools::SessionUsageError& e) {
     std::cerr << "ratem-world: " << e.what() << "\n";
     return 2;
+  } catch (const std::runtime_error& e) {
+    std::cerr << "ratem-world: " << e.what() << "\n";
+    return 1;
   }
   try {
     OpenOutputs(args, setup);
@@ -455,6 +497,7 @@ void RunLoop(const Args& args, Clock::time_point start, Setup& setup, Outcome& o
           progress(now);
         if (now >= due)
           break;
+        sender.Service();
         std::this_thread::sleep_until(std::min({due, next_progress, now + kSleepSlice}));
       }
     }
@@ -496,6 +539,8 @@ void PrintSummary(const Args& args, const Setup& setup, const Outcome& out, doub
     << CountsText(counts, *setup.sender, args.options.external);
   if (setup.sender->send_errors() > 0)
     o << "; " << setup.sender->send_errors() << " send errors";
+  if (const std::string sealed = setup.sender->SessionSummary(); !sealed.empty())
+    o << ";" << sealed.substr(1);
   std::snprintf(numbers, sizeof numbers, "%.1f", share);
   o << "; robot in the external sensor's range for " << numbers << " % of samples; robot at "
     << PoseText(setup.sim->robot_pose());
@@ -516,6 +561,8 @@ int main(int argc, char** argv) {
 
   std::signal(SIGINT, OnSignal);
   std::signal(SIGTERM, OnSignal);
+  if (setup.sender->any())
+    setup.sender->Handshake();
   const Clock::time_point start = Clock::now();
   Outcome out;
   try {
@@ -525,7 +572,10 @@ int main(int argc, char** argv) {
     return 1;
   }
 
-  PrintSummary(args, setup, out, std::chrono::duration<double>(Clock::now() - start).count());
+  const double elapsed_s = std::chrono::duration<double>(Clock::now() - start).count();
+  if (setup.sender->any())
+    setup.sender->Finish();
+  PrintSummary(args, setup, out, elapsed_s);
   if (setup.sender->any() && !setup.sender->CheckReached())
     return 1;
   return out.interrupted ? 130 : 0;

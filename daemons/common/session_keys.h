@@ -1,0 +1,52 @@
+#pragma once
+
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "net/identity.h"
+
+namespace ratem::tools {
+
+// Who a tool is in its sessions (libratem/net/session.h) and whom it accepts
+// there: its own identity (--identity FILE, from `ratemctl keygen --identity`)
+// with the daemons' public identity files (--accept PUBFILE...), or, in the
+// shared-key mode, net::SharedIdentity of the key file under the tool's own
+// name, accepting every holder of the key (net::SharedAccepted).
+struct SessionKeys {
+  net::Identity self;
+  std::vector<net::PublicIdentity> accepted;
+  // For messages: "identity NAME (FILE)" or "the shared key FILE".
+  std::string how;
+};
+
+// A combination of the session flags that cannot be meant: a usage error
+// (exit 2).
+class SessionUsageError : public std::invalid_argument {
+ public:
+  using std::invalid_argument::invalid_argument;
+};
+
+// The flags of a tool that speaks sessions, by their names in its messages.
+struct SessionFlags {
+  std::string identity_file;              // --identity
+  std::vector<std::string> accept_files;  // --accept (repeatable)
+  std::string key_file;                   // the shared key (--key-file)
+  std::string key_flag = "--key-file";    // its name on this tool's command line
+};
+
+// The keys the flags give; nullopt when none is given (the port is plain).
+// `shared_name` is the tool's name in the shared-key mode ("ratem-feed").
+// Throws SessionUsageError for --identity without --accept, --accept without
+// --identity, or --identity together with the shared key; std::runtime_error
+// naming the file for a file that cannot be used.
+std::optional<SessionKeys> LoadSessionKeys(const SessionFlags& flags, std::string_view shared_name);
+
+// The hint for a handshake nobody answered: which key the other side must
+// accept, and where it lists it (`their_keys`, e.g. "input.sensor_keys /
+// input.key_file").
+std::string NoAnswerHint(const std::string& address, std::string_view their_keys);
+
+}  // namespace ratem::tools
