@@ -246,15 +246,23 @@ Daemon::Daemon(asio::io_context& io, const DaemonOptions& options)
   // Sessions on every port with identities or a shared key.
   const std::optional<net::Identity> identity = LoadIdentity(options_);
   const std::string name = options_.node.name;
+  std::vector<std::string> missing;
   const auto secure = [&](net::UdpTransport& inner, net::SessionRole role,
                           const std::vector<std::string>& keys, const std::string& key_file,
                           std::size_t max_remotes) -> std::unique_ptr<net::SecureTransport> {
     net::Identity self;
     std::vector<net::PublicIdentity> accepted;
+    missing.clear();
     if (!keys.empty()) {
       self = *identity;
-      for (const std::string& f : keys)
-        accepted.push_back(net::LoadPublicFile(f));
+      for (const std::string& f : keys) {
+        // A file not there yet (a daemon of this host that has not started
+        // yet writes it) is taken when it appears; a bad one stops us.
+        if (std::filesystem::exists(f))
+          accepted.push_back(net::LoadPublicFile(f));
+        else
+          missing.push_back(f);
+      }
     } else if (!key_file.empty()) {
       const net::Key key = net::LoadKeyFile(key_file);
       self = net::SharedIdentity(key, name);
@@ -274,9 +282,18 @@ Daemon::Daemon(asio::io_context& io, const DaemonOptions& options)
     so.handshake_retry_s = std::min(1.0, options_.net.heartbeat_ms / 1000.0);
     so.source_rate_hz = std::max(5.0, 3.0 / so.handshake_retry_s);
     so.max_remotes = max_remotes;
-    return std::make_unique<net::SecureTransport>(
+    auto t = std::make_unique<net::SecureTransport>(
         inner, clock_, std::move(self), std::move(accepted), so,
         [name](net::LogLevel level, const std::string& line) { Log(level, name + ": " + line); });
+    for (const std::string& f : missing) {
+      spdlog::warn(
+          "{}: the public identity file {} (the {} port's accepted keys) is not there "
+          "yet: it is taken once it appears (copy it there, or start the daemon that "
+          "writes it with this state directory)",
+          name, f, net::SessionRoleName(role));
+      pending_keys_.push_back({t.get(), f, net::SessionRoleName(role), false});
+    }
+    return t;
   };
   const std::size_t max_peers = static_cast<std::size_t>(options_.net.max_peers) +
                                 static_cast<std::size_t>(options_.net.max_candidates) +
@@ -382,9 +399,33 @@ void Daemon::Stop() {
 // cancels it (its expiry and the signal were found in the same pass of the
 // loop): it then does nothing and arms nothing, or the loop never runs out of
 // work and the daemon never exits.
+void Daemon::TakePendingKeys() {
+  for (auto it = pending_keys_.begin(); it != pending_keys_.end();) {
+    if (!std::filesystem::exists(it->path)) {
+      ++it;
+      continue;
+    }
+    try {
+      const net::PublicIdentity id = net::LoadPublicFile(it->path);
+      it->transport->Accept(id);
+      spdlog::info("{}: the {} port accepts \"{}\" ({}) from now on", options_.node.name, it->port,
+                   id.name, it->path);
+      it = pending_keys_.erase(it);
+    } catch (const std::exception& e) {
+      // Half written, or bad: said once, tried again every heartbeat.
+      if (!it->failed)
+        spdlog::error("{}: {}", options_.node.name, e.what());
+      it->failed = true;
+      ++it;
+    }
+  }
+}
+
 void Daemon::OnHeartbeatTimer() {
   if (stopped_)
     return;
+  if (!pending_keys_.empty())
+    TakePendingKeys();
   node_->OnHeartbeat(clock_.Now());
   heartbeat_timer_.expires_after(std::chrono::milliseconds(options_.net.heartbeat_ms));
   heartbeat_timer_.async_wait([this](const boost::system::error_code& ec) {

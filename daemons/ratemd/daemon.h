@@ -45,6 +45,8 @@ class Daemon {
  private:
   void OpenOutput(std::vector<net::Endpoint>* outputs);
   void OnHeartbeatTimer();
+  // Loads the public identity files that were missing at start, as they appear.
+  void TakePendingKeys();
   void OnSnapshotTimer();
   void OnWatchdogTimer();
   // False when the snapshot could not be written (logged).
@@ -64,6 +66,13 @@ class Daemon {
   std::unique_ptr<net::SecureTransport> secure_peer_;
   std::unique_ptr<net::SecureTransport> secure_input_;
   std::unique_ptr<net::SecureTransport> secure_output_;
+  struct PendingKey {
+    net::SecureTransport* transport;
+    std::string path;
+    const char* port;
+    bool failed;  // its error was logged
+  };
+  std::vector<PendingKey> pending_keys_;
   boost::asio::steady_timer heartbeat_timer_;
   boost::asio::steady_timer snapshot_timer_;
   boost::asio::steady_timer watchdog_timer_;

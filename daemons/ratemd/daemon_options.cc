@@ -77,12 +77,13 @@ void BindDaemonOptions(config::Schema& s, DaemonOptions* o) {
   s.Bind("net.peer_timeout_ms", &o->net.peer_timeout_ms,
          "a peer not heard for this many milliseconds is not alive");
   s.Bind("net.key_file", &o->net.key_file,
-         "file of the peers' shared 32-byte key (ratemctl keygen); empty: no MAC, loopback only");
+         "file of the peers' shared 32-byte key (ratemctl keygen): sessions under it; instead of "
+         "net.peer_keys; neither: no authentication, loopback only");
   s.Bind("net.peer_keys", &o->net.peer_keys,
          "public identity files of the peers (ratemctl keygen --identity); sessions under "
          "identity.key_file; instead of net.key_file");
   s.Bind("net.allow_unauthenticated", &o->net.allow_unauthenticated,
-         "without net.key_file, allow a listen or multicast address off loopback");
+         "without net.peer_keys or net.key_file, allow a listen or multicast address off loopback");
   s.Bind("net.max_peers", &o->net.max_peers, "peers kept, alive or not, 1..4096");
   s.Bind("net.max_candidates", &o->net.max_candidates,
          "addresses learned from Hellos still to greet, 0..4096");
@@ -103,11 +104,12 @@ void BindDaemonOptions(config::Schema& s, DaemonOptions* o) {
   s.Bind("input.deadline_us", &o->input.deadline_us,
          "microseconds; an input processed slower is a deadline miss");
   s.Bind("input.key_file", &o->input.key_file,
-         "file of the sensor port's 32-byte key; empty: no MAC, loopback only");
+         "file of the sensor port's shared 32-byte key: sessions under it; instead of "
+         "input.sensor_keys; neither: no authentication, loopback only");
   s.Bind("input.sensor_keys", &o->input.sensor_keys,
          "public identity files of the feeders; instead of input.key_file");
   s.Bind("input.allow_unauthenticated", &o->input.allow_unauthenticated,
-         "without input.key_file, allow a listen address off loopback");
+         "without input.sensor_keys or input.key_file, allow a listen address off loopback");
   s.Bind("input.max_skew_s", &o->input.max_skew_s,
          "an input or activation time further than this from the clock (with sample time: from "
          "where the last 32 inputs put the sample clock) is refused");

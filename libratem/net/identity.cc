@@ -148,12 +148,23 @@ void WriteNewIdentity(const std::string& secret_path, std::string_view name) {
     throw;
   }
   sodium_memzero(secret_text.data(), secret_text.size());
+  // The public half is written aside and linked into place, so that a
+  // daemon waiting for it never reads half of it.
+  const std::string aside = public_path + ".new-" + std::to_string(::getpid());
+  ::unlink(aside.c_str());
   try {
-    WriteExclusive(public_path, FormatPublic({std::string(name), id.public_key}), 0644,
+    WriteExclusive(aside, FormatPublic({std::string(name), id.public_key}), 0644,
                    "public identity file");
   } catch (...) {
     ::unlink(secret_path.c_str());
     throw;
+  }
+  const int linked = ::link(aside.c_str(), public_path.c_str());
+  const int error = errno;
+  ::unlink(aside.c_str());
+  if (linked != 0) {
+    ::unlink(secret_path.c_str());
+    throw std::runtime_error("public identity file " + public_path + ": " + std::strerror(error));
   }
 }
 

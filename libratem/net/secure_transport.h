@@ -42,6 +42,7 @@ class SecureTransport final : public Transport {
   const Sessions& sessions() const { return sessions_; }
   // Forgets the sessions with `to`.
   void Drop(const Endpoint& to) { sessions_.Drop(to); }
+  void Accept(const PublicIdentity& id) { sessions_.Accept(id); }
 
  private:
   Transport& inner_;

@@ -201,8 +201,6 @@ Sessions::Sessions(Identity self, std::vector<PublicIdentity> accepted,
       source_limit_(options.source_rate_hz, options.max_sources) {
   EnsureSodiumReady();
   options_.Validate();
-  if (accepted_.empty())
-    throw std::invalid_argument("a session port needs at least one accepted key");
   if (!IsValidModalityName(self_.name))
     throw std::invalid_argument("identity name \"" + self_.name + "\" is not a modality name");
   tokens_ = options_.handshake_rate_hz;
@@ -768,6 +766,10 @@ void Sessions::Tick(Time now, double wall) {
       ++it;
     }
   }
+}
+
+void Sessions::Accept(const PublicIdentity& id) {
+  accepted_.push_back(id);
 }
 
 void Sessions::Drop(const Endpoint& to_given) {

@@ -116,8 +116,8 @@ class Sessions {
   using Deliver = std::function<void(const Opened&)>;
   using Log = std::function<void(const std::string&)>;
 
-  // `accepted`: whom this port takes, as initiator or responder. Throws
-  // std::invalid_argument for bad options or an empty accepted list.
+  // `accepted`: whom this port takes, as initiator or responder (none yet:
+  // Accept adds them). Throws std::invalid_argument for bad options.
   Sessions(Identity self, std::vector<PublicIdentity> accepted, const SessionOptions& options,
            Emit emit, Log log = {});
 
@@ -133,6 +133,8 @@ class Sessions {
   void Tick(Time now, double wall);
   // Forget every session with `to` (a peer said Bye, a test's restart).
   void Drop(const Endpoint& to);
+  // Accepts `id` from now on, beside the others.
+  void Accept(const PublicIdentity& id);
 
   const SessionCounters& counters() const { return counters_; }
   // Addresses with a confirmed, unexpired session.

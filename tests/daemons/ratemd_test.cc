@@ -1309,10 +1309,10 @@ TEST(RatemdTest, DropsAreLoggedByReasonAndSource) {
   EXPECT_NE(pb->Log().find(": bad_mac, on the peer port"), std::string::npos) << pb->Log();
 }
 
-// The shipped configs start as written for a user who is not root: the key
-// and the snapshot go under ~/.local/state/ratem, the key written by
-// whichever daemon starts first (mode 0600) and shared by the others. Run
-// as nobody when the test runs as root. The ports are the test's own, so
+// The shipped configs start as written for a user who is not root: the
+// identities and the snapshots go under ~/.local/state/ratem, each daemon
+// writing its own identity (mode 0600) and its .pub, which the others take
+// as it appears. Run as nobody when the test runs as root. The ports are the test's own, so
 // that parallel tests do not collide; every other key is the file's.
 TEST(RatemdTest, ShippedConfigsStartAsAUser) {
   TempDir dir;
@@ -1352,21 +1352,27 @@ TEST(RatemdTest, ShippedConfigsStartAsAUser) {
   }
   const fs::path state = home / ".local/state/ratem";
   struct stat st {};
-  ASSERT_EQ(::stat((state / "ratem.key").c_str(), &st), 0);
-  EXPECT_EQ(st.st_mode & 0777, 0600u);
+  for (const std::string& m : modalities) {
+    ASSERT_EQ(::stat((state / (m + ".id")).c_str(), &st), 0) << m;
+    EXPECT_EQ(st.st_mode & 0777, 0600u) << m;
+    EXPECT_EQ(net::LoadPublicFile((state / (m + ".id.pub")).string()).name, m);
+  }
   ASSERT_EQ(::stat(state.c_str(), &st), 0);
   EXPECT_EQ(st.st_mode & 0777, 0700u);
-  std::size_t wrote = 0;
-  for (auto& d : daemons) {
+  for (std::size_t i = 0; i < modalities.size(); ++i) {
+    auto& d = daemons[i];
     d->Signal(SIGTERM);
     EXPECT_EQ(d->Wait(milliseconds(5000)), 0) << d->Log();
-    wrote +=
-        d->Log().find("wrote a new key to " + (state / "ratem.key").string()) != std::string::npos;
+    EXPECT_NE(d->Log().find("wrote a new identity \"" + modalities[i] + "\" to " +
+                            (state / (modalities[i] + ".id")).string()),
+              std::string::npos)
+        << d->Log();
+    EXPECT_NE(d->Log().find("peer port: sessions with identities (2 keys)"), std::string::npos)
+        << d->Log();
     EXPECT_NE(d->Log().find("relative paths are under the state directory " + state.string()),
               std::string::npos)
         << d->Log();
   }
-  EXPECT_EQ(wrote, 1u) << "one daemon writes the key, the others read it";
   for (const std::string& m : modalities)
     EXPECT_TRUE(fs::exists(state / (m + ".snp"))) << m;
 }
