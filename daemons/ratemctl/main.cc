@@ -33,7 +33,10 @@
 #include "mapping/temporal_map.h"
 #include "net/codec.h"
 #include "net/identity.h"
+#include "net/session.h"
+#include "net/udp_transport.h"
 #include "ratem.pb.h"
+#include "session_keys.h"
 
 namespace {
 
@@ -620,13 +623,38 @@ class StopSignals {
   struct sigaction old_term_ {};
 };
 
+double SteadySeconds() {
+  return std::chrono::duration<double>(Clock::now().time_since_epoch()).count();
+}
+double WallSeconds() {
+  return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
+}
+
+// What `ratemctl listen` was asked.
+struct ListenArgs {
+  std::string address;
+  std::string interface = "127.0.0.1";
+  bool json = false;
+  int count = 0;
+  int timeout_ms = 0;
+  std::string key_file;
+  std::string identity_file;
+  std::vector<std::string> accept_files;
+};
+
 // `ratemctl listen ADDR`: prints each result a daemon publishes to ADDR (its
 // output.to, or output.multicast joined on `interface`); `count` results, 0:
 // until SIGINT or SIGTERM, which stop it (exit 0) once the results waiting
 // in its socket are printed. Each line is flushed as it is written. Exits 1
-// when nothing came within `timeout_ms` (0: wait for ever).
-int RunListen(const std::string& address, const std::string& interface, bool json, int count,
-              int timeout_ms, const std::string& key_file) {
+// when nothing came within `timeout_ms` (0: wait for ever). With --identity
+// and --accept it is the responder of the daemons' sessions (role results):
+// it takes only results sealed in a session with a daemon it accepts, sent
+// under the name the session is bound to, each once.
+int RunListen(const ListenArgs& args) {
+  const std::string& address = args.address;
+  const bool json = args.json;
+  const int count = args.count;
+  const int timeout_ms = args.timeout_ms;
   const auto hp = ratem::net::ParseHostPort(address);
   if (!hp)
     throw UsageError("listen: '" + address + "' is not HOST:PORT");
@@ -634,9 +662,28 @@ int RunListen(const std::string& address, const std::string& interface, bool jso
   const asio::ip::address a = asio::ip::make_address(hp->host, ec);
   if (ec)
     throw UsageError("listen: '" + hp->host + "' is not a numeric IP address");
+  ratem::tools::SessionFlags flags;
+  flags.identity_file = args.identity_file;
+  flags.accept_files = args.accept_files;
+  // The shared key seals sessions once ratemd runs them on output.key_file;
+  // until then it checks the results' MACs, and is here to be refused with
+  // --identity.
+  if (!args.identity_file.empty())
+    flags.key_file = args.key_file;
+  std::optional<ratem::tools::SessionKeys> keys;
+  try {
+    keys = ratem::tools::LoadSessionKeys(flags, "ratemctl");
+  } catch (const ratem::tools::SessionUsageError& e) {
+    throw UsageError(std::string("listen: ") + e.what());
+  }
+  if (keys && a.is_multicast()) {
+    throw UsageError(
+        "listen: sessions are with one address: give the unicast address the "
+        "daemon's output.to names, not a multicast group");
+  }
   std::optional<ratem::net::Key> key;
-  if (!key_file.empty())
-    key = ratem::net::LoadKeyFile(key_file);
+  if (!keys && !args.key_file.empty())
+    key = ratem::net::LoadKeyFile(args.key_file);
   asio::io_context io;
   udp::socket socket(io);
   const udp::endpoint at(a, hp->port);
@@ -645,7 +692,7 @@ int RunListen(const std::string& address, const std::string& interface, bool jso
     socket.set_option(udp::socket::reuse_address(true));
     socket.bind(at);
     socket.set_option(
-        asio::ip::multicast::join_group(a.to_v4(), asio::ip::make_address_v4(interface)));
+        asio::ip::multicast::join_group(a.to_v4(), asio::ip::make_address_v4(args.interface)));
   } else {
     socket.bind(at, ec);
     if (ec)
@@ -653,7 +700,42 @@ int RunListen(const std::string& address, const std::string& interface, bool jso
   }
   std::array<std::uint8_t, ratem::net::kMaxDatagram + 1> buffer{};
   std::uint64_t bad = 0;
+  std::uint64_t unsealed = 0;
   int n = 0;
+  // The sessions with the daemons, answered on this socket.
+  std::unique_ptr<ratem::net::Sessions> sessions;
+  if (keys) {
+    ratem::net::SessionOptions options;
+    options.role = ratem::net::SessionRole::kResults;
+    sessions = std::make_unique<ratem::net::Sessions>(
+        std::move(keys->self), std::move(keys->accepted), options,
+        [&socket](const ratem::net::Endpoint& to, std::span<const std::uint8_t> bytes) {
+          boost::system::error_code sec;
+          socket.send_to(asio::buffer(bytes.data(), bytes.size()), ratem::net::ToAsio(to), 0, sec);
+        },
+        [](const std::string& line) { std::cerr << "ratemctl: warning: " << line << "\n"; });
+  }
+  const auto print = [&](std::span<const std::uint8_t> bytes, const ratem::net::Key* with,
+                         const std::string* bound) {
+    std::string error;
+    auto m = ratem::net::DecodeResult(bytes.data(), bytes.size(), with, &error);
+    if (!m && bound == nullptr && ratem::net::IsSessionDatagram(bytes)) {
+      error =
+          "a session's handshake or sealed datagram: the daemon's results come in sessions "
+          "(give --identity with --accept, or its output.key_file)";
+    }
+    if (m && bound != nullptr && m->modality != *bound) {
+      error = "sent as \"" + m->modality + "\" in a session of \"" + *bound + "\"";
+      m.reset();
+    }
+    if (!m) {
+      if (bad++ == 0)
+        std::cerr << "ratemctl: dropped a datagram that is not a result: " << error << "\n";
+      return;
+    }
+    std::cout << (json ? ResultJson(*m) : ResultLine(*m)) << "\n" << std::flush;
+    ++n;
+  };
   // One datagram off the socket (non-blocking: poll says when), printed if
   // it is a result; false when there was none.
   socket.non_blocking(true);
@@ -663,16 +745,37 @@ int RunListen(const std::string& address, const std::string& interface, bool jso
     const std::size_t size = socket.receive_from(asio::buffer(buffer), from, 0, rec);
     if (rec)
       return false;
-    std::string error;
-    const auto m = ratem::net::DecodeResult(buffer.data(), size, key ? &*key : nullptr, &error);
-    if (!m) {
-      if (bad++ == 0)
-        std::cerr << "ratemctl: dropped a datagram that is not a result: " << error << "\n";
+    const std::span<const std::uint8_t> bytes(buffer.data(), size);
+    if (!sessions) {
+      print(bytes, key ? &*key : nullptr, nullptr);
       return true;
     }
-    std::cout << (json ? ResultJson(*m) : ResultLine(*m)) << "\n" << std::flush;
-    ++n;
+    const bool sealed = sessions->Receive(
+        ratem::net::FromAsio(from), bytes, SteadySeconds(), WallSeconds(),
+        [&](const ratem::net::Sessions::Opened& o) { print(o.plaintext, nullptr, &o.name); });
+    if (!sealed && unsealed++ == 0) {
+      std::cerr << "ratemctl: dropped a datagram from " << from
+                << " that is not sealed in a session: are the daemon's results under keys "
+                   "(output.listener_keys, output.key_file)?\n";
+    }
     return true;
+  };
+  // Why nothing came, with sessions: what the handshakes say.
+  const auto why_nothing = [&]() -> std::string {
+    if (!sessions)
+      return "";
+    const ratem::net::SessionCounters& c = sessions->counters();
+    if (c.handshakes_completed > 0)
+      return "";
+    if (c.handshakes_answered > 0) {
+      return " (handshakes answered, none confirmed: does the daemon accept this listener's key, "
+             "the .pub of --identity in its output.listener_keys, or its output.key_file?)";
+    }
+    if (c.handshakes_refused > 0) {
+      return " (" + std::to_string(c.handshakes_refused) +
+             " handshakes refused, said above: is the daemon's .pub among --accept?)";
+    }
+    return " (no handshake came: does the daemon's output.to name " + address + "?)";
   };
   // SIGINT and SIGTERM stop the loop, after every result already in the
   // socket is printed: a pipe downstream gets everything that arrived.
@@ -699,7 +802,8 @@ int RunListen(const std::string& address, const std::string& interface, bool jso
       const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
           quiet_since + std::chrono::milliseconds(timeout_ms) - Steady::now());
       if (left.count() <= 0) {
-        std::cerr << "ratemctl: no result at " << address << " within " << timeout_ms << " ms\n";
+        std::cerr << "ratemctl: no result at " << address << " within " << timeout_ms << " ms"
+                  << why_nothing() << "\n";
         return 1;
       }
       wait_ms = static_cast<int>(std::min<long long>(wait_ms, left.count()));
@@ -707,6 +811,8 @@ int RunListen(const std::string& address, const std::string& interface, bool jso
     pollfd p{socket.native_handle(), POLLIN, 0};
     if (::poll(&p, 1, wait_ms) > 0 && take())
       quiet_since = Steady::now();
+    if (sessions)
+      sessions->Tick(SteadySeconds(), WallSeconds());
   }
   return 0;
 }
@@ -812,33 +918,35 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(1, 600000));
   watch->add_flag("--json", watch_json, "one JSON object per refresh, on one line (below)");
 
-  std::string listen_address;
-  std::string listen_interface = "127.0.0.1";
-  std::string listen_key;
-  bool listen_json = false;
-  int listen_count = 0;
-  int listen_timeout_ms = 0;
+  ListenArgs listen_args;
   CLI::App* listen = app.add_subcommand(
       "listen", "print the results a daemon publishes (output.to), one line each, as they come");
   listen
-      ->add_option("ADDR", listen_address,
+      ->add_option("ADDR", listen_args.address,
                    "HOST:PORT to receive at (a daemon's output.to, or "
                    "its output.multicast group)")
       ->required();
-  listen->add_flag("--json", listen_json, "one JSON object per line");
-  listen->add_option("--count", listen_count, "results before exiting; 0: until interrupted")
+  listen->add_flag("--json", listen_args.json, "one JSON object per line");
+  listen->add_option("--count", listen_args.count, "results before exiting; 0: until interrupted")
       ->capture_default_str()
       ->check(CLI::NonNegativeNumber);
   listen
-      ->add_option("--timeout-ms", listen_timeout_ms,
+      ->add_option("--timeout-ms", listen_args.timeout_ms,
                    "exit 1 when no result comes for this long; 0: wait for ever")
       ->capture_default_str()
       ->check(CLI::NonNegativeNumber);
   listen
-      ->add_option("--interface", listen_interface,
+      ->add_option("--interface", listen_args.interface,
                    "IPv4 address of the interface to join a multicast group on")
       ->capture_default_str();
-  listen->add_option("--key-file", listen_key, "the daemons' output.key_file");
+  listen->add_option("--key-file", listen_args.key_file, "the daemons' output.key_file");
+  listen->add_option("--identity", listen_args.identity_file,
+                     "this listener's secret identity file (ratemctl keygen --identity): take "
+                     "results in sessions only; the daemons list FILE.pub in "
+                     "output.listener_keys");
+  listen->add_option("--accept", listen_args.accept_files,
+                     "with --identity: a daemon's public identity file (the .pub of its "
+                     "identity.key_file) (may repeat)");
 
   std::string key_out;
   std::string identity_name;
@@ -912,8 +1020,7 @@ int main(int argc, char** argv) {
     if (map->parsed())
       return ratem::tools::RunMap(map_args);
     if (listen->parsed())
-      return RunListen(listen_address, listen_interface, listen_json, listen_count,
-                       listen_timeout_ms, listen_key);
+      return RunListen(listen_args);
     if (status->parsed())
       return RunStatus(status_target, json, timeout_ms);
     return RunWatch(watch_targets, interval_ms, count, watch_timeout_ms, watch_json);

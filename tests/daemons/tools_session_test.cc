@@ -1,7 +1,7 @@
 // The tools in sessions (libratem/net/session.h, issue 28): ratem-feed and
-// ratem-world seal their inputs for a sensor port. Real processes and UDP
-// sockets on loopback; the daemon's side is net::Sessions in the test
-// (session_peers.h).
+// ratem-world seal their inputs for a sensor port, ratemctl listen takes the
+// results a daemon seals for it. Real processes and UDP sockets on loopback;
+// the daemon's side is net::Sessions in the test (session_peers.h).
 
 #include <gtest/gtest.h>
 #include <sys/stat.h>
@@ -12,6 +12,7 @@
 #include <functional>
 #include <map>
 #include <set>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -177,8 +178,16 @@ TEST(ToolSessionsTest, SessionFlagsThatCannotBeMeantAreUsageErrors) {
     argv.insert(argv.end(), extra.begin(), extra.end());
     return RunCommand(argv, dir.path());
   };
+  const auto listen = [&](std::vector<std::string> extra) {
+    std::vector<std::string> argv = {Binary("ratemctl").string(), "listen",
+                                     "127.0.0.1:" + std::to_string(FreeUdpPort()), "--timeout-ms",
+                                     "100"};
+    argv.insert(argv.end(), extra.begin(), extra.end());
+    return RunCommand(argv, dir.path());
+  };
   for (const auto& run : {std::function<CommandResult(std::vector<std::string>)>(feed),
-                          std::function<CommandResult(std::vector<std::string>)>(world)}) {
+                          std::function<CommandResult(std::vector<std::string>)>(world),
+                          std::function<CommandResult(std::vector<std::string>)>(listen)}) {
     CommandResult r = run({"--identity", feeder.string()});
     EXPECT_EQ(r.code, 2) << r.out;
     EXPECT_NE(r.out.find("--identity needs --accept PUBFILE"), std::string::npos) << r.out;
@@ -286,6 +295,104 @@ TEST(ToolSessionsTest, ReplayOfAKeyedLogGoesInSessions) {
     EXPECT_EQ(got[i].envelope.sender(), "feeder1");
     EXPECT_EQ(got[i].envelope.event_sample().t_s(), 1000.0 + static_cast<double>(i));
   }
+}
+
+// `ratemctl listen` as the responder of a daemon's results: it prints each
+// result sealed for it once (every datagram came twice), drops plain ones and
+// one sent under another name than its session's, and says why nothing
+// comes when its keys do not match.
+TEST(ToolSessionsTest, ListenTakesSealedResultsOnceEach) {
+  TempDir dir;
+  const fs::path daemon = Keygen(dir.path(), "A"), listener = Keygen(dir.path(), "console");
+  const int listen_port = FreeUdpPort();
+  Process listen({Binary("ratemctl").string(), "listen", "127.0.0.1:" + std::to_string(listen_port),
+                  "--json", "--count", "20", "--timeout-ms", "5000", "--identity",
+                  listener.string(), "--accept", Pub(daemon)},
+                 dir.path() / "listen.jsonl");
+  std::this_thread::sleep_for(milliseconds(200));  // bound
+  SessionPort out(net::LoadIdentityFile(daemon.string()), {net::LoadPublicFile(Pub(listener))},
+                  net::SessionRole::kResults);
+  out.set_copies(2);
+  const auto result = [](const std::string& sender, std::uint64_t sequence) {
+    wire::Envelope e;
+    e.set_sender(sender);
+    e.set_instance(42);
+    e.set_sequence(sequence);
+    e.mutable_result()->set_event(static_cast<std::int64_t>(sequence % 4));
+    e.mutable_result()->set_receptor(sequence);
+    return e;
+  };
+  // A plain result and one under another name first: both dropped.
+  const std::vector<std::uint8_t> plain = net::Encode(result("A", 100), nullptr);
+  out.SendPlain(listen_port, plain);
+  out.Send(listen_port, result("B", 101));
+  for (std::uint64_t s = 1; s <= 20; ++s) {
+    out.Send(listen_port, result("A", s));
+    std::this_thread::sleep_for(milliseconds(5));
+  }
+  EXPECT_EQ(listen.Wait(milliseconds(5000)), 0) << listen.Log();
+  std::istringstream lines(listen.Log());
+  std::string line;
+  std::vector<std::uint64_t> sequences;
+  std::string said;
+  while (std::getline(lines, line)) {
+    if (line.rfind("{", 0) != 0) {
+      said += line + "\n";
+      continue;
+    }
+    const Json j = Json::parse(line);
+    EXPECT_EQ(Str(j, "modality"), "A");
+    sequences.push_back(static_cast<std::uint64_t>(Num(j, "sequence")));
+  }
+  std::printf("listen --identity: %zu results printed of 20 sent twice each\n%s", sequences.size(),
+              said.c_str());
+  ASSERT_EQ(sequences.size(), 20u) << listen.Log();
+  for (std::size_t i = 0; i < sequences.size(); ++i)
+    EXPECT_EQ(sequences[i], i + 1);
+  EXPECT_NE(said.find("not sealed in a session"), std::string::npos) << said;
+  EXPECT_NE(said.find("sent as \"B\" in a session of \"A\""), std::string::npos) << said;
+
+  // The daemon's key not among --accept: its handshakes refused, said.
+  const fs::path other = Keygen(dir.path(), "other");
+  const int quiet_port = FreeUdpPort();
+  Process refusing(
+      {Binary("ratemctl").string(), "listen", "127.0.0.1:" + std::to_string(quiet_port), "--count",
+       "1", "--timeout-ms", "1500", "--identity", listener.string(), "--accept", Pub(other)},
+      dir.path() / "refusing.txt");
+  std::this_thread::sleep_for(milliseconds(200));
+  out.Send(quiet_port, result("A", 1));
+  EXPECT_EQ(refusing.Wait(milliseconds(5000)), 1) << refusing.Log();
+  EXPECT_NE(refusing.Log().find("handshakes refused, said above: is the daemon's .pub among "
+                                "--accept?"),
+            std::string::npos)
+      << refusing.Log();
+  EXPECT_NE(refusing.Log().find("is not accepted on the results port"), std::string::npos)
+      << refusing.Log();
+  // A listener without keys says that the results come in sessions.
+  const int plain_port = FreeUdpPort();
+  Process plain_listen(
+      {Binary("ratemctl").string(), "listen", "127.0.0.1:" + std::to_string(plain_port), "--count",
+       "1", "--timeout-ms", "1000"},
+      dir.path() / "plain.txt");
+  std::this_thread::sleep_for(milliseconds(200));
+  out.Send(plain_port, result("A", 1));
+  EXPECT_EQ(plain_listen.Wait(milliseconds(5000)), 1) << plain_listen.Log();
+  EXPECT_NE(plain_listen.Log().find("the daemon's results come in sessions (give --identity with "
+                                    "--accept, or its output.key_file)"),
+            std::string::npos)
+      << plain_listen.Log();
+  // Nothing at all: the timeout says no handshake came.
+  const CommandResult silent = RunCommand(
+      {Binary("ratemctl").string(), "listen", "127.0.0.1:" + std::to_string(FreeUdpPort()),
+       "--timeout-ms", "200", "--identity", listener.string(), "--accept", Pub(daemon)},
+      dir.path());
+  EXPECT_EQ(silent.code, 1);
+  EXPECT_NE(silent.out.find("no handshake came"), std::string::npos) << silent.out;
+  // Sessions are with one address: no multicast group.
+  const CommandResult group = RunCommand({Binary("ratemctl").string(), "listen", "239.255.0.1:7600",
+                                          "--identity", listener.string(), "--accept", Pub(daemon)},
+                                         dir.path());
+  EXPECT_EQ(group.code, 2) << group.out;
 }
 
 }  // namespace
