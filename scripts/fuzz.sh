@@ -16,7 +16,11 @@ seconds=${1:-60}
 CXX=clang++ cmake -S . -B build-fuzz -DCMAKE_BUILD_TYPE=RelWithDebInfo -DRATEM_FUZZ=ON \
   -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g1 -DNDEBUG" \
   -DRATEM_BUILD_TESTS=OFF -DRATEM_BUILD_BENCH=OFF -DRATEM_WERROR=OFF >/dev/null
-targets=(decode snapshot config readers)
+targets=(decode snapshot config readers session)
+# fuzz_session keeps its two parties across inputs, so that most inputs end
+# with more allocated than freed, and libFuzzer would run each again under a
+# leak check (a quarter of the runs); LeakSanitizer still checks at exit.
+declare -A options=([session]="-detect_leaks=0")
 cmake --build build-fuzz -j "$(nproc)" --target "${targets[@]/#/fuzz_}" >/dev/null
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
@@ -24,8 +28,9 @@ mkdir -p build-fuzz/findings
 failed=0
 for t in "${targets[@]}"; do
   mkdir -p "$work/$t"
+  # shellcheck disable=SC2086 # the options are words
   if build-fuzz/tests/fuzz/fuzz_$t -max_total_time="$seconds" -rss_limit_mb=2048 -timeout=10 \
-      -artifact_prefix=build-fuzz/findings/$t- "$work/$t" "tests/fuzz/corpus/$t" \
+      ${options[$t]:-} -artifact_prefix=build-fuzz/findings/$t- "$work/$t" "tests/fuzz/corpus/$t" \
       >"$work/$t.log" 2>&1; then
     echo "fuzz: $t: $(grep -o 'Done [0-9]* runs in [0-9]* second(s)' "$work/$t.log"), no finding"
   else
