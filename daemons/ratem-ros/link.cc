@@ -1,10 +1,14 @@
 #include "link.h"
 
 #include <sys/select.h>
+#include <sys/socket.h>
 
 #include <algorithm>
 #include <boost/asio.hpp>
+#include <cerrno>
+#include <iostream>
 #include <map>
+#include <memory>
 #include <mutex>
 #include <stdexcept>
 #include <utility>
@@ -13,7 +17,10 @@
 #include "io/rosbag_scans.h"
 #include "net/codec.h"
 #include "net/fragments.h"
+#include "net/session.h"
+#include "net/udp_transport.h"
 #include "ratem.pb.h"
+#include "session_keys.h"
 #include "udp_route.h"
 
 namespace ratem::rosbridge {
@@ -48,13 +55,46 @@ udp::endpoint Resolve(asio::io_context& io, const std::string& text, const std::
   return results.begin()->endpoint();
 }
 
+double SteadySeconds() {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+double WallSeconds() {
+  return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
+}
+
+// The session keys of `keys` under the name "ratem-ros"; nullopt for none.
+// Throws std::invalid_argument for a bad combination, std::runtime_error for
+// a file that cannot be used.
+std::optional<tools::SessionKeys> SessionKeysOf(const LinkKeys& keys) {
+  tools::SessionFlags flags;
+  flags.identity_file = keys.identity_file;
+  flags.accept_files = keys.accept_files;
+  flags.key_flag = keys.key_flag;
+  // The shared key seals sessions once ratemd runs them on its key files;
+  // until then it adds its MAC, and is here to be refused with --identity.
+  if (!keys.identity_file.empty())
+    flags.key_file = keys.key_file;
+  return tools::LoadSessionKeys(flags, "ratem-ros");
+}
+
+void SayWarning(const std::string& line) {
+  std::cerr << "ratem-ros: warning: " << line << std::endl;
+}
+
 }  // namespace
 
 struct SensorLink::State {
   asio::io_context io;
   std::string address;
   udp::socket socket{io};
+  net::Endpoint at;  // the daemon, as the sessions know it
   std::optional<net::Key> key;
+  std::unique_ptr<net::Sessions> sessions;
+  std::string how;            // SessionKeys::how
+  std::uint64_t emitted = 0;  // datagrams the sessions emitted, longer than an empty one
+  bool emit_ok = true;        // the sends of the datagram being handed over
+  bool answered = false;      // a session was ever confirmed
+  std::vector<std::uint8_t> received;
   const std::uint64_t instance = tools::RandomInstance();
   std::uint64_t sequence = 0;
   std::uint64_t samples_split = 0;
@@ -67,13 +107,13 @@ struct SensorLink::State {
   // One datagram; false when refused or failed. A refusal reports an ICMP
   // error for an earlier datagram instead of sending this one, so this one
   // goes again once.
-  bool SendDatagram() {
+  bool SendDatagram(std::span<const std::uint8_t> datagram) {
     boost::system::error_code ec;
-    socket.send(asio::buffer(bytes), 0, ec);
+    socket.send(asio::buffer(datagram.data(), datagram.size()), 0, ec);
     if (ec == asio::error::connection_refused) {
       ++counters.refused;
       refusing = true;
-      socket.send(asio::buffer(bytes), 0, ec);
+      socket.send(asio::buffer(datagram.data(), datagram.size()), 0, ec);
     }
     if (ec == asio::error::connection_refused) {
       ++counters.refused;
@@ -83,18 +123,65 @@ struct SensorLink::State {
       ++counters.send_errors;
       return false;
     }
-    ++counters.datagrams;
     return true;
+  }
+
+  // With sessions: what waits on the socket, into them; then their retries.
+  // True when a refusal was pending (counted).
+  bool Poll() {
+    bool refused = false;
+    for (int n = 0; n < 256; ++n) {
+      const ssize_t size =
+          ::recv(socket.native_handle(), received.data(), received.size(), MSG_DONTWAIT);
+      if (size < 0) {
+        if (errno == EINTR)
+          continue;
+        if (errno != ECONNREFUSED)
+          break;  // nothing more
+        ++counters.refused;
+        refusing = true;
+        refused = true;
+        continue;
+      }
+      sessions->Receive(at, std::span<const std::uint8_t>(received.data(), size), SteadySeconds(),
+                        WallSeconds(), {});
+      answered = answered || sessions->HasSession(at, SteadySeconds());
+    }
+    sessions->Tick(SteadySeconds(), WallSeconds());
+    return refused;
   }
 };
 
-SensorLink::SensorLink(const std::string& to, const std::string& key_file)
+SensorLink::SensorLink(const std::string& to, const LinkKeys& keys)
     : state_(std::make_unique<State>()) {
-  const udp::endpoint endpoint = Resolve(state_->io, to, "--to", false);
-  state_->address = to;
-  state_->key = tools::LoadKeyOption(key_file);
-  state_->socket.open(endpoint.protocol());
-  state_->socket.connect(endpoint);
+  State& s = *state_;
+  const udp::endpoint endpoint = Resolve(s.io, to, "--to", false);
+  s.address = to;
+  s.at = net::Normalise(net::FromAsio(endpoint));
+  std::optional<tools::SessionKeys> session_keys = SessionKeysOf(keys);
+  if (!session_keys)
+    s.key = tools::LoadKeyOption(keys.key_file);
+  s.socket.open(endpoint.protocol());
+  s.socket.connect(endpoint);
+  if (!session_keys)
+    return;
+  net::SessionOptions options;
+  options.role = net::SessionRole::kSensor;
+  s.how = session_keys->how;
+  s.counters.sessions = true;
+  s.received.resize(net::kMaxDatagram + 1);
+  s.sessions = std::make_unique<net::Sessions>(
+      std::move(session_keys->self), std::move(session_keys->accepted), options,
+      [&s](const net::Endpoint&, std::span<const std::uint8_t> datagram) {
+        // Only the daemon is ever written to.
+        if (datagram.size() > net::kSealOverhead)
+          ++s.emitted;
+        s.emit_ok = s.SendDatagram(datagram) && s.emit_ok;
+      },
+      SayWarning);
+  // The handshake at once: an empty datagram, which the daemon delivers as
+  // nothing, starts it.
+  s.sessions->Send(s.at, {}, SteadySeconds(), WallSeconds());
 }
 
 SensorLink::~SensorLink() = default;
@@ -116,13 +203,23 @@ std::optional<std::string> SensorLink::Send(const io::ros1::LaserScanFields& sca
   const bool fragmented = s.values.size() > net::kMaxSampleValues;
   std::vector<wire::Envelope> envelopes = net::SplitSample(
       s.values, scan.stamp_s, &geometry, fragmented ? ++s.samples_split : s.samples_split);
-  bool sent = true;
+  // With sessions a refusal comes to the poll, not to a send.
+  bool sent = !(s.sessions && s.Poll());
   for (wire::Envelope& e : envelopes) {
-    e.set_sender("ratem-ros");
+    e.set_sender(s.sessions ? s.sessions->self().name : std::string("ratem-ros"));
     e.set_instance(s.instance);
     e.set_sequence(++s.sequence);
     net::EncodeInto(e, s.key ? &*s.key : nullptr, s.bytes);
-    sent = s.SendDatagram() && sent;
+    if (s.sessions) {
+      ++s.counters.datagrams;
+      s.emit_ok = true;
+      s.sessions->Send(s.at, s.bytes, SteadySeconds(), WallSeconds());
+      sent = s.emit_ok && sent;
+    } else if (s.SendDatagram(s.bytes)) {
+      ++s.counters.datagrams;
+    } else {
+      sent = false;
+    }
   }
   if (!sent) {
     return "nothing listens on " + s.address + " (connection refused)";
@@ -137,6 +234,8 @@ std::optional<std::string> SensorLink::Send(const io::ros1::LaserScanFields& sca
 bool SensorLink::PollRefused() {
   std::lock_guard lock(state_->mutex);
   State& s = *state_;
+  if (s.sessions)
+    return s.Poll() && s.counters.datagrams > 0;
   if (s.counters.datagrams == 0)
     return false;
   // A pending ICMP error is reported by the next call on the socket.
@@ -159,7 +258,27 @@ bool SensorLink::refusing() const {
 
 SensorLink::Counters SensorLink::counters() const {
   std::lock_guard lock(state_->mutex);
-  return state_->counters;
+  const State& s = *state_;
+  Counters c = s.counters;
+  if (s.sessions) {
+    // What the sessions emitted beyond an empty datagram: the handshakes'
+    // messages and the datagrams sealed.
+    const net::SessionCounters& sc = s.sessions->counters();
+    c.sealed = s.emitted - sc.handshakes_initiated - sc.handshakes_answered;
+    c.handshakes_refused = sc.handshakes_refused;
+  }
+  return c;
+}
+
+std::optional<std::string> SensorLink::NoSession() const {
+  std::lock_guard lock(state_->mutex);
+  const State& s = *state_;
+  if (!s.sessions || s.answered)
+    return std::nullopt;
+  std::string hint = tools::NoAnswerHint(s.address, "input.sensor_keys / input.key_file");
+  if (s.sessions->counters().handshakes_refused > 0)
+    hint += " Or its answer was refused here (said above): is its .pub among --accept?";
+  return hint + " (" + s.how + ")";
 }
 
 const std::string& SensorLink::address() const {
@@ -170,6 +289,7 @@ struct ResultLink::State {
   asio::io_context io;
   udp::socket socket{io};
   std::optional<net::Key> key;
+  std::unique_ptr<net::Sessions> sessions;  // with the daemons, answered on `socket`
   std::vector<std::uint8_t> buffer = std::vector<std::uint8_t>(net::kMaxDatagram + 1);
   // The last sequence number per daemon (modality) and instance.
   std::map<std::pair<std::string, std::uint64_t>, std::uint64_t> last_sequence;
@@ -178,16 +298,31 @@ struct ResultLink::State {
   mutable std::mutex mutex;
 };
 
-ResultLink::ResultLink(const std::string& listen, const std::string& key_file)
+ResultLink::ResultLink(const std::string& listen, const LinkKeys& keys)
     : state_(std::make_unique<State>()) {
-  const udp::endpoint endpoint = Resolve(state_->io, listen, "--results-listen", true);
-  state_->key = tools::LoadKeyOption(key_file);
+  State& s = *state_;
+  const udp::endpoint endpoint = Resolve(s.io, listen, "--results-listen", true);
+  std::optional<tools::SessionKeys> session_keys = SessionKeysOf(keys);
+  if (!session_keys)
+    s.key = tools::LoadKeyOption(keys.key_file);
   boost::system::error_code ec;
-  state_->socket.open(endpoint.protocol(), ec);
+  s.socket.open(endpoint.protocol(), ec);
   if (!ec)
-    state_->socket.bind(endpoint, ec);
+    s.socket.bind(endpoint, ec);
   if (ec)
     throw std::runtime_error("--results-listen: cannot bind " + listen + ": " + ec.message());
+  if (!session_keys)
+    return;
+  net::SessionOptions options;
+  options.role = net::SessionRole::kResults;
+  s.counters.sessions = true;
+  s.sessions = std::make_unique<net::Sessions>(
+      std::move(session_keys->self), std::move(session_keys->accepted), options,
+      [&s](const net::Endpoint& to, std::span<const std::uint8_t> datagram) {
+        boost::system::error_code sec;
+        s.socket.send_to(asio::buffer(datagram.data(), datagram.size()), net::ToAsio(to), 0, sec);
+      },
+      SayWarning);
 }
 
 ResultLink::~ResultLink() = default;
@@ -202,17 +337,49 @@ std::optional<ResultFields> ResultLink::Receive(std::chrono::milliseconds timeou
   fd_set read;
   FD_ZERO(&read);
   FD_SET(fd, &read);
-  if (::select(fd + 1, &read, nullptr, nullptr, &tv) <= 0)
+  const bool readable = ::select(fd + 1, &read, nullptr, nullptr, &tv) > 0;
+  std::lock_guard lock(s.mutex);
+  if (s.sessions)
+    s.sessions->Tick(SteadySeconds(), WallSeconds());
+  if (!readable)
     return std::nullopt;
   boost::system::error_code ec;
   s.socket.non_blocking(true);
-  const std::size_t size = s.socket.receive(asio::buffer(s.buffer), 0, ec);
+  udp::endpoint from;
+  const std::size_t size = s.socket.receive_from(asio::buffer(s.buffer), from, 0, ec);
   if (ec)
     return std::nullopt;
-  std::string error;
-  const auto m = net::DecodeResult(s.buffer.data(), size, s.key ? &*s.key : nullptr, &error);
-  std::lock_guard lock(s.mutex);
   ++s.counters.datagrams;
+  std::string error;
+  std::optional<net::ResultMessage> m;
+  if (!s.sessions) {
+    m = net::DecodeResult(s.buffer.data(), size, s.key ? &*s.key : nullptr, &error);
+    if (!m && net::IsSessionDatagram(std::span<const std::uint8_t>(s.buffer.data(), size))) {
+      error =
+          "a session's handshake or sealed datagram: the daemon's results come in sessions "
+          "(give --identity with --accept, or its output.key_file as --output-key-file)";
+    }
+  } else {
+    bool opened = false;
+    const bool sealed = s.sessions->Receive(
+        net::FromAsio(from), std::span<const std::uint8_t>(s.buffer.data(), size), SteadySeconds(),
+        WallSeconds(), [&](const net::Sessions::Opened& o) {
+          opened = true;
+          m = net::DecodeResult(o.plaintext.data(), o.plaintext.size(), nullptr, &error);
+          if (m && m->modality != o.name) {
+            error = "a result sent as \"" + m->modality + "\" in a session of \"" + o.name + "\"";
+            m.reset();
+          }
+        });
+    if (!sealed) {
+      ++s.counters.unsealed;
+      error =
+          "not sealed in a session (are the daemon's results under keys: output.listener_keys, "
+          "output.key_file?)";
+    } else if (!opened) {
+      return std::nullopt;  // a handshake, or a sealed datagram refused: counted by the sessions
+    }
+  }
   if (!m) {
     if (s.counters.refused++ == 0)
       s.first_refusal = error;
@@ -263,12 +430,38 @@ std::optional<ResultFields> ResultLink::Receive(std::chrono::milliseconds timeou
 
 ResultLink::Counters ResultLink::counters() const {
   std::lock_guard lock(state_->mutex);
-  return state_->counters;
+  Counters c = state_->counters;
+  if (state_->sessions) {
+    const net::SessionCounters& sc = state_->sessions->counters();
+    c.handshakes_answered = sc.handshakes_answered;
+    c.handshakes_completed = sc.handshakes_completed;
+    c.handshakes_refused = sc.handshakes_refused;
+  }
+  return c;
 }
 
 std::string ResultLink::first_refusal() const {
   std::lock_guard lock(state_->mutex);
   return state_->first_refusal;
+}
+
+std::string ResultLink::SessionProblem() const {
+  std::lock_guard lock(state_->mutex);
+  const State& s = *state_;
+  if (!s.sessions)
+    return "";
+  const net::SessionCounters& c = s.sessions->counters();
+  if (c.handshakes_completed > 0)
+    return "";
+  if (c.handshakes_answered > 0) {
+    return "handshakes answered, none confirmed: does the daemon accept this bridge's key (the "
+           ".pub of --identity in its output.listener_keys, or its output.key_file)?";
+  }
+  if (c.handshakes_refused > 0) {
+    return std::to_string(c.handshakes_refused) +
+           " handshakes refused (said above): is the daemon's .pub among --accept?";
+  }
+  return "no handshake came";
 }
 
 }  // namespace ratem::rosbridge

@@ -11,35 +11,55 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "io/rosbag_reader.h"
 
 namespace ratem::rosbridge {
+
+// How a link's datagrams are keyed. With `identity_file` (and the daemons'
+// public identity files, `accept_files`) they travel sealed in sessions
+// (libratem/net/session.h); with `key_file` too, in the shared-key mode,
+// until ratemd runs sessions there the key's MAC. All empty: plain.
+struct LinkKeys {
+  std::string identity_file;              // --identity
+  std::vector<std::string> accept_files;  // --accept (repeatable)
+  std::string key_file;                   // --key-file, --output-key-file
+  std::string key_flag = "--key-file";    // the key's flag, for messages
+};
 
 // Sends LaserScans to a daemon's sensor port as ratem-feed sends samples: one
 // SensorSample per scan, or SampleFragments above 315 ranges (at most 4096),
 // from one sender instance (a new one per start) with a sequence number +1
 // per datagram and a fragmented-sample number +1 per fragmented scan; each
 // carries t_s = header.stamp and the scan's geometry; with a key each ends in
-// its MAC. Its socket is connected, so that the kernel reports a port where
-// nothing listens (an ICMP port unreachable) as ECONNREFUSED.
+// its MAC. With an identity each travels sealed in a session with the daemon
+// (role sensor, this side the initiator: the handshake starts at once, and
+// the datagrams of a scan that comes before its answer wait for it, at most
+// 32 for at most 2 s); the answers are read on every Send and PollRefused.
+// Its socket is connected, so that the kernel reports a port where nothing
+// listens (an ICMP port unreachable) as ECONNREFUSED.
 class SensorLink {
  public:
   struct Counters {
-    std::uint64_t scans = 0;             // handed to Send
-    std::uint64_t scans_sent = 0;        // sent whole (every datagram taken by the kernel)
-    std::uint64_t scans_invalid = 0;     // not a sample (io::LaserScanProblem): not sent
-    std::uint64_t scans_fragmented = 0;  // of scans_sent, as fragments
-    std::uint64_t datagrams = 0;         // sent
-    std::uint64_t ranges_replaced = 0;   // NaN, infinite or outside [range_min, range_max]
-    std::uint64_t refused = 0;           // sends refused: nothing listened on --to
-    std::uint64_t send_errors = 0;       // other send errors
+    std::uint64_t scans = 0;               // handed to Send
+    std::uint64_t scans_sent = 0;          // sent whole (every datagram taken by the kernel)
+    std::uint64_t scans_invalid = 0;       // not a sample (io::LaserScanProblem): not sent
+    std::uint64_t scans_fragmented = 0;    // of scans_sent, as fragments
+    std::uint64_t datagrams = 0;           // sent (with sessions: handed to them)
+    std::uint64_t ranges_replaced = 0;     // NaN, infinite or outside [range_min, range_max]
+    std::uint64_t refused = 0;             // sends refused: nothing listened on --to
+    std::uint64_t send_errors = 0;         // other send errors
+    bool sessions = false;                 // the datagrams travel in sessions
+    std::uint64_t sealed = 0;              // of datagrams, sent sealed
+    std::uint64_t handshakes_refused = 0;  // answers refused: the daemon's key not accepted
   };
 
-  // `to` is HOST:PORT (a name is resolved, IPv4 preferred); `key_file` the
-  // daemon's input.key_file or empty. Throws std::invalid_argument for a bad
-  // address, std::runtime_error for a key file that cannot be used.
-  SensorLink(const std::string& to, const std::string& key_file);
+  // `to` is HOST:PORT (a name is resolved, IPv4 preferred); `keys` the
+  // daemon's input keys (LinkKeys). Throws std::invalid_argument for a bad
+  // address or a bad combination of keys, std::runtime_error for a key or
+  // identity file that cannot be used.
+  SensorLink(const std::string& to, const LinkKeys& keys);
   ~SensorLink();
   SensorLink(const SensorLink&) = delete;
   SensorLink& operator=(const SensorLink&) = delete;
@@ -48,8 +68,12 @@ class SensorLink {
   // sample, or a refused or failed send).
   std::optional<std::string> Send(const io::ros1::LaserScanFields& scan);
   // Whether a datagram sent since the last call was refused (an ICMP error
-  // pending on the socket), counted in `refused`.
+  // pending on the socket), counted in `refused`. With sessions it also
+  // reads the handshakes' answers and runs their retries.
   bool PollRefused();
+  // With sessions, while no handshake has been answered: what to check
+  // (which key the daemon must accept, where), else nullopt.
+  std::optional<std::string> NoSession() const;
   // Whether the last send or poll found the port refusing.
   bool refusing() const;
   Counters counters() const;
@@ -90,7 +114,11 @@ struct ResultFields {
 };
 
 // Receives a daemon's Result datagrams on a UDP port (the daemon's
-// output.to names it) and decodes them with net::DecodeResult.
+// output.to names it) and decodes them with net::DecodeResult. With an
+// identity it is the responder of the daemons' sessions (role results): it
+// takes only results sealed in a session with a daemon it accepts, sent
+// under the name the session is bound to; the session's window drops
+// duplicates.
 class ResultLink {
  public:
   struct Counters {
@@ -99,17 +127,22 @@ class ResultLink {
     std::uint64_t refused = 0;            // not a valid Result (a bad MAC among them)
     std::uint64_t lost = 0;               // by sequence gaps within a daemon's instance
     std::uint64_t senders_forgotten = 0;  // (modality, instance) pairs past kMaxSenders
+    bool sessions = false;                // results come in sessions
+    std::uint64_t unsealed = 0;           // of refused: not sealed in a session
+    std::uint64_t handshakes_answered = 0;
+    std::uint64_t handshakes_completed = 0;
+    std::uint64_t handshakes_refused = 0;  // the daemon's key not accepted, or another port's
   };
   // The (modality, instance) pairs whose last sequence is kept for the loss
   // count; a new one beyond them takes the place of one kept (anyone may send
   // results to the port when it has no key).
   static constexpr std::size_t kMaxSenders = 64;
 
-  // Binds `listen` (HOST:PORT, a numeric address); `key_file` the daemons'
-  // output.key_file or empty. Throws std::invalid_argument for a bad address,
-  // std::runtime_error for a port that cannot be bound or a key file that
-  // cannot be used.
-  ResultLink(const std::string& listen, const std::string& key_file);
+  // Binds `listen` (HOST:PORT, a numeric address); `keys` the daemons'
+  // output keys (LinkKeys). Throws std::invalid_argument for a bad address or
+  // a bad combination of keys, std::runtime_error for a port that cannot be
+  // bound or a key or identity file that cannot be used.
+  ResultLink(const std::string& listen, const LinkKeys& keys);
   ~ResultLink();
   ResultLink(const ResultLink&) = delete;
   ResultLink& operator=(const ResultLink&) = delete;
@@ -121,6 +154,9 @@ class ResultLink {
   // Why the first refused datagram was refused ("" before one), e.g.
   // "bad_mac: ..." when the daemon's output.key_file is not --output-key-file.
   std::string first_refusal() const;
+  // With sessions, while none is confirmed: what the handshakes say (none
+  // came, or they were refused here or there), else "".
+  std::string SessionProblem() const;
 
  private:
   struct State;

@@ -31,6 +31,7 @@
 #include <stdexcept>
 #include <string>
 #include <thread>
+#include <vector>
 
 #include "cli_checks.h"
 #include "io/ros_laser_scan.h"
@@ -39,6 +40,7 @@
 
 namespace {
 
+using ratem::rosbridge::LinkKeys;
 using ratem::rosbridge::MarkerMap;
 using ratem::rosbridge::ResultFields;
 using ratem::rosbridge::ResultLink;
@@ -52,6 +54,8 @@ struct Options {
   std::string topic = "/scan";
   std::string to;
   std::string key_file;
+  std::string identity_file;
+  std::vector<std::string> accept_files;
   std::string results_listen;
   std::string output_key_file;
   std::string results_topic = "/ratem/results";
@@ -198,6 +202,11 @@ class Bridge {
           " (connection refused), the last scan's datagrams among the " +
           std::to_string(c.refused) + " refused");
       code = 1;
+    } else if (c.scans_sent > 0) {
+      if (const std::optional<std::string> no_session = sensor_->NoSession()) {
+        Say("error: " + *no_session);
+        code = 1;
+      }
     }
     if (results_ && c.scans_sent > 0 && results_->counters().results == 0 && first_sent_ &&
         Since(*first_sent_) >= o_.no_answer_s) {
@@ -336,6 +345,12 @@ class Bridge {
           " (connection refused): is the daemon running, and is --to its input.listen?");
       said_refused_ = true;
     }
+    if (first_sent_ && !said_no_session_ && Since(*first_sent_) >= o_.no_answer_s) {
+      if (const std::optional<std::string> no_session = sensor_->NoSession()) {
+        Say("error: " + *no_session);
+        said_no_session_ = true;
+      }
+    }
     if (!first_scan_ && !said_no_scans_ && Since(start_) >= o_.no_answer_s) {
       Say("warning: no LaserScan on " + ros::names::resolve(o_.topic) + " in " +
           Seconds(Since(start_)) + " (is anything publishing it? rostopic info " +
@@ -353,6 +368,9 @@ class Bridge {
              " were refused (first: " + results_->first_refusal() +
              "; bad_mac: its output.key_file is not --output-key-file)";
       }
+      const std::string problem = results_->SessionProblem();
+      if (!problem.empty())
+        s += " Sessions on " + o_.results_listen + ": " + problem + ".";
       Say(s);
       said_no_answer_ = true;
     }
@@ -375,6 +393,8 @@ class Bridge {
     s << "scans " << c.scans << " in, " << c.scans_sent << " sent (" << c.scans_fragmented
       << " as fragments, " << c.datagrams << " datagrams), " << c.scans_invalid << " not samples, "
       << c.refused << " refused, " << c.ranges_replaced << " ranges without a return";
+    if (c.sessions)
+      s << ", " << c.sealed << " datagrams sealed";
     if (results_) {
       const ResultLink::Counters r = results_->counters();
       MarkerMap::Counters m;
@@ -383,11 +403,14 @@ class Bridge {
         m = markers_->counters();
       }
       s << "; results " << r.results << " (" << r.lost << " lost, " << r.refused
-        << " refused datagrams, " << r.senders_forgotten
-        << " senders forgotten); markers: " << m.receptors << " receptors, " << m.lines
-        << " lines, " << m.receptors_dropped << " receptors and " << m.lines_dropped
-        << " lines dropped by the caps, " << m.maps_reset << " maps reset, " << m.results_unplaced
-        << " results unplaced, " << marker_arrays_.load() << " arrays published";
+        << " refused datagrams";
+      if (r.sessions)
+        s << " of which " << r.unsealed << " unsealed";
+      s << ", " << r.senders_forgotten << " senders forgotten); markers: " << m.receptors
+        << " receptors, " << m.lines << " lines, " << m.receptors_dropped << " receptors and "
+        << m.lines_dropped << " lines dropped by the caps, " << m.maps_reset << " maps reset, "
+        << m.results_unplaced << " results unplaced, " << marker_arrays_.load()
+        << " arrays published";
     }
     return s.str();
   }
@@ -429,6 +452,7 @@ class Bridge {
   std::optional<Clock::time_point> said_invalid_;
   std::optional<Clock::time_point> said_tf_;
   bool said_refused_ = false;
+  bool said_no_session_ = false;
   bool said_no_scans_ = false;
   bool said_no_answer_ = false;
 };
@@ -448,6 +472,13 @@ int main(int argc, char** argv) {
       ->required();
   app.add_option("--key-file", o.key_file,
                  "the daemon's input.key_file: every datagram carries its MAC");
+  app.add_option("--identity", o.identity_file,
+                 "this bridge's secret identity file (ratemctl keygen --identity NAME FILE): the "
+                 "scans go sealed in a session, sent as NAME, and results are taken in sessions "
+                 "only; the daemon lists FILE.pub in input.sensor_keys and output.listener_keys");
+  app.add_option("--accept", o.accept_files,
+                 "with --identity: the daemon's public identity file (the .pub of its "
+                 "identity.key_file) (may repeat)");
   app.add_option("--results-listen", o.results_listen,
                  "HOST:PORT (numeric) where the results come: the daemon's output.to names it; "
                  "without it, no results or markers are published");
@@ -516,9 +547,17 @@ int main(int argc, char** argv) {
   std::unique_ptr<SensorLink> sensor;
   std::unique_ptr<ResultLink> results;
   try {
-    sensor = std::make_unique<SensorLink>(o.to, o.key_file);
+    LinkKeys input;
+    input.identity_file = o.identity_file;
+    input.accept_files = o.accept_files;
+    input.key_file = o.key_file;
+    input.key_flag = "--key-file";
+    LinkKeys output = input;
+    output.key_file = o.output_key_file;
+    output.key_flag = "--output-key-file";
+    sensor = std::make_unique<SensorLink>(o.to, input);
     if (!o.results_listen.empty())
-      results = std::make_unique<ResultLink>(o.results_listen, o.output_key_file);
+      results = std::make_unique<ResultLink>(o.results_listen, output);
   } catch (const std::invalid_argument& e) {
     Say(e.what());
     return 2;
