@@ -6,9 +6,11 @@ target_link_libraries(ratem_bench PRIVATE ratem_clustering ratem_mapping benchma
 add_executable(map_longrun map_longrun.cc)
 target_link_libraries(map_longrun PRIVATE ratem_mapping ratem_warnings)
 # The hot path on the wire (issue 11): a probe against ratemd, the raw UDP
-# echo and, when liblcm-dev is installed, the LCM echo.
+# echo and, when liblcm-dev is installed, the LCM echo; and the session
+# layer's costs against the shared-key MAC (issue 28).
 add_executable(wire_probe wire_probe.cc)
-target_link_libraries(wire_probe PRIVATE ratem_net ratem_net_udp CLI11::CLI11 Threads::Threads ratem_warnings)
+target_link_libraries(wire_probe PRIVATE ratem_net ratem_net_udp CLI11::CLI11 Threads::Threads
+                      PkgConfig::SODIUM ratem_warnings)
 # Found by hand: Debian's lcm.pc requires glib-2.0's .pc, which liblcm-dev
 # does not pull in; lcm.h itself needs nothing of glib.
 find_library(LCM_LIBRARY lcm)

@@ -8,10 +8,13 @@
 //   wire_probe latency    --ratemd PATH [--input event|sample] [--rounds N] [--rate HZ]
 //   wire_probe throughput --ratemd PATH [--rates R,R,...] [--seconds S]
 //   wire_probe flood      --ratemd PATH [--flood-rate HZ] [--rounds N]
+//   wire_probe jitter     [--interval-ms MS] [--count N] [--stall-ms MS]
+//   wire_probe sessions   [--repetitions N] [--iterations N]
 //
 // Prints markdown rows; every figure that counts is a ratio against the raw
 // echo measured in the same run (absolute times are for orientation only: the
-// machine is shared and noisy).
+// machine is shared and noisy). `sessions` needs no daemon: it measures the
+// session layer (issue 28) against the shared-key MAC, both in this process.
 
 #include <arpa/inet.h>
 #include <fcntl.h>
@@ -19,6 +22,7 @@
 #include <poll.h>
 #include <sched.h>
 #include <signal.h>
+#include <sodium.h>
 #include <spawn.h>
 #include <sys/socket.h>
 #include <sys/wait.h>
@@ -37,8 +41,10 @@
 #include <cstring>
 #include <filesystem>
 #include <functional>
+#include <memory>
 #include <optional>
 #include <random>
+#include <span>
 #include <sstream>
 #include <stdexcept>
 #include <string>
@@ -46,6 +52,7 @@
 #include <vector>
 
 #include "net/codec.h"
+#include "net/session.h"
 #include "net/udp_transport.h"
 
 #ifdef RATEM_HAVE_LCM
@@ -855,6 +862,495 @@ int Jitter(double interval_ms, int count, double stall_ms) {
   return 0;
 }
 
+// The session layer's costs (issue 28), each against the shared-key MAC of
+// the same run: per datagram, Encode with the key then Decode with it (HMAC-
+// SHA-512-256, crypto_auth) against Encode without a key, net::Sessions'
+// seal (Send on a confirmed session) and open (Receive) and Decode of what it
+// delivers; a whole handshake; and what refusing Inits costs a responder
+// against what making one costs an attacker. Encode and Decode are the
+// allocation-free forms the daemon's hot path calls (EncodeInto,
+// DecodeInto). Pure: no sockets, virtual time; every figure is the thread's
+// CPU time, the median over `repetitions` of the mean over many iterations,
+// and each ratio is taken within a repetition.
+using ratem::net::Endpoint;
+using ratem::net::Sessions;
+
+ratem::net::Identity NewIdentity(const std::string& name) {
+  ratem::net::Identity id;
+  id.name = name;
+  crypto_sign_keypair(id.public_key.data(), id.secret.data());
+  return id;
+}
+
+// What a side emitted last, and how many it emitted.
+struct Emitted {
+  Endpoint to;
+  std::vector<std::uint8_t> bytes;
+  std::uint64_t count = 0;
+};
+
+Sessions::Emit Capture(Emitted& out) {
+  return [&out](const Endpoint& to, std::span<const std::uint8_t> b) {
+    out.to = to;
+    out.bytes.assign(b.begin(), b.end());
+    ++out.count;
+  };
+}
+
+// The identities of every SessionPair: an attacker holds the initiator's.
+const ratem::net::Identity& InitiatorIdentity() {
+  static const ratem::net::Identity id = NewIdentity("laser");
+  return id;
+}
+const ratem::net::Identity& ResponderIdentity() {
+  static const ratem::net::Identity id = NewIdentity("bench");
+  return id;
+}
+
+// An initiator ("laser") and a responder ("bench") that accept each other,
+// on addresses of their own; each with its virtual time and wall clock.
+class SessionPair {
+ public:
+  explicit SessionPair(const ratem::net::SessionOptions& options = {})
+      : initiator_id_(InitiatorIdentity()), responder_id_(ResponderIdentity()) {
+    for (Emitted* e : {&from_initiator, &from_responder})
+      e->bytes.reserve(1500);
+    initiator = std::make_unique<Sessions>(
+        initiator_id_, std::vector<ratem::net::PublicIdentity>{{"bench", responder_id_.public_key}},
+        options, Capture(from_initiator));
+    responder = std::make_unique<Sessions>(
+        responder_id_, std::vector<ratem::net::PublicIdentity>{{"laser", initiator_id_.public_key}},
+        options, Capture(from_responder));
+  }
+  // A handshake, and a first datagram each way: the session confirmed.
+  void Connect() {
+    const std::uint8_t hello[1] = {1};
+    initiator->Send(responder_at, hello, initiator_now, initiator_wall);
+    responder->Receive(initiator_at, from_initiator.bytes, responder_now, responder_wall, {});
+    initiator->Receive(responder_at, from_responder.bytes, initiator_now, initiator_wall, {});
+    responder->Receive(initiator_at, from_initiator.bytes, responder_now, responder_wall, {});
+    if (!initiator->HasSession(responder_at, initiator_now) ||
+        !responder->HasSession(initiator_at, responder_now))
+      throw std::runtime_error("sessions: the handshake did not complete");
+  }
+  // A fresh Init of the initiator's (its clock moved on, so that the
+  // responder takes it as new).
+  const std::vector<std::uint8_t>& NextInit() {
+    initiator_now += 1.0;
+    initiator_wall += 1e-3;
+    const std::uint64_t before = from_initiator.count;
+    const std::uint8_t hello[1] = {1};
+    initiator->Send(responder_at, hello, initiator_now, initiator_wall);
+    if (from_initiator.count != before + 1 || from_initiator.bytes.size() != ratem::net::kInitBytes)
+      throw std::runtime_error("sessions: no Init");
+    return from_initiator.bytes;
+  }
+
+  const Endpoint initiator_at{ratem::net::Address::V4({127, 0, 0, 1}), 7500};
+  const Endpoint responder_at{ratem::net::Address::V4({127, 0, 0, 2}), 7500};
+  Emitted from_initiator, from_responder;
+  std::unique_ptr<Sessions> initiator, responder;
+  ratem::Time initiator_now = 1.0, responder_now = 1.0;
+  double initiator_wall = 1.8e9, responder_wall = 1.8e9;
+
+ private:
+  ratem::net::Identity initiator_id_, responder_id_;
+};
+
+// A forged source address per k (65 536 of them).
+Endpoint Forged(std::uint32_t k) {
+  return {ratem::net::Address::V4(
+              {10, 3, static_cast<std::uint8_t>(k >> 8), static_cast<std::uint8_t>(k)}),
+          static_cast<std::uint16_t>(20000 + k % 1000)};
+}
+
+// This thread's CPU time in ns: what a figure costs, without the time other
+// processes of the shared machine took the core.
+double CpuNs() {
+  timespec t{};
+  ::clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+  return 1e9 * static_cast<double>(t.tv_sec) + static_cast<double>(t.tv_nsec);
+}
+
+template <typename F>
+double NsPer(int n, F&& f) {
+  const double t0 = CpuNs();
+  for (int i = 0; i < n; ++i)
+    f(i);
+  return (CpuNs() - t0) / n;
+}
+
+double Median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  const std::size_t n = v.size();
+  return n % 2 == 1 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+// "median (min-max)" of a ratio over the repetitions.
+std::string Spread(const std::vector<double>& v, const char* format = "%.2f") {
+  const auto [lo, hi] = std::minmax_element(v.begin(), v.end());
+  char a[32], b[32], c[32];
+  std::snprintf(a, sizeof a, format, Median(v));
+  std::snprintf(b, sizeof b, format, *lo);
+  std::snprintf(c, sizeof c, format, *hi);
+  return std::string(a) + " (" + b + "-" + c + ")";
+}
+
+int SessionCosts(int repetitions, int iterations) {
+  if (sodium_init() < 0)
+    throw std::runtime_error("libsodium cannot be initialised");
+  ratem::net::Key key;
+  for (std::size_t i = 0; i < key.bytes.size(); ++i)
+    key.bytes[i] = static_cast<std::uint8_t>(i * 7 + 1);
+  // The envelopes of the real sizes, as the daemon and its sensors send them.
+  struct Kind {
+    const char* name;
+    ratem::wire::Envelope envelope;
+  };
+  std::vector<Kind> kinds;
+  const std::uint64_t instance = ratem::net::NewInstance();
+  {
+    ratem::wire::Envelope e = MakeEnvelope("laser", instance, 123456);
+    e.set_receiver("sonar");
+    e.mutable_heartbeat()->set_listen("192.168.10.21:7500");
+    kinds.push_back({"heartbeat", e});
+  }
+  {
+    ratem::wire::Envelope e = MakeEnvelope("laser", instance, 123457);
+    e.set_receiver("sonar");
+    auto* a = e.mutable_activation();
+    a->set_receptor(1234);
+    a->set_activity(0.87);
+    a->set_map_id(0x5eed1234abcdULL);
+    kinds.push_back({"activation", e});
+  }
+  for (const int n : {180, 315}) {
+    ratem::wire::Envelope e = MakeEnvelope("lidar", instance, 123458);
+    auto* s = e.mutable_sensor_sample();
+    for (int i = 0; i < n; ++i)
+      s->add_values(0.5f + 0.013f * static_cast<float>(i % 300));
+    s->set_t_s(1234.5);
+    kinds.push_back(
+        {n == 180 ? "sample, 180 values" : "sample, 315 values (the most a datagram holds)", e});
+  }
+  const std::size_t heartbeat = 0;
+
+  // (1), (2): one session kept for every repetition, its counters from 1.
+  SessionPair hot;
+  hot.Connect();
+  std::vector<std::uint8_t> bytes;
+  bytes.reserve(1500);
+  ratem::wire::Envelope decoded;
+  std::uint64_t delivered = 0;
+  const Sessions::Deliver open_and_decode = [&](const Sessions::Opened& o) {
+    if (ratem::net::DecodeInto(o.plaintext.data(), o.plaintext.size(), nullptr, decoded) !=
+        ratem::net::DecodeError::kNone)
+      throw std::runtime_error("sessions: an opened datagram does not decode");
+    ++delivered;
+  };
+  // (3): handshakes, each from nothing (both sides drop the last).
+  SessionPair shaking;
+  // (4): an attacker that holds an accepted key, and responders in the states
+  // each figure needs.
+  SessionPair attacker;
+  // An Init of a key the responder does not take (the name is one it does).
+  Emitted intruder_out;
+  Sessions intruder(NewIdentity("laser"),
+                    {{ResponderIdentity().name, ResponderIdentity().public_key}}, {},
+                    Capture(intruder_out));
+  {
+    const std::uint8_t hello[1] = {1};
+    intruder.Send(attacker.responder_at, hello, 1.0, 1.8e9);
+  }
+  const std::vector<std::uint8_t> intruder_init = intruder_out.bytes;
+
+  std::vector<std::vector<double>> mac(kinds.size()), sealed(kinds.size()), ratio(kinds.size());
+  std::vector<double> handshake, handshake_i, handshake_r, handshake_ratio, handshake_i_ratio,
+      handshake_r_ratio;
+  std::vector<double> sign, cookie, source_limited, budget_limited, replayed, unknown_key;
+  std::vector<double> sign_ratio, cookie_ratio, source_ratio, budget_ratio, replayed_ratio,
+      unknown_key_ratio;
+  std::vector<double> sign_over_cookie, sign_over_budget, sign_over_source;
+  std::size_t sizes[4][3] = {};
+
+  // Repetition 0 warms up and is not counted.
+  for (int rep = 0; rep <= repetitions; ++rep) {
+    if (rep == 1) {
+      for (auto* v : {&handshake,
+                      &handshake_i,
+                      &handshake_r,
+                      &handshake_ratio,
+                      &handshake_i_ratio,
+                      &handshake_r_ratio,
+                      &sign,
+                      &cookie,
+                      &source_limited,
+                      &budget_limited,
+                      &replayed,
+                      &unknown_key,
+                      &sign_ratio,
+                      &cookie_ratio,
+                      &source_ratio,
+                      &budget_ratio,
+                      &replayed_ratio,
+                      &unknown_key_ratio,
+                      &sign_over_cookie,
+                      &sign_over_budget,
+                      &sign_over_source})
+        v->clear();
+      for (auto* v : {&mac, &sealed, &ratio})
+        for (std::vector<double>& w : *v)
+          w.clear();
+    }
+    // (1) and (2) per kind, in 10 alternating slices each.
+    for (std::size_t k = 0; k < kinds.size(); ++k) {
+      ratem::wire::Envelope& e = kinds[k].envelope;
+      const int slice = iterations / 10;
+      double m = 0.0, s = 0.0;
+      const std::uint64_t before = delivered;
+      for (int part = 0; part < 10; ++part) {
+        m += NsPer(slice,
+                   [&](int) {
+                     ratem::net::EncodeInto(e, &key, bytes);
+                     if (ratem::net::DecodeInto(bytes.data(), bytes.size(), &key, decoded) !=
+                         ratem::net::DecodeError::kNone)
+                       throw std::runtime_error("sessions: a MAC'd datagram does not decode");
+                   }) /
+             10;
+        sizes[k][0] = bytes.size();
+        s += NsPer(slice,
+                   [&](int) {
+                     ratem::net::EncodeInto(e, nullptr, bytes);
+                     hot.initiator->Send(hot.responder_at, bytes, hot.initiator_now,
+                                         hot.initiator_wall);
+                     hot.responder->Receive(hot.initiator_at, hot.from_initiator.bytes,
+                                            hot.responder_now, hot.responder_wall, open_and_decode);
+                   }) /
+             10;
+      }
+      if (delivered != before + 10 * static_cast<std::uint64_t>(slice))
+        throw std::runtime_error("sessions: a sealed datagram was not delivered");
+      sizes[k][1] = bytes.size();
+      sizes[k][2] = hot.from_initiator.bytes.size();
+      mac[k].push_back(m);
+      sealed[k].push_back(s);
+      ratio[k].push_back(s / m);
+    }
+    const double base = mac[heartbeat].back();
+
+    // (3) A whole handshake: the Init made, answered, the Response taken and
+    // the first datagram (the heartbeat) sealed, opened and decoded.
+    {
+      ratem::wire::Envelope& e = kinds[heartbeat].envelope;
+      ratem::net::EncodeInto(e, nullptr, bytes);
+      const int n = std::max(20, iterations / 100);
+      double ns_i = 0.0, ns_r = 0.0;
+      const std::uint64_t before = delivered;
+      const double total = NsPer(n, [&](int) {
+        SessionPair& p = shaking;
+        p.initiator->Drop(p.responder_at);
+        p.responder->Drop(p.initiator_at);
+        p.initiator_now += 1.0;
+        p.responder_now += 1.0;
+        p.initiator_wall += 1.0;
+        p.responder_wall += 1.0;
+        const double t0 = CpuNs();
+        p.initiator->Send(p.responder_at, bytes, p.initiator_now, p.initiator_wall);
+        const double t1 = CpuNs();
+        p.responder->Receive(p.initiator_at, p.from_initiator.bytes, p.responder_now,
+                             p.responder_wall, open_and_decode);
+        const double t2 = CpuNs();
+        p.initiator->Receive(p.responder_at, p.from_responder.bytes, p.initiator_now,
+                             p.initiator_wall, {});
+        const double t3 = CpuNs();
+        p.responder->Receive(p.initiator_at, p.from_initiator.bytes, p.responder_now,
+                             p.responder_wall, open_and_decode);
+        const double t4 = CpuNs();
+        ns_i += (t1 - t0) + (t3 - t2);
+        ns_r += (t2 - t1) + (t4 - t3);
+      });
+      if (delivered != before + static_cast<std::uint64_t>(n))
+        throw std::runtime_error("sessions: a handshake did not deliver its datagram");
+      handshake.push_back(total);
+      handshake_i.push_back(ns_i / n);
+      handshake_r.push_back(ns_r / n);
+      handshake_ratio.push_back(total / base);
+      handshake_i_ratio.push_back(ns_i / n / base);
+      handshake_r_ratio.push_back(ns_r / n / base);
+    }
+
+    // (4) The attacker's cost of one Init: a fresh one each time (an index,
+    // an X25519 key, an Ed25519 signature).
+    const int n_sign = std::max(20, iterations / 20);
+    const double s = NsPer(n_sign, [&](int) { attacker.NextInit(); });
+    sign.push_back(s);
+    sign_ratio.push_back(s / base);
+    const std::vector<std::uint8_t> init = attacker.from_initiator.bytes;
+
+    // A responder under load: 26 Inits checked at one instant (5 per
+    // source), so that fewer than half of its 50 tokens are left; every
+    // further Init without a cookie gets a Cookie, at the cost of the
+    // cookie's MACs.
+    const auto under_load = [&](SessionPair& r) {
+      for (int j = 0; j < 26; ++j)
+        r.responder->Receive(Forged(60000 + j / 5), attacker.NextInit(), r.responder_now,
+                             r.responder_wall, {});
+      if (r.responder->counters().handshakes_answered != 26)
+        throw std::runtime_error("sessions: the responder did not answer 26 Inits");
+    };
+    {
+      SessionPair r;
+      under_load(r);
+      const std::uint64_t before = r.responder->counters().cookies_sent;
+      const double c = NsPer(iterations, [&](int i) {
+        r.responder->Receive(Forged(static_cast<std::uint32_t>(i)), init, r.responder_now,
+                             r.responder_wall, {});
+      });
+      if (r.responder->counters().cookies_sent != before + static_cast<std::uint64_t>(iterations))
+        throw std::runtime_error("sessions: a flood Init under load got no cookie");
+      cookie.push_back(c);
+      cookie_ratio.push_back(c / base);
+      sign_over_cookie.push_back(s / c);
+    }
+    // Not under load, one source over its 5/s: dropped before any check.
+    {
+      SessionPair r;
+      const Endpoint from = Forged(1);
+      for (int j = 0; j < 5; ++j)
+        r.responder->Receive(from, attacker.NextInit(), r.responder_now, r.responder_wall, {});
+      const std::uint64_t before = r.responder->counters().handshakes_limited;
+      const double l = NsPer(iterations, [&](int) {
+        r.responder->Receive(from, init, r.responder_now, r.responder_wall, {});
+      });
+      if (r.responder->counters().handshakes_limited !=
+              before + static_cast<std::uint64_t>(iterations) ||
+          r.responder->counters().cookies_sent != 0)
+        throw std::runtime_error("sessions: Inits over the source rate were not dropped");
+      source_limited.push_back(l);
+      source_ratio.push_back(l / base);
+      sign_over_source.push_back(s / l);
+    }
+    // Under load with the cookie of its source, but with the budget spent
+    // (the other 24 tokens spent by Inits with their cookies): dropped after
+    // the cookie's MACs.
+    {
+      SessionPair r;
+      under_load(r);
+      // The attacker takes each cookie as the protocol says: its next Init
+      // carries the cookie's MAC (for 120 s).
+      const auto with_cookie = [&](const Endpoint& from) -> const std::vector<std::uint8_t>& {
+        const std::uint64_t cookies = r.responder->counters().cookies_sent;
+        r.responder->Receive(from, attacker.NextInit(), r.responder_now, r.responder_wall, {});
+        if (r.responder->counters().cookies_sent != cookies + 1)
+          throw std::runtime_error("sessions: no cookie under load");
+        attacker.initiator->Receive(attacker.responder_at, r.from_responder.bytes,
+                                    attacker.initiator_now, attacker.initiator_wall, {});
+        return attacker.NextInit();
+      };
+      for (std::uint32_t j = 0; r.responder->counters().handshakes_answered < 50; ++j) {
+        if (j > 200)
+          throw std::runtime_error("sessions: the budget was not spent");
+        const Endpoint from = Forged(61000 + j);
+        r.responder->Receive(from, with_cookie(from), r.responder_now, r.responder_wall, {});
+      }
+      const Endpoint from = Forged(62000);
+      const std::vector<std::uint8_t> last = with_cookie(from);
+      const auto& c = r.responder->counters();
+      const std::uint64_t limited = c.handshakes_limited, answered = c.handshakes_answered,
+                          cookies = c.cookies_sent;
+      const double b = NsPer(iterations, [&](int) {
+        r.responder->Receive(from, last, r.responder_now, r.responder_wall, {});
+      });
+      if (c.handshakes_limited != limited + static_cast<std::uint64_t>(iterations) ||
+          c.handshakes_answered != answered || c.cookies_sent != cookies)
+        throw std::runtime_error("sessions: Inits with a cookie over the budget were not dropped");
+      budget_limited.push_back(b);
+      budget_ratio.push_back(b / base);
+      sign_over_budget.push_back(s / b);
+    }
+    // Not under load, an Init of a key it does not take, from anywhere:
+    // refused before any signature check.
+    {
+      SessionPair r;
+      const std::uint64_t refused = r.responder->counters().handshakes_refused;
+      const double u = NsPer(iterations, [&](int i) {
+        r.responder->Receive(Forged(static_cast<std::uint32_t>(i)), intruder_init, r.responder_now,
+                             r.responder_wall, {});
+      });
+      if (r.responder->counters().handshakes_refused !=
+          refused + static_cast<std::uint64_t>(iterations))
+        throw std::runtime_error("sessions: Inits of a key not taken were not refused");
+      unknown_key.push_back(u);
+      unknown_key_ratio.push_back(u / base);
+    }
+    // A replay of an Init already taken, within the limits (one source at
+    // 5/s): its signature is checked before its time is found old.
+    {
+      SessionPair r;
+      const Endpoint from = Forged(2);
+      const std::vector<std::uint8_t> taken = attacker.NextInit();
+      r.responder->Receive(from, taken, r.responder_now, r.responder_wall, {});
+      const std::uint64_t refused = r.responder->counters().handshakes_refused;
+      const int n = std::max(20, iterations / 20);
+      const double p = NsPer(n, [&](int) {
+        r.responder_now += 0.2;
+        r.responder->Receive(from, taken, r.responder_now, r.responder_wall, {});
+      });
+      if (r.responder->counters().handshakes_refused != refused + static_cast<std::uint64_t>(n))
+        throw std::runtime_error("sessions: replayed Inits were not refused");
+      replayed.push_back(p);
+      replayed_ratio.push_back(p / base);
+    }
+  }
+
+  std::printf(
+      "| datagram | bytes: MAC'd / plain / sealed | MAC ns | session ns | session / MAC |\n");
+  std::printf("|---|---|---|---|---|\n");
+  for (std::size_t k = 0; k < kinds.size(); ++k)
+    std::printf("| %s | %zu / %zu / %zu | %.0f | %.0f | %s |\n", kinds[k].name, sizes[k][0],
+                sizes[k][1], sizes[k][2], Median(mac[k]), Median(sealed[k]),
+                Spread(ratio[k]).c_str());
+  std::printf("\n");
+  std::printf("| what | us | / one MAC'd heartbeat |\n");
+  std::printf("|---|---|---|\n");
+  std::printf(
+      "| a whole handshake: Init made, answered, Response taken, first datagram sealed and "
+      "opened | %.1f | %s |\n",
+      Median(handshake) / 1e3, Spread(handshake_ratio, "%.0f").c_str());
+  std::printf("| of which the initiator's part | %.1f | %s |\n", Median(handshake_i) / 1e3,
+              Spread(handshake_i_ratio, "%.0f").c_str());
+  std::printf("| of which the responder's part | %.1f | %s |\n", Median(handshake_r) / 1e3,
+              Spread(handshake_r_ratio, "%.0f").c_str());
+  std::printf("| attacker: making one Init (X25519 key, Ed25519 signature) | %.1f | %s |\n",
+              Median(sign) / 1e3, Spread(sign_ratio, "%.1f").c_str());
+  std::printf("| responder: a flood Init under load, answered with a cookie | %.2f | %s |\n",
+              Median(cookie) / 1e3, Spread(cookie_ratio).c_str());
+  std::printf("| responder: an Init of a key it does not take, refused | %.2f | %s |\n",
+              Median(unknown_key) / 1e3, Spread(unknown_key_ratio).c_str());
+  std::printf("| responder: an Init over its source's rate, dropped | %.2f | %s |\n",
+              Median(source_limited) / 1e3, Spread(source_ratio).c_str());
+  std::printf(
+      "| responder: an Init with its source's cookie, over the budget, dropped | %.2f | %s |\n",
+      Median(budget_limited) / 1e3, Spread(budget_ratio).c_str());
+  std::printf(
+      "| responder: a replayed Init within the rate limits (its signature checked) | %.1f | %s "
+      "|\n",
+      Median(replayed) / 1e3, Spread(replayed_ratio, "%.1f").c_str());
+  const ratem::net::SessionOptions defaults;
+  std::printf(
+      "\nA signed Init costs its maker %s times what refusing it costs the responder on the "
+      "cookie path, %s times over its source's rate, %s times with a cookie over the budget. "
+      "Signature checks are at most handshake_rate_hz = %.0f per second: at most %.1f ms of "
+      "responder CPU time per second (its part of a handshake each), whatever the flood; beyond "
+      "them a flood of 75 000 Inits/s costs %.0f ms per second on the cookie path, %.0f ms "
+      "with keys the port does not take.\n",
+      Spread(sign_over_cookie, "%.0f").c_str(), Spread(sign_over_source, "%.0f").c_str(),
+      Spread(sign_over_budget, "%.0f").c_str(), defaults.handshake_rate_hz,
+      defaults.handshake_rate_hz * Median(handshake_r) / 1e6, 75000.0 * Median(cookie) / 1e6,
+      75000.0 * Median(unknown_key) / 1e6);
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -883,6 +1379,14 @@ int main(int argc, char** argv) {
   jitter->add_option("--count", count, "datagrams")->check(CLI::Range(3, 1000000));
   jitter->add_option("--stall-ms", stall_ms, "the loop's stall every 300 ms")
       ->check(CLI::NonNegativeNumber);
+  auto* sessions = app.add_subcommand(
+      "sessions", "the session layer's costs against the shared-key MAC (no daemon)");
+  int repetitions = 7;
+  int iterations = 20000;
+  sessions->add_option("--repetitions", repetitions, "repetitions (the figures are medians)")
+      ->check(CLI::Range(1, 1000));
+  sessions->add_option("--iterations", iterations, "datagrams per figure and repetition")
+      ->check(CLI::Range(100, 50000));
   for (auto* sub : {latency, throughput, flood}) {
     sub->add_option("--ratemd", ratemd, "the ratemd binary")->required();
     sub->add_option("--log", log, "ratemd's log file");
@@ -909,6 +1413,8 @@ int main(int argc, char** argv) {
       return Jitter(interval_ms, count, stall_ms);
     if (flood->parsed())
       return Flood(ratemd, flood_rate, rounds, log);
+    if (sessions->parsed())
+      return SessionCosts(repetitions, iterations);
     std::vector<double> rates;
     std::stringstream in(rates_text);
     for (std::string r; std::getline(in, r, ',');)

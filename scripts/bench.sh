@@ -17,10 +17,13 @@
 # The scan_match front end (bench/places_bench.cc): its cost per scan against
 # maps of 100 to 5 000 places, 180 and 1 081 beams, as a share of a 40 Hz
 # lidar's period and as a ratio to the cost at 100 places.
+# The session layer (wire_probe sessions, issue 28): sealing and opening
+# against the shared-key MAC per datagram, a handshake, and refusing Inits
+# against making one, each against a MAC'd datagram of the same run.
 # Usage: scripts/bench.sh [--benchmark_min_time=SECONDS] [--longrun_events=N] [--wire-only]
-#        [--places-only]
-# --wire-only, --places-only: only those benchmarks; their section of
-# docs/benchmarks.md is replaced and the rest kept.
+#        [--places-only] [--sessions-only]
+# --wire-only, --places-only, --sessions-only: only those benchmarks; their
+# section of docs/benchmarks.md is replaced and the rest kept.
 # RATEM_BENCH_BUILD_DIR: an already configured build directory to build and
 # run in instead of build/ (which scripts/build.sh configures).
 set -euo pipefail
@@ -36,9 +39,11 @@ min_time=0.2
 longrun_events=1000000
 wire_only=0
 places_only=0
+sessions_only=0
 for a in "$@"; do
   case "$a" in
     --places-only) places_only=1 ;;
+    --sessions-only) sessions_only=1 ;;
     --benchmark_min_time=*) min_time=${a#*=} ;;
     --longrun_events=*) longrun_events=${a#*=} ;;
     --wire-only) wire_only=1 ;;
@@ -139,6 +144,40 @@ places_section() {
   "$bin/bench/places_bench" --scans 200 --runs 3
   echo "<!-- places:end -->"
 }
+sessions_section() {
+  echo "<!-- sessions:begin -->"
+  echo "### Sessions (issue 28) against the shared-key MAC, in one process"
+  echo
+  echo "Per datagram, MAC: net::Encode with the key (HMAC-SHA-512-256, crypto_auth) and Decode"
+  echo "with it; session: Encode without a key, net::Sessions seals it (Send on a confirmed"
+  echo "session: ChaCha20-Poly1305) and opens it (Receive), and the plaintext is decoded."
+  echo "Encode and Decode are the allocation-free forms of the daemon's hot path (EncodeInto,"
+  echo "DecodeInto). CPU time of the measuring thread, the mean over 20 000 datagrams (10"
+  echo "slices of each path in turn), the median of 7 repetitions; each ratio is taken within a"
+  echo "repetition, the range over the 7 in brackets. Measured $(date -u +%Y-%m-%d) on $(nproc) cores"
+  echo "(shared machine)."
+  echo
+  "$bin/bench/wire_probe" sessions --repetitions 7 --iterations 20000
+  echo
+  echo "The second table, each against one MAC'd heartbeat of the same repetition (the first"
+  echo "row of the first table): a handshake from nothing (the initiator sends a heartbeat"
+  echo "with no session: Init, Response, the heartbeat sealed, opened and decoded), split"
+  echo "between the two sides; an attacker that holds an accepted key making an Init; and the"
+  echo "responder refusing Inits at the default limits (50 checked per second, 5 per source):"
+  echo "under load (26 Inits checked at one instant) a flood from forged addresses is"
+  echo "answered with cookies; an Init over its source's rate, or of a key the port does not"
+  echo "take, is dropped before any check; with its source's cookie but the budget spent it is"
+  echo "dropped after the cookie's MACs; a replay of an Init already taken is refused after its"
+  echo "signature check (for its time), at most 50 per second. An Init needs no signature to"
+  echo "reach these refusals (a replayed or forged one costs its sender nothing): what bounds"
+  echo "the daemon's cost is the budget of signature checks, and beyond it about one MAC'd"
+  echo "heartbeat per Init at most."
+  echo
+  echo "How: \`RATEM_BENCH_BUILD_DIR=DIR ./scripts/bench.sh --sessions-only\`, DIR a Release build"
+  echo "(\`cmake -S . -B DIR -DCMAKE_BUILD_TYPE=Release\`); or \`DIR/bench/wire_probe sessions\`"
+  echo "(\`--repetitions N --iterations N\`)."
+  echo "<!-- sessions:end -->"
+}
 replace_section() {  # replace_section NAME TEXT: the NAME section of docs/benchmarks.md
   if [ -f docs/benchmarks.md ] && grep -q "<!-- $1:begin -->" docs/benchmarks.md; then
     python3 - "$1" "$2" <<'PY'
@@ -154,6 +193,12 @@ PY
   fi
   echo "wrote the $1 section of docs/benchmarks.md"
 }
+if [ "$sessions_only" -eq 1 ]; then
+  sessions=$(sessions_section)
+  echo "$sessions"
+  replace_section sessions "$sessions"
+  exit 0
+fi
 if [ "$places_only" -eq 1 ]; then
   places=$(places_section)
   echo "$places"
@@ -280,6 +325,8 @@ rm -f "$probe_log"
 echo "$wire"
 places=$(places_section)
 echo "$places"
+sessions=$(sessions_section)
+echo "$sessions"
 
 {
   echo "# Benchmarks"
@@ -293,6 +340,8 @@ echo "$places"
   echo "$longrun"
   echo
   echo "$wire"
+  echo
+  echo "$sessions"
   echo
   echo "$places"
   echo
