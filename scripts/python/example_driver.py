@@ -3,7 +3,7 @@
 
   example_driver.py --to 127.0.0.1:7512 --results 127.0.0.1:7590 --status 127.0.0.1:7511 \\
       --key-file ~/.local/state/ratem/ratem.key [--carmen LOG | --synthetic N] [--rate HZ]
-  example_driver.py ... --identity driver.id --accept laser.id.pub
+  example_driver.py ... --identity feeder.id --accept laser.id.pub [--listener-identity L.id]
 
 The scans: a CARMEN log's (FLASER, ROBOTLASER1; plain or .gz), or N synthetic
 720-beam scans. The daemon publishes its results to --results (its output.to).
@@ -12,7 +12,9 @@ input.key_file; --output-key-file for its output.key_file) in the shared-key
 mode, or with --identity (our secret identity file, `ratemctl keygen --identity
 NAME FILE`, whose FILE.pub is in its input.sensor_keys and
 output.listener_keys) and --accept (its identity.key_file's public file),
-under the identity's name.
+under the identity's name; --listener-identity when its output.listener_keys
+lists another identity (the shipped configs: feeder.id.pub to send,
+listener.id.pub for the results).
 """
 import argparse
 import sys
@@ -29,6 +31,8 @@ p.add_argument("--output-key-file", help="its output.key_file, if it has one")
 p.add_argument("--identity", help="our secret identity file (instead of --key-file)")
 p.add_argument("--accept", action="append", default=[],
                help="a public identity file of the daemon (repeatable; with --identity)")
+p.add_argument("--listener-identity",
+               help="our identity for the results (default: --identity)")
 p.add_argument("--carmen", help="a CARMEN log")
 p.add_argument("--synthetic", type=int, default=200, help="synthetic scans (without --carmen)")
 p.add_argument("--rate", type=float, default=20.0, help="scans per second")
@@ -37,13 +41,15 @@ if a.identity and (a.key_file or a.output_key_file):
     p.error("--identity goes without --key-file and --output-key-file")
 if bool(a.identity) != bool(a.accept):
     p.error("--identity and --accept go together")
+if a.listener_identity and not a.identity:
+    p.error("--listener-identity goes with --identity")
 
 scans = rc.carmen_scans(a.carmen) if a.carmen else rc.synthetic_scans(a.synthetic)
 try:
     if a.identity:
         sender = rc.Sender(identity=a.identity, accept=a.accept)
-        results = (rc.ResultReader(a.results, identity=a.identity, accept=a.accept)
-                   if a.results else None)
+        results = (rc.ResultReader(a.results, identity=a.listener_identity or a.identity,
+                                   accept=a.accept) if a.results else None)
     else:
         sender = rc.Sender("example-driver", key=a.key_file)
         results = (rc.ResultReader(a.results, key=a.output_key_file, name="example-driver")

@@ -636,9 +636,7 @@ class Sessions:
         _need_nacl()
         self.options = options or SessionOptions()
         self.options.validate()
-        self.accepted = list(accepted)
-        if not self.accepted:
-            raise SessionError("a session port needs at least one accepted key")
+        self.accepted = list(accepted)  # none yet: accept() adds them
         if not valid_name(identity.name):
             raise SessionError(f'identity name "{identity.name}" is not a modality name')
         self.identity = identity
@@ -869,6 +867,10 @@ class Sessions:
             if not r.sessions and r.pending is None and not r.queue and \
                     now - r.last_active >= o.reject_after_s:
                 del self._remotes[at]
+
+    def accept(self, pub: PublicIdentity) -> None:
+        """Accepts `pub` from now on, beside the others."""
+        self.accepted.append(pub)
 
     def drop(self, to) -> None:
         """Forgets every session with `to`."""

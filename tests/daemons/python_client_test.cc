@@ -22,6 +22,7 @@
 #include "harness.h"
 #include "net/codec.h"
 #include "net/fragments.h"
+#include "net/identity.h"
 
 namespace ratem::testing {
 namespace {
@@ -379,30 +380,58 @@ TEST(PythonClientErrors, BadKeysOversizeNoReplyAndNothingListening) {
   std::printf("%s", py.out.c_str());
 }
 
-// ratemd flags of the daemons the client talks to: keyed sensor port and
-// results, results to `out`, a fixed precision.
-std::vector<std::string> Keyed(const fs::path& in_key, const fs::path& out_key, int out) {
-  return {"--input.key_file=" + in_key.string(),
-          "--output.key_file=" + out_key.string(),
-          "--output.to=127.0.0.1:" + std::to_string(out),
-          "--clustering.precision=0.5",
-          "--mapping.t_pmax_s=0.01",
-          "--node.warmup=0"};
+// ratemd flags of the daemons the client talks to: results to `out`, a fixed
+// precision; `keys` the keyed sensor port and results.
+std::vector<std::string> LiveFlags(std::vector<std::string> keys, int out) {
+  for (const std::string& f :
+       {"--output.to=127.0.0.1:" + std::to_string(out), std::string("--clustering.precision=0.5"),
+        std::string("--mapping.t_pmax_s=0.01"), std::string("--node.warmup=0")})
+    keys.push_back(f);
+  return keys;
 }
 
 std::string Local(int port) {
   return "127.0.0.1:" + std::to_string(port);
 }
 
-TEST(PythonClientDaemons, SamplesFragmentsEventsResultsAndStatus) {
+// The client against three daemons whose sensor ports and results travel in
+// sessions: under shared keys (input.key_file, output.key_file), or with
+// identities (the client's public file in input.sensor_keys and
+// output.listener_keys, the daemons' own in its --accept).
+void RunLiveClient(bool identities) {
   if (!PythonReady())
     GTEST_SKIP() << NotReady();
   TempDir dir;
   const fs::path in_key = dir.path() / "in.key";
   const fs::path out_key = dir.path() / "out.key";
   const fs::path wrong_key = dir.path() / "wrong.key";
-  for (const fs::path& k : {in_key, out_key, wrong_key})
-    net::WriteNewKeyFile(k.string());
+  const fs::path py_id = dir.path() / "py-live.id";
+  const fs::path stranger_id = dir.path() / "py-stranger.id";
+  std::vector<std::string> keys;
+  std::vector<std::string> client;
+  if (identities) {
+    net::WriteNewIdentity(py_id.string(), "py-live");
+    net::WriteNewIdentity(stranger_id.string(), "py-stranger");
+    client = {"--identity", py_id.string(), "--wrong-identity", stranger_id.string()};
+  } else {
+    for (const fs::path& k : {in_key, out_key, wrong_key})
+      net::WriteNewKeyFile(k.string());
+    keys = {"--input.key_file=" + in_key.string(), "--output.key_file=" + out_key.string()};
+    client = {"--key",          in_key.string(), "--output-key",
+              out_key.string(), "--wrong-key",   wrong_key.string()};
+  }
+  // Each daemon's flags: with identities, its own identity file too.
+  const auto flags = [&](const std::string& name, int out) {
+    std::vector<std::string> f = keys;
+    if (identities) {
+      const fs::path id = dir.path() / (name + ".id");
+      net::WriteNewIdentity(id.string(), name);
+      f = {"--identity.key_file=" + id.string(), "--input.sensor_keys=" + py_id.string() + ".pub",
+           "--output.listener_keys=" + py_id.string() + ".pub"};
+      client.insert(client.end(), {"--accept", id.string() + ".pub"});
+    }
+    return LiveFlags(f, out);
+  };
   const DaemonPorts big = FreePorts();
   const DaemonPorts small = FreePorts();
   const DaemonPorts events = FreePorts();
@@ -410,7 +439,8 @@ TEST(PythonClientDaemons, SamplesFragmentsEventsResultsAndStatus) {
   const int out_relay = FreeUdpPort();
   const int in_relay = FreeUdpPort();
   // The results reach the client through a relay that duplicates and
-  // reorders them; the fragments reach the big daemon reordered.
+  // reorders them (the handshakes too, both ways); the fragments reach the
+  // big daemon reordered.
   Process relay_out({Binary("ratem-relay").string(), "--listen", Local(out_relay), "--to",
                      Local(results), "--duplicate", "0.5", "--reorder", "0.2", "--seed", "3",
                      "--stats", (dir.path() / "out-relay.json").string()},
@@ -419,9 +449,9 @@ TEST(PythonClientDaemons, SamplesFragmentsEventsResultsAndStatus) {
                     big.input_address(), "--reorder", "0.3", "--reorder-hold-ms", "20", "--seed",
                     "4", "--stats", (dir.path() / "in-relay.json").string()},
                    dir.path() / "in-relay.log");
-  auto pb = StartDaemon("big", big, {}, dir.path(), Keyed(in_key, out_key, out_relay));
-  auto ps = StartDaemon("small", small, {}, dir.path(), Keyed(in_key, out_key, out_relay));
-  auto pe = StartDaemon("events", events, {}, dir.path(), Keyed(in_key, out_key, out_relay));
+  auto pb = StartDaemon("big", big, {}, dir.path(), flags("big", out_relay));
+  auto ps = StartDaemon("small", small, {}, dir.path(), flags("small", out_relay));
+  auto pe = StartDaemon("events", events, {}, dir.path(), flags("events", out_relay));
   for (const DaemonPorts* p : {&big, &small, &events}) {
     ASSERT_FALSE(
         WaitFor(*p, dir.path(), milliseconds(3000), [](const Json&) { return true; }).is_null())
@@ -430,22 +460,23 @@ TEST(PythonClientDaemons, SamplesFragmentsEventsResultsAndStatus) {
   ASSERT_TRUE(relay_out.Running()) << relay_out.Log();
   ASSERT_TRUE(relay_in.Running()) << relay_in.Log();
 
-  const CommandResult py =
-      RunPython("tests/python/live_client.py",
-                {"--big",        Local(in_relay),        "--big-status",    big.status_address(),
-                 "--small",      small.input_address(),  "--small-status",  small.status_address(),
-                 "--events",     events.input_address(), "--events-status", events.status_address(),
-                 "--results",    Local(results),         "--key",           in_key.string(),
-                 "--output-key", out_key.string(),       "--wrong-key",     wrong_key.string()},
-                dir.path());
+  std::vector<std::string> args = {
+      "--big",     Local(in_relay),        "--big-status",    big.status_address(),
+      "--small",   small.input_address(),  "--small-status",  small.status_address(),
+      "--events",  events.input_address(), "--events-status", events.status_address(),
+      "--results", Local(results)};
+  args.insert(args.end(), client.begin(), client.end());
+  const CommandResult py = RunPython("tests/python/live_client.py", args, dir.path());
   ASSERT_EQ(py.code, 0) << py.out << pb->Log();
   const Json j = LastJson(py.out);
   ASSERT_FALSE(j.is_null()) << py.out;
-  std::printf("python client: %s\n", j.dump().c_str());
+  std::printf("python client (%s): %s\n", identities ? "identities" : "shared keys",
+              j.dump().c_str());
   const Json& sb = j.at("status").at("big");
   const Json& ss = j.at("status").at("small");
   const Json& se = j.at("status").at("events");
   const Json& after = j.at("status").at("small_after");
+  EXPECT_EQ(Str(j, "name"), "py-live");
 
   // 30 samples of 1000 values, 4 fragments each, reordered, all reassembled.
   EXPECT_EQ(Num(sb, "samples_in"), 30) << pb->Log();
@@ -454,28 +485,44 @@ TEST(PythonClientDaemons, SamplesFragmentsEventsResultsAndStatus) {
   EXPECT_EQ(Num(sb, "samples_incomplete"), 0);
   EXPECT_EQ(Num(sb, "fragments_refused"), 0);
   EXPECT_EQ(Num(sb, "inputs_rejected"), 0);
-  EXPECT_EQ(Num(sb, "dropped_bad_mac"), 0);
   EXPECT_EQ(Num(sb, "dropped_replayed"), 0);
+  EXPECT_EQ(Num(sb, "dropped_refused"), 0);
   EXPECT_EQ(Str(sb, "name"), "big");
   EXPECT_EQ(j.at("datagrams").at(Local(in_relay)).get<int>(), 120);
   // 30 samples of 100 values, one datagram each.
   EXPECT_EQ(Num(ss, "samples_in"), 30) << ps->Log();
   EXPECT_EQ(Num(ss, "fragments_in"), 0);
   EXPECT_EQ(Num(ss, "samples_reassembled"), 0);
-  EXPECT_EQ(Num(ss, "dropped_bad_mac"), 0);
   EXPECT_EQ(j.at("datagrams").at(small.input_address()).get<int>(), 30);
   EXPECT_EQ(Num(se, "events_in"), 40) << pe->Log();
   EXPECT_EQ(j.at("sequences").at(events.input_address()).get<int>(), 40);
-  // The wrong key and no key: bad MAC, nothing taken.
-  EXPECT_EQ(Num(after, "dropped_bad_mac"), 10) << ps->Log();
+  for (const auto& [to, in_session] : j.at("in_session").items())
+    EXPECT_TRUE(in_session.get<bool>()) << to;
+  // Each daemon: a session with the client's sender and one with its reader.
+  for (const Json* s : {&sb, &ss, &se}) {
+    EXPECT_GE(Num(*s, "handshakes_completed"), 2) << s->dump();
+    EXPECT_EQ(Num(*s, "handshakes_refused"), 0) << s->dump();
+    EXPECT_EQ(Num(*s, "dropped_bad_mac"), 0);
+  }
+  // Refused: the wrong key (or the unlisted key, and ours under another
+  // name) at the handshake, the plain Envelopes as outside a session, the
+  // Envelopes under another sender than their session's name; nothing taken.
+  const Json& wrong = j.at("wrong");
+  EXPECT_EQ(wrong.size(), identities ? 2u : 1u) << wrong;
+  for (const auto& [name, what] : wrong.items())
+    EXPECT_NE(what.get<std::string>().find("no session with"), std::string::npos) << name;
+  EXPECT_GE(Num(after, "handshakes_refused"), identities ? 2 : 1) << ps->Log();
+  EXPECT_GE(Num(after, "sealed_dropped") - Num(ss, "sealed_dropped"), 3) << after;
+  EXPECT_TRUE(j.at("misnamed_session").get<bool>());
+  EXPECT_EQ(Num(after, "dropped_refused") - Num(ss, "dropped_refused"), 2) << ps->Log();
   EXPECT_EQ(Num(after, "samples_in"), 30);
-  const Json ctl = Status(small, dir.path());
+  const Json ctl = Status(small, dir.path(), 2000);
   ASSERT_FALSE(ctl.is_null());
   EXPECT_EQ(Num(ctl, "samples_in"), 30);
-  EXPECT_EQ(Num(ctl, "dropped_bad_mac"), 10);
 
-  // One result per local event of each daemon, each once, none lost, under
-  // the output key; the relay's copies dropped as duplicates.
+  // One result per local event of each daemon, each once, none lost, in a
+  // session each daemon started with the reader; the relay's copies dropped
+  // by the sessions' replay windows before the reader decodes them.
   const Json& by = j.at("results");
   EXPECT_EQ(by.at("events").get<int>(), 40) << j;
   EXPECT_EQ(by.at("big").get<double>(), Num(sb, "scored_events")) << j;
@@ -486,7 +533,12 @@ TEST(PythonClientDaemons, SamplesFragmentsEventsResultsAndStatus) {
     EXPECT_TRUE(in_order.get<bool>()) << modality;
   EXPECT_EQ(Num(j, "lost"), 0);
   EXPECT_EQ(Num(j, "refused"), 0);
-  EXPECT_GT(Num(j, "duplicates"), 0);
+  EXPECT_EQ(Num(j, "duplicates"), 0);
+  const Json& rs = j.at("reader_sessions");
+  EXPECT_GT(Num(rs, "sealed_replayed"), 0) << rs;
+  EXPECT_GE(Num(rs, "handshakes_answered"), 3) << rs;
+  EXPECT_EQ(Num(rs, "sealed_bad"), 0) << rs;
+  EXPECT_EQ(Num(j.at("sender_sessions"), "handshakes_completed"), 3) << j.at("sender_sessions");
   EXPECT_EQ(Num(j, "received"),
             by.at("events").get<int>() + by.at("big").get<int>() + by.at("small").get<int>());
   const Json& first = j.at("first_result");
@@ -499,6 +551,14 @@ TEST(PythonClientDaemons, SamplesFragmentsEventsResultsAndStatus) {
   std::ifstream in_stats(dir.path() / "in-relay.json");
   const Json in_relay_stats = Json::parse(in_stats);
   EXPECT_GT(Num(in_relay_stats, "reordered"), 0) << in_relay_stats;
+}
+
+TEST(PythonClientDaemons, SamplesFragmentsEventsResultsAndStatusUnderSharedKeys) {
+  RunLiveClient(false);
+}
+
+TEST(PythonClientDaemons, SamplesFragmentsEventsResultsAndStatusWithIdentities) {
+  RunLiveClient(true);
 }
 
 TEST(PythonClientDaemons, ExampleDriverFeedsACarmenLogEndToEnd) {
@@ -542,6 +602,61 @@ TEST(PythonClientDaemons, ExampleDriverFeedsACarmenLogEndToEnd) {
                 {"--to", Local(FreeUdpPort()), "--synthetic", "5", "--rate", "100"}, dir.path());
   EXPECT_EQ(none.code, 1) << none.out;
   EXPECT_NE(none.out.find("nothing listens on"), std::string::npos) << none.out;
+}
+
+TEST(PythonClientDaemons, ExampleDriverWithIdentities) {
+  if (!PythonReady())
+    GTEST_SKIP() << NotReady();
+  TempDir dir;
+  // As the shipped configs: one identity sends, another takes the results.
+  const fs::path driver = dir.path() / "driver.id";
+  const fs::path listener = dir.path() / "listener.id";
+  const fs::path laser_id = dir.path() / "laser.id";
+  net::WriteNewIdentity(driver.string(), "driver");
+  net::WriteNewIdentity(listener.string(), "listener");
+  net::WriteNewIdentity(laser_id.string(), "laser");
+  const DaemonPorts laser = FreePorts();
+  const int results = FreeUdpPort();
+  auto pl = StartDaemon("laser", laser, {}, dir.path(),
+                        {"--identity.key_file=" + laser_id.string(),
+                         "--input.sensor_keys=" + driver.string() + ".pub",
+                         "--output.listener_keys=" + listener.string() + ".pub",
+                         "--output.to=" + Local(results), "--node.warmup=0"});
+  ASSERT_FALSE(
+      WaitFor(laser, dir.path(), milliseconds(3000), [](const Json&) { return true; }).is_null())
+      << pl->Log();
+  const std::vector<std::string> keys = {
+      "--identity",      driver.string(), "--listener-identity",
+      listener.string(), "--accept",      laser_id.string() + ".pub"};
+  std::vector<std::string> args = {"--to",        laser.input_address(),
+                                   "--results",   Local(results),
+                                   "--status",    laser.status_address(),
+                                   "--synthetic", "40",
+                                   "--rate",      "100"};
+  args.insert(args.end(), keys.begin(), keys.end());
+  const CommandResult py = RunPython("scripts/python/example_driver.py", args, dir.path());
+  ASSERT_EQ(py.code, 0) << py.out << pl->Log();
+  std::printf("%s", py.out.substr(py.out.size() > 600 ? py.out.size() - 600 : 0).c_str());
+  // 40 scans of 720 beams: three fragments each.
+  EXPECT_NE(py.out.find("sent 40 scans (120 datagrams)"), std::string::npos) << py.out;
+  EXPECT_NE(py.out.find("result laser #1:"), std::string::npos) << py.out;
+  EXPECT_NE(py.out.find(", lost 0, refused 0"), std::string::npos) << py.out;
+  const Json s = WaitFor(laser, dir.path(), milliseconds(5000),
+                         [](const Json& j) { return Num(j, "samples_in") >= 40; });
+  ASSERT_FALSE(s.is_null());
+  EXPECT_EQ(Num(s, "samples_in"), 40) << pl->Log();
+  EXPECT_EQ(Num(s, "handshakes_refused"), 0);
+  EXPECT_EQ(Num(s, "dropped_refused"), 0);
+
+  // A daemon that does not list the driver's key: no session, exit 1.
+  const fs::path other = dir.path() / "other.id";
+  net::WriteNewIdentity(other.string(), "other");
+  std::vector<std::string> refused = {
+      "--to", laser.input_address(), "--synthetic",  "3",        "--rate",
+      "100",  "--identity",          other.string(), "--accept", laser_id.string() + ".pub"};
+  const CommandResult no = RunPython("scripts/python/example_driver.py", refused, dir.path());
+  EXPECT_EQ(no.code, 1) << no.out;
+  EXPECT_NE(no.out.find("no session with " + laser.input_address()), std::string::npos) << no.out;
 }
 
 }  // namespace
