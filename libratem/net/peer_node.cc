@@ -66,6 +66,22 @@ PeerNode::PeerNode(const PeerNodeOptions& options, std::unique_ptr<node::Modalit
 }
 
 void PeerNode::Start() {
+  // The session layers' drops are logged as this node logs its own.
+  const std::pair<Transport*, const char*> secured[] = {
+      {transports_.peer, "peer port; is the sender's key in net.peer_keys (or net.key_file)?"},
+      {transports_.input,
+       "sensor port; is the sender's key in input.sensor_keys (or input.key_file)?"},
+      {transports_.output, "results socket"}};
+  for (const auto& [t, where] : secured) {
+    auto* secure = dynamic_cast<SecureTransport*>(t);
+    if (secure == nullptr)
+      continue;
+    secure->SetDropped([this, where = where](const char* reason, const Endpoint& from, Time now,
+                                             const char* detail) {
+      reporter_.Dropped(reason, Text(from), now,
+                        std::string(detail) + " on the " + where + " (sealed_dropped)");
+    });
+  }
   transports_.peer->Receive([this](const Datagram& d) { OnDatagram(Port::kPeer, d); });
   transports_.input->Receive([this](const Datagram& d) { OnDatagram(Port::kInput, d); });
   transports_.status->Receive([this](const Datagram& d) { OnDatagram(Port::kStatus, d); });

@@ -37,8 +37,11 @@ SecureTransport::SecureTransport(Transport& inner, const Clock& clock, Identity 
                                              opened.session_name = &o.name;
                                              handler_(opened);
                                            });
-    if (!session)
+    if (!session) {
       ++plain_dropped_;
+      if (dropped_)
+        dropped_("no_session", d.from, d.arrival, "not sealed in a session");
+    }
   });
 }
 
@@ -49,6 +52,11 @@ bool SecureTransport::Send(const Endpoint& to, std::span<const std::uint8_t> byt
   sessions_.Send(to, bytes, clock_.Now(), clock_.WallNow());
   send_error_ = nullptr;
   return send_failures_ == failures;
+}
+
+void SecureTransport::SetDropped(Sessions::Dropped dropped) {
+  dropped_ = dropped;
+  sessions_.SetDropped(std::move(dropped));
 }
 
 void SecureTransport::Tick(Time now) {

@@ -43,6 +43,9 @@ class SecureTransport final : public Transport {
   // Forgets the sessions with `to`.
   void Drop(const Endpoint& to) { sessions_.Drop(to); }
   void Accept(const PublicIdentity& id) { sessions_.Accept(id); }
+  // Told of every datagram dropped here: not sealed ("no_session"), and the
+  // Sessions' drops of sealed ones.
+  void SetDropped(Sessions::Dropped dropped);
 
  private:
   Transport& inner_;
@@ -53,6 +56,7 @@ class SecureTransport final : public Transport {
   std::uint64_t plain_dropped_ = 0;
   std::uint64_t send_failures_ = 0;
   std::string* send_error_ = nullptr;  // where the send being made puts its error
+  Sessions::Dropped dropped_;
 };
 
 }  // namespace ratem::net

@@ -329,6 +329,11 @@ void Sessions::Send(const Endpoint& to_given, std::span<const std::uint8_t> plai
   const Endpoint to = Normalise(to_given);
   Remote& r = RemoteFor(to, now);
   Session* s = Current(r, now);
+  if (s != nullptr && !r.queue.empty()) {
+    // What waited goes first, in order.
+    Flush(to, r, now);
+    s = Current(r, now);
+  }
   if (s != nullptr) {
     Seal(to, *s, plaintext);
     const Duration age = now - s->created;
@@ -455,6 +460,26 @@ void Sessions::OnInit(const Endpoint& from, std::span<const std::uint8_t> bytes,
          now);
     return;
   }
+  // The time first, before anything costly: a replayed or stale Init (its
+  // signature not yet checked) spends neither a token nor a signature check.
+  const std::uint64_t t = Get64(b + kInitTime);
+  const double skew = static_cast<double>(t) / 1e9 - wall;
+  if (!(std::abs(skew) <= options_.max_clock_skew_s)) {
+    ++counters_.handshakes_refused;
+    Note("clock",
+         "handshake from " + who + " (\"" + *name + "\") refused: its clock is " +
+             std::to_string(static_cast<long long>(skew)) + " s from ours (more than " +
+             std::to_string(static_cast<long long>(options_.max_clock_skew_s)) + " s)",
+         now);
+    return;
+  }
+  const auto seen = init_times_.find({key, *name});
+  if (seen != init_times_.end() && t <= seen->second) {
+    ++counters_.handshakes_refused;
+    Note("replayed", "handshake from " + who + " (\"" + *name + "\") refused: replayed or older",
+         now);
+    return;
+  }
   // Under load (half the handshake budget spent), only an Init that carries
   // the cookie of its source address is checked; others get the cookie.
   tokens_ = std::min(options_.handshake_rate_hz,
@@ -482,31 +507,14 @@ void Sessions::OnInit(const Endpoint& from, std::span<const std::uint8_t> bytes,
     Note("limit", "handshakes from " + who + " over the rate limit: dropped", now);
     return;
   }
+  ++counters_.signatures_checked;
   if (!Verify(b + kInitSigned, kInitContext, {}, std::span<const std::uint8_t>(b, kInitSigned),
               key)) {
     ++counters_.handshakes_refused;
     Note("signature", "handshake from " + who + " refused: bad signature", now);
     return;
   }
-  const std::uint64_t t = Get64(b + kInitTime);
-  const double skew = static_cast<double>(t) / 1e9 - wall;
-  if (!(std::abs(skew) <= options_.max_clock_skew_s)) {
-    ++counters_.handshakes_refused;
-    Note("clock",
-         "handshake from " + who + " (\"" + *name + "\") refused: its clock is " +
-             std::to_string(static_cast<long long>(skew)) + " s from ours (more than " +
-             std::to_string(static_cast<long long>(options_.max_clock_skew_s)) + " s)",
-         now);
-    return;
-  }
-  auto& last = init_times_[{key, *name}];
-  if (t <= last) {
-    ++counters_.handshakes_refused;
-    Note("replayed", "handshake from " + who + " (\"" + *name + "\") refused: replayed or older",
-         now);
-    return;
-  }
-  last = t;
+  init_times_[{key, *name}] = t;
   if (init_times_.size() > 4 * options_.max_remotes) {
     auto oldest =
         std::min_element(init_times_.begin(), init_times_.end(),
@@ -653,6 +661,7 @@ void Sessions::OnData(const Endpoint& from, std::span<const std::uint8_t> bytes,
                       const Deliver& deliver) {
   if (bytes.size() < kSealOverhead) {
     ++counters_.malformed;
+    Discard("malformed", from, now, "a sealed datagram shorter than its header and tag");
     return;
   }
   const std::uint8_t* b = bytes.data();
@@ -668,6 +677,9 @@ void Sessions::OnData(const Endpoint& from, std::span<const std::uint8_t> bytes,
   }
   if (s == nullptr) {
     ++counters_.sealed_unknown;
+    Discard("unknown_session", from, now,
+            "sealed for a session this port does not have (an earlier one, or one from before "
+            "a restart)");
     // Tell the sender, within the per-source limit: an 8-byte answer to a
     // datagram of at least 32.
     if (source_limit_.Allow(from.address, now)) {
@@ -680,6 +692,7 @@ void Sessions::OnData(const Endpoint& from, std::span<const std::uint8_t> bytes,
   }
   if (now - s->created >= options_.reject_after_s) {
     ++counters_.sealed_expired;
+    Discard("expired", from, now, "sealed in a session older than session.reject_after_s");
     return;
   }
   const std::uint64_t counter = Get64(b + 8);
@@ -691,11 +704,13 @@ void Sessions::OnData(const Endpoint& from, std::span<const std::uint8_t> bytes,
                                                 bytes.size() - kHeader, b, kHeader, nonce.data(),
                                                 s->receive_key.data()) != 0) {
     ++counters_.sealed_bad;
+    Discard("bad_seal", from, now, "a sealed datagram that does not open (altered, or not ours)");
     return;
   }
   const ReplayWindow::Verdict v = s->window.Accept(counter);
   if (v == ReplayWindow::Verdict::kReplayed || v == ReplayWindow::Verdict::kTooOld) {
     ++counters_.sealed_replayed;
+    Discard("replayed", from, now, "a sealed datagram already taken, or older than its window");
     return;
   }
   Remote& r = remote->second;
@@ -703,6 +718,8 @@ void Sessions::OnData(const Endpoint& from, std::span<const std::uint8_t> bytes,
   if (!s->confirmed) {
     s->confirmed = true;
     ++counters_.handshakes_completed;
+    // What waited for this session goes before anything the delivery sends.
+    Flush(from, r, now);
   }
   // Copied: a delivery that sends may make room among the remotes.
   delivered_name_.assign(s->name);
@@ -766,6 +783,11 @@ void Sessions::Tick(Time now, double wall) {
       ++it;
     }
   }
+}
+
+void Sessions::Discard(const char* reason, const Endpoint& from, Time now, const char* detail) {
+  if (dropped_)
+    dropped_(reason, from, now, detail);
 }
 
 void Sessions::Accept(const PublicIdentity& id) {

@@ -91,8 +91,9 @@ struct SessionCounters {
   std::uint64_t handshakes_refused = 0;    // unknown key, bad signature, stale time, wrong role
   std::uint64_t handshakes_limited = 0;    // over the rate limits, or without a needed cookie
   std::uint64_t cookies_sent = 0;
-  std::uint64_t sealed_unknown = 0;  // Data for no session we have
-  std::uint64_t sealed_bad = 0;      // Data that does not open (forged, or not for us)
+  std::uint64_t signatures_checked = 0;  // Inits that got past every cheap check
+  std::uint64_t sealed_unknown = 0;      // Data for no session we have
+  std::uint64_t sealed_bad = 0;          // Data that does not open (forged, or not for us)
   std::uint64_t sealed_replayed = 0;
   std::uint64_t sealed_expired = 0;  // Data of a session older than reject_after_s
   std::uint64_t queue_dropped = 0;   // held datagrams dropped: queue full or never sent
@@ -135,6 +136,11 @@ class Sessions {
   void Drop(const Endpoint& to);
   // Accepts `id` from now on, beside the others.
   void Accept(const PublicIdentity& id);
+  // Told of every sealed datagram dropped (reason, source, time, why), so
+  // that its owner logs it as it logs its other drops.
+  using Dropped =
+      std::function<void(const char* reason, const Endpoint& from, Time now, const char* detail)>;
+  void SetDropped(Dropped dropped) { dropped_ = std::move(dropped); }
 
   const SessionCounters& counters() const { return counters_; }
   // Addresses with a confirmed, unexpired session.
@@ -199,12 +205,14 @@ class Sessions {
   std::array<std::uint8_t, 16> CookieFor(const Endpoint& from, Time now, bool previous = false);
   // Logs `line`, at most once per 10 s per `reason`.
   void Note(const char* reason, const std::string& line, Time now);
+  void Discard(const char* reason, const Endpoint& from, Time now, const char* detail);
 
   Identity self_;
   std::vector<PublicIdentity> accepted_;
   SessionOptions options_;
   Emit emit_;
   Log log_;
+  Dropped dropped_;
   std::map<Endpoint, Remote> remotes_;
   std::unordered_map<std::uint32_t, Endpoint> indices_;  // our local index -> remote
   // The greatest Init time taken per (key, name): a replayed Init is refused.

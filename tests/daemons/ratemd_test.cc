@@ -337,7 +337,14 @@ TEST(RatemdTest, StatusShowsCoverageEventAccuracyAndRemovals) {
                                                      "fragments_in",
                                                      "samples_reassembled",
                                                      "samples_incomplete",
-                                                     "fragments_refused"}));
+                                                     "fragments_refused",
+                                                     "sessions_active",
+                                                     "handshakes_completed",
+                                                     "handshakes_refused",
+                                                     "handshakes_limited",
+                                                     "cookies_sent",
+                                                     "sealed_dropped",
+                                                     "session_queue_dropped"}));
   ASSERT_EQ(ordered.at("peers").size(), 1u);
   EXPECT_EQ(
       Keys(ordered.at("peers").at(0)),
@@ -1253,8 +1260,8 @@ TEST(RatemFeedTest, FeedersSayWhenNothingListens) {
 }
 
 // Every dropped datagram is logged by reason and source, once a minute per
-// pair with its count: a feeder without the key, a second one, replays, and
-// a peer under another key.
+// pair with its count: a feeder without a session, a second one, replays;
+// and the handshakes of a peer under another key are refused, and said so.
 TEST(RatemdTest, DropsAreLoggedByReasonAndSource) {
   TempDir dir;
   const fs::path key = dir.path() / "ratem.key", other = dir.path() / "other.key";
@@ -1286,8 +1293,7 @@ TEST(RatemdTest, DropsAreLoggedByReasonAndSource) {
     keyed.SendBytes(a.input, bytes);                // replays
   std::this_thread::sleep_for(milliseconds(1500));  // a few heartbeats of B under its other key
   const Json s = Status(a, dir.path());
-  EXPECT_EQ(Num(s, "dropped_bad_mac") >= 60, true) << s.dump();
-  EXPECT_EQ(Num(s, "dropped_replayed"), 5);
+  EXPECT_EQ(Num(s, "sealed_dropped") >= 65, true) << s.dump();
   const std::string log = pa->Log();
   const auto count = [&](const std::string& text) {
     std::size_t n = 0;
@@ -1295,18 +1301,22 @@ TEST(RatemdTest, DropsAreLoggedByReasonAndSource) {
       ++n;
     return n;
   };
-  EXPECT_EQ(count("dropped a datagram from " + keyless.listen() + ": bad_mac, on the sensor port"),
+  EXPECT_EQ(count("dropped a datagram from " + keyless.listen() +
+                  ": no_session, not sealed in a session on the sensor port"),
             1u)
       << log;
-  EXPECT_EQ(count("dropped a datagram from " + second.listen() + ": bad_mac, on the sensor port"),
+  EXPECT_EQ(count("dropped a datagram from " + second.listen() +
+                  ": no_session, not sealed in a session on the sensor port"),
             1u)
       << log;
-  EXPECT_NE(log.find("is the sender's key input.key_file?"), std::string::npos) << log;
+  EXPECT_NE(log.find("is the sender's key in input.sensor_keys (or input.key_file)?"),
+            std::string::npos)
+      << log;
   EXPECT_EQ(count("dropped a datagram from " + keyed.listen() + ": replayed"), 1u) << log;
-  EXPECT_EQ(count(": bad_mac, on the peer port"), 1u) << log;
-  EXPECT_NE(log.find("is the sender's key net.key_file?"), std::string::npos) << log;
+  // B's handshakes under its other key: refused, and said so.
+  EXPECT_NE(log.find("is not accepted on the peer port"), std::string::npos) << log;
   // B hears A under the other key just the same.
-  EXPECT_NE(pb->Log().find(": bad_mac, on the peer port"), std::string::npos) << pb->Log();
+  EXPECT_NE(pb->Log().find("is not accepted on the peer port"), std::string::npos) << pb->Log();
 }
 
 // The shipped configs start as written for a user who is not root: the

@@ -319,11 +319,12 @@ TEST_F(SessionTest, UnderLoadOnlyInitsWithTheSourcesCookieCostASignatureCheck) {
   const SessionCounters& c = b.sessions->counters();
   // Signatures checked: at most half the budget before the cookie is asked
   // for, plus what the budget refills within the second.
-  // (One of the copies is the real Init unchanged: it is answered.)
-  const std::uint64_t checked = c.handshakes_refused + c.handshakes_answered;
+  // (One of the copies is the real Init unchanged: it is answered; three
+  // more have its time, and are refused before their signature.)
+  const std::uint64_t checked = c.signatures_checked;
   EXPECT_LE(checked, 31u);
   EXPECT_GE(c.cookies_sent, 900u);
-  EXPECT_EQ(checked + c.handshakes_limited, 1000u);
+  EXPECT_EQ(c.handshakes_refused + c.handshakes_answered + c.handshakes_limited, 1000u);
   // Each cookie is 24 bytes for an Init of 194: no amplification.
   std::size_t out = 0;
   for (const Packet& p : wire.in_flight_)
