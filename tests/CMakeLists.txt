@@ -110,11 +110,11 @@ ratem_test(map_watch_test SOURCES daemons/map_watch_test.cc LIBS ratem_net
 target_include_directories(map_watch_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/daemons)
 add_dependencies(map_watch_test ratemd ratemctl)
 # The tools in sessions (issue 28): ratem-feed, ratem-world and ratemctl listen
-# against net::Sessions in the test, on loopback.
+# against net::Sessions in the test and against ratemd, on loopback.
 ratem_test(tools_session_test SOURCES daemons/tools_session_test.cc LIBS ratem_net
            nlohmann_json::nlohmann_json)
 target_include_directories(tools_session_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/daemons)
-add_dependencies(tools_session_test ratemctl ratem-feed ratem-world)
+add_dependencies(tools_session_test ratemd ratemctl ratem-feed ratem-world)
 # UdpTransport on real loopback sockets: kernel time stamps, batches.
 ratem_test(udp_transport_test SOURCES net/udp_transport_test.cc LIBS ratem_net_udp)
 # No heap allocation per datagram on the hot path: its own program, because it

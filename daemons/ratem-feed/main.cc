@@ -158,6 +158,11 @@ Items FromLog(asio::io_context& io, const std::string& path, const ratem::net::K
     const auto& bytes = r->datagram();
     ratem::net::Decoded d =
         ratem::net::Decode(reinterpret_cast<const std::uint8_t*>(bytes.data()), bytes.size(), key);
+    // A log recorded in front of a sensor port without a key holds plain
+    // datagrams: with --key-file (for the sessions of the replay) they are
+    // read as they are.
+    if (key != nullptr && d.error == ratem::net::DecodeError::kBadMac)
+      d = ratem::net::Decode(reinterpret_cast<const std::uint8_t*>(bytes.data()), bytes.size());
     if (d.ok() && d.envelope.has_sample_fragment()) {
       std::string why;
       const auto verdict = fragments.Add(d.envelope.sender(), d.envelope.instance(),
@@ -323,8 +328,6 @@ class Feeder {
     return true;
   }
 
-  // Every datagram carries the MAC of `key` (net::Encode).
-  void SetKey(std::optional<ratem::net::Key> key) { key_ = std::move(key); }
   // Every datagram goes sealed in a session under `keys`, sent as its name.
   void UseSessions(ratem::tools::SessionKeys keys) {
     sender_name_ = keys.self.name;
@@ -383,8 +386,7 @@ class Feeder {
       e.set_sender(sender_name_);
       e.set_instance(instance_);
       e.set_sequence(sender_.NextSequence(route.destination));
-      sent =
-          sender_.Send(route.destination, ratem::net::Encode(e, key_ ? &*key_ : nullptr)) && sent;
+      sent = sender_.Send(route.destination, ratem::net::Encode(e, nullptr)) && sent;
     }
     if (sent)
       ++route.sent;
@@ -407,7 +409,6 @@ class Feeder {
   std::vector<std::optional<std::size_t>> route_of_;  // per modality of the stream
   std::uint64_t samples_split_ = 0;  // SampleFragment.sample of the last sample split
   const std::uint64_t instance_ = ratem::tools::RandomInstance();
-  std::optional<ratem::net::Key> key_;
   std::string sender_name_ = "ratem-feed";  // Envelope.sender
   double period_ = 0.0;                     // seconds of file time between the starts of two passes
   Clock::time_point start_ = Clock::now();
@@ -480,7 +481,8 @@ int main(int argc, char** argv) {
       ->capture_default_str()
       ->check(CLI::NonNegativeNumber);
   app.add_option("--key-file", key_file,
-                 "the daemons' input.key_file: every datagram carries its MAC; with --replay also "
+                 "the daemons' input.key_file (the shared-key mode): every datagram goes sealed "
+                 "in a session under it, sent as ratem-feed; with --replay also "
                  "the key the log's inputs were recorded under");
   app.add_option("--identity", identity_file,
                  "this feeder's secret identity file (ratemctl keygen --identity NAME FILE): "
@@ -539,9 +541,7 @@ int main(int argc, char** argv) {
     ratem::tools::SessionFlags session_flags;
     session_flags.identity_file = identity_file;
     session_flags.accept_files = accept_files;
-    // The shared key seals sessions once ratemd runs them on input.key_file;
-    // until then it adds its MAC, and is here to be refused with --identity.
-    if (replay_file.empty() && !identity_file.empty())
+    if (replay_file.empty() || identity_file.empty())
       session_flags.key_file = key_file;
     std::optional<ratem::tools::SessionKeys> sessions =
         ratem::tools::LoadSessionKeys(session_flags, "ratem-feed");
@@ -599,8 +599,6 @@ int main(int argc, char** argv) {
     feeder.emplace(io, std::move(items), std::move(routes), skip_unrouted);
     if (sessions)
       feeder->UseSessions(std::move(*sessions));
-    else
-      feeder->SetKey(key);
   } catch (const SetupError& e) {
     std::cerr << "ratem-feed: " << e.what() << "\n";
     return 2;

@@ -70,10 +70,7 @@ std::optional<tools::SessionKeys> SessionKeysOf(const LinkKeys& keys) {
   flags.identity_file = keys.identity_file;
   flags.accept_files = keys.accept_files;
   flags.key_flag = keys.key_flag;
-  // The shared key seals sessions once ratemd runs them on its key files;
-  // until then it adds its MAC, and is here to be refused with --identity.
-  if (!keys.identity_file.empty())
-    flags.key_file = keys.key_file;
+  flags.key_file = keys.key_file;
   return tools::LoadSessionKeys(flags, "ratem-ros");
 }
 
@@ -88,7 +85,6 @@ struct SensorLink::State {
   std::string address;
   udp::socket socket{io};
   net::Endpoint at;  // the daemon, as the sessions know it
-  std::optional<net::Key> key;
   std::unique_ptr<net::Sessions> sessions;
   std::string how;            // SessionKeys::how
   std::uint64_t emitted = 0;  // datagrams the sessions emitted, longer than an empty one
@@ -159,8 +155,6 @@ SensorLink::SensorLink(const std::string& to, const LinkKeys& keys)
   s.address = to;
   s.at = net::Normalise(net::FromAsio(endpoint));
   std::optional<tools::SessionKeys> session_keys = SessionKeysOf(keys);
-  if (!session_keys)
-    s.key = tools::LoadKeyOption(keys.key_file);
   s.socket.open(endpoint.protocol());
   s.socket.connect(endpoint);
   if (!session_keys)
@@ -209,7 +203,7 @@ std::optional<std::string> SensorLink::Send(const io::ros1::LaserScanFields& sca
     e.set_sender(s.sessions ? s.sessions->self().name : std::string("ratem-ros"));
     e.set_instance(s.instance);
     e.set_sequence(++s.sequence);
-    net::EncodeInto(e, s.key ? &*s.key : nullptr, s.bytes);
+    net::EncodeInto(e, nullptr, s.bytes);
     if (s.sessions) {
       ++s.counters.datagrams;
       s.emit_ok = true;
@@ -288,7 +282,6 @@ const std::string& SensorLink::address() const {
 struct ResultLink::State {
   asio::io_context io;
   udp::socket socket{io};
-  std::optional<net::Key> key;
   std::unique_ptr<net::Sessions> sessions;  // with the daemons, answered on `socket`
   std::vector<std::uint8_t> buffer = std::vector<std::uint8_t>(net::kMaxDatagram + 1);
   // The last sequence number per daemon (modality) and instance.
@@ -303,8 +296,6 @@ ResultLink::ResultLink(const std::string& listen, const LinkKeys& keys)
   State& s = *state_;
   const udp::endpoint endpoint = Resolve(s.io, listen, "--results-listen", true);
   std::optional<tools::SessionKeys> session_keys = SessionKeysOf(keys);
-  if (!session_keys)
-    s.key = tools::LoadKeyOption(keys.key_file);
   boost::system::error_code ec;
   s.socket.open(endpoint.protocol(), ec);
   if (!ec)
@@ -353,7 +344,7 @@ std::optional<ResultFields> ResultLink::Receive(std::chrono::milliseconds timeou
   std::string error;
   std::optional<net::ResultMessage> m;
   if (!s.sessions) {
-    m = net::DecodeResult(s.buffer.data(), size, s.key ? &*s.key : nullptr, &error);
+    m = net::DecodeResult(s.buffer.data(), size, nullptr, &error);
     if (!m && net::IsSessionDatagram(std::span<const std::uint8_t>(s.buffer.data(), size))) {
       error =
           "a session's handshake or sealed datagram: the daemon's results come in sessions "

@@ -18,9 +18,8 @@
 namespace ratem::rosbridge {
 
 // How a link's datagrams are keyed. With `identity_file` (and the daemons'
-// public identity files, `accept_files`) they travel sealed in sessions
-// (libratem/net/session.h); with `key_file` too, in the shared-key mode,
-// until ratemd runs sessions there the key's MAC. All empty: plain.
+// public identity files, `accept_files`), or with the shared `key_file`,
+// they travel sealed in sessions (libratem/net/session.h). All empty: plain.
 struct LinkKeys {
   std::string identity_file;              // --identity
   std::vector<std::string> accept_files;  // --accept (repeatable)
@@ -32,8 +31,8 @@ struct LinkKeys {
 // SensorSample per scan, or SampleFragments above 315 ranges (at most 4096),
 // from one sender instance (a new one per start) with a sequence number +1
 // per datagram and a fragmented-sample number +1 per fragmented scan; each
-// carries t_s = header.stamp and the scan's geometry; with a key each ends in
-// its MAC. With an identity each travels sealed in a session with the daemon
+// carries t_s = header.stamp and the scan's geometry. With keys each travels
+// sealed in a session with the daemon
 // (role sensor, this side the initiator: the handshake starts at once, and
 // the datagrams of a scan that comes before its answer wait for it, at most
 // 32 for at most 2 s); the answers are read on every Send and PollRefused.
@@ -152,7 +151,7 @@ class ResultLink {
   std::optional<ResultFields> Receive(std::chrono::milliseconds timeout);
   Counters counters() const;
   // Why the first refused datagram was refused ("" before one), e.g.
-  // "bad_mac: ..." when the daemon's output.key_file is not --output-key-file.
+  // "...: the daemon's results come in sessions ..." for a link without keys.
   std::string first_refusal() const;
   // With sessions, while none is confirmed: what the handshakes say (none
   // came, or they were refused here or there), else "".

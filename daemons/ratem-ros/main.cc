@@ -365,8 +365,7 @@ class Bridge {
       const ResultLink::Counters rc = results_->counters();
       if (rc.refused > 0) {
         s += " " + std::to_string(rc.refused) + " datagrams on " + o_.results_listen +
-             " were refused (first: " + results_->first_refusal() +
-             "; bad_mac: its output.key_file is not --output-key-file)";
+             " were refused (first: " + results_->first_refusal() + ")";
       }
       const std::string problem = results_->SessionProblem();
       if (!problem.empty())
@@ -471,7 +470,8 @@ int main(int argc, char** argv) {
   app.add_option("--to", o.to, "HOST:PORT of the daemon's sensor port (its input.listen)")
       ->required();
   app.add_option("--key-file", o.key_file,
-                 "the daemon's input.key_file: every datagram carries its MAC");
+                 "the daemon's input.key_file (the shared-key mode): the scans go sealed in a "
+                 "session under it, sent as ratem-ros");
   app.add_option("--identity", o.identity_file,
                  "this bridge's secret identity file (ratemctl keygen --identity NAME FILE): the "
                  "scans go sealed in a session, sent as NAME, and results are taken in sessions "
@@ -482,7 +482,9 @@ int main(int argc, char** argv) {
   app.add_option("--results-listen", o.results_listen,
                  "HOST:PORT (numeric) where the results come: the daemon's output.to names it; "
                  "without it, no results or markers are published");
-  app.add_option("--output-key-file", o.output_key_file, "the daemon's output.key_file");
+  app.add_option("--output-key-file", o.output_key_file,
+                 "the daemon's output.key_file (the shared-key mode): results are taken in "
+                 "sessions under it only");
   app.add_option("--results-topic", o.results_topic, "where each result goes (ratem_msgs/Result)")
       ->capture_default_str();
   app.add_option("--markers-topic", o.markers_topic,
@@ -538,6 +540,12 @@ int main(int argc, char** argv) {
   } catch (const CLI::ParseError& e) {
     app.exit(e);
     return 2;  // usage: 2 (README, "Exit codes")
+  }
+  if (!o.identity_file.empty() && (!o.key_file.empty() || !o.output_key_file.empty())) {
+    Say(std::string("--identity and ") + (o.key_file.empty() ? "--output-key-file" : "--key-file") +
+        " are two ways to key the sessions: give one (--identity with --accept, or the shared "
+        "keys alone)");
+    return 2;
   }
   if (!o.fixed_frame.empty() && o.results_listen.empty()) {
     Say("--fixed-frame places the results' receptors: give --results-listen too");

@@ -152,8 +152,7 @@ class Sender {
       e.set_sender(sender_name_);
       e.set_instance(instance_);
       e.set_sequence(sender_.NextSequence(route.destination));
-      sent =
-          sender_.Send(route.destination, ratem::net::Encode(e, key_ ? &*key_ : nullptr)) && sent;
+      sent = sender_.Send(route.destination, ratem::net::Encode(e, nullptr)) && sent;
     }
     return sent;
   }
@@ -171,8 +170,6 @@ class Sender {
   // After the last sample (DatagramSender::CheckReached): false when nothing
   // listened on a --to at the end, or no handshake was answered.
   bool CheckReached() { return sender_.CheckReached(std::cerr); }
-  // Every datagram carries the MAC of `key` (net::Encode).
-  void SetKey(std::optional<ratem::net::Key> key) { key_ = std::move(key); }
   // Every datagram goes sealed in a session under `keys`, sent as its name.
   void UseSessions(ratem::tools::SessionKeys keys) {
     sender_name_ = keys.self.name;
@@ -184,7 +181,6 @@ class Sender {
   std::array<std::optional<Route>, world::kModalityCount> routes_;
   bool any_ = false;
   const std::uint64_t instance_ = ratem::tools::RandomInstance();
-  std::optional<ratem::net::Key> key_;
   std::string sender_name_ = "ratem-world";  // Envelope.sender
   std::uint64_t samples_split_ = 0;          // SampleFragment.sample of the last sample split
   std::vector<float> values_;                // the sample being sent, as floats
@@ -278,7 +274,8 @@ std::optional<int> ParseArgs(int argc, char** argv, Args& args) {
                  "write the world's walls (x0,y0,x1,y1 in metres) to FILE, for ratemctl map");
   app.add_flag("--no-external", args.no_external, "do not produce the external sensor");
   app.add_option("--key-file", args.key_file,
-                 "the daemons' input.key_file: every datagram carries its MAC");
+                 "the daemons' input.key_file (the shared-key mode): every datagram goes sealed "
+                 "in a session under it, sent as ratem-world");
   app.add_option("--identity", args.identity_file,
                  "this simulator's secret identity file (ratemctl keygen --identity NAME FILE): "
                  "every datagram goes sealed in a session, sent as NAME; the daemons list "
@@ -348,16 +345,10 @@ void SetUpWorldAndSender(const Args& args, asio::io_context& io, Setup& setup) {
   ratem::tools::SessionFlags flags;
   flags.identity_file = args.identity_file;
   flags.accept_files = args.accept_files;
-  // The shared key seals sessions once ratemd runs them on input.key_file;
-  // until then it adds its MAC, and is here to be refused with --identity.
-  if (!args.identity_file.empty())
-    flags.key_file = args.key_file;
+  flags.key_file = args.key_file;
   if (std::optional<ratem::tools::SessionKeys> keys =
-          ratem::tools::LoadSessionKeys(flags, "ratem-world")) {
+          ratem::tools::LoadSessionKeys(flags, "ratem-world"))
     setup.sender->UseSessions(std::move(*keys));
-  } else {
-    setup.sender->SetKey(ratem::tools::LoadKeyOption(args.key_file));
-  }
 }
 
 // Writes the walls file.

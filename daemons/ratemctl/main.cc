@@ -647,9 +647,10 @@ struct ListenArgs {
 // until SIGINT or SIGTERM, which stop it (exit 0) once the results waiting
 // in its socket are printed. Each line is flushed as it is written. Exits 1
 // when nothing came within `timeout_ms` (0: wait for ever). With --identity
-// and --accept it is the responder of the daemons' sessions (role results):
-// it takes only results sealed in a session with a daemon it accepts, sent
-// under the name the session is bound to, each once.
+// and --accept, or the shared --key-file, it is the responder of the
+// daemons' sessions (role results): it takes only results sealed in a
+// session with a daemon it accepts, sent under the name the session is bound
+// to, each once.
 int RunListen(const ListenArgs& args) {
   const std::string& address = args.address;
   const bool json = args.json;
@@ -665,11 +666,7 @@ int RunListen(const ListenArgs& args) {
   ratem::tools::SessionFlags flags;
   flags.identity_file = args.identity_file;
   flags.accept_files = args.accept_files;
-  // The shared key seals sessions once ratemd runs them on output.key_file;
-  // until then it checks the results' MACs, and is here to be refused with
-  // --identity.
-  if (!args.identity_file.empty())
-    flags.key_file = args.key_file;
+  flags.key_file = args.key_file;
   std::optional<ratem::tools::SessionKeys> keys;
   try {
     keys = ratem::tools::LoadSessionKeys(flags, "ratemctl");
@@ -681,9 +678,6 @@ int RunListen(const ListenArgs& args) {
         "listen: sessions are with one address: give the unicast address the "
         "daemon's output.to names, not a multicast group");
   }
-  std::optional<ratem::net::Key> key;
-  if (!keys && !args.key_file.empty())
-    key = ratem::net::LoadKeyFile(args.key_file);
   asio::io_context io;
   udp::socket socket(io);
   const udp::endpoint at(a, hp->port);
@@ -715,10 +709,9 @@ int RunListen(const ListenArgs& args) {
         },
         [](const std::string& line) { std::cerr << "ratemctl: warning: " << line << "\n"; });
   }
-  const auto print = [&](std::span<const std::uint8_t> bytes, const ratem::net::Key* with,
-                         const std::string* bound) {
+  const auto print = [&](std::span<const std::uint8_t> bytes, const std::string* bound) {
     std::string error;
-    auto m = ratem::net::DecodeResult(bytes.data(), bytes.size(), with, &error);
+    auto m = ratem::net::DecodeResult(bytes.data(), bytes.size(), nullptr, &error);
     if (!m && bound == nullptr && ratem::net::IsSessionDatagram(bytes)) {
       error =
           "a session's handshake or sealed datagram: the daemon's results come in sessions "
@@ -747,12 +740,12 @@ int RunListen(const ListenArgs& args) {
       return false;
     const std::span<const std::uint8_t> bytes(buffer.data(), size);
     if (!sessions) {
-      print(bytes, key ? &*key : nullptr, nullptr);
+      print(bytes, nullptr);
       return true;
     }
     const bool sealed = sessions->Receive(
         ratem::net::FromAsio(from), bytes, SteadySeconds(), WallSeconds(),
-        [&](const ratem::net::Sessions::Opened& o) { print(o.plaintext, nullptr, &o.name); });
+        [&](const ratem::net::Sessions::Opened& o) { print(o.plaintext, &o.name); });
     if (!sealed && unsealed++ == 0) {
       std::cerr << "ratemctl: dropped a datagram from " << from
                 << " that is not sealed in a session: are the daemon's results under keys "
@@ -939,7 +932,9 @@ int main(int argc, char** argv) {
       ->add_option("--interface", listen_args.interface,
                    "IPv4 address of the interface to join a multicast group on")
       ->capture_default_str();
-  listen->add_option("--key-file", listen_args.key_file, "the daemons' output.key_file");
+  listen->add_option("--key-file", listen_args.key_file,
+                     "the daemons' output.key_file (the shared-key mode): take results in "
+                     "sessions under it only");
   listen->add_option("--identity", listen_args.identity_file,
                      "this listener's secret identity file (ratemctl keygen --identity): take "
                      "results in sessions only; the daemons list FILE.pub in "

@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 #include <sys/stat.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <fstream>
@@ -393,6 +394,164 @@ TEST(ToolSessionsTest, ListenTakesSealedResultsOnceEach) {
                                           "--identity", listener.string(), "--accept", Pub(daemon)},
                                          dir.path());
   EXPECT_EQ(group.code, 2) << group.out;
+}
+
+// The shared-key mode: the same sessions under net::SharedIdentity of the key,
+// the feeders named ratem-feed and ratem-world, the listener ratemctl.
+TEST(ToolSessionsTest, TheSharedKeyRunsTheSameSessions) {
+  TempDir dir;
+  const fs::path key = dir.path() / "shared.key";
+  ASSERT_EQ(RunCommand({Binary("ratemctl").string(), "keygen", key.string()}, dir.path()).code, 0);
+  const net::Key k = net::LoadKeyFile(key.string());
+  SessionPort port(net::SharedIdentity(k, "A"), net::SharedAccepted(k), net::SessionRole::kSensor);
+  CommandResult r =
+      RunCommand({Binary("ratem-feed").string(), "--events", Events(dir.path(), 30).string(),
+                  "--to", "A=" + port.address(), "--key-file", key.string(), "--speed", "10"},
+                 dir.path());
+  EXPECT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("30 datagrams sealed, 0 not sent"), std::string::npos) << r.out;
+  ASSERT_TRUE(port.WaitOpened(30, milliseconds(2000)));
+  r = RunCommand({Binary("ratem-world").string(), "--duration", "3", "--speed", "20",
+                  "--no-external", "--to", "sonar=" + port.address(), "--key-file", key.string()},
+                 dir.path());
+  EXPECT_EQ(r.code, 0) << r.out;
+  std::this_thread::sleep_for(milliseconds(100));
+  std::map<std::string, int> by_name;
+  for (const SessionPort::Opened& o : port.opened()) {
+    EXPECT_EQ(o.envelope.sender(), o.name);
+    ++by_name[o.name];
+  }
+  std::printf("shared key: %d from ratem-feed, %d from ratem-world\n", by_name["ratem-feed"],
+              by_name["ratem-world"]);
+  EXPECT_EQ(by_name["ratem-feed"], 30);
+  EXPECT_GT(by_name["ratem-world"], 10);
+  // Another key: no answer, said, exit 1.
+  const fs::path other = dir.path() / "other.key";
+  ASSERT_EQ(RunCommand({Binary("ratemctl").string(), "keygen", other.string()}, dir.path()).code,
+            0);
+  r = RunCommand({Binary("ratem-feed").string(), "--events", Events(dir.path(), 5).string(), "--to",
+                  "A=" + port.address(), "--key-file", other.string(), "--speed", "10"},
+                 dir.path());
+  EXPECT_EQ(r.code, 1) << r.out;
+  EXPECT_NE(r.out.find("no handshake answer from " + port.address()), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("(the shared key " + other.string() + "; 5 datagrams not sent)"),
+            std::string::npos)
+      << r.out;
+
+  // ratemctl listen --key-file answers the daemon's sessions under the key.
+  const int listen_port = FreeUdpPort();
+  Process listen({Binary("ratemctl").string(), "listen", "127.0.0.1:" + std::to_string(listen_port),
+                  "--json", "--count", "5", "--timeout-ms", "5000", "--key-file", key.string()},
+                 dir.path() / "listen.jsonl");
+  std::this_thread::sleep_for(milliseconds(200));
+  SessionPort out(net::SharedIdentity(k, "A"), net::SharedAccepted(k), net::SessionRole::kResults);
+  for (std::uint64_t s = 1; s <= 5; ++s) {
+    wire::Envelope e;
+    e.set_sender("A");
+    e.set_instance(1);
+    e.set_sequence(s);
+    e.mutable_result()->set_event(1);
+    out.Send(listen_port, e);
+  }
+  EXPECT_EQ(listen.Wait(milliseconds(5000)), 0) << listen.Log();
+  const std::string printed = listen.Log();
+  EXPECT_EQ(std::count(printed.begin(), printed.end(), '\n'), 5) << printed;
+  // A multicast group has no sessions.
+  r = RunCommand(
+      {Binary("ratemctl").string(), "listen", "239.255.0.1:7600", "--key-file", key.string()},
+      dir.path());
+  EXPECT_EQ(r.code, 2) << r.out;
+  EXPECT_NE(r.out.find("not a multicast group"), std::string::npos) << r.out;
+}
+
+// Against ratemd: a feeder and a listener with identities of their own, the
+// daemon with its own (input.sensor_keys, output.listener_keys); then the
+// same under a shared key; a feeder the daemon does not accept fails, named.
+TEST(ToolSessionsTest, FeederAndListenerWithRatemd) {
+  TempDir dir;
+  const fs::path daemon = Keygen(dir.path(), "A"), feeder = Keygen(dir.path(), "feeder1"),
+                 console = Keygen(dir.path(), "console"), stranger = Keygen(dir.path(), "x");
+  const fs::path key = dir.path() / "shared.key";
+  ASSERT_EQ(RunCommand({Binary("ratemctl").string(), "keygen", key.string()}, dir.path()).code, 0);
+  struct Mode {
+    std::string name;
+    std::vector<std::string> daemon, feed, listen;
+  };
+  const std::vector<Mode> modes = {
+      {"identities",
+       {"--identity.key_file=" + daemon.string(), "--input.sensor_keys=" + Pub(feeder),
+        "--output.listener_keys=" + Pub(console)},
+       {"--identity", feeder.string(), "--accept", Pub(daemon)},
+       {"--identity", console.string(), "--accept", Pub(daemon)}},
+      {"shared key",
+       {"--input.key_file=" + key.string(), "--output.key_file=" + key.string()},
+       {"--key-file", key.string()},
+       {"--key-file", key.string()}},
+  };
+  const fs::path events = Events(dir.path(), 40);
+  for (const Mode& m : modes) {
+    SCOPED_TRACE(m.name);
+    const DaemonPorts a = FreePorts();
+    const int results = FreeUdpPort();
+    std::vector<std::string> flags = m.daemon;
+    flags.push_back("--output.to=127.0.0.1:" + std::to_string(results));
+    auto pa = StartDaemon("A", a, {}, dir.path(), flags);
+    ASSERT_FALSE(
+        WaitFor(a, dir.path(), milliseconds(3000), [](const Json&) { return true; }).is_null())
+        << pa->Log();
+    std::vector<std::string> listen_argv = {Binary("ratemctl").string(),
+                                            "listen",
+                                            "127.0.0.1:" + std::to_string(results),
+                                            "--json",
+                                            "--count",
+                                            "40",
+                                            "--timeout-ms",
+                                            "8000"};
+    listen_argv.insert(listen_argv.end(), m.listen.begin(), m.listen.end());
+    Process listen(listen_argv, dir.path() / ("listen-" + std::to_string(results) + ".jsonl"));
+    std::this_thread::sleep_for(milliseconds(200));
+    std::vector<std::string> feed_argv = {Binary("ratem-feed").string(),
+                                          "--events",
+                                          events.string(),
+                                          "--to",
+                                          "A=" + a.input_address(),
+                                          "--speed",
+                                          "4"};
+    feed_argv.insert(feed_argv.end(), m.feed.begin(), m.feed.end());
+    const CommandResult fed = RunCommand(feed_argv, dir.path());
+    EXPECT_EQ(fed.code, 0) << fed.out << pa->Log();
+    EXPECT_EQ(listen.Wait(milliseconds(8000)), 0) << listen.Log() << pa->Log();
+    std::istringstream lines(listen.Log());
+    std::string line;
+    int n = 0;
+    while (std::getline(lines, line)) {
+      if (line.rfind("{", 0) != 0)
+        continue;
+      const Json j = Json::parse(line);
+      EXPECT_EQ(Str(j, "modality"), "A");
+      EXPECT_EQ(Num(j, "sequence"), ++n);
+    }
+    const Json s = Status(a, dir.path());
+    ASSERT_FALSE(s.is_null());
+    std::printf("%s: ratem-feed sent 40 events, the daemon took %g, listen printed %d\n%s",
+                m.name.c_str(), Num(s, "events_in"), n, fed.out.c_str());
+    EXPECT_EQ(Num(s, "events_in"), 40) << pa->Log();
+    EXPECT_EQ(n, 40);
+    if (m.name != "identities")
+      continue;
+    // A feeder the daemon does not list: refused there, no answer here.
+    const CommandResult refused =
+        RunCommand({Binary("ratem-feed").string(), "--events", events.string(), "--to",
+                    "A=" + a.input_address(), "--speed", "20", "--identity", stranger.string(),
+                    "--accept", Pub(daemon)},
+                   dir.path());
+    EXPECT_EQ(refused.code, 1) << refused.out;
+    EXPECT_NE(refused.out.find("ratem-feed: error: no handshake answer from " + a.input_address() +
+                               ": is this tool's key"),
+              std::string::npos)
+        << refused.out;
+    EXPECT_EQ(Num(Status(a, dir.path()), "events_in"), 40);
+  }
 }
 
 }  // namespace

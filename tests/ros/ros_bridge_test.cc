@@ -397,11 +397,21 @@ TEST_F(RosBridgeTest, NoScansAndNoAnswerAreSaid) {
   EXPECT_EQ(log.find("nothing listens"), std::string::npos) << log;
 }
 
-// Under keys: the scans go sealed with --key-file, the results open with
-// --output-key-file; without that key ratem-ros says why nothing comes.
-TEST_F(RosBridgeTest, KeyedBothWaysAndABadMacSaidByName) {
+// Under keys: the scans go sealed in sessions under --key-file, the results
+// come in sessions under --output-key-file; without that key ratem-ros says
+// why nothing comes. With identities (--identity, --accept) as well.
+TEST_F(RosBridgeTest, KeyedBothWaysAndAMissingKeySaidByName) {
   const fs::path key = dir_.path() / "ratem.key";
   ASSERT_EQ(RunCommand({Binary("ratemctl").string(), "keygen", key.string()}, dir_.path()).code, 0);
+  const fs::path laser_id = dir_.path() / "laser.id", bridge_id = dir_.path() / "bridge.id";
+  for (const auto& [name, file] : {std::pair{"laser", laser_id}, std::pair{"bridge", bridge_id}}) {
+    ASSERT_EQ(RunCommand({Binary("ratemctl").string(), "keygen", "--identity", name, file.string()},
+                         dir_.path())
+                  .code,
+              0);
+  }
+  const std::string laser_pub = laser_id.string() + ".pub",
+                    bridge_pub = bridge_id.string() + ".pub";
   const DaemonPorts ports = FreePorts();
   const int results_port = FreeUdpPort();
   auto daemon = StartDaemon(
@@ -447,15 +457,48 @@ TEST_F(RosBridgeTest, KeyedBothWaysAndABadMacSaidByName) {
   const Json s = Status(ports, dir_.path());
   ASSERT_FALSE(s.is_null());
   EXPECT_EQ(Num(s, "samples_in"), 80) << daemon->Log();
-  EXPECT_EQ(Num(s, "dropped_bad_mac"), 0) << daemon->Log();
-  // The results' key missing: every result refused, and said why.
+  EXPECT_EQ(Num(s, "sealed_dropped"), 0) << daemon->Log();
+  EXPECT_NE(keyed->Log().find(" datagrams sealed"), std::string::npos) << keyed->Log();
+  EXPECT_EQ(keyed->Log().find(", 0 datagrams sealed"), std::string::npos) << keyed->Log();
+  // The results' key missing: nothing taken, and said why.
   auto unkeyed = run({"--key-file", key.string()}, dir_.path() / "unkeyed.jsonl");
   EXPECT_TRUE(JsonLines(dir_.path() / "unkeyed.jsonl").empty());
   EXPECT_EQ(unkeyed->Wait(milliseconds(0)), 1) << unkeyed->Log();
   const std::string log = unkeyed->Log();
   EXPECT_NE(log.find("error: no result from the daemon"), std::string::npos) << log;
-  EXPECT_NE(log.find("refused (first: bad_mac"), std::string::npos) << log;
-  EXPECT_NE(log.find("its output.key_file is not --output-key-file"), std::string::npos) << log;
+  EXPECT_NE(log.find("the daemon's results come in sessions"), std::string::npos) << log;
+
+  // Identities: the daemon's own, the bridge's listed for its scans and its
+  // results.
+  daemon->Signal(SIGTERM);
+  ASSERT_EQ(daemon->Wait(milliseconds(10000)), 0) << daemon->Log();
+  daemon =
+      StartDaemon("laser", ports, {}, dir_.path(),
+                  {"--input.use_sample_time=true", "--clustering.features=scan_match",
+                   "--clustering.match_auto_scans=20", "--identity.key_file=" + laser_id.string(),
+                   "--input.sensor_keys=" + bridge_pub, "--output.listener_keys=" + bridge_pub,
+                   "--output.to=127.0.0.1:" + std::to_string(results_port),
+                   "--snapshot.path=" + (dir_.path() / "laser-id.snp").string()});
+  ASSERT_FALSE(
+      WaitFor(ports, dir_.path(), milliseconds(5000), [](const Json&) { return true; }).is_null())
+      << daemon->Log();
+  auto identified = run({"--identity", bridge_id.string(), "--accept", laser_pub},
+                        dir_.path() / "identified.jsonl");
+  std::printf("ratem-ros --identity: %zu results\n",
+              JsonLines(dir_.path() / "identified.jsonl").size());
+  EXPECT_GT(JsonLines(dir_.path() / "identified.jsonl").size(), 20u) << identified->Log();
+  EXPECT_EQ(identified->Wait(milliseconds(0)), 0) << identified->Log();
+  EXPECT_EQ(Num(Status(ports, dir_.path()), "samples_in"), 80) << daemon->Log();
+  // The bridge does not accept the daemon's key: its answer refused, said.
+  auto stranger = run({"--identity", bridge_id.string(), "--accept", bridge_pub},
+                      dir_.path() / "stranger.jsonl");
+  EXPECT_TRUE(JsonLines(dir_.path() / "stranger.jsonl").empty());
+  EXPECT_EQ(stranger->Wait(milliseconds(0)), 1) << stranger->Log();
+  EXPECT_NE(stranger->Log().find("error: no handshake answer from " + ports.input_address()),
+            std::string::npos)
+      << stranger->Log();
+  EXPECT_NE(stranger->Log().find("is its .pub among --accept?"), std::string::npos)
+      << stranger->Log();
 }
 
 // A daemon that dates inputs on arrival: its results' t_s is its own clock,
@@ -507,6 +550,17 @@ TEST(RosBridgeUsage, BadArgumentsExitTwo) {
   r = RunCommand({ros, "--to", "127.0.0.1:9", "--key-file", (dir.path() / "none.key").string()},
                  dir.path());
   EXPECT_EQ(r.code, 1) << r.out;  // a key file that cannot be read: a run-time failure
+  // --identity goes with --accept, and not with a shared key.
+  r = RunCommand({ros, "--to", "127.0.0.1:9", "--identity", (dir.path() / "none.id").string()},
+                 dir.path());
+  EXPECT_EQ(r.code, 2) << r.out;
+  EXPECT_NE(r.out.find("--identity needs --accept PUBFILE"), std::string::npos) << r.out;
+  r = RunCommand({ros, "--to", "127.0.0.1:9", "--identity", "a.id", "--accept", "b.pub",
+                  "--results-listen", "127.0.0.1:9", "--output-key-file", "c.key"},
+                 dir.path());
+  EXPECT_EQ(r.code, 2) << r.out;
+  EXPECT_NE(r.out.find("--identity and --output-key-file are two ways"), std::string::npos)
+      << r.out;
 }
 
 }  // namespace
