@@ -49,10 +49,14 @@ std::vector<wire::Envelope> Sample(RawPeer& sensor, int i, int width) {
   return out;
 }
 
+// With `key` the sensor port takes sessions under it; without, plain
+// datagrams on loopback.
 std::vector<std::string> Options(const fs::path& key, const fs::path& snapshot) {
-  return {"--input.use_sample_time=true", "--input.key_file=" + key.string(),
-          "--clustering.precision=0.5", "--mapping.t_pmax_s=0.01",
-          "--snapshot.path=" + snapshot.string()};
+  std::vector<std::string> o = {"--input.use_sample_time=true", "--clustering.precision=0.5",
+                                "--mapping.t_pmax_s=0.01", "--snapshot.path=" + snapshot.string()};
+  if (!key.empty())
+    o.push_back("--input.key_file=" + key.string());
+  return o;
 }
 
 // `ratemctl map SNAPSHOT --dot -`.
@@ -77,7 +81,10 @@ Json Settled(const DaemonPorts& ports, const fs::path& dir) {
 }
 
 // Records a daemon fed samples of `width` values, replays the log into a
-// fresh daemon, and compares the two maps.
+// fresh daemon, and compares the two maps. The tap stands in front of a
+// sensor port without a key: sessions are end to end, and what is sealed in
+// them can be neither recorded for a replay nor replayed. The replay goes
+// into a daemon that takes sessions under a key.
 void RecordAndReplay(int width) {
   TempDir dir;
   const fs::path key = dir.path() / "ratem.key";
@@ -89,7 +96,7 @@ void RecordAndReplay(int width) {
   const DaemonPorts a = FreePorts();
   const int tap = FreeUdpPort();
   const int out = FreeUdpPort();
-  std::vector<std::string> options = Options(key, dir.path() / "a.snp");
+  std::vector<std::string> options = Options({}, dir.path() / "a.snp");
   options.push_back("--output.to=127.0.0.1:" + std::to_string(out));
   auto pa = StartDaemon("A", a, {}, dir.path(), options);
   ASSERT_FALSE(
@@ -103,7 +110,6 @@ void RecordAndReplay(int width) {
   ASSERT_TRUE(recorder.Running()) << recorder.Log();
 
   RawPeer sensor("sensor", net::NewInstance());
-  sensor.set_key(net::LoadKeyFile(key.string()));
   int datagrams = 0;
   for (int i = 0; i < kSamples; ++i) {
     for (const wire::Envelope& e : Sample(sensor, i, width)) {
@@ -141,12 +147,9 @@ void RecordAndReplay(int width) {
   const double receptors = Num(first, "receptors");
   EXPECT_GE(receptors, 5);  // the five places were learned
 
-  // Without the key the replay is refused, naming the option.
+  // Into a daemon that takes sessions, a replay without its key reaches
+  // nothing (the daemon drops and logs it: no_session).
   const DaemonPorts b = FreePorts();
-  const CommandResult keyless = RunCommand(
-      {Binary("ratem-feed").string(), "--replay", log.string(), "--to", "A=" + b.input_address()},
-      dir.path());
-  EXPECT_EQ(keyless.code, 2);
 
   // B: a fresh daemon, fed the replay four times as fast.
   TempDir dir_b;
@@ -154,6 +157,10 @@ void RecordAndReplay(int width) {
   ASSERT_FALSE(
       WaitFor(b, dir_b.path(), milliseconds(3000), [](const Json&) { return true; }).is_null())
       << pb->Log();
+  const CommandResult keyless = RunCommand(
+      {Binary("ratem-feed").string(), "--replay", log.string(), "--to", "A=" + b.input_address()},
+      dir.path());
+  EXPECT_EQ(Num(Status(b, dir_b.path()), "samples_in"), 0) << keyless.out;
   const CommandResult replay =
       RunCommand({Binary("ratem-feed").string(), "--replay", log.string(), "--to",
                   "A=" + b.input_address(), "--key-file", key.string(), "--speed", "4"},
