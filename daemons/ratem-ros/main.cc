@@ -55,6 +55,7 @@ struct Options {
   std::string to;
   std::string key_file;
   std::string identity_file;
+  std::string results_identity_file;
   std::vector<std::string> accept_files;
   std::string results_listen;
   std::string output_key_file;
@@ -476,6 +477,9 @@ int main(int argc, char** argv) {
                  "this bridge's secret identity file (ratemctl keygen --identity NAME FILE): the "
                  "scans go sealed in a session, sent as NAME, and results are taken in sessions "
                  "only; the daemon lists FILE.pub in input.sensor_keys and output.listener_keys");
+  app.add_option("--results-identity", o.results_identity_file,
+                 "with --identity: another identity file for the results (the daemon lists its "
+                 ".pub in output.listener_keys)");
   app.add_option("--accept", o.accept_files,
                  "with --identity: the daemon's public identity file (the .pub of its "
                  "identity.key_file) (may repeat)");
@@ -547,6 +551,10 @@ int main(int argc, char** argv) {
         "keys alone)");
     return 2;
   }
+  if (!o.results_identity_file.empty() && (o.identity_file.empty() || o.results_listen.empty())) {
+    Say("--results-identity goes with --identity and --results-listen");
+    return 2;
+  }
   if (!o.fixed_frame.empty() && o.results_listen.empty()) {
     Say("--fixed-frame places the results' receptors: give --results-listen too");
     return 2;
@@ -561,6 +569,8 @@ int main(int argc, char** argv) {
     input.key_file = o.key_file;
     input.key_flag = "--key-file";
     LinkKeys output = input;
+    if (!o.results_identity_file.empty())
+      output.identity_file = o.results_identity_file;
     output.key_file = o.output_key_file;
     output.key_flag = "--output-key-file";
     sensor = std::make_unique<SensorLink>(o.to, input);

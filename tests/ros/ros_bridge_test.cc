@@ -403,8 +403,10 @@ TEST_F(RosBridgeTest, NoScansAndNoAnswerAreSaid) {
 TEST_F(RosBridgeTest, KeyedBothWaysAndAMissingKeySaidByName) {
   const fs::path key = dir_.path() / "ratem.key";
   ASSERT_EQ(RunCommand({Binary("ratemctl").string(), "keygen", key.string()}, dir_.path()).code, 0);
-  const fs::path laser_id = dir_.path() / "laser.id", bridge_id = dir_.path() / "bridge.id";
-  for (const auto& [name, file] : {std::pair{"laser", laser_id}, std::pair{"bridge", bridge_id}}) {
+  const fs::path laser_id = dir_.path() / "laser.id", bridge_id = dir_.path() / "bridge.id",
+                 listener_id = dir_.path() / "listener.id";
+  for (const auto& [name, file] : {std::pair{"laser", laser_id}, std::pair{"bridge", bridge_id},
+                                   std::pair{"listener", listener_id}}) {
     ASSERT_EQ(RunCommand({Binary("ratemctl").string(), "keygen", "--identity", name, file.string()},
                          dir_.path())
                   .code,
@@ -468,21 +470,23 @@ TEST_F(RosBridgeTest, KeyedBothWaysAndAMissingKeySaidByName) {
   EXPECT_NE(log.find("error: no result from the daemon"), std::string::npos) << log;
   EXPECT_NE(log.find("the daemon's results come in sessions"), std::string::npos) << log;
 
-  // Identities: the daemon's own, the bridge's listed for its scans and its
-  // results.
+  // Identities: the daemon's own, the bridge's listed for its scans, another
+  // of the bridge's for its results (--results-identity).
   daemon->Signal(SIGTERM);
   ASSERT_EQ(daemon->Wait(milliseconds(10000)), 0) << daemon->Log();
   daemon =
       StartDaemon("laser", ports, {}, dir_.path(),
                   {"--input.use_sample_time=true", "--clustering.features=scan_match",
                    "--clustering.match_auto_scans=20", "--identity.key_file=" + laser_id.string(),
-                   "--input.sensor_keys=" + bridge_pub, "--output.listener_keys=" + bridge_pub,
+                   "--input.sensor_keys=" + bridge_pub,
+                   "--output.listener_keys=" + listener_id.string() + ".pub",
                    "--output.to=127.0.0.1:" + std::to_string(results_port),
                    "--snapshot.path=" + (dir_.path() / "laser-id.snp").string()});
   ASSERT_FALSE(
       WaitFor(ports, dir_.path(), milliseconds(5000), [](const Json&) { return true; }).is_null())
       << daemon->Log();
-  auto identified = run({"--identity", bridge_id.string(), "--accept", laser_pub},
+  auto identified = run({"--identity", bridge_id.string(), "--results-identity",
+                         listener_id.string(), "--accept", laser_pub},
                         dir_.path() / "identified.jsonl");
   std::printf("ratem-ros --identity: %zu results\n",
               JsonLines(dir_.path() / "identified.jsonl").size());
@@ -560,6 +564,11 @@ TEST(RosBridgeUsage, BadArgumentsExitTwo) {
                  dir.path());
   EXPECT_EQ(r.code, 2) << r.out;
   EXPECT_NE(r.out.find("--identity and --output-key-file are two ways"), std::string::npos)
+      << r.out;
+  r = RunCommand({ros, "--to", "127.0.0.1:9", "--results-identity", "a.id"}, dir.path());
+  EXPECT_EQ(r.code, 2) << r.out;
+  EXPECT_NE(r.out.find("--results-identity goes with --identity and --results-listen"),
+            std::string::npos)
       << r.out;
 }
 
