@@ -97,8 +97,10 @@ TEST(NetnsTest, BifurcationAcrossHostsFoundByMulticast) {
   const double interval = kBifurcationInterval;
   const std::string group = "239.255.77.1:7600";
   std::vector<DaemonPorts> ports(2);
-  // Off loopback the daemons need a key (ratemctl keygen), for the peers and
-  // for the sensor ports.
+  // Off loopback a port needs a key or identities. Multicast carries no
+  // sessions, so the peers go unauthenticated (allowed: the namespaces are
+  // this test's own network); the sensor ports take sessions under a key,
+  // across the bridge.
   const fs::path key = dir.path() / "ratem.key";
   ASSERT_EQ(RunCommand({Binary("ratemctl").string(), "keygen", key.string()}, dir.path()).code, 0);
   std::vector<std::unique_ptr<Process>> daemons;
@@ -114,7 +116,7 @@ TEST(NetnsTest, BifurcationAcrossHostsFoundByMulticast) {
         "--net.interface=" + hosts.address(h + 1),
         "--net.heartbeat_ms=100",
         "--net.peer_timeout_ms=400",
-        "--net.key_file=" + key.string(),
+        "--net.allow_unauthenticated=true",
         "--input.key_file=" + key.string(),
         "--mapping.t_pmax_s=" + std::to_string(kPrecisionFloor * interval),
         "--node.warmup=300"};
