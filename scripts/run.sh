@@ -21,15 +21,20 @@ done
 
 ./scripts/build.sh --target ratemd ratemctl ratem-world ratem-sim
 bin=build/daemons
-run=out/run-$(date -u +%Y%m%dT%H%M%S)
+run=$PWD/out/run-$(date -u +%Y%m%dT%H%M%S)
 mkdir -p "$run"
-# The daemons and the world share one key (the configs name /etc/ratem/ratem.key;
-# here a key of the checkout's own, made once).
-key=out/ratem.key
-if [ ! -f "$key" ]; then
-  "$bin/ratemctl" keygen "$key"
-fi
 modalities=(laser sonar external)
+# Every daemon, the world (the feeder) and the listeners have an identity of
+# their own, made once in out/keys, the daemons' state directory: the configs
+# name laser.id and the others' .pub there (README "Keys for three hosts").
+keys=$PWD/out/keys
+mkdir -p "$keys"
+chmod 700 "$keys"
+for who in "${modalities[@]}" feeder listener; do
+  [ -f "$keys/$who.id" ] || "$bin/ratemctl" keygen --identity "$who" "$keys/$who.id" >/dev/null
+done
+accept=()
+for m in "${modalities[@]}"; do accept+=(--accept "$keys/$m.id.pub"); done
 declare -A status_port=([laser]=7511 [sonar]=7521 [external]=7531)
 declare -A input_port=([laser]=7512 [sonar]=7522 [external]=7532)
 # The world stamps every sample with its virtual time (--with-time) and the
@@ -49,16 +54,18 @@ trap cleanup EXIT
 # scored after 10 events, the others after 100.
 declare -A warmup=([laser]=100 [sonar]=100 [external]=10)
 for m in "${modalities[@]}"; do
-  "$bin/ratemd" --config "config/$m.toml" --snapshot.path="$run/$m.snp" \
-    --net.key_file="$key" --input.key_file="$key" --output.to="127.0.0.1:$results_port" \
+  "$bin/ratemd" --config "config/$m.toml" --state-dir "$keys" --snapshot.path="$run/$m.snp" \
+    --output.to="127.0.0.1:$results_port" \
     --output.to="127.0.0.1:$json_port" --input.use_sample_time=true --node.warmup=${warmup[$m]} \
     >"$run/$m.log" 2>&1 &
   pids+=($!)
 done
 # The results the daemons publish, one line per event (ratemctl listen).
-"$bin/ratemctl" listen "127.0.0.1:$results_port" >"$run/results.txt" 2>"$run/listen.log" &
+"$bin/ratemctl" listen "127.0.0.1:$results_port" --identity "$keys/listener.id" "${accept[@]}" \
+  >"$run/results.txt" 2>"$run/listen.log" &
 pids+=($!)
-"$bin/ratemctl" listen --json "127.0.0.1:$json_port" >"$run/results.jsonl" 2>>"$run/listen.log" &
+"$bin/ratemctl" listen --json "127.0.0.1:$json_port" --identity "$keys/listener.id" "${accept[@]}" \
+  >"$run/results.jsonl" 2>>"$run/listen.log" &
 pids+=($!)
 targets=()
 for m in "${modalities[@]}"; do targets+=(--target "127.0.0.1:${status_port[$m]}"); done
@@ -69,7 +76,8 @@ done
 
 echo "== ratem: three daemons on loopback, fed by ratem-world (seed $seed, ${duration} s of"
 echo "   virtual time at ${speed}x: about $(( duration / speed )) s); output in $run"
-"$bin/ratem-world" --seed "$seed" --duration "$duration" --speed "$speed" --key-file "$key" \
+"$bin/ratem-world" --seed "$seed" --duration "$duration" --speed "$speed" \
+  --identity "$keys/feeder.id" "${accept[@]}" \
   --to laser=127.0.0.1:${input_port[laser]} --to sonar=127.0.0.1:${input_port[sonar]} \
   --to external=127.0.0.1:${input_port[external]} --with-time --poses "$run/poses.csv" \
   --walls "$run/walls.csv" >"$run/world.log" 2>&1 &
