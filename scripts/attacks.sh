@@ -64,7 +64,7 @@ dirty=$(git status --porcelain 2>/dev/null | grep -qv '^??' && echo " (with unco
   echo "(both also run in ctest, tiers 1 and 2 of \`scripts/test.sh\`):"
   echo
   echo '```'
-  grep -hE '^(forged|replays|identity|200 Hellos|a Hello|status|times|through|  A:|  B:|  relay)' \
+  grep -hE '^(forged|replays|identity|200 Hellos|a Hello|status|times|through|partition|  A:|  B:|  relay)' \
     "$work/security.log" "$work/relay.log" || true
   grep -hE '^\[  (PASSED|FAILED)  \]|^\[       OK \]|^\[  FAILED  \]' "$work/security.log" "$work/relay.log" || true
   echo '```'
