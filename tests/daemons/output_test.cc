@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <chrono>
 #include <csignal>
 #include <cstdio>
@@ -184,30 +185,38 @@ TEST(OutputTest, ResultsOfScanMatchCarryTheAlignment) {
   EXPECT_NE(pa->Log().find("needs the beam geometry"), std::string::npos) << pa->Log();
 }
 
+// Results under output.key_file travel in sessions: `ratemctl listen
+// --key-file` with the key takes every one, a listener without it none and
+// says why.
 TEST(OutputTest, ResultsUnderAKeyOpenOnlyWithIt) {
   TempDir dir;
   const fs::path key = dir.path() / "out.key";
   ASSERT_EQ(RunCommand({Binary("ratemctl").string(), "keygen", key.string()}, dir.path()).code, 0);
   const DaemonPorts a = FreePorts();
-  Consumer with_key;
-  Consumer without;
-  auto pa =
-      StartDaemon("A", a, {}, dir.path(),
-                  {"--output.to=" + with_key.socket.listen(),
-                   "--output.to=" + without.socket.listen(), "--output.key_file=" + key.string()});
+  const int keyed_port = FreeUdpPort(), plain_port = FreeUdpPort();
+  auto pa = StartDaemon(
+      "A", a, {}, dir.path(),
+      {"--output.to=127.0.0.1:" + std::to_string(keyed_port),
+       "--output.to=127.0.0.1:" + std::to_string(plain_port), "--output.key_file=" + key.string()});
   ASSERT_FALSE(
       WaitFor(a, dir.path(), milliseconds(3000), [](const Json&) { return true; }).is_null())
       << pa->Log();
+  Process keyed({Binary("ratemctl").string(), "listen", "127.0.0.1:" + std::to_string(keyed_port),
+                 "--json", "--count", "20", "--timeout-ms", "5000", "--key-file", key.string()},
+                dir.path() / "keyed.jsonl");
+  Process plain({Binary("ratemctl").string(), "listen", "127.0.0.1:" + std::to_string(plain_port),
+                 "--json", "--count", "1", "--timeout-ms", "2000"},
+                dir.path() / "plain.jsonl");
+  std::this_thread::sleep_for(milliseconds(200));  // both bound
   RawPeer sensor("feed", net::NewInstance());
   SendEvents(sensor, a.input, Cycle(20), milliseconds(5));
-  const net::Key k = net::LoadKeyFile(key.string());
-  with_key.Collect(milliseconds(300), &k);
-  without.Collect(milliseconds(50));
-  EXPECT_EQ(with_key.results.size(), 20u);
-  EXPECT_EQ(with_key.refused, 0u);
-  EXPECT_TRUE(without.results.empty());
-  EXPECT_EQ(without.refused, 20u);
-  EXPECT_NE(without.last_error.find("bad_mac"), std::string::npos) << without.last_error;
+  EXPECT_EQ(keyed.Wait(milliseconds(5000)), 0) << keyed.Log() << pa->Log();
+  EXPECT_EQ(plain.Wait(milliseconds(5000)), 1) << plain.Log();
+  const std::string printed = keyed.Log();
+  EXPECT_EQ(std::count(printed.begin(), printed.end(), '\n'), 20) << printed;
+  EXPECT_EQ(plain.Log().find("{"), std::string::npos) << plain.Log();
+  EXPECT_NE(plain.Log().find("the daemon's results come in sessions"), std::string::npos)
+      << plain.Log();
 }
 
 TEST(OutputTest, RatemctlListenPrintsALineOrAJsonObjectPerResult) {
