@@ -41,7 +41,8 @@ ratem_test(net_test SOURCES net/codec_test.cc net/datagram_log_test.cc net/fragm
 # Membership and ratemd's logic (PeerNode) over the in-memory network, in
 # virtual time: the peer scenarios of the daemon tests in seconds.
 ratem_test(net_sim_test SOURCES net/memory_transport_test.cc net/membership_test.cc
-           net/peer_node_test.cc net/partition_test.cc LIBS ratem_peer_node ratem_sim)
+           net/peer_node_test.cc net/partition_test.cc LIBS ratem_peer_node ratem_sim
+           PkgConfig::SODIUM)
 ratem_test(persist_test SOURCES persist/snapshot_test.cc LIBS ratem_persist ratem_world)
 ratem_test(daemon_unit_test SOURCES daemons/peers_test.cc daemons/daemon_stop_test.cc
            LIBS ratemd_core)
