@@ -55,6 +55,18 @@ dirty=$(git status --porcelain 2>/dev/null | grep -qv '^??' && echo " (with unco
   echo "| attack | before | now | verdict |"
   echo "|---|---|---|---|"
   grep '^ROW28|' "$work/attacks.log" | awk -F'|' '{ printf "| %s | %s | %s | %s |\n", $2, $3, $4, $5 }'
+  # Rows 5 and 6 of that audit, from the relay and security tests of this run
+  # (each asserts its bound: a failure fails the run).
+  part=$(grep -h '^partition real processes, A forgets' "$work/relay.log" | head -1 || true)
+  stat=$(grep -h '^status: 800' "$work/security.log" | head -1 || true)
+  row() {  # row ATTACK BEFORE NOW: NOW empty means the test printed nothing
+    if [ -n "$3" ]; then echo "| $1 | $2 | $3 | refused, counted, harmless |"
+    else echo "| $1 | $2 | **not measured** | **not measured** |"; fi
+  }
+  row "a partition longer than net.forget_after_s: the other side forgets the peer and counts from 1 again" \
+    "never heals: 3 060 of 3 060 datagrams dropped as replays in 30 s" "${part#partition real processes, }"
+  row "status requests spread over more sources than status.max_sources" "800 of 800 answered" \
+    "${stat#status: }"
   echo
   echo "Result of the attack run: $(grep -E '^\[  (PASSED|FAILED)  \]' "$work/attacks.log" | tr '\n' ' ')"
   echo

@@ -797,5 +797,81 @@ TEST(Attack28, AFeedersKeySpeaksNoPeerProtocolAndNoOtherName) {
       p_kept && Num(s1, "handshakes_refused") >= 3 && events == 59);
 }
 
+// ratemctl listen as the issue ran it: forged results (no key), and
+// captured sealed results replayed at once and after a restart of listen.
+TEST(Attack28, ForgedAndReplayedResultsAtAListener) {
+  TempDir dir;
+  MakeIdentities(dir.path(), {"A", "L"});
+  const int port = FreeUdpPort();
+  const auto listen = [&] {
+    return std::make_unique<Process>(
+        std::vector<std::string>{Binary("ratemctl").string(), "listen",
+                                 "127.0.0.1:" + std::to_string(port), "--identity",
+                                 (dir.path() / "L.id").string(), "--accept",
+                                 (dir.path() / "A.id.pub").string()},
+        dir.path() / "listen.out");
+  };
+  auto pl = listen();
+  std::this_thread::sleep_for(milliseconds(300));
+  const auto result = [](RawPeer& from, int i) {
+    wire::Envelope e = from.Envelope();
+    wire::Result& r = *e.mutable_result();
+    r.set_event(i);
+    r.set_receptor(static_cast<std::uint64_t>(i + 1));
+    r.set_activity(0.9);
+    r.set_t_s(10.0 + i);
+    r.set_map_id(7);
+    return e;
+  };
+  // 20 forged results, no session.
+  RawPeer forger("A", net::NewInstance());
+  for (int i = 0; i < 20; ++i)
+    forger.Send(port, result(forger, i));
+  // The daemon A (played by the test with A's identity): 20 real results,
+  // each replayed at once by an attacker who captured them.
+  RawPeer daemon("A", net::NewInstance());
+  daemon.set_identity(IdentityOf(dir.path(), "A"), {PublicOf(dir.path(), "L")});
+  for (int i = 100; i < 120; ++i)
+    daemon.Send(port, result(daemon, i));
+  daemon.Pump(milliseconds(200));
+  RawPeer attacker("x", 1);
+  const std::vector<RawPeer::Captured> captured = daemon.captured();
+  for (const auto& c : captured)
+    attacker.SendBytes(c.port, c.bytes);
+  std::this_thread::sleep_for(milliseconds(300));
+  pl->Signal(SIGTERM);
+  pl->Wait(milliseconds(3000));
+  const std::string first = pl->Log();
+  // listen restarts; the captures again.
+  fs::remove(dir.path() / "listen.out");
+  pl = listen();
+  std::this_thread::sleep_for(milliseconds(300));
+  for (const auto& c : captured)
+    attacker.SendBytes(c.port, c.bytes);
+  std::this_thread::sleep_for(milliseconds(500));
+  pl->Signal(SIGTERM);
+  pl->Wait(milliseconds(3000));
+  const std::string second = pl->Log();
+  const auto lines = [](const std::string& out, const std::string& what) {
+    std::size_t n = 0;
+    for (std::size_t at = out.find(what); at != std::string::npos; at = out.find(what, at + 1))
+      ++n;
+    return n;
+  };
+  const std::size_t forged = lines(first, "event 1 ") + lines(first, "event 19 ");
+  const std::size_t real = lines(first, "A  #");
+  const std::size_t after = lines(second, "A  #");
+  Row28(
+      "results: forged ones to ratemctl listen; captured ones replayed at once and after listen "
+      "restarted",
+      "forged results printed (20 of 20, output.key_file = \"\" shipped); with a key, replayed "
+      "results printed (100 of 100)",
+      Format("20 forged: %zu printed; 20 real in a session, %zu captured datagrams replayed at "
+             "once: %zu lines printed (each result once); after listen restarted, the captures "
+             "again: %zu printed",
+             forged, captured.size(), real, after),
+      forged == 0 && real == 20 && after == 0);
+}
+
 }  // namespace
 }  // namespace ratem::testing

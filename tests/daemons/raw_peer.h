@@ -64,13 +64,16 @@ class RawPeer {
   }
   // Sessions under an identity; `accepted`: the daemons it talks to. A
   // sample or event goes in a sensor-port session, anything else in a
-  // peer-port one.
+  // peer-port one, a Result in a results one (as a daemon's output).
   void set_identity(net::Identity self, std::vector<net::PublicIdentity> accepted) {
-    for (const net::SessionRole role : {net::SessionRole::kPeer, net::SessionRole::kSensor}) {
+    for (const net::SessionRole role :
+         {net::SessionRole::kPeer, net::SessionRole::kSensor, net::SessionRole::kResults}) {
       net::SessionOptions o;
       o.role = role;
       o.handshake_retry_s = 0.2;
-      auto& slot = role == net::SessionRole::kPeer ? peer_sessions_ : sensor_sessions_;
+      auto& slot = role == net::SessionRole::kPeer     ? peer_sessions_
+                   : role == net::SessionRole::kSensor ? sensor_sessions_
+                                                       : results_sessions_;
       slot = std::make_unique<net::Sessions>(
           self, accepted, o, [this](const net::Endpoint& to, std::span<const std::uint8_t> b) {
             last_sent_.assign(b.begin(), b.end());
@@ -126,7 +129,9 @@ class RawPeer {
       return b;
     }
     const bool input = e.has_sensor_sample() || e.has_event_sample() || e.has_sample_fragment();
-    net::Sessions& sessions = input ? *sensor_sessions_ : *peer_sessions_;
+    net::Sessions& sessions = input            ? *sensor_sessions_
+                              : e.has_result() ? *results_sessions_
+                                               : *peer_sessions_;
     roles_[port] = &sessions;
     const net::Endpoint to = To(port);
     last_sent_.clear();
@@ -263,6 +268,7 @@ class RawPeer {
   std::optional<net::Key> key_;
   std::unique_ptr<net::Sessions> peer_sessions_;
   std::unique_ptr<net::Sessions> sensor_sessions_;
+  std::unique_ptr<net::Sessions> results_sessions_;  // as a daemon sending its results
   std::map<int, net::Sessions*> roles_;  // the sessions each destination port was sent in
   std::set<int> waited_;                 // ports whose first handshake was waited for
   std::vector<std::uint8_t> last_sent_;
