@@ -284,16 +284,16 @@ std::size_t EncodedSize(const wire::Envelope& envelope) {
   return envelope.ByteSizeLong();
 }
 
+static_assert(kMacBytes == crypto_auth_BYTES);
+static_assert(kKeyBytes == crypto_auth_KEYBYTES);
+
+}  // namespace
+
 void EnsureSodium() {
   static const int ok = sodium_init();
   if (ok < 0)
     throw std::runtime_error("libsodium cannot be initialised");
 }
-
-static_assert(kMacBytes == crypto_auth_BYTES);
-static_assert(kKeyBytes == crypto_auth_KEYBYTES);
-
-}  // namespace
 
 const char* DecodeErrorName(DecodeError error) {
   switch (error) {

@@ -164,6 +164,10 @@ struct ResultMessage {
 std::optional<ResultMessage> DecodeResult(const std::uint8_t* data, std::size_t size,
                                           const Key* key = nullptr, std::string* error = nullptr);
 
+// Initialises libsodium once (the first call; thread-safe); throws
+// std::runtime_error if it cannot be. Every user of libsodium in net/ calls it.
+void EnsureSodium();
+
 // Reads a key file: exactly kKeyBytes bytes, not readable or writable by group
 // or others. Throws std::runtime_error naming the file and what is wrong.
 Key LoadKeyFile(const std::string& path);

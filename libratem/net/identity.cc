@@ -18,12 +18,6 @@ namespace {
 constexpr std::string_view kSecretTag = "ratem-identity";
 constexpr std::string_view kPublicTag = "ratem-public";
 
-void EnsureSodiumReady() {
-  static const int ok = sodium_init();
-  if (ok < 0)
-    throw std::runtime_error("libsodium cannot be initialised");
-}
-
 std::string ToBase64(const std::uint8_t* data, std::size_t size) {
   std::string out(sodium_base64_ENCODED_LEN(size, sodium_base64_VARIANT_ORIGINAL), '\0');
   sodium_bin2base64(out.data(), out.size(), data, size, sodium_base64_VARIANT_ORIGINAL);
@@ -125,7 +119,7 @@ PublicIdentity ParsePublic(std::string_view text) {
 }
 
 void WriteNewIdentity(const std::string& secret_path, std::string_view name) {
-  EnsureSodiumReady();
+  EnsureSodium();
   if (!IsValidModalityName(name))
     throw std::runtime_error("identity name \"" + std::string(name) +
                              "\" is not 1 to 32 of [A-Za-z0-9_.-]");
@@ -169,7 +163,7 @@ void WriteNewIdentity(const std::string& secret_path, std::string_view name) {
 }
 
 Identity LoadIdentityFile(const std::string& path) {
-  EnsureSodiumReady();
+  EnsureSodium();
   std::string text = ReadSmallFile(path, true, "identity file");
   Identity id;
   std::array<std::uint8_t, 32> seed{};
@@ -195,7 +189,7 @@ PublicIdentity LoadPublicFile(const std::string& path) {
 }
 
 Identity SharedIdentity(const Key& key, std::string_view name) {
-  EnsureSodiumReady();
+  EnsureSodium();
   static constexpr char kPersonal[crypto_generichash_blake2b_PERSONALBYTES] = "ratem-psk-id-v1";
   std::array<std::uint8_t, 32> seed{};
   crypto_generichash_blake2b_salt_personal(seed.data(), seed.size(), nullptr, 0, key.bytes.data(),

@@ -147,12 +147,6 @@ std::array<std::uint8_t, 16> Mac16(const std::uint8_t* key, std::size_t key_size
   return mac;
 }
 
-void EnsureSodiumReady() {
-  static const int ok = sodium_init();
-  if (ok < 0)
-    throw std::runtime_error("libsodium cannot be initialised");
-}
-
 }  // namespace
 
 bool IsSessionDatagram(std::span<const std::uint8_t> bytes) {
@@ -199,7 +193,7 @@ Sessions::Sessions(Identity self, std::vector<PublicIdentity> accepted,
       emit_(std::move(emit)),
       log_(std::move(log)),
       source_limit_(options.source_rate_hz, options.max_sources) {
-  EnsureSodiumReady();
+  EnsureSodium();
   options_.Validate();
   if (!IsValidModalityName(self_.name))
     throw std::invalid_argument("identity name \"" + self_.name + "\" is not a modality name");
