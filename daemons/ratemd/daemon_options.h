@@ -83,10 +83,10 @@ struct IdentityOptions {
 // [session]: the sessions of every port that has identities or a shared key
 // (net::SessionOptions; docs/design.md section 4).
 struct SessionTuning {
-  double rekey_after_s = 120;      // the initiator of a session starts a new one
-  double reject_after_s = 180;     // a session is used no longer
-  double handshake_rate_hz = 100;  // handshakes checked per second, all sources together
-  double max_clock_skew_s = 300;   // a handshake's wall clock this far from ours is refused
+  double rekey_after_s = 120;     // the initiator of a session starts a new one
+  double reject_after_s = 180;    // a session is used no longer
+  double handshake_rate_hz = 50;  // handshakes checked per second, all sources together
+  double max_clock_skew_s = 300;  // a handshake's wall clock this far from ours is refused
 };
 
 // [snapshot]: persistence of the learned map.

@@ -223,6 +223,13 @@ void Sessions::Note(const char* reason, const std::string& line, Time now) {
   log_(held > 0 ? line + " (and " + std::to_string(held) + " more like it)" : line);
 }
 
+bool Sessions::RetryDue(Time since, Time now) const {
+  // A tick a hair early (a timer re-armed at a fixed rate, rounding) still
+  // counts: else a retry every heartbeat would go every other one.
+  const Duration slack = std::min(1e-3, options_.handshake_retry_s / 10);
+  return now - since >= options_.handshake_retry_s - slack;
+}
+
 std::uint32_t Sessions::NewIndex() {
   for (;;) {
     const std::uint32_t i = randombytes_random();
@@ -334,7 +341,7 @@ void Sessions::Send(const Endpoint& to_given, std::span<const std::uint8_t> plai
     const bool due =
         s->initiator ? (age >= options_.rekey_after_s || s->sent >= options_.rekey_after_messages)
                      : age >= options_.rekey_after_s + 2 * options_.handshake_retry_s;
-    if (due && (!r.pending || now - r.pending->sent >= options_.handshake_retry_s))
+    if (due && (!r.pending || RetryDue(r.pending->sent, now)))
       StartHandshake(to, r, now, wall);
     return;
   }
@@ -343,7 +350,7 @@ void Sessions::Send(const Endpoint& to_given, std::span<const std::uint8_t> plai
     ++counters_.queue_dropped;
   }
   r.queue.push_back({std::vector<std::uint8_t>(plaintext.begin(), plaintext.end()), now});
-  if (!r.pending || now - r.pending->sent >= options_.handshake_retry_s)
+  if (!r.pending || RetryDue(r.pending->sent, now))
     StartHandshake(to, r, now, wall);
 }
 
@@ -642,8 +649,7 @@ void Sessions::OnUnknown(const Endpoint& from, std::span<const std::uint8_t> byt
   const std::uint32_t index = Get32(bytes.data() + 4);
   const bool ours = std::any_of(r.sessions.begin(), r.sessions.end(),
                                 [&](const Session& s) { return s.remote_index == index; });
-  if (!ours || now - r.last_unknown < options_.handshake_retry_s ||
-      (r.pending && now - r.pending->sent < options_.handshake_retry_s))
+  if (!ours || !RetryDue(r.last_unknown, now) || (r.pending && !RetryDue(r.pending->sent, now)))
     return;
   r.last_unknown = now;
   Note("unknown", "session with " + Text(from) + " unknown there (it restarted?): new handshake",
@@ -761,7 +767,7 @@ void Sessions::Tick(Time now, double wall) {
       r.queue.pop_front();
       ++counters_.queue_dropped;
     }
-    if (r.pending && now - r.pending->sent >= options_.handshake_retry_s) {
+    if (r.pending && RetryDue(r.pending->sent, now)) {
       if (!r.queue.empty()) {
         StartHandshake(it->first, r, now, wall);
       } else if (now - r.pending->sent >= 3 * options_.handshake_retry_s) {

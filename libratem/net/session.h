@@ -198,6 +198,8 @@ class Sessions {
   void AddSession(Remote& r, Session s);
   void Flush(const Endpoint& to, Remote& r, Time now);
   std::uint32_t NewIndex();
+  // True when a handshake retry period has passed since `since`.
+  bool RetryDue(Time since, Time now) const;
   const PublicIdentity* Accepts(const PublicKey& key, std::string_view name) const;
   bool TakeHandshakeToken(Time now);
   // The cookie of `from` under the current secret (rotated every
