@@ -176,7 +176,7 @@ class Cluster {
     // ratemd's session.* defaults (daemon_options.h, SessionTuning).
     so.rekey_after_s = 120;
     so.reject_after_s = 180;
-    so.handshake_rate_hz = 100;
+    so.handshake_rate_hz = 50;
     so.max_clock_skew_s = 300;
     // As ratemd: an unanswered handshake goes again every heartbeat (at
     // most every second).
