@@ -1186,6 +1186,26 @@ int SessionCosts(int repetitions, int iterations) {
     sign.push_back(s);
     sign_ratio.push_back(s / base);
     const std::vector<std::uint8_t> init = attacker.from_initiator.bytes;
+    // A forger's flood: copies of one Init under another time each (bytes
+    // 72..79), which costs it nothing, since the time is checked before the
+    // signature. A copy under a time already taken would be refused first.
+    std::vector<std::uint8_t> flood = init;
+    std::uint64_t flood_time = 0;
+    for (int b = 7; b >= 0; --b)
+      flood_time = (flood_time << 8) | init[72 + static_cast<std::size_t>(b)];
+    // From the newest Init the attacker made (a responder took its time).
+    const auto restart_flood = [&] {
+      flood = attacker.from_initiator.bytes;
+      flood_time = 0;
+      for (int b = 7; b >= 0; --b)
+        flood_time = (flood_time << 8) | flood[72 + static_cast<std::size_t>(b)];
+    };
+    const auto next_flood = [&]() -> const std::vector<std::uint8_t>& {
+      ++flood_time;
+      for (int b = 0; b < 8; ++b)
+        flood[72 + static_cast<std::size_t>(b)] = static_cast<std::uint8_t>(flood_time >> (8 * b));
+      return flood;
+    };
 
     // A responder under load: 26 Inits checked at one instant (5 per
     // source), so that fewer than half of its 50 tokens are left; every
@@ -1201,9 +1221,10 @@ int SessionCosts(int repetitions, int iterations) {
     {
       SessionPair r;
       under_load(r);
+      restart_flood();
       const std::uint64_t before = r.responder->counters().cookies_sent;
       const double c = NsPer(iterations, [&](int i) {
-        r.responder->Receive(Forged(static_cast<std::uint32_t>(i)), init, r.responder_now,
+        r.responder->Receive(Forged(static_cast<std::uint32_t>(i)), next_flood(), r.responder_now,
                              r.responder_wall, {});
       });
       if (r.responder->counters().cookies_sent != before + static_cast<std::uint64_t>(iterations))
@@ -1218,9 +1239,10 @@ int SessionCosts(int repetitions, int iterations) {
       const Endpoint from = Forged(1);
       for (int j = 0; j < 5; ++j)
         r.responder->Receive(from, attacker.NextInit(), r.responder_now, r.responder_wall, {});
+      restart_flood();
       const std::uint64_t before = r.responder->counters().handshakes_limited;
       const double l = NsPer(iterations, [&](int) {
-        r.responder->Receive(from, init, r.responder_now, r.responder_wall, {});
+        r.responder->Receive(from, next_flood(), r.responder_now, r.responder_wall, {});
       });
       if (r.responder->counters().handshakes_limited !=
               before + static_cast<std::uint64_t>(iterations) ||
@@ -1254,12 +1276,25 @@ int SessionCosts(int repetitions, int iterations) {
         r.responder->Receive(from, with_cookie(from), r.responder_now, r.responder_wall, {});
       }
       const Endpoint from = Forged(62000);
-      const std::vector<std::uint8_t> last = with_cookie(from);
+      std::vector<std::uint8_t> last = with_cookie(from);
+      // Each copy under a fresh time, with the cookie's MAC made again (a
+      // BLAKE2b: what an attacker holding the cookie pays).
+      const std::vector<std::uint8_t> cookie_reply = r.from_responder.bytes;
+      std::uint64_t t = 0;
+      for (int b = 7; b >= 0; --b)
+        t = (t << 8) | last[72 + static_cast<std::size_t>(b)];
+      const auto next_with_cookie = [&]() -> const std::vector<std::uint8_t>& {
+        ++t;
+        for (int b = 0; b < 8; ++b)
+          last[72 + static_cast<std::size_t>(b)] = static_cast<std::uint8_t>(t >> (8 * b));
+        crypto_generichash(last.data() + 178, 16, last.data(), 178, cookie_reply.data() + 8, 16);
+        return last;
+      };
       const auto& c = r.responder->counters();
       const std::uint64_t limited = c.handshakes_limited, answered = c.handshakes_answered,
                           cookies = c.cookies_sent;
       const double b = NsPer(iterations, [&](int) {
-        r.responder->Receive(from, last, r.responder_now, r.responder_wall, {});
+        r.responder->Receive(from, next_with_cookie(), r.responder_now, r.responder_wall, {});
       });
       if (c.handshakes_limited != limited + static_cast<std::uint64_t>(iterations) ||
           c.handshakes_answered != answered || c.cookies_sent != cookies)
@@ -1283,8 +1318,8 @@ int SessionCosts(int repetitions, int iterations) {
       unknown_key.push_back(u);
       unknown_key_ratio.push_back(u / base);
     }
-    // A replay of an Init already taken, within the limits (one source at
-    // 5/s): its signature is checked before its time is found old.
+    // A replay of an Init already taken (one source at 5/s): refused for its
+    // time, before the limits and the signature.
     {
       SessionPair r;
       const Endpoint from = Forged(2);
@@ -1333,9 +1368,9 @@ int SessionCosts(int repetitions, int iterations) {
       "| responder: an Init with its source's cookie, over the budget, dropped | %.2f | %s |\n",
       Median(budget_limited) / 1e3, Spread(budget_ratio).c_str());
   std::printf(
-      "| responder: a replayed Init within the rate limits (its signature checked) | %.1f | %s "
-      "|\n",
-      Median(replayed) / 1e3, Spread(replayed_ratio, "%.1f").c_str());
+      "| responder: a replayed Init (its time already taken), refused before any check | %.2f | "
+      "%s |\n",
+      Median(replayed) / 1e3, Spread(replayed_ratio).c_str());
   const ratem::net::SessionOptions defaults;
   std::printf(
       "\nA signed Init costs its maker %s times what refusing it costs the responder on the "

@@ -157,7 +157,7 @@ sessions_section() {
   echo "repetition, the range over the 7 in brackets. Measured $(date -u +%Y-%m-%d) on $(nproc) cores"
   echo "(shared machine)."
   echo
-  "$bin/bench/wire_probe" sessions --repetitions 7 --iterations 20000
+  "$bin/bench/wire_probe" sessions --repetitions 7 --iterations 20000 || return 1
   echo
   echo "The second table, each against one MAC'd heartbeat of the same repetition (the first"
   echo "row of the first table): a handshake from nothing (the initiator sends a heartbeat"
