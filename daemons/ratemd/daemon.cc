@@ -270,18 +270,13 @@ Daemon::Daemon(asio::io_context& io, const DaemonOptions& options)
     } else {
       return nullptr;
     }
-    net::SessionOptions so;
-    so.role = role;
-    so.rekey_after_s = options_.session.rekey_after_s;
-    so.reject_after_s = options_.session.reject_after_s;
-    so.handshake_rate_hz = options_.session.handshake_rate_hz;
-    so.max_clock_skew_s = options_.session.max_clock_skew_s;
-    // An unanswered handshake goes again every heartbeat (at most every
-    // second), so that a peer is reached again within two heartbeats of
-    // the network coming back.
-    so.handshake_retry_s = std::min(1.0, options_.net.heartbeat_ms / 1000.0);
-    so.source_rate_hz = std::max(5.0, 3.0 / so.handshake_retry_s);
-    so.max_remotes = max_remotes;
+    net::SessionOptions tuning;
+    tuning.rekey_after_s = options_.session.rekey_after_s;
+    tuning.reject_after_s = options_.session.reject_after_s;
+    tuning.handshake_rate_hz = options_.session.handshake_rate_hz;
+    tuning.max_clock_skew_s = options_.session.max_clock_skew_s;
+    const net::SessionOptions so =
+        net::PortSessionOptions(tuning, role, options_.net.heartbeat_ms / 1000.0, max_remotes);
     auto t = std::make_unique<net::SecureTransport>(
         inner, clock_, std::move(self), std::move(accepted), so,
         [name](net::LogLevel level, const std::string& line) { Log(level, name + ": " + line); });

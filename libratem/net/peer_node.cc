@@ -603,6 +603,8 @@ wire::StatusReply PeerNode::Status(Time now) const {
     r.set_sealed_dropped(r.sealed_dropped() + secure->plain_dropped() + sc.sealed_unknown +
                          sc.sealed_bad + sc.sealed_replayed + sc.sealed_expired + sc.malformed);
     r.set_session_queue_dropped(r.session_queue_dropped() + sc.queue_dropped);
+    // The session tables' caps hit: addresses and Init times made room for.
+    r.set_cap_hits(r.cap_hits() + sc.remotes_evicted + sc.init_times_evicted);
   }
   return r;
 }

@@ -166,6 +166,15 @@ const char* SessionRoleName(SessionRole role) {
   return "unknown";
 }
 
+SessionOptions PortSessionOptions(SessionOptions base, SessionRole role, Duration heartbeat,
+                                  std::size_t max_remotes) {
+  base.role = role;
+  base.handshake_retry_s = std::min(1.0, heartbeat);
+  base.source_rate_hz = std::max(5.0, 3.0 / base.handshake_retry_s);
+  base.max_remotes = max_remotes;
+  return base;
+}
+
 void SessionOptions::Validate() const {
   const auto positive = [](double v, const char* what) {
     if (!(v > 0.0) || !std::isfinite(v))
@@ -521,6 +530,7 @@ void Sessions::OnInit(const Endpoint& from, std::span<const std::uint8_t> bytes,
         std::min_element(init_times_.begin(), init_times_.end(),
                          [](const auto& x, const auto& y) { return x.second < y.second; });
     init_times_.erase(oldest);
+    ++counters_.init_times_evicted;
   }
 
   std::array<std::uint8_t, kResponseBytes> reply{};

@@ -83,6 +83,14 @@ struct SessionOptions {
   void Validate() const;
 };
 
+// The options of a daemon's port of `role`: `base` (rekey, reject, budget,
+// clock skew, as its [session] config has them) with handshakes paced to its
+// heartbeat: an unanswered one goes again every heartbeat (at most every
+// second), so that a peer is reached again within two heartbeats of the
+// network coming back, and a source may retry that often.
+SessionOptions PortSessionOptions(SessionOptions base, SessionRole role, Duration heartbeat,
+                                  std::size_t max_remotes);
+
 // Counted by Sessions (and shown in the status).
 struct SessionCounters {
   std::uint64_t handshakes_initiated = 0;  // Inits sent, retries included
@@ -98,7 +106,8 @@ struct SessionCounters {
   std::uint64_t sealed_expired = 0;  // Data of a session older than reject_after_s
   std::uint64_t queue_dropped = 0;   // held datagrams dropped: queue full or never sent
   std::uint64_t remotes_evicted = 0;
-  std::uint64_t malformed = 0;  // session datagrams of the wrong size
+  std::uint64_t init_times_evicted = 0;  // Init times forgotten to make room (4 per address)
+  std::uint64_t malformed = 0;           // session datagrams of the wrong size
 };
 
 // Sessions of one port: with every address it talks to.

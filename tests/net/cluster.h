@@ -171,22 +171,12 @@ class Cluster {
   SecureTransport* feeder_sessions() { return feeder_secure_.get(); }
   // The SessionOptions of `m`'s port of `role`, as ratemd sets them.
   SessionOptions SessionOptionsOf(const Member& m, SessionRole role) const {
-    SessionOptions so;
-    so.role = role;
-    // ratemd's session.* defaults (daemon_options.h, SessionTuning).
-    so.rekey_after_s = 120;
-    so.reject_after_s = 180;
-    so.handshake_rate_hz = 50;
-    so.max_clock_skew_s = 300;
-    // As ratemd: an unanswered handshake goes again every heartbeat (at
-    // most every second).
-    so.handshake_retry_s = std::min(1.0, heartbeat_);
-    so.source_rate_hz = std::max(5.0, 3.0 / so.handshake_retry_s);
-    so.max_remotes =
+    // ratemd's [session] defaults are SessionOptions'.
+    return PortSessionOptions(
+        SessionOptions{}, role, heartbeat_,
         role == SessionRole::kPeer
             ? m.options.limits.max_peers + m.options.limits.max_candidates + m.options.peers.size()
-            : 2 * m.options.max_senders;
-    return so;
+            : 2 * m.options.max_senders);
   }
 
   MemoryNetwork& net() { return net_; }
