@@ -5,9 +5,9 @@ target_link_libraries(ratem_bench PRIVATE ratem_clustering ratem_mapping benchma
 # repeated micro-benchmark).
 add_executable(map_longrun map_longrun.cc)
 target_link_libraries(map_longrun PRIVATE ratem_mapping ratem_warnings)
-# The hot path on the wire (issue 11): a probe against ratemd, the raw UDP
+# The hot path on the wire: a probe against ratemd, the raw UDP
 # echo and, when liblcm-dev is installed, the LCM echo; and the session
-# layer's costs against the shared-key MAC (issue 28).
+# layer's costs against the shared-key MAC.
 add_executable(wire_probe wire_probe.cc)
 target_link_libraries(wire_probe PRIVATE ratem_net ratem_net_udp CLI11::CLI11 Threads::Threads
                       PkgConfig::SODIUM ratem_warnings)

@@ -1,4 +1,4 @@
-// The daemon's hot path on the wire (issue 11): a probe that joins a ratemd as
+// The daemon's hot path on the wire: a probe that joins a ratemd as
 // a peer, sends one input to its sensor port and waits for the Activation that
 // comes back, alternating each round with a raw UDP echo (a thread that
 // receives one datagram and sends it back: the limit for any process that does
@@ -14,7 +14,7 @@
 // Prints markdown rows; every figure that counts is a ratio against the raw
 // echo measured in the same run (absolute times are for orientation only: the
 // machine is shared and noisy). `sessions` needs no daemon: it measures the
-// session layer (issue 28) against the shared-key MAC, both in this process.
+// session layer against the shared-key MAC, both in this process.
 
 #include <arpa/inet.h>
 #include <fcntl.h>
@@ -862,7 +862,7 @@ int Jitter(double interval_ms, int count, double stall_ms) {
   return 0;
 }
 
-// The session layer's costs (issue 28), each against the shared-key MAC of
+// The session layer's costs, each against the shared-key MAC of
 // the same run: per datagram, Encode with the key then Decode with it (HMAC-
 // SHA-512-256, crypto_auth) against Encode without a key, net::Sessions'
 // seal (Send on a confirmed session) and open (Receive) and Decode of what it

@@ -466,10 +466,9 @@ MatchResult Matcher::Match(const PreparedScan& scan, const PreparedScan& keyfram
     centre = Search(scan, grid, first, Pose2{}, &score, &peaks);
   }
   result.coarse = score;
-  // Measured on ratem-world and the Radish tuning logs, no match without a
-  // prior that passed every gate scored below 0.87 times the inlier floor at
-  // the coarse level: below kAbandon times it, the fine levels and the
-  // verification are spared.
+  // Below kAbandon times the inlier floor at the coarse level no match
+  // without a prior passes the gates (docs/notes/test-bounds.md): the fine
+  // levels and the verification are spared.
   if (!prior && score < kAbandon * options_.min_inliers) {
     result.refusal = Refusal::kInliers;
     result.abandoned = true;

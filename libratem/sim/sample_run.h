@@ -11,8 +11,8 @@
 
 namespace ratem::sim {
 
-// The figures of one modality of a raw-sample run, with the baselines of
-// issue 4: a first-order Markov predictor on the same events, the map fed by
+// The figures of one modality of a raw-sample run, with its baselines: a
+// first-order Markov predictor on the same events, the map fed by
 // exact-nearest-neighbour clustering, and localisation quality from poses.
 //
 // Every accuracy is over the scored events (the local events after the
@@ -34,7 +34,7 @@ struct SampleModalityReport {
   std::uint64_t markov4_hits = 0;
   // Scored events whose event had come before in this modality: no predictor
   // can name an event it has never seen, so their share bounds every
-  // event-level accuracy (issue 8: "the events recur").
+  // event-level accuracy.
   std::uint64_t recurring_events = 0;
   std::optional<ModalityReport> exact;  // the same run with exact search, when asked
   std::size_t localisation_distances = 0;

@@ -163,9 +163,6 @@ TEST(PlaceClusteringTest, CellsArePlacesAndTheAlignmentIsTheOffsetToTheKeyframe)
     }
     EXPECT_LE(std::hypot(o.alignment->dx_m, o.alignment->dy_m), Places().place_radius_m + 1e-9);
   }
-  // Measured on this stream (seed 1, 600 s, 2 996 scans): 192 cells, 254
-  // events, 2 693 stays, median stay error 0.018 m, place precision 0.67 at
-  // recall 0.73 (651 revisits); the oracle has 177 places and 236 changes.
   std::sort(errors.begin(), errors.end());
   ASSERT_GT(errors.size(), 1000u);
   EXPECT_LT(errors[errors.size() / 2], 0.05);
@@ -200,7 +197,7 @@ TEST(PlaceClusteringTest, TheBudgetEvictsKeyframesAndTheirSearchStructures) {
       ASSERT_TRUE(places.HasCell(ob.winner));
     }
   }
-  // Measured: 17 evicted, 212 removed (the rest by (13) (14) after them).
+  // Most cells go by (13) (14) after the evicted ones.
   EXPECT_GT(places.evicted_count(), 10u);
   EXPECT_GT(places.removed_count(), 100u);
   EXPECT_EQ(places.removed_count(), removed.size());
@@ -225,7 +222,6 @@ TEST(PlaceClusteringTest, EdgesDecayAndStrandedCellsGo) {
       ++checks;
     }
   }
-  // Measured: 4 observations that deleted cells, 28 cells removed.
   EXPECT_GE(checks, 3u);
   EXPECT_GT(places.removed_count(), 20u);
   EXPECT_EQ(places.evicted_count(), 0u);

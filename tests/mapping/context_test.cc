@@ -171,9 +171,8 @@ TEST(ContextTest, TheSharedReceptorIsSplitByItsPredecessor) {
 
 TEST(ContextTest, ARareSlipCostsLittle) {
   // A cycle of ten where one event is skipped once every 40 passes: the skip
-  // is noise, not context. It may split duplicate chains the slip made (7
-  // splits for 5 slips measured), but a few per slip at most, and the cycle
-  // stays predicted.
+  // is noise, not context. It may split duplicate chains the slip made, but a
+  // few per slip at most, and the cycle stays predicted.
   TemporalMap map({}, {});
   Time t = 0.0;
   int slips = 0;

@@ -512,12 +512,11 @@ TEST(MapBoundsTest, TheReceptorBudgetKeepsTheMostRecentChain) {
   EXPECT_EQ(map.counters().evictions, 4u);
 }
 
-// The same bug on a realistic stream: a cycle of 10 events is learned (10
+// The same on a realistic stream: a cycle of 10 events is learned (10
 // receptors), then the stream changes to another cycle of 10 events under a
 // budget of 16 receptors. The old cycle's receptors are the least recently
-// active and should make room; instead the first eviction takes the new
-// chain too, and the map never learns the new cycle (measured: 1 receptor,
-// 0 hits, every event creates a receptor). Disabled; see the report.
+// active and make room; the new chain is not evicted, and the new cycle is
+// learned and predicted.
 TEST(MapBoundsTest, ANewCycleIsLearnedWhileTheBudgetEvictsTheOldOne) {
   MappingOptions o;
   o.max_receptors = 16;

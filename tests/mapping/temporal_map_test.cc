@@ -686,7 +686,6 @@ TEST(ForecastTest, PoolsTheEventsReceptorsWhereTheWinnerHasLittlePractice) {
         "forecast %.3f, E15's prediction %.3f, Markov %.3f\n",
         seed, s.receptors, s.forecast, s.prediction, s.markov);
     EXPECT_GT(s.receptors, 12u);  // the events' receptors are split
-    // Measured: +0.035 to +0.044 over E15, 0.74-0.78 of Markov's (seeds 1-3).
     EXPECT_GE(s.forecast, s.prediction + 0.02);
     EXPECT_GE(s.forecast, 0.7 * s.markov);
     EXPECT_FALSE(s.forecast_is_prediction_event);

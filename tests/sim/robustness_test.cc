@@ -134,8 +134,7 @@ TEST(RobustnessTest, RecognitionResumesWithinTwoEventsOfEachGap) {
         gaps - interrupted, run.reports[0].hit_rate);
     EXPECT_GT(gaps, 150u);
     EXPECT_EQ(late, 0u);
-    // 0.86-0.88 measured with consolidation and mapping.repair_chains; 0.72-0.75
-    // with repair_chains before consolidation, 0.48-0.69 with neither.
+    // Consolidation and mapping.repair_chains together hold it above 0.8.
     EXPECT_GE(run.reports[0].hit_rate, 0.8);
   }
 }

@@ -48,11 +48,7 @@ SampleModalityReport RunLaser(const SampleStream& stream, double sigma0_factor,
 // A real stream's intervals vary more than the reading's narrow new edges
 // (0.5 of the delay) take: the map then makes a new receptor for events it
 // had just predicted. The default's broad new edges (2.0) keep those
-// receptors. Measured over 1 200 s on pairs, the front end of 3g (on
-// signed_pairs the same holds, at coverage 0.43-0.44 over these 1 200 s, and
-// hits/pred 0.563 -> 0.687 and 0.521 -> 0.620): hits/pred 0.483 -> 0.611 (seed 1) and
-// 0.484 -> 0.578 (seed 2), receptors 1 565 -> 1 450 and 1 594 -> 1 492, the
-// same cells and events, event-level accuracy 0.326 / 0.326 and 0.311 / 0.309.
+// receptors, on the same cells and events.
 TEST(WorldMapTest, TolerantNewEdgesKeepTheReceptorsOfPredictedEvents) {
   EXPECT_EQ(mapping::MappingOptions{}.sigma0_factor, 2.0);
   for (const std::uint64_t seed : {1u, 2u}) {
