@@ -17,7 +17,7 @@
 # The scan_match front end (bench/places_bench.cc): its cost per scan against
 # maps of 100 to 5 000 places, 180 and 1 081 beams, as a share of a 40 Hz
 # lidar's period and as a ratio to the cost at 100 places.
-# The session layer (wire_probe sessions, issue 28): sealing and opening
+# The session layer (wire_probe sessions): sealing and opening
 # against the shared-key MAC per datagram, a handshake, and refusing Inits
 # against making one, each against a MAC'd datagram of the same run.
 # Usage: scripts/bench.sh [--benchmark_min_time=SECONDS] [--longrun_events=N] [--wire-only]

@@ -1,8 +1,8 @@
 #!/usr/bin/env python3
 """Bounds that the events of a run set, read from a ratem-sim --trace file.
 
-Not part of the test tiers; the figures are quoted in docs/results.md (section 6) and
-in issue 8's notes. Needs only python3 (Debian package python3).
+Not part of the test tiers; the figures are quoted in docs/results.md (section 6).
+Needs only python3 (Debian package python3).
 
   scripts/bounds.py context TRACE.csv [--warmup N]
       Next-event predictors that read the event sequence and its timing, each backing

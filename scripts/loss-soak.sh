@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Loss soak (issue 9 item 6; not a CI test). Run as root: it makes its own
+# Loss soak (not a CI test). Run as root: it makes its own
 # network namespaces (ratem-soak-<pid>-br with a bridge, ratem-soak-<pid>-1
 # and -2 for the hosts of daemons A and B, addresses in 10.213.x.0/24), all
 # removed on exit, and drops datagrams on the daemons' peer port with nft
@@ -96,13 +96,8 @@ namespaces=()
 pids=()
 
 cleanup() {
-  local p ns
-  for p in "${pids[@]}"; do
-    kill -TERM "$p" 2>/dev/null || true
-  done
-  for p in "${pids[@]}"; do
-    wait "$p" 2>/dev/null || true
-  done
+  local ns
+  stop_daemons
   for ns in "${namespaces[@]}"; do
     ip netns delete "$ns" 2>/dev/null || true
   done
