@@ -5,9 +5,10 @@
 # physical experiment (figure 3) on ratem-world with and without the external
 # sensor; the recorded logs (UCI sonar, Radish intel and ACES lasers)
 # against a first-order Markov predictor and exact-nearest-neighbour
-# clustering; and issue 8's targets, with the internal sensors and the logs
+# clustering; and the targets of section 5, with the internal sensors and the logs
 # along the precision axis. Plots go to docs/plots/.
-# Usage: scripts/experiments.sh   (about two and a half minutes)
+# Usage: scripts/experiments.sh   (about 7 minutes of CPU; 15 on a busy 2-core machine)
+# Only the date in its first paragraph changes between runs of one build.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -55,7 +56,7 @@ repeated() {  # repeated SEED "PATTERN" FILE
       t += 1.0 * (1 + 0.05 * (2 * rand() - 1)) } }' >"$3"
 }
 
-# Section 6 (issue 26): cells that are places. Reads the rows of sections 2-4
+# Section 6: cells that are places. Reads the rows of sections 2-4
 # and runs the held-out seed, the main job's growth in virtual time and the
 # precision/recall sweeps.
 places_section() {
@@ -358,7 +359,7 @@ echo "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
 # The external sensor on foreground makes about 260 events an hour (only
 # while it sees the robot): it is scored after 50.
 world_args=(--clustering.hysteresis=0.8 --warmup 300 --warmup-of external=50)
-# The build before places (22baccb): the laser on signed_pairs and the external
+# The build before places: the laser on signed_pairs and the external
 # laser on raw samples, both at "auto".
 before_args=(--features laser=signed_pairs --features external=raw --precision external=auto)
 world_in() {  # world_in DIR: ratem-sim's input arguments for a ratem-world --csv DIR
@@ -427,7 +428,7 @@ for seed in 1 2 3; do
   "$sim" $(world_in "$work/world$seed") "${world_args[@]}" \
     --drop sonar --drop external --json 2>/dev/null | rows >"$work/w${seed}_scan_match.rows"
   # Each internal sensor alone along the precision axis (the receptors target
-  # of issue 8; the laser on signed_pairs, where a precision means something).
+  # of section 5; the laser on signed_pairs, where a precision means something).
   for name in laser sonar; do
     others=(--drop external --drop sonar --features laser=signed_pairs)
     [ $name = sonar ] && others=(--drop external --drop laser)
