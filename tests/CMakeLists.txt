@@ -35,8 +35,8 @@ ratem_test(sim_test SOURCES sim/paper_experiments_test.cc sim/robustness_test.cc
 ratem_test(ratem_sim_cli_test SOURCES daemons/ratem_sim_cli_test.cc LIBS ratem_common
            nlohmann_json::nlohmann_json)
 add_dependencies(ratem_sim_cli_test ratem-sim ratem-world)
-ratem_test(net_test SOURCES net/codec_test.cc net/datagram_log_test.cc net/fragments_test.cc
-           net/session_test.cc
+ratem_test(net_test SOURCES net/codec_test.cc net/datagram_log_test.cc net/endpoint_test.cc
+           net/fragments_test.cc net/session_test.cc
            LIBS ratem_net PkgConfig::SODIUM)
 # Membership and ratemd's logic (PeerNode) over the in-memory network, in
 # virtual time: the peer scenarios of the daemon tests in seconds.

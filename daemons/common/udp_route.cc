@@ -3,6 +3,7 @@
 #include <stdexcept>
 
 #include "net/codec.h"
+#include "net/endpoint.h"
 #include "node/modality_node.h"
 
 namespace ratem::tools {

@@ -15,6 +15,7 @@
 #include "common/options_error.h"
 #include "config/algorithm_config.h"
 #include "net/codec.h"
+#include "net/endpoint.h"
 #include "net/identity.h"
 
 namespace ratem::daemon {

@@ -6,7 +6,6 @@
 #include <unistd.h>
 
 #include <cerrno>
-#include <charconv>
 #include <chrono>
 #include <cmath>
 #include <cstring>
@@ -16,6 +15,7 @@
 #include <stdexcept>
 
 #include "common/names.h"
+#include "net/endpoint.h"
 #include "net/fragments.h"
 
 namespace ratem::net {
@@ -574,34 +574,6 @@ void WriteNewKeyFile(const std::string& path) {
     ::unlink(path.c_str());
     throw std::runtime_error("key file " + path + ": cannot write it");
   }
-}
-
-std::optional<HostPort> ParseHostPort(std::string_view text) {
-  const std::size_t colon = text.rfind(':');
-  if (colon == std::string_view::npos)
-    return std::nullopt;
-  std::string_view host = text.substr(0, colon);
-  const std::string_view digits = text.substr(colon + 1);
-  if (digits.empty() || digits.size() > 5)
-    return std::nullopt;
-  unsigned port = 0;
-  const auto [end, ec] = std::from_chars(digits.data(), digits.data() + digits.size(), port);
-  if (ec != std::errc() || end != digits.data() + digits.size() || port < 1 || port > 65535)
-    return std::nullopt;
-  if (host.size() >= 2 && host.front() == '[' && host.back() == ']') {
-    host = host.substr(1, host.size() - 2);
-    if (host.find_first_of("[]") != std::string_view::npos)
-      return std::nullopt;
-  } else if (host.find_first_of(":[]") != std::string_view::npos) {
-    return std::nullopt;
-  }
-  if (host.empty())
-    return std::nullopt;
-  for (const char c : host) {
-    if (c <= 0x20 || c > 0x7E)
-      return std::nullopt;
-  }
-  return HostPort{std::string(host), static_cast<std::uint16_t>(port)};
 }
 
 }  // namespace ratem::net

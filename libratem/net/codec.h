@@ -176,16 +176,4 @@ Key LoadKeyFile(const std::string& path);
 // Throws std::runtime_error naming the file.
 void WriteNewKeyFile(const std::string& path);
 
-// A host and port parsed from "host:port".
-struct HostPort {
-  std::string host;
-  std::uint16_t port = 0;
-};
-
-// Splits "host:port" at its last colon; nullopt if malformed. The port is 1 to
-// 5 decimal digits with a value in 1..65535; the host is non-empty, holds only
-// printable ASCII other than space, and holds no colon unless it is an IPv6
-// address in brackets ("[::1]:7000" gives host "::1").
-std::optional<HostPort> ParseHostPort(std::string_view text);
-
 }  // namespace ratem::net

@@ -4,10 +4,9 @@
 #include <net/if.h>
 
 #include <algorithm>
+#include <charconv>
 #include <cstdlib>
 #include <cstring>
-
-#include "net/codec.h"
 
 namespace ratem::net {
 namespace {
@@ -102,6 +101,34 @@ std::optional<Address> MakeAddress(std::string_view text) {
   if (::inet_pton(AF_INET, s.c_str(), v4.data()) == 1)
     return Address::V4(v4);
   return std::nullopt;
+}
+
+std::optional<HostPort> ParseHostPort(std::string_view text) {
+  const std::size_t colon = text.rfind(':');
+  if (colon == std::string_view::npos)
+    return std::nullopt;
+  std::string_view host = text.substr(0, colon);
+  const std::string_view digits = text.substr(colon + 1);
+  if (digits.empty() || digits.size() > 5)
+    return std::nullopt;
+  unsigned port = 0;
+  const auto [end, ec] = std::from_chars(digits.data(), digits.data() + digits.size(), port);
+  if (ec != std::errc() || end != digits.data() + digits.size() || port < 1 || port > 65535)
+    return std::nullopt;
+  if (host.size() >= 2 && host.front() == '[' && host.back() == ']') {
+    host = host.substr(1, host.size() - 2);
+    if (host.find_first_of("[]") != std::string_view::npos)
+      return std::nullopt;
+  } else if (host.find_first_of(":[]") != std::string_view::npos) {
+    return std::nullopt;
+  }
+  if (host.empty())
+    return std::nullopt;
+  for (const char c : host) {
+    if (c <= 0x20 || c > 0x7E)
+      return std::nullopt;
+  }
+  return HostPort{std::string(host), static_cast<std::uint16_t>(port)};
 }
 
 std::optional<Endpoint> ParseEndpoint(std::string_view host_port) {

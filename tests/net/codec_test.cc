@@ -785,28 +785,5 @@ TEST(CodecTest, MakeEnvelopeSetsHeader) {
   EXPECT_EQ(e.payload_case(), Envelope::PAYLOAD_NOT_SET);
 }
 
-TEST(CodecTest, ParseHostPort) {
-  const auto ok = [](std::string_view text, const std::string& host, std::uint16_t port) {
-    const std::optional<HostPort> hp = ParseHostPort(text);
-    ASSERT_TRUE(hp.has_value()) << text;
-    EXPECT_EQ(hp->host, host) << text;
-    EXPECT_EQ(hp->port, port) << text;
-  };
-  ok("127.0.0.1:7100", "127.0.0.1", 7100);
-  ok("localhost:1", "localhost", 1);
-  ok("host.example.org:65535", "host.example.org", 65535);
-  ok("[::1]:7000", "::1", 7000);
-  ok("[fe80::1%eth0]:9", "fe80::1%eth0", 9);
-  ok("h:007", "h", 7);
-  for (const std::string_view bad :
-       {"",         ":",          "host",       "host:",       ":7100",
-        "host:0",   "host:65536", "host:99999", "host:123456", "host:-1",
-        "host:+1",  "host:12a",   "host:1 ",    " host:1",     "ho st:1",
-        "host\t:1", "::1:7000",   "[::1:7000",  "[]:7000",     "[[::1]]:7000",
-        "a:b:7000"}) {
-    EXPECT_FALSE(ParseHostPort(bad).has_value()) << "'" << bad << "'";
-  }
-}
-
 }  // namespace
 }  // namespace ratem::net

@@ -141,24 +141,5 @@ TEST(MemoryNetworkTest, PortsCutsGroupsAndTimers) {
   EXPECT_FALSE(a->Send(At(1, 0), std::vector<std::uint8_t>{1}));
 }
 
-TEST(EndpointTest, ParsesPrintsAndNormalisesAsAsioDid) {
-  EXPECT_EQ(Text(*ParseEndpoint("127.0.0.1:7500")), "127.0.0.1:7500");
-  EXPECT_EQ(Text(*ParseEndpoint("localhost:7500")), "127.0.0.1:7500");
-  EXPECT_EQ(Text(*ParseEndpoint("[::1]:7500")), "[::1]:7500");
-  EXPECT_EQ(Text(*ParseEndpoint("[2001:db8:0:0::1]:1")), "[2001:db8::1]:1");
-  EXPECT_EQ(Text(*ParseEndpoint("[fe80::1%7]:1")), "[fe80::1%7]:1");
-  EXPECT_FALSE(ParseEndpoint("robot.local:7500"));
-  EXPECT_FALSE(ParseEndpoint("127.0.0.1"));
-  EXPECT_FALSE(ParseEndpoint("1.2.3:7500"));
-  EXPECT_TRUE(ParseEndpoint("[::]:7500")->address.is_unspecified());
-  EXPECT_TRUE(MakeAddress("127.1.2.3")->is_loopback());
-  EXPECT_FALSE(MakeAddress("::ffff:127.0.0.1")->is_loopback());
-  EXPECT_TRUE(MakeAddress("239.255.0.1")->is_multicast());
-  const Endpoint mapped = *ParseEndpoint("[::ffff:127.0.0.1]:7000");
-  EXPECT_EQ(Text(mapped), "[::ffff:127.0.0.1]:7000");
-  EXPECT_EQ(Normalise(mapped), *ParseEndpoint("127.0.0.1:7000"));
-  EXPECT_LT(*ParseEndpoint("127.0.0.1:1"), *ParseEndpoint("127.0.0.1:2"));
-}
-
 }  // namespace
 }  // namespace ratem::net
