@@ -141,6 +141,8 @@ add_library(ratem_io STATIC
   io/csv_writer.h
   io/events_csv.cc
   io/events_csv.h
+  io/lines.cc
+  io/lines.h
   io/samples_csv.cc
   io/samples_csv.h)
 # The readers depend on the common sample types only, not on the simulator or the node.

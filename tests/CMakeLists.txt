@@ -83,7 +83,8 @@ set_tests_properties(systemd_units_verify PROPERTIES SKIP_RETURN_CODE 77)
 add_test(NAME install_layout COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/daemons/install_test.sh
                                      ${PROJECT_BINARY_DIR})
 ratem_test(world_test SOURCES world/world_test.cc LIBS ratem_world)
-ratem_test(io_test SOURCES io/carmen_test.cc io/events_csv_test.cc io/samples_csv_test.cc
+ratem_test(io_test SOURCES io/carmen_test.cc io/events_csv_test.cc io/lines_test.cc
+           io/samples_csv_test.cc
            LIBS ratem_io)
 ratem_test(real_logs_test SOURCES sim/real_logs_test.cc LIBS ratem_io ratem_sim)
 ratem_test(world_map_test SOURCES sim/world_map_test.cc LIBS ratem_sim ratem_world)

@@ -1,25 +1,12 @@
 #pragma once
 
-#include <stdexcept>
 #include <string>
 #include <vector>
 
 #include "common/samples.h"
+#include "io/lines.h"
 
 namespace ratem::io {
-
-// A missing, unreadable or malformed log; the message names the file and, for
-// a bad line, the line ("f.log:12: FLASER: ...").
-class LogError : public std::runtime_error {
- public:
-  using std::runtime_error::runtime_error;
-};
-
-// Returns the lines of `path` without their trailing "\n" or "\r\n", gunzipping
-// the file when it starts with the gzip magic and reading it as it is
-// otherwise. Throws LogError naming the file when it is missing, unreadable or
-// a corrupt or truncated gzip stream.
-std::vector<std::string> ReadLines(const std::string& path);
 
 // Two fields of view within this many degrees are the same scanner's (logs
 // round 2 pi to 6 or so digits); ReadCarmen keeps ROBOTLASER1's to it.

@@ -4,7 +4,7 @@
 #include <cmath>
 #include <system_error>
 
-#include "io/carmen.h"
+#include "io/lines.h"
 
 namespace ratem::io {
 namespace {

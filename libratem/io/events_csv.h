@@ -5,7 +5,7 @@
 #include <string>
 
 #include "common/samples.h"
-#include "io/carmen.h"
+#include "io/lines.h"
 
 namespace ratem::io {
 

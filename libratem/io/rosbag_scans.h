@@ -55,7 +55,7 @@ struct RosbagSummary {
 // values by LaserScanValues, t the header's stamp in seconds (or by
 // rate_hz), no pose, the stream's geometry LaserScanGeometry and its
 // scan_fov_deg LaserScanFovDeg of the first scan. Samples are sorted by time
-// (equal times keep the bag's order). Throws LogError (io/carmen.h) naming
+// (equal times keep the bag's order). Throws LogError (io/lines.h) naming
 // the file for: a file that is missing or not a readable bag; a topic the
 // bag does not have, or that holds another type (both messages list the
 // bag's LaserScan topics); no message on the topic; a scan LaserScanProblem

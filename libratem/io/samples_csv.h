@@ -5,7 +5,7 @@
 #include <string>
 
 #include "common/samples.h"
-#include "io/carmen.h"
+#include "io/lines.h"
 #include "scan/geometry.h"
 
 namespace ratem::io {

@@ -367,8 +367,6 @@ TEST(CarmenTest, ValidEdgeCasesAreAccepted) {
 TEST(CarmenTest, GzipExtractEqualsThePlainOne) {
   const ratem::SampleStream plain = ReadCarmen(DataFile("carmen-extract.log"));
   const ratem::SampleStream gz = ReadCarmen(DataFile("carmen-extract.log.gz"));
-  EXPECT_EQ(ReadLines(DataFile("carmen-extract.log")),
-            ReadLines(DataFile("carmen-extract.log.gz")));
   ASSERT_EQ(gz.modalities, plain.modalities);
   ASSERT_EQ(gz.samples.size(), plain.samples.size());
   for (std::size_t k = 0; k < plain.samples.size(); ++k) {
@@ -382,20 +380,9 @@ TEST(CarmenTest, GzipExtractEqualsThePlainOne) {
   }
 }
 
-TEST(CarmenTest, ReadLinesStripsLineEndsAndKeepsALastLineWithoutOne) {
-  const TempDir dir;
-  EXPECT_EQ(ReadLines(dir.Write("a.txt", "a\r\nb\n\nc")),
-            (std::vector<std::string>{"a", "b", "", "c"}));
-  EXPECT_EQ(ReadLines(dir.Write("b.txt", "a\n")), (std::vector<std::string>{"a"}));
-  EXPECT_TRUE(ReadLines(dir.Write("c.txt", "")).empty());
-}
-
 TEST(CarmenTest, MissingFileIsALogErrorNamingIt) {
   const std::string path = DataFile("no-such-file.log");
   ExpectLogError([&] { ReadCarmen(path); }, {path, "No such file"});
-  ExpectLogError([&] { ReadLines(path); }, {path});
-  ExpectLogError([&] { ReadLines(DataFile("")); },
-                 {DataFile("") + ": cannot read: "});  // a directory
 }
 
 TEST(CarmenTest, CorruptGzipIsALogErrorNamingTheFile) {

@@ -13,6 +13,7 @@
 #include <stdexcept>
 #include <tuple>
 
+#include "io/carmen.h"
 #include "temp_dir.h"
 
 namespace ratem::io {
