@@ -117,9 +117,10 @@ target_link_libraries(ratem_net_udp PUBLIC ratem_net Boost::headers PRIVATE rate
 
 # A modality node on the network (membership, sensor port, status, results)
 # over any Transport: what ratemd runs, and what the in-memory tests drive.
+# Its own folder: it joins net/ and node/, and net/ does not depend on node/.
 add_library(ratem_peer_node STATIC
-  net/peer_node.cc
-  net/peer_node.h)
+  peer/peer_node.cc
+  peer/peer_node.h)
 target_link_libraries(ratem_peer_node PUBLIC ratem_net ratem_node PRIVATE ratem_warnings)
 
 add_library(ratem_persist STATIC

@@ -9,10 +9,10 @@
 
 #include "daemon_options.h"
 #include "net/endpoint.h"
-#include "net/peer_node.h"
 #include "net/secure_transport.h"
 #include "net/udp_transport.h"
 #include "node/modality_node.h"
+#include "peer/peer_node.h"
 #include "peers.h"
 
 namespace ratem::daemon {

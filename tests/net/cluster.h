@@ -34,10 +34,10 @@
 #include "net/fragments.h"
 #include "net/identity.h"
 #include "net/memory_transport.h"
-#include "net/peer_node.h"
 #include "net/secure_transport.h"
 #include "net/session.h"
 #include "node/modality_node.h"
+#include "peer/peer_node.h"
 
 namespace ratem::net::testing {
 

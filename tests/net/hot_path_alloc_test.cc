@@ -25,9 +25,9 @@
 #include <vector>
 
 #include "net/codec.h"
-#include "net/peer_node.h"
 #include "net/udp_transport.h"
 #include "node/modality_node.h"
+#include "peer/peer_node.h"
 
 namespace {
 

@@ -4,7 +4,7 @@
 // seconds of real time. Every figure is read from the status reply, as
 // ratemctl reads it, or from the peer table.
 
-#include "net/peer_node.h"
+#include "peer/peer_node.h"
 
 #include <gtest/gtest.h>
 

@@ -1,4 +1,4 @@
-#include "net/peer_node.h"
+#include "peer/peer_node.h"
 
 #include <algorithm>
 #include <cmath>
