@@ -8,7 +8,6 @@ add_library(ratemd_core STATIC
   ratemd/daemon.h
   ratemd/daemon_options.cc
   ratemd/daemon_options.h
-  ratemd/peers.h
   ratemd/realtime.cc
   ratemd/realtime.h)
 target_include_directories(ratemd_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/ratemd)

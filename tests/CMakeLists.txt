@@ -36,7 +36,7 @@ ratem_test(ratem_sim_cli_test SOURCES daemons/ratem_sim_cli_test.cc LIBS ratem_c
            nlohmann_json::nlohmann_json)
 add_dependencies(ratem_sim_cli_test ratem-sim ratem-world)
 ratem_test(net_test SOURCES net/codec_test.cc net/datagram_log_test.cc net/endpoint_test.cc
-           net/fragments_test.cc net/session_test.cc
+           net/fragments_test.cc net/peers_test.cc net/session_test.cc
            LIBS ratem_net PkgConfig::SODIUM)
 # Membership and ratemd's logic (PeerNode) over the in-memory network, in
 # virtual time: the peer scenarios of the daemon tests in seconds.

@@ -13,7 +13,6 @@
 #include "net/udp_transport.h"
 #include "node/modality_node.h"
 #include "peer/peer_node.h"
-#include "peers.h"
 
 namespace ratem::daemon {
 
