@@ -50,7 +50,7 @@ add_library(ratem_metrics STATIC
   metrics/place_score.h
   metrics/prediction_score.cc
   metrics/prediction_score.h)
-target_link_libraries(ratem_metrics PUBLIC ratem_common PRIVATE ratem_warnings)
+target_link_libraries(ratem_metrics PUBLIC ratem_common Boost::headers PRIVATE ratem_warnings)
 
 add_library(ratem_node STATIC
   node/modality_node.cc

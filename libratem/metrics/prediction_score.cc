@@ -5,7 +5,7 @@
 namespace ratem::metrics {
 
 PredictionScore::PredictionScore(std::size_t window, std::size_t warmup)
-    : window_(window), warmup_(warmup) {
+    : window_(window), warmup_(warmup), recent_(window) {
   if (window_ == 0)
     throw std::invalid_argument("the H window must hold at least one event");
 }
@@ -24,15 +24,12 @@ void PredictionScore::Record(bool predicted, bool hit, bool recognised, bool eve
   const auto entry = static_cast<std::uint8_t>((predicted ? 1 : 0) | (hit ? 2 : 0));
   window_predictions_ += predicted ? 1 : 0;
   window_hits_ += hit ? 1 : 0;
-  if (recent_.size() < window_) {
-    recent_.push_back(entry);
-    return;
+  if (recent_.full()) {
+    const std::uint8_t old = recent_.front();
+    window_predictions_ -= old & 1;
+    window_hits_ -= (old >> 1) & 1;
   }
-  const std::uint8_t old = recent_[oldest_];
-  recent_[oldest_] = entry;
-  oldest_ = (oldest_ + 1) % window_;
-  window_predictions_ -= old & 1;
-  window_hits_ -= (old >> 1) & 1;
+  recent_.push_back(entry);  // full: in the oldest's place
 }
 
 double PredictionScore::windowed_h() const {

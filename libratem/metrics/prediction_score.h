@@ -1,8 +1,8 @@
 #pragma once
 
+#include <boost/circular_buffer.hpp>
 #include <cstddef>
 #include <cstdint>
-#include <vector>
 
 namespace ratem::metrics {
 
@@ -33,10 +33,10 @@ class PredictionScore {
  private:
   std::size_t window_;
   std::size_t warmup_;
-  // The last `window` events, a ring (bit 0: predicted, bit 1: hit): it
-  // grows to the window once, then allocates no more.
-  std::vector<std::uint8_t> recent_;
-  std::size_t oldest_ = 0;  // once full: the slot of the oldest event
+  // The last `window` events, oldest first (bit 0: predicted, bit 1: hit): it
+  // grows to the window once, then the newest event takes the oldest's place
+  // and it allocates no more.
+  boost::circular_buffer_space_optimized<std::uint8_t> recent_;
   std::size_t window_predictions_ = 0;
   std::size_t window_hits_ = 0;
   std::uint64_t events_ = 0;

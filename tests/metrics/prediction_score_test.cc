@@ -2,7 +2,11 @@
 
 #include <gtest/gtest.h>
 
+#include <cstddef>
+#include <deque>
+#include <random>
 #include <stdexcept>
+#include <utility>
 
 namespace ratem::metrics {
 namespace {
@@ -55,6 +59,31 @@ TEST(PredictionScoreTest, EventHitsCountTheRightEventOverEveryScoredEvent) {
   EXPECT_EQ(s.predictions(), 3u);
   EXPECT_EQ(s.hits(), 1u);
   EXPECT_EQ(s.event_hits(), 2u);
+}
+
+TEST(PredictionScoreTest, WindowedHIsThatOfTheLastWindowEventsOverManyTurns) {
+  for (const std::size_t window : {std::size_t{1}, std::size_t{3}, std::size_t{64}}) {
+    PredictionScore s(window, 5);
+    std::deque<std::pair<bool, bool>> last;  // (predicted, hit), oldest first
+    std::mt19937 random(7);
+    for (int i = 0; i < 1000; ++i) {
+      const bool predicted = random() % 3 != 0;
+      const bool hit = random() % 2 == 0;
+      s.Record(predicted, hit, false, false);
+      last.emplace_back(predicted, hit && predicted);
+      if (last.size() > window)
+        last.pop_front();
+      std::size_t predictions = 0;
+      std::size_t hits = 0;
+      for (const auto& [p, h] : last) {
+        predictions += p ? 1 : 0;
+        hits += h ? 1 : 0;
+      }
+      const double expected =
+          predictions == 0 ? 0.0 : static_cast<double>(hits) / static_cast<double>(predictions);
+      ASSERT_DOUBLE_EQ(s.windowed_h(), expected) << "window " << window << ", event " << i;
+    }
+  }
 }
 
 TEST(PredictionScoreTest, ZeroWindowIsRejected) {
