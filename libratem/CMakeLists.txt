@@ -105,8 +105,8 @@ add_library(ratem_net STATIC
   net/session.cc
   net/session.h
   net/transport.h)
-target_link_libraries(ratem_net PUBLIC ratem_proto ratem_common ZLIB::ZLIB PRIVATE ratem_warnings
-                      PkgConfig::SODIUM)
+target_link_libraries(ratem_net PUBLIC ratem_proto ratem_common Boost::headers ZLIB::ZLIB
+                      PRIVATE ratem_warnings PkgConfig::SODIUM)
 
 # The one Transport over real sockets (Boost.Asio UDP), apart so that the pure
 # libraries never link sockets.

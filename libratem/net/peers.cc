@@ -320,10 +320,7 @@ double Median(double* v, std::size_t n) {
 }  // namespace
 
 void SampleClock::Observe(Time arrival, Time t) {
-  arrival_[next_] = arrival;
-  t_[next_] = t;
-  next_ = (next_ + 1) % kWindow;
-  size_ = std::min(size_ + 1, kWindow);
+  window_.push_back(Input{arrival, t});
   ++observed_;
 }
 
@@ -331,12 +328,12 @@ std::optional<double> SampleClock::Rate() const {
   std::array<double, kWindow> medians{};
   std::array<double, kWindow> slopes{};
   std::size_t m = 0;
-  for (std::size_t i = 0; i < size_; ++i) {
+  for (std::size_t i = 0; i < window_.size(); ++i) {
     std::size_t n = 0;
-    for (std::size_t j = 0; j < size_; ++j) {
-      const Duration da = arrival_[i] - arrival_[j];
+    for (std::size_t j = 0; j < window_.size(); ++j) {
+      const Duration da = window_[i].arrival - window_[j].arrival;
       if (j != i && std::abs(da) >= kMinSlopeSpan)
-        slopes[n++] = (t_[i] - t_[j]) / da;
+        slopes[n++] = (window_[i].t - window_[j].t) / da;
     }
     if (n > 0)
       medians[m++] = Median(slopes.data(), n);
@@ -347,16 +344,20 @@ std::optional<double> SampleClock::Rate() const {
 }
 
 std::optional<Duration> SampleClock::Skew(Time now, Time t) {
-  if (size_ == 0)
+  const std::size_t size = window_.size();
+  if (size == 0)
     return std::nullopt;
   std::array<double, kWindow> v{};
-  for (std::size_t j = 0; j < size_; ++j)
-    v[j] = t_[j] - arrival_[j];
-  const Duration real_time = t - (now + Median(v.data(), size_));
+  for (std::size_t j = 0; j < size; ++j)
+    v[j] = window_[j].t - window_[j].arrival;
+  const Duration real_time = t - (now + Median(v.data(), size));
   // The newest and the oldest arrival of the window.
-  const std::size_t newest = (next_ + kWindow - 1) % kWindow;
-  const Time oldest = *std::min_element(arrival_.begin(), arrival_.begin() + size_);
-  if (now - arrival_[newest] > arrival_[newest] - oldest)
+  const Time newest = window_.back().arrival;
+  const Time oldest =
+      std::min_element(window_.begin(), window_.end(), [](const Input& a, const Input& b) {
+        return a.arrival < b.arrival;
+      })->arrival;
+  if (now - newest > newest - oldest)
     return real_time;
   if (!rate_ || observed_ - rate_at_ >= kRateEvery) {
     rate_ = Rate();
@@ -364,9 +365,9 @@ std::optional<Duration> SampleClock::Skew(Time now, Time t) {
   }
   if (!rate_)
     return real_time;
-  for (std::size_t j = 0; j < size_; ++j)
-    v[j] = t_[j] + *rate_ * (now - arrival_[j]);
-  const Duration steady = t - Median(v.data(), size_);
+  for (std::size_t j = 0; j < size; ++j)
+    v[j] = window_[j].t + *rate_ * (now - window_[j].arrival);
+  const Duration steady = t - Median(v.data(), size);
   return std::abs(steady) < std::abs(real_time) ? steady : real_time;
 }
 
@@ -410,17 +411,16 @@ bool LogLimit::Allow(Time now, std::uint64_t* suppressed) {
 }
 
 void LatencyStats::Add(double microseconds) {
-  samples_[next_] = microseconds;
-  next_ = (next_ + 1) % samples_.size();
+  samples_.push_back(microseconds);
   ++count_;
   max_ = std::max(max_, microseconds);
 }
 
 double LatencyStats::Quantile(double q) const {
-  const std::size_t n = std::min<std::uint64_t>(count_, samples_.size());
+  const std::size_t n = samples_.size();
   if (n == 0)
     return 0.0;
-  std::vector<double> kept(samples_.begin(), samples_.begin() + static_cast<std::ptrdiff_t>(n));
+  std::vector<double> kept(samples_.begin(), samples_.end());
   const auto k = static_cast<std::size_t>(q * static_cast<double>(n - 1) + 0.5);
   std::nth_element(kept.begin(), kept.begin() + static_cast<std::ptrdiff_t>(k), kept.end());
   return kept[k];

@@ -1,6 +1,7 @@
 #pragma once
 
 #include <array>
+#include <boost/circular_buffer.hpp>
 #include <cstdint>
 #include <limits>
 #include <optional>
@@ -227,21 +228,25 @@ class SampleClock {
   // Slopes only between inputs that came at least this far apart.
   static constexpr Duration kMinSlopeSpan = 1e-3;
 
+  SampleClock() : window_(kWindow) {}
+
   // An input dated `t` (a valid time) that came at `arrival`.
   void Observe(Time arrival, Time t);
   // `t` minus where the window puts the sample clock at `now`, by the model
   // that puts it nearer; nullopt while the window is empty.
   std::optional<Duration> Skew(Time now, Time t);
-  std::size_t size() const { return size_; }
+  std::size_t size() const { return window_.size(); }
 
  private:
+  struct Input {
+    Time arrival = 0.0;
+    Time t = 0.0;
+  };
   // The repeated median of the slopes; nullopt without one.
   std::optional<double> Rate() const;
 
-  std::array<Time, kWindow> arrival_{};
-  std::array<Time, kWindow> t_{};
-  std::size_t size_ = 0;
-  std::size_t next_ = 0;
+  // The last kWindow inputs, oldest first; the newest takes the oldest's place.
+  boost::circular_buffer<Input> window_;
   std::uint64_t observed_ = 0;
   // The rate, computed again after every kRateEvery observations (and
   // while there is none).
@@ -299,7 +304,8 @@ class LogLimit {
 // Processing latencies of the last inputs, with percentiles.
 class LatencyStats {
  public:
-  explicit LatencyStats(std::size_t capacity = 4096) : samples_(capacity, 0.0) {}
+  // Keeps the last `capacity` samples (none with 0).
+  explicit LatencyStats(std::size_t capacity = 4096) : samples_(capacity) {}
   void Add(double microseconds);
   // The q-quantile (0..1) of the kept samples, 0 with none.
   double Quantile(double q) const;
@@ -307,8 +313,7 @@ class LatencyStats {
   std::uint64_t count() const { return count_; }
 
  private:
-  std::vector<double> samples_;
-  std::size_t next_ = 0;
+  boost::circular_buffer<double> samples_;  // the newest takes the oldest's place
   std::uint64_t count_ = 0;
   double max_ = 0.0;
 };

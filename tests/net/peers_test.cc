@@ -343,5 +343,34 @@ TEST(LatencyStatsTest, Quantiles) {
   EXPECT_EQ(s.max(), 100);
 }
 
+TEST(LatencyStatsTest, KeepsTheLastCapacitySamples) {
+  LatencyStats s(3);
+  for (int i = 1; i <= 5; ++i)
+    s.Add(i);
+  EXPECT_EQ(s.count(), 5u);
+  EXPECT_EQ(s.Quantile(0.0), 3);  // 1 and 2 were pushed out
+  EXPECT_EQ(s.Quantile(0.5), 4);
+  EXPECT_EQ(s.Quantile(1.0), 5);
+  EXPECT_EQ(s.max(), 5);
+  LatencyStats none(0);
+  none.Add(7);
+  EXPECT_EQ(none.count(), 1u);
+  EXPECT_EQ(none.Quantile(0.5), 0);
+  EXPECT_EQ(none.max(), 7);
+}
+
+TEST(SampleClockTest, TheWindowHoldsTheLastInputs) {
+  SampleClock c;
+  EXPECT_FALSE(c.Skew(0.0, 0.0).has_value());
+  for (std::size_t i = 0; i < 3 * SampleClock::kWindow; ++i) {
+    c.Observe(static_cast<double>(i), i < 2 * SampleClock::kWindow ? 1000.0 : 5000.0 + i);
+    EXPECT_EQ(c.size(), std::min(i + 1, SampleClock::kWindow));
+  }
+  // Only the last kWindow inputs (t = arrival + 5000) are left: the clock
+  // stands 5000 ahead of the daemon's.
+  const double now = 3.0 * SampleClock::kWindow;
+  EXPECT_NEAR(*c.Skew(now, now + 5000.0), 0.0, 1e-9);
+}
+
 }  // namespace
 }  // namespace ratem::net
