@@ -1,8 +1,6 @@
 #include <gtest/gtest.h>
 
-#include <algorithm>
 #include <filesystem>
-#include <random>
 
 #include "common/options_error.h"
 #include "config/algorithm_config.h"
