@@ -50,7 +50,7 @@ add_library(ratem_metrics STATIC
   metrics/place_score.h
   metrics/prediction_score.cc
   metrics/prediction_score.h)
-target_link_libraries(ratem_metrics PUBLIC ratem_common PRIVATE ratem_warnings)
+target_link_libraries(ratem_metrics PUBLIC ratem_common Boost::headers PRIVATE ratem_warnings)
 
 add_library(ratem_node STATIC
   node/modality_node.cc
@@ -105,8 +105,8 @@ add_library(ratem_net STATIC
   net/session.cc
   net/session.h
   net/transport.h)
-target_link_libraries(ratem_net PUBLIC ratem_proto ratem_common ZLIB::ZLIB PRIVATE ratem_warnings
-                      PkgConfig::SODIUM)
+target_link_libraries(ratem_net PUBLIC ratem_proto ratem_common Boost::headers ZLIB::ZLIB
+                      PRIVATE ratem_warnings PkgConfig::SODIUM)
 
 # The one Transport over real sockets (Boost.Asio UDP), apart so that the pure
 # libraries never link sockets.
@@ -117,9 +117,10 @@ target_link_libraries(ratem_net_udp PUBLIC ratem_net Boost::headers PRIVATE rate
 
 # A modality node on the network (membership, sensor port, status, results)
 # over any Transport: what ratemd runs, and what the in-memory tests drive.
+# Its own folder: it joins net/ and node/, and net/ does not depend on node/.
 add_library(ratem_peer_node STATIC
-  net/peer_node.cc
-  net/peer_node.h)
+  peer/peer_node.cc
+  peer/peer_node.h)
 target_link_libraries(ratem_peer_node PUBLIC ratem_net ratem_node PRIVATE ratem_warnings)
 
 add_library(ratem_persist STATIC
@@ -141,6 +142,8 @@ add_library(ratem_io STATIC
   io/csv_writer.h
   io/events_csv.cc
   io/events_csv.h
+  io/lines.cc
+  io/lines.h
   io/samples_csv.cc
   io/samples_csv.h)
 # The readers depend on the common sample types only, not on the simulator or the node.
