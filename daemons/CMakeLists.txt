@@ -19,10 +19,11 @@ add_executable(ratemd ratemd/main.cc)
 target_link_libraries(ratemd PRIVATE ratemd_core CLI11::CLI11 ratem_warnings)
 install(TARGETS ratemd RUNTIME DESTINATION bin)
 
-# Shared by the tools: sending to daemons, printing JSON.
+# Shared by the tools: their mains' skeleton, sending to daemons, printing JSON.
 add_library(ratem_tools STATIC common/cli_checks.h common/datagram_sender.cc
                         common/datagram_sender.h common/json_line.h common/session_keys.cc
-                        common/session_keys.h common/udp_route.cc common/udp_route.h)
+                        common/session_keys.h common/tool_main.cc common/tool_main.h
+                        common/udp_route.cc common/udp_route.h)
 target_include_directories(ratem_tools PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/common)
 target_link_libraries(ratem_tools PUBLIC ratem_net ratem_net_udp ratem_node Boost::headers CLI11::CLI11
                       nlohmann_json::nlohmann_json

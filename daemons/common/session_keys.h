@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "net/identity.h"
+#include "tool_main.h"
 
 namespace ratem::tools {
 
@@ -24,9 +25,9 @@ struct SessionKeys {
 
 // A combination of the session flags that cannot be meant: a usage error
 // (exit 2).
-class SessionUsageError : public std::invalid_argument {
+class SessionUsageError : public UsageError {
  public:
-  using std::invalid_argument::invalid_argument;
+  using UsageError::UsageError;
 };
 
 // The flags of a tool that speaks sessions, by their names in its messages.

@@ -33,6 +33,7 @@
 #include "cli_checks.h"
 #include "net/codec.h"
 #include "net/datagram_log.h"
+#include "tool_main.h"
 #include "udp_route.h"
 
 namespace {
@@ -41,10 +42,9 @@ namespace asio = boost::asio;
 using udp = asio::ip::udp;
 using Clock = std::chrono::steady_clock;
 
-class UsageError : public std::runtime_error {
- public:
-  using std::runtime_error::runtime_error;
-};
+constexpr const char* kTool = "ratem-record";
+
+using ratem::tools::UsageError;
 
 double WallSeconds() {
   return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
@@ -131,17 +131,13 @@ class Recorder {
         log_(log),
         max_bytes_(max_bytes),
         duration_s_(duration_s),
-        signals_(io, SIGINT, SIGTERM),
+        signals_(io, [&io](int) { io.stop(); }),
         flush_timer_(io),
         end_timer_(io) {}
 
   void Start() {
     for (Port& p : ports_)
       Receive(p);
-    signals_.async_wait([this](const boost::system::error_code& ec, int) {
-      if (!ec)
-        io_.stop();
-    });
     if (duration_s_ > 0) {
       end_timer_.expires_after(
           std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(duration_s_)));
@@ -250,7 +246,7 @@ class Recorder {
   ratem::net::LogWriter& log_;
   std::uint64_t max_bytes_;
   double duration_s_;
-  asio::signal_set signals_;
+  ratem::tools::StopSignals signals_;
   asio::steady_timer flush_timer_;
   asio::steady_timer end_timer_;
   std::uint64_t not_recorded_ = 0;
@@ -284,19 +280,13 @@ int main(int argc, char** argv) {
                  "stop recording (but keep forwarding) at this many MB of records")
       ->capture_default_str()
       ->check(ratem::tools::PositiveNumber());
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::CallForHelp& e) {
-    return app.exit(e);
-  } catch (const CLI::ParseError& e) {
-    app.exit(e);
-    return 2;
-  }
+  if (const std::optional<int> code = ratem::tools::ParseCommandLine(app, argc, argv, kTool))
+    return *code;
 
   asio::io_context io;
   std::vector<Port> ports;
   std::optional<ratem::net::LogWriter> log;
-  try {
+  const int set_up = ratem::tools::RunTool(kTool, [&] {
     if (taps.empty() && outputs.empty())
       throw UsageError("nothing to record: give --tap or --output");
     ratem::wire::LogHeader header;
@@ -315,25 +305,20 @@ int main(int argc, char** argv) {
     for (const std::string& o : outputs)
       ports.push_back(ParseOutput(io, o));
     log.emplace(out, header);
-  } catch (const UsageError& e) {
-    std::cerr << "ratem-record: " << e.what() << "\n";
-    return 2;
-  } catch (const std::exception& e) {
-    std::cerr << "ratem-record: " << e.what() << "\n";
-    return 1;
-  }
+    return ratem::tools::kExitOk;
+  });
+  if (set_up != ratem::tools::kExitOk)
+    return set_up;
 
   Recorder recorder(io, std::move(ports), *log, static_cast<std::uint64_t>(max_mb * 1e6),
                     duration_s);
   recorder.Start();
   std::cerr << "ratem-record: recording into " << out << "\n";
   io.run();
-  try {
+  return ratem::tools::RunTool(kTool, [&] {
     log->Close();
-  } catch (const std::exception& e) {
-    std::cerr << "ratem-record: " << e.what() << "\n";
-    return 1;
-  }
-  std::cerr << "ratem-record: " << out << ": " << recorder.Summary() << "\n";
-  return recorder.not_recorded() > 0 || !recorder.failure().empty() ? 1 : 0;
+    std::cerr << "ratem-record: " << out << ": " << recorder.Summary() << "\n";
+    return recorder.not_recorded() > 0 || !recorder.failure().empty() ? ratem::tools::kExitFailure
+                                                                      : ratem::tools::kExitOk;
+  });
 }
