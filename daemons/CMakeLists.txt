@@ -16,7 +16,7 @@ target_link_libraries(ratemd_core PUBLIC ratem_node ratem_net ratem_net_udp rate
                       Boost::headers spdlog::spdlog Threads::Threads PRIVATE ratem_warnings)
 
 add_executable(ratemd ratemd/main.cc)
-target_link_libraries(ratemd PRIVATE ratemd_core CLI11::CLI11 ratem_warnings)
+target_link_libraries(ratemd PRIVATE ratemd_core ratem_tools CLI11::CLI11 ratem_warnings)
 install(TARGETS ratemd RUNTIME DESTINATION bin)
 
 # Shared by the tools: their mains' skeleton, sending to daemons, printing JSON.

@@ -4,13 +4,12 @@
 
 #include <CLI/CLI.hpp>
 #include <algorithm>
-#include <atomic>
 #include <boost/asio.hpp>
 #include <chrono>
 #include <cmath>
-#include <csignal>
 #include <cstdint>
 #include <cstdio>
+#include <functional>
 #include <iostream>
 #include <limits>
 #include <map>
@@ -37,6 +36,7 @@
 #include "node/modality_node.h"
 #include "ratem.pb.h"
 #include "session_keys.h"
+#include "tool_main.h"
 #include "udp_route.h"
 
 namespace {
@@ -45,12 +45,11 @@ namespace asio = boost::asio;
 using udp = asio::ip::udp;
 using Clock = std::chrono::steady_clock;
 
+constexpr const char* kTool = "ratem-feed";
+
 // A bad --to, an unrouted modality or another problem of usage found before
 // sending: ratem-feed exits with code 2.
-class SetupError : public std::runtime_error {
- public:
-  using std::runtime_error::runtime_error;
-};
+using SetupError = ratem::tools::UsageError;
 
 // Where the events of one modality go.
 struct Route {
@@ -60,12 +59,6 @@ struct Route {
   std::size_t destination = 0;  // in Feeder::sender_
   std::uint64_t sent = 0;
 };
-
-std::atomic<bool> g_interrupted{false};
-
-extern "C" void OnSignal(int) {
-  g_interrupted.store(true);
-}
 
 // Parses "MODALITY=HOST:PORT" (ratem::tools::ParseUdpRoute); throws SetupError.
 Route ParseRoute(asio::io_context& io, const std::string& text) {
@@ -281,8 +274,9 @@ class Feeder {
 
   // Plays the stream `passes` times (0: until interrupted), its times divided
   // by `speed`; with `with_time`, each sample carries the file's time (plus
-  // the pass offset) as t_s. Returns false if interrupted.
-  bool Run(double speed, bool with_time, int passes) {
+  // the pass offset) as t_s. `interrupted`, asked while waiting for the next
+  // input, stops it. Returns false if interrupted.
+  bool Run(double speed, bool with_time, int passes, const std::function<bool()>& interrupted) {
     if (stream_.events.empty())
       return true;
     if (std::none_of(route_of_.begin(), route_of_.end(), [](const auto& r) { return r; })) {
@@ -304,7 +298,7 @@ class Feeder {
         const Clock::time_point due = start_ + std::chrono::duration_cast<Clock::duration>(
                                                    std::chrono::duration<double>(due_s));
         for (;;) {
-          if (g_interrupted.load()) {
+          if (interrupted()) {
             end_ = Clock::now();
             return false;
           }
@@ -493,19 +487,14 @@ int main(int argc, char** argv) {
                  "identity.key_file) (may repeat)");
   app.add_flag("--skip-unrouted", skip_unrouted,
                "skip (and count) rows of modalities without a --to instead of failing");
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::CallForHelp& e) {
-    return app.exit(e);
-  } catch (const CLI::ParseError& e) {
-    app.exit(e);
-    return 2;
-  }
+  if (const std::optional<int> code = ratem::tools::ParseCommandLine(app, argc, argv, kTool))
+    return *code;
 
   // The io_context outlives the feeder's sockets: declared first, destroyed last.
   asio::io_context io;
   std::optional<Feeder> feeder;
-  try {
+  // usage: 2; a file that cannot be read or sent: 1 (README, "Exit codes")
+  const int set_up = ratem::tools::RunTool(kTool, [&] {
     const int inputs = !events_file.empty() + !samples_file.empty() + !carmen_file.empty() +
                        !rosbag_file.empty() + !uci_file.empty() + !replay_file.empty();
     if (inputs != 1) {
@@ -599,28 +588,21 @@ int main(int argc, char** argv) {
     feeder.emplace(io, std::move(items), std::move(routes), skip_unrouted);
     if (sessions)
       feeder->UseSessions(std::move(*sessions));
-  } catch (const SetupError& e) {
-    std::cerr << "ratem-feed: " << e.what() << "\n";
-    return 2;
-  } catch (const ratem::tools::SessionUsageError& e) {
-    std::cerr << "ratem-feed: " << e.what() << "\n";
-    return 2;  // usage: 2; a file that cannot be read or sent: 1 (README, "Exit codes")
-  } catch (const std::exception& e) {
-    std::cerr << "ratem-feed: " << e.what() << "\n";
-    return 1;
-  }
+    return ratem::tools::kExitOk;
+  });
+  if (set_up != ratem::tools::kExitOk)
+    return set_up;
 
-  std::signal(SIGINT, OnSignal);
-  std::signal(SIGTERM, OnSignal);
-  try {
-    const bool finished = feeder->Run(speed, with_time, passes);
+  const ratem::tools::StopSignals signals(io);
+  return ratem::tools::RunTool(kTool, [&] {
+    const bool finished = feeder->Run(speed, with_time, passes, [&] {
+      io.poll();
+      return signals.caught() != 0;
+    });
     feeder->Finish();
     std::cerr << feeder->Summary(finished ? "sent" : "interrupted after") << "\n";
     if (!feeder->CheckReached())
-      return 1;
-    return finished ? 0 : 130;
-  } catch (const std::exception& e) {
-    std::cerr << "ratem-feed: " << e.what() << "\n";
-    return 1;
-  }
+      return ratem::tools::kExitFailure;
+    return finished ? ratem::tools::kExitOk : ratem::tools::kExitInterrupted;
+  });
 }

@@ -31,6 +31,7 @@
 #include "sim/sample_run.h"
 #include "sim/scenario.h"
 #include "sim/simulator.h"
+#include "tool_main.h"
 
 namespace {
 
@@ -193,12 +194,11 @@ void CloseTrace(std::ofstream& out, const std::string& path) {
     throw std::runtime_error(path + ": write failed");
 }
 
+constexpr const char* kTool = "ratem-sim";
+
 // A usage or configuration error found after the command line was parsed:
 // exit code 2, as for a bad flag (README, "Exit codes").
-class UsageError : public std::runtime_error {
- public:
-  using std::runtime_error::runtime_error;
-};
+using ratem::tools::UsageError;
 
 // Runs `run`, naming the config file in an invalid option's message.
 template <typename Run>
@@ -437,25 +437,13 @@ std::optional<int> ParseArgs(int argc, char** argv, Args& args) {
       ->capture_default_str();
   app.add_flag("--json", args.json, "print one JSON object instead of the table");
   app.add_option("--trace", args.trace_file, "write one CSV row per local event to this file");
-  app.add_flag("--print-keys", print_keys, "print every config key with its default and exit");
+  ratem::tools::AddPrintKeysFlag(app, print_keys);
 
-  try {
-    app.parse(argc, argv);
-    command_line.Apply();
-  } catch (const CLI::CallForHelp& e) {
-    return app.exit(e);
-  } catch (const CLI::ParseError& e) {
-    app.exit(e);
-    return 2;  // usage and configuration: 2 (README, "Exit codes")
-  } catch (const std::exception& e) {
-    std::cerr << "ratem-sim: " << e.what() << "\n";
-    return 2;
-  }
-  if (print_keys) {
-    for (const auto& k : schema.Keys())
-      std::cout << k.key << " = " << k.default_text << "  # " << k.type << ": " << k.help << "\n";
-    return 0;
-  }
+  if (const std::optional<int> code =
+          ratem::tools::ParseCommandLine(app, argc, argv, kTool, [&] { command_line.Apply(); }))
+    return *code;
+  if (print_keys)
+    return ratem::tools::PrintKeys(schema);
   for (const auto& [option, apply] : short_flags) {
     if (option->count() > 0)
       apply();
@@ -793,17 +781,12 @@ int main(int argc, char** argv) {
   Args args;
   if (const std::optional<int> code = ParseArgs(argc, argv, args))
     return *code;
-  try {
-    Run(args);
-  } catch (const UsageError& e) {
-    std::cerr << "ratem-sim: " << e.what() << "\n";
-    return 2;
-  } catch (const ratem::OptionsError& e) {  // a bad scenario flag
-    std::cerr << "ratem-sim: " << e.what() << "\n";
-    return 2;
-  } catch (const std::exception& e) {
-    std::cerr << "ratem-sim: " << e.what() << "\n";
-    return 1;
-  }
-  return 0;
+  return ratem::tools::RunTool(kTool, [&] {
+    try {
+      Run(args);
+    } catch (const ratem::OptionsError& e) {  // a bad scenario flag
+      throw UsageError(e.what());
+    }
+    return ratem::tools::kExitOk;
+  });
 }

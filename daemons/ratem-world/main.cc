@@ -14,15 +14,14 @@
 #include <CLI/CLI.hpp>
 #include <algorithm>
 #include <array>
-#include <atomic>
 #include <boost/asio.hpp>
 #include <chrono>
 #include <cmath>
-#include <csignal>
 #include <cstdint>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <iostream>
 #include <map>
 #include <numbers>
@@ -45,6 +44,7 @@
 #include "net/fragments.h"
 #include "ratem.pb.h"
 #include "session_keys.h"
+#include "tool_main.h"
 #include "udp_route.h"
 #include "world/world.h"
 
@@ -58,17 +58,9 @@ using Clock = std::chrono::steady_clock;
 constexpr std::chrono::seconds kProgressEvery{10};
 constexpr std::chrono::milliseconds kSleepSlice{200};
 
-// A bad command-line argument: ratem-world exits with code 2.
-class UsageError : public std::runtime_error {
- public:
-  using std::runtime_error::runtime_error;
-};
+constexpr const char* kTool = "ratem-world";
 
-std::atomic<bool> g_interrupted{false};
-
-extern "C" void OnSignal(int) {
-  g_interrupted.store(true);
-}
+using ratem::tools::UsageError;
 
 // The modality named `name`, or nullopt.
 std::optional<std::uint32_t> ModalityOf(const std::string& name) {
@@ -287,24 +279,12 @@ std::optional<int> ParseArgs(int argc, char** argv, Args& args) {
                "set each datagram's t_s to the sample's virtual time");
   ratem::config::CommandLine command_line(app, schema, &args.config_file,
                                           "TOML file of [world] keys");
-  app.add_flag("--print-keys", print_keys, "print every config key with its default and exit");
-  try {
-    app.parse(argc, argv);
-    command_line.Apply();
-  } catch (const CLI::CallForHelp& e) {
-    return app.exit(e);
-  } catch (const CLI::ParseError& e) {
-    app.exit(e);
-    return 2;
-  } catch (const std::exception& e) {
-    std::cerr << "ratem-world: " << e.what() << "\n";
-    return 2;
-  }
-  if (print_keys) {
-    for (const auto& k : schema.Keys())
-      std::cout << k.key << " = " << k.default_text << "  # " << k.type << ": " << k.help << "\n";
-    return 0;
-  }
+  ratem::tools::AddPrintKeysFlag(app, print_keys);
+  if (const std::optional<int> code =
+          ratem::tools::ParseCommandLine(app, argc, argv, kTool, [&] { command_line.Apply(); }))
+    return *code;
+  if (print_keys)
+    return ratem::tools::PrintKeys(schema);
   if (seed->count() > 0)
     options.seed = flags.seed;
   if (duration->count() > 0)
@@ -409,25 +389,12 @@ void OpenOutputs(const Args& args, Setup& setup) {
 // bad argument, 1 for a key or identity file that cannot be used, or an
 // output file.
 std::optional<int> SetUp(const Args& args, asio::io_context& io, Setup& setup) {
-  try {
+  const int code = ratem::tools::RunTool(kTool, [&] {
     SetUpWorldAndSender(args, io, setup);
-  } catch (const UsageError& e) {
-    std::cerr << "ratem-world: " << e.what() << "\n";
-    return 2;
-  } catch (const ratem::tools::SessionUsageError& e) {
-    std::cerr << "ratem-world: " << e.what() << "\n";
-    return 2;
-  } catch (const std::runtime_error& e) {
-    std::cerr << "ratem-world: " << e.what() << "\n";
-    return 1;
-  }
-  try {
     OpenOutputs(args, setup);
-  } catch (const std::exception& e) {
-    std::cerr << "ratem-world: " << e.what() << "\n";
-    return 1;
-  }
-  return std::nullopt;
+    return ratem::tools::kExitOk;
+  });
+  return code == ratem::tools::kExitOk ? std::nullopt : std::optional<int>(code);
 }
 
 // Writes the sample's row of the poses CSV.
@@ -459,11 +426,13 @@ struct Outcome {
   bool interrupted = false;
 };
 
-// Runs the world to its end or to SIGINT/SIGTERM from `start`, sending each
+// Runs the world to its end, or until `interrupted` (asked before each
+// sample, and while waiting for it) says so, from `start`, sending each
 // sample (paced to virtual time / --speed if any is sent) and writing it, with
 // progress lines every kProgressEvery; closes the files. Throws std::exception
 // if writing fails.
-void RunLoop(const Args& args, Clock::time_point start, Setup& setup, Outcome& out) {
+void RunLoop(const Args& args, Clock::time_point start, Setup& setup, Outcome& out,
+             const std::function<bool()>& interrupted) {
   world::World& sim = *setup.sim;
   Sender& sender = *setup.sender;
   const bool paced = sender.any();
@@ -481,7 +450,7 @@ void RunLoop(const Args& args, Clock::time_point start, Setup& setup, Outcome& o
       const Clock::time_point due = start + std::chrono::duration_cast<Clock::duration>(
                                                 std::chrono::duration<double>(s->t / args.speed));
       for (;;) {
-        if (g_interrupted.load())
+        if (interrupted())
           break;
         const Clock::time_point now = Clock::now();
         if (now >= next_progress)
@@ -492,7 +461,7 @@ void RunLoop(const Args& args, Clock::time_point start, Setup& setup, Outcome& o
         std::this_thread::sleep_until(std::min({due, next_progress, now + kSleepSlice}));
       }
     }
-    if (g_interrupted.load()) {
+    if (interrupted()) {
       out.interrupted = true;
       break;
     }
@@ -550,24 +519,26 @@ int main(int argc, char** argv) {
   if (const std::optional<int> code = SetUp(args, io, setup))
     return *code;
 
-  std::signal(SIGINT, OnSignal);
-  std::signal(SIGTERM, OnSignal);
+  const ratem::tools::StopSignals signals(io);
   if (setup.sender->any())
     setup.sender->Handshake();
   const Clock::time_point start = Clock::now();
   Outcome out;
-  try {
-    RunLoop(args, start, setup, out);
-  } catch (const std::exception& e) {
-    std::cerr << "ratem-world: " << e.what() << "\n";
-    return 1;
-  }
+  const int code = ratem::tools::RunTool(kTool, [&] {
+    RunLoop(args, start, setup, out, [&] {
+      io.poll();
+      return signals.caught() != 0;
+    });
+    return ratem::tools::kExitOk;
+  });
+  if (code != ratem::tools::kExitOk)
+    return code;
 
   const double elapsed_s = std::chrono::duration<double>(Clock::now() - start).count();
   if (setup.sender->any())
     setup.sender->Finish();
   PrintSummary(args, setup, out, elapsed_s);
   if (setup.sender->any() && !setup.sender->CheckReached())
-    return 1;
-  return out.interrupted ? 130 : 0;
+    return ratem::tools::kExitFailure;
+  return out.interrupted ? ratem::tools::kExitInterrupted : ratem::tools::kExitOk;
 }

@@ -11,7 +11,6 @@
 #include <cerrno>
 #include <chrono>
 #include <cinttypes>
-#include <csignal>
 #include <cstdint>
 #include <cstdio>
 #include <ctime>
@@ -37,6 +36,7 @@
 #include "net/udp_transport.h"
 #include "ratem.pb.h"
 #include "session_keys.h"
+#include "tool_main.h"
 
 namespace {
 
@@ -44,11 +44,10 @@ namespace asio = boost::asio;
 using udp = asio::ip::udp;
 using Clock = std::chrono::steady_clock;
 
+constexpr const char* kTool = "ratemctl";
+
 // A command-line problem: ratemctl exits with code 2.
-class UsageError : public std::runtime_error {
- public:
-  using std::runtime_error::runtime_error;
-};
+using ratem::tools::UsageError;
 
 // One daemon's status port and the socket that queries it.
 struct Target {
@@ -597,32 +596,6 @@ std::string ResultJson(const ratem::net::ResultMessage& m) {
   return ratem::tools::JsonLine(j);
 }
 
-// SIGINT and SIGTERM, caught while alive (restored after): caught() is the
-// last one caught, 0 for none.
-class StopSignals {
- public:
-  StopSignals() {
-    struct sigaction a {};
-    a.sa_handler = &StopSignals::On;
-    sigemptyset(&a.sa_mask);
-    ::sigaction(SIGINT, &a, &old_int_);
-    ::sigaction(SIGTERM, &a, &old_term_);
-  }
-  ~StopSignals() {
-    ::sigaction(SIGINT, &old_int_, nullptr);
-    ::sigaction(SIGTERM, &old_term_, nullptr);
-  }
-  StopSignals(const StopSignals&) = delete;
-  StopSignals& operator=(const StopSignals&) = delete;
-  int caught() const { return caught_; }
-
- private:
-  static void On(int signal) { caught_ = signal; }
-  static inline volatile std::sig_atomic_t caught_ = 0;
-  struct sigaction old_int_ {};
-  struct sigaction old_term_ {};
-};
-
 double SteadySeconds() {
   return std::chrono::duration<double>(Clock::now().time_since_epoch()).count();
 }
@@ -670,7 +643,7 @@ int RunListen(const ListenArgs& args) {
   std::optional<ratem::tools::SessionKeys> keys;
   try {
     keys = ratem::tools::LoadSessionKeys(flags, "ratemctl");
-  } catch (const ratem::tools::SessionUsageError& e) {
+  } catch (const UsageError& e) {
     throw UsageError(std::string("listen: ") + e.what());
   }
   if (keys && a.is_multicast()) {
@@ -772,10 +745,11 @@ int RunListen(const ListenArgs& args) {
   };
   // SIGINT and SIGTERM stop the loop, after every result already in the
   // socket is printed: a pipe downstream gets everything that arrived.
-  StopSignals stop;
+  const ratem::tools::StopSignals stop(io);
   using Steady = std::chrono::steady_clock;
   Steady::time_point quiet_since = Steady::now();
   while (count == 0 || n < count) {
+    io.poll();
     if (const int signal = stop.caught()) {
       const int before = n;
       while ((count == 0 || n < count) && take()) {
@@ -979,18 +953,10 @@ int main(int argc, char** argv) {
       ->capture_default_str()
       ->check(CLI::Range(200, 32767));
 
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::CallForHelp& e) {
-    return app.exit(e);
-  } catch (const CLI::CallForAllHelp& e) {
-    return app.exit(e);
-  } catch (const CLI::ParseError& e) {
-    app.exit(e);
-    return 2;
-  }
+  if (const std::optional<int> code = ratem::tools::ParseCommandLine(app, argc, argv, kTool))
+    return *code;
 
-  try {
+  return ratem::tools::RunTool(kTool, [&] {
     if (keygen->parsed() && keygen->count("--identity") > 0) {
       if (!ratem::IsValidModalityName(identity_name)) {
         throw UsageError("keygen: identity name '" + identity_name +
@@ -1019,11 +985,5 @@ int main(int argc, char** argv) {
     if (status->parsed())
       return RunStatus(status_target, json, timeout_ms);
     return RunWatch(watch_targets, interval_ms, count, watch_timeout_ms, watch_json);
-  } catch (const UsageError& e) {
-    std::cerr << "ratemctl: " << e.what() << "\n";
-    return 2;
-  } catch (const std::exception& e) {
-    std::cerr << "ratemctl: " << e.what() << "\n";
-    return 1;
-  }
+  });
 }

@@ -6,6 +6,7 @@
 #include <boost/asio.hpp>
 #include <functional>
 #include <iostream>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -14,6 +15,7 @@
 #include "daemon.h"
 #include "daemon_options.h"
 #include "realtime.h"
+#include "tool_main.h"
 
 int main(int argc, char** argv) {
   ratem::daemon::DaemonOptions options;
@@ -31,36 +33,28 @@ int main(int argc, char** argv) {
   ratem::config::CommandLine command_line(app, schema, &config_file, "TOML configuration file");
   app.add_option("--log-level", log_level, "trace, debug, info, warn, error")
       ->capture_default_str();
-  app.add_flag("--print-keys", print_keys, "print every config key with its default and exit");
+  ratem::tools::AddPrintKeysFlag(app, print_keys);
   app.add_option("--state-dir", state_dir,
                  "directory of the config's relative key_file and snapshot.path (default: "
                  "$STATE_DIRECTORY, else $XDG_STATE_HOME/ratem, else ~/.local/state/ratem); "
                  "a relative key file that does not exist is written there");
 
-  try {
-    app.parse(argc, argv);
-    command_line.Apply();
-    if (print_keys) {
-      for (const auto& k : schema.Keys()) {
-        std::cout << k.key << " = " << k.default_text << "  # " << k.type << ": " << k.help << "\n";
-      }
-      return 0;
-    }
-    try {
-      ratem::daemon::Validate(options);
-    } catch (const std::exception& e) {
-      throw std::runtime_error((config_file.empty() ? "" : config_file + ": ") + e.what());
-    }
-    state_lines = ratem::daemon::ResolveStatePaths(options, state_dir);
-  } catch (const CLI::CallForHelp& e) {
-    return app.exit(e);
-  } catch (const CLI::ParseError& e) {
-    app.exit(e);
-    return 2;  // usage and configuration: 2 (README, "Exit codes")
-  } catch (const std::exception& e) {
-    std::cerr << "ratemd: " << e.what() << "\n";
-    return 2;
-  }
+  // Usage and configuration: exit code 2 (README, "Exit codes").
+  if (const std::optional<int> code =
+          ratem::tools::ParseCommandLine(app, argc, argv, "ratemd", [&] {
+            command_line.Apply();
+            if (print_keys)
+              return;
+            try {
+              ratem::daemon::Validate(options);
+            } catch (const std::exception& e) {
+              throw std::runtime_error((config_file.empty() ? "" : config_file + ": ") + e.what());
+            }
+            state_lines = ratem::daemon::ResolveStatePaths(options, state_dir);
+          }))
+    return *code;
+  if (print_keys)
+    return ratem::tools::PrintKeys(schema);
 
   spdlog::set_level(spdlog::level::from_str(log_level));
   spdlog::set_pattern("%Y-%m-%dT%H:%M:%S.%e %^%l%$ %v");
@@ -101,11 +95,11 @@ int main(int argc, char** argv) {
     if (daemon.final_save_failed()) {
       spdlog::critical("{}: the map learned in this run is lost: its snapshot could not be saved",
                        options.node.name);
-      return 1;
+      return ratem::tools::kExitFailure;
     }
   } catch (const std::exception& e) {
     spdlog::critical("ratemd: {}", e.what());
-    return 1;
+    return ratem::tools::kExitFailure;
   }
-  return 0;
+  return ratem::tools::kExitOk;
 }
