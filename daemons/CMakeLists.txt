@@ -25,7 +25,7 @@ add_library(ratem_tools STATIC common/cli_checks.h common/datagram_sender.cc
                         common/session_keys.h common/tool_main.cc common/tool_main.h
                         common/udp_route.cc common/udp_route.h)
 target_include_directories(ratem_tools PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/common)
-target_link_libraries(ratem_tools PUBLIC ratem_net ratem_net_udp ratem_node Boost::headers CLI11::CLI11
+target_link_libraries(ratem_tools PUBLIC ratem_common ratem_net ratem_net_udp Boost::headers CLI11::CLI11
                       nlohmann_json::nlohmann_json
                       PRIVATE ratem_warnings)
 

@@ -9,6 +9,13 @@
 
 namespace ratem::tools {
 
+// Resolves "HOST:PORT", HOST a numeric address or a name (the first IPv4
+// address of a name, else its first address). Throws std::invalid_argument
+// "bad FLAG 'TEXT': ..." saying whether TEXT is not HOST:PORT (port 1..65535)
+// or HOST does not resolve.
+boost::asio::ip::udp::endpoint ResolveHostPort(boost::asio::io_context& io, const std::string& text,
+                                               const std::string& flag);
+
 // Where the inputs of one modality go: "MODALITY=HOST:PORT" resolved.
 struct UdpRoute {
   std::string modality;
@@ -16,8 +23,8 @@ struct UdpRoute {
   boost::asio::ip::udp::endpoint endpoint;
 };
 
-// Parses "MODALITY=HOST:PORT" (the modality a valid name) and resolves HOST,
-// preferring IPv4. Throws std::invalid_argument naming `flag` and the argument.
+// Parses "MODALITY=HOST:PORT" (the modality a valid name) and resolves
+// HOST:PORT (ResolveHostPort). Throws std::invalid_argument naming `flag` and the argument.
 UdpRoute ParseUdpRoute(boost::asio::io_context& io, const std::string& text,
                        const std::string& flag = "--to");
 

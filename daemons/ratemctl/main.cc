@@ -37,6 +37,7 @@
 #include "ratem.pb.h"
 #include "session_keys.h"
 #include "tool_main.h"
+#include "udp_route.h"
 
 namespace {
 
@@ -69,34 +70,17 @@ std::uint64_t Random64() {
 
 const std::uint64_t kInstance = Random64();
 
-// Parses and resolves `text` ("host:port"), and opens a socket bound to the
+// Resolves `text` (HOST:PORT, tools::ResolveHostPort), and opens a socket bound to the
 // loopback (when the target is a loopback address) or any address of the
 // target's family, port 0. Throws UsageError for a malformed or unresolvable
 // target.
 Target OpenTarget(asio::io_context& io, const std::string& text) {
-  const auto hp = ratem::net::ParseHostPort(text);
-  if (!hp)
-    throw UsageError("bad --target '" + text + "': expected HOST:PORT");
   Target t;
   t.text = text;
-  boost::system::error_code ec;
-  const asio::ip::address address = asio::ip::make_address(hp->host, ec);
-  if (!ec) {
-    t.endpoint = udp::endpoint(address, hp->port);
-  } else {
-    udp::resolver resolver(io);
-    const auto results = resolver.resolve(hp->host, std::to_string(hp->port), ec);
-    if (ec || results.empty()) {
-      throw UsageError("cannot resolve '" + hp->host + "' of --target '" + text +
-                       "': " + (ec ? ec.message() : "no address"));
-    }
-    t.endpoint = results.begin()->endpoint();
-    for (const auto& r : results) {
-      if (r.endpoint().address().is_v4()) {
-        t.endpoint = r.endpoint();
-        break;
-      }
-    }
+  try {
+    t.endpoint = ratem::tools::ResolveHostPort(io, text, "--target");
+  } catch (const std::invalid_argument& e) {
+    throw UsageError(e.what());
   }
   const asio::ip::address a = t.endpoint.address();
   asio::ip::address local;
