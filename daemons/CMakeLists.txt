@@ -29,8 +29,13 @@ target_link_libraries(ratem_tools PUBLIC ratem_common ratem_net ratem_net_udp Bo
                       nlohmann_json::nlohmann_json
                       PRIVATE ratem_warnings)
 
+# The client of the daemons' status port (ratemctl status, watch).
+add_library(ratem_status_client STATIC common/status_client.cc common/status_client.h)
+target_link_libraries(ratem_status_client PUBLIC ratem_tools ratem_net PRIVATE ratem_mapping
+                      ratem_warnings)
+
 add_executable(ratemctl ratemctl/main.cc ratemctl/map.cc ratemctl/map.h)
-target_link_libraries(ratemctl PRIVATE ratem_tools ratem_net ratem_persist ratem_io CLI11::CLI11
+target_link_libraries(ratemctl PRIVATE ratem_status_client ratem_tools ratem_net ratem_persist ratem_io CLI11::CLI11
                       Boost::headers nlohmann_json::nlohmann_json ratem_warnings)
 install(TARGETS ratemctl RUNTIME DESTINATION bin)
 

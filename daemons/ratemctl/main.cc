@@ -10,7 +10,6 @@
 #include <boost/asio.hpp>
 #include <cerrno>
 #include <chrono>
-#include <cinttypes>
 #include <cstdint>
 #include <cstdio>
 #include <ctime>
@@ -18,7 +17,6 @@
 #include <memory>
 #include <numbers>
 #include <optional>
-#include <random>
 #include <sstream>
 #include <string>
 #include <system_error>
@@ -29,15 +27,14 @@
 #include "common/names.h"
 #include "json_line.h"
 #include "map.h"
-#include "mapping/temporal_map.h"
 #include "net/codec.h"
 #include "net/identity.h"
 #include "net/session.h"
 #include "net/udp_transport.h"
 #include "ratem.pb.h"
 #include "session_keys.h"
+#include "status_client.h"
 #include "tool_main.h"
-#include "udp_route.h"
 
 namespace {
 
@@ -50,142 +47,16 @@ constexpr const char* kTool = "ratemctl";
 // A command-line problem: ratemctl exits with code 2.
 using ratem::tools::UsageError;
 
-// One daemon's status port and the socket that queries it.
-struct Target {
-  std::string text;  // HOST:PORT as given
-  udp::endpoint endpoint;
-  std::unique_ptr<udp::socket> socket;
-  std::uint64_t sequence = 0;
-};
-
-// Random 64-bit values for the nonce and the instance id.
-std::uint64_t Random64() {
-  static std::mt19937_64 engine = [] {
-    std::random_device rd;
-    std::seed_seq seq{rd(), rd(), rd(), rd()};
-    return std::mt19937_64(seq);
-  }();
-  return engine();
-}
-
-const std::uint64_t kInstance = Random64();
-
-// Resolves `text` (HOST:PORT, tools::ResolveHostPort), and opens a socket bound to the
-// loopback (when the target is a loopback address) or any address of the
-// target's family, port 0. Throws UsageError for a malformed or unresolvable
-// target.
-Target OpenTarget(asio::io_context& io, const std::string& text) {
-  Target t;
-  t.text = text;
-  try {
-    t.endpoint = ratem::tools::ResolveHostPort(io, text, "--target");
-  } catch (const std::invalid_argument& e) {
-    throw UsageError(e.what());
-  }
-  const asio::ip::address a = t.endpoint.address();
-  asio::ip::address local;
-  if (a.is_v4()) {
-    local = a.is_loopback() ? asio::ip::address(asio::ip::address_v4::loopback())
-                            : asio::ip::address(asio::ip::address_v4::any());
-  } else {
-    local = a.is_loopback() ? asio::ip::address(asio::ip::address_v6::loopback())
-                            : asio::ip::address(asio::ip::address_v6::any());
-  }
-  t.socket = std::make_unique<udp::socket>(io);
-  t.socket->open(a.is_v4() ? udp::v4() : udp::v6());
-  t.socket->bind(udp::endpoint(local, 0));
-  t.socket->non_blocking(true);
-  return t;
-}
-
-// Sends a StatusRequest with `nonce` to `t`; a send failure is ignored (the
-// query then times out).
-void SendRequest(Target& t, std::uint64_t nonce) {
-  // Padded: a daemon never answers with more bytes than it was sent.
-  const std::vector<std::uint8_t> bytes =
-      ratem::net::EncodeStatusRequest("ratemctl", kInstance, nonce);
-  ++t.sequence;
-  boost::system::error_code ec;
-  t.socket->send_to(asio::buffer(bytes), t.endpoint, 0, ec);
-}
-
-// Reads every pending datagram of `t`; stores the first valid StatusReply
-// carrying `nonce` in `reply` and drops everything else.
-void Drain(Target& t, std::uint64_t nonce, std::optional<ratem::wire::StatusReply>& reply) {
-  std::array<std::uint8_t, ratem::net::kMaxDatagram + 1> buffer{};
-  for (;;) {
-    udp::endpoint from;
-    boost::system::error_code ec;
-    const std::size_t n = t.socket->receive_from(asio::buffer(buffer), from, 0, ec);
-    if (ec)
-      return;  // would_block, or an ICMP error reported on the socket
-    if (reply)
-      continue;
-    ratem::net::Decoded d = ratem::net::Decode(buffer.data(), n);
-    if (!d.ok() || !d.envelope.has_status_reply())
-      continue;
-    if (d.envelope.status_reply().nonce() != nonce)
-      continue;
-    reply = std::move(*d.envelope.mutable_status_reply());
-  }
-}
-
-// Queries every target at once: sends a request, waits up to `timeout` for
-// the replies, then sends once more to those that did not answer and waits
-// up to `timeout` again. Returns one reply per target, nullopt where none
-// came.
-std::vector<std::optional<ratem::wire::StatusReply>> Query(std::vector<Target>& targets,
-                                                           std::chrono::milliseconds timeout) {
-  std::vector<std::optional<ratem::wire::StatusReply>> replies(targets.size());
-  std::vector<std::uint64_t> nonces(targets.size());
-  for (std::size_t i = 0; i < targets.size(); ++i) {
-    nonces[i] = Random64();
-    Drain(targets[i], 0, replies[i]);  // discard stale datagrams of earlier queries
-    replies[i].reset();
-  }
-  for (int attempt = 0; attempt < 2; ++attempt) {
-    std::vector<std::size_t> waiting;
-    for (std::size_t i = 0; i < targets.size(); ++i) {
-      if (!replies[i])
-        waiting.push_back(i);
-    }
-    if (waiting.empty())
-      break;
-    for (std::size_t i : waiting)
-      SendRequest(targets[i], nonces[i]);
-    const Clock::time_point deadline = Clock::now() + timeout;
-    while (!waiting.empty()) {
-      const auto left =
-          std::chrono::duration_cast<std::chrono::milliseconds>(deadline - Clock::now());
-      if (left.count() <= 0)
-        break;
-      std::vector<pollfd> fds;
-      for (std::size_t i : waiting)
-        fds.push_back({targets[i].socket->native_handle(), POLLIN, 0});
-      const int r = ::poll(fds.data(), fds.size(), static_cast<int>(left.count()) + 1);
-      if (r < 0 && errno != EINTR)
-        break;
-      std::vector<std::size_t> still;
-      for (std::size_t k = 0; k < waiting.size(); ++k) {
-        const std::size_t i = waiting[k];
-        if (r > 0 && fds[k].revents != 0)
-          Drain(targets[i], nonces[i], replies[i]);
-        if (!replies[i])
-          still.push_back(i);
-      }
-      waiting = std::move(still);
-    }
-  }
-  return replies;
-}
-
+using ratem::tools::Coverage;
+using ratem::tools::EventAccuracy;
 using ratem::tools::JsonObject;
+using ratem::tools::SourceName;
+using ratem::tools::StatusJson;
+using Target = ratem::tools::StatusTarget;
 
 // An id (instance, map) as 16 lower-case hex digits.
 std::string Hex(std::uint64_t v) {
-  char buf[17];
-  std::snprintf(buf, sizeof buf, "%016" PRIx64, v);
-  return buf;
+  return ratem::tools::HexId(v);
 }
 
 // `v` with `digits` digits after the point.
@@ -193,120 +64,6 @@ std::string Fixed(double v, int digits) {
   char buf[64];
   std::snprintf(buf, sizeof buf, "%.*f", digits, v);
   return buf;
-}
-
-// predictions / scored events: how often a prediction stood; 0 with no scored events.
-double Coverage(const ratem::wire::StatusReply& r) {
-  return r.scored_events() == 0
-             ? 0.0
-             : static_cast<double>(r.predictions()) / static_cast<double>(r.scored_events());
-}
-
-// Scored events whose standing forecast named the right next event / scored
-// events (an event without one is a miss); 0 with no scored events.
-double EventAccuracy(const ratem::wire::StatusReply& r) {
-  return r.scored_events() == 0
-             ? 0.0
-             : static_cast<double>(r.event_hits()) / static_cast<double>(r.scored_events());
-}
-
-// A wire prediction source (PredictionSource - 1 is the map's) by the map's
-// name, or "unknown" for a prediction from a sender older than the field.
-std::string SourceName(int source) {
-  if (source < 1 || source > ratem::net::kStatusSources)
-    return "unknown";
-  return std::string(ratem::mapping::PredictionSourceName(
-      static_cast<ratem::mapping::PredictionSource>(source - 1)));
-}
-
-// The reply as a JSON object, keys as documented in the README (status
-// --json prints it on one line; watch --json, one per target).
-JsonObject StatusJson(const ratem::wire::StatusReply& r) {
-  JsonObject j;
-  j["name"] = r.name();
-  j["instance"] = Hex(r.instance());
-  j["uptime_s"] = r.uptime_s();
-  j["samples_in"] = r.samples_in();
-  j["events_in"] = r.events_in();
-  j["cells"] = r.cells();
-  j["receptors"] = r.receptors();
-  j["internal_edges"] = r.internal_edges();
-  j["cross_edges"] = r.cross_edges();
-  j["h"] = r.h();
-  j["hits"] = r.hits();
-  j["predictions"] = r.predictions();
-  j["scored_events"] = r.scored_events();
-  j["event_hits"] = r.event_hits();
-  j["coverage"] = Coverage(r);
-  j["event_accuracy"] = EventAccuracy(r);
-  JsonObject& by_source = j["by_source"] = JsonObject::object();
-  for (int i = 0; i < r.predictions_by_source_size(); ++i) {
-    by_source[SourceName(i + 1)] = {{"predictions", r.predictions_by_source(i)},
-                                    {"hits", r.hits_by_source(i)}};
-  }
-  j["recognised"] = r.recognised();
-  j["cell_edges"] = r.cell_edges();
-  j["cells_removed"] = r.cells_removed();
-  j["cells_evicted"] = r.cells_evicted();
-  j["precision"] = r.precision();
-  j["match_inliers"] = r.match_inliers();
-  j["keyframes_cached"] = r.keyframes_cached();
-  j["matches"] = r.matches();
-  j["matches_accepted"] = r.matches_accepted();
-  j["joins_refused_aliased"] = r.joins_refused_aliased();
-  j["splits"] = r.splits();
-  j["receptors_removed"] = r.receptors_removed();
-  j["edges_removed"] = r.edges_removed();
-  j["evictions"] = r.evictions();
-  j["merges"] = r.merges();
-  j["remote_modalities"] = r.remote_modalities();
-  j["map_id"] = Hex(r.map_id());
-  JsonObject& peers = j["peers"] = JsonObject::array();
-  for (const ratem::wire::PeerStatus& p : r.peers()) {
-    JsonObject q;
-    q["name"] = p.name();
-    q["address"] = p.address();
-    q["alive"] = p.alive();
-    q["last_heard_s"] = p.last_heard_s();
-    q["activations_received"] = p.activations_received();
-    q["activations_late"] = p.activations_late();
-    q["datagrams_lost"] = p.datagrams_lost();
-    peers.push_back(std::move(q));
-  }
-  j["datagrams_rx"] = r.datagrams_rx();
-  j["datagrams_tx"] = r.datagrams_tx();
-  j["datagrams_malformed"] = r.datagrams_malformed();
-  j["latency_p50_us"] = r.latency_p50_us();
-  j["latency_p99_us"] = r.latency_p99_us();
-  j["latency_max_us"] = r.latency_max_us();
-  j["deadline_misses"] = r.deadline_misses();
-  j["inputs_rejected"] = r.inputs_rejected();
-  j["peers_omitted"] = r.peers_omitted();
-  j["dropped_bad_mac"] = r.dropped_bad_mac();
-  j["dropped_replayed"] = r.dropped_replayed();
-  j["dropped_oversized"] = r.dropped_oversized();
-  j["dropped_wrong_port"] = r.dropped_wrong_port();
-  j["dropped_refused"] = r.dropped_refused();
-  j["handler_errors"] = r.handler_errors();
-  j["cap_hits"] = r.cap_hits();
-  j["peers_forgotten"] = r.peers_forgotten();
-  j["send_errors"] = r.send_errors();
-  j["fragments_in"] = r.fragments_in();
-  j["samples_reassembled"] = r.samples_reassembled();
-  j["samples_incomplete"] = r.samples_incomplete();
-  j["fragments_refused"] = r.fragments_refused();
-  j["sessions_active"] = r.sessions_active();
-  j["handshakes_completed"] = r.handshakes_completed();
-  j["handshakes_refused"] = r.handshakes_refused();
-  j["handshakes_limited"] = r.handshakes_limited();
-  j["cookies_sent"] = r.cookies_sent();
-  j["sealed_dropped"] = r.sealed_dropped();
-  j["session_queue_dropped"] = r.session_queue_dropped();
-  return j;
-}
-
-std::string ToJson(const ratem::wire::StatusReply& r) {
-  return ratem::tools::JsonLine(StatusJson(r));
 }
 
 // `s` left-aligned in `width` columns (counting bytes; the fields are ASCII).
@@ -489,13 +246,14 @@ std::string ToTable(const std::vector<Target>& targets,
 int RunStatus(const std::string& target_text, bool json, int timeout_ms) {
   asio::io_context io;
   std::vector<Target> targets;
-  targets.push_back(OpenTarget(io, target_text));
-  const auto replies = Query(targets, std::chrono::milliseconds(timeout_ms));
+  targets.push_back(ratem::tools::OpenStatusTarget(io, target_text));
+  const auto replies = ratem::tools::QueryStatus(targets, std::chrono::milliseconds(timeout_ms));
   if (!replies[0]) {
     std::cerr << "ratemctl: no answer from " << target_text << " within " << timeout_ms << " ms\n";
     return 1;
   }
-  std::cout << (json ? ToJson(*replies[0]) + "\n" : ToText(*replies[0])) << std::flush;
+  std::cout << (json ? ratem::tools::JsonLine(StatusJson(*replies[0])) + "\n" : ToText(*replies[0]))
+            << std::flush;
   return 0;
 }
 
@@ -794,7 +552,7 @@ int RunWatch(const std::vector<std::string>& target_texts, int interval_ms, int 
   asio::io_context io;
   std::vector<Target> targets;
   for (const std::string& t : target_texts)
-    targets.push_back(OpenTarget(io, t));
+    targets.push_back(ratem::tools::OpenStatusTarget(io, t));
   const bool tty = ::isatty(STDOUT_FILENO) == 1;
   const auto interval = std::chrono::milliseconds(interval_ms);
   Clock::time_point next = Clock::now();
@@ -808,7 +566,7 @@ int RunWatch(const std::vector<std::string>& target_texts, int interval_ms, int 
       std::this_thread::sleep_until(next);
     }
     const auto asked = std::chrono::system_clock::now();
-    const auto replies = Query(targets, std::chrono::milliseconds(timeout_ms));
+    const auto replies = ratem::tools::QueryStatus(targets, std::chrono::milliseconds(timeout_ms));
     all_answered = std::all_of(replies.begin(), replies.end(), [](const auto& r) { return r; });
     if (json) {
       std::cout << WatchJson(asked, targets, replies) << "\n" << std::flush;

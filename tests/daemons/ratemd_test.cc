@@ -19,6 +19,7 @@
 #include "io/events_csv.h"
 #include "net/codec.h"
 #include "net/identity.h"
+#include "ratem.pb.h"
 #include "raw_peer.h"
 #include "sim/scenario.h"
 
@@ -281,75 +282,37 @@ TEST(RatemdTest, StatusShowsCoverageEventAccuracyAndRemovals) {
   ASSERT_EQ(json.code, 0) << json.out;
   EXPECT_EQ(std::count(json.out.begin(), json.out.end(), '\n'), 1) << json.out;
   const auto ordered = nlohmann::ordered_json::parse(json.out);
-  EXPECT_EQ(Keys(ordered), (std::vector<std::string>{"name",
-                                                     "instance",
-                                                     "uptime_s",
-                                                     "samples_in",
-                                                     "events_in",
-                                                     "cells",
-                                                     "receptors",
-                                                     "internal_edges",
-                                                     "cross_edges",
-                                                     "h",
-                                                     "hits",
-                                                     "predictions",
-                                                     "scored_events",
-                                                     "event_hits",
-                                                     "coverage",
-                                                     "event_accuracy",
-                                                     "by_source",
-                                                     "recognised",
-                                                     "cell_edges",
-                                                     "cells_removed",
-                                                     "cells_evicted",
-                                                     "precision",
-                                                     "match_inliers",
-                                                     "keyframes_cached",
-                                                     "matches",
-                                                     "matches_accepted",
-                                                     "joins_refused_aliased",
-                                                     "splits",
-                                                     "receptors_removed",
-                                                     "edges_removed",
-                                                     "evictions",
-                                                     "merges",
-                                                     "remote_modalities",
-                                                     "map_id",
-                                                     "peers",
-                                                     "datagrams_rx",
-                                                     "datagrams_tx",
-                                                     "datagrams_malformed",
-                                                     "latency_p50_us",
-                                                     "latency_p99_us",
-                                                     "latency_max_us",
-                                                     "deadline_misses",
-                                                     "inputs_rejected",
-                                                     "peers_omitted",
-                                                     "dropped_bad_mac",
-                                                     "dropped_replayed",
-                                                     "dropped_oversized",
-                                                     "dropped_wrong_port",
-                                                     "dropped_refused",
-                                                     "handler_errors",
-                                                     "cap_hits",
-                                                     "peers_forgotten",
-                                                     "send_errors",
-                                                     "fragments_in",
-                                                     "samples_reassembled",
-                                                     "samples_incomplete",
-                                                     "fragments_refused",
-                                                     "sessions_active",
-                                                     "handshakes_completed",
-                                                     "handshakes_refused",
-                                                     "handshakes_limited",
-                                                     "cookies_sent",
-                                                     "sealed_dropped",
-                                                     "session_queue_dropped"}));
+  // Every field of StatusReply by its proto name, in field order, but the
+  // nonce; the by-source arrays become by_source, which with coverage and
+  // event_accuracy follows event_hits (README).
+  std::vector<std::string> keys;
+  const google::protobuf::Descriptor* reply = ratem::wire::StatusReply::descriptor();
+  for (int i = 0; i < reply->field_count(); ++i) {
+    const std::string name = reply->field(i)->name();
+    if (name == "nonce" || name == "predictions_by_source" || name == "hits_by_source")
+      continue;
+    keys.push_back(name);
+    if (name == "event_hits")
+      keys.insert(keys.end(), {"coverage", "event_accuracy", "by_source"});
+  }
+  EXPECT_EQ(Keys(ordered), keys);
   ASSERT_EQ(ordered.at("peers").size(), 1u);
-  EXPECT_EQ(
-      Keys(ordered.at("peers").at(0)),
-      (std::vector<std::string>{"name", "address", "alive", "last_heard_s", "activations_received",
-                                "activations_late", "datagrams_lost"}));
+  std::vector<std::string> peer_keys;
+  const google::protobuf::Descriptor* peer = ratem::wire::PeerStatus::descriptor();
+  for (int i = 0; i < peer->field_count(); ++i)
+    peer_keys.push_back(peer->field(i)->name());
+  EXPECT_EQ(Keys(ordered.at("peers").at(0)), peer_keys);
+  // Counters are numbers, ids 16 hex digits, names text.
+  EXPECT_TRUE(ordered.at("events_in").is_number_unsigned()) << json.out;
+  EXPECT_TRUE(ordered.at("uptime_s").is_number()) << json.out;
+  EXPECT_EQ(ordered.at("instance").get<std::string>().size(), 16u) << json.out;
+  EXPECT_EQ(ordered.at("map_id").get<std::string>().find_first_not_of("0123456789abcdef"),
+            std::string::npos)
+      << json.out;
+  EXPECT_EQ(ordered.at("name").get<std::string>(), "B") << json.out;
+  EXPECT_EQ(ordered.at("peers").at(0).at("name").get<std::string>(), "A") << json.out;
+  EXPECT_EQ(ordered.at("peers").at(0).at("address").get<std::string>(), a.peer_address())
+      << json.out;
   EXPECT_TRUE(ordered.at("recognised").is_boolean());
   EXPECT_TRUE(ordered.at("peers").at(0).at("alive").is_boolean());
   const CommandResult table =
