@@ -39,8 +39,12 @@ target_link_libraries(ratemctl PRIVATE ratem_status_client ratem_tools ratem_net
                       Boost::headers nlohmann_json::nlohmann_json ratem_warnings)
 install(TARGETS ratemctl RUNTIME DESTINATION bin)
 
+# ratem-feed's core: inputs from files and logs, played to the sensor ports.
+add_library(ratem_feeder STATIC common/feeder.cc common/feeder.h)
+target_link_libraries(ratem_feeder PUBLIC ratem_tools ratem_net PRIVATE ratem_warnings)
+
 add_executable(ratem-feed ratem-feed/main.cc)
-target_link_libraries(ratem-feed PRIVATE ratem_tools ratem_net ratem_node ratem_io CLI11::CLI11 Boost::headers
+target_link_libraries(ratem-feed PRIVATE ratem_feeder ratem_tools ratem_net ratem_node ratem_io CLI11::CLI11 Boost::headers
                       ratem_warnings)
 install(TARGETS ratem-feed RUNTIME DESTINATION bin)
 
