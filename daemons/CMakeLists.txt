@@ -60,8 +60,12 @@ install(CODE "
   configure_file(\"${PROJECT_SOURCE_DIR}/systemd/ratemd@.service.in\" \"\${unit}\" @ONLY)
 ")
 
+# ratem-record's core: taps and outputs recorded into a datagram log.
+add_library(ratem_recorder STATIC common/recorder.cc common/recorder.h)
+target_link_libraries(ratem_recorder PUBLIC ratem_tools ratem_net PRIVATE ratem_warnings)
+
 add_executable(ratem-record ratem-record/main.cc)
-target_link_libraries(ratem-record PRIVATE ratem_tools ratem_net CLI11::CLI11 Boost::headers
+target_link_libraries(ratem-record PRIVATE ratem_recorder ratem_tools ratem_net CLI11::CLI11 Boost::headers
                       ratem_warnings)
 install(TARGETS ratem-record RUNTIME DESTINATION bin)
 
