@@ -117,8 +117,8 @@ ratem_test(tools_session_test SOURCES daemons/tools_session_test.cc LIBS ratem_n
 target_include_directories(tools_session_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/daemons)
 add_dependencies(tools_session_test ratemd ratemctl ratem-feed ratem-world)
 # The tools' library pieces (daemons/common/) on loopback, without a daemon.
-ratem_test(tools_lib_test SOURCES tools/status_client_test.cc tools/feeder_test.cc
-           tools/recorder_test.cc LIBS ratem_status_client ratem_feeder ratem_recorder)
+ratem_test(tools_lib_test SOURCES tools/tool_main_test.cc tools/status_client_test.cc
+           tools/feeder_test.cc tools/recorder_test.cc LIBS ratem_status_client ratem_feeder ratem_recorder)
 # UdpTransport on real loopback sockets: kernel time stamps, batches.
 ratem_test(udp_transport_test SOURCES net/udp_transport_test.cc LIBS ratem_net_udp)
 # No heap allocation per datagram on the hot path: its own program, because it

@@ -1,0 +1,107 @@
+// tools::ParseCommandLine, RunTool, PrintKeys and StopSignals: the skeleton
+// of the tools' mains.
+
+#include "tool_main.h"
+
+#include <gtest/gtest.h>
+
+#include <boost/asio.hpp>
+#include <csignal>
+#include <sstream>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "session_keys.h"
+
+namespace {
+
+using ratem::tools::kExitFailure;
+using ratem::tools::kExitOk;
+using ratem::tools::kExitUsage;
+
+// ParseCommandLine of `args` (after the program's name) into an app with one
+// option --n (an int) and the flag --print-keys.
+std::optional<int> Parse(std::vector<std::string> args, int* n = nullptr,
+                         const std::function<void()>& then = {}) {
+  CLI::App app{"test"};
+  int value = 0;
+  bool keys = false;
+  app.add_option("--n", value);
+  ratem::tools::AddPrintKeysFlag(app, keys);
+  args.insert(args.begin(), "tool");
+  std::vector<char*> argv;
+  for (std::string& a : args)
+    argv.push_back(a.data());
+  const auto code =
+      ratem::tools::ParseCommandLine(app, static_cast<int>(argv.size()), argv.data(), "tool", then);
+  if (n)
+    *n = value;
+  return code;
+}
+
+TEST(ToolMainTest, ParseCommandLineGoesOnOrSaysTheExitCode) {
+  int n = 0;
+  EXPECT_EQ(Parse({"--n", "3"}, &n), std::nullopt);
+  EXPECT_EQ(n, 3);
+  EXPECT_EQ(Parse({"--print-keys"}), std::nullopt);
+  testing::internal::CaptureStdout();
+  EXPECT_EQ(Parse({"--help"}), kExitOk);
+  EXPECT_NE(testing::internal::GetCapturedStdout().find("--print-keys"), std::string::npos);
+  testing::internal::CaptureStderr();
+  EXPECT_EQ(Parse({"--n", "x"}), kExitUsage);
+  EXPECT_EQ(Parse({"--nope"}), kExitUsage);
+  testing::internal::GetCapturedStderr();
+  // What runs after the parse (a config file's keys) fails as usage too.
+  testing::internal::CaptureStderr();
+  EXPECT_EQ(Parse({}, nullptr, [] { throw std::runtime_error("bad key"); }), kExitUsage);
+  EXPECT_EQ(testing::internal::GetCapturedStderr(), "tool: bad key\n");
+}
+
+TEST(ToolMainTest, RunToolMapsExceptionsToExitCodes) {
+  EXPECT_EQ(ratem::tools::RunTool("tool", [] { return 7; }), 7);
+  testing::internal::CaptureStderr();
+  EXPECT_EQ(ratem::tools::RunTool("tool", []() -> int { throw ratem::tools::UsageError("u"); }),
+            kExitUsage);
+  EXPECT_EQ(ratem::tools::RunTool(
+                "tool", []() -> int { throw ratem::tools::SessionUsageError("--accept"); }),
+            kExitUsage);
+  EXPECT_EQ(ratem::tools::RunTool("tool", []() -> int { throw std::runtime_error("r"); }),
+            kExitFailure);
+  // An invalid_argument that is not a UsageError is a failure, not usage.
+  EXPECT_EQ(ratem::tools::RunTool("tool", []() -> int { throw std::invalid_argument("i"); }),
+            kExitFailure);
+  EXPECT_EQ(testing::internal::GetCapturedStderr(), "tool: u\ntool: --accept\ntool: r\ntool: i\n");
+}
+
+struct Key {
+  std::string key, default_text, type, help;
+};
+struct FakeSchema {
+  std::vector<Key> Keys() const { return {{"a.b", "1", "int", "the b of a"}}; }
+};
+
+TEST(ToolMainTest, PrintKeysPrintsOneLinePerKey) {
+  std::ostringstream out;
+  EXPECT_EQ(ratem::tools::PrintKeys(FakeSchema{}, out), kExitOk);
+  EXPECT_EQ(out.str(), "a.b = 1  # int: the b of a\n");
+}
+
+TEST(ToolMainTest, StopSignalsCatchesSigintAndSigtermOnTheIoContext) {
+  boost::asio::io_context io;
+  std::vector<int> seen;
+  {
+    const ratem::tools::StopSignals signals(io, [&](int s) { seen.push_back(s); });
+    EXPECT_EQ(signals.caught(), 0);
+    std::raise(SIGINT);
+    EXPECT_EQ(signals.caught(), 0);  // not before io runs its handlers
+    io.poll();
+    EXPECT_EQ(signals.caught(), SIGINT);
+    std::raise(SIGTERM);
+    io.poll();
+    EXPECT_EQ(signals.caught(), SIGTERM);
+  }
+  EXPECT_EQ(seen, (std::vector<int>{SIGINT, SIGTERM}));
+}
+
+}  // namespace
