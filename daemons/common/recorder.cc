@@ -5,6 +5,7 @@
 #include <stdexcept>
 #include <utility>
 
+#include "clock.h"
 #include "tool_main.h"
 #include "udp_route.h"
 
@@ -15,10 +16,6 @@ using udp = asio::ip::udp;
 using Clock = std::chrono::steady_clock;
 
 namespace {
-
-double WallSeconds() {
-  return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
-}
 
 std::unique_ptr<udp::socket> Bound(asio::io_context& io, const udp::endpoint& at,
                                    const std::string& what) {

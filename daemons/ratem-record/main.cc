@@ -31,6 +31,7 @@
 #include <vector>
 
 #include "cli_checks.h"
+#include "clock.h"
 #include "net/codec.h"
 #include "net/datagram_log.h"
 #include "recorder.h"
@@ -48,10 +49,6 @@ using ratem::tools::UsageError;
 
 using ratem::tools::Recorder;
 using ratem::tools::RecordPort;
-
-double WallSeconds() {
-  return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
-}
 
 }  // namespace
 
@@ -89,7 +86,7 @@ int main(int argc, char** argv) {
     if (taps.empty() && outputs.empty())
       throw UsageError("nothing to record: give --tap or --output");
     ratem::wire::LogHeader header;
-    header.set_started_s(WallSeconds());
+    header.set_started_s(ratem::tools::WallSeconds());
     std::string tool = "ratem-record";
     for (int i = 1; i < argc; ++i)
       tool += std::string(" ") + argv[i];

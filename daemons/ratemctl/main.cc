@@ -24,6 +24,7 @@
 #include <utility>
 #include <vector>
 
+#include "clock.h"
 #include "common/names.h"
 #include "json_line.h"
 #include "map.h"
@@ -49,15 +50,11 @@ using ratem::tools::UsageError;
 
 using ratem::tools::Coverage;
 using ratem::tools::EventAccuracy;
+using ratem::tools::HexId;
 using ratem::tools::JsonObject;
 using ratem::tools::SourceName;
 using ratem::tools::StatusJson;
 using Target = ratem::tools::StatusTarget;
-
-// An id (instance, map) as 16 lower-case hex digits.
-std::string Hex(std::uint64_t v) {
-  return ratem::tools::HexId(v);
-}
 
 // `v` with `digits` digits after the point.
 std::string Fixed(double v, int digits) {
@@ -74,7 +71,7 @@ std::string Pad(const std::string& s, std::size_t width) {
 // The reply as a human-readable block of lines.
 std::string ToText(const ratem::wire::StatusReply& r) {
   std::ostringstream o;
-  o << r.name() << "  instance " << Hex(r.instance()) << "  up " << Fixed(r.uptime_s(), 1)
+  o << r.name() << "  instance " << HexId(r.instance()) << "  up " << Fixed(r.uptime_s(), 1)
     << " s\n";
   o << "  inputs      samples " << r.samples_in() << "  events " << r.events_in() << "\n";
   if (r.fragments_in() > 0) {
@@ -98,7 +95,7 @@ std::string ToText(const ratem::wire::StatusReply& r) {
       << "  aliased joins refused " << r.joins_refused_aliased() << "\n"
       << "              keyframes cached " << r.keyframes_cached() << "\n";
   }
-  o << "  map         id " << Hex(r.map_id()) << "  cells " << r.cells() << "  receptors "
+  o << "  map         id " << HexId(r.map_id()) << "  cells " << r.cells() << "  receptors "
     << r.receptors() << "\n"
     << "              internal edges " << r.internal_edges() << "  cross edges " << r.cross_edges()
     << "  remote modalities " << r.remote_modalities() << "\n";
@@ -236,7 +233,7 @@ std::string ToTable(const std::vector<Target>& targets,
       << cell(std::to_string(alive) + "/" + std::to_string(known), kWidths[5])
       << cell(r->recognised() ? "yes" : "no", kWidths[6])
       << cell(Fixed(r->latency_p99_us(), 1), kWidths[7])
-      << cell(std::to_string(Drops(*r)), kWidths[8]) << cell(Hex(r->map_id()), kWidths[9])
+      << cell(std::to_string(Drops(*r)), kWidths[8]) << cell(HexId(r->map_id()), kWidths[9])
       << Cut(targets[i].text, target_w) << "\n";
   }
   return o.str();
@@ -308,7 +305,7 @@ std::string ResultJson(const ratem::net::ResultMessage& m) {
   const ratem::wire::Result& r = m.result;
   JsonObject j;
   j["modality"] = m.modality;
-  j["instance"] = Hex(m.instance);
+  j["instance"] = HexId(m.instance);
   j["sequence"] = m.sequence;
   j["event"] = r.event();
   j["receptor"] = r.receptor();
@@ -316,7 +313,7 @@ std::string ResultJson(const ratem::net::ResultMessage& m) {
   j["recognised"] = r.recognised();
   j["t_s"] = r.t_s();
   j["wall_time_s"] = r.wall_time_s();
-  j["map_id"] = Hex(r.map_id());
+  j["map_id"] = HexId(r.map_id());
   j["predicted"] = r.predicted();
   if (r.predicted()) {
     j["predicted_receptor"] = r.predicted_receptor();
@@ -338,12 +335,8 @@ std::string ResultJson(const ratem::net::ResultMessage& m) {
   return ratem::tools::JsonLine(j);
 }
 
-double SteadySeconds() {
-  return std::chrono::duration<double>(Clock::now().time_since_epoch()).count();
-}
-double WallSeconds() {
-  return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
-}
+using ratem::tools::SteadySeconds;
+using ratem::tools::WallSeconds;
 
 // What `ratemctl listen` was asked.
 struct ListenArgs {
