@@ -20,7 +20,7 @@ target_link_libraries(ratemd PRIVATE ratemd_core ratem_tools CLI11::CLI11 ratem_
 install(TARGETS ratemd RUNTIME DESTINATION bin)
 
 # Shared by the tools: their mains' skeleton, sending to daemons, printing JSON.
-add_library(ratem_tools STATIC common/cli_checks.h common/datagram_sender.cc
+add_library(ratem_tools STATIC common/cli_checks.h common/clock.h common/datagram_sender.cc
                         common/datagram_sender.h common/json_line.h common/session_keys.cc
                         common/session_keys.h common/tool_main.cc common/tool_main.h
                         common/udp_route.cc common/udp_route.h)
@@ -128,11 +128,10 @@ if(RATEM_HAVE_ROS)
   target_include_directories(ratem_ros_markers PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/ratem-ros)
   target_link_libraries(ratem_ros_markers PUBLIC ratem_ros_libs PRIVATE ratem_warnings)
   add_executable(ratem-ros ratem-ros/main.cc)
-  # cli_checks.h only (header-only CLI11 checks; ratem_tools itself is C++20).
-  target_include_directories(ratem-ros PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/common)
+  # Its main includes cli_checks.h and tool_main.h, which compile as C++17.
   set_target_properties(ratem_ros_markers ratem-ros PROPERTIES CXX_STANDARD 17)
   target_link_libraries(ratem-ros PRIVATE ratem_ros_link ratem_ros_markers ratem_msgs ratem_ros_libs
-                        CLI11::CLI11 Threads::Threads ratem_warnings)
+                        ratem_tools CLI11::CLI11 Threads::Threads ratem_warnings)
   install(TARGETS ratem-ros RUNTIME DESTINATION bin)
   install(FILES ratem-ros/msg/Result.msg DESTINATION share/ratem/ratem_msgs/msg)
 endif()

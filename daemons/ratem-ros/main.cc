@@ -17,9 +17,9 @@
 #include <CLI/CLI.hpp>
 #include <algorithm>
 #include <atomic>
+#include <boost/asio.hpp>
 #include <chrono>
 #include <cmath>
-#include <csignal>
 #include <cstdint>
 #include <cstdio>
 #include <deque>
@@ -37,6 +37,7 @@
 #include "io/ros_laser_scan.h"
 #include "link.h"
 #include "markers.h"
+#include "tool_main.h"
 
 namespace {
 
@@ -87,10 +88,6 @@ std::string Seconds(double s) {
 
 void Say(const std::string& text) {
   std::cerr << "ratem-ros: " << text << std::endl;
-}
-
-extern "C" void OnTerminate(int) {
-  ros::requestShutdown();
 }
 
 // The stamps of the scans sent lately: a result whose t_s is one of them is
@@ -537,27 +534,21 @@ int main(int argc, char** argv) {
   app.add_option("--stats-s", o.stats_s, "print the figures this often (when they changed)")
       ->capture_default_str()
       ->check(ratem::tools::PositiveNumber());
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::CallForHelp& e) {
-    return app.exit(e);
-  } catch (const CLI::ParseError& e) {
-    app.exit(e);
-    return 2;  // usage: 2 (README, "Exit codes")
-  }
+  if (const std::optional<int> code = ratem::tools::ParseCommandLine(app, argc, argv, "ratem-ros"))
+    return *code;
   if (!o.identity_file.empty() && (!o.key_file.empty() || !o.output_key_file.empty())) {
     Say(std::string("--identity and ") + (o.key_file.empty() ? "--output-key-file" : "--key-file") +
         " are two ways to key the sessions: give one (--identity with --accept, or the shared "
         "keys alone)");
-    return 2;
+    return ratem::tools::kExitUsage;
   }
   if (!o.results_identity_file.empty() && (o.identity_file.empty() || o.results_listen.empty())) {
     Say("--results-identity goes with --identity and --results-listen");
-    return 2;
+    return ratem::tools::kExitUsage;
   }
   if (!o.fixed_frame.empty() && o.results_listen.empty()) {
     Say("--fixed-frame places the results' receptors: give --results-listen too");
-    return 2;
+    return ratem::tools::kExitUsage;
   }
 
   std::unique_ptr<SensorLink> sensor;
@@ -578,18 +569,21 @@ int main(int argc, char** argv) {
       results = std::make_unique<ResultLink>(o.results_listen, output);
   } catch (const std::invalid_argument& e) {
     Say(e.what());
-    return 2;
+    return ratem::tools::kExitUsage;
   } catch (const std::exception& e) {
     Say(e.what());
-    return 1;
+    return ratem::tools::kExitFailure;
   }
 
   if (!ros::master::check()) {
     Say("waiting for the ROS master at " + ros::master::getURI() + " (ROS_MASTER_URI)");
   }
-  std::signal(SIGINT, OnTerminate);
-  std::signal(SIGTERM, OnTerminate);
-  int code = 0;
+  // SIGINT and SIGTERM shut ROS down, so that ros::spin returns: caught
+  // through asio on a thread of their own, as the spinner holds this one.
+  boost::asio::io_context signal_io;
+  const ratem::tools::StopSignals signals(signal_io, [](int) { ros::requestShutdown(); });
+  std::thread signal_thread([&signal_io] { signal_io.run(); });
+  std::optional<int> code;
   try {
     ros::NodeHandle nh;
     Bridge bridge(o, std::move(sensor), std::move(results));
@@ -598,8 +592,11 @@ int main(int argc, char** argv) {
     code = bridge.Finish();
   } catch (const std::exception& e) {
     Say(e.what());
-    return 1;
   }
+  signal_io.stop();
+  signal_thread.join();
+  if (!code)
+    return ratem::tools::kExitFailure;
   ros::shutdown();
-  return code;
+  return *code;
 }
