@@ -3,6 +3,8 @@
 // What ratem-feed sends: inputs of any number of modalities in time order
 // (from an events file, raw samples or a ratem-record log), played to the
 // sensor ports of ratemd daemons on the inputs' own schedule.
+// Its messages (standard error, exceptions) are ratem-feed's: they name its
+// flags.
 
 #include <boost/asio.hpp>
 #include <chrono>

@@ -35,7 +35,7 @@ constexpr const char* kTool = "ratem-feed";
 
 // A bad --to, an unrouted modality or another problem of usage found before
 // sending: ratem-feed exits with code 2.
-using SetupError = ratem::tools::UsageError;
+using ratem::tools::UsageError;
 
 using ratem::tools::Feeder;
 using ratem::tools::FeedItems;
@@ -129,30 +129,30 @@ int main(int argc, char** argv) {
     const int inputs = !events_file.empty() + !samples_file.empty() + !carmen_file.empty() +
                        !rosbag_file.empty() + !uci_file.empty() + !replay_file.empty();
     if (inputs != 1) {
-      throw SetupError(
+      throw UsageError(
           "give exactly one of --events, --samples, --carmen, --rosbag, --uci-sonar, --replay");
     }
     if (rosbag_file.empty() && topic_option->count() > 0)
-      throw SetupError("--topic goes with --rosbag");
+      throw UsageError("--topic goes with --rosbag");
 #ifndef RATEM_HAVE_ROS
     if (!rosbag_file.empty()) {
-      throw SetupError(
+      throw UsageError(
           "--rosbag: this build has no ROS support (scripts/deps.sh installs the ROS "
           "packages; then configure and build again)");
     }
 #endif
     if (!replay_file.empty() && (with_time || passes != 1))
-      throw SetupError("--replay sends each input with its recorded t_s: no --with-time, --loop");
+      throw UsageError("--replay sends each input with its recorded t_s: no --with-time, --loop");
     if (allow_truncated && replay_file.empty())
-      throw SetupError("--allow-truncated goes with --replay");
+      throw UsageError("--allow-truncated goes with --replay");
     if (!geometry_file.empty() && samples_file.empty())
-      throw SetupError("--geometry goes with --samples (a CARMEN log and a replay carry theirs)");
+      throw UsageError("--geometry goes with --samples (a CARMEN log and a replay carry theirs)");
     if (!laser_to.empty())
       to.push_back("laser=" + laser_to);
     if (!odom_to.empty())
       to.push_back("odom=" + odom_to);
     if (to.empty() && replay_file.empty())
-      throw SetupError("no --to (or --laser-to): nowhere to send");
+      throw UsageError("no --to (or --laser-to): nowhere to send");
     std::vector<FeedRoute> routes;
     for (const std::string& t : to)
       routes.push_back(ratem::tools::ParseFeedRoute(io, t));
