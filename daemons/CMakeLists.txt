@@ -15,25 +15,35 @@ target_link_libraries(ratemd_core PUBLIC ratem_node ratem_net ratem_net_udp rate
                       Boost::headers spdlog::spdlog Threads::Threads PRIVATE ratem_warnings)
 
 add_executable(ratemd ratemd/main.cc)
-target_link_libraries(ratemd PRIVATE ratemd_core CLI11::CLI11 ratem_warnings)
+target_link_libraries(ratemd PRIVATE ratemd_core ratem_tools CLI11::CLI11 ratem_warnings)
 install(TARGETS ratemd RUNTIME DESTINATION bin)
 
-# Shared by the tools: sending to daemons, printing JSON.
-add_library(ratem_tools STATIC common/cli_checks.h common/datagram_sender.cc
+# Shared by the tools: their mains' skeleton, sending to daemons, printing JSON.
+add_library(ratem_tools STATIC common/cli_checks.h common/clock.h common/datagram_sender.cc
                         common/datagram_sender.h common/json_line.h common/session_keys.cc
-                        common/session_keys.h common/udp_route.cc common/udp_route.h)
+                        common/session_keys.h common/tool_main.cc common/tool_main.h
+                        common/udp_route.cc common/udp_route.h)
 target_include_directories(ratem_tools PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/common)
-target_link_libraries(ratem_tools PUBLIC ratem_net ratem_net_udp ratem_node Boost::headers CLI11::CLI11
+target_link_libraries(ratem_tools PUBLIC ratem_common ratem_net ratem_net_udp Boost::headers CLI11::CLI11
                       nlohmann_json::nlohmann_json
                       PRIVATE ratem_warnings)
 
+# The client of the daemons' status port (ratemctl status, watch).
+add_library(ratem_status_client STATIC common/status_client.cc common/status_client.h)
+target_link_libraries(ratem_status_client PUBLIC ratem_tools ratem_net PRIVATE ratem_mapping
+                      ratem_warnings)
+
 add_executable(ratemctl ratemctl/main.cc ratemctl/map.cc ratemctl/map.h)
-target_link_libraries(ratemctl PRIVATE ratem_tools ratem_net ratem_persist ratem_io CLI11::CLI11
+target_link_libraries(ratemctl PRIVATE ratem_status_client ratem_tools ratem_net ratem_persist ratem_io CLI11::CLI11
                       Boost::headers nlohmann_json::nlohmann_json ratem_warnings)
 install(TARGETS ratemctl RUNTIME DESTINATION bin)
 
+# ratem-feed's core: inputs from files and logs, played to the sensor ports.
+add_library(ratem_feeder STATIC common/feeder.cc common/feeder.h)
+target_link_libraries(ratem_feeder PUBLIC ratem_tools ratem_net PRIVATE ratem_warnings)
+
 add_executable(ratem-feed ratem-feed/main.cc)
-target_link_libraries(ratem-feed PRIVATE ratem_tools ratem_net ratem_node ratem_io CLI11::CLI11 Boost::headers
+target_link_libraries(ratem-feed PRIVATE ratem_feeder ratem_tools ratem_net ratem_node ratem_io CLI11::CLI11 Boost::headers
                       ratem_warnings)
 install(TARGETS ratem-feed RUNTIME DESTINATION bin)
 
@@ -49,8 +59,12 @@ install(CODE "
   configure_file(\"${PROJECT_SOURCE_DIR}/systemd/ratemd@.service.in\" \"\${unit}\" @ONLY)
 ")
 
+# ratem-record's core: taps and outputs recorded into a datagram log.
+add_library(ratem_recorder STATIC common/recorder.cc common/recorder.h)
+target_link_libraries(ratem_recorder PUBLIC ratem_tools ratem_net PRIVATE ratem_warnings)
+
 add_executable(ratem-record ratem-record/main.cc)
-target_link_libraries(ratem-record PRIVATE ratem_tools ratem_net CLI11::CLI11 Boost::headers
+target_link_libraries(ratem-record PRIVATE ratem_recorder ratem_tools ratem_net CLI11::CLI11 Boost::headers
                       ratem_warnings)
 install(TARGETS ratem-record RUNTIME DESTINATION bin)
 
@@ -113,11 +127,10 @@ if(RATEM_HAVE_ROS)
   target_include_directories(ratem_ros_markers PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/ratem-ros)
   target_link_libraries(ratem_ros_markers PUBLIC ratem_ros_libs PRIVATE ratem_warnings)
   add_executable(ratem-ros ratem-ros/main.cc)
-  # cli_checks.h only (header-only CLI11 checks; ratem_tools itself is C++20).
-  target_include_directories(ratem-ros PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/common)
+  # Its main includes cli_checks.h and tool_main.h, which compile as C++17.
   set_target_properties(ratem_ros_markers ratem-ros PROPERTIES CXX_STANDARD 17)
   target_link_libraries(ratem-ros PRIVATE ratem_ros_link ratem_ros_markers ratem_msgs ratem_ros_libs
-                        CLI11::CLI11 Threads::Threads ratem_warnings)
+                        ratem_tools CLI11::CLI11 Threads::Threads ratem_warnings)
   install(TARGETS ratem-ros RUNTIME DESTINATION bin)
   install(FILES ratem-ros/msg/Result.msg DESTINATION share/ratem/ratem_msgs/msg)
 endif()
