@@ -23,7 +23,8 @@ ratem_test(clustering_test SOURCES clustering/sensor_clustering_test.cc clusteri
            LIBS ratem_clustering ratem_metrics ratem_world)
 ratem_test(scan_test SOURCES scan/matcher_test.cc LIBS ratem_scan)
 ratem_test(mapping_test SOURCES mapping/temporal_map_test.cc mapping/mapping_options_test.cc
-           mapping/map_bounds_test.cc mapping/context_test.cc LIBS ratem_mapping)
+           mapping/map_bounds_test.cc mapping/context_test.cc mapping/slot_pool_test.cc
+           LIBS ratem_mapping)
 ratem_test(metrics_test SOURCES metrics/prediction_score_test.cc metrics/evaluation_test.cc
            LIBS ratem_metrics)
 ratem_test(node_test SOURCES node/modality_node_test.cc LIBS ratem_node)
