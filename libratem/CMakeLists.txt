@@ -35,8 +35,14 @@ add_library(ratem_clustering STATIC
 target_link_libraries(ratem_clustering PUBLIC ratem_common ratem_scan Eigen3::Eigen PRIVATE ratem_warnings)
 
 add_library(ratem_mapping STATIC
+  mapping/map_consolidation.cc
   mapping/map_dot.cc
   mapping/map_dot.h
+  mapping/map_internal.h
+  mapping/map_persistence.cc
+  mapping/map_prediction.cc
+  mapping/map_storage.cc
+  mapping/map_storage.h
   mapping/mapping_options.cc
   mapping/mapping_options.h
   mapping/temporal_map.cc

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "common/time.h"
+#include "mapping/map_storage.h"
 #include "mapping/mapping_options.h"
 
 namespace ratem::mapping {
@@ -192,6 +193,13 @@ struct MapState {
   // The calibration record, kCalibrationBins bins; empty in a state that
   // predates it (the record then starts afresh).
   std::vector<CalibrationBin> calibration;
+
+  // Drops the waves, which hold only under the clock they were dated by:
+  // every receptor's activity and time, the remote receptors and R_lma of
+  // every modality, the wave front (winner, last_created, previous_high),
+  // last_event_time and the carried prediction. The learned structure
+  // (receptors, edges, modalities, history, calibration, counters) stays.
+  void ClearWaves();
 };
 
 // The temporal map of one modality (paper 2-2, 3, 4): receptors and delay-line
@@ -209,6 +217,13 @@ class TemporalMap {
   // the state is inconsistent (an edge naming a missing receptor, a duplicate
   // id, an id at or above next_id, a warp outside [tau_min, tau_max], ...).
   TemporalMap(const MappingOptions& mapping, const FusionOptions& fusion, const MapState& state);
+
+  // Copies and moves everything; defined where the private slots are complete.
+  TemporalMap(const TemporalMap& other);
+  TemporalMap(TemporalMap&& other) noexcept;
+  TemporalMap& operator=(const TemporalMap& other);
+  TemporalMap& operator=(TemporalMap&& other) noexcept;
+  ~TemporalMap();
 
   // Processes the local event `event` at time `t`: evaluation, acquisition
   // (E11), consolidation, adaptation (E12), cross-edge creation (E14),
@@ -255,8 +270,8 @@ class TemporalMap {
   std::optional<Time> last_event_time() const { return last_event_time_; }
 
   std::size_t receptor_count() const { return slot_of_.size(); }
-  std::size_t internal_edge_count() const { return edge_count_; }
-  std::size_t cross_edge_count() const { return cross_count_; }
+  std::size_t internal_edge_count() const { return edges_.size(); }
+  std::size_t cross_edge_count() const { return cross_.size(); }
   std::size_t modality_count() const;
   const MapCounters& counters() const { return counters_; }
   // The id the next new receptor gets.
@@ -289,77 +304,21 @@ class TemporalMap {
   MapState ExportState() const;
 
  private:
-  static constexpr std::uint32_t kNone = 0xFFFFFFFFu;
+  static constexpr std::uint32_t kNone = detail::kNoSlot;
 
-  // An intrusive doubly linked list over slots, least recently used first.
-  struct Links {
-    std::uint32_t prev = kNone;
-    std::uint32_t next = kNone;
-  };
-  struct LruList {
-    std::uint32_t head = kNone;  // least recently used
-    std::uint32_t tail = kNone;  // most recently used
-  };
-  struct ReceptorSlot {
-    Receptor r;
-    bool alive = false;
-    bool orphan = false;  // lost its last internal input while in the wave front
-    Links lru;
-  };
-  struct EdgeSlot {
-    InternalEdge e;
-    std::uint32_t source = kNone;  // receptor slots
-    std::uint32_t target = kNone;
-    bool alive = false;
-    Links lru;
-  };
-  struct RemoteReceptor {
-    double activity = 0.0;
-    std::optional<Time> last;
-    std::vector<EdgeIndex> out;  // cross edges leaving it
-  };
-  struct MostActive {
-    ReceptorId receptor = 0;
-    double activity = 0.0;
-    Time time = 0.0;
-  };
-  struct Modality {
-    std::string name;
-    std::uint64_t map_id = 0;
-    bool alive = false;    // the slot holds a modality
-    bool present = false;  // heard since it last left
-    std::uint64_t heard = 0;
-    std::unordered_map<ReceptorId, RemoteReceptor> receptors;  // sources of cross edges only
-    std::optional<MostActive> most_active;  // R_lma since the last cross-edge creation
-  };
-  struct CrossSlot {
-    CrossEdge e;  // e.modality: a slot of modalities_
-    std::uint32_t target = kNone;
-    bool alive = false;
-    Links lru;
-  };
-  struct Evaluation {
-    double activity = 0.0;
-    std::uint32_t best_edge = kNone;  // the most active internal input edge
-  };
-  struct Evaluated {
-    std::uint32_t slot = kNone;
-    Evaluation ev;
-  };
+  // The slots and work items, in mapping/map_internal.h.
+  struct ReceptorSlot;
+  struct EdgeSlot;
+  struct CrossSlot;
+  struct RemoteReceptor;
+  struct MostActive;
+  struct Modality;
+  struct Evaluation;
+  struct Evaluated;
 
   // Slots and lists.
   std::uint32_t SlotOf(ReceptorId id) const;
   std::uint32_t NewReceptor(EventId event);
-  std::uint32_t NewEdgeSlot();
-  std::uint32_t NewCrossSlot();
-  template <typename Slots>
-  void Unlink(Slots& slots, LruList& list, std::uint32_t i);
-  template <typename Slots>
-  void Append(Slots& slots, LruList& list, std::uint32_t i);
-  template <typename Slots>
-  void MoveToTail(Slots& slots, LruList& list, std::uint32_t i);
-  template <typename Slots>
-  std::uint32_t TakeSlot(Slots& slots, std::vector<std::uint32_t>& free);
   void TouchReceptor(std::uint32_t slot);
   void TouchEdge(std::uint32_t edge);
   void TouchCross(std::uint32_t cross);
@@ -432,19 +391,11 @@ class TemporalMap {
   MappingOptions mapping_;
   double log_c_lambda_ = 0.0;  // log(mapping_.c_lambda), for Evidence
   FusionOptions fusion_;
-  std::vector<ReceptorSlot> receptors_;
-  std::vector<std::uint32_t> free_receptors_;
+  detail::SlotPool<ReceptorSlot> receptors_;
   std::unordered_map<ReceptorId, std::uint32_t> slot_of_;
   std::unordered_map<EventId, std::vector<std::uint32_t>> by_event_;
-  LruList receptor_lru_;
-  std::vector<EdgeSlot> edges_;
-  std::vector<std::uint32_t> free_edges_;
-  std::size_t edge_count_ = 0;
-  LruList edge_lru_;
-  std::vector<CrossSlot> cross_;
-  std::vector<std::uint32_t> free_cross_;
-  std::size_t cross_count_ = 0;
-  LruList cross_lru_;
+  detail::SlotPool<EdgeSlot> edges_;
+  detail::SlotPool<CrossSlot> cross_;
   std::vector<Modality> modalities_;
   ReceptorId next_id_ = 0;
   std::uint64_t clock_ = 0;
