@@ -480,19 +480,7 @@ std::unique_ptr<node::ModalityNode> Daemon::RestoreSnapshot() {
       persist::SnapshotData data = persist::LoadSnapshot(options_.snapshot.path, options_.node);
       // Activity waves and times do not survive a restart: the clock may
       // have started again (reboot). The learned structure does.
-      for (mapping::MapState::ReceptorState& r : data.map.receptors) {
-        r.last.reset();
-        r.activity = 0.0;
-      }
-      for (auto& m : data.map.modalities) {
-        m.receptors.clear();
-        m.most_active.reset();
-      }
-      data.map.winner.reset();
-      data.map.last_created.reset();
-      data.map.previous_high.clear();
-      data.map.last_event_time.reset();
-      data.map.carried.reset();
+      data.map.ClearWaves();
       // A format-1 snapshot named no map: it starts one now.
       const std::uint64_t map_id = data.map_id != 0 ? data.map_id : NewMapId();
       auto node =

@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <random>
 #include <stdexcept>
+#include <utility>
 #include <vector>
 
 namespace ratem::mapping {
@@ -913,6 +914,66 @@ TEST(CalibrationTest, TheRecordIsBoundedAndExported) {
   MapState no_record = state;
   no_record.calibration.clear();
   EXPECT_NO_THROW(TemporalMap({}, {}, no_record));
+}
+
+TEST(MapStateTest, ClearWavesDropsTheWavesAndKeepsTheStructure) {
+  TemporalMap map({}, {});
+  PlayLeading(map, 40);
+  const MapState learned = map.ExportState();
+  ASSERT_FALSE(learned.receptors.empty());
+  ASSERT_FALSE(learned.modalities.empty());
+  ASSERT_TRUE(learned.winner.has_value());
+  ASSERT_TRUE(learned.last_event_time.has_value());
+  MapState state = learned;
+  state.ClearWaves();
+  ASSERT_EQ(state.receptors.size(), learned.receptors.size());
+  for (std::size_t i = 0; i < state.receptors.size(); ++i) {
+    EXPECT_EQ(state.receptors[i].id, learned.receptors[i].id);
+    EXPECT_EQ(state.receptors[i].warp, learned.receptors[i].warp);
+    EXPECT_EQ(state.receptors[i].used, learned.receptors[i].used);
+    EXPECT_FALSE(state.receptors[i].last.has_value());
+    EXPECT_EQ(state.receptors[i].activity, 0.0);
+  }
+  ASSERT_EQ(state.modalities.size(), learned.modalities.size());
+  for (const MapState::ModalityState& m : state.modalities) {
+    EXPECT_TRUE(m.receptors.empty());
+    EXPECT_FALSE(m.most_active.has_value());
+  }
+  EXPECT_FALSE(state.winner.has_value());
+  EXPECT_FALSE(state.last_created.has_value());
+  EXPECT_TRUE(state.previous_high.empty());
+  EXPECT_FALSE(state.last_event_time.has_value());
+  EXPECT_FALSE(state.carried.has_value());
+  EXPECT_EQ(state.edges.size(), learned.edges.size());
+  EXPECT_EQ(state.cross_edges.size(), learned.cross_edges.size());
+  EXPECT_EQ(state.history, learned.history);
+  EXPECT_EQ(state.next_id, learned.next_id);
+  EXPECT_EQ(state.clock, learned.clock);
+  // The cleared state restores, with its structure and no prediction.
+  const TemporalMap restored({}, {}, state);
+  EXPECT_EQ(restored.receptor_count(), map.receptor_count());
+  EXPECT_EQ(restored.internal_edge_count(), map.internal_edge_count());
+  EXPECT_EQ(restored.cross_edge_count(), map.cross_edge_count());
+  EXPECT_FALSE(restored.winner().has_value());
+  EXPECT_FALSE(restored.prediction().has_value());
+}
+
+TEST(TemporalMapTest, ACopyAndAMoveContinueAsTheOriginal) {
+  TemporalMap map({}, {});
+  const Time t = PlayLeading(map, 30);
+  TemporalMap copy = map;
+  TemporalMap moved_from = map;
+  TemporalMap moved = std::move(moved_from);
+  for (TemporalMap* m : {&map, &copy, &moved})
+    Play(*m, kCycle, 2, 1.0, t);
+  const MapState a = map.ExportState();
+  for (const TemporalMap* m : {&copy, &moved}) {
+    const MapState b = m->ExportState();
+    EXPECT_EQ(b.receptors.size(), a.receptors.size());
+    EXPECT_EQ(b.edges.size(), a.edges.size());
+    EXPECT_EQ(b.history, a.history);
+    EXPECT_EQ(b.clock, a.clock);
+  }
 }
 
 }  // namespace
