@@ -4,7 +4,8 @@
 add_library(ratem_common INTERFACE)
 target_include_directories(ratem_common INTERFACE ${PROJECT_SOURCE_DIR}/libratem)
 target_sources(ratem_common INTERFACE FILE_SET HEADERS BASE_DIRS ${PROJECT_SOURCE_DIR}/libratem
-               FILES common/names.h common/options_error.h common/samples.h common/time.h)
+               FILES common/names.h common/option_table.h common/options_error.h common/samples.h
+                     common/time.h)
 target_link_libraries(ratem_common INTERFACE Eigen3::Eigen)
 
 # Range scans: beam geometry, preparation, correlative matching with its
@@ -63,6 +64,7 @@ add_library(ratem_config STATIC
   config/schema.h
   config/command_line.cc
   config/command_line.h
+  config/option_binding.h
   config/algorithm_config.cc
   config/algorithm_config.h
   config/world_config.cc

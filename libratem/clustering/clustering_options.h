@@ -5,6 +5,8 @@
 #include <string>
 #include <string_view>
 
+#include "common/option_table.h"
+
 namespace ratem::clustering {
 
 // How the cells are searched for the one closest to a sample (docs/design.md E7).
@@ -103,7 +105,14 @@ struct ClusteringOptions {
 // Whether `options` set the beam geometry (all three keys).
 bool HasGeometry(const ClusteringOptions& options);
 
-// Returns normally if every parameter is in its range; otherwise throws
+// The keys of section [clustering], one per option (the precision_auto and
+// match_inliers_auto flags are the "auto" of their keys), in the order of the
+// snapshot fingerprint: the one declaration of each option's key, range, help
+// and fingerprint rule (common/option_table.h).
+OptionTable<ClusteringOptions> ClusteringOptionTable();
+
+// Returns normally if every parameter is in its range (the table's) and the
+// ranges that depend on other parameters hold; otherwise throws
 // ratem::OptionsError naming the parameter, e.g. "clustering.precision".
 void Validate(const ClusteringOptions& options);
 
@@ -119,6 +128,9 @@ std::string FeaturesChoices();
 
 // The config spelling of `search`: "partial" or "exact".
 const char* SearchName(Search search);
+
+// Every spelling, quoted, for messages: "\"partial\" or \"exact\"".
+std::string SearchChoices();
 
 // The search mode spelled `name` ("partial" or "exact"); nullopt for any other string.
 std::optional<Search> ParseSearch(std::string_view name);

@@ -1,5 +1,6 @@
 #pragma once
 
+#include "common/option_table.h"
 #include "common/time.h"
 
 namespace ratem::mapping {
@@ -93,7 +94,13 @@ double Phi(double x);
 // The inverse of Phi on [0, 1).
 double PhiInverse(double y);
 
-// Checks every parameter and the combinations the paper requires: c_a > 1,
+// The keys of sections [mapping] and [fusion], one per option, in the order
+// of the snapshot fingerprint: the one declaration of each option's key,
+// range, help and fingerprint rule (common/option_table.h).
+OptionTable<MappingOptions> MappingOptionTable();
+OptionTable<FusionOptions> FusionOptionTable();
+
+// Checks every parameter against its table range, and the combinations the paper requires: c_a > 1,
 // alpha_low > phi(c_a * epsilon), alpha_low < alpha_high < 1, and
 // c_l < PhiInverse(alpha_high) / c_a - epsilon (E14: cross-edge support alone
 // never recognises an event). Throws OptionsError naming the parameter.

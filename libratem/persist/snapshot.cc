@@ -30,34 +30,6 @@ constexpr std::string_view kMagic = "RATEMSNP";
 constexpr std::size_t kHeaderSize = 8 + 4 + 8;
 constexpr std::size_t kTrailerSize = 4;
 
-// The parameters in their fixed order, as ParametersFingerprint lists them.
-class ParameterList {
- public:
-  void Add(std::string_view key, double value) {
-    std::array<char, 64> buffer{};
-    const auto result = std::to_chars(buffer.data(), buffer.data() + buffer.size(), value);
-    Line(key,
-         std::string_view(buffer.data(), static_cast<std::size_t>(result.ptr - buffer.data())));
-  }
-  void Add(std::string_view key, int value) { Line(key, std::to_string(value)); }
-  void Add(std::string_view key, bool value) { Line(key, value ? "true" : "false"); }
-  void AddText(std::string_view key, std::string_view value) { Line(key, value); }
-  void Add(std::string_view key, clustering::Search value) {
-    Line(key, clustering::SearchName(value));
-  }
-  // A value the hash leaves out (Parameter::implied).
-  void AddImplied(std::string_view key, std::string_view value) {
-    parameters_.push_back(Parameter{std::string(key), std::string(value), true});
-  }
-  std::vector<Parameter> Take() { return std::move(parameters_); }
-
- private:
-  void Line(std::string_view key, std::string_view value) {
-    parameters_.push_back(Parameter{std::string(key), std::string(value), false});
-  }
-  std::vector<Parameter> parameters_;
-};
-
 // CRC-32 (IEEE 802.3, as gzip and PNG) of the payload: zlib's.
 std::uint32_t Crc32(const std::uint8_t* data, std::size_t size) {
   uLong crc = ::crc32(0L, Z_NULL, 0);
@@ -555,141 +527,16 @@ std::uint64_t HashParameters(const std::vector<Parameter>& parameters) {
 }
 
 Fingerprint ParametersFingerprint(const node::NodeOptions& options, std::uint32_t format) {
-  ParameterList text;
-  // Parameters that format 1 did not know are left out of its fingerprint:
-  // a format-1 snapshot was learned with them at no value at all.
-  const bool v2 = format >= 2;
-  const bool v3 = format >= 3;
-  // Structured bindings name every member: a new option fails to compile here
-  // until it is added to the fingerprint.
-  {
-    const auto& [alpha0, lambda, precision, epsilon, neighbours, h_alpha, h_edge, t_edge, search,
-                 hysteresis, alpha_min, max_cells, features, feature_bins, feature_range,
-                 scan_fov_deg, precision_auto, auto_samples, auto_factor, place_radius_m,
-                 match_window_m, match_window_deg, match_inliers, match_inliers_auto,
-                 match_auto_scans, match_auto_factor, match_free_space, match_ambiguity,
-                 match_candidates, match_cache, scan_first_angle_deg, scan_increment_deg,
-                 scan_max_range_m, foreground_margin_m, foreground_adopt_samples] =
-        options.clustering;
-    text.Add("clustering.alpha0", alpha0);
-    text.Add("clustering.lambda", lambda);
-    // "auto" chose p when it learned; the chosen value is in the state.
-    if (precision_auto)
-      text.AddText("clustering.precision", "auto");
-    else
-      text.Add("clustering.precision", precision);
-    text.Add("clustering.epsilon", epsilon);
-    text.Add("clustering.neighbours", neighbours);
-    text.Add("clustering.h_alpha", h_alpha);
-    text.Add("clustering.h_edge", h_edge);
-    text.Add("clustering.t_edge", t_edge);
-    text.Add("clustering.search", search);
-    text.Add("clustering.hysteresis", hysteresis);
-    if (v2)
-      text.Add("clustering.alpha_min", alpha_min);
-    static_cast<void>(max_cells);  // a budget, as the map's below
-    // Format 4 brought the front end and "auto". Before it every snapshot was
-    // learned on raw samples at a fixed p; such options keep the format-3
-    // fingerprint, so that a format-3 file still loads.
-    if (features == clustering::Features::kRaw) {
-      text.AddImplied("clustering.features", clustering::FeaturesName(features));
-    } else {
-      text.AddText("clustering.features", clustering::FeaturesName(features));
-      text.Add("clustering.feature_bins", feature_bins);
-      const bool pairs = features == clustering::Features::kPairs ||
-                         features == clustering::Features::kSignedPairs;
-      if (features == clustering::Features::kHistogram || pairs)
-        text.Add("clustering.feature_range", feature_range);
-      // Added after pairs first shipped at 180 degrees: that value keeps the
-      // fingerprint it had, so snapshots learned then still load.
-      if (pairs && scan_fov_deg != 180.0)
-        text.Add("clustering.scan_fov_deg", scan_fov_deg);
-      else if (pairs)
-        text.AddImplied("clustering.scan_fov_deg", "180");
-    }
-    if (precision_auto) {
-      text.Add("clustering.auto_samples", auto_samples);
-      text.Add("clustering.auto_factor", auto_factor);
-    }
-    // Format 5 brought scan_match and foreground; the keys exist only for them.
-    if (features == clustering::Features::kScanMatch) {
-      text.Add("clustering.place_radius_m", place_radius_m);
-      text.Add("clustering.match_window_m", match_window_m);
-      text.Add("clustering.match_window_deg", match_window_deg);
-      if (match_inliers_auto) {
-        text.AddText("clustering.match_inliers", "auto");
-        text.Add("clustering.match_auto_scans", match_auto_scans);
-        text.Add("clustering.match_auto_factor", match_auto_factor);
-      } else {
-        text.Add("clustering.match_inliers", match_inliers);
-      }
-      text.Add("clustering.match_free_space", match_free_space);
-      text.Add("clustering.match_ambiguity", match_ambiguity);
-      text.Add("clustering.match_candidates", match_candidates);
-    }
-    static_cast<void>(match_cache);  // a budget of search structures, rebuilt on demand
-    if (features == clustering::Features::kForeground) {
-      text.Add("clustering.foreground_margin_m", foreground_margin_m);
-      text.Add("clustering.foreground_adopt_samples", foreground_adopt_samples);
-    }
-    // The keyframes carry their geometry; a configured one must equal them.
-    if (clustering::HasGeometry(options.clustering)) {
-      text.Add("clustering.scan_first_angle_deg", scan_first_angle_deg);
-      text.Add("clustering.scan_increment_deg", scan_increment_deg);
-      text.Add("clustering.scan_max_range_m", scan_max_range_m);
-    } else if (features == clustering::Features::kScanMatch ||
-               features == clustering::Features::kForeground) {
-      // Each sample carries its geometry.
-      text.AddImplied("clustering.scan_first_angle_deg", "unset");
-      text.AddImplied("clustering.scan_increment_deg", "unset");
-      text.AddImplied("clustering.scan_max_range_m", "unset");
-    }
-  }
-  {
-    const auto& [c_a, epsilon, alpha_high, alpha_low, lambda0, c_lambda, lambda_min, c_d, t_pmax_s,
-                 sigma0_factor, c_t, tau_min, tau_max, predict_strongest_wave, predict_fallback,
-                 repair_chains, edge_min_weight, max_receptors, max_edges, consolidate,
-                 context_depth, forecast_practice] = options.mapping;
-    text.Add("mapping.c_a", c_a);
-    text.Add("mapping.epsilon", epsilon);
-    text.Add("mapping.alpha_high", alpha_high);
-    text.Add("mapping.alpha_low", alpha_low);
-    text.Add("mapping.lambda0", lambda0);
-    text.Add("mapping.c_lambda", c_lambda);
-    text.Add("mapping.lambda_min", lambda_min);
-    text.Add("mapping.c_d", c_d);
-    text.Add("mapping.t_pmax_s", t_pmax_s);
-    text.Add("mapping.sigma0_factor", sigma0_factor);
-    text.Add("mapping.c_t", c_t);
-    if (v2) {
-      text.Add("mapping.tau_min", tau_min);
-      text.Add("mapping.tau_max", tau_max);
-    }
-    text.Add("mapping.predict_strongest_wave", predict_strongest_wave);
-    if (v2)
-      text.Add("mapping.predict_fallback", predict_fallback);
-    text.Add("mapping.repair_chains", repair_chains);
-    if (v2) {
-      text.Add("mapping.edge_min_weight", edge_min_weight);
-      text.Add("mapping.consolidate", consolidate);
-    }
-    if (v3)
-      text.Add("mapping.context_depth", context_depth);
-    // The budgets bound the map; they do not change what it learned. A map
-    // restored above a smaller budget is evicted down at its next event.
-    static_cast<void>(max_receptors);
-    static_cast<void>(max_edges);
-    // The forecast reads the map and changes nothing in it.
-    static_cast<void>(forecast_practice);
-  }
-  {
-    const auto& [c_l, c_m, max_modalities] = options.fusion;
-    text.Add("fusion.c_l", c_l);
-    text.Add("fusion.c_m", c_m);
-    static_cast<void>(max_modalities);
-  }
+  // The keys, their order, and when each enters are the option tables'.
+  std::vector<FingerprintLine> lines;
+  FingerprintOf(clustering::ClusteringOptionTable(), options.clustering, format, lines);
+  FingerprintOf(mapping::MappingOptionTable(), options.mapping, format, lines);
+  FingerprintOf(mapping::FusionOptionTable(), options.fusion, format, lines);
   Fingerprint fingerprint;
-  fingerprint.parameters = text.Take();
+  fingerprint.parameters.reserve(lines.size());
+  for (FingerprintLine& line : lines)
+    fingerprint.parameters.push_back(
+        Parameter{std::move(line.key), std::move(line.value), line.implied});
   fingerprint.hash = HashParameters(fingerprint.parameters);
   return fingerprint;
 }
