@@ -1,5 +1,5 @@
 add_executable(ratem-sim ratem-sim/main.cc)
-target_link_libraries(ratem-sim PRIVATE ratem_tools ratem_sim ratem_io ratem_config CLI11::CLI11
+target_link_libraries(ratem-sim PRIVATE ratem_tools ratem_sim ratem_sim_config ratem_io CLI11::CLI11
                       ratem_warnings)
 install(TARGETS ratem-sim RUNTIME DESTINATION bin)
 
@@ -56,7 +56,7 @@ target_link_libraries(ratem-record PRIVATE ratem_tools ratem_net CLI11::CLI11 Bo
 install(TARGETS ratem-record RUNTIME DESTINATION bin)
 
 add_executable(ratem-world ratem-world/main.cc)
-target_link_libraries(ratem-world PRIVATE ratem_tools ratem_world ratem_config ratem_io ratem_net CLI11::CLI11 Boost::headers
+target_link_libraries(ratem-world PRIVATE ratem_tools ratem_world ratem_world_config ratem_io ratem_net CLI11::CLI11 Boost::headers
                       ratem_warnings)
 install(TARGETS ratem-world RUNTIME DESTINATION bin)
 

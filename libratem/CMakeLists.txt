@@ -66,10 +66,8 @@ add_library(ratem_config STATIC
   config/command_line.h
   config/option_binding.h
   config/algorithm_config.cc
-  config/algorithm_config.h
-  config/world_config.cc
-  config/world_config.h)
-target_link_libraries(ratem_config PUBLIC ratem_clustering ratem_mapping ratem_sim ratem_world CLI11::CLI11
+  config/algorithm_config.h)
+target_link_libraries(ratem_config PUBLIC ratem_clustering ratem_mapping CLI11::CLI11
                       PRIVATE tomlplusplus::tomlplusplus ratem_warnings)
 
 add_library(ratem_sim STATIC
@@ -80,6 +78,12 @@ add_library(ratem_sim STATIC
   sim/simulator.cc
   sim/simulator.h)
 target_link_libraries(ratem_sim PUBLIC ratem_node PRIVATE ratem_warnings)
+
+# The [scenario] keys of ratem-sim.
+add_library(ratem_sim_config STATIC
+  sim/scenario_config.cc
+  sim/scenario_config.h)
+target_link_libraries(ratem_sim_config PUBLIC ratem_sim ratem_config PRIVATE ratem_warnings)
 
 find_package(ZLIB REQUIRED)
 # The wire protocol and membership, pure: the codec, the datagram log,
@@ -133,6 +137,12 @@ add_library(ratem_world STATIC
   world/world.cc
   world/world.h)
 target_link_libraries(ratem_world PUBLIC ratem_common Eigen3::Eigen PRIVATE ratem_warnings)
+
+# The [world] keys of ratem-world.
+add_library(ratem_world_config STATIC
+  world/world_config.cc
+  world/world_config.h)
+target_link_libraries(ratem_world_config PUBLIC ratem_world ratem_config PRIVATE ratem_warnings)
 
 add_library(ratem_io STATIC
   io/carmen.cc

@@ -29,7 +29,7 @@ ratem_test(metrics_test SOURCES metrics/prediction_score_test.cc metrics/evaluat
 ratem_test(node_test SOURCES node/modality_node_test.cc LIBS ratem_node)
 ratem_test(config_test SOURCES config/config_file_test.cc config/schema_test.cc
            config/command_line_test.cc config/shipped_configs_test.cc config/world_config_test.cc
-           LIBS ratem_config)
+           LIBS ratem_config ratem_world_config ratem_sim_config)
 ratem_test(sim_test SOURCES sim/paper_experiments_test.cc sim/robustness_test.cc sim/scenario_test.cc
            LIBS ratem_sim)
 ratem_test(ratem_sim_cli_test SOURCES daemons/ratem_sim_cli_test.cc LIBS ratem_common

@@ -19,11 +19,11 @@
 #include "config/algorithm_config.h"
 #include "config/command_line.h"
 #include "config/schema.h"
-#include "config/world_config.h"
 #include "io/carmen.h"
 #include "io/csv.h"
 #include "io/events_csv.h"
 #include "io/samples_csv.h"
+#include "sim/scenario_config.h"
 #ifdef RATEM_HAVE_ROS
 #include "io/rosbag_scans.h"
 #endif

@@ -37,7 +37,6 @@
 #include "cli_checks.h"
 #include "config/command_line.h"
 #include "config/schema.h"
-#include "config/world_config.h"
 #include "datagram_sender.h"
 #include "io/csv_writer.h"
 #include "io/samples_csv.h"
@@ -47,6 +46,7 @@
 #include "session_keys.h"
 #include "udp_route.h"
 #include "world/world.h"
+#include "world/world_config.h"
 
 namespace {
 

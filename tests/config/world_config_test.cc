@@ -1,10 +1,12 @@
 // The [world] and [scenario] keys: a file and the command line reach the
 // options, a bad value names its key, and the defaults are the options'.
-#include "config/world_config.h"
+#include "world/world_config.h"
 
 #include <gtest/gtest.h>
 
 #include <string>
+
+#include "sim/scenario_config.h"
 
 namespace ratem::config {
 namespace {

@@ -1,7 +1,6 @@
 #pragma once
 
 #include "config/schema.h"
-#include "sim/scenario.h"
 #include "world/world.h"
 
 namespace ratem::config {
@@ -10,9 +9,5 @@ namespace ratem::config {
 // checked by world::Validate as it is assigned, so that a bad one names its
 // key (and the file and line).
 void BindWorldOptions(Schema& schema, world::WorldOptions* options);
-
-// Binds the keys of section [scenario] to the fields of `options`, checked by
-// sim::Validate as they are assigned.
-void BindScenarioOptions(Schema& schema, sim::ScenarioOptions* options);
 
 }  // namespace ratem::config
