@@ -45,7 +45,7 @@ ratem_test(net_sim_test SOURCES net/memory_transport_test.cc net/membership_test
            PkgConfig::SODIUM)
 ratem_test(persist_test SOURCES persist/snapshot_test.cc LIBS ratem_persist ratem_world)
 ratem_test(options_test SOURCES config/fingerprint_golden_test.cc config/option_tables_test.cc
-           LIBS ratem_config ratem_persist)
+           config/daemon_options_test.cc LIBS ratem_config ratem_persist ratemd_core)
 ratem_test(daemon_unit_test SOURCES daemons/peers_test.cc daemons/daemon_stop_test.cc
            LIBS ratemd_core)
 # The daemon tests run their daemons and feeders under SCHED_FIFO and measure

@@ -9,11 +9,14 @@
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
+#include <iterator>
 #include <optional>
 #include <stdexcept>
 
+#include "common/option_table.h"
 #include "common/options_error.h"
 #include "config/algorithm_config.h"
+#include "config/option_binding.h"
 #include "net/codec.h"
 #include "net/identity.h"
 
@@ -63,121 +66,203 @@ void RequireKeyOffLoopback(const std::string& key, const std::string& value,
   }
 }
 
+// The daemon's own keys, one table per section; the node's and the
+// algorithm's keys are bound beside them (BindDaemonOptions). Ranges that
+// depend on other keys, addresses and the session modes stay in Validate.
+// None enters the snapshot fingerprint.
+using Net = NetOptions;
+const OptionSpec<Net> kNet[] = {
+    {"net.listen", StringField<Net>{&Net::listen}, Range::Any(),
+     "host:port where peer datagrams arrive", nullptr},
+    {"net.peers", StringListField<Net>{&Net::peers}, Range::Any(),
+     "host:port of peers to greet on start (flag may repeat)", nullptr},
+    {"net.multicast", StringField<Net>{&Net::multicast}, Range::Any(),
+     "group:port for discovery; empty: none", nullptr},
+    {"net.interface", StringField<Net>{&Net::interface}, Range::Any(),
+     "IPv4 address of the interface for multicast", nullptr},
+    {"net.heartbeat_ms", IntField<Net>{&Net::heartbeat_ms}, Range::Closed(10, 60000),
+     "milliseconds between heartbeats", nullptr},
+    {"net.peer_timeout_ms", IntField<Net>{&Net::peer_timeout_ms}, Range::Any(),
+     "a peer not heard for this many milliseconds is not alive; above net.heartbeat_ms", nullptr},
+    {"net.key_file", StringField<Net>{&Net::key_file}, Range::Any(),
+     "file of the peers' shared 32-byte key (ratemctl keygen): sessions under it; instead of "
+     "net.peer_keys; neither: no authentication, loopback only",
+     nullptr},
+    {"net.peer_keys", StringListField<Net>{&Net::peer_keys}, Range::Any(),
+     "public identity files of the peers (ratemctl keygen --identity); sessions under "
+     "identity.key_file; instead of net.key_file",
+     nullptr},
+    {"net.allow_unauthenticated", BoolField<Net>{&Net::allow_unauthenticated}, Range::Any(),
+     "without net.peer_keys or net.key_file, allow a listen or multicast address off loopback",
+     nullptr},
+    {"net.max_peers", IntField<Net>{&Net::max_peers}, Range::Closed(1, 4096),
+     "peers kept, alive or not", nullptr},
+    {"net.max_candidates", IntField<Net>{&Net::max_candidates}, Range::Closed(0, 4096),
+     "addresses learned from Hellos still to greet", nullptr},
+    {"net.candidate_tries", IntField<Net>{&Net::candidate_tries}, Range::Closed(1, 100),
+     "greetings of a learned address before giving up", nullptr},
+    {"net.forget_after_s", FloatField<Net>{&Net::forget_after_s}, Range::Any(),
+     "a peer not alive for this many seconds is forgotten; at least net.peer_timeout_ms", nullptr},
+};
+
+using Status = StatusOptions;
+const OptionSpec<Status> kStatus[] = {
+    {"status.listen", StringField<Status>{&Status::listen}, Range::Any(),
+     "host:port of the status port", nullptr},
+    {"status.rate_hz", FloatField<Status>{&Status::rate_hz}, Range::Closed(1, 100000),
+     "status replies per second per source address (bursts of as many)", nullptr},
+    {"status.max_sources", IntField<Status>{&Status::max_sources}, Range::Closed(1, 65536),
+     "source addresses the status rate limit tracks", nullptr},
+    {"status.max_replies_hz", FloatField<Status>{&Status::max_replies_hz}, Range::Closed(1, 100000),
+     "status replies per second over all sources together (bursts of as many)", nullptr},
+};
+
+using Input = InputOptions;
+const OptionSpec<Input> kInput[] = {
+    {"input.listen", StringField<Input>{&Input::listen}, Range::Any(),
+     "host:port of the sensor port", nullptr},
+    {"input.use_sample_time", BoolField<Input>{&Input::use_sample_time}, Range::Any(),
+     "date inputs by their own timestamp t_s instead of on arrival", nullptr},
+    {"input.deadline_us", IntField<Input>{&Input::deadline_us}, Range::Above(0),
+     "microseconds; an input processed slower is a deadline miss", nullptr},
+    {"input.key_file", StringField<Input>{&Input::key_file}, Range::Any(),
+     "file of the sensor port's shared 32-byte key: sessions under it; instead of "
+     "input.sensor_keys; neither: no authentication, loopback only",
+     nullptr},
+    {"input.sensor_keys", StringListField<Input>{&Input::sensor_keys}, Range::Any(),
+     "public identity files of the feeders; instead of input.key_file", nullptr},
+    {"input.allow_unauthenticated", BoolField<Input>{&Input::allow_unauthenticated}, Range::Any(),
+     "without input.sensor_keys or input.key_file, allow a listen address off loopback", nullptr},
+    {"input.max_skew_s", FloatField<Input>{&Input::max_skew_s}, Range::Above(0),
+     "an input or activation time further than this from the clock (with sample time: from "
+     "where the last 32 inputs put the sample clock) is refused",
+     nullptr},
+    {"input.max_senders", IntField<Input>{&Input::max_senders}, Range::Closed(1, 1024),
+     "senders on the sensor port with a replay window each", nullptr},
+};
+
+using Output = OutputOptions;
+const OptionSpec<Output> kOutput[] = {
+    {"output.to", StringListField<Output>{&Output::to}, Range::Any(),
+     "host:port of a consumer of the results, one datagram per event (flag may repeat)", nullptr},
+    {"output.multicast", StringField<Output>{&Output::multicast}, Range::Any(),
+     "group:port for the results; empty: none", nullptr},
+    {"output.interface", StringField<Output>{&Output::interface}, Range::Any(),
+     "IPv4 address of the interface for output.multicast", nullptr},
+    {"output.ttl", IntField<Output>{&Output::ttl}, Range::Closed(0, 32),
+     "multicast TTL of the results", nullptr},
+    {"output.key_file", StringField<Output>{&Output::key_file}, Range::Any(),
+     "file of a 32-byte key: results travel in sessions under it (ratemctl listen --key-file); "
+     "empty: none",
+     nullptr},
+    {"output.listener_keys", StringListField<Output>{&Output::listener_keys}, Range::Any(),
+     "public identity files of the listeners of output.to; instead of output.key_file", nullptr},
+};
+
+using Identity = IdentityOptions;
+const OptionSpec<Identity> kIdentity[] = {
+    {"identity.key_file", StringField<Identity>{&Identity::key_file}, Range::Any(),
+     "this daemon's secret identity file, named node.name (ratemctl keygen --identity); written "
+     "at first start when relative and missing",
+     nullptr},
+};
+
+using Session = SessionTuning;
+const OptionSpec<Session> kSession[] = {
+    {"session.rekey_after_s", FloatField<Session>{&Session::rekey_after_s},
+     Range::Closed(1, 86400, "seconds"),
+     "seconds after which the initiator of a session starts a new one", nullptr},
+    {"session.reject_after_s", FloatField<Session>{&Session::reject_after_s},
+     Range::Closed(1, 172800, "seconds"),
+     "seconds after which a session is used no longer, above session.rekey_after_s", nullptr},
+    {"session.handshake_rate_hz", FloatField<Session>{&Session::handshake_rate_hz},
+     Range::Closed(1, 100000),
+     "handshakes checked per second over all sources; beyond half of it a cookie is asked",
+     nullptr},
+    {"session.max_clock_skew_s", FloatField<Session>{&Session::max_clock_skew_s},
+     Range::Closed(1, 31622400, "seconds"),
+     "a handshake whose wall clock is further than this from ours is refused", nullptr},
+};
+
+using Snapshot = SnapshotOptions;
+const OptionSpec<Snapshot> kSnapshot[] = {
+    {"snapshot.path", StringField<Snapshot>{&Snapshot::path}, Range::Any(),
+     "file of the learned map; empty: no persistence", nullptr},
+    {"snapshot.interval_s", FloatField<Snapshot>{&Snapshot::interval_s},
+     Range::AtLeast(0, "seconds"), "seconds between snapshots; 0: only on clean stop", nullptr},
+};
+
+using Realtime = RealtimeOptions;
+const OptionSpec<Realtime> kRealtime[] = {
+    {"realtime.priority", IntField<Realtime>{&Realtime::priority}, Range::Closed(0, 99),
+     "SCHED_FIFO priority; 0: off", nullptr},
+    {"realtime.cpu", IntField<Realtime>{&Realtime::cpu}, Range::AtLeast(-1),
+     "CPU to pin the loop to; -1: none", nullptr},
+    {"realtime.mlockall", BoolField<Realtime>{&Realtime::mlockall}, Range::Any(),
+     "lock all memory (mlockall)", nullptr},
+};
+
+// Names every member, so that a new one fails to compile here until its
+// table (and this list) has it.
+[[maybe_unused]] void EveryMemberIsInATable(const DaemonOptions& o) {
+  [[maybe_unused]] const auto& [node, net, status, input, output, identity, session, snapshot,
+                                realtime] = o;
+  [[maybe_unused]] const auto& [n1, n2, n3, n4, n5, n6, n7, n8, n9, n10, n11, n12, n13] = o.net;
+  static_assert(std::size(kNet) == 13);
+  [[maybe_unused]] const auto& [s1, s2, s3, s4] = o.status;
+  static_assert(std::size(kStatus) == 4);
+  [[maybe_unused]] const auto& [i1, i2, i3, i4, i5, i6, i7, i8] = o.input;
+  static_assert(std::size(kInput) == 8);
+  [[maybe_unused]] const auto& [o1, o2, o3, o4, o5, o6] = o.output;
+  static_assert(std::size(kOutput) == 6);
+  [[maybe_unused]] const auto& [d1] = o.identity;
+  static_assert(std::size(kIdentity) == 1);
+  [[maybe_unused]] const auto& [t1, t2, t3, t4] = o.session;
+  static_assert(std::size(kSession) == 4);
+  [[maybe_unused]] const auto& [p1, p2] = o.snapshot;
+  static_assert(std::size(kSnapshot) == 2);
+  [[maybe_unused]] const auto& [r1, r2, r3] = o.realtime;
+  static_assert(std::size(kRealtime) == 3);
+}
+
 }  // namespace
 
 void BindDaemonOptions(config::Schema& s, DaemonOptions* o) {
   s.Bind("node.name", &o->node.name, "modality name, unique among the peers ([A-Za-z0-9_.-])");
   BindSize(s, "node.h_window", &o->node.h_window, "local events in the window of H");
   BindSize(s, "node.warmup", &o->node.warmup, "first local events not scored");
-  s.Bind("net.listen", &o->net.listen, "host:port where peer datagrams arrive");
-  s.Bind("net.peers", &o->net.peers, "host:port of peers to greet on start (flag may repeat)");
-  s.Bind("net.multicast", &o->net.multicast, "group:port for discovery; empty: none");
-  s.Bind("net.interface", &o->net.interface, "IPv4 address of the interface for multicast");
-  s.Bind("net.heartbeat_ms", &o->net.heartbeat_ms, "milliseconds between heartbeats");
-  s.Bind("net.peer_timeout_ms", &o->net.peer_timeout_ms,
-         "a peer not heard for this many milliseconds is not alive");
-  s.Bind("net.key_file", &o->net.key_file,
-         "file of the peers' shared 32-byte key (ratemctl keygen): sessions under it; instead of "
-         "net.peer_keys; neither: no authentication, loopback only");
-  s.Bind("net.peer_keys", &o->net.peer_keys,
-         "public identity files of the peers (ratemctl keygen --identity); sessions under "
-         "identity.key_file; instead of net.key_file");
-  s.Bind("net.allow_unauthenticated", &o->net.allow_unauthenticated,
-         "without net.peer_keys or net.key_file, allow a listen or multicast address off loopback");
-  s.Bind("net.max_peers", &o->net.max_peers, "peers kept, alive or not, 1..4096");
-  s.Bind("net.max_candidates", &o->net.max_candidates,
-         "addresses learned from Hellos still to greet, 0..4096");
-  s.Bind("net.candidate_tries", &o->net.candidate_tries,
-         "greetings of a learned address before giving up, 1..100");
-  s.Bind("net.forget_after_s", &o->net.forget_after_s,
-         "a peer not alive for this many seconds is forgotten");
-  s.Bind("status.listen", &o->status.listen, "host:port of the status port");
-  s.Bind("status.rate_hz", &o->status.rate_hz,
-         "status replies per second per source address (bursts of as many)");
-  s.Bind("status.max_sources", &o->status.max_sources,
-         "source addresses the status rate limit tracks, 1..65536");
-  s.Bind("status.max_replies_hz", &o->status.max_replies_hz,
-         "status replies per second over all sources together (bursts of as many), 1..100000");
-  s.Bind("input.listen", &o->input.listen, "host:port of the sensor port");
-  s.Bind("input.use_sample_time", &o->input.use_sample_time,
-         "date inputs by their own timestamp t_s instead of on arrival");
-  s.Bind("input.deadline_us", &o->input.deadline_us,
-         "microseconds; an input processed slower is a deadline miss");
-  s.Bind("input.key_file", &o->input.key_file,
-         "file of the sensor port's shared 32-byte key: sessions under it; instead of "
-         "input.sensor_keys; neither: no authentication, loopback only");
-  s.Bind("input.sensor_keys", &o->input.sensor_keys,
-         "public identity files of the feeders; instead of input.key_file");
-  s.Bind("input.allow_unauthenticated", &o->input.allow_unauthenticated,
-         "without input.sensor_keys or input.key_file, allow a listen address off loopback");
-  s.Bind("input.max_skew_s", &o->input.max_skew_s,
-         "an input or activation time further than this from the clock (with sample time: from "
-         "where the last 32 inputs put the sample clock) is refused");
-  s.Bind("input.max_senders", &o->input.max_senders,
-         "senders on the sensor port with a replay window each, 1..1024");
-  s.Bind("output.to", &o->output.to,
-         "host:port of a consumer of the results, one datagram per event (flag may repeat)");
-  s.Bind("output.multicast", &o->output.multicast, "group:port for the results; empty: none");
-  s.Bind("output.interface", &o->output.interface,
-         "IPv4 address of the interface for output.multicast");
-  s.Bind("output.ttl", &o->output.ttl, "multicast TTL of the results, 0..32");
-  s.Bind("output.key_file", &o->output.key_file,
-         "file of a 32-byte key: results travel in sessions under it (ratemctl listen "
-         "--key-file); empty: none");
-  s.Bind("output.listener_keys", &o->output.listener_keys,
-         "public identity files of the listeners of output.to; instead of output.key_file");
-  s.Bind("identity.key_file", &o->identity.key_file,
-         "this daemon's secret identity file, named node.name (ratemctl keygen --identity); "
-         "written at first start when relative and missing");
-  s.Bind("session.rekey_after_s", &o->session.rekey_after_s,
-         "seconds after which the initiator of a session starts a new one, 1..86400");
-  s.Bind("session.reject_after_s", &o->session.reject_after_s,
-         "seconds after which a session is used no longer, above session.rekey_after_s");
-  s.Bind("session.handshake_rate_hz", &o->session.handshake_rate_hz,
-         "handshakes checked per second over all sources; beyond half of it a cookie is asked");
-  s.Bind("session.max_clock_skew_s", &o->session.max_clock_skew_s,
-         "a handshake whose wall clock is further than this from ours is refused");
+  config::BindOptions(s, OptionTable<Net>(kNet), &o->net);
+  config::BindOptions(s, OptionTable<Status>(kStatus), &o->status);
+  config::BindOptions(s, OptionTable<Input>(kInput), &o->input);
+  config::BindOptions(s, OptionTable<Output>(kOutput), &o->output);
+  config::BindOptions(s, OptionTable<Identity>(kIdentity), &o->identity);
+  config::BindOptions(s, OptionTable<Session>(kSession), &o->session);
   config::BindClusteringOptions(s, &o->node.clustering);
   config::BindMappingOptions(s, &o->node.mapping, &o->node.fusion);
-  s.Bind("snapshot.path", &o->snapshot.path, "file of the learned map; empty: no persistence");
-  s.Bind("snapshot.interval_s", &o->snapshot.interval_s,
-         "seconds between snapshots; 0: only on clean stop");
-  s.Bind("realtime.priority", &o->realtime.priority, "SCHED_FIFO priority 1..99; 0: off");
-  s.Bind("realtime.cpu", &o->realtime.cpu, "CPU to pin the loop to; -1: none");
-  s.Bind("realtime.mlockall", &o->realtime.mlockall, "lock all memory (mlockall)");
+  config::BindOptions(s, OptionTable<Snapshot>(kSnapshot), &o->snapshot);
+  config::BindOptions(s, OptionTable<Realtime>(kRealtime), &o->realtime);
 }
 
 void Validate(const DaemonOptions& o) {
   node::Validate(o.node);
+  ValidateRanges(OptionTable<Net>(kNet), o.net);
+  ValidateRanges(OptionTable<Status>(kStatus), o.status);
+  ValidateRanges(OptionTable<Input>(kInput), o.input);
+  ValidateRanges(OptionTable<Output>(kOutput), o.output);
+  ValidateRanges(OptionTable<Session>(kSession), o.session);
+  ValidateRanges(OptionTable<Snapshot>(kSnapshot), o.snapshot);
+  ValidateRanges(OptionTable<Realtime>(kRealtime), o.realtime);
   RequireHostPort("net.listen", o.net.listen, false);
   for (const std::string& p : o.net.peers)
     RequireHostPort("net.peers", p, false);
   RequireHostPort("net.multicast", o.net.multicast, true);
   Require(!o.net.interface.empty(), "net.interface", "must be an IPv4 address", "''");
-  Require(o.net.heartbeat_ms >= 10 && o.net.heartbeat_ms <= 60000, "net.heartbeat_ms",
-          "must lie in 10..60000", o.net.heartbeat_ms);
   Require(o.net.peer_timeout_ms > o.net.heartbeat_ms, "net.peer_timeout_ms",
           "must exceed net.heartbeat_ms", o.net.peer_timeout_ms);
-  Require(o.net.max_peers >= 1 && o.net.max_peers <= 4096, "net.max_peers", "must lie in 1..4096",
-          o.net.max_peers);
-  Require(o.net.max_candidates >= 0 && o.net.max_candidates <= 4096, "net.max_candidates",
-          "must lie in 0..4096", o.net.max_candidates);
-  Require(o.net.candidate_tries >= 1 && o.net.candidate_tries <= 100, "net.candidate_tries",
-          "must lie in 1..100", o.net.candidate_tries);
   Require(o.net.forget_after_s * 1000 >= o.net.peer_timeout_ms, "net.forget_after_s",
           "must be at least net.peer_timeout_ms", o.net.forget_after_s);
   RequireHostPort("status.listen", o.status.listen, false);
-  Require(o.status.rate_hz >= 1 && o.status.rate_hz <= 100000, "status.rate_hz",
-          "must lie in 1..100000", o.status.rate_hz);
-  Require(o.status.max_sources >= 1 && o.status.max_sources <= 65536, "status.max_sources",
-          "must lie in 1..65536", o.status.max_sources);
-  Require(o.status.max_replies_hz >= 1 && o.status.max_replies_hz <= 100000,
-          "status.max_replies_hz", "must lie in 1..100000", o.status.max_replies_hz);
   RequireHostPort("input.listen", o.input.listen, false);
-  Require(o.input.deadline_us > 0, "input.deadline_us", "must be > 0", o.input.deadline_us);
-  Require(o.input.max_skew_s > 0, "input.max_skew_s", "must be > 0", o.input.max_skew_s);
-  Require(o.input.max_senders >= 1 && o.input.max_senders <= 1024, "input.max_senders",
-          "must lie in 1..1024", o.input.max_senders);
   for (const std::string& t : o.output.to)
     RequireHostPort("output.to", t, false);
   RequireHostPort("output.multicast", o.output.multicast, true);
@@ -191,7 +276,6 @@ void Validate(const DaemonOptions& o) {
     Require(!ec && interface.is_v4(), "output.interface", "must be an IPv4 address",
             "'" + o.output.interface + "'");
   }
-  Require(o.output.ttl >= 0 && o.output.ttl <= 32, "output.ttl", "must lie in 0..32", o.output.ttl);
   // Sessions: a shared key or identities per port, not both.
   const auto one_mode = [](const std::string& keys, const std::vector<std::string>& list,
                            const std::string& file, const std::string& file_key) {
@@ -220,15 +304,8 @@ void Validate(const DaemonOptions& o) {
           "in output.to",
           "'" + o.output.multicast + "'");
   const SessionTuning& st = o.session;
-  Require(st.rekey_after_s >= 1 && st.rekey_after_s <= 86400, "session.rekey_after_s",
-          "must lie in 1..86400", st.rekey_after_s);
-  Require(st.reject_after_s > st.rekey_after_s && st.reject_after_s <= 2 * 86400,
-          "session.reject_after_s", "must exceed session.rekey_after_s (and be at most 172800)",
-          st.reject_after_s);
-  Require(st.handshake_rate_hz >= 1 && st.handshake_rate_hz <= 100000, "session.handshake_rate_hz",
-          "must lie in 1..100000", st.handshake_rate_hz);
-  Require(st.max_clock_skew_s >= 1 && st.max_clock_skew_s <= 86400 * 366,
-          "session.max_clock_skew_s", "must lie in 1..31622400", st.max_clock_skew_s);
+  Require(st.reject_after_s > st.rekey_after_s, "session.reject_after_s",
+          "must exceed session.rekey_after_s", st.reject_after_s);
   const std::string peer_auth = peer_sessions ? "sessions" : "";
   RequireKeyOffLoopback("net.listen", o.net.listen, peer_auth, "net", o.net.allow_unauthenticated);
   if (!o.net.multicast.empty())
@@ -237,10 +314,6 @@ void Validate(const DaemonOptions& o) {
   RequireKeyOffLoopback("input.listen", o.input.listen,
                         o.input.sensor_keys.empty() && o.input.key_file.empty() ? "" : "sessions",
                         "input", o.input.allow_unauthenticated);
-  Require(o.snapshot.interval_s >= 0, "snapshot.interval_s", "must be >= 0", o.snapshot.interval_s);
-  Require(o.realtime.priority >= 0 && o.realtime.priority <= 99, "realtime.priority",
-          "must lie in 0..99", o.realtime.priority);
-  Require(o.realtime.cpu >= -1, "realtime.cpu", "must be -1 or a CPU number", o.realtime.cpu);
 }
 
 StateDir FindStateDir(const std::string& state_dir_flag) {

@@ -96,6 +96,16 @@ template <class O>
 struct BoolField {
   bool O::*member;
 };
+template <class O>
+struct StringField {
+  std::string O::*member;
+};
+// A list of strings: a file value replaces it, command-line values append
+// after the first (Schema::Bind).
+template <class O>
+struct StringListField {
+  std::vector<std::string> O::*member;
+};
 // An enum spelled by names: `name` spells the field's value (nullptr for a
 // value no name has), `parse` sets it from a name and says whether it knew
 // the name, `choices` lists the names for messages.
@@ -118,8 +128,9 @@ struct OptionalFloatField {
 };
 
 template <class O>
-using OptionField = std::variant<FloatField<O>, IntField<O>, BoolField<O>, ChoiceField<O>,
-                                 FloatOrAutoField<O>, OptionalFloatField<O>>;
+using OptionField =
+    std::variant<FloatField<O>, IntField<O>, BoolField<O>, StringField<O>, StringListField<O>,
+                 ChoiceField<O>, FloatOrAutoField<O>, OptionalFloatField<O>>;
 
 // How a parameter enters the snapshot fingerprint under some options.
 enum class Enters {
@@ -166,6 +177,13 @@ std::string ValueText(const OptionSpec<O>& spec, const O& options) {
     std::string operator()(const FloatField<O>& f) const { return ShortestText(o.*f.member); }
     std::string operator()(const IntField<O>& f) const { return std::to_string(o.*f.member); }
     std::string operator()(const BoolField<O>& f) const { return o.*f.member ? "true" : "false"; }
+    std::string operator()(const StringField<O>& f) const { return o.*f.member; }
+    std::string operator()(const StringListField<O>& f) const {
+      std::string text;
+      for (const std::string& item : o.*f.member)
+        text += (text.empty() ? "" : ",") + item;
+      return text;
+    }
     std::string operator()(const ChoiceField<O>& f) const {
       const char* name = f.name(o);
       return name == nullptr ? "unknown" : name;
@@ -200,6 +218,8 @@ std::string RangeProblem(const OptionSpec<O>& spec, const O& options) {
       return Check(static_cast<double>(o.*f.member));
     }
     std::string operator()(const BoolField<O>&) const { return ""; }
+    std::string operator()(const StringField<O>&) const { return ""; }
+    std::string operator()(const StringListField<O>&) const { return ""; }
     std::string operator()(const ChoiceField<O>& f) const {
       O copy = o;
       const char* name = f.name(o);

@@ -31,10 +31,10 @@ std::string HelpText(const OptionSpec<O>& spec) {
 
 // Binds every key of `table` to its field of `*options` (which must outlive
 // the schema), in table order: floats, integers and bools as Schema::Bind
-// does, a choice as a string of its names, a FloatOrAuto as a number or
-// "auto", an OptionalFloat as a number (default shown "unset"). Each value is
-// checked against its range as it is assigned, so that a bad one is reported
-// as "file:line: key 'x.y': must be in (0, 1] (got 2)".
+// does (strings and string lists too), a choice as a string of its names, a FloatOrAuto as a number
+// or "auto", an OptionalFloat as a number (default shown "unset"). Each value is checked against
+// its range as it is assigned, so that a bad one is reported as "file:line: key 'x.y': must be in
+// (0, 1] (got 2)".
 template <class O>
 void BindOptions(Schema& schema, OptionTable<O> table, O* options) {
   for (const OptionSpec<O>& spec : table) {
@@ -48,6 +48,8 @@ void BindOptions(Schema& schema, OptionTable<O> table, O* options) {
       void operator()(const FloatField<O>& f) const { s.Bind(key, &(o->*f.member), help); }
       void operator()(const IntField<O>& f) const { s.Bind(key, &(o->*f.member), help); }
       void operator()(const BoolField<O>& f) const { s.Bind(key, &(o->*f.member), help); }
+      void operator()(const StringField<O>& f) const { s.Bind(key, &(o->*f.member), help); }
+      void operator()(const StringListField<O>& f) const { s.Bind(key, &(o->*f.member), help); }
       void operator()(const ChoiceField<O>& f) const {
         O* target = o;
         s.BindCustom(
