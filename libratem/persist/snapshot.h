@@ -76,7 +76,9 @@ std::uint64_t HashParameters(const std::vector<Parameter>& parameters);
 
 // Every algorithm parameter, the clustering, mapping and fusion options, not
 // the name, h_window, warmup, the budgets or mapping.forecast_practice (which
-// change nothing learned), in a fixed order, and their hash
+// change nothing learned), in the order of the option tables and as their
+// fingerprint rules say (ClusteringOptionTable, MappingOptionTable,
+// FusionOptionTable), and their hash
 // (doubles in shortest round-trip form); a change of any parameter changes
 // the hash. The one source of both: SaveSnapshot stores both and LoadSnapshot
 // compares the hash and names what differs from the list. For an older
