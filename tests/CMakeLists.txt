@@ -30,7 +30,7 @@ ratem_test(metrics_test SOURCES metrics/prediction_score_test.cc metrics/evaluat
 ratem_test(node_test SOURCES node/modality_node_test.cc LIBS ratem_node)
 ratem_test(config_test SOURCES config/config_file_test.cc config/schema_test.cc
            config/command_line_test.cc config/shipped_configs_test.cc config/world_config_test.cc
-           LIBS ratem_config)
+           LIBS ratem_config ratem_world_config ratem_sim_config)
 ratem_test(sim_test SOURCES sim/paper_experiments_test.cc sim/robustness_test.cc sim/scenario_test.cc
            LIBS ratem_sim)
 ratem_test(ratem_sim_cli_test SOURCES daemons/ratem_sim_cli_test.cc LIBS ratem_common
@@ -45,6 +45,8 @@ ratem_test(net_sim_test SOURCES net/memory_transport_test.cc net/membership_test
            net/peer_node_test.cc net/partition_test.cc LIBS ratem_peer_node ratem_sim
            PkgConfig::SODIUM)
 ratem_test(persist_test SOURCES persist/snapshot_test.cc LIBS ratem_persist ratem_world)
+ratem_test(options_test SOURCES config/fingerprint_golden_test.cc config/option_tables_test.cc
+           config/daemon_options_test.cc LIBS ratem_config ratem_persist ratemd_core)
 ratem_test(daemon_unit_test SOURCES daemons/peers_test.cc daemons/daemon_stop_test.cc
            LIBS ratemd_core)
 # The daemon tests run their daemons and feeders under SCHED_FIFO and measure
