@@ -39,7 +39,7 @@ struct ClusteringOptions {
   double h_edge = 20.0;    // h_E of (12): an edge not taken halves in h_E * n_E departures; > 0
   double t_edge = 0.05;    // t_E: edges whose weight drops below it are removed; in (0, 1)
   Search search = Search::kPartial;
-  // Not in the paper (docs/design.md, "What real streams do"): the winner changes
+  // Not in the paper (docs/notes/reading.md, "What real streams do"): the winner changes
   // only when the new closest cell is closer than hysteresis times the
   // previous winner's distance. 1 = the paper's rule; in (0, 1].
   double hysteresis = 1.0;
