@@ -21,6 +21,23 @@ namespace {
 
 namespace asio = boost::asio;
 
+// Arms `timer` to call `on_expiry` after `after`; not when the wait is
+// cancelled or fails.
+template <typename Duration, typename OnExpiry>
+void Rearm(asio::steady_timer& timer, Duration after, OnExpiry on_expiry) {
+  timer.expires_after(after);
+  timer.async_wait([on_expiry](const boost::system::error_code& ec) {
+    if (!ec)
+      on_expiry();
+  });
+}
+
+// How long snapshot.interval_s is, in whole milliseconds.
+std::chrono::milliseconds SnapshotInterval(double interval_s) {
+  return std::chrono::duration_cast<std::chrono::milliseconds>(
+      std::chrono::duration<double>(interval_s));
+}
+
 // Sends `state` to systemd when NOTIFY_SOCKET is set (sd_notify(3) protocol).
 void Notify(const std::string& state) {
   const char* path = std::getenv("NOTIFY_SOCKET");
@@ -354,12 +371,8 @@ void Daemon::Start() {
   node_->Start();
   OnHeartbeatTimer();
   if (!options_.snapshot.path.empty() && options_.snapshot.interval_s > 0) {
-    snapshot_timer_.expires_after(std::chrono::duration_cast<std::chrono::milliseconds>(
-        std::chrono::duration<double>(options_.snapshot.interval_s)));
-    snapshot_timer_.async_wait([this](const boost::system::error_code& ec) {
-      if (!ec)
-        OnSnapshotTimer();
-    });
+    Rearm(snapshot_timer_, SnapshotInterval(options_.snapshot.interval_s),
+          [this] { OnSnapshotTimer(); });
   }
   if (const char* usec = std::getenv("WATCHDOG_USEC"); usec != nullptr) {
     const long long v = std::atoll(usec);
@@ -422,34 +435,23 @@ void Daemon::OnHeartbeatTimer() {
   if (!pending_keys_.empty())
     TakePendingKeys();
   node_->OnHeartbeat(clock_.Now());
-  heartbeat_timer_.expires_after(std::chrono::milliseconds(options_.net.heartbeat_ms));
-  heartbeat_timer_.async_wait([this](const boost::system::error_code& ec) {
-    if (!ec)
-      OnHeartbeatTimer();
-  });
+  Rearm(heartbeat_timer_, std::chrono::milliseconds(options_.net.heartbeat_ms),
+        [this] { OnHeartbeatTimer(); });
 }
 
 void Daemon::OnSnapshotTimer() {
   if (stopped_)
     return;
   SaveSnapshot();
-  snapshot_timer_.expires_after(std::chrono::duration_cast<std::chrono::milliseconds>(
-      std::chrono::duration<double>(options_.snapshot.interval_s)));
-  snapshot_timer_.async_wait([this](const boost::system::error_code& ec) {
-    if (!ec)
-      OnSnapshotTimer();
-  });
+  Rearm(snapshot_timer_, SnapshotInterval(options_.snapshot.interval_s),
+        [this] { OnSnapshotTimer(); });
 }
 
 void Daemon::OnWatchdogTimer() {
   if (stopped_)
     return;
   Notify("WATCHDOG=1");
-  watchdog_timer_.expires_after(watchdog_interval_);
-  watchdog_timer_.async_wait([this](const boost::system::error_code& ec) {
-    if (!ec)
-      OnWatchdogTimer();
-  });
+  Rearm(watchdog_timer_, watchdog_interval_, [this] { OnWatchdogTimer(); });
 }
 
 bool Daemon::SaveSnapshot() {
