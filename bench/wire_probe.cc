@@ -65,6 +65,19 @@ namespace {
 
 namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
+
+// The time of an Init: 8 bytes, little-endian, at bytes 72..79.
+std::uint64_t InitTime(const std::vector<std::uint8_t>& init) {
+  std::uint64_t t = 0;
+  for (int b = 7; b >= 0; --b)
+    t = (t << 8) | init[72 + static_cast<std::size_t>(b)];
+  return t;
+}
+
+void SetInitTime(std::vector<std::uint8_t>& init, std::uint64_t t) {
+  for (int b = 0; b < 8; ++b)
+    init[72 + static_cast<std::size_t>(b)] = static_cast<std::uint8_t>(t >> (8 * b));
+}
 using ratem::net::Decode;
 using ratem::net::Encode;
 using ratem::net::MakeEnvelope;
@@ -1190,20 +1203,14 @@ int SessionCosts(int repetitions, int iterations) {
     // 72..79), which costs it nothing, since the time is checked before the
     // signature. A copy under a time already taken would be refused first.
     std::vector<std::uint8_t> flood = init;
-    std::uint64_t flood_time = 0;
-    for (int b = 7; b >= 0; --b)
-      flood_time = (flood_time << 8) | init[72 + static_cast<std::size_t>(b)];
+    std::uint64_t flood_time = InitTime(init);
     // From the newest Init the attacker made (a responder took its time).
     const auto restart_flood = [&] {
       flood = attacker.from_initiator.bytes;
-      flood_time = 0;
-      for (int b = 7; b >= 0; --b)
-        flood_time = (flood_time << 8) | flood[72 + static_cast<std::size_t>(b)];
+      flood_time = InitTime(flood);
     };
     const auto next_flood = [&]() -> const std::vector<std::uint8_t>& {
-      ++flood_time;
-      for (int b = 0; b < 8; ++b)
-        flood[72 + static_cast<std::size_t>(b)] = static_cast<std::uint8_t>(flood_time >> (8 * b));
+      SetInitTime(flood, ++flood_time);
       return flood;
     };
 
@@ -1280,13 +1287,9 @@ int SessionCosts(int repetitions, int iterations) {
       // Each copy under a fresh time, with the cookie's MAC made again (a
       // BLAKE2b: what an attacker holding the cookie pays).
       const std::vector<std::uint8_t> cookie_reply = r.from_responder.bytes;
-      std::uint64_t t = 0;
-      for (int b = 7; b >= 0; --b)
-        t = (t << 8) | last[72 + static_cast<std::size_t>(b)];
+      std::uint64_t t = InitTime(last);
       const auto next_with_cookie = [&]() -> const std::vector<std::uint8_t>& {
-        ++t;
-        for (int b = 0; b < 8; ++b)
-          last[72 + static_cast<std::size_t>(b)] = static_cast<std::uint8_t>(t >> (8 * b));
+        SetInitTime(last, ++t);
         crypto_generichash(last.data() + 178, 16, last.data(), 178, cookie_reply.data() + 8, 16);
         return last;
       };
