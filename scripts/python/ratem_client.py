@@ -293,6 +293,17 @@ def _parties(name, key, identity, accept, default_name):
     return me, accepted
 
 
+def _new_sessions(parties, session_options, role: int, emit) -> Optional["rs.Sessions"]:
+    """Sessions under parties (as _session_parties returns) for one role,
+    sending through emit and logging as warnings; None when parties is
+    None."""
+    if parties is None:
+        return None
+    options = dataclasses.replace(session_options or rs.SessionOptions(), role=role)
+    return rs.Sessions(parties[0], parties[1], options, emit,
+                       lambda line: log.warning("%s", line))
+
+
 def mac(key: bytes, data: bytes) -> bytes:
     """crypto_auth (HMAC-SHA-512-256): HMAC-SHA-512 truncated to 32 bytes."""
     return hmac.new(key, data, hashlib.sha512).digest()[:MAC_BYTES]
@@ -616,12 +627,7 @@ class Sender:
         self._destinations = {}
         self._by_endpoint = {}
         self._last_tick = 0.0
-        self.sessions = None
-        if parties is not None:
-            options = dataclasses.replace(session_options or rs.SessionOptions(),
-                                          role=rs.ROLE_SENSOR)
-            self.sessions = rs.Sessions(parties[0], parties[1], options, self._emit,
-                                        lambda line: log.warning("%s", line))
+        self.sessions = _new_sessions(parties, session_options, rs.ROLE_SENSOR, self._emit)
 
     @property
     def key(self) -> Optional[bytes]:
@@ -1040,12 +1046,7 @@ class ResultReader(ResultFilter):
         self.plain_refused = 0  # plain datagrams that came to a sessions reader
         self._ready = collections.deque()
         self._last_tick = 0.0
-        self.sessions = None
-        if parties is not None:
-            options = dataclasses.replace(session_options or rs.SessionOptions(),
-                                          role=rs.ROLE_RESULTS)
-            self.sessions = rs.Sessions(parties[0], parties[1], options, self._emit,
-                                        lambda line: log.warning("%s", line))
+        self.sessions = _new_sessions(parties, session_options, rs.ROLE_RESULTS, self._emit)
 
     def _emit(self, to: "rs.Endpoint", data: bytes) -> None:
         host, port = to

@@ -731,6 +731,25 @@ class Sessions:
         self._indices.pop(s.local_index, None)
         s.send_key = s.receive_key = b""
 
+    def _keyed(self, s: _Session, keys, initiator: bool, name: str, key: bytes,
+               now: float) -> bool:
+        """Completes s of a handshake that derived keys (the initiator's send
+        key first), as the initiator (confirmed then) or the responder;
+        False, counted as a refused handshake, when keys is None."""
+        if keys is None:
+            self.counters.handshakes_refused += 1
+            return False
+        if initiator:
+            s.send_key, s.receive_key = keys
+        else:
+            s.receive_key, s.send_key = keys
+        s.created = now
+        s.confirmed = initiator
+        s.initiator = initiator
+        s.name = name
+        s.key = key
+        return True
+
     def _add_session(self, r: _Remote, s: _Session) -> None:
         if len(r.sessions) >= SESSIONS_PER_REMOTE:
             # Make room: the oldest unconfirmed first; never the newest confirmed.
@@ -974,13 +993,8 @@ class Sessions:
         out += _sign(_RESPONSE_CONTEXT, _init_hash(b), out[:_RESP_SIGNED], self.identity.secret)
         assert len(out) == RESPONSE_BYTES
         keys = _derive_keys(ephemeral, b[_INIT_EPHEMERAL:_INIT_EPHEMERAL + 32], b, out)
-        if keys is None:
-            self.counters.handshakes_refused += 1
+        if not self._keyed(s, keys, False, name, key, now):
             return
-        s.receive_key, s.send_key = keys
-        s.created = now
-        s.name = name
-        s.key = key
         r = self._remote_for(source, now)
         self._indices[s.local_index] = source
         self._add_session(r, s)
@@ -1016,16 +1030,9 @@ class Sessions:
         s.remote_index = _get32(b, _RESP_INDEX)
         keys = _derive_keys(r.pending.ephemeral_secret, b[_RESP_EPHEMERAL:_RESP_EPHEMERAL + 32],
                             r.pending.init, b)
-        if keys is None:
-            self.counters.handshakes_refused += 1
+        if not self._keyed(s, keys, True, name, key, now):
             return
-        s.send_key, s.receive_key = keys
         r.pending = None
-        s.created = now
-        s.confirmed = True
-        s.initiator = True
-        s.name = name
-        s.key = key
         self._add_session(r, s)
         self.counters.handshakes_completed += 1
         current = self._current(r, now)
