@@ -224,25 +224,26 @@ def as_key(key: KeyLike) -> Optional[bytes]:
     return load_key_file(key)
 
 
+def _loaded(value, kind: type, load):
+    """value as it is when it is a kind, else load(value), its
+    rs.IdentityFileError raised as IdentityFileError."""
+    if isinstance(value, kind):
+        return value
+    try:
+        return load(value)
+    except rs.IdentityFileError as e:
+        raise IdentityFileError(str(e)) from None
+
+
 def load_identity(identity) -> "rs.Identity":
     """A secret identity file's path (as net::LoadIdentityFile: mode 0600), or
     an rs.Identity as it is."""
-    if isinstance(identity, rs.Identity):
-        return identity
-    try:
-        return rs.load_identity_file(identity)
-    except rs.IdentityFileError as e:
-        raise IdentityFileError(str(e)) from None
+    return _loaded(identity, rs.Identity, rs.load_identity_file)
 
 
 def load_public(public) -> "rs.PublicIdentity":
     """A public identity file's path (FILE.pub), or an rs.PublicIdentity."""
-    if isinstance(public, rs.PublicIdentity):
-        return public
-    try:
-        return rs.load_public_file(public)
-    except rs.IdentityFileError as e:
-        raise IdentityFileError(str(e)) from None
+    return _loaded(public, rs.PublicIdentity, rs.load_public_file)
 
 
 def write_new_identity(path, name: str) -> "rs.PublicIdentity":
