@@ -656,6 +656,21 @@ class Sessions:
 
     # -- helpers
 
+    def _accepted_party(self, b: bytes, name_at: int, key_at: int, what: str, at: str,
+                        now: float) -> Optional[tuple]:
+        """(name, key) of a handshake datagram b, named at name_at with its
+        key at key_at, when this end accepts them; else None, counted as a
+        refused handshake and noted as "<what> refused: ... is not accepted
+        <at> the <role> port"."""
+        name = _get_name(b, name_at)
+        key = bytes(b[key_at:key_at + 32])
+        if name is None or self._accepts(key, name) is None:
+            self.counters.handshakes_refused += 1
+            self._note("key", f"{what} refused: key {short_key(key)} as \"{name or '?'}\" is not "
+                       f"accepted {at} the {role_name(self.options.role)} port", now)
+            return None
+        return name, key
+
     def _accepts(self, key: bytes, name: str) -> Optional[PublicIdentity]:
         for a in self.accepted:
             if hmac.compare_digest(a.public_key, key) and (not a.name or a.name == name):
@@ -932,13 +947,10 @@ class Sessions:
             self._note("role", f"handshake from {who} refused: it is for another port than the "
                        f"{role_name(o.role)} port", now)
             return
-        name = _get_name(b, _INIT_NAME)
-        key = bytes(b[_INIT_KEY:_INIT_KEY + 32])
-        if name is None or self._accepts(key, name) is None:
-            self.counters.handshakes_refused += 1
-            self._note("key", f"handshake from {who} refused: key {short_key(key)} as "
-                       f"\"{name or '?'}\" is not accepted on the {role_name(o.role)} port", now)
+        party = self._accepted_party(b, _INIT_NAME, _INIT_KEY, f"handshake from {who}", "on", now)
+        if party is None:
             return
+        name, key = party
         # Under load (half the handshake budget spent), only an Init that
         # carries the cookie of its source address is checked; others get
         # the cookie.
@@ -1011,14 +1023,11 @@ class Sessions:
         if r is None or where != source or r.pending is None or r.pending.local_index != index:
             self.counters.sealed_unknown += 1
             return
-        name = _get_name(b, _RESP_NAME)
-        key = bytes(b[_RESP_KEY:_RESP_KEY + 32])
-        if name is None or self._accepts(key, name) is None:
-            self.counters.handshakes_refused += 1
-            self._note("key", f"handshake answer from {_text(source)} refused: key "
-                       f"{short_key(key)} as \"{name or '?'}\" is not accepted for the "
-                       f"{role_name(self.options.role)} port", now)
+        party = self._accepted_party(b, _RESP_NAME, _RESP_KEY,
+                                     f"handshake answer from {_text(source)}", "for", now)
+        if party is None:
             return
+        name, key = party
         if not _verify(b[_RESP_SIGNED:], _RESPONSE_CONTEXT, _init_hash(r.pending.init),
                        b[:_RESP_SIGNED], key):
             self.counters.handshakes_refused += 1
