@@ -224,25 +224,26 @@ def as_key(key: KeyLike) -> Optional[bytes]:
     return load_key_file(key)
 
 
+def _loaded(value, kind: type, load):
+    """value as it is when it is a kind, else load(value), its
+    rs.IdentityFileError raised as IdentityFileError."""
+    if isinstance(value, kind):
+        return value
+    try:
+        return load(value)
+    except rs.IdentityFileError as e:
+        raise IdentityFileError(str(e)) from None
+
+
 def load_identity(identity) -> "rs.Identity":
     """A secret identity file's path (as net::LoadIdentityFile: mode 0600), or
     an rs.Identity as it is."""
-    if isinstance(identity, rs.Identity):
-        return identity
-    try:
-        return rs.load_identity_file(identity)
-    except rs.IdentityFileError as e:
-        raise IdentityFileError(str(e)) from None
+    return _loaded(identity, rs.Identity, rs.load_identity_file)
 
 
 def load_public(public) -> "rs.PublicIdentity":
     """A public identity file's path (FILE.pub), or an rs.PublicIdentity."""
-    if isinstance(public, rs.PublicIdentity):
-        return public
-    try:
-        return rs.load_public_file(public)
-    except rs.IdentityFileError as e:
-        raise IdentityFileError(str(e)) from None
+    return _loaded(public, rs.PublicIdentity, rs.load_public_file)
 
 
 def write_new_identity(path, name: str) -> "rs.PublicIdentity":
@@ -291,6 +292,17 @@ def _parties(name, key, identity, accept, default_name):
         raise InvalidInput("identity= needs accept=: the public files of the daemons "
                            "(their identity.key_file's FILE.pub)")
     return me, accepted
+
+
+def _new_sessions(parties, session_options, role: int, emit) -> Optional["rs.Sessions"]:
+    """Sessions under parties (as _session_parties returns) for one role,
+    sending through emit and logging as warnings; None when parties is
+    None."""
+    if parties is None:
+        return None
+    options = dataclasses.replace(session_options or rs.SessionOptions(), role=role)
+    return rs.Sessions(parties[0], parties[1], options, emit,
+                       lambda line: log.warning("%s", line))
 
 
 def mac(key: bytes, data: bytes) -> bytes:
@@ -616,12 +628,7 @@ class Sender:
         self._destinations = {}
         self._by_endpoint = {}
         self._last_tick = 0.0
-        self.sessions = None
-        if parties is not None:
-            options = dataclasses.replace(session_options or rs.SessionOptions(),
-                                          role=rs.ROLE_SENSOR)
-            self.sessions = rs.Sessions(parties[0], parties[1], options, self._emit,
-                                        lambda line: log.warning("%s", line))
+        self.sessions = _new_sessions(parties, session_options, rs.ROLE_SENSOR, self._emit)
 
     @property
     def key(self) -> Optional[bytes]:
@@ -1040,12 +1047,7 @@ class ResultReader(ResultFilter):
         self.plain_refused = 0  # plain datagrams that came to a sessions reader
         self._ready = collections.deque()
         self._last_tick = 0.0
-        self.sessions = None
-        if parties is not None:
-            options = dataclasses.replace(session_options or rs.SessionOptions(),
-                                          role=rs.ROLE_RESULTS)
-            self.sessions = rs.Sessions(parties[0], parties[1], options, self._emit,
-                                        lambda line: log.warning("%s", line))
+        self.sessions = _new_sessions(parties, session_options, rs.ROLE_RESULTS, self._emit)
 
     def _emit(self, to: "rs.Endpoint", data: bytes) -> None:
         host, port = to

@@ -656,6 +656,21 @@ class Sessions:
 
     # -- helpers
 
+    def _accepted_party(self, b: bytes, name_at: int, key_at: int, what: str, at: str,
+                        now: float) -> Optional[tuple]:
+        """(name, key) of a handshake datagram b, named at name_at with its
+        key at key_at, when this end accepts them; else None, counted as a
+        refused handshake and noted as "<what> refused: ... is not accepted
+        <at> the <role> port"."""
+        name = _get_name(b, name_at)
+        key = bytes(b[key_at:key_at + 32])
+        if name is None or self._accepts(key, name) is None:
+            self.counters.handshakes_refused += 1
+            self._note("key", f"{what} refused: key {short_key(key)} as \"{name or '?'}\" is not "
+                       f"accepted {at} the {role_name(self.options.role)} port", now)
+            return None
+        return name, key
+
     def _accepts(self, key: bytes, name: str) -> Optional[PublicIdentity]:
         for a in self.accepted:
             if hmac.compare_digest(a.public_key, key) and (not a.name or a.name == name):
@@ -730,6 +745,25 @@ class Sessions:
     def _forget(self, s: _Session) -> None:
         self._indices.pop(s.local_index, None)
         s.send_key = s.receive_key = b""
+
+    def _keyed(self, s: _Session, keys, initiator: bool, name: str, key: bytes,
+               now: float) -> bool:
+        """Completes s of a handshake that derived keys (the initiator's send
+        key first), as the initiator (confirmed then) or the responder;
+        False, counted as a refused handshake, when keys is None."""
+        if keys is None:
+            self.counters.handshakes_refused += 1
+            return False
+        if initiator:
+            s.send_key, s.receive_key = keys
+        else:
+            s.receive_key, s.send_key = keys
+        s.created = now
+        s.confirmed = initiator
+        s.initiator = initiator
+        s.name = name
+        s.key = key
+        return True
 
     def _add_session(self, r: _Remote, s: _Session) -> None:
         if len(r.sessions) >= SESSIONS_PER_REMOTE:
@@ -913,13 +947,10 @@ class Sessions:
             self._note("role", f"handshake from {who} refused: it is for another port than the "
                        f"{role_name(o.role)} port", now)
             return
-        name = _get_name(b, _INIT_NAME)
-        key = bytes(b[_INIT_KEY:_INIT_KEY + 32])
-        if name is None or self._accepts(key, name) is None:
-            self.counters.handshakes_refused += 1
-            self._note("key", f"handshake from {who} refused: key {short_key(key)} as "
-                       f"\"{name or '?'}\" is not accepted on the {role_name(o.role)} port", now)
+        party = self._accepted_party(b, _INIT_NAME, _INIT_KEY, f"handshake from {who}", "on", now)
+        if party is None:
             return
+        name, key = party
         # Under load (half the handshake budget spent), only an Init that
         # carries the cookie of its source address is checked; others get
         # the cookie.
@@ -974,13 +1005,8 @@ class Sessions:
         out += _sign(_RESPONSE_CONTEXT, _init_hash(b), out[:_RESP_SIGNED], self.identity.secret)
         assert len(out) == RESPONSE_BYTES
         keys = _derive_keys(ephemeral, b[_INIT_EPHEMERAL:_INIT_EPHEMERAL + 32], b, out)
-        if keys is None:
-            self.counters.handshakes_refused += 1
+        if not self._keyed(s, keys, False, name, key, now):
             return
-        s.receive_key, s.send_key = keys
-        s.created = now
-        s.name = name
-        s.key = key
         r = self._remote_for(source, now)
         self._indices[s.local_index] = source
         self._add_session(r, s)
@@ -997,14 +1023,11 @@ class Sessions:
         if r is None or where != source or r.pending is None or r.pending.local_index != index:
             self.counters.sealed_unknown += 1
             return
-        name = _get_name(b, _RESP_NAME)
-        key = bytes(b[_RESP_KEY:_RESP_KEY + 32])
-        if name is None or self._accepts(key, name) is None:
-            self.counters.handshakes_refused += 1
-            self._note("key", f"handshake answer from {_text(source)} refused: key "
-                       f"{short_key(key)} as \"{name or '?'}\" is not accepted for the "
-                       f"{role_name(self.options.role)} port", now)
+        party = self._accepted_party(b, _RESP_NAME, _RESP_KEY,
+                                     f"handshake answer from {_text(source)}", "for", now)
+        if party is None:
             return
+        name, key = party
         if not _verify(b[_RESP_SIGNED:], _RESPONSE_CONTEXT, _init_hash(r.pending.init),
                        b[:_RESP_SIGNED], key):
             self.counters.handshakes_refused += 1
@@ -1016,16 +1039,9 @@ class Sessions:
         s.remote_index = _get32(b, _RESP_INDEX)
         keys = _derive_keys(r.pending.ephemeral_secret, b[_RESP_EPHEMERAL:_RESP_EPHEMERAL + 32],
                             r.pending.init, b)
-        if keys is None:
-            self.counters.handshakes_refused += 1
+        if not self._keyed(s, keys, True, name, key, now):
             return
-        s.send_key, s.receive_key = keys
         r.pending = None
-        s.created = now
-        s.confirmed = True
-        s.initiator = True
-        s.name = name
-        s.key = key
         self._add_session(r, s)
         self.counters.handshakes_completed += 1
         current = self._current(r, now)
