@@ -143,7 +143,7 @@ target_link_libraries(ratem_persist PUBLIC ratem_proto ratem_node PRIVATE ratem_
 add_library(ratem_world STATIC
   world/world.cc
   world/world.h)
-target_link_libraries(ratem_world PUBLIC ratem_common Eigen3::Eigen PRIVATE ratem_warnings)
+target_link_libraries(ratem_world PUBLIC ratem_common ratem_scan Eigen3::Eigen PRIVATE ratem_warnings)
 
 # The [world] keys of ratem-world.
 add_library(ratem_world_config STATIC
