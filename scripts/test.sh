@@ -19,7 +19,7 @@ if [ "${1:-}" = "--tier" ]; then
   tiers=("$2")
   shift 2
 fi
-source_only='clang_format|readme_config_keys|systemd_units_verify|install_layout'
+source_only='clang_format|layering|readme_config_keys|systemd_units_verify|install_layout'
 # Tier 2 also leaves out the 100 s bifurcation over UDP on arrival time: tier 1
 # runs it for its figures, and under the sanitizers the same daemons and code
 # paths run in RatemdTest.BifurcationOnTheSensorsOwnClock (10 s) and

@@ -96,6 +96,8 @@ add_test(NAME readme_config_keys COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/daemons/rea
 add_test(NAME world_config_keys COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/daemons/world_config_test.sh
          ${PROJECT_BINARY_DIR})
 add_test(NAME clang_format COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/format_test.sh ${PROJECT_SOURCE_DIR})
+# The arrows between libratem's folders (docs/design.md, "Layout").
+add_test(NAME layering COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/layering_test.py ${PROJECT_SOURCE_DIR})
 set_tests_properties(clang_format PROPERTIES SKIP_RETURN_CODE 77)
 # ratem-relay: a UDP proxy that drops, duplicates, delays and reorders datagrams
 # between daemons on loopback (no tc netem here); beside the daemons it serves.
