@@ -38,8 +38,18 @@ int RunTool(const std::string& tool, const std::function<int()>& body) {
   }
 }
 
+namespace {
+
+constexpr const char* kPrintKeysHelp = "print every config key with its default and exit";
+
+}  // namespace
+
 void AddPrintKeysFlag(CLI::App& app, bool& given) {
-  app.add_flag("--print-keys", given, "print every config key with its default and exit");
+  app.add_flag("--print-keys", given, kPrintKeysHelp);
+}
+
+CLI::Option* AddPrintKeysFlag(CLI::App& app) {
+  return app.add_flag("--print-keys", kPrintKeysHelp);
 }
 
 StopSignals::StopSignals(boost::asio::io_context& io, std::function<void(int)> on_signal)

@@ -43,6 +43,10 @@ int RunTool(const std::string& tool, const std::function<int()>& body);
 // Adds the flag --print-keys to `app`, setting `given`.
 void AddPrintKeysFlag(CLI::App& app, bool& given);
 
+// Adds the flag --print-keys to `app`, bound to no variable: its count() says
+// whether it was given.
+CLI::Option* AddPrintKeysFlag(CLI::App& app);
+
 // What --print-keys prints: one line per key of `schema` (a config::Schema),
 // "KEY = DEFAULT  # TYPE: HELP", on `out`. Returns kExitOk.
 template <typename Schema>
@@ -50,6 +54,22 @@ int PrintKeys(const Schema& schema, std::ostream& out = std::cout) {
   for (const auto& k : schema.Keys())
     out << k.key << " = " << k.default_text << "  # " << k.type << ": " << k.help << "\n";
   return kExitOk;
+}
+
+// Adds --print-keys to `app` as its last flag, then parses as ParseCommandLine
+// with `then`. Returns the exit code when the tool is to exit now: that of
+// ParseCommandLine, or PrintKeys(schema)'s after --print-keys (once `then`
+// ran); nullopt when the tool goes on.
+template <typename Schema>
+std::optional<int> ParseCommandLineOrPrintKeys(CLI::App& app, int argc, char** argv,
+                                               const std::string& tool, const Schema& schema,
+                                               const std::function<void()>& then = {}) {
+  const CLI::Option* print_keys = AddPrintKeysFlag(app);
+  if (std::optional<int> code = ParseCommandLine(app, argc, argv, tool, then))
+    return code;
+  if (print_keys->count() > 0)
+    return PrintKeys(schema);
+  return std::nullopt;
 }
 
 // SIGINT and SIGTERM caught on `io` (boost::asio::signal_set) from

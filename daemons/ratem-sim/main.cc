@@ -357,7 +357,6 @@ std::optional<int> ParseArgs(int argc, char** argv, Args& args) {
   ratem::config::BindClusteringOptions(schema, &sim.node.clustering);
   ratem::config::BindMappingOptions(schema, &sim.node.mapping, &sim.node.fusion);
   ratem::config::BindScenarioOptions(schema, &scenario);
-  bool print_keys = false;
 
   CLI::App app{
       "ratem-sim: the paper's simulated experiments, or an events file, in virtual time.\n"
@@ -437,13 +436,10 @@ std::optional<int> ParseArgs(int argc, char** argv, Args& args) {
       ->capture_default_str();
   app.add_flag("--json", args.json, "print one JSON object instead of the table");
   app.add_option("--trace", args.trace_file, "write one CSV row per local event to this file");
-  ratem::tools::AddPrintKeysFlag(app, print_keys);
 
-  if (const std::optional<int> code =
-          ratem::tools::ParseCommandLine(app, argc, argv, kTool, [&] { command_line.Apply(); }))
+  if (const std::optional<int> code = ratem::tools::ParseCommandLineOrPrintKeys(
+          app, argc, argv, kTool, schema, [&] { command_line.Apply(); }))
     return *code;
-  if (print_keys)
-    return ratem::tools::PrintKeys(schema);
   for (const auto& [option, apply] : short_flags) {
     if (option->count() > 0)
       apply();

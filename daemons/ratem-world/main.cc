@@ -244,7 +244,6 @@ std::optional<int> ParseArgs(int argc, char** argv, Args& args) {
   ratem::config::BindWorldOptions(schema, &options);
   // The short flags set these, applied after the config file and the keys.
   world::WorldOptions flags = options;
-  bool print_keys = false;
   CLI::Option* seed =
       app.add_option("--seed", flags.seed, "random seed; the run is deterministic for a seed")
           ->capture_default_str();
@@ -279,12 +278,9 @@ std::optional<int> ParseArgs(int argc, char** argv, Args& args) {
                "set each datagram's t_s to the sample's virtual time");
   ratem::config::CommandLine command_line(app, schema, &args.config_file,
                                           "TOML file of [world] keys");
-  ratem::tools::AddPrintKeysFlag(app, print_keys);
-  if (const std::optional<int> code =
-          ratem::tools::ParseCommandLine(app, argc, argv, kTool, [&] { command_line.Apply(); }))
+  if (const std::optional<int> code = ratem::tools::ParseCommandLineOrPrintKeys(
+          app, argc, argv, kTool, schema, [&] { command_line.Apply(); }))
     return *code;
-  if (print_keys)
-    return ratem::tools::PrintKeys(schema);
   if (seed->count() > 0)
     options.seed = flags.seed;
   if (duration->count() > 0)

@@ -1,5 +1,5 @@
-// tools::ParseCommandLine, RunTool, PrintKeys and StopSignals: the skeleton
-// of the tools' mains.
+// tools::ParseCommandLine, RunTool, PrintKeys, ParseCommandLineOrPrintKeys
+// and StopSignals: the skeleton of the tools' mains.
 
 #include "tool_main.h"
 
@@ -85,6 +85,37 @@ TEST(ToolMainTest, PrintKeysPrintsOneLinePerKey) {
   std::ostringstream out;
   EXPECT_EQ(ratem::tools::PrintKeys(FakeSchema{}, out), kExitOk);
   EXPECT_EQ(out.str(), "a.b = 1  # int: the b of a\n");
+}
+
+// ParseCommandLineOrPrintKeys of `args` (after the program's name) into an
+// app with one option --n, with FakeSchema's keys; `ran` counts the `then`s.
+std::optional<int> ParseOrPrintKeys(std::vector<std::string> args, int* ran) {
+  CLI::App app{"test"};
+  int value = 0;
+  app.add_option("--n", value);
+  args.insert(args.begin(), "tool");
+  std::vector<char*> argv;
+  for (std::string& a : args)
+    argv.push_back(a.data());
+  return ratem::tools::ParseCommandLineOrPrintKeys(app, static_cast<int>(argv.size()), argv.data(),
+                                                   "tool", FakeSchema{}, [ran] { ++*ran; });
+}
+
+TEST(ToolMainTest, ParseCommandLineOrPrintKeysPrintsTheKeysAfterThen) {
+  int ran = 0;
+  EXPECT_EQ(ParseOrPrintKeys({"--n", "3"}, &ran), std::nullopt);
+  EXPECT_EQ(ran, 1);
+  testing::internal::CaptureStdout();
+  EXPECT_EQ(ParseOrPrintKeys({"--print-keys"}, &ran), kExitOk);
+  EXPECT_EQ(testing::internal::GetCapturedStdout(), "a.b = 1  # int: the b of a\n");
+  EXPECT_EQ(ran, 2);
+  testing::internal::CaptureStdout();
+  EXPECT_EQ(ParseOrPrintKeys({"--help"}, &ran), kExitOk);
+  EXPECT_NE(testing::internal::GetCapturedStdout().find("--print-keys"), std::string::npos);
+  EXPECT_EQ(ran, 2);
+  testing::internal::CaptureStderr();
+  EXPECT_EQ(ParseOrPrintKeys({"--nope"}, &ran), kExitUsage);
+  testing::internal::GetCapturedStderr();
 }
 
 TEST(ToolMainTest, StopSignalsCatchesSigintAndSigtermOnTheIoContext) {
