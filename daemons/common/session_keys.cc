@@ -4,6 +4,15 @@
 
 namespace ratem::tools {
 
+void AddSessionFlags(CLI::App& app, SessionFlags& flags, const std::string& key_help,
+                     const std::string& identity_help) {
+  app.add_option("--key-file", flags.key_file, key_help);
+  app.add_option("--identity", flags.identity_file, identity_help);
+  app.add_option("--accept", flags.accept_files,
+                 "with --identity: a daemon's public identity file (the .pub of its "
+                 "identity.key_file) (may repeat)");
+}
+
 std::optional<SessionKeys> LoadSessionKeys(const SessionFlags& flags,
                                            std::string_view shared_name) {
   if (!flags.identity_file.empty() && !flags.key_file.empty()) {

@@ -1,5 +1,6 @@
 #pragma once
 
+#include <CLI/CLI.hpp>
 #include <optional>
 #include <stdexcept>
 #include <string>
@@ -37,6 +38,11 @@ struct SessionFlags {
   std::string key_file;                   // the shared key (--key-file)
   std::string key_flag = "--key-file";    // its name on this tool's command line
 };
+
+// Adds the session flags to `app`, bound to `flags`: --key-file with
+// `key_help`, --identity with `identity_help`, then --accept (repeatable).
+void AddSessionFlags(CLI::App& app, SessionFlags& flags, const std::string& key_help,
+                     const std::string& identity_help);
 
 // The keys the flags give; nullopt when none is given (the port is plain).
 // `shared_name` is the tool's name in the shared-key mode ("ratem-feed").

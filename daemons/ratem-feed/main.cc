@@ -65,9 +65,7 @@ int main(int argc, char** argv) {
   double speed = 1.0;
   bool with_time = false;
   bool skip_unrouted = false;
-  std::string key_file;
-  std::string identity_file;
-  std::vector<std::string> accept_files;
+  ratem::tools::SessionFlags session;
   int passes = 1;
   app.add_option("--events", events_file, "events file, header t,modality,event");
   app.add_option("--samples", samples_file, "samples file, header t,modality,v0,v1,...");
@@ -105,17 +103,14 @@ int main(int argc, char** argv) {
   app.add_option("--loop", passes, "play the file this many times; 0: until interrupted")
       ->capture_default_str()
       ->check(CLI::NonNegativeNumber);
-  app.add_option("--key-file", key_file,
-                 "the daemons' input.key_file (the shared-key mode): every datagram goes sealed "
-                 "in a session under it, sent as ratem-feed; with --replay also "
-                 "the key the log's inputs were recorded under");
-  app.add_option("--identity", identity_file,
-                 "this feeder's secret identity file (ratemctl keygen --identity NAME FILE): "
-                 "every datagram goes sealed in a session, sent as NAME; the daemons list "
-                 "FILE.pub in input.sensor_keys");
-  app.add_option("--accept", accept_files,
-                 "with --identity: a daemon's public identity file (the .pub of its "
-                 "identity.key_file) (may repeat)");
+  ratem::tools::AddSessionFlags(
+      app, session,
+      "the daemons' input.key_file (the shared-key mode): every datagram goes sealed "
+      "in a session under it, sent as ratem-feed; with --replay also "
+      "the key the log's inputs were recorded under",
+      "this feeder's secret identity file (ratemctl keygen --identity NAME FILE): "
+      "every datagram goes sealed in a session, sent as NAME; the daemons list "
+      "FILE.pub in input.sensor_keys");
   app.add_flag("--skip-unrouted", skip_unrouted,
                "skip (and count) rows of modalities without a --to instead of failing");
   if (const std::optional<int> code = ratem::tools::ParseCommandLine(app, argc, argv, kTool))
@@ -158,14 +153,12 @@ int main(int argc, char** argv) {
       routes.push_back(ratem::tools::ParseFeedRoute(io, t));
     // With --replay, --key-file may open the log while --identity seals the
     // wire; else the two are two ways to key the wire.
-    ratem::tools::SessionFlags session_flags;
-    session_flags.identity_file = identity_file;
-    session_flags.accept_files = accept_files;
-    if (replay_file.empty() || identity_file.empty())
-      session_flags.key_file = key_file;
+    ratem::tools::SessionFlags session_flags = session;
+    if (!replay_file.empty() && !session.identity_file.empty())
+      session_flags.key_file.clear();
     std::optional<ratem::tools::SessionKeys> sessions =
         ratem::tools::LoadSessionKeys(session_flags, "ratem-feed");
-    const std::optional<ratem::net::Key> key = ratem::tools::LoadKeyOption(key_file);
+    const std::optional<ratem::net::Key> key = ratem::tools::LoadKeyOption(session.key_file);
     FeedItems items;
     if (!replay_file.empty()) {
       items =

@@ -222,9 +222,7 @@ struct Args {
   std::string walls_file;
   bool no_external = false;
   bool with_time = false;
-  std::string key_file;
-  std::string identity_file;
-  std::vector<std::string> accept_files;
+  ratem::tools::SessionFlags session;
   std::string config_file;
 };
 
@@ -264,16 +262,13 @@ std::optional<int> ParseArgs(int argc, char** argv, Args& args) {
   app.add_option("--walls", args.walls_file,
                  "write the world's walls (x0,y0,x1,y1 in metres) to FILE, for ratemctl map");
   app.add_flag("--no-external", args.no_external, "do not produce the external sensor");
-  app.add_option("--key-file", args.key_file,
-                 "the daemons' input.key_file (the shared-key mode): every datagram goes sealed "
-                 "in a session under it, sent as ratem-world");
-  app.add_option("--identity", args.identity_file,
-                 "this simulator's secret identity file (ratemctl keygen --identity NAME FILE): "
-                 "every datagram goes sealed in a session, sent as NAME; the daemons list "
-                 "FILE.pub in input.sensor_keys");
-  app.add_option("--accept", args.accept_files,
-                 "with --identity: a daemon's public identity file (the .pub of its "
-                 "identity.key_file) (may repeat)");
+  ratem::tools::AddSessionFlags(
+      app, args.session,
+      "the daemons' input.key_file (the shared-key mode): every datagram goes sealed "
+      "in a session under it, sent as ratem-world",
+      "this simulator's secret identity file (ratemctl keygen --identity NAME FILE): "
+      "every datagram goes sealed in a session, sent as NAME; the daemons list "
+      "FILE.pub in input.sensor_keys");
   app.add_flag("--with-time", args.with_time,
                "set each datagram's t_s to the sample's virtual time");
   ratem::config::CommandLine command_line(app, schema, &args.config_file,
@@ -318,12 +313,8 @@ void SetUpWorldAndSender(const Args& args, asio::io_context& io, Setup& setup) {
     }
   }
   setup.sender.emplace(io, routes);
-  ratem::tools::SessionFlags flags;
-  flags.identity_file = args.identity_file;
-  flags.accept_files = args.accept_files;
-  flags.key_file = args.key_file;
   if (std::optional<ratem::tools::SessionKeys> keys =
-          ratem::tools::LoadSessionKeys(flags, "ratem-world"))
+          ratem::tools::LoadSessionKeys(args.session, "ratem-world"))
     setup.sender->UseSessions(std::move(*keys));
 }
 

@@ -345,9 +345,7 @@ struct ListenArgs {
   bool json = false;
   int count = 0;
   int timeout_ms = 0;
-  std::string key_file;
-  std::string identity_file;
-  std::vector<std::string> accept_files;
+  ratem::tools::SessionFlags session;
 };
 
 // `ratemctl listen ADDR`: prints each result a daemon publishes to ADDR (its
@@ -371,13 +369,9 @@ int RunListen(const ListenArgs& args) {
   const asio::ip::address a = asio::ip::make_address(hp->host, ec);
   if (ec)
     throw UsageError("listen: '" + hp->host + "' is not a numeric IP address");
-  ratem::tools::SessionFlags flags;
-  flags.identity_file = args.identity_file;
-  flags.accept_files = args.accept_files;
-  flags.key_file = args.key_file;
   std::optional<ratem::tools::SessionKeys> keys;
   try {
-    keys = ratem::tools::LoadSessionKeys(flags, "ratemctl");
+    keys = ratem::tools::LoadSessionKeys(args.session, "ratemctl");
   } catch (const UsageError& e) {
     throw UsageError(std::string("listen: ") + e.what());
   }
@@ -641,16 +635,12 @@ int main(int argc, char** argv) {
       ->add_option("--interface", listen_args.interface,
                    "IPv4 address of the interface to join a multicast group on")
       ->capture_default_str();
-  listen->add_option("--key-file", listen_args.key_file,
-                     "the daemons' output.key_file (the shared-key mode): take results in "
-                     "sessions under it only");
-  listen->add_option("--identity", listen_args.identity_file,
-                     "this listener's secret identity file (ratemctl keygen --identity): take "
-                     "results in sessions only; the daemons list FILE.pub in "
-                     "output.listener_keys");
-  listen->add_option("--accept", listen_args.accept_files,
-                     "with --identity: a daemon's public identity file (the .pub of its "
-                     "identity.key_file) (may repeat)");
+  ratem::tools::AddSessionFlags(*listen, listen_args.session,
+                                "the daemons' output.key_file (the shared-key mode): take "
+                                "results in sessions under it only",
+                                "this listener's secret identity file (ratemctl keygen "
+                                "--identity): take results in sessions only; the daemons list "
+                                "FILE.pub in output.listener_keys");
 
   std::string key_out;
   std::string identity_name;

@@ -1,5 +1,5 @@
-// tools::ParseCommandLine, RunTool, PrintKeys, ParseCommandLineOrPrintKeys
-// and StopSignals: the skeleton of the tools' mains.
+// tools::ParseCommandLine, RunTool, PrintKeys, ParseCommandLineOrPrintKeys,
+// AddSessionFlags and StopSignals: the skeleton of the tools' mains.
 
 #include "tool_main.h"
 
@@ -116,6 +116,25 @@ TEST(ToolMainTest, ParseCommandLineOrPrintKeysPrintsTheKeysAfterThen) {
   testing::internal::CaptureStderr();
   EXPECT_EQ(ParseOrPrintKeys({"--nope"}, &ran), kExitUsage);
   testing::internal::GetCapturedStderr();
+}
+
+TEST(ToolMainTest, AddSessionFlagsBindsTheThreeFlags) {
+  CLI::App app{"test"};
+  ratem::tools::SessionFlags flags;
+  ratem::tools::AddSessionFlags(app, flags, "the key", "the identity");
+  std::vector<std::string> args = {"tool",     "--key-file", "k",        "--identity", "i",
+                                   "--accept", "a.pub",      "--accept", "b.pub"};
+  std::vector<char*> argv;
+  for (std::string& a : args)
+    argv.push_back(a.data());
+  EXPECT_EQ(ratem::tools::ParseCommandLine(app, static_cast<int>(argv.size()), argv.data(), "tool"),
+            std::nullopt);
+  EXPECT_EQ(flags.key_file, "k");
+  EXPECT_EQ(flags.identity_file, "i");
+  EXPECT_EQ(flags.accept_files, (std::vector<std::string>{"a.pub", "b.pub"}));
+  EXPECT_EQ(flags.key_flag, "--key-file");
+  EXPECT_EQ(app.get_option("--key-file")->get_description(), "the key");
+  EXPECT_EQ(app.get_option("--identity")->get_description(), "the identity");
 }
 
 TEST(ToolMainTest, StopSignalsCatchesSigintAndSigtermOnTheIoContext) {
