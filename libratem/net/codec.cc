@@ -131,6 +131,29 @@ Problem CheckStatusReply(const wire::StatusReply& s) {
   return {};
 }
 
+// The optional geometry and t_s of a sample or of its fragment 0 are finite;
+// a problem names the field after `message` ("sensor_sample.t_s").
+template <class Message>
+Problem CheckGeometryAndTime(const Message& m, const char* message) {
+  const auto check = [message](double value, const char* field) -> Problem {
+    if (std::isfinite(value))
+      return {};
+    return CheckFinite(value, (std::string(message) + field).c_str());
+  };
+  if (m.has_geometry()) {
+    const wire::ScanGeometry& g = m.geometry();
+    for (const Problem& p : {check(g.first_angle_rad(), ".geometry.first_angle_rad"),
+                             check(g.increment_rad(), ".geometry.increment_rad"),
+                             check(g.max_range_m(), ".geometry.max_range_m")}) {
+      if (!p.empty())
+        return p;
+    }
+  }
+  if (m.has_t_s())
+    return check(m.t_s(), ".t_s");
+  return {};
+}
+
 Problem CheckSensorSample(const wire::SensorSample& s) {
   if (s.values_size() == 0)
     return "sensor_sample has no values";
@@ -142,17 +165,7 @@ Problem CheckSensorSample(const wire::SensorSample& s) {
     if (Problem p = CheckFinite(v, "sensor_sample.values"); !p.empty())
       return p;
   }
-  if (s.has_geometry()) {
-    const wire::ScanGeometry& g = s.geometry();
-    if (Problem p = CheckAllFinite({{g.first_angle_rad(), "sensor_sample.geometry.first_angle_rad"},
-                                    {g.increment_rad(), "sensor_sample.geometry.increment_rad"},
-                                    {g.max_range_m(), "sensor_sample.geometry.max_range_m"}});
-        !p.empty())
-      return p;
-  }
-  if (s.has_t_s())
-    return CheckFinite(s.t_s(), "sensor_sample.t_s");
-  return {};
+  return CheckGeometryAndTime(s, "sensor_sample");
 }
 
 Problem CheckSampleFragment(const wire::SampleFragment& f) {
@@ -178,18 +191,7 @@ Problem CheckSampleFragment(const wire::SampleFragment& f) {
   }
   if (f.index() != 0 && (f.has_t_s() || f.has_geometry()))
     return "sample_fragment: only fragment 0 carries t_s and the geometry";
-  if (f.has_geometry()) {
-    const wire::ScanGeometry& g = f.geometry();
-    if (Problem p =
-            CheckAllFinite({{g.first_angle_rad(), "sample_fragment.geometry.first_angle_rad"},
-                            {g.increment_rad(), "sample_fragment.geometry.increment_rad"},
-                            {g.max_range_m(), "sample_fragment.geometry.max_range_m"}});
-        !p.empty())
-      return p;
-  }
-  if (f.has_t_s())
-    return CheckFinite(f.t_s(), "sample_fragment.t_s");
-  return {};
+  return CheckGeometryAndTime(f, "sample_fragment");
 }
 
 Problem CheckEventSample(const wire::EventSample& s) {
@@ -526,9 +528,9 @@ std::optional<ResultMessage> DecodeResult(const std::uint8_t* data, std::size_t 
   return m;
 }
 
-Key LoadKeyFile(const std::string& path) {
-  const auto fail = [&path](const std::string& why) {
-    throw std::runtime_error("key file " + path + ": " + why);
+int OpenForReading(const std::string& path, bool secret, const char* what) {
+  const auto fail = [&](const std::string& why) {
+    throw std::runtime_error(std::string(what) + " " + path + ": " + why);
   };
   const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
   if (fd < 0)
@@ -539,12 +541,17 @@ Key LoadKeyFile(const std::string& path) {
     ::close(fd);
     fail(std::strerror(error));
   }
-  if ((st.st_mode & 077) != 0) {
+  if (secret && (st.st_mode & 077) != 0) {
     ::close(fd);
     char mode[8];
     std::snprintf(mode, sizeof mode, "%04o", static_cast<unsigned>(st.st_mode & 07777));
     fail(std::string("mode ") + mode + " lets group or others read or write it: chmod 600");
   }
+  return fd;
+}
+
+Key LoadKeyFile(const std::string& path) {
+  const int fd = OpenForReading(path, true, "key file");
   Key key;
   std::uint8_t extra = 0;
   const ssize_t n = ::read(fd, key.bytes.data(), key.bytes.size());
@@ -552,9 +559,10 @@ Key LoadKeyFile(const std::string& path) {
   ::close(fd);
   if (n != static_cast<ssize_t>(key.bytes.size()) || more != 0) {
     sodium_memzero(key.bytes.data(), key.bytes.size());
-    fail("must hold exactly " + std::to_string(kKeyBytes) +
-         " bytes (ratemctl keygen writes one), holds " +
-         (more > 0 ? std::string("more") : std::to_string(n < 0 ? 0 : n)));
+    throw std::runtime_error("key file " + path + ": must hold exactly " +
+                             std::to_string(kKeyBytes) +
+                             " bytes (ratemctl keygen writes one), holds " +
+                             (more > 0 ? std::string("more") : std::to_string(n < 0 ? 0 : n)));
   }
   return key;
 }

@@ -168,6 +168,11 @@ std::optional<ResultMessage> DecodeResult(const std::uint8_t* data, std::size_t 
 // std::runtime_error if it cannot be. Every user of libsodium in net/ calls it.
 void EnsureSodium();
 
+// Opens `path` read-only and returns its descriptor, which the caller closes;
+// `secret`: refuses a file that group or others may read or write. Throws
+// std::runtime_error "<what> <path>: <why>".
+int OpenForReading(const std::string& path, bool secret, const char* what);
+
 // Reads a key file: exactly kKeyBytes bytes, not readable or writable by group
 // or others. Throws std::runtime_error naming the file and what is wrong.
 Key LoadKeyFile(const std::string& path);

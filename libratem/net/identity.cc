@@ -65,21 +65,7 @@ std::string ReadSmallFile(const std::string& path, bool secret, const char* what
   const auto fail = [&](const std::string& why) {
     throw std::runtime_error(std::string(what) + " " + path + ": " + why);
   };
-  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
-  if (fd < 0)
-    fail(std::strerror(errno));
-  struct stat st {};
-  if (::fstat(fd, &st) != 0) {
-    const int error = errno;
-    ::close(fd);
-    fail(std::strerror(error));
-  }
-  if (secret && (st.st_mode & 077) != 0) {
-    ::close(fd);
-    char mode[8];
-    std::snprintf(mode, sizeof mode, "%04o", static_cast<unsigned>(st.st_mode & 07777));
-    fail(std::string("mode ") + mode + " lets group or others read or write it: chmod 600");
-  }
+  const int fd = OpenForReading(path, secret, what);
   std::string text(512, '\0');
   const ssize_t n = ::read(fd, text.data(), text.size());
   ::close(fd);
