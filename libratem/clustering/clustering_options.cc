@@ -11,9 +11,21 @@
 namespace ratem::clustering {
 namespace {
 
-constexpr Features kAllFeatures[] = {
-    Features::kRaw,   Features::kSorted,      Features::kHistogram, Features::kFft,
-    Features::kPairs, Features::kSignedPairs, Features::kScanMatch, Features::kForeground};
+constexpr EnumName<Features> kFeaturesNames[] = {
+    {Features::kRaw, "raw"},
+    {Features::kSorted, "sorted"},
+    {Features::kHistogram, "histogram"},
+    {Features::kFft, "fft"},
+    {Features::kPairs, "pairs"},
+    {Features::kSignedPairs, "signed_pairs"},
+    {Features::kScanMatch, "scan_match"},
+    {Features::kForeground, "foreground"},
+};
+
+constexpr EnumName<Search> kSearchNames[] = {
+    {Search::kPartial, "partial"},
+    {Search::kExact, "exact"},
+};
 
 }  // namespace
 
@@ -23,67 +35,27 @@ bool HasGeometry(const ClusteringOptions& options) {
 }
 
 const char* FeaturesName(Features features) {
-  switch (features) {
-    case Features::kRaw:
-      return "raw";
-    case Features::kSorted:
-      return "sorted";
-    case Features::kHistogram:
-      return "histogram";
-    case Features::kFft:
-      return "fft";
-    case Features::kPairs:
-      return "pairs";
-    case Features::kSignedPairs:
-      return "signed_pairs";
-    case Features::kScanMatch:
-      return "scan_match";
-    case Features::kForeground:
-      return "foreground";
-  }
-  return "unknown";
+  return NameIn(kFeaturesNames, features);
 }
 
 std::optional<Features> ParseFeatures(std::string_view name) {
-  for (const Features f : kAllFeatures) {
-    if (name == FeaturesName(f))
-      return f;
-  }
-  return std::nullopt;
+  return ParseIn(kFeaturesNames, name);
 }
 
 std::string FeaturesChoices() {
-  std::string text;
-  const std::size_t n = std::size(kAllFeatures);
-  for (std::size_t i = 0; i < n; ++i) {
-    text += i == 0 ? "" : i + 1 == n ? " or " : ", ";
-    text += std::string("\"") + FeaturesName(kAllFeatures[i]) + "\"";
-  }
-  return text;
+  return ChoicesIn(kFeaturesNames);
 }
 
 const char* SearchName(Search search) {
-  switch (search) {
-    case Search::kPartial:
-      return "partial";
-    case Search::kExact:
-      return "exact";
-  }
-  return "unknown";
+  return NameIn(kSearchNames, search);
 }
 
 std::optional<Search> ParseSearch(std::string_view name) {
-  if (name == "partial") {
-    return Search::kPartial;
-  }
-  if (name == "exact") {
-    return Search::kExact;
-  }
-  return std::nullopt;
+  return ParseIn(kSearchNames, name);
 }
 
 std::string SearchChoices() {
-  return "\"partial\" or \"exact\"";
+  return ChoicesIn(kSearchNames);
 }
 
 namespace {
