@@ -90,6 +90,13 @@ void PeerTable::RestoreConfigured() {
 
 namespace {
 
+// The entry of `entries` heard least recently (by `last`), or end() for none.
+template <class Entries>
+auto LeastRecent(Entries& entries) {
+  return std::min_element(entries.begin(), entries.end(),
+                          [](const auto& x, const auto& y) { return x.last < y.last; });
+}
+
 // The window of `p` that `a` is checked against (Peer).
 ReplayWindow& WindowOf(Peer& p, const Arrival& a) {
   return a.multicast ? p.multicast : a.named ? p.unicast : p.greetings;
@@ -276,8 +283,7 @@ InputSenders::Verdict InputSenders::Admit(std::string_view name, std::uint64_t i
                          [&](const Sender& s) { return s.name == name; });
   if (it == senders_.end()) {
     if (senders_.size() >= max_) {
-      it = std::min_element(senders_.begin(), senders_.end(),
-                            [](const Sender& x, const Sender& y) { return x.last < y.last; });
+      it = LeastRecent(senders_);
       if (it == senders_.end() || now - it->last <= stale_)
         return Verdict::kFull;
       senders_.erase(it);
@@ -376,8 +382,7 @@ RateLimiter::Verdict RateLimiter::Check(const Address& source, Time now) {
                          [&](const Source& s) { return s.address == source; });
   if (it == sources_.end()) {
     if (sources_.size() >= max_) {
-      it = std::min_element(sources_.begin(), sources_.end(),
-                            [](const Source& x, const Source& y) { return x.last < y.last; });
+      it = LeastRecent(sources_);
       *it = Source{source, rate_, now};
     } else {
       sources_.push_back(Source{source, rate_, now});
