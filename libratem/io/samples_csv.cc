@@ -31,6 +31,16 @@ class LineErrors {
   const std::string& path_;
 };
 
+// The lines of `path` (ReadLines); an empty file fails at line 1, naming
+// `expected_header`.
+std::vector<std::string> ReadHeaderedLines(const std::string& path, const LineErrors& errors,
+                                           const std::string& expected_header) {
+  std::vector<std::string> lines = ReadLines(path);
+  if (lines.empty())
+    errors.Fail(1, "empty file; expected " + expected_header);
+  return lines;
+}
+
 }  // namespace
 
 std::map<std::string, scan::Geometry> ReadGeometryCsv(const std::string& path) {
@@ -72,11 +82,9 @@ void WriteGeometryCsv(const std::map<std::string, scan::Geometry>& geometry, std
 }
 
 ratem::SampleStream ReadSamplesCsv(const std::string& path) {
-  const std::vector<std::string> lines = ReadLines(path);
   const LineErrors errors(path);
   const std::string expected_header = "the header t,modality,v0,v1,...";
-  if (lines.empty())
-    errors.Fail(1, "empty file; expected " + expected_header);
+  const std::vector<std::string> lines = ReadHeaderedLines(path, errors, expected_header);
   const std::vector<std::string_view> header = SplitCsvFields(lines[0]);
   if (header.size() < 2 || header[0] != "t" || header[1] != "modality")
     errors.Fail(1, "expected " + expected_header);
@@ -202,11 +210,9 @@ ratem::SampleStream ReadUciSonar(const std::string& path, const std::string& mod
     throw std::invalid_argument("ReadUciSonar: rate_hz must be finite and positive (got " +
                                 std::to_string(rate_hz) + ")");
   }
-  const std::vector<std::string> lines = ReadLines(path);
   const LineErrors errors(path);
   const std::string expected_header = "the header S1,...,S24,OUTPUT";
-  if (lines.empty())
-    errors.Fail(1, "empty file; expected " + expected_header);
+  const std::vector<std::string> lines = ReadHeaderedLines(path, errors, expected_header);
   {
     const std::vector<std::string_view> header = SplitCsvFields(lines[0]);
     bool ok = header.size() == kUciSensors + 1 && header.back() == "OUTPUT";
