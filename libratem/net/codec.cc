@@ -101,17 +101,13 @@ Problem CheckActivation(const wire::Activation& a) {
 Problem CheckStatusReply(const wire::StatusReply& s) {
   if (Problem p = CheckField(s.name(), "status_reply.name"); !p.empty())
     return p;
-  const std::pair<double, const char*> doubles[] = {
-      {s.uptime_s(), "status_reply.uptime_s"},
-      {s.h(), "status_reply.h"},
-      {s.latency_p50_us(), "status_reply.latency_p50_us"},
-      {s.latency_p99_us(), "status_reply.latency_p99_us"},
-      {s.latency_max_us(), "status_reply.latency_max_us"},
-  };
-  for (const auto& [value, field] : doubles) {
-    if (Problem p = CheckFinite(value, field); !p.empty())
-      return p;
-  }
+  if (Problem p = CheckAllFinite({{s.uptime_s(), "status_reply.uptime_s"},
+                                  {s.h(), "status_reply.h"},
+                                  {s.latency_p50_us(), "status_reply.latency_p50_us"},
+                                  {s.latency_p99_us(), "status_reply.latency_p99_us"},
+                                  {s.latency_max_us(), "status_reply.latency_max_us"}});
+      !p.empty())
+    return p;
   for (const wire::PeerStatus& peer : s.peers()) {
     if (Problem p = CheckField(peer.name(), "status_reply.peers.name"); !p.empty())
       return p;
@@ -203,18 +199,14 @@ Problem CheckEventSample(const wire::EventSample& s) {
 }
 
 Problem CheckResult(const wire::Result& r) {
-  const std::pair<double, const char*> doubles[] = {
-      {r.activity(), "result.activity"},
-      {r.t_s(), "result.t_s"},
-      {r.predicted_t_s(), "result.predicted_t_s"},
-      {r.predicted_tolerance_s(), "result.predicted_tolerance_s"},
-      {r.confidence(), "result.confidence"},
-      {r.h(), "result.h"},
-  };
-  for (const auto& [value, field] : doubles) {
-    if (Problem p = CheckFinite(value, field); !p.empty())
-      return p;
-  }
+  if (Problem p = CheckAllFinite({{r.activity(), "result.activity"},
+                                  {r.t_s(), "result.t_s"},
+                                  {r.predicted_t_s(), "result.predicted_t_s"},
+                                  {r.predicted_tolerance_s(), "result.predicted_tolerance_s"},
+                                  {r.confidence(), "result.confidence"},
+                                  {r.h(), "result.h"}});
+      !p.empty())
+    return p;
   if (r.has_alignment()) {
     const wire::Alignment& a = r.alignment();
     if (Problem p = CheckAllFinite({{a.dx_m(), "result.alignment.dx_m"},
