@@ -83,18 +83,16 @@ Problem CheckHello(const wire::Hello& hello) {
 }
 
 Problem CheckActivation(const wire::Activation& a) {
-  if (Problem p = CheckFinite(a.activity(), "activation.activity"); !p.empty())
-    return p;
-  if (Problem p = CheckFinite(a.age_s(), "activation.age_s"); !p.empty())
+  if (Problem p =
+          CheckAllFinite({{a.activity(), "activation.activity"}, {a.age_s(), "activation.age_s"}});
+      !p.empty())
     return p;
   if (a.activity() < 0.0 || a.activity() > 1.0)
     return "activation.activity outside [0, 1]";
   if (a.age_s() < 0.0 || a.age_s() > kMaxActivationAge)
     return "activation.age_s outside [0, 3600]";
-  if (a.has_t_s()) {
-    if (Problem p = CheckFinite(a.t_s(), "activation.t_s"); !p.empty())
-      return p;
-  }
+  if (a.has_t_s())
+    return CheckFinite(a.t_s(), "activation.t_s");
   return {};
 }
 
