@@ -116,7 +116,7 @@ ratem_test(map_watch_test SOURCES daemons/map_watch_test.cc LIBS ratem_net
            nlohmann_json::nlohmann_json)
 target_include_directories(map_watch_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/daemons)
 add_dependencies(map_watch_test ratemd ratemctl)
-# The tools in sessions (issue 28): ratem-feed, ratem-world and ratemctl listen
+# The tools in sessions: ratem-feed, ratem-world and ratemctl listen
 # against net::Sessions in the test and against ratemd, on loopback.
 ratem_test(tools_session_test SOURCES daemons/tools_session_test.cc LIBS ratem_net
            nlohmann_json::nlohmann_json)

@@ -1,4 +1,4 @@
-// A flood of one port does not starve the others (issue 11, item 4): while
+// A flood of one port does not starve the others: while
 // garbage floods ratemd's sensor port, a peer's Hellos and status requests are
 // still answered, and not much later than on a quiet daemon. Real processes,
 // real UDP sockets on loopback. The bounds are generous: the benchmark

@@ -1,4 +1,4 @@
-// Pictures and watching (issue 27, item 8): `ratemctl map` fits a large
+// Pictures and watching: `ratemctl map` fits a large
 // snapshot in at most 4000 px on a side, with a legend, a metre scale over
 // the world and its recognitions coloured right or wrong; `ratemctl watch
 // --json` prints one JSON object per refresh with a timestamp, and its table

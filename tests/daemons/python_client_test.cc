@@ -1,4 +1,4 @@
-// The Python client (scripts/python/ratem_client.py, issue 27 item 4): its
+// The Python client (scripts/python/ratem_client.py): its
 // datagrams byte for byte against the C++ codec (MAC, fragment layout, status
 // padding), its reading of results the C++ codec wrote, its errors, and the
 // client and the example driver against real ratemd processes over real UDP

@@ -1,4 +1,4 @@
-// The Python session layer (scripts/python/ratem_session.py, issue 28) against
+// The Python session layer (scripts/python/ratem_session.py) against
 // the C++ one (net::Sessions, run by ratem-session-peer over real UDP on
 // loopback), both ways, without a daemon: identities, the shared-key mode,
 // replays, refusals, cookies, restarts, rotation, and the client's Sender and

@@ -228,14 +228,10 @@ TEST_F(RatemSimCli, SampleRunComparesRatemAndMarkovOverTheScoredEvents) {
 
 // The default settings on the Radish lasers in tests/data (docs/results.md
 // section 4): the pairs front end with a chosen precision makes events that
-// recur, where raw scans at the hand-set precision hardly do. Measured: intel
-// 475 events on 35 cells (raw p 25: 735 on 533), ACES 208 on 32 (391 on 337);
-// the Markov predictor names 0.27 and 0.25 of the events (issue 8's target
-// 0.2; the histogram front end gave 0.14 and 0.29, raw 0.04 and 0.01).
+// recur, where raw scans at the hand-set precision hardly do
+// (docs/notes/test-bounds.md).
 // The default laser front end, scan_match, on the tuning logs: cells that
-// are places (issue 26), far above signed_pairs. Measured (docs/results.md
-// section 6): intel place precision 0.89 at recall 0.44, 465 cells; ACES 0.45
-// at 0.22; signed_pairs 0.01-0.03 at 0.6-0.7.
+// are places, far above signed_pairs (docs/results.md section 6).
 TEST_F(RatemSimCli, ScanMatchCellsArePlacesOnTheRadishLasers) {
   for (const char* name : {"intel", "aces"}) {
     const std::string log =
@@ -281,15 +277,11 @@ TEST_F(RatemSimCli, SignedPairsMakesEventsRecurOnTheRadishLasers) {
     EXPECT_GE(Num(m, "recurring_share"), 0.8) << name;
     EXPECT_DOUBLE_EQ(Num(m, "recurring_share"),
                      Num(m, "recurring_events") / Num(m, "scored_events"));
-    // Each of the four sources predicts here. Measured (winner, front,
-    // sibling, carried): intel 249 / 18 / 72 / 11 predictions, ACES 57 / 3 /
-    // 14 / 5.
+    // Each of the four sources predicts here.
     ExpectCoverageArithmetic(m);
     for (const char* source : {"winner", "front", "sibling", "carried"})
       EXPECT_GT(Num(m.at("by_source").at(source), "predictions"), 0) << name << " " << source;
-    // The forecast pools the event's receptors (docs/design.md 3e). Measured
-    // on signed_pairs: intel 0.238 against E15's 0.235, ACES 0.287 against
-    // 0.253 (on pairs, the default before 3h: 0.224 / 0.200 and 0.306 / 0.250).
+    // The forecast pools the event's receptors (docs/design.md 3e).
     EXPECT_GE(Num(m, "event_accuracy"), Num(m, "prediction_event_accuracy")) << name;
     if (std::string(name) == "aces") {
       EXPECT_GE(Num(m, "event_accuracy"), Num(m, "prediction_event_accuracy") + 0.02);

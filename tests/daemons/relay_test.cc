@@ -196,7 +196,7 @@ TEST(RelayTest, DuplicatedAndReorderedDatagramsAreCountedOnceAndNotLost) {
   EXPECT_LE(Num(fa, "dropped_replayed"), Num(down, "duplicated"));
 }
 
-// Issue 28: a partition longer than net.forget_after_s heals. A names the
+// A partition longer than net.forget_after_s heals. A names the
 // relay, B names no one and hears of A through it; the relay stops
 // forwarding (SIGUSR2) until A has forgotten B (and, with `b_forgets`, B has
 // forgotten A; else B, with a longer net.forget_after_s, still knows A, the

@@ -411,7 +411,7 @@ TEST(SecurityTest, TimesFarFromTheClockAreRefusedAndTheSnapshotStaysLoadable) {
   EXPECT_EQ(pa->Log().find("snapshot unusable"), std::string::npos) << pa->Log();
 }
 
-// The audit of issue 28: one input dated 3 000 s ahead (and one 3 000 s
+// An attack on the time bound: one input dated 3 000 s ahead (and one 3 000 s
 // behind) between the real sensor's, with the shipped input.max_skew_s, from
 // a sender the sensor port authenticates (here: on loopback without a key;
 // with a key, one that holds it). When the bound was centred on the last

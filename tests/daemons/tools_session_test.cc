@@ -1,4 +1,4 @@
-// The tools in sessions (libratem/net/session.h, issue 28): ratem-feed and
+// The tools in sessions (libratem/net/session.h): ratem-feed and
 // ratem-world seal their inputs for a sensor port, ratemctl listen takes the
 // results a daemon seals for it. Real processes and UDP sockets on loopback;
 // the daemon's side is net::Sessions in the test (session_peers.h).

@@ -1,4 +1,4 @@
-// No heap allocation per datagram on the hot path (issue 11): an input
+// No heap allocation per datagram on the hot path: an input
 // datagram on the sensor port of a PeerNode over real UDP sockets on
 // loopback, the node, and the Activation sent to a peer. The global operator
 // new of this test program counts every allocation while a window is open;

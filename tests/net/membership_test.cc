@@ -182,7 +182,7 @@ TEST(MembershipTest, ByeExpiryForgettingAndGivingUp) {
   EXPECT_TRUE(f.m.table().candidates().empty());
 }
 
-// Issue 28: a partition longer than forget_after. A forgets B and greets
+// A partition longer than forget_after. A forgets B and greets
 // B's configured address for as long as nobody answers there; its new count
 // towards B never repeats a sequence, so B, which still remembers A, takes
 // the greeting and what follows as a restart of A's count, not as replays,

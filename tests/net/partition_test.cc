@@ -1,4 +1,4 @@
-// Partitions heal (issue 28): three PeerNodes over a MemoryNetwork in virtual
+// Partitions heal: three PeerNodes over a MemoryNetwork in virtual
 // time, with ratemd's shipped net.* defaults (heartbeat 200 ms, timeout
 // 2 400 ms, forget after 600 s), lose the network of one of them for 10 s,
 // 20 min or 2 h, both ways or one way, and must be alive to each other

@@ -536,7 +536,7 @@ TEST(InMemoryTest, RunsAreDeterministic) {
   EXPECT_NE(run(12), first);
 }
 
-// The audit of issue 28: one keyed input dated 3 000 s ahead, sent between
+// An attack on the time bound: one keyed input dated 3 000 s ahead, sent between
 // the real sensor's (1 s apart on both clocks), with the shipped
 // input.max_skew_s. When the bound was centred on the last accepted input
 // (and 3 600 s wide), it was accepted and held the map 3 000 s ahead: the

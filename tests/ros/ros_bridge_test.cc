@@ -1,4 +1,4 @@
-// The ROS 1 bridge (issue 27, "ROS 1"): a rosmaster of the test's own on a
+// The ROS 1 bridge: a rosmaster of the test's own on a
 // free loopback port, a real ratemd, ratem-ros, and a roscpp node
 // (ratem-ros-test-node) that publishes the intel log's LaserScans with the
 // robot's pose as tf and subscribes the results and the map. Real processes,

@@ -1,4 +1,4 @@
-// ROS 1 bags (issue 27, "Bags"): the LaserScan rules, ReadRosbagScans and its
+// ROS 1 bags: the LaserScan rules, ReadRosbagScans and its
 // errors, and a round trip: the intel CARMEN log written as a bag gives
 // ratem-sim --rosbag the events ratem-sim --carmen gives, and ratem-feed
 // --rosbag sends its scans (and scans of more than 315 beams, as fragments)
