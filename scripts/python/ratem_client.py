@@ -17,7 +17,7 @@ and checks it as libratem/net/codec.h and libratem/net/fragments.h do:
   identity file, `ratemctl keygen --identity NAME FILE`) and `accept=` (the
   public files of the daemons: FILE.pub). The Envelope's sender is the
   session's bound name (the identity's name), which a daemon checks;
-- `mac_key=`: the codec's MAC mode of daemons before sessions (issue 28):
+- `mac_key=`: the codec's MAC mode of daemons before sessions:
   the Envelope followed by its field `mac`, the bytes 0x3A 0x20 and a 32-byte
   MAC over the Envelope before them (libsodium's crypto_auth: HMAC-SHA-512
   truncated to 32 bytes), 1400 bytes in all at most;
