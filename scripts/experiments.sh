@@ -8,7 +8,7 @@
 # clustering; and the targets of section 5, with the internal sensors and the logs
 # along the precision axis. Plots go to docs/plots/.
 # Usage: scripts/experiments.sh   (about 7 minutes of CPU; 15 on a busy 2-core machine)
-# Only the date in its first paragraph changes between runs of one build.
+# A run that changes no figure leaves docs/results.md as it was, date included.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -737,5 +737,13 @@ echo
 echo "![confidence](plots/confidence.png)"
 places_section
 } >"$out"
-cat "$out" docs/results-notes.md >docs/results.md
+cat "$out" docs/results-notes.md >"$work/new-results.md"
+# A run that changes no figure keeps docs/results.md as it is, with its date,
+# so that `git diff --exit-code docs/results.md` says whether a figure moved.
+undated() { sed '/^for the seeds shown) on [0-9-]*; rerun it/d' "$1"; }
+if [ -f docs/results.md ] && cmp -s <(undated "$work/new-results.md") <(undated docs/results.md); then
+  echo "experiments: every figure as in docs/results.md; kept it with its date" >&2
+else
+  cp "$work/new-results.md" docs/results.md
+fi
 cat docs/results.md
