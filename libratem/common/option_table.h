@@ -80,8 +80,10 @@ inline std::string RangeText(const Range& r) {
   } else {
     return "";
   }
-  if (!r.unit.empty())
-    text += " " + std::string(r.unit);
+  if (!r.unit.empty()) {
+    text += ' ';
+    text += r.unit;
+  }
   return text;
 }
 
@@ -278,7 +280,12 @@ template <class O>
 std::string GotText(const OptionSpec<O>& spec, const O& options) {
   if (std::holds_alternative<ChoiceField<O>>(spec.field)) {
     const char* name = std::get<ChoiceField<O>>(spec.field).name(options);
-    return name == nullptr ? "an unnamed value" : "\"" + std::string(name) + "\"";
+    if (name == nullptr)
+      return "an unnamed value";
+    std::string text(1, '"');  // appended: GCC 12's -Wrestrict misfires on "\"" + name
+    text += name;
+    text += '"';
+    return text;
   }
   return ValueText(spec, options);
 }
