@@ -86,7 +86,7 @@ void SetPlaces(Places* to, const clustering::PlaceState& from) {
     PlaceCell* out = to->add_cells();
     out->set_id(cell.id);
     out->mutable_ranges()->Add(cell.ranges.begin(), cell.ranges.end());
-    ScanGeometry* g = out->mutable_geometry();
+    wire::ScanGeometry* g = out->mutable_geometry();
     g->set_first_angle_rad(cell.geometry.first_angle_rad);
     g->set_increment_rad(cell.geometry.increment_rad);
     g->set_max_range_m(cell.geometry.max_range_m);
