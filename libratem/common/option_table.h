@@ -96,6 +96,12 @@ template <class O>
 struct IntField {
   int O::*member;
 };
+// An unsigned integer: a seed or a count (std::size_t is std::uint64_t here,
+// as Schema::Bind assumes).
+template <class O>
+struct Uint64Field {
+  std::uint64_t O::*member;
+};
 template <class O>
 struct BoolField {
   bool O::*member;
@@ -169,7 +175,7 @@ struct OptionalFloatField {
 template <class O>
 using OptionField =
     std::variant<FloatField<O>, IntField<O>, BoolField<O>, StringField<O>, StringListField<O>,
-                 ChoiceField<O>, FloatOrAutoField<O>, OptionalFloatField<O>>;
+                 ChoiceField<O>, FloatOrAutoField<O>, OptionalFloatField<O>, Uint64Field<O>>;
 
 // How a parameter enters the snapshot fingerprint under some options.
 enum class Enters {
@@ -199,9 +205,9 @@ template <class O>
 struct OptionSpec {
   std::string_view key;  // "section.name", exactly as in a config file
   OptionField<O> field;
-  Range range;            // Range::Any() for bools and choices
-  std::string_view help;  // one line, without the range (which RangeText adds)
-  FingerprintRule<O> fingerprint;
+  Range range;                               // Range::Any() for bools and choices
+  std::string_view help;                     // one line, without the range (which RangeText adds)
+  FingerprintRule<O> fingerprint = nullptr;  // null: never enters (FingerprintRule)
 };
 
 template <class O>
@@ -215,6 +221,7 @@ std::string ValueText(const OptionSpec<O>& spec, const O& options) {
     const O& o;
     std::string operator()(const FloatField<O>& f) const { return ShortestText(o.*f.member); }
     std::string operator()(const IntField<O>& f) const { return std::to_string(o.*f.member); }
+    std::string operator()(const Uint64Field<O>& f) const { return std::to_string(o.*f.member); }
     std::string operator()(const BoolField<O>& f) const { return o.*f.member ? "true" : "false"; }
     std::string operator()(const StringField<O>& f) const { return o.*f.member; }
     std::string operator()(const StringListField<O>& f) const {
@@ -254,6 +261,9 @@ std::string RangeProblem(const OptionSpec<O>& spec, const O& options) {
     }
     std::string operator()(const FloatField<O>& f) const { return Check(o.*f.member); }
     std::string operator()(const IntField<O>& f) const {
+      return Check(static_cast<double>(o.*f.member));
+    }
+    std::string operator()(const Uint64Field<O>& f) const {
       return Check(static_cast<double>(o.*f.member));
     }
     std::string operator()(const BoolField<O>&) const { return ""; }
@@ -311,12 +321,16 @@ void FingerprintOf(OptionTable<O> table, const O& options, std::uint32_t format,
 }
 
 // Throws OptionsError "key: problem (got value)" for the first spec of
-// `table` whose value in `options` is out of its range (RangeProblem).
+// `table` whose value in `options` is out of its range (RangeProblem). With
+// `name`, the parameter is `name(key)` instead: the name a program's own
+// messages give the field ("--perturb-from", "duration_s").
 template <class O>
-void ValidateRanges(OptionTable<O> table, const O& options) {
+void ValidateRanges(OptionTable<O> table, const O& options,
+                    std::string (*name)(std::string_view key) = nullptr) {
   for (const OptionSpec<O>& spec : table) {
     if (std::string problem = RangeProblem(spec, options); !problem.empty())
-      throw OptionsError(std::string(spec.key), problem + " (got " + GotText(spec, options) + ")");
+      throw OptionsError(name == nullptr ? std::string(spec.key) : name(spec.key),
+                         problem + " (got " + GotText(spec, options) + ")");
   }
 }
 

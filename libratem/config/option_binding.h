@@ -2,10 +2,8 @@
 
 #include <stdexcept>
 #include <string>
-#include <utility>
 
 #include "common/option_table.h"
-#include "common/options_error.h"
 #include "config/schema.h"
 
 namespace ratem::config {
@@ -30,11 +28,12 @@ std::string HelpText(const OptionSpec<O>& spec) {
 }
 
 // Binds every key of `table` to its field of `*options` (which must outlive
-// the schema), in table order: floats, integers and bools as Schema::Bind
-// does (strings and string lists too), a choice as a string of its names, a FloatOrAuto as a number
-// or "auto", an OptionalFloat as a number (default shown "unset"). Each value is checked against
-// its range as it is assigned, so that a bad one is reported as "file:line: key 'x.y': must be in
-// (0, 1] (got 2)".
+// the schema), in table order: floats, integers (int and unsigned), bools,
+// strings and string lists as Schema::Bind does, a choice as a string of its
+// names, a FloatOrAuto as a number or "auto", an OptionalFloat as a number
+// (default shown "unset"). Each value is checked against its range as it is
+// assigned, so that a bad one is reported as "file:line: key 'x.y': must be
+// in (0, 1] (got 2)".
 template <class O>
 void BindOptions(Schema& schema, OptionTable<O> table, O* options) {
   for (const OptionSpec<O>& spec : table) {
@@ -47,6 +46,7 @@ void BindOptions(Schema& schema, OptionTable<O> table, O* options) {
       const std::string& help;
       void operator()(const FloatField<O>& f) const { s.Bind(key, &(o->*f.member), help); }
       void operator()(const IntField<O>& f) const { s.Bind(key, &(o->*f.member), help); }
+      void operator()(const Uint64Field<O>& f) const { s.Bind(key, &(o->*f.member), help); }
       void operator()(const BoolField<O>& f) const { s.Bind(key, &(o->*f.member), help); }
       void operator()(const StringField<O>& f) const { s.Bind(key, &(o->*f.member), help); }
       void operator()(const StringListField<O>& f) const { s.Bind(key, &(o->*f.member), help); }
@@ -104,35 +104,6 @@ void BindOptions(Schema& schema, OptionTable<O> table, O* options) {
       });
     }
   }
-}
-
-// Makes `validate` check `key`, bound to `options->*member`, after each
-// assignment, reporting only the problems of the parameter `parameter` (as
-// OptionsError::parameter names it), without the name. If another field is
-// bad (its own key or the program reports it), the value is checked beside
-// the defaults of the others.
-template <typename Options, typename T>
-void CheckWith(Schema& s, const std::string& key, const std::string& parameter,
-               const Options* options, T Options::*member, void (*validate)(const Options&)) {
-  const auto problem_of = [parameter, validate](const Options& o) -> std::string {
-    try {
-      validate(o);
-    } catch (const OptionsError& e) {
-      if (e.parameter() == parameter)
-        return std::string(e.what()).substr(parameter.size() + 2);
-    }
-    return "";
-  };
-  s.SetCheck(key, [options, member, problem_of] {
-    std::string problem = problem_of(*options);
-    if (problem.empty()) {
-      Options alone;
-      alone.*member = options->*member;
-      problem = problem_of(alone);
-    }
-    if (!problem.empty())
-      throw std::invalid_argument(problem);
-  });
 }
 
 }  // namespace ratem::config

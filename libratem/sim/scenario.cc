@@ -2,7 +2,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <iterator>
 #include <random>
+#include <string>
+#include <string_view>
 
 #include "common/options_error.h"
 
@@ -53,21 +56,85 @@ double TempoAt(const ScenarioOptions& o, std::size_t k) {
 
 }  // namespace
 
+namespace {
+
+using S = ScenarioOptions;
+
+constexpr EnumName<int> kScenarioNames[] = {
+    {0, "random"},
+    {1, "predictable"},
+    {2, "bifurcation"},
+};
+
+// The scenario is a string: any value spells itself, and only the names of
+// kScenarioNames parse.
+const char* ScenarioOf(const S& o) {
+  return o.scenario.c_str();
+}
+bool SetScenario(S& o, std::string_view name) {
+  if (!ParseIn(kScenarioNames, name))
+    return false;
+  o.scenario = std::string(name);
+  return true;
+}
+std::string ScenarioChoices() {
+  return ChoicesIn(kScenarioNames);
+}
+
+constexpr Range kShare = Range::ClosedOpen(0, 1);
+
+// In the order of the key listing and of Validate. None enters a snapshot
+// fingerprint.
+const OptionSpec<S> kTable[] = {
+    {"scenario.scenario", ChoiceField<S>{&ScenarioOf, &SetScenario, &ScenarioChoices}, Range::Any(),
+     "random, predictable or bifurcation"},
+    {"scenario.seed", Uint64Field<S>{&S::seed}, Range::Any(),
+     "seed of the scenario's random numbers"},
+    {"scenario.events", Uint64Field<S>{&S::events}, Range::AtLeast(1), "events per modality"},
+    {"scenario.interval", FloatField<S>{&S::interval}, Range::Above(0, "seconds"),
+     "time between events"},
+    {"scenario.jitter", FloatField<S>{&S::jitter}, kShare,
+     "each interval varies by +- this times it"},
+    {"scenario.lag", FloatField<S>{&S::lag}, Range::AtLeast(0, "intervals"),
+     "bifurcation: B sees the events this much later"},
+    {"scenario.perturb_from", Uint64Field<S>{&S::perturb_from}, Range::Any(),
+     "event index from which tempo, superimposed and missing apply (stall: at)"},
+    {"scenario.tempo", FloatField<S>{&S::tempo}, Range::Above(0),
+     "factor on the intervals (0.8: 20 % faster)"},
+    {"scenario.tempo_ramp", Uint64Field<S>{&S::tempo_ramp}, Range::Any(),
+     "events over which tempo is reached"},
+    {"scenario.superimposed", FloatField<S>{&S::superimposed}, kShare,
+     "fraction of extra unknown events between the events"},
+    {"scenario.missing", FloatField<S>{&S::missing}, kShare, "fraction of events left out"},
+    {"scenario.stall", FloatField<S>{&S::stall}, Range::AtLeast(0, "intervals"),
+     "event perturb_from alone comes this late in every modality (below 1 - jitter)"},
+};
+
+// Names every member of ScenarioOptions, so that a new one fails to compile
+// here until the table above (and this list) has it.
+[[maybe_unused]] void EveryMemberIsInTheTable(const S& o) {
+  [[maybe_unused]] const auto& [scenario, seed, events, interval, jitter, lag, perturb_from, tempo,
+                                tempo_ramp, superimposed, missing, stall] = o;
+  static_assert(std::size(kTable) == 12);
+}
+
+// The ratem-sim flag of a key, as Validate's messages name it ("--perturb-from").
+std::string FlagOf(std::string_view key) {
+  std::string flag = "--" + std::string(key.substr(key.find('.') + 1));
+  std::replace(flag.begin(), flag.end(), '_', '-');
+  return flag;
+}
+
+}  // namespace
+
+OptionTable<ScenarioOptions> ScenarioOptionTable() {
+  return kTable;
+}
+
 void Validate(const ScenarioOptions& o) {
-  Require(o.scenario == "random" || o.scenario == "predictable" || o.scenario == "bifurcation",
-          "--scenario", "must be random, predictable or bifurcation", o.scenario);
-  Require(o.events >= 1, "--events", "must be >= 1", o.events);
-  Require(std::isfinite(o.interval) && o.interval > 0.0, "--interval", "must be > 0 seconds",
-          o.interval);
-  Require(o.jitter >= 0.0 && o.jitter < 1.0, "--jitter", "must lie in [0, 1)", o.jitter);
-  Require(std::isfinite(o.lag) && o.lag >= 0.0, "--lag", "must be >= 0 intervals", o.lag);
-  Require(std::isfinite(o.tempo) && o.tempo > 0.0, "--tempo", "must be > 0", o.tempo);
-  Require(o.superimposed >= 0.0 && o.superimposed < 1.0, "--superimposed", "must lie in [0, 1)",
-          o.superimposed);
-  Require(o.missing >= 0.0 && o.missing < 1.0, "--missing", "must lie in [0, 1)", o.missing);
+  ValidateRanges(ScenarioOptionTable(), o, &FlagOf);
   // Below 1 - jitter the stalled event never passes the next one.
-  Require(std::isfinite(o.stall) && o.stall >= 0.0 && o.stall < 1.0 - o.jitter, "--stall",
-          "must lie in [0, 1 - jitter) intervals", o.stall);
+  Require(o.stall < 1.0 - o.jitter, "--stall", "must be in [0, 1 - jitter) intervals", o.stall);
 }
 
 EventStream MakeScenario(const ScenarioOptions& o) {

@@ -5,6 +5,7 @@
 #include <type_traits>
 #include <vector>
 
+#include "common/option_table.h"
 #include "common/samples.h"
 #include "common/time.h"
 #include "mapping/temporal_map.h"
@@ -20,7 +21,8 @@ static_assert(std::is_same_v<decltype(TimedEvent::event), mapping::EventId>);
 inline constexpr mapping::EventId kFirstUnknownEvent = 1'000'000;
 
 // The paper's simulated experiments (5-1), with the perturbations of its
-// robustness claims (7). Field names are the ratem-sim flags.
+// robustness claims (7): the keys of section [scenario] (ScenarioOptionTable).
+// Field names are the ratem-sim flags.
 struct ScenarioOptions {
   std::string scenario = "predictable";  // random | predictable | bifurcation
   std::uint64_t seed = 1;
@@ -39,7 +41,12 @@ struct ScenarioOptions {
   double stall = 0.0;
 };
 
-// Checks the options; throws OptionsError naming the flag.
+// The [scenario] keys, one per field (common/option_table.h): their binding
+// (sim/scenario_config.h), ranges, help and listing.
+OptionTable<ScenarioOptions> ScenarioOptionTable();
+
+// Checks the ranges of ScenarioOptionTable() and that stall < 1 - jitter;
+// throws OptionsError naming the flag ("--jitter: must be in [0, 1) (got 2)").
 void Validate(const ScenarioOptions& options);
 
 // Generates the stream, deterministically for a seed.

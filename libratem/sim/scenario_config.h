@@ -5,8 +5,8 @@
 
 namespace ratem::config {
 
-// Binds the keys of section [scenario] to the fields of `options`, checked by
-// sim::Validate as they are assigned.
+// Binds the keys of section [scenario] (sim::ScenarioOptionTable) to the
+// fields of `options`, each checked against its range as it is assigned.
 void BindScenarioOptions(Schema& schema, sim::ScenarioOptions* options);
 
 }  // namespace ratem::config

@@ -2,10 +2,11 @@
 
 #include <algorithm>
 #include <cmath>
+#include <iterator>
 #include <limits>
 #include <numbers>
-
-#include "common/options_error.h"
+#include <string>
+#include <string_view>
 
 namespace ratem::world {
 namespace {
@@ -188,35 +189,67 @@ const char* ModalityName(std::uint32_t m) {
   }
 }
 
-void Validate(const WorldOptions& o) {
-  Require(std::isfinite(o.duration_s) && o.duration_s >= 0.0, "duration_s",
-          "must be a finite number of seconds >= 0", o.duration_s);
-  const auto rate = [](double hz, const char* name) {
-    Require(std::isfinite(hz) && hz > 0.0 && hz <= 1000.0, name, "must be in (0, 1000] Hz", hz);
-  };
-  rate(o.laser_hz, "laser_hz");
-  rate(o.sonar_hz, "sonar_hz");
-  rate(o.external_hz, "external_hz");
-  const auto count = [](int n, const char* name) {
-    Require(n >= 1 && static_cast<std::size_t>(n) <= kMaxValues, name,
-            "must be in [1, 4096] (the largest sample a sensor port takes)", n);
-  };
-  count(o.laser_beams, "laser_beams");
-  count(o.sonar_count, "sonar_count");
-  count(o.external_beams, "external_beams");
-  const auto range = [](double r, const char* name) {
-    Require(std::isfinite(r) && r > 0.0 && r <= 100.0, name, "must be in (0, 100] m", r);
-  };
-  range(o.laser_range_m, "laser_range_m");
-  range(o.sonar_range_m, "sonar_range_m");
-  range(o.external_range_m, "external_range_m");
-  const auto noise = [](double n, const char* name) {
-    Require(std::isfinite(n) && n >= 0.0 && n <= 1.0, name, "must be in [0, 1] m", n);
-  };
-  noise(o.laser_noise_m, "laser_noise_m");
-  noise(o.sonar_noise_m, "sonar_noise_m");
-  Require(std::isfinite(o.speed_mps) && o.speed_mps > 0.0 && o.speed_mps <= 2.0, "speed_mps",
-          "must be in (0, 2] m/s", o.speed_mps);
+namespace {
+
+using W = WorldOptions;
+
+// The ranges the sensors share.
+constexpr Range kRate = Range::OpenClosed(0, 1000, "Hz");
+constexpr Range kCount = Range::Closed(1, static_cast<double>(kMaxValues));
+constexpr Range kReach = Range::OpenClosed(0, 100, "m");
+constexpr Range kNoise = Range::Closed(0, 1, "m");
+
+// In the order of the key listing and of Validate. None enters a snapshot
+// fingerprint: the world is no part of what a daemon learns.
+const OptionSpec<W> kTable[] = {
+    {"world.seed", Uint64Field<W>{&W::seed}, Range::Any(),
+     "random seed; the run is deterministic for a seed"},
+    {"world.duration_s", FloatField<W>{&W::duration_s}, Range::AtLeast(0, "seconds"),
+     "virtual time to simulate"},
+    {"world.laser_hz", FloatField<W>{&W::laser_hz}, kRate,
+     "on-board laser scans per second (each period jitters +-10 %)"},
+    {"world.sonar_hz", FloatField<W>{&W::sonar_hz}, kRate, "sonar ring readings per second"},
+    {"world.external_hz", FloatField<W>{&W::external_hz}, kRate, "external laser scans per second"},
+    {"world.laser_beams", IntField<W>{&W::laser_beams}, kCount,
+     "on-board laser beams over 180 degrees"},
+    {"world.sonar_count", IntField<W>{&W::sonar_count}, kCount, "sonars in the ring"},
+    {"world.external_beams", IntField<W>{&W::external_beams}, kCount,
+     "external laser beams over 180 degrees"},
+    {"world.laser_range_m", FloatField<W>{&W::laser_range_m}, kReach, "on-board laser range"},
+    {"world.sonar_range_m", FloatField<W>{&W::sonar_range_m}, kReach, "sonar range"},
+    {"world.external_range_m", FloatField<W>{&W::external_range_m}, kReach, "external laser range"},
+    {"world.laser_noise_m", FloatField<W>{&W::laser_noise_m}, kNoise,
+     "on-board laser Gaussian range noise"},
+    {"world.sonar_noise_m", FloatField<W>{&W::sonar_noise_m}, kNoise, "sonar Gaussian range noise"},
+    {"world.speed_mps", FloatField<W>{&W::speed_mps}, Range::OpenClosed(0, 2, "m/s"),
+     "the robot's nominal forward speed"},
+    {"world.external", BoolField<W>{&W::external}, Range::Any(),
+     "false: the external laser produces no samples"},
+};
+
+// Names every member of WorldOptions, so that a new one fails to compile here
+// until the table above (and this list) has it.
+[[maybe_unused]] void EveryMemberIsInTheTable(const W& o) {
+  [[maybe_unused]] const auto& [seed, duration_s, laser_hz, sonar_hz, external_hz, laser_beams,
+                                sonar_count, external_beams, laser_range_m, sonar_range_m,
+                                external_range_m, laser_noise_m, sonar_noise_m, speed_mps,
+                                external] = o;
+  static_assert(std::size(kTable) == 15);
+}
+
+// The field of a key, as WorldOptions and Validate's messages name it.
+std::string FieldOf(std::string_view key) {
+  return std::string(key.substr(key.find('.') + 1));
+}
+
+}  // namespace
+
+OptionTable<WorldOptions> WorldOptionTable() {
+  return kTable;
+}
+
+void Validate(const WorldOptions& options) {
+  ValidateRanges(WorldOptionTable(), options, &FieldOf);
 }
 
 World::World(const WorldOptions& options) : options_(options) {

@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "common/option_table.h"
 #include "common/samples.h"
 #include "scan/geometry.h"
 
@@ -18,8 +19,8 @@ inline constexpr double kRobotRadius = 0.25;
 // Standard deviation of the external laser's range noise, in metres.
 inline constexpr double kExternalNoise = 0.01;
 
-// What the world simulates and for how long. Field names are those of the
-// error messages.
+// What the world simulates and for how long: the keys of section [world]
+// (WorldOptionTable). Field names are those of the error messages.
 struct WorldOptions {
   std::uint64_t seed = 1;
   double duration_s = 600;  // virtual seconds to simulate
@@ -47,9 +48,16 @@ struct Room {
   double x0 = 0, y0 = 0, x1 = 0, y1 = 0;
 };
 
-// Throws std::invalid_argument (an OptionsError) naming the first bad field:
-// duration_s >= 0; rates in (0, 1000]; beams and sonar_count in [1, 4096];
-// ranges in (0, 100]; noises in [0, 1]; speed_mps in (0, 2]; all finite.
+// The [world] keys, one per field (common/option_table.h): their binding
+// (config/world_config.h), ranges, help and listing.
+OptionTable<WorldOptions> WorldOptionTable();
+
+// Throws std::invalid_argument (an OptionsError) naming the first field out
+// of its range in WorldOptionTable(), as WorldOptions spells it
+// ("duration_s: must be >= 0 seconds (got -1)"): duration_s >= 0; rates in
+// (0, 1000]; beams and sonar_count in [1, 4096] (the largest sample a sensor
+// port takes); ranges in (0, 100]; noises in [0, 1]; speed_mps in (0, 2]; all
+// finite.
 void Validate(const WorldOptions& options);
 
 // A closed static 20 m x 12 m environment of four rooms and a corridor, with

@@ -6,6 +6,7 @@
 
 #include <string>
 
+#include "common/options_error.h"
 #include "sim/scenario_config.h"
 
 namespace ratem::config {
@@ -54,8 +55,7 @@ TEST(WorldConfig, BadValueNamesTheKeyAndLine) {
   EXPECT_EQ(ErrorOf([&] { schema.ApplyToml("[world]\nseed = 2\n\nlaser_hz = 0\n", "w.toml"); }),
             "w.toml:4: key 'world.laser_hz': must be in (0, 1000] Hz (got 0)");
   EXPECT_EQ(ErrorOf([&] { schema.ApplyOverride("world.sonar_count", "5000"); }),
-            "command line: key 'world.sonar_count': must be in [1, 4096] (the largest sample a "
-            "sensor port takes) (got 5000)");
+            "command line: key 'world.sonar_count': must be in [1, 4096] (got 5000)");
   EXPECT_EQ(ErrorOf([&] { schema.ApplyToml("world.seed = -1\n", "w.toml"); }),
             "w.toml:1: key 'world.seed': integer -1 out of range (must be >= 0)");
   EXPECT_EQ(ErrorOf([&] { schema.ApplyToml("world.duration_s = \"long\"\n", "w.toml"); }),
@@ -93,10 +93,42 @@ TEST(ScenarioConfig, FileAndFlagReachTheOptionsAndBadValuesNameTheKey) {
   EXPECT_DOUBLE_EQ(o.lag, 0.5);
   EXPECT_DOUBLE_EQ(o.missing, 0.1);
   EXPECT_EQ(ErrorOf([&] { schema.ApplyToml("[scenario]\n\nscenario = \"zigzag\"\n", "s.toml"); }),
-            "s.toml:3: key 'scenario.scenario': must be random, predictable or bifurcation (got "
-            "zigzag)");
+            "s.toml:3: key 'scenario.scenario': must be \"random\", \"predictable\" or "
+            "\"bifurcation\" (got string \"zigzag\")");
   EXPECT_EQ(ErrorOf([&] { schema.ApplyOverride("scenario.jitter", "1.5"); }),
-            "command line: key 'scenario.jitter': must lie in [0, 1) (got 1.5)");
+            "command line: key 'scenario.jitter': must be in [0, 1) (got 1.5)");
+}
+
+// Validate, for options set outside a config (the programs' short flags),
+// names the field as the options struct spells it: ratem-world's field, and
+// ratem-sim's flag.
+TEST(ScenarioConfig, ValidateNamesTheFieldOrFlag) {
+  const auto message = [](const auto& options) -> std::string {
+    try {
+      Validate(options);
+    } catch (const OptionsError& e) {
+      return e.what();
+    }
+    return "";
+  };
+  world::WorldOptions w;
+  w.duration_s = -1;
+  EXPECT_EQ(message(w), "duration_s: must be >= 0 seconds (got -1)");
+  w = {};
+  w.sonar_range_m = 1000;
+  EXPECT_EQ(message(w), "sonar_range_m: must be in (0, 100] m (got 1000)");
+  sim::ScenarioOptions s;
+  s.scenario = "chaotic";
+  EXPECT_EQ(message(s),
+            "--scenario: must be \"random\", \"predictable\" or \"bifurcation\" (got \"chaotic\")");
+  s = {};
+  s.superimposed = 1;
+  EXPECT_EQ(message(s), "--superimposed: must be in [0, 1) (got 1)");
+  s = {};
+  s.stall = 0.96;  // 1 - jitter = 0.95
+  EXPECT_EQ(message(s), "--stall: must be in [0, 1 - jitter) intervals (got 0.96)");
+  s.stall = -1;
+  EXPECT_EQ(message(s), "--stall: must be >= 0 intervals (got -1)");
 }
 
 }  // namespace
