@@ -24,19 +24,6 @@
 namespace ratem::daemon {
 namespace {
 
-void BindSize(config::Schema& s, const std::string& key, std::size_t* target,
-              const std::string& help) {
-  s.BindCustom(
-      key,
-      [target](const config::Value& v) {
-        if (v.kind != config::Value::Kind::kInteger || v.integer < 0) {
-          throw std::invalid_argument("expected a non-negative integer");
-        }
-        *target = static_cast<std::size_t>(v.integer);
-      },
-      help, "integer", std::to_string(*target));
-}
-
 void RequireHostPort(const std::string& key, const std::string& value, bool allow_empty) {
   if (allow_empty && value.empty())
     return;
@@ -67,140 +54,142 @@ void RequireKeyOffLoopback(const std::string& key, const std::string& value,
   }
 }
 
-// The daemon's own keys, one table per section; the node's and the
-// algorithm's keys are bound beside them (BindDaemonOptions). Ranges that
-// depend on other keys, addresses and the session modes stay in Validate.
-// None enters the snapshot fingerprint.
+// The daemon's own keys, one table per section; the algorithm's keys are
+// bound beside them (BindDaemonOptions). Ranges that depend on other keys,
+// addresses and the session modes stay in Validate; the node's are checked
+// by node::Validate. None enters the snapshot fingerprint.
+using Node = node::NodeOptions;
+const OptionSpec<Node> kNode[] = {
+    {"node.name", StringField<Node>{&Node::name}, Range::Any(),
+     "modality name, unique among the peers ([A-Za-z0-9_.-])"},
+    {"node.h_window", Uint64Field<Node>{&Node::h_window}, Range::Any(),
+     "local events in the window of H"},
+    {"node.warmup", Uint64Field<Node>{&Node::warmup}, Range::Any(),
+     "first local events not scored"},
+};
+
 using Net = NetOptions;
 const OptionSpec<Net> kNet[] = {
     {"net.listen", StringField<Net>{&Net::listen}, Range::Any(),
-     "host:port where peer datagrams arrive", nullptr},
+     "host:port where peer datagrams arrive"},
     {"net.peers", StringListField<Net>{&Net::peers}, Range::Any(),
-     "host:port of peers to greet on start (flag may repeat)", nullptr},
+     "host:port of peers to greet on start (flag may repeat)"},
     {"net.multicast", StringField<Net>{&Net::multicast}, Range::Any(),
-     "group:port for discovery; empty: none", nullptr},
+     "group:port for discovery; empty: none"},
     {"net.interface", StringField<Net>{&Net::interface}, Range::Any(),
-     "IPv4 address of the interface for multicast", nullptr},
+     "IPv4 address of the interface for multicast"},
     {"net.heartbeat_ms", IntField<Net>{&Net::heartbeat_ms}, Range::Closed(10, 60000),
-     "milliseconds between heartbeats", nullptr},
+     "milliseconds between heartbeats"},
     {"net.peer_timeout_ms", IntField<Net>{&Net::peer_timeout_ms}, Range::Any(),
-     "a peer not heard for this many milliseconds is not alive; above net.heartbeat_ms", nullptr},
+     "a peer not heard for this many milliseconds is not alive; above net.heartbeat_ms"},
     {"net.key_file", StringField<Net>{&Net::key_file}, Range::Any(),
      "file of the peers' shared 32-byte key (ratemctl keygen): sessions under it; instead of "
-     "net.peer_keys; neither: no authentication, loopback only",
-     nullptr},
+     "net.peer_keys; neither: no authentication, loopback only"},
     {"net.peer_keys", StringListField<Net>{&Net::peer_keys}, Range::Any(),
      "public identity files of the peers (ratemctl keygen --identity); sessions under "
-     "identity.key_file; instead of net.key_file",
-     nullptr},
+     "identity.key_file; instead of net.key_file"},
     {"net.allow_unauthenticated", BoolField<Net>{&Net::allow_unauthenticated}, Range::Any(),
-     "without net.peer_keys or net.key_file, allow a listen or multicast address off loopback",
-     nullptr},
+     "without net.peer_keys or net.key_file, allow a listen or multicast address off loopback"},
     {"net.max_peers", IntField<Net>{&Net::max_peers}, Range::Closed(1, 4096),
-     "peers kept, alive or not", nullptr},
+     "peers kept, alive or not"},
     {"net.max_candidates", IntField<Net>{&Net::max_candidates}, Range::Closed(0, 4096),
-     "addresses learned from Hellos still to greet", nullptr},
+     "addresses learned from Hellos still to greet"},
     {"net.candidate_tries", IntField<Net>{&Net::candidate_tries}, Range::Closed(1, 100),
-     "greetings of a learned address before giving up", nullptr},
+     "greetings of a learned address before giving up"},
     {"net.forget_after_s", FloatField<Net>{&Net::forget_after_s}, Range::Any(),
-     "a peer not alive for this many seconds is forgotten; at least net.peer_timeout_ms", nullptr},
+     "a peer not alive for this many seconds is forgotten; at least net.peer_timeout_ms"},
 };
 
 using Status = StatusOptions;
 const OptionSpec<Status> kStatus[] = {
     {"status.listen", StringField<Status>{&Status::listen}, Range::Any(),
-     "host:port of the status port", nullptr},
+     "host:port of the status port"},
     {"status.rate_hz", FloatField<Status>{&Status::rate_hz}, Range::Closed(1, 100000),
-     "status replies per second per source address (bursts of as many)", nullptr},
+     "status replies per second per source address (bursts of as many)"},
     {"status.max_sources", IntField<Status>{&Status::max_sources}, Range::Closed(1, 65536),
-     "source addresses the status rate limit tracks", nullptr},
+     "source addresses the status rate limit tracks"},
     {"status.max_replies_hz", FloatField<Status>{&Status::max_replies_hz}, Range::Closed(1, 100000),
-     "status replies per second over all sources together (bursts of as many)", nullptr},
+     "status replies per second over all sources together (bursts of as many)"},
 };
 
 using Input = InputOptions;
 const OptionSpec<Input> kInput[] = {
     {"input.listen", StringField<Input>{&Input::listen}, Range::Any(),
-     "host:port of the sensor port", nullptr},
+     "host:port of the sensor port"},
     {"input.use_sample_time", BoolField<Input>{&Input::use_sample_time}, Range::Any(),
-     "date inputs by their own timestamp t_s instead of on arrival", nullptr},
+     "date inputs by their own timestamp t_s instead of on arrival"},
     {"input.deadline_us", IntField<Input>{&Input::deadline_us}, Range::Above(0),
-     "microseconds; an input processed slower is a deadline miss", nullptr},
+     "microseconds; an input processed slower is a deadline miss"},
     {"input.key_file", StringField<Input>{&Input::key_file}, Range::Any(),
      "file of the sensor port's shared 32-byte key: sessions under it; instead of "
-     "input.sensor_keys; neither: no authentication, loopback only",
-     nullptr},
+     "input.sensor_keys; neither: no authentication, loopback only"},
     {"input.sensor_keys", StringListField<Input>{&Input::sensor_keys}, Range::Any(),
-     "public identity files of the feeders; instead of input.key_file", nullptr},
+     "public identity files of the feeders; instead of input.key_file"},
     {"input.allow_unauthenticated", BoolField<Input>{&Input::allow_unauthenticated}, Range::Any(),
-     "without input.sensor_keys or input.key_file, allow a listen address off loopback", nullptr},
+     "without input.sensor_keys or input.key_file, allow a listen address off loopback"},
     {"input.max_skew_s", FloatField<Input>{&Input::max_skew_s}, Range::Above(0),
      "an input or activation time further than this from the clock (with sample time: from "
-     "where the last 32 inputs put the sample clock) is refused",
-     nullptr},
+     "where the last 32 inputs put the sample clock) is refused"},
     {"input.max_senders", IntField<Input>{&Input::max_senders}, Range::Closed(1, 1024),
-     "senders on the sensor port with a replay window each", nullptr},
+     "senders on the sensor port with a replay window each"},
 };
 
 using Output = OutputOptions;
 const OptionSpec<Output> kOutput[] = {
     {"output.to", StringListField<Output>{&Output::to}, Range::Any(),
-     "host:port of a consumer of the results, one datagram per event (flag may repeat)", nullptr},
+     "host:port of a consumer of the results, one datagram per event (flag may repeat)"},
     {"output.multicast", StringField<Output>{&Output::multicast}, Range::Any(),
-     "group:port for the results; empty: none", nullptr},
+     "group:port for the results; empty: none"},
     {"output.interface", StringField<Output>{&Output::interface}, Range::Any(),
-     "IPv4 address of the interface for output.multicast", nullptr},
+     "IPv4 address of the interface for output.multicast"},
     {"output.ttl", IntField<Output>{&Output::ttl}, Range::Closed(0, 32),
-     "multicast TTL of the results", nullptr},
+     "multicast TTL of the results"},
     {"output.key_file", StringField<Output>{&Output::key_file}, Range::Any(),
      "file of a 32-byte key: results travel in sessions under it (ratemctl listen --key-file); "
-     "empty: none",
-     nullptr},
+     "empty: none"},
     {"output.listener_keys", StringListField<Output>{&Output::listener_keys}, Range::Any(),
-     "public identity files of the listeners of output.to; instead of output.key_file", nullptr},
+     "public identity files of the listeners of output.to; instead of output.key_file"},
 };
 
 using Identity = IdentityOptions;
 const OptionSpec<Identity> kIdentity[] = {
     {"identity.key_file", StringField<Identity>{&Identity::key_file}, Range::Any(),
      "this daemon's secret identity file, named node.name (ratemctl keygen --identity); written "
-     "at first start when relative and missing",
-     nullptr},
+     "at first start when relative and missing"},
 };
 
 using Session = SessionTuning;
 const OptionSpec<Session> kSession[] = {
     {"session.rekey_after_s", FloatField<Session>{&Session::rekey_after_s},
      Range::Closed(1, 86400, "seconds"),
-     "seconds after which the initiator of a session starts a new one", nullptr},
+     "seconds after which the initiator of a session starts a new one"},
     {"session.reject_after_s", FloatField<Session>{&Session::reject_after_s},
      Range::Closed(1, 172800, "seconds"),
-     "seconds after which a session is used no longer, above session.rekey_after_s", nullptr},
+     "seconds after which a session is used no longer, above session.rekey_after_s"},
     {"session.handshake_rate_hz", FloatField<Session>{&Session::handshake_rate_hz},
      Range::Closed(1, 100000),
-     "handshakes checked per second over all sources; beyond half of it a cookie is asked",
-     nullptr},
+     "handshakes checked per second over all sources; beyond half of it a cookie is asked"},
     {"session.max_clock_skew_s", FloatField<Session>{&Session::max_clock_skew_s},
      Range::Closed(1, 31622400, "seconds"),
-     "a handshake whose wall clock is further than this from ours is refused", nullptr},
+     "a handshake whose wall clock is further than this from ours is refused"},
 };
 
 using Snapshot = SnapshotOptions;
 const OptionSpec<Snapshot> kSnapshot[] = {
     {"snapshot.path", StringField<Snapshot>{&Snapshot::path}, Range::Any(),
-     "file of the learned map; empty: no persistence", nullptr},
+     "file of the learned map; empty: no persistence"},
     {"snapshot.interval_s", FloatField<Snapshot>{&Snapshot::interval_s},
-     Range::AtLeast(0, "seconds"), "seconds between snapshots; 0: only on clean stop", nullptr},
+     Range::AtLeast(0, "seconds"), "seconds between snapshots; 0: only on clean stop"},
 };
 
 using Realtime = RealtimeOptions;
 const OptionSpec<Realtime> kRealtime[] = {
     {"realtime.priority", IntField<Realtime>{&Realtime::priority}, Range::Closed(0, 99),
-     "SCHED_FIFO priority; 0: off", nullptr},
+     "SCHED_FIFO priority; 0: off"},
     {"realtime.cpu", IntField<Realtime>{&Realtime::cpu}, Range::AtLeast(-1),
-     "CPU to pin the loop to; -1: none", nullptr},
+     "CPU to pin the loop to; -1: none"},
     {"realtime.mlockall", BoolField<Realtime>{&Realtime::mlockall}, Range::Any(),
-     "lock all memory (mlockall)", nullptr},
+     "lock all memory (mlockall)"},
 };
 
 // Names every member, so that a new one fails to compile here until its
@@ -208,6 +197,9 @@ const OptionSpec<Realtime> kRealtime[] = {
 [[maybe_unused]] void EveryMemberIsInATable(const DaemonOptions& o) {
   [[maybe_unused]] const auto& [node, net, status, input, output, identity, session, snapshot,
                                 realtime] = o;
+  // name, the algorithm's three (their own tables), h_window, warmup.
+  [[maybe_unused]] const auto& [k1, k2, k3, k4, k5, k6] = o.node;
+  static_assert(std::size(kNode) == 3);
   [[maybe_unused]] const auto& [n1, n2, n3, n4, n5, n6, n7, n8, n9, n10, n11, n12, n13] = o.net;
   static_assert(std::size(kNet) == 13);
   [[maybe_unused]] const auto& [s1, s2, s3, s4] = o.status;
@@ -229,9 +221,7 @@ const OptionSpec<Realtime> kRealtime[] = {
 }  // namespace
 
 void BindDaemonOptions(config::Schema& s, DaemonOptions* o) {
-  s.Bind("node.name", &o->node.name, "modality name, unique among the peers ([A-Za-z0-9_.-])");
-  BindSize(s, "node.h_window", &o->node.h_window, "local events in the window of H");
-  BindSize(s, "node.warmup", &o->node.warmup, "first local events not scored");
+  config::BindOptions(s, OptionTable<Node>(kNode), &o->node);
   config::BindOptions(s, OptionTable<Net>(kNet), &o->net);
   config::BindOptions(s, OptionTable<Status>(kStatus), &o->status);
   config::BindOptions(s, OptionTable<Input>(kInput), &o->input);
