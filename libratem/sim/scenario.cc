@@ -54,10 +54,6 @@ double TempoAt(const ScenarioOptions& o, std::size_t k) {
   return 1.0 + f * (o.tempo - 1.0);
 }
 
-}  // namespace
-
-namespace {
-
 using S = ScenarioOptions;
 
 constexpr EnumName<int> kScenarioNames[] = {
