@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdint>
 
+#include "common/option_table.h"
 #include "mapping/map_internal.h"
 #include "mapping/temporal_map.h"
 
@@ -24,17 +25,10 @@ std::size_t CalibrationBinOf(double share) {
 }  // namespace
 
 std::string_view PredictionSourceName(PredictionSource source) {
-  switch (source) {
-    case PredictionSource::kWinner:
-      return "winner";
-    case PredictionSource::kFront:
-      return "front";
-    case PredictionSource::kSibling:
-      return "sibling";
-    case PredictionSource::kCarried:
-      return "carried";
-  }
-  return "unknown";
+  using enum PredictionSource;
+  static constexpr EnumName<PredictionSource> kNames[] = {
+      {kWinner, "winner"}, {kFront, "front"}, {kSibling, "sibling"}, {kCarried, "carried"}};
+  return NameIn(kNames, source);
 }
 
 double TemporalMap::Calibrated(double share) const {

@@ -15,6 +15,7 @@
 #include <stdexcept>
 
 #include "common/names.h"
+#include "common/option_table.h"
 #include "net/endpoint.h"
 #include "net/fragments.h"
 
@@ -288,23 +289,12 @@ void EnsureSodium() {
 }
 
 const char* DecodeErrorName(DecodeError error) {
-  switch (error) {
-    case DecodeError::kNone:
-      return "none";
-    case DecodeError::kOversized:
-      return "oversized";
-    case DecodeError::kBadMac:
-      return "bad_mac";
-    case DecodeError::kMalformed:
-      return "malformed";
-    case DecodeError::kWrongMagic:
-      return "wrong_magic";
-    case DecodeError::kUnknownVersion:
-      return "unknown_version";
-    case DecodeError::kInvalid:
-      return "invalid";
-  }
-  return "unknown";
+  using enum DecodeError;
+  static constexpr EnumName<DecodeError> kNames[] = {
+      {kNone, "none"},           {kOversized, "oversized"},    {kBadMac, "bad_mac"},
+      {kMalformed, "malformed"}, {kWrongMagic, "wrong_magic"}, {kUnknownVersion, "unknown_version"},
+      {kInvalid, "invalid"}};
+  return NameIn(kNames, error);
 }
 
 DecodeError DecodeInto(const std::uint8_t* data, std::size_t size, const Key* key,

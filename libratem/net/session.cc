@@ -9,6 +9,7 @@
 #include <stdexcept>
 
 #include "common/names.h"
+#include "common/option_table.h"
 
 namespace ratem::net {
 namespace {
@@ -155,15 +156,10 @@ bool IsSessionDatagram(std::span<const std::uint8_t> bytes) {
 }
 
 const char* SessionRoleName(SessionRole role) {
-  switch (role) {
-    case SessionRole::kPeer:
-      return "peer";
-    case SessionRole::kSensor:
-      return "sensor";
-    case SessionRole::kResults:
-      return "results";
-  }
-  return "unknown";
+  using enum SessionRole;
+  static constexpr EnumName<SessionRole> kNames[] = {
+      {kPeer, "peer"}, {kSensor, "sensor"}, {kResults, "results"}};
+  return NameIn(kNames, role);
 }
 
 SessionOptions PortSessionOptions(SessionOptions base, SessionRole role, Duration heartbeat,

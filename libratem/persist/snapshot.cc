@@ -21,6 +21,7 @@
 #include <unordered_set>
 #include <vector>
 
+#include "common/option_table.h"
 #include "snapshot.pb.h"
 
 namespace ratem::persist {
@@ -490,21 +491,11 @@ std::string WhichDiffer(const Fingerprint& snapshot, const Fingerprint& now) {
 }  // namespace
 
 const char* SnapshotErrorKindName(SnapshotError::Kind kind) {
-  switch (kind) {
-    case SnapshotError::Kind::kNotFound:
-      return "not_found";
-    case SnapshotError::Kind::kUnreadable:
-      return "unreadable";
-    case SnapshotError::Kind::kCorrupt:
-      return "corrupt";
-    case SnapshotError::Kind::kVersion:
-      return "version";
-    case SnapshotError::Kind::kFingerprint:
-      return "fingerprint";
-    case SnapshotError::Kind::kWrite:
-      return "write";
-  }
-  return "unknown";
+  using enum SnapshotError::Kind;
+  static constexpr EnumName<SnapshotError::Kind> kNames[] = {
+      {kNotFound, "not_found"}, {kUnreadable, "unreadable"},   {kCorrupt, "corrupt"},
+      {kVersion, "version"},    {kFingerprint, "fingerprint"}, {kWrite, "write"}};
+  return NameIn(kNames, kind);
 }
 
 std::uint64_t HashParameters(const std::vector<Parameter>& parameters) {

@@ -4,6 +4,8 @@
 #include <cmath>
 #include <numbers>
 
+#include "common/option_table.h"
+
 namespace ratem::scan {
 namespace {
 
@@ -76,21 +78,11 @@ double MatchResult::distance() const {
 }
 
 const char* RefusalName(Refusal refusal) {
-  switch (refusal) {
-    case Refusal::kNone:
-      return "accepted";
-    case Refusal::kTooFew:
-      return "too few returns";
-    case Refusal::kInliers:
-      return "inliers";
-    case Refusal::kFreeSpace:
-      return "free space";
-    case Refusal::kWeakAxis:
-      return "weak axis";
-    case Refusal::kAmbiguous:
-      return "ambiguous";
-  }
-  return "unknown";
+  using enum Refusal;
+  static constexpr EnumName<Refusal> kNames[] = {
+      {kNone, "accepted"},        {kTooFew, "too few returns"}, {kInliers, "inliers"},
+      {kFreeSpace, "free space"}, {kWeakAxis, "weak axis"},     {kAmbiguous, "ambiguous"}};
+  return NameIn(kNames, refusal);
 }
 
 Pose2 Inverse(const Pose2& pose) {
