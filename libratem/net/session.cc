@@ -415,25 +415,17 @@ bool Sessions::Receive(const Endpoint& from_given, std::span<const std::uint8_t>
     ++counters_.malformed;
     return true;
   }
-  switch (bytes[0]) {
-    case kInit:
-      OnInit(from, bytes, now, wall);
-      break;
-    case kResponse:
-      OnResponse(from, bytes, now, wall);
-      break;
-    case kCookie:
-      OnCookie(from, bytes, now, wall);
-      break;
-    case kData:
-      OnData(from, bytes, now, deliver);
-      break;
-    case kUnknown:
-      OnUnknown(from, bytes, now, wall);
-      break;
-    default:
-      ++counters_.malformed;
+  if (bytes[0] == kData) {
+    OnData(from, bytes, now, deliver);
+    return true;
   }
+  // The handshake types by their number less kInit (IsSessionDatagram bounds it).
+  using Handshake =
+      void (Sessions::*)(const Endpoint&, std::span<const std::uint8_t>, Time, double);
+  static constexpr std::array<Handshake, kUnknown - kInit + 1> kHandshakes = {
+      &Sessions::OnInit, &Sessions::OnResponse, &Sessions::OnCookie, nullptr, &Sessions::OnUnknown};
+  static_assert(kResponse == kInit + 1 && kCookie == kInit + 2 && kData == kInit + 3);
+  (this->*kHandshakes[bytes[0] - kInit])(from, bytes, now, wall);
   return true;
 }
 
