@@ -295,20 +295,22 @@ bool TemporalMap::SplitContext(EventId event, const std::optional<Prediction>& s
   return true;
 }
 
-void TemporalMap::MoveTarget(std::uint32_t edge, std::uint32_t target) {
-  EraseValue(receptors_[edges_[edge].target].r.in, edge);
-  edges_[edge].target = target;
-  edges_[edge].e.target = receptors_[target].r.id;
-  receptors_[target].r.in.push_back(edge);
+template <std::uint32_t TemporalMap::EdgeSlot::*kSlot, ReceptorId InternalEdge::*kId,
+          std::vector<EdgeIndex> Receptor::*kList>
+void TemporalMap::MoveEnd(std::uint32_t edge, std::uint32_t to) {
+  EraseValue(receptors_[edges_[edge].*kSlot].r.*kList, edge);
+  edges_[edge].*kSlot = to;
+  edges_[edge].e.*kId = receptors_[to].r.id;
+  (receptors_[to].r.*kList).push_back(edge);
   TouchEdge(edge);
 }
 
+void TemporalMap::MoveTarget(std::uint32_t edge, std::uint32_t target) {
+  MoveEnd<&EdgeSlot::target, &InternalEdge::target, &Receptor::in>(edge, target);
+}
+
 void TemporalMap::MoveSource(std::uint32_t edge, std::uint32_t source) {
-  EraseValue(receptors_[edges_[edge].source].r.out, edge);
-  edges_[edge].source = source;
-  edges_[edge].e.source = receptors_[source].r.id;
-  receptors_[source].r.out.push_back(edge);
-  TouchEdge(edge);
+  MoveEnd<&EdgeSlot::source, &InternalEdge::source, &Receptor::out>(edge, source);
 }
 
 }  // namespace ratem::mapping

@@ -350,6 +350,11 @@ class TemporalMap {
   static constexpr double kSplitShare = 0.3;
   void MoveTarget(std::uint32_t edge, std::uint32_t target);
   void MoveSource(std::uint32_t edge, std::uint32_t source);
+  // Either of the two: one end of internal edge `edge` (its slot `kSlot`, its
+  // id `kId`, its list `kList` in the receptors) moved to receptor slot `to`.
+  template <std::uint32_t EdgeSlot::*kSlot, ReceptorId InternalEdge::*kId,
+            std::vector<EdgeIndex> Receptor::*kList>
+  void MoveEnd(std::uint32_t edge, std::uint32_t to);
   // (24) on one line; true when it fell below edge_min_weight.
   bool Decay(DelayLine& line) const;
   void DecayInternal(std::uint32_t source);
