@@ -27,6 +27,17 @@ std::vector<std::size_t> ByUse(const std::vector<T>& items) {
   return order;
 }
 
+// Refuses a second edge from one source to receptor slot `target`: `outs` are
+// the source's edges so far, slots of `edges`.
+template <typename Slots>
+void RefuseRepeat(const std::vector<EdgeIndex>& outs, const Slots& edges, std::uint32_t target,
+                  const char* problem) {
+  for (const EdgeIndex out : outs) {
+    if (edges[out].target == target)
+      Inconsistent(problem);
+  }
+}
+
 bool ValidLine(const DelayLine& l) {
   return std::isfinite(l.delay) && l.delay >= 0.0 && std::isfinite(l.sigma) && l.sigma > 0.0 &&
          l.rate >= 0.0 && l.rate <= 1.0 && l.weight >= 0.0 && l.weight <= 1.0;
@@ -95,10 +106,8 @@ TemporalMap::TemporalMap(const MappingOptions& mapping, const FusionOptions& fus
       Inconsistent("internal edge names a missing receptor");
     if (!ValidLine(e.line))
       Inconsistent("edge parameters out of range");
-    for (const EdgeIndex out : receptors_[source->second].r.out) {
-      if (edges_[out].target == target->second)
-        Inconsistent("internal edge listed twice");
-    }
+    RefuseRepeat(receptors_[source->second].r.out, edges_, target->second,
+                 "internal edge listed twice");
     const std::uint32_t index = edges_.Take();
     EdgeSlot& slot = edges_[index];
     slot.e = e;
@@ -146,10 +155,7 @@ TemporalMap::TemporalMap(const MappingOptions& mapping, const FusionOptions& fus
     if (!ValidLine(e.line))
       Inconsistent("edge parameters out of range");
     RemoteReceptor& source = modalities_[e.modality].receptors[e.source];
-    for (const EdgeIndex out : source.out) {
-      if (cross_[out].target == target->second)
-        Inconsistent("cross edge listed twice");
-    }
+    RefuseRepeat(source.out, cross_, target->second, "cross edge listed twice");
     const std::uint32_t index = cross_.Take();
     CrossSlot& slot = cross_[index];
     slot.e = e;
