@@ -72,6 +72,15 @@ mapping::DelayLine GetLine(const DelayLine& from) {
   return mapping::DelayLine{from.delay(), from.sigma(), from.rate(), from.weight()};
 }
 
+// What an internal and a cross edge have in common: source, target, line, use.
+template <typename To, typename From>
+void SetEdge(To* to, const From& from) {
+  to->set_source(from.source);
+  to->set_target(from.target);
+  SetLine(to->mutable_line(), from.line);
+  to->set_used(from.used);
+}
+
 void SetPose(Pose2* to, const scan::Pose2& from) {
   to->set_x(from.x);
   to->set_y(from.y);
@@ -192,20 +201,12 @@ Snapshot ToProto(const SnapshotData& data, const Fingerprint& fingerprint) {
     out->set_warp(r.warp);
     out->set_used(r.used);
   }
-  for (const mapping::InternalEdge& e : state.edges) {
-    InternalEdge* out = m->add_edges();
-    out->set_source(e.source);
-    out->set_target(e.target);
-    SetLine(out->mutable_line(), e.line);
-    out->set_used(e.used);
-  }
+  for (const mapping::InternalEdge& e : state.edges)
+    SetEdge(m->add_edges(), e);
   for (const mapping::CrossEdge& e : state.cross_edges) {
     CrossEdge* out = m->add_cross_edges();
     out->set_modality(e.modality);
-    out->set_source(e.source);
-    out->set_target(e.target);
-    SetLine(out->mutable_line(), e.line);
-    out->set_used(e.used);
+    SetEdge(out, e);
   }
   for (const mapping::MapState::ModalityState& modality : state.modalities) {
     Modality* out = m->add_modalities();
