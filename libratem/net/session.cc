@@ -419,22 +419,31 @@ bool Sessions::Receive(const Endpoint& from_given, std::span<const std::uint8_t>
     OnData(from, bytes, now, deliver);
     return true;
   }
-  // The handshake types by their number less kInit (IsSessionDatagram bounds it).
-  using Handshake =
-      void (Sessions::*)(const Endpoint&, std::span<const std::uint8_t>, Time, double);
-  static constexpr std::array<Handshake, kUnknown - kInit + 1> kHandshakes = {
-      &Sessions::OnInit, &Sessions::OnResponse, &Sessions::OnCookie, nullptr, &Sessions::OnUnknown};
+  // The handshake types by their number less kInit (IsSessionDatagram bounds
+  // it), each with the one size it has.
+  struct Handshake {
+    void (Sessions::*on)(const Endpoint&, std::span<const std::uint8_t>, Time, double);
+    std::size_t bytes;
+  };
+  static constexpr std::array<Handshake, kUnknown - kInit + 1> kHandshakes = {{
+      {&Sessions::OnInit, kInitBytes},
+      {&Sessions::OnResponse, kResponseBytes},
+      {&Sessions::OnCookie, kCookieBytes},
+      {nullptr, 0},  // kData
+      {&Sessions::OnUnknown, kUnknownBytes},
+  }};
   static_assert(kResponse == kInit + 1 && kCookie == kInit + 2 && kData == kInit + 3);
-  (this->*kHandshakes[bytes[0] - kInit])(from, bytes, now, wall);
+  const Handshake& handshake = kHandshakes[bytes[0] - kInit];
+  if (bytes.size() != handshake.bytes) {
+    ++counters_.malformed;
+    return true;
+  }
+  (this->*handshake.on)(from, bytes, now, wall);
   return true;
 }
 
 void Sessions::OnInit(const Endpoint& from, std::span<const std::uint8_t> bytes, Time now,
                       double wall) {
-  if (bytes.size() != kInitBytes) {
-    ++counters_.malformed;
-    return;
-  }
   const std::uint8_t* b = bytes.data();
   const std::string who = Text(from);
   if (b[kInitRole] != static_cast<std::uint8_t>(options_.role)) {
@@ -556,10 +565,6 @@ void Sessions::OnInit(const Endpoint& from, std::span<const std::uint8_t> bytes,
 
 void Sessions::OnResponse(const Endpoint& from, std::span<const std::uint8_t> bytes, Time now,
                           double) {
-  if (bytes.size() != kResponseBytes) {
-    ++counters_.malformed;
-    return;
-  }
   const std::uint8_t* b = bytes.data();
   const auto where = indices_.find(Get32(b + kRespTheirs));
   auto remote = where == indices_.end() ? remotes_.end() : remotes_.find(where->second);
@@ -613,10 +618,6 @@ void Sessions::OnResponse(const Endpoint& from, std::span<const std::uint8_t> by
 
 void Sessions::OnCookie(const Endpoint& from, std::span<const std::uint8_t> bytes, Time now,
                         double wall) {
-  if (bytes.size() != kCookieBytes) {
-    ++counters_.malformed;
-    return;
-  }
   auto it = remotes_.find(from);
   if (it == remotes_.end() || !it->second.pending ||
       it->second.pending->local_index != Get32(bytes.data() + 4)) {
@@ -636,10 +637,6 @@ void Sessions::OnCookie(const Endpoint& from, std::span<const std::uint8_t> byte
 
 void Sessions::OnUnknown(const Endpoint& from, std::span<const std::uint8_t> bytes, Time now,
                          double wall) {
-  if (bytes.size() != kUnknownBytes) {
-    ++counters_.malformed;
-    return;
-  }
   auto it = remotes_.find(from);
   if (it == remotes_.end())
     return;

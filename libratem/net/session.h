@@ -195,6 +195,7 @@ class Sessions {
 
   Remote& RemoteFor(const Endpoint& at, Time now);
   void StartHandshake(const Endpoint& to, Remote& r, Time now, double wall);
+  // The handshake datagrams, each handed over at its size (Receive checks it).
   void OnInit(const Endpoint& from, std::span<const std::uint8_t> b, Time now, double wall);
   void OnResponse(const Endpoint& from, std::span<const std::uint8_t> b, Time now, double wall);
   void OnCookie(const Endpoint& from, std::span<const std::uint8_t> b, Time now, double wall);
