@@ -88,26 +88,27 @@ std::optional<std::string> GetName(const std::uint8_t* in) {
   return name;
 }
 
-// Signs context || bytes.
-void Sign(std::uint8_t* signature, std::string_view context, std::span<const std::uint8_t> prefix,
-          std::span<const std::uint8_t> bytes, const std::array<std::uint8_t, 64>& secret) {
+// The signing state over context || prefix || bytes, what Sign signs and
+// Verify checks.
+crypto_sign_state Signed(std::string_view context, std::span<const std::uint8_t> prefix,
+                         std::span<const std::uint8_t> bytes) {
   crypto_sign_state state;
   crypto_sign_init(&state);
   crypto_sign_update(&state, reinterpret_cast<const unsigned char*>(context.data()),
                      context.size());
   crypto_sign_update(&state, prefix.data(), prefix.size());
   crypto_sign_update(&state, bytes.data(), bytes.size());
+  return state;
+}
+void Sign(std::uint8_t* signature, std::string_view context, std::span<const std::uint8_t> prefix,
+          std::span<const std::uint8_t> bytes, const std::array<std::uint8_t, 64>& secret) {
+  crypto_sign_state state = Signed(context, prefix, bytes);
   crypto_sign_final_create(&state, signature, nullptr, secret.data());
 }
 bool Verify(const std::uint8_t* signature, std::string_view context,
             std::span<const std::uint8_t> prefix, std::span<const std::uint8_t> bytes,
             const PublicKey& key) {
-  crypto_sign_state state;
-  crypto_sign_init(&state);
-  crypto_sign_update(&state, reinterpret_cast<const unsigned char*>(context.data()),
-                     context.size());
-  crypto_sign_update(&state, prefix.data(), prefix.size());
-  crypto_sign_update(&state, bytes.data(), bytes.size());
+  crypto_sign_state state = Signed(context, prefix, bytes);
   return crypto_sign_final_verify(&state, const_cast<std::uint8_t*>(signature), key.data()) == 0;
 }
 
