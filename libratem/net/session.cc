@@ -9,6 +9,7 @@
 #include <stdexcept>
 
 #include "common/names.h"
+#include "common/option_table.h"
 
 namespace ratem::net {
 namespace {
@@ -87,26 +88,27 @@ std::optional<std::string> GetName(const std::uint8_t* in) {
   return name;
 }
 
-// Signs context || bytes.
-void Sign(std::uint8_t* signature, std::string_view context, std::span<const std::uint8_t> prefix,
-          std::span<const std::uint8_t> bytes, const std::array<std::uint8_t, 64>& secret) {
+// The signing state over context || prefix || bytes, what Sign signs and
+// Verify checks.
+crypto_sign_state Signed(std::string_view context, std::span<const std::uint8_t> prefix,
+                         std::span<const std::uint8_t> bytes) {
   crypto_sign_state state;
   crypto_sign_init(&state);
   crypto_sign_update(&state, reinterpret_cast<const unsigned char*>(context.data()),
                      context.size());
   crypto_sign_update(&state, prefix.data(), prefix.size());
   crypto_sign_update(&state, bytes.data(), bytes.size());
+  return state;
+}
+void Sign(std::uint8_t* signature, std::string_view context, std::span<const std::uint8_t> prefix,
+          std::span<const std::uint8_t> bytes, const std::array<std::uint8_t, 64>& secret) {
+  crypto_sign_state state = Signed(context, prefix, bytes);
   crypto_sign_final_create(&state, signature, nullptr, secret.data());
 }
 bool Verify(const std::uint8_t* signature, std::string_view context,
             std::span<const std::uint8_t> prefix, std::span<const std::uint8_t> bytes,
             const PublicKey& key) {
-  crypto_sign_state state;
-  crypto_sign_init(&state);
-  crypto_sign_update(&state, reinterpret_cast<const unsigned char*>(context.data()),
-                     context.size());
-  crypto_sign_update(&state, prefix.data(), prefix.size());
-  crypto_sign_update(&state, bytes.data(), bytes.size());
+  crypto_sign_state state = Signed(context, prefix, bytes);
   return crypto_sign_final_verify(&state, const_cast<std::uint8_t*>(signature), key.data()) == 0;
 }
 
@@ -155,15 +157,10 @@ bool IsSessionDatagram(std::span<const std::uint8_t> bytes) {
 }
 
 const char* SessionRoleName(SessionRole role) {
-  switch (role) {
-    case SessionRole::kPeer:
-      return "peer";
-    case SessionRole::kSensor:
-      return "sensor";
-    case SessionRole::kResults:
-      return "results";
-  }
-  return "unknown";
+  using enum SessionRole;
+  static constexpr EnumName<SessionRole> kNames[] = {
+      {kPeer, "peer"}, {kSensor, "sensor"}, {kResults, "results"}};
+  return NameIn(kNames, role);
 }
 
 SessionOptions PortSessionOptions(SessionOptions base, SessionRole role, Duration heartbeat,
@@ -419,34 +416,35 @@ bool Sessions::Receive(const Endpoint& from_given, std::span<const std::uint8_t>
     ++counters_.malformed;
     return true;
   }
-  switch (bytes[0]) {
-    case kInit:
-      OnInit(from, bytes, now, wall);
-      break;
-    case kResponse:
-      OnResponse(from, bytes, now, wall);
-      break;
-    case kCookie:
-      OnCookie(from, bytes, now, wall);
-      break;
-    case kData:
-      OnData(from, bytes, now, deliver);
-      break;
-    case kUnknown:
-      OnUnknown(from, bytes, now, wall);
-      break;
-    default:
-      ++counters_.malformed;
+  if (bytes[0] == kData) {
+    OnData(from, bytes, now, deliver);
+    return true;
   }
+  // The handshake types by their number less kInit (IsSessionDatagram bounds
+  // it), each with the one size it has.
+  struct Handshake {
+    void (Sessions::*on)(const Endpoint&, std::span<const std::uint8_t>, Time, double);
+    std::size_t bytes;
+  };
+  static constexpr std::array<Handshake, kUnknown - kInit + 1> kHandshakes = {{
+      {&Sessions::OnInit, kInitBytes},
+      {&Sessions::OnResponse, kResponseBytes},
+      {&Sessions::OnCookie, kCookieBytes},
+      {nullptr, 0},  // kData
+      {&Sessions::OnUnknown, kUnknownBytes},
+  }};
+  static_assert(kResponse == kInit + 1 && kCookie == kInit + 2 && kData == kInit + 3);
+  const Handshake& handshake = kHandshakes[bytes[0] - kInit];
+  if (bytes.size() != handshake.bytes) {
+    ++counters_.malformed;
+    return true;
+  }
+  (this->*handshake.on)(from, bytes, now, wall);
   return true;
 }
 
 void Sessions::OnInit(const Endpoint& from, std::span<const std::uint8_t> bytes, Time now,
                       double wall) {
-  if (bytes.size() != kInitBytes) {
-    ++counters_.malformed;
-    return;
-  }
   const std::uint8_t* b = bytes.data();
   const std::string who = Text(from);
   if (b[kInitRole] != static_cast<std::uint8_t>(options_.role)) {
@@ -568,10 +566,6 @@ void Sessions::OnInit(const Endpoint& from, std::span<const std::uint8_t> bytes,
 
 void Sessions::OnResponse(const Endpoint& from, std::span<const std::uint8_t> bytes, Time now,
                           double) {
-  if (bytes.size() != kResponseBytes) {
-    ++counters_.malformed;
-    return;
-  }
   const std::uint8_t* b = bytes.data();
   const auto where = indices_.find(Get32(b + kRespTheirs));
   auto remote = where == indices_.end() ? remotes_.end() : remotes_.find(where->second);
@@ -625,10 +619,6 @@ void Sessions::OnResponse(const Endpoint& from, std::span<const std::uint8_t> by
 
 void Sessions::OnCookie(const Endpoint& from, std::span<const std::uint8_t> bytes, Time now,
                         double wall) {
-  if (bytes.size() != kCookieBytes) {
-    ++counters_.malformed;
-    return;
-  }
   auto it = remotes_.find(from);
   if (it == remotes_.end() || !it->second.pending ||
       it->second.pending->local_index != Get32(bytes.data() + 4)) {
@@ -648,10 +638,6 @@ void Sessions::OnCookie(const Endpoint& from, std::span<const std::uint8_t> byte
 
 void Sessions::OnUnknown(const Endpoint& from, std::span<const std::uint8_t> bytes, Time now,
                          double wall) {
-  if (bytes.size() != kUnknownBytes) {
-    ++counters_.malformed;
-    return;
-  }
   auto it = remotes_.find(from);
   if (it == remotes_.end())
     return;

@@ -21,6 +21,7 @@
 #include <unordered_set>
 #include <vector>
 
+#include "common/option_table.h"
 #include "snapshot.pb.h"
 
 namespace ratem::persist {
@@ -69,6 +70,15 @@ void SetLine(DelayLine* to, const mapping::DelayLine& from) {
 
 mapping::DelayLine GetLine(const DelayLine& from) {
   return mapping::DelayLine{from.delay(), from.sigma(), from.rate(), from.weight()};
+}
+
+// What an internal and a cross edge have in common: source, target, line, use.
+template <typename To, typename From>
+void SetEdge(To* to, const From& from) {
+  to->set_source(from.source);
+  to->set_target(from.target);
+  SetLine(to->mutable_line(), from.line);
+  to->set_used(from.used);
 }
 
 void SetPose(Pose2* to, const scan::Pose2& from) {
@@ -191,20 +201,12 @@ Snapshot ToProto(const SnapshotData& data, const Fingerprint& fingerprint) {
     out->set_warp(r.warp);
     out->set_used(r.used);
   }
-  for (const mapping::InternalEdge& e : state.edges) {
-    InternalEdge* out = m->add_edges();
-    out->set_source(e.source);
-    out->set_target(e.target);
-    SetLine(out->mutable_line(), e.line);
-    out->set_used(e.used);
-  }
+  for (const mapping::InternalEdge& e : state.edges)
+    SetEdge(m->add_edges(), e);
   for (const mapping::CrossEdge& e : state.cross_edges) {
     CrossEdge* out = m->add_cross_edges();
     out->set_modality(e.modality);
-    out->set_source(e.source);
-    out->set_target(e.target);
-    SetLine(out->mutable_line(), e.line);
-    out->set_used(e.used);
+    SetEdge(out, e);
   }
   for (const mapping::MapState::ModalityState& modality : state.modalities) {
     Modality* out = m->add_modalities();
@@ -490,21 +492,11 @@ std::string WhichDiffer(const Fingerprint& snapshot, const Fingerprint& now) {
 }  // namespace
 
 const char* SnapshotErrorKindName(SnapshotError::Kind kind) {
-  switch (kind) {
-    case SnapshotError::Kind::kNotFound:
-      return "not_found";
-    case SnapshotError::Kind::kUnreadable:
-      return "unreadable";
-    case SnapshotError::Kind::kCorrupt:
-      return "corrupt";
-    case SnapshotError::Kind::kVersion:
-      return "version";
-    case SnapshotError::Kind::kFingerprint:
-      return "fingerprint";
-    case SnapshotError::Kind::kWrite:
-      return "write";
-  }
-  return "unknown";
+  using enum SnapshotError::Kind;
+  static constexpr EnumName<SnapshotError::Kind> kNames[] = {
+      {kNotFound, "not_found"}, {kUnreadable, "unreadable"},   {kCorrupt, "corrupt"},
+      {kVersion, "version"},    {kFingerprint, "fingerprint"}, {kWrite, "write"}};
+  return NameIn(kNames, kind);
 }
 
 std::uint64_t HashParameters(const std::vector<Parameter>& parameters) {
