@@ -26,18 +26,8 @@
 #include "clustering/front_end.h"
 #include "clustering/sensor_clustering.h"
 
+namespace ratem::clustering {
 namespace {
-
-using ratem::clustering::CellId;
-using ratem::clustering::CellState;
-using ratem::clustering::ClusteringOptions;
-using ratem::clustering::ClusteringState;
-using ratem::clustering::EdgeState;
-using ratem::clustering::Features;
-using ratem::clustering::FrontEnd;
-using ratem::clustering::Observation;
-using ratem::clustering::Search;
-using ratem::clustering::SensorClustering;
 
 constexpr double kSpacing = 0.8;
 constexpr double kSpeed = 0.05;
@@ -196,3 +186,4 @@ BENCHMARK_CAPTURE(BM_Observe, partial, Search::kPartial)->Apply(Sizes);
 BENCHMARK_CAPTURE(BM_Observe, exact, Search::kExact)->Apply(Sizes);
 
 }  // namespace
+}  // namespace ratem::clustering

@@ -30,16 +30,11 @@
 
 #include "clustering/place_clustering.h"
 
+namespace ratem::clustering {
 namespace {
 
-using ratem::clustering::ClusteringOptions;
-using ratem::clustering::Features;
-using ratem::clustering::PlaceCellState;
-using ratem::clustering::PlaceClustering;
-using ratem::clustering::PlaceEdgeState;
-using ratem::clustering::PlaceState;
-using ratem::scan::Geometry;
-using ratem::scan::Pose2;
+using scan::Geometry;
+using scan::Pose2;
 
 using Wall = std::array<double, 4>;
 constexpr double kPeriodMs = 25.0;  // a 40 Hz lidar
@@ -186,9 +181,8 @@ Figures Measure(std::size_t places, const Geometry& g, std::size_t beams, int sc
   return f;
 }
 
-}  // namespace
-
-int main(int argc, char** argv) {
+// The bench's main: returns its exit code.
+int Run(int argc, char** argv) {
   int scans = 200, runs = 3;
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string flag = argv[i];
@@ -227,4 +221,11 @@ int main(int argc, char** argv) {
     }
   }
   return 0;
+}
+
+}  // namespace
+}  // namespace ratem::clustering
+
+int main(int argc, char** argv) {
+  return ratem::clustering::Run(argc, argv);
 }

@@ -39,13 +39,9 @@
 #include "markers.h"
 #include "tool_main.h"
 
+namespace ratem::rosbridge {
 namespace {
 
-using ratem::rosbridge::LinkKeys;
-using ratem::rosbridge::MarkerMap;
-using ratem::rosbridge::ResultFields;
-using ratem::rosbridge::ResultLink;
-using ratem::rosbridge::SensorLink;
 using Clock = std::chrono::steady_clock;
 
 // How a result's header.stamp is chosen.
@@ -454,9 +450,8 @@ class Bridge {
   bool said_no_answer_ = false;
 };
 
-}  // namespace
-
-int main(int argc, char** argv) {
+// The bridge's main: returns its exit code.
+int Run(int argc, char** argv) {
   // ROS takes its own arguments (name:=value remappings, __name:=...) first.
   ros::init(argc, argv, "ratem_ros", ros::init_options::NoSigintHandler);
   Options o;
@@ -599,4 +594,11 @@ int main(int argc, char** argv) {
     return ratem::tools::kExitFailure;
   ros::shutdown();
   return *code;
+}
+
+}  // namespace
+}  // namespace ratem::rosbridge
+
+int main(int argc, char** argv) {
+  return ratem::rosbridge::Run(argc, argv);
 }
