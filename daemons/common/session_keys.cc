@@ -1,6 +1,7 @@
 #include "session_keys.h"
 
 #include "net/codec.h"
+#include "net/session.h"
 
 namespace ratem::tools {
 
@@ -51,6 +52,16 @@ std::string NoAnswerHint(const std::string& address, std::string_view their_keys
   return "no handshake answer from " + address +
          ": is this tool's key (the .pub of --identity, or --key-file) accepted there (" +
          std::string(their_keys) + ")?";
+}
+
+std::string UnconfirmedHint(const net::SessionCounters& c, const UnconfirmedWords& words) {
+  if (c.handshakes_completed > 0)
+    return "";
+  if (c.handshakes_answered > 0)
+    return words.answered;
+  if (c.handshakes_refused > 0)
+    return words.refused_before + std::to_string(c.handshakes_refused) + words.refused_after;
+  return words.none;
 }
 
 }  // namespace ratem::tools

@@ -10,6 +10,10 @@
 #include "net/identity.h"
 #include "tool_main.h"
 
+namespace ratem::net {
+struct SessionCounters;
+}  // namespace ratem::net
+
 namespace ratem::tools {
 
 // Who a tool is in its sessions (libratem/net/session.h) and whom it accepts
@@ -55,5 +59,19 @@ std::optional<SessionKeys> LoadSessionKeys(const SessionFlags& flags, std::strin
 // accept, and where it lists it (`their_keys`, e.g. "input.sensor_keys /
 // input.key_file").
 std::string NoAnswerHint(const std::string& address, std::string_view their_keys);
+
+// The words of a responder's hint while none of its sessions is confirmed.
+struct UnconfirmedWords {
+  std::string answered;        // some handshakes answered, none confirmed
+  std::string refused_before;  // before the count of the handshakes refused
+  std::string refused_after;   // after it
+  std::string none;            // no handshake came
+};
+
+// What the handshakes of a responder's sessions (`c`) say, in `words`: ""
+// once one is confirmed, else `answered` when one was answered, else the
+// count of those refused between `refused_before` and `refused_after` when
+// one was refused, else `none`.
+std::string UnconfirmedHint(const net::SessionCounters& c, const UnconfirmedWords& words);
 
 }  // namespace ratem::tools

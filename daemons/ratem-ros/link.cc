@@ -441,18 +441,13 @@ std::string ResultLink::SessionProblem() const {
   const State& s = *state_;
   if (!s.sessions)
     return "";
-  const net::SessionCounters& c = s.sessions->counters();
-  if (c.handshakes_completed > 0)
-    return "";
-  if (c.handshakes_answered > 0) {
-    return "handshakes answered, none confirmed: does the daemon accept this bridge's key (the "
-           ".pub of --identity in its output.listener_keys, or its output.key_file)?";
-  }
-  if (c.handshakes_refused > 0) {
-    return std::to_string(c.handshakes_refused) +
-           " handshakes refused (said above): is the daemon's .pub among --accept?";
-  }
-  return "no handshake came";
+  return tools::UnconfirmedHint(
+      s.sessions->counters(),
+      {.answered = "handshakes answered, none confirmed: does the daemon accept this bridge's key "
+                   "(the .pub of --identity in its output.listener_keys, or its output.key_file)?",
+       .refused_before = "",
+       .refused_after = " handshakes refused (said above): is the daemon's .pub among --accept?",
+       .none = "no handshake came"});
 }
 
 }  // namespace ratem::rosbridge

@@ -459,18 +459,14 @@ int RunListen(const ListenArgs& args) {
   const auto why_nothing = [&]() -> std::string {
     if (!sessions)
       return "";
-    const ratem::net::SessionCounters& c = sessions->counters();
-    if (c.handshakes_completed > 0)
-      return "";
-    if (c.handshakes_answered > 0) {
-      return " (handshakes answered, none confirmed: does the daemon accept this listener's key, "
-             "the .pub of --identity in its output.listener_keys, or its output.key_file?)";
-    }
-    if (c.handshakes_refused > 0) {
-      return " (" + std::to_string(c.handshakes_refused) +
-             " handshakes refused, said above: is the daemon's .pub among --accept?)";
-    }
-    return " (no handshake came: does the daemon's output.to name " + address + "?)";
+    return ratem::tools::UnconfirmedHint(
+        sessions->counters(),
+        {.answered = " (handshakes answered, none confirmed: does the daemon accept this "
+                     "listener's key, the .pub of --identity in its output.listener_keys, or its "
+                     "output.key_file?)",
+         .refused_before = " (",
+         .refused_after = " handshakes refused, said above: is the daemon's .pub among --accept?)",
+         .none = " (no handshake came: does the daemon's output.to name " + address + "?)"});
   };
   // SIGINT and SIGTERM stop the loop, after every result already in the
   // socket is printed: a pipe downstream gets everything that arrived.

@@ -1,5 +1,5 @@
 // tools::ParseCommandLine, RunTool, PrintKeys, ParseCommandLineOrPrintKeys,
-// AddSessionFlags and StopSignals: the skeleton of the tools' mains.
+// AddSessionFlags, UnconfirmedHint and StopSignals: the skeleton of the tools' mains.
 
 #include "tool_main.h"
 
@@ -12,6 +12,7 @@
 #include <string>
 #include <vector>
 
+#include "net/session.h"
 #include "session_keys.h"
 
 namespace {
@@ -135,6 +136,19 @@ TEST(ToolMainTest, AddSessionFlagsBindsTheThreeFlags) {
   EXPECT_EQ(flags.key_flag, "--key-file");
   EXPECT_EQ(app.get_option("--key-file")->get_description(), "the key");
   EXPECT_EQ(app.get_option("--identity")->get_description(), "the identity");
+}
+
+TEST(ToolMainTest, UnconfirmedHintSaysWhatTheHandshakesSay) {
+  const ratem::tools::UnconfirmedWords words{
+      .answered = "answered", .refused_before = "(", .refused_after = " refused)", .none = "none"};
+  ratem::net::SessionCounters c;
+  EXPECT_EQ(ratem::tools::UnconfirmedHint(c, words), "none");
+  c.handshakes_refused = 3;
+  EXPECT_EQ(ratem::tools::UnconfirmedHint(c, words), "(3 refused)");
+  c.handshakes_answered = 1;
+  EXPECT_EQ(ratem::tools::UnconfirmedHint(c, words), "answered");
+  c.handshakes_completed = 1;
+  EXPECT_EQ(ratem::tools::UnconfirmedHint(c, words), "");
 }
 
 TEST(ToolMainTest, StopSignalsCatchesSigintAndSigtermOnTheIoContext) {
