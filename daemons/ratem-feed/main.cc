@@ -83,10 +83,7 @@ int main(int argc, char** argv) {
   app.add_option("--laser-to", laser_to,
                  "with --carmen or --rosbag: HOST:PORT of the laser daemon");
   app.add_option("--odom-to", odom_to, "with --carmen: HOST:PORT of the odometry daemon");
-  app.add_option("--rate", carmen_rate,
-                 "with --carmen or --rosbag: ignore the log's timestamps (needed where they do not "
-                 "advance) and space its scans evenly at HZ scans a second, in file order")
-      ->check(ratem::tools::PositiveNumber());
+  ratem::tools::AddLogRateOption(app, carmen_rate);
   app.add_option("--uci-sonar", uci_file, "the UCI wall-following sonar CSV (modality 'sonar')");
   app.add_option("--uci-rate", uci_rate, "with --uci-sonar: samples per second")
       ->capture_default_str();
@@ -96,9 +93,8 @@ int main(int argc, char** argv) {
   app.add_flag("--allow-truncated", allow_truncated,
                "with --replay: replay the complete records of a log that ends early");
   app.add_option("--to", to, "MODALITY=HOST:PORT of a daemon's sensor port (may repeat)");
-  app.add_option("--speed", speed, "replay speed: file times are divided by this")
-      ->capture_default_str()
-      ->check(ratem::tools::PositiveNumber());
+  ratem::tools::AddPositiveOption(app, "--speed", speed,
+                                  "replay speed: file times are divided by this");
   app.add_flag("--with-time", with_time, "set each sample's t_s to the file's time");
   app.add_option("--loop", passes, "play the file this many times; 0: until interrupted")
       ->capture_default_str()

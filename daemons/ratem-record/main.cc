@@ -72,10 +72,8 @@ int main(int argc, char** argv) {
   app.add_option("--duration", duration_s, "stop after this many seconds; 0: at SIGINT/SIGTERM")
       ->capture_default_str()
       ->check(CLI::NonNegativeNumber);
-  app.add_option("--max-mb", max_mb,
-                 "stop recording (but keep forwarding) at this many MB of records")
-      ->capture_default_str()
-      ->check(ratem::tools::PositiveNumber());
+  ratem::tools::AddPositiveOption(
+      app, "--max-mb", max_mb, "stop recording (but keep forwarding) at this many MB of records");
   if (const std::optional<int> code = ratem::tools::ParseCommandLine(app, argc, argv, kTool))
     return *code;
 

@@ -506,29 +506,22 @@ int Run(int argc, char** argv) {
                  "used goes (counted)")
       ->capture_default_str()
       ->check(CLI::Range(std::size_t{1}, std::size_t{1000000}));
-  app.add_option("--sphere-m", o.sphere_m, "a receptor's sphere, metres")
-      ->capture_default_str()
-      ->check(ratem::tools::PositiveNumber());
-  app.add_option("--markers-hz", o.markers_hz, "map publications a second at most")
-      ->capture_default_str()
-      ->check(ratem::tools::PositiveNumber());
-  app.add_option("--no-answer-s", o.no_answer_s,
-                 "say so when no result (or no scan) has come this many seconds after the first "
-                 "scan (the start)")
-      ->capture_default_str()
-      ->check(ratem::tools::PositiveNumber());
-  app.add_option("--tf-timeout-s", o.tf_timeout_s,
-                 "wait this long for the transform at a result's time before leaving it unplaced")
-      ->capture_default_str()
-      ->check(ratem::tools::PositiveNumber());
-  app.add_option("--tf-cache-s", o.tf_cache_s,
-                 "seconds of transforms kept, in the stamps' time (a bag played N times faster "
-                 "than real time needs N times more)")
-      ->capture_default_str()
-      ->check(ratem::tools::PositiveNumber());
-  app.add_option("--stats-s", o.stats_s, "print the figures this often (when they changed)")
-      ->capture_default_str()
-      ->check(ratem::tools::PositiveNumber());
+  ratem::tools::AddPositiveOption(app, "--sphere-m", o.sphere_m, "a receptor's sphere, metres");
+  ratem::tools::AddPositiveOption(app, "--markers-hz", o.markers_hz,
+                                  "map publications a second at most");
+  ratem::tools::AddPositiveOption(
+      app, "--no-answer-s", o.no_answer_s,
+      "say so when no result (or no scan) has come this many seconds after the first "
+      "scan (the start)");
+  ratem::tools::AddPositiveOption(
+      app, "--tf-timeout-s", o.tf_timeout_s,
+      "wait this long for the transform at a result's time before leaving it unplaced");
+  ratem::tools::AddPositiveOption(
+      app, "--tf-cache-s", o.tf_cache_s,
+      "seconds of transforms kept, in the stamps' time (a bag played N times faster "
+      "than real time needs N times more)");
+  ratem::tools::AddPositiveOption(app, "--stats-s", o.stats_s,
+                                  "print the figures this often (when they changed)");
   if (const std::optional<int> code = ratem::tools::ParseCommandLine(app, argc, argv, "ratem-ros"))
     return *code;
   if (!o.identity_file.empty() && (!o.key_file.empty() || !o.output_key_file.empty())) {

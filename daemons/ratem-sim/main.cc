@@ -399,10 +399,7 @@ std::optional<int> ParseArgs(int argc, char** argv, Args& args) {
   CLI::Option* topic =
       app.add_option("--topic", args.rosbag_topic, "with --rosbag: the LaserScan topic")
           ->capture_default_str();
-  app.add_option("--rate", args.carmen_rate_hz,
-                 "with --carmen or --rosbag: ignore the log's timestamps (needed where they do "
-                 "not advance) and space its scans evenly at HZ scans a second, in file order")
-      ->check(ratem::tools::PositiveNumber());
+  ratem::tools::AddLogRateOption(app, args.carmen_rate_hz);
   app.add_option("--uci-sonar", args.uci_file,
                  "the UCI wall-following sonar CSV (24 ranges, no times)");
   app.add_option("--uci-rate", args.uci_rate_hz, "with --uci-sonar: samples per second")

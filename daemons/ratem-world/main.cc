@@ -248,10 +248,8 @@ std::optional<int> ParseArgs(int argc, char** argv, Args& args) {
   CLI::Option* duration =
       app.add_option("--duration", flags.duration_s, "virtual seconds to simulate")
           ->capture_default_str();
-  app.add_option("--speed", args.speed,
-                 "real-time factor: virtual time runs this many times faster")
-      ->capture_default_str()
-      ->check(ratem::tools::PositiveNumber());
+  ratem::tools::AddPositiveOption(app, "--speed", args.speed,
+                                  "real-time factor: virtual time runs this many times faster");
   app.add_option("--to", args.to,
                  "MODALITY=HOST:PORT: send that modality's samples (laser, sonar, external) to "
                  "this sensor port (may repeat)");

@@ -1,5 +1,6 @@
-// tools::ParseCommandLine, RunTool, PrintKeys, ParseCommandLineOrPrintKeys,
-// AddSessionFlags, UnconfirmedHint and StopSignals: the skeleton of the tools' mains.
+// tools::AddPositiveOption, AddLogRateOption, ParseCommandLine, RunTool, PrintKeys,
+// ParseCommandLineOrPrintKeys, AddSessionFlags, UnconfirmedHint and StopSignals: the skeleton of
+// the tools' mains.
 
 #include "tool_main.h"
 
@@ -12,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "cli_checks.h"
 #include "net/session.h"
 #include "session_keys.h"
 
@@ -136,6 +138,49 @@ TEST(ToolMainTest, AddSessionFlagsBindsTheThreeFlags) {
   EXPECT_EQ(flags.key_flag, "--key-file");
   EXPECT_EQ(app.get_option("--key-file")->get_description(), "the key");
   EXPECT_EQ(app.get_option("--identity")->get_description(), "the identity");
+}
+
+// Parses `args` (after the program's name) into `app`, quietly: true when
+// the tool goes on.
+bool Parses(CLI::App& app, std::vector<std::string> args) {
+  args.insert(args.begin(), "tool");
+  std::vector<char*> argv;
+  for (std::string& a : args)
+    argv.push_back(a.data());
+  testing::internal::CaptureStderr();
+  testing::internal::CaptureStdout();
+  const std::optional<int> code =
+      ratem::tools::ParseCommandLine(app, static_cast<int>(argv.size()), argv.data(), "tool");
+  testing::internal::GetCapturedStdout();
+  testing::internal::GetCapturedStderr();
+  return !code;
+}
+
+TEST(ToolMainTest, AddPositiveOptionTakesNumbersAboveZeroAndShowsItsDefault) {
+  for (const char* bad : {"0", "-1", "inf", "x"}) {
+    CLI::App app{"test"};
+    double v = 2.5;
+    ratem::tools::AddPositiveOption(app, "--v", v, "a value");
+    EXPECT_FALSE(Parses(app, {"--v", bad})) << bad;
+  }
+  CLI::App app{"test"};
+  double v = 2.5;
+  const CLI::Option* o = ratem::tools::AddPositiveOption(app, "--v", v, "a value");
+  EXPECT_EQ(o->get_default_str(), "2.5");
+  EXPECT_EQ(o->get_description(), "a value");
+  EXPECT_TRUE(Parses(app, {"--v", "0.5"}));
+  EXPECT_EQ(v, 0.5);
+}
+
+TEST(ToolMainTest, AddLogRateOptionIsRateAboveZero) {
+  CLI::App app{"test"};
+  double hz = 0.0;
+  ratem::tools::AddLogRateOption(app, hz);
+  EXPECT_TRUE(Parses(app, {"--rate", "12.5"}));
+  EXPECT_EQ(hz, 12.5);
+  CLI::App refusing{"test"};
+  ratem::tools::AddLogRateOption(refusing, hz);
+  EXPECT_FALSE(Parses(refusing, {"--rate", "0"}));
 }
 
 TEST(ToolMainTest, UnconfirmedHintSaysWhatTheHandshakesSay) {
