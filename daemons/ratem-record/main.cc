@@ -39,16 +39,7 @@
 
 namespace {
 
-namespace asio = boost::asio;
-using udp = asio::ip::udp;
-using Clock = std::chrono::steady_clock;
-
 constexpr const char* kTool = "ratem-record";
-
-using ratem::tools::UsageError;
-
-using ratem::tools::Recorder;
-using ratem::tools::RecordPort;
 
 }  // namespace
 
@@ -77,12 +68,12 @@ int main(int argc, char** argv) {
   if (const std::optional<int> code = ratem::tools::ParseCommandLine(app, argc, argv, kTool))
     return *code;
 
-  asio::io_context io;
-  std::vector<RecordPort> ports;
+  boost::asio::io_context io;
+  std::vector<ratem::tools::RecordPort> ports;
   std::optional<ratem::net::LogWriter> log;
   const int set_up = ratem::tools::RunTool(kTool, [&] {
     if (taps.empty() && outputs.empty())
-      throw UsageError("nothing to record: give --tap or --output");
+      throw ratem::tools::UsageError("nothing to record: give --tap or --output");
     ratem::wire::LogHeader header;
     header.set_started_s(ratem::tools::WallSeconds());
     std::string tool = "ratem-record";
@@ -104,8 +95,8 @@ int main(int argc, char** argv) {
   if (set_up != ratem::tools::kExitOk)
     return set_up;
 
-  Recorder recorder(io, std::move(ports), *log, static_cast<std::uint64_t>(max_mb * 1e6),
-                    duration_s);
+  ratem::tools::Recorder recorder(io, std::move(ports), *log,
+                                  static_cast<std::uint64_t>(max_mb * 1e6), duration_s);
   const ratem::tools::StopSignals signals(io, [&io](int) { io.stop(); });
   recorder.Start();
   std::cerr << "ratem-record: recording into " << out << "\n";
