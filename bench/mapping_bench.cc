@@ -173,25 +173,30 @@ void BM_ForecastFew(benchmark::State& state) {
   RunFew(state, Second::kPractice);
 }
 
-BENCHMARK(BM_MapEventCycle)
-    ->Name("BM_MapEvent/cycle")
-    ->ArgNames({"receptors", "repair"})
-    ->ArgsProduct({{1000, 100000}, {1, 0}});
-BENCHMARK(BM_MapEventRandom)
-    ->Name("BM_MapEvent/random")
-    ->ArgNames({"receptors", "repair"})
-    ->ArgsProduct({{1000, 100000}, {1, 0}});
-BENCHMARK(BM_MapEventFew)
-    ->Name("BM_MapEvent/few")
-    ->ArgNames({"events", "repair"})
-    ->ArgsProduct({{1000, 100000}, {1, 0}});
+// Each benchmark over 1 000 and 100 000 receptors or events (`size`), with
+// its second argument (`second`) at `on` and at 0.
+struct Registration {
+  const char* name;
+  void (*run)(benchmark::State&);
+  const char* size;
+  const char* second;
+  int on;
+};
+constexpr Registration kRegistrations[] = {
+    {"BM_MapEvent/cycle", BM_MapEventCycle, "receptors", "repair", 1},
+    {"BM_MapEvent/random", BM_MapEventRandom, "receptors", "repair", 1},
+    {"BM_MapEvent/few", BM_MapEventFew, "events", "repair", 1},
+    {"BM_Forecast/few", BM_ForecastFew, "events", "practice", 10},
+    {"BM_Forecast/random", BM_ForecastRandom, "receptors", "practice", 10},
+};
+
+const bool kRegistered = [] {
+  for (const Registration& r : kRegistrations) {
+    benchmark::RegisterBenchmark(r.name, r.run)
+        ->ArgNames({r.size, r.second})
+        ->ArgsProduct({{1000, 100000}, {r.on, 0}});
+  }
+  return true;
+}();
 
 }  // namespace
-BENCHMARK(BM_ForecastFew)
-    ->Name("BM_Forecast/few")
-    ->ArgNames({"events", "practice"})
-    ->ArgsProduct({{1000, 100000}, {10, 0}});
-BENCHMARK(BM_ForecastRandom)
-    ->Name("BM_Forecast/random")
-    ->ArgNames({"receptors", "practice"})
-    ->ArgsProduct({{1000, 100000}, {10, 0}});
