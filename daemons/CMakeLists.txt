@@ -20,8 +20,8 @@ install(TARGETS ratemd RUNTIME DESTINATION bin)
 
 # Shared by the tools: their mains' skeleton, sending to daemons, printing JSON.
 add_library(ratem_tools STATIC common/cli_checks.h common/clock.h common/datagram_sender.cc
-                        common/datagram_sender.h common/json_line.h common/session_keys.cc
-                        common/session_keys.h common/tool_main.cc common/tool_main.h
+                        common/datagram_sender.h common/json_line.h common/session_flags.h
+                        common/session_keys.cc common/session_keys.h common/tool_main.cc common/tool_main.h
                         common/udp_route.cc common/udp_route.h)
 target_include_directories(ratem_tools PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/common)
 target_link_libraries(ratem_tools PUBLIC ratem_common ratem_net ratem_net_udp Boost::headers CLI11::CLI11
@@ -120,7 +120,7 @@ if(RATEM_HAVE_ROS)
   # The ratem wire of ratem-ros (C++20): scans out, results in.
   add_library(ratem_ros_link STATIC ratem-ros/link.cc ratem-ros/link.h)
   target_include_directories(ratem_ros_link PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/ratem-ros)
-  target_link_libraries(ratem_ros_link PUBLIC ratem_io_rosbag PRIVATE ratem_tools ratem_net
+  target_link_libraries(ratem_ros_link PUBLIC ratem_io_rosbag ratem_tools PRIVATE ratem_net
                         Boost::headers ratem_warnings)
   # Its ROS side (C++17: ROS 1's headers do not compile as C++20).
   add_library(ratem_ros_markers STATIC ratem-ros/markers.cc ratem-ros/markers.h)

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "net/identity.h"
+#include "session_flags.h"
 #include "tool_main.h"
 
 namespace ratem::net {
@@ -34,19 +35,6 @@ class SessionUsageError : public UsageError {
  public:
   using UsageError::UsageError;
 };
-
-// The flags of a tool that speaks sessions, by their names in its messages.
-struct SessionFlags {
-  std::string identity_file;              // --identity
-  std::vector<std::string> accept_files;  // --accept (repeatable)
-  std::string key_file;                   // the shared key (--key-file)
-  std::string key_flag = "--key-file";    // its name on this tool's command line
-};
-
-// Adds the session flags to `app`, bound to `flags`: --key-file with
-// `key_help`, --identity with `identity_help`, then --accept (repeatable).
-void AddSessionFlags(CLI::App& app, SessionFlags& flags, const std::string& key_help,
-                     const std::string& identity_help);
 
 // The keys the flags give; nullopt when none is given (the port is plain).
 // `shared_name` is the tool's name in the shared-key mode ("ratem-feed").

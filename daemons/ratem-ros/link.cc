@@ -62,18 +62,6 @@ double WallSeconds() {
   return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
 }
 
-// The session keys of `keys` under the name "ratem-ros"; nullopt for none.
-// Throws std::invalid_argument for a bad combination, std::runtime_error for
-// a file that cannot be used.
-std::optional<tools::SessionKeys> SessionKeysOf(const LinkKeys& keys) {
-  tools::SessionFlags flags;
-  flags.identity_file = keys.identity_file;
-  flags.accept_files = keys.accept_files;
-  flags.key_flag = keys.key_flag;
-  flags.key_file = keys.key_file;
-  return tools::LoadSessionKeys(flags, "ratem-ros");
-}
-
 void SayWarning(const std::string& line) {
   std::cerr << "ratem-ros: warning: " << line << std::endl;
 }
@@ -154,7 +142,7 @@ SensorLink::SensorLink(const std::string& to, const LinkKeys& keys)
   const udp::endpoint endpoint = Resolve(s.io, to, "--to", false);
   s.address = to;
   s.at = net::Normalise(net::FromAsio(endpoint));
-  std::optional<tools::SessionKeys> session_keys = SessionKeysOf(keys);
+  std::optional<tools::SessionKeys> session_keys = tools::LoadSessionKeys(keys, "ratem-ros");
   s.socket.open(endpoint.protocol());
   s.socket.connect(endpoint);
   if (!session_keys)
@@ -295,7 +283,7 @@ ResultLink::ResultLink(const std::string& listen, const LinkKeys& keys)
     : state_(std::make_unique<State>()) {
   State& s = *state_;
   const udp::endpoint endpoint = Resolve(s.io, listen, "--results-listen", true);
-  std::optional<tools::SessionKeys> session_keys = SessionKeysOf(keys);
+  std::optional<tools::SessionKeys> session_keys = tools::LoadSessionKeys(keys, "ratem-ros");
   boost::system::error_code ec;
   s.socket.open(endpoint.protocol(), ec);
   if (!ec)

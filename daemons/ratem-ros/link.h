@@ -14,18 +14,15 @@
 #include <vector>
 
 #include "io/rosbag_reader.h"
+#include "session_flags.h"
 
 namespace ratem::rosbridge {
 
 // How a link's datagrams are keyed. With `identity_file` (and the daemons'
-// public identity files, `accept_files`), or with the shared `key_file`,
-// they travel sealed in sessions (libratem/net/session.h). All empty: plain.
-struct LinkKeys {
-  std::string identity_file;              // --identity
-  std::vector<std::string> accept_files;  // --accept (repeatable)
-  std::string key_file;                   // --key-file, --output-key-file
-  std::string key_flag = "--key-file";    // the key's flag, for messages
-};
+// public identity files, `accept_files`), or with the shared `key_file`
+// (--key-file, --output-key-file, named by `key_flag`), they travel sealed in
+// sessions (libratem/net/session.h). All empty: plain.
+using LinkKeys = tools::SessionFlags;
 
 // Sends LaserScans to a daemon's sensor port as ratem-feed sends samples: one
 // SensorSample per scan, or SampleFragments above 315 ranges (at most 4096),
