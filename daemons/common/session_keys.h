@@ -8,7 +8,12 @@
 #include <vector>
 
 #include "net/identity.h"
+#include "session_flags.h"
 #include "tool_main.h"
+
+namespace ratem::net {
+struct SessionCounters;
+}  // namespace ratem::net
 
 namespace ratem::tools {
 
@@ -31,19 +36,6 @@ class SessionUsageError : public UsageError {
   using UsageError::UsageError;
 };
 
-// The flags of a tool that speaks sessions, by their names in its messages.
-struct SessionFlags {
-  std::string identity_file;              // --identity
-  std::vector<std::string> accept_files;  // --accept (repeatable)
-  std::string key_file;                   // the shared key (--key-file)
-  std::string key_flag = "--key-file";    // its name on this tool's command line
-};
-
-// Adds the session flags to `app`, bound to `flags`: --key-file with
-// `key_help`, --identity with `identity_help`, then --accept (repeatable).
-void AddSessionFlags(CLI::App& app, SessionFlags& flags, const std::string& key_help,
-                     const std::string& identity_help);
-
 // The keys the flags give; nullopt when none is given (the port is plain).
 // `shared_name` is the tool's name in the shared-key mode ("ratem-feed").
 // Throws SessionUsageError for --identity without --accept, --accept without
@@ -55,5 +47,19 @@ std::optional<SessionKeys> LoadSessionKeys(const SessionFlags& flags, std::strin
 // accept, and where it lists it (`their_keys`, e.g. "input.sensor_keys /
 // input.key_file").
 std::string NoAnswerHint(const std::string& address, std::string_view their_keys);
+
+// The words of a responder's hint while none of its sessions is confirmed.
+struct UnconfirmedWords {
+  std::string answered;        // some handshakes answered, none confirmed
+  std::string refused_before;  // before the count of the handshakes refused
+  std::string refused_after;   // after it
+  std::string none;            // no handshake came
+};
+
+// What the handshakes of a responder's sessions (`c`) say, in `words`: ""
+// once one is confirmed, else `answered` when one was answered, else the
+// count of those refused between `refused_before` and `refused_after` when
+// one was refused, else `none`.
+std::string UnconfirmedHint(const net::SessionCounters& c, const UnconfirmedWords& words);
 
 }  // namespace ratem::tools
