@@ -9,25 +9,6 @@
 #include "common/options_error.h"
 
 namespace ratem::clustering {
-namespace {
-
-constexpr EnumName<Features> kFeaturesNames[] = {
-    {Features::kRaw, "raw"},
-    {Features::kSorted, "sorted"},
-    {Features::kHistogram, "histogram"},
-    {Features::kFft, "fft"},
-    {Features::kPairs, "pairs"},
-    {Features::kSignedPairs, "signed_pairs"},
-    {Features::kScanMatch, "scan_match"},
-    {Features::kForeground, "foreground"},
-};
-
-constexpr EnumName<Search> kSearchNames[] = {
-    {Search::kPartial, "partial"},
-    {Search::kExact, "exact"},
-};
-
-}  // namespace
 
 bool HasGeometry(const ClusteringOptions& options) {
   return !std::isnan(options.scan_first_angle_deg) && !std::isnan(options.scan_increment_deg) &&
@@ -35,27 +16,15 @@ bool HasGeometry(const ClusteringOptions& options) {
 }
 
 const char* FeaturesName(Features features) {
-  return NameIn(kFeaturesNames, features);
+  return NameOf(features);
 }
 
 std::optional<Features> ParseFeatures(std::string_view name) {
-  return ParseIn(kFeaturesNames, name);
+  return ParseName<Features>(name);
 }
 
 std::string FeaturesChoices() {
-  return ChoicesIn(kFeaturesNames);
-}
-
-const char* SearchName(Search search) {
-  return NameIn(kSearchNames, search);
-}
-
-std::optional<Search> ParseSearch(std::string_view name) {
-  return ParseIn(kSearchNames, name);
-}
-
-std::string SearchChoices() {
-  return ChoicesIn(kSearchNames);
+  return ChoicesOf<Features>();
 }
 
 namespace {
@@ -107,24 +76,11 @@ Enters Geometry(const O& o, std::uint32_t) {
              : Enters::kNo;
 }
 
-const char* FeaturesOf(const O& o) {
-  return FeaturesName(o.features);
-}
-bool SetFeatures(O& o, std::string_view name) {
-  const std::optional<Features> f = ParseFeatures(name);
-  if (f)
-    o.features = *f;
-  return f.has_value();
-}
-const char* SearchOf(const O& o) {
-  return SearchName(o.search);
-}
-bool SetSearch(O& o, std::string_view name) {
-  const std::optional<Search> value = ParseSearch(name);
-  if (value)
-    o.search = *value;
-  return value.has_value();
-}
+constexpr auto& FeaturesOf = MemberName<&O::features>;
+constexpr auto& SetFeatures = SetMemberByName<&O::features>;
+constexpr auto& SearchOf = MemberName<&O::search>;
+constexpr auto& SetSearch = SetMemberByName<&O::search>;
+constexpr auto& SearchChoices = ChoicesOf<Search>;
 
 // Budgets (max_cells, match_cache) have no fingerprint rule: they bound what
 // is kept, not what is learned. The order is the fingerprint's.

@@ -5,6 +5,7 @@
 #include <string>
 #include <string_view>
 
+#include "common/enum_names.h"
 #include "common/option_table.h"
 
 namespace ratem::clustering {
@@ -26,6 +27,36 @@ enum class Features {
   kScanMatch,    // registration to keyframes: a cell is a place (place_clustering.h)
   kForeground,   // a fixed sensor: where what moved against the static background is
 };
+
+}  // namespace ratem::clustering
+
+namespace ratem {
+
+// The config spellings of the front ends and search modes (common/enum_names.h).
+template <>
+struct EnumNames<clustering::Features> {
+  static constexpr EnumName<clustering::Features> kNames[] = {
+      {clustering::Features::kRaw, "raw"},
+      {clustering::Features::kSorted, "sorted"},
+      {clustering::Features::kHistogram, "histogram"},
+      {clustering::Features::kFft, "fft"},
+      {clustering::Features::kPairs, "pairs"},
+      {clustering::Features::kSignedPairs, "signed_pairs"},
+      {clustering::Features::kScanMatch, "scan_match"},
+      {clustering::Features::kForeground, "foreground"},
+  };
+};
+template <>
+struct EnumNames<clustering::Search> {
+  static constexpr EnumName<clustering::Search> kNames[] = {
+      {clustering::Search::kPartial, "partial"},
+      {clustering::Search::kExact, "exact"},
+  };
+};
+
+}  // namespace ratem
+
+namespace ratem::clustering {
 
 // Parameters of the sensor clustering (paper 2-1). Field names are the config
 // keys of section [clustering]; distances are in the units of the samples.
@@ -126,13 +157,7 @@ std::optional<Features> ParseFeatures(std::string_view name);
 // Every spelling, quoted, for messages: "\"raw\", \"sorted\", ... or \"signed_pairs\"".
 std::string FeaturesChoices();
 
-// The config spelling of `search`: "partial" or "exact".
-const char* SearchName(Search search);
-
-// Every spelling, quoted, for messages: "\"partial\" or \"exact\"".
-std::string SearchChoices();
-
-// The search mode spelled `name` ("partial" or "exact"); nullopt for any other string.
-std::optional<Search> ParseSearch(std::string_view name);
+// The spellings of a Search: NameOf, ParseName<Search> and ChoicesOf<Search>
+// (common/enum_names.h).
 
 }  // namespace ratem::clustering

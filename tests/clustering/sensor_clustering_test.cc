@@ -632,12 +632,12 @@ TEST(ClusteringOptionsTest, DefaultsAndBoundaryValuesAreAccepted) {
 
 TEST(ClusteringOptionsTest, SearchNamesRoundTrip) {
   for (const Search search : {Search::kPartial, Search::kExact}) {
-    EXPECT_EQ(ParseSearch(SearchName(search)), search);
+    EXPECT_EQ(ParseName<Search>(NameOf(search)), search);
   }
-  EXPECT_EQ(std::string(SearchName(Search::kPartial)), "partial");
-  EXPECT_EQ(std::string(SearchName(Search::kExact)), "exact");
-  EXPECT_FALSE(ParseSearch("Exact"));
-  EXPECT_FALSE(ParseSearch(""));
+  EXPECT_EQ(std::string(NameOf(Search::kPartial)), "partial");
+  EXPECT_EQ(std::string(NameOf(Search::kExact)), "exact");
+  EXPECT_FALSE(ParseName<Search>("Exact"));
+  EXPECT_FALSE(ParseName<Search>(""));
 }
 
 TEST(SensorClusteringTest, InconsistentStatesAreRejected) {
@@ -705,7 +705,7 @@ TEST(SensorClusteringTest, InconsistentStatesAreRejected) {
 TEST(SensorClusteringTest, ExportImportContinuesExactlyAsAnUninterruptedRun) {
   const std::vector<Eigen::VectorXd> stream = ExcursionStream(3000, 7);
   for (const Search search : {Search::kPartial, Search::kExact}) {
-    SCOPED_TRACE(SearchName(search));
+    SCOPED_TRACE(NameOf(search));
     const ClusteringOptions options = FastForgettingOptions(search);
     SensorClustering uninterrupted(options);
     for (int k = 0; k < 1500; ++k) {

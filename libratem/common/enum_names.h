@@ -1,0 +1,59 @@
+#pragma once
+
+#include <optional>
+#include <string>
+#include <string_view>
+
+#include "common/option_table.h"
+
+namespace ratem {
+
+// The config spellings of the enum E: a specialization declares
+// `static constexpr EnumName<E> kNames[]`, one row per value, in the order
+// that messages list them. The one table from which the templates below
+// spell, parse and list E.
+template <class E>
+struct EnumNames;
+
+// The spelling of `value`, or "unknown" for a value no row has.
+template <class E>
+const char* NameOf(E value) {
+  return NameIn(EnumNames<E>::kNames, value);
+}
+
+// The value of E spelled `name`; nullopt for any other string.
+template <class E>
+std::optional<E> ParseName(std::string_view name) {
+  return ParseIn(EnumNames<E>::kNames, name);
+}
+
+// Every spelling of E, quoted, for messages: "\"a\", \"b\" or \"c\"".
+template <class E>
+std::string ChoicesOf() {
+  return ChoicesIn(EnumNames<E>::kNames);
+}
+
+template <class M>
+struct MemberPointer;
+template <class O, class E>
+struct MemberPointer<E O::*> {
+  using Object = O;
+  using Value = E;
+};
+
+// The ChoiceField accessors of the enum member `kMember` (&O::member):
+// its spelling, and setting it from a name (false, leaving it, for a name
+// no row has).
+template <auto kMember>
+const char* MemberName(const typename MemberPointer<decltype(kMember)>::Object& o) {
+  return NameOf(o.*kMember);
+}
+template <auto kMember>
+bool SetMemberByName(typename MemberPointer<decltype(kMember)>::Object& o, std::string_view name) {
+  const auto value = ParseName<typename MemberPointer<decltype(kMember)>::Value>(name);
+  if (value)
+    o.*kMember = *value;
+  return value.has_value();
+}
+
+}  // namespace ratem
