@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <iterator>
 #include <stdexcept>
 #include <string>
 #include <utility>
@@ -17,6 +18,15 @@ constexpr std::size_t kMaxNeighbours = 16;
 
 // The share of the smoothed step that each new step leaves.
 constexpr double kStepKeep = 0.7;
+
+// The counter of each scan::Refusal, in the enum's order (kNone: accepted).
+constexpr std::uint64_t PlaceCounters::*kRefusalCounter[] = {
+    &PlaceCounters::accepted,          &PlaceCounters::refused_too_few,
+    &PlaceCounters::refused_inliers,   &PlaceCounters::refused_free_space,
+    &PlaceCounters::refused_weak_axis, &PlaceCounters::refused_ambiguous,
+};
+static_assert(std::size(kRefusalCounter) ==
+              static_cast<std::size_t>(scan::Refusal::kAmbiguous) + 1);
 
 std::invalid_argument StateError(const std::string& problem) {
   return std::invalid_argument("PlaceState: " + problem);
@@ -275,26 +285,7 @@ scan::MatchResult PlaceClustering::MatchCell(CellId id, const std::optional<scan
   const scan::MatchResult r = matcher_.Match(scan_, key.scan, key.grid, prior);
   ++counters_.matches;
   counters_.tracked += prior ? 1 : 0;
-  switch (r.refusal) {
-    case scan::Refusal::kNone:
-      ++counters_.accepted;
-      break;
-    case scan::Refusal::kTooFew:
-      ++counters_.refused_too_few;
-      break;
-    case scan::Refusal::kInliers:
-      ++counters_.refused_inliers;
-      break;
-    case scan::Refusal::kFreeSpace:
-      ++counters_.refused_free_space;
-      break;
-    case scan::Refusal::kWeakAxis:
-      ++counters_.refused_weak_axis;
-      break;
-    case scan::Refusal::kAmbiguous:
-      ++counters_.refused_ambiguous;
-      break;
-  }
+  ++(counters_.*kRefusalCounter[static_cast<std::size_t>(r.refusal)]);
   return r;
 }
 
