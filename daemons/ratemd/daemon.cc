@@ -72,20 +72,10 @@ net::Endpoint ParseEndpoint(const std::string& host_port, const std::string& key
 
 // The daemon's log: spdlog, at the level of each line.
 void Log(net::LogLevel level, const std::string& line) {
-  switch (level) {
-    case net::LogLevel::kDebug:
-      spdlog::debug("{}", line);
-      break;
-    case net::LogLevel::kInfo:
-      spdlog::info("{}", line);
-      break;
-    case net::LogLevel::kWarn:
-      spdlog::warn("{}", line);
-      break;
-    case net::LogLevel::kError:
-      spdlog::error("{}", line);
-      break;
-  }
+  // spdlog's level of each net::LogLevel, in that enum's order.
+  static constexpr spdlog::level::level_enum kLevels[] = {spdlog::level::debug, spdlog::level::info,
+                                                          spdlog::level::warn, spdlog::level::err};
+  spdlog::log(kLevels[static_cast<std::size_t>(level)], "{}", line);
 }
 
 // 64 random bits, never 0 (0 names no map).
