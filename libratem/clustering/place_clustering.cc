@@ -202,21 +202,14 @@ Observation PlaceClustering::Calibrate(const Eigen::VectorXd& ranges,
   kept.ranges.resize(static_cast<std::size_t>(ranges.size()));
   for (Eigen::Index i = 0; i < ranges.size(); ++i)
     kept.ranges[static_cast<std::size_t>(i)] = static_cast<float>(ranges[i]);
-  calibration_.push_back(std::move(kept));
-  Observation calibrating;
-  calibrating.calibrating = true;
-  if (calibration_.size() < static_cast<std::size_t>(options_.match_auto_scans))
-    return calibrating;
-  return ChooseFromKept();
+  return KeepToCalibrate(calibration_, std::move(kept),
+                         static_cast<std::size_t>(options_.match_auto_scans),
+                         [this] { return ChooseFromKept(); });
 }
 
 Observation PlaceClustering::FinishCalibration() {
-  if (min_inliers_ || calibration_.size() < 3) {
-    Observation unchanged;
-    unchanged.calibrating = !min_inliers_;
-    return unchanged;
-  }
-  return ChooseFromKept();
+  return FinishCalibrating(min_inliers_.has_value(), calibration_, 3,
+                           [this] { return ChooseFromKept(); });
 }
 
 Observation PlaceClustering::ChooseFromKept() {
@@ -238,26 +231,14 @@ Observation PlaceClustering::ChooseFromKept() {
   }
   if (shares.size() < 2) {
     // Nothing to align yet (a blind or empty scene): keep the newer half.
-    Observation calibrating;
-    calibrating.calibrating = true;
     calibration_.erase(calibration_.begin(),
                        calibration_.begin() + static_cast<std::ptrdiff_t>(calibration_.size() / 2));
-    return calibrating;
+    return Calibrating();
   }
   min_inliers_ = options_.match_auto_factor * Median(shares);
   matcher_.set_min_inliers(*min_inliers_);
-  std::vector<Kept> kept = std::move(calibration_);
-  calibration_ = {};
-  std::vector<Observation::Replayed> replayed;
-  replayed.reserve(kept.size() - 1);
-  for (std::size_t i = 0; i + 1 < kept.size(); ++i) {
-    Observation o = Cluster(kept[i].ranges, kept[i].geometry);
-    replayed.push_back({o.event, std::move(o.deleted_ids), o.alignment});
-  }
-  Observation last = Cluster(kept.back().ranges, kept.back().geometry);
-  last.precision_chosen = true;
-  last.replayed = std::move(replayed);
-  return last;
+  return ReplayCalibration(calibration_,
+                           [this](const Kept& k) { return Cluster(k.ranges, k.geometry); });
 }
 
 const PlaceClustering::Prepared& PlaceClustering::PreparedOf(CellId id) {

@@ -153,45 +153,26 @@ Observation SensorClustering::Observe(const Eigen::VectorXd& sample) {
 
 Observation SensorClustering::Calibrate(const Eigen::VectorXd& sample) {
   CheckSample(sample);
-  calibration_.push_back(sample);
-  Observation calibrating;
-  calibrating.calibrating = true;
-  if (calibration_.size() < static_cast<std::size_t>(options_.auto_samples))
-    return calibrating;
-  return ChooseFromKept();
+  return KeepToCalibrate(calibration_, Eigen::VectorXd(sample),
+                         static_cast<std::size_t>(options_.auto_samples),
+                         [this] { return ChooseFromKept(); });
 }
 
 Observation SensorClustering::FinishCalibration() {
-  if (precision_ || calibration_.size() < 2) {
-    Observation unchanged;
-    unchanged.calibrating = !precision_;
-    return unchanged;
-  }
-  return ChooseFromKept();
+  return FinishCalibrating(precision_.has_value(), calibration_, 2,
+                           [this] { return ChooseFromKept(); });
 }
 
 Observation SensorClustering::ChooseFromKept() {
-  Observation calibrating;
-  calibrating.calibrating = true;
   const std::optional<double> chosen = ChoosePrecision(calibration_, options_.auto_factor);
   if (!chosen) {
     // Every sample so far is the same: nothing tells a scale yet.
     calibration_.erase(calibration_.begin(), calibration_.end() - 1);
-    return calibrating;
+    return Calibrating();
   }
   SetPrecision(*chosen);
-  std::vector<Eigen::VectorXd> samples = std::move(calibration_);
-  calibration_ = {};
-  std::vector<Observation::Replayed> replayed;
-  replayed.reserve(samples.size() - 1);
-  for (std::size_t i = 0; i + 1 < samples.size(); ++i) {
-    Observation o = Cluster(samples[i]);
-    replayed.push_back({o.event, std::move(o.deleted_ids), std::nullopt});
-  }
-  Observation last = Cluster(samples.back());
-  last.precision_chosen = true;
-  last.replayed = std::move(replayed);
-  return last;
+  return ReplayCalibration(calibration_,
+                           [this](const Eigen::VectorXd& sample) { return Cluster(sample); });
 }
 
 Observation SensorClustering::Cluster(const Eigen::VectorXd& sample) {
