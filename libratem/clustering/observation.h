@@ -65,10 +65,10 @@ inline Observation Calibrating() {
 // Keeps `sample`; calibrating while fewer than `needed` are kept, else
 // choose()'s observation.
 template <class Kept, class Choose>
-Observation KeepToCalibrate(std::vector<Kept>& calibration, Kept sample, std::size_t needed,
+Observation KeepToCalibrate(std::vector<Kept>& calibration, Kept sample, int needed,
                             Choose choose) {
   calibration.push_back(std::move(sample));
-  if (calibration.size() < needed)
+  if (calibration.size() < static_cast<std::size_t>(needed))
     return Calibrating();
   return choose();
 }

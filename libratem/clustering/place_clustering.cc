@@ -202,8 +202,7 @@ Observation PlaceClustering::Calibrate(const Eigen::VectorXd& ranges,
   kept.ranges.resize(static_cast<std::size_t>(ranges.size()));
   for (Eigen::Index i = 0; i < ranges.size(); ++i)
     kept.ranges[static_cast<std::size_t>(i)] = static_cast<float>(ranges[i]);
-  return KeepToCalibrate(calibration_, std::move(kept),
-                         static_cast<std::size_t>(options_.match_auto_scans),
+  return KeepToCalibrate(calibration_, std::move(kept), options_.match_auto_scans,
                          [this] { return ChooseFromKept(); });
 }
 

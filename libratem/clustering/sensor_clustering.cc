@@ -153,8 +153,7 @@ Observation SensorClustering::Observe(const Eigen::VectorXd& sample) {
 
 Observation SensorClustering::Calibrate(const Eigen::VectorXd& sample) {
   CheckSample(sample);
-  return KeepToCalibrate(calibration_, Eigen::VectorXd(sample),
-                         static_cast<std::size_t>(options_.auto_samples),
+  return KeepToCalibrate(calibration_, Eigen::VectorXd(sample), options_.auto_samples,
                          [this] { return ChooseFromKept(); });
 }
 
