@@ -24,21 +24,28 @@ std::string List(const std::set<std::string>& names) {
   return text;
 }
 
+// The members that sensor_msgs::LaserScan and LaserScanFields name alike
+// (all but the header), from `from` to `to`.
+template <class From, class To>
+void CopyBeams(const From& from, To& to) {
+  to.angle_min = from.angle_min;
+  to.angle_max = from.angle_max;
+  to.angle_increment = from.angle_increment;
+  to.time_increment = from.time_increment;
+  to.scan_time = from.scan_time;
+  to.range_min = from.range_min;
+  to.range_max = from.range_max;
+  to.ranges = from.ranges;
+  to.intensities = from.intensities;
+}
+
 }  // namespace
 
 LaserScanFields ToFields(const sensor_msgs::LaserScan& scan) {
   LaserScanFields f;
   f.stamp_s = scan.header.stamp.toSec();
   f.frame_id = scan.header.frame_id;
-  f.angle_min = scan.angle_min;
-  f.angle_max = scan.angle_max;
-  f.angle_increment = scan.angle_increment;
-  f.time_increment = scan.time_increment;
-  f.scan_time = scan.scan_time;
-  f.range_min = scan.range_min;
-  f.range_max = scan.range_max;
-  f.ranges = scan.ranges;
-  f.intensities = scan.intensities;
+  CopyBeams(scan, f);
   return f;
 }
 
@@ -46,15 +53,7 @@ sensor_msgs::LaserScan ToMessage(const LaserScanFields& f) {
   sensor_msgs::LaserScan scan;
   scan.header.stamp.fromSec(f.stamp_s);
   scan.header.frame_id = f.frame_id;
-  scan.angle_min = f.angle_min;
-  scan.angle_max = f.angle_max;
-  scan.angle_increment = f.angle_increment;
-  scan.time_increment = f.time_increment;
-  scan.scan_time = f.scan_time;
-  scan.range_min = f.range_min;
-  scan.range_max = f.range_max;
-  scan.ranges = f.ranges;
-  scan.intensities = f.intensities;
+  CopyBeams(f, scan);
   return scan;
 }
 
