@@ -8,10 +8,6 @@
 namespace ratem::sim {
 
 namespace {
-// `n` / `scored`, 0 with no scored events.
-double PerScoredEvent(std::uint64_t n, std::uint64_t scored) {
-  return scored == 0 ? 0.0 : static_cast<double>(n) / static_cast<double>(scored);
-}
 // Fills each modality's place quality, oracle and duration from the poses.
 void ScorePlacesOf(const SampleStream& stream,
                    const std::vector<std::vector<std::pair<std::size_t, std::int64_t>>>& events,
@@ -47,30 +43,6 @@ void ScorePlacesOf(const SampleStream& stream,
 }
 
 }  // namespace
-
-double SampleModalityReport::event_accuracy() const {
-  return PerScoredEvent(event_hits, scored_events);
-}
-
-double SampleModalityReport::prediction_event_accuracy() const {
-  return PerScoredEvent(prediction_event_hits, scored_events);
-}
-
-double SampleModalityReport::markov_accuracy() const {
-  return PerScoredEvent(markov_hits, scored_events);
-}
-
-double SampleModalityReport::markov4_accuracy() const {
-  return PerScoredEvent(markov4_hits, scored_events);
-}
-
-double SampleModalityReport::recurring_share() const {
-  return PerScoredEvent(recurring_events, scored_events);
-}
-
-double SampleModalityReport::markov_coverage() const {
-  return PerScoredEvent(markov_predictions, scored_events);
-}
 
 std::vector<SampleModalityReport> RunSampleEvaluation(
     const SimOptions& options, const SampleStream& stream, bool exact_baseline,

@@ -63,19 +63,25 @@ struct SampleModalityReport {
   // with no scored events. (Not
   // event_hits / event_predictions: that is NodeStatus-style hits/pred at the
   // event level, which rewards abstaining.)
-  double event_accuracy() const;
+  double event_accuracy() const { return PerScoredEvent(event_hits); }
   // prediction_event_hits / scored_events: the same for the event of E15's
   // predicted receptor.
-  double prediction_event_accuracy() const;
+  double prediction_event_accuracy() const { return PerScoredEvent(prediction_event_hits); }
   // markov_hits / scored_events, the same measure for the Markov baseline.
-  double markov_accuracy() const;
+  double markov_accuracy() const { return PerScoredEvent(markov_hits); }
   // markov4_hits / scored_events.
-  double markov4_accuracy() const;
+  double markov4_accuracy() const { return PerScoredEvent(markov4_hits); }
   // recurring_events / scored_events.
-  double recurring_share() const;
+  double recurring_share() const { return PerScoredEvent(recurring_events); }
   // markov_predictions / scored_events: how often the baseline predicted at
   // all (ratem's is ratem.status.coverage()).
-  double markov_coverage() const;
+  double markov_coverage() const { return PerScoredEvent(markov_predictions); }
+
+ private:
+  // `n` / scored_events, 0 with no scored events.
+  double PerScoredEvent(std::uint64_t n) const {
+    return scored_events == 0 ? 0.0 : static_cast<double>(n) / static_cast<double>(scored_events);
+  }
 };
 
 // Runs the samples through one node per modality (RunSampleSimulation) and
