@@ -41,6 +41,22 @@ fixed() {  # fixed DIGITS: a number of ratem-sim's JSON (full precision) with DI
 short() { fixed "${1:-6}" | cut -c1-5; }
 yes_if() { awk "BEGIN { if ($1) print \"yes\"; else print \"no\" }"; }  # yes_if "0.3 >= 0.2"
 progress() { echo "experiments: $*" >&2; }
+# plot_head OUTPUT TITLE XLABEL YLABEL: the first lines of a gnuplot script for an 800x560 plot.
+plot_head() {
+  echo "set terminal pngcairo size 800,560 noenhanced"
+  echo "set output '$1'"
+  echo "set title '$2'"
+  echo "set xlabel '$3'"
+  echo "set ylabel '$4'"
+}
+# plot_series FILE X Y: for each series of FILE (its first column, sorted), the inline data of
+# columns X and Y, ended by "e".
+plot_series() {
+  for series in $(cut -d' ' -f1 "$1" | sort -u); do
+    awk -v s="$series" -v x="$2" -v y="$3" '$1 == s { print $x, $y }' "$1"
+    echo e
+  done
+}
 
 # events files: a cycle of 10 whose intervals alternate 0.15 s and 2.0 s, and
 # cycles with repeated events, 1 s apart; every interval varies by +-5 %.
@@ -223,11 +239,9 @@ for input in world intel aces; do
 done
 rm -rf "$work/world1"
 {
-  echo "set terminal pngcairo size 800,560 noenhanced"
-  echo "set output '$plots/places-pr.png'"
-  echo "set title 'Cells as places: precision against recall (the laser alone)'"
-  echo "set xlabel 'place recall (revisits whose cell had an earlier member within 1 m)'"
-  echo "set ylabel 'place precision (samples within 1 m, median, of their cell)'"
+  plot_head "$plots/places-pr.png" 'Cells as places: precision against recall (the laser alone)' \
+    'place recall (revisits whose cell had an earlier member within 1 m)' \
+    'place precision (samples within 1 m, median, of their cell)'
   echo "set xrange [0:1]; set yrange [0:1.05]; set key bottom left; set grid"
   printf "plot"
   sep=""
@@ -238,10 +252,7 @@ rm -rf "$work/world1"
     sep=","
   done
   echo
-  for series in $(cut -d' ' -f1 "$work/places-pr.dat" | sort -u); do
-    awk -v s="$series" '$1 == s { print $2, $3 }' "$work/places-pr.dat"
-    echo e
-  done
+  plot_series "$work/places-pr.dat" 2 3
 } | gnuplot
 echo
 echo "![place precision against recall](plots/places-pr.png)"
@@ -609,11 +620,9 @@ for name in laser sonar; do
   done
 done
 {
-  echo "set terminal pngcairo size 800,560 noenhanced"
-  echo "set output '$plots/receptors-sweep.png'"
-  echo "set title 'Each internal sensor alone, auto and coarser precisions (seeds 1-3): kept at coverage 0.6'"
-  echo "set xlabel 'receptors'"
-  echo "set ylabel 'hits/pred at coverage 0.6; localisation precision'"
+  plot_head "$plots/receptors-sweep.png" \
+    'Each internal sensor alone, auto and coarser precisions (seeds 1-3): kept at coverage 0.6' \
+    'receptors' 'hits/pred at coverage 0.6; localisation precision'
   echo "set logscale x; set xrange [300:6000]; set yrange [0:1]; set key bottom right; set grid"
   echo "set object 1 rect from 300,0.55 to 1000,1 fc rgb '#ddffdd' fs solid 0.5 noborder behind"
   echo "plot '-' using 1:2 with points pt 7 lc 1 title 'laser: ratem, most confident', '-' using 1:2 with points pt 6 lc 1 title 'laser: markov-4 of the events, most confident', '-' using 1:2 with points pt 7 lc 2 title 'sonar: ratem, most confident', '-' using 1:2 with points pt 6 lc 2 title 'sonar: markov-4 of the events, most confident', '-' using 1:2 with points pt 2 lc 3 title 'laser: localisation precision'"
@@ -656,11 +665,8 @@ for a in 0.65 0.7 0.8 0.9 0.93; do
 done
 rm -rf "$work/world1"
 {
-  echo "set terminal pngcairo size 800,560 noenhanced"
-  echo "set output '$plots/localisation-pr.png'"
-  echo "set title 'Localisation: precision and recall over alpha_high (0.65 to 0.93)'"
-  echo "set xlabel 'recall (recognised revisits / revisits)'"
-  echo "set ylabel 'precision (recognised within 1 m / recognised)'"
+  plot_head "$plots/localisation-pr.png" 'Localisation: precision and recall over alpha_high (0.65 to 0.93)' \
+    'recall (recognised revisits / revisits)' 'precision (recognised within 1 m / recognised)'
   echo "set xrange [0:1]; set yrange [0:1.05]; set key bottom left; set grid"
   echo "set object 1 rect from 0.5,0.9 to 1,1.05 fc rgb '#ddffdd' fs solid 0.5 noborder behind"
   printf "plot"
@@ -670,10 +676,7 @@ rm -rf "$work/world1"
     sep=","
   done
   echo
-  for series in $(cut -d' ' -f1 "$work/pr.dat" | sort -u); do
-    awk -v s="$series" '$1 == s { print $4, $3 }' "$work/pr.dat"
-    echo e
-  done
+  plot_series "$work/pr.dat" 4 3
 } | gnuplot
 echo
 echo "The shaded corner is the target (precision >= 0.9 at recall >= 0.5)."
