@@ -4,8 +4,8 @@
 add_library(ratem_common INTERFACE)
 target_include_directories(ratem_common INTERFACE ${PROJECT_SOURCE_DIR}/libratem)
 target_sources(ratem_common INTERFACE FILE_SET HEADERS BASE_DIRS ${PROJECT_SOURCE_DIR}/libratem
-               FILES common/names.h common/option_table.h common/options_error.h common/samples.h
-                     common/time.h)
+               FILES common/enum_names.h common/names.h common/option_table.h
+                     common/options_error.h common/samples.h common/time.h)
 target_link_libraries(ratem_common INTERFACE Eigen3::Eigen)
 
 # Range scans: beam geometry, preparation, correlative matching with its
@@ -28,6 +28,7 @@ add_library(ratem_clustering STATIC
   clustering/foreground.h
   clustering/front_end.cc
   clustering/front_end.h
+  clustering/network_base.h
   clustering/observation.h
   clustering/place_clustering.cc
   clustering/place_clustering.h

@@ -66,7 +66,7 @@ double Median(std::vector<double> values) {
 }  // namespace
 
 PlaceClustering::PlaceClustering(const ClusteringOptions& options)
-    : options_(options), matcher_(MatchOptionsOf(options)) {
+    : NetworkBase(options), matcher_(MatchOptionsOf(options)) {
   Validate(options_);
   if (!options_.match_inliers_auto)
     min_inliers_ = options_.match_inliers;

@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "clustering/clustering_options.h"
+#include "clustering/network_base.h"
 #include "clustering/observation.h"
 #include "scan/descriptor_index.h"
 #include "scan/geometry.h"
@@ -92,7 +93,7 @@ struct PlaceCounters {
 // cached search structures and its index entry. Keyframes do not move
 // (averaging scans gains nothing for a registration distance), so the
 // paper's adaptation (10) (11) has nothing to act on. Pure and deterministic.
-class PlaceClustering {
+class PlaceClustering : public NetworkBase {
  public:
   // An empty network. Throws ratem::OptionsError if `options` is invalid.
   explicit PlaceClustering(const ClusteringOptions& options);
@@ -122,11 +123,7 @@ class PlaceClustering {
 
   PlaceState ExportState() const;
 
-  const ClusteringOptions& options() const { return options_; }
   std::size_t cell_count() const { return cells_.size(); }
-  std::size_t edge_count() const { return edge_count_; }
-  std::uint64_t removed_count() const { return removed_; }
-  std::uint64_t evicted_count() const { return evicted_; }
   std::size_t calibrating_samples() const { return calibration_.size(); }
   // The inlier floor in use; nullopt while "auto" is still choosing it.
   std::optional<double> min_inliers() const;
@@ -185,7 +182,6 @@ class PlaceClustering {
   void Use(CellId id);
   void Remember(CellId id);
 
-  ClusteringOptions options_;
   scan::Matcher matcher_;
   std::optional<double> min_inliers_;  // nullopt while "auto" is choosing it
   std::vector<Kept> calibration_;
@@ -194,13 +190,7 @@ class PlaceClustering {
   std::map<CellId, Cell> cells_;
   std::optional<CellId> winner_;
   std::optional<scan::Pose2> offset_;
-  scan::Pose2 step_;  // the sensor's motion between the last two aligned scans
-  CellId next_id_ = 0;
-  std::size_t edge_count_ = 0;
-  std::uint64_t removed_ = 0;
-  std::uint64_t evicted_ = 0;
-  std::uint64_t samples_ = 0;
-  std::set<std::pair<std::uint64_t, CellId>> lru_;
+  scan::Pose2 step_;           // the sensor's motion between the last two aligned scans
   std::deque<CellId> recent_;  // the last winners before the current one, newest first
   scan::DescriptorIndex index_;
   std::unordered_map<CellId, Prepared> cache_;

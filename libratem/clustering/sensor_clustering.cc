@@ -39,7 +39,7 @@ constexpr auto kCloser = [](const auto& a, const auto& b) {
 
 }  // namespace
 
-SensorClustering::SensorClustering(const ClusteringOptions& options) : options_(options) {
+SensorClustering::SensorClustering(const ClusteringOptions& options) : NetworkBase(options) {
   Validate(options_);
   if (!options_.precision_auto)
     SetPrecision(options_.precision);

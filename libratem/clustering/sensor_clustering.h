@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "clustering/clustering_options.h"
+#include "clustering/network_base.h"
 #include "clustering/observation.h"
 #include "clustering/place_clustering.h"
 
@@ -50,7 +51,7 @@ struct ClusteringState {
 };
 
 // Online clustering of one sensor stream into cells (paper 2-1, docs/design.md E2-E8).
-class SensorClustering {
+class SensorClustering : public NetworkBase {
  public:
   // An empty network. Throws ratem::OptionsError if `options` is invalid.
   explicit SensorClustering(const ClusteringOptions& options);
@@ -100,12 +101,7 @@ class SensorClustering {
   // continues with exactly the same observations.
   ClusteringState ExportState() const;
 
-  const ClusteringOptions& options() const { return options_; }
   std::size_t cell_count() const { return cells_.size(); }
-  std::size_t edge_count() const { return edge_count_; }
-  // Cells deleted so far (by (13), (14) or the budget), and by the budget alone.
-  std::uint64_t removed_count() const { return removed_; }
-  std::uint64_t evicted_count() const { return evicted_; }
 
   // The precision p in use; nullopt while clustering.precision = "auto" is
   // still choosing it.
@@ -185,7 +181,6 @@ class SensorClustering {
                     std::vector<CellId>* ids);
   void Use(std::uint32_t slot);
 
-  ClusteringOptions options_;
   std::optional<double> precision_;           // nullopt while "auto" is choosing it
   std::vector<Eigen::VectorXd> calibration_;  // "auto": the samples that choose p
   double precision2_ = 0.0;
@@ -195,13 +190,7 @@ class SensorClustering {
   std::vector<Ordered> order_;                         // slots in the scan order
   std::unordered_map<CellId, std::uint32_t> slot_of_;  // id -> slot
   std::optional<std::uint32_t> winner_slot_;
-  CellId next_id_ = 0;
-  std::size_t edge_count_ = 0;
-  std::uint64_t removed_ = 0;
-  std::uint64_t evicted_ = 0;
-  std::uint64_t samples_ = 0;
-  std::set<std::pair<std::uint64_t, CellId>> lru_;  // (used, id) of every cell
-  std::size_t zero_in_degree_ = 0;                  // cells without an incoming edge
+  std::size_t zero_in_degree_ = 0;  // cells without an incoming edge
   // Whether every cell has a path to the winner. Observe keeps this true once
   // it holds, so the reverse search is needed only for an imported state.
   bool all_reach_winner_ = true;
