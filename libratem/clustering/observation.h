@@ -3,7 +3,6 @@
 #include <cstddef>
 #include <cstdint>
 #include <optional>
-#include <utility>
 #include <vector>
 
 namespace ratem::clustering {
@@ -51,59 +50,11 @@ struct Observation {
   std::optional<Alignment> alignment;
 };
 
-// The calibration that SensorClustering (precision = "auto") and
-// PlaceClustering (match_inliers = "auto") share: the first samples are kept
-// in `calibration`, oldest first, until a parameter is chosen from them.
-
-// The observation of a sample that was only kept: calibrating.
+// The observation of a sample that was only kept to calibrate.
 inline Observation Calibrating() {
   Observation calibrating;
   calibrating.calibrating = true;
   return calibrating;
-}
-
-// Keeps `sample`; calibrating while fewer than `needed` are kept, else
-// choose()'s observation.
-template <class Kept, class Choose>
-Observation KeepToCalibrate(std::vector<Kept>& calibration, Kept sample, int needed,
-                            Choose choose) {
-  calibration.push_back(std::move(sample));
-  if (calibration.size() < static_cast<std::size_t>(needed))
-    return Calibrating();
-  return choose();
-}
-
-// A network's FinishCalibration: nothing changes, and the observation says
-// calibrating unless `chosen`, when the parameter is chosen or fewer than
-// `minimum` are kept; else choose()'s observation.
-template <class Kept, class Choose>
-Observation FinishCalibrating(bool chosen, const std::vector<Kept>& calibration,
-                              std::size_t minimum, Choose choose) {
-  if (chosen || calibration.size() < minimum) {
-    Observation unchanged;
-    unchanged.calibrating = !chosen;
-    return unchanged;
-  }
-  return choose();
-}
-
-// Once the parameter is chosen: empties `calibration`, then clusters the
-// kept samples in order with cluster(sample); the observation of the last,
-// with precision_chosen and what each one before it did.
-template <class Kept, class Cluster>
-Observation ReplayCalibration(std::vector<Kept>& calibration, Cluster cluster) {
-  std::vector<Kept> kept = std::move(calibration);
-  calibration = {};
-  std::vector<Observation::Replayed> replayed;
-  replayed.reserve(kept.size() - 1);
-  for (std::size_t i = 0; i + 1 < kept.size(); ++i) {
-    Observation o = cluster(kept[i]);
-    replayed.push_back({o.event, std::move(o.deleted_ids), o.alignment});
-  }
-  Observation last = cluster(kept.back());
-  last.precision_chosen = true;
-  last.replayed = std::move(replayed);
-  return last;
 }
 
 }  // namespace ratem::clustering

@@ -197,18 +197,12 @@ Observation PlaceClustering::Observe(const Eigen::VectorXd& ranges,
 
 Observation PlaceClustering::Calibrate(const Eigen::VectorXd& ranges,
                                        const scan::Geometry& geometry) {
-  Kept kept;
+  KeptScan kept;
   kept.geometry = geometry;
   kept.ranges.resize(static_cast<std::size_t>(ranges.size()));
   for (Eigen::Index i = 0; i < ranges.size(); ++i)
     kept.ranges[static_cast<std::size_t>(i)] = static_cast<float>(ranges[i]);
-  return KeepToCalibrate(calibration_, std::move(kept), options_.match_auto_scans,
-                         [this] { return ChooseFromKept(); });
-}
-
-Observation PlaceClustering::FinishCalibration() {
-  return FinishCalibrating(min_inliers_.has_value(), calibration_, 3,
-                           [this] { return ChooseFromKept(); });
+  return KeepToCalibrate(std::move(kept), options_.match_auto_scans);
 }
 
 Observation PlaceClustering::ChooseFromKept() {
@@ -218,7 +212,7 @@ Observation PlaceClustering::ChooseFromKept() {
   scan::DistanceGrid grid;
   scan::Matcher matcher(MatchOptionsOf(options_));
   for (std::size_t i = 0; i < calibration_.size(); ++i) {
-    const Kept& k = calibration_[i];
+    const KeptScan& k = calibration_[i];
     scan_.Prepare(k.ranges.data(), k.ranges.size(), k.geometry);
     if (i > 0) {
       const scan::MatchResult r = matcher.Match(scan_, previous, grid, std::nullopt);
@@ -236,8 +230,7 @@ Observation PlaceClustering::ChooseFromKept() {
   }
   min_inliers_ = options_.match_auto_factor * Median(shares);
   matcher_.set_min_inliers(*min_inliers_);
-  return ReplayCalibration(calibration_,
-                           [this](const Kept& k) { return Cluster(k.ranges, k.geometry); });
+  return ReplayCalibration([this](const KeptScan& k) { return Cluster(k.ranges, k.geometry); });
 }
 
 const PlaceClustering::Prepared& PlaceClustering::PreparedOf(CellId id) {

@@ -93,7 +93,13 @@ struct PlaceCounters {
 // cached search structures and its index entry. Keyframes do not move
 // (averaging scans gains nothing for a registration distance), so the
 // paper's adaptation (10) (11) has nothing to act on. Pure and deterministic.
-class PlaceClustering : public NetworkBase {
+// A scan kept while match_inliers = "auto" chooses the floor.
+struct KeptScan {
+  std::vector<float> ranges;
+  scan::Geometry geometry;
+};
+
+class PlaceClustering : public NetworkBase<PlaceClustering, KeptScan> {
  public:
   // An empty network. Throws ratem::OptionsError if `options` is invalid.
   explicit PlaceClustering(const ClusteringOptions& options);
@@ -117,14 +123,12 @@ class PlaceClustering : public NetworkBase {
   // range, or a geometry or beam count other than the network's.
   Observation Observe(const Eigen::VectorXd& ranges, const scan::Geometry& geometry);
 
-  // As SensorClustering::FinishCalibration, for a stream that ends while
-  // "auto" still chooses the floor (it needs at least 3 scans).
-  Observation FinishCalibration();
+  // FinishCalibration (NetworkBase): for a stream that ends while "auto"
+  // still chooses the floor (it needs at least 3 scans).
 
   PlaceState ExportState() const;
 
   std::size_t cell_count() const { return cells_.size(); }
-  std::size_t calibrating_samples() const { return calibration_.size(); }
   // The inlier floor in use; nullopt while "auto" is still choosing it.
   std::optional<double> min_inliers() const;
   std::optional<CellId> winner() const { return winner_; }
@@ -154,14 +158,14 @@ class PlaceClustering : public NetworkBase {
     scan::DistanceGrid grid;
     std::list<CellId>::iterator position;
   };
-  struct Kept {
-    std::vector<float> ranges;
-    scan::Geometry geometry;
-  };
   struct Candidate {
     CellId id;
     scan::MatchResult match;
   };
+
+  friend class NetworkBase<PlaceClustering, KeptScan>;
+  static constexpr std::size_t kFewestToChoose = 3;
+  bool Chosen() const { return min_inliers_.has_value(); }
 
   void Check(const Eigen::VectorXd& ranges, const scan::Geometry& geometry) const;
   Observation Calibrate(const Eigen::VectorXd& ranges, const scan::Geometry& geometry);
@@ -183,8 +187,7 @@ class PlaceClustering : public NetworkBase {
   void Remember(CellId id);
 
   scan::Matcher matcher_;
-  std::optional<double> min_inliers_;  // nullopt while "auto" is choosing it
-  std::vector<Kept> calibration_;
+  std::optional<double> min_inliers_;       // nullopt while "auto" is choosing it
   std::optional<scan::Geometry> geometry_;  // of the network's scans
   std::size_t beams_ = 0;
   std::map<CellId, Cell> cells_;

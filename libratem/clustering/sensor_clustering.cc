@@ -153,13 +153,7 @@ Observation SensorClustering::Observe(const Eigen::VectorXd& sample) {
 
 Observation SensorClustering::Calibrate(const Eigen::VectorXd& sample) {
   CheckSample(sample);
-  return KeepToCalibrate(calibration_, Eigen::VectorXd(sample), options_.auto_samples,
-                         [this] { return ChooseFromKept(); });
-}
-
-Observation SensorClustering::FinishCalibration() {
-  return FinishCalibrating(precision_.has_value(), calibration_, 2,
-                           [this] { return ChooseFromKept(); });
+  return KeepToCalibrate(sample, options_.auto_samples);
 }
 
 Observation SensorClustering::ChooseFromKept() {
@@ -170,8 +164,7 @@ Observation SensorClustering::ChooseFromKept() {
     return Calibrating();
   }
   SetPrecision(*chosen);
-  return ReplayCalibration(calibration_,
-                           [this](const Eigen::VectorXd& sample) { return Cluster(sample); });
+  return ReplayCalibration([this](const Eigen::VectorXd& sample) { return Cluster(sample); });
 }
 
 Observation SensorClustering::Cluster(const Eigen::VectorXd& sample) {

@@ -51,7 +51,7 @@ struct ClusteringState {
 };
 
 // Online clustering of one sensor stream into cells (paper 2-1, docs/design.md E2-E8).
-class SensorClustering : public NetworkBase {
+class SensorClustering : public NetworkBase<SensorClustering, Eigen::VectorXd> {
  public:
   // An empty network. Throws ratem::OptionsError if `options` is invalid.
   explicit SensorClustering(const ClusteringOptions& options);
@@ -89,13 +89,10 @@ class SensorClustering : public NetworkBase {
   // std::invalid_argument on the same samples as Observe.
   std::optional<CellId> NearestExact(const Eigen::VectorXd& sample) const;
 
-  // With clustering.precision = "auto", for a stream that ends before
-  // auto_samples samples came: chooses p from the samples kept so far (at
-  // least 2) and clusters them, as Observe does at the auto_samples-th; the
-  // observation is that of the last kept sample. Nothing changes, and the
-  // observation says calibrating, while fewer than 2 are kept or they are all
-  // equal; nor after p was chosen (then not calibrating).
-  Observation FinishCalibration();
+  // FinishCalibration (NetworkBase): with clustering.precision = "auto", for
+  // a stream that ends before auto_samples samples came, chooses p from the
+  // samples kept so far (at least 2) and clusters them; nothing changes while
+  // they are all equal.
 
   // A copy of the whole network, from which the two-argument constructor
   // continues with exactly the same observations.
@@ -106,9 +103,6 @@ class SensorClustering : public NetworkBase {
   // The precision p in use; nullopt while clustering.precision = "auto" is
   // still choosing it.
   std::optional<double> precision() const;
-
-  // The samples kept while "auto" chooses p, oldest first; 0 after.
-  std::size_t calibrating_samples() const { return calibration_.size(); }
 
   // The dimension of the samples; 0 until the network has a cell.
   std::size_t dimension() const { return dimension_; }
@@ -158,6 +152,10 @@ class SensorClustering : public NetworkBase {
 
   void CheckSample(const Eigen::VectorXd& sample) const;
   void SetPrecision(double precision);
+  friend class NetworkBase<SensorClustering, Eigen::VectorXd>;
+  static constexpr std::size_t kFewestToChoose = 2;
+  bool Chosen() const { return precision_.has_value(); }
+
   Observation Calibrate(const Eigen::VectorXd& sample);
   // Chooses p from the kept samples and clusters them (the end of Calibrate).
   Observation ChooseFromKept();
@@ -181,8 +179,7 @@ class SensorClustering : public NetworkBase {
                     std::vector<CellId>* ids);
   void Use(std::uint32_t slot);
 
-  std::optional<double> precision_;           // nullopt while "auto" is choosing it
-  std::vector<Eigen::VectorXd> calibration_;  // "auto": the samples that choose p
+  std::optional<double> precision_;  // nullopt while "auto" is choosing it
   double precision2_ = 0.0;
   double scan_radius2_ = 0.0;
   std::size_t dimension_ = 0;
