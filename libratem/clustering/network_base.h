@@ -51,6 +51,22 @@ class NetworkBase {
  protected:
   explicit NetworkBase(const ClusteringOptions& options) : options_(options) {}
 
+  // The counts that a network's state carries, from and to `state`.
+  template <class State>
+  void ImportCounts(const State& state) {
+    next_id_ = state.next_id;
+    removed_ = state.removed;
+    evicted_ = state.evicted;
+    samples_ = state.samples;
+  }
+  template <class State>
+  void ExportCounts(State& state) const {
+    state.next_id = next_id_;
+    state.removed = removed_;
+    state.evicted = evicted_;
+    state.samples = samples_;
+  }
+
   // Keeps `sample`; calibrating while fewer than `needed` are kept, else
   // ChooseFromKept's observation.
   Observation KeepToCalibrate(Kept sample, int needed) {

@@ -153,10 +153,7 @@ PlaceClustering::PlaceClustering(const ClusteringOptions& options, const PlaceSt
       throw StateError("recent winner " + Id(id) + " is not a cell, is the winner or repeats");
     recent_.push_back(id);
   }
-  next_id_ = state.next_id;
-  removed_ = state.removed;
-  evicted_ = state.evicted;
-  samples_ = state.samples;
+  ImportCounts(state);
   for (const auto& [id, cell] : cells_) {
     lru_.emplace(cell.used, id);
     index_.Add(id, cell.descriptor);
@@ -589,10 +586,7 @@ PlaceState PlaceClustering::ExportState() const {
   state.offset = offset_;
   state.recent.assign(recent_.begin(), recent_.end());
   state.step = step_;
-  state.next_id = next_id_;
-  state.removed = removed_;
-  state.evicted = evicted_;
-  state.samples = samples_;
+  ExportCounts(state);
   if (options_.match_inliers_auto)
     state.min_inliers = min_inliers_;
   return state;

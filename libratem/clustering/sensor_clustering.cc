@@ -132,10 +132,7 @@ SensorClustering::SensorClustering(const ClusteringOptions& options, const Clust
     winner_slot_ = winner->second;
   }
   dimension_ = dimension;
-  next_id_ = state.next_id;
-  removed_ = state.removed;
-  evicted_ = state.evicted;
-  samples_ = state.samples;
+  ImportCounts(state);
   edge_count_ = state.edges.size();
   zero_in_degree_ = static_cast<std::size_t>(
       std::count_if(cells_.begin(), cells_.end(), [](const Cell& c) { return c.in_degree == 0; }));
@@ -263,10 +260,7 @@ ClusteringState SensorClustering::ExportState() const {
     }
   }
   state.winner = winner();
-  state.next_id = next_id_;
-  state.removed = removed_;
-  state.evicted = evicted_;
-  state.samples = samples_;
+  ExportCounts(state);
   if (options_.precision_auto)
     state.precision = precision_;
   return state;
