@@ -50,4 +50,11 @@ struct Observation {
   std::optional<Alignment> alignment;
 };
 
+// The observation of a sample that was only kept to calibrate.
+inline Observation Calibrating() {
+  Observation calibrating;
+  calibrating.calibrating = true;
+  return calibrating;
+}
+
 }  // namespace ratem::clustering

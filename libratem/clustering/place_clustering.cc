@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <iterator>
 #include <stdexcept>
 #include <string>
 #include <utility>
@@ -17,6 +18,15 @@ constexpr std::size_t kMaxNeighbours = 16;
 
 // The share of the smoothed step that each new step leaves.
 constexpr double kStepKeep = 0.7;
+
+// The counter of each scan::Refusal, in the enum's order (kNone: accepted).
+constexpr std::uint64_t PlaceCounters::*kRefusalCounter[] = {
+    &PlaceCounters::accepted,          &PlaceCounters::refused_too_few,
+    &PlaceCounters::refused_inliers,   &PlaceCounters::refused_free_space,
+    &PlaceCounters::refused_weak_axis, &PlaceCounters::refused_ambiguous,
+};
+static_assert(std::size(kRefusalCounter) ==
+              static_cast<std::size_t>(scan::Refusal::kAmbiguous) + 1);
 
 std::invalid_argument StateError(const std::string& problem) {
   return std::invalid_argument("PlaceState: " + problem);
@@ -56,7 +66,7 @@ double Median(std::vector<double> values) {
 }  // namespace
 
 PlaceClustering::PlaceClustering(const ClusteringOptions& options)
-    : options_(options), matcher_(MatchOptionsOf(options)) {
+    : NetworkBase(options), matcher_(MatchOptionsOf(options)) {
   Validate(options_);
   if (!options_.match_inliers_auto)
     min_inliers_ = options_.match_inliers;
@@ -143,10 +153,7 @@ PlaceClustering::PlaceClustering(const ClusteringOptions& options, const PlaceSt
       throw StateError("recent winner " + Id(id) + " is not a cell, is the winner or repeats");
     recent_.push_back(id);
   }
-  next_id_ = state.next_id;
-  removed_ = state.removed;
-  evicted_ = state.evicted;
-  samples_ = state.samples;
+  ImportCounts(state);
   for (const auto& [id, cell] : cells_) {
     lru_.emplace(cell.used, id);
     index_.Add(id, cell.descriptor);
@@ -187,26 +194,12 @@ Observation PlaceClustering::Observe(const Eigen::VectorXd& ranges,
 
 Observation PlaceClustering::Calibrate(const Eigen::VectorXd& ranges,
                                        const scan::Geometry& geometry) {
-  Kept kept;
+  KeptScan kept;
   kept.geometry = geometry;
   kept.ranges.resize(static_cast<std::size_t>(ranges.size()));
   for (Eigen::Index i = 0; i < ranges.size(); ++i)
     kept.ranges[static_cast<std::size_t>(i)] = static_cast<float>(ranges[i]);
-  calibration_.push_back(std::move(kept));
-  Observation calibrating;
-  calibrating.calibrating = true;
-  if (calibration_.size() < static_cast<std::size_t>(options_.match_auto_scans))
-    return calibrating;
-  return ChooseFromKept();
-}
-
-Observation PlaceClustering::FinishCalibration() {
-  if (min_inliers_ || calibration_.size() < 3) {
-    Observation unchanged;
-    unchanged.calibrating = !min_inliers_;
-    return unchanged;
-  }
-  return ChooseFromKept();
+  return KeepToCalibrate(std::move(kept), options_.match_auto_scans);
 }
 
 Observation PlaceClustering::ChooseFromKept() {
@@ -216,7 +209,7 @@ Observation PlaceClustering::ChooseFromKept() {
   scan::DistanceGrid grid;
   scan::Matcher matcher(MatchOptionsOf(options_));
   for (std::size_t i = 0; i < calibration_.size(); ++i) {
-    const Kept& k = calibration_[i];
+    const KeptScan& k = calibration_[i];
     scan_.Prepare(k.ranges.data(), k.ranges.size(), k.geometry);
     if (i > 0) {
       const scan::MatchResult r = matcher.Match(scan_, previous, grid, std::nullopt);
@@ -228,26 +221,13 @@ Observation PlaceClustering::ChooseFromKept() {
   }
   if (shares.size() < 2) {
     // Nothing to align yet (a blind or empty scene): keep the newer half.
-    Observation calibrating;
-    calibrating.calibrating = true;
     calibration_.erase(calibration_.begin(),
                        calibration_.begin() + static_cast<std::ptrdiff_t>(calibration_.size() / 2));
-    return calibrating;
+    return Calibrating();
   }
   min_inliers_ = options_.match_auto_factor * Median(shares);
   matcher_.set_min_inliers(*min_inliers_);
-  std::vector<Kept> kept = std::move(calibration_);
-  calibration_ = {};
-  std::vector<Observation::Replayed> replayed;
-  replayed.reserve(kept.size() - 1);
-  for (std::size_t i = 0; i + 1 < kept.size(); ++i) {
-    Observation o = Cluster(kept[i].ranges, kept[i].geometry);
-    replayed.push_back({o.event, std::move(o.deleted_ids), o.alignment});
-  }
-  Observation last = Cluster(kept.back().ranges, kept.back().geometry);
-  last.precision_chosen = true;
-  last.replayed = std::move(replayed);
-  return last;
+  return ReplayCalibration([this](const KeptScan& k) { return Cluster(k.ranges, k.geometry); });
 }
 
 const PlaceClustering::Prepared& PlaceClustering::PreparedOf(CellId id) {
@@ -275,26 +255,7 @@ scan::MatchResult PlaceClustering::MatchCell(CellId id, const std::optional<scan
   const scan::MatchResult r = matcher_.Match(scan_, key.scan, key.grid, prior);
   ++counters_.matches;
   counters_.tracked += prior ? 1 : 0;
-  switch (r.refusal) {
-    case scan::Refusal::kNone:
-      ++counters_.accepted;
-      break;
-    case scan::Refusal::kTooFew:
-      ++counters_.refused_too_few;
-      break;
-    case scan::Refusal::kInliers:
-      ++counters_.refused_inliers;
-      break;
-    case scan::Refusal::kFreeSpace:
-      ++counters_.refused_free_space;
-      break;
-    case scan::Refusal::kWeakAxis:
-      ++counters_.refused_weak_axis;
-      break;
-    case scan::Refusal::kAmbiguous:
-      ++counters_.refused_ambiguous;
-      break;
-  }
+  ++(counters_.*kRefusalCounter[static_cast<std::size_t>(r.refusal)]);
   return r;
 }
 
@@ -625,10 +586,7 @@ PlaceState PlaceClustering::ExportState() const {
   state.offset = offset_;
   state.recent.assign(recent_.begin(), recent_.end());
   state.step = step_;
-  state.next_id = next_id_;
-  state.removed = removed_;
-  state.evicted = evicted_;
-  state.samples = samples_;
+  ExportCounts(state);
   if (options_.match_inliers_auto)
     state.min_inliers = min_inliers_;
   return state;

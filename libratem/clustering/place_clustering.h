@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "clustering/clustering_options.h"
+#include "clustering/network_base.h"
 #include "clustering/observation.h"
 #include "scan/descriptor_index.h"
 #include "scan/geometry.h"
@@ -92,7 +93,13 @@ struct PlaceCounters {
 // cached search structures and its index entry. Keyframes do not move
 // (averaging scans gains nothing for a registration distance), so the
 // paper's adaptation (10) (11) has nothing to act on. Pure and deterministic.
-class PlaceClustering {
+// A scan kept while match_inliers = "auto" chooses the floor.
+struct KeptScan {
+  std::vector<float> ranges;
+  scan::Geometry geometry;
+};
+
+class PlaceClustering : public NetworkBase<PlaceClustering, KeptScan> {
  public:
   // An empty network. Throws ratem::OptionsError if `options` is invalid.
   explicit PlaceClustering(const ClusteringOptions& options);
@@ -116,18 +123,12 @@ class PlaceClustering {
   // range, or a geometry or beam count other than the network's.
   Observation Observe(const Eigen::VectorXd& ranges, const scan::Geometry& geometry);
 
-  // As SensorClustering::FinishCalibration, for a stream that ends while
-  // "auto" still chooses the floor (it needs at least 3 scans).
-  Observation FinishCalibration();
+  // FinishCalibration (NetworkBase): for a stream that ends while "auto"
+  // still chooses the floor (it needs at least 3 scans).
 
   PlaceState ExportState() const;
 
-  const ClusteringOptions& options() const { return options_; }
   std::size_t cell_count() const { return cells_.size(); }
-  std::size_t edge_count() const { return edge_count_; }
-  std::uint64_t removed_count() const { return removed_; }
-  std::uint64_t evicted_count() const { return evicted_; }
-  std::size_t calibrating_samples() const { return calibration_.size(); }
   // The inlier floor in use; nullopt while "auto" is still choosing it.
   std::optional<double> min_inliers() const;
   std::optional<CellId> winner() const { return winner_; }
@@ -157,14 +158,14 @@ class PlaceClustering {
     scan::DistanceGrid grid;
     std::list<CellId>::iterator position;
   };
-  struct Kept {
-    std::vector<float> ranges;
-    scan::Geometry geometry;
-  };
   struct Candidate {
     CellId id;
     scan::MatchResult match;
   };
+
+  friend class NetworkBase<PlaceClustering, KeptScan>;
+  static constexpr std::size_t kFewestToChoose = 3;
+  bool Chosen() const { return min_inliers_.has_value(); }
 
   void Check(const Eigen::VectorXd& ranges, const scan::Geometry& geometry) const;
   Observation Calibrate(const Eigen::VectorXd& ranges, const scan::Geometry& geometry);
@@ -185,22 +186,14 @@ class PlaceClustering {
   void Use(CellId id);
   void Remember(CellId id);
 
-  ClusteringOptions options_;
   scan::Matcher matcher_;
-  std::optional<double> min_inliers_;  // nullopt while "auto" is choosing it
-  std::vector<Kept> calibration_;
+  std::optional<double> min_inliers_;       // nullopt while "auto" is choosing it
   std::optional<scan::Geometry> geometry_;  // of the network's scans
   std::size_t beams_ = 0;
   std::map<CellId, Cell> cells_;
   std::optional<CellId> winner_;
   std::optional<scan::Pose2> offset_;
-  scan::Pose2 step_;  // the sensor's motion between the last two aligned scans
-  CellId next_id_ = 0;
-  std::size_t edge_count_ = 0;
-  std::uint64_t removed_ = 0;
-  std::uint64_t evicted_ = 0;
-  std::uint64_t samples_ = 0;
-  std::set<std::pair<std::uint64_t, CellId>> lru_;
+  scan::Pose2 step_;           // the sensor's motion between the last two aligned scans
   std::deque<CellId> recent_;  // the last winners before the current one, newest first
   scan::DescriptorIndex index_;
   std::unordered_map<CellId, Prepared> cache_;

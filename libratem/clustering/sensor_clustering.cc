@@ -39,7 +39,7 @@ constexpr auto kCloser = [](const auto& a, const auto& b) {
 
 }  // namespace
 
-SensorClustering::SensorClustering(const ClusteringOptions& options) : options_(options) {
+SensorClustering::SensorClustering(const ClusteringOptions& options) : NetworkBase(options) {
   Validate(options_);
   if (!options_.precision_auto)
     SetPrecision(options_.precision);
@@ -132,10 +132,7 @@ SensorClustering::SensorClustering(const ClusteringOptions& options, const Clust
     winner_slot_ = winner->second;
   }
   dimension_ = dimension;
-  next_id_ = state.next_id;
-  removed_ = state.removed;
-  evicted_ = state.evicted;
-  samples_ = state.samples;
+  ImportCounts(state);
   edge_count_ = state.edges.size();
   zero_in_degree_ = static_cast<std::size_t>(
       std::count_if(cells_.begin(), cells_.end(), [](const Cell& c) { return c.in_degree == 0; }));
@@ -153,45 +150,18 @@ Observation SensorClustering::Observe(const Eigen::VectorXd& sample) {
 
 Observation SensorClustering::Calibrate(const Eigen::VectorXd& sample) {
   CheckSample(sample);
-  calibration_.push_back(sample);
-  Observation calibrating;
-  calibrating.calibrating = true;
-  if (calibration_.size() < static_cast<std::size_t>(options_.auto_samples))
-    return calibrating;
-  return ChooseFromKept();
-}
-
-Observation SensorClustering::FinishCalibration() {
-  if (precision_ || calibration_.size() < 2) {
-    Observation unchanged;
-    unchanged.calibrating = !precision_;
-    return unchanged;
-  }
-  return ChooseFromKept();
+  return KeepToCalibrate(sample, options_.auto_samples);
 }
 
 Observation SensorClustering::ChooseFromKept() {
-  Observation calibrating;
-  calibrating.calibrating = true;
   const std::optional<double> chosen = ChoosePrecision(calibration_, options_.auto_factor);
   if (!chosen) {
     // Every sample so far is the same: nothing tells a scale yet.
     calibration_.erase(calibration_.begin(), calibration_.end() - 1);
-    return calibrating;
+    return Calibrating();
   }
   SetPrecision(*chosen);
-  std::vector<Eigen::VectorXd> samples = std::move(calibration_);
-  calibration_ = {};
-  std::vector<Observation::Replayed> replayed;
-  replayed.reserve(samples.size() - 1);
-  for (std::size_t i = 0; i + 1 < samples.size(); ++i) {
-    Observation o = Cluster(samples[i]);
-    replayed.push_back({o.event, std::move(o.deleted_ids), std::nullopt});
-  }
-  Observation last = Cluster(samples.back());
-  last.precision_chosen = true;
-  last.replayed = std::move(replayed);
-  return last;
+  return ReplayCalibration([this](const Eigen::VectorXd& sample) { return Cluster(sample); });
 }
 
 Observation SensorClustering::Cluster(const Eigen::VectorXd& sample) {
@@ -290,10 +260,7 @@ ClusteringState SensorClustering::ExportState() const {
     }
   }
   state.winner = winner();
-  state.next_id = next_id_;
-  state.removed = removed_;
-  state.evicted = evicted_;
-  state.samples = samples_;
+  ExportCounts(state);
   if (options_.precision_auto)
     state.precision = precision_;
   return state;

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "clustering/clustering_options.h"
+#include "clustering/network_base.h"
 #include "clustering/observation.h"
 #include "clustering/place_clustering.h"
 
@@ -50,7 +51,7 @@ struct ClusteringState {
 };
 
 // Online clustering of one sensor stream into cells (paper 2-1, docs/design.md E2-E8).
-class SensorClustering {
+class SensorClustering : public NetworkBase<SensorClustering, Eigen::VectorXd> {
  public:
   // An empty network. Throws ratem::OptionsError if `options` is invalid.
   explicit SensorClustering(const ClusteringOptions& options);
@@ -88,31 +89,20 @@ class SensorClustering {
   // std::invalid_argument on the same samples as Observe.
   std::optional<CellId> NearestExact(const Eigen::VectorXd& sample) const;
 
-  // With clustering.precision = "auto", for a stream that ends before
-  // auto_samples samples came: chooses p from the samples kept so far (at
-  // least 2) and clusters them, as Observe does at the auto_samples-th; the
-  // observation is that of the last kept sample. Nothing changes, and the
-  // observation says calibrating, while fewer than 2 are kept or they are all
-  // equal; nor after p was chosen (then not calibrating).
-  Observation FinishCalibration();
+  // FinishCalibration (NetworkBase): with clustering.precision = "auto", for
+  // a stream that ends before auto_samples samples came, chooses p from the
+  // samples kept so far (at least 2) and clusters them; nothing changes while
+  // they are all equal.
 
   // A copy of the whole network, from which the two-argument constructor
   // continues with exactly the same observations.
   ClusteringState ExportState() const;
 
-  const ClusteringOptions& options() const { return options_; }
   std::size_t cell_count() const { return cells_.size(); }
-  std::size_t edge_count() const { return edge_count_; }
-  // Cells deleted so far (by (13), (14) or the budget), and by the budget alone.
-  std::uint64_t removed_count() const { return removed_; }
-  std::uint64_t evicted_count() const { return evicted_; }
 
   // The precision p in use; nullopt while clustering.precision = "auto" is
   // still choosing it.
   std::optional<double> precision() const;
-
-  // The samples kept while "auto" chooses p, oldest first; 0 after.
-  std::size_t calibrating_samples() const { return calibration_.size(); }
 
   // The dimension of the samples; 0 until the network has a cell.
   std::size_t dimension() const { return dimension_; }
@@ -162,6 +152,10 @@ class SensorClustering {
 
   void CheckSample(const Eigen::VectorXd& sample) const;
   void SetPrecision(double precision);
+  friend class NetworkBase<SensorClustering, Eigen::VectorXd>;
+  static constexpr std::size_t kFewestToChoose = 2;
+  bool Chosen() const { return precision_.has_value(); }
+
   Observation Calibrate(const Eigen::VectorXd& sample);
   // Chooses p from the kept samples and clusters them (the end of Calibrate).
   Observation ChooseFromKept();
@@ -185,9 +179,7 @@ class SensorClustering {
                     std::vector<CellId>* ids);
   void Use(std::uint32_t slot);
 
-  ClusteringOptions options_;
-  std::optional<double> precision_;           // nullopt while "auto" is choosing it
-  std::vector<Eigen::VectorXd> calibration_;  // "auto": the samples that choose p
+  std::optional<double> precision_;  // nullopt while "auto" is choosing it
   double precision2_ = 0.0;
   double scan_radius2_ = 0.0;
   std::size_t dimension_ = 0;
@@ -195,13 +187,7 @@ class SensorClustering {
   std::vector<Ordered> order_;                         // slots in the scan order
   std::unordered_map<CellId, std::uint32_t> slot_of_;  // id -> slot
   std::optional<std::uint32_t> winner_slot_;
-  CellId next_id_ = 0;
-  std::size_t edge_count_ = 0;
-  std::uint64_t removed_ = 0;
-  std::uint64_t evicted_ = 0;
-  std::uint64_t samples_ = 0;
-  std::set<std::pair<std::uint64_t, CellId>> lru_;  // (used, id) of every cell
-  std::size_t zero_in_degree_ = 0;                  // cells without an incoming edge
+  std::size_t zero_in_degree_ = 0;  // cells without an incoming edge
   // Whether every cell has a path to the winner. Observe keeps this true once
   // it holds, so the reverse search is needed only for an imported state.
   bool all_reach_winner_ = true;
