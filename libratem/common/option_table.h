@@ -12,6 +12,7 @@
 #include <variant>
 #include <vector>
 
+#include "common/enum_names.h"
 #include "common/options_error.h"
 
 namespace ratem {
@@ -125,41 +126,6 @@ struct ChoiceField {
   bool (*parse)(O&, std::string_view);
   std::string (*choices)();
 };
-// One row of an enum's name table: the one list that spells, parses and lists
-// the choices of a ChoiceField.
-template <class E>
-struct EnumName {
-  E value;
-  const char* name;
-};
-// The name of `value` in `names`, or "unknown" for a value no row has.
-template <class E, std::size_t N>
-const char* NameIn(const EnumName<E> (&names)[N], E value) {
-  for (const EnumName<E>& row : names) {
-    if (row.value == value)
-      return row.name;
-  }
-  return "unknown";
-}
-// The value named `name` in `names`, or nothing for a name no row has.
-template <class E, std::size_t N>
-std::optional<E> ParseIn(const EnumName<E> (&names)[N], std::string_view name) {
-  for (const EnumName<E>& row : names) {
-    if (name == row.name)
-      return row.value;
-  }
-  return std::nullopt;
-}
-// The names in `names`' order, quoted, for messages: "a", "b" or "c".
-template <class E, std::size_t N>
-std::string ChoicesIn(const EnumName<E> (&names)[N]) {
-  std::string text;
-  for (std::size_t i = 0; i < N; ++i) {
-    text += i == 0 ? "" : i + 1 == N ? " or " : ", ";
-    text += std::string("\"") + names[i].name + "\"";
-  }
-  return text;
-}
 // A number, or "auto" (which sets `automatic`; a number clears it).
 template <class O>
 struct FloatOrAutoField {

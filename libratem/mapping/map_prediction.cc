@@ -5,7 +5,7 @@
 #include <cmath>
 #include <cstdint>
 
-#include "common/option_table.h"
+#include "common/enum_names.h"
 #include "mapping/map_internal.h"
 #include "mapping/temporal_map.h"
 

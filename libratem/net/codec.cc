@@ -14,8 +14,8 @@
 #include <random>
 #include <stdexcept>
 
+#include "common/enum_names.h"
 #include "common/names.h"
-#include "common/option_table.h"
 #include "net/endpoint.h"
 #include "net/fragments.h"
 

@@ -8,8 +8,8 @@
 #include <limits>
 #include <stdexcept>
 
+#include "common/enum_names.h"
 #include "common/names.h"
-#include "common/option_table.h"
 
 namespace ratem::net {
 namespace {

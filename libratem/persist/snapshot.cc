@@ -21,6 +21,7 @@
 #include <unordered_set>
 #include <vector>
 
+#include "common/enum_names.h"
 #include "common/option_table.h"
 #include "snapshot.pb.h"
 

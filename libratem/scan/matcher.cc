@@ -4,7 +4,7 @@
 #include <cmath>
 #include <numbers>
 
-#include "common/option_table.h"
+#include "common/enum_names.h"
 
 namespace ratem::scan {
 namespace {
