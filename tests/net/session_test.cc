@@ -363,6 +363,36 @@ TEST_F(SessionTest, AResponderThatRestartedIsReachedAgainWithinARetry) {
   EXPECT_EQ(wire[At(2)].got, std::vector<std::string>{"laser:b"});
 }
 
+TEST_F(SessionTest, HandshakesOfAWrongSizeAreCountedMalformedAndChangeNothing) {
+  wire.Add(At(1), laser_id, {Public(sonar_id)});
+  wire.Add(At(2), sonar_id, {Public(laser_id)});
+  wire.Send(wire[At(1)], At(2), "payload");
+  wire.Run();
+  const Packet init = wire.SeenOfType(kInitType).back();
+  const SessionCounters before = wire[At(2)].sessions->counters();
+  // Each handshake type (Init, Response, Cookie, Unknown) one byte short and
+  // one byte long of its size, with the bytes of a real Init behind it.
+  const std::pair<std::uint8_t, std::size_t> sizes[] = {
+      {0xF1, kInitBytes}, {0xF2, kResponseBytes}, {0xF3, kCookieBytes}, {0xF5, kUnknownBytes}};
+  for (const auto& [type, size] : sizes) {
+    for (const std::size_t wrong : {size - 1, size + 1}) {
+      Packet p = init;
+      p.bytes.resize(wrong, 0);
+      p.bytes[0] = type;
+      wire.Inject(p);
+    }
+  }
+  wire.Run();
+  const SessionCounters& c = wire[At(2)].sessions->counters();
+  EXPECT_EQ(c.malformed, before.malformed + 8);
+  EXPECT_EQ(c.handshakes_answered, before.handshakes_answered);
+  EXPECT_EQ(c.handshakes_completed, before.handshakes_completed);
+  EXPECT_EQ(c.handshakes_refused, before.handshakes_refused);
+  EXPECT_EQ(c.signatures_checked, before.signatures_checked);
+  EXPECT_EQ(c.cookies_sent, before.cookies_sent);
+  EXPECT_EQ(wire[At(2)].got, std::vector<std::string>{"laser:payload"});
+}
+
 TEST_F(SessionTest, AlteredTruncatedOrForeignDatagramsAreCountedAndNeverDelivered) {
   wire.Add(At(1), laser_id, {Public(sonar_id)});
   wire.Add(At(2), sonar_id, {Public(laser_id)});
