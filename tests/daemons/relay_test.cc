@@ -240,9 +240,13 @@ void PartitionHeals(bool b_forgets, bool keyed = false) {
   std::this_thread::sleep_for(milliseconds(100));
   ASSERT_TRUE(pr.Running()) << pr.Log();
   auto pa = StartDaemon("A", a, {relay}, dir.path(), flags_a);
-  const auto both_alive = [&] {
-    return PeerAlive(Status(a, dir.path()), "B") && PeerAlive(Status(b, dir.path()), "A");
+  // A daemon that does not answer yet (A right after its start) lists no one
+  // alive: its null status is no reply, not a status without peers.
+  const auto alive_in = [&](const DaemonPorts& ports, const std::string& peer) {
+    const Json s = Status(ports, dir.path());
+    return !s.is_null() && PeerAlive(s, peer);
   };
+  const auto both_alive = [&] { return alive_in(a, "B") && alive_in(b, "A"); };
   const auto until = [](std::chrono::milliseconds timeout, const std::function<bool()>& done) {
     const auto end = std::chrono::steady_clock::now() + timeout;
     while (std::chrono::steady_clock::now() < end) {
