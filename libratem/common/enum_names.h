@@ -5,6 +5,15 @@
 #include <string>
 #include <string_view>
 
+// Names of enum values, one table per enum. Which form to use:
+//  - an enum that a config key parses (a ChoiceField of an option table)
+//    specializes EnumNames<E> in the header that declares E, next to it, so
+//    that binding, validation and the options' users spell it from one table
+//    (clustering_options.h);
+//  - an enum that is only spelled (status, logs, error texts) keeps its table
+//    inside its one name function, FooName(E), and passes it to NameIn
+//    (codec.cc DecodeErrorName): nothing outside that function reads it.
+
 namespace ratem {
 
 // One row of an enum's name table: the one list that spells, parses and lists
