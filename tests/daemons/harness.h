@@ -142,13 +142,21 @@ inline CommandResult RunCommand(const std::vector<std::string>& argv, const fs::
 // value.
 using Json = nlohmann::json;
 
+// The field `key` of `j`. A null `j` is the Status() of a daemon that did not
+// answer: that throws too, saying so, rather than as a type error of JSON.
+inline const Json& Field(const Json& j, const std::string& key) {
+  if (j.is_null())
+    throw std::runtime_error("no status to read \"" + key +
+                             "\" from: the daemon did not answer ratemctl status");
+  return j.at(key);
+}
 // The number at `key` (an integer too, as a double).
 inline double Num(const Json& j, const std::string& key) {
-  return j.at(key).get<double>();
+  return Field(j, key).get<double>();
 }
 // The string at `key`.
 inline std::string Str(const Json& j, const std::string& key) {
-  return j.at(key).get<std::string>();
+  return Field(j, key).get<std::string>();
 }
 // The keys of a JSON object in the order the text gave them.
 inline std::vector<std::string> Keys(const nlohmann::ordered_json& object) {
@@ -276,7 +284,7 @@ Json WaitFor(const DaemonPorts& ports, const fs::path& dir, std::chrono::millise
 
 // The peer entry named `name` in a status, or null.
 inline const Json* PeerIn(const Json& status, const std::string& name) {
-  for (const Json& p : status.at("peers")) {
+  for (const Json& p : Field(status, "peers")) {
     if (Str(p, "name") == name)
       return &p;
   }
